@@ -1,0 +1,134 @@
+#!/usr/bin/env python3
+"""Build the DiscBrake7DOF FMU (FMI 2.0 Co-Simulation) with pythonfmu.
+
+    python build_fmu.py [--output artifacts/DiscBrake7DOF.fmu]
+
+pythonfmu 0.7.0 writes no units, no bounds and no InitialUnknowns, so after it
+builds the archive this script rewrites modelDescription.xml: UnitDefinitions
+with display units (MPa, bar, rpm, ...), a unit on every Real, and the
+ModelStructure/InitialUnknowns that FMI 2.0 requires for calculated outputs.
+The result passes fmpy.validation.validate_fmu with no problems.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+HERE = Path(__file__).resolve().parent
+FMU_SRC = HERE / "fmu_src"
+SLAVE = FMU_SRC / "DiscBrake7DOF.py"
+CORE = FMU_SRC / "discbrake7dof"
+DEFAULT_OUTPUT = HERE / "artifacts" / "DiscBrake7DOF.fmu"
+
+
+def _interface():
+    sys.path.insert(0, str(FMU_SRC))
+    try:
+        from discbrake7dof import interface, physics
+    finally:
+        sys.path.remove(str(FMU_SRC))
+    return interface, physics
+
+
+def patch_model_description(xml_text: bytes) -> bytes:
+    """Add units, display units, bounds and InitialUnknowns to pythonfmu's modelDescription."""
+    interface, physics = _interface()
+    root = ET.fromstring(xml_text)
+    for elem in root.iter():  # drop pythonfmu's pretty-print whitespace; re-indented below
+        elem.text = elem.text if (elem.text and elem.text.strip()) else None
+        elem.tail = None
+    units_of = {name: (spec[0], spec[1]) for name, spec in interface.INPUTS.items()}
+    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.OUTPUTS.items()})
+    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.PARAMETERS.items()})
+    units_of.update({name: (spec[1], None) for name, spec in interface.SETTINGS.items()
+                     if spec[0] == "Real"})
+    minimum = {name: "0" for name in interface.PARAMETERS}
+    minimum["max_step"] = "0"
+
+    used = set()
+    variables = root.find("ModelVariables")
+    for sv in variables.findall("ScalarVariable"):
+        real = sv.find("Real")
+        if real is None:
+            continue
+        name = sv.get("name")
+        unit, display = units_of[name]
+        real.set("unit", unit)
+        used.add(unit)
+        if display:
+            real.set("displayUnit", display)
+        if name in minimum:
+            real.set("min", minimum[name])
+
+    # UnitDefinitions must come before ModelVariables (after LogCategories/DefaultExperiment are
+    # allowed only in the schema order: UnitDefinitions, TypeDefinitions, LogCategories,
+    # DefaultExperiment, VendorAnnotations, ModelVariables, ModelStructure)
+    unit_defs = ET.Element("UnitDefinitions")
+    for unit in sorted(used):
+        exps, displays = interface.UNITS[unit]
+        u = ET.SubElement(unit_defs, "Unit", name=unit)
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
+        for dname, factor in displays.items():
+            ET.SubElement(u, "DisplayUnit", name=dname, factor=repr(factor))
+    children = list(root)
+    first_allowed = next(i for i, c in enumerate(children)
+                         if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment",
+                                      "VendorAnnotations", "ModelVariables"))
+    root.insert(first_allowed, unit_defs)
+
+    # ModelStructure: every output is calculated during initialization -> InitialUnknowns
+    structure = root.find("ModelStructure")
+    outputs = structure.find("Outputs")
+    if outputs is not None and structure.find("InitialUnknowns") is None:
+        init = ET.SubElement(structure, "InitialUnknowns")
+        for unknown in outputs.findall("Unknown"):
+            ET.SubElement(init, "Unknown", index=unknown.get("index"))
+    text = ET.tostring(root, encoding="unicode")
+    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def build(output: Path = DEFAULT_OUTPUT) -> Path:
+    """Build the FMU at output and return its path."""
+    from pythonfmu.builder import FmuBuilder
+
+    output = Path(output).resolve()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="discbrake_build_") as tmp:
+        tmp = Path(tmp)
+        # build from a clean copy so no __pycache__ or stray files get in
+        src = tmp / "src"
+        shutil.copytree(FMU_SRC, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        raw = FmuBuilder.build_FMU(src / SLAVE.name, dest=tmp / "raw.fmu",
+                                   project_files=[src / CORE.name],
+                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp / "out.fmu", "w",
+                                                          zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                data = zin.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = patch_model_description(data)
+                zout.writestr(item.filename, data)
+        shutil.copyfile(tmp / "out.fmu", output)
+    return output
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument("--output", "-o", type=Path, default=DEFAULT_OUTPUT,
+                        help=f"where to write the FMU (default {DEFAULT_OUTPUT.relative_to(HERE)})")
+    args = parser.parse_args(argv)
+    if args.output.suffix != ".fmu":
+        parser.error(f"--output must end in .fmu, got {args.output}")
+    path = build(args.output)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,204 @@
+"""FMI 2.0 Co-Simulation adapter of the Hu & Liu (2017) 7-DOF disc-brake model (pythonfmu).
+
+A thin adapter: it registers the variables of discbrake7dof.interface, checks what
+the host sets, and delegates the physics to discbrake7dof.physics and the stepping
+to discbrake7dof.stepper. Run-time code uses only the standard library.
+
+Errors: pythonfmu 0.7.0 turns every Python exception into fmi2Fatal, so every
+error is first logged with fmi2Error status and a reason naming the variable, then
+raised. (pythonfmu only forwards log messages when the host enabled debug logging.)
+"""
+import hashlib
+import importlib.util
+import math
+import os
+import sys
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+
+def _load_core():
+    """Import the discbrake7dof package shipped beside this file under a private name.
+
+    A host process may already hold another copy of discbrake7dof (the harness
+    imports it); the FMU must run the physics it was built with.
+    """
+    pkg_dir = os.path.join(os.path.dirname(os.path.abspath(__file__)), "discbrake7dof")
+    name = "_discbrake7dof_fmu_" + hashlib.sha1(pkg_dir.encode()).hexdigest()[:12]
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            name, os.path.join(pkg_dir, "__init__.py"), submodule_search_locations=[pkg_dir])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return (importlib.import_module(name + ".physics"), importlib.import_module(name + ".stepper"),
+            importlib.import_module(name + ".interface"))
+
+
+physics, stepper, interface = _load_core()
+
+
+class DiscBrake7DOF(Fmi2Slave):
+    author = "DiscBrake7DOF developers"
+    description = ("7-DOF fixed-caliper disc-brake vibration model with Stribeck friction and "
+                   "stick-slip (Hu & Liu 2017, doi 10.1155/2017/6023809)")
+    license = "MIT"
+    version = "0.1.0"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=3.0, step_size=1e-4)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults = physics.Parameters().as_dict()
+        self._par = {name: float(defaults[name]) for name in interface.PARAMETERS}
+        self._set = {name: spec[2] for name, spec in interface.SETTINGS.items()}
+        self._inp = {name: spec[2] for name, spec in interface.INPUTS.items()}
+        self._warned_negative_pressure = False
+        self._integ = None
+        self._p = None
+        self._out = {}
+        self._int_out = {}
+        self._dirty = True
+
+        for name, (_, _, start, desc) in interface.INPUTS.items():
+            self.register_variable(Real(name, causality=Fmi2Causality.input, start=start,
+                                        description=desc, getter=self._getter(self._inp, name),
+                                        setter=self._input_setter(name)))
+        for name, (_, _, desc) in interface.OUTPUTS.items():
+            self.register_variable(Real(name, causality=Fmi2Causality.output, description=desc,
+                                        variability=Fmi2Variability.continuous,
+                                        getter=self._output_getter(self._out, name)))
+        for name, desc in interface.INTEGER_OUTPUTS.items():
+            self.register_variable(Integer(name, causality=Fmi2Causality.output, description=desc,
+                                           variability=Fmi2Variability.discrete,
+                                           getter=self._output_getter(self._int_out, name)))
+        for name, (_, _, desc) in interface.PARAMETERS.items():
+            self.register_variable(Real(name, causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                                        description=desc, getter=self._getter(self._par, name),
+                                        setter=self._parameter_setter(self._par, name)))
+        for name, (kind, _, _, desc) in interface.SETTINGS.items():
+            cls = Real if kind == "Real" else Boolean
+            self.register_variable(cls(name, causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                                       description=desc, getter=self._getter(self._set, name),
+                                       setter=self._parameter_setter(self._set, name)))
+
+    # ------------------------------------------------------------------ accessors
+    @staticmethod
+    def _getter(store, name):
+        return lambda: store[name]
+
+    def _output_getter(self, store, name):
+        def get():
+            if self._dirty:
+                self._update_outputs()
+            return store[name]
+        return get
+
+    def _fail(self, message):
+        """Log the reason with fmi2Error status, then raise (pythonfmu reports fmi2Fatal)."""
+        self.log(message, Fmi2Status.error)
+        raise ValueError(message)
+
+    def _input_setter(self, name):
+        def set_input(value):
+            value = float(value)
+            if not math.isfinite(value):
+                self._fail(f"input {name} must be finite, got {value!r}")
+            if name == "brake_pressure" and value < 0.0 and not self._warned_negative_pressure:
+                self._warned_negative_pressure = True
+                self.log(f"brake_pressure {value!r} Pa < 0 is treated as 0 (brake released); "
+                         "this warning is given once", Fmi2Status.warning)
+            self._inp[name] = value
+            self._dirty = True
+        return set_input
+
+    def _parameter_setter(self, store, name):
+        def set_parameter(value):
+            if isinstance(store[name], bool):
+                store[name] = bool(value)
+                return
+            value = float(value)
+            if not math.isfinite(value):
+                self._fail(f"parameter {name} must be finite, got {value!r}")
+            store[name] = value
+        return set_parameter
+
+    # ------------------------------------------------------------------ FMI calls
+    def exit_initialization_mode(self):
+        self._prepare()
+
+    def _prepare(self):
+        """Check parameters, create the integrator and place the initial state."""
+        try:
+            p = physics.Parameters(**self._par).validated()
+            integ = stepper.StickSlipIntegrator(p, max_step=self._set["max_step"])
+        except ValueError as exc:
+            self._fail(f"invalid parameter: {exc}")
+        F, Omega = self._inputs(p)
+        if self._set["start_at_equilibrium"]:
+            integ.set_initial(physics.equilibrium(F, Omega, p))
+        else:
+            integ.set_initial([0.0] * 14)
+        self._p, self._integ = p, integ
+        self._update_outputs()
+
+    def _inputs(self, p):
+        return (physics.clamp_force(self._inp["brake_pressure"], p), self._inp["disc_speed"])
+
+    def do_step(self, current_time, step_size):
+        if self._integ is None:
+            self._prepare()
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            self._fail(f"communication step size must be finite and > 0, got {step_size!r}")
+        F, Omega = self._inputs(self._p)
+        try:
+            self._integ.advance(step_size, F, Omega)
+        except stepper.IntegrationError as exc:
+            self._fail(f"do_step at t = {current_time!r} s, step {step_size!r} s: {exc}")
+        self._update_outputs()
+        return True
+
+    def _update_outputs(self):
+        if self._integ is None:
+            self._prepare()
+            return
+        p, integ = self._p, self._integ
+        F, Omega = self._inputs(p)
+        acc, Ff, mu = integ.outputs(F, Omega)
+        z = integ.state()
+        out = self._out
+        for k, q in enumerate(physics.COORDINATES):
+            out["a_" + q] = acc[k]
+            out[q] = z[k]
+            out["v_" + q] = z[k + 7]
+        out["Ff1"], out["Ff2"] = Ff
+        out["mu1"], out["mu2"] = mu
+        out["clamp_force"] = F
+        out["brake_torque"] = (Ff[0] + Ff[1]) * p.R_E
+        self._int_out["stuck1"] = int(integ.modes[0] == stepper.STICK and F > 0.0)
+        self._int_out["stuck2"] = int(integ.modes[1] == stepper.STICK and F > 0.0)
+        self._dirty = False
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        return {"par": dict(self._par), "set": dict(self._set), "inp": dict(self._inp),
+                "warned": self._warned_negative_pressure,
+                "integ": None if self._integ is None else self._integ.get_state()}
+
+    def _set_fmu_state(self, state):
+        self._par.update(state["par"])
+        self._set.update(state["set"])
+        self._inp.update(state["inp"])
+        self._warned_negative_pressure = bool(state["warned"])
+        if state["integ"] is None:
+            self._integ = None
+        else:
+            if self._integ is None or self._p != physics.Parameters(**self._par):
+                self._p = physics.Parameters(**self._par).validated()
+                self._integ = stepper.StickSlipIntegrator(self._p, max_step=self._set["max_step"])
+            self._integ.max_step = float(self._set["max_step"])
+            self._integ.set_state(state["integ"])
+        self._dirty = True

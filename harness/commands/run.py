@@ -1,0 +1,43 @@
+"""``discbrake run``: build the FMU if needed and run the paper's three cases, one line each."""
+from __future__ import annotations
+
+from .. import metrics
+from ..build import ensure_fmu
+from ..cases import PAPER_CASES
+from ..fmu import FMURunner, operating_point_start_values
+from ..paths import DEFAULT_FMU
+
+
+def run_paper_cases(fmu_path=DEFAULT_FMU, output_interval: float = 1e-4):
+    """Run the paper's cases; return a list of (case, result array)."""
+    out = []
+    with FMURunner(fmu_path) as runner:
+        for case in PAPER_CASES:
+            res = runner.run(operating_point_start_values(F=case.F, rpm=case.rpm),
+                             stop_time=case.stop_time, output_interval=output_interval)
+            out.append((case, res))
+    return out
+
+
+def summary_line(case, res) -> str:
+    t = res["time"]
+    late = t >= t[-1] - 0.5
+    r = metrics.rms(res["a_y1"][late])
+    f = metrics.dominant_frequency(t[late], res["a_y1"][late])
+    g = metrics.growth_rate(t[t >= 0.5], res["a_y1"][t >= 0.5])
+    return (f"{case.name:22s} F={case.F:6.0f} N  v0={case.rpm:5.0f} rpm  RMS a_y1(late)={r:10.4g} m/s2"
+            f"  f={f:6.2f} Hz  growth={g:+8.3f} 1/s  stuck at end={int(res['stuck1'][-1])}")
+
+
+def register(sub):
+    p = sub.add_parser("run", help="run the paper's three time-history cases through the FMU")
+    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU to run (built if missing)")
+    p.add_argument("--output-interval", type=float, default=1e-4, help="communication step [s]")
+    p.set_defaults(func=_main)
+
+
+def _main(args) -> int:
+    fmu = ensure_fmu(args.fmu)
+    for case, res in run_paper_cases(fmu, args.output_interval):
+        print(summary_line(case, res))
+    return 0

@@ -1,0 +1,170 @@
+"""Run the DiscBrake7DOF FMU through fmpy.
+
+``simulate(...)`` runs one operating point or input profile; ``FMURunner`` keeps one
+extracted FMU and one instance alive for many runs (sweeps: one runner per worker
+process). Both always pass fmpy an ``output_interval`` (the communication step),
+never a ``timeout``, capture the FMU's log messages, and raise ``FMURunError``
+with the FMU's logged reason if a call fails or the result stops short of
+stop_time, so a failed run can never pass for a short one.
+
+Units at this interface: clamp force in N or pressure in Pa, disc speed in rpm or
+rad/s, time in s.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from discbrake7dof.physics import DEFAULT, RPM
+
+from .paths import DEFAULT_FMU
+
+ACCELERATIONS = ("a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd")
+
+
+class FMURunError(RuntimeError):
+    """The FMU refused a call or a run ended early; ``messages`` holds the FMU's log."""
+
+    def __init__(self, message: str, messages: Sequence[str] = ()):
+        self.messages = list(messages)
+        detail = "; ".join(m for m in self.messages if m.startswith(("[ERROR]", "[FATAL]")))
+        super().__init__(message + (f" -- FMU says: {detail}" if detail else ""))
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """A constant operating point: clamp force F [N] and disc speed [rpm]."""
+
+    F: float
+    rpm: float
+
+    def start_values(self, A_piston: float = DEFAULT.A_piston) -> dict:
+        return {"brake_pressure": self.F / A_piston, "disc_speed": self.rpm * RPM}
+
+
+def operating_point_start_values(F: float | None = None, pressure: float | None = None,
+                                 rpm: float | None = None, disc_speed: float | None = None,
+                                 A_piston: float = DEFAULT.A_piston) -> dict:
+    """FMU input start values from a clamp force [N] or pressure [Pa] and a speed [rpm or rad/s]."""
+    if (F is None) == (pressure is None):
+        raise ValueError("give exactly one of clamp force F [N] or pressure [Pa]")
+    if (rpm is None) == (disc_speed is None):
+        raise ValueError("give exactly one of rpm or disc_speed [rad/s]")
+    p = pressure if pressure is not None else F / A_piston
+    w = disc_speed if disc_speed is not None else rpm * RPM
+    for name, v in (("pressure", p), ("disc speed", w)):
+        if not math.isfinite(v):
+            raise ValueError(f"{name} must be finite, got {v!r}")
+    return {"brake_pressure": float(p), "disc_speed": float(w)}
+
+
+class FMURunner:
+    """One extracted FMU with one instance, reused across runs (reset between them)."""
+
+    def __init__(self, fmu_path: str | Path = DEFAULT_FMU):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        from fmpy.fmi1 import calloc, free
+
+        fmu_path = Path(fmu_path)
+        if not fmu_path.is_file():
+            raise FileNotFoundError(f"no FMU at {fmu_path} (build it with: python build_fmu.py)")
+        self.path = fmu_path
+        self.model_description = read_model_description(str(fmu_path))
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+        self._tmp = tempfile.mkdtemp(prefix="discbrake_fmu_")
+        self.unzipdir = extract(str(fmu_path), unzipdir=self._tmp)
+        self.messages: list[str] = []
+
+        def log(component, instance, status, category, message):
+            label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
+            self.messages.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks, self._log = callbacks, log  # keep the ctypes callbacks alive
+        md = self.model_description
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName="discbrake")
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        self._fresh = True
+
+    def run(self, start_values: Mapping[str, float] | None = None, *, stop_time: float = 3.0,
+            output_interval: float = 1e-4, input_signals: np.ndarray | None = None,
+            outputs: Sequence[str] | None = None, start_time: float = 0.0) -> np.ndarray:
+        """Simulate from start_time to stop_time; return fmpy's structured result array."""
+        from fmpy import simulate_fmu
+
+        start_values = dict(start_values or {})
+        unknown = [n for n in sorted(set(start_values) | set(outputs or ()))
+                   if n not in self.variables]
+        if unknown:
+            raise ValueError(f"the FMU has no variable(s) {', '.join(unknown)}")
+        if not (output_interval > 0 and math.isfinite(output_interval)):
+            raise ValueError(f"output_interval must be finite and > 0, got {output_interval!r}")
+        if not stop_time > start_time:
+            raise ValueError(f"stop_time {stop_time!r} must be after start_time {start_time!r}")
+        if not self._fresh:
+            self.fmu.reset()
+        self._fresh = False
+        self.messages.clear()
+        try:
+            result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
+                                  output_interval=output_interval, start_values=start_values,
+                                  input=input_signals, output=list(outputs) if outputs else None,
+                                  model_description=self.model_description, fmu_instance=self.fmu,
+                                  fmi_type="CoSimulation")
+        except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
+            raise FMURunError(f"FMU run failed: {exc}", self.messages) from exc
+        end = float(result["time"][-1])
+        if not math.isclose(end, stop_time, rel_tol=0, abs_tol=0.5 * output_interval):
+            raise FMURunError(f"FMU run ended at t = {end} s before stop_time = {stop_time} s",
+                              self.messages)
+        return result
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        try:
+            self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
+             pressure: float | None = None, rpm: float | None = None,
+             disc_speed: float | None = None, stop_time: float = 3.0,
+             output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
+             input_signals: np.ndarray | None = None,
+             outputs: Sequence[str] | None = None) -> np.ndarray:
+    """Run the FMU once at a constant operating point or with input_signals.
+
+    F [N] or pressure [Pa]; rpm or disc_speed [rad/s] (omit both pairs when
+    input_signals, a structured array with 'time', 'brake_pressure', 'disc_speed',
+    gives the inputs); parameters: start values of FMU parameters.
+    """
+    start = dict(parameters or {})
+    if input_signals is None:
+        A = start.get("A_piston", DEFAULT.A_piston)
+        start.update(operating_point_start_values(F, pressure, rpm, disc_speed, A))
+    with FMURunner(fmu_path) as runner:
+        return runner.run(start, stop_time=stop_time, output_interval=output_interval,
+                          input_signals=input_signals, outputs=outputs)
