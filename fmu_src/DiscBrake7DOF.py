@@ -38,6 +38,7 @@ def _load_core():
 
 
 physics, stepper, interface = _load_core()
+stability = importlib.import_module(physics.__name__.rpartition(".")[0] + ".stability")
 
 
 class DiscBrake7DOF(Fmi2Slave):
@@ -60,6 +61,7 @@ class DiscBrake7DOF(Fmi2Slave):
         self._out = {}
         self._int_out = {}
         self._dirty = True
+        self._stab_key = None  # (F, Omega, Parameters) of the cached live stability outputs
 
         for name, (_, _, start, desc) in interface.INPUTS.items():
             self.register_variable(Real(name, causality=Fmi2Causality.input, start=start,
@@ -180,6 +182,11 @@ class DiscBrake7DOF(Fmi2Slave):
         out["brake_torque"] = (Ff[0] + Ff[1]) * p.R_E
         self._int_out["stuck1"] = int(integ.modes[0] == stepper.STICK and F > 0.0)
         self._int_out["stuck2"] = int(integ.modes[1] == stepper.STICK and F > 0.0)
+        if self._stab_key is None or self._stab_key[0] != F or self._stab_key[1] != Omega \
+                or self._stab_key[2] is not p:  # eigenvalues only when the inputs changed
+            n, g, f = stability.live_outputs(F, Omega, p)
+            self._stab_key = (F, Omega, p)
+            self._int_out["n_unstable"], out["growth_rate"], out["unstable_frequency"] = n, g, f
         self._dirty = False
 
     # ------------------------------------------------------------------ FMU state

@@ -60,12 +60,23 @@ OUTPUTS.update({
                                "'brake pressure' F in N)"),
     "brake_torque": ("N.m", None, "(Ff1 + Ff2) * R_E: torque of the linings on the disc, "
                                   "opposing its rotation"),
+    "growth_rate": ("1/s", None, "largest real part of the eigenvalues of the linearization at "
+                                 "the current inputs (> 0: the sliding equilibrium is unstable, "
+                                 "squeal propensity); at zero disc speed with F > 0 the linings "
+                                 "stick and it is that of the stuck system (caliper y with the "
+                                 "linings held, and the x-motion): negative"),
+    "unstable_frequency": ("Hz", None, "|Im| / (2 pi) of the eigenvalue with the largest real "
+                                       "part (the least-stable mode, whether or not unstable); at "
+                                       "zero disc speed that of the stuck system"),
 })
 
 #: integer outputs: name -> description
 INTEGER_OUTPUTS = {
     "stuck1": "1 while the inner lining sticks to the disc, else 0",
     "stuck2": "1 while the outer lining sticks to the disc, else 0",
+    "n_unstable": "number of eigenvalues of the linearization at the current inputs with a positive "
+                  "real part (0, 2, 4, 6; paper Table 3); 0 at zero disc speed with F > 0, where "
+                  "the linings stick and there is no sliding equilibrium",
 }
 
 _PAR_DOC = {
