@@ -1,0 +1,482 @@
+"""Monte Carlo uncertainty of the stability map: what the Stribeck fit's standard errors do.
+
+The paper fits mu_c, Delta mu and v_s with standard errors (0.00278, 0.00230,
+10.03653 rpm; physics.FIT_STANDARD_ERROR). This module samples those three from
+independent normal distributions (the paper gives no covariance), and per (clamp
+force, disc speed) cell counts the samples whose linearization is unstable: a
+probability of instability with a Wilson score confidence interval.
+
+How it stays fast and exact
+---------------------------
+The 14x14 Jacobian is block diagonal after a permutation: the x-motion (rows/cols
+3-6, 10-13) does not contain F, Omega or the friction parameters and is stable; the
+y-motion (rows/cols 0, 1, 2, 7, 8, 9) contains them only through the negative
+damping n = dFf/dy' on the two linings (physics.negative_damping), which is linear
+in F. So the y-block is ``A_y(n) = A0 + n * D`` with A0, D taken from
+physics.jacobian (never re-derived here) and ``n = F * n1(Omega, p)``. Thousands of
+samples x 72 cells are then stacked 6x6 matrices for one batched np.linalg.eigvals.
+
+The same structure gives the critical clamp force of every sample in closed form:
+the y-block turns unstable at one critical negative damping n* (found once with
+brentq on the growth rate of A_y(n)), so F_crit(Omega, p) = n* / n1(Omega, p). The
+deterministic boundary and the local sensitivities use brentq on the full 14x14
+growth rate of harness.linear instead, which cross-checks the shortcut.
+
+Note that mu_c does not enter the linearization at all (only the equilibrium):
+its sensitivity is exactly zero and varying it cannot change a verdict.
+
+Work is chunked over samples and mapped through harness.engine, so it runs in
+local processes or on Dask. All random numbers are drawn in the calling process
+from one seeded numpy Generator, so the numbers do not depend on the engine, the
+number of workers or the chunk size.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.stats import norm
+
+from discbrake7dof import physics
+from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM, Parameters
+
+from . import linear
+
+#: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
+FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
+
+#: state indices of the tangential (y) block: y1, y2, yc, y1', y2', yc'
+Y_INDEX = (0, 1, 2, 7, 8, 9)
+#: state indices of the normal (x) block
+X_INDEX = (3, 4, 5, 6, 10, 11, 12, 13)
+
+#: the Table 3 grid of the paper: clamp forces [N] and disc speeds [rpm]
+TABLE3_FORCES = (300.0, 400.0, 500.0, 600.0, 700.0, 800.0, 1000.0, 1200.0, 1500.0)
+TABLE3_SPEEDS = (15.0, 25.0, 42.0, 83.0, 100.0, 150.0, 200.0, 250.0)
+#: paper Table 3: eigenvalues with positive real part; rows TABLE3_SPEEDS, columns TABLE3_FORCES
+TABLE3 = (
+    (0, 0, 2, 2, 4, 4, 6, 6, 6),
+    (0, 0, 2, 2, 2, 4, 6, 6, 6),
+    (0, 0, 0, 2, 4, 4, 6, 6, 6),
+    (0, 0, 0, 0, 2, 2, 4, 4, 6),
+    (0, 0, 0, 0, 0, 2, 4, 4, 6),
+    (0, 0, 0, 0, 0, 0, 2, 4, 4),
+    (0, 0, 0, 0, 0, 0, 2, 2, 4),
+    (0, 0, 0, 0, 0, 0, 0, 2, 2),
+)
+
+#: largest number of stacked 6x6 matrices per np.linalg.eigvals call (memory bound)
+_BATCH = 150_000
+
+
+# --------------------------------------------------------------------------- options
+
+def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PARAMETERS,
+                 standard_error: Mapping[str, float] = FIT_STANDARD_ERROR) -> dict[str, float]:
+    """Standard deviations [SI units] of the varied parameters from spread specs.
+
+    Each spec is ``[NAME=]VALUE[UNIT]``; without NAME it applies to every varied
+    parameter. UNIT: ``se`` (default, a multiple of the fit's standard error), ``abs``
+    (an absolute standard deviation in the parameter's SI unit; omega_s in rad/s) or,
+    for omega_s only, ``rpm``. Later specs override earlier ones. Default: 1 se each.
+    Raises ValueError for unknown names, negative or non-finite values.
+    """
+    vary = tuple(vary)
+    if not vary:
+        raise ValueError("nothing to vary: give at least one of " + ", ".join(FIT_PARAMETERS))
+    for name in vary:
+        if name not in FIT_PARAMETERS:
+            raise ValueError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")
+    if len(set(vary)) != len(vary):
+        raise ValueError(f"a parameter is listed twice in vary={','.join(vary)}")
+    sd = {name: float(standard_error[name]) for name in vary}
+    if isinstance(specs, str):
+        specs = [specs]
+    pattern = re.compile(r"^\s*(?:(\w+)\s*=)?\s*([-+0-9.eE]+|inf|nan)\s*(se|abs|rpm)?\s*$")
+    for spec in specs or ():
+        for part in str(spec).split(","):
+            if not part.strip():
+                continue
+            m = pattern.match(part)
+            if not m:
+                raise ValueError(f"cannot read spread {part!r}: use [NAME=]VALUE[se|abs|rpm], "
+                                 "e.g. 2, omega_s=15rpm, delta_mu=0.004abs")
+            name, text, unit = m.group(1), m.group(2), m.group(3) or "se"
+            try:
+                value = float(text)
+            except ValueError:
+                raise ValueError(f"cannot read spread value {text!r} in {part!r}") from None
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"spread must be a finite number >= 0, got {part.strip()!r}")
+            names = [name] if name else list(vary)
+            for n_ in names:
+                if n_ not in FIT_PARAMETERS:
+                    raise ValueError(f"unknown parameter {n_!r} in spread {part!r}: choose from "
+                                     + ", ".join(FIT_PARAMETERS))
+                if n_ not in vary:
+                    raise ValueError(f"spread given for {n_!r}, which is not varied "
+                                     f"(vary={','.join(vary)})")
+                if unit == "se":
+                    sd[n_] = value * float(standard_error[n_])
+                elif unit == "abs":
+                    sd[n_] = value
+                else:
+                    if n_ != "omega_s":
+                        raise ValueError(f"unit rpm only applies to omega_s, not {n_!r}")
+                    sd[n_] = value * RPM
+    return sd
+
+
+def parse_grid(text: str | Sequence[float] | None, default: Sequence[float], what: str) -> np.ndarray:
+    """A grid from ``a,b,c`` or ``start:stop:num`` (inclusive linspace); default if None."""
+    if text is None:
+        values = list(default)
+    elif isinstance(text, str):
+        t = text.strip()
+        try:
+            if ":" in t:
+                a, b, n = t.split(":")
+                if int(n) < 1:
+                    raise ValueError
+                values = list(np.linspace(float(a), float(b), int(n)))
+            else:
+                values = [float(v) for v in t.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(f"cannot read the {what} grid {text!r}: use a,b,c or start:stop:num") \
+                from None
+    else:
+        values = [float(v) for v in text]
+    arr = np.asarray(values, dtype=float)
+    if arr.size == 0:
+        raise ValueError(f"the {what} grid is empty")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"the {what} grid must hold finite values > 0, got {text!r}")
+    return arr
+
+
+# --------------------------------------------------------------------------- sampling
+
+@dataclass(frozen=True)
+class Samples:
+    """Monte Carlo draws of the fit parameters.
+
+    values: name -> array (n,) for every name in FIT_PARAMETERS (constant if not varied)
+    sd: standard deviation used per varied name [SI]
+    """
+
+    n: int
+    seed: int
+    sd: dict
+    values: dict
+    base: Parameters = DEFAULT
+
+    def parameters(self, i: int) -> Parameters:
+        """The Parameters of sample i."""
+        return self.base.with_values(**{k: float(v[i]) for k, v in self.values.items()})
+
+    def subset(self, index) -> "Samples":
+        index = np.asarray(index)
+        return Samples(n=int(index.size), seed=self.seed, sd=self.sd,
+                       values={k: v[index] for k, v in self.values.items()}, base=self.base)
+
+
+def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = DEFAULT) -> Samples:
+    """n normal draws around base with standard deviations sd (seeded, reproducible).
+
+    One (n, 3) standard-normal array is always drawn in FIT_PARAMETERS order and scaled by
+    the sd of each parameter (0 for parameters not varied), so a parameter's draws do not
+    change when another parameter is added to or removed from the varied set.
+    Raises ValueError for n < 1 or a draw outside the parameter's physical range.
+    """
+    if isinstance(n, bool) or int(n) != n or n < 1:
+        raise ValueError(f"the number of samples must be a whole number >= 1, got {n!r}")
+    n = int(n)
+    for name, s in sd.items():
+        if name not in FIT_PARAMETERS:
+            raise ValueError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")
+        if not (math.isfinite(s) and s >= 0):
+            raise ValueError(f"spread of {name} must be finite and >= 0, got {s!r}")
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((n, len(FIT_PARAMETERS)))
+    values = {}
+    for j, name in enumerate(FIT_PARAMETERS):
+        values[name] = getattr(base, name) + float(sd.get(name, 0.0)) * z[:, j]
+    bad = {"mu_c": values["mu_c"] < 0, "delta_mu": values["delta_mu"] < 0,
+           "omega_s": values["omega_s"] <= 0}
+    for name, mask in bad.items():
+        if mask.any():
+            raise ValueError(f"spread too large: {int(mask.sum())} of {n} draws of {name} are "
+                             "outside its physical range (mu_c, delta_mu >= 0, omega_s > 0)")
+    return Samples(n=n, seed=seed, sd=dict(sd), values=values, base=base)
+
+
+# --------------------------------------------------------------------------- batched y-block
+
+@dataclass(frozen=True)
+class YBlock:
+    """A_y(n) = A0 + n * D for the tangential block; x-block eigenvalues for the count."""
+
+    A0: np.ndarray
+    D: np.ndarray
+    x_unstable: int
+    x_growth: float
+
+
+def y_block(p: Parameters = DEFAULT) -> YBlock:
+    """Split physics.jacobian into the constant part and the negative-damping direction.
+
+    Raises ValueError if a friction parameter reaches the x-block or the x-block is
+    unstable (then the y-block alone would not decide stability).
+    """
+    Omega = 1.0
+    J0 = np.array(physics.jacobian(0.0, Omega, p))
+    J1 = np.array(physics.jacobian(1.0, Omega, p))
+    n1 = physics.negative_damping(1.0, Omega, p)
+    y, x = np.array(Y_INDEX), np.array(X_INDEX)
+    if np.any(J0[np.ix_(y, x)]) or np.any(J0[np.ix_(x, y)]) or not np.array_equal(
+            J0[np.ix_(x, x)], J1[np.ix_(x, x)]):
+        raise ValueError("the Jacobian is not block diagonal in x and y: cannot use the y-block")
+    A0 = J0[np.ix_(y, y)]
+    D = (J1[np.ix_(y, y)] - A0) / n1
+    lam_x = np.linalg.eigvals(J0[np.ix_(x, x)])
+    return YBlock(A0=A0, D=D, x_unstable=int(np.sum(lam_x.real > linear.ZERO_TOL)),
+                  x_growth=float(lam_x.real.max()))
+
+
+def unit_negative_damping(samples: Samples, speeds_rpm: Sequence[float]) -> np.ndarray:
+    """n1 = dFf/dy' per newton of clamp force, shape (n_samples, n_speeds) [s/m].
+
+    Uses physics.negative_damping (linear in F) so the friction law lives in one place.
+    """
+    speeds = np.asarray(speeds_rpm, dtype=float)
+    out = np.empty((samples.n, speeds.size))
+    for i in range(samples.n):
+        p = samples.parameters(i)
+        for j, rpm in enumerate(speeds):
+            out[i, j] = physics.negative_damping(1.0, rpm * RPM, p)
+    return out
+
+
+def batched_growth(block: YBlock, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Largest real part and count of unstable eigenvalues of A_y(n) for an array of n."""
+    n = np.asarray(n, dtype=float)
+    flat = n.reshape(-1)
+    growth = np.empty(flat.size)
+    count = np.empty(flat.size, dtype=np.int64)
+    for a in range(0, flat.size, _BATCH):
+        b = min(a + _BATCH, flat.size)
+        mats = block.A0 + flat[a:b, None, None] * block.D
+        re_ = np.linalg.eigvals(mats).real
+        growth[a:b] = re_.max(axis=1)
+        count[a:b] = np.sum(re_ > linear.ZERO_TOL, axis=1)
+    return growth.reshape(n.shape), count.reshape(n.shape)
+
+
+def critical_negative_damping(block: YBlock) -> float:
+    """The negative damping n* [N.s/m] at which the y-block turns unstable (brentq).
+
+    Also checks on a grid that the growth rate stays negative below n* (a single
+    crossing: the first instability), raising RuntimeError otherwise.
+    """
+    def g(n):
+        return float(batched_growth(block, np.array([n]))[0][0])
+
+    if g(0.0) >= 0:
+        raise RuntimeError("the y-block is unstable without friction slope")
+    hi = 1.0
+    while g(hi) <= 0:
+        hi *= 2.0
+        if hi > 1e12:
+            raise RuntimeError("no instability found for any negative damping")
+    n_star = brentq(g, 0.0, hi, xtol=1e-12, rtol=1e-13)
+    below, _ = batched_growth(block, np.linspace(0.0, n_star, 400)[:-1])
+    if np.any(below >= 0):
+        raise RuntimeError("the growth rate crosses zero more than once below n*")
+    return float(n_star)
+
+
+# --------------------------------------------------------------------------- chunk kernel
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """Work for one chunk of samples (picklable for process and Dask workers)."""
+
+    values: dict
+    base: Parameters
+    forces: tuple
+    speeds: tuple
+
+
+def _chunk_kernel(task: ChunkTask) -> dict:
+    """Unstable counts per cell and per-sample F_crit for one chunk of samples."""
+    n_s = len(next(iter(task.values.values())))
+    samples = Samples(n=n_s, seed=-1, sd={}, values=task.values, base=task.base)
+    block = y_block(task.base)
+    n_star = critical_negative_damping(block)
+    n1 = unit_negative_damping(samples, task.speeds)                       # (S, nV)
+    forces = np.asarray(task.forces)
+    n = n1[:, :, None] * forces[None, None, :]                             # (S, nV, nF)
+    growth, count = batched_growth(block, n)
+    count = count + block.x_unstable
+    unstable = growth > linear.ZERO_TOL
+    with np.errstate(divide="ignore"):
+        f_crit = np.where(n1 > 0, n_star / n1, np.inf)
+    return {"k_unstable": unstable.sum(axis=0), "max_growth": growth.max(axis=0),
+            "min_growth": growth.min(axis=0),
+            "count_hist": np.stack([(count == c).sum(axis=0) for c in range(7)]),
+            "f_crit": f_crit, "n": n_s}
+
+
+def _chunk_tasks(samples: Samples, forces, speeds, chunk_size: int) -> list[ChunkTask]:
+    tasks = []
+    for a in range(0, samples.n, chunk_size):
+        b = min(a + chunk_size, samples.n)
+        tasks.append(ChunkTask(values={k: v[a:b].copy() for k, v in samples.values.items()},
+                               base=samples.base, forces=tuple(map(float, forces)),
+                               speeds=tuple(map(float, speeds))))
+    return tasks
+
+
+# --------------------------------------------------------------------------- statistics
+
+def wilson_interval(k, n, confidence: float = 0.95):
+    """Wilson score interval (lower, upper) for k successes out of n (arrays allowed)."""
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be between 0 and 1, got {confidence!r}")
+    k = np.asarray(k, dtype=float)
+    n = np.asarray(n, dtype=float)
+    if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
+        raise ValueError("wilson_interval needs 0 <= k <= n and n >= 1")
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = k / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+
+
+# --------------------------------------------------------------------------- deterministic
+
+def critical_force(rpm: float, p: Parameters = DEFAULT, F_max: float = 1e7,
+                   xtol: float = 1e-9) -> float:
+    """Smallest clamp force [N] at which the full 14x14 linearization turns unstable.
+
+    brentq on harness.linear.growth_rate between F = 0 (stable) and a doubling upper
+    bracket; math.inf if it stays stable up to F_max.
+    """
+    def g(F):
+        return linear.growth_rate(F, rpm, p)
+
+    if g(0.0) >= 0:
+        return 0.0
+    hi = 1000.0
+    while g(hi) <= 0:
+        hi *= 2.0
+        if hi > F_max:
+            return math.inf
+    return float(brentq(g, 0.0, hi, xtol=xtol, rtol=1e-13))
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """dF_crit/dp by central differences, per speed, for one parameter."""
+
+    name: str
+    step: float
+    derivative: np.ndarray          #: [N per SI unit of the parameter], per speed
+    per_standard_error: np.ndarray  #: derivative * fit standard error [N], per speed
+
+
+def sensitivities(speeds_rpm: Sequence[float], p: Parameters = DEFAULT,
+                  names: Sequence[str] = FIT_PARAMETERS, rel_step: float = 1.0) -> list[Sensitivity]:
+    """Local derivatives of the critical force by central differences of critical_force.
+
+    The step is rel_step times the fit's standard error of each parameter.
+    """
+    out = []
+    for name in names:
+        se = FIT_STANDARD_ERROR[name]
+        h = rel_step * se
+        v0 = getattr(p, name)
+        d = []
+        for rpm in speeds_rpm:
+            fp = critical_force(rpm, p.with_values(**{name: v0 + h}))
+            fm = critical_force(rpm, p.with_values(**{name: v0 - h}))
+            d.append((fp - fm) / (2 * h))
+        d = np.asarray(d)
+        out.append(Sensitivity(name=name, step=h, derivative=d, per_standard_error=d * se))
+    return out
+
+
+# --------------------------------------------------------------------------- Monte Carlo
+
+@dataclass
+class MonteCarloResult:
+    """Probability of instability per cell and the spread of the critical force."""
+
+    forces: np.ndarray
+    speeds: np.ndarray
+    samples: Samples
+    confidence: float
+    k_unstable: np.ndarray     #: (n_speeds, n_forces) unstable sample counts
+    probability: np.ndarray    #: (n_speeds, n_forces)
+    lower: np.ndarray          #: Wilson interval
+    upper: np.ndarray
+    count_hist: np.ndarray     #: (7, n_speeds, n_forces): samples with 0..6 unstable eigenvalues
+    f_crit: np.ndarray         #: (n_samples, n_speeds) critical force of each sample [N]
+    deterministic: np.ndarray  #: (n_speeds,) critical force of the nominal parameters [N]
+    nominal_count: np.ndarray  #: (n_speeds, n_forces) unstable eigenvalues at the nominal parameters
+    confirmation: list = field(default_factory=list)
+
+    def f_crit_stats(self) -> dict:
+        """Per speed: mean, std and 5/50/95 % quantiles of the sampled critical force."""
+        f = self.f_crit
+        return {"mean": f.mean(axis=0), "std": f.std(axis=0, ddof=1) if f.shape[0] > 1
+                else np.zeros(f.shape[1]),
+                "q05": np.quantile(f, 0.05, axis=0), "q50": np.quantile(f, 0.5, axis=0),
+                "q95": np.quantile(f, 0.95, axis=0)}
+
+
+def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_PARAMETERS,
+                spread=None, forces=TABLE3_FORCES, speeds=TABLE3_SPEEDS,
+                confidence: float = 0.95, base: Parameters = DEFAULT, scheduler=None,
+                workers: int | None = None, chunk_size: int = 500,
+                progress: bool = False) -> MonteCarloResult:
+    """Probability of linear instability per (force, speed) cell under the fit's uncertainty.
+
+    spread: spread specs for parse_spread (or a name -> sd [SI] mapping).
+    scheduler/workers: passed to harness.engine.map_chunks (None: local processes;
+    workers=1 or scheduler='serial' runs in this process).
+    """
+    from . import engine
+
+    sd = dict(spread) if isinstance(spread, Mapping) else parse_spread(spread, vary)
+    if isinstance(spread, Mapping):
+        for name in vary:
+            sd.setdefault(name, FIT_STANDARD_ERROR[name])
+    forces = parse_grid(forces if not isinstance(forces, np.ndarray) else list(forces),
+                        TABLE3_FORCES, "force")
+    speeds = parse_grid(speeds if not isinstance(speeds, np.ndarray) else list(speeds),
+                        TABLE3_SPEEDS, "speed")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be between 0 and 1, got {confidence!r}")
+    if int(chunk_size) < 1:
+        raise ValueError(f"chunk_size must be >= 1, got {chunk_size!r}")
+    samples = draw_samples(n_samples, seed, sd, base)
+    tasks = _chunk_tasks(samples, forces, speeds, int(chunk_size))
+    parts = engine.map_chunks(_chunk_kernel, tasks, scheduler=scheduler, workers=workers,
+                              chunk_size=1, progress=progress)
+    k = sum(np.asarray(r["k_unstable"], dtype=np.int64) for r in parts)
+    hist = sum(np.asarray(r["count_hist"], dtype=np.int64) for r in parts)
+    f_crit = np.concatenate([r["f_crit"] for r in parts], axis=0)
+    lo, hi = wilson_interval(k, samples.n, confidence)
+    det = np.array([critical_force(v, base) for v in speeds])
+    nominal = np.array([[linear.spectrum(F, v, base).n_unstable for F in forces] for v in speeds])
+    return MonteCarloResult(forces=forces, speeds=speeds, samples=samples, confidence=confidence,
+                            k_unstable=k, probability=k / samples.n, lower=lo, upper=hi,
+                            count_hist=hist, f_crit=f_crit, deterministic=det,
+                            nominal_count=nominal)
