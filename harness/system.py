@@ -1,0 +1,414 @@
+"""System-level manoeuvres of the brake FMU: an SAE J2521-like deceleration stop and drags.
+
+The inputs reach the FMU through fmpy's input signals (a structured array with
+'time', 'brake_pressure', 'disc_speed', linearly interpolated by fmpy).
+
+Where the vibration starts to grow is read from the time-domain envelope alone,
+then set beside the eigenvalue analysis (harness.linear) at the same pressure:
+
+* envelope: RMS of a_y1 (window mean removed) in short sliding windows
+  (default 40 ms, about three periods of the 77 Hz in-phase y-mode);
+* envelope growth rate: least-squares slope of log(RMS) over a longer sliding
+  span (default 0.3 s) [1/s]. For a slowly varying operating point this slope
+  follows the largest real part of the eigenvalues at the current speed
+  (checked: within 0.02 1/s along the default stop), so the envelope has its
+  minimum, and the slope crosses zero, where the equilibrium turns unstable;
+* onset speed of a stop: the disc speed at the first upward zero crossing of
+  the envelope growth rate after the start-up transient;
+* onset speed of a drag sweep: constant-speed drags at several speeds, the
+  envelope growth rate of each, and the speed where it changes sign (linear
+  interpolation between neighbouring drags);
+* critical speed: the speed where harness.linear.growth_rate(F, rpm) = 0
+  (root bracketing on a grid, then brentq).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from discbrake7dof.physics import DEFAULT, RPM, Parameters
+
+from . import linear
+from .fmu import FMURunner
+
+#: default rolling radius [m]: 25 rpm <-> 3 km/h as in the paper's J2521 speeds
+ROLLING_RADIUS = 0.318
+#: default stop: 2 MPa from 50 km/h to rest in 3 s
+STOP_PRESSURE = 2.0e6
+STOP_SPEED_KMH = 50.0
+STOP_DURATION = 3.0
+#: default drag speeds [rpm] (a grid fixed in advance, not derived from the eigenvalues)
+DRAG_RPMS = (25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 250.0)
+
+SIGNAL_DTYPE = [("time", float), ("brake_pressure", float), ("disc_speed", float)]
+
+
+def kmh_to_rad_s(v_kmh: float, rolling_radius: float = ROLLING_RADIUS) -> float:
+    """Wheel (= disc) angular speed [rad/s] for a vehicle speed [km/h] without slip."""
+    return v_kmh / 3.6 / rolling_radius
+
+
+def rad_s_to_kmh(omega: float, rolling_radius: float = ROLLING_RADIUS) -> float:
+    return omega * rolling_radius * 3.6
+
+
+# --------------------------------------------------------------------------- inputs
+
+def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
+                 duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
+                 stop_time: float | None = None) -> np.ndarray:
+    """Input signals of a stop: constant pressure, disc speed falling linearly to 0.
+
+    After ``duration`` the disc is held at rest until stop_time (default: duration).
+    """
+    for name, v in (("pressure", pressure), ("v0_kmh", v0_kmh), ("duration", duration),
+                    ("rolling_radius", rolling_radius)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    stop_time = duration if stop_time is None else stop_time
+    if stop_time < duration:
+        raise ValueError(f"stop_time {stop_time!r} must not be before the end of the stop {duration!r}")
+    w0 = kmh_to_rad_s(v0_kmh, rolling_radius)
+    rows = [(0.0, pressure, w0), (duration, pressure, 0.0)]
+    if stop_time > duration:
+        rows.append((stop_time, pressure, 0.0))
+    return np.array(rows, dtype=SIGNAL_DTYPE)
+
+
+def drag_start_values(pressure: float, rpm: float) -> dict:
+    """Constant inputs of a drag (set as start values of the inputs)."""
+    if not (math.isfinite(pressure) and pressure >= 0):
+        raise ValueError(f"pressure must be finite and >= 0, got {pressure!r}")
+    if not math.isfinite(rpm):
+        raise ValueError(f"rpm must be finite, got {rpm!r}")
+    return {"brake_pressure": float(pressure), "disc_speed": float(rpm) * RPM}
+
+
+# --------------------------------------------------------------------------- envelope analysis
+
+def envelope(t: np.ndarray, x: np.ndarray, window: float = 0.04, step: float = 0.005):
+    """Sliding-window RMS of x (window mean removed): (centres [s], rms)."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if t[-1] - t[0] < window:
+        raise ValueError(f"signal of {t[-1] - t[0]} s is shorter than the window {window} s")
+    centres = np.arange(t[0] + window / 2, t[-1] - window / 2 + 1e-12, step)
+    lo = np.searchsorted(t, centres - window / 2)
+    hi = np.searchsorted(t, centres + window / 2)
+    # cumulative sums give window means of x and x^2 in O(n)
+    c1 = np.concatenate([[0.0], np.cumsum(x)])
+    c2 = np.concatenate([[0.0], np.cumsum(x * x)])
+    n = np.maximum(hi - lo, 1)
+    mean = (c1[hi] - c1[lo]) / n
+    var = np.maximum((c2[hi] - c2[lo]) / n - mean * mean, 0.0)
+    return centres, np.sqrt(var)
+
+
+def envelope_growth(t: np.ndarray, x: np.ndarray, window: float = 0.04, span: float = 0.3,
+                    step: float = 0.005):
+    """Sliding growth rate of the envelope: (centres [s], d ln(RMS)/dt [1/s]).
+
+    The slope of log(RMS) is fitted by least squares over ``span`` around each centre.
+    """
+    c, r = envelope(t, x, window, step)
+    logr = np.log(np.maximum(r, 1e-300))
+    half = max(int(round(span / step / 2)), 1)
+    out_c, out_g = [], []
+    for k in range(half, len(c) - half):
+        cs = c[k - half:k + half + 1]
+        ls = logr[k - half:k + half + 1]
+        cm = cs - cs.mean()
+        out_c.append(c[k])
+        out_g.append(float(np.dot(cm, ls - ls.mean()) / np.dot(cm, cm)))
+    return np.array(out_c), np.array(out_g)
+
+
+def first_upward_crossing(x: np.ndarray, y: np.ndarray, after: float = -math.inf) -> float:
+    """x where y first crosses zero from below (linear interpolation) with x >= after; nan if none."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    for k in range(len(x) - 1):
+        if x[k] < after:
+            continue
+        if y[k] < 0.0 <= y[k + 1]:
+            return float(x[k] - y[k] * (x[k + 1] - x[k]) / (y[k + 1] - y[k]))
+    return math.nan
+
+
+def critical_speed(F: float, p: Parameters = DEFAULT, rpm_min: float = 0.5,
+                   rpm_max: float = 2000.0) -> float:
+    """Disc speed [rpm] above which the equilibrium is stable at clamp force F [N].
+
+    The highest speed in [rpm_min, rpm_max] where linear.growth_rate changes sign
+    from + (below) to - (above). Returns 0.0 if the system is stable over the whole
+    range and inf if it is unstable over the whole range.
+    """
+    from scipy.optimize import brentq
+
+    grid = np.geomspace(rpm_min, rpm_max, 200)
+    g = np.array([linear.growth_rate(F, r, p) for r in grid])
+    idx = [k for k in range(len(grid) - 1) if g[k] > 0.0 >= g[k + 1]]
+    if not idx:
+        return 0.0 if g[0] <= 0.0 else math.inf
+    k = idx[-1]
+    return float(brentq(lambda r: linear.growth_rate(F, r, p), grid[k], grid[k + 1], xtol=1e-6))
+
+
+# --------------------------------------------------------------------------- stop
+
+@dataclass
+class StopResult:
+    """A deceleration stop: the FMU result and what the envelope and eigenvalues say."""
+
+    pressure: float
+    clamp_force: float
+    v0_kmh: float
+    duration: float
+    rolling_radius: float
+    result: np.ndarray
+    env_t: np.ndarray
+    env_growth: np.ndarray
+    onset_time: float
+    onset_rpm: float
+    critical_rpm: float
+    linear_growth: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def onset_kmh(self) -> float:
+        return rad_s_to_kmh(self.onset_rpm * RPM, self.rolling_radius)
+
+    @property
+    def critical_kmh(self) -> float:
+        return rad_s_to_kmh(self.critical_rpm * RPM, self.rolling_radius)
+
+    def summary(self) -> str:
+        rel = (self.onset_rpm - self.critical_rpm) / self.critical_rpm \
+            if math.isfinite(self.onset_rpm) and self.critical_rpm not in (0.0, math.inf) else math.nan
+        return (f"stop {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N) from "
+                f"{self.v0_kmh:g} km/h in {self.duration:g} s: vibration starts to grow at "
+                f"{self.onset_rpm:.1f} rpm ({self.onset_kmh:.1f} km/h, t = {self.onset_time:.3f} s); "
+                f"eigenvalue critical speed {self.critical_rpm:.1f} rpm ({self.critical_kmh:.1f} km/h); "
+                f"difference {100 * rel:+.1f} %")
+
+
+def speed_at(t: float, v0_rpm: float, duration: float) -> float:
+    return max(v0_rpm * (1.0 - t / duration), 0.0)
+
+
+def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
+             duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
+             output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
+             skip: float = 0.3, window: float = 0.04, span: float = 0.3) -> StopResult:
+    """Run a stop through the FMU and locate the onset of growth (see module docstring).
+
+    skip: start-up transient [s] (the pressure step at t = 0) ignored by the onset search.
+    """
+    par = dict(parameters or {})
+    p = DEFAULT.with_values(**{k: v for k, v in par.items() if k in DEFAULT.as_dict()})
+    signals = stop_signals(pressure, v0_kmh, duration, rolling_radius)
+    res = runner.run(par, stop_time=duration, output_interval=output_interval,
+                     input_signals=signals)
+    t = res["time"]
+    c, g = envelope_growth(t, res["a_y1"], window=window, span=span)
+    v0_rpm = kmh_to_rad_s(v0_kmh, rolling_radius) / RPM
+    onset_t = first_upward_crossing(c, g, after=skip)
+    onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
+    F = pressure * p.A_piston
+    lin = np.array([linear.growth_rate(F, speed_at(tc, v0_rpm, duration), p) for tc in c])
+    return StopResult(pressure=pressure, clamp_force=F, v0_kmh=v0_kmh, duration=duration,
+                      rolling_radius=rolling_radius, result=res, env_t=c, env_growth=g,
+                      onset_time=onset_t, onset_rpm=onset_rpm,
+                      critical_rpm=critical_speed(F, p, rpm_max=max(2 * v0_rpm, 10.0)),
+                      linear_growth=lin)
+
+
+# --------------------------------------------------------------------------- drag
+
+@dataclass
+class DragPoint:
+    rpm: float
+    growth: float          # envelope growth rate of a_y1 after the transient [1/s]
+    linear_growth: float   # largest real part of the eigenvalues [1/s]
+    n_unstable: int
+    frequency: float       # dominant frequency of a_y1 late in the run [Hz]
+    rms_late: float        # RMS of a_y1 over the last 0.2 s [m/s2]
+    stick_fraction: float  # share of the last 0.2 s with the inner lining stuck (limit cycle)
+
+
+@dataclass
+class DragSweep:
+    pressure: float
+    clamp_force: float
+    points: list
+    onset_rpm: float
+    critical_rpm: float
+    results: list = field(repr=False, default_factory=list)
+    params: Parameters = DEFAULT
+
+    def summary(self) -> str:
+        rel = (self.onset_rpm - self.critical_rpm) / self.critical_rpm \
+            if math.isfinite(self.onset_rpm) and self.critical_rpm not in (0.0, math.inf) else math.nan
+        return (f"drag sweep {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N): envelope "
+                f"growth changes sign at {self.onset_rpm:.1f} rpm; eigenvalue critical speed "
+                f"{self.critical_rpm:.1f} rpm; difference {100 * rel:+.1f} %")
+
+
+def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1.5,
+             output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
+             skip: float = 0.3, p: Parameters = DEFAULT):
+    """One drag from rest at constant pressure and speed: (DragPoint, FMU result)."""
+    from . import metrics
+
+    if duration <= skip + 0.2:
+        raise ValueError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")
+    start = dict(parameters or {})
+    start.update(drag_start_values(pressure, rpm))
+    res = runner.run(start, stop_time=duration, output_interval=output_interval)
+    t, a = res["time"], res["a_y1"]
+    late = t >= skip
+    c, r = envelope(t[late], a[late])
+    logr = np.log(np.maximum(r, 1e-300))
+    growth = float(np.polyfit(c, logr, 1)[0])
+    spec = linear.spectrum(pressure * p.A_piston, rpm, p)
+    tail = t >= t[-1] - 0.2
+    return DragPoint(rpm=float(rpm), growth=growth, linear_growth=spec.growth_rate,
+                     n_unstable=spec.n_unstable,
+                     frequency=metrics.dominant_frequency(t[tail], a[tail]),
+                     rms_late=metrics.rms(a[tail] - a[tail].mean()),
+                     stick_fraction=float(np.mean(res["stuck1"][tail]))), res
+
+
+def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
+                   rpms: Sequence[float] = DRAG_RPMS, duration: float = 1.5,
+                   output_interval: float = 1e-4,
+                   parameters: Mapping[str, float] | None = None) -> DragSweep:
+    """Drags at several speeds; onset = where the envelope growth changes sign from + to -."""
+    rpms = sorted(float(r) for r in rpms)
+    if not rpms:
+        raise ValueError("give at least one drag speed")
+    par = dict(parameters or {})
+    p = DEFAULT.with_values(**{k: v for k, v in par.items() if k in DEFAULT.as_dict()})
+    points, results = [], []
+    for r in rpms:
+        pt, res = run_drag(runner, pressure, r, duration, output_interval, par, p=p)
+        points.append(pt)
+        results.append(res)
+    onset = math.nan
+    # drags that reached the stick-slip limit cycle have a saturated envelope (growth ~ 0):
+    # they are unstable but carry no growth rate to interpolate, so they are left out
+    linear_pts = [pt for pt in points if pt.stick_fraction == 0.0]
+    for a, b in zip(linear_pts[:-1], linear_pts[1:]):  # growing below, decaying above
+        if a.growth > 0.0 >= b.growth:
+            onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
+    F = pressure * p.A_piston
+    return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
+                     critical_rpm=critical_speed(F, p), results=results, params=p)
+
+
+# --------------------------------------------------------------------------- files
+
+def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list[Path]:
+    """CSV of the time history and of the envelope analysis, and a PNG (time history,
+    envelope growth vs eigenvalue growth, spectrogram of a_y1)."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    res = stop.result
+    t = res["time"]
+    v0_rpm = kmh_to_rad_s(stop.v0_kmh, stop.rolling_radius) / RPM
+    rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in t])
+    cols = ["a_y1", "a_y2", "a_yc", "a_x1", "Ff1", "Ff2", "brake_torque", "clamp_force",
+            "stuck1", "stuck2"]
+    data = np.column_stack([t, rpm] + [res[c] for c in cols])
+    hist = outdir / f"{stem}.csv"
+    np.savetxt(hist, data, delimiter=",", header=",".join(["time_s", "disc_speed_rpm"] + cols),
+               comments="", fmt="%.10g")
+    env = outdir / f"{stem}_envelope.csv"
+    env_rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in stop.env_t])
+    np.savetxt(env, np.column_stack([stop.env_t, env_rpm, stop.env_growth, stop.linear_growth]),
+               delimiter=",", comments="", fmt="%.10g",
+               header="time_s,disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s")
+    png = outdir / f"{stem}.png"
+    _plot_stop(stop, rpm, png)
+    return [hist, env, png]
+
+
+def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = stop.result
+    t = res["time"]
+    fs = 1.0 / float(np.median(np.diff(t)))
+    fig, ax = plt.subplots(4, 1, figsize=(9, 11), sharex=True,
+                           gridspec_kw={"height_ratios": [1, 2, 1.3, 2]})
+    ax[0].plot(t, rpm, "k")
+    ax[0].set_ylabel("disc speed [rpm]")
+    ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
+                  label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
+    ax[0].legend(loc="upper right", fontsize=8)
+    ax[1].plot(t, res["a_y1"], lw=0.4)
+    ax[1].set_ylabel("a_y1 [m/s$^2$]")
+    late = t >= min(0.5, 0.5 * t[-1])
+    lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) or 1.0
+    ax[1].set_ylim(-lim, lim)  # the start-up transient is clipped so the late growth shows
+    c, r = envelope(t, res["a_y1"])
+    ax[1].plot(c, r * math.sqrt(2.0), "C1", lw=1, label="sqrt(2) x 40 ms RMS (envelope)")
+    ax[1].legend(loc="upper right", fontsize=8)
+    ax[1].set_title(f"Deceleration stop: {stop.pressure / 1e6:g} MPa (F = {stop.clamp_force:.0f} N), "
+                    f"{stop.v0_kmh:g} km/h to rest in {stop.duration:g} s", fontsize=10)
+    ax[2].plot(stop.env_t, stop.env_growth, label="envelope growth rate (FMU)")
+    ax[2].plot(stop.env_t, stop.linear_growth, "--", label="largest Re(eigenvalue)")
+    ax[2].axhline(0, color="k", lw=0.5)
+    ax[2].set_ylabel("growth [1/s]")
+    ax[2].legend(loc="upper left", fontsize=8)
+    for a in ax[:3]:
+        if math.isfinite(stop.onset_time):
+            a.axvline(stop.onset_time, color="C2", lw=1)
+    nfft = 1024
+    ax[3].specgram(res["a_y1"] - res["a_y1"].mean(), NFFT=nfft, Fs=fs, noverlap=nfft * 7 // 8,
+                   cmap="viridis", scale="dB")
+    ax[3].set_ylim(0, 400)
+    ax[3].set_ylabel("frequency [Hz]")
+    ax[3].set_xlabel("time [s]")
+    ax[3].set_title("spectrogram of a_y1", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list[Path]:
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    csv = outdir / f"{stem}.csv"
+    rows = [(pt.rpm, pt.growth, pt.linear_growth, pt.n_unstable, pt.frequency, pt.rms_late,
+             pt.stick_fraction)
+            for pt in sweep.points]
+    np.savetxt(csv, np.array(rows, dtype=float), delimiter=",", comments="", fmt="%.10g",
+               header="disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s,"
+                      "n_unstable,frequency_Hz,rms_a_y1_late_m_per_s2,stick_fraction_late")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    r = [pt.rpm for pt in sweep.points]
+    ax.plot(r, [pt.growth for pt in sweep.points], "o-", label="envelope growth rate (FMU drags)")
+    fine = np.linspace(min(r), max(r), 200)
+    ax.plot(fine, [linear.growth_rate(sweep.clamp_force, x, sweep.params) for x in fine], "--",
+            label="largest Re(eigenvalue)")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.axvline(sweep.critical_rpm, color="C3", lw=1, ls=":")
+    ax.set_xlabel("disc speed [rpm]")
+    ax.set_ylabel("growth rate [1/s]")
+    ax.set_title(f"Drags at {sweep.pressure / 1e6:g} MPa (F = {sweep.clamp_force:.0f} N)", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    png = outdir / f"{stem}.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return [csv, png]
