@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Build the QuarterVehicle FMU (FMI 2.0 Co-Simulation) with pythonfmu.
+
+    python build_vehicle_fmu.py [--output artifacts/QuarterVehicle.fmu]
+
+The quarter-vehicle model (fmu_src/vehicle/) drives the DiscBrake7DOF brake FMU:
+its disc_speed and brake_pressure outputs feed the brake FMU's inputs, the brake
+FMU's brake_torque feeds back. As for the brake FMU (build_fmu.py), the
+modelDescription.xml written by pythonfmu 0.7.0 is post-processed: units and
+display units on every Real, lower bounds on the parameters, and the
+ModelStructure with explicit output dependencies and InitialUnknowns, so that
+fmpy.validation.validate_fmu reports no problems.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+HERE = Path(__file__).resolve().parent
+VEHICLE_SRC = HERE / "fmu_src" / "vehicle"
+SLAVE = VEHICLE_SRC / "QuarterVehicle.py"
+MODEL = VEHICLE_SRC / "quarter_vehicle.py"
+DEFAULT_OUTPUT = HERE / "artifacts" / "QuarterVehicle.fmu"
+
+
+def _model_module():
+    spec = importlib.util.spec_from_file_location("_quarter_vehicle_build", MODEL)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def patch_model_description(xml_text: bytes) -> bytes:
+    """Add units, bounds, output dependencies and InitialUnknowns to pythonfmu's XML."""
+    qv = _model_module()
+    root = ET.fromstring(xml_text)
+    for elem in root.iter():
+        elem.text = elem.text if (elem.text and elem.text.strip()) else None
+        elem.tail = None
+    units_of = {n: (s[0], s[1]) for n, s in qv.INPUTS.items()}
+    units_of.update({n: (s[0], s[1]) for n, s in qv.OUTPUTS.items()})
+    units_of.update({n: (s[0], s[1]) for n, s in qv.PARAMETERS.items()})
+    minimum = {n: repr(float(s[3])) for n, s in qv.PARAMETERS.items()}
+
+    used = set()
+    index_of = {}
+    variables = root.find("ModelVariables")
+    for k, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        index_of[name] = k
+        real = sv.find("Real")
+        if real is None:
+            continue
+        unit, display = units_of[name]
+        real.set("unit", unit)
+        used.add(unit)
+        if display:
+            real.set("displayUnit", display)
+        if name in minimum:
+            real.set("min", minimum[name])
+
+    unit_defs = ET.Element("UnitDefinitions")
+    for unit in sorted(used):
+        exps, displays = qv.UNITS[unit]
+        u = ET.SubElement(unit_defs, "Unit", name=unit)
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
+        for dname, factor in displays.items():
+            ET.SubElement(u, "DisplayUnit", name=dname, factor=repr(factor))
+    children = list(root)
+    first_allowed = next(i for i, c in enumerate(children)
+                         if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment",
+                                      "VendorAnnotations", "ModelVariables"))
+    root.insert(first_allowed, unit_defs)
+
+    # ModelStructure: explicit dependencies (the outputs depend on the state only, except the
+    # line pressure, which is driver_pressure itself when tau_hydraulic = 0), so importers see
+    # no algebraic loop through brake_torque -> disc_speed
+    deps = {n: s[3] for n, s in qv.OUTPUTS.items()}
+    deps.update({n: () for n in qv.INTEGER_OUTPUTS})
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = ET.SubElement(structure, "Outputs")
+    init = ET.SubElement(structure, "InitialUnknowns")
+    for name in sorted(deps, key=index_of.get):
+        dep = " ".join(str(index_of[d]) for d in deps[name])
+        kind = " ".join("dependent" for _ in deps[name])
+        attrs = {"index": str(index_of[name]), "dependencies": dep}
+        if dep:
+            attrs["dependenciesKind"] = kind
+        ET.SubElement(outputs, "Unknown", attrs)
+        ET.SubElement(init, "Unknown", {"index": str(index_of[name]), "dependencies": dep})
+    text = ET.tostring(root, encoding="unicode")
+    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def build(output: Path = DEFAULT_OUTPUT) -> Path:
+    """Build the FMU at output and return its path."""
+    from pythonfmu.builder import FmuBuilder
+
+    output = Path(output).resolve()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="quartervehicle_build_") as tmp:
+        tmp = Path(tmp)
+        src = tmp / "src"
+        shutil.copytree(VEHICLE_SRC, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        raw = FmuBuilder.build_FMU(src / SLAVE.name, dest=tmp / "raw.fmu",
+                                   project_files=[src / MODEL.name],
+                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp / "out.fmu", "w",
+                                                          zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                data = zin.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = patch_model_description(data)
+                zout.writestr(item.filename, data)
+        shutil.copyfile(tmp / "out.fmu", output)
+    return output
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument("--output", "-o", type=Path, default=DEFAULT_OUTPUT,
+                        help=f"where to write the FMU (default {DEFAULT_OUTPUT.relative_to(HERE)})")
+    args = parser.parse_args(argv)
+    if args.output.suffix != ".fmu":
+        parser.error(f"--output must end in .fmu, got {args.output}")
+    print(f"wrote {build(args.output)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
