@@ -32,6 +32,7 @@ number of workers or the chunk size.
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -45,6 +46,7 @@ from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM, Parameters
 
 from . import linear
+from .stability import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
 
 #: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
 FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
@@ -54,20 +56,8 @@ Y_INDEX = (0, 1, 2, 7, 8, 9)
 #: state indices of the normal (x) block
 X_INDEX = (3, 4, 5, 6, 10, 11, 12, 13)
 
-#: the Table 3 grid of the paper: clamp forces [N] and disc speeds [rpm]
-TABLE3_FORCES = (300.0, 400.0, 500.0, 600.0, 700.0, 800.0, 1000.0, 1200.0, 1500.0)
-TABLE3_SPEEDS = (15.0, 25.0, 42.0, 83.0, 100.0, 150.0, 200.0, 250.0)
-#: paper Table 3: eigenvalues with positive real part; rows TABLE3_SPEEDS, columns TABLE3_FORCES
-TABLE3 = (
-    (0, 0, 2, 2, 4, 4, 6, 6, 6),
-    (0, 0, 2, 2, 2, 4, 6, 6, 6),
-    (0, 0, 0, 2, 4, 4, 6, 6, 6),
-    (0, 0, 0, 0, 2, 2, 4, 4, 6),
-    (0, 0, 0, 0, 0, 2, 4, 4, 6),
-    (0, 0, 0, 0, 0, 0, 2, 4, 4),
-    (0, 0, 0, 0, 0, 0, 2, 2, 4),
-    (0, 0, 0, 0, 0, 0, 0, 2, 2),
-)
+#: the paper's Table 3 grid and counts: one copy in the project, in harness.stability
+TABLE3_FORCES, TABLE3_SPEEDS, TABLE3 = PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
 
 #: largest number of stacked 6x6 matrices per np.linalg.eigvals call (memory bound)
 _BATCH = 150_000
@@ -331,6 +321,11 @@ def _chunk_kernel(task: ChunkTask) -> dict:
             "f_crit": f_crit, "n": n_s}
 
 
+def chunk_kernels(tasks: Sequence[ChunkTask]) -> list[dict]:
+    """harness.engine chunk function: one result dict per ChunkTask."""
+    return [_chunk_kernel(t) for t in tasks]
+
+
 def _chunk_tasks(samples: Samples, forces, speeds, chunk_size: int) -> list[ChunkTask]:
     tasks = []
     for a in range(0, samples.n, chunk_size):
@@ -468,8 +463,8 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size!r}")
     samples = draw_samples(n_samples, seed, sd, base)
     tasks = _chunk_tasks(samples, forces, speeds, int(chunk_size))
-    parts = engine.map_chunks(_chunk_kernel, tasks, scheduler=scheduler, workers=workers,
-                              chunk_size=1, progress=progress)
+    parts = engine.map_chunks(chunk_kernels, tasks, scheduler=scheduler, workers=workers,
+                              chunk_size=1, progress=progress, desc="sample chunks")
     k = sum(np.asarray(r["k_unstable"], dtype=np.int64) for r in parts)
     hist = sum(np.asarray(r["count_hist"], dtype=np.int64) for r in parts)
     f_crit = np.concatenate([r["f_crit"] for r in parts], axis=0)
@@ -480,3 +475,113 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
                             k_unstable=k, probability=k / samples.n, lower=lo, upper=hi,
                             count_hist=hist, f_crit=f_crit, deterministic=det,
                             nominal_count=nominal)
+
+
+# --------------------------------------------------------------------------- time-domain check
+
+#: FMU parameters that a confirmation run sets per sample
+_CONFIRM_OUTPUTS = ("y1", "stuck1")
+
+
+@dataclass(frozen=True)
+class ConfirmItem:
+    """One (sample, cell) pair to run through the FMU in the time domain."""
+
+    sample: int
+    F: float
+    rpm: float
+    params: tuple                 #: ((name, value), ...) FMU parameter start values
+    linear_growth: float          #: largest real part of the full linearization [1/s]
+    linear_unstable: bool
+
+
+@dataclass(frozen=True)
+class ConfirmSettings:
+    """How a confirmation run is made and read (picklable, sent with every chunk)."""
+
+    fmu_path: str
+    stop_time: float = 2.0
+    output_interval: float = 1e-3
+    fit_start: float = 0.5        #: envelope growth fitted on [fit_start, stop_time] [s]
+
+
+def time_domain_verdict(t: np.ndarray, y1: np.ndarray, stuck1: np.ndarray,
+                        fit_start: float) -> tuple[bool, float, bool]:
+    """(unstable, envelope growth rate [1/s], sticks late) of a run from rest.
+
+    The y1 envelope's growth rate (metrics.growth_rate, window means removed) follows
+    the largest real part of the linearization until the motion reaches the stick-slip
+    limit cycle, where it levels off; so a run counts as unstable if its envelope grows
+    or if a lining still sticks in the last quarter of the run (limit cycle reached).
+    """
+    from . import metrics
+
+    m = t >= fit_start
+    g = metrics.growth_rate(t[m], y1[m])
+    late = t >= t[-1] - 0.25 * (t[-1] - t[0])
+    sticks = bool(np.any(stuck1[late] > 0))
+    return bool(g > 0 or sticks), float(g), sticks
+
+
+def confirm_chunk(items: Sequence[ConfirmItem], settings: ConfirmSettings) -> list[dict]:
+    """Run a chunk of confirmation items through one FMU instance; one dict per item."""
+    from .fmu import FMURunner, operating_point_start_values
+
+    out = []
+    with FMURunner(settings.fmu_path) as runner:
+        for it in items:
+            start = operating_point_start_values(F=it.F, rpm=it.rpm)
+            start.update(dict(it.params))
+            res = runner.run(start, stop_time=settings.stop_time,
+                             output_interval=settings.output_interval,
+                             outputs=list(_CONFIRM_OUTPUTS))
+            unstable, g, sticks = time_domain_verdict(res["time"], res["y1"], res["stuck1"],
+                                                      settings.fit_start)
+            out.append({"sample": it.sample, "F": it.F, "rpm": it.rpm, **dict(it.params),
+                        "linear_growth": it.linear_growth, "linear_unstable": it.linear_unstable,
+                        "td_growth": g, "td_sticks_late": sticks, "td_unstable": unstable,
+                        "agree": unstable == it.linear_unstable})
+    return out
+
+
+def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None) -> list[ConfirmItem]:
+    """n (sample, cell) pairs for a time-domain check, drawn reproducibly.
+
+    Cells whose probability is strictly between 0 and 1 are preferred (that is where a
+    time-domain check says something); if there are none, all cells are used. The draw
+    uses its own stream, numpy SeedSequence([seed, 1]), so it does not disturb the
+    parameter samples.
+    """
+    if isinstance(n, bool) or int(n) != n or n < 0:
+        raise ValueError(f"the confirmation count must be a whole number >= 0, got {n!r}")
+    if n == 0:
+        return []
+    rng = np.random.default_rng(np.random.SeedSequence([result.samples.seed if seed is None
+                                                        else seed, 1]))
+    P = result.probability
+    cells = np.argwhere((P > 0) & (P < 1))
+    if cells.size == 0:
+        cells = np.argwhere(np.ones_like(P, dtype=bool))
+    picks = rng.integers(0, len(cells), size=int(n))
+    idx = rng.integers(0, result.samples.n, size=int(n))
+    items = []
+    for c, i in zip(picks, idx):
+        iv, iF = cells[c]
+        p = result.samples.parameters(int(i))
+        F, rpm = float(result.forces[iF]), float(result.speeds[iv])
+        s = linear.spectrum(F, rpm, p)
+        items.append(ConfirmItem(sample=int(i), F=F, rpm=rpm,
+                                 params=tuple((k, float(getattr(p, k))) for k in FIT_PARAMETERS),
+                                 linear_growth=s.growth_rate, linear_unstable=s.n_unstable > 0))
+    return items
+
+
+def confirm(items: Sequence[ConfirmItem], settings: ConfirmSettings, scheduler=None,
+            workers: int | None = None, chunk_size: int | None = None,
+            progress: bool = False) -> list[dict]:
+    """Run confirmation items through the FMU via harness.engine (one FMU per chunk)."""
+    from . import engine
+
+    return engine.map_chunks(functools.partial(confirm_chunk, settings=settings), items,
+                             scheduler=scheduler, workers=workers, chunk_size=chunk_size,
+                             progress=progress, desc="FMU runs")

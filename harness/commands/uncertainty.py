@@ -1,0 +1,256 @@
+"""``discbrake uncertainty``: probability of instability under the Stribeck fit's standard errors.
+
+Writes to the output folder (default artifacts/uncertainty/):
+  probability.csv       per (speed, force) cell: unstable samples, P, Wilson interval,
+                        nominal and paper Table 3 counts, histogram of unstable-eigenvalue counts
+  critical_force.csv    per speed: deterministic F_crit, Monte Carlo spread, sensitivities
+  confirmation.csv      (with --confirm N) the time-domain runs against the linear verdict
+  probability_map.png   P map with the P = 0.5 contour, the deterministic boundary and the
+                        paper's Table 3 boundary
+"""
+from __future__ import annotations
+
+import csv
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import uncertainty as unc
+from ..paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
+
+
+def register(sub):
+    p = sub.add_parser("uncertainty",
+                       help="Monte Carlo probability of instability from the Stribeck fit's errors")
+    p.add_argument("--samples", type=int, default=2000, help="Monte Carlo samples (default 2000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--vary", default=",".join(unc.FIT_PARAMETERS),
+                   help="comma list of fit parameters to vary (default mu_c,delta_mu,omega_s)")
+    p.add_argument("--spread", action="append", default=None, metavar="[NAME=]VALUE[se|abs|rpm]",
+                   help="standard deviation: a multiple of the fit's standard error (default 1, "
+                        "unit se), an absolute SI value (abs) or rpm for omega_s; repeatable, "
+                        "e.g. --spread 2 --spread omega_s=15rpm")
+    p.add_argument("--forces", default=None,
+                   help="clamp forces [N]: a,b,c or start:stop:num (default: paper Table 3)")
+    p.add_argument("--speeds", default=None,
+                   help="disc speeds [rpm]: a,b,c or start:stop:num (default: paper Table 3)")
+    p.add_argument("--confidence", type=float, default=0.95,
+                   help="confidence level of the Wilson intervals (default 0.95)")
+    p.add_argument("--confirm", type=int, default=0, metavar="N",
+                   help="run N sampled (parameter set, cell) pairs through the FMU in the time "
+                        "domain and compare with the linear verdict (default 0)")
+    p.add_argument("--stop-time", type=float, default=2.0,
+                   help="length of each confirmation run [s] (default 2)")
+    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU for --confirm (built if missing)")
+    p.add_argument("--scheduler", default=None,
+                   help="execution engine: processes (default), serial, dask-local:N, an integer "
+                        "N (local Dask cluster with N workers) or tcp://host:port")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--chunk-size", type=int, default=500, help="samples per work chunk")
+    p.add_argument("--out", default=str(ARTIFACTS / "uncertainty"), help="output folder")
+    p.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    p.set_defaults(func=_main)
+
+
+def _vary(text: str):
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise ValueError("--vary is empty: give one or more of " + ", ".join(unc.FIT_PARAMETERS))
+    return names
+
+
+def _main(args) -> int:
+    if args.samples < 1:
+        raise ValueError(f"--samples must be >= 1, got {args.samples}")
+    if args.confirm < 0:
+        raise ValueError(f"--confirm must be >= 0, got {args.confirm}")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.chunk_size < 1:
+        raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
+    if not (args.stop_time > 0.5 and math.isfinite(args.stop_time)):
+        raise ValueError(f"--stop-time must be > 0.5 s, got {args.stop_time}")
+    vary = _vary(args.vary)
+    sd = unc.parse_spread(args.spread, vary)
+    forces = unc.parse_grid(args.forces, unc.TABLE3_FORCES, "force")
+    speeds = unc.parse_grid(args.speeds, unc.TABLE3_SPEEDS, "speed")
+    from .. import engine
+
+    engine.check_scheduler(args.scheduler)
+    out = ensure_dir(Path(args.out))
+    t0 = time.perf_counter()
+    with engine.session(args.scheduler, workers=args.workers) as sched:
+        res = unc.monte_carlo(args.samples, args.seed, vary=vary, spread=sd, forces=forces,
+                              speeds=speeds, confidence=args.confidence, scheduler=sched,
+                              workers=args.workers, chunk_size=args.chunk_size)
+        t_mc = time.perf_counter() - t0
+        sens = unc.sensitivities(speeds)
+        confirmation = []
+        if args.confirm:
+            from ..build import ensure_fmu
+
+            fmu = ensure_fmu(args.fmu)
+            settings = unc.ConfirmSettings(fmu_path=str(fmu), stop_time=args.stop_time)
+            items = unc.confirmation_items(res, args.confirm)
+            confirmation = unc.confirm(items, settings, scheduler=sched, workers=args.workers)
+            res.confirmation = confirmation
+    write_probability_csv(res, out / "probability.csv")
+    write_critical_csv(res, sens, out / "critical_force.csv")
+    if confirmation:
+        write_confirmation_csv(confirmation, out / "confirmation.csv")
+    if not args.no_plot:
+        plot_probability_map(res, out / "probability_map.png")
+    print_summary(res, sens, confirmation, t_mc)
+    print(f"wrote {out}")
+    return 0
+
+
+# --------------------------------------------------------------------------- output
+
+def _paper_count(rpm: float, F: float):
+    try:
+        i = unc.TABLE3_SPEEDS.index(float(rpm))
+        j = unc.TABLE3_FORCES.index(float(F))
+    except ValueError:
+        return ""
+    return unc.TABLE3[i][j]
+
+
+def write_probability_csv(res: unc.MonteCarloResult, path: Path):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["rpm", "F_N", "samples", "unstable", "P_unstable",
+                    f"P_lower_{res.confidence:g}", f"P_upper_{res.confidence:g}",
+                    "nominal_n_unstable", "paper_n_unstable"]
+                   + [f"samples_with_{c}_unstable" for c in range(7)])
+        for i, v in enumerate(res.speeds):
+            for j, F in enumerate(res.forces):
+                w.writerow([f"{v:g}", f"{F:g}", res.samples.n, int(res.k_unstable[i, j]),
+                            f"{res.probability[i, j]:.6g}", f"{res.lower[i, j]:.6g}",
+                            f"{res.upper[i, j]:.6g}", int(res.nominal_count[i, j]),
+                            _paper_count(v, F)] + [int(res.count_hist[c, i, j]) for c in range(7)])
+
+
+def _linearized_sd(res, sens):
+    """sqrt(sum (dF/dp * sd_p)^2): the first-order spread of F_crit per speed."""
+    var = np.zeros(len(res.speeds))
+    for s in sens:
+        var += (s.derivative * res.samples.sd.get(s.name, 0.0)) ** 2
+    return np.sqrt(var)
+
+
+def write_critical_csv(res: unc.MonteCarloResult, sens, path: Path):
+    st = res.f_crit_stats()
+    lin_sd = _linearized_sd(res, sens)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["rpm", "F_crit_nominal_N", "F_crit_mc_mean_N", "F_crit_mc_std_N",
+                    "F_crit_q05_N", "F_crit_q50_N", "F_crit_q95_N", "F_crit_linearized_std_N"]
+                   + [f"dFcrit_d{s.name}" for s in sens]
+                   + [f"dFcrit_per_se_{s.name}_N" for s in sens])
+        for i, v in enumerate(res.speeds):
+            w.writerow([f"{v:g}", f"{res.deterministic[i]:.6f}", f"{st['mean'][i]:.6f}",
+                        f"{st['std'][i]:.6f}", f"{st['q05'][i]:.6f}", f"{st['q50'][i]:.6f}",
+                        f"{st['q95'][i]:.6f}", f"{lin_sd[i]:.6f}"]
+                       + [f"{s.derivative[i]:.6g}" for s in sens]
+                       + [f"{s.per_standard_error[i]:.6g}" for s in sens])
+
+
+def write_confirmation_csv(rows, path: Path):
+    keys = list(rows[0].keys())
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+
+
+def print_summary(res, sens, confirmation, t_mc):
+    n = res.samples.n
+    sd_txt = ", ".join(f"{k}: sd {v:.4g}" for k, v in res.samples.sd.items())
+    print(f"{n} samples, seed {res.samples.seed} ({sd_txt}); "
+          f"{len(res.speeds)} x {len(res.forces)} cells in {t_mc:.2f} s")
+    ci = f"{100 * res.confidence:g}%"
+    print(f"cells with 0 < P < 1 (P [{ci} Wilson interval]):")
+    any_mid = False
+    for i, v in enumerate(res.speeds):
+        for j, F in enumerate(res.forces):
+            k = res.k_unstable[i, j]
+            if 0 < k < n:
+                any_mid = True
+                print(f"  {v:6g} rpm {F:7g} N  P = {res.probability[i, j]:.4f} "
+                      f"[{res.lower[i, j]:.4f}, {res.upper[i, j]:.4f}]  nominal "
+                      f"{res.nominal_count[i, j]} unstable eigenvalues")
+    if not any_mid:
+        print("  none")
+    st = res.f_crit_stats()
+    lin_sd = _linearized_sd(res, sens)
+    print("critical clamp force [N]: nominal | MC mean, std, 5-95% | linearized std | "
+          "dF_crit per standard error: " + ", ".join(s.name for s in sens))
+    for i, v in enumerate(res.speeds):
+        per = ", ".join(f"{s.per_standard_error[i]:+.2f}" for s in sens)
+        print(f"  {v:6g} rpm  {res.deterministic[i]:8.2f} | {st['mean'][i]:8.2f} "
+              f"{st['std'][i]:6.2f}  {st['q05'][i]:8.2f}-{st['q95'][i]:8.2f} | "
+              f"{lin_sd[i]:6.2f} | {per}")
+    if confirmation:
+        agree = sum(r["agree"] for r in confirmation)
+        print(f"time-domain confirmation: {agree} of {len(confirmation)} runs agree with the "
+              "linear verdict")
+        for r in confirmation:
+            if not r["agree"]:
+                print(f"  differs: sample {r['sample']} at {r['rpm']:g} rpm {r['F']:g} N: "
+                      f"linear growth {r['linear_growth']:+.4f} 1/s, envelope growth "
+                      f"{r['td_growth']:+.4f} 1/s, sticks late {r['td_sticks_late']}")
+
+
+def table3_boundary():
+    """Per Table 3 speed, the force midway between the last stable and first unstable column."""
+    out = []
+    for i, v in enumerate(unc.TABLE3_SPEEDS):
+        row = unc.TABLE3[i]
+        j = next((j for j, c in enumerate(row) if c > 0), None)
+        if j is None or j == 0:
+            out.append((v, math.nan))
+        else:
+            out.append((v, 0.5 * (unc.TABLE3_FORCES[j - 1] + unc.TABLE3_FORCES[j])))
+    return out
+
+
+def plot_probability_map(res: unc.MonteCarloResult, path: Path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=120)
+    F, V = res.forces, res.speeds
+    if len(F) > 1 and len(V) > 1:
+        mesh = ax.pcolormesh(F, V, res.probability, shading="nearest", cmap="RdYlBu_r",
+                             vmin=0, vmax=1)
+        cs = ax.contour(F, V, res.probability, levels=[0.5], colors="k", linewidths=1.5)
+        ax.plot([], [], "k-", lw=1.5, label="P = 0.5 contour (grid)")
+    else:
+        mesh = ax.scatter(np.repeat(F[None, :], len(V), 0).ravel(),
+                          np.repeat(V[:, None], len(F), 1).ravel(), c=res.probability.ravel(),
+                          cmap="RdYlBu_r", vmin=0, vmax=1, s=200)
+    fig.colorbar(mesh, ax=ax, label="P(linearization unstable)")
+    st = res.f_crit_stats()
+    ax.fill_betweenx(V, st["q05"], st["q95"], color="k", alpha=0.12,
+                     label="5-95 % of sampled F_crit")
+    ax.plot(st["q50"], V, "k:", lw=1.2, label="median sampled F_crit (P = 0.5)")
+    vv = np.linspace(V.min(), V.max(), 60) if len(V) > 1 else V
+    ax.plot([unc.critical_force(v) for v in vv], vv, "m--", lw=1.5,
+            label="deterministic boundary (nominal fit)")
+    tb = table3_boundary()
+    ax.plot([b for _, b in tb], [v for v, _ in tb], "gs-", ms=5, lw=1,
+            label="paper Table 3 boundary (midpoints)")
+    ax.set_xlabel("clamp force F [N]")
+    ax.set_ylabel("disc speed v0 [rpm]")
+    ax.set_title(f"Probability of instability, {res.samples.n} samples of the Stribeck fit "
+                 f"(seed {res.samples.seed})", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
