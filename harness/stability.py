@@ -244,13 +244,21 @@ def describe_difference(d: CellDifference) -> str:
 
 #: observation window of the envelope fit [s]: after the step transient of the fast modes
 FIT_WINDOW = (0.5, 3.0)
-#: an envelope must change by at least this factor over FIT_WINDOW to count as growing or
-#: decaying; mode beating (the 77 Hz in-phase, 233 Hz anti-phase y modes and the x modes
-#: all ring after the step) moves windowed RMS values by tens of percent, so a factor 2 is
-#: the smallest change read reliably
+#: a mode counts as showing within the run when its amplitude changes by at least this
+#: factor over FIT_WINDOW. The fitted envelope rate itself is precise (in the linear regime
+#: it matches the eigenvalue growth rate to about 0.003 1/s), but a verdict should be visible
+#: in the signal, not only in a fitted slope, and near the boundary the nonlinearity takes
+#: over first: at low disc speed the step load makes the linings stick from the start
+#: (15 rpm, 500 N: g = +0.25 1/s, yet stick-slip from t < 0.5 s), so a weakly unstable cell
+#: is not growing exponentially and a weakly stable one can be held by stick-slip.
 ENVELOPE_FACTOR = 2.0
-#: |growth rate| [1/s] below which a cell is "marginal": exp(g * 2.5 s) within a factor 2
+#: |eigenvalue growth rate| [1/s] below which a cell is "marginal": exp(|g| * 2.5 s) < 2,
+#: i.e. |g| < ln 2 / 2.5 s = 0.277 1/s
 MARGINAL_RATE = math.log(ENVELOPE_FACTOR) / (FIT_WINDOW[1] - FIT_WINDOW[0])
+#: envelope rate [1/s] the time-domain classifier needs for "growing" / "decaying": half of
+#: MARGINAL_RATE (a factor sqrt 2 over the window), so that a decided cell just outside the
+#: marginal band is not thrown back into it by a slightly lower measured rate
+TD_RATE = 0.5 * MARGINAL_RATE
 #: last part of the run [s] examined for stick phases (a stick-slip limit cycle)
 LATE_WINDOW = 0.5
 
@@ -282,15 +290,14 @@ def envelope_rate(t: np.ndarray, x: np.ndarray, t0: float, t1: float, width: flo
     return float(np.polyfit(centres, logs, 1)[0])
 
 
-def classify(t: np.ndarray, a: np.ndarray, stuck: np.ndarray,
-             marginal_rate: float = MARGINAL_RATE) -> dict:
-    """Classify a run from rest by its acceleration envelope.
+def classify(t: np.ndarray, a: np.ndarray, stuck: np.ndarray, rate_threshold: float = TD_RATE) -> dict:
+    """Classify a run from rest by its acceleration envelope (a: a_y1, stuck: 0/1 flags).
 
     limit cycle: a lining sticks in the last LATE_WINDOW s and the envelope over the
-      last second no longer decays faster than marginal_rate (stick-slip saturation)
-    growing:     envelope rate over FIT_WINDOW > marginal_rate
-    decaying:    envelope rate over FIT_WINDOW < -marginal_rate
-    marginal:    otherwise (the envelope changes by less than ENVELOPE_FACTOR)
+      last second no longer decays faster than rate_threshold (stick-slip saturation)
+    growing:     envelope rate over FIT_WINDOW > rate_threshold
+    decaying:    envelope rate over FIT_WINDOW < -rate_threshold
+    marginal:    otherwise (the envelope changes by less than sqrt(ENVELOPE_FACTOR))
     """
     t = np.asarray(t, dtype=float)
     a = np.asarray(a, dtype=float)
@@ -299,11 +306,11 @@ def classify(t: np.ndarray, a: np.ndarray, stuck: np.ndarray,
     late_rate = envelope_rate(t, a, max(t_end - 1.0, FIT_WINDOW[0]), t_end)
     late = t >= t_end - LATE_WINDOW
     stick_fraction = float(np.mean(np.asarray(stuck)[late] > 0)) if np.any(late) else 0.0
-    if stick_fraction > 0 and late_rate > -marginal_rate:
+    if stick_fraction > 0 and late_rate > -rate_threshold:
         verdict = "limit cycle"
-    elif rate > marginal_rate:
+    elif rate > rate_threshold:
         verdict = "growing"
-    elif rate < -marginal_rate:
+    elif rate < -rate_threshold:
         verdict = "decaying"
     else:
         verdict = "marginal"
