@@ -1,0 +1,178 @@
+"""The braking quarter vehicle co-simulated three ways, and how well they agree.
+
+1. ``master``: harness.cosim.run_closed_loop, a fixed-step Jacobi master over fmpy's
+   FMU2Slave;
+2. ``container``: the SSP turned into one FMU container by fmu-manipulation-toolbox
+   (harness.container.container_from_ssp), run as a single FMU by fmpy.simulate_fmu;
+3. ``ssp``: the SSP archive itself (harness.ssp) run by fmpy.ssp.simulate_ssp.
+
+All three use the same communication step and Jacobi scheduling, so they should
+agree to rounding. fmpy.simulate_ssp labels each row with the time at the start of
+its step (row k holds t = (k + 1) h) and starts its connectors at 0 instead of
+exchanging initial outputs: with the vehicle's default p_start = 0 the brake sees
+zero clamp force in the first step either way, so the results still coincide.
+"""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import container, cosim, ssp, system
+from .paths import ARTIFACTS, REPO
+from discbrake7dof.physics import RPM
+
+DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
+
+#: common column name -> (master column, column of the container / SSP system outputs)
+COLUMNS = {
+    "vehicle_speed": "vehicle.vehicle_speed",
+    "disc_speed": "vehicle.disc_speed",
+    "distance": "vehicle.distance",
+    "brake_torque": "brake.brake_torque",
+    "a_y1": "brake.a_y1",
+    "y1": "brake.y1",
+    "v_y1": "brake.v_y1",
+}
+
+
+def build_vehicle_fmu(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
+    """Run build_vehicle_fmu.py in a new interpreter (see harness.build); return the path."""
+    output = Path(output)
+    proc = subprocess.run([sys.executable, str(REPO / "build_vehicle_fmu.py"), "--output",
+                           str(output)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"build_vehicle_fmu.py failed:\n{proc.stdout}{proc.stderr}")
+    return output
+
+
+def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:
+    path = Path(path)
+    if rebuild or not path.is_file():
+        build_vehicle_fmu(path)
+    return path
+
+
+def _common(res: np.ndarray, names: dict) -> np.ndarray:
+    out = np.zeros(len(res), dtype=[("time", float)] + [(k, float) for k in names])
+    out["time"] = res["time"]
+    for k, src in names.items():
+        out[k] = res[src]
+    return out
+
+
+@dataclass
+class ClosedLoop:
+    step: float
+    stop_time: float
+    results: dict                      # way -> structured array with 'time' + COLUMNS keys
+    agreement: dict                    # "container vs master" -> cosim.Agreement
+    files: dict = field(default_factory=dict)
+
+    @property
+    def worst_rel(self) -> float:
+        return max(a.worst_rel for a in self.agreement.values())
+
+    def summary(self) -> str:
+        lines = [f"closed loop, step {self.step:g} s, {self.stop_time:g} s:"]
+        for key, a in self.agreement.items():
+            lines.append(f"  {key}: {a.summary()}")
+        return "\n".join(lines)
+
+
+def run_three_ways(brake_fmu: str | Path, vehicle_fmu: str | Path, workdir: str | Path,
+                   stop_time: float = 3.5, step: float = 1e-4,
+                   ways=("master", "container", "ssp")) -> ClosedLoop:
+    """Write the SSP and the container into workdir, run the requested ways, compare them."""
+    from fmpy import simulate_fmu
+
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    n = cosim.n_steps(stop_time, step)
+    files = {}
+    results = {}
+    if "master" in ways:
+        res = cosim.run_closed_loop(brake_fmu, vehicle_fmu, stop_time=stop_time, step=step)
+        results["master"] = _common(res, COLUMNS)
+    if "container" in ways or "ssp" in ways:
+        files["ssp"] = ssp.write_ssp(brake_fmu, vehicle_fmu, workdir / f"{ssp.SYSTEM_NAME}.ssp",
+                                     stop_time=stop_time, step=step)
+    if "container" in ways:
+        files["container"] = container.container_from_ssp(
+            files["ssp"], workdir / f"{ssp.SYSTEM_NAME}_container.fmu", step=step)
+        res = simulate_fmu(str(files["container"]), start_time=0.0, stop_time=stop_time,
+                           step_size=step, output_interval=step)
+        if len(res) != n + 1:
+            raise RuntimeError(f"container run returned {len(res)} samples, expected {n + 1}")
+        results["container"] = _common(res, {k: k for k in COLUMNS})
+    if "ssp" in ways:
+        res = ssp.simulate_with_fmpy(files["ssp"], stop_time=stop_time, step=step)
+        # row k holds the values at (k + 1) h; fmpy may take one extra step (float time sum)
+        shifted = _common(res[:n], {k: k for k in COLUMNS})
+        shifted["time"] = (np.arange(n) + 1) * step
+        ref = results.get("master", results.get("container"))
+        first = np.zeros(1, dtype=shifted.dtype)
+        if ref is not None:
+            first[0] = ref[0]
+        results["ssp"] = np.concatenate([first, shifted])
+    agreement = {}
+    names = list(results)
+    base = names[0]
+    for other in names[1:]:
+        # t = 0 of the SSP run is not reported by fmpy (copied above): compare from t = h
+        agreement[f"{other} vs {base}"] = cosim.compare(results[other][1:], results[base][1:])
+    return ClosedLoop(step=step, stop_time=stop_time, results=results, agreement=agreement,
+                      files=files)
+
+
+def onset(res: np.ndarray, pressure: float = system.STOP_PRESSURE, skip: float = 0.3):
+    """Onset of growth in a closed-loop result: (time, disc speed [rpm], critical speed [rpm])."""
+    t = res["time"]
+    c, g = system.envelope_growth(t, res["a_y1"])
+    t_on = system.first_upward_crossing(c, g, after=skip)
+    rpm = float(np.interp(t_on, t, res["disc_speed"]) / RPM) if math.isfinite(t_on) else math.nan
+    from discbrake7dof.physics import DEFAULT
+
+    return t_on, rpm, system.critical_speed(pressure * DEFAULT.A_piston)
+
+
+def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> list[Path]:
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for way, res in loop.results.items():
+        path = outdir / f"{stem}_{way}.csv"
+        np.savetxt(path, np.column_stack([res[c] for c in res.dtype.names]), delimiter=",",
+                   header=",".join(res.dtype.names), comments="", fmt="%.17g")
+        written.append(path)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for way, res in loop.results.items():
+        ls = {"master": "-", "container": "--", "ssp": ":"}.get(way, "-")
+        ax[0].plot(res["time"], res["vehicle_speed"] * 3.6, ls, label=way)
+        ax[1].plot(res["time"], res["brake_torque"], ls, lw=0.6, label=way)
+        ax[2].plot(res["time"], res["a_y1"], ls, lw=0.4, label=way)
+    ax[0].set_ylabel("vehicle speed [km/h]")
+    ax[1].set_ylabel("brake torque [N m]")
+    ax[2].set_ylabel("a_y1 [m/s$^2$]")
+    ax[2].set_xlabel("time [s]")
+    ax[0].legend(fontsize=8)
+    ax[0].set_title(f"Quarter vehicle braked by the DiscBrake7DOF FMU (closed loop, "
+                    f"h = {loop.step:g} s): {loop.summary().splitlines()[1].strip()}", fontsize=8)
+    late = res["time"] > 0.5
+    lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) if late.any() else None
+    if lim:
+        ax[2].set_ylim(-lim, lim)
+    fig.tight_layout()
+    png = outdir / f"{stem}.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    written.append(png)
+    return written
