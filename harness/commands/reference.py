@@ -1,0 +1,39 @@
+"""``discbrake reference``: (re)generate the reference traces with the independent scipy
+integrator (harness.reference), never with the FMU."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..paths import REFERENCE_DIR
+
+
+def register(sub):
+    p = sub.add_parser("reference", help="generate the reference traces (scipy solve_ivp, not the "
+                                         "FMU) in the FMI cross-check layout")
+    p.add_argument("--cases", nargs="+", metavar="CASE", help="only these cases (default: all)")
+    p.add_argument("--output-dir", default=str(REFERENCE_DIR),
+                   help="root folder, one sub-folder per case (default artifacts/reference)")
+    p.add_argument("--rtol", type=float, default=None,
+                   help="relative tolerance of solve_ivp (default 1e-10)")
+    p.add_argument("--list", action="store_true", help="list the cases and exit")
+    p.set_defaults(func=_main)
+
+
+def _main(args) -> int:
+    from .. import refset
+
+    if args.list:
+        for c in refset.CASES:
+            print(f"{c.name:28s} {c.kind:12s} {c.description}")
+        return 0
+    rtol = refset.REF_RTOL if args.rtol is None else args.rtol
+    if not 0 < rtol < 1e-3:
+        raise ValueError(f"--rtol must be in (0, 1e-3), got {rtol!r}")
+    names = refset.select(args.cases, list(refset.CASES_BY_NAME))
+    for n in names:
+        t0 = time.perf_counter()
+        folder = refset.write_case(refset.CASES_BY_NAME[n], Path(args.output_dir), rtol=rtol)
+        size = (folder / refset.REF_CSV).stat().st_size
+        print(f"{n:28s} -> {folder} ({size / 1e3:.0f} kB, {time.perf_counter() - t0:.1f} s)")
+    return 0

@@ -1,0 +1,380 @@
+"""Validate a build of the FMU against the committed reference set.
+
+For every case folder of the reference set (see harness.refset) the FMU is run
+through fmpy with the case's start values (plus optional overrides) and inputs,
+and each reference signal is judged by
+
+- tube: fmpy's cross-check band verdict (fmpy.util.validate_signal),
+- nrmse: normalized RMS error (whole run for decaying cases, early window otherwise),
+- rms_final: RMS over the final window,
+- frequency: dominant frequency over the final window,
+- growth_rate: log-RMS slope over the growth window,
+
+each against a tolerance from validation_tolerances.json. The FMU runs in fresh
+processes (multiprocessing 'spawn'): a process that already loaded an FMU with
+the same module name would keep running the old code, and validate must judge
+the given build.
+"""
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing as mp
+import time
+import zipfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, asdict
+from pathlib import Path
+from typing import Mapping, Sequence
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+
+from . import metrics, refset
+from .paths import ARTIFACTS, REFERENCE_DIR
+
+TOLERANCES_FILE = Path(__file__).with_name("validation_tolerances.json")
+METRICS = ("tube", "nrmse", "rms_final", "frequency", "growth_rate")
+
+
+def load_tolerances(path: Path = TOLERANCES_FILE) -> dict:
+    with open(path) as f:
+        tol = json.load(f)
+    return {k: v for k, v in tol.items() if not k.startswith("_")}
+
+
+# --------------------------------------------------------------------------- input checks
+
+class UnusableInput(ValueError):
+    """The FMU or the reference set cannot be used (exit code 2)."""
+
+
+def check_fmu(path: Path, needed: Sequence[str]) -> None:
+    """Raise FileNotFoundError/UnusableInput unless path is an FMU with the variables needed."""
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no FMU at {path}")
+    if not zipfile.is_zipfile(path):
+        raise UnusableInput(f"{path} is not an FMU (not a zip archive)")
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:
+        raise UnusableInput(f"{path} is not a usable FMU: {exc}") from exc
+    if md.coSimulation is None:
+        raise UnusableInput(f"{path} has no Co-Simulation interface")
+    names = {v.name for v in md.modelVariables}
+    missing = [n for n in needed if n not in names]
+    if missing:
+        raise UnusableInput(f"{path} lacks the expected variable(s) {', '.join(missing)} "
+                            f"(is it a DiscBrake7DOF FMU?)")
+
+
+def parse_overrides(items: Sequence[str] | None) -> dict:
+    """'name=value' strings -> {name: float}."""
+    out = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise UnusableInput(f"--set expects NAME=VALUE, got {item!r}")
+        try:
+            v = float(value)
+        except ValueError:
+            raise UnusableInput(f"--set {item!r}: {value!r} is not a number") from None
+        if not math.isfinite(v):
+            raise UnusableInput(f"--set {item!r}: value must be finite")
+        out[name.strip()] = v
+    return out
+
+
+# --------------------------------------------------------------------------- FMU runs
+
+_RUNNER = None
+
+
+def _run_case(fmu_path: str, record: dict, inputs, overrides: dict) -> dict:
+    """Worker: run one case; return {'time': ..., signal: ...} or {'error': message}."""
+    global _RUNNER
+    from .fmu import FMURunner, FMURunError
+
+    t0 = time.perf_counter()
+    try:
+        if _RUNNER is None:
+            _RUNNER = FMURunner(fmu_path)
+        sv = dict(record["start_values"])
+        sv.update(overrides)
+        res = _RUNNER.run(sv, stop_time=record["stop_time"], output_interval=record["step_size"],
+                          input_signals=inputs, outputs=list(record["signals"]),
+                          start_time=record.get("start_time", 0.0))
+    except (FMURunError, ValueError) as exc:
+        return {"error": str(exc), "seconds": time.perf_counter() - t0}
+    out = {n: np.asarray(res[n], dtype=float) for n in res.dtype.names}
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def run_cases(fmu_path: Path, loaded: Sequence[refset.LoadedCase], overrides: Mapping[str, float],
+              workers: int = 2) -> list[dict]:
+    """Run every case in fresh spawned processes; results in the order of loaded."""
+    ctx = mp.get_context("spawn")
+    workers = max(1, min(workers, len(loaded)))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(_run_case, str(fmu_path), c.record, c.inputs, dict(overrides))
+                   for c in loaded]
+        return [f.result() for f in futures]
+
+
+# --------------------------------------------------------------------------- metrics
+
+@dataclass
+class Check:
+    """One metric of one signal of one case."""
+
+    case: str
+    signal: str
+    metric: str
+    result: float | None
+    reference: float | None
+    error: float | None
+    tolerance: float
+    passed: bool
+    note: str = ""
+
+
+def at_reference_times(t_res: np.ndarray, y_res: np.ndarray, t_ref: np.ndarray) -> np.ndarray:
+    """The result's samples at the reference times (exact when they are on its grid)."""
+    dt = float(np.median(np.diff(t_res)))
+    idx = np.rint((t_ref - t_res[0]) / dt).astype(int)
+    if idx.min() >= 0 and idx.max() < t_res.size and np.allclose(t_res[idx], t_ref, rtol=0,
+                                                                  atol=1e-3 * dt):
+        return y_res[idx]
+    return np.interp(t_ref, t_res, y_res)
+
+
+def signal_metrics(t: np.ndarray, y: np.ndarray, windows: dict, stop_time: float) -> dict:
+    final0 = stop_time - windows["final"]
+    g0, g1 = windows["growth"]
+    g1 = stop_time if g1 is None else g1
+    late_t, late_y = metrics.window(t, t, final0), metrics.window(t, y, final0)
+    gt, gy = metrics.window(t, t, g0, g1), metrics.window(t, y, g0, g1)
+    return {"rms_final": metrics.rms(late_y),
+            "frequency": metrics.dominant_frequency(late_t, late_y),
+            "growth_rate": metrics.growth_rate(gt, gy),
+            "peak": float(np.max(np.abs(y)))}
+
+
+def judge_case(case: refset.LoadedCase, run: dict, tol: dict) -> list[Check]:
+    """All checks of one case."""
+    from fmpy.util import validate_signal
+
+    rec = case.record
+    name = rec["name"]
+    if "error" in run:
+        return [Check(name, "*", "run", None, None, None, 0.0, False, run["error"])]
+    ref = case.reference
+    t_ref = np.asarray(ref["time"], dtype=float)
+    t_res = run["time"]
+    windows = rec["windows"]
+    stop = rec["stop_time"]
+    if rec["kind"] == "decaying":
+        pw = (0.0, stop)
+    else:
+        pw = tuple(windows["early"])
+    checks = []
+    for s in rec["signals"]:
+        y_ref = np.asarray(ref[s], dtype=float)
+        if s not in run:
+            checks.append(Check(name, s, "run", None, None, None, 0.0, False, "signal missing"))
+            continue
+        y_full = run[s]
+        y = at_reference_times(t_res, y_full, t_ref)
+        # fmpy's cross-check band, on the FMU's full-rate result
+        _, _, _, out = validate_signal(t=t_res, y=y_full, t_ref=t_ref.copy(), y_ref=y_ref)
+        frac = float(np.sum(out)) / float(len(out))
+        lim = tol["tube"]["max_outlier_fraction"]
+        label = "pass" if frac <= 0 else ("warning" if frac <= 0.1 else "fail")
+        checks.append(Check(name, s, "tube", frac, None, frac, lim, frac <= lim,
+                            f"fraction of samples outside fmpy's band; cross-check label {label}"))
+        # pointwise error
+        e = metrics.normalized_rms_error(metrics.window(t_ref, y, *pw),
+                                         metrics.window(t_ref, y_ref, *pw))
+        lim = tol["nrmse"]["max"]
+        checks.append(Check(name, s, "nrmse", e, None, e, lim, bool(e <= lim),
+                            f"window {pw[0]:g}-{pw[1]:g} s"))
+        # late-window physics
+        m_res = signal_metrics(t_ref, y, windows, stop)
+        m_ref = signal_metrics(t_ref, y_ref, windows, stop)
+        floor = tol["negligible"]["fraction_of_peak"] * m_ref["peak"]
+        if m_ref["rms_final"] < floor:
+            # the signal has died out in the reference: its late frequency and growth are
+            # rounding noise; the result must have died out as well
+            ok = bool(m_res["rms_final"] < floor)
+            checks.append(Check(name, s, "rms_final", m_res["rms_final"], m_ref["rms_final"], None,
+                                floor, ok, f"died out: final RMS must stay below {floor:.3g} "
+                                           f"({tol['negligible']['fraction_of_peak']:g} x peak)"))
+            continue
+        for metric, key, rel in (("rms_final", "max_rel", True), ("frequency", "max_rel", True),
+                                 ("growth_rate", "max_abs", False)):
+            a, b = m_res[metric], m_ref[metric]
+            err = metrics.relative_difference(a, b) if rel else abs(a - b)
+            lim = tol[metric][key]
+            checks.append(Check(name, s, metric, a, b, err, lim, bool(err <= lim),
+                                "relative" if rel else "absolute [1/s]"))
+    return checks
+
+
+# --------------------------------------------------------------------------- driver
+
+@dataclass
+class Report:
+    fmu: str
+    reference_dir: str
+    overrides: dict
+    cases: list
+    checks: list = field(default_factory=list)
+    run_seconds: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.checks) and all(c.passed for c in self.checks)
+
+    def failed(self) -> list[Check]:
+        return [c for c in self.checks if not c.passed]
+
+
+def required_variables(loaded: Sequence[refset.LoadedCase], overrides: Mapping[str, float]):
+    names = {"brake_pressure", "disc_speed", *overrides}
+    for c in loaded:
+        names |= set(c.record["signals"]) | set(c.record["start_values"])
+    return sorted(names)
+
+
+def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
+             cases: Sequence[str] | None = None, overrides: Mapping[str, float] | None = None,
+             tolerances: dict | None = None, workers: int = 2) -> Report:
+    """Run the FMU against the reference set; return the Report (raises on unusable input)."""
+    t0 = time.perf_counter()
+    overrides = dict(overrides or {})
+    tol = tolerances or load_tolerances()
+    names = refset.select(cases, refset.list_cases(reference_dir))
+    if not names:
+        raise FileNotFoundError(f"no reference cases in {reference_dir}")
+    loaded = [refset.load_case(Path(reference_dir) / n) for n in names]
+    check_fmu(Path(fmu_path), required_variables(loaded, overrides))
+    runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers)
+    report = Report(str(fmu_path), str(reference_dir), overrides, names)
+    for c, r in zip(loaded, runs):
+        report.checks.extend(judge_case(c, r, tol))
+        report.run_seconds[c.name] = round(float(r.get("seconds", float("nan"))), 2)
+    report.seconds = time.perf_counter() - t0
+    return report
+
+
+# --------------------------------------------------------------------------- output
+
+def _num(x) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float) and math.isnan(x):
+        return "n/a"
+    return f"{x:.3g}"
+
+
+def print_report(report: Report, console=None, tolerances: dict | None = None) -> None:
+    """One row per case and signal; each cell is the error, green within tolerance, red not."""
+    from rich.console import Console
+    from rich.table import Table
+
+    tol = tolerances or load_tolerances()
+    console = console or Console(width=None if Console().is_terminal else 140)
+    table = Table(title=f"validate {report.fmu}"
+                  + (f"  (overrides: {report.overrides})" if report.overrides else ""))
+    heads = {"tube": f"tube\n<= {tol['tube']['max_outlier_fraction']:g}",
+             "nrmse": f"nrmse\n<= {tol['nrmse']['max']:g}",
+             "rms_final": f"rms_final\n<= {tol['rms_final']['max_rel']:g}",
+             "frequency": f"frequency\n<= {tol['frequency']['max_rel']:g}",
+             "growth_rate": f"growth [1/s]\n<= {tol['growth_rate']['max_abs']:g}"}
+    table.add_column("case", no_wrap=True)
+    table.add_column("signal", no_wrap=True)
+    for m in METRICS:
+        table.add_column(heads[m], justify="right", no_wrap=True)
+    by = {}
+    for c in report.checks:
+        by.setdefault((c.case, c.signal), {})[c.metric] = c
+    last = None
+    for (case, sig), ms in by.items():
+        shown = case if case != last else ""
+        last = case
+        if "run" in ms:
+            table.add_row(shown, sig, f"[red]RUN FAILED: {ms['run'].note}[/red]")
+            continue
+        cells = []
+        for m in METRICS:
+            c = ms.get(m)
+            if c is None:
+                cells.append("[dim]n/a[/dim]")
+                continue
+            colour = "green" if c.passed else "bold red"
+            text = "died out" if c.error is None else _num(c.error)
+            cells.append(f"[{colour}]{text}[/{colour}]")
+        table.add_row(shown, sig, *cells)
+    console.print(table)
+    console.print("errors: tube = fraction outside fmpy's band; nrmse, rms_final, frequency "
+                  "relative; growth rate absolute. 'died out': the reference signal has decayed "
+                  "below the negligible level and so has the result; n/a: not compared then.")
+    n_fail = len(report.failed())
+    verdict = "[green]PASSED[/green]" if report.passed else f"[bold red]FAILED[/bold red] ({n_fail} checks)"
+    console.print(f"{verdict}: {len(report.checks)} checks in {len(report.cases)} cases, "
+                  f"{report.seconds:.1f} s")
+    for c in report.failed()[:20]:
+        console.print(f"  [red]fail[/red] {c.case} {c.signal} {c.metric}: result {_num(c.result)}, "
+                      f"reference {_num(c.reference)}, error {_num(c.error)} > {_num(c.tolerance)}"
+                      + (f" ({c.note})" if c.note else ""))
+    if n_fail > 20:
+        console.print(f"  ... and {n_fail - 20} more (see the JSON summary)")
+
+
+def write_json(report: Report, path: Path) -> None:
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        return x
+
+    data = {"fmu": report.fmu, "reference_dir": report.reference_dir,
+            "overrides": report.overrides, "passed": report.passed, "cases": report.cases,
+            "seconds": round(report.seconds, 2), "run_seconds": report.run_seconds,
+            "n_checks": len(report.checks), "n_failed": len(report.failed()),
+            "tolerances": load_tolerances(),
+            "checks": [{k: clean(v) for k, v in asdict(c).items()} for c in report.checks]}
+    path.write_text(json.dumps(data, indent=1) + "\n")
+
+
+def write_junit(report: Report, path: Path) -> None:
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<testsuites name="discbrake validate" tests="{len(report.checks)}" '
+             f'failures="{len(report.failed())}" time="{report.seconds:.2f}">']
+    for case in report.cases:
+        cs = [c for c in report.checks if c.case == case]
+        nf = sum(not c.passed for c in cs)
+        lines.append(f'  <testsuite name={quoteattr(case)} tests="{len(cs)}" failures="{nf}" '
+                     f'time="{report.run_seconds.get(case, 0.0)}">')
+        for c in cs:
+            lines.append(f'    <testcase classname={quoteattr("validate." + case)} '
+                         f'name={quoteattr(c.signal + "." + c.metric)}>')
+            msg = (f"{c.metric} of {c.signal}: result {_num(c.result)}, reference "
+                   f"{_num(c.reference)}, error {_num(c.error)}, tolerance {_num(c.tolerance)}"
+                   + (f" ({c.note})" if c.note else ""))
+            if not c.passed:
+                lines.append(f'      <failure message={quoteattr(msg)}>{escape(msg)}</failure>')
+            else:
+                lines.append(f"      <system-out>{escape(msg)}</system-out>")
+            lines.append("    </testcase>")
+        lines.append("  </testsuite>")
+    lines.append("</testsuites>")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def default_output_dir() -> Path:
+    return ARTIFACTS / "validation"
