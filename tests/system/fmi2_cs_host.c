@@ -1,0 +1,74 @@
+/* Independent FMI 2.0 Co-Simulation host (C, no FMI library): loads an FMU's extracted
+ * shared library, sets Real start values of inputs/parameters before initialization,
+ * steps with a fixed communication step and prints the requested Real outputs as CSV
+ * (time first, %.17g) on stdout. Exit 0 on success, 1 when any FMI call returns worse
+ * than fmi2Warning (the call and status are printed on stderr), 2 on bad usage.
+ *
+ * usage: fmi2_cs_host LIB.so RESOURCE_URI GUID STOP_TIME STEP N_SET VR VALUE ... VR_OUT...
+ *
+ * For a pythonfmu FMU, preload libpython (LD_PRELOAD) and give the interpreter the
+ * FMU's run-time requirements on PYTHONPATH (see docs/using_the_fmu.md).
+ */
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env; (void)category;
+    fprintf(stderr, "[%s status %d] %s\n", name, (int)status, message);
+}
+
+#define LOAD(T, name) T name = (T)dlsym(lib, #name); \
+    if (!name) { fprintf(stderr, "missing symbol %s\n", #name); return 1; }
+#define CHECK(call) do { fmi2Status s_ = (call); if (s_ > fmi2Warning) { \
+    fprintf(stderr, "%s failed with status %d\n", #call, (int)s_); return 1; } } while (0)
+
+int main(int argc, char **argv) {
+    if (argc < 7) { fprintf(stderr, "usage: %s LIB URI GUID STOP STEP N_SET [VR VALUE]... VR_OUT...\n", argv[0]); return 2; }
+    int n_set = atoi(argv[6]);
+    int first_out = 7 + 2 * n_set;
+    if (n_set < 0 || argc <= first_out) { fprintf(stderr, "bad argument count\n"); return 2; }
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
+    LOAD(fmi2InstantiateTYPE *, fmi2Instantiate)
+    LOAD(fmi2SetupExperimentTYPE *, fmi2SetupExperiment)
+    LOAD(fmi2EnterInitializationModeTYPE *, fmi2EnterInitializationMode)
+    LOAD(fmi2ExitInitializationModeTYPE *, fmi2ExitInitializationMode)
+    LOAD(fmi2SetRealTYPE *, fmi2SetReal)
+    LOAD(fmi2GetRealTYPE *, fmi2GetReal)
+    LOAD(fmi2DoStepTYPE *, fmi2DoStep)
+    LOAD(fmi2TerminateTYPE *, fmi2Terminate)
+    LOAD(fmi2FreeInstanceTYPE *, fmi2FreeInstance)
+
+    double stop = atof(argv[4]), h = atof(argv[5]);
+    int n_out = argc - first_out;
+    fmi2ValueReference *vr_out = malloc(sizeof(fmi2ValueReference) * n_out);
+    fmi2Real *out = malloc(sizeof(fmi2Real) * n_out);
+    for (int i = 0; i < n_out; i++) vr_out[i] = (fmi2ValueReference)strtoul(argv[first_out + i], NULL, 10);
+
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi2Instantiate("c_host", fmi2CoSimulation, argv[3], argv[2], &cb, fmi2False, fmi2False);
+    if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
+    CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop));
+    for (int i = 0; i < n_set; i++) {   /* start values, before initialization */
+        fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[7 + 2 * i], NULL, 10);
+        fmi2Real v = atof(argv[8 + 2 * i]);
+        CHECK(fmi2SetReal(c, &vr, 1, &v));
+    }
+    CHECK(fmi2EnterInitializationMode(c));
+    CHECK(fmi2ExitInitializationMode(c));
+    long n = (long)(stop / h + 0.5);
+    for (long k = 0; k <= n; k++) {
+        if (k > 0) CHECK(fmi2DoStep(c, (k - 1) * h, h, fmi2True));
+        CHECK(fmi2GetReal(c, vr_out, n_out, out));
+        printf("%.17g", k * h);
+        for (int i = 0; i < n_out; i++) printf(",%.17g", out[i]);
+        printf("\n");
+    }
+    CHECK(fmi2Terminate(c));
+    fmi2FreeInstance(c);
+    free(vr_out); free(out);
+    return 0;
+}
