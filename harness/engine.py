@@ -218,7 +218,7 @@ def _dask(func, chunks, client, progress):
     index = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(chunks)
     try:
-        for fut in as_completed(futures):
+        for fut in as_completed(futures, loop=client.loop):
             i = index[fut.key]
             results[i] = _check(chunks[i], fut.result())
             progress.update(len(chunks[i]))

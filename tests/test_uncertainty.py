@@ -163,7 +163,7 @@ def dask_client():
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                        dashboard_address=None, host="127.0.0.1",
                                        silence_logs=logging.ERROR)
-    client = distributed.Client(cluster)
+    client = distributed.Client(cluster, set_as_default=False)  # as engine.session does
     yield client
     client.close()
     cluster.close()
@@ -227,6 +227,16 @@ def test_dask_local_scheduler_string_and_bad_schedulers():
     with pytest.raises(ValueError, match="127.0.0.1:1"):
         engine.map_chunks(_pid_chunk, [1, 2], scheduler="tcp://127.0.0.1:1", progress=False)
     assert time.perf_counter() - t < 8
+
+
+def test_verb_on_a_local_dask_cluster_gives_the_serial_csv(tmp_path, capsys):
+    argv = ["uncertainty", "--samples", "200", "--seed", "8", "--speeds", "25,150",
+            "--forces", "450,500,800", "--chunk-size", "50", "--no-plot"]
+    assert cli_main(argv + ["--scheduler", "serial", "--out", str(tmp_path / "s")]) == 0
+    assert cli_main(argv + ["--scheduler", "dask-local:2", "--out", str(tmp_path / "d")]) == 0
+    capsys.readouterr()
+    for name in ("probability.csv", "critical_force.csv"):
+        assert (tmp_path / "s" / name).read_text() == (tmp_path / "d" / name).read_text()
 
 
 # --------------------------------------------------------------------------- the verb
