@@ -1,0 +1,228 @@
+"""Time histories and phase plots of the FMU, like the paper's Figures 4-9.
+
+``run_history`` runs the FMU through fmpy (harness.fmu.FMURunner) at a constant
+operating point or with time-varying inputs; ``write_history`` writes the fmpy
+result as CSV (fmpy.util.write_csv), the acceleration time histories of y1, x1,
+y2, x2, yc and the phase plots (velocity over displacement) of the same DOFs as
+PNG (matplotlib, Agg), and a small summary.json.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from discbrake7dof import physics
+from discbrake7dof.physics import DEFAULT, RPM
+
+from . import metrics
+from .cases import PAPER_CASES
+from .paths import ARTIFACTS, ensure_dir
+
+#: the DOFs the paper plots (xc and xd stay at zero by symmetry)
+PLOTTED = ("y1", "x1", "y2", "x2", "yc")
+INPUT_COLUMNS = ("time", "brake_pressure", "disc_speed")
+#: outputs requested from the FMU and written to the CSV (the plotted DOFs, friction, contact)
+CSV_OUTPUTS = (tuple(f"a_{q}" for q in PLOTTED) + PLOTTED + tuple(f"v_{q}" for q in PLOTTED)
+               + ("Ff1", "Ff2", "clamp_force", "stuck1", "stuck2"))
+
+HISTORY_DIR = ARTIFACTS / "history"
+
+
+@dataclass
+class HistoryCase:
+    """What to run: a name, FMU start values, optional input table, span and step."""
+
+    name: str
+    title: str
+    start_values: dict
+    inputs: np.ndarray | None = None
+    stop_time: float = 3.0
+    output_interval: float = 1e-4
+    F: float | None = None
+    rpm: float | None = None
+    parameters: dict = field(default_factory=dict)
+
+    def equilibrium(self):
+        """Eq. 9 at the (constant) operating point, or None for time-varying inputs."""
+        if self.inputs is not None or self.F is None:
+            return None
+        p = DEFAULT.with_values(**self.parameters)
+        return physics.equilibrium(self.F, self.rpm * RPM, p)
+
+
+def operating_point_case(F: float | None = None, pressure_mpa: float | None = None,
+                         rpm: float | None = None, stop_time: float = 3.0,
+                         output_interval: float = 1e-4, from_equilibrium: bool = False,
+                         parameters: Mapping[str, float] | None = None,
+                         name: str | None = None) -> HistoryCase:
+    """A constant operating point from clamp force F [N] or pressure [MPa] and rpm."""
+    parameters = dict(parameters or {})
+    p = DEFAULT.with_values(**parameters).validated()
+    if (F is None) == (pressure_mpa is None):
+        raise ValueError("give exactly one of --force (N) or --pressure (MPa)")
+    if rpm is None:
+        raise ValueError("give the disc speed with --rpm")
+    for label, v in (("force", F), ("pressure", pressure_mpa), ("rpm", rpm)):
+        if v is not None and not math.isfinite(v):
+            raise ValueError(f"{label} must be finite, got {v!r}")
+    if F is None:
+        F = pressure_mpa * 1e6 * p.A_piston
+    if F < 0:
+        raise ValueError(f"clamp force / pressure must be >= 0, got {F!r} N")
+    _check_span(stop_time, output_interval)
+    sv = dict(parameters)
+    sv.update({"brake_pressure": F / p.A_piston, "disc_speed": rpm * RPM,
+               "start_at_equilibrium": bool(from_equilibrium)})
+    name = name or f"F{F:g}N_{rpm:g}rpm" + ("_eq" if from_equilibrium else "")
+    title = (f"F = {F:g} N ({F / p.A_piston / 1e6:.3g} MPa), v0 = {rpm:g} rpm, from "
+             + ("equilibrium" if from_equilibrium else "rest"))
+    return HistoryCase(name, title, sv, None, stop_time, output_interval, F, rpm, parameters)
+
+
+def read_inputs(path: Path) -> np.ndarray:
+    """A CSV with columns time, brake_pressure [Pa], disc_speed [rad/s] (cross-check layout)."""
+    from fmpy.util import read_csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no input file {path}")
+    try:
+        data = read_csv(path)
+    except Exception as exc:
+        raise ValueError(f"cannot read {path} as a CSV of numbers: {exc}") from exc
+    names = data.dtype.names or ()
+    missing = [c for c in INPUT_COLUMNS if c not in names]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
+                         f"(need time, brake_pressure [Pa], disc_speed [rad/s]; found {names})")
+    data = np.atleast_1d(data[list(INPUT_COLUMNS)])
+    if data.size < 1:
+        raise ValueError(f"{path}: no rows")
+    for c in INPUT_COLUMNS:
+        if not np.all(np.isfinite(data[c])):
+            raise ValueError(f"{path}: column {c} has non-finite values")
+    if np.any(np.diff(data["time"]) < 0):
+        raise ValueError(f"{path}: time must not decrease")
+    return data
+
+
+def inputs_case(path: Path, stop_time: float | None = None, output_interval: float = 1e-4,
+                from_equilibrium: bool = False, parameters: Mapping[str, float] | None = None,
+                name: str | None = None) -> HistoryCase:
+    data = read_inputs(path)
+    stop = float(data["time"][-1]) if stop_time is None else stop_time
+    _check_span(stop, output_interval)
+    sv = dict(parameters or {})
+    sv.update({"brake_pressure": float(data["brake_pressure"][0]),
+               "disc_speed": float(data["disc_speed"][0]),
+               "start_at_equilibrium": bool(from_equilibrium)})
+    return HistoryCase(name or Path(path).stem, f"inputs from {Path(path).name}", sv, data, stop,
+                       output_interval, parameters=dict(parameters or {}))
+
+
+def paper_cases(output_interval: float = 1e-4, stop_time: float | None = None):
+    return [operating_point_case(F=c.F, rpm=c.rpm, stop_time=stop_time or c.stop_time,
+                                 output_interval=output_interval, name=c.name)
+            for c in PAPER_CASES]
+
+
+def _check_span(stop_time, output_interval):
+    if not (math.isfinite(stop_time) and stop_time > 0):
+        raise ValueError(f"stop time must be > 0, got {stop_time!r}")
+    if not (math.isfinite(output_interval) and 0 < output_interval <= stop_time):
+        raise ValueError(f"output interval must be in (0, stop time], got {output_interval!r}")
+
+
+# --------------------------------------------------------------------------- running
+
+def run_history(runner, case: HistoryCase) -> np.ndarray:
+    """Run one case on an FMURunner; return fmpy's structured result."""
+    return runner.run(case.start_values, stop_time=case.stop_time,
+                      output_interval=case.output_interval, input_signals=case.inputs,
+                      outputs=list(CSV_OUTPUTS))
+
+
+def summarize(case: HistoryCase, res: np.ndarray) -> dict:
+    t = res["time"]
+    late0 = t[-1] - min(0.5, 0.25 * t[-1])
+    out = {"name": case.name, "title": case.title, "stop_time": case.stop_time,
+           "output_interval": case.output_interval, "F_N": case.F, "rpm": case.rpm,
+           "start_values": case.start_values, "signals": {}}
+    for q in PLOTTED:
+        a = res[f"a_{q}"]
+        lt, la = metrics.window(t, t, late0), metrics.window(t, a, late0)
+        out["signals"][q] = {"rms_accel_final": metrics.rms(la),
+                             "dominant_frequency_Hz": metrics.dominant_frequency(lt, la),
+                             "final_displacement": float(res[q][-1]),
+                             "final_velocity": float(res[f"v_{q}"][-1])}
+    eq = case.equilibrium()
+    if eq is not None:
+        out["equilibrium"] = {q: eq[i] for i, q in enumerate(physics.COORDINATES)}
+    out["stuck_fraction_final"] = float(np.mean(metrics.window(t, res["stuck1"], late0)))
+    return out
+
+
+def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
+    """Write result.csv, accelerations.png, phase.png and summary.json; return the paths."""
+    from fmpy.util import write_csv
+
+    out_dir = ensure_dir(out_dir)
+    files = {"csv": out_dir / "result.csv", "accelerations": out_dir / "accelerations.png",
+             "phase": out_dir / "phase.png", "summary": out_dir / "summary.json"}
+    write_csv(files["csv"], res)
+    plot_accelerations(case, res, files["accelerations"])
+    plot_phase(case, res, files["phase"])
+    files["summary"].write_text(json.dumps(summarize(case, res), indent=1) + "\n")
+    return files
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_accelerations(case: HistoryCase, res: np.ndarray, path: Path) -> None:
+    """Acceleration time histories of y1, x1, y2, x2, yc (paper Figs. 4, 6, 8)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(PLOTTED), 1, figsize=(8, 10), sharex=True)
+    t = res["time"]
+    for ax, q in zip(axes, PLOTTED):
+        ax.plot(t, res[f"a_{q}"], lw=0.5, color="tab:blue")
+        ax.set_ylabel(f"{q}'' [m/s$^2$]")
+        ax.grid(True, lw=0.3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Accelerations: {case.title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
+    """Phase plots, velocity over displacement, of y1, x1, y2, x2, yc (paper Figs. 5, 7, 9)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(12, 7.5))
+    eq = case.equilibrium()
+    for ax, q in zip(axes.flat, PLOTTED):
+        ax.plot(res[q] * 1e3, res[f"v_{q}"], lw=0.4, color="tab:blue")
+        ax.plot(res[q][0] * 1e3, res[f"v_{q}"][0], "o", ms=4, color="tab:green", label="start")
+        if eq is not None:
+            i = physics.COORDINATES.index(q)
+            ax.plot(eq[i] * 1e3, 0.0, "x", ms=8, mew=2, color="tab:red", label="equilibrium (eq. 9)")
+        ax.set_xlabel(f"{q} [mm]")
+        ax.set_ylabel(f"{q}' [m/s]")
+        ax.grid(True, lw=0.3)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    axes.flat[-1].axis("off")
+    fig.suptitle(f"Phase plots: {case.title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
