@@ -11,6 +11,8 @@ second and the agreement with the eigenvalue verdicts. Target: <= 15 s on 2 core
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import sys
 import tempfile
 import time
@@ -33,15 +35,23 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         fmu = Path(args.fmu) if args.fmu else build_fmu(Path(tmp) / "DiscBrake7DOF.fmu")
         grid = st.evaluate_grid()
+        cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         comp = st.time_domain_sweep(fmu, grid=grid, workers=workers, stop_time=args.stop_time,
                                     output_interval=args.output_interval, progress=True)
         wall = time.perf_counter() - t0
+        cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, reaped
+    cpu = (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)
     n = len(comp.cells)
     decided = n - comp.count("marginal")
     print(f"cells: {n}, workers: {workers}, stop time {args.stop_time:g} s, "
           f"output interval {args.output_interval:g} s")
-    print(f"wall time: {wall:.2f} s  ({n / wall:.2f} cells/s, {wall * workers / n:.2f} core-s per cell)")
+    print(f"wall time: {wall:.2f} s  ({n / wall:.2f} cells/s)")
+    load = os.getloadavg()[0]
+    if cpu > 0:
+        print(f"worker CPU time: {cpu:.1f} s ({cpu / n:.2f} CPU-s per cell); on {workers} otherwise "
+              f"idle cores that is about {cpu / workers:.1f} s wall ({n * workers / cpu:.2f} cells/s); "
+              f"load average now {load:.1f}")
     print(f"target <= 15 s on 2 cores: {'met' if wall <= 15.0 else 'NOT met'}")
     print(f"agreement: {comp.count('agree')} of {decided} decided cells, "
           f"{comp.count('marginal')} marginal, {comp.count('disagree')} disagree")
