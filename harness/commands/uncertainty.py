@@ -118,19 +118,26 @@ def _paper_count(rpm: float, F: float):
     return unc.TABLE3[i][j]
 
 
+def _p_paper(res, i, j):
+    """Fraction of samples whose unstable-eigenvalue count equals the paper's ('' if no cell)."""
+    c = _paper_count(res.speeds[i], res.forces[j])
+    return "" if c == "" else f"{res.count_hist[c, i, j] / res.samples.n:.6g}"
+
+
 def write_probability_csv(res: unc.MonteCarloResult, path: Path):
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["rpm", "F_N", "samples", "unstable", "P_unstable",
                     f"P_lower_{res.confidence:g}", f"P_upper_{res.confidence:g}",
-                    "nominal_n_unstable", "paper_n_unstable"]
+                    "nominal_n_unstable", "paper_n_unstable", "P_matches_paper"]
                    + [f"samples_with_{c}_unstable" for c in range(7)])
         for i, v in enumerate(res.speeds):
             for j, F in enumerate(res.forces):
                 w.writerow([f"{v:g}", f"{F:g}", res.samples.n, int(res.k_unstable[i, j]),
                             f"{res.probability[i, j]:.6g}", f"{res.lower[i, j]:.6g}",
                             f"{res.upper[i, j]:.6g}", int(res.nominal_count[i, j]),
-                            _paper_count(v, F)] + [int(res.count_hist[c, i, j]) for c in range(7)])
+                            _paper_count(v, F), _p_paper(res, i, j)]
+                           + [int(res.count_hist[c, i, j]) for c in range(7)])
 
 
 def _linearized_sd(res, sens):
@@ -169,7 +176,9 @@ def write_confirmation_csv(rows, path: Path):
 
 def print_summary(res, sens, confirmation, t_mc):
     n = res.samples.n
-    sd_txt = ", ".join(f"{k}: sd {v:.4g}" for k, v in res.samples.sd.items())
+    sd_txt = ", ".join(f"{k}: sd {v:.4g}" + (f" rad/s = {v / unc.RPM:.4g} rpm"
+                                             if k == "omega_s" else "")
+                       for k, v in res.samples.sd.items())
     print(f"{n} samples, seed {res.samples.seed} ({sd_txt}); "
           f"{len(res.speeds)} x {len(res.forces)} cells in {t_mc:.2f} s")
     ci = f"{100 * res.confidence:g}%"
@@ -185,6 +194,15 @@ def print_summary(res, sens, confirmation, t_mc):
                       f"{res.nominal_count[i, j]} unstable eigenvalues")
     if not any_mid:
         print("  none")
+    diff = [(i, j) for i, v in enumerate(res.speeds) for j, F in enumerate(res.forces)
+            if _paper_count(v, F) != "" and _paper_count(v, F) != res.nominal_count[i, j]]
+    if diff:
+        print("Table 3 cells where the nominal model differs from the paper "
+              "(P = share of samples with the paper's count):")
+        for i, j in diff:
+            print(f"  {res.speeds[i]:6g} rpm {res.forces[j]:7g} N  paper "
+                  f"{_paper_count(res.speeds[i], res.forces[j])}, nominal "
+                  f"{res.nominal_count[i, j]}, P = {_p_paper(res, i, j)}")
     st = res.f_crit_stats()
     lin_sd = _linearized_sd(res, sens)
     print("critical clamp force [N]: nominal | MC mean, std, 5-95% | linearized std | "
