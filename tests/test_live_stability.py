@@ -171,3 +171,13 @@ def test_fmu_live_outputs_follow_input_steps(runner):
         assert res["unstable_frequency"][mid] == pytest.approx(f_ref, rel=1e-8), (t0, F, rpm)
         seen.add(n_ref)
     assert len(seen) >= 3  # the steps really changed the stability
+
+
+def test_no_clamp_force_with_unbounded_friction_slope():
+    """delta < 1: the friction slope is unbounded at Omega = 0, but with F = 0 it is multiplied
+    by zero; the outputs stay finite and equal the frictionless system's eigenvalues."""
+    p = DEFAULT.with_values(delta=0.5)
+    n, g, f = live.live_outputs(0.0, 0.0, p)
+    ref = linear.eigenvalues(0.0, 100.0 * RPM, p)  # F = 0: independent of the speed
+    assert (n, g, f) == pytest.approx(numpy_summary(ref), rel=1e-8)
+    assert math.isfinite(g) and math.isfinite(f)

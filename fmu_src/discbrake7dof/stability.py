@@ -31,6 +31,12 @@ polynomial as 1 / trace(A(s)^-1 A'(s)), A(s) = M s^2 + C s + K (complex
 Gaussian elimination), so no characteristic-polynomial coefficients are formed
 and every root is polished against the matrices themselves.
 
+Cost: the x-block is cached; for the y-block Aberth starts from the previous call's
+roots, so a call after a small input change takes about 4 iterations (about 0.15 ms
+for the symmetric split, 0.5 ms for a general 3-DOF y-block in CPython). The slave
+calls live_outputs only when (F, Omega) changed since the previous communication
+point.
+
 Zero disc speed (Omega == 0 with F > 0): there is no sliding equilibrium; the
 linings stick to the disc. The outputs then describe the stuck system: the
 linings' tangential DOFs are held (y1, y2 fixed to the disc), leaving the caliper
@@ -70,7 +76,9 @@ def eigenvalues(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT)
     14 values (the Jacobian's) while sliding; 10 when stuck (see the module
     docstring: caliper y with the linings held, plus the x-block).
     """
-    M, C, K = physics.mass_damping_stiffness(F, Omega, p)
+    # F == 0: no friction, so the matrices do not depend on Omega; take them at a speed
+    # where the friction slope is finite (for delta < 1 it is unbounded at Omega = 0)
+    M, C, K = physics.mass_damping_stiffness(F, Omega if F != 0.0 else p.omega_s, p)
     if not _decoupled(C, K):
         return _qep_split(M, C, K, tuple(range(7)), (0, 1))
     if is_stuck(F, Omega):
@@ -173,9 +181,38 @@ def _quadratic(a, b, c):
     return [complex(q / a), complex(c / q)]
 
 
+def _det3(a):
+    return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+
+
 def _newton_ratio(m, c, k, s):
-    """p(s) / p'(s) for p(s) = det(A(s)), A = diag(m) s^2 + c s + k: 1 / tr(A^-1 A')."""
+    """p(s) / p'(s) for p(s) = det(A(s)), A = diag(m) s^2 + c s + k: 1 / tr(A^-1 A').
+
+    n = 2, 3: p and p' explicitly (Jacobi: p' = sum of determinants with one column of
+    A replaced by that of A' = diag(2 m s) + c); larger n: complex Gaussian elimination.
+    """
     n = len(m)
+    if n <= 3:
+        A = [[c[i][j] * s + k[i][j] for j in range(n)] for i in range(n)]
+        D = [[c[i][j] + 0j for j in range(n)] for i in range(n)]
+        for i in range(n):
+            A[i][i] += m[i] * s * s
+            D[i][i] += 2.0 * m[i] * s
+        if n == 2:
+            det = A[0][0] * A[1][1] - A[0][1] * A[1][0]
+            ddet = (D[0][0] * A[1][1] + A[0][0] * D[1][1] - D[0][1] * A[1][0] - A[0][1] * D[1][0])
+        else:
+            det = _det3(A)
+            ddet = 0j
+            for j in range(3):
+                ddet += _det3([[D[i][t] if t == j else A[i][t] for t in range(3)] for i in range(3)])
+        if det == 0:
+            return 0j
+        if ddet == 0:
+            return complex(math.inf)
+        return det / ddet
     A = [[c[i][j] * s + k[i][j] for j in range(n)] for i in range(n)]
     D = [[c[i][j] + 0j for j in range(n)] for i in range(n)]
     for i in range(n):
@@ -240,12 +277,23 @@ def _det_scale(m, c, k):
     return guess if guess > 0.0 else 1.0
 
 
+#: the last roots found per problem size: starting values for the next call (inputs
+#: usually change a little between communication points, so few iterations are needed)
+_WARM = {}
+
+
 def _aberth(m, c, k, max_iter: int = 500):
-    """Aberth-Ehrlich iteration for the 2n roots of det(A(s)), then a Newton polish."""
+    """Aberth-Ehrlich iteration for the 2n roots of det(A(s)), then a Newton polish.
+
+    Starts from the previous call's roots for the same size when there are any (the
+    result does not depend on the start beyond rounding), else from a circle.
+    """
     n = len(m)
     N = 2 * n
     r = _det_scale(m, c, k)
-    z = [r * cmath.exp(1j * (_TWO_PI * i / N + 0.4)) for i in range(N)]
+    z = list(_WARM.get(N, ()))
+    if len(z) != N or len(set(z)) != N or not all(cmath.isfinite(v) for v in z):
+        z = [r * cmath.exp(1j * (_TWO_PI * i / N + 0.4)) for i in range(N)]
     for _ in range(max_iter):
         biggest = 0.0
         for i in range(N):
@@ -265,12 +313,12 @@ def _aberth(m, c, k, max_iter: int = 500):
             rel = abs(step) / (abs(z[i]) + r * 1e-3)
             if rel > biggest:
                 biggest = rel
-        if biggest < 1e-15:
+        if biggest < 1e-14:
             break
-    for i in range(N):  # two plain Newton steps against the matrices
-        for _ in range(2):
-            w = _newton_ratio(m, c, k, z[i])
-            if not cmath.isfinite(w) or abs(w) > 1e-6 * (abs(z[i]) + r):
-                break  # not in Newton's basin of this root: keep Aberth's value
+    for i in range(N):  # a plain Newton step against the matrices
+        w = _newton_ratio(m, c, k, z[i])
+        if cmath.isfinite(w) and abs(w) <= 1e-6 * (abs(z[i]) + r):  # else keep Aberth's value
             z[i] -= w
+    if all(cmath.isfinite(v) for v in z):
+        _WARM[N] = tuple(z)
     return z
