@@ -12,7 +12,8 @@ cell can be read off a straight-line fit t = t0 + N / rate.
 
     python benchmarks/bench_scale.py [--cells 8,16,32] [--stop-time 1.0] [--samples 4000]
 
-The process pool is started inside every call (that is what a sweep costs); the Dask
+"processes, 1 worker" runs in the calling process (the engine starts no pool for one
+worker). The process pool is started inside every call (that is what a sweep costs); the Dask
 cluster is started once per worker count (its start-up is printed separately), then
 warmed up with one small sweep, as a long-lived cluster would be.
 """
@@ -40,6 +41,14 @@ def tasks(n: int, fmu: str, stop_time: float):
     cells = [(f, v) for v in stability.PAPER_SPEEDS for f in stability.PAPER_FORCES]
     return [stability.TimeDomainTask(fmu, float(f), float(v), stop_time, 1e-3)
             for f, v in (cells[i % len(cells)] for i in range(n))]
+
+
+def cpu_chunk(work):
+    """run_time_domain_chunk, plus the worker's CPU seconds per cell (the machine is shared)."""
+    t = time.process_time()
+    out = stability.run_time_domain_chunk(work)
+    dt = (time.process_time() - t) / max(1, len(work))
+    return [(r, dt) for r in out]
 
 
 def timed(fn):
@@ -76,8 +85,10 @@ def main(argv=None) -> int:
     rows = []  # (engine, workers, n, seconds)
     reference = None
 
-    def record(name, w, n, t, out):
+    def record(name, w, n, t, pairs):
         nonlocal reference
+        out = [r for r, _ in pairs]
+        cpu = sum(c for _, c in pairs)
         verdicts = [r.verdict for r in out]
         if n == max(ns):
             if reference is None:
@@ -89,15 +100,16 @@ def main(argv=None) -> int:
                 raise SystemExit(f"{name} with {w} workers gave other verdicts than the first "
                                  "engine: engines disagree")
         rows.append((name, w, n, t))
-        print(f"  {name:9s} {w} worker(s) {n:4d} cells {t:7.2f} s  {n / t:6.2f} cells/s",
-              flush=True)
+        print(f"  {name:9s} {w} worker(s) {n:4d} cells {t:7.2f} s  {n / t:6.2f} cells/s  "
+              f"(worker CPU {cpu:6.2f} s = {n / cpu:5.2f} cells per CPU-s, load "
+              f"{os.getloadavg()[0]:.1f})", flush=True)
 
     print("time-domain sweep (harness.stability.run_time_domain_chunk):")
     for w in (1, 2):
         for n in ns:
             work = tasks(n, fmu, args.stop_time)
             sched = "serial" if w == 1 else "processes"
-            t, out = timed(lambda: engine.map_chunks(stability.run_time_domain_chunk, work,
+            t, out = timed(lambda: engine.map_chunks(cpu_chunk, work,
                                                      workers=w, scheduler=sched,
                                                      progress=False))
             record("processes", w, n, t, out)
@@ -106,11 +118,11 @@ def main(argv=None) -> int:
         t_enter, client = timed(cm.__enter__)
         try:
             print(f"  dask-local:{w} cluster start {t_start + t_enter:.2f} s", flush=True)
-            engine.map_chunks(stability.run_time_domain_chunk, tasks(w, fmu, 0.1),
+            engine.map_chunks(cpu_chunk, tasks(w, fmu, 0.1),
                               scheduler=client, chunk_size=1, progress=False)  # warm-up
             for n in ns:
                 work = tasks(n, fmu, args.stop_time)
-                t, out = timed(lambda: engine.map_chunks(stability.run_time_domain_chunk, work,
+                t, out = timed(lambda: engine.map_chunks(cpu_chunk, work,
                                                          scheduler=client, progress=False))
                 record("dask", w, n, t, out)
         finally:
