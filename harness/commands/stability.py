@@ -43,7 +43,10 @@ def parse_list(text: str, name: str, unit: str) -> list:
 def register(sub):
     p = sub.add_parser("stability", help="eigenvalue stability maps, Table 3 comparison, boundary "
                                          "curve and (optionally) FMU time-domain confirmation",
-                       description=__doc__.split("\n\n")[0])
+                       description=__doc__.split("\n\n")[0],
+                       epilog="Exit codes: 0 done; 1 with --time-domain, if any decided cell's "
+                              "time-domain verdict disagrees with its eigenvalue verdict; 2 bad "
+                              "input (empty, negative or non-numeric grid values, ...).")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--forces", help="clamp forces F [N], comma-separated (default: Table 3's)")
     g.add_argument("--pressures", help="line pressures [MPa], comma-separated; F = p * A_piston")
