@@ -68,11 +68,18 @@ class RefCase:
     parameters: Mapping[str, float] = field(default_factory=dict)
     start: str = "rest"
     stop_time: float = 3.0
-    step_size: float = 1e-4
+    step_size: float | None = None
     csv_interval: float = 1e-3
     early_window: tuple = (0.0, 0.5)
     final_window: float = 0.5
     growth_window: tuple = (0.5, None)
+
+    def __post_init__(self):
+        # the FMU's communication step: 1 ms with constant inputs (its internal substeps stay
+        # at max_step = 0.1 ms); 0.1 ms when the inputs vary, because the FMU holds its inputs
+        # over a communication step while the reference follows them linearly
+        if self.step_size is None:
+            object.__setattr__(self, "step_size", 1e-3 if self.breakpoints is None else 1e-4)
 
     def params(self) -> Parameters:
         return DEFAULT.with_values(**dict(self.parameters)).validated()
