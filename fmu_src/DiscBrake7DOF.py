@@ -38,6 +38,8 @@ def _load_core():
 
 
 physics, stepper, interface = _load_core()
+_ACC_NAMES = tuple("a_" + q for q in physics.COORDINATES)
+_POS_NAMES = physics.COORDINATES + tuple("v_" + q for q in physics.COORDINATES)
 stability = importlib.import_module(physics.__name__.rpartition(".")[0] + ".stability")
 
 
@@ -170,12 +172,9 @@ class DiscBrake7DOF(Fmi2Slave):
         p, integ = self._p, self._integ
         F, Omega = self._inputs(p)
         acc, Ff, mu = integ.outputs(F, Omega)
-        z = integ.state()
         out = self._out
-        for k, q in enumerate(physics.COORDINATES):
-            out["a_" + q] = acc[k]
-            out[q] = z[k]
-            out["v_" + q] = z[k + 7]
+        out.update(zip(_ACC_NAMES, acc))
+        out.update(zip(_POS_NAMES, integ.state()))  # q then q': displacements, velocities
         out["Ff1"], out["Ff2"] = Ff
         out["mu1"], out["mu2"] = mu
         out["clamp_force"] = F

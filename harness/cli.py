@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -44,5 +45,24 @@ def main(argv=None) -> int:
         return 130
 
 
+def exit_process(code: int):
+    """End the process with exit code `code`, skipping native library destructors.
+
+    pythonfmu 0.7.0's export library runs a destructor at process exit that reads
+    freed memory (NTNU-IHB/PythonFMU#229): a process that loaded a pythonfmu FMU may
+    abort at exit ("free(): corrupted ...", rc 134) after all its work succeeded,
+    which would turn a passed validation into a failed CI step. So the command line
+    flushes its streams and leaves with os._exit: the exit code is the verdict.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def run():
+    """Console-script entry point: main() and a clean exit code (see exit_process)."""
+    exit_process(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

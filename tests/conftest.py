@@ -5,6 +5,7 @@ module name keeps running the old code.
 """
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -32,3 +33,21 @@ def runner(fmu_path):
     r = FMURunner(fmu_path)
     yield r
     r.close()
+
+
+# pythonfmu 0.7.0's export library runs a destructor at process exit that reads freed
+# memory (NTNU-IHB/PythonFMU#229); after all tests passed, the pytest process can abort
+# with "free(): corrupted ..." (rc 134). End the session with os._exit and the session's
+# own exit status instead, after pytest has printed its summary.
+_EXIT_STATUS = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _EXIT_STATUS["code"] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    if "code" in _EXIT_STATUS and "fmpy" in sys.modules and not os.environ.get("DISCBRAKE_NORMAL_EXIT"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS["code"])

@@ -89,11 +89,23 @@ class XBlock:
 
     def transition(self, h: float):
         """(Phi, Gamma) for step h [s]; cached by h to 12 significant digits."""
+        return self._entry(h)[0]
+
+    def stepper(self, h: float):
+        """A function (X, F) -> X(t + h): Phi X + Gamma F with the numbers compiled in."""
+        return self._entry(h)[1]
+
+    def _entry(self, h: float):
         key = float(f"{h:.12g}")
         hit = self._cache.get(key)
         if hit is None:
             E = _expm([[v * key for v in row] for row in self._A])
-            hit = ([row[:8] for row in E[:8]], [row[8] for row in E[:8]])
+            Phi, Gam = [row[:8] for row in E[:8]], [row[8] for row in E[:8]]
+            # unrolled matrix-vector product: the hot path of every communication step
+            rows = [" + ".join(f"{a!r} * x[{j}]" for j, a in enumerate(row) if a != 0.0)
+                    + f" + {g!r} * F" for row, g in zip(Phi, Gam)]
+            fn = eval(compile("lambda x, F: [" + ", ".join(rows) + "]", "<xblock>", "eval"))
+            hit = ((Phi, Gam), fn)
             if len(self._cache) > 16:
                 self._cache.clear()
             self._cache[key] = hit
@@ -124,6 +136,9 @@ class StickSlipIntegrator:
         self.modes = [1, 1]
         self.n_substeps = 0
         self.n_events = 0
+        self._step_key = None
+        self._step_fn = None
+        self._last_inputs = None
 
     # ----------------------------------------------------------------- state
     def set_initial(self, z14, t: float = 0.0):
@@ -133,7 +148,7 @@ class StickSlipIntegrator:
         self.x = [z[3], z[4], z[5], z[6], z[10], z[11], z[12], z[13]]
         self.t = float(t)
         self.modes = [1, 1]
-        self._mode_inputs = None
+        self._last_inputs = None
 
     def state(self):
         """The 14-state vector in the paper's order (q, q')."""
@@ -152,6 +167,7 @@ class StickSlipIntegrator:
         self.modes = [int(m) for m in s["modes"]]
         self.n_substeps = int(s["n_substeps"])
         self.n_events = int(s["n_events"])
+        self._last_inputs = None
 
     # ----------------------------------------------------------------- modes
     def _stick_force(self, i: int, y) -> float:
@@ -193,20 +209,26 @@ class StickSlipIntegrator:
         """Advance all states by dt [s] with clamp force F [N] and disc speed Omega [rad/s] held."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise IntegrationError(f"communication step must be a finite number > 0, got {dt!r}")
-        Phi, Gam = self.xblock.transition(dt)
-        x = self.x
-        self.x = [sum(a * b for a, b in zip(row, x)) + g * F for row, g in zip(Phi, Gam)]
+        self.x = self.xblock.stepper(dt)(self.x, F)
         self.refresh_modes(F, Omega)
         n = max(1, int(math.ceil(dt / self.max_step * (1.0 - 1e-12))))
         h = dt / n
         for _ in range(n):
             self._substep(h, F, Omega)
         self.t += dt
-        if not all(math.isfinite(v) for v in self.y) or not all(math.isfinite(v) for v in self.x):
+        self._last_inputs = (F, Omega)
+        check = sum(self.y) + sum(self.x)
+        if check - check != 0.0:  # inf or nan somewhere
             raise IntegrationError(f"the state became non-finite at t = {self.t:.9g} s")
 
     def _rk4_fn(self, F: float, Omega: float):
-        """An RK4 step function y -> y(h) for the current inputs and modes (closure for speed)."""
+        """An RK4 step function y -> y(h) for the current inputs and modes (cached closure)."""
+        key = (F, Omega, self.modes[0], self.modes[1])
+        if key != self._step_key:
+            self._step_key, self._step_fn = key, self._make_rk4(F, Omega)
+        return self._step_fn
+
+    def _make_rk4(self, F: float, Omega: float):
         p = self.p
         k2, c2, k6, c6 = p.k2, p.c2, p.k6, p.c6
         im1, im2, imc = 1.0 / p.m1, 1.0 / p.m2, 1.0 / p.mc
@@ -215,10 +237,12 @@ class StickSlipIntegrator:
         s1, s2 = self.modes
         fs1, fs2 = s1 * F, s2 * F
 
-        def mu(arg):  # arg = |v_rel| / omega_s, continued smoothly past 0 inside a mode
-            if dlt == 1.0:
+        if dlt == 1.0:
+            def mu(arg):  # arg = |v_rel| / omega_s, continued smoothly past 0 inside a mode
                 return mu_c + dmu * exp(-arg)
-            return mu_c + dmu * exp(-(max(arg, 0.0) ** dlt))
+        else:
+            def mu(arg):
+                return mu_c + dmu * exp(-(max(arg, 0.0) ** dlt))
 
         def f(y1, y2, yc, u1, u2, uc):
             if s1:
@@ -352,7 +376,8 @@ class StickSlipIntegrator:
         (the Stribeck coefficient at the current slip speed when F = 0).
         """
         p = self.p
-        self.refresh_modes(F, Omega)
+        if (F, Omega) != self._last_inputs:  # inputs changed since the last step
+            self.refresh_modes(F, Omega)
         y1, y2, yc, u1, u2, uc = self.y
         Ff, mu = [], []
         for i, ui in enumerate((u1, u2)):

@@ -1,0 +1,129 @@
+#!/usr/bin/env python3
+"""Speed of the DiscBrake7DOF FMU against the floor that fmpy + pythonfmu impose.
+
+Case: v0 = 150 rpm, F = 1000 N, from rest, 3 s, output_interval 1e-4 s (30 000
+communication steps) through fmpy.simulate_fmu. Printed, all measured in this run:
+
+* the FMU's wall time;
+* the wall time of Trivial7DOF, a pythonfmu FMU with the same variables whose
+  do_step does nothing (the floor), and the ratio FMU / floor (target <= 2.0);
+* the in-process scipy solutions: harness.reference (solve_ivp DOP853 with located
+  stick/slip events) at the tolerance that meets the FMU's accuracy requirement
+  (late-window RMS within 1 %), and the FMU's in-process speed-up over it (target >= 5).
+
+Each figure is the best of --repeat runs, each run in a fresh process (a process
+that already ran an FMU keeps its module), so the machine's load matters little.
+
+    python benchmarks/bench_fmu.py [--repeat 3]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+CASE = {"F": 1000.0, "rpm": 150.0, "stop_time": 3.0, "output_interval": 1e-4}
+
+_RUN_FMU = r"""
+import json, sys, time
+import fmpy
+from discbrake7dof.physics import RPM, DEFAULT
+case = json.loads(sys.argv[2])
+sv = {"brake_pressure": case["F"] / DEFAULT.A_piston, "disc_speed": case["rpm"] * RPM}
+t0 = time.perf_counter()
+r = fmpy.simulate_fmu(sys.argv[1], stop_time=case["stop_time"], output_interval=case["output_interval"],
+                      start_values=sv)
+wall = time.perf_counter() - t0
+assert abs(r["time"][-1] - case["stop_time"]) < 1e-9, "truncated run"
+print(json.dumps({"wall": wall, "rows": len(r)}))
+"""
+
+_RUN_SCIPY = r"""
+import json, sys, time
+import numpy as np
+from harness import reference, metrics
+case = json.loads(sys.argv[1]); rtol = float(sys.argv[2])
+t0 = time.perf_counter()
+r = reference.solve(case["F"], case["rpm"], stop_time=case["stop_time"],
+                    output_interval=case["output_interval"], rtol=rtol)
+wall = time.perf_counter() - t0
+late = r["time"] >= case["stop_time"] - 0.5
+print(json.dumps({"wall": wall, "rms": metrics.rms(r["a_y1"][late])}))
+"""
+
+
+def _fresh(code: str, *args: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         check=True, cwd=REPO)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def build_trivial(dest: Path) -> Path:
+    """Build the Trivial7DOF FMU with the same modelDescription patching as the real one."""
+    sys.path.insert(0, str(REPO))
+    import build_fmu
+    from pythonfmu.builder import FmuBuilder
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        shutil.copy(HERE / "Trivial7DOF.py", tmp)
+        shutil.copytree(REPO / "fmu_src" / "discbrake7dof", tmp / "discbrake7dof",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        raw = FmuBuilder.build_FMU(tmp / "Trivial7DOF.py", dest=tmp / "raw.fmu",
+                                   project_files=[tmp / "discbrake7dof"])
+        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                data = zin.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = build_fmu.patch_model_description(data)
+                zout.writestr(item.filename, data)
+    return dest
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="FMU speed against the fmpy/pythonfmu floor and scipy")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per figure (best is kept)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        fmu = tmp / "DiscBrake7DOF.fmu"
+        subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--output", str(fmu)],
+                       check=True, capture_output=True)
+        trivial = build_trivial(tmp / "Trivial7DOF.fmu")
+        case = json.dumps(CASE)
+        t_fmu = min(_fresh(_RUN_FMU, str(fmu), case)["wall"] for _ in range(args.repeat))
+        t_floor = min(_fresh(_RUN_FMU, str(trivial), case)["wall"] for _ in range(args.repeat))
+    ref = _fresh(_RUN_SCIPY, json.dumps(CASE), "1e-10")
+    # the loosest tolerance whose late-window RMS is within 1 % of the tight solution
+    chosen = None
+    for rtol in ("1e-4", "1e-5", "1e-6", "1e-7", "1e-8"):
+        r = _fresh(_RUN_SCIPY, json.dumps(CASE), rtol)
+        if abs(r["rms"] - ref["rms"]) <= 0.01 * ref["rms"]:
+            chosen = (rtol, min([r["wall"]] + [_fresh(_RUN_SCIPY, json.dumps(CASE), rtol)["wall"]
+                                             for _ in range(args.repeat - 1)]))
+            break
+    print(f"case: v0 = {CASE['rpm']:g} rpm, F = {CASE['F']:g} N, {CASE['stop_time']:g} s, "
+          f"output_interval {CASE['output_interval']:g} s "
+          f"({int(round(CASE['stop_time'] / CASE['output_interval']))} steps), best of {args.repeat}")
+    print(f"DiscBrake7DOF FMU through fmpy      : {t_fmu:8.3f} s")
+    print(f"Trivial7DOF FMU (floor) through fmpy: {t_floor:8.3f} s")
+    print(f"ratio FMU / floor                   : {t_fmu / t_floor:8.2f}   (target <= 2.0, aim 1.5)")
+    print(f"FMU compute above the floor         : {t_fmu - t_floor:8.3f} s")
+    print(f"scipy reference rtol 1e-10          : {ref['wall']:8.3f} s")
+    if chosen:
+        rtol, wall = chosen
+        print(f"scipy reference rtol {rtol:5s} (1 %)   : {wall:8.3f} s")
+        print(f"scipy(1 %) / FMU through fmpy       : {wall / t_fmu:8.2f}   (target >= 5)")
+        print(f"scipy(1 %) / FMU compute            : {wall / max(t_fmu - t_floor, 1e-9):8.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
