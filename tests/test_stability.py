@@ -190,3 +190,15 @@ def test_cli_small_grid(tmp_path, capsys):
                  "boundary_force_vs_speed.csv", "boundary_speed_vs_force.csv"):
         assert (tmp_path / name).is_file()
     assert len((tmp_path / "grid.csv").read_text().splitlines()) == 1 + 4
+
+
+def test_cli_time_domain_small_grid(tmp_path, capsys, fmu_path):
+    rc = cli.main(["stability", "--forces", "300", "--speeds", "15,250", "--time-domain",
+                   "--fmu", str(fmu_path), "--workers", "1", "--no-progress",
+                   "--output-dir", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "2 of 2 decided cells agree" in out
+    rows = (tmp_path / "time_domain.csv").read_text().splitlines()
+    assert len(rows) == 3 and all(",decaying," in r and r.endswith(",agree,") for r in rows[1:])
+    assert (tmp_path / "time_domain_agreement.png").is_file()
