@@ -4,9 +4,11 @@
    FMU2Slave;
 2. ``container``: the SSP turned into one FMU container by fmu-manipulation-toolbox
    (harness.container.container_from_ssp), run as a single FMU by fmpy.simulate_fmu;
-3. ``ssp``: the SSP archive itself (harness.ssp) run by fmpy.ssp.simulate_ssp.
+3. ``ssp``: the SSP archive itself (harness.ssp) run by fmpy.ssp.simulate_ssp;
+4. ``libcosim`` (optional): the SSP (variant without system connectors, which libcosim's
+   SSP parser cannot read) run by the Open Simulation Platform's libcosim.
 
-All three use the same communication step and Jacobi scheduling, so they should
+All of them use the same communication step and Jacobi scheduling, so they should
 agree to rounding. fmpy.simulate_ssp labels each row with the time at the start of
 its step (row k holds t = (k + 1) h) and starts its connectors at 0 instead of
 exchanging initial outputs: with the vehicle's default p_start = 0 the brake sees
@@ -119,14 +121,64 @@ def run_three_ways(brake_fmu: str | Path, vehicle_fmu: str | Path, workdir: str 
         if ref is not None:
             first[0] = ref[0]
         results["ssp"] = np.concatenate([first, shifted])
+    if "libcosim" in ways:
+        files["ssp_libcosim"] = ssp.write_ssp(brake_fmu, vehicle_fmu,
+                                              workdir / f"{ssp.SYSTEM_NAME}_libcosim.ssp",
+                                              stop_time=stop_time, step=step, boundary=False)
+        results["libcosim"] = run_libcosim_ssp(files["ssp_libcosim"], stop_time, step)
     agreement = {}
     names = list(results)
     base = names[0]
     for other in names[1:]:
         # t = 0 of the SSP run is not reported by fmpy (copied above): compare from t = h
-        agreement[f"{other} vs {base}"] = cosim.compare(results[other][1:], results[base][1:])
+        m = min(len(results[other]), len(results[base]))  # libcosim: samples 0 .. n - 1
+        agreement[f"{other} vs {base}"] = cosim.compare(results[other][1:m], results[base][1:m])
     return ClosedLoop(step=step, stop_time=stop_time, results=results, agreement=agreement,
                       files=files)
+
+
+def run_libcosim_ssp(ssp_path: str | Path, stop_time: float, step: float) -> np.ndarray:
+    """Run the SSP (the variant without system connectors) with libcosim's fixed-step
+    algorithm through libcosimpy; time-series observers on the components' variables.
+
+    libcosim counts time in integer nanoseconds and its observer returns the samples of
+    steps 0 .. n - 1 (t = 0 .. stop_time - step), taken after the exchange of each step
+    like the other three ways.
+    """
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    n = cosim.n_steps(stop_time, step)
+    step_ns = int(round(step * 1e9))
+    ex = CosimExecution.from_ssp_file(ssp_path=str(ssp_path), step_size=step_ns)
+
+    def text(x):
+        return x.decode() if isinstance(x, bytes) else x
+
+    index = {text(i.name): i.index for i in ex.slave_infos()}
+    refs = {name: {text(v.name): v.reference for v in ex.slave_variables(i)}
+            for name, i in index.items()}
+    obs = CosimObserver.create_time_series(buffer_size=n + 10)
+    ex.add_observer(obs)
+    watch = {k: tuple(v.split(".", 1)) for k, v in COLUMNS.items()}
+    for comp, var in watch.values():
+        obs.start_time_series(index[comp], refs[comp][var], CosimVariableType.REAL)
+    if not ex.simulate_until(target_time=n * step_ns):
+        raise RuntimeError("libcosim simulate_until failed")
+    cols, times = {}, None
+    for key, (comp, var) in watch.items():
+        t_ns, _, values = obs.time_series_real_samples(index[comp], refs[comp][var], from_step=0,
+                                                       sample_count=n + 1)
+        cols[key] = np.array(values, dtype=float)
+        times = np.array(t_ns, dtype=float) * 1e-9
+    out = np.zeros(len(times), dtype=[("time", float)] + [(k, float) for k in COLUMNS])
+    out["time"] = times
+    for k, v in cols.items():
+        out[k] = v
+    return out
 
 
 def onset(res: np.ndarray, pressure: float = system.STOP_PRESSURE, skip: float = 0.3):
@@ -155,7 +207,7 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
 
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     for way, res in loop.results.items():
-        ls = {"master": "-", "container": "--", "ssp": ":"}.get(way, "-")
+        ls = {"master": "-", "container": "--", "ssp": ":", "libcosim": "-."}.get(way, "-")
         ax[0].plot(res["time"], res["vehicle_speed"] * 3.6, ls, label=way)
         ax[1].plot(res["time"], res["brake_torque"], ls, lw=0.6, label=way)
         ax[2].plot(res["time"], res["a_y1"], ls, lw=0.4, label=way)

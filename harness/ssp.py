@@ -36,8 +36,13 @@ SYSTEM_OUTPUTS = (("vehicle", "vehicle_speed"), ("vehicle", "disc_speed"),
 """System output connectors: (component, variable), named like the variable."""
 
 
-def ssd_xml(stop_time: float = 3.5, step: float = 1e-4) -> bytes:
-    """The SystemStructure.ssd text of the closed loop."""
+def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -> bytes:
+    """The SystemStructure.ssd text of the closed loop.
+
+    boundary: expose SYSTEM_OUTPUTS as system connectors. libcosim's SSP parser requires
+    startElement and endElement on every connection, so the variant it reads has none
+    (its observers read the components' variables instead).
+    """
     ET.register_namespace("ssd", SSD_NS)
     ET.register_namespace("ssc", SSC_NS)
     d, c = f"{{{SSD_NS}}}", f"{{{SSC_NS}}}"
@@ -46,8 +51,10 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4) -> bytes:
                       description="Quarter vehicle braked by the 7-DOF disc-brake FMU "
                                   f"(fixed step {step!r} s, Jacobi)")
     system = ET.SubElement(root, d + "System", name=SYSTEM_NAME)
-    conns = ET.SubElement(system, d + "Connectors")
-    for comp, var in SYSTEM_OUTPUTS:
+    outputs = SYSTEM_OUTPUTS if boundary else ()
+    if outputs:
+        conns = ET.SubElement(system, d + "Connectors")
+    for comp, var in outputs:
         con = ET.SubElement(conns, d + "Connector", name=var, kind="output")
         ET.SubElement(con, c + "Real")
     elements = ET.SubElement(system, d + "Elements")
@@ -55,7 +62,7 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4) -> bytes:
     for a, av, b, bv in CONNECTIONS:
         used[a][av] = "output"
         used[b][bv] = "input"
-    for comp, var in SYSTEM_OUTPUTS:
+    for comp, var in outputs:
         used[comp][var] = "output"
     for name, source in COMPONENTS.items():
         e = ET.SubElement(elements, d + "Component", name=name, source=f"resources/{source}",
@@ -68,7 +75,7 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4) -> bytes:
     for a, av, b, bv in CONNECTIONS:
         ET.SubElement(connections, d + "Connection", startElement=a, startConnector=av,
                       endElement=b, endConnector=bv)
-    for comp, var in SYSTEM_OUTPUTS:
+    for comp, var in outputs:
         ET.SubElement(connections, d + "Connection", startElement=comp, startConnector=var,
                       endConnector=var)
     ET.SubElement(root, d + "DefaultExperiment", startTime="0.0", stopTime=repr(float(stop_time)))
@@ -77,8 +84,10 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4) -> bytes:
 
 
 def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path,
-              stop_time: float = 3.5, step: float = 1e-4) -> Path:
-    """Write the .ssp archive (SystemStructure.ssd + resources/*.fmu) and return its path."""
+              stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -> Path:
+    """Write the .ssp archive (SystemStructure.ssd + resources/*.fmu) and return its path.
+
+    boundary=False: no system connectors (the variant libcosim can read, see ssd_xml)."""
     output = Path(output)
     if output.suffix != ".ssp":
         raise ValueError(f"SSP file name must end in .ssp, got {output}")
@@ -88,7 +97,7 @@ def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path
         if not path.is_file():
             raise FileNotFoundError(f"no {name} FMU at {path}")
     with zipfile.ZipFile(output, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd_xml(stop_time, step))
+        z.writestr("SystemStructure.ssd", ssd_xml(stop_time, step, boundary))
         for name, path in sources.items():
             z.write(path, f"resources/{COMPONENTS[name]}")
     return output

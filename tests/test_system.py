@@ -10,6 +10,7 @@ Tolerances (measured values in brackets, default parameters):
 * closed loop, master vs container vs SSP over the first second of the stop: 1e-12
   relative to each column's scale [0, bit for bit: the same Jacobi scheme and step; the
   whole 3.5 s stop agrees bit for bit as well, checked with ``discbrake vehicle``];
+* closed loop, libcosim running the SSP vs the master: 1e-9 [8e-14];
 * closed-loop stop (master): onset speed vs critical speed 3 % [-0.02 %]; angular
   momentum balance of the wheel 1e-9;
 * brake FMU under fmpy / libcosim / container / C host: 1e-9 relative [3e-14].
@@ -155,8 +156,11 @@ def loop(fmu_path, vehicle_fmu, tmp_path_factory):
     """The first second of the stop, three ways (the whole stop three ways costs ~20 s CPU)."""
     from harness import closed_loop
 
+    from harness import importers
+
+    ways = ("master", "container", "ssp") + (("libcosim",) if importers.libcosim_available()[0] else ())
     return closed_loop.run_three_ways(fmu_path, vehicle_fmu, tmp_path_factory.mktemp("loop"),
-                                      stop_time=1.0, step=1e-4)
+                                      stop_time=1.0, step=1e-4, ways=ways)
 
 
 @pytest.fixture(scope="module")
@@ -169,14 +173,27 @@ def full_stop(fmu_path, vehicle_fmu, tmp_path_factory):
 
 
 def test_closed_loop_three_ways_agree(loop):
-    assert set(loop.results) == {"master", "container", "ssp"}
+    assert {"master", "container", "ssp"} <= set(loop.results)
     n = len(loop.results["master"])
-    assert n == 10001 and all(len(r) == n for r in loop.results.values())
-    assert len(loop.agreement) == 2
-    for key, agreement in loop.agreement.items():
+    assert n == 10001 and all(len(loop.results[w]) == n for w in ("container", "ssp"))
+    for key in ("container vs master", "ssp vs master"):
+        agreement = loop.agreement[key]
         assert agreement.worst_rel <= LOOP_TOL, f"{key}: {agreement.summary()}"
     res = loop.results["master"]
     assert np.max(np.abs(res["a_y1"])) > 10 and res["vehicle_speed"][-1] < 0.8 * res["vehicle_speed"][0]
+
+
+def test_closed_loop_libcosim_runs_the_ssp_alike(loop):
+    """A fourth, independent master: libcosim reads the SSP (variant without system
+    connectors) and co-simulates it; its sums differ from fmpy's in the last bits only."""
+    from harness import importers
+
+    ok, why = importers.libcosim_available()
+    if not ok:
+        pytest.skip(why)
+    assert len(loop.results["libcosim"]) == 10000  # libcosim's observer: t = 0 .. 1 s - h
+    agreement = loop.agreement["libcosim vs master"]
+    assert agreement.worst_rel <= IMPORTER_TOL, agreement.summary()
 
 
 def test_closed_loop_is_physically_closed(full_stop):
@@ -203,6 +220,8 @@ def test_ssp_and_container_validate(loop, tmp_path):
     from harness import ssp
 
     assert ssp.validate_ssp(loop.files["ssp"]) == []
+    if "ssp_libcosim" in loop.files:
+        assert ssp.validate_ssp(loop.files["ssp_libcosim"]) == []
     assert validate_fmu(str(loop.files["container"])) == []
     # the check can fail: a connector that is not a variable and a schema violation
     bad = tmp_path / "bad.ssp"

@@ -1,8 +1,9 @@
-"""``discbrake vehicle``: the quarter vehicle braked by the brake FMU, co-simulated three ways.
+"""``discbrake vehicle``: the quarter vehicle braked by the brake FMU, co-simulated three (four) ways.
 
 Builds the QuarterVehicle FMU (and the brake FMU) if missing, writes the system as
 an SSP archive and as an FMU container into artifacts/system/, runs the closed loop
-with the harness master, the container and fmpy's SSP runner, and prints how well
+with the harness master, the container, fmpy's SSP runner and (when libcosimpy is
+installed) libcosim reading the SSP, and prints how well
 they agree and where the vibration starts to grow during the stop. Exit code 1 if
 the three runs differ by more than --tolerance (relative to each column's scale).
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .. import closed_loop, ssp
+from .. import closed_loop, importers, ssp
 from ..build import ensure_fmu
 from ..paths import ARTIFACTS, DEFAULT_FMU
 
@@ -23,8 +24,9 @@ def register(sub):
                    help="QuarterVehicle FMU (built if missing)")
     p.add_argument("--stop-time", type=float, default=3.5, help="simulated time [s]")
     p.add_argument("--step", type=float, default=1e-4, help="communication step [s]")
-    p.add_argument("--tolerance", type=float, default=1e-12,
-                   help="largest accepted relative difference between the three runs")
+    p.add_argument("--tolerance", type=float, default=1e-9,
+                   help="largest accepted relative difference between the runs (measured: 0 "
+                        "between master, container and SSP; 8e-14 for libcosim)")
     p.add_argument("--outdir", type=Path, default=ARTIFACTS / "system", help="output folder")
     p.set_defaults(func=_main)
 
@@ -32,8 +34,14 @@ def register(sub):
 def _main(args) -> int:
     brake = ensure_fmu(args.fmu)
     vehicle = closed_loop.ensure_vehicle_fmu(args.vehicle_fmu)
+    ways = ["master", "container", "ssp"]
+    ok, why = importers.libcosim_available()
+    if ok:
+        ways.append("libcosim")
+    else:
+        print(f"libcosim skipped: {why}")
     loop = closed_loop.run_three_ways(brake, vehicle, args.outdir, stop_time=args.stop_time,
-                                      step=args.step)
+                                      step=args.step, ways=tuple(ways))
     print(loop.summary())
     t_on, rpm, crit = closed_loop.onset(loop.results["master"])
     print(f"vibration starts to grow at t = {t_on:.3f} s, disc speed {rpm:.1f} rpm; eigenvalue "
