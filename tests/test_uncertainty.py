@@ -219,14 +219,27 @@ def test_time_domain_confirmation_same_on_dask_and_serial(dask_client, fmu_path)
             assert r["td_growth"] == pytest.approx(r["linear_growth"], abs=0.05)
 
 
-def test_dask_local_scheduler_string_and_bad_schedulers():
-    for bad in ("dask-local:0", "dask-local:x", "udp://1.2.3.4:5", "threads", -1, 0):
+def test_scheduler_specs_and_an_unreachable_scheduler(monkeypatch):
+    assert engine.parse_scheduler(None) == ("process", None)
+    assert engine.parse_scheduler("serial") == ("serial", None)
+    assert engine.parse_scheduler(3) == ("dask-local", 3)
+    assert engine.parse_scheduler("dask-local:2") == ("dask-local", 2)
+    assert engine.parse_scheduler("tcp://127.0.0.1:8786") == ("dask", "tcp://127.0.0.1:8786")
+    for bad in ("dask-local:0", "dask-local:x", "udp://1.2.3.4:5", "threads", -1, 0, True):
         with pytest.raises(ValueError):
             engine.check_scheduler(bad)
+    monkeypatch.setattr(engine, "DASK_CONNECT_TIMEOUT", 1.0)
     t = time.perf_counter()
-    with pytest.raises(ValueError, match="127.0.0.1:1"):
+    with pytest.raises(ValueError, match="cannot connect to the Dask scheduler at tcp://127.0.0.1:1"):
         engine.map_chunks(_pid_chunk, [1, 2], scheduler="tcp://127.0.0.1:1", progress=False)
-    assert time.perf_counter() - t < 8
+    assert time.perf_counter() - t < 5
+
+
+def test_chunk_seeds_depend_on_seed_and_chunk_index_only():
+    a = [s.generate_state(2).tolist() for s in engine.chunk_seeds(7, 4)]
+    b = [s.generate_state(2).tolist() for s in engine.chunk_seeds(7, 6)][:4]
+    assert a == b and len({tuple(x) for x in a}) == 4
+    assert a != [s.generate_state(2).tolist() for s in engine.chunk_seeds(8, 4)]
 
 
 def test_verb_on_a_local_dask_cluster_gives_the_serial_csv(tmp_path, capsys):
