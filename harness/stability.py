@@ -564,7 +564,9 @@ def plot_growth_map(grid: StabilityGrid, path) -> Path:
             for j in range(g.shape[1]):
                 ax.text(j, i, f"{g[i, j]:.2f}", ha="center", va="center", fontsize=7)
     _axes_labels(ax, grid)
-    fig.colorbar(im, ax=ax).set_label("growth rate max Re(lambda) [1/s]")
+    cb = fig.colorbar(im, ax=ax)
+    cb.set_ticks(np.r_[np.linspace(lo, 0.0, 4), np.linspace(0.0, hi, 5)[1:]])
+    cb.set_label("growth rate max Re(lambda) [1/s]")
     ax.set_title("Growth rate of the least-stable mode", fontsize=9)
     fig.tight_layout()
     ensure_dir(Path(path).parent)
