@@ -142,6 +142,11 @@ def _main(args) -> int:
         print(f"time domain ({args.stop_time:g} s from rest, output interval {args.output_interval:g} s): "
               f"{td.count('agree')} of {decided} decided cells agree with the eigenvalues; "
               f"{td.count('marginal')} marginal (|growth rate| < {td.marginal_rate:.3f} 1/s)")
+        marg = [c for c in td.cells if c.status == "marginal"]
+        if marg:
+            same = sum(1 for c in marg if c.td.td_rate * c.growth_rate > 0)
+            print(f"  in {same} of {len(marg)} marginal cells the fitted envelope rate has the sign "
+                  "of the eigenvalue growth rate")
         for c in td.cells:
             if c.status == "marginal":
                 print(f"  marginal: {c.rpm:g} rpm, {c.F:g} N: growth rate {c.growth_rate:+.4g} 1/s, "
