@@ -285,6 +285,15 @@ def load_case(folder: Path) -> LoadedCase:
         if not (folder / f).is_file():
             raise FileNotFoundError(f"reference case {folder.name}: missing {folder / f}")
     record = json.loads((folder / CASE_JSON).read_text())
+    # the cross-check .opt is authoritative for the run; case.json must agree with it
+    opt = read_opt(folder / OPT)
+    for key, field_name in (("StartTime", "start_time"), ("StopTime", "stop_time"),
+                            ("StepSize", "step_size")):
+        if key not in opt:
+            raise ValueError(f"reference case {folder.name}: {OPT} has no {key}")
+        if not math.isclose(opt[key], record.get(field_name, 0.0), rel_tol=1e-12, abs_tol=1e-15):
+            raise ValueError(f"reference case {folder.name}: {OPT} {key} = {opt[key]} but "
+                             f"{CASE_JSON} {field_name} = {record.get(field_name)}")
     ref = read_csv(folder / REF_CSV)
     inputs = read_csv(folder / IN_CSV) if record.get("inputs_file") else None
     return LoadedCase(folder, record, ref, inputs)

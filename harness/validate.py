@@ -37,10 +37,20 @@ TOLERANCES_FILE = Path(__file__).with_name("validation_tolerances.json")
 METRICS = ("tube", "nrmse", "rms_final", "frequency", "growth_rate")
 
 
+_TOLERANCE_KEYS = {"tube": "max_outlier_fraction", "nrmse": "max", "rms_final": "max_rel",
+                   "frequency": "max_rel", "growth_rate": "max_abs", "negligible": "fraction_of_peak"}
+
+
 def load_tolerances(path: Path = TOLERANCES_FILE) -> dict:
+    """The tolerance table (raises ValueError naming a missing or bad entry)."""
     with open(path) as f:
         tol = json.load(f)
-    return {k: v for k, v in tol.items() if not k.startswith("_")}
+    tol = {k: v for k, v in tol.items() if not k.startswith("_")}
+    for group, key in _TOLERANCE_KEYS.items():
+        value = tol.get(group, {}).get(key) if isinstance(tol.get(group), dict) else None
+        if not isinstance(value, (int, float)) or not value >= 0:
+            raise ValueError(f"tolerance file {path}: needs {group}.{key} as a number >= 0")
+    return tol
 
 
 # --------------------------------------------------------------------------- input checks
@@ -107,8 +117,9 @@ def _run_case(fmu_path: str, record: dict, inputs, overrides: dict) -> dict:
         res = _RUNNER.run(sv, stop_time=record["stop_time"], output_interval=record["step_size"],
                           input_signals=inputs, outputs=list(record["signals"]),
                           start_time=record.get("start_time", 0.0))
-    except (FMURunError, ValueError) as exc:
-        return {"error": str(exc), "seconds": time.perf_counter() - t0}
+    except Exception as exc:  # a build that cannot run a case fails that case, with the reason
+        kind = "" if isinstance(exc, FMURunError) else f"{type(exc).__name__}: "
+        return {"error": kind + str(exc), "seconds": time.perf_counter() - t0}
     out = {n: np.asarray(res[n], dtype=float) for n in res.dtype.names}
     out["seconds"] = time.perf_counter() - t0
     return out
@@ -122,7 +133,14 @@ def run_cases(fmu_path: Path, loaded: Sequence[refset.LoadedCase], overrides: Ma
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futures = [pool.submit(_run_case, str(fmu_path), c.record, c.inputs, dict(overrides))
                    for c in loaded]
-        return [f.result() for f in futures]
+        out = []
+        for c, f in zip(loaded, futures):
+            try:
+                out.append(f.result())
+            except Exception as exc:  # e.g. the FMU crashed its worker process
+                out.append({"error": f"worker process failed on {c.name}: "
+                                     f"{type(exc).__name__}: {exc}"})
+        return out
 
 
 # --------------------------------------------------------------------------- metrics
@@ -235,6 +253,7 @@ class Report:
     checks: list = field(default_factory=list)
     run_seconds: dict = field(default_factory=dict)
     seconds: float = 0.0
+    tolerances: dict = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -264,7 +283,7 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     loaded = [refset.load_case(Path(reference_dir) / n) for n in names]
     check_fmu(Path(fmu_path), required_variables(loaded, overrides))
     runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers)
-    report = Report(str(fmu_path), str(reference_dir), overrides, names)
+    report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol)
     for c, r in zip(loaded, runs):
         report.checks.extend(judge_case(c, r, tol))
         report.run_seconds[c.name] = round(float(r.get("seconds", float("nan"))), 2)
@@ -287,7 +306,7 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
     from rich.console import Console
     from rich.table import Table
 
-    tol = tolerances or load_tolerances()
+    tol = tolerances or report.tolerances or load_tolerances()
     console = console or Console(width=None if Console().is_terminal else 140)
     table = Table(title=f"validate {report.fmu}"
                   + (f"  (overrides: {report.overrides})" if report.overrides else ""))
@@ -329,6 +348,11 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
     console.print(f"{verdict}: {len(report.checks)} checks in {len(report.cases)} cases, "
                   f"{report.seconds:.1f} s")
     for c in report.failed()[:20]:
+        if c.metric == "run":
+            from rich.markup import escape as rich_escape
+
+            console.print(f"  [red]fail[/red] {c.case}: {rich_escape(c.note)}", highlight=False)
+            continue
         console.print(f"  [red]fail[/red] {c.case} {c.signal} {c.metric}: result {_num(c.result)}, "
                       f"reference {_num(c.reference)}, error {_num(c.error)} > {_num(c.tolerance)}"
                       + (f" ({c.note})" if c.note else ""))
@@ -346,7 +370,7 @@ def write_json(report: Report, path: Path) -> None:
             "overrides": report.overrides, "passed": report.passed, "cases": report.cases,
             "seconds": round(report.seconds, 2), "run_seconds": report.run_seconds,
             "n_checks": len(report.checks), "n_failed": len(report.failed()),
-            "tolerances": load_tolerances(),
+            "tolerances": report.tolerances,
             "checks": [{k: clean(v) for k, v in asdict(c).items()} for c in report.checks]}
     path.write_text(json.dumps(data, indent=1) + "\n")
 

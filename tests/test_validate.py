@@ -102,6 +102,15 @@ def test_perturbed_build_is_judged_as_itself(fmu_path, tmp_path):
     assert summary["overrides"] == {}
 
 
+def test_a_run_that_fails_fails_its_case(fmu_path, tmp_path):
+    """An FMU that refuses a case fails validation (exit 1) with the FMU's reason."""
+    rc, summary = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_500N", "--set", "m1=-1")
+    assert rc == 1
+    (check,) = summary["checks"]
+    assert check["metric"] == "run" and not check["passed"]
+    assert "m1 must be > 0" in check["note"]
+
+
 def _rename_variable(fmu_path: Path, out: Path, old: str, new: str) -> Path:
     with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(out, "w") as zout:
         for item in zin.infolist():
