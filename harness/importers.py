@@ -4,7 +4,7 @@
 * ``libcosim``: the Open Simulation Platform's libcosim (C++) through libcosimpy;
 * ``container``: the brake FMU inside an fmu-manipulation-toolbox container, run by fmpy;
 * ``c_host``: a plain C host (tests/system/fmi2_cs_host.c, compiled with the FMI headers
-  FMPy ships) in its own process, with libpython preloaded.
+  FMPy ships) in its own process, with libpython preloaded and PYTHONHOME set.
 
 Every importer sets brake_pressure and disc_speed before initialization, steps with
 the same fixed communication step and samples the outputs at every communication
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import site
 import subprocess
 import sys
 import sysconfig
@@ -140,15 +139,19 @@ def compile_c_host(output: str | Path, source: Path = C_HOST_SOURCE) -> Path:
 
 
 def c_host_environment() -> dict:
-    """Environment for a C host running a pythonfmu FMU: libpython preloaded, and the
-    interpreter's site-packages (pythonfmu's run-time) on PYTHONPATH."""
+    """Environment for a C host running a pythonfmu FMU.
+
+    LD_PRELOAD: the shared libpython (pythonfmu's binary does not link it itself);
+    PYTHONHOME: that Python's prefix, or the embedded interpreter may pick up another
+    Python's standard library (seen here: /usr/lib/python3.11 with pyenv's libpython,
+    failing in hashlib). Nothing else: pythonfmu's Python package is inside the FMU
+    (resources/pythonfmu) and the FMUs' run-time code is standard library only, so no
+    PYTHONPATH is set (and any inherited one is removed, to prove the FMU self-contained).
+    """
     env = dict(os.environ)
     env["LD_PRELOAD"] = str(libpython())
-    paths = [p for p in site.getsitepackages() if Path(p).is_dir()]
-    if env.get("PYTHONPATH"):
-        paths.append(env["PYTHONPATH"])
-    env["PYTHONPATH"] = os.pathsep.join(paths)
     env["PYTHONHOME"] = sys.base_prefix
+    env.pop("PYTHONPATH", None)
     return env
 
 
