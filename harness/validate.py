@@ -65,7 +65,8 @@ def check_fmu(path: Path, needed: Sequence[str]) -> None:
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no FMU at {path}")
+        raise FileNotFoundError(f"no FMU at {path} (build one with: python build_fmu.py "
+                                f"--output {path})")
     if not zipfile.is_zipfile(path):
         raise UnusableInput(f"{path} is not an FMU (not a zip archive)")
     try:
