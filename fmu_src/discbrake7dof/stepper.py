@@ -112,6 +112,17 @@ class XBlock:
         return hit
 
 
+def rk4_step_limit(p: Parameters) -> float:
+    """Largest RK4 substep [s] that is stable for the tangential (y) motion.
+
+    RK4 is stable on the imaginary axis up to |h omega| = 2.83; this uses 2.0 against a
+    Gershgorin bound of the y-block's highest natural frequency, so it is conservative.
+    """
+    M, _, K = mass_damping_stiffness(0.0, 1.0, p)
+    w2 = max(sum(abs(v) for v in K[i][:3]) / M[i] for i in range(3))
+    return 2.0 / math.sqrt(w2) if w2 > 0 else math.inf
+
+
 class StickSlipIntegrator:
     """Integrates the 14 states of the model over communication steps.
 
@@ -127,6 +138,10 @@ class StickSlipIntegrator:
         if not (max_step > 0.0 and math.isfinite(max_step)):
             raise ValueError(f"max_step must be a finite number > 0, got {max_step!r}")
         self.p = p.validated()
+        limit = rk4_step_limit(self.p)
+        if max_step > limit:
+            raise ValueError(f"max_step = {max_step!r} s is beyond the RK4 stability limit "
+                             f"{limit:.3g} s of the tangential motion (its fastest mode)")
         self.max_step = float(max_step)
         self.xblock = XBlock(p)
         self.mu_s = static_mu(p)
