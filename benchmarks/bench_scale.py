@@ -6,11 +6,11 @@ Two kinds of work:
   * Monte Carlo cells: (sample, cell) pairs of the batched eigenvalue analysis
     (harness.uncertainty.monte_carlo).
 Engines: local processes (multiprocessing, spawn) and a Dask LocalCluster on 127.0.0.1
-with worker processes (1 and 2 workers). For every engine the time for N = 8, 16, 32
+with worker processes (1 and 2 workers). For every engine the time for N = 16, 32, 64
 ... cells is measured, so the fixed cost (pool start, FMU extraction) and the cost per
 cell can be read off a straight-line fit t = t0 + N / rate.
 
-    python benchmarks/bench_scale.py [--cells 8,16,32] [--stop-time 1.0] [--samples 4000]
+    python benchmarks/bench_scale.py [--cells 16,32,64] [--stop-time 1.0] [--samples 4000]
 
 "processes, 1 worker" runs in the calling process (the engine starts no pool for one
 worker). The process pool is started inside every call (that is what a sweep costs); the Dask
@@ -68,6 +68,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cells", default="16,32,64", help="numbers of time-domain cells")
     ap.add_argument("--stop-time", type=float, default=1.0, help="simulated seconds per cell")
     ap.add_argument("--samples", type=int, default=4000, help="Monte Carlo samples (x 72 cells)")
+    ap.add_argument("--chunk-size", type=int, default=500,
+                    help="Monte Carlo samples per chunk (default 500: several chunks per worker)")
     ap.add_argument("--fmu", default=None,
                     help="FMU to run (default: build one from this checkout into a temp folder)")
     args = ap.parse_args(argv)
@@ -142,21 +144,33 @@ def main(argv=None) -> int:
         print(f"  speed-up 2 vs 1 workers ({name}): "
               f"{summary[(name, 2)] / summary[(name, 1)]:.2f}x")
 
-    print(f"Monte Carlo eigenvalues ({args.samples} samples x 72 cells, chunks of 500 samples):")
+    print(f"Monte Carlo eigenvalues ({args.samples} samples x 72 cells, "
+          f"chunks of {args.chunk_size} samples):")
     for label, sched, w in (("serial", "serial", 1), ("processes", "processes", 2)):
-        t, res = timed(lambda: unc.monte_carlo(args.samples, 0, scheduler=sched, workers=w))
+        t, res = timed(lambda: unc.monte_carlo(args.samples, 0, scheduler=sched, workers=w,
+                                                    chunk_size=args.chunk_size))
         print(f"  {label:9s} {w} worker(s) {t:6.2f} s  {args.samples * 72 / t:9.0f} "
               "sample-cells/s", flush=True)
         ref = res.k_unstable
     for w in (1, 2):
         with engine.session(f"dask-local:{w}") as client:
             unc.monte_carlo(200, 0, scheduler=client)  # warm-up
-            t, res = timed(lambda: unc.monte_carlo(args.samples, 0, scheduler=client))
+            t, res = timed(lambda: unc.monte_carlo(args.samples, 0, scheduler=client,
+                                                   chunk_size=args.chunk_size))
         same = np.array_equal(res.k_unstable, ref)
         print(f"  dask      {w} worker(s) {t:6.2f} s  {args.samples * 72 / t:9.0f} "
               f"sample-cells/s  (same counts as serial: {same})", flush=True)
         if not same:
             raise SystemExit("Dask Monte Carlo differs from the serial one")
+    print("Monte Carlo growth with the number of samples (serial, x 72 cells):")
+    mc_n, mc_t = [], []
+    for n in (args.samples // 4, args.samples // 2, args.samples, 2 * args.samples):
+        t, _ = timed(lambda: unc.monte_carlo(n, 0, scheduler="serial"))
+        mc_n.append(n * 72)
+        mc_t.append(t)
+        print(f"  {n:6d} samples {t:6.2f} s  {n * 72 / t:9.0f} sample-cells/s", flush=True)
+    t0, rate = fit(mc_n, mc_t)
+    print(f"  t = {t0:.2f} s + cells / {rate:.0f} per s")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     shutil.rmtree(tmp, ignore_errors=True)
     return 0

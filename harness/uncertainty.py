@@ -441,7 +441,7 @@ class MonteCarloResult:
 def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_PARAMETERS,
                 spread=None, forces=TABLE3_FORCES, speeds=TABLE3_SPEEDS,
                 confidence: float = 0.95, base: Parameters = DEFAULT, scheduler=None,
-                workers: int | None = None, chunk_size: int = 500,
+                workers: int | None = None, chunk_size: int = 2000,
                 progress: bool = False) -> MonteCarloResult:
     """Probability of linear instability per (force, speed) cell under the fit's uncertainty.
 

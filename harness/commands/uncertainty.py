@@ -48,7 +48,9 @@ def register(sub):
                    help="execution engine: processes (default), serial, dask-local:N, an integer "
                         "N (local Dask cluster with N workers) or tcp://host:port")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
-    p.add_argument("--chunk-size", type=int, default=500, help="samples per work chunk")
+    p.add_argument("--chunk-size", type=int, default=2000,
+                   help="samples per work chunk (default 2000: a few seconds of eigenvalues, "
+                        "enough to pay for starting a spawn process pool)")
     p.add_argument("--out", default=str(ARTIFACTS / "uncertainty"), help="output folder")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     p.set_defaults(func=_main)
