@@ -247,10 +247,11 @@ FIT_WINDOW = (0.5, 3.0)
 #: a mode counts as showing within the run when its amplitude changes by at least this
 #: factor over FIT_WINDOW. The fitted envelope rate itself is precise (in the linear regime
 #: it matches the eigenvalue growth rate to about 0.003 1/s), but a verdict should be visible
-#: in the signal, not only in a fitted slope, and near the boundary the nonlinearity takes
+#: in the signal, not only in a fitted slope, and near the boundary the nonlinearity can take
 #: over first: at low disc speed the step load makes the linings stick from the start
-#: (15 rpm, 500 N: g = +0.25 1/s, yet stick-slip from t < 0.5 s), so a weakly unstable cell
-#: is not growing exponentially and a weakly stable one can be held by stick-slip.
+#: (15 rpm, 500 N: g = +0.25 1/s, first stick at 0.4 ms, a saturated stick-slip cycle whose
+#: RMS grows only from 60 to 65 m/s2 over 3 s), so a weakly unstable cell need not grow
+#: exponentially within the run.
 ENVELOPE_FACTOR = 2.0
 #: |eigenvalue growth rate| [1/s] below which a cell is "marginal": exp(|g| * 2.5 s) < 2,
 #: i.e. |g| < ln 2 / 2.5 s = 0.277 1/s
