@@ -229,7 +229,7 @@ def compare_table3(p: Parameters = DEFAULT) -> Table3Comparison:
                 level = max(a, b)
                 fc = critical_force(v, level, p)
                 diffs.append(CellDifference(v, f, a, b, float(grid.growth_rate[i, j]), level, fc,
-                                            (f - fc) / fc if fc == fc else float("nan")))
+                                            (f - fc) / fc if math.isfinite(fc) else float("nan")))
     return Table3Comparison(grid, int(np.sum(paper == grid.n_unstable)), paper.size, diffs)
 
 
