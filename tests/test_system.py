@@ -305,3 +305,16 @@ def test_importers_agree_beyond_one_second(fmu_path, tmp_path):
     res = importers.run_fmpy(fmu_path, IMPORTER_START, 1.2, 1e-4)
     worst = importers.compare(res, ref)
     assert max(worst.values()) <= IMPORTER_TOL, worst
+
+
+def test_cli_vehicle_runs_all_ways(fmu_path, vehicle_fmu, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(fmu_path),
+                           "--vehicle-fmu", str(vehicle_fmu), "--stop-time", "0.2",
+                           "--outdir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "container vs master: worst relative difference 0" in proc.stdout
+    assert "ssp vs master: worst relative difference 0" in proc.stdout
+    assert ": valid" in proc.stdout
+    for name in ("BrakingQuarterVehicle.ssp", "BrakingQuarterVehicle_container.fmu",
+                 "closed_loop_master.csv", "closed_loop.png"):
+        assert (tmp_path / name).is_file(), name
