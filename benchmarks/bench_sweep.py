@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Wall time of the 72-cell time-domain sweep (Table 3 grid) through the FMU.
 
-    python benchmarks/bench_sweep.py [--workers N] [--output-interval 1e-4] [--fmu PATH]
+    python benchmarks/bench_sweep.py [--workers N] [--output-interval 1e-3] [--fmu PATH]
 
 Builds a fresh FMU into a temporary folder (unless --fmu is given), then runs every
 cell of the paper's 9 x 8 grid for 3 s from rest with harness.stability.time_domain_sweep
@@ -22,7 +22,8 @@ from pathlib import Path
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    ap.add_argument("--output-interval", type=float, default=1e-4, help="communication step [s]")
+    ap.add_argument("--output-interval", type=float, default=1e-3,
+                    help="communication step [s] (default 1e-3; the FMU substeps at 1e-4 inside)")
     ap.add_argument("--stop-time", type=float, default=3.0, help="run length [s]")
     ap.add_argument("--fmu", default=None, help="use this FMU instead of a fresh build")
     args = ap.parse_args(argv)

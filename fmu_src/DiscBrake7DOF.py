@@ -64,6 +64,7 @@ class DiscBrake7DOF(Fmi2Slave):
         self._int_out = {}
         self._dirty = True
         self._stab_key = None  # (F, Omega, Parameters) of the cached live stability outputs
+        self._warm = {}  # this instance's starting roots for the live eigenvalues
 
         for name, (_, _, start, desc) in interface.INPUTS.items():
             self.register_variable(Real(name, causality=Fmi2Causality.input, start=start,
@@ -183,15 +184,20 @@ class DiscBrake7DOF(Fmi2Slave):
         self._int_out["stuck2"] = int(integ.modes[1] == stepper.STICK and F > 0.0)
         if self._stab_key is None or self._stab_key[0] != F or self._stab_key[1] != Omega \
                 or self._stab_key[2] is not p:  # eigenvalues only when the inputs changed
-            n, g, f = stability.live_outputs(F, Omega, p)
+            n, g, f = stability.live_outputs(F, Omega, p, self._warm)
             self._stab_key = (F, Omega, p)
             self._int_out["n_unstable"], out["growth_rate"], out["unstable_frequency"] = n, g, f
         self._dirty = False
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
+        stab = None
+        if self._stab_key is not None:
+            stab = [self._stab_key[0], self._stab_key[1], self._int_out["n_unstable"],
+                    self._out["growth_rate"], self._out["unstable_frequency"]]
         return {"par": dict(self._par), "set": dict(self._set), "inp": dict(self._inp),
-                "warned": self._warned_negative_pressure,
+                "warned": self._warned_negative_pressure, "stab": stab,
+                "warm": {str(n): [[z.real, z.imag] for z in roots] for n, roots in self._warm.items()},
                 "integ": None if self._integ is None else self._integ.get_state()}
 
     def _set_fmu_state(self, state):
@@ -207,4 +213,12 @@ class DiscBrake7DOF(Fmi2Slave):
                 self._integ = stepper.StickSlipIntegrator(self._p, max_step=self._set["max_step"])
             self._integ.max_step = float(self._set["max_step"])
             self._integ.set_state(state["integ"])
+        self._warm = {int(n): tuple(complex(re, im) for re, im in roots)
+                      for n, roots in state["warm"].items()}
+        self._stab_key = None
+        if state["stab"] is not None and self._p is not None:
+            F, Omega, n, g, f = state["stab"]
+            self._stab_key = (F, Omega, self._p)
+            self._int_out["n_unstable"], self._out["growth_rate"], self._out["unstable_frequency"] = \
+                int(n), g, f
         self._dirty = True

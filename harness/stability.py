@@ -336,7 +336,7 @@ class TimeDomainTask:
     F: float
     rpm: float
     stop_time: float = 3.0
-    output_interval: float = 1e-4
+    output_interval: float = 1e-3
     parameters: tuple = ()        # (name, value) pairs of FMU parameters to set
 
 
@@ -427,10 +427,15 @@ def _parameter_pairs(p: Parameters) -> tuple:
 
 def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
                       speeds: Sequence[float] = PAPER_SPEEDS, p: Parameters = DEFAULT,
-                      stop_time: float = 3.0, output_interval: float = 1e-4,
+                      stop_time: float = 3.0, output_interval: float = 1e-3,
                       workers: Optional[int] = None, chunk_size: Optional[int] = None,
-                      progress: bool = True, grid: Optional[StabilityGrid] = None) -> TimeDomainComparison:
-    """Run every cell through the FMU from rest in parallel and compare with the eigenvalues."""
+                      progress: bool = True, grid: Optional[StabilityGrid] = None,
+                      scheduler=None) -> TimeDomainComparison:
+    """Run every cell through the FMU from rest in parallel and compare with the eigenvalues.
+
+    scheduler: execution engine of harness.engine.map_chunks (None: local processes;
+    "serial", "dask-local:N", "tcp://host:port" or a distributed.Client).
+    """
     from .engine import map_chunks
 
     grid = grid if grid is not None else evaluate_grid(forces, speeds, p)
@@ -438,7 +443,7 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
     tasks = [TimeDomainTask(str(fmu_path), float(f), float(v), stop_time, output_interval, pars)
              for v in grid.speeds for f in grid.forces]
     results = map_chunks(run_time_domain_chunk, tasks, workers=workers, chunk_size=chunk_size,
-                         progress=progress, desc="time domain")
+                         progress=progress, desc="time domain", scheduler=scheduler)
     cells = []
     for k, r in enumerate(results):
         i, j = divmod(k, len(grid.forces))

@@ -272,6 +272,37 @@ def test_state_rollback_replays_bit_identically(low_level):
         s.freeInstance()
 
 
+def test_rollback_with_changing_inputs_replays_live_stability_bit_identically(low_level):
+    """Inputs change every step (a drive cycle): the live eigenvalue outputs replay exactly too."""
+    unzip, md, vr = low_level
+    names = ("a_y1", "growth_rate", "unstable_frequency", "y1")
+
+    def ramp(s, t0, n):
+        rows = []
+        t = t0
+        for k in range(n):
+            s.setReal([vr["brake_pressure"], vr["disc_speed"]], [1.5e6 + 2e8 * t, 12.0 - 20.0 * t])
+            s.doStep(currentCommunicationPoint=t, communicationStepSize=1e-4)
+            t += 1e-4
+            rows.append(s.getReal([vr[x] for x in names]))
+        return t, np.array(rows)
+
+    s = _slave(unzip, md, "rollback_ramp")
+    try:
+        _start(s, vr, 500.0, 100.0)
+        t, _ = ramp(s, 0.0, 300)
+        state = s.getFMUstate()
+        _, first = ramp(s, t, 300)
+        s.setFMUstate(state)
+        _, again = ramp(s, t, 300)
+        assert np.array_equal(first, again)
+        assert len(np.unique(first[:, 1])) > 100  # the growth rate really was recomputed
+        s.freeFMUstate(state)
+    finally:
+        s.terminate()
+        s.freeInstance()
+
+
 def test_reset_returns_to_a_fresh_instance(runner):
     a = runner.run(op(1000.0, 150.0, k2=8e5), stop_time=0.2, output_interval=1e-4)
     b = runner.run(op(1000.0, 150.0, k2=8e5), stop_time=0.2, output_interval=1e-4)

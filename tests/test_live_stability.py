@@ -93,8 +93,8 @@ def test_symmetric_split_is_used_and_nonsymmetric_differs():
     # the symmetric split and the general solver agree where both apply ...
     M, C, K = physics.mass_damping_stiffness(1000.0, 15 * RPM, DEFAULT)
     m, c, k = live._block(M, C, K, (0, 1, 2))
-    general = sorted(live._aberth(m, c, k), key=lambda z: (round(z.real, 6), z.imag))
-    split = sorted(live._qep_split(M, C, K, (0, 1, 2), (0, 1)), key=lambda z: (round(z.real, 6), z.imag))
+    general = sorted(live._aberth(m, c, k, {}), key=lambda z: (round(z.real, 6), z.imag))
+    split = sorted(live._qep_split(M, C, K, (0, 1, 2), (0, 1), {}), key=lambda z: (round(z.real, 6), z.imag))
     assert np.allclose(general, split, rtol=1e-9)
     # ... and a non-symmetric parameter set really changes the answer
     assert live.live_outputs(1000.0, 15 * RPM, NONSYM) != live.live_outputs(1000.0, 15 * RPM, DEFAULT)

@@ -288,14 +288,6 @@ def test_importer_c_host(fmu_path, fmpy_reference, tmp_path):
            fmpy_reference)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "stepper.StickSlipIntegrator.advance counts substeps as ceil(dt / max_step * (1 - 1e-12)); "
-    "fmpy.simulate_fmu and libcosim pass dt as a difference of time points, which beyond "
-    "t = 1 s is up to 2.1e-12 relative above the nominal 1e-4 s, so some steps take two RK4 "
-    "substeps instead of one and the outputs drift from a host passing the exact step by "
-    "2e-7 at 1.2 s (with the tolerance 1e-9 they agree to 4e-14, checked by patching the FMU's "
-    "stepper in-process). Fix belongs in fmu_src/discbrake7dof/stepper.py; strict: this test "
-    "turns into an XPASS failure once fixed, so the marker must then be removed."))
 def test_importers_agree_beyond_one_second(fmu_path, tmp_path):
     from harness import importers
 

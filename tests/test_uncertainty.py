@@ -288,3 +288,15 @@ def test_bad_options_fail_fast_with_a_message(argv, message, capsys, tmp_path):
     assert message in err
     assert time.perf_counter() - t < 8
     assert not (tmp_path / "probability.csv").exists()
+
+
+def test_stability_time_domain_sweep_same_on_dask_as_on_local_processes(dask_client, fmu_path):
+    """The stability grid's FMU sweep (issue 3) runs on Dask with identical results."""
+    from harness import stability as st
+
+    grid = st.evaluate_grid([400.0, 1200.0], [25.0, 150.0])
+    kw = dict(grid=grid, stop_time=1.0, progress=False, chunk_size=1)
+    local = st.time_domain_sweep(fmu_path, workers=2, **kw)
+    dask = st.time_domain_sweep(fmu_path, scheduler=dask_client, **kw)
+    assert [c.td for c in local.cells] == [c.td for c in dask.cells]
+    assert [c.status for c in local.cells] == [c.status for c in dask.cells]

@@ -70,21 +70,25 @@ def is_stuck(F: float, Omega: float) -> bool:
     return Omega == 0.0 and F > 0.0
 
 
-def eigenvalues(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT):
+def eigenvalues(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT,
+                warm: dict | None = None):
     """The eigenvalues (complex) of the linearization at (F [N], Omega [rad/s]).
 
     14 values (the Jacobian's) while sliding; 10 when stuck (see the module
     docstring: caliper y with the linings held, plus the x-block).
+    warm: the caller's store of starting roots (see WarmStart); None starts cold,
+    so the result depends on the arguments alone.
     """
+    warm = {} if warm is None else warm
     # F == 0: no friction, so the matrices do not depend on Omega; take them at a speed
     # where the friction slope is finite (for delta < 1 it is unbounded at Omega = 0)
     M, C, K = physics.mass_damping_stiffness(F, Omega if F != 0.0 else p.omega_s, p)
     if not _decoupled(C, K):
-        return _qep_split(M, C, K, tuple(range(7)), (0, 1))
+        return _qep_split(M, C, K, tuple(range(7)), (0, 1), warm)
     if is_stuck(F, Omega):
-        y = _qep_roots(*_block(M, C, K, (2,)))
+        y = _qep_roots(*_block(M, C, K, (2,)), warm)
     else:
-        y = _qep_split(M, C, K, _Y, (0, 1))
+        y = _qep_split(M, C, K, _Y, (0, 1), warm)
     return list(y) + list(_x_block_eigenvalues(_block_key(M, C, K, _X)))
 
 
@@ -95,9 +99,15 @@ def summary(eigs):
     return n, top.real, abs(top.imag) / _TWO_PI
 
 
-def live_outputs(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT):
-    """(n_unstable, growth_rate [1/s], unstable_frequency [Hz]) at (F [N], Omega [rad/s])."""
-    return summary(eigenvalues(F, Omega, p))
+def live_outputs(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT,
+                 warm: dict | None = None):
+    """(n_unstable, growth_rate [1/s], unstable_frequency [Hz]) at (F [N], Omega [rad/s]).
+
+    warm: an FMU instance's own store of starting roots (the slave keeps one per
+    instance and saves it with the FMU state, so replays are bit-identical and
+    instances never share history); None: a cold start.
+    """
+    return summary(eigenvalues(F, Omega, p, warm))
 
 
 # --------------------------------------------------------------------------- structure
@@ -122,10 +132,10 @@ def _x_block_eigenvalues(key):
     """x-block roots; the block does not depend on F or Omega, so this is cached."""
     m, c, k = key
     return tuple(_qep_split(list(m), [list(r) for r in c], [list(r) for r in k],
-                            tuple(range(len(m))), (0, 1)))
+                            tuple(range(len(m))), (0, 1), {}))  # cold start: cached globally
 
 
-def _qep_split(M, C, K, idx, pair):
+def _qep_split(M, C, K, idx, pair, warm):
     """Roots of det(M s^2 + C s + K) over the DOFs idx, split by the lining symmetry.
 
     pair: positions (within idx) of the inner and outer lining. If swapping them
@@ -140,9 +150,9 @@ def _qep_split(M, C, K, idx, pair):
     symmetric = m[a] == m[b] and all(
         mat[i][j] == mat[perm[i]][perm[j]] for mat in (c, k) for i in range(n) for j in range(n))
     if not symmetric:
-        return _qep_roots(m, c, k)
+        return _qep_roots(m, c, k, warm)
     # anti-phase: q_a = -q_b = u, the others 0 (they decouple by symmetry)
-    anti = _qep_roots([m[a]], [[c[a][a] - c[a][b]]], [[k[a][a] - k[a][b]]])
+    anti = _qep_roots([m[a]], [[c[a][a] - c[a][b]]], [[k[a][a] - k[a][b]]], warm)
     # in-phase: q_a = q_b = v; rows a and the others, columns v (= a + b) and the others
     rest = [i for i in range(n) if i != b]
 
@@ -155,18 +165,18 @@ def _qep_split(M, C, K, idx, pair):
             out.append(row)
         return out
 
-    inphase = _qep_roots([m[i] for i in rest], reduce(c), reduce(k))
+    inphase = _qep_roots([m[i] for i in rest], reduce(c), reduce(k), warm)
     return list(anti) + list(inphase)
 
 
 # --------------------------------------------------------------------------- root finding
 
-def _qep_roots(m, c, k):
+def _qep_roots(m, c, k, warm):
     """The 2n roots s of det(diag(m) s^2 + c s + k) = 0 (m: n masses > 0)."""
     n = len(m)
     if n == 1:
         return _quadratic(m[0], c[0][0], k[0][0])
-    return _aberth(m, c, k)
+    return _aberth(m, c, k, warm)
 
 
 def _quadratic(a, b, c):
@@ -277,21 +287,18 @@ def _det_scale(m, c, k):
     return guess if guess > 0.0 else 1.0
 
 
-#: the last roots found per problem size: starting values for the next call (inputs
-#: usually change a little between communication points, so few iterations are needed)
-_WARM = {}
-
-
-def _aberth(m, c, k, max_iter: int = 500):
+def _aberth(m, c, k, warm: dict, max_iter: int = 500):
     """Aberth-Ehrlich iteration for the 2n roots of det(A(s)), then a Newton polish.
 
-    Starts from the previous call's roots for the same size when there are any (the
-    result does not depend on the start beyond rounding), else from a circle.
+    warm: the caller's store {problem size: last roots}. It starts from the previous
+    call's roots for the same size when there are any (inputs usually change a
+    little between communication points, so few iterations are needed; the result
+    depends on the start only in the last bits), else from a circle.
     """
     n = len(m)
     N = 2 * n
     r = _det_scale(m, c, k)
-    z = list(_WARM.get(N, ()))
+    z = list(warm.get(N, ()))
     if len(z) != N or len(set(z)) != N or not all(cmath.isfinite(v) for v in z):
         z = [r * cmath.exp(1j * (_TWO_PI * i / N + 0.4)) for i in range(N)]
     for _ in range(max_iter):
@@ -320,5 +327,5 @@ def _aberth(m, c, k, max_iter: int = 500):
         if cmath.isfinite(w) and abs(w) <= 1e-6 * (abs(z[i]) + r):  # else keep Aberth's value
             z[i] -= w
     if all(cmath.isfinite(v) for v in z):
-        _WARM[N] = tuple(z)
+        warm[N] = tuple(z)
     return z

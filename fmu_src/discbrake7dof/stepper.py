@@ -226,7 +226,9 @@ class StickSlipIntegrator:
             raise IntegrationError(f"communication step must be a finite number > 0, got {dt!r}")
         self.x = self.xblock.stepper(dt)(self.x, F)
         self.refresh_modes(F, Omega)
-        n = max(1, int(math.ceil(dt / self.max_step * (1.0 - 1e-12))))
+        # hosts pass dt as a difference of time points (a few ulp off the nominal step):
+        # such a step must not get an extra substep
+        n = max(1, int(math.ceil(dt / self.max_step - 1e-9)))
         h = dt / n
         for _ in range(n):
             self._substep(h, F, Omega)

@@ -3,7 +3,7 @@
     discbrake stability                              # the paper's 9 forces x 8 speeds
     discbrake stability --forces 300,500,1000 --speeds 15,150
     discbrake stability --pressures 1.0,1.5,2.0 --speeds-kmh 3,5,10,30 [--rolling-radius 0.318]
-    discbrake stability --time-domain [--workers 2] [--output-interval 1e-4]
+    discbrake stability --time-domain [--workers 2] [--output-interval 1e-3]
 
 Writes CSV files and PNG figures to artifacts/stability/ (or --output-dir).
 """
@@ -63,8 +63,13 @@ def register(sub):
                    help="also run every cell through the FMU (3 s from rest) and compare verdicts")
     p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU for --time-domain (built if missing)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    p.add_argument("--output-interval", type=float, default=1e-4,
-                   help="communication step of the time-domain runs [s] (default 1e-4)")
+    p.add_argument("--scheduler", default=None,
+                   help="engine for --time-domain: processes (default), serial, dask-local:N, an "
+                        "integer N (local Dask cluster) or tcp://host:port")
+    p.add_argument("--output-interval", type=float, default=1e-3,
+                   help="communication step of the time-domain runs [s] (default 1e-3: the FMU "
+                        "still substeps at its max_step 1e-4 s inside, and its results do not "
+                        "depend on the communication step; 10 fewer fmpy steps per cell)")
     p.add_argument("--stop-time", type=float, default=3.0, help="time-domain run length [s]")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--output-dir", default=str(ARTIFACTS / "stability"),
@@ -132,10 +137,14 @@ def _main(args) -> int:
     rc = 0
     if args.time_domain:
         from ..build import ensure_fmu
+        from .. import engine
+
+        engine.check_scheduler(args.scheduler)
         fmu = ensure_fmu(args.fmu)
-        td = st.time_domain_sweep(fmu, p=p, stop_time=args.stop_time,
-                                  output_interval=args.output_interval, workers=args.workers,
-                                  progress=not args.no_progress, grid=grid)
+        with engine.session(args.scheduler, workers=args.workers) as sched:
+            td = st.time_domain_sweep(fmu, p=p, stop_time=args.stop_time,
+                                      output_interval=args.output_interval, workers=args.workers,
+                                      progress=not args.no_progress, grid=grid, scheduler=sched)
         files += [st.write_time_domain_csv(td, out / "time_domain.csv"),
                   st.plot_agreement_map(td, out / "time_domain_agreement.png")]
         decided = len(td.cells) - td.count("marginal")
