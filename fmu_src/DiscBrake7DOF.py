@@ -8,6 +8,8 @@ Errors: pythonfmu 0.7.0 turns every Python exception into fmi2Fatal, so every
 error is first logged with fmi2Error status and a reason naming the variable, then
 raised. (pythonfmu only forwards log messages when the host enabled debug logging.)
 """
+import ctypes
+import functools
 import hashlib
 import importlib.util
 import math
@@ -35,6 +37,34 @@ def _load_core():
         spec.loader.exec_module(module)
     return (importlib.import_module(name + ".physics"), importlib.import_module(name + ".stepper"),
             importlib.import_module(name + ".interface"))
+
+
+class FMUError(ValueError):
+    """An input, parameter or step the FMU refuses; the reason was logged as fmi2Error."""
+
+
+def _fmi_entry(method):
+    """Guard an FMI entry point that pythonfmu's C layer calls.
+
+    Any exception leaving it is logged with fmi2Error status and its reason (an FMUError
+    was logged where it was raised), and the objects that pythonfmu 0.7.0 then releases
+    once too often are kept alive: its handle_py_exception decrements the slave class,
+    the instance and the log queue without clearing its pointers, and releases them
+    again at fmi2FreeInstance/fmi2Reset. Without the compensating reference every
+    refused input would corrupt the host's heap (seen as segfaults in later, unrelated
+    code and aborts at exit).
+    """
+    @functools.wraps(method)
+    def entry(self, *args):
+        try:
+            return method(self, *args)
+        except Exception as exc:
+            if not isinstance(exc, FMUError):
+                self.log(f"{method.__name__} failed: {exc!r}", Fmi2Status.error)
+            for obj in (type(self), self, self.log_queue):
+                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+            raise
+    return entry
 
 
 physics, stepper, interface = _load_core()
@@ -105,7 +135,7 @@ class DiscBrake7DOF(Fmi2Slave):
     def _fail(self, message):
         """Log the reason with fmi2Error status, then raise (pythonfmu reports fmi2Fatal)."""
         self.log(message, Fmi2Status.error)
-        raise ValueError(message)
+        raise FMUError(message)
 
     def _input_setter(self, name):
         def set_input(value):
@@ -222,3 +252,20 @@ class DiscBrake7DOF(Fmi2Slave):
             self._int_out["n_unstable"], self._out["growth_rate"], self._out["unstable_frequency"] = \
                 int(n), g, f
         self._dirty = True
+
+    # every method pythonfmu's C layer calls on the instance goes through _fmi_entry
+    exit_initialization_mode = _fmi_entry(exit_initialization_mode)
+    do_step = _fmi_entry(do_step)
+    _get_fmu_state = _fmi_entry(_get_fmu_state)
+    _set_fmu_state = _fmi_entry(_set_fmu_state)
+    setup_experiment = _fmi_entry(Fmi2Slave.setup_experiment)
+    enter_initialization_mode = _fmi_entry(Fmi2Slave.enter_initialization_mode)
+    terminate = _fmi_entry(Fmi2Slave.terminate)
+    get_real = _fmi_entry(Fmi2Slave.get_real)
+    get_integer = _fmi_entry(Fmi2Slave.get_integer)
+    get_boolean = _fmi_entry(Fmi2Slave.get_boolean)
+    get_string = _fmi_entry(Fmi2Slave.get_string)
+    set_real = _fmi_entry(Fmi2Slave.set_real)
+    set_integer = _fmi_entry(Fmi2Slave.set_integer)
+    set_boolean = _fmi_entry(Fmi2Slave.set_boolean)
+    set_string = _fmi_entry(Fmi2Slave.set_string)

@@ -69,7 +69,7 @@ class FMURunner:
 
     def __init__(self, fmu_path: str | Path = DEFAULT_FMU):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
         from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
         from fmpy.fmi1 import calloc, free
 
@@ -92,12 +92,18 @@ class FMURunner:
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._callbacks, self._log = callbacks, log  # keep the ctypes callbacks alive
+        self._instantiate()
+
+    def _instantiate(self):
+        from fmpy.fmi2 import FMU2Slave
+
         md = self.model_description
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName="discbrake")
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         self._fresh = True
+        self._failed = False
 
     def run(self, start_values: Mapping[str, float] | None = None, *, stop_time: float = 3.0,
             output_interval: float = 1e-4, input_signals: np.ndarray | None = None,
@@ -114,7 +120,10 @@ class FMURunner:
             raise ValueError(f"output_interval must be finite and > 0, got {output_interval!r}")
         if not stop_time > start_time:
             raise ValueError(f"stop_time {stop_time!r} must be after start_time {start_time!r}")
-        if not self._fresh:
+        if self._failed:  # after fmi2Error/fmi2Fatal only fmi2FreeInstance is allowed
+            self.fmu.freeInstance()
+            self._instantiate()
+        elif not self._fresh:
             self.fmu.reset()
         self._fresh = False
         self.messages.clear()
@@ -125,6 +134,7 @@ class FMURunner:
                                   model_description=self.model_description, fmu_instance=self.fmu,
                                   fmi_type="CoSimulation")
         except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
+            self._failed = True
             raise FMURunError(f"FMU run failed: {exc}", self.messages) from exc
         end = float(result["time"][-1])
         if not math.isclose(end, stop_time, rel_tol=0, abs_tol=0.5 * output_interval):
@@ -133,10 +143,11 @@ class FMURunner:
         return result
 
     def close(self):
-        try:
-            self.fmu.terminate()
-        except Exception:
-            pass
+        if not self._failed:
+            try:
+                self.fmu.terminate()
+            except Exception:
+                pass
         try:
             self.fmu.freeInstance()
         finally:
