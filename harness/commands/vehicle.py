@@ -26,7 +26,7 @@ def register(sub):
     p.add_argument("--step", type=float, default=1e-4, help="communication step [s]")
     p.add_argument("--tolerance", type=float, default=1e-9,
                    help="largest accepted relative difference between the runs (measured: 0 "
-                        "between master, container and SSP; 8e-14 for libcosim)")
+                        "between master, container and SSP; 1.4e-13 for libcosim over 3.5 s)")
     p.add_argument("--outdir", type=Path, default=ARTIFACTS / "system", help="output folder")
     p.set_defaults(func=_main)
 
@@ -51,14 +51,5 @@ def _main(args) -> int:
     print(f"container {loop.files['container']}")
     for path in closed_loop.write_files(loop, args.outdir):
         print(f"wrote {path}")
-    exact = {k: a for k, a in loop.agreement.items() if not k.startswith("libcosim")}
-    ok = all(a.worst_rel <= args.tolerance for a in exact.values())
-    lc = loop.agreement.get("libcosim vs master")
-    if lc is not None and lc.worst_rel > args.tolerance:
-        # libcosim passes each step as a difference of integer-ns time points converted to
-        # double (up to 2.1e-12 relative off 1e-4 s beyond t = 1 s); the brake FMU's substep
-        # count tolerates only 1e-12, so some steps take two substeps (see tests/test_system.py
-        # test_importers_agree_beyond_one_second). Reported, not counted as a failure here.
-        print(f"note: libcosim differs by {lc.worst_rel:.3g} beyond t = 1 s: the brake FMU's "
-              "substep count (stepper tolerance 1e-12) reacts to libcosim's step-size jitter")
+    ok = all(a.worst_rel <= args.tolerance for a in loop.agreement.values())
     return 0 if ok and not problems else 1
