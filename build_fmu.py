@@ -107,14 +107,20 @@ def build(output: Path = DEFAULT_OUTPUT) -> Path:
         raw = FmuBuilder.build_FMU(src / SLAVE.name, dest=tmp / "raw.fmu",
                                    project_files=[src / CORE.name],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp / "out.fmu", "w",
-                                                          zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = zin.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = patch_model_description(data)
-                zout.writestr(item.filename, data)
-        shutil.copyfile(tmp / "out.fmu", output)
+        repack(raw, output, patch_model_description)
+    return output
+
+
+def repack(raw: Path, output: Path, patch) -> Path:
+    """Copy the FMU archive raw to output with modelDescription.xml passed through patch."""
+    tmp_out = Path(str(output) + ".part")
+    with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = patch(data)
+            zout.writestr(item.filename, data)
+    tmp_out.replace(output)
     return output
 
 

@@ -18,12 +18,13 @@ import importlib.util
 import shutil
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from build_fmu import repack  # noqa: E402  (one archive rewriter for both FMUs)
 VEHICLE_SRC = HERE / "fmu_src" / "vehicle"
 SLAVE = VEHICLE_SRC / "QuarterVehicle.py"
 MODEL = VEHICLE_SRC / "quarter_vehicle.py"
@@ -114,14 +115,7 @@ def build(output: Path = DEFAULT_OUTPUT) -> Path:
         raw = FmuBuilder.build_FMU(src / SLAVE.name, dest=tmp / "raw.fmu",
                                    project_files=[src / MODEL.name],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp / "out.fmu", "w",
-                                                          zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = zin.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = patch_model_description(data)
-                zout.writestr(item.filename, data)
-        shutil.copyfile(tmp / "out.fmu", output)
+        repack(raw, output, patch_model_description)
     return output
 
 

@@ -24,7 +24,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -78,12 +77,7 @@ def build_trivial(dest: Path) -> Path:
                         ignore=shutil.ignore_patterns("__pycache__"))
         raw = FmuBuilder.build_FMU(tmp / "Trivial7DOF.py", dest=tmp / "raw.fmu",
                                    project_files=[tmp / "discbrake7dof"])
-        with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = zin.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = build_fmu.patch_model_description(data)
-                zout.writestr(item.filename, data)
+        build_fmu.repack(raw, dest, build_fmu.patch_model_description)
     return dest
 
 

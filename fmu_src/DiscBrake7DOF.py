@@ -119,6 +119,9 @@ class DiscBrake7DOF(Fmi2Slave):
                                        variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
                                        description=desc, getter=self._getter(self._set, name),
                                        setter=self._parameter_setter(self._set, name)))
+        # value reference -> getter, for the fast fmi2GetReal/fmi2GetInteger below
+        self._real_getters = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Real)}
+        self._integer_getters = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Integer)}
 
     # ------------------------------------------------------------------ accessors
     @staticmethod
@@ -219,6 +222,22 @@ class DiscBrake7DOF(Fmi2Slave):
             self._int_out["n_unstable"], out["growth_rate"], out["unstable_frequency"] = n, g, f
         self._dirty = False
 
+    # ------------------------------------------------------------------ fast getters
+    def _get_real(self, vrs):
+        """fmi2GetReal: the host reads every output each step, so this is a hot path."""
+        getters = self._real_getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"variable with valueReference={exc.args[0]} is not of type Real") from None
+
+    def _get_integer(self, vrs):
+        getters = self._integer_getters
+        try:
+            return [int(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"variable with valueReference={exc.args[0]} is not of type Integer") from None
+
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
         stab = None
@@ -261,8 +280,8 @@ class DiscBrake7DOF(Fmi2Slave):
     setup_experiment = _fmi_entry(Fmi2Slave.setup_experiment)
     enter_initialization_mode = _fmi_entry(Fmi2Slave.enter_initialization_mode)
     terminate = _fmi_entry(Fmi2Slave.terminate)
-    get_real = _fmi_entry(Fmi2Slave.get_real)
-    get_integer = _fmi_entry(Fmi2Slave.get_integer)
+    get_real = _fmi_entry(_get_real)
+    get_integer = _fmi_entry(_get_integer)
     get_boolean = _fmi_entry(Fmi2Slave.get_boolean)
     get_string = _fmi_entry(Fmi2Slave.get_string)
     set_real = _fmi_entry(Fmi2Slave.set_real)

@@ -154,6 +154,7 @@ class StickSlipIntegrator:
         self._step_key = None
         self._step_fn = None
         self._last_inputs = None
+        self._x_dt, self._x_fn = None, None
 
     # ----------------------------------------------------------------- state
     def set_initial(self, z14, t: float = 0.0):
@@ -224,7 +225,9 @@ class StickSlipIntegrator:
         """Advance all states by dt [s] with clamp force F [N] and disc speed Omega [rad/s] held."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise IntegrationError(f"communication step must be a finite number > 0, got {dt!r}")
-        self.x = self.xblock.stepper(dt)(self.x, F)
+        if dt != self._x_dt:
+            self._x_dt, self._x_fn = dt, self.xblock.stepper(dt)
+        self.x = self._x_fn(self.x, F)
         self.refresh_modes(F, Omega)
         # hosts pass dt as a difference of time points (a few ulp off the nominal step):
         # such a step must not get an extra substep
@@ -255,23 +258,30 @@ class StickSlipIntegrator:
         fs1, fs2 = s1 * F, s2 * F
 
         if dlt == 1.0:
-            def mu(arg):  # arg = |v_rel| / omega_s, continued smoothly past 0 inside a mode
-                return mu_c + dmu * exp(-arg)
+            # s F mu(s v_rel) = s F mu_c + s F dmu exp(g u + c): the exponent is linear in u
+            A1, B1, g1, c1 = fs1 * mu_c, fs1 * dmu, s1 * invR * iws, -s1 * Omega * iws
+            A2, B2, g2, c2_ = fs2 * mu_c, fs2 * dmu, s2 * invR * iws, -s2 * Omega * iws
+
+            def f(y1, y2, yc, u1, u2, uc):
+                a1 = (A1 + B1 * exp(g1 * u1 + c1) - c2 * (u1 - uc) - k2 * (y1 - yc)) * im1 if s1 else 0.0
+                a2 = (A2 + B2 * exp(g2 * u2 + c2_) - c2 * (u2 - uc) - k2 * (y2 - yc)) * im2 if s2 else 0.0
+                ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
+                return a1, a2, ac
         else:
-            def mu(arg):
+            def mu(arg):  # arg = |v_rel| / omega_s, continued smoothly past 0 inside a mode
                 return mu_c + dmu * exp(-(max(arg, 0.0) ** dlt))
 
-        def f(y1, y2, yc, u1, u2, uc):
-            if s1:
-                a1 = (fs1 * mu(s1 * (Omega - u1 * invR) * iws) - c2 * (u1 - uc) - k2 * (y1 - yc)) * im1
-            else:
-                a1 = 0.0
-            if s2:
-                a2 = (fs2 * mu(s2 * (Omega - u2 * invR) * iws) - c2 * (u2 - uc) - k2 * (y2 - yc)) * im2
-            else:
-                a2 = 0.0
-            ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
-            return a1, a2, ac
+            def f(y1, y2, yc, u1, u2, uc):
+                if s1:
+                    a1 = (fs1 * mu(s1 * (Omega - u1 * invR) * iws) - c2 * (u1 - uc) - k2 * (y1 - yc)) * im1
+                else:
+                    a1 = 0.0
+                if s2:
+                    a2 = (fs2 * mu(s2 * (Omega - u2 * invR) * iws) - c2 * (u2 - uc) - k2 * (y2 - yc)) * im2
+                else:
+                    a2 = 0.0
+                ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
+                return a1, a2, ac
 
         def step(y, h):
             y1, y2, yc, u1, u2, uc = y
@@ -294,6 +304,20 @@ class StickSlipIntegrator:
                     u2 + h6 * (a2 + 2.0 * (b2 + d2) + e2),
                     uc + h6 * (ac + 2.0 * (bc + dc) + ec)]
 
+        limit = F * self.mu_s
+
+        def holds(y):  # both modes still hold at state y (the fast path of _guards)
+            if F <= 0.0:
+                return True
+            y1, y2, yc, u1, u2, uc = y
+            ok1 = (s1 * (Omega - u1 * invR) >= 0.0) if s1 else \
+                (abs(c2 * (u1 - uc) + k2 * (y1 - yc)) <= limit)
+            if not ok1:
+                return False
+            return (s2 * (Omega - u2 * invR) >= 0.0) if s2 else \
+                (abs(c2 * (u2 - uc) + k2 * (y2 - yc)) <= limit)
+
+        step.holds = holds
         return step
 
     def _guards(self, y, F: float, Omega: float):
@@ -316,11 +340,11 @@ class StickSlipIntegrator:
         remaining = h
         for _ in range(MAX_EVENTS_PER_SUBSTEP):
             y_new = step(y, remaining)
-            g_new = self._guards(y_new, F, Omega)
-            if g_new[0] >= 0.0 and g_new[1] >= 0.0:
+            if step.holds(y_new):
                 self.y = y_new
                 self.n_substeps += 1
                 return
+            g_new = self._guards(y_new, F, Omega)
             g_old = self._guards(y, F, Omega)
             tau, y_ev = remaining, y_new
             for i in (0, 1):

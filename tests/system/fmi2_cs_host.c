@@ -49,7 +49,7 @@ int main(int argc, char **argv) {
     for (int i = 0; i < n_out; i++) vr_out[i] = (fmi2ValueReference)strtoul(argv[first_out + i], NULL, 10);
 
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = fmi2Instantiate("c_host", fmi2CoSimulation, argv[3], argv[2], &cb, fmi2False, fmi2False);
+    fmi2Component c = fmi2Instantiate("c_host", fmi2CoSimulation, argv[3], argv[2], &cb, fmi2False, fmi2True);  /* loggingOn: pythonfmu logs nothing otherwise */
     if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop));
     for (int i = 0; i < n_set; i++) {   /* start values, before initialization */
