@@ -7,9 +7,10 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
 * the FMU's wall time;
 * the wall time of Trivial7DOF, a pythonfmu FMU with the same variables whose
   do_step does nothing (the floor), and the ratio FMU / floor (target <= 2.0);
+* the FMU's integrator (discbrake7dof.stepper) run in process, without FMI;
 * the in-process scipy solutions: harness.reference (solve_ivp DOP853 with located
   stick/slip events) at the tolerance that meets the FMU's accuracy requirement
-  (late-window RMS within 1 %), and the FMU's in-process speed-up over it (target >= 5).
+  (late-window RMS within 1 %), and the speed-ups over it (target >= 5).
 
 Each figure is the best of --repeat runs, each run in a fresh process (a process
 that already ran an FMU keeps its module), so the machine's load matters little.
@@ -42,6 +43,21 @@ r = fmpy.simulate_fmu(sys.argv[1], stop_time=case["stop_time"], output_interval=
 wall = time.perf_counter() - t0
 assert abs(r["time"][-1] - case["stop_time"]) < 1e-9, "truncated run"
 print(json.dumps({"wall": wall, "rows": len(r)}))
+"""
+
+_RUN_STEPPER = r"""
+import json, sys, time
+from discbrake7dof import physics, stepper
+case = json.loads(sys.argv[1])
+F, W = case["F"], case["rpm"] * physics.RPM
+integ = stepper.StickSlipIntegrator(physics.DEFAULT)
+integ.set_initial([0.0] * 14)
+n = int(round(case["stop_time"] / case["output_interval"]))
+t0 = time.perf_counter()
+for _ in range(n):
+    integ.advance(case["output_interval"], F, W)
+    integ.outputs(F, W)
+print(json.dumps({"wall": time.perf_counter() - t0}))
 """
 
 _RUN_SCIPY = r"""
@@ -94,6 +110,7 @@ def main(argv=None) -> int:
         case = json.dumps(CASE)
         t_fmu = min(_fresh(_RUN_FMU, str(fmu), case)["wall"] for _ in range(args.repeat))
         t_floor = min(_fresh(_RUN_FMU, str(trivial), case)["wall"] for _ in range(args.repeat))
+    t_step = min(_fresh(_RUN_STEPPER, json.dumps(CASE))["wall"] for _ in range(args.repeat))
     ref = _fresh(_RUN_SCIPY, json.dumps(CASE), "1e-10")
     # the loosest tolerance whose late-window RMS is within 1 % of the tight solution
     chosen = None
@@ -110,12 +127,14 @@ def main(argv=None) -> int:
     print(f"Trivial7DOF FMU (floor) through fmpy: {t_floor:8.3f} s")
     print(f"ratio FMU / floor                   : {t_fmu / t_floor:8.2f}   (target <= 2.0, aim 1.5)")
     print(f"FMU compute above the floor         : {t_fmu - t_floor:8.3f} s")
+    print(f"FMU's integrator in process (no FMI): {t_step:8.3f} s")
     print(f"scipy reference rtol 1e-10          : {ref['wall']:8.3f} s")
     if chosen:
         rtol, wall = chosen
         print(f"scipy reference rtol {rtol:5s} (1 %)   : {wall:8.3f} s")
         print(f"scipy(1 %) / FMU through fmpy       : {wall / t_fmu:8.2f}   (target >= 5)")
         print(f"scipy(1 %) / FMU compute            : {wall / max(t_fmu - t_floor, 1e-9):8.2f}")
+        print(f"scipy(1 %) / integrator in process  : {wall / t_step:8.2f}")
     return 0
 
 
