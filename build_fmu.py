@@ -36,24 +36,23 @@ def _interface():
     return interface, physics
 
 
-def patch_model_description(xml_text: bytes) -> bytes:
-    """Add units, display units, bounds and InitialUnknowns to pythonfmu's modelDescription."""
-    interface, physics = _interface()
+def parse_bare(xml_text: bytes) -> ET.Element:
+    """Parse a modelDescription, dropping pythonfmu's pretty-print whitespace."""
     root = ET.fromstring(xml_text)
-    for elem in root.iter():  # drop pythonfmu's pretty-print whitespace; re-indented below
+    for elem in root.iter():
         elem.text = elem.text if (elem.text and elem.text.strip()) else None
         elem.tail = None
-    units_of = {name: (spec[0], spec[1]) for name, spec in interface.INPUTS.items()}
-    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.OUTPUTS.items()})
-    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.PARAMETERS.items()})
-    units_of.update({name: (spec[1], None) for name, spec in interface.SETTINGS.items()
-                     if spec[0] == "Real"})
-    minimum = {name: "0" for name in interface.PARAMETERS}
-    minimum["max_step"] = "0"
+    return root
 
+
+def add_units(root: ET.Element, units_of: dict, minimum: dict, unit_table: dict) -> None:
+    """Put unit, displayUnit and min on every Real, and the UnitDefinitions of the units used.
+
+    units_of: name -> (unit, displayUnit or None); minimum: name -> min attribute text;
+    unit_table: unit -> (SI base-unit exponents, {display unit: factor}).
+    """
     used = set()
-    variables = root.find("ModelVariables")
-    for sv in variables.findall("ScalarVariable"):
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
         real = sv.find("Real")
         if real is None:
             continue
@@ -65,22 +64,33 @@ def patch_model_description(xml_text: bytes) -> bytes:
             real.set("displayUnit", display)
         if name in minimum:
             real.set("min", minimum[name])
-
-    # UnitDefinitions must come before ModelVariables (after LogCategories/DefaultExperiment are
-    # allowed only in the schema order: UnitDefinitions, TypeDefinitions, LogCategories,
-    # DefaultExperiment, VendorAnnotations, ModelVariables, ModelStructure)
+    # schema order: UnitDefinitions, TypeDefinitions, LogCategories, DefaultExperiment,
+    # VendorAnnotations, ModelVariables, ModelStructure
     unit_defs = ET.Element("UnitDefinitions")
     for unit in sorted(used):
-        exps, displays = interface.UNITS[unit]
+        exps, displays = unit_table[unit]
         u = ET.SubElement(unit_defs, "Unit", name=unit)
         ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
         for dname, factor in displays.items():
             ET.SubElement(u, "DisplayUnit", name=dname, factor=repr(factor))
-    children = list(root)
-    first_allowed = next(i for i, c in enumerate(children)
+    first_allowed = next(i for i, c in enumerate(root)
                          if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment",
                                       "VendorAnnotations", "ModelVariables"))
     root.insert(first_allowed, unit_defs)
+
+
+def patch_model_description(xml_text: bytes) -> bytes:
+    """Add units, display units, bounds and InitialUnknowns to pythonfmu's modelDescription."""
+    interface, physics = _interface()
+    root = parse_bare(xml_text)
+    units_of = {name: (spec[0], spec[1]) for name, spec in interface.INPUTS.items()}
+    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.OUTPUTS.items()})
+    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.PARAMETERS.items()})
+    units_of.update({name: (spec[1], None) for name, spec in interface.SETTINGS.items()
+                     if spec[0] == "Real"})
+    minimum = {name: "0" for name in interface.PARAMETERS}
+    minimum["max_step"] = "0"
+    add_units(root, units_of, minimum, interface.UNITS)
 
     # ModelStructure: every output is calculated during initialization -> InitialUnknowns
     structure = root.find("ModelStructure")

@@ -24,7 +24,7 @@ from xml.etree import ElementTree as ET
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from build_fmu import repack  # noqa: E402  (one archive rewriter for both FMUs)
+from build_fmu import add_units, parse_bare, repack  # noqa: E402  (shared with the brake FMU)
 VEHICLE_SRC = HERE / "fmu_src" / "vehicle"
 SLAVE = VEHICLE_SRC / "QuarterVehicle.py"
 MODEL = VEHICLE_SRC / "quarter_vehicle.py"
@@ -41,44 +41,14 @@ def _model_module():
 def patch_model_description(xml_text: bytes) -> bytes:
     """Add units, bounds, output dependencies and InitialUnknowns to pythonfmu's XML."""
     qv = _model_module()
-    root = ET.fromstring(xml_text)
-    for elem in root.iter():
-        elem.text = elem.text if (elem.text and elem.text.strip()) else None
-        elem.tail = None
+    root = parse_bare(xml_text)
     units_of = {n: (s[0], s[1]) for n, s in qv.INPUTS.items()}
     units_of.update({n: (s[0], s[1]) for n, s in qv.OUTPUTS.items()})
     units_of.update({n: (s[0], s[1]) for n, s in qv.PARAMETERS.items()})
     minimum = {n: repr(float(s[3])) for n, s in qv.PARAMETERS.items()}
-
-    used = set()
-    index_of = {}
-    variables = root.find("ModelVariables")
-    for k, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-        name = sv.get("name")
-        index_of[name] = k
-        real = sv.find("Real")
-        if real is None:
-            continue
-        unit, display = units_of[name]
-        real.set("unit", unit)
-        used.add(unit)
-        if display:
-            real.set("displayUnit", display)
-        if name in minimum:
-            real.set("min", minimum[name])
-
-    unit_defs = ET.Element("UnitDefinitions")
-    for unit in sorted(used):
-        exps, displays = qv.UNITS[unit]
-        u = ET.SubElement(unit_defs, "Unit", name=unit)
-        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
-        for dname, factor in displays.items():
-            ET.SubElement(u, "DisplayUnit", name=dname, factor=repr(factor))
-    children = list(root)
-    first_allowed = next(i for i, c in enumerate(children)
-                         if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment",
-                                      "VendorAnnotations", "ModelVariables"))
-    root.insert(first_allowed, unit_defs)
+    add_units(root, units_of, minimum, qv.UNITS)
+    index_of = {sv.get("name"): k for k, sv in
+                enumerate(root.find("ModelVariables").findall("ScalarVariable"), start=1)}
 
     # ModelStructure: explicit dependencies (the outputs depend on the state only, except the
     # line pressure, which is driver_pressure itself when tau_hydraulic = 0), so importers see

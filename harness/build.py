@@ -9,14 +9,19 @@ from pathlib import Path
 from .paths import DEFAULT_FMU, REPO
 
 
-def build_fmu(output: str | Path = DEFAULT_FMU) -> Path:
-    """Run build_fmu.py in a new interpreter; return the FMU path."""
+def run_builder(script: str, output: str | Path) -> Path:
+    """Run a build script of the repository (build_fmu.py, ...) in a new interpreter."""
     output = Path(output)
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--output", str(output)],
+    proc = subprocess.run([sys.executable, str(REPO / script), "--output", str(output)],
                           capture_output=True, text=True)
     if proc.returncode != 0:
-        raise RuntimeError(f"build_fmu.py failed:\n{proc.stdout}{proc.stderr}")
+        raise RuntimeError(f"{script} failed:\n{proc.stdout}{proc.stderr}")
     return output
+
+
+def build_fmu(output: str | Path = DEFAULT_FMU) -> Path:
+    """Run build_fmu.py in a new interpreter; return the FMU path."""
+    return run_builder("build_fmu.py", output)
 
 
 def ensure_fmu(path: str | Path = DEFAULT_FMU, rebuild: bool = False) -> Path:

@@ -17,15 +17,13 @@ zero clamp force in the first step either way, so the results still coincide.
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import container, cosim, ssp, system
-from .paths import ARTIFACTS, REPO
+from .paths import ARTIFACTS
 from discbrake7dof.physics import RPM
 
 DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
@@ -44,12 +42,9 @@ COLUMNS = {
 
 def build_vehicle_fmu(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
     """Run build_vehicle_fmu.py in a new interpreter (see harness.build); return the path."""
-    output = Path(output)
-    proc = subprocess.run([sys.executable, str(REPO / "build_vehicle_fmu.py"), "--output",
-                           str(output)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"build_vehicle_fmu.py failed:\n{proc.stdout}{proc.stderr}")
-    return output
+    from .build import run_builder
+
+    return run_builder("build_vehicle_fmu.py", output)
 
 
 def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:

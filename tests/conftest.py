@@ -6,23 +6,18 @@ module name keeps running the old code.
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-
 
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory) -> Path:
     """A freshly built DiscBrake7DOF.fmu (built once per session)."""
-    out = tmp_path_factory.mktemp("fmu") / "DiscBrake7DOF.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--output", str(out)],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return out
+    from harness.build import run_builder
+
+    return run_builder("build_fmu.py", tmp_path_factory.mktemp("fmu") / "DiscBrake7DOF.fmu")
 
 
 @pytest.fixture(scope="session")

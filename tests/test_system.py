@@ -40,11 +40,9 @@ IMPORTER_TOL = 1e-9
 @pytest.fixture(scope="session")
 def vehicle_fmu(tmp_path_factory) -> Path:
     """A freshly built QuarterVehicle.fmu (in a subprocess, like the brake FMU)."""
-    out = tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_vehicle_fmu.py"), "--output", str(out)],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return out
+    from harness.build import run_builder
+
+    return run_builder("build_vehicle_fmu.py", tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu")
 
 
 # --------------------------------------------------------------------------- stop and drag
