@@ -119,9 +119,16 @@ class DiscBrake7DOF(Fmi2Slave):
                                        variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
                                        description=desc, getter=self._getter(self._set, name),
                                        setter=self._parameter_setter(self._set, name)))
-        # value reference -> getter, for the fast fmi2GetReal/fmi2GetInteger below
-        self._real_getters = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Real)}
-        self._integer_getters = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Integer)}
+        # value reference -> (store, name), for the fast fmi2GetReal/fmi2GetInteger below
+        store_of = {}
+        for store, names in ((self._inp, interface.INPUTS), (self._out, interface.OUTPUTS),
+                             (self._int_out, interface.INTEGER_OUTPUTS),
+                             (self._par, interface.PARAMETERS), (self._set, interface.SETTINGS)):
+            store_of.update({name: store for name in names})
+        self._real_source = {vr: (store_of[v.name], v.name) for vr, v in self.vars.items()
+                             if isinstance(v, Real)}
+        self._integer_source = {vr: (store_of[v.name], v.name) for vr, v in self.vars.items()
+                                if isinstance(v, Integer)}
 
     # ------------------------------------------------------------------ accessors
     @staticmethod
@@ -224,17 +231,25 @@ class DiscBrake7DOF(Fmi2Slave):
 
     # ------------------------------------------------------------------ fast getters
     def _get_real(self, vrs):
-        """fmi2GetReal: the host reads every output each step, so this is a hot path."""
-        getters = self._real_getters
+        """fmi2GetReal: the host reads every output each step, so this is a hot path.
+
+        Reads the value stores directly (outputs brought up to date once per call)
+        instead of one getter call per variable.
+        """
+        if self._dirty:
+            self._update_outputs()
+        source = self._real_source
         try:
-            return [float(getters[vr]()) for vr in vrs]
+            return [float(store[name]) for store, name in map(source.__getitem__, vrs)]
         except KeyError as exc:
             raise TypeError(f"variable with valueReference={exc.args[0]} is not of type Real") from None
 
     def _get_integer(self, vrs):
-        getters = self._integer_getters
+        if self._dirty:
+            self._update_outputs()
+        source = self._integer_source
         try:
-            return [int(getters[vr]()) for vr in vrs]
+            return [int(store[name]) for store, name in map(source.__getitem__, vrs)]
         except KeyError as exc:
             raise TypeError(f"variable with valueReference={exc.args[0]} is not of type Integer") from None
 
