@@ -105,20 +105,38 @@ def patch_model_description(xml_text: bytes) -> bytes:
 
 def build(output: Path = DEFAULT_OUTPUT) -> Path:
     """Build the FMU at output and return its path."""
+    return build_slave(FMU_SRC, SLAVE.name, [CORE.name], output, patch_model_description)
+
+
+def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch) -> Path:
+    """Build a pythonfmu slave (src_dir/slave with the project files or folders beside it)
+    into output, with its modelDescription passed through patch; return output."""
     from pythonfmu.builder import FmuBuilder
 
     output = Path(output).resolve()
     output.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="discbrake_build_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
         tmp = Path(tmp)
         # build from a clean copy so no __pycache__ or stray files get in
         src = tmp / "src"
-        shutil.copytree(FMU_SRC, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        raw = FmuBuilder.build_FMU(src / SLAVE.name, dest=tmp / "raw.fmu",
-                                   project_files=[src / CORE.name],
+        shutil.copytree(src_dir, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        raw = FmuBuilder.build_FMU(src / slave, dest=tmp / "raw.fmu",
+                                   project_files=[src / name for name in project],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        repack(raw, output, patch_model_description)
+        repack(raw, output, patch)
     return output
+
+
+def cli(description: str, default_output: Path, build_fn, argv=None) -> int:
+    """The command line shared by the build scripts: --output PATH.fmu."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--output", "-o", type=Path, default=default_output,
+                        help=f"where to write the FMU (default {default_output.relative_to(HERE)})")
+    args = parser.parse_args(argv)
+    if args.output.suffix != ".fmu":
+        parser.error(f"--output must end in .fmu, got {args.output}")
+    print(f"wrote {build_fn(args.output)}")
+    return 0
 
 
 def repack(raw: Path, output: Path, patch) -> Path:
@@ -135,15 +153,7 @@ def repack(raw: Path, output: Path, patch) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument("--output", "-o", type=Path, default=DEFAULT_OUTPUT,
-                        help=f"where to write the FMU (default {DEFAULT_OUTPUT.relative_to(HERE)})")
-    args = parser.parse_args(argv)
-    if args.output.suffix != ".fmu":
-        parser.error(f"--output must end in .fmu, got {args.output}")
-    path = build(args.output)
-    print(f"wrote {path}")
-    return 0
+    return cli(__doc__.splitlines()[1], DEFAULT_OUTPUT, build, argv)
 
 
 if __name__ == "__main__":

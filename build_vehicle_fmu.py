@@ -13,18 +13,15 @@ fmpy.validation.validate_fmu reports no problems.
 """
 from __future__ import annotations
 
-import argparse
 import importlib.util
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from build_fmu import add_units, parse_bare, repack  # noqa: E402  (shared with the brake FMU)
+from build_fmu import add_units, build_slave, cli, parse_bare  # noqa: E402  (shared with the brake FMU)
 VEHICLE_SRC = HERE / "fmu_src" / "vehicle"
 SLAVE = VEHICLE_SRC / "QuarterVehicle.py"
 MODEL = VEHICLE_SRC / "quarter_vehicle.py"
@@ -74,30 +71,11 @@ def patch_model_description(xml_text: bytes) -> bytes:
 
 def build(output: Path = DEFAULT_OUTPUT) -> Path:
     """Build the FMU at output and return its path."""
-    from pythonfmu.builder import FmuBuilder
-
-    output = Path(output).resolve()
-    output.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="quartervehicle_build_") as tmp:
-        tmp = Path(tmp)
-        src = tmp / "src"
-        shutil.copytree(VEHICLE_SRC, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        raw = FmuBuilder.build_FMU(src / SLAVE.name, dest=tmp / "raw.fmu",
-                                   project_files=[src / MODEL.name],
-                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        repack(raw, output, patch_model_description)
-    return output
+    return build_slave(VEHICLE_SRC, SLAVE.name, [MODEL.name], output, patch_model_description)
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument("--output", "-o", type=Path, default=DEFAULT_OUTPUT,
-                        help=f"where to write the FMU (default {DEFAULT_OUTPUT.relative_to(HERE)})")
-    args = parser.parse_args(argv)
-    if args.output.suffix != ".fmu":
-        parser.error(f"--output must end in .fmu, got {args.output}")
-    print(f"wrote {build(args.output)}")
-    return 0
+    return cli(__doc__.splitlines()[1], DEFAULT_OUTPUT, build, argv)
 
 
 if __name__ == "__main__":

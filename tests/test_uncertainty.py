@@ -2,13 +2,11 @@
 from __future__ import annotations
 
 import logging
-import math
 import time
 
 import numpy as np
 import pytest
 
-from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM
 from harness import engine, linear
 from harness import uncertainty as unc

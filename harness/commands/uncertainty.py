@@ -249,7 +249,7 @@ def plot_probability_map(res: unc.MonteCarloResult, path: Path):
     if len(F) > 1 and len(V) > 1:
         mesh = ax.pcolormesh(F, V, res.probability, shading="nearest", cmap="RdYlBu_r",
                              vmin=0, vmax=1)
-        cs = ax.contour(F, V, res.probability, levels=[0.5], colors="k", linewidths=1.5)
+        ax.contour(F, V, res.probability, levels=[0.5], colors="k", linewidths=1.5)
         ax.plot([], [], "k-", lw=1.5, label="P = 0.5 contour (grid)")
     else:
         mesh = ax.scatter(np.repeat(F[None, :], len(V), 0).ravel(),
