@@ -24,9 +24,14 @@ def build_fmu(output: str | Path = DEFAULT_FMU) -> Path:
     return run_builder("build_fmu.py", output)
 
 
-def ensure_fmu(path: str | Path = DEFAULT_FMU, rebuild: bool = False) -> Path:
-    """The FMU at path, built first if it is missing (or rebuild is set)."""
+def ensure_built(script: str, path: str | Path, rebuild: bool = False) -> Path:
+    """The FMU at path, built by script first if it is missing (or rebuild is set)."""
     path = Path(path)
     if rebuild or not path.is_file():
-        build_fmu(path)
+        run_builder(script, path)
     return path
+
+
+def ensure_fmu(path: str | Path = DEFAULT_FMU, rebuild: bool = False) -> Path:
+    """The brake FMU at path, built first if it is missing (or rebuild is set)."""
+    return ensure_built("build_fmu.py", path, rebuild)

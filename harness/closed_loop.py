@@ -48,10 +48,10 @@ def build_vehicle_fmu(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
 
 
 def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:
-    path = Path(path)
-    if rebuild or not path.is_file():
-        build_vehicle_fmu(path)
-    return path
+    """The vehicle FMU at path, built first if it is missing (or rebuild is set)."""
+    from .build import ensure_built
+
+    return ensure_built("build_vehicle_fmu.py", path, rebuild)
 
 
 def _common(res: np.ndarray, names: dict) -> np.ndarray:

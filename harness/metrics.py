@@ -55,8 +55,13 @@ def growth_rate(t: np.ndarray, x: np.ndarray, n_windows: int = 10) -> float:
     window centres is fitted by least squares.
     """
     t = np.asarray(t, dtype=float)
+    return log_rms_slope(t, x, np.linspace(t[0], t[-1], n_windows + 1))
+
+
+def log_rms_slope(t: np.ndarray, x: np.ndarray, edges: np.ndarray) -> float:
+    """Least-squares slope of log(RMS about the mean) over windows [edges[i], edges[i+1]) [1/s]."""
+    t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
-    edges = np.linspace(t[0], t[-1], n_windows + 1)
     centres, logs = [], []
     for a, b in zip(edges[:-1], edges[1:]):
         w = x[(t >= a) & (t < b)]

@@ -277,18 +277,9 @@ def eigen_verdict(growth_rate: float, marginal_rate: float = MARGINAL_RATE) -> s
 
 def envelope_rate(t: np.ndarray, x: np.ndarray, t0: float, t1: float, width: float = 0.05) -> float:
     """Growth rate [1/s] of the envelope: least-squares slope of log RMS in windows of `width` s."""
-    edges = np.arange(t0, t1 + 1e-12, width)
-    centres, logs = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        w = x[(t >= a) & (t < b)]
-        if w.size:
-            r = float(np.sqrt(np.mean((w - w.mean()) ** 2)))
-            if r > 0:
-                centres.append(0.5 * (a + b))
-                logs.append(math.log(r))
-    if len(centres) < 2:
-        return float("nan")
-    return float(np.polyfit(centres, logs, 1)[0])
+    from .metrics import log_rms_slope
+
+    return log_rms_slope(t, x, np.arange(t0, t1 + 1e-12, width))
 
 
 def classify(t: np.ndarray, a: np.ndarray, stuck: np.ndarray, rate_threshold: float = TD_RATE) -> dict:
