@@ -90,57 +90,60 @@ class DiscBrake7DOF(Fmi2Slave):
         self._warned_negative_pressure = False
         self._integ = None
         self._p = None
-        self._out = {}
-        self._int_out = {}
         self._dirty = True
         self._stab_key = None  # (F, Omega, Parameters) of the cached live stability outputs
         self._warm = {}  # this instance's starting roots for the live eigenvalues
+        # The value of every variable by value reference (None where the type differs):
+        # fmi2GetReal/fmi2GetInteger, called for every output at every step, index these.
+        n_vars = len(interface.INPUTS) + len(interface.OUTPUTS) + len(interface.INTEGER_OUTPUTS) \
+            + len(interface.PARAMETERS) + len(interface.SETTINGS)
+        self._reals = [None] * n_vars
+        self._ints = [None] * n_vars
+        self._vr = {}
 
         for name, (_, _, start, desc) in interface.INPUTS.items():
-            self.register_variable(Real(name, causality=Fmi2Causality.input, start=start,
-                                        description=desc, getter=self._getter(self._inp, name),
-                                        setter=self._input_setter(name)))
+            self._register(Real, name, self._inp, causality=Fmi2Causality.input, start=start,
+                           description=desc, setter=self._input_setter(name))
         for name, (_, _, desc) in interface.OUTPUTS.items():
-            self.register_variable(Real(name, causality=Fmi2Causality.output, description=desc,
-                                        variability=Fmi2Variability.continuous,
-                                        getter=self._output_getter(self._out, name)))
+            self._register(Real, name, None, causality=Fmi2Causality.output, description=desc,
+                           variability=Fmi2Variability.continuous)
         for name, desc in interface.INTEGER_OUTPUTS.items():
-            self.register_variable(Integer(name, causality=Fmi2Causality.output, description=desc,
-                                           variability=Fmi2Variability.discrete,
-                                           getter=self._output_getter(self._int_out, name)))
+            self._register(Integer, name, None, causality=Fmi2Causality.output, description=desc,
+                           variability=Fmi2Variability.discrete)
         for name, (_, _, desc) in interface.PARAMETERS.items():
-            self.register_variable(Real(name, causality=Fmi2Causality.parameter,
-                                        variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
-                                        description=desc, getter=self._getter(self._par, name),
-                                        setter=self._parameter_setter(self._par, name)))
+            self._register(Real, name, self._par, causality=Fmi2Causality.parameter,
+                           variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                           description=desc, setter=self._parameter_setter(self._par, name))
         for name, (kind, _, _, desc) in interface.SETTINGS.items():
-            cls = Real if kind == "Real" else Boolean
-            self.register_variable(cls(name, causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
-                                       description=desc, getter=self._getter(self._set, name),
-                                       setter=self._parameter_setter(self._set, name)))
-        # value reference -> (store, name), for the fast fmi2GetReal/fmi2GetInteger below
-        store_of = {}
-        for store, names in ((self._inp, interface.INPUTS), (self._out, interface.OUTPUTS),
-                             (self._int_out, interface.INTEGER_OUTPUTS),
-                             (self._par, interface.PARAMETERS), (self._set, interface.SETTINGS)):
-            store_of.update({name: store for name in names})
-        self._real_source = {vr: (store_of[v.name], v.name) for vr, v in self.vars.items()
-                             if isinstance(v, Real)}
-        self._integer_source = {vr: (store_of[v.name], v.name) for vr, v in self.vars.items()
-                                if isinstance(v, Integer)}
+            self._register(Real if kind == "Real" else Boolean, name, self._set,
+                           causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                           initial=Fmi2Initial.exact, description=desc,
+                           setter=self._parameter_setter(self._set, name))
+        # outputs are written as one slice per step, in interface.OUTPUTS order
+        self._out0 = self._vr[next(iter(interface.OUTPUTS))]
+        self._vr_growth, self._vr_freq = self._vr["growth_rate"], self._vr["unstable_frequency"]
+        self._vr_stuck1, self._vr_stuck2 = self._vr["stuck1"], self._vr["stuck2"]
+        self._vr_n_unstable = self._vr["n_unstable"]
+        assert list(interface.OUTPUTS)[:self._vr_growth - self._out0] == \
+            [*_ACC_NAMES, *_POS_NAMES, "Ff1", "Ff2", "mu1", "mu2", "clamp_force", "brake_torque"]
 
     # ------------------------------------------------------------------ accessors
-    @staticmethod
-    def _getter(store, name):
-        return lambda: store[name]
-
-    def _output_getter(self, store, name):
-        def get():
-            if self._dirty:
-                self._update_outputs()
-            return store[name]
-        return get
+    def _register(self, cls, name, store, **kwargs):
+        """Register variable `name`; `store` (a dict, or None for outputs) holds its value by name."""
+        vr = len(self.vars)  # pythonfmu numbers variables in registration order
+        values = self._ints if cls is Integer else self._reals
+        if store is not None:
+            if cls is not Boolean:
+                values[vr] = store[name]
+            getter = lambda: store[name]  # noqa: E731
+        else:
+            def getter():
+                if self._dirty:
+                    self._update_outputs()
+                return values[vr]
+        self.register_variable(cls(name, getter=getter, **kwargs))
+        assert self.vars[vr].name == name
+        self._vr[name] = vr
 
     def _fail(self, message):
         """Log the reason with fmi2Error status, then raise (pythonfmu reports fmi2Fatal)."""
@@ -157,6 +160,7 @@ class DiscBrake7DOF(Fmi2Slave):
                 self.log(f"brake_pressure {value!r} Pa < 0 is treated as 0 (brake released); "
                          "this warning is given once", Fmi2Status.warning)
             self._inp[name] = value
+            self._reals[self._vr[name]] = value
             self._dirty = True
         return set_input
 
@@ -169,6 +173,7 @@ class DiscBrake7DOF(Fmi2Slave):
             if not math.isfinite(value):
                 self._fail(f"parameter {name} must be finite, got {value!r}")
             store[name] = value
+            self._reals[self._vr[name]] = value
         return set_parameter
 
     # ------------------------------------------------------------------ FMI calls
@@ -203,62 +208,62 @@ class DiscBrake7DOF(Fmi2Slave):
             self._integ.advance(step_size, F, Omega)
         except stepper.IntegrationError as exc:
             self._fail(f"do_step at t = {current_time!r} s, step {step_size!r} s: {exc}")
-        self._update_outputs()
+        self._update_outputs(F, Omega)
         return True
 
-    def _update_outputs(self):
+    def _update_outputs(self, F=None, Omega=None):
+        """Bring the outputs up to date with the state and the inputs (F [N], Omega [rad/s])."""
         if self._integ is None:
             self._prepare()
             return
         p, integ = self._p, self._integ
-        F, Omega = self._inputs(p)
+        if F is None:
+            F, Omega = self._inputs(p)
         acc, Ff, mu = integ.outputs(F, Omega)
-        out = self._out
-        out.update(zip(_ACC_NAMES, acc))
-        out.update(zip(_POS_NAMES, integ.state()))  # q then q': displacements, velocities
-        out["Ff1"], out["Ff2"] = Ff
-        out["mu1"], out["mu2"] = mu
-        out["clamp_force"] = F
-        out["brake_torque"] = (Ff[0] + Ff[1]) * p.R_E
-        self._int_out["stuck1"] = int(integ.modes[0] == stepper.STICK and F > 0.0)
-        self._int_out["stuck2"] = int(integ.modes[1] == stepper.STICK and F > 0.0)
+        o = self._out0
+        self._reals[o:self._vr_growth] = [*acc, *integ.state(), *Ff, *mu, F, (Ff[0] + Ff[1]) * p.R_E]
+        self._ints[self._vr_stuck1] = int(integ.modes[0] == stepper.STICK and F > 0.0)
+        self._ints[self._vr_stuck2] = int(integ.modes[1] == stepper.STICK and F > 0.0)
         if self._stab_key is None or self._stab_key[0] != F or self._stab_key[1] != Omega \
                 or self._stab_key[2] is not p:  # eigenvalues only when the inputs changed
-            n, g, f = stability.live_outputs(F, Omega, p, self._warm)
             self._stab_key = (F, Omega, p)
-            self._int_out["n_unstable"], out["growth_rate"], out["unstable_frequency"] = n, g, f
+            self._set_stability(*stability.live_outputs(F, Omega, p, self._warm))
         self._dirty = False
+
+    def _set_stability(self, n_unstable, growth_rate, unstable_frequency):
+        self._ints[self._vr_n_unstable] = int(n_unstable)
+        self._reals[self._vr_growth], self._reals[self._vr_freq] = growth_rate, unstable_frequency
 
     # ------------------------------------------------------------------ fast getters
     def _get_real(self, vrs):
         """fmi2GetReal: the host reads every output each step, so this is a hot path.
 
-        Reads the value stores directly (outputs brought up to date once per call)
-        instead of one getter call per variable.
+        Indexes the flat value list (outputs brought up to date once per call) instead
+        of one getter call per variable.
         """
-        if self._dirty:
-            self._update_outputs()
-        source = self._real_source
-        try:
-            return [float(store[name]) for store, name in map(source.__getitem__, vrs)]
-        except KeyError as exc:
-            raise TypeError(f"variable with valueReference={exc.args[0]} is not of type Real") from None
+        return self._get_values(vrs, self._reals, "Real")
 
     def _get_integer(self, vrs):
+        return self._get_values(vrs, self._ints, "Integer")
+
+    def _get_values(self, vrs, values, kind):
         if self._dirty:
             self._update_outputs()
-        source = self._integer_source
         try:
-            return [int(store[name]) for store, name in map(source.__getitem__, vrs)]
-        except KeyError as exc:
-            raise TypeError(f"variable with valueReference={exc.args[0]} is not of type Integer") from None
+            got = [values[vr] for vr in vrs]
+        except IndexError:
+            got = [None]
+        if None in got:
+            bad = next(vr for vr in vrs if vr >= len(values) or values[vr] is None)
+            raise TypeError(f"variable with valueReference={bad} is not of type {kind}")
+        return got
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
         stab = None
         if self._stab_key is not None:
-            stab = [self._stab_key[0], self._stab_key[1], self._int_out["n_unstable"],
-                    self._out["growth_rate"], self._out["unstable_frequency"]]
+            stab = [self._stab_key[0], self._stab_key[1], self._ints[self._vr_n_unstable],
+                    self._reals[self._vr_growth], self._reals[self._vr_freq]]
         return {"par": dict(self._par), "set": dict(self._set), "inp": dict(self._inp),
                 "warned": self._warned_negative_pressure, "stab": stab,
                 "warm": {str(n): [[z.real, z.imag] for z in roots] for n, roots in self._warm.items()},
@@ -268,6 +273,10 @@ class DiscBrake7DOF(Fmi2Slave):
         self._par.update(state["par"])
         self._set.update(state["set"])
         self._inp.update(state["inp"])
+        for store in (self._par, self._set, self._inp):
+            for name, value in store.items():
+                if not isinstance(value, bool):
+                    self._reals[self._vr[name]] = value
         self._warned_negative_pressure = bool(state["warned"])
         if state["integ"] is None:
             self._integ = None
@@ -283,8 +292,7 @@ class DiscBrake7DOF(Fmi2Slave):
         if state["stab"] is not None and self._p is not None:
             F, Omega, n, g, f = state["stab"]
             self._stab_key = (F, Omega, self._p)
-            self._int_out["n_unstable"], self._out["growth_rate"], self._out["unstable_frequency"] = \
-                int(n), g, f
+            self._set_stability(n, g, f)
         self._dirty = True
 
     # every method pythonfmu's C layer calls on the instance goes through _fmi_entry

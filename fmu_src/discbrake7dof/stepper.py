@@ -154,7 +154,7 @@ class StickSlipIntegrator:
         self._step_key = None
         self._step_fn = None
         self._last_inputs = None
-        self._x_dt, self._x_fn = None, None
+        self._x_fns = {}  # exact dt -> x-block step function (hosts alternate a few ulp-apart dt)
 
     # ----------------------------------------------------------------- state
     def set_initial(self, z14, t: float = 0.0):
@@ -225,9 +225,12 @@ class StickSlipIntegrator:
         """Advance all states by dt [s] with clamp force F [N] and disc speed Omega [rad/s] held."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise IntegrationError(f"communication step must be a finite number > 0, got {dt!r}")
-        if dt != self._x_dt:
-            self._x_dt, self._x_fn = dt, self.xblock.stepper(dt)
-        self.x = self._x_fn(self.x, F)
+        x_step = self._x_fns.get(dt)
+        if x_step is None:
+            if len(self._x_fns) > 64:
+                self._x_fns.clear()
+            x_step = self._x_fns[dt] = self.xblock.stepper(dt)
+        self.x = x_step(self.x, F)
         self.refresh_modes(F, Omega)
         # hosts pass dt as a difference of time points (a few ulp off the nominal step):
         # such a step must not get an extra substep
@@ -267,6 +270,12 @@ class StickSlipIntegrator:
                 a2 = (A2 + B2 * exp(g2 * u2 + c2_) - c2 * (u2 - uc) - k2 * (y2 - yc)) * im2 if s2 else 0.0
                 ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
                 return a1, a2, ac
+
+            def friction1(u1):
+                return A1 + B1 * exp(g1 * u1 + c1)
+
+            def friction2(u2):
+                return A2 + B2 * exp(g2 * u2 + c2_)
         else:
             def mu(arg):  # arg = |v_rel| / omega_s, continued smoothly past 0 inside a mode
                 return mu_c + dmu * exp(-(max(arg, 0.0) ** dlt))
@@ -282,6 +291,12 @@ class StickSlipIntegrator:
                     a2 = 0.0
                 ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
                 return a1, a2, ac
+
+            def friction1(u1):
+                return fs1 * mu(s1 * (Omega - u1 * invR) * iws)
+
+            def friction2(u2):
+                return fs2 * mu(s2 * (Omega - u2 * invR) * iws)
 
         def step(y, h):
             y1, y2, yc, u1, u2, uc = y
@@ -304,6 +319,17 @@ class StickSlipIntegrator:
                     u2 + h6 * (a2 + 2.0 * (b2 + d2) + e2),
                     uc + h6 * (ac + 2.0 * (bc + dc) + ec)]
 
+        def report(y):
+            """(y1'', y2'', yc'', Ff1, Ff2) at state y: eq. 1 with this step's friction law."""
+            y1, y2, yc, u1, u2, uc = y
+            r1 = c2 * (u1 - uc) + k2 * (y1 - yc)  # lining-caliper force on lining 1 (stick force)
+            r2 = c2 * (u2 - uc) + k2 * (y2 - yc)
+            Ff1, Ff2 = (friction1(u1) if s1 else r1), (friction2(u2) if s2 else r2)
+            a1 = (Ff1 - r1) * im1 if s1 else 0.0
+            a2 = (Ff2 - r2) * im2 if s2 else 0.0
+            ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
+            return a1, a2, ac, Ff1, Ff2
+
         limit = F * self.mu_s
 
         def holds(y):  # both modes still hold at state y (the fast path of _guards)
@@ -318,6 +344,7 @@ class StickSlipIntegrator:
                 (abs(c2 * (u2 - uc) + k2 * (y2 - yc)) <= limit)
 
         step.holds = holds
+        step.report = report
         return step
 
     def _guards(self, y, F: float, Omega: float):
@@ -419,24 +446,11 @@ class StickSlipIntegrator:
         p = self.p
         if (F, Omega) != self._last_inputs:  # inputs changed since the last step
             self.refresh_modes(F, Omega)
-        y1, y2, yc, u1, u2, uc = self.y
-        Ff, mu = [], []
-        for i, ui in enumerate((u1, u2)):
-            v_rel = Omega - ui / p.R_E
-            if F <= 0.0:
-                Ff.append(0.0)
-                mu.append(stribeck_mu(v_rel, p))
-                continue
-            if self.modes[i] == STICK:
-                f = self._stick_force(i, self.y)
-            else:
-                f = self.modes[i] * F * stribeck_mu(v_rel, p)
-            Ff.append(f)
-            mu.append(abs(f) / F)
-        a1 = 0.0 if (F > 0.0 and self.modes[0] == STICK) else \
-            (Ff[0] - p.c2 * (u1 - uc) - p.k2 * (y1 - yc)) / p.m1
-        a2 = 0.0 if (F > 0.0 and self.modes[1] == STICK) else \
-            (Ff[1] - p.c2 * (u2 - uc) - p.k2 * (y2 - yc)) / p.m2
-        ac = (-p.c6 * uc + p.c2 * (u1 + u2 - 2.0 * uc) - p.k6 * yc + p.k2 * (y1 + y2 - 2.0 * yc)) / p.mc
+        a1, a2, ac, Ff1, Ff2 = self._rk4_fn(F, Omega).report(self.y)
+        Ff = [Ff1, Ff2]
+        if F > 0.0:
+            mu = [abs(Ff1) / F, abs(Ff2) / F]
+        else:  # no clamp force: the coefficient the linings would mobilize at this slip speed
+            mu = [stribeck_mu(Omega - u / p.R_E, p) for u in self.y[3:5]]
         ax = x_accelerations(*self.x, F, p)
         return [a1, a2, ac, *ax], Ff, mu
