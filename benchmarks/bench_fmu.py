@@ -6,7 +6,9 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
 
 * the FMU's wall time;
 * the wall time of Trivial7DOF, a pythonfmu FMU with the same variables whose
-  do_step does nothing (the floor), and the ratio FMU / floor (target <= 2.0);
+  do_step does nothing and whose getters index a flat list like the FMU's (the
+  floor), and the ratio FMU / floor (target <= 2.0); also Trivial7DOF with
+  pythonfmu's default one-call-per-variable getters, for comparison;
 * the FMU's integrator (discbrake7dof.stepper) run in process, without FMI;
 * the in-process scipy solutions: harness.reference (solve_ivp DOP853 with located
   stick/slip events) at the tolerance that meets the FMU's accuracy requirement
@@ -37,6 +39,7 @@ import fmpy
 from discbrake7dof.physics import RPM, DEFAULT
 case = json.loads(sys.argv[2])
 sv = {"brake_pressure": case["F"] / DEFAULT.A_piston, "disc_speed": case["rpm"] * RPM}
+sv.update(json.loads(sys.argv[3]) if len(sys.argv) > 3 else {})
 t0 = time.perf_counter()
 r = fmpy.simulate_fmu(sys.argv[1], stop_time=case["stop_time"], output_interval=case["output_interval"],
                       start_values=sv)
@@ -108,9 +111,16 @@ def main(argv=None) -> int:
                        check=True, capture_output=True)
         trivial = build_trivial(tmp / "Trivial7DOF.fmu")
         case = json.dumps(CASE)
-        t_fmu = min(_fresh(_RUN_FMU, str(fmu), case)["wall"] for _ in range(args.repeat))
-        t_floor = min(_fresh(_RUN_FMU, str(trivial), case)["wall"] for _ in range(args.repeat))
-    t_step = min(_fresh(_RUN_STEPPER, json.dumps(CASE))["wall"] for _ in range(args.repeat))
+        # interleaved, so that a slow phase of a shared machine hits every figure alike
+        walls = {"fmu": [], "floor": [], "default": [], "step": []}
+        for _ in range(args.repeat):
+            walls["fmu"].append(_fresh(_RUN_FMU, str(fmu), case)["wall"])
+            walls["floor"].append(_fresh(_RUN_FMU, str(trivial), case)["wall"])
+            walls["default"].append(_fresh(_RUN_FMU, str(trivial), case,
+                                           json.dumps({"flat_getters": False}))["wall"])
+            walls["step"].append(_fresh(_RUN_STEPPER, case)["wall"])
+        t_fmu, t_floor, t_default, t_step = (min(walls[k]) for k in ("fmu", "floor", "default", "step"))
+        ratios = sorted(f / t for f, t in zip(walls["fmu"], walls["floor"]))
     ref = _fresh(_RUN_SCIPY, json.dumps(CASE), "1e-10")
     # the loosest tolerance whose late-window RMS is within 1 % of the tight solution
     chosen = None
@@ -125,7 +135,10 @@ def main(argv=None) -> int:
           f"({int(round(CASE['stop_time'] / CASE['output_interval']))} steps), best of {args.repeat}")
     print(f"DiscBrake7DOF FMU through fmpy      : {t_fmu:8.3f} s")
     print(f"Trivial7DOF FMU (floor) through fmpy: {t_floor:8.3f} s")
+    print(f"  with pythonfmu's default getters  : {t_default:8.3f} s   "
+          f"(FMU / this = {t_fmu / t_default:.2f})")
     print(f"ratio FMU / floor                   : {t_fmu / t_floor:8.2f}   (target <= 2.0, aim 1.5)")
+    print(f"  per-run ratios (each pair back to back): {', '.join(f'{r:.2f}' for r in ratios)}")
     print(f"FMU compute above the floor         : {t_fmu - t_floor:8.3f} s")
     print(f"FMU's integrator in process (no FMI): {t_step:8.3f} s")
     print(f"scipy reference rtol 1e-10          : {ref['wall']:8.3f} s")
