@@ -28,12 +28,13 @@ DEFAULT_OUTPUT = HERE / "artifacts" / "DiscBrake7DOF.fmu"
 
 
 def _interface():
+    """The FMU's variable tables and its stepper (for the bound on max_step), from fmu_src/."""
     sys.path.insert(0, str(FMU_SRC))
     try:
-        from discbrake7dof import interface, physics
+        from discbrake7dof import interface, stepper
     finally:
         sys.path.remove(str(FMU_SRC))
-    return interface, physics
+    return interface, stepper
 
 
 def parse_bare(xml_text: bytes) -> ET.Element:
@@ -81,7 +82,7 @@ def add_units(root: ET.Element, units_of: dict, minimum: dict, unit_table: dict)
 
 def patch_model_description(xml_text: bytes) -> bytes:
     """Add units, display units, bounds and InitialUnknowns to pythonfmu's modelDescription."""
-    interface, physics = _interface()
+    interface, stepper = _interface()
     root = parse_bare(xml_text)
     units_of = {name: (spec[0], spec[1]) for name, spec in interface.INPUTS.items()}
     units_of.update({name: (spec[0], spec[1]) for name, spec in interface.OUTPUTS.items()})
@@ -89,7 +90,7 @@ def patch_model_description(xml_text: bytes) -> bytes:
     units_of.update({name: (spec[1], None) for name, spec in interface.SETTINGS.items()
                      if spec[0] == "Real"})
     minimum = {name: "0" for name in interface.PARAMETERS}
-    minimum["max_step"] = "0"
+    minimum["max_step"] = repr(stepper.MIN_MAX_STEP)
     add_units(root, units_of, minimum, interface.UNITS)
 
     # ModelStructure: every output is calculated during initialization -> InitialUnknowns

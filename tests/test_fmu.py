@@ -368,7 +368,8 @@ def test_non_finite_parameter_is_an_error_naming_it(runner, name):
 
 @pytest.mark.parametrize("name, value", [("m1", 0.0), ("md", -7.0), ("k3", -1.0), ("c6", -1.0),
                                          ("R_E", 0.0), ("A_piston", -1e-4), ("omega_s", 0.0),
-                                         ("max_step", 0.0), ("max_step", 0.01)])
+                                         ("max_step", 0.0), ("max_step", 0.01),
+                                         ("max_step", 1e-12)])
 def test_invalid_parameter_is_an_initialization_error_naming_it(runner, name, value):
     with pytest.raises(FMURunError, match=name):
         runner.run(op(500.0, 150.0, **{name: value}), stop_time=0.01, output_interval=1e-3)

@@ -34,6 +34,11 @@ STICK = 0
 EVENT_TIME_TOL = 1e-12
 """Absolute tolerance on the time of a stick/slip event [s]."""
 
+MIN_MAX_STEP = 1e-7
+"""Shortest allowed ``max_step`` [s]. RK4 at 1e-6 s is already at rounding level for this
+model; shorter substeps buy nothing and would stall the host (1e-12 s: 1e8 substeps per
+0.1 ms communication step), so a typo there is refused rather than run."""
+
 MAX_EVENTS_PER_SUBSTEP = 200
 """More mode switches than this within one substep means the switching does not settle."""
 
@@ -137,6 +142,9 @@ class StickSlipIntegrator:
     def __init__(self, p: Parameters = DEFAULT, max_step: float = 1e-4):
         if not (max_step > 0.0 and math.isfinite(max_step)):
             raise ValueError(f"max_step must be a finite number > 0, got {max_step!r}")
+        if max_step < MIN_MAX_STEP:
+            raise ValueError(f"max_step = {max_step!r} s is below {MIN_MAX_STEP:g} s, where RK4 is "
+                             "already at rounding level; it would only stall the host")
         self.p = p.validated()
         limit = rk4_step_limit(self.p)
         if max_step > limit:
