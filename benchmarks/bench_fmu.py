@@ -59,7 +59,7 @@ n = int(round(case["stop_time"] / case["output_interval"]))
 t0 = time.perf_counter()
 for _ in range(n):
     integ.advance(case["output_interval"], F, W)
-    integ.outputs(F, W)
+    integ.outputs(F, W)  # the output row the FMU publishes
 print(json.dumps({"wall": time.perf_counter() - t0}))
 """
 

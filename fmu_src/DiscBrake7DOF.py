@@ -68,8 +68,7 @@ def _fmi_entry(method):
 
 
 physics, stepper, interface = _load_core()
-_ACC_NAMES = tuple("a_" + q for q in physics.COORDINATES)
-_POS_NAMES = physics.COORDINATES + tuple("v_" + q for q in physics.COORDINATES)
+_FF1, _FF2 = stepper.OUTPUT_NAMES.index("Ff1"), stepper.OUTPUT_NAMES.index("Ff2")
 stability = importlib.import_module(physics.__name__.rpartition(".")[0] + ".stability")
 
 
@@ -124,8 +123,8 @@ class DiscBrake7DOF(Fmi2Slave):
         self._vr_growth, self._vr_freq = self._vr["growth_rate"], self._vr["unstable_frequency"]
         self._vr_stuck1, self._vr_stuck2 = self._vr["stuck1"], self._vr["stuck2"]
         self._vr_n_unstable = self._vr["n_unstable"]
-        assert list(interface.OUTPUTS)[:self._vr_growth - self._out0] == \
-            [*_ACC_NAMES, *_POS_NAMES, "Ff1", "Ff2", "mu1", "mu2", "clamp_force", "brake_torque"]
+        assert tuple(interface.OUTPUTS)[:self._vr_growth - self._out0] == \
+            stepper.OUTPUT_NAMES + ("clamp_force", "brake_torque")
 
     # ------------------------------------------------------------------ accessors
     def _register(self, cls, name, store, **kwargs):
@@ -219,9 +218,9 @@ class DiscBrake7DOF(Fmi2Slave):
         p, integ = self._p, self._integ
         if F is None:
             F, Omega = self._inputs(p)
-        acc, Ff, mu = integ.outputs(F, Omega)
-        o = self._out0
-        self._reals[o:self._vr_growth] = [*acc, *integ.state(), *Ff, *mu, F, (Ff[0] + Ff[1]) * p.R_E]
+        row = integ.outputs(F, Omega)  # stepper.OUTPUT_NAMES, then clamp_force and brake_torque
+        row += (F, (row[_FF1] + row[_FF2]) * p.R_E)
+        self._reals[self._out0:self._vr_growth] = row
         self._ints[self._vr_stuck1] = int(integ.modes[0] == stepper.STICK and F > 0.0)
         self._ints[self._vr_stuck2] = int(integ.modes[1] == stepper.STICK and F > 0.0)
         if self._stab_key is None or self._stab_key[0] != F or self._stab_key[1] != Omega \

@@ -72,6 +72,32 @@ def test_rk4_substep_limit_is_enforced():
         stepper.StickSlipIntegrator(DEFAULT, max_step=1.1 * limit)
 
 
+def test_stepper_output_row_is_eq1_of_the_physics_module():
+    """The FMU's output row (compiled x-block rows, per-mode friction closure) equals eq. 1
+    evaluated by physics.y_accelerations / x_accelerations / stribeck_mu at random sliding states."""
+    rng = np.random.default_rng(3)
+    p = DEFAULT.with_values(k1=3.1e8, c6=55.0, mu_c=0.3)
+    integ = stepper.StickSlipIntegrator(p)
+    F, Omega = 800.0, 120 * RPM
+    for _ in range(20):
+        z = list(rng.normal(scale=1e-5, size=14))
+        integ.set_initial(z)
+        row = dict(zip(stepper.OUTPUT_NAMES, integ.outputs(F, Omega)))
+        y1, y2, yc, x1, x2, xc, xd, u1, u2, uc, w1, w2, wc, wd = z
+        Ff = [math.copysign(F * physics.stribeck_mu(Omega - u / p.R_E, p), Omega - u / p.R_E)
+              for u in (u1, u2)]
+        ay = physics.y_accelerations(y1, y2, yc, u1, u2, uc, *Ff, p)
+        ax = physics.x_accelerations(x1, x2, xc, xd, w1, w2, wc, wd, F, p)
+        expected = dict(zip(("a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd"), (*ay, *ax)))
+        expected.update(zip(physics.COORDINATES, z[:7]))
+        expected.update(zip(("v_" + q for q in physics.COORDINATES), z[7:]))
+        expected.update(Ff1=Ff[0], Ff2=Ff[1], mu1=abs(Ff[0]) / F, mu2=abs(Ff[1]) / F)
+        assert set(row) == set(expected)
+        for name, value in expected.items():
+            scale = max(abs(value), 1e-3 * F / p.m1 if name.startswith("a_") else 0.0)
+            assert row[name] == pytest.approx(value, rel=1e-12, abs=1e-12 * scale), name
+
+
 def test_x_block_transition_is_exact_for_a_constant_force():
     """The ZOH step of the x-motion lands on the static solution and agrees with a fine RK4."""
     integ = stepper.StickSlipIntegrator(DEFAULT)

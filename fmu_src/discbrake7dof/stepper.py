@@ -25,8 +25,7 @@ from __future__ import annotations
 
 import math
 
-from .physics import (DEFAULT, Parameters, mass_damping_stiffness, static_mu, stribeck_mu,
-                      x_accelerations)
+from .physics import COORDINATES, DEFAULT, Parameters, mass_damping_stiffness, static_mu, stribeck_mu
 
 STICK = 0
 """Mode value of a lining that sticks to the disc; +1 / -1 is the sign of v_rel while sliding."""
@@ -40,6 +39,10 @@ model; shorter substeps buy nothing and would stall the host (1e-12 s: 1e8 subst
 0.1 ms communication step), so a typo there is refused rather than run."""
 
 MAX_EVENTS_PER_SUBSTEP = 200
+
+OUTPUT_NAMES = (tuple("a_" + q for q in COORDINATES) + COORDINATES
+                + tuple("v_" + q for q in COORDINATES) + ("Ff1", "Ff2", "mu1", "mu2"))
+"""The order of StickSlipIntegrator.outputs()."""
 """More mode switches than this within one substep means the switching does not settle."""
 
 
@@ -91,10 +94,26 @@ class XBlock:
         A[5][8] = 1.0 / p.m2   # and the outer lining to +x
         self._A = A
         self._cache = {}
+        self._acc = None
 
     def transition(self, h: float):
         """(Phi, Gamma) for step h [s]; cached by h to 12 significant digits."""
         return self._entry(h)[0]
+
+    def accelerations(self):
+        """A function (X, F) -> [x1'', x2'', xc'', xd''] [m/s2] (eq. 1) with the numbers compiled in.
+
+        The rows of the same continuous-time matrix the transition is the exponential of.
+        """
+        if self._acc is None:
+            rows = []
+            for row in self._A[4:8]:
+                terms = [f"{a!r} * x[{j}]" for j, a in enumerate(row[:8]) if a != 0.0]
+                if row[8] != 0.0:
+                    terms.append(f"{row[8]!r} * F")
+                rows.append(" + ".join(terms) or "0.0")
+            self._acc = eval(compile("lambda x, F: [" + ", ".join(rows) + "]", "<xacc>", "eval"))
+        return self._acc
 
     def stepper(self, h: float):
         """A function (X, F) -> X(t + h): Phi X + Gamma F with the numbers compiled in."""
@@ -152,6 +171,7 @@ class StickSlipIntegrator:
                              f"{limit:.3g} s of the tangential motion (its fastest mode)")
         self.max_step = float(max_step)
         self.xblock = XBlock(p)
+        self._x_acc = self.xblock.accelerations()
         self.mu_s = static_mu(p)
         self.t = 0.0
         self.y = [0.0] * 6
@@ -444,21 +464,23 @@ class StickSlipIntegrator:
                 self.modes[i] = 1 if Freq > 0.0 else -1
 
     # ----------------------------------------------------------------- outputs
-    def outputs(self, F: float, Omega: float):
-        """Accelerations, friction forces and mobilized friction coefficients at the current state.
+    def outputs(self, F: float, Omega: float) -> list:
+        """The output row at the current state, in the order of OUTPUT_NAMES.
 
-        Returns (a, Ff, mu): a = [y1'', y2'', yc'', x1'', x2'', xc'', xd''] [m/s2],
-        Ff = [Ff1, Ff2] [N] (the stick force for a stuck lining), mu = |Ff_i| / F
-        (the Stribeck coefficient at the current slip speed when F = 0).
+        Accelerations [m/s2] (eq. 1), displacements [m], velocities [m/s], friction
+        forces Ff1, Ff2 [N] (the stick force for a stuck lining) and mu_i = |Ff_i| / F
+        (the Stribeck coefficient at the current slip speed when F = 0), for clamp force
+        F [N] and disc speed Omega [rad/s].
         """
-        p = self.p
         if (F, Omega) != self._last_inputs:  # inputs changed since the last step
             self.refresh_modes(F, Omega)
         a1, a2, ac, Ff1, Ff2 = self._rk4_fn(F, Omega).report(self.y)
-        Ff = [Ff1, Ff2]
+        y, x = self.y, self.x
         if F > 0.0:
-            mu = [abs(Ff1) / F, abs(Ff2) / F]
+            mu1, mu2 = abs(Ff1) / F, abs(Ff2) / F
         else:  # no clamp force: the coefficient the linings would mobilize at this slip speed
-            mu = [stribeck_mu(Omega - u / p.R_E, p) for u in self.y[3:5]]
-        ax = x_accelerations(*self.x, F, p)
-        return [a1, a2, ac, *ax], Ff, mu
+            p = self.p
+            mu1, mu2 = stribeck_mu(Omega - y[3] / p.R_E, p), stribeck_mu(Omega - y[4] / p.R_E, p)
+        return [a1, a2, ac, *self._x_acc(x, F),
+                y[0], y[1], y[2], x[0], x[1], x[2], x[3], y[3], y[4], y[5], x[4], x[5], x[6], x[7],
+                Ff1, Ff2, mu1, mu2]
