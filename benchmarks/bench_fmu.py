@@ -112,8 +112,10 @@ def main(argv=None) -> int:
         trivial = build_trivial(tmp / "Trivial7DOF.fmu")
         case = json.dumps(CASE)
         # interleaved, so that a slow phase of a shared machine hits every figure alike
-        walls = {"fmu": [], "floor": [], "default": [], "step": []}
+        coarse = json.dumps(dict(CASE, output_interval=1e-3))
+        walls = {"fmu": [], "floor": [], "default": [], "step": [], "coarse": []}
         for _ in range(args.repeat):
+            walls["coarse"].append(_fresh(_RUN_FMU, str(fmu), coarse)["wall"])
             walls["fmu"].append(_fresh(_RUN_FMU, str(fmu), case)["wall"])
             walls["floor"].append(_fresh(_RUN_FMU, str(trivial), case)["wall"])
             walls["default"].append(_fresh(_RUN_FMU, str(trivial), case,
@@ -121,6 +123,7 @@ def main(argv=None) -> int:
             walls["step"].append(_fresh(_RUN_STEPPER, case)["wall"])
         t_fmu, t_floor, t_default, t_step = (min(walls[k]) for k in ("fmu", "floor", "default", "step"))
         ratios = sorted(f / t for f, t in zip(walls["fmu"], walls["floor"]))
+        t_coarse = min(walls["coarse"])
     ref = _fresh(_RUN_SCIPY, json.dumps(CASE), "1e-10")
     # the loosest tolerance whose late-window RMS is within 1 % of the tight solution
     chosen = None
@@ -148,6 +151,11 @@ def main(argv=None) -> int:
         print(f"scipy(1 %) / FMU through fmpy       : {wall / t_fmu:8.2f}   (target >= 5)")
         print(f"scipy(1 %) / FMU compute            : {wall / max(t_fmu - t_floor, 1e-9):8.2f}")
         print(f"scipy(1 %) / integrator in process  : {wall / t_step:8.2f}")
+    # not the target case: what a user gains with a coarser communication step, which keeps
+    # RMS and frequency within 0.1 % (the FMU still substeps at max_step = 1e-4 s)
+    sc = _fresh(_RUN_SCIPY, coarse, chosen[0] if chosen else "1e-10")
+    print(f"at output_interval 1e-3 (3000 steps): FMU {t_coarse:.3f} s, scipy "
+          f"{sc['wall']:.3f} s, scipy / FMU = {sc['wall'] / t_coarse:.2f}")
     return 0
 
 
