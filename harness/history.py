@@ -3,8 +3,10 @@
 ``run_history`` runs the FMU through fmpy (harness.fmu.FMURunner) at a constant
 operating point or with time-varying inputs; ``write_history`` writes the fmpy
 result as CSV (fmpy.util.write_csv), the acceleration time histories of y1, x1,
-y2, x2, yc and the phase plots (velocity over displacement) of the same DOFs as
-PNG (matplotlib, Agg), and a small summary.json.
+y2, x2, yc, the phase plots (velocity over displacement) of the same DOFs and the
+spectrum of the tangential accelerations (Welch PSD of the final window beside the
+linearization's unstable mode, and a spectrogram of the whole run) as PNG
+(matplotlib, Agg), and a small summary.json.
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import numpy as np
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
 
-from . import metrics
+from . import linear, metrics
 from .cases import PAPER_CASES
 from .paths import ARTIFACTS, ensure_dir
 
@@ -147,9 +149,21 @@ def run_history(runner, case: HistoryCase) -> np.ndarray:
                       outputs=list(CSV_OUTPUTS))
 
 
+def final_window_start(t: np.ndarray) -> float:
+    """Start [s] of the window the summary and the spectrum use: the last 0.5 s (or quarter)."""
+    return float(t[-1] - min(0.5, 0.25 * t[-1]))
+
+
+def linear_mode(case: HistoryCase):
+    """linear.Spectrum at the case's constant operating point, or None for time-varying inputs."""
+    if case.inputs is not None or case.F is None or case.rpm is None:
+        return None
+    return linear.spectrum(case.F, case.rpm, DEFAULT.with_values(**case.parameters))
+
+
 def summarize(case: HistoryCase, res: np.ndarray) -> dict:
     t = res["time"]
-    late0 = t[-1] - min(0.5, 0.25 * t[-1])
+    late0 = final_window_start(t)
     out = {"name": case.name, "title": case.title, "stop_time": case.stop_time,
            "output_interval": case.output_interval, "F_N": case.F, "rpm": case.rpm,
            "start_values": case.start_values, "signals": {}}
@@ -163,20 +177,26 @@ def summarize(case: HistoryCase, res: np.ndarray) -> dict:
     eq = case.equilibrium()
     if eq is not None:
         out["equilibrium"] = {q: eq[i] for i, q in enumerate(physics.COORDINATES)}
+    mode = linear_mode(case)
+    if mode is not None:
+        out["linearization"] = {"n_unstable": mode.n_unstable, "growth_rate_1_s": mode.growth_rate,
+                                "frequency_Hz": mode.frequency}
     out["stuck_fraction_final"] = float(np.mean(metrics.window(t, res["stuck1"], late0)))
     return out
 
 
 def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
-    """Write result.csv, accelerations.png, phase.png and summary.json; return the paths."""
+    """Write result.csv, accelerations.png, phase.png, spectrum.png and summary.json; return the paths."""
     from fmpy.util import write_csv
 
     out_dir = ensure_dir(out_dir)
     files = {"csv": out_dir / "result.csv", "accelerations": out_dir / "accelerations.png",
-             "phase": out_dir / "phase.png", "summary": out_dir / "summary.json"}
+             "phase": out_dir / "phase.png", "spectrum": out_dir / "spectrum.png",
+             "summary": out_dir / "summary.json"}
     write_csv(files["csv"], res)
     plot_accelerations(case, res, files["accelerations"])
     plot_phase(case, res, files["phase"])
+    plot_spectrum(case, res, files["spectrum"])
     files["summary"].write_text(json.dumps(summarize(case, res), indent=1) + "\n")
     return files
 
@@ -223,6 +243,58 @@ def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     axes.flat[0].legend(fontsize=7, loc="best")
     axes.flat[-1].axis("off")
     fig.suptitle(f"Phase plots: {case.title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def final_window_psd(t: np.ndarray, x: np.ndarray, late0: float):
+    """(f [Hz], PSD [(unit)^2/Hz]) of x over t >= late0: Welch, Hann, ~5 Hz resolution."""
+    from scipy import signal
+
+    xs = metrics.window(t, x, late0)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    nperseg = int(min(xs.size, 2 ** math.ceil(math.log2(fs / 5.0))))
+    return signal.welch(xs - xs.mean(), fs=fs, nperseg=nperseg)
+
+
+def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
+    """Spectrum of the squeal: PSD of y1'' and yc'' over the final window with the dominant
+    frequency and the linearization's unstable mode marked, and a spectrogram of y1''."""
+    plt = _pyplot()
+    t = res["time"]
+    late0 = final_window_start(t)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    fmax = min(0.5 * fs, 1000.0)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 8))
+    for q, color in (("y1", "tab:blue"), ("yc", "tab:orange")):
+        f, P = final_window_psd(t, res[f"a_{q}"], late0)
+        top.semilogy(f, np.maximum(P, 1e-30), lw=0.8, color=color, label=f"{q}''")
+    f_dom = metrics.dominant_frequency(metrics.window(t, t, late0),
+                                       metrics.window(t, res["a_y1"], late0))
+    if math.isfinite(f_dom) and f_dom > 0:
+        top.axvline(f_dom, color="k", lw=0.8, label=f"dominant {f_dom:.2f} Hz")
+    mode = linear_mode(case)
+    if mode is not None and mode.n_unstable > 0:
+        top.axvline(mode.frequency, color="tab:red", ls="--", lw=1,
+                    label=f"unstable mode of eq. 10-12: {mode.frequency:.2f} Hz, "
+                          f"{mode.growth_rate:+.3g} 1/s")
+    top.set_xlim(0, fmax)
+    top.set_xlabel("frequency [Hz]")
+    top.set_ylabel("PSD [(m/s$^2$)$^2$/Hz]")
+    top.set_title(f"{t[-1] - late0:.2g} s final window", fontsize=10)
+    top.grid(True, lw=0.3, which="both")
+    top.legend(fontsize=8, loc="upper right")
+    a = res["a_y1"] - float(np.mean(res["a_y1"]))
+    nfft = int(min(a.size // 4, 2 ** math.ceil(math.log2(fs / 10.0))))
+    if nfft >= 16:
+        bottom.specgram(a + 1e-30, NFFT=nfft, Fs=fs, noverlap=nfft * 3 // 4, cmap="viridis",
+                        scale="dB")
+    bottom.set_ylim(0, fmax)
+    bottom.set_xlabel("time [s]")
+    bottom.set_ylabel("frequency [Hz]")
+    bottom.set_title("spectrogram of y1''", fontsize=10)
+    fig.suptitle(f"Spectrum: {case.title}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

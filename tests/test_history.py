@@ -29,13 +29,22 @@ def test_paper_cases_produce_csvs_and_figures(fmu_path, tmp_path):
         for q in H.PLOTTED:
             for col in (f"a_{q}", q, f"v_{q}"):
                 assert np.all(np.isfinite(res[col])), col
-        for fig in ("accelerations.png", "phase.png"):
+        for fig in ("accelerations.png", "phase.png", "spectrum.png"):
             data = (folder / fig).read_bytes()
             assert data[:8] == PNG and len(data) > 20_000, fig
         summary = json.loads((folder / "summary.json").read_text())
         rms[name] = summary["signals"]["y1"]["rms_accel_final"]
+        # the spectrum's peak is the dominant frequency, at the y-mode of the linearization
+        f, P = H.final_window_psd(res["time"], res["a_y1"], H.final_window_start(res["time"]))
+        f_dom = summary["signals"]["y1"]["dominant_frequency_Hz"]
+        assert abs(f[np.argmax(P)] - f_dom) <= f[1] - f[0]
+        assert summary["linearization"]["frequency_Hz"] == pytest.approx(f_dom, rel=0.01)
         # the x-motion decays after the step in every case (xc, xd stay at zero)
         assert summary["signals"]["x1"]["rms_accel_final"] < 1e-6 * np.max(np.abs(res["a_x1"]))
+    # the unstable cases are the ones whose linearization has unstable eigenvalues
+    n_unstable = {name: json.loads((tmp_path / name / "summary.json").read_text())
+                  ["linearization"]["n_unstable"] for name in rms}
+    assert n_unstable == {"paper_150rpm_500N": 0, "paper_150rpm_1000N": 2, "paper_15rpm_500N": 2}
     # paper: the stable case decays; 15 rpm is unstable at a lower amplitude than 150 rpm/1000 N
     assert rms["paper_150rpm_500N"] < 0.1 * rms["paper_15rpm_500N"]
     assert rms["paper_15rpm_500N"] < 0.5 * rms["paper_150rpm_1000N"]
