@@ -182,7 +182,7 @@ class StickSlipIntegrator:
         self._step_key = None
         self._step_fn = None
         self._last_inputs = None
-        self._x_fns = {}  # exact dt -> x-block step function (hosts alternate a few ulp-apart dt)
+        self._plans = {}  # exact dt -> _plan(dt)
 
     # ----------------------------------------------------------------- state
     def set_initial(self, z14, t: float = 0.0):
@@ -253,17 +253,12 @@ class StickSlipIntegrator:
         """Advance all states by dt [s] with clamp force F [N] and disc speed Omega [rad/s] held."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise IntegrationError(f"communication step must be a finite number > 0, got {dt!r}")
-        x_step = self._x_fns.get(dt)
-        if x_step is None:
-            if len(self._x_fns) > 64:
-                self._x_fns.clear()
-            x_step = self._x_fns[dt] = self.xblock.stepper(dt)
+        plan = self._plans.get(dt)
+        if plan is None or plan[3] != self.max_step:
+            plan = self._plan(dt)
+        x_step, n, h, _ = plan
         self.x = x_step(self.x, F)
         self.refresh_modes(F, Omega)
-        # hosts pass dt as a difference of time points (a few ulp off the nominal step):
-        # such a step must not get an extra substep
-        n = max(1, int(math.ceil(dt / self.max_step - 1e-9)))
-        h = dt / n
         for _ in range(n):
             self._substep(h, F, Omega)
         self.t += dt
@@ -271,6 +266,19 @@ class StickSlipIntegrator:
         check = sum(self.y) + sum(self.x)
         if check - check != 0.0:  # inf or nan somewhere
             raise IntegrationError(f"the state became non-finite at t = {self.t:.9g} s")
+
+    def _plan(self, dt: float):
+        """(x-block step function, number of substeps, substep, max_step) for a step dt [s].
+
+        Cached by the exact dt: hosts pass dt as a difference of time points, a few ulp off
+        the nominal step and alternating between a few values; such a step must not get an
+        extra substep.
+        """
+        n = max(1, int(math.ceil(dt / self.max_step - 1e-9)))
+        if len(self._plans) > 64:
+            self._plans.clear()
+        plan = self._plans[dt] = (self.xblock.stepper(dt), n, dt / n, self.max_step)
+        return plan
 
     def _rk4_fn(self, F: float, Omega: float):
         """An RK4 step function y -> y(h) for the current inputs and modes (cached closure)."""
