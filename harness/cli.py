@@ -21,10 +21,27 @@ class UsageError(Exception):
     """Bad input from the command line: printed as 'discbrake: error: ...', exit code 2."""
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        own = version("discbrake7dof")
+    except PackageNotFoundError:  # run from a checkout without installing
+        own = "unknown"
+    parts = [f"discbrake {own}"]
+    for dist in ("fmpy", "pythonfmu"):
+        try:
+            parts.append(f"{dist} {version(dist)}")
+        except PackageNotFoundError:
+            parts.append(f"{dist} missing")
+    return ", ".join(parts)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="discbrake",
         description="DiscBrake7DOF: build, run and check the 7-DOF disc-brake squeal FMU.")
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):

@@ -13,7 +13,7 @@ from ..paths import DEFAULT_FMU
 
 
 def register(sub):
-    p = sub.add_parser("history", help="time histories and phase plots through the FMU "
+    p = sub.add_parser("history", help="time histories, phase plots and spectra through the FMU "
                                        "(default: the paper's three cases)")
     p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU to run (built if it is the "
                                                           "default path and missing)")
