@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import container, cosim, ssp, system
+from . import container, cosim, figures, ssp, system
 from .paths import ARTIFACTS
 from discbrake7dof.physics import RPM
 
@@ -196,9 +196,7 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
         np.savetxt(path, np.column_stack([res[c] for c in res.dtype.names]), delimiter=",",
                    header=",".join(res.dtype.names), comments="", fmt="%.17g")
         written.append(path)
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figures.pyplot()
 
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     for way, res in loop.results.items():
@@ -217,9 +215,5 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
     lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) if late.any() else None
     if lim:
         ax[2].set_ylim(-lim, lim)
-    fig.tight_layout()
-    png = outdir / f"{stem}.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    written.append(png)
+    written.append(figures.save(fig, outdir / f"{stem}.png"))
     return written

@@ -21,7 +21,7 @@ import numpy as np
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
 
-from . import linear, metrics
+from . import figures, linear, metrics
 from .cases import PAPER_CASES
 from .paths import ARTIFACTS, ensure_dir
 
@@ -201,18 +201,9 @@ def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
     return files
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_accelerations(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     """Acceleration time histories of y1, x1, y2, x2, yc (paper Figs. 4, 6, 8)."""
-    plt = _pyplot()
+    plt = figures.pyplot()
     fig, axes = plt.subplots(len(PLOTTED), 1, figsize=(8, 10), sharex=True)
     t = res["time"]
     for ax, q in zip(axes, PLOTTED):
@@ -221,14 +212,12 @@ def plot_accelerations(case: HistoryCase, res: np.ndarray, path: Path) -> None:
         ax.grid(True, lw=0.3)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"Accelerations: {case.title}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path)
 
 
 def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     """Phase plots, velocity over displacement, of y1, x1, y2, x2, yc (paper Figs. 5, 7, 9)."""
-    plt = _pyplot()
+    plt = figures.pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(12, 7.5))
     eq = case.equilibrium()
     for ax, q in zip(axes.flat, PLOTTED):
@@ -243,9 +232,7 @@ def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     axes.flat[0].legend(fontsize=7, loc="best")
     axes.flat[-1].axis("off")
     fig.suptitle(f"Phase plots: {case.title}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path)
 
 
 def final_window_psd(t: np.ndarray, x: np.ndarray, late0: float):
@@ -261,7 +248,7 @@ def final_window_psd(t: np.ndarray, x: np.ndarray, late0: float):
 def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     """Spectrum of the squeal: PSD of y1'' and yc'' over the final window with the dominant
     frequency and the linearization's unstable mode marked, and a spectrogram of y1''."""
-    plt = _pyplot()
+    plt = figures.pyplot()
     t = res["time"]
     late0 = final_window_start(t)
     fs = 1.0 / float(np.median(np.diff(t)))
@@ -295,6 +282,4 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     bottom.set_ylabel("frequency [Hz]")
     bottom.set_title("spectrogram of y1''", fontsize=10)
     fig.suptitle(f"Spectrum: {case.title}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path)

@@ -30,7 +30,7 @@ from scipy.optimize import brentq
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
-from . import linear
+from . import figures, linear
 from .paths import ensure_dir
 
 # --------------------------------------------------------------------------- the paper's Table 3
@@ -500,13 +500,6 @@ def write_time_domain_csv(comp: TimeDomainComparison, path) -> Path:
                              "late_stick_fraction", "late_rms_a_y1_m_s2", "agreement", "error"], rows)
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _axes_labels(ax, grid):
     ax.set_xticks(range(len(grid.forces)))
     ax.set_xticklabels([f"{f:g}" for f in grid.forces], rotation=45 if len(grid.forces) > 12 else 0)
@@ -518,7 +511,7 @@ def _axes_labels(ax, grid):
 
 def plot_count_map(grid: StabilityGrid, path) -> Path:
     """Heat map of unstable counts; the paper's value in brackets, differing cells outlined."""
-    plt = _plt()
+    plt = figures.pyplot()
     from matplotlib.colors import BoundaryNorm, ListedColormap
     paper = grid.paper()
     fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(grid.forces), 1.2 + 0.5 * len(grid.speeds)))
@@ -541,16 +534,12 @@ def plot_count_map(grid: StabilityGrid, path) -> Path:
     cb.set_label("eigenvalues with Re > 0")
     ax.set_title("Unstable eigenvalues: model (paper Table 3 in brackets, differing cells outlined)",
                  fontsize=9)
-    fig.tight_layout()
-    ensure_dir(Path(path).parent)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return figures.save(fig, path, dpi=120)
 
 
 def plot_growth_map(grid: StabilityGrid, path) -> Path:
     """Heat map of the growth rate (largest real part), diverging about 0."""
-    plt = _plt()
+    plt = figures.pyplot()
     from matplotlib.colors import TwoSlopeNorm
     g = grid.growth_rate
     lo, hi = min(float(g.min()), -1e-3), max(float(g.max()), 1e-3)
@@ -565,17 +554,13 @@ def plot_growth_map(grid: StabilityGrid, path) -> Path:
     cb.set_ticks(np.r_[np.linspace(lo, 0.0, 4), np.linspace(0.0, hi, 5)[1:]])
     cb.set_label("growth rate max Re(lambda) [1/s]")
     ax.set_title("Growth rate of the least-stable mode", fontsize=9)
-    fig.tight_layout()
-    ensure_dir(Path(path).parent)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return figures.save(fig, path, dpi=120)
 
 
 def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], path,
                   speed_curve: Optional[BoundaryCurve] = None) -> Path:
     """Critical clamp force vs disc speed (n >= 2, 4, 6), with the grid cells marked."""
-    plt = _plt()
+    plt = figures.pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     styles = {2: "-", 4: "--", 6: ":"}
     for k in sorted(force_curve.critical):
@@ -602,16 +587,12 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
                  fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    ensure_dir(Path(path).parent)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return figures.save(fig, path, dpi=120)
 
 
 def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
     """Heat map of eigenvalue vs time-domain agreement, with the time-domain verdicts."""
-    plt = _plt()
+    plt = figures.pyplot()
     from matplotlib.colors import BoundaryNorm, ListedColormap
     grid = comp.grid
     arr = comp.status_array()
@@ -632,8 +613,4 @@ def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
     ax.set_title(f"FMU time domain ({comp.stop_time:g} s from rest) vs eigenvalues; "
                  f"text: verdict, growth rate [1/s]; marginal: |g| < {comp.marginal_rate:.3f} 1/s",
                  fontsize=8)
-    fig.tight_layout()
-    ensure_dir(Path(path).parent)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return figures.save(fig, path, dpi=120)

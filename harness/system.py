@@ -32,7 +32,7 @@ import numpy as np
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
-from . import linear
+from . import figures, linear
 from .fmu import FMURunner
 
 #: default rolling radius [m]: 25 rpm <-> 3 km/h as in the paper's J2521 speeds
@@ -337,9 +337,7 @@ def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list
 
 
 def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figures.pyplot()
 
     res = stop.result
     t = res["time"]
@@ -376,9 +374,7 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
     ax[3].set_ylabel("frequency [Hz]")
     ax[3].set_xlabel("time [s]")
     ax[3].set_title("spectrogram of a_y1", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    figures.save(fig, png)
 
 
 def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list[Path]:
@@ -391,9 +387,7 @@ def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list
     np.savetxt(csv, np.array(rows, dtype=float), delimiter=",", comments="", fmt="%.10g",
                header="disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s,"
                       "n_unstable,frequency_Hz,rms_a_y1_late_m_per_s2,stick_fraction_late")
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = figures.pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4))
     r = [pt.rpm for pt in sweep.points]
@@ -407,8 +401,4 @@ def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list
     ax.set_ylabel("growth rate [1/s]")
     ax.set_title(f"Drags at {sweep.pressure / 1e6:g} MPa (F = {sweep.clamp_force:.0f} N)", fontsize=10)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    png = outdir / f"{stem}.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    return [csv, png]
+    return [csv, figures.save(fig, outdir / f"{stem}.png")]

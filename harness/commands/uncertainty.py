@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import figures
 from .. import uncertainty as unc
 from ..paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
 
@@ -239,11 +240,7 @@ def table3_boundary():
 
 
 def plot_probability_map(res: unc.MonteCarloResult, path: Path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = figures.pyplot()
     fig, ax = plt.subplots(figsize=(8, 5.5), dpi=120)
     F, V = res.forces, res.speeds
     if len(F) > 1 and len(V) > 1:
@@ -271,6 +268,4 @@ def plot_probability_map(res: unc.MonteCarloResult, path: Path):
     ax.set_title(f"Probability of instability, {res.samples.n} samples of the Stribeck fit "
                  f"(seed {res.samples.seed})", fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    figures.save(fig, path, dpi=120)
