@@ -25,13 +25,13 @@ have direct feedthrough of its inputs, so sampling after the exchange would diff
 from __future__ import annotations
 
 import math
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+
+from .fmu import FMUInstance
 
 CONNECTIONS = (
     ("vehicle", "disc_speed", "brake", "disc_speed"),
@@ -59,37 +59,12 @@ class CosimError(RuntimeError):
         super().__init__(message + (f" -- FMU says: {detail}" if detail else ""))
 
 
-class _Component:
-    """One FMU instance driven through fmpy's FMU2Slave."""
+class _Component(FMUInstance):
+    """One FMU instance of the system, driven through fmpy's FMU2Slave."""
 
     def __init__(self, name: str, fmu_path: Path, messages: list):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi1 import calloc, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
-        fmu_path = Path(fmu_path)
-        if not fmu_path.is_file():
-            raise FileNotFoundError(f"no FMU at {fmu_path}")
+        super().__init__(fmu_path, name, messages, log_prefix=f"{name}: ")
         self.name = name
-        self.md = read_model_description(str(fmu_path))
-        self.variables = {v.name: v for v in self.md.modelVariables}
-        self._tmp = tempfile.mkdtemp(prefix=f"cosim_{name}_")
-        unzipdir = extract(str(fmu_path), unzipdir=self._tmp)
-
-        def log(component, instance, status, category, message):
-            label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
-            messages.append(f"{name}: [{label}] {message.decode('utf-8', 'replace')}")
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._keep = (callbacks, log)
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
 
     def vr(self, name: str) -> int:
         if name not in self.variables:
@@ -118,16 +93,6 @@ class _Component:
             self.fmu.setBoolean([v.valueReference], [bool(value)])
         else:
             raise ValueError(f"unsupported type {v.type} of {self.name}.{name}")
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-        except Exception:
-            pass
-        try:
-            self.fmu.freeInstance()
-        finally:
-            shutil.rmtree(self._tmp, ignore_errors=True)
 
 
 def n_steps(stop_time: float, step: float) -> int:

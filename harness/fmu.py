@@ -64,28 +64,34 @@ def operating_point_start_values(F: float | None = None, pressure: float | None 
     return {"brake_pressure": float(p), "disc_speed": float(w)}
 
 
-class FMURunner:
-    """One extracted FMU with one instance, reused across runs (reset between them)."""
+class FMUInstance:
+    """An FMU extracted to a temporary folder with one fmpy FMU2Slave instance on it.
 
-    def __init__(self, fmu_path: str | Path = DEFAULT_FMU):
+    The FMU's log messages are appended to ``messages`` (as "[LEVEL] text", after
+    ``log_prefix``); ``close()`` terminates and frees the instance and removes the folder.
+    """
+
+    def __init__(self, fmu_path: str | Path, instance_name: str, messages: list | None = None,
+                 log_prefix: str = "", missing_hint: str = ""):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
         from fmpy.fmi1 import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
         fmu_path = Path(fmu_path)
         if not fmu_path.is_file():
-            raise FileNotFoundError(f"no FMU at {fmu_path} (build it with: python build_fmu.py)")
+            raise FileNotFoundError(f"no FMU at {fmu_path}{missing_hint}")
         self.path = fmu_path
+        self.instance_name = instance_name
         self.model_description = read_model_description(str(fmu_path))
         self.variables = {v.name: v for v in self.model_description.modelVariables}
-        self._tmp = tempfile.mkdtemp(prefix="discbrake_fmu_")
+        self._tmp = tempfile.mkdtemp(prefix=f"discbrake_{instance_name}_")
         self.unzipdir = extract(str(fmu_path), unzipdir=self._tmp)
-        self.messages: list[str] = []
+        self.messages: list[str] = [] if messages is None else messages
 
         def log(component, instance, status, category, message):
             label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
-            self.messages.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+            self.messages.append(f"{log_prefix}[{label}] {message.decode('utf-8', 'replace')}")
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(log)
@@ -100,8 +106,36 @@ class FMURunner:
         md = self.model_description
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName="discbrake")
+                             instanceName=self.instance_name)
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+
+    def close(self, terminate: bool = True):
+        if terminate:
+            try:
+                self.fmu.terminate()
+            except Exception:
+                pass
+        try:
+            self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class FMURunner(FMUInstance):
+    """One extracted FMU with one instance, reused across runs (reset between them)."""
+
+    def __init__(self, fmu_path: str | Path = DEFAULT_FMU):
+        super().__init__(fmu_path, "discbrake",
+                         missing_hint=" (build it with: python build_fmu.py)")
+
+    def _instantiate(self):
+        super()._instantiate()
         self._fresh = True
         self._failed = False
 
@@ -143,21 +177,7 @@ class FMURunner:
         return result
 
     def close(self):
-        if not self._failed:
-            try:
-                self.fmu.terminate()
-            except Exception:
-                pass
-        try:
-            self.fmu.freeInstance()
-        finally:
-            shutil.rmtree(self._tmp, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+        super().close(terminate=not self._failed)  # after an error only fmi2FreeInstance is allowed
 
 
 def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
