@@ -24,6 +24,7 @@ HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE / "fmu_src"
 SLAVE = FMU_SRC / "DiscBrake7DOF.py"
 CORE = FMU_SRC / "discbrake7dof"
+GUARD = FMU_SRC / "fmi_guard.py"  # the FMI-boundary guard every slave of this project ships
 DEFAULT_OUTPUT = HERE / "artifacts" / "DiscBrake7DOF.fmu"
 
 
@@ -106,12 +107,14 @@ def patch_model_description(xml_text: bytes) -> bytes:
 
 def build(output: Path = DEFAULT_OUTPUT) -> Path:
     """Build the FMU at output and return its path."""
-    return build_slave(FMU_SRC, SLAVE.name, [CORE.name], output, patch_model_description)
+    return build_slave(FMU_SRC, SLAVE.name, [CORE.name, GUARD.name], output, patch_model_description)
 
 
 def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch) -> Path:
     """Build a pythonfmu slave (src_dir/slave with the project files or folders beside it)
-    into output, with its modelDescription passed through patch; return output."""
+    into output, with its modelDescription passed through patch; return output.
+
+    project: names in src_dir, or paths elsewhere (copied beside the slave)."""
     from pythonfmu.builder import FmuBuilder
 
     output = Path(output).resolve()
@@ -121,8 +124,11 @@ def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch) -
         # build from a clean copy so no __pycache__ or stray files get in
         src = tmp / "src"
         shutil.copytree(src_dir, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        for item in map(Path, project):
+            if item.is_absolute():
+                shutil.copy(item, src / item.name)
         raw = FmuBuilder.build_FMU(src / slave, dest=tmp / "raw.fmu",
-                                   project_files=[src / name for name in project],
+                                   project_files=[src / Path(item).name for item in project],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         repack(raw, output, patch)
     return output

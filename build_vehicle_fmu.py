@@ -21,7 +21,7 @@ from xml.etree import ElementTree as ET
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from build_fmu import add_units, build_slave, cli, parse_bare  # noqa: E402  (shared with the brake FMU)
+from build_fmu import GUARD, add_units, build_slave, cli, parse_bare  # noqa: E402  (shared with the brake FMU)
 VEHICLE_SRC = HERE / "fmu_src" / "vehicle"
 SLAVE = VEHICLE_SRC / "QuarterVehicle.py"
 MODEL = VEHICLE_SRC / "quarter_vehicle.py"
@@ -71,7 +71,7 @@ def patch_model_description(xml_text: bytes) -> bytes:
 
 def build(output: Path = DEFAULT_OUTPUT) -> Path:
     """Build the FMU at output and return its path."""
-    return build_slave(VEHICLE_SRC, SLAVE.name, [MODEL.name], output, patch_model_description)
+    return build_slave(VEHICLE_SRC, SLAVE.name, [MODEL.name, GUARD], output, patch_model_description)
 
 
 def main(argv=None) -> int:

@@ -7,10 +7,11 @@ to discbrake7dof.stepper. Run-time code uses only the standard library.
 Errors: pythonfmu 0.7.0 turns every Python exception into fmi2Fatal, so every
 error is first logged with fmi2Error status and a reason naming the variable, then
 raised. (pythonfmu only forwards log messages when the host enabled debug logging.)
+Every FMI entry point goes through fmi_guard, which keeps pythonfmu 0.7.0's
+over-release on exceptions from corrupting the host's heap.
 """
-import ctypes
-import functools
 import hashlib
+import importlib
 import importlib.util
 import math
 import os
@@ -21,57 +22,26 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 
-def _load_core():
-    """Import the discbrake7dof package shipped beside this file under a private name.
-
-    A host process may already hold another copy of discbrake7dof (the harness
-    imports it); the FMU must run the physics it was built with.
-    """
-    pkg_dir = os.path.join(os.path.dirname(os.path.abspath(__file__)), "discbrake7dof")
-    name = "_discbrake7dof_fmu_" + hashlib.sha1(pkg_dir.encode()).hexdigest()[:12]
+def _load_guard():
+    """fmi_guard.py shipped beside this file, under a private name (see its docstring)."""
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fmi_guard.py")
+    name = "_fmi_guard_fmu_" + hashlib.sha1(path.encode()).hexdigest()[:12]
     if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            name, os.path.join(pkg_dir, "__init__.py"), submodule_search_locations=[pkg_dir])
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return (importlib.import_module(name + ".physics"), importlib.import_module(name + ".stepper"),
-            importlib.import_module(name + ".interface"))
+        spec = importlib.util.spec_from_file_location(name, path)
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
 
 
-class FMUError(ValueError):
-    """An input, parameter or step the FMU refuses; the reason was logged as fmi2Error."""
-
-
-def _fmi_entry(method):
-    """Guard an FMI entry point that pythonfmu's C layer calls.
-
-    Any exception leaving it is logged with fmi2Error status and its reason (an FMUError
-    was logged where it was raised), and the objects that pythonfmu 0.7.0 then releases
-    once too often are kept alive: its handle_py_exception decrements the slave class,
-    the instance and the log queue without clearing its pointers, and releases them
-    again at fmi2FreeInstance/fmi2Reset. Without the compensating reference every
-    refused input would corrupt the host's heap (seen as segfaults in later, unrelated
-    code and aborts at exit).
-    """
-    @functools.wraps(method)
-    def entry(self, *args):
-        try:
-            return method(self, *args)
-        except Exception as exc:
-            if not isinstance(exc, FMUError):
-                self.log(f"{method.__name__} failed: {exc!r}", Fmi2Status.error)
-            for obj in (type(self), self, self.log_queue):
-                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
-            raise
-    return entry
-
-
-physics, stepper, interface = _load_core()
+guard = _load_guard()
+# the physics the FMU was built with, even if the host has another discbrake7dof imported
+_core = guard.load_beside(__file__, "discbrake7dof").__name__
+physics, stepper, interface, stability = (importlib.import_module(f"{_core}.{m}") for m in
+                                          ("physics", "stepper", "interface", "stability"))
 _FF1, _FF2 = stepper.OUTPUT_NAMES.index("Ff1"), stepper.OUTPUT_NAMES.index("Ff2")
-stability = importlib.import_module(physics.__name__.rpartition(".")[0] + ".stability")
 
 
+@guard.guard_entry_points
 class DiscBrake7DOF(Fmi2Slave):
     author = "DiscBrake7DOF developers"
     description = ("7-DOF fixed-caliper disc-brake vibration model with Stribeck friction and "
@@ -146,8 +116,7 @@ class DiscBrake7DOF(Fmi2Slave):
 
     def _fail(self, message):
         """Log the reason with fmi2Error status, then raise (pythonfmu reports fmi2Fatal)."""
-        self.log(message, Fmi2Status.error)
-        raise FMUError(message)
+        guard.fail(self, message)
 
     def _input_setter(self, name):
         def set_input(value):
@@ -234,7 +203,7 @@ class DiscBrake7DOF(Fmi2Slave):
         self._reals[self._vr_growth], self._reals[self._vr_freq] = growth_rate, unstable_frequency
 
     # ------------------------------------------------------------------ fast getters
-    def _get_real(self, vrs):
+    def get_real(self, vrs):
         """fmi2GetReal: the host reads every output each step, so this is a hot path.
 
         Indexes the flat value list (outputs brought up to date once per call) instead
@@ -242,7 +211,7 @@ class DiscBrake7DOF(Fmi2Slave):
         """
         return self._get_values(vrs, self._reals, "Real")
 
-    def _get_integer(self, vrs):
+    def get_integer(self, vrs):
         return self._get_values(vrs, self._ints, "Integer")
 
     def _get_values(self, vrs, values, kind):
@@ -293,20 +262,3 @@ class DiscBrake7DOF(Fmi2Slave):
             self._stab_key = (F, Omega, self._p)
             self._set_stability(n, g, f)
         self._dirty = True
-
-    # every method pythonfmu's C layer calls on the instance goes through _fmi_entry
-    exit_initialization_mode = _fmi_entry(exit_initialization_mode)
-    do_step = _fmi_entry(do_step)
-    _get_fmu_state = _fmi_entry(_get_fmu_state)
-    _set_fmu_state = _fmi_entry(_set_fmu_state)
-    setup_experiment = _fmi_entry(Fmi2Slave.setup_experiment)
-    enter_initialization_mode = _fmi_entry(Fmi2Slave.enter_initialization_mode)
-    terminate = _fmi_entry(Fmi2Slave.terminate)
-    get_real = _fmi_entry(_get_real)
-    get_integer = _fmi_entry(_get_integer)
-    get_boolean = _fmi_entry(Fmi2Slave.get_boolean)
-    get_string = _fmi_entry(Fmi2Slave.get_string)
-    set_real = _fmi_entry(Fmi2Slave.set_real)
-    set_integer = _fmi_entry(Fmi2Slave.set_integer)
-    set_boolean = _fmi_entry(Fmi2Slave.set_boolean)
-    set_string = _fmi_entry(Fmi2Slave.set_string)

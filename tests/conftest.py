@@ -21,6 +21,14 @@ def fmu_path(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def vehicle_fmu(tmp_path_factory) -> Path:
+    """A freshly built QuarterVehicle.fmu (in a subprocess, like the brake FMU)."""
+    from harness.build import run_builder
+
+    return run_builder("build_vehicle_fmu.py", tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu")
+
+
+@pytest.fixture(scope="session")
 def runner(fmu_path):
     """One FMURunner (extracted FMU + instance) shared by a session's tests."""
     from harness.fmu import FMURunner

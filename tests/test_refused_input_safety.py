@@ -2,35 +2,46 @@
 
 Each cycle sends a NaN input (the FMU refuses it with an error status), then resets
 the same instance with fmi2Reset and runs a normal case. Run in a child process so a
-heap corruption shows up as a crash of the child, not of the test session.
+heap corruption shows up as a crash of the child, not of the test session. Both FMUs
+of the project go through the same guard (fmu_src/fmi_guard.py), so both are run.
 """
 import subprocess
 import sys
 import textwrap
 
+import pytest
 
-def test_many_refused_inputs_then_reset_and_run_normally(fmu_path):
+CASES = {  # FMU fixture: (inputs of the normal run, refused input, output read back)
+    "fmu_path": ({"brake_pressure": 2.0e6, "disc_speed": 10.0}, "brake_pressure", ["a_y1", "y1"]),
+    "vehicle_fmu": ({"brake_torque": 300.0}, "brake_torque", ["disc_speed", "distance"]),
+}
+
+
+@pytest.mark.parametrize("fixture", sorted(CASES))
+def test_many_refused_inputs_then_reset_and_run_normally(fixture, request):
+    fmu = str(request.getfixturevalue(fixture))
+    inputs, refused_input, outputs = CASES[fixture]
     code = textwrap.dedent(f"""
-        import gc, math, sys
-        import numpy as np
+        import gc, sys
         from fmpy import read_model_description, extract
         from fmpy.fmi2 import FMU2Slave
-        md = read_model_description({str(fmu_path)!r})
+        md = read_model_description({fmu!r})
         vr = {{v.name: v.valueReference for v in md.modelVariables}}
-        s = FMU2Slave(guid=md.guid, unzipDirectory=extract({str(fmu_path)!r}),
+        s = FMU2Slave(guid=md.guid, unzipDirectory=extract({fmu!r}),
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
         s.instantiate()
+        inputs = {inputs!r}
 
         def run():
             s.setupExperiment(startTime=0.0)
             s.enterInitializationMode()
-            s.setReal([vr["brake_pressure"], vr["disc_speed"]], [2.0e6, 10.0])
+            s.setReal([vr[n] for n in inputs], list(inputs.values()))
             s.exitInitializationMode()
             t = 0.0
             for _ in range(200):
                 s.doStep(t, 1e-4)
                 t += 1e-4
-            return s.getReal([vr["a_y1"], vr["y1"]])
+            return s.getReal([vr[n] for n in {outputs!r}])
 
         base = run()
         refused = 0
@@ -39,7 +50,7 @@ def test_many_refused_inputs_then_reset_and_run_normally(fmu_path):
             s.setupExperiment(startTime=0.0)
             s.enterInitializationMode()
             try:
-                s.setReal([vr["brake_pressure"]], [float("nan")])
+                s.setReal([vr[{refused_input!r}]], [float("nan")])
             except Exception:
                 refused += 1
             s.reset()

@@ -37,14 +37,6 @@ LOOP_TOL = 1e-12
 IMPORTER_TOL = 1e-9
 
 
-@pytest.fixture(scope="session")
-def vehicle_fmu(tmp_path_factory) -> Path:
-    """A freshly built QuarterVehicle.fmu (in a subprocess, like the brake FMU)."""
-    from harness.build import run_builder
-
-    return run_builder("build_vehicle_fmu.py", tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu")
-
-
 # --------------------------------------------------------------------------- stop and drag
 
 def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):

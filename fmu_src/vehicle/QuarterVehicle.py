@@ -3,7 +3,9 @@
 The model and its variable tables live in quarter_vehicle.py beside this file
 (shipped as a project file); this adapter only registers the variables and
 forwards do_step. Errors are logged with fmi2Error status before raising
-(pythonfmu turns exceptions into fmi2Fatal).
+(pythonfmu turns exceptions into fmi2Fatal), and every FMI entry point goes through
+fmi_guard, which keeps pythonfmu 0.7.0's over-release on exceptions from corrupting
+the host's heap.
 """
 import hashlib
 import importlib.util
@@ -16,21 +18,22 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 
-def _load_model():
-    """Import quarter_vehicle.py shipped beside this file under a private module name."""
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "quarter_vehicle.py")
-    name = "_quarter_vehicle_fmu_" + hashlib.sha1(path.encode()).hexdigest()[:12]
+def _load_guard():
+    """fmi_guard.py shipped beside this file, under a private name (see its docstring)."""
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fmi_guard.py")
+    name = "_fmi_guard_fmu_" + hashlib.sha1(path.encode()).hexdigest()[:12]
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
     return sys.modules[name]
 
 
-qv = _load_model()
+guard = _load_guard()
+qv = guard.load_beside(__file__, "quarter_vehicle")
 
 
+@guard.guard_entry_points
 class QuarterVehicle(Fmi2Slave):
     author = "DiscBrake7DOF developers"
     description = ("Quarter-vehicle / wheel longitudinal model (rigid rolling, first-order brake "
@@ -68,8 +71,8 @@ class QuarterVehicle(Fmi2Slave):
         return lambda: store[name]
 
     def _fail(self, message):
-        self.log(message, Fmi2Status.error)
-        raise ValueError(message)
+        """Log the reason with fmi2Error status, then raise (pythonfmu reports fmi2Fatal)."""
+        guard.fail(self, message)
 
     def _input_setter(self, name):
         def set_input(value):
