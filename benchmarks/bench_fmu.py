@@ -10,7 +10,7 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
   floor), and the ratio FMU / floor (target <= 2.0); also Trivial7DOF with
   pythonfmu's default one-call-per-variable getters, for comparison;
 * the FMU's integrator (discbrake7dof.stepper) run in process, without FMI;
-* the in-process scipy solutions: harness.reference (solve_ivp DOP853 with located
+* the in-process scipy solutions: harness.analysis.scipy_reference (solve_ivp DOP853 with located
   stick/slip events) at the tolerance that meets the FMU's accuracy requirement
   (late-window RMS within 1 %), and the speed-ups over it (target >= 5).
 
@@ -66,7 +66,7 @@ print(json.dumps({"wall": time.perf_counter() - t0}))
 _RUN_SCIPY = r"""
 import json, sys, time
 import numpy as np
-from harness import reference, metrics
+from harness.analysis import scipy_reference as reference, metrics
 case = json.loads(sys.argv[1]); rtol = float(sys.argv[2])
 t0 = time.perf_counter()
 r = reference.solve(case["F"], case["rpm"], stop_time=case["stop_time"],

@@ -1,10 +1,10 @@
-"""Scale-out benchmark of harness.engine: cells per second on 1 and 2 workers.
+"""Scale-out benchmark of harness.simulation.engine: cells per second on 1 and 2 workers.
 
 Two kinds of work:
   * time-domain cells: one FMU run from rest per (force, speed) cell, the stability
-    grid's sweep (harness.stability.run_time_domain_chunk, one FMU instance per chunk);
+    grid's sweep (harness.analysis.stability_map.run_time_domain_chunk, one FMU instance per chunk);
   * Monte Carlo cells: (sample, cell) pairs of the batched eigenvalue analysis
-    (harness.uncertainty.monte_carlo).
+    (harness.analysis.uncertainty.monte_carlo).
 Engines: local processes (multiprocessing, spawn) and a Dask LocalCluster on 127.0.0.1
 with worker processes (1 and 2 workers). For every engine the time for N = 16, 32, 64
 ... cells is measured, so the fixed cost (pool start, FMU extraction) and the cost per
@@ -31,10 +31,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from harness import engine  # noqa: E402
-from harness import stability  # noqa: E402
-from harness import uncertainty as unc  # noqa: E402
-from harness.build import ensure_fmu  # noqa: E402
+from harness.simulation import engine
+from harness.analysis import stability_map as stability
+from harness.analysis import uncertainty as unc
+from harness.simulation.build import ensure_fmu  # noqa: E402
 
 
 def tasks(n: int, fmu: str, stop_time: float):
@@ -106,7 +106,7 @@ def main(argv=None) -> int:
               f"(worker CPU {cpu:6.2f} s = {n / cpu:5.2f} cells per CPU-s, load "
               f"{os.getloadavg()[0]:.1f})", flush=True)
 
-    print("time-domain sweep (harness.stability.run_time_domain_chunk):")
+    print("time-domain sweep (harness.analysis.stability_map.run_time_domain_chunk):")
     for w in (1, 2):
         for n in ns:
             work = tasks(n, fmu, args.stop_time)

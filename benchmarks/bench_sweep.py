@@ -4,7 +4,7 @@
     python benchmarks/bench_sweep.py [--workers N] [--output-interval 1e-3] [--fmu PATH]
 
 Builds a fresh FMU into a temporary folder (unless --fmu is given), then runs every
-cell of the paper's 9 x 8 grid for 3 s from rest with harness.stability.time_domain_sweep
+cell of the paper's 9 x 8 grid for 3 s from rest with harness.analysis.stability_map.time_domain_sweep
 (one FMU instance per worker process and chunk) and prints the wall time, cells per
 second and the agreement with the eigenvalue verdicts. Target: <= 15 s on 2 cores.
 """
@@ -28,9 +28,9 @@ def main(argv=None) -> int:
     ap.add_argument("--fmu", default=None, help="use this FMU instead of a fresh build")
     args = ap.parse_args(argv)
 
-    from harness import stability as st
-    from harness.build import build_fmu
-    from harness.engine import default_workers
+    from harness.analysis import stability_map as st
+    from harness.simulation.build import build_fmu
+    from harness.simulation.engine import default_workers
 
     workers = args.workers or default_workers()
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:

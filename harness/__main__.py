@@ -1,3 +1,3 @@
-from .cli import run
+from harness.cli import run
 
 run()

@@ -14,7 +14,7 @@ import os
 import pkgutil
 import sys
 
-from . import commands
+from harness import commands
 
 
 class UsageError(Exception):

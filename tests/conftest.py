@@ -15,7 +15,7 @@ import pytest
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory) -> Path:
     """A freshly built DiscBrake7DOF.fmu (built once per session)."""
-    from harness.build import run_builder
+    from harness.simulation.build import run_builder
 
     return run_builder("build_fmu.py", tmp_path_factory.mktemp("fmu") / "DiscBrake7DOF.fmu")
 
@@ -23,7 +23,7 @@ def fmu_path(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def vehicle_fmu(tmp_path_factory) -> Path:
     """A freshly built QuarterVehicle.fmu (in a subprocess, like the brake FMU)."""
-    from harness.build import run_builder
+    from harness.simulation.build import run_builder
 
     return run_builder("build_vehicle_fmu.py", tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu")
 
@@ -31,7 +31,7 @@ def vehicle_fmu(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def runner(fmu_path):
     """One FMURunner (extracted FMU + instance) shared by a session's tests."""
-    from harness.fmu import FMURunner
+    from harness.simulation.fmu import FMURunner
 
     r = FMURunner(fmu_path)
     yield r

@@ -1,7 +1,7 @@
 """The FMU in a C host (tests/system/fmi2_cs_host.c, compiled with the FMI headers fmpy ships).
 
 A pythonfmu FMU runs inside the host's Python, so the C host gets libpython preloaded
-(harness.importers.c_host_environment). The FMU's run-time code is standard-library
+(harness.simulation.importers.c_host_environment). The FMU's run-time code is standard-library
 only, so the host exits cleanly: run_c_host raises unless the exit code is 0.
 """
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness import importers
-from harness.fmu import operating_point_start_values
+from harness.simulation import importers
+from harness.simulation.fmu import operating_point_start_values
 
 OUTPUTS = ["a_y1", "a_y2", "a_yc", "a_x1", "y1", "yc", "x1", "Ff1", "brake_torque"]
 

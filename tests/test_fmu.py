@@ -13,9 +13,9 @@ from fmpy.validation import validate_fmu
 
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
-from harness import metrics, reference
-from harness.cases import PAPER_CASES
-from harness.fmu import FMURunError, operating_point_start_values
+from harness.analysis import metrics, scipy_reference as reference
+from harness.paper import PAPER_CASES
+from harness.simulation.fmu import FMURunError, operating_point_start_values
 
 Y_SIGNALS = ("a_y1", "a_y2", "a_yc")
 

@@ -10,7 +10,7 @@ from fmpy.util import read_csv
 
 from discbrake7dof import physics
 from discbrake7dof.physics import RPM
-from harness import history as H
+from harness.analysis import history as H
 from harness.cli import main
 
 PNG = b"\x89PNG\r\n\x1a\n"

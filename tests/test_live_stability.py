@@ -16,8 +16,8 @@ import pytest
 from discbrake7dof import physics
 from discbrake7dof import stability as live
 from discbrake7dof.physics import DEFAULT, RPM
-from harness import linear
-from harness import stability as st
+from harness.analysis import linear
+from harness.analysis import stability_map as st
 
 REL = 1e-8
 
@@ -133,7 +133,7 @@ def test_fmu_declares_live_outputs(runner, fmu_path):
     (800.0, 0.0, {}), (1000.0, 42.0, {"m2": 0.45, "c2": 38.0}),
 ])
 def test_fmu_live_outputs_equal_numpy(runner, F, rpm, pars):
-    from harness.fmu import operating_point_start_values
+    from harness.simulation.fmu import operating_point_start_values
 
     p = DEFAULT.with_values(**pars)
     start = dict(pars)

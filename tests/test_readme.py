@@ -12,7 +12,7 @@ def _python_blocks():
 
 
 def test_the_harness_from_python_example_runs(fmu_path, capsys):
-    block = next(b for b in _python_blocks() if "from harness import" in b)
+    block = next(b for b in _python_blocks() if "from harness" in b)
     code = block.replace('"artifacts/DiscBrake7DOF.fmu"', repr(str(fmu_path)))
     assert code != block, "the example no longer names artifacts/DiscBrake7DOF.fmu"
     namespace = {}

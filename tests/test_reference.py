@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from harness import metrics, refset
+from harness.analysis import metrics
+from harness.validation import reference_set as refset
 from harness.cli import main
 from harness.paths import REFERENCE_DIR, REPO
-from harness.validate import load_tolerances, signal_metrics
+from harness.validation.validate import load_tolerances, signal_metrics
 
 
 @pytest.mark.parametrize("case", refset.CASES, ids=lambda c: c.name)
@@ -66,7 +67,7 @@ def test_required_cases_present():
     assert stop[0][2] == pytest.approx(420 * 2 * np.pi / 60) and stop[-1][2] == 0.0
     assert any(c.parameters for c in refset.CASES)
     # the ramp crosses the stability boundary: stable at its start, unstable at its end
-    from harness.linear import spectrum
+    from harness.analysis.linear import spectrum
 
     F0, F1 = (b[1] * refset.DEFAULT.A_piston for b in (ramp[0], ramp[-1]))
     rpm = ramp[0][2] * 60 / (2 * np.pi)

@@ -1,6 +1,6 @@
 """Stability harness: Table 3, the boundary, the time-domain check and the CLI's grid input.
 
-The only stored result is the paper's own Table 3 (harness.stability.PAPER_TABLE3);
+The only stored result is the paper's own Table 3 (harness.analysis.stability_map.PAPER_TABLE3);
 everything the model says is computed here, from physics.jacobian, with numpy.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ import pytest
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
 from harness import cli
-from harness import stability as st
+from harness.analysis import stability_map as st
 
 
 def model_counts(forces, speeds, p=DEFAULT):

@@ -40,7 +40,7 @@ IMPORTER_TOL = 1e-9
 # --------------------------------------------------------------------------- stop and drag
 
 def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
-    from harness import system
+    from harness.analysis import braking as system
 
     stop = system.run_stop(runner)  # 2 MPa, 50 km/h to rest in 3 s, rolling radius 0.318 m
     assert stop.result["time"][-1] == pytest.approx(3.0)
@@ -59,7 +59,7 @@ def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
 
 
 def test_drag_sweep_onset_and_growth_rates(runner, tmp_path):
-    from harness import system
+    from harness.analysis import braking as system
 
     sweep = system.run_drag_sweep(runner, pressure=2e6, rpms=(25.0, 100.0, 150.0), duration=1.2)
     low, mid, high = sweep.points
@@ -76,7 +76,7 @@ def test_drag_sweep_onset_and_growth_rates(runner, tmp_path):
 
 
 def test_stop_inputs_and_critical_speed_edges():
-    from harness import system
+    from harness.analysis import braking as system
 
     sig = system.stop_signals(2e6, 50.0, 3.0, 0.318, stop_time=4.0)
     assert sig["disc_speed"][0] == pytest.approx(50 / 3.6 / 0.318)
@@ -144,9 +144,9 @@ def test_vehicle_fmu_rejects_invalid_parameter(vehicle_fmu):
 @pytest.fixture(scope="module")
 def loop(fmu_path, vehicle_fmu, tmp_path_factory):
     """The first second of the stop, three ways (the whole stop three ways costs ~20 s CPU)."""
-    from harness import closed_loop
+    from harness.simulation import closed_loop
 
-    from harness import importers
+    from harness.simulation import importers
 
     ways = ("master", "container", "ssp") + (("libcosim",) if importers.libcosim_available()[0] else ())
     return closed_loop.run_three_ways(fmu_path, vehicle_fmu, tmp_path_factory.mktemp("loop"),
@@ -156,7 +156,7 @@ def loop(fmu_path, vehicle_fmu, tmp_path_factory):
 @pytest.fixture(scope="module")
 def full_stop(fmu_path, vehicle_fmu, tmp_path_factory):
     """The whole closed-loop stop (3.5 s) with the harness master only."""
-    from harness import closed_loop
+    from harness.simulation import closed_loop
 
     return closed_loop.run_three_ways(fmu_path, vehicle_fmu, tmp_path_factory.mktemp("stop"),
                                       stop_time=3.5, step=1e-4, ways=("master",))
@@ -176,7 +176,7 @@ def test_closed_loop_three_ways_agree(loop):
 def test_closed_loop_libcosim_runs_the_ssp_alike(loop):
     """A fourth, independent master: libcosim reads the SSP (variant without system
     connectors) and co-simulates it; its sums differ from fmpy's in the last bits only."""
-    from harness import importers
+    from harness.simulation import importers
 
     ok, why = importers.libcosim_available()
     if not ok:
@@ -188,7 +188,7 @@ def test_closed_loop_libcosim_runs_the_ssp_alike(loop):
 
 def test_closed_loop_is_physically_closed(full_stop):
     """The vehicle is stopped by the brake FMU's torque: angular momentum balance."""
-    from harness import closed_loop
+    from harness.simulation import closed_loop
 
     loop = full_stop
     res = loop.results["master"]
@@ -207,7 +207,7 @@ def test_closed_loop_is_physically_closed(full_stop):
 
 def test_ssp_and_container_validate(loop, tmp_path):
     from fmpy.validation import validate_fmu
-    from harness import ssp
+    from harness.simulation import ssp
 
     assert ssp.validate_ssp(loop.files["ssp"]) == []
     if "ssp_libcosim" in loop.files:
@@ -235,13 +235,13 @@ IMPORTER_START = {"brake_pressure": 1000.0 / 3.6e-4, "disc_speed": 150.0 * RPM} 
 
 @pytest.fixture(scope="module")
 def fmpy_reference(fmu_path):
-    from harness import importers
+    from harness.simulation import importers
 
     return importers.run_fmpy(fmu_path, IMPORTER_START, 0.3, 1e-4)
 
 
 def _check(res, ref):
-    from harness import importers
+    from harness.simulation import importers
 
     assert len(res) >= 3000
     worst = importers.compare(res, ref)
@@ -250,7 +250,7 @@ def _check(res, ref):
 
 
 def test_importer_libcosim(fmu_path, fmpy_reference):
-    from harness import importers
+    from harness.simulation import importers
 
     ok, why = importers.libcosim_available()
     if not ok:
@@ -259,14 +259,14 @@ def test_importer_libcosim(fmu_path, fmpy_reference):
 
 
 def test_importer_container(fmu_path, fmpy_reference, tmp_path):
-    from harness import importers
+    from harness.simulation import importers
 
     _check(importers.run_container(fmu_path, IMPORTER_START, 0.3, 1e-4, workdir=tmp_path),
            fmpy_reference)
 
 
 def test_importer_c_host(fmu_path, fmpy_reference, tmp_path):
-    from harness import importers
+    from harness.simulation import importers
 
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         pytest.skip("no C compiler (cc/gcc) on PATH to build tests/system/fmi2_cs_host.c")
@@ -279,7 +279,7 @@ def test_importer_c_host(fmu_path, fmpy_reference, tmp_path):
 
 
 def test_importers_agree_beyond_one_second(fmu_path, tmp_path):
-    from harness import importers
+    from harness.simulation import importers
 
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         pytest.skip("no C compiler (cc/gcc) on PATH to build tests/system/fmi2_cs_host.c")

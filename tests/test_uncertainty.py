@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM
-from harness import engine, linear
-from harness import uncertainty as unc
+from harness.simulation import engine
+from harness.analysis import linear
+from harness.analysis import uncertainty as unc
 from harness.cli import main as cli_main
 
 
@@ -68,7 +69,7 @@ def test_spread_specs():
 # --------------------------------------------------------------------------- physics of the shortcut
 
 def test_y_block_reproduces_the_full_jacobian():
-    """Batched 6x6 y-block == harness.linear's 14x14 analysis, sample by sample."""
+    """Batched 6x6 y-block == harness.analysis.linear's 14x14 analysis, sample by sample."""
     s = unc.draw_samples(6, 2, unc.parse_spread("5"))
     block = unc.y_block()
     assert block.x_unstable == 0 and block.x_growth < 0
@@ -290,7 +291,7 @@ def test_bad_options_fail_fast_with_a_message(argv, message, capsys, tmp_path):
 
 def test_stability_time_domain_sweep_same_on_dask_as_on_local_processes(dask_client, fmu_path):
     """The stability grid's FMU sweep (issue 3) runs on Dask with identical results."""
-    from harness import stability as st
+    from harness.analysis import stability_map as st
 
     grid = st.evaluate_grid([400.0, 1200.0], [25.0, 150.0])
     kw = dict(grid=grid, stop_time=1.0, progress=False, chunk_size=1)

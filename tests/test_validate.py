@@ -11,9 +11,9 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from harness import refset
+from harness.validation import reference_set as refset
 from harness.cli import main
-from harness.validate import load_tolerances
+from harness.validation.validate import load_tolerances
 
 PAPER = [c.name for c in refset.CASES[:3]]
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..cli import UsageError
-from ..paths import DEFAULT_FMU
+from harness.cli import UsageError
+from harness.paths import DEFAULT_FMU
 
 
 def register(sub):
@@ -37,10 +37,10 @@ def register(sub):
 
 
 def _main(args) -> int:
-    from .. import history as H
-    from ..build import ensure_fmu
-    from ..fmu import FMURunner
-    from ..validate import parse_overrides
+    from harness.analysis import history as H
+    from harness.simulation.build import ensure_fmu
+    from harness.simulation.fmu import FMURunner
+    from harness.validation.validate import parse_overrides
 
     params = parse_overrides(args.overrides)
     if args.rpm is not None and args.force is None and args.pressure is None:

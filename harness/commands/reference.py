@@ -1,11 +1,11 @@
 """``discbrake reference``: (re)generate the reference traces with the independent scipy
-integrator (harness.reference), never with the FMU."""
+integrator (harness.analysis.scipy_reference), never with the FMU."""
 from __future__ import annotations
 
 import time
 from pathlib import Path
 
-from ..paths import REFERENCE_DIR
+from harness.paths import REFERENCE_DIR
 
 
 def register(sub):
@@ -21,19 +21,19 @@ def register(sub):
 
 
 def _main(args) -> int:
-    from .. import refset
+    from harness.validation import reference_set
 
     if args.list:
-        for c in refset.CASES:
+        for c in reference_set.CASES:
             print(f"{c.name:28s} {c.kind:12s} {c.description}")
         return 0
-    rtol = refset.REF_RTOL if args.rtol is None else args.rtol
+    rtol = reference_set.REF_RTOL if args.rtol is None else args.rtol
     if not 0 < rtol < 1e-3:
         raise ValueError(f"--rtol must be in (0, 1e-3), got {rtol!r}")
-    names = refset.select(args.cases, list(refset.CASES_BY_NAME))
+    names = reference_set.select(args.cases, list(reference_set.CASES_BY_NAME))
     for n in names:
         t0 = time.perf_counter()
-        folder = refset.write_case(refset.CASES_BY_NAME[n], Path(args.output_dir), rtol=rtol)
-        size = (folder / refset.REF_CSV).stat().st_size
+        folder = reference_set.write_case(reference_set.CASES_BY_NAME[n], Path(args.output_dir), rtol=rtol)
+        size = (folder / reference_set.REF_CSV).stat().st_size
         print(f"{n:28s} -> {folder} ({size / 1e3:.0f} kB, {time.perf_counter() - t0:.1f} s)")
     return 0

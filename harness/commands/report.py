@@ -15,8 +15,8 @@ import sys
 import time
 from pathlib import Path
 
-from ..build import build_fmu
-from ..paths import ARTIFACTS, ensure_dir
+from harness.simulation.build import build_fmu
+from harness.paths import ARTIFACTS, ensure_dir
 
 
 class _Tee(io.TextIOBase):
@@ -35,7 +35,7 @@ class _Tee(io.TextIOBase):
 
 
 def _step(title: str, argv: list, log: list) -> int:
-    from ..cli import main
+    from harness.cli import main
 
     print(f"\n== {title}: discbrake {' '.join(argv)}", flush=True)
     tee = _Tee(sys.stdout)

@@ -1,11 +1,11 @@
 """``discbrake run``: build the FMU if needed and run the paper's three cases, one line each."""
 from __future__ import annotations
 
-from .. import metrics
-from ..build import ensure_fmu
-from ..cases import PAPER_CASES
-from ..fmu import FMURunner, operating_point_start_values
-from ..paths import DEFAULT_FMU
+from harness.analysis import metrics
+from harness.simulation.build import ensure_fmu
+from harness.paper import PAPER_CASES
+from harness.simulation.fmu import FMURunner, operating_point_start_values
+from harness.paths import DEFAULT_FMU
 
 
 def run_paper_cases(fmu_path=DEFAULT_FMU, output_interval: float = 1e-4):

@@ -16,9 +16,9 @@ import numpy as np
 
 from discbrake7dof.physics import DEFAULT
 
-from .. import stability as st
-from ..cli import UsageError
-from ..paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
+from harness.analysis import stability_map as st
+from harness.cli import UsageError
+from harness.paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
 
 
 def parse_list(text: str, name: str, unit: str) -> list:
@@ -136,8 +136,8 @@ def _main(args) -> int:
 
     rc = 0
     if args.time_domain:
-        from ..build import ensure_fmu
-        from .. import engine
+        from harness.simulation.build import ensure_fmu
+        from harness.simulation import engine
 
         engine.check_scheduler(args.scheduler)
         fmu = ensure_fmu(args.fmu)

@@ -10,23 +10,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .. import system
-from ..build import ensure_fmu
-from ..fmu import FMURunner
-from ..paths import ARTIFACTS, DEFAULT_FMU
+from harness.analysis import braking
+from harness.simulation.build import ensure_fmu
+from harness.simulation.fmu import FMURunner
+from harness.paths import ARTIFACTS, DEFAULT_FMU
 
 
 def register(sub):
     p = sub.add_parser("stop", help="deceleration stop: onset speed of growth vs eigenvalue "
                                     "critical speed, time history and spectrogram")
     p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU to run (built if missing)")
-    p.add_argument("--pressure", type=float, default=system.STOP_PRESSURE / 1e6,
+    p.add_argument("--pressure", type=float, default=braking.STOP_PRESSURE / 1e6,
                    help="brake pressure [MPa] (default 2)")
-    p.add_argument("--speed", type=float, default=system.STOP_SPEED_KMH,
+    p.add_argument("--speed", type=float, default=braking.STOP_SPEED_KMH,
                    help="initial vehicle speed [km/h] (default 50)")
-    p.add_argument("--duration", type=float, default=system.STOP_DURATION,
+    p.add_argument("--duration", type=float, default=braking.STOP_DURATION,
                    help="time to rest [s] (default 3)")
-    p.add_argument("--rolling-radius", type=float, default=system.ROLLING_RADIUS,
+    p.add_argument("--rolling-radius", type=float, default=braking.ROLLING_RADIUS,
                    help="tyre rolling radius [m] (default 0.318)")
     p.add_argument("--output-interval", type=float, default=1e-4, help="communication step [s]")
     p.add_argument("--outdir", type=Path, default=ARTIFACTS / "system", help="output folder")
@@ -36,10 +36,10 @@ def register(sub):
 def _main(args) -> int:
     fmu = ensure_fmu(args.fmu)
     with FMURunner(fmu) as runner:
-        stop = system.run_stop(runner, pressure=args.pressure * 1e6, v0_kmh=args.speed,
+        stop = braking.run_stop(runner, pressure=args.pressure * 1e6, v0_kmh=args.speed,
                                duration=args.duration, rolling_radius=args.rolling_radius,
                                output_interval=args.output_interval)
     print(stop.summary())
-    for path in system.write_stop_files(stop, args.outdir):
+    for path in braking.write_stop_files(stop, args.outdir):
         print(f"wrote {path}")
     return 0

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import figures
-from .. import uncertainty as unc
-from ..paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
+from harness.presentation import figures
+from harness.analysis import uncertainty as unc
+from harness.paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
 
 
 def register(sub):
@@ -79,7 +79,7 @@ def _main(args) -> int:
     sd = unc.parse_spread(args.spread, vary)
     forces = unc.parse_grid(args.forces, unc.TABLE3_FORCES, "force")
     speeds = unc.parse_grid(args.speeds, unc.TABLE3_SPEEDS, "speed")
-    from .. import engine
+    from harness.simulation import engine
 
     engine.check_scheduler(args.scheduler)
     out = ensure_dir(Path(args.out))
@@ -92,7 +92,7 @@ def _main(args) -> int:
         sens = unc.sensitivities(speeds)
         confirmation = []
         if args.confirm:
-            from ..build import ensure_fmu
+            from harness.simulation.build import ensure_fmu
 
             fmu = ensure_fmu(args.fmu)
             settings = unc.ConfirmSettings(fmu_path=str(fmu), stop_time=args.stop_time)

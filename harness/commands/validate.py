@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..paths import DEFAULT_FMU, REFERENCE_DIR, ensure_dir
+from harness.paths import DEFAULT_FMU, REFERENCE_DIR, ensure_dir
 
 
 def register(sub):
@@ -24,12 +24,12 @@ def register(sub):
                    help="where to write validation.json and junit.xml (default artifacts/validation)")
     p.add_argument("--workers", type=int, default=2, help="FMU worker processes (default 2)")
     p.add_argument("--tolerances", default=None, help="tolerance file (default "
-                                                      "harness/validation_tolerances.json)")
+                                                      "harness/validation/tolerances.json)")
     p.set_defaults(func=_main)
 
 
 def _main(args) -> int:
-    from .. import validate as V
+    from harness.validation import validate as V
 
     if args.workers < 1:
         raise ValueError("--workers must be >= 1")

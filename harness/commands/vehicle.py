@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .. import closed_loop, importers, ssp
-from ..build import ensure_fmu
-from ..paths import ARTIFACTS, DEFAULT_FMU
+from harness.simulation import closed_loop, importers, ssp
+from harness.simulation.build import ensure_fmu
+from harness.paths import ARTIFACTS, DEFAULT_FMU
 
 
 def register(sub):

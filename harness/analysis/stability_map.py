@@ -3,7 +3,7 @@
 Everything here is a plain function a user can call from Python; the ``stability``
 verb (harness/commands/stability.py) is a thin layer over it.
 
-* ``evaluate_grid``: eigenvalues of the 14x14 Jacobian (harness.linear, numpy) for
+* ``evaluate_grid``: eigenvalues of the 14x14 Jacobian (harness.analysis.linear, numpy) for
   every (clamp force, disc speed) cell: unstable count, growth rate, frequency and
   damping ratio of the least-stable mode.
 * ``compare_table3``: the model beside the paper's Table 3 (stored once, here, as
@@ -30,8 +30,9 @@ from scipy.optimize import brentq
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
-from . import figures, linear
-from .paths import ensure_dir
+from harness.presentation import figures
+from harness.analysis import linear
+from harness.paths import ensure_dir
 
 # --------------------------------------------------------------------------- the paper's Table 3
 
@@ -118,7 +119,7 @@ class StabilityGrid:
 
 def evaluate_grid(forces: Sequence[float] = PAPER_FORCES, speeds: Sequence[float] = PAPER_SPEEDS,
                   p: Parameters = DEFAULT) -> StabilityGrid:
-    """Eigenvalue summary (harness.linear.spectrum) for every (force [N], speed [rpm]) cell."""
+    """Eigenvalue summary (harness.analysis.linear.spectrum) for every (force [N], speed [rpm]) cell."""
     forces = [float(f) for f in forces]
     speeds = [float(v) for v in speeds]
     check_grid(forces, speeds)
@@ -277,7 +278,7 @@ def eigen_verdict(growth_rate: float, marginal_rate: float = MARGINAL_RATE) -> s
 
 def envelope_rate(t: np.ndarray, x: np.ndarray, t0: float, t1: float, width: float = 0.05) -> float:
     """Growth rate [1/s] of the envelope: least-squares slope of log RMS in windows of `width` s."""
-    from .metrics import log_rms_slope
+    from harness.analysis.metrics import log_rms_slope
 
     return log_rms_slope(t, x, np.arange(t0, t1 + 1e-12, width))
 
@@ -344,8 +345,8 @@ class TimeDomainResult:
 
 
 def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]:
-    """Worker function for harness.engine.map_chunks: one FMU instance for the whole chunk."""
-    from .fmu import FMURunError, FMURunner, operating_point_start_values
+    """Worker function for harness.simulation.engine.map_chunks: one FMU instance for the whole chunk."""
+    from harness.simulation.fmu import FMURunError, FMURunner, operating_point_start_values
 
     out = []
     if not tasks:
@@ -424,10 +425,10 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
                       scheduler=None) -> TimeDomainComparison:
     """Run every cell through the FMU from rest in parallel and compare with the eigenvalues.
 
-    scheduler: execution engine of harness.engine.map_chunks (None: local processes;
+    scheduler: execution engine of harness.simulation.engine.map_chunks (None: local processes;
     "serial", "dask-local:N", "tcp://host:port" or a distributed.Client).
     """
-    from .engine import map_chunks
+    from harness.simulation.engine import map_chunks
 
     grid = grid if grid is not None else evaluate_grid(forces, speeds, p)
     pars = _parameter_pairs(p)

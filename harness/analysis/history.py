@@ -1,6 +1,6 @@
 """Time histories and phase plots of the FMU, like the paper's Figures 4-9.
 
-``run_history`` runs the FMU through fmpy (harness.fmu.FMURunner) at a constant
+``run_history`` runs the FMU through fmpy (harness.simulation.fmu.FMURunner) at a constant
 operating point or with time-varying inputs; ``write_history`` writes the fmpy
 result as CSV (fmpy.util.write_csv), the acceleration time histories of y1, x1,
 y2, x2, yc, the phase plots (velocity over displacement) of the same DOFs and the
@@ -21,9 +21,10 @@ import numpy as np
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
 
-from . import figures, linear, metrics
-from .cases import PAPER_CASES
-from .paths import ARTIFACTS, ensure_dir
+from harness.presentation import figures
+from harness.analysis import linear, metrics
+from harness.paper import PAPER_CASES
+from harness.paths import ARTIFACTS, ensure_dir
 
 #: the DOFs the paper plots (xc and xd stay at zero by symmetry)
 PLOTTED = ("y1", "x1", "y2", "x2", "yc")

@@ -1,10 +1,10 @@
 """The braking quarter vehicle co-simulated three ways, and how well they agree.
 
-1. ``master``: harness.cosim.run_closed_loop, a fixed-step Jacobi master over fmpy's
+1. ``master``: harness.simulation.cosim.run_closed_loop, a fixed-step Jacobi master over fmpy's
    FMU2Slave;
 2. ``container``: the SSP turned into one FMU container by fmu-manipulation-toolbox
-   (harness.container.container_from_ssp), run as a single FMU by fmpy.simulate_fmu;
-3. ``ssp``: the SSP archive itself (harness.ssp) run by fmpy.ssp.simulate_ssp;
+   (harness.simulation.container.container_from_ssp), run as a single FMU by fmpy.simulate_fmu;
+3. ``ssp``: the SSP archive itself (harness.simulation.ssp) run by fmpy.ssp.simulate_ssp;
 4. ``libcosim`` (optional): the SSP (variant without system connectors, which libcosim's
    SSP parser cannot read) run by the Open Simulation Platform's libcosim.
 
@@ -22,8 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import container, cosim, figures, ssp, system
-from .paths import ARTIFACTS
+from harness.simulation import container, cosim, ssp
+from harness.presentation import figures
+from harness.analysis import braking
+from harness.paths import ARTIFACTS
 from discbrake7dof.physics import RPM
 
 DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
@@ -41,15 +43,15 @@ COLUMNS = {
 
 
 def build_vehicle_fmu(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
-    """Run build_vehicle_fmu.py in a new interpreter (see harness.build); return the path."""
-    from .build import run_builder
+    """Run build_vehicle_fmu.py in a new interpreter (see harness.simulation.build); return the path."""
+    from harness.simulation.build import run_builder
 
     return run_builder("build_vehicle_fmu.py", output)
 
 
 def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:
     """The vehicle FMU at path, built first if it is missing (or rebuild is set)."""
-    from .build import ensure_built
+    from harness.simulation.build import ensure_built
 
     return ensure_built("build_vehicle_fmu.py", path, rebuild)
 
@@ -176,15 +178,15 @@ def run_libcosim_ssp(ssp_path: str | Path, stop_time: float, step: float) -> np.
     return out
 
 
-def onset(res: np.ndarray, pressure: float = system.STOP_PRESSURE, skip: float = 0.3):
+def onset(res: np.ndarray, pressure: float = braking.STOP_PRESSURE, skip: float = 0.3):
     """Onset of growth in a closed-loop result: (time, disc speed [rpm], critical speed [rpm])."""
     t = res["time"]
-    c, g = system.envelope_growth(t, res["a_y1"])
-    t_on = system.first_upward_crossing(c, g, after=skip)
+    c, g = braking.envelope_growth(t, res["a_y1"])
+    t_on = braking.first_upward_crossing(c, g, after=skip)
     rpm = float(np.interp(t_on, t, res["disc_speed"]) / RPM) if math.isfinite(t_on) else math.nan
     from discbrake7dof.physics import DEFAULT
 
-    return t_on, rpm, system.critical_speed(pressure * DEFAULT.A_piston)
+    return t_on, rpm, braking.critical_speed(pressure * DEFAULT.A_piston)
 
 
 def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> list[Path]:

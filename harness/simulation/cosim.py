@@ -1,7 +1,7 @@
 """Closed loop of the brake FMU and the QuarterVehicle FMU: a fixed-step master over fmpy.
 
-The system (also written as an SSP by harness.ssp and packed into one FMU
-container by harness.container)::
+The system (also written as an SSP by harness.simulation.ssp and packed into one FMU
+container by harness.simulation.container)::
 
     vehicle.disc_speed      -> brake.disc_speed
     vehicle.brake_pressure  -> brake.brake_pressure
@@ -31,7 +31,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .fmu import FMUInstance
+from harness.simulation.fmu import FMUInstance
 
 CONNECTIONS = (
     ("vehicle", "disc_speed", "brake", "disc_speed"),

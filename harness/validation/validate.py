@@ -1,6 +1,6 @@
 """Validate a build of the FMU against the committed reference set.
 
-For every case folder of the reference set (see harness.refset) the FMU is run
+For every case folder of the reference set (see harness.validation.reference_set) the FMU is run
 through fmpy with the case's start values (plus optional overrides) and inputs,
 and each reference signal is judged by
 
@@ -10,7 +10,7 @@ and each reference signal is judged by
 - frequency: dominant frequency over the final window,
 - growth_rate: log-RMS slope over the growth window,
 
-each against a tolerance from validation_tolerances.json. The FMU runs in fresh
+each against a tolerance from validation/tolerances.json. The FMU runs in fresh
 processes (multiprocessing 'spawn'): a process that already loaded an FMU with
 the same module name would keep running the old code, and validate must judge
 the given build.
@@ -30,10 +30,11 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from . import metrics, refset
-from .paths import ARTIFACTS, REFERENCE_DIR
+from harness.analysis import metrics
+from harness.validation import reference_set
+from harness.paths import ARTIFACTS, REFERENCE_DIR
 
-TOLERANCES_FILE = Path(__file__).with_name("validation_tolerances.json")
+TOLERANCES_FILE = Path(__file__).with_name("tolerances.json")
 METRICS = ("tube", "nrmse", "rms_final", "frequency", "growth_rate")
 
 
@@ -107,7 +108,7 @@ _RUNNER = None
 def _run_case(fmu_path: str, record: dict, inputs, overrides: dict) -> dict:
     """Worker: run one case; return {'time': ..., signal: ...} or {'error': message}."""
     global _RUNNER
-    from .fmu import FMURunner, FMURunError
+    from harness.simulation.fmu import FMURunner, FMURunError
 
     t0 = time.perf_counter()
     try:
@@ -126,7 +127,7 @@ def _run_case(fmu_path: str, record: dict, inputs, overrides: dict) -> dict:
     return out
 
 
-def run_cases(fmu_path: Path, loaded: Sequence[refset.LoadedCase], overrides: Mapping[str, float],
+def run_cases(fmu_path: Path, loaded: Sequence[reference_set.LoadedCase], overrides: Mapping[str, float],
               workers: int = 2) -> list[dict]:
     """Run every case in fresh spawned processes; results in the order of loaded."""
     ctx = mp.get_context("spawn")
@@ -183,7 +184,7 @@ def signal_metrics(t: np.ndarray, y: np.ndarray, windows: dict, stop_time: float
             "peak": float(np.max(np.abs(y)))}
 
 
-def judge_case(case: refset.LoadedCase, run: dict, tol: dict) -> list[Check]:
+def judge_case(case: reference_set.LoadedCase, run: dict, tol: dict) -> list[Check]:
     """All checks of one case."""
     from fmpy.util import validate_signal
 
@@ -264,7 +265,7 @@ class Report:
         return [c for c in self.checks if not c.passed]
 
 
-def required_variables(loaded: Sequence[refset.LoadedCase], overrides: Mapping[str, float]):
+def required_variables(loaded: Sequence[reference_set.LoadedCase], overrides: Mapping[str, float]):
     names = {"brake_pressure", "disc_speed", *overrides}
     for c in loaded:
         names |= set(c.record["signals"]) | set(c.record["start_values"])
@@ -278,10 +279,10 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     t0 = time.perf_counter()
     overrides = dict(overrides or {})
     tol = tolerances or load_tolerances()
-    names = refset.select(cases, refset.list_cases(reference_dir))
+    names = reference_set.select(cases, reference_set.list_cases(reference_dir))
     if not names:
         raise FileNotFoundError(f"no reference cases in {reference_dir}")
-    loaded = [refset.load_case(Path(reference_dir) / n) for n in names]
+    loaded = [reference_set.load_case(Path(reference_dir) / n) for n in names]
     check_fmu(Path(fmu_path), required_variables(loaded, overrides))
     runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers)
     report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol)

@@ -1,7 +1,7 @@
 """The closed loop (brake FMU + QuarterVehicle FMU) as an SSP 1.0 archive, and its checks.
 
 ``write_ssp`` packs SystemStructure.ssd and both FMUs (resources/) into one .ssp
-(a zip). The system has the connections of harness.cosim.CONNECTIONS and
+(a zip). The system has the connections of harness.simulation.cosim.CONNECTIONS and
 exposes, as system outputs, the vehicle speed, the disc speed, the brake torque
 and a_y1. ``validate_ssp`` checks the archive without any download:
 
@@ -12,8 +12,8 @@ and a_y1. ``validate_ssp`` checks the archive without any download:
   variable of that FMU with the same causality, and that every connection joins
   an output (or system input) to an input (or system output).
 
-Run it with fmpy.ssp.simulate_ssp (harness.ssp.simulate_with_fmpy) or turn it into
-an FMU container with fmu-manipulation-toolbox (harness.container).
+Run it with fmpy.ssp.simulate_ssp (harness.simulation.ssp.simulate_with_fmpy) or turn it into
+an FMU container with fmu-manipulation-toolbox (harness.simulation.container).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from .cosim import CONNECTIONS
+from harness.simulation.cosim import CONNECTIONS
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -47,7 +47,7 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -
     ET.register_namespace("ssc", SSC_NS)
     d, c = f"{{{SSD_NS}}}", f"{{{SSC_NS}}}"
     root = ET.Element(d + "SystemStructureDescription", version="1.0", name=SYSTEM_NAME,
-                      generationTool="DiscBrake7DOF harness.ssp",
+                      generationTool="DiscBrake7DOF harness.simulation.ssp",
                       description="Quarter vehicle braked by the 7-DOF disc-brake FMU "
                                   f"(fixed step {step!r} s, Jacobi)")
     system = ET.SubElement(root, d + "System", name=SYSTEM_NAME)

@@ -23,7 +23,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .paths import REPO
+from harness.paths import REPO
 
 C_HOST_SOURCE = REPO / "tests" / "system" / "fmi2_cs_host.c"
 OUTPUTS = ("a_y1", "a_y2", "a_yc", "a_x1", "y1", "v_y1", "Ff1", "brake_torque")
@@ -104,7 +104,7 @@ def run_libcosim(fmu_path, start: Mapping[str, float], stop_time: float, step: f
 def run_container(fmu_path, start: Mapping[str, float], stop_time: float, step: float,
                   outputs: Sequence[str] = OUTPUTS, workdir: str | Path | None = None) -> np.ndarray:
     """The brake FMU inside an fmucontainer (inputs exposed under their names), run by fmpy."""
-    from . import container
+    from harness.simulation import container
 
     tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="brake_container_"))
     path = container.brake_container(fmu_path, tmp / "brake_container.fmu", step=step)

@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .paths import DEFAULT_FMU, REPO
+from harness.paths import DEFAULT_FMU, REPO
 
 
 def run_builder(script: str, output: str | Path) -> Path:

@@ -4,7 +4,7 @@ The inputs reach the FMU through fmpy's input signals (a structured array with
 'time', 'brake_pressure', 'disc_speed', linearly interpolated by fmpy).
 
 Where the vibration starts to grow is read from the time-domain envelope alone,
-then set beside the eigenvalue analysis (harness.linear) at the same pressure:
+then set beside the eigenvalue analysis (harness.analysis.linear) at the same pressure:
 
 * envelope: RMS of a_y1 (window mean removed) in short sliding windows
   (default 40 ms, about three periods of the 77 Hz in-phase y-mode);
@@ -18,7 +18,7 @@ then set beside the eigenvalue analysis (harness.linear) at the same pressure:
 * onset speed of a drag sweep: constant-speed drags at several speeds, the
   envelope growth rate of each, and the speed where it changes sign (linear
   interpolation between neighbouring drags);
-* critical speed: the speed where harness.linear.growth_rate(F, rpm) = 0
+* critical speed: the speed where harness.analysis.linear.growth_rate(F, rpm) = 0
   (root bracketing on a grid, then brentq).
 """
 from __future__ import annotations
@@ -32,8 +32,9 @@ import numpy as np
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
-from . import figures, linear
-from .fmu import FMURunner
+from harness.presentation import figures
+from harness.analysis import linear
+from harness.simulation.fmu import FMURunner
 
 #: default rolling radius [m]: 25 rpm <-> 3 km/h as in the paper's J2521 speeds
 ROLLING_RADIUS = 0.318
@@ -261,7 +262,7 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
              output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
              skip: float = 0.3, p: Parameters = DEFAULT):
     """One drag from rest at constant pressure and speed: (DragPoint, FMU result)."""
-    from . import metrics
+    from harness.analysis import metrics
 
     if duration <= skip + 0.2:
         raise ValueError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")

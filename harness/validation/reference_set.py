@@ -3,7 +3,7 @@
 Every case folder under ``artifacts/reference/<case>/`` holds
 
 - ``DiscBrake7DOF_ref.csv``: the reference trace (time first, a few signals, < 1 MB),
-  computed by ``harness.reference.solve`` (scipy ``solve_ivp``, DOP853, located
+  computed by ``harness.analysis.scipy_reference.solve`` (scipy ``solve_ivp``, DOP853, located
   stick/slip events): an integrator independent of the FMU's own.
 - ``DiscBrake7DOF_in.csv``: the FMU inputs (time, brake_pressure [Pa], disc_speed
   [rad/s]) when they vary in time.
@@ -29,7 +29,7 @@ import numpy as np
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
-from .paths import REFERENCE_DIR, ensure_dir
+from harness.paths import REFERENCE_DIR, ensure_dir
 
 MODEL = "DiscBrake7DOF"
 REF_CSV = f"{MODEL}_ref.csv"
@@ -85,7 +85,7 @@ class RefCase:
         return DEFAULT.with_values(**dict(self.parameters)).validated()
 
     def input_profile(self):
-        from .reference import InputProfile
+        from harness.analysis.scipy_reference import InputProfile
 
         p = self.params()
         if self.breakpoints is not None:
@@ -162,8 +162,8 @@ def write_cross_check_csv(path: Path, columns: Mapping[str, np.ndarray], fmt=_fm
 
 
 def solve_case(case: RefCase, rtol: float = REF_RTOL, output_interval: float | None = None) -> dict:
-    """The reference solution of a case (harness.reference.solve), sampled at csv_interval."""
-    from .reference import solve
+    """The reference solution of a case (harness.analysis.scipy_reference.solve), sampled at csv_interval."""
+    from harness.analysis.scipy_reference import solve
 
     return solve(inputs=case.input_profile(), stop_time=case.stop_time,
                  output_interval=output_interval or case.csv_interval, p=case.params(),
@@ -192,7 +192,7 @@ def case_record(case: RefCase, rtol: float = REF_RTOL) -> dict:
         "signals": list(SIGNALS),
         "windows": {"early": list(case.early_window), "final": case.final_window,
                     "growth": list(case.growth_window)},
-        "reference": {"integrator": "harness.reference.solve: scipy solve_ivp DOP853 with "
+        "reference": {"integrator": "harness.analysis.scipy_reference.solve: scipy solve_ivp DOP853 with "
                                     "terminal stick/slip events", "rtol": rtol},
     }
 

@@ -20,12 +20,12 @@ The same structure gives the critical clamp force of every sample in closed form
 the y-block turns unstable at one critical negative damping n* (found once with
 brentq on the growth rate of A_y(n)), so F_crit(Omega, p) = n* / n1(Omega, p). The
 deterministic boundary and the local sensitivities use brentq on the full 14x14
-growth rate of harness.linear instead, which cross-checks the shortcut.
+growth rate of harness.analysis.linear instead, which cross-checks the shortcut.
 
 Note that mu_c does not enter the linearization at all (only the equilibrium):
 its sensitivity is exactly zero and varying it cannot change a verdict.
 
-Work is chunked over samples and mapped through harness.engine, so it runs in
+Work is chunked over samples and mapped through harness.simulation.engine, so it runs in
 local processes or on Dask. All random numbers are drawn in the calling process
 from one seeded numpy Generator, so the numbers do not depend on the engine, the
 number of workers or the chunk size.
@@ -45,8 +45,8 @@ from scipy.stats import norm
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM, Parameters
 
-from . import linear
-from .stability import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
+from harness.analysis import linear
+from harness.analysis.stability_map import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
 
 #: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
 FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
@@ -56,7 +56,7 @@ Y_INDEX = (0, 1, 2, 7, 8, 9)
 #: state indices of the normal (x) block
 X_INDEX = (3, 4, 5, 6, 10, 11, 12, 13)
 
-#: the paper's Table 3 grid and counts: one copy in the project, in harness.stability
+#: the paper's Table 3 grid and counts: one copy in the project, in harness.analysis.stability_map
 TABLE3_FORCES, TABLE3_SPEEDS, TABLE3 = PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
 
 #: largest number of stacked 6x6 matrices per np.linalg.eigvals call (memory bound)
@@ -322,7 +322,7 @@ def _chunk_kernel(task: ChunkTask) -> dict:
 
 
 def chunk_kernels(tasks: Sequence[ChunkTask]) -> list[dict]:
-    """harness.engine chunk function: one result dict per ChunkTask."""
+    """harness.simulation.engine chunk function: one result dict per ChunkTask."""
     return [_chunk_kernel(t) for t in tasks]
 
 
@@ -362,7 +362,7 @@ def critical_force(rpm: float, p: Parameters = DEFAULT, F_max: float = 1e7,
                    xtol: float = 1e-9) -> float:
     """Smallest clamp force [N] at which the full 14x14 linearization turns unstable.
 
-    brentq on harness.linear.growth_rate between F = 0 (stable) and a doubling upper
+    brentq on harness.analysis.linear.growth_rate between F = 0 (stable) and a doubling upper
     bracket; math.inf if it stays stable up to F_max.
     """
     def g(F):
@@ -446,10 +446,10 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
     """Probability of linear instability per (force, speed) cell under the fit's uncertainty.
 
     spread: spread specs for parse_spread (or a name -> sd [SI] mapping).
-    scheduler/workers: passed to harness.engine.map_chunks (None: local processes;
+    scheduler/workers: passed to harness.simulation.engine.map_chunks (None: local processes;
     workers=1 or scheduler='serial' runs in this process).
     """
-    from . import engine
+    from harness.simulation import engine
 
     sd = dict(spread) if isinstance(spread, Mapping) else parse_spread(spread, vary)
     if isinstance(spread, Mapping):
@@ -516,7 +516,7 @@ def time_domain_verdict(t: np.ndarray, y1: np.ndarray, stuck1: np.ndarray,
     limit cycle, where it levels off; so a run counts as unstable if its envelope grows
     or if a lining still sticks in the last quarter of the run (limit cycle reached).
     """
-    from . import metrics
+    from harness.analysis import metrics
 
     m = t >= fit_start
     g = metrics.growth_rate(t[m], y1[m])
@@ -527,7 +527,7 @@ def time_domain_verdict(t: np.ndarray, y1: np.ndarray, stuck1: np.ndarray,
 
 def confirm_chunk(items: Sequence[ConfirmItem], settings: ConfirmSettings) -> list[dict]:
     """Run a chunk of confirmation items through one FMU instance; one dict per item."""
-    from .fmu import FMURunner, operating_point_start_values
+    from harness.simulation.fmu import FMURunner, operating_point_start_values
 
     out = []
     with FMURunner(settings.fmu_path) as runner:
@@ -581,8 +581,8 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
 def confirm(items: Sequence[ConfirmItem], settings: ConfirmSettings, scheduler=None,
             workers: int | None = None, chunk_size: int | None = None,
             progress: bool = False) -> list[dict]:
-    """Run confirmation items through the FMU via harness.engine (one FMU per chunk)."""
-    from . import engine
+    """Run confirmation items through the FMU via harness.simulation.engine (one FMU per chunk)."""
+    from harness.simulation import engine
 
     return engine.map_chunks(functools.partial(confirm_chunk, settings=settings), items,
                              scheduler=scheduler, workers=workers, chunk_size=chunk_size,

@@ -23,7 +23,7 @@ import numpy as np
 
 from discbrake7dof.physics import DEFAULT, RPM
 
-from .paths import DEFAULT_FMU
+from harness.paths import DEFAULT_FMU
 
 ACCELERATIONS = ("a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd")
 

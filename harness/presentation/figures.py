@@ -16,7 +16,7 @@ def pyplot():
 
 def save(fig, path, dpi: int = 110) -> Path:
     """Lay out `fig`, write it as PNG at `path` (creating the folder), close it; return the path."""
-    from .paths import ensure_dir
+    from harness.paths import ensure_dir
 
     path = Path(path)
     fig.tight_layout()

@@ -1,12 +1,12 @@
 """FMU containers built with fmu-manipulation-toolbox's fmucontainer (one FMU holding FMUs).
 
-* ``container_from_ssp``: the closed loop (harness.ssp) as one FMI 2.0 CS FMU; the
+* ``container_from_ssp``: the closed loop (harness.simulation.ssp) as one FMI 2.0 CS FMU; the
   toolbox reads the SSP's SystemStructure.ssd (connections and system outputs).
 * ``brake_container``: the brake FMU alone in a container, its inputs and outputs
   exposed under the same names (for the importer agreement checks).
 
 The container runs its embedded FMUs with a fixed internal step in "parallel"
-(Jacobi) mode on one thread, the scheme of harness.cosim. Embedded pythonfmu FMUs
+(Jacobi) mode on one thread, the scheme of harness.simulation.cosim. Embedded pythonfmu FMUs
 run inside the host's Python, so the container must be loaded by a host that has
 Python (fmpy does); a C host needs libpython preloaded, as for the brake FMU.
 Builds run in a private temporary folder (the toolbox writes next to its input).
