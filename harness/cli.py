@@ -4,7 +4,8 @@ Each verb lives in its own module under harness/commands/ and provides
 ``register(subparsers)``, which adds a sub-parser whose ``func(args)`` returns the
 exit code. Verbs are thin: they parse, call library functions, print, write files.
 
-Exit codes: 0 success, 1 a check failed (e.g. validation), 2 unusable input.
+Exit codes (harness.errors): 0 done, 1 a check failed, 2 unusable input, 3 internal
+error (a bug: one line, the traceback with --debug), 130 SIGINT, 143 SIGTERM.
 """
 from __future__ import annotations
 
@@ -12,13 +13,18 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
+import traceback
 
 from harness import commands
 
 
-class UsageError(Exception):
-    """Bad input from the command line: printed as 'discbrake: error: ...', exit code 2."""
+from harness.errors import (CHECK_FAILED, EXIT_SIGINT, EXIT_SIGTERM, INTERNAL_ERROR,
+                            UNUSABLE_INPUT, Terminated, UsageError)
+
+__all__ = ["main", "run", "build_parser", "UsageError"]
 
 
 def _version() -> str:
@@ -50,16 +56,50 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
+    """Parse argv, run the verb, return its exit code (see the module docstring).
+
+    SIGTERM is turned into ``Terminated`` in the main thread, so that a CI timeout
+    unwinds the verb like Ctrl-C does: every ``with`` block closes its pool, cluster
+    and temporary folder on the way out, and no result file is left half-written.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    debug = getattr(args, "debug", False)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    what = f"discbrake {args.verb}"
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError) as exc:
-        print(f"discbrake {args.verb}: error: {exc}", file=sys.stderr)
-        return 2
+    except UsageError as exc:
+        print(f"{what}: error: {exc}", file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        return UNUSABLE_INPUT
+    except FileNotFoundError as exc:  # an input file named on the command line
+        print(f"{what}: error: {exc.strerror or exc}: {exc.filename}" if exc.filename else
+              f"{what}: error: {exc}", file=sys.stderr)
+        return UNUSABLE_INPUT
     except KeyboardInterrupt:
-        return 130
+        print(f"{what}: interrupted (SIGINT); workers stopped, no result written", file=sys.stderr)
+        return EXIT_SIGINT
+    except Terminated:
+        print(f"{what}: terminated (SIGTERM); workers stopped, no result written", file=sys.stderr)
+        return EXIT_SIGTERM
+    except Exception as exc:  # a bug of this tool, not the user's input
+        print(f"{what}: internal error: {type(exc).__name__}: {exc} (a bug: please report it; "
+              "--debug shows the traceback)", file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        return INTERNAL_ERROR
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def exit_process(code: int):

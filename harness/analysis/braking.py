@@ -35,6 +35,7 @@ from discbrake7dof.physics import DEFAULT, RPM, Parameters
 from harness.presentation import figures
 from harness.analysis import linear
 from harness.simulation.fmu import FMURunner
+from harness.errors import UsageError
 
 #: default rolling radius [m]: 25 rpm <-> 3 km/h as in the paper's J2521 speeds
 ROLLING_RADIUS = 0.318
@@ -69,10 +70,10 @@ def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH
     for name, v in (("pressure", pressure), ("v0_kmh", v0_kmh), ("duration", duration),
                     ("rolling_radius", rolling_radius)):
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+            raise UsageError(f"{name} must be finite and > 0, got {v!r}")
     stop_time = duration if stop_time is None else stop_time
     if stop_time < duration:
-        raise ValueError(f"stop_time {stop_time!r} must not be before the end of the stop {duration!r}")
+        raise UsageError(f"stop_time {stop_time!r} must not be before the end of the stop {duration!r}")
     w0 = kmh_to_rad_s(v0_kmh, rolling_radius)
     rows = [(0.0, pressure, w0), (duration, pressure, 0.0)]
     if stop_time > duration:
@@ -83,9 +84,9 @@ def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH
 def drag_start_values(pressure: float, rpm: float) -> dict:
     """Constant inputs of a drag (set as start values of the inputs)."""
     if not (math.isfinite(pressure) and pressure >= 0):
-        raise ValueError(f"pressure must be finite and >= 0, got {pressure!r}")
+        raise UsageError(f"pressure must be finite and >= 0, got {pressure!r}")
     if not math.isfinite(rpm):
-        raise ValueError(f"rpm must be finite, got {rpm!r}")
+        raise UsageError(f"rpm must be finite, got {rpm!r}")
     return {"brake_pressure": float(pressure), "disc_speed": float(rpm) * RPM}
 
 
@@ -96,7 +97,7 @@ def envelope(t: np.ndarray, x: np.ndarray, window: float = 0.04, step: float = 0
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     if t[-1] - t[0] < window:
-        raise ValueError(f"signal of {t[-1] - t[0]} s is shorter than the window {window} s")
+        raise UsageError(f"signal of {t[-1] - t[0]} s is shorter than the window {window} s")
     centres = np.arange(t[0] + window / 2, t[-1] - window / 2 + 1e-12, step)
     lo = np.searchsorted(t, centres - window / 2)
     hi = np.searchsorted(t, centres + window / 2)
@@ -265,7 +266,7 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
     from harness.analysis import metrics
 
     if duration <= skip + 0.2:
-        raise ValueError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")
+        raise UsageError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")
     start = dict(parameters or {})
     start.update(drag_start_values(pressure, rpm))
     res = runner.run(start, stop_time=duration, output_interval=output_interval)
@@ -290,7 +291,7 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
     """Drags at several speeds; onset = where the envelope growth changes sign from + to -."""
     rpms = sorted(float(r) for r in rpms)
     if not rpms:
-        raise ValueError("give at least one drag speed")
+        raise UsageError("give at least one drag speed")
     par = dict(parameters or {})
     p = DEFAULT.with_values(**{k: v for k, v in par.items() if k in DEFAULT.as_dict()})
     points, results = [], []

@@ -25,6 +25,7 @@ from harness.presentation import figures
 from harness.analysis import linear, metrics
 from harness.paper import PAPER_CASES
 from harness.paths import ARTIFACTS, ensure_dir
+from harness.errors import UsageError
 
 #: the DOFs the paper plots (xc and xd stay at zero by symmetry)
 PLOTTED = ("y1", "x1", "y2", "x2", "yc")
@@ -67,16 +68,16 @@ def operating_point_case(F: float | None = None, pressure_mpa: float | None = No
     parameters = dict(parameters or {})
     p = DEFAULT.with_values(**parameters).validated()
     if (F is None) == (pressure_mpa is None):
-        raise ValueError("give exactly one of --force (N) or --pressure (MPa)")
+        raise UsageError("give exactly one of --force (N) or --pressure (MPa)")
     if rpm is None:
-        raise ValueError("give the disc speed with --rpm")
+        raise UsageError("give the disc speed with --rpm")
     for label, v in (("force", F), ("pressure", pressure_mpa), ("rpm", rpm)):
         if v is not None and not math.isfinite(v):
-            raise ValueError(f"{label} must be finite, got {v!r}")
+            raise UsageError(f"{label} must be finite, got {v!r}")
     if F is None:
         F = pressure_mpa * 1e6 * p.A_piston
     if F < 0:
-        raise ValueError(f"clamp force / pressure must be >= 0, got {F!r} N")
+        raise UsageError(f"clamp force / pressure must be >= 0, got {F!r} N")
     _check_span(stop_time, output_interval)
     sv = dict(parameters)
     sv.update({"brake_pressure": F / p.A_piston, "disc_speed": rpm * RPM,
@@ -97,20 +98,20 @@ def read_inputs(path: Path) -> np.ndarray:
     try:
         data = read_csv(path)
     except Exception as exc:
-        raise ValueError(f"cannot read {path} as a CSV of numbers: {exc}") from exc
+        raise UsageError(f"cannot read {path} as a CSV of numbers: {exc}") from exc
     names = data.dtype.names or ()
     missing = [c for c in INPUT_COLUMNS if c not in names]
     if missing:
-        raise ValueError(f"{path}: missing column(s) {', '.join(missing)} "
+        raise UsageError(f"{path}: missing column(s) {', '.join(missing)} "
                          f"(need time, brake_pressure [Pa], disc_speed [rad/s]; found {names})")
     data = np.atleast_1d(data[list(INPUT_COLUMNS)])
     if data.size < 1:
-        raise ValueError(f"{path}: no rows")
+        raise UsageError(f"{path}: no rows")
     for c in INPUT_COLUMNS:
         if not np.all(np.isfinite(data[c])):
-            raise ValueError(f"{path}: column {c} has non-finite values")
+            raise UsageError(f"{path}: column {c} has non-finite values")
     if np.any(np.diff(data["time"]) < 0):
-        raise ValueError(f"{path}: time must not decrease")
+        raise UsageError(f"{path}: time must not decrease")
     return data
 
 
@@ -136,9 +137,9 @@ def paper_cases(output_interval: float = 1e-4, stop_time: float | None = None):
 
 def _check_span(stop_time, output_interval):
     if not (math.isfinite(stop_time) and stop_time > 0):
-        raise ValueError(f"stop time must be > 0, got {stop_time!r}")
+        raise UsageError(f"stop time must be > 0, got {stop_time!r}")
     if not (math.isfinite(output_interval) and 0 < output_interval <= stop_time):
-        raise ValueError(f"output interval must be in (0, stop time], got {output_interval!r}")
+        raise UsageError(f"output interval must be in (0, stop time], got {output_interval!r}")
 
 
 # --------------------------------------------------------------------------- running

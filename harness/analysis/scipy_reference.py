@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 
 from discbrake7dof import physics
 from discbrake7dof.physics import COORDINATES, DEFAULT, RPM, Parameters
+from harness.errors import UsageError
 
 STICK = 0
 SIGNALS = (tuple(f"a_{q}" for q in COORDINATES) + COORDINATES + tuple(f"v_{q}" for q in COORDINATES)
@@ -148,7 +149,7 @@ def solve(F: float | None = None, rpm: float | None = None, *, pressure: float |
     p = p.validated()
     if inputs is None:
         if (F is None) == (pressure is None) or rpm is None:
-            raise ValueError("give F or pressure, and rpm (or an InputProfile)")
+            raise UsageError("give F or pressure, and rpm (or an InputProfile)")
         inputs = InputProfile.constant(pressure if pressure is not None else F / p.A_piston, rpm * RPM)
     n_out = int(round(stop_time / output_interval))
     t_out = np.arange(n_out + 1) * output_interval
@@ -161,7 +162,7 @@ def solve(F: float | None = None, rpm: float | None = None, *, pressure: float |
     elif start == "equilibrium":
         z = list(physics.equilibrium(F0, W0, p))
     else:
-        raise ValueError(f"start must be 'rest' or 'equilibrium', got {start!r}")
+        raise UsageError(f"start must be 'rest' or 'equilibrium', got {start!r}")
     atol = np.array([1e-13] * 7 + [1e-10] * 7)
 
     samples = np.empty((t_out.size, 14))

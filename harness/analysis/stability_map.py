@@ -33,6 +33,7 @@ from discbrake7dof.physics import DEFAULT, RPM, Parameters
 from harness.presentation import figures
 from harness.analysis import linear
 from harness.paths import ensure_dir
+from harness.errors import UsageError
 
 # --------------------------------------------------------------------------- the paper's Table 3
 
@@ -77,7 +78,7 @@ def forces_from_pressures(pressures_mpa: Sequence[float], p: Parameters = DEFAUL
 def rpm_from_kmh(speeds_kmh: Sequence[float], rolling_radius: float = ROLLING_RADIUS) -> List[float]:
     """Disc speeds [rpm] from vehicle speeds [km/h] for a tyre rolling radius [m]."""
     if not (rolling_radius > 0 and math.isfinite(rolling_radius)):
-        raise ValueError(f"rolling radius must be a finite number > 0 m, got {rolling_radius!r}")
+        raise UsageError(f"rolling radius must be a finite number > 0 m, got {rolling_radius!r}")
     return [float(v) / 3.6 / rolling_radius / RPM for v in speeds_kmh]
 
 
@@ -85,12 +86,12 @@ def check_grid(forces: Sequence[float], speeds: Sequence[float]):
     """Validate a grid: non-empty, finite, forces >= 0 N, speeds >= 0 rpm (raise ValueError)."""
     for name, values, unit in (("force", forces, "N"), ("speed", speeds, "rpm")):
         if len(values) == 0:
-            raise ValueError(f"the {name} list is empty: give at least one {name}")
+            raise UsageError(f"the {name} list is empty: give at least one {name}")
         for v in values:
             if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{name} {v!r} is not a finite number")
+                raise UsageError(f"{name} {v!r} is not a finite number")
             if v < 0:
-                raise ValueError(f"{name} {v!r} {unit} is negative: {name}s must be >= 0")
+                raise UsageError(f"{name} {v!r} {unit} is negative: {name}s must be >= 0")
 
 
 # --------------------------------------------------------------------------- grid evaluation
@@ -354,7 +355,7 @@ def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]
     with FMURunner(tasks[0].fmu_path) as runner:
         for task in tasks:
             if task.fmu_path != str(runner.path):
-                raise ValueError("all tasks of a chunk must use the same FMU")
+                raise UsageError("all tasks of a chunk must use the same FMU")
             pars = dict(task.parameters)
             start = dict(pars)
             start.update(operating_point_start_values(

@@ -47,6 +47,7 @@ from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM, Parameters
 
 from harness.analysis import linear
 from harness.analysis.stability_map import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
+from harness.errors import UsageError
 
 #: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
 FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
@@ -77,12 +78,12 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
     """
     vary = tuple(vary)
     if not vary:
-        raise ValueError("nothing to vary: give at least one of " + ", ".join(FIT_PARAMETERS))
+        raise UsageError("nothing to vary: give at least one of " + ", ".join(FIT_PARAMETERS))
     for name in vary:
         if name not in FIT_PARAMETERS:
-            raise ValueError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")
+            raise UsageError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")
     if len(set(vary)) != len(vary):
-        raise ValueError(f"a parameter is listed twice in vary={','.join(vary)}")
+        raise UsageError(f"a parameter is listed twice in vary={','.join(vary)}")
     sd = {name: float(standard_error[name]) for name in vary}
     if isinstance(specs, str):
         specs = [specs]
@@ -93,22 +94,22 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
                 continue
             m = pattern.match(part)
             if not m:
-                raise ValueError(f"cannot read spread {part!r}: use [NAME=]VALUE[se|abs|rpm], "
+                raise UsageError(f"cannot read spread {part!r}: use [NAME=]VALUE[se|abs|rpm], "
                                  "e.g. 2, omega_s=15rpm, delta_mu=0.004abs")
             name, text, unit = m.group(1), m.group(2), m.group(3) or "se"
             try:
                 value = float(text)
             except ValueError:
-                raise ValueError(f"cannot read spread value {text!r} in {part!r}") from None
+                raise UsageError(f"cannot read spread value {text!r} in {part!r}") from None
             if not math.isfinite(value) or value < 0:
-                raise ValueError(f"spread must be a finite number >= 0, got {part.strip()!r}")
+                raise UsageError(f"spread must be a finite number >= 0, got {part.strip()!r}")
             names = [name] if name else list(vary)
             for n_ in names:
                 if n_ not in FIT_PARAMETERS:
-                    raise ValueError(f"unknown parameter {n_!r} in spread {part!r}: choose from "
+                    raise UsageError(f"unknown parameter {n_!r} in spread {part!r}: choose from "
                                      + ", ".join(FIT_PARAMETERS))
                 if n_ not in vary:
-                    raise ValueError(f"spread given for {n_!r}, which is not varied "
+                    raise UsageError(f"spread given for {n_!r}, which is not varied "
                                      f"(vary={','.join(vary)})")
                 if unit == "se":
                     sd[n_] = value * float(standard_error[n_])
@@ -116,7 +117,7 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
                     sd[n_] = value
                 else:
                     if n_ != "omega_s":
-                        raise ValueError(f"unit rpm only applies to omega_s, not {n_!r}")
+                        raise UsageError(f"unit rpm only applies to omega_s, not {n_!r}")
                     sd[n_] = value * RPM
     return sd
 
@@ -136,15 +137,15 @@ def parse_grid(text: str | Sequence[float] | None, default: Sequence[float], wha
             else:
                 values = [float(v) for v in t.split(",") if v.strip()]
         except ValueError:
-            raise ValueError(f"cannot read the {what} grid {text!r}: use a,b,c or start:stop:num") \
+            raise UsageError(f"cannot read the {what} grid {text!r}: use a,b,c or start:stop:num") \
                 from None
     else:
         values = [float(v) for v in text]
     arr = np.asarray(values, dtype=float)
     if arr.size == 0:
-        raise ValueError(f"the {what} grid is empty")
+        raise UsageError(f"the {what} grid is empty")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"the {what} grid must hold finite values > 0, got {text!r}")
+        raise UsageError(f"the {what} grid must hold finite values > 0, got {text!r}")
     return arr
 
 
@@ -183,13 +184,13 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = 
     Raises ValueError for n < 1 or a draw outside the parameter's physical range.
     """
     if isinstance(n, bool) or int(n) != n or n < 1:
-        raise ValueError(f"the number of samples must be a whole number >= 1, got {n!r}")
+        raise UsageError(f"the number of samples must be a whole number >= 1, got {n!r}")
     n = int(n)
     for name, s in sd.items():
         if name not in FIT_PARAMETERS:
-            raise ValueError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")
+            raise UsageError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")
         if not (math.isfinite(s) and s >= 0):
-            raise ValueError(f"spread of {name} must be finite and >= 0, got {s!r}")
+            raise UsageError(f"spread of {name} must be finite and >= 0, got {s!r}")
     rng = np.random.default_rng(seed)
     z = rng.standard_normal((n, len(FIT_PARAMETERS)))
     values = {}
@@ -199,7 +200,7 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = 
            "omega_s": values["omega_s"] <= 0}
     for name, mask in bad.items():
         if mask.any():
-            raise ValueError(f"spread too large: {int(mask.sum())} of {n} draws of {name} are "
+            raise UsageError(f"spread too large: {int(mask.sum())} of {n} draws of {name} are "
                              "outside its physical range (mu_c, delta_mu >= 0, omega_s > 0)")
     return Samples(n=n, seed=seed, sd=dict(sd), values=values, base=base)
 
@@ -229,7 +230,7 @@ def y_block(p: Parameters = DEFAULT) -> YBlock:
     y, x = np.array(Y_INDEX), np.array(X_INDEX)
     if np.any(J0[np.ix_(y, x)]) or np.any(J0[np.ix_(x, y)]) or not np.array_equal(
             J0[np.ix_(x, x)], J1[np.ix_(x, x)]):
-        raise ValueError("the Jacobian is not block diagonal in x and y: cannot use the y-block")
+        raise UsageError("the Jacobian is not block diagonal in x and y: cannot use the y-block")
     A0 = J0[np.ix_(y, y)]
     D = (J1[np.ix_(y, y)] - A0) / n1
     lam_x = np.linalg.eigvals(J0[np.ix_(x, x)])
@@ -341,11 +342,11 @@ def _chunk_tasks(samples: Samples, forces, speeds, chunk_size: int) -> list[Chun
 def wilson_interval(k, n, confidence: float = 0.95):
     """Wilson score interval (lower, upper) for k successes out of n (arrays allowed)."""
     if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be between 0 and 1, got {confidence!r}")
+        raise UsageError(f"confidence must be between 0 and 1, got {confidence!r}")
     k = np.asarray(k, dtype=float)
     n = np.asarray(n, dtype=float)
     if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
-        raise ValueError("wilson_interval needs 0 <= k <= n and n >= 1")
+        raise UsageError("wilson_interval needs 0 <= k <= n and n >= 1")
     z = float(norm.ppf(0.5 + confidence / 2))
     p = k / n
     denom = 1 + z * z / n
@@ -460,9 +461,9 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
     speeds = parse_grid(speeds if not isinstance(speeds, np.ndarray) else list(speeds),
                         TABLE3_SPEEDS, "speed")
     if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be between 0 and 1, got {confidence!r}")
+        raise UsageError(f"confidence must be between 0 and 1, got {confidence!r}")
     if int(chunk_size) < 1:
-        raise ValueError(f"chunk_size must be >= 1, got {chunk_size!r}")
+        raise UsageError(f"chunk_size must be >= 1, got {chunk_size!r}")
     samples = draw_samples(n_samples, seed, sd, base)
     tasks = _chunk_tasks(samples, forces, speeds, int(chunk_size))
     parts = engine.map_chunks(chunk_kernels, tasks, scheduler=scheduler, workers=workers,
@@ -555,7 +556,7 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
     parameter samples.
     """
     if isinstance(n, bool) or int(n) != n or n < 0:
-        raise ValueError(f"the confirmation count must be a whole number >= 0, got {n!r}")
+        raise UsageError(f"the confirmation count must be a whole number >= 0, got {n!r}")
     if n == 0:
         return []
     rng = np.random.default_rng(np.random.SeedSequence([result.samples.seed if seed is None

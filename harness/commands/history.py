@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from harness.cli import UsageError
+from harness.errors import UsageError
 from harness.paths import DEFAULT_FMU
 
 

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 from harness.paths import REFERENCE_DIR
+from harness.errors import UsageError
 
 
 def register(sub):
@@ -29,7 +30,7 @@ def _main(args) -> int:
         return 0
     rtol = reference_set.REF_RTOL if args.rtol is None else args.rtol
     if not 0 < rtol < 1e-3:
-        raise ValueError(f"--rtol must be in (0, 1e-3), got {rtol!r}")
+        raise UsageError(f"--rtol must be in (0, 1e-3), got {rtol!r}")
     names = reference_set.select(args.cases, list(reference_set.CASES_BY_NAME))
     for n in names:
         t0 = time.perf_counter()

@@ -17,7 +17,7 @@ import numpy as np
 from discbrake7dof.physics import DEFAULT
 
 from harness.analysis import stability_map as st
-from harness.cli import UsageError
+from harness.errors import UsageError
 from harness.paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
 
 

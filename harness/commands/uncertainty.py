@@ -20,6 +20,7 @@ import numpy as np
 from harness.presentation import figures
 from harness.analysis import uncertainty as unc
 from harness.paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
+from harness.errors import UsageError
 
 
 def register(sub):
@@ -60,21 +61,21 @@ def register(sub):
 def _vary(text: str):
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     if not names:
-        raise ValueError("--vary is empty: give one or more of " + ", ".join(unc.FIT_PARAMETERS))
+        raise UsageError("--vary is empty: give one or more of " + ", ".join(unc.FIT_PARAMETERS))
     return names
 
 
 def _main(args) -> int:
     if args.samples < 1:
-        raise ValueError(f"--samples must be >= 1, got {args.samples}")
+        raise UsageError(f"--samples must be >= 1, got {args.samples}")
     if args.confirm < 0:
-        raise ValueError(f"--confirm must be >= 0, got {args.confirm}")
+        raise UsageError(f"--confirm must be >= 0, got {args.confirm}")
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
     if args.chunk_size < 1:
-        raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
+        raise UsageError(f"--chunk-size must be >= 1, got {args.chunk_size}")
     if not (args.stop_time > 0.5 and math.isfinite(args.stop_time)):
-        raise ValueError(f"--stop-time must be > 0.5 s, got {args.stop_time}")
+        raise UsageError(f"--stop-time must be > 0.5 s, got {args.stop_time}")
     vary = _vary(args.vary)
     sd = unc.parse_spread(args.spread, vary)
     forces = unc.parse_grid(args.forces, unc.TABLE3_FORCES, "force")

@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness.paths import DEFAULT_FMU, REFERENCE_DIR, ensure_dir
+from harness.errors import UsageError
 
 
 def register(sub):
@@ -32,7 +33,7 @@ def _main(args) -> int:
     from harness.validation import validate as V
 
     if args.workers < 1:
-        raise ValueError("--workers must be >= 1")
+        raise UsageError("--workers must be >= 1")
     overrides = V.parse_overrides(args.overrides)
     tol = V.load_tolerances(Path(args.tolerances)) if args.tolerances else None
     report = V.validate(Path(args.fmu), Path(args.reference_dir), cases=args.cases,

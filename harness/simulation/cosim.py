@@ -32,6 +32,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from harness.simulation.fmu import FMUInstance
+from harness.errors import UsageError
 
 CONNECTIONS = (
     ("vehicle", "disc_speed", "brake", "disc_speed"),
@@ -68,7 +69,7 @@ class _Component(FMUInstance):
 
     def vr(self, name: str) -> int:
         if name not in self.variables:
-            raise ValueError(f"FMU {self.name} has no variable {name!r}")
+            raise UsageError(f"FMU {self.name} has no variable {name!r}")
         return self.variables[name].valueReference
 
     def get(self, name: str):
@@ -79,12 +80,12 @@ class _Component(FMUInstance):
             return self.fmu.getInteger([v.valueReference])[0]
         if v.type == "Boolean":
             return int(self.fmu.getBoolean([v.valueReference])[0])
-        raise ValueError(f"unsupported type {v.type} of {self.name}.{name}")
+        raise UsageError(f"unsupported type {v.type} of {self.name}.{name}")
 
     def set(self, name: str, value):
         v = self.variables.get(name)
         if v is None:
-            raise ValueError(f"FMU {self.name} has no variable {name!r}")
+            raise UsageError(f"FMU {self.name} has no variable {name!r}")
         if v.type == "Real":
             self.fmu.setReal([v.valueReference], [float(value)])
         elif v.type in ("Integer", "Enumeration"):
@@ -92,18 +93,18 @@ class _Component(FMUInstance):
         elif v.type == "Boolean":
             self.fmu.setBoolean([v.valueReference], [bool(value)])
         else:
-            raise ValueError(f"unsupported type {v.type} of {self.name}.{name}")
+            raise UsageError(f"unsupported type {v.type} of {self.name}.{name}")
 
 
 def n_steps(stop_time: float, step: float) -> int:
     """Number of communication steps; stop_time must be a whole number of steps."""
     if not (math.isfinite(step) and step > 0):
-        raise ValueError(f"step must be finite and > 0, got {step!r}")
+        raise UsageError(f"step must be finite and > 0, got {step!r}")
     if not (math.isfinite(stop_time) and stop_time > 0):
-        raise ValueError(f"stop_time must be finite and > 0, got {stop_time!r}")
+        raise UsageError(f"stop_time must be finite and > 0, got {stop_time!r}")
     n = int(round(stop_time / step))
     if abs(n * step - stop_time) > 1e-9 * max(stop_time, 1.0):
-        raise ValueError(f"stop_time {stop_time!r} is not a whole number of steps {step!r}")
+        raise UsageError(f"stop_time {stop_time!r} is not a whole number of steps {step!r}")
     return n
 
 
@@ -237,7 +238,7 @@ class Agreement:
 def compare(a: np.ndarray, b: np.ndarray, columns: Sequence[str] | None = None) -> Agreement:
     """Compare two results sample by sample (same length required)."""
     if len(a) != len(b):
-        raise ValueError(f"results have {len(a)} and {len(b)} samples")
+        raise UsageError(f"results have {len(a)} and {len(b)} samples")
     cols = columns or [c for c in a.dtype.names if c != "time" and c in b.dtype.names]
     max_abs, max_rel = {}, {}
     for c in cols:

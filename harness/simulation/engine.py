@@ -31,6 +31,7 @@ import multiprocessing
 import os
 import re
 from typing import Callable, Iterable, List, Sequence
+from harness.errors import UsageError
 
 #: seconds to wait for an existing Dask scheduler (tcp://...) before giving up
 DASK_CONNECT_TIMEOUT = float(os.environ.get("DISCBRAKE_DASK_TIMEOUT", "3"))
@@ -47,7 +48,7 @@ def default_workers() -> int:
 def chunked(items: Sequence, chunk_size: int) -> List[list]:
     """items cut into consecutive lists of at most chunk_size."""
     if chunk_size < 1:
-        raise ValueError(f"chunk_size must be >= 1, got {chunk_size!r}")
+        raise UsageError(f"chunk_size must be >= 1, got {chunk_size!r}")
     return [list(items[i:i + chunk_size]) for i in range(0, len(items), chunk_size)]
 
 
@@ -123,10 +124,10 @@ def parse_scheduler(scheduler):
     if scheduler is None:
         return "process", None
     if isinstance(scheduler, bool):
-        raise ValueError(f"bad scheduler {scheduler!r}")
+        raise UsageError(f"bad scheduler {scheduler!r}")
     if isinstance(scheduler, int):
         if scheduler < 1:
-            raise ValueError(f"a local Dask cluster needs >= 1 workers, got {scheduler}")
+            raise UsageError(f"a local Dask cluster needs >= 1 workers, got {scheduler}")
         return "dask-local", scheduler
     if isinstance(scheduler, str):
         s = scheduler.strip()
@@ -141,15 +142,15 @@ def parse_scheduler(scheduler):
             if m.group(1) is None or m.group(1) == "":
                 return "dask-local", None
             if not m.group(1).isdigit() or int(m.group(1)) < 1:
-                raise ValueError(f"bad scheduler {s!r}: use dask-local:N with N >= 1 workers")
+                raise UsageError(f"bad scheduler {s!r}: use dask-local:N with N >= 1 workers")
             return "dask-local", int(m.group(1))
         if re.match(r"^(tcp|tls|inproc|ucx)://[^\s/]+$", s):
             return "dask", s
-        raise ValueError(f"unknown scheduler {s!r}: use processes, serial, dask-local:N, an "
+        raise UsageError(f"unknown scheduler {s!r}: use processes, serial, dask-local:N, an "
                          "integer N or tcp://host:port")
     if hasattr(scheduler, "map") and hasattr(scheduler, "scheduler_info"):
         return "client", scheduler
-    raise ValueError(f"bad scheduler {scheduler!r}")
+    raise UsageError(f"bad scheduler {scheduler!r}")
 
 
 def check_scheduler(scheduler) -> None:
@@ -163,7 +164,7 @@ def _connect(address: str, timeout: float):
     try:
         return Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError) as exc:
-        raise ValueError(f"cannot connect to the Dask scheduler at {address} within "
+        raise UsageError(f"cannot connect to the Dask scheduler at {address} within "
                          f"{timeout:g} s ({exc})") from None
 
 
@@ -265,11 +266,11 @@ def map_chunks(func: Callable[[list], list], items: Iterable, workers: int | Non
         workers = dask_workers(value) if workers is None else int(workers)
     workers = default_workers() if workers is None else int(workers)
     if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers!r}")
+        raise UsageError(f"workers must be >= 1, got {workers!r}")
     if chunk_size is None:
         chunk_size = default_chunk_size(len(items), workers)
     if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
+        raise UsageError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
     chunks = chunked(items, int(chunk_size))
     bar = _Progress(len(items), progress, desc)
     try:

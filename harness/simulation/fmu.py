@@ -24,6 +24,7 @@ import numpy as np
 from discbrake7dof.physics import DEFAULT, RPM
 
 from harness.paths import DEFAULT_FMU
+from harness.errors import UsageError
 
 ACCELERATIONS = ("a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd")
 
@@ -53,14 +54,14 @@ def operating_point_start_values(F: float | None = None, pressure: float | None 
                                  A_piston: float = DEFAULT.A_piston) -> dict:
     """FMU input start values from a clamp force [N] or pressure [Pa] and a speed [rpm or rad/s]."""
     if (F is None) == (pressure is None):
-        raise ValueError("give exactly one of clamp force F [N] or pressure [Pa]")
+        raise UsageError("give exactly one of clamp force F [N] or pressure [Pa]")
     if (rpm is None) == (disc_speed is None):
-        raise ValueError("give exactly one of rpm or disc_speed [rad/s]")
+        raise UsageError("give exactly one of rpm or disc_speed [rad/s]")
     p = pressure if pressure is not None else F / A_piston
     w = disc_speed if disc_speed is not None else rpm * RPM
     for name, v in (("pressure", p), ("disc speed", w)):
         if not math.isfinite(v):
-            raise ValueError(f"{name} must be finite, got {v!r}")
+            raise UsageError(f"{name} must be finite, got {v!r}")
     return {"brake_pressure": float(p), "disc_speed": float(w)}
 
 
@@ -149,11 +150,11 @@ class FMURunner(FMUInstance):
         unknown = [n for n in sorted(set(start_values) | set(outputs or ()))
                    if n not in self.variables]
         if unknown:
-            raise ValueError(f"the FMU has no variable(s) {', '.join(unknown)}")
+            raise UsageError(f"the FMU has no variable(s) {', '.join(unknown)}")
         if not (output_interval > 0 and math.isfinite(output_interval)):
-            raise ValueError(f"output_interval must be finite and > 0, got {output_interval!r}")
+            raise UsageError(f"output_interval must be finite and > 0, got {output_interval!r}")
         if not stop_time > start_time:
-            raise ValueError(f"stop_time {stop_time!r} must be after start_time {start_time!r}")
+            raise UsageError(f"stop_time {stop_time!r} must be after start_time {start_time!r}")
         if self._failed:  # after fmi2Error/fmi2Fatal only fmi2FreeInstance is allowed
             self.fmu.freeInstance()
             self._instantiate()

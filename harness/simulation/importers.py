@@ -24,6 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from harness.paths import REPO
+from harness.errors import UsageError
 
 C_HOST_SOURCE = REPO / "tests" / "system" / "fmi2_cs_host.c"
 OUTPUTS = ("a_y1", "a_y2", "a_yc", "a_x1", "y1", "v_y1", "Ff1", "brake_torque")
@@ -78,7 +79,7 @@ def run_libcosim(fmu_path, start: Mapping[str, float], stop_time: float, step: f
     log_output_level(CosimLogLevel.WARNING)
     step_ns = int(round(step * 1e9))
     if abs(step_ns * 1e-9 - step) > 1e-15:
-        raise ValueError(f"step {step!r} s is not a whole number of nanoseconds")
+        raise UsageError(f"step {step!r} s is not a whole number of nanoseconds")
     n = int(round(stop_time / step))
     vr = _vrs(Path(fmu_path))
     ex = CosimExecution.from_step_size(step_size=step_ns)
@@ -184,7 +185,7 @@ def compare(a: np.ndarray, ref: np.ndarray) -> dict:
     """Largest |a - ref| / max|ref| per output over the samples both have (aligned on time)."""
     n = min(len(a), len(ref))
     if not np.allclose(a["time"][:n], ref["time"][:n], rtol=0, atol=1e-9):
-        raise ValueError("the results are not sampled at the same times")
+        raise UsageError("the results are not sampled at the same times")
     out = {}
     for k in a.dtype.names:
         if k == "time" or k not in ref.dtype.names:

@@ -25,6 +25,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from harness.simulation.cosim import CONNECTIONS
+from harness.errors import UsageError
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -90,7 +91,7 @@ def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path
     boundary=False: no system connectors (the variant libcosim can read, see ssd_xml)."""
     output = Path(output)
     if output.suffix != ".ssp":
-        raise ValueError(f"SSP file name must end in .ssp, got {output}")
+        raise UsageError(f"SSP file name must end in .ssp, got {output}")
     output.parent.mkdir(parents=True, exist_ok=True)
     sources = {"brake": Path(brake_fmu), "vehicle": Path(vehicle_fmu)}
     for name, path in sources.items():

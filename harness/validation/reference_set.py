@@ -30,6 +30,7 @@ import numpy as np
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
 from harness.paths import REFERENCE_DIR, ensure_dir
+from harness.errors import UsageError
 
 MODEL = "DiscBrake7DOF"
 REF_CSV = f"{MODEL}_ref.csv"
@@ -290,9 +291,9 @@ def load_case(folder: Path) -> LoadedCase:
     for key, field_name in (("StartTime", "start_time"), ("StopTime", "stop_time"),
                             ("StepSize", "step_size")):
         if key not in opt:
-            raise ValueError(f"reference case {folder.name}: {OPT} has no {key}")
+            raise UsageError(f"reference case {folder.name}: {OPT} has no {key}")
         if not math.isclose(opt[key], record.get(field_name, 0.0), rel_tol=1e-12, abs_tol=1e-15):
-            raise ValueError(f"reference case {folder.name}: {OPT} {key} = {opt[key]} but "
+            raise UsageError(f"reference case {folder.name}: {OPT} {key} = {opt[key]} but "
                              f"{CASE_JSON} {field_name} = {record.get(field_name)}")
     ref = read_csv(folder / REF_CSV)
     inputs = read_csv(folder / IN_CSV) if record.get("inputs_file") else None
@@ -315,5 +316,5 @@ def select(names: Sequence[str] | None, available: Sequence[str]) -> list[str]:
         return list(available)
     unknown = [n for n in names if n not in available]
     if unknown:
-        raise ValueError(f"unknown case(s) {', '.join(unknown)}; available: {', '.join(available)}")
+        raise UsageError(f"unknown case(s) {', '.join(unknown)}; available: {', '.join(available)}")
     return list(names)

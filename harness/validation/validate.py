@@ -33,6 +33,7 @@ import numpy as np
 from harness.analysis import metrics
 from harness.validation import reference_set
 from harness.paths import ARTIFACTS, REFERENCE_DIR
+from harness.errors import UsageError
 
 TOLERANCES_FILE = Path(__file__).with_name("tolerances.json")
 METRICS = ("tube", "nrmse", "rms_final", "frequency", "growth_rate")
@@ -50,13 +51,13 @@ def load_tolerances(path: Path = TOLERANCES_FILE) -> dict:
     for group, key in _TOLERANCE_KEYS.items():
         value = tol.get(group, {}).get(key) if isinstance(tol.get(group), dict) else None
         if not isinstance(value, (int, float)) or not value >= 0:
-            raise ValueError(f"tolerance file {path}: needs {group}.{key} as a number >= 0")
+            raise UsageError(f"tolerance file {path}: needs {group}.{key} as a number >= 0")
     return tol
 
 
 # --------------------------------------------------------------------------- input checks
 
-class UnusableInput(ValueError):
+class UnusableInput(UsageError):
     """The FMU or the reference set cannot be used (exit code 2)."""
 
 
