@@ -22,3 +22,7 @@ PAPER_CASES = (
     Case("paper_15rpm_500N", 500.0, 15.0, 3.0,
          "unstable at a lower amplitude (paper Figs. 8-9)"),
 )
+
+#: tyre rolling radius [m] implied by the paper's dynamometer speeds (25 rpm = 3 km/h,
+#: SAE J2521 drag speeds); the default of every km/h <-> rpm conversion
+ROLLING_RADIUS = 0.318
