@@ -19,6 +19,7 @@ import threading
 import traceback
 
 from harness import commands
+from harness.options import join_negative_values
 
 
 from harness.errors import (CHECK_FAILED, EXIT_SIGINT, EXIT_SIGTERM, INTERNAL_ERROR,
@@ -56,6 +57,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _value_options(parser: argparse.ArgumentParser) -> set:
+    """Option strings of every verb that take one value (for join_negative_values)."""
+    out = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                out |= _value_options(sub)
+        elif action.option_strings and action.nargs is None:
+            out |= {s for s in action.option_strings if s.startswith("--")}
+    return out
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 
@@ -68,7 +81,8 @@ def main(argv=None) -> int:
     and temporary folder on the way out, and no result file is left half-written.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
     debug = getattr(args, "debug", False)
     previous = None
     if threading.current_thread() is threading.main_thread():

@@ -59,79 +59,63 @@ class HistoryCase:
         return physics.equilibrium(self.F, self.rpm * RPM, p)
 
 
+def point_case(op, stop_time: float = 3.0, output_interval: float = 1e-4,
+               from_equilibrium: bool = False, name: str | None = None) -> HistoryCase:
+    """A constant operating point (harness.operating_point.OperatingPoint) from rest or eq. 9."""
+    _check_span(stop_time, output_interval)
+    sv = op.start_values(from_equilibrium=from_equilibrium)
+    params = {k: v for k, v in sv.items() if k not in ("brake_pressure", "disc_speed",
+                                                       "start_at_equilibrium", "max_step")}
+    name = name or f"F{op.F:g}N_{op.rpm:g}rpm" + ("_eq" if from_equilibrium else "")
+    title = f"{op.label()}, from " + ("equilibrium" if from_equilibrium else "rest")
+    return HistoryCase(name, title, sv, None, stop_time, output_interval, op.F, op.rpm, params)
+
+
 def operating_point_case(F: float | None = None, pressure_mpa: float | None = None,
                          rpm: float | None = None, stop_time: float = 3.0,
                          output_interval: float = 1e-4, from_equilibrium: bool = False,
                          parameters: Mapping[str, float] | None = None,
                          name: str | None = None) -> HistoryCase:
     """A constant operating point from clamp force F [N] or pressure [MPa] and rpm."""
-    parameters = dict(parameters or {})
-    p = DEFAULT.with_values(**parameters).validated()
-    if (F is None) == (pressure_mpa is None):
-        raise UsageError("give exactly one of --force (N) or --pressure (MPa)")
-    if rpm is None:
-        raise UsageError("give the disc speed with --rpm")
-    for label, v in (("force", F), ("pressure", pressure_mpa), ("rpm", rpm)):
-        if v is not None and not math.isfinite(v):
-            raise UsageError(f"{label} must be finite, got {v!r}")
-    if F is None:
-        F = pressure_mpa * 1e6 * p.A_piston
-    if F < 0:
-        raise UsageError(f"clamp force / pressure must be >= 0, got {F!r} N")
-    _check_span(stop_time, output_interval)
-    sv = dict(parameters)
-    sv.update({"brake_pressure": F / p.A_piston, "disc_speed": rpm * RPM,
-               "start_at_equilibrium": bool(from_equilibrium)})
-    name = name or f"F{F:g}N_{rpm:g}rpm" + ("_eq" if from_equilibrium else "")
-    title = (f"F = {F:g} N ({F / p.A_piston / 1e6:.3g} MPa), v0 = {rpm:g} rpm, from "
-             + ("equilibrium" if from_equilibrium else "rest"))
-    return HistoryCase(name, title, sv, None, stop_time, output_interval, F, rpm, parameters)
+    from harness.operating_point import OperatingPoint
+
+    op = OperatingPoint.of(F=F, pressure_mpa=pressure_mpa, rpm=rpm, overrides=parameters)
+    return point_case(op, stop_time, output_interval, from_equilibrium, name)
 
 
 def read_inputs(path: Path) -> np.ndarray:
-    """A CSV with columns time, brake_pressure [Pa], disc_speed [rad/s] (cross-check layout)."""
-    from fmpy.util import read_csv
+    """Input signals from a CSV: time, brake_pressure, disc_speed, in SI unless the header
+    gives a unit (``brake_pressure[MPa]``, ``disc_speed[rpm]``; harness.units)."""
+    from harness.units import read_signal_csv
 
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no input file {path}")
-    try:
-        data = read_csv(path)
-    except Exception as exc:
-        raise UsageError(f"cannot read {path} as a CSV of numbers: {exc}") from exc
-    names = data.dtype.names or ()
-    missing = [c for c in INPUT_COLUMNS if c not in names]
-    if missing:
-        raise UsageError(f"{path}: missing column(s) {', '.join(missing)} "
-                         f"(need time, brake_pressure [Pa], disc_speed [rad/s]; found {names})")
-    data = np.atleast_1d(data[list(INPUT_COLUMNS)])
-    if data.size < 1:
-        raise UsageError(f"{path}: no rows")
-    for c in INPUT_COLUMNS:
-        if not np.all(np.isfinite(data[c])):
-            raise UsageError(f"{path}: column {c} has non-finite values")
-    if np.any(np.diff(data["time"]) < 0):
-        raise UsageError(f"{path}: time must not decrease")
-    return data
+    return read_signal_csv(path, INPUT_COLUMNS)
 
 
 def inputs_case(path: Path, stop_time: float | None = None, output_interval: float = 1e-4,
                 from_equilibrium: bool = False, parameters: Mapping[str, float] | None = None,
                 name: str | None = None) -> HistoryCase:
+    """Time-varying inputs from a CSV (read_inputs), held by fmpy between its rows."""
+    from harness.operating_point import parameter_start_values, parameters_from, split_overrides
+
     data = read_inputs(path)
     stop = float(data["time"][-1]) if stop_time is None else stop_time
     _check_span(stop, output_interval)
-    sv = dict(parameters or {})
+    physics, settings = split_overrides(parameters)
+    sv = parameter_start_values(parameters_from(physics))
+    sv.update(settings)
     sv.update({"brake_pressure": float(data["brake_pressure"][0]),
                "disc_speed": float(data["disc_speed"][0]),
                "start_at_equilibrium": bool(from_equilibrium)})
     return HistoryCase(name or Path(path).stem, f"inputs from {Path(path).name}", sv, data, stop,
-                       output_interval, parameters=dict(parameters or {}))
+                       output_interval, parameters=dict(physics))
 
 
-def paper_cases(output_interval: float = 1e-4, stop_time: float | None = None):
-    return [operating_point_case(F=c.F, rpm=c.rpm, stop_time=stop_time or c.stop_time,
-                                 output_interval=output_interval, name=c.name)
+def paper_cases(output_interval: float = 1e-4, stop_time: float | None = None, overrides=None):
+    """The paper's three cases (harness.paper.PAPER_CASES) as history cases."""
+    from harness.operating_point import OperatingPoint
+
+    return [point_case(OperatingPoint.of(F=c.F, rpm=c.rpm, overrides=overrides),
+                       stop_time or c.stop_time, output_interval, name=c.name)
             for c in PAPER_CASES]
 
 
@@ -144,11 +128,13 @@ def _check_span(stop_time, output_interval):
 
 # --------------------------------------------------------------------------- running
 
-def run_history(runner, case: HistoryCase) -> np.ndarray:
-    """Run one case on an FMURunner; return fmpy's structured result."""
+def run_history(runner, case: HistoryCase, **run_options) -> np.ndarray:
+    """Run one case on an FMURunner; return fmpy's structured result.
+
+    run_options go to FMURunner.run (max_rows, progress)."""
     return runner.run(case.start_values, stop_time=case.stop_time,
                       output_interval=case.output_interval, input_signals=case.inputs,
-                      outputs=list(CSV_OUTPUTS))
+                      outputs=list(CSV_OUTPUTS), **run_options)
 
 
 def final_window_start(t: np.ndarray) -> float:

@@ -1,20 +1,21 @@
-"""``discbrake run``: build the FMU if needed and run the paper's three cases, one line each."""
+"""``discbrake run``: the paper's three cases through the FMU, one line each."""
 from __future__ import annotations
 
+from harness import options
 from harness.analysis import metrics
-from harness.simulation.build import ensure_fmu
+from harness.operating_point import OperatingPoint
 from harness.paper import PAPER_CASES
-from harness.simulation.fmu import FMURunner, operating_point_start_values
-from harness.paths import DEFAULT_FMU
+from harness.simulation.fmu import FMURunner
 
 
-def run_paper_cases(fmu_path=DEFAULT_FMU, output_interval: float = 1e-4):
+def run_paper_cases(fmu_path, output_interval: float = 1e-4, overrides=None):
     """Run the paper's cases; return a list of (case, result array)."""
     out = []
     with FMURunner(fmu_path) as runner:
         for case in PAPER_CASES:
-            res = runner.run(operating_point_start_values(F=case.F, rpm=case.rpm),
-                             stop_time=case.stop_time, output_interval=output_interval)
+            op = OperatingPoint.of(F=case.F, rpm=case.rpm, overrides=overrides)
+            res = runner.run(op.start_values(), stop_time=case.stop_time,
+                             output_interval=output_interval)
             out.append((case, res))
     return out
 
@@ -30,14 +31,17 @@ def summary_line(case, res) -> str:
 
 
 def register(sub):
-    p = sub.add_parser("run", help="run the paper's three time-history cases through the FMU")
-    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU to run (built if missing)")
-    p.add_argument("--output-interval", type=float, default=1e-4, help="communication step [s]")
+    p = sub.add_parser("run", help="run the paper's three time-history cases through the FMU",
+                       parents=[options.COMMON, options.FMU, options.PARAMETERS],
+                       description=__doc__)
+    p.add_argument("--output-interval", type=options.quantity("--output-interval", "s", 0.0, True),
+                   default=1e-4, help="communication step [s] (default 1e-4)")
     p.set_defaults(func=_main)
 
 
 def _main(args) -> int:
-    fmu = ensure_fmu(args.fmu)
-    for case, res in run_paper_cases(fmu, args.output_interval):
+    overrides = options.overrides(args)
+    fmu = options.fmu_path(args)
+    for case, res in run_paper_cases(fmu, args.output_interval, overrides):
         print(summary_line(case, res))
     return 0

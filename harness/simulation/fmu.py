@@ -26,7 +26,59 @@ from discbrake7dof.physics import DEFAULT, RPM
 from harness.paths import DEFAULT_FMU
 from harness.errors import UsageError
 
-ACCELERATIONS = ("a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd")
+
+#: largest number of recorded time points a run may have unless max_rows raises it:
+#: 2e6 rows of ~20 columns are ~0.3 GB in fmpy's result array, and more again in CSV
+#: writers and plots (a typo like --output-interval 1e-9 must not eat the machine)
+DEFAULT_MAX_ROWS = 2_000_000
+#: runs of more steps than this show a progress bar (about 2-5 s of FMU time here)
+PROGRESS_STEPS = 50_000
+
+
+def check_size(duration: float, output_interval: float, n_columns: int, max_rows: int) -> int:
+    """Rows a run records; UsageError with rows, bytes and what to change if over max_rows."""
+    if not (duration > 0 and math.isfinite(duration)):
+        raise UsageError(f"the run must be longer than 0 s, got {duration!r} s")
+    if not (output_interval > 0 and math.isfinite(output_interval)):
+        raise UsageError(f"output_interval must be finite and > 0, got {output_interval!r}")
+    rows = math.floor(duration / output_interval + 1e-9) + 1
+    if rows > max_rows:
+        size = rows * (n_columns + 1) * 8
+        raise UsageError(
+            f"the run would record {rows:.3g} time points x {n_columns + 1} columns = "
+            f"{size / 2**30:.3g} GiB of results (limit: {max_rows:.3g} rows); shorten the stop "
+            "time, lengthen the output interval, or raise the limit (--max-rows, or max_rows= "
+            "from Python) if this machine can hold it")
+    return int(rows)
+
+
+class _Bar:
+    def __init__(self, total: int, duration: float, enabled):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=round(duration, 9), unit="s", desc="FMU run", disable=None if enabled is None
+                        else not enabled, dynamic_ncols=True,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3g}/{total:.3g} s "
+                                   "[{elapsed}<{remaining}]")
+        self.every = max(1, total // 200)
+        self.k = 0
+        self.t = 0.0
+
+    def step(self, time, recorder):
+        self.k += 1
+        if self.k % self.every == 0:
+            self.bar.update(time - self.t)
+            self.t = time
+        return True  # False would make fmpy stop the run (silently)
+
+    def close(self):
+        self.bar.close()
+
+
+def _progress_bar(rows: int, progress, duration: float):
+    if progress is False or rows <= PROGRESS_STEPS:
+        return None
+    return _Bar(rows, duration, progress)
 
 
 class FMURunError(RuntimeError):
@@ -38,31 +90,16 @@ class FMURunError(RuntimeError):
         super().__init__(message + (f" -- FMU says: {detail}" if detail else ""))
 
 
-@dataclass(frozen=True)
-class OperatingPoint:
-    """A constant operating point: clamp force F [N] and disc speed [rpm]."""
-
-    F: float
-    rpm: float
-
-    def start_values(self, A_piston: float = DEFAULT.A_piston) -> dict:
-        return {"brake_pressure": self.F / A_piston, "disc_speed": self.rpm * RPM}
-
-
 def operating_point_start_values(F: float | None = None, pressure: float | None = None,
                                  rpm: float | None = None, disc_speed: float | None = None,
                                  A_piston: float = DEFAULT.A_piston) -> dict:
-    """FMU input start values from a clamp force [N] or pressure [Pa] and a speed [rpm or rad/s]."""
-    if (F is None) == (pressure is None):
-        raise UsageError("give exactly one of clamp force F [N] or pressure [Pa]")
-    if (rpm is None) == (disc_speed is None):
-        raise UsageError("give exactly one of rpm or disc_speed [rad/s]")
-    p = pressure if pressure is not None else F / A_piston
-    w = disc_speed if disc_speed is not None else rpm * RPM
-    for name, v in (("pressure", p), ("disc speed", w)):
-        if not math.isfinite(v):
-            raise UsageError(f"{name} must be finite, got {v!r}")
-    return {"brake_pressure": float(p), "disc_speed": float(w)}
+    """FMU input start values from a clamp force [N] or pressure [Pa] and a speed [rpm or
+    rad/s] (harness.operating_point.OperatingPoint: that one also carries parameters)."""
+    from harness.operating_point import OperatingPoint
+
+    op = OperatingPoint.of(F=F, pressure=pressure, rpm=rpm, Omega=disc_speed,
+                           overrides={"A_piston": A_piston} if A_piston != DEFAULT.A_piston else None)
+    return {"brake_pressure": op.pressure, "disc_speed": op.Omega}
 
 
 class FMUInstance:
@@ -142,8 +179,14 @@ class FMURunner(FMUInstance):
 
     def run(self, start_values: Mapping[str, float] | None = None, *, stop_time: float = 3.0,
             output_interval: float = 1e-4, input_signals: np.ndarray | None = None,
-            outputs: Sequence[str] | None = None, start_time: float = 0.0) -> np.ndarray:
-        """Simulate from start_time to stop_time; return fmpy's structured result array."""
+            outputs: Sequence[str] | None = None, start_time: float = 0.0,
+            max_rows: int | None = None, progress: bool | None = False) -> np.ndarray:
+        """Simulate from start_time to stop_time; return fmpy's structured result array.
+
+        max_rows: refuse (UsageError, before anything runs) a run that would record more
+        time points than this (default DEFAULT_MAX_ROWS); progress: a tqdm bar for a run
+        of more than PROGRESS_STEPS steps (None: only on a terminal).
+        """
         from fmpy import simulate_fmu
 
         start_values = dict(start_values or {})
@@ -151,10 +194,10 @@ class FMURunner(FMUInstance):
                    if n not in self.variables]
         if unknown:
             raise UsageError(f"the FMU has no variable(s) {', '.join(unknown)}")
-        if not (output_interval > 0 and math.isfinite(output_interval)):
-            raise UsageError(f"output_interval must be finite and > 0, got {output_interval!r}")
-        if not stop_time > start_time:
-            raise UsageError(f"stop_time {stop_time!r} must be after start_time {start_time!r}")
+        n_cols = len(outputs) if outputs else sum(
+            1 for v in self.model_description.modelVariables if v.causality == "output")
+        rows = check_size(stop_time - start_time, output_interval, n_cols,
+                          DEFAULT_MAX_ROWS if max_rows is None else max_rows)
         if self._failed:  # after fmi2Error/fmi2Fatal only fmi2FreeInstance is allowed
             self.fmu.freeInstance()
             self._instantiate()
@@ -162,15 +205,23 @@ class FMURunner(FMUInstance):
             self.fmu.reset()
         self._fresh = False
         self.messages.clear()
+        bar = _progress_bar(rows, progress, stop_time - start_time)
         try:
             result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
                                   output_interval=output_interval, start_values=start_values,
                                   input=input_signals, output=list(outputs) if outputs else None,
                                   model_description=self.model_description, fmu_instance=self.fmu,
-                                  fmi_type="CoSimulation")
+                                  fmi_type="CoSimulation",
+                                  step_finished=bar.step if bar is not None else None)
         except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
             self._failed = True
             raise FMURunError(f"FMU run failed: {exc}", self.messages) from exc
+        except BaseException:  # Ctrl-C / SIGTERM mid-run: the instance is mid-step
+            self._failed = True
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
         end = float(result["time"][-1])
         if not math.isclose(end, stop_time, rel_tol=0, abs_tol=0.5 * output_interval):
             raise FMURunError(f"FMU run ended at t = {end} s before stop_time = {stop_time} s",
@@ -186,17 +237,23 @@ def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
              disc_speed: float | None = None, stop_time: float = 3.0,
              output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
              input_signals: np.ndarray | None = None,
-             outputs: Sequence[str] | None = None) -> np.ndarray:
+             outputs: Sequence[str] | None = None, max_rows: int | None = None,
+             progress: bool | None = False) -> np.ndarray:
     """Run the FMU once at a constant operating point or with input_signals.
 
     F [N] or pressure [Pa]; rpm or disc_speed [rad/s] (omit both pairs when
-    input_signals, a structured array with 'time', 'brake_pressure', 'disc_speed',
-    gives the inputs); parameters: start values of FMU parameters.
+    input_signals, a structured array with 'time', 'brake_pressure' [Pa], 'disc_speed'
+    [rad/s], gives the inputs); parameters: FMU parameter start values by name.
     """
-    start = dict(parameters or {})
+    from harness.operating_point import OperatingPoint, split_overrides
+
     if input_signals is None:
-        A = start.get("A_piston", DEFAULT.A_piston)
-        start.update(operating_point_start_values(F, pressure, rpm, disc_speed, A))
+        start = OperatingPoint.of(F=F, pressure=pressure, rpm=rpm, Omega=disc_speed,
+                                  overrides=parameters).start_values()
+    else:
+        split_overrides(parameters)  # unknown names are refused before the FMU runs
+        start = dict(parameters or {})
     with FMURunner(fmu_path) as runner:
         return runner.run(start, stop_time=stop_time, output_interval=output_interval,
-                          input_signals=input_signals, outputs=outputs)
+                          input_signals=input_signals, outputs=outputs, max_rows=max_rows,
+                          progress=progress)

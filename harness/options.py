@@ -1,0 +1,327 @@
+"""The options verbs share, declared once: parent parsers, argparse types with units.
+
+A verb picks the groups it needs::
+
+    p = sub.add_parser("history", parents=[options.COMMON, options.OUTPUT, options.FMU,
+                                           options.PARAMETERS, options.POINT, options.span()])
+
+and reads them back with the helpers below (``fmu_path(args)``, ``output_dir(args, ...)``,
+``operating_point(args)``, ``grid(args)``, ``overrides(args)``), so every verb finds its
+FMU, names its output folder, converts units and runs workers the same way.
+
+Units are converted here, at the edge: ``--pressure`` and ``--pressures`` are MPa,
+``--force(s)`` N, ``--rpm``/``--speeds`` rpm, ``--speed-kmh``/``--speeds-kmh`` km/h
+(with ``--rolling-radius`` m). Grids are comma lists (``300,500,1000``), ranges
+``start:stop:num`` (``0:300:7``, inclusive, like numpy.linspace) or a mix of both.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from pathlib import Path
+
+from harness import units
+from harness.errors import UsageError
+from harness.paper import ROLLING_RADIUS
+from harness.simulation.fmu import DEFAULT_MAX_ROWS
+
+
+
+# --------------------------------------------------------------------------- argparse types
+
+def number(text: str, what: str = "value", unit: str = "", minimum: float | None = None,
+           strict: bool = False) -> float:
+    """A finite float from text, checked against a minimum; argparse error otherwise."""
+    u = f" {unit}" if unit else ""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number ({what} in{u or ' SI'})") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number ({what}{u})")
+    if minimum is not None and (v <= minimum if strict else v < minimum):
+        op = ">" if strict else ">="
+        raise argparse.ArgumentTypeError(f"{what} must be {op} {minimum:g}{u}, got {text}")
+    return v
+
+
+def quantity(what: str, unit: str, minimum: float | None = None, strict: bool = False):
+    """argparse type: one number in `unit` (kept in that unit; converted by the helpers)."""
+    def parse(text):
+        return number(text, what, unit, minimum, strict)
+    parse.__name__ = what
+    return parse
+
+
+def positive_int(what: str):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{what} must be >= 1, got {v}")
+        return v
+    parse.__name__ = what
+    return parse
+
+
+_RANGE = re.compile(r"^\s*([^:]+):([^:]+):([^:]+)\s*$")
+
+
+def parse_values(text: str, what: str, unit: str, minimum: float | None = 0.0,
+                 example: str = "") -> list[float]:
+    """Numbers from 'a,b,c', 'start:stop:num' (inclusive) or a mix ('0:100:5,150')."""
+    parts = [s for s in re.split(r"[,\s]+", text.strip()) if s]
+    if not parts:
+        hint = f", e.g. {example}" if example else ""
+        raise argparse.ArgumentTypeError(f"empty list: give at least one {what} in {unit}{hint}")
+    values: list[float] = []
+    for part in parts:
+        m = _RANGE.match(part)
+        if m:
+            a = number(m.group(1), what, unit)
+            b = number(m.group(2), what, unit)
+            try:
+                n = int(m.group(3))
+            except ValueError:
+                raise argparse.ArgumentTypeError(
+                    f"range {part!r}: the count {m.group(3)!r} must be a whole number "
+                    "(start:stop:num)") from None
+            if n < 1:
+                raise argparse.ArgumentTypeError(f"range {part!r}: num must be >= 1")
+            values += [a] if n == 1 else [a + (b - a) * i / (n - 1) for i in range(n)]
+        else:
+            values.append(number(part, what, unit))
+    if minimum is not None:
+        bad = [v for v in values if v < minimum]
+        if bad:
+            raise argparse.ArgumentTypeError(f"{what} {bad[0]:g} {unit} is below {minimum:g} {unit}")
+    return values
+
+
+def values_type(what: str, unit: str, minimum: float | None = 0.0, example: str = ""):
+    """argparse type for a grid: comma list and/or start:stop:num ranges in `unit`."""
+    def parse(text):
+        return parse_values(text, what, unit, minimum, example)
+    parse.__name__ = f"{what} list"
+    return parse
+
+
+def _setting(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return name.strip(), number(value.strip(), name.strip())
+
+
+# --------------------------------------------------------------------------- parent parsers
+
+def _parent() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(add_help=False)
+
+
+COMMON = _parent()
+_g = COMMON.add_argument_group("common options")
+_g.add_argument("--no-progress", action="store_true", help="no progress bars")
+_g.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
+
+OUTPUT = _parent()
+OUTPUT.add_argument("--output-dir", metavar="DIR", default=None,
+                    help="folder for this verb's files (default: artifacts/<verb>/ in the current "
+                         "folder); created if its parent exists")
+
+FMU = _parent()
+FMU.add_argument("--fmu", metavar="PATH", default=None,
+                 help="the FMU to run; it must exist. Without --fmu the default build "
+                      "artifacts/DiscBrake7DOF.fmu is used, built first if it is missing")
+
+PARAMETERS = _parent()
+_g = PARAMETERS.add_argument_group("brake parameters")
+_g.add_argument("--set", dest="overrides", action="append", type=_setting, default=[],
+                metavar="NAME=VALUE", help="FMU parameter value in SI (repeatable), e.g. "
+                                           "--set k2=787500; wins over --parameters")
+_g.add_argument("--parameters", metavar="FILE.ssv", default=None,
+                help="an SSP 1.0 parameter set (.ssv) with the brake's parameter values")
+
+WORKERS = _parent()
+_g = WORKERS.add_argument_group("parallel runs")
+_g.add_argument("--workers", type=positive_int("--workers"), default=None,
+                help="worker processes (default: all cores)")
+_g.add_argument("--scheduler", default=None,
+                help="engine: processes (default), serial, dask-local:N, an integer N (local "
+                     "Dask cluster) or tcp://host:port (needs the 'dask' extra)")
+
+_SPEED_HELP = "disc speed [rpm]"
+POINT = _parent()
+_g = POINT.add_argument_group("operating point (SI inside; give one of each pair)")
+_x = _g.add_mutually_exclusive_group()
+_x.add_argument("--force", type=quantity("--force", "N", 0.0), metavar="N",
+                help="clamp force on each lining [N]")
+_x.add_argument("--pressure", type=quantity("--pressure", "MPa", 0.0), metavar="MPa",
+                help="brake line pressure [MPa]; F = p * A_piston")
+_x = _g.add_mutually_exclusive_group()
+_x.add_argument("--rpm", type=quantity("--rpm", "rpm"), metavar="RPM", help=_SPEED_HELP)
+_x.add_argument("--speed-kmh", type=quantity("--speed-kmh", "km/h"), metavar="KMH",
+                help="vehicle speed [km/h] (with --rolling-radius)")
+
+GRID = _parent()
+_g = GRID.add_argument_group("grid (comma lists or start:stop:num ranges)")
+_x = _g.add_mutually_exclusive_group()
+_x.add_argument("--forces", type=values_type("force", "N", 0.0, "--forces 300,500,1000"),
+                metavar="LIST", help="clamp forces [N] (default: the paper's Table 3)")
+_x.add_argument("--pressures", type=values_type("pressure", "MPa", 0.0, "--pressures 0.5:4:8"),
+                metavar="LIST", help="line pressures [MPa]; F = p * A_piston")
+_x = _g.add_mutually_exclusive_group()
+_x.add_argument("--speeds", type=values_type("speed", "rpm", None, "--speeds 15,150"),
+                metavar="LIST", help="disc speeds [rpm] (default: the paper's Table 3); "
+                                     "negative: reverse rotation")
+_x.add_argument("--speeds-kmh", type=values_type("speed", "km/h", None, "--speeds-kmh 3,10,30"),
+                metavar="LIST", help="vehicle speeds [km/h] (with --rolling-radius)")
+
+RADIUS = _parent()
+RADIUS.add_argument("--rolling-radius", type=quantity("--rolling-radius", "m", 0.0, strict=True),
+                    default=ROLLING_RADIUS, metavar="M",
+                    help=f"tyre rolling radius [m] for km/h (default {ROLLING_RADIUS})")
+
+
+def span(stop_time: float | None = 3.0, output_interval: float = 1e-4) -> argparse.ArgumentParser:
+    """Run length, communication step and the row limit (defaults per verb)."""
+    p = _parent()
+    g = p.add_argument_group("run length")
+    g.add_argument("--stop-time", type=quantity("--stop-time", "s", 0.0, strict=True),
+                   default=stop_time, metavar="S",
+                   help="end of each run [s]" + (f" (default {stop_time:g})" if stop_time else ""))
+    g.add_argument("--output-interval", type=quantity("--output-interval", "s", 0.0, strict=True),
+                   default=output_interval, metavar="S",
+                   help=f"communication step = output interval [s] (default {output_interval:g})")
+    g.add_argument("--max-rows", type=positive_int("--max-rows"), default=DEFAULT_MAX_ROWS,
+                   metavar="N", help="refuse a run that records more time points than this "
+                                     f"(default {DEFAULT_MAX_ROWS:.0e})")
+    return p
+
+
+# --------------------------------------------------------------------------- reading them back
+
+def fmu_path(args, build: bool = True) -> Path:
+    """The FMU a verb runs: an explicit --fmu must exist (else UsageError, nothing built or
+    created); without --fmu the default build, built first if missing (when `build`)."""
+    from harness import paths
+
+    if getattr(args, "fmu", None):
+        path = Path(args.fmu)
+        if not path.is_file():
+            what = "is a folder, not an FMU file" if path.is_dir() else "does not exist"
+            raise UsageError(f"--fmu {path}: {what} (nothing was built; omit --fmu to use the "
+                             f"default build {paths.DEFAULT_FMU})")
+        return path
+    if not build:
+        return paths.DEFAULT_FMU
+    from harness.simulation.build import ensure_fmu
+
+    return ensure_fmu(paths.DEFAULT_FMU)
+
+
+def output_dir(args, default_name: str) -> Path:
+    """--output-dir (created if its parent exists) or artifacts/<default_name>/."""
+    from harness import paths
+
+    if getattr(args, "output_dir", None):
+        out = Path(args.output_dir)
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--output-dir {out} is a file, not a folder")
+        if not out.exists():
+            if not out.parent.is_dir():
+                raise UsageError(f"--output-dir {out}: its parent folder {out.parent} does not "
+                                 "exist (nothing was created)")
+            out.mkdir()
+        return out
+    return paths.ensure_dir(paths.ARTIFACTS / default_name)
+
+
+def overrides(args) -> dict:
+    """{name: value} from --parameters FILE.ssv, then --set NAME=VALUE (which wins).
+
+    Every name is checked against the FMU's parameters (UsageError naming an unknown one)
+    and the whole set is validated before anything runs.
+    """
+    from harness.operating_point import parameters_from, split_overrides
+
+    out: dict = {}
+    if getattr(args, "parameters", None):
+        from harness.parameter_sets import read_ssv
+
+        out.update(read_ssv(Path(args.parameters)))
+    for name, value in getattr(args, "overrides", None) or ():
+        out[name] = value
+    split_overrides(out)
+    parameters_from(out)
+    return out
+
+
+def brake_parameters(args):
+    """physics.Parameters of --parameters/--set (validated)."""
+    from harness.operating_point import parameters_from
+
+    return parameters_from(overrides(args))
+
+
+def operating_point(args, required: bool = True):
+    """OperatingPoint from --force/--pressure and --rpm/--speed-kmh (+ --set/--parameters);
+    None when neither pair is given and not required."""
+    from harness.operating_point import OperatingPoint
+
+    f_given = args.force is not None or args.pressure is not None
+    s_given = args.rpm is not None or getattr(args, "speed_kmh", None) is not None
+    if not f_given and not s_given and not required:
+        return None
+    if not f_given:
+        raise UsageError("give the load with --force N or --pressure MPa")
+    if not s_given:
+        raise UsageError("give the disc speed with --rpm or --speed-kmh")
+    return OperatingPoint.of(F=args.force, pressure_mpa=args.pressure, rpm=args.rpm,
+                             speed_kmh=getattr(args, "speed_kmh", None),
+                             rolling_radius=getattr(args, "rolling_radius", ROLLING_RADIUS),
+                             overrides=overrides(args))
+
+
+def grid(args, default_forces, default_speeds, p=None) -> tuple[list, list]:
+    """(forces [N], speeds [rpm]) from the grid options, converting MPa and km/h."""
+    from harness.operating_point import parameters_from
+
+    p = p or parameters_from(overrides(args))
+    if args.pressures is not None:
+        forces = [units.force_from_pressure(units.pa_from_mpa(v), p) for v in args.pressures]
+    elif args.forces is not None:
+        forces = list(args.forces)
+    else:
+        forces = [float(f) for f in default_forces]
+    if args.speeds_kmh is not None:
+        speeds = [units.rpm_from_kmh(v, args.rolling_radius) for v in args.speeds_kmh]
+    elif args.speeds is not None:
+        speeds = list(args.speeds)
+    else:
+        speeds = [float(v) for v in default_speeds]
+    return forces, speeds
+
+
+def join_negative_values(argv: list[str], value_options: set[str]) -> list[str]:
+    """['--speeds', '-50,50'] -> ['--speeds=-50,50'] for options that take a value.
+
+    argparse reads a token that starts with '-' as an option unless it looks like one
+    plain negative number, so '--speeds -50,50' would fail; joining keeps the common
+    spelling working for every option that takes a value.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if (tok in value_options and i + 1 < len(argv)
+                and re.match(r"^-(\d|\.\d)", argv[i + 1])):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
