@@ -12,6 +12,18 @@ from pathlib import Path
 import pytest
 
 
+#: modules whose FMU-free tests belong to the fast `core` tier (pytest -m core; mutmut runs
+#: it, see docs/mutation.md); new core test files mark themselves with pytestmark instead
+_CORE_MODULES = {"test_physics.py", "test_live_stability.py"}
+_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in _CORE_MODULES and not _FMU_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.core)
+
+
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory) -> Path:
     """A freshly built DiscBrake7DOF.fmu (built once per session)."""
