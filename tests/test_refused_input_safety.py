@@ -3,7 +3,8 @@
 Each cycle sends a NaN input (the FMU refuses it with an error status), then resets
 the same instance with fmi2Reset and runs a normal case. Run in a child process so a
 heap corruption shows up as a crash of the child, not of the test session. Both FMUs
-of the project go through the same guard (fmu_src/fmi_guard.py), so both are run.
+of the project stand on the same foundation and its guard (fmu_src/fmi_slave.py), so both
+are run.
 """
 import subprocess
 import sys

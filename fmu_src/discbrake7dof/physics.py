@@ -149,6 +149,18 @@ def clamp_force(pressure: float, p: Parameters = DEFAULT) -> float:
     return max(pressure, 0.0) * p.A_piston
 
 
+def brake_torque(Ff1: float, Ff2: float, p: Parameters = DEFAULT) -> float:
+    """Brake torque of the two linings on the disc T = (Ff1 + Ff2) * R_E [N.m].
+
+    Ff1, Ff2: friction forces of the disc on the inner and outer lining along +y [N]
+    (eq. 7; the sticking forces while stuck), R_E the effective friction radius [m].
+    By reaction the linings push the disc surface along -y with Ff1 + Ff2, so T is the
+    torque opposing positive disc rotation: > 0 while braking at Omega > 0, < 0 in
+    reverse rotation.
+    """
+    return (Ff1 + Ff2) * p.R_E
+
+
 # --------------------------------------------------------------------------- motion
 
 def y_accelerations(y1, y2, yc, u1, u2, uc, Ff1, Ff2, p: Parameters = DEFAULT):

@@ -96,10 +96,6 @@ class XBlock:
         self._cache = {}
         self._acc = None
 
-    def transition(self, h: float):
-        """(Phi, Gamma) for step h [s]; cached by h to 12 significant digits."""
-        return self._entry(h)[0]
-
     def accelerations(self):
         """A function (X, F) -> [x1'', x2'', xc'', xd''] [m/s2] (eq. 1) with the numbers compiled in.
 
@@ -116,24 +112,21 @@ class XBlock:
         return self._acc
 
     def stepper(self, h: float):
-        """A function (X, F) -> X(t + h): Phi X + Gamma F with the numbers compiled in."""
-        return self._entry(h)[1]
-
-    def _entry(self, h: float):
+        """A function (X, F) -> X(t + h): Phi(h) X + Gamma(h) F with the numbers compiled in;
+        cached by h to 12 significant digits."""
         key = float(f"{h:.12g}")
-        hit = self._cache.get(key)
-        if hit is None:
+        fn = self._cache.get(key)
+        if fn is None:
             E = _expm([[v * key for v in row] for row in self._A])
             Phi, Gam = [row[:8] for row in E[:8]], [row[8] for row in E[:8]]
             # unrolled matrix-vector product: the hot path of every communication step
             rows = [" + ".join(f"{a!r} * x[{j}]" for j, a in enumerate(row) if a != 0.0)
                     + f" + {g!r} * F" for row, g in zip(Phi, Gam)]
             fn = eval(compile("lambda x, F: [" + ", ".join(rows) + "]", "<xblock>", "eval"))
-            hit = ((Phi, Gam), fn)
             if len(self._cache) > 16:
                 self._cache.clear()
-            self._cache[key] = hit
-        return hit
+            self._cache[key] = fn
+        return fn
 
 
 def rk4_step_limit(p: Parameters) -> float:
