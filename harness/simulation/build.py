@@ -1,31 +1,285 @@
-"""Build the FMU from the harness, in a fresh process (a process that already ran an
-FMU of the same name would keep running the old code)."""
+"""Build the project's FMUs (FMI 2.0 Co-Simulation) with pythonfmu.
+
+The FMU sources come with the package (harness.paths.FMU_SRC).
+
+    python -m harness.simulation.build {brake,vehicle} [--output PATH.fmu]
+
+(build_fmu.py and build_vehicle_fmu.py at the top of a checkout are the same command
+line for one FMU each.)
+
+* ``brake``: DiscBrake7DOF.fmu, the slave fmu_src/DiscBrake7DOF.py with the
+  discbrake7dof package and the slave foundation fmi_slave.py;
+* ``vehicle``: QuarterVehicle.fmu, fmu_src/vehicle/QuarterVehicle.py with the model
+  quarter_vehicle.py and fmi_slave.py. Its disc_speed and brake_pressure outputs feed
+  the brake FMU's inputs, the brake FMU's brake_torque feeds back.
+
+pythonfmu 0.7.0 writes no units, no bounds and no InitialUnknowns, so after it builds
+the archive the modelDescription.xml is rewritten from the FMU's own interface tables
+(those of the sources being built): UnitDefinitions with display units (MPa, bar,
+rpm, ...), a unit on every Real, lower bounds, and the ModelStructure/InitialUnknowns
+that FMI 2.0 requires for calculated outputs (for the vehicle also explicit output
+dependencies, so importers see no algebraic loop through brake_torque -> disc_speed).
+The results pass fmpy.validation.validate_fmu with no problems.
+
+The harness builds in a fresh interpreter (``run_builder``, ``build_fmu``,
+``ensure_fmu``): a process that already ran an FMU of the same name would keep
+running the old code.
+"""
 from __future__ import annotations
 
+import argparse
+import functools
+import hashlib
+import importlib
+import importlib.util
+import shutil
 import subprocess
 import sys
+import tempfile
+import zipfile
 from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
 
-from harness.paths import DEFAULT_FMU, REPO
+from harness.paths import DEFAULT_FMU, DEFAULT_VEHICLE_FMU, FMU_SRC
 
+FOUNDATION = "fmi_slave.py"  # the slave foundation (and FMI-boundary guard) every FMU ships
+
+
+# ---------------------------------------------------------------------------- modelDescription
+
+def parse_bare(xml_text: bytes) -> ET.Element:
+    """Parse a modelDescription, dropping pythonfmu's pretty-print whitespace."""
+    root = ET.fromstring(xml_text)
+    for elem in root.iter():
+        elem.text = elem.text if (elem.text and elem.text.strip()) else None
+        elem.tail = None
+    return root
+
+
+def add_units(root: ET.Element, units_of: dict, minimum: dict, unit_table: dict) -> None:
+    """Put unit, displayUnit and min on every Real, and the UnitDefinitions of the units used.
+
+    units_of: name -> (unit, displayUnit or None); minimum: name -> min attribute text;
+    unit_table: unit -> (SI base-unit exponents, {display unit: factor}).
+    """
+    used = set()
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        real = sv.find("Real")
+        if real is None:
+            continue
+        name = sv.get("name")
+        unit, display = units_of[name]
+        real.set("unit", unit)
+        used.add(unit)
+        if display:
+            real.set("displayUnit", display)
+        if name in minimum:
+            real.set("min", minimum[name])
+    # schema order: UnitDefinitions, TypeDefinitions, LogCategories, DefaultExperiment,
+    # VendorAnnotations, ModelVariables, ModelStructure
+    unit_defs = ET.Element("UnitDefinitions")
+    for unit in sorted(used):
+        exps, displays = unit_table[unit]
+        u = ET.SubElement(unit_defs, "Unit", name=unit)
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
+        for dname, factor in displays.items():
+            ET.SubElement(u, "DisplayUnit", name=dname, factor=repr(factor))
+    first_allowed = next(i for i, c in enumerate(root)
+                         if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment",
+                                      "VendorAnnotations", "ModelVariables"))
+    root.insert(first_allowed, unit_defs)
+
+
+def _pretty(root: ET.Element) -> bytes:
+    return minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(
+        indent="  ", encoding="UTF-8")
+
+
+def _load(path: Path):
+    """Import the module file or package folder `path` under a private name (the tables of
+    the sources being built, not a discbrake7dof the process may have imported)."""
+    path = Path(path)
+    name = f"_{path.stem}_build_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+    if name not in sys.modules:
+        if path.is_dir():
+            spec = importlib.util.spec_from_file_location(
+                name, path / "__init__.py", submodule_search_locations=[str(path)])
+        else:
+            spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+def patch_brake_description(xml_text: bytes, src: Path = FMU_SRC) -> bytes:
+    """Add units, display units, bounds and InitialUnknowns to the brake FMU's
+    modelDescription, from the interface tables of the discbrake7dof package in `src`."""
+    core = _load(Path(src) / "discbrake7dof").__name__
+    interface = importlib.import_module(f"{core}.interface")
+    stepper = importlib.import_module(f"{core}.stepper")
+    root = parse_bare(xml_text)
+    units_of = {name: (spec[0], spec[1]) for name, spec in interface.INPUTS.items()}
+    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.OUTPUTS.items()})
+    units_of.update({name: (spec[0], spec[1]) for name, spec in interface.PARAMETERS.items()})
+    units_of.update({name: (spec[1], None) for name, spec in interface.SETTINGS.items()
+                     if spec[0] == "Real"})
+    minimum = {name: "0" for name in interface.PARAMETERS}
+    minimum["max_step"] = repr(stepper.MIN_MAX_STEP)
+    add_units(root, units_of, minimum, interface.UNITS)
+
+    # ModelStructure: every output is calculated during initialization -> InitialUnknowns
+    structure = root.find("ModelStructure")
+    outputs = structure.find("Outputs")
+    if outputs is not None and structure.find("InitialUnknowns") is None:
+        init = ET.SubElement(structure, "InitialUnknowns")
+        for unknown in outputs.findall("Unknown"):
+            ET.SubElement(init, "Unknown", index=unknown.get("index"))
+    return _pretty(root)
+
+
+def patch_vehicle_description(xml_text: bytes, src: Path = FMU_SRC / "vehicle") -> bytes:
+    """Add units, bounds, output dependencies and InitialUnknowns to the vehicle FMU's
+    modelDescription, from the tables of quarter_vehicle.py in `src`."""
+    qv = _load(Path(src) / "quarter_vehicle.py")
+    root = parse_bare(xml_text)
+    units_of = {n: (s[0], s[1]) for n, s in qv.INPUTS.items()}
+    units_of.update({n: (s[0], s[1]) for n, s in qv.OUTPUTS.items()})
+    units_of.update({n: (s[0], s[1]) for n, s in qv.PARAMETERS.items()})
+    minimum = {n: repr(float(s[3])) for n, s in qv.PARAMETERS.items()}
+    add_units(root, units_of, minimum, qv.UNITS)
+    index_of = {sv.get("name"): k for k, sv in
+                enumerate(root.find("ModelVariables").findall("ScalarVariable"), start=1)}
+
+    # ModelStructure: explicit dependencies (the outputs depend on the state only, except the
+    # line pressure, which is driver_pressure itself when tau_hydraulic = 0)
+    deps = {n: s[3] for n, s in qv.OUTPUTS.items()}
+    deps.update({n: () for n in qv.INTEGER_OUTPUTS})
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = ET.SubElement(structure, "Outputs")
+    init = ET.SubElement(structure, "InitialUnknowns")
+    for name in sorted(deps, key=index_of.get):
+        dep = " ".join(str(index_of[d]) for d in deps[name])
+        kind = " ".join("dependent" for _ in deps[name])
+        attrs = {"index": str(index_of[name]), "dependencies": dep}
+        if dep:
+            attrs["dependenciesKind"] = kind
+        ET.SubElement(outputs, "Unknown", attrs)
+        ET.SubElement(init, "Unknown", {"index": str(index_of[name]), "dependencies": dep})
+    return _pretty(root)
+
+
+# ---------------------------------------------------------------------------- the build
+
+def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch) -> Path:
+    """Build a pythonfmu slave (src_dir/slave with the project files or folders beside it)
+    into output, with its modelDescription passed through patch(xml, copied src_dir);
+    return output.
+
+    project: names in src_dir, or paths elsewhere (copied beside the slave)."""
+    from pythonfmu.builder import FmuBuilder
+
+    output = Path(output).resolve()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
+        tmp = Path(tmp)
+        # build from a clean copy so no __pycache__ or stray files get in (and nothing is
+        # written into the sources, which may be an installed package)
+        src = tmp / "src"
+        shutil.copytree(src_dir, src, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        for item in map(Path, project):
+            if item.is_absolute():
+                shutil.copy(item, src / item.name)
+        raw = FmuBuilder.build_FMU(src / slave, dest=tmp / "raw.fmu",
+                                   project_files=[src / Path(item).name for item in project],
+                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        repack(raw, output, functools.partial(patch, src=src))
+    return output
+
+
+def repack(raw: Path, output: Path, patch) -> Path:
+    """Copy the FMU archive raw to output with modelDescription.xml passed through patch."""
+    tmp_out = Path(str(output) + ".part")
+    with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = patch(data)
+            zout.writestr(item.filename, data)
+    tmp_out.replace(output)
+    return output
+
+
+def build_brake(output: str | Path = DEFAULT_FMU) -> Path:
+    """Build DiscBrake7DOF.fmu at output in this process; return its path."""
+    return build_slave(FMU_SRC, "DiscBrake7DOF.py", ["discbrake7dof", FOUNDATION], output,
+                       patch_brake_description)
+
+
+def build_vehicle(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
+    """Build QuarterVehicle.fmu at output in this process; return its path."""
+    return build_slave(FMU_SRC / "vehicle", "QuarterVehicle.py",
+                       ["quarter_vehicle.py", FMU_SRC / FOUNDATION], output,
+                       patch_vehicle_description)
+
+
+#: FMU -> (in-process build routine, default output, one-line description)
+TARGETS = {
+    "brake": (build_brake, DEFAULT_FMU, "Build the DiscBrake7DOF FMU (FMI 2.0 Co-Simulation) "
+                                        "with pythonfmu."),
+    "vehicle": (build_vehicle, DEFAULT_VEHICLE_FMU, "Build the QuarterVehicle FMU (FMI 2.0 "
+                                                    "Co-Simulation) with pythonfmu."),
+}
+#: the build scripts of a checkout, by the FMU they build
+SCRIPTS = {"build_fmu.py": "brake", "build_vehicle_fmu.py": "vehicle"}
+
+
+def main(argv=None, target: str | None = None) -> int:
+    """The build command line: [TARGET] --output PATH.fmu (TARGET fixed by the scripts)."""
+    description = TARGETS[target][2] if target else __doc__.splitlines()[0]
+    parser = argparse.ArgumentParser(
+        description=description, prog=None if target else "python -m harness.simulation.build")
+    if target is None:
+        parser.add_argument("target", choices=sorted(TARGETS), help="which FMU to build")
+    parser.add_argument("--output", "-o", type=Path, default=None,
+                        help="where to write the FMU (default: artifacts/<name>.fmu, see "
+                             "harness.paths.ARTIFACTS)")
+    args = parser.parse_args(argv)
+    build, default_output, _ = TARGETS[target or args.target]
+    output = args.output or default_output
+    if output.suffix != ".fmu":
+        parser.error(f"--output must end in .fmu, got {output}")
+    print(f"wrote {build(output)}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- fresh process
 
 def run_builder(script: str, output: str | Path) -> Path:
-    """Run a build script of the repository (build_fmu.py, ...) in a new interpreter."""
+    """Build an FMU in a new interpreter (``python -m harness.simulation.build``); return
+    output. script: "brake" or "vehicle", or the name of the build script of a checkout
+    ("build_fmu.py", "build_vehicle_fmu.py") that builds it."""
+    target = SCRIPTS.get(script, script)
+    if target not in TARGETS:
+        raise ValueError(f"unknown FMU {script!r}: one of {sorted(TARGETS)} or {sorted(SCRIPTS)}")
     output = Path(output)
-    proc = subprocess.run([sys.executable, str(REPO / script), "--output", str(output)],
-                          capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "harness.simulation.build", target,
+                           "--output", str(output)], capture_output=True, text=True)
     if proc.returncode != 0:
-        raise RuntimeError(f"{script} failed:\n{proc.stdout}{proc.stderr}")
+        raise RuntimeError(f"building {target} FMU failed:\n{proc.stdout}{proc.stderr}")
     return output
 
 
 def build_fmu(output: str | Path = DEFAULT_FMU) -> Path:
-    """Run build_fmu.py in a new interpreter; return the FMU path."""
-    return run_builder("build_fmu.py", output)
+    """Build the brake FMU in a new interpreter; return the FMU path."""
+    return run_builder("brake", output)
 
 
 def ensure_built(script: str, path: str | Path, rebuild: bool = False) -> Path:
-    """The FMU at path, built by script first if it is missing (or rebuild is set)."""
+    """The FMU at path, built by run_builder(script) first if it is missing (or rebuild is set)."""
     path = Path(path)
     if rebuild or not path.is_file():
         run_builder(script, path)
@@ -34,4 +288,8 @@ def ensure_built(script: str, path: str | Path, rebuild: bool = False) -> Path:
 
 def ensure_fmu(path: str | Path = DEFAULT_FMU, rebuild: bool = False) -> Path:
     """The brake FMU at path, built first if it is missing (or rebuild is set)."""
-    return ensure_built("build_fmu.py", path, rebuild)
+    return ensure_built("brake", path, rebuild)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,8 +3,9 @@
 * ``fmpy``: fmpy.simulate_fmu (the harness's own importer);
 * ``libcosim``: the Open Simulation Platform's libcosim (C++) through libcosimpy;
 * ``container``: the brake FMU inside an fmu-manipulation-toolbox container, run by fmpy;
-* ``c_host``: a plain C host (tests/system/fmi2_cs_host.c, compiled with the FMI headers
-  FMPy ships) in its own process, with libpython preloaded and PYTHONHOME set.
+* ``c_host``: a plain C host (c_host/fmi2_cs_host.c beside this module, package data),
+  compiled with the FMI headers FMPy ships, in its own process, with libpython preloaded
+  and PYTHONHOME set.
 
 Every importer sets brake_pressure and disc_speed before initialization, steps with
 the same fixed communication step and samples the outputs at every communication
@@ -23,10 +24,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from harness.paths import REPO
 from harness.errors import UsageError
 
-C_HOST_SOURCE = REPO / "tests" / "system" / "fmi2_cs_host.c"
+C_HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_cs_host.c"
 OUTPUTS = ("a_y1", "a_y2", "a_yc", "a_x1", "y1", "v_y1", "Ff1", "brake_torque")
 
 
