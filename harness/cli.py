@@ -82,7 +82,10 @@ def main(argv=None) -> int:
     """
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
+    try:
+        args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
+    except SystemExit as exc:  # argparse's usage errors (2) and --help/--version (0)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else UNUSABLE_INPUT
     debug = getattr(args, "debug", False)
     previous = None
     if threading.current_thread() is threading.main_thread():

@@ -204,23 +204,29 @@ def span(stop_time: float | None = 3.0, output_interval: float = 1e-4) -> argpar
 
 # --------------------------------------------------------------------------- reading them back
 
-def fmu_path(args, build: bool = True) -> Path:
+def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None = None,
+             ensure=None) -> Path:
     """The FMU a verb runs: an explicit --fmu must exist (else UsageError, nothing built or
-    created); without --fmu the default build, built first if missing (when `build`)."""
+    created); without --fmu the default build, built first if missing (when `build`).
+
+    option/default/ensure name another FMU option (the vehicle FMU: --vehicle-fmu, its
+    default path and its ensure-built function)."""
     from harness import paths
 
-    if getattr(args, "fmu", None):
-        path = Path(args.fmu)
+    flag = "--" + option.replace("_", "-")
+    default = paths.DEFAULT_FMU if default is None else default
+    if getattr(args, option, None):
+        path = Path(getattr(args, option))
         if not path.is_file():
             what = "is a folder, not an FMU file" if path.is_dir() else "does not exist"
-            raise UsageError(f"--fmu {path}: {what} (nothing was built; omit --fmu to use the "
-                             f"default build {paths.DEFAULT_FMU})")
+            raise UsageError(f"{flag} {path}: {what} (nothing was built; omit {flag} to use the "
+                             f"default build {default})")
         return path
     if not build:
-        return paths.DEFAULT_FMU
-    from harness.simulation.build import ensure_fmu
-
-    return ensure_fmu(paths.DEFAULT_FMU)
+        return default
+    if ensure is None:
+        from harness.simulation.build import ensure_fmu as ensure
+    return ensure(default)
 
 
 def output_dir(args, default_name: str) -> Path:

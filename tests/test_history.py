@@ -106,32 +106,38 @@ def test_time_varying_inputs_from_csv(fmu_path, tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--rpm", "100"], "--rpm needs"),
-    (["--force", "500"], "--rpm"),
+    (["--rpm", "100"], "--force N or --pressure MPa"),
+    (["--force", "500"], "--rpm or --speed-kmh"),
     (["--force", "-5", "--rpm", "100"], ">= 0"),
-    (["--force", "500", "--rpm", "100", "--output-interval", "0"], "output interval"),
-    (["--force", "500", "--rpm", "100", "--stop-time", "-1"], "stop time"),
+    (["--force", "500", "--rpm", "100", "--output-interval", "0"], "--output-interval must be > 0"),
+    (["--force", "500", "--rpm", "100", "--stop-time", "-1"], "--stop-time must be > 0"),
+    (["--force", "500", "--rpm", "100", "--stop-time", "0"], "--stop-time must be > 0"),
     (["--force", "500", "--rpm", "nan"], "finite"),
     (["--force", "500", "--rpm", "100", "--set", "k2"], "NAME=VALUE"),
+    (["--force", "500", "--rpm", "100", "--set", "k9=1"], "unknown parameter 'k9'"),
+    (["--force", "500", "--rpm", "100", "--set", "m2=-1"], "m2 must be > 0"),
     (["--inputs", "MISSING"], "no input file"),
     (["--inputs", "BADCOLS"], "missing column"),
-    (["--inputs", "BADTEXT"], "cannot read"),
-    (["--fmu", "MISSING.fmu", "--force", "500", "--rpm", "100"], "no FMU"),
+    (["--inputs", "BADTEXT"], "is not a number"),
+    (["--inputs", "BADUNIT"], "unknown pressure unit 'psi'"),
+    (["--fmu", "MISSING.fmu", "--force", "500", "--rpm", "100"], "does not exist"),
+    (["--stop-time", "1e6", "--output-interval", "1e-6"], "1e+12 time points"),
 ])
 def test_bad_input_exits_2(tmp_path, capsys, args, message):
     (tmp_path / "badcols.csv").write_text('"time","p","w"\n0,1,2\n')
     (tmp_path / "badtext.csv").write_text('"time","brake_pressure","disc_speed"\n0,abc,2\n')
+    (tmp_path / "badunit.csv").write_text('time,brake_pressure[psi],disc_speed\n0,1,2\n')
     subst = {"MISSING": str(tmp_path / "missing.csv"), "BADCOLS": str(tmp_path / "badcols.csv"),
+             "BADUNIT": str(tmp_path / "badunit.csv"),
              "BADTEXT": str(tmp_path / "badtext.csv"), "MISSING.fmu": str(tmp_path / "no.fmu")}
     args = [subst.get(a, a) for a in args]
     rc = main(["history", *args, "--output-dir", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert rc == 2, err
     assert message in err
+    assert not (tmp_path / "out").exists()  # refused before anything was created
 
 
 def test_conflicting_operating_point_options_exit_2(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["history", "--force", "500", "--pressure", "1", "--rpm", "100"])
-    assert exc.value.code == 2
+    assert main(["history", "--force", "500", "--pressure", "1", "--rpm", "100"]) == 2
     assert "not allowed with" in capsys.readouterr().err

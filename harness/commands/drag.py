@@ -9,31 +9,47 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from harness import options
 from harness.analysis import braking
-from harness.simulation.build import ensure_fmu
 from harness.simulation.fmu import FMURunner
-from harness.paths import ARTIFACTS, DEFAULT_FMU
 
 
 def register(sub):
     p = sub.add_parser("drag", help="constant-speed drags: envelope growth vs eigenvalues, "
-                                    "onset speed vs critical speed")
-    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU to run (built if missing)")
-    p.add_argument("--pressure", type=float, default=braking.STOP_PRESSURE / 1e6,
+                                    "onset speed vs critical speed",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
+                                options.RADIUS])
+    p.add_argument("--pressure", type=options.quantity("--pressure", "MPa", 0.0, True),
+                   default=braking.STOP_PRESSURE / 1e6, metavar="MPa",
                    help="brake pressure [MPa] (default 2)")
-    p.add_argument("--rpm", type=float, nargs="+", default=list(braking.DRAG_RPMS),
-                   help="drag speeds [rpm] (default %(default)s)")
-    p.add_argument("--duration", type=float, default=1.5, help="length of each drag [s]")
-    p.add_argument("--output-interval", type=float, default=1e-4, help="communication step [s]")
-    p.add_argument("--outdir", type=Path, default=ARTIFACTS / "system", help="output folder")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--speeds", type=options.values_type("speed", "rpm", 0.0, "--speeds 25:250:10"),
+                   default=None, metavar="LIST",
+                   help=f"drag speeds [rpm] (default {','.join(f'{v:g}' for v in braking.DRAG_RPMS)})")
+    g.add_argument("--speeds-kmh", type=options.values_type("speed", "km/h", 0.0, "--speeds-kmh 3,10"),
+                   default=None, metavar="LIST", help="drag speeds as vehicle speeds [km/h]")
+    p.add_argument("--duration", type=options.quantity("--duration", "s", 0.0, True), default=1.5,
+                   metavar="S", help="length of each drag [s] (default 1.5)")
+    p.add_argument("--output-interval", type=options.quantity("--output-interval", "s", 0.0, True),
+                   default=1e-4, metavar="S", help="communication step [s] (default 1e-4)")
     p.set_defaults(func=_main)
 
 
 def _main(args) -> int:
-    fmu = ensure_fmu(args.fmu)
+    from harness import units
+
+    overrides = options.overrides(args)
+    if args.speeds_kmh is not None:
+        rpms = [units.rpm_from_kmh(v, args.rolling_radius) for v in args.speeds_kmh]
+    else:
+        rpms = list(args.speeds) if args.speeds is not None else list(braking.DRAG_RPMS)
+    fmu = options.fmu_path(args)
+    out = options.output_dir(args, "system")
     with FMURunner(fmu) as runner:
-        sweep = braking.run_drag_sweep(runner, pressure=args.pressure * 1e6, rpms=args.rpm,
-                                      duration=args.duration, output_interval=args.output_interval)
+        sweep = braking.run_drag_sweep(runner, pressure=units.pa_from_mpa(args.pressure), rpms=rpms,
+                                       duration=args.duration, output_interval=args.output_interval,
+                                       parameters=overrides)
     for pt in sweep.points:
         print(f"  {pt.rpm:7.1f} rpm: envelope growth {pt.growth:+7.3f} 1/s, eigenvalue "
               f"{pt.linear_growth:+7.3f} 1/s ({pt.n_unstable} unstable), f = {pt.frequency:6.2f} Hz, "
@@ -41,6 +57,6 @@ def _main(args) -> int:
               + (f", stick-slip limit cycle (stuck {100 * pt.stick_fraction:.0f} % of the time: "
                  "growth saturated)" if pt.stick_fraction > 0 else ""))
     print(sweep.summary())
-    for path in braking.write_drag_files(sweep, args.outdir):
+    for path in braking.write_drag_files(sweep, out):
         print(f"wrote {path}")
     return 0

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 import sys
 import time
 from pathlib import Path
 
 from harness.simulation.build import build_fmu
+from harness import options
 from harness.paths import ARTIFACTS, ensure_dir
 
 
@@ -50,12 +52,165 @@ def _figures(folder: Path, report_dir: Path) -> list:
     return [os.path.relpath(p, report_dir) for p in sorted(folder.rglob("*.png"))]
 
 
+# --------------------------------------------------------------------------- report tables
+# The result tables the documentation points at (docs/README.md: "current results"): built
+# from what the steps wrote, so that no number in them is typed by hand.
+
+def _md_table(header: list, rows: list) -> list:
+    out = ["| " + " | ".join(str(h) for h in header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return out
+
+
+def _g(x, digits: int = 4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–" if x is None else str(x)
+    return f"{x:.{digits}g}"
+
+
+def table3_lines(p=None) -> list:
+    """The model beside the paper's Table 3 (eigenvalues, default parameters unless p)."""
+    from discbrake7dof.physics import DEFAULT
+
+    from harness.analysis import boundary
+
+    comp = boundary.compare_table3(p or DEFAULT)
+    grid, paper = comp.grid, comp.grid.paper()
+    lines = ["## Table 3: the model beside the paper", "",
+             f"Unstable eigenvalues of the linearization (default parameters): the model agrees "
+             f"with the paper's Table 3 in **{comp.agree} of {comp.total} cells**. Each cell shows "
+             "the model's count; where the paper differs, its count follows in parentheses.", ""]
+    rows = []
+    for i, v in enumerate(grid.speeds):
+        cells = []
+        for j in range(len(grid.forces)):
+            m, q = int(grid.n_unstable[i, j]), int(paper[i, j])
+            cells.append(str(m) if m == q else f"**{m}** ({q})")
+        rows.append([f"{v:g}"] + cells)
+    lines += _md_table(["rpm \\ N"] + [f"{f:g}" for f in grid.forces], rows) + [""]
+    if comp.differing:
+        lines += ["The differing cells, with the model's own boundary at that speed (the force "
+                  "at which it reaches the larger of the two counts):", ""]
+        rows = []
+        for d in comp.differing:
+            side = "above" if d.F > d.critical_force else "below"
+            where = (f"{abs(d.margin) * 100:.1f} % {side}" if math.isfinite(d.margin) else "–")
+            rows.append([f"{d.rpm:g} rpm, {d.F:g} N", d.paper, d.model, f"{d.growth_rate:+.4g}",
+                         f"{d.level} unstable from {d.critical_force:.1f} N", where])
+        lines += _md_table(["cell", "paper", "model", "growth rate [1/s]", "model's boundary",
+                            "cell vs boundary"], rows) + [""]
+    return lines
+
+
+def time_domain_lines(csv_path: Path) -> list:
+    """Counts of the time-domain confirmation and every cell that is not a plain agreement."""
+    import csv
+
+    lines = ["## Time-domain confirmation through the FMU", ""]
+    if not csv_path.is_file():
+        return lines + [f"No `{csv_path.name}`: the time-domain sweep did not run.", ""]
+    with open(csv_path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    if "agreement" not in header:
+        return lines + [f"`{csv_path.name}` has no `agreement` column (columns: "
+                        f"{', '.join(header)}).", ""]
+    k = header.index("agreement")
+    counts = {s: sum(1 for r in body if r[k] == s) for s in ("agree", "marginal", "disagree")}
+    decided = len(body) - counts["marginal"]
+    lines += [f"{len(body)} cells run through the FMU from rest: **{counts['agree']} of {decided} "
+              f"decided cells agree** with the eigenvalue verdict, {counts['disagree']} disagree, "
+              f"{counts['marginal']} are marginal (the eigenvalue growth rate is too small for the "
+              "amplitude to change by 2x within the run; not forced into a verdict).", ""]
+    odd = [r for r in body if r[k] != "agree"]
+    if odd:
+        keep = [i for i, h in enumerate(header) if any(r[i] for r in odd)]
+        lines += [f"Cells that are not a plain agreement (columns as in `{csv_path.name}`):", ""]
+        lines += _md_table([header[i] for i in keep],
+                           [[_cell(r[i]) for i in keep] for r in odd]) + [""]
+    return lines
+
+
+def _cell(text: str) -> str:
+    try:
+        return _g(float(text), 5)
+    except ValueError:
+        return text.replace("|", "\\|")
+
+
+def validation_lines(json_path: Path) -> list:
+    """The verdict of every check, and the FMU's figures beside the reference's."""
+    import json
+
+    lines = ["## Validation against the reference traces", ""]
+    if not json_path.is_file():
+        return lines + [f"No `{json_path.name}`: the validation did not run.", ""]
+    data = json.loads(json_path.read_text())
+    checks = data.get("checks", [])
+    n_fail = sum(1 for c in checks if not c.get("passed"))
+    verdict = "PASSED" if data.get("passed") else f"FAILED ({n_fail} of {len(checks)} checks)"
+    tol = data.get("tolerances", {})
+    lines += [f"**{verdict}**: {len(checks)} checks in {len(data.get('cases', []))} cases "
+              f"against `{data.get('reference_dir', '?')}`"
+              + (f", overrides {data['overrides']}" if data.get("overrides") else "") + ". "
+              "Each cell is the error and the tolerance (tolerances in "
+              "`harness/validation/tolerances.json`; see docs/numerics.md).", ""]
+    metrics_order = []
+    by = {}
+    for c in checks:
+        if c.get("metric") not in metrics_order:
+            metrics_order.append(c.get("metric"))
+        by.setdefault((c.get("case"), c.get("signal")), {})[c.get("metric")] = c
+    rows = []
+    for (case, signal), ms in by.items():
+        cells = []
+        for m in metrics_order:
+            c = ms.get(m)
+            if c is None:
+                cells.append("")
+                continue
+            err = "died out" if c.get("error") is None and m != "run" else _g(c.get("error"), 2)
+            if m == "run":
+                err = c.get("note", "")
+            cells.append(f"{err} ok" if c.get("passed") else f"**FAIL {err} > {_g(c.get('tolerance'), 2)}**")
+        rows.append([case, signal] + cells)
+    heads = [f"{m} (≤ {_g(_tolerance(tol, m), 2)})" if _tolerance(tol, m) is not None else m
+             for m in metrics_order]
+    lines += _md_table(["case", "signal"] + heads, rows) + [""]
+    side = [(case, signal, ms) for (case, signal), ms in by.items()
+            if ms.get("rms_final", {}).get("reference") is not None]
+    if side:
+        lines += ["The FMU beside the scipy reference (final-window RMS and dominant frequency; "
+                  "nrmse: the pointwise error, see docs/numerics.md for its window):", ""]
+        rows = []
+        for case, signal, ms in side:
+            r, f, e = ms["rms_final"], ms.get("frequency", {}), ms.get("nrmse", {})
+            rows.append([case, signal, f"{_g(r.get('result'), 7)} / {_g(r.get('reference'), 7)}",
+                         _g(r.get("error"), 2),
+                         f"{_g(f.get('result'), 7)} / {_g(f.get('reference'), 7)}",
+                         _g(f.get("error"), 2), _g(e.get("error"), 2)])
+        lines += _md_table(["case", "signal", "RMS FMU / reference", "rel. diff.",
+                            "frequency [Hz] FMU / reference", "rel. diff.", "nrmse"], rows) + [""]
+    return lines
+
+
+def _tolerance(tol: dict, metric: str):
+    entry = tol.get(metric)
+    if isinstance(entry, dict) and len(entry) == 1:
+        return next(iter(entry.values()))
+    return None
+
+
 def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool = True) -> int:
     """Run the main job into folder `out`; return the worst exit code of its steps."""
     out = ensure_dir(out)
     report_dir = ensure_dir(out / "report")
-    fmu = Path(fmu) if fmu else out / "DiscBrake7DOF.fmu"
-    print(f"== build: {build_fmu(fmu)}")
+    if fmu:  # the user's build: report on it, never rebuild or overwrite it
+        fmu = Path(fmu)
+        print(f"== FMU: {fmu} (given; not rebuilt)")
+    else:
+        fmu = out / "DiscBrake7DOF.fmu"
+        print(f"== build: {build_fmu(fmu)}")
     log: list = []
     _step("Stability map and time-domain confirmation",
           ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir", str(out / "stability")], log)
@@ -65,11 +220,32 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         _step("Validation against the reference traces",
               ["validate", str(fmu), "--output-dir", str(out / "validation")], log)
 
+    from importlib.metadata import PackageNotFoundError, version
+
+    def _version(dist):
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return "missing"
+
     lines = ["# DiscBrake7DOF report", "",
-             f"FMU: `{fmu}`, built {time.strftime('%Y-%m-%d %H:%M:%S %Z')}.", ""]
+             f"Generated by `discbrake report` on {time.strftime('%Y-%m-%d %H:%M:%S %Z')}: FMU "
+             f"`{fmu}`; discbrake7dof {_version('discbrake7dof')}, fmpy {_version('fmpy')}, "
+             f"pythonfmu {_version('pythonfmu')}, Python {sys.version.split()[0]}. Every table "
+             "below is computed from the steps' own output files; nothing in it is kept by hand.",
+             ""]
+    lines += _md_table(["step", "command", "wall time", "result"],
+                       [[title, f"`discbrake {' '.join(argv)}`", f"{wall:.1f} s",
+                         "ok" if code == 0 else f"**exit code {code}**"]
+                        for title, argv, code, wall, _ in log]) + [""]
+    lines += table3_lines()
+    lines += time_domain_lines(out / "stability" / "time_domain.csv")
+    if validate:
+        lines += validation_lines(out / "validation" / "validation.json")
+    lines += ["## Output of the steps", ""]
     for title, argv, code, wall, text in log:
         verdict = "ok" if code == 0 else f"exit code {code}"
-        lines += [f"## {title}", "", f"`discbrake {' '.join(argv)}` ({wall:.1f} s, {verdict})", "",
+        lines += [f"### {title}", "", f"`discbrake {' '.join(argv)}` ({wall:.1f} s, {verdict})", "",
                   "```", text.rstrip(), "```", ""]
         folder = Path(argv[argv.index("--output-dir") + 1])
         lines += [f"![{Path(f).stem}]({f})" for f in _figures(folder, report_dir)] + [""]
@@ -81,12 +257,18 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
 
 def register(sub):
     p = sub.add_parser("report", help="main job: build the FMU, stability map, time histories, "
-                                      "validation; report in artifacts/report/")
-    p.add_argument("--output-dir", type=Path, default=ARTIFACTS,
-                   help="root folder of the outputs (default artifacts/)")
+                                      "validation; report in artifacts/report/",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.FMU])
     p.add_argument("--no-validate", action="store_true", help="skip the reference-trace validation")
     p.set_defaults(func=_main)
 
 
 def _main(args) -> int:
-    return make_report(args.output_dir, validate=not args.no_validate)
+    """Without --fmu the main job builds the default FMU afresh; with --fmu it reports on
+    that build (which must exist) and builds nothing."""
+    fmu = options.fmu_path(args, build=False) if args.fmu else None
+    out = Path(args.output_dir) if args.output_dir else ARTIFACTS
+    if args.output_dir:
+        out = options.output_dir(args, "report").resolve()
+    return make_report(out, fmu=fmu, validate=not args.no_validate)

@@ -10,36 +10,46 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from harness import options
 from harness.analysis import braking
-from harness.simulation.build import ensure_fmu
+from harness.errors import UsageError
 from harness.simulation.fmu import FMURunner
-from harness.paths import ARTIFACTS, DEFAULT_FMU
 
 
 def register(sub):
     p = sub.add_parser("stop", help="deceleration stop: onset speed of growth vs eigenvalue "
-                                    "critical speed, time history and spectrogram")
-    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU to run (built if missing)")
-    p.add_argument("--pressure", type=float, default=braking.STOP_PRESSURE / 1e6,
+                                    "critical speed, time history and spectrogram",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
+                                options.RADIUS])
+    p.add_argument("--pressure", type=options.quantity("--pressure", "MPa", 0.0, True),
+                   default=braking.STOP_PRESSURE / 1e6, metavar="MPa",
                    help="brake pressure [MPa] (default 2)")
-    p.add_argument("--speed", type=float, default=braking.STOP_SPEED_KMH,
+    p.add_argument("--speed-kmh", type=options.quantity("--speed-kmh", "km/h", 0.0, True),
+                   default=braking.STOP_SPEED_KMH, metavar="KMH",
                    help="initial vehicle speed [km/h] (default 50)")
-    p.add_argument("--duration", type=float, default=braking.STOP_DURATION,
-                   help="time to rest [s] (default 3)")
-    p.add_argument("--rolling-radius", type=float, default=braking.ROLLING_RADIUS,
-                   help="tyre rolling radius [m] (default 0.318)")
-    p.add_argument("--output-interval", type=float, default=1e-4, help="communication step [s]")
-    p.add_argument("--outdir", type=Path, default=ARTIFACTS / "system", help="output folder")
+    p.add_argument("--duration", type=options.quantity("--duration", "s", 0.0, True),
+                   default=braking.STOP_DURATION, metavar="S", help="time to rest [s] (default 3)")
+    p.add_argument("--output-interval", type=options.quantity("--output-interval", "s", 0.0, True),
+                   default=1e-4, metavar="S", help="communication step [s] (default 1e-4)")
     p.set_defaults(func=_main)
 
 
 def _main(args) -> int:
-    fmu = ensure_fmu(args.fmu)
+    from harness import units
+
+    overrides = options.overrides(args)
+    if args.output_interval >= args.duration:
+        raise UsageError(f"--output-interval {args.output_interval:g} s must be shorter than "
+                         f"--duration {args.duration:g} s")
+    fmu = options.fmu_path(args)
+    out = options.output_dir(args, "system")
     with FMURunner(fmu) as runner:
-        stop = braking.run_stop(runner, pressure=args.pressure * 1e6, v0_kmh=args.speed,
-                               duration=args.duration, rolling_radius=args.rolling_radius,
-                               output_interval=args.output_interval)
+        stop = braking.run_stop(runner, pressure=units.pa_from_mpa(args.pressure),
+                                v0_kmh=args.speed_kmh, duration=args.duration,
+                                rolling_radius=args.rolling_radius,
+                                output_interval=args.output_interval, parameters=overrides)
     print(stop.summary())
-    for path in braking.write_stop_files(stop, args.outdir):
+    for path in braking.write_stop_files(stop, out):
         print(f"wrote {path}")
     return 0

@@ -17,16 +17,21 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.presentation import figures
+from harness import options
 from harness.analysis import uncertainty as unc
-from harness.paths import ARTIFACTS, DEFAULT_FMU, ensure_dir
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+from harness.presentation import figures
 from harness.errors import UsageError
 
 
 def register(sub):
     p = sub.add_parser("uncertainty",
-                       help="Monte Carlo probability of instability from the Stribeck fit's errors")
-    p.add_argument("--samples", type=int, default=2000, help="Monte Carlo samples (default 2000)")
+                       help="Monte Carlo probability of instability from the Stribeck fit's errors",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
+                                options.GRID, options.RADIUS, options.WORKERS])
+    p.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
+                   help="Monte Carlo samples (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--vary", default=",".join(unc.FIT_PARAMETERS),
                    help="comma list of fit parameters to vary (default mu_c,delta_mu,omega_s)")
@@ -34,26 +39,16 @@ def register(sub):
                    help="standard deviation: a multiple of the fit's standard error (default 1, "
                         "unit se), an absolute SI value (abs) or rpm for omega_s; repeatable, "
                         "e.g. --spread 2 --spread omega_s=15rpm")
-    p.add_argument("--forces", default=None,
-                   help="clamp forces [N]: a,b,c or start:stop:num (default: paper Table 3)")
-    p.add_argument("--speeds", default=None,
-                   help="disc speeds [rpm]: a,b,c or start:stop:num (default: paper Table 3)")
     p.add_argument("--confidence", type=float, default=0.95,
                    help="confidence level of the Wilson intervals (default 0.95)")
     p.add_argument("--confirm", type=int, default=0, metavar="N",
                    help="run N sampled (parameter set, cell) pairs through the FMU in the time "
                         "domain and compare with the linear verdict (default 0)")
-    p.add_argument("--stop-time", type=float, default=2.0,
-                   help="length of each confirmation run [s] (default 2)")
-    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="FMU for --confirm (built if missing)")
-    p.add_argument("--scheduler", default=None,
-                   help="execution engine: processes (default), serial, dask-local:N, an integer "
-                        "N (local Dask cluster with N workers) or tcp://host:port")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes")
-    p.add_argument("--chunk-size", type=int, default=2000,
+    p.add_argument("--stop-time", type=options.quantity("--stop-time", "s", 0.5, True), default=2.0,
+                   metavar="S", help="length of each confirmation run [s] (default 2)")
+    p.add_argument("--chunk-size", type=options.positive_int("--chunk-size"), default=2000,
                    help="samples per work chunk (default 2000: a few seconds of eigenvalues, "
                         "enough to pay for starting a spawn process pool)")
-    p.add_argument("--out", default=str(ARTIFACTS / "uncertainty"), help="output folder")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     p.set_defaults(func=_main)
 
@@ -66,39 +61,33 @@ def _vary(text: str):
 
 
 def _main(args) -> int:
-    if args.samples < 1:
-        raise UsageError(f"--samples must be >= 1, got {args.samples}")
     if args.confirm < 0:
         raise UsageError(f"--confirm must be >= 0, got {args.confirm}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be >= 1, got {args.workers}")
-    if args.chunk_size < 1:
-        raise UsageError(f"--chunk-size must be >= 1, got {args.chunk_size}")
-    if not (args.stop_time > 0.5 and math.isfinite(args.stop_time)):
-        raise UsageError(f"--stop-time must be > 0.5 s, got {args.stop_time}")
+    base = options.brake_parameters(args)
+    forces, speeds = options.grid(args, PAPER_FORCES, PAPER_SPEEDS, base)
+    forces, speeds = np.asarray(forces, dtype=float), np.asarray(speeds, dtype=float)
     vary = _vary(args.vary)
     sd = unc.parse_spread(args.spread, vary)
-    forces = unc.parse_grid(args.forces, unc.TABLE3_FORCES, "force")
-    speeds = unc.parse_grid(args.speeds, unc.TABLE3_SPEEDS, "speed")
     from harness.simulation import engine
 
     engine.check_scheduler(args.scheduler)
-    out = ensure_dir(Path(args.out))
+    fmu = options.fmu_path(args) if args.confirm else None
+    out = options.output_dir(args, "uncertainty")
     t0 = time.perf_counter()
     with engine.session(args.scheduler, workers=args.workers) as sched:
         res = unc.monte_carlo(args.samples, args.seed, vary=vary, spread=sd, forces=forces,
-                              speeds=speeds, confidence=args.confidence, scheduler=sched,
-                              workers=args.workers, chunk_size=args.chunk_size)
+                              speeds=speeds, confidence=args.confidence, base=base,
+                              scheduler=sched,
+                              workers=args.workers, chunk_size=args.chunk_size,
+                              progress=not args.no_progress)
         t_mc = time.perf_counter() - t0
-        sens = unc.sensitivities(speeds)
+        sens = unc.sensitivities(speeds, base)
         confirmation = []
         if args.confirm:
-            from harness.simulation.build import ensure_fmu
-
-            fmu = ensure_fmu(args.fmu)
             settings = unc.ConfirmSettings(fmu_path=str(fmu), stop_time=args.stop_time)
             items = unc.confirmation_items(res, args.confirm)
-            confirmation = unc.confirm(items, settings, scheduler=sched, workers=args.workers)
+            confirmation = unc.confirm(items, settings, scheduler=sched, workers=args.workers,
+                                       progress=not args.no_progress)
             res.confirmation = confirmation
     write_probability_csv(res, out / "probability.csv")
     write_critical_csv(res, sens, out / "critical_force.csv")

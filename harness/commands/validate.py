@@ -6,39 +6,54 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.paths import DEFAULT_FMU, REFERENCE_DIR, ensure_dir
+from harness import options
+from harness.paths import REFERENCE_DIR, ensure_dir
 from harness.errors import UsageError
 
 
 def register(sub):
     p = sub.add_parser("validate", help="run an FMU build against the committed reference traces "
-                                        "(exit 0 pass, 1 fail, 2 unusable input)")
-    p.add_argument("fmu", nargs="?", default=str(DEFAULT_FMU),
-                   help=f"FMU to validate (default {DEFAULT_FMU})")
-    p.add_argument("--reference-dir", default=str(REFERENCE_DIR),
-                   help="reference set, one folder per case (default artifacts/reference)")
+                                        "(exit 0 pass, 1 fail, 2 unusable input)",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS])
+    p.add_argument("fmu_positional", nargs="?", default=None, metavar="PATH.fmu",
+                   help="FMU to validate (same as --fmu; default: the default build)")
+    p.add_argument("--reference-dir", default=None,
+                   help="reference set, one folder per case (default: the committed set, "
+                        "artifacts/reference)")
     p.add_argument("--cases", nargs="+", metavar="CASE", help="validate only these cases")
-    p.add_argument("--set", dest="overrides", action="append", metavar="NAME=VALUE",
-                   help="override an FMU parameter start value in every case (repeatable), "
-                        "e.g. --set k2=787500: a perturbed model must be rejected")
-    p.add_argument("--output-dir", default=None,
-                   help="where to write validation.json and junit.xml (default artifacts/validation)")
-    p.add_argument("--workers", type=int, default=2, help="FMU worker processes (default 2)")
+    p.add_argument("--workers", type=options.positive_int("--workers"), default=2,
+                   help="FMU worker processes (default 2)")
     p.add_argument("--tolerances", default=None, help="tolerance file (default "
                                                       "harness/validation/tolerances.json)")
+    p.epilog = ("--set NAME=VALUE overrides an FMU parameter in every case: a perturbed model "
+                "must be rejected (exit 1).")
     p.set_defaults(func=_main)
 
 
+def _fmu(args) -> Path:
+    """The FMU to validate: PATH.fmu or --fmu (not both; an explicit one must exist)."""
+    if args.fmu_positional and args.fmu and args.fmu_positional != args.fmu:
+        raise UsageError("give the FMU once: as PATH.fmu or as --fmu")
+    args.fmu = args.fmu or args.fmu_positional
+    return options.fmu_path(args)
+
+
 def _main(args) -> int:
+    from harness.presentation.results import remove_stale
     from harness.validation import validate as V
 
-    if args.workers < 1:
-        raise UsageError("--workers must be >= 1")
-    overrides = V.parse_overrides(args.overrides)
+    out = options.output_dir(args, "validation")
+    # first of all: an earlier run's verdict must not outlive a run that gives none
+    # (unusable input, a crash, an interrupt); the new one is written atomically
+    remove_stale(out / name for name in V.VERDICT_FILES)
+    overrides = options.overrides(args)
+    args.fmu = str(_fmu(args))
+    args.reference_dir = args.reference_dir or str(REFERENCE_DIR)
     tol = V.load_tolerances(Path(args.tolerances)) if args.tolerances else None
     report = V.validate(Path(args.fmu), Path(args.reference_dir), cases=args.cases,
                         overrides=overrides, tolerances=tol, workers=args.workers)
-    out = ensure_dir(Path(args.output_dir) if args.output_dir else V.default_output_dir())
+    ensure_dir(out)
     V.print_report(report)
     V.write_json(report, out / "validation.json")
     V.write_junit(report, out / "junit.xml")
