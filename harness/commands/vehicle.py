@@ -31,7 +31,11 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.errors import require
     from harness.simulation.fmu import check_size
+
+    for module in ("fmu_manipulation_toolbox.assembly", "xmlschema", "lxml.etree", "pyssp_standard"):
+        require(module, "system", "discbrake vehicle")
 
     check_size(args.stop_time, args.output_interval, len(closed_loop.COLUMNS), args.max_rows)
     brake = options.fmu_path(args)

@@ -21,15 +21,19 @@ from pathlib import Path
 
 
 def _quiet_toolbox():
-    # the toolbox warns about every unconnected output of the brake FMU: keep its log short
+    """Import check ('system' extra) and a short log: the toolbox warns about every
+    unconnected output of the brake FMU."""
+    from harness.errors import require
+
+    require("fmu_manipulation_toolbox.assembly", "system", "an FMU container")
     logging.getLogger("fmu_manipulation_toolbox").setLevel(logging.ERROR)
 
 
 def container_from_ssp(ssp_path: str | Path, output: str | Path, step: float = 1e-4) -> Path:
     """Build the closed-loop container FMU from the SSP archive; return its path."""
+    _quiet_toolbox()
     from fmu_manipulation_toolbox.assembly import Assembly
 
-    _quiet_toolbox()
     ssp_path, output = Path(ssp_path), Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="container_ssp_") as tmp:
@@ -45,9 +49,9 @@ def container_from_ssp(ssp_path: str | Path, output: str | Path, step: float = 1
 
 def brake_container(brake_fmu: str | Path, output: str | Path, step: float = 1e-4) -> Path:
     """Build a container holding only the brake FMU (inputs/outputs exposed); return its path."""
+    _quiet_toolbox()
     from fmu_manipulation_toolbox.assembly import Assembly
 
-    _quiet_toolbox()
     brake_fmu, output = Path(brake_fmu), Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="container_brake_") as tmp:

@@ -17,7 +17,6 @@ an FMU container with fmu-manipulation-toolbox (harness.simulation.container).
 """
 from __future__ import annotations
 
-import shutil
 import tempfile
 import zipfile
 from pathlib import Path
@@ -106,9 +105,13 @@ def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path
 
 def validate_ssp(path: str | Path) -> list[str]:
     """Problems found in the SSP archive (empty list: valid). See the module docstring."""
-    import xmlschema
     from fmpy import read_model_description
-    from lxml import etree
+
+    from harness.errors import require
+
+    xmlschema = require("xmlschema", "system", "SSP schema validation")
+    etree = require("lxml.etree", "system", "SSP schema validation")
+    require("pyssp_standard", "system", "SSP schema validation")
 
     path = Path(path)
     problems: list[str] = []
@@ -185,7 +188,3 @@ def simulate_with_fmpy(ssp_path: str | Path, stop_time: float, step: float):
 
     return simulate_ssp(str(ssp_path), start_time=0.0, stop_time=stop_time, step_size=step)
 
-
-def copy_ssp(src: Path, dst: Path) -> Path:
-    shutil.copyfile(src, dst)
-    return dst
