@@ -122,6 +122,18 @@ def test_symmetry_xc_xd_stay_zero_and_linings_move_alike(runner, case):
     assert np.array_equal(r["y1"], r["y2"])
 
 
+def test_brake_torque_of_an_asymmetric_brake_on_every_row(runner):
+    """m2 != m1: the linings move differently, so a lining's force counted twice shows."""
+    assert DEFAULT.m1 != 0.45
+    r = runner.run(op(1000.0, 150.0, m2=0.45), stop_time=1.0, output_interval=1e-4,
+                   outputs=["Ff1", "Ff2", "brake_torque"])
+    assert len(r) == 10001
+    assert np.max(np.abs(r["Ff1"] - r["Ff2"])) > 1.0  # N: the two linings really differ
+    expected = [physics.brake_torque(f1, f2, DEFAULT) for f1, f2 in zip(r["Ff1"], r["Ff2"])]
+    assert np.array_equal(r["brake_torque"], expected)
+    assert physics.brake_torque(100.0, 50.0, DEFAULT) == pytest.approx(150.0 * 0.118)
+
+
 def test_reverse_rotation_mirrors_the_tangential_motion(runner):
     fwd = runner.run(op(1000.0, 150.0), stop_time=0.5, output_interval=1e-4, outputs=["a_y1", "x1"])
     rev = runner.run(op(1000.0, -150.0), stop_time=0.5, output_interval=1e-4, outputs=["a_y1", "x1"])
