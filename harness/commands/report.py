@@ -178,10 +178,11 @@ def validation_lines(json_path: Path) -> list:
              for m in metrics_order]
     lines += _md_table(["case", "signal"] + heads, rows) + [""]
     side = [(case, signal, ms) for (case, signal), ms in by.items()
-            if ms.get("rms_final", {}).get("reference") is not None]
+            if ms.get("rms_final", {}).get("reference") is not None and "frequency" in ms]
     if side:
-        lines += ["The FMU beside the scipy reference (final-window RMS and dominant frequency; "
-                  "nrmse: the pointwise error, see docs/numerics.md for its window):", ""]
+        lines += ["The FMU beside the scipy reference, for every signal that has not died out "
+                  "(final-window RMS and dominant frequency; nrmse: the pointwise error, see "
+                  "docs/numerics.md for its window):", ""]
         rows = []
         for case, signal, ms in side:
             r, f, e = ms["rms_final"], ms.get("frequency", {}), ms.get("nrmse", {})
@@ -218,7 +219,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                                                    str(out / "history")], log)
     if validate:
         _step("Validation against the reference traces",
-              ["validate", str(fmu), "--output-dir", str(out / "validation")], log)
+              ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")], log)
 
     from importlib.metadata import PackageNotFoundError, version
 
