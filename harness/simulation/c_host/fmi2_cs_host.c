@@ -7,7 +7,7 @@
  * usage: fmi2_cs_host LIB.so RESOURCE_URI GUID STOP_TIME STEP N_SET VR VALUE ... VR_OUT...
  *
  * For a pythonfmu FMU, preload the shared libpython (LD_PRELOAD) and set PYTHONHOME to
- * that Python's prefix (see docs/using_the_fmu.md). The host never dlcloses the FMU.
+ * that Python's prefix (see docs/hosting.md). The host never dlcloses the FMU.
  */
 #include <dlfcn.h>
 #include <stdio.h>
