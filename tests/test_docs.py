@@ -225,3 +225,61 @@ def test_report_has_the_time_domain_counts_and_every_cell_not_agreeing(fmu_path,
     text = "\n".join(time_domain_lines(out / "time_domain.csv"))
     assert "**0 of 1 decided cells agree**" in text and "1 disagree" in text
     assert sum(bool(re.match(r"^\| 150 \| ", line)) for line in text.splitlines()) == 2
+
+
+# --------------------------------------------------------------------------- figures that could drift
+
+NUMBER = r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
+
+
+def _fmu_variables() -> set:
+    from discbrake7dof import interface as I
+
+    return {*I.INPUTS, *I.OUTPUTS, *I.INTEGER_OUTPUTS, *I.PARAMETERS, *I.SETTINGS}
+
+
+def test_readme_fmu_table_names_real_variables_and_their_defaults():
+    from discbrake7dof import interface as I
+    from discbrake7dof.physics import DEFAULT
+
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## The FMU", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "`" in line]
+    assert rows, "no variable table in the README's FMU section"
+    known, named = _fmu_variables(), set()
+    for row in rows:
+        for token in re.findall(r"`([^`]+)`", row.split("|")[1]):
+            named |= {n for n in token.split() if n != "…"}
+    assert named - known == set(), f"not FMU variables: {sorted(named - known)}"
+    for name in ("brake_pressure", "disc_speed", "a_y1", "a_xd", "R_E", "A_piston", "max_step"):
+        assert name in named, name
+    defaults = {**DEFAULT.as_dict(), **{k: v[2] for k, v in I.SETTINGS.items()}}
+    quoted = re.findall(rf"`(\w+)` (?:= |\()({NUMBER})", section)
+    assert {n for n, _ in quoted} >= {"R_E", "A_piston", "max_step"}
+    for name, value in quoted:
+        assert float(value) == pytest.approx(defaults[name], rel=1e-12), name
+
+
+def test_model_page_parameter_table_matches_the_code():
+    from discbrake7dof.physics import DEFAULT, RPM
+
+    text = (ROOT / "docs" / "model.md").read_text()
+    section = text.split("## Parameters and defaults", 1)[1].split("\n## ", 1)[0]
+    seen = {}
+    for row in section.splitlines():
+        cols = [c.strip() for c in row.split("|")[1:-1]]
+        if len(cols) < 3 or not cols[0].startswith("`"):
+            continue
+        names = CODE.findall(cols[0])
+        if len(names) == 2 and "…" in cols[0]:  # `c1` … `c6`
+            stem, a, b = names[0][:-1], int(names[0][-1]), int(names[1][-1])
+            names = [f"{stem}{k}" for k in range(a, b + 1)]
+        values = [float(v) for v in re.findall(NUMBER, re.sub(r"\(.*?\)", "", cols[1]))]
+        if "rpm" in cols[1]:  # given in rpm, stored in rad/s
+            values = [values[0] * RPM]
+        values = values if len(values) == len(names) else values[:1] * len(names)
+        seen.update(zip(names, values))
+    code = DEFAULT.as_dict()
+    assert set(seen) == set(code), f"model.md lists {sorted(seen)}, the code has {sorted(code)}"
+    for name, value in seen.items():
+        assert value == pytest.approx(code[name], rel=1e-6), name
