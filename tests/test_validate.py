@@ -9,10 +9,13 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+import numpy as np
 import pytest
 
 from harness.validation import reference_set as refset
 from harness.cli import main
+from harness.paths import REFERENCE_DIR
+from harness.validation import validate as V
 from harness.validation.validate import load_tolerances
 
 PAPER = [c.name for c in refset.CASES[:3]]
@@ -23,6 +26,7 @@ PERTURBATIONS = {"k2 +5 %": ("k2", 7.5e5 * 1.05), "c2 -20 %": ("c2", 30.0 * 0.8)
 
 
 def _validate(tmp_path, *args) -> tuple[int, dict]:
+    tmp_path.mkdir(parents=True, exist_ok=True)
     out = tmp_path / "val"
     rc = main(["validate", *map(str, args), "--output-dir", str(out)])
     summary = json.loads((out / "validation.json").read_text()) if (out / "validation.json").exists() else {}
@@ -102,13 +106,139 @@ def test_perturbed_build_is_judged_as_itself(fmu_path, tmp_path):
     assert summary["overrides"] == {}
 
 
-def test_a_run_that_fails_fails_its_case(fmu_path, tmp_path):
-    """An FMU that refuses a case fails validation (exit 1) with the FMU's reason."""
-    rc, summary = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_500N", "--set", "m1=-1")
+def test_a_run_that_fails_fails_its_case(fmu_path):
+    """An FMU that refuses a case fails that case (not the run) with the FMU's reason.
+
+    (The command line refuses m1 = -1 before anything runs, exit 2; the library passes
+    it on to the FMU.)"""
+    report = V.validate(fmu_path, cases=["paper_150rpm_500N", "paper_150rpm_1000N"],
+                        overrides={"m1": -1.0}, workers=1)
+    assert not report.passed
+    runs = [c for c in report.checks if c.metric == "run"]
+    assert {c.case for c in runs} == {"paper_150rpm_500N", "paper_150rpm_1000N"}
+    assert all(not c.passed and "m1 must be > 0" in c.note for c in runs)
+
+
+def _crashing_build(fmu_path: Path, out: Path, max_speed: float) -> Path:
+    """A copy of the FMU whose process dies (SIGKILL) in its first step when disc_speed < max_speed."""
+    crash = f"""
+
+import os as _os, signal as _signal
+_do_step = DiscBrake7DOF.do_step
+def _do_step_or_die(self, current_time, step_size):
+    speed = [v.getter() for v in self.vars.values() if v.name == "disc_speed"][0]
+    if speed < {max_speed!r}:
+        _os.kill(_os.getpid(), _signal.SIGKILL)
+    return _do_step(self, current_time, step_size)
+DiscBrake7DOF.do_step = _do_step_or_die
+"""
+    with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/DiscBrake7DOF.py":
+                data = data + crash.encode()
+            zout.writestr(item, data)
+    return out
+
+
+def test_a_crashed_worker_fails_its_cases_not_the_run(fmu_path, tmp_path):
+    """A build that kills its worker process on the 15 rpm case: that case fails with the
+    reason, the other cases are judged (and pass), the run ends with a verdict."""
+    bad = _crashing_build(fmu_path, tmp_path / "DiscBrake7DOF.fmu", max_speed=2.0)  # 15 rpm
+    cases = ["paper_15rpm_500N", "paper_150rpm_500N", "paper_150rpm_1000N"]
+    rc, summary = _validate(tmp_path, bad, "--cases", *cases, "--workers", "2")
     assert rc == 1
-    (check,) = summary["checks"]
-    assert check["metric"] == "run" and not check["passed"]
-    assert "m1 must be > 0" in check["note"]
+    failed = [c for c in summary["checks"] if not c["passed"]]
+    assert [(c["case"], c["metric"]) for c in failed] == [("paper_15rpm_500N", "run")]
+    assert "worker process died (killed by SIGKILL)" in failed[0]["note"]
+    judged = {c["case"] for c in summary["checks"] if c["metric"] == "nrmse"}
+    assert judged == {"paper_150rpm_500N", "paper_150rpm_1000N"}
+
+
+def _junit_failures(path: Path) -> tuple[set, set]:
+    """(testcases with a <failure> child, all testcases) as (case, 'signal.metric') pairs."""
+    root = ET.parse(path).getroot()
+    failing, every = set(), set()
+    for tc in root.iter("testcase"):
+        key = (tc.get("classname").removeprefix("validate."), tc.get("name"))
+        assert key not in every, f"duplicate testcase {key}"
+        every.add(key)
+        if tc.find("failure") is not None:
+            failing.add(key)
+    return failing, every
+
+
+def _check_keys(checks, passed: bool) -> set:
+    return {(c["case"], f'{c["signal"]}.{c["metric"]}') for c in checks if c["passed"] == passed}
+
+
+def test_junit_failures_sit_on_the_failed_checks(fmu_path, tmp_path):
+    """Issue 13: each <failure> is on a check that failed, every failed check has one, and a
+    passing check has none (a run of the k2 +5 % model fails some checks and passes others)."""
+    rc, summary = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_1000N",
+                            "--set", f"k2={7.5e5 * 1.05!r}")
+    assert rc == 1
+    failed, passed = _check_keys(summary["checks"], False), _check_keys(summary["checks"], True)
+    assert failed and passed  # both kinds present, so a swap or an "all fail" is caught
+    failing, every = _junit_failures(tmp_path / "val" / "junit.xml")
+    assert every == failed | passed
+    assert failing == failed
+    root = ET.parse(tmp_path / "val" / "junit.xml").getroot()
+    assert int(root.get("failures")) == len(failed)
+    for suite in root.findall("testsuite"):
+        assert int(suite.get("failures")) == sum(tc.find("failure") is not None
+                                                 for tc in suite.iter("testcase"))
+
+
+def test_died_out_check_reads_the_result():
+    """Issue 13: where the reference has died out, a result that keeps ringing must fail.
+
+    The reference itself passes as the result; the same with a sustained oscillation added
+    to a_x1 (which dies out in the reference) over the final window fails exactly there."""
+    case = refset.load_case(REFERENCE_DIR / "paper_15rpm_500N")
+    tol = load_tolerances()
+    ref = case.reference
+    run = {n: np.asarray(ref[n], dtype=float) for n in ref.dtype.names}
+    died = [c for c in V.judge_case(case, run, tol) if c.signal == "a_x1" and c.metric == "rms_final"]
+    assert len(died) == 1 and died[0].error is None and died[0].passed  # the "died out" check
+    t = run["time"]
+    late = t >= case.record["stop_time"] - case.record["windows"]["final"]
+    peak = float(np.max(np.abs(run["a_x1"])))
+    ringing = dict(run)
+    ringing["a_x1"] = run["a_x1"] + np.where(late, 0.05 * peak * np.sin(2 * np.pi * 300 * t), 0.0)
+    checks = V.judge_case(case, ringing, tol)
+    (rms,) = [c for c in checks if c.signal == "a_x1" and c.metric == "rms_final"]
+    assert not rms.passed and rms.result > rms.tolerance
+    assert all(c.passed for c in checks if c.signal != "a_x1")
+
+
+def test_stale_verdict_is_removed_by_an_unusable_run(fmu_path, tmp_path, capsys):
+    """A passing junit.xml of a first run must not survive a second run that gives no verdict."""
+    rc, _ = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_500N")
+    assert rc == 0 and (tmp_path / "val" / "junit.xml").is_file()
+    rc, _ = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_500N",
+                      "--set", "no_such_parameter=1")
+    assert rc == 2
+    assert "no_such_parameter" in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "val").iterdir()) == []
+
+
+def test_verdict_files_are_written_atomically(tmp_path, monkeypatch):
+    """A write that fails half-way keeps the old file whole and leaves no temporary file."""
+    from harness.presentation import results
+
+    target = tmp_path / "junit.xml"
+    results.write_text_atomic(target, "old")
+    assert target.read_text() == "old"
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(results.os, "replace", broken_replace)
+    with pytest.raises(OSError):
+        results.write_text_atomic(target, "new")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["junit.xml"]
 
 
 def _rename_variable(fmu_path: Path, out: Path, old: str, new: str) -> Path:
@@ -129,7 +259,7 @@ def test_unusable_input_exits_2(fmu_path, tmp_path, capsys):
         z.writestr("hello.txt", "no modelDescription")
     renamed = _rename_variable(fmu_path, tmp_path / "renamed.fmu", "a_y1", "acc_y1")
     cases = [
-        ([str(tmp_path / "missing.fmu")], "no FMU at"),
+        ([str(tmp_path / "missing.fmu")], "does not exist"),
         ([str(not_zip)], "not an FMU"),
         ([str(empty_zip)], "not a usable FMU"),
         ([str(renamed)], "a_y1"),

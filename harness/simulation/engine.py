@@ -6,21 +6,29 @@ of ``items``. ``func`` must be a top-level (picklable) function that takes a lis
 of items and returns a list with one result per item, in order; it can set up an
 expensive resource once per chunk (one FMU instance per chunk, for FMU sweeps).
 
-Backends: ``"process"`` (default; multiprocessing with the 'spawn' start method,
-so every worker is a fresh interpreter that loads the FMU's code anew, and no
-state of the parent leaks into it) and ``"serial"`` (in this process; for
-debugging and one-worker runs). Other backends can be added to ``BACKENDS``.
-
-Dask: ``map_chunks(..., scheduler=...)`` picks the engine instead of ``backend``:
-None, "process" or "processes" (local processes, as above), "serial", an int N or
-"dask-local:N" (a dask.distributed LocalCluster on 127.0.0.1 with N worker processes,
-one thread each, started for the call and stopped after it), "tcp://host:port" (an
-existing Dask scheduler; the connection gives up after DASK_CONNECT_TIMEOUT s), or a
+Engines, picked by ``scheduler``: None, "process" or "processes" (default; worker
+processes started with the 'spawn' method, so every worker is a fresh interpreter
+that loads the FMU's code anew and no state of the parent leaks into it; with one
+worker or one chunk the work runs in this process unless ``isolated=True``),
+"serial" (in this process; for debugging), an int N or "dask-local:N" (a
+dask.distributed LocalCluster on 127.0.0.1 with N worker processes, one thread each,
+started for the call and stopped after it), "tcp://host:port" (an existing Dask
+scheduler; the connection gives up after DASK_CONNECT_TIMEOUT s), or a
 distributed.Client. ``session(scheduler)`` starts a cluster (or connects) once for
 several sweeps and yields a Client to pass as ``scheduler``. Every engine gets the same
 chunks and returns results in item order, so the numbers do not depend on the engine;
 work that needs random numbers should take them from ``chunk_seeds(seed, n_chunks)``
 (by chunk index, never by worker) or draw them in the parent.
+
+Failure and interruption: an exception raised by ``func`` ends the call with that
+exception, unless ``on_error(chunk, reason)`` is given, which then supplies that
+chunk's results (a sweep can record a failed chunk and go on); a worker process that
+dies (a crash in native code) fails exactly the chunk it held. However the call is
+left (KeyboardInterrupt, ``harness.errors.Terminated`` included), local workers have
+ended when it returns: they are terminated, not waited for. Spawned workers ignore
+SIGINT (Ctrl-C reaches the whole process group; the parent decides) and are killed by
+the kernel if the parent dies. A LocalCluster started by ``session`` is closed on the
+way out.
 """
 from __future__ import annotations
 
@@ -86,28 +94,178 @@ def _check(chunk, result):
     return list(result)
 
 
-def _serial(func, chunks, workers, progress):
+def _serial(func, chunks, workers, progress, on_error=None):
     out = []
     for chunk in chunks:
-        out.extend(_check(chunk, func(chunk)))
+        try:
+            result = func(chunk)
+        except Exception as exc:
+            if on_error is None:
+                raise
+            result = on_error(chunk, f"{type(exc).__name__}: {exc}")
+        out.extend(_check(chunk, result))
         progress.update(len(chunk))
     return out
 
 
-def _process(func, chunks, workers, progress):
-    if workers <= 1 or len(chunks) <= 1:
-        return _serial(func, chunks, workers, progress)
+def _worker(conn, func, scratch: str, parent_pid: int):
+    """A spawned worker: run func on each (index, chunk) received; reply (index, kind, payload).
+
+    It ignores SIGINT, dies with its parent, makes its temporary folders in the pool's
+    scratch folder and ends with os._exit (pythonfmu's export library can abort at
+    interpreter exit, see harness.cli.exit_process) once told to stop (None) or orphaned.
+    """
+    import sys
+    import tempfile
+    import traceback
+
+    from harness.simulation.interrupts import worker_setup
+
+    worker_setup(parent_pid)
+    tempfile.tempdir = scratch
+    try:
+        while True:
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError):
+                break
+            if msg is None:
+                break
+            index, chunk = msg
+            try:
+                reply = (index, "ok", func(chunk))
+            except Exception as exc:
+                reply = (index, "error", (exc, traceback.format_exc()))
+            try:
+                conn.send(reply)
+            except Exception as exc:  # an unpicklable result or exception
+                conn.send((index, "error", (RuntimeError(f"cannot send the result of chunk "
+                                                         f"{index}: {type(exc).__name__}: {exc}"),
+                                            traceback.format_exc())))
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
+
+
+def _exit_reason(code) -> str:
+    import signal
+
+    if code is not None and code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def _stop_workers(procs, graceful: bool, grace: float = 2.0) -> None:
+    """End every worker: ask (graceful) or SIGTERM, then SIGKILL what is left; reap all."""
+    import time
+
+    if graceful:
+        for proc, conn in procs:
+            try:
+                conn.send(None)
+            except (OSError, ValueError):
+                pass
+    else:
+        for proc, _ in procs:
+            if proc.exitcode is None:
+                proc.terminate()
+    deadline = time.monotonic() + grace
+    for proc, _ in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc, conn in procs:
+        if proc.exitcode is None:
+            proc.kill()
+            proc.join(1.0)
+        conn.close()
+        with contextlib.suppress(Exception):
+            proc.close()
+
+
+def _process(func, chunks, workers, progress, on_error=None):
+    """Chunks on `workers` spawned processes, one chunk per worker at a time.
+
+    Each worker is a fresh interpreter (the 'spawn' start method), so it loads the
+    FMU's code anew and no state of the parent leaks into it. The parent knows which
+    chunk each worker holds: a worker that dies (a crash in native code) fails exactly
+    that chunk and is replaced. Whatever way this function is left (a result, an
+    error, KeyboardInterrupt, harness.errors.Terminated), every worker has ended and
+    the scratch folder holding the workers' temporary files is removed.
+    """
+    import collections
+    import shutil
+    import tempfile
+    from multiprocessing.connection import wait
+    from multiprocessing.pool import RemoteTraceback
+
+    from harness.simulation.interrupts import sigint_blocked
+
     ctx = multiprocessing.get_context("spawn")
-    out = []
-    with ctx.Pool(processes=min(workers, len(chunks))) as pool:
-        for chunk, result in zip(chunks, pool.imap(func, chunks)):
-            out.extend(_check(chunk, result))
-            progress.update(len(chunk))
-    return out
+    n = min(workers, len(chunks))
+    results: list = [None] * len(chunks)
+    todo = collections.deque(range(len(chunks)))
+    idle, busy = [], {}   # busy: connection -> (process, chunk index)
+    procs = []
+    scratch = tempfile.mkdtemp(prefix="discbrake_pool_")
+    graceful = False
 
+    def start():
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_worker, args=(child, func, scratch, os.getpid()),
+                           daemon=True, name="discbrake-worker")
+        with sigint_blocked():
+            proc.start()
+        child.close()
+        procs.append((proc, parent))
+        return proc, parent
 
-#: backend name -> runner(func, chunks, workers, progress) -> flat list of results
-BACKENDS = {"process": _process, "serial": _serial}
+    def failed(i, message):
+        if on_error is None:
+            raise RuntimeError(message)
+        results[i] = _check(chunks[i], on_error(chunks[i], message))
+        progress.update(len(chunks[i]))
+
+    try:
+        for _ in range(n):
+            idle.append(start())
+        while todo or busy:
+            while todo and idle:
+                proc, conn = idle.pop()
+                i = todo.popleft()
+                conn.send((i, chunks[i]))
+                busy[conn] = (proc, i)
+            ready = wait(list(busy) + [p.sentinel for p, _ in busy.values()])
+            for conn in [c for c in busy if c in ready or busy[c][0].sentinel in ready]:
+                proc, i = busy.pop(conn)
+                try:
+                    index, kind, payload = conn.recv()
+                except (EOFError, OSError):  # the worker died holding chunk i
+                    kind = "died"
+                if kind == "died":
+                    proc.join(1.0)
+                    failed(i, f"worker process died ({_exit_reason(proc.exitcode)}) while "
+                              f"running chunk {i} of {len(chunks)}")
+                    if todo:
+                        idle.append(start())
+                    continue
+                idle.append((proc, conn))
+                if kind == "ok":
+                    results[i] = _check(chunks[i], payload)
+                    progress.update(len(chunks[i]))
+                    continue
+                exc, tb = payload
+                if on_error is None:
+                    exc.__cause__ = RemoteTraceback(tb)
+                    raise exc
+                failed(i, f"{type(exc).__name__}: {exc}")
+        graceful = True
+    finally:
+        _stop_workers(procs, graceful)
+        shutil.rmtree(scratch, ignore_errors=True)
+    return [r for part in results for r in part]
 
 
 # --------------------------------------------------------------------------- Dask
@@ -212,7 +370,7 @@ def dask_workers(client) -> int:
     return max(1, sum(int(w.get("nthreads", 1)) for w in info.values()))
 
 
-def _dask(func, chunks, client, progress):
+def _dask(func, chunks, client, progress, on_error=None):
     from distributed import as_completed
 
     futures = client.map(func, chunks, pure=False)
@@ -221,7 +379,13 @@ def _dask(func, chunks, client, progress):
     try:
         for fut in as_completed(futures, loop=client.loop):
             i = index[fut.key]
-            results[i] = _check(chunks[i], fut.result())
+            try:
+                result = fut.result()
+            except Exception as exc:  # func raised, or its worker died too often (KilledWorker)
+                if on_error is None:
+                    raise
+                result = on_error(chunks[i], f"{type(exc).__name__}: {exc}")
+            results[i] = _check(chunks[i], result)
             progress.update(len(chunks[i]))
     except BaseException:
         client.cancel(futures)
@@ -237,29 +401,31 @@ def chunk_seeds(seed, n_chunks: int):
 
 
 def map_chunks(func: Callable[[list], list], items: Iterable, workers: int | None = None,
-               chunk_size: int | None = None, progress: bool = True, backend: str = "process",
-               desc: str = "cells", scheduler=None) -> list:
+               chunk_size: int | None = None, progress: bool = True, desc: str = "cells",
+               scheduler=None, on_error: Callable[[list, str], list] | None = None,
+               isolated: bool = False) -> list:
     """Apply func to chunks of items in parallel; return all results in item order.
 
     func: top-level function, list of items -> list of results (same length, same order)
     workers: worker processes (default: all CPUs available to this process)
     chunk_size: items per chunk (default: about three chunks per worker)
     progress: show a progress bar (tqdm, on stderr)
-    backend: "process" (multiprocessing, spawn) or "serial"
-    scheduler: None (use backend), "process(es)", "serial", N or "dask-local:N",
-        "tcp://host:port" or a distributed.Client (see the module docstring)
+    scheduler: None or "process(es)" (local spawned processes), "serial", N or
+        "dask-local:N", "tcp://host:port" or a distributed.Client (see the module docstring)
+    on_error: (chunk, reason) -> that chunk's results, for a chunk whose func raised an
+        Exception or whose worker died; None: the call raises instead
+    isolated: with local processes, run in worker processes even with one worker or one
+        chunk (never in this process: e.g. to run a given FMU build's own code)
     """
     kind, value = parse_scheduler(scheduler)
-    if scheduler is not None and kind in ("process", "serial"):
-        backend = kind
     items = list(items)
     if kind in ("dask-local", "dask"):
         if not items:
-            check_scheduler(scheduler)
             return []
         with session(scheduler, workers=workers) as client:
             return map_chunks(func, items, workers=None, chunk_size=chunk_size,
-                              progress=progress, desc=desc, scheduler=client)
+                              progress=progress, desc=desc, scheduler=client,
+                              on_error=on_error)
     if not items:
         return []
     if kind == "client":
@@ -269,13 +435,13 @@ def map_chunks(func: Callable[[list], list], items: Iterable, workers: int | Non
         raise UsageError(f"workers must be >= 1, got {workers!r}")
     if chunk_size is None:
         chunk_size = default_chunk_size(len(items), workers)
-    if backend not in BACKENDS:
-        raise UsageError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
     chunks = chunked(items, int(chunk_size))
     bar = _Progress(len(items), progress, desc)
     try:
         if kind == "client":
-            return _dask(func, chunks, value, bar)
-        return BACKENDS[backend](func, chunks, workers, bar)
+            return _dask(func, chunks, value, bar, on_error)
+        if kind == "serial" or (not isolated and (workers <= 1 or len(chunks) <= 1)):
+            return _serial(func, chunks, workers, bar, on_error)
+        return _process(func, chunks, workers, bar, on_error)
     finally:
         bar.close()

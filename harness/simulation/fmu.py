@@ -189,6 +189,8 @@ class FMURunner(FMUInstance):
         """
         from fmpy import simulate_fmu
 
+        from harness.simulation.interrupts import fmu_call
+
         start_values = dict(start_values or {})
         unknown = [n for n in sorted(set(start_values) | set(outputs or ()))
                    if n not in self.variables]
@@ -206,22 +208,25 @@ class FMURunner(FMUInstance):
         self._fresh = False
         self.messages.clear()
         bar = _progress_bar(rows, progress, stop_time - start_time)
-        try:
-            result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
-                                  output_interval=output_interval, start_values=start_values,
-                                  input=input_signals, output=list(outputs) if outputs else None,
-                                  model_description=self.model_description, fmu_instance=self.fmu,
-                                  fmi_type="CoSimulation",
-                                  step_finished=bar.step if bar is not None else None)
-        except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
-            self._failed = True
-            raise FMURunError(f"FMU run failed: {exc}", self.messages) from exc
-        except BaseException:  # Ctrl-C / SIGTERM mid-run: the instance is mid-step
-            self._failed = True
-            raise
-        finally:
-            if bar is not None:
-                bar.close()
+        # fmu_call: Ctrl-C/SIGTERM that land in the FMU's Python code come out as themselves,
+        # not as the fmi2Fatal pythonfmu makes of them (harness.simulation.interrupts)
+        with fmu_call():
+            try:
+                result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
+                                      output_interval=output_interval, start_values=start_values,
+                                      input=input_signals, output=list(outputs) if outputs else None,
+                                      model_description=self.model_description, fmu_instance=self.fmu,
+                                      fmi_type="CoSimulation",
+                                      step_finished=bar.step if bar is not None else None)
+            except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
+                self._failed = True
+                raise FMURunError(f"FMU run failed: {exc}", self.messages) from exc
+            except BaseException:  # Ctrl-C / SIGTERM mid-run: the instance is mid-step
+                self._failed = True
+                raise
+            finally:
+                if bar is not None:
+                    bar.close()
         end = float(result["time"][-1])
         if not math.isclose(end, stop_time, rel_tol=0, abs_tol=0.5 * output_interval):
             raise FMURunError(f"FMU run ended at t = {end} s before stop_time = {stop_time} s",

@@ -13,16 +13,14 @@ and each reference signal is judged by
 each against a tolerance from validation/tolerances.json. The FMU runs in fresh
 processes (multiprocessing 'spawn'): a process that already loaded an FMU with
 the same module name would keep running the old code, and validate must judge
-the given build.
+the given build. Verdict files (validation.json, junit.xml) are written atomically.
 """
 from __future__ import annotations
 
 import json
 import math
-import multiprocessing as mp
 import time
 import zipfile
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, asdict
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -34,6 +32,7 @@ from harness.analysis import metrics
 from harness.validation import reference_set
 from harness.paths import ARTIFACTS, REFERENCE_DIR
 from harness.errors import UsageError
+from harness.presentation.results import write_text_atomic
 
 TOLERANCES_FILE = Path(__file__).with_name("tolerances.json")
 METRICS = ("tube", "nrmse", "rms_final", "frequency", "growth_rate")
@@ -103,23 +102,27 @@ def parse_overrides(items: Sequence[str] | None) -> dict:
 
 # --------------------------------------------------------------------------- FMU runs
 
-_RUNNER = None
+@dataclass(frozen=True)
+class CaseRun:
+    """One case to run: the FMU, the case record, its inputs and the overrides."""
+
+    fmu_path: str
+    record: dict
+    inputs: object
+    overrides: dict
 
 
-def _run_case(fmu_path: str, record: dict, inputs, overrides: dict) -> dict:
-    """Worker: run one case; return {'time': ..., signal: ...} or {'error': message}."""
-    global _RUNNER
-    from harness.simulation.fmu import FMURunner, FMURunError
+def _run_one(runner, task: CaseRun) -> dict:
+    from harness.simulation.fmu import FMURunError
 
     t0 = time.perf_counter()
+    rec = task.record
     try:
-        if _RUNNER is None:
-            _RUNNER = FMURunner(fmu_path)
-        sv = dict(record["start_values"])
-        sv.update(overrides)
-        res = _RUNNER.run(sv, stop_time=record["stop_time"], output_interval=record["step_size"],
-                          input_signals=inputs, outputs=list(record["signals"]),
-                          start_time=record.get("start_time", 0.0))
+        sv = dict(rec["start_values"])
+        sv.update(task.overrides)
+        res = runner.run(sv, stop_time=rec["stop_time"], output_interval=rec["step_size"],
+                         input_signals=task.inputs, outputs=list(rec["signals"]),
+                         start_time=rec.get("start_time", 0.0))
     except Exception as exc:  # a build that cannot run a case fails that case, with the reason
         kind = "" if isinstance(exc, FMURunError) else f"{type(exc).__name__}: "
         return {"error": kind + str(exc), "seconds": time.perf_counter() - t0}
@@ -128,22 +131,44 @@ def _run_case(fmu_path: str, record: dict, inputs, overrides: dict) -> dict:
     return out
 
 
+def run_case_chunk(tasks: Sequence[CaseRun]) -> list[dict]:
+    """Worker function for harness.simulation.engine.map_chunks: one FMU instance per chunk.
+
+    Returns {'time': ..., signal: ...} or {'error': reason} per case, in order; an FMU
+    that cannot even be instantiated fails every case of the chunk with the reason.
+    """
+    from harness.simulation.fmu import FMURunner
+
+    if not tasks:
+        return []
+    try:
+        runner = FMURunner(tasks[0].fmu_path)
+    except Exception as exc:
+        return [{"error": f"cannot load the FMU: {type(exc).__name__}: {exc}"}] * len(tasks)
+    with runner:
+        return [_run_one(runner, t) for t in tasks]
+
+
+def _failed_chunk(tasks: Sequence[CaseRun], reason: str) -> list[dict]:
+    """The results of a chunk whose worker process died or raised (engine.map_chunks on_error)."""
+    return [{"error": f"worker process failed on {t.record['name']}: {reason}"} for t in tasks]
+
+
 def run_cases(fmu_path: Path, loaded: Sequence[reference_set.LoadedCase], overrides: Mapping[str, float],
-              workers: int = 2) -> list[dict]:
-    """Run every case in fresh spawned processes; results in the order of loaded."""
-    ctx = mp.get_context("spawn")
-    workers = max(1, min(workers, len(loaded)))
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(_run_case, str(fmu_path), c.record, c.inputs, dict(overrides))
-                   for c in loaded]
-        out = []
-        for c, f in zip(loaded, futures):
-            try:
-                out.append(f.result())
-            except Exception as exc:  # e.g. the FMU crashed its worker process
-                out.append({"error": f"worker process failed on {c.name}: "
-                                     f"{type(exc).__name__}: {exc}"})
-        return out
+              workers: int = 2, chunk_size: int | None = None) -> list[dict]:
+    """Run every case in fresh spawned processes; results in the order of loaded.
+
+    Always in worker processes (engine.map_chunks isolated=True), even for one case: a
+    process that already loaded an FMU with the same model identifier would keep
+    running that build's code. One FMU instance per chunk; a worker that crashes fails
+    the cases of its chunk, not the whole run.
+    """
+    from harness.simulation import engine
+
+    tasks = [CaseRun(str(fmu_path), c.record, c.inputs, dict(overrides)) for c in loaded]
+    return engine.map_chunks(run_case_chunk, tasks, workers=max(1, min(workers, len(tasks))),
+                             chunk_size=chunk_size, progress=False, desc="cases",
+                             scheduler="processes", on_error=_failed_chunk, isolated=True)
 
 
 # --------------------------------------------------------------------------- metrics
@@ -375,7 +400,7 @@ def write_json(report: Report, path: Path) -> None:
             "n_checks": len(report.checks), "n_failed": len(report.failed()),
             "tolerances": report.tolerances,
             "checks": [{k: clean(v) for k, v in asdict(c).items()} for c in report.checks]}
-    path.write_text(json.dumps(data, indent=1) + "\n")
+    write_text_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
 def write_junit(report: Report, path: Path) -> None:
@@ -400,7 +425,11 @@ def write_junit(report: Report, path: Path) -> None:
             lines.append("    </testcase>")
         lines.append("  </testsuite>")
     lines.append("</testsuites>")
-    path.write_text("\n".join(lines) + "\n")
+    write_text_atomic(path, "\n".join(lines) + "\n")
+
+
+#: the files a validate run writes; removed when a run starts, so only a finished run leaves them
+VERDICT_FILES = ("validation.json", "junit.xml")
 
 
 def default_output_dir() -> Path:
