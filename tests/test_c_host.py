@@ -1,4 +1,5 @@
-"""The FMU in a C host (tests/system/fmi2_cs_host.c, compiled with the FMI headers fmpy ships).
+"""The FMU in a C host (harness/simulation/c_host/fmi2_cs_host.c, compiled with the FMI
+headers fmpy ships).
 
 A pythonfmu FMU runs inside the host's Python, so the C host gets libpython preloaded
 (harness.simulation.importers.c_host_environment). The FMU's run-time code is standard-library
