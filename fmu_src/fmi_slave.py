@@ -155,8 +155,8 @@ class TableSlave(Fmi2Slave):
         names = self._groups.setdefault(group, [])
         for name, start, description in rows:
             vr = len(self.vars)  # pythonfmu numbers variables in registration order
-            for store in (self._reals, self._ints, self._bools):
-                store.append(None)
+            for values in (self._reals, self._ints, self._bools):
+                values.append(None)
             store = {"Real": self._reals, "Integer": self._ints, "Boolean": self._bools}[kind]
             extra = dict(_CAUSALITY[causality])
             if causality == "output":
