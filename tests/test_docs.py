@@ -108,6 +108,22 @@ def test_quoted_python_names_exist(page):
     assert not missing, f"{page.relative_to(ROOT)} names what does not exist: {missing}"
 
 
+def _verbs() -> set:
+    import argparse
+
+    from harness.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return set(sub.choices)
+
+
+def test_cli_page_lists_every_verb():
+    text = (ROOT / "docs" / "cli.md").read_text()
+    listed = set(re.findall(r"^\| `([\w-]+)` \|", text.split("## The verbs", 1)[1].split("\n## ")[0],
+                            flags=re.M))
+    assert listed == _verbs()
+
+
 def test_readme_is_a_front_page():
     lines = (ROOT / "README.md").read_text().splitlines()
     assert len(lines) <= 160, f"README.md has {len(lines)} lines; move the depth to docs/"
@@ -119,9 +135,10 @@ def test_readme_is_a_front_page():
     for command in (".venv/bin/discbrake report", ".venv/bin/python -m pytest -q"):
         assert command in text and command in ci, command
     # one line per verb, and every verb of harness/commands/ has one
-    verbs = {p.stem for p in (ROOT / "harness" / "commands").glob("*.py") if p.stem != "__init__"}
-    listed = set(re.findall(r"^\| `(\w+)` \|", text, flags=re.M))
+    listed = set(re.findall(r"^\| `([\w-]+)` \|", text, flags=re.M))
+    verbs = _verbs()
     assert verbs <= listed, f"verbs missing from the README: {sorted(verbs - listed)}"
+    assert listed <= verbs, f"the README lists verbs that do not exist: {sorted(listed - verbs)}"
     # one known-limits section in the whole documentation
     headings = [h for p in PAGES for h in re.findall(r"^#+\s+(.*)$", _strip_code_blocks(p.read_text()),
                                                      flags=re.M)]

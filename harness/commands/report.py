@@ -151,7 +151,7 @@ def validation_lines(json_path: Path) -> list:
     verdict = "PASSED" if data.get("passed") else f"FAILED ({n_fail} of {len(checks)} checks)"
     tol = data.get("tolerances", {})
     lines += [f"**{verdict}**: {len(checks)} checks in {len(data.get('cases', []))} cases "
-              f"against `{data.get('reference_dir', '?')}`"
+              f"against `{_shown_path(data.get('reference_dir', '?'))}`"
               + (f", overrides {data['overrides']}" if data.get("overrides") else "") + ". "
               "Each cell is the error and the tolerance (tolerances in "
               "`harness/validation/tolerances.json`; see docs/numerics.md).", ""]
@@ -195,6 +195,14 @@ def validation_lines(json_path: Path) -> list:
     return lines
 
 
+def _shown_path(path: str) -> str:
+    """A path relative to the current folder when it lies inside it (the repository)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def _tolerance(tol: dict, metric: str):
     entry = tol.get(metric)
     if isinstance(entry, dict) and len(entry) == 1:
@@ -202,8 +210,11 @@ def _tolerance(tol: dict, metric: str):
     return None
 
 
-def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool = True) -> int:
-    """Run the main job into folder `out`; return the worst exit code of its steps."""
+def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool = True,
+                progress: bool = True) -> int:
+    """Run the main job into folder `out`; return the worst exit code of its steps.
+
+    progress=False passes --no-progress to the steps."""
     out = ensure_dir(out)
     report_dir = ensure_dir(out / "report")
     if fmu:  # the user's build: report on it, never rebuild or overwrite it
@@ -213,13 +224,15 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         fmu = out / "DiscBrake7DOF.fmu"
         print(f"== build: {build_fmu(fmu)}")
     log: list = []
+    quiet = [] if progress else ["--no-progress"]
     _step("Stability map and time-domain confirmation",
-          ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir", str(out / "stability")], log)
+          ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir", str(out / "stability")]
+          + quiet, log)
     _step("Time histories of the paper's cases", ["history", "--fmu", str(fmu), "--output-dir",
-                                                   str(out / "history")], log)
+                                                   str(out / "history")] + quiet, log)
     if validate:
         _step("Validation against the reference traces",
-              ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")], log)
+              ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")] + quiet, log)
 
     from importlib.metadata import PackageNotFoundError, version
 
@@ -272,4 +285,4 @@ def _main(args) -> int:
     out = Path(args.output_dir) if args.output_dir else ARTIFACTS
     if args.output_dir:
         out = options.output_dir(args, "report").resolve()
-    return make_report(out, fmu=fmu, validate=not args.no_validate)
+    return make_report(out, fmu=fmu, validate=not args.no_validate, progress=not args.no_progress)
