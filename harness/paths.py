@@ -52,6 +52,12 @@ DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
 """Where the quarter-vehicle FMU is built by default."""
 
 
+def reference_output_dir() -> Path:
+    """Where `discbrake reference` writes by default: the checkout's committed set, or
+    artifacts/reference for an installed package (whose data is read-only)."""
+    return REFERENCE_DIR if REPO is not None else ARTIFACTS / "reference"
+
+
 def ensure_dir(path: Path) -> Path:
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)

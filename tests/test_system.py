@@ -3,7 +3,9 @@ with the QuarterVehicle FMU three ways, the SSP and container checks, and the br
 under independent importers.
 
 Tolerances (measured values in brackets, default parameters):
-* onset speed of the 2 MPa stop vs the eigenvalue critical speed: 3 % [+0.1 %];
+* onset speed of the 2 MPa stop vs the eigenvalue critical speed: 0.5 % [+0.14 %; an
+  envelope shifted by a quarter window, 10 ms of a stop that loses 139 rpm/s, moves it
+  by about 1 %];
 * onset speed of the drag sweep (100/150 rpm) vs critical speed: 3 % [+1.1 %, the error
   of linear interpolation between two drags]; each drag's envelope growth rate vs the
   largest real eigenvalue part: 0.03 1/s [0.005];
@@ -32,6 +34,7 @@ from discbrake7dof.physics import RPM
 REPO = Path(__file__).resolve().parent.parent
 
 ONSET_TOL = 0.03
+STOP_ONSET_TOL = 0.005
 GROWTH_TOL = 0.03
 LOOP_TOL = 1e-12
 IMPORTER_TOL = 1e-9
@@ -47,7 +50,8 @@ def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
     # the spec: 720 N turns unstable below about 125 rpm
     assert stop.critical_rpm == pytest.approx(125.0, abs=1.0)
     assert math.isfinite(stop.onset_rpm), "the envelope never started to grow"
-    assert abs(stop.onset_rpm - stop.critical_rpm) <= ONSET_TOL * stop.critical_rpm, stop.summary()
+    assert abs(stop.onset_rpm - stop.critical_rpm) <= STOP_ONSET_TOL * stop.critical_rpm, \
+        stop.summary()
     # the envelope decays before the onset and grows after it, following the eigenvalues
     c, g, lin = stop.env_t, stop.env_growth, stop.linear_growth
     settled = c > 0.5
@@ -75,8 +79,54 @@ def test_drag_sweep_onset_and_growth_rates(runner, tmp_path):
     assert len(csv.read_text().splitlines()) == 4 and png.stat().st_size > 5_000
 
 
+def _growing_sine_moments(a, b, g, w):
+    """Mean and mean square of exp(g t) sin(w t) over [a, b], in closed form."""
+    def prim_exp_sin(k, t):        # integral of exp(k t) sin(w t)
+        return np.exp(k * t) * (k * np.sin(w * t) - w * np.cos(w * t)) / (k * k + w * w)
+
+    def prim_exp_cos(k, t, v):     # integral of exp(k t) cos(v t)
+        return np.exp(k * t) * (k * np.cos(v * t) + v * np.sin(v * t)) / (k * k + v * v)
+
+    mean = (prim_exp_sin(g, b) - prim_exp_sin(g, a)) / (b - a)
+    # sin^2 = (1 - cos 2wt) / 2
+    k = 2 * g
+    square = ((np.exp(k * b) - np.exp(k * a)) / k
+              - (prim_exp_cos(k, b, 2 * w) - prim_exp_cos(k, a, 2 * w))) / (2 * (b - a))
+    return mean, square
+
+
+def test_envelope_of_a_growing_sine():
+    """metrics.envelope is the RMS about the mean over [c - window/2, c + window/2), and its
+    log slope (metrics.envelope_rate, .envelope_rate_series) is the growth rate, exactly
+    for whole periods per window."""
+    from harness.analysis import metrics
+
+    g, f, dt = 5.0, 77.0, 1e-5
+    w = 2 * np.pi * f
+    t = np.arange(0.0, 1.0 + dt / 2, dt)
+    x = np.exp(g * t) * np.sin(w * t)
+    window = 0.04
+    c, r = metrics.envelope(t, x, window, 0.005)
+    assert c[0] == pytest.approx(window / 2) and c[-1] <= 1.0 - window / 2 + 1e-12
+    for k in (0, 37, len(c) - 1):
+        mean, square = _growing_sine_moments(c[k] - window / 2, c[k] + window / 2, g, w)
+        assert r[k] == pytest.approx(np.sqrt(square - mean ** 2), rel=2e-4), k
+    # a sine of 1300 samples per period (76.9 Hz): windows of three whole periods one
+    # period apart hold the same samples scaled by exp(g * period)
+    period = 1300 * dt
+    x = np.exp(g * t) * np.sin(2 * np.pi * t / period)
+    c3, r3 = metrics.envelope(t, x, 3 * period, period)
+    assert len(c3) == 74
+    np.testing.assert_allclose(r3[1:] / r3[:-1], np.exp(g * period), rtol=1e-9)
+    assert metrics.envelope_rate(t, x, window=3 * period, step=period) == pytest.approx(g, rel=1e-9)
+    cs, gs = metrics.envelope_rate_series(t, x, window=3 * period, span=0.2, step=period)
+    np.testing.assert_allclose(gs, g, rtol=1e-9)
+    assert metrics.growth_rate(t, np.exp(-2.0 * t) * np.sin(w * t)) == pytest.approx(-2.0, abs=0.01)
+
+
 def test_stop_inputs_and_critical_speed_edges():
     from harness.analysis import braking as system
+    from harness.analysis.boundary import critical_speed
 
     sig = system.stop_signals(2e6, 50.0, 3.0, 0.318, stop_time=4.0)
     assert sig["disc_speed"][0] == pytest.approx(50 / 3.6 / 0.318)
@@ -85,8 +135,8 @@ def test_stop_inputs_and_critical_speed_edges():
     for bad in (dict(pressure=-1.0), dict(duration=0.0), dict(v0_kmh=math.nan)):
         with pytest.raises(ValueError):
             system.stop_signals(**bad)
-    assert system.critical_speed(100.0) == 0.0          # stable at every speed
-    assert system.critical_speed(1e5, rpm_max=500.0) == math.inf  # unstable over the whole range
+    assert critical_speed(100.0) == 0.0          # stable at every speed
+    assert critical_speed(1e5, rpm_max=500.0) == math.inf  # unstable over the whole range
     assert math.isnan(system.first_upward_crossing([0, 1, 2], [-1.0, -0.5, -0.1]))
     assert system.first_upward_crossing([0, 1, 2], [-1.0, -0.5, 0.5]) == pytest.approx(1.5)
 
@@ -94,12 +144,12 @@ def test_stop_inputs_and_critical_speed_edges():
 def test_cli_stop_rejects_bad_pressure_and_drag_runs(fmu_path, tmp_path):
     base = [sys.executable, "-m", "harness"]
     proc = subprocess.run(base + ["stop", "--fmu", str(fmu_path), "--pressure", "-1",
-                                  "--outdir", str(tmp_path)], capture_output=True, text=True,
+                                  "--output-dir", str(tmp_path)], capture_output=True, text=True,
                           cwd=REPO)
-    assert proc.returncode == 2 and "pressure must be finite and > 0" in proc.stderr
-    proc = subprocess.run(base + ["drag", "--fmu", str(fmu_path), "--rpm", "150", "--duration", "0.6",
-                                  "--outdir", str(tmp_path)], capture_output=True, text=True,
-                          cwd=REPO)
+    assert proc.returncode == 2 and "--pressure must be > 0 MPa, got -1" in proc.stderr
+    proc = subprocess.run(base + ["drag", "--fmu", str(fmu_path), "--speeds", "150", "--duration",
+                                  "0.6", "--output-dir", str(tmp_path)], capture_output=True,
+                          text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
     assert "150.0 rpm: envelope growth" in proc.stdout and (tmp_path / "drag.csv").is_file()
 
@@ -269,7 +319,7 @@ def test_importer_c_host(fmu_path, fmpy_reference, tmp_path):
     from harness.simulation import importers
 
     if shutil.which("cc") is None and shutil.which("gcc") is None:
-        pytest.skip("no C compiler (cc/gcc) on PATH to build tests/system/fmi2_cs_host.c")
+        pytest.skip("no C compiler (cc/gcc) on PATH to build harness/simulation/c_host/fmi2_cs_host.c")
     try:
         importers.libpython()
     except FileNotFoundError as exc:
@@ -282,7 +332,7 @@ def test_importers_agree_beyond_one_second(fmu_path, tmp_path):
     from harness.simulation import importers
 
     if shutil.which("cc") is None and shutil.which("gcc") is None:
-        pytest.skip("no C compiler (cc/gcc) on PATH to build tests/system/fmi2_cs_host.c")
+        pytest.skip("no C compiler (cc/gcc) on PATH to build harness/simulation/c_host/fmi2_cs_host.c")
     ref = importers.run_c_host(fmu_path, IMPORTER_START, 1.2, 1e-4, workdir=tmp_path)
     res = importers.run_fmpy(fmu_path, IMPORTER_START, 1.2, 1e-4)
     worst = importers.compare(res, ref)
@@ -292,7 +342,7 @@ def test_importers_agree_beyond_one_second(fmu_path, tmp_path):
 def test_cli_vehicle_runs_all_ways(fmu_path, vehicle_fmu, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(fmu_path),
                            "--vehicle-fmu", str(vehicle_fmu), "--stop-time", "0.2",
-                           "--outdir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
+                           "--output-dir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "container vs master: worst relative difference 0" in proc.stdout
     assert "ssp vs master: worst relative difference 0" in proc.stdout

@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from harness import options
-from harness.paths import REFERENCE_DIR
+from harness.paths import reference_output_dir
 from harness.errors import UsageError
 
 
@@ -35,9 +35,7 @@ def _main(args) -> int:
     if not 0 < rtol < 1e-3:
         raise UsageError(f"--rtol must be in (0, 1e-3), got {rtol!r}")
     names = reference_set.select(args.cases, list(reference_set.CASES_BY_NAME))
-    root = Path(args.output_dir) if args.output_dir else REFERENCE_DIR
-    if args.output_dir:
-        root = options.output_dir(args, "reference")
+    root = options.output_dir(args, "reference") if args.output_dir else reference_output_dir()
     for n in names:
         t0 = time.perf_counter()
         folder = reference_set.write_case(reference_set.CASES_BY_NAME[n], root, rtol=rtol)

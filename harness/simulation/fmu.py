@@ -170,7 +170,8 @@ class FMURunner(FMUInstance):
 
     def __init__(self, fmu_path: str | Path = DEFAULT_FMU):
         super().__init__(fmu_path, "discbrake",
-                         missing_hint=" (build it with: python build_fmu.py)")
+                         missing_hint=" (build it with: python build_fmu.py --output PATH, or run a "
+                                      "discbrake verb without --fmu)")
 
     def _instantiate(self):
         super()._instantiate()

@@ -198,9 +198,12 @@ def case_record(case: RefCase, rtol: float = REF_RTOL) -> dict:
     }
 
 
-def write_case(case: RefCase, root: Path = REFERENCE_DIR, rtol: float = REF_RTOL) -> Path:
-    """Solve one case and write its folder; return the folder."""
-    out = ensure_dir(Path(root) / case.name)
+def write_case(case: RefCase, root: Path | None = None, rtol: float = REF_RTOL) -> Path:
+    """Solve one case and write its folder under root (default: paths.reference_output_dir(),
+    never an installed package's read-only data); return the folder."""
+    from harness.paths import reference_output_dir
+
+    out = ensure_dir(Path(root if root is not None else reference_output_dir()) / case.name)
     sol = solve_case(case, rtol=rtol)
     write_cross_check_csv(out / REF_CSV, {"time": sol["time"], **{s: sol[s] for s in SIGNALS}})
     if case.breakpoints is not None:

@@ -66,7 +66,7 @@ def check_fmu(path: Path, needed: Sequence[str]) -> None:
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no FMU at {path} (build one with: python build_fmu.py "
+        raise FileNotFoundError(f"no FMU at {path} (build one with: python build_fmu.py --output PATH "
                                 f"--output {path})")
     if not zipfile.is_zipfile(path):
         raise UnusableInput(f"{path} is not an FMU (not a zip archive)")
