@@ -2,7 +2,7 @@
 
 Two kinds of work:
   * time-domain cells: one FMU run from rest per (force, speed) cell, the stability
-    grid's sweep (harness.analysis.stability_map.run_time_domain_chunk, one FMU instance per chunk);
+    grid's sweep (harness.analysis.time_domain.run_time_domain_chunk, one FMU instance per chunk);
   * Monte Carlo cells: (sample, cell) pairs of the batched eigenvalue analysis
     (harness.analysis.uncertainty.monte_carlo).
 Engines: local processes (multiprocessing, spawn) and a Dask LocalCluster on 127.0.0.1
@@ -32,21 +32,22 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from harness.simulation import engine
-from harness.analysis import stability_map as stability
+from harness.analysis import time_domain
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS
 from harness.analysis import uncertainty as unc
 from harness.simulation.build import ensure_fmu  # noqa: E402
 
 
 def tasks(n: int, fmu: str, stop_time: float):
-    cells = [(f, v) for v in stability.PAPER_SPEEDS for f in stability.PAPER_FORCES]
-    return [stability.TimeDomainTask(fmu, float(f), float(v), stop_time, 1e-3)
+    cells = [(f, v) for v in PAPER_SPEEDS for f in PAPER_FORCES]
+    return [time_domain.TimeDomainTask(fmu, float(f), float(v), stop_time, 1e-3)
             for f, v in (cells[i % len(cells)] for i in range(n))]
 
 
 def cpu_chunk(work):
     """run_time_domain_chunk, plus the worker's CPU seconds per cell (the machine is shared)."""
     t = time.process_time()
-    out = stability.run_time_domain_chunk(work)
+    out = time_domain.run_time_domain_chunk(work)
     dt = (time.process_time() - t) / max(1, len(work))
     return [(r, dt) for r in out]
 
@@ -106,7 +107,7 @@ def main(argv=None) -> int:
               f"(worker CPU {cpu:6.2f} s = {n / cpu:5.2f} cells per CPU-s, load "
               f"{os.getloadavg()[0]:.1f})", flush=True)
 
-    print("time-domain sweep (harness.analysis.stability_map.run_time_domain_chunk):")
+    print("time-domain sweep (harness.analysis.time_domain.run_time_domain_chunk):")
     for w in (1, 2):
         for n in ns:
             work = tasks(n, fmu, args.stop_time)

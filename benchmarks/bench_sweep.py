@@ -4,7 +4,7 @@
     python benchmarks/bench_sweep.py [--workers N] [--output-interval 1e-3] [--fmu PATH]
 
 Builds a fresh FMU into a temporary folder (unless --fmu is given), then runs every
-cell of the paper's 9 x 8 grid for 3 s from rest with harness.analysis.stability_map.time_domain_sweep
+cell of the paper's 9 x 8 grid for 3 s from rest with harness.analysis.time_domain.time_domain_sweep
 (one FMU instance per worker process and chunk) and prints the wall time, cells per
 second and the agreement with the eigenvalue verdicts. Target: <= 15 s on 2 cores.
 """
@@ -28,18 +28,19 @@ def main(argv=None) -> int:
     ap.add_argument("--fmu", default=None, help="use this FMU instead of a fresh build")
     args = ap.parse_args(argv)
 
-    from harness.analysis import stability_map as st
+    from harness.analysis import boundary, time_domain
     from harness.simulation.build import build_fmu
     from harness.simulation.engine import default_workers
 
     workers = args.workers or default_workers()
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         fmu = Path(args.fmu) if args.fmu else build_fmu(Path(tmp) / "DiscBrake7DOF.fmu")
-        grid = st.evaluate_grid()
+        grid = boundary.evaluate_grid()
         cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        comp = st.time_domain_sweep(fmu, grid=grid, workers=workers, stop_time=args.stop_time,
-                                    output_interval=args.output_interval, progress=True)
+        comp = time_domain.time_domain_sweep(fmu, grid=grid, workers=workers,
+                                             stop_time=args.stop_time,
+                                             output_interval=args.output_interval, progress=True)
         wall = time.perf_counter() - t0
         cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, reaped
     cpu = (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)

@@ -23,7 +23,7 @@ from discbrake7dof import physics, stepper
 from discbrake7dof import stability as live
 from discbrake7dof.physics import DEFAULT, RPM
 from harness.analysis import linear
-from harness.analysis import stability_map as st
+from harness.analysis import boundary
 
 pytestmark = pytest.mark.core
 
@@ -214,7 +214,7 @@ def test_live_count_just_across_the_boundary(p, rpm):
     second boundary), as harness.analysis.linear counts them. The growth rate there is
     ~4e-4 1/s, so the count depends on the zero threshold being small."""
     for level in (2, 4):
-        fc = st.critical_force(rpm, level, p)
+        fc = boundary.critical_force(rpm, level, p)
         assert math.isfinite(fc) and 0 < fc < 5000
         below, above = fc * (1 - 1e-4), fc * (1 + 1e-4)
         n_below, g_below, _ = live.live_outputs(below, rpm * RPM, p)

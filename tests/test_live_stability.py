@@ -17,7 +17,7 @@ from discbrake7dof import physics
 from discbrake7dof import stability as live
 from discbrake7dof.physics import DEFAULT, RPM
 from harness.analysis import linear
-from harness.analysis import stability_map as st
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS
 
 REL = 1e-8
 
@@ -66,7 +66,7 @@ NONSYM_2 = DEFAULT.with_values(m1=0.30, m2=0.42, k6=1.2e6, c6=70.0)
 
 @pytest.mark.parametrize("p", [DEFAULT, NONSYM, NONSYM_2], ids=["symmetric", "m2_c2", "m1_m2_k6_c6"])
 @pytest.mark.parametrize("forces,speeds", [
-    (st.PAPER_FORCES, st.PAPER_SPEEDS),
+    (PAPER_FORCES, PAPER_SPEEDS),
     (tuple(np.linspace(0.0, 2500.0, 26)), tuple(np.linspace(0.5, 400.0, 12))),
 ], ids=["paper_grid", "fine_grid"])
 def test_pure_python_eigenvalues_match_numpy(p, forces, speeds):
@@ -78,8 +78,8 @@ def test_pure_python_eigenvalues_match_numpy(p, forces, speeds):
 
 def test_counts_and_frequency_match_harness_spectrum():
     unstable = 0
-    for v in st.PAPER_SPEEDS:
-        for F in st.PAPER_FORCES:
+    for v in PAPER_SPEEDS:
+        for F in PAPER_FORCES:
             s = linear.spectrum(F, v)
             n, g, f = live.live_outputs(F, v * RPM)
             assert (n, ) == (s.n_unstable, )

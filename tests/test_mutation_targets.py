@@ -16,7 +16,7 @@ from discbrake7dof import stability as live
 from discbrake7dof.physics import DEFAULT, RPM
 from harness.analysis import linear
 from harness.analysis import scipy_reference as reference
-from harness.analysis import stability_map as st
+from harness.analysis import boundary
 
 pytestmark = pytest.mark.core
 
@@ -72,7 +72,7 @@ def top_eigenvalue(F, rpm, p):
 def test_damping_ratio_sign_on_both_sides_of_the_boundary(p, rpm):
     """Slip: damping ratio sign flipped (+Re/|lambda|). Positive on the stable side, negative
     on the unstable side, and equal to -Re/|lambda| of the least-stable eigenvalue."""
-    fc = st.critical_force(rpm, 2, p)
+    fc = boundary.critical_force(rpm, 2, p)
     for F, side in ((fc * (1 - 1e-4), +1), (fc * (1 + 1e-4), -1), (0.5 * fc, +1), (2.0 * fc, -1)):
         s = linear.spectrum(F, rpm, p)
         top, lam = top_eigenvalue(F, rpm, p)
@@ -100,7 +100,7 @@ def test_spectrum_of_a_well_damped_point():
 @pytest.mark.parametrize("rpm", [15.0, 83.0, 200.0])
 def test_live_n_unstable_just_above_and_below_the_boundary(rpm):
     """Slip: live-stability zero threshold 1e-9 -> 1e-3 (0 instead of 2 just above F_crit)."""
-    fc = st.critical_force(rpm, 2)
+    fc = boundary.critical_force(rpm, 2)
     for F, n in ((fc * (1 - 1e-4), 0), (fc * (1 + 1e-4), 2)):
         got = live.live_outputs(F, rpm * RPM)
         assert got[0] == n == linear.spectrum(F, rpm).n_unstable, (F, got)

@@ -1,7 +1,7 @@
 """Stability harness: Table 3, the boundary, the time-domain check and the CLI's grid input.
 
-The only stored result is the paper's own Table 3 (harness.analysis.stability_map.PAPER_TABLE3);
-everything the model says is computed here, from physics.jacobian, with numpy.
+The only stored results are the paper's own (harness.paper: Table 3, the dynamometer
+findings); everything the model says is computed here, from physics.jacobian, with numpy.
 """
 from __future__ import annotations
 
@@ -12,8 +12,10 @@ import pytest
 
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
-from harness import cli
-from harness.analysis import stability_map as st
+from harness import cli, paper
+from harness.analysis import boundary as st
+from harness.analysis import time_domain, verdict
+from harness.presentation import stability_plots as plots, tables
 
 
 def model_counts(forces, speeds, p=DEFAULT):
@@ -29,25 +31,48 @@ def model_counts(forces, speeds, p=DEFAULT):
 # --------------------------------------------------------------------------- Table 3
 
 def test_paper_table_shape():
-    assert len(st.PAPER_TABLE3) == len(st.PAPER_SPEEDS) == 8
-    assert all(len(row) == len(st.PAPER_FORCES) == 9 for row in st.PAPER_TABLE3)
-    assert st.paper_count(700.0, 42.0) == 4 and st.paper_count(123.0, 42.0) is None
+    assert len(paper.PAPER_TABLE3) == len(paper.PAPER_SPEEDS) == 8
+    assert all(len(row) == len(paper.PAPER_FORCES) == 9 for row in paper.PAPER_TABLE3)
+    assert paper.paper_count(700.0, 42.0) == 4 and paper.paper_count(123.0, 42.0) is None
+    # the midpoints between the last stable and the first unstable column of each row
+    assert paper.table3_boundary()[0] == (15.0, 450.0)
+    assert paper.table3_boundary()[-1] == (250.0, 1100.0)
+
+
+def test_dynamometer_findings_with_the_default_piston_area():
+    """The paper's three drags (squeal at 3 km/h and 1.5 MPa only) from the linearization."""
+    assert [d.squeal for d in paper.DYNAMOMETER_DRAGS] == [True, False, False]
+    for d in paper.DYNAMOMETER_DRAGS:
+        (rpm,) = st.rpm_from_kmh([d.speed_kmh])
+        (F,) = st.forces_from_pressures([d.pressure / 1e6])
+        assert (linear_count(F, rpm) > 0) == d.squeal, d
+        # and not by a hair: the critical force is >= 8 % away from the drag's clamp force
+        assert abs(F - st.critical_force(rpm)) > 0.08 * F, d
+    # the 2 MPa stop from 50 km/h: unstable only in its final, low-speed stage
+    stop = paper.DYNAMOMETER_STOP
+    (F,) = st.forces_from_pressures([stop.pressure / 1e6])
+    (v0,) = st.rpm_from_kmh([stop.speed_kmh])
+    assert 0 < st.critical_speed(F) < 0.35 * v0
+
+
+def linear_count(F, rpm, p=DEFAULT):
+    return int(model_counts([F], [rpm], p)[0, 0])
 
 
 def test_table3_agreement_and_differing_cells():
-    counts = model_counts(st.PAPER_FORCES, st.PAPER_SPEEDS)
-    paper = np.array(st.PAPER_TABLE3)
-    expected = {(v, f) for i, v in enumerate(st.PAPER_SPEEDS) for j, f in enumerate(st.PAPER_FORCES)
-                if counts[i, j] != paper[i, j]}
+    counts = model_counts(paper.PAPER_FORCES, paper.PAPER_SPEEDS)
+    table = np.array(paper.PAPER_TABLE3)
+    expected = {(v, f) for i, v in enumerate(paper.PAPER_SPEEDS)
+                for j, f in enumerate(paper.PAPER_FORCES) if counts[i, j] != table[i, j]}
     comp = st.compare_table3()
     assert comp.total == 72
     assert comp.agree == 68  # the model reaches 68 of 72 cells (issue/spec)
-    assert int(np.sum(counts == paper)) == comp.agree
+    assert int(np.sum(counts == table)) == comp.agree
     assert {(d.rpm, d.F) for d in comp.differing} == expected
     assert len(expected) == 4
     for d in comp.differing:
-        i, j = st.PAPER_SPEEDS.index(d.rpm), st.PAPER_FORCES.index(d.F)
-        assert (d.paper, d.model) == (paper[i, j], counts[i, j])
+        i, j = paper.PAPER_SPEEDS.index(d.rpm), paper.PAPER_FORCES.index(d.F)
+        assert (d.paper, d.model) == (table[i, j], counts[i, j])
         # the critical force is a root of the level-th real part and on the model's side
         assert d.level == max(d.paper, d.model)
         below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level)
@@ -58,6 +83,26 @@ def test_table3_agreement_and_differing_cells():
         else:
             assert d.critical_force > d.F
         assert math.isclose(d.margin, (d.F - d.critical_force) / d.critical_force)
+    # the four differing cells and the model's boundary there (README, issue 10)
+    assert {(d.rpm, d.F): round(d.critical_force, 1) for d in comp.differing} == {
+        (42.0, 700.0): 776.7, (42.0, 1000.0): 1025.1, (100.0, 700.0): 653.4, (150.0, 800.0): 793.3}
+
+
+def test_table3_comparison_uses_the_parameter_set():
+    """compare_table3(p): counts and critical forces are those of p (here Delta mu + 3 %
+    and an outer lining heavier than the inner one), not of the defaults."""
+    p = DEFAULT.with_values(delta_mu=1.03 * DEFAULT.delta_mu, m2=0.42)
+    comp = st.compare_table3(p)
+    counts = model_counts(paper.PAPER_FORCES, paper.PAPER_SPEEDS, p)
+    assert comp.agree == int(np.sum(counts == np.array(paper.PAPER_TABLE3)))
+    assert comp.agree != st.compare_table3().agree or comp.differing
+    assert len(comp.differing) >= 3
+    for d in comp.differing:
+        # a root of p's level-th real part, to 1e-6 (the defaults' root is 3 % away)
+        below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level, p)
+        above = st.ordered_real_part(d.critical_force * (1 + 1e-6), d.rpm, d.level, p)
+        assert below < 0 < above, d
+        assert abs(d.critical_force / st.critical_force(d.rpm, d.level) - 1) > 0.01
 
 
 # --------------------------------------------------------------------------- boundary
@@ -89,9 +134,25 @@ def test_force_and_speed_boundaries_are_inverse():
         assert math.isclose(st.critical_speed(fc), v, rel_tol=1e-6)
         # just above the critical force: unstable at that speed; just below: stable
         assert st.ordered_real_part(fc * 1.001, v) > 0 > st.ordered_real_part(fc * 0.999, v)
-    assert math.isnan(st.critical_speed(100.0))  # stable at every speed
     sb = st.speed_boundary([600.0, 1000.0])
     assert sb.critical[2][0] < sb.critical[2][1]
+
+
+def test_ends_of_the_boundary_convention():
+    """critical_force: 0.0 if unstable at F = 0, inf if stable up to F_max; critical_speed:
+    0.0 if stable at every speed, inf if unstable up to rpm_max (harness.analysis.boundary)."""
+    assert st.critical_speed(100.0) == 0.0                       # stable at every speed
+    assert st.critical_speed(1e5, rpm_max=500.0) == math.inf     # unstable over the whole range
+    assert st.critical_force(150.0, F_max=700.0) == math.inf     # F_crit is 793 N
+    assert st.critical_force(150.0, F_max=800.0) == pytest.approx(793.3, abs=0.05)
+    assert st.critical_force(1e4) == math.inf                    # beyond 1e7 N
+    negative = DEFAULT.with_values(c2=-1.0)                      # unstable without friction
+    assert linear_count(0.0, 150.0, negative) > 0
+    assert st.critical_force(150.0, p=negative) == 0.0
+    # the CSVs and the boundary curve carry the same values
+    curve = st.force_boundary([150.0, 1e4])
+    assert curve.critical[2][0] == pytest.approx(793.3085, abs=1e-3)
+    assert curve.critical[2][1] == math.inf
 
 
 def test_writers(tmp_path):
@@ -99,10 +160,13 @@ def test_writers(tmp_path):
     comp = st.compare_table3()
     fb = st.force_boundary(np.linspace(0, 300, 16))
     sb = st.speed_boundary(np.linspace(0, 1500, 16))
-    files = [st.write_grid_csv(grid, tmp_path / "g.csv"), st.write_table3_csv(comp, tmp_path / "t.csv"),
-             st.write_boundary_csv(fb, tmp_path / "fb.csv"), st.write_boundary_csv(sb, tmp_path / "sb.csv"),
-             st.plot_count_map(grid, tmp_path / "c.png"), st.plot_growth_map(grid, tmp_path / "g.png"),
-             st.plot_boundary(fb, grid, tmp_path / "b.png", sb)]
+    files = [tables.write_grid_csv(grid, tmp_path / "g.csv"),
+             tables.write_table3_csv(comp, tmp_path / "t.csv"),
+             tables.write_boundary_csv(fb, tmp_path / "fb.csv"),
+             tables.write_boundary_csv(sb, tmp_path / "sb.csv"),
+             plots.plot_count_map(grid, tmp_path / "c.png"),
+             plots.plot_growth_map(grid, tmp_path / "g.png"),
+             plots.plot_boundary(fb, grid, tmp_path / "b.png", sb)]
     for f in files:
         assert f.is_file() and f.stat().st_size > 0
     rows = (tmp_path / "g.csv").read_text().splitlines()
@@ -117,23 +181,31 @@ def test_classifier_on_synthetic_envelopes():
     carrier = np.sin(2 * np.pi * 77.0 * t)
     none = np.zeros_like(t)
     for g, expected in ((-1.5, "decaying"), (1.5, "growing"), (0.02, "marginal"), (-0.02, "marginal")):
-        c = st.classify(t, np.exp(g * t) * carrier, none)
-        assert c["verdict"] == expected
-        assert abs(c["td_rate"] - g) < 0.01
+        c = verdict.time_domain_verdict(t, np.exp(g * t) * carrier, none)
+        assert c.verdict == expected
+        assert abs(c.rate - g) < 0.01
+        # the uncertainty confirmation's sign test (rate threshold 0) decides every one
+        s = verdict.time_domain_verdict(t, np.exp(g * t) * carrier, none, rate_threshold=0.0)
+        assert s.verdict == ("growing" if g > 0 else "decaying") and s.rate == c.rate
     stuck = (np.sin(2 * np.pi * 77.0 * t) > 0.9).astype(int)  # sticking once per cycle
-    assert st.classify(t, carrier, stuck)["verdict"] == "limit cycle"
-    assert st.eigen_verdict(2 * st.MARGINAL_RATE) == "unstable"
-    assert st.eigen_verdict(-2 * st.MARGINAL_RATE) == "stable"
-    assert st.eigen_verdict(0.5 * st.MARGINAL_RATE) == "marginal"
-    assert math.isclose(math.exp(st.MARGINAL_RATE * 2.5), 2.0)
+    assert verdict.time_domain_verdict(t, carrier, stuck).verdict == "limit cycle"
+    # a lining that sticks while the envelope still decays clearly is no limit cycle
+    assert verdict.time_domain_verdict(t, np.exp(-1.5 * t) * carrier, stuck).verdict == "decaying"
+    assert verdict.eigen_verdict(2 * verdict.MARGINAL_RATE) == "unstable"
+    assert verdict.eigen_verdict(-2 * verdict.MARGINAL_RATE) == "stable"
+    assert verdict.eigen_verdict(0.5 * verdict.MARGINAL_RATE) == "marginal"
+    assert math.isclose(math.exp(verdict.MARGINAL_RATE * 2.5), 2.0)
+    assert verdict.agreement("marginal", "failed") == "disagree"
+    assert verdict.agreement("unstable", "limit cycle") == "agree"
+    assert verdict.agreement("stable", "marginal") == "disagree"
 
 
 def test_time_domain_agrees_away_from_boundary(fmu_path):
     forces, speeds = (300.0, 1500.0), (15.0, 150.0, 250.0)
     grid = st.evaluate_grid(forces, speeds)
     # these cells are well away from the boundary: several times the marginal band
-    assert np.all(np.abs(grid.growth_rate) > 3 * st.MARGINAL_RATE)
-    comp = st.time_domain_sweep(fmu_path, grid=grid, workers=2, progress=False)
+    assert np.all(np.abs(grid.growth_rate) > 3 * verdict.MARGINAL_RATE)
+    comp = time_domain.time_domain_sweep(fmu_path, grid=grid, workers=2, progress=False)
     assert len(comp.cells) == 6
     for c in comp.cells:
         assert c.td.error == ""
@@ -177,7 +249,7 @@ def test_unit_conversions():
     assert speeds == pytest.approx([3 / 3.6 / 0.318 / RPM, 10 / 3.6 / 0.318 / RPM])
     assert speeds[0] == pytest.approx(25.0, abs=0.1)  # the paper's 25 rpm = 3 km/h
     forces, speeds, _ = grid_from_args(parser.parse_args(["stability"]))
-    assert forces == list(st.PAPER_FORCES) and speeds == list(st.PAPER_SPEEDS)
+    assert forces == list(paper.PAPER_FORCES) and speeds == list(paper.PAPER_SPEEDS)
 
 
 def test_cli_small_grid(tmp_path, capsys):
@@ -190,6 +262,16 @@ def test_cli_small_grid(tmp_path, capsys):
                  "boundary_force_vs_speed.csv", "boundary_speed_vs_force.csv"):
         assert (tmp_path / name).is_file()
     assert len((tmp_path / "grid.csv").read_text().splitlines()) == 1 + 4
+
+
+def test_cli_off_paper_grid_says_nothing_of_table3(tmp_path, capsys):
+    rc = cli.main(["stability", "--forces", "650", "--speeds", "120", "--output-dir", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "Table 3" not in out and not (tmp_path / "table3_differences.csv").exists()
+    grid = st.evaluate_grid([650.0], [120.0])
+    assert not grid.has_paper_cells and "Table 3" not in plots.count_map_title(grid)
+    assert "Table 3" in plots.count_map_title(st.evaluate_grid([650.0, 700.0], [100.0]))
 
 
 def test_cli_time_domain_small_grid(tmp_path, capsys, fmu_path):

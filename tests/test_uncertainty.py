@@ -11,6 +11,7 @@ from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM
 from harness.simulation import engine
 from harness.analysis import linear
 from harness.analysis import uncertainty as unc
+from harness.analysis.boundary import critical_force
 from harness.cli import main as cli_main
 
 
@@ -90,10 +91,31 @@ def test_sampled_critical_force_matches_brentq_on_the_full_model():
     for i in (0, 17, 39):
         p = res.samples.parameters(i)
         for j, rpm in enumerate(res.speeds[::3]):
-            assert res.f_crit[i, 3 * j] == pytest.approx(unc.critical_force(rpm, p), rel=1e-8)
+            assert res.f_crit[i, 3 * j] == pytest.approx(critical_force(rpm, 2, p), rel=1e-8)
     # nominal boundary: 489 N at 25 rpm and 612 N at 83 rpm (MODEL_SPEC.md)
-    assert unc.critical_force(25.0) == pytest.approx(488.46, abs=0.05)
-    assert unc.critical_force(83.0) == pytest.approx(611.72, abs=0.05)
+    assert critical_force(25.0) == pytest.approx(488.46, abs=0.05)
+    assert critical_force(83.0) == pytest.approx(611.72, abs=0.05)
+    np.testing.assert_array_equal(res.deterministic, [critical_force(v) for v in res.speeds])
+
+
+def test_critical_force_statistics_are_exact():
+    """mean, std (ddof = 1: the sample standard deviation) and quantiles of the sampled
+    critical forces, against numpy and the textbook formula on the samples themselves."""
+    res = _mc(n=40, seed=6, spread="2", speeds=np.array([25.0, 150.0]))
+    st = res.f_crit_stats()
+    f = res.f_crit
+    n = f.shape[0]
+    mean = f.sum(axis=0) / n
+    np.testing.assert_allclose(st["mean"], mean, rtol=1e-13)
+    np.testing.assert_allclose(st["std"], np.sqrt(((f - mean) ** 2).sum(axis=0) / (n - 1)),
+                               rtol=1e-12)
+    np.testing.assert_array_equal(st["std"], np.std(f, axis=0, ddof=1))
+    for q in (5, 50, 95):
+        np.testing.assert_array_equal(st[f"q{q:02d}"], np.quantile(f, q / 100, axis=0))
+    # the first-order spread of the verb's critical_force.csv
+    sens = unc.sensitivities(res.speeds)
+    lin = np.sqrt(sum((s.derivative * res.samples.sd[s.name]) ** 2 for s in sens))
+    np.testing.assert_allclose(unc.linearized_sd(res, sens), lin, rtol=1e-14)
 
 
 def test_probability_is_0_or_1_far_from_the_boundary_and_between_near_it():
@@ -136,7 +158,7 @@ def test_sensitivities_of_the_critical_force():
     # mu_c does not enter the linearization
     np.testing.assert_array_equal(sens["mu_c"].derivative, 0.0)
     # F_crit is proportional to 1/delta_mu (the negative damping is linear in delta_mu)
-    fc = np.array([unc.critical_force(v) for v in speeds])
+    fc = np.array([critical_force(v) for v in speeds])
     # (central difference of c/x with step h: -c/(x^2 - h^2), exactly)
     x, h = DEFAULT.delta_mu, sens["delta_mu"].step
     np.testing.assert_allclose(sens["delta_mu"].derivative, -fc * x / (x * x - h * h), rtol=1e-7)
@@ -218,6 +240,31 @@ def test_time_domain_confirmation_same_on_dask_and_serial(dask_client, fmu_path)
             assert r["td_growth"] == pytest.approx(r["linear_growth"], abs=0.05)
 
 
+def test_confirmation_runs_the_whole_parameter_set(fmu_path):
+    """A base that differs from the FMU default beyond the fit (k2, A_piston) reaches the
+    time-domain runs, not only the eigen-analysis. At 150 rpm with k2 = 3e5 N/m and
+    A_piston = 5e-4 m2: 700 N is unstable (+0.61 1/s; with the default k2 it decays at
+    -0.46 1/s) and 500 N stable (-0.77 1/s; at the default area's pressure, 694 N, it
+    would grow at +0.57 1/s)."""
+    base = DEFAULT.with_values(k2=3.0e5, A_piston=5.0e-4)
+    res = _mc(n=50, seed=2, spread="0.5", base=base, speeds=np.array([150.0]),
+              forces=np.array([500.0, 700.0]))
+    np.testing.assert_array_equal(res.probability, [[0.0, 1.0]])
+    items = unc.confirmation_items(res, 4)
+    assert {it.F for it in items} == {500.0, 700.0}
+    for it in items:
+        pars = dict(it.params)
+        assert pars["k2"] == 3.0e5 and pars["A_piston"] == 5.0e-4
+        assert {"mu_c", "delta_mu", "omega_s"} <= set(pars)
+        assert DEFAULT.with_values(**pars) == res.samples.parameters(it.sample)
+    rows = unc.confirm(items, unc.ConfirmSettings(fmu_path=str(fmu_path), stop_time=1.5),
+                       scheduler="serial")
+    for r in rows:
+        assert r["k2"] == 3.0e5
+        assert r["td_unstable"] is (r["F"] == 700.0), r
+        assert r["agree"], r
+
+
 def test_scheduler_specs_and_an_unreachable_scheduler(monkeypatch):
     assert engine.parse_scheduler(None) == ("process", None)
     assert engine.parse_scheduler("serial") == ("serial", None)
@@ -291,11 +338,12 @@ def test_bad_options_fail_fast_with_a_message(argv, message, capsys, tmp_path):
 
 def test_stability_time_domain_sweep_same_on_dask_as_on_local_processes(dask_client, fmu_path):
     """The stability grid's FMU sweep (issue 3) runs on Dask with identical results."""
-    from harness.analysis import stability_map as st
+    from harness.analysis.boundary import evaluate_grid
+    from harness.analysis.time_domain import time_domain_sweep
 
-    grid = st.evaluate_grid([400.0, 1200.0], [25.0, 150.0])
+    grid = evaluate_grid([400.0, 1200.0], [25.0, 150.0])
     kw = dict(grid=grid, stop_time=1.0, progress=False, chunk_size=1)
-    local = st.time_domain_sweep(fmu_path, workers=2, **kw)
-    dask = st.time_domain_sweep(fmu_path, scheduler=dask_client, **kw)
+    local = time_domain_sweep(fmu_path, workers=2, **kw)
+    dask = time_domain_sweep(fmu_path, scheduler=dask_client, **kw)
     assert [c.td for c in local.cells] == [c.td for c in dask.cells]
     assert [c.status for c in local.cells] == [c.status for c in dask.cells]

@@ -7,9 +7,10 @@ Where the vibration starts to grow is read from the time-domain envelope alone,
 then set beside the eigenvalue analysis (harness.analysis.linear) at the same pressure:
 
 * envelope: RMS of a_y1 (window mean removed) in short sliding windows
-  (default 40 ms, about three periods of the 77 Hz in-phase y-mode);
+  (harness.analysis.metrics.envelope, 40 ms, about three periods of the 77 Hz in-phase
+  y-mode, every 5 ms);
 * envelope growth rate: least-squares slope of log(RMS) over a longer sliding
-  span (default 0.3 s) [1/s]. For a slowly varying operating point this slope
+  span (metrics.envelope_rate_series, 0.3 s) [1/s]. For a slowly varying operating point this slope
   follows the largest real part of the eigenvalues at the current speed
   (checked: within 0.02 1/s along the default stop), so the envelope has its
   minimum, and the slope crosses zero, where the equilibrium turns unstable;
@@ -18,8 +19,8 @@ then set beside the eigenvalue analysis (harness.analysis.linear) at the same pr
 * onset speed of a drag sweep: constant-speed drags at several speeds, the
   envelope growth rate of each, and the speed where it changes sign (linear
   interpolation between neighbouring drags);
-* critical speed: the speed where harness.analysis.linear.growth_rate(F, rpm) = 0
-  (root bracketing on a grid, then brentq).
+* critical speed: harness.analysis.boundary.critical_speed (0.0 if stable at every
+  speed, math.inf if unstable up to its rpm_max).
 """
 from __future__ import annotations
 
@@ -33,16 +34,20 @@ import numpy as np
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
 from harness.presentation import figures
-from harness.analysis import linear
+from harness.analysis import linear, metrics
+from harness.analysis.boundary import critical_speed
+from harness.paper import DYNAMOMETER_STOP, ROLLING_RADIUS
 from harness.simulation.fmu import FMURunner
 from harness.errors import UsageError
 
-#: default rolling radius [m]: 25 rpm <-> 3 km/h as in the paper's J2521 speeds
-ROLLING_RADIUS = 0.318
-#: default stop: 2 MPa from 50 km/h to rest in 3 s
-STOP_PRESSURE = 2.0e6
-STOP_SPEED_KMH = 50.0
+#: default stop: the paper's dynamometer stop, 2 MPa from 50 km/h to rest, here in 3 s
+STOP_PRESSURE = DYNAMOMETER_STOP.pressure
+STOP_SPEED_KMH = DYNAMOMETER_STOP.speed_kmh
 STOP_DURATION = 3.0
+#: envelope of the stop and drag analysis: 40 ms windows every 5 ms, slopes over 0.3 s
+ENVELOPE_WINDOW = 0.04
+ENVELOPE_STEP = 0.005
+ENVELOPE_SPAN = 0.3
 #: default drag speeds [rpm] (a grid fixed in advance, not derived from the eigenvalues)
 DRAG_RPMS = (25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 250.0)
 
@@ -90,44 +95,7 @@ def drag_start_values(pressure: float, rpm: float) -> dict:
     return {"brake_pressure": float(pressure), "disc_speed": float(rpm) * RPM}
 
 
-# --------------------------------------------------------------------------- envelope analysis
-
-def envelope(t: np.ndarray, x: np.ndarray, window: float = 0.04, step: float = 0.005):
-    """Sliding-window RMS of x (window mean removed): (centres [s], rms)."""
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if t[-1] - t[0] < window:
-        raise UsageError(f"signal of {t[-1] - t[0]} s is shorter than the window {window} s")
-    centres = np.arange(t[0] + window / 2, t[-1] - window / 2 + 1e-12, step)
-    lo = np.searchsorted(t, centres - window / 2)
-    hi = np.searchsorted(t, centres + window / 2)
-    # cumulative sums give window means of x and x^2 in O(n)
-    c1 = np.concatenate([[0.0], np.cumsum(x)])
-    c2 = np.concatenate([[0.0], np.cumsum(x * x)])
-    n = np.maximum(hi - lo, 1)
-    mean = (c1[hi] - c1[lo]) / n
-    var = np.maximum((c2[hi] - c2[lo]) / n - mean * mean, 0.0)
-    return centres, np.sqrt(var)
-
-
-def envelope_growth(t: np.ndarray, x: np.ndarray, window: float = 0.04, span: float = 0.3,
-                    step: float = 0.005):
-    """Sliding growth rate of the envelope: (centres [s], d ln(RMS)/dt [1/s]).
-
-    The slope of log(RMS) is fitted by least squares over ``span`` around each centre.
-    """
-    c, r = envelope(t, x, window, step)
-    logr = np.log(np.maximum(r, 1e-300))
-    half = max(int(round(span / step / 2)), 1)
-    out_c, out_g = [], []
-    for k in range(half, len(c) - half):
-        cs = c[k - half:k + half + 1]
-        ls = logr[k - half:k + half + 1]
-        cm = cs - cs.mean()
-        out_c.append(c[k])
-        out_g.append(float(np.dot(cm, ls - ls.mean()) / np.dot(cm, cm)))
-    return np.array(out_c), np.array(out_g)
-
+# --------------------------------------------------------------------------- onset
 
 def first_upward_crossing(x: np.ndarray, y: np.ndarray, after: float = -math.inf) -> float:
     """x where y first crosses zero from below (linear interpolation) with x >= after; nan if none."""
@@ -139,25 +107,6 @@ def first_upward_crossing(x: np.ndarray, y: np.ndarray, after: float = -math.inf
         if y[k] < 0.0 <= y[k + 1]:
             return float(x[k] - y[k] * (x[k + 1] - x[k]) / (y[k + 1] - y[k]))
     return math.nan
-
-
-def critical_speed(F: float, p: Parameters = DEFAULT, rpm_min: float = 0.5,
-                   rpm_max: float = 2000.0) -> float:
-    """Disc speed [rpm] above which the equilibrium is stable at clamp force F [N].
-
-    The highest speed in [rpm_min, rpm_max] where linear.growth_rate changes sign
-    from + (below) to - (above). Returns 0.0 if the system is stable over the whole
-    range and inf if it is unstable over the whole range.
-    """
-    from scipy.optimize import brentq
-
-    grid = np.geomspace(rpm_min, rpm_max, 200)
-    g = np.array([linear.growth_rate(F, r, p) for r in grid])
-    idx = [k for k in range(len(grid) - 1) if g[k] > 0.0 >= g[k + 1]]
-    if not idx:
-        return 0.0 if g[0] <= 0.0 else math.inf
-    k = idx[-1]
-    return float(brentq(lambda r: linear.growth_rate(F, r, p), grid[k], grid[k + 1], xtol=1e-6))
 
 
 # --------------------------------------------------------------------------- stop
@@ -204,7 +153,8 @@ def speed_at(t: float, v0_rpm: float, duration: float) -> float:
 def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
              duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
              output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
-             skip: float = 0.3, window: float = 0.04, span: float = 0.3) -> StopResult:
+             skip: float = 0.3, window: float = ENVELOPE_WINDOW,
+             span: float = ENVELOPE_SPAN) -> StopResult:
     """Run a stop through the FMU and locate the onset of growth (see module docstring).
 
     skip: start-up transient [s] (the pressure step at t = 0) ignored by the onset search.
@@ -215,7 +165,8 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     res = runner.run(par, stop_time=duration, output_interval=output_interval,
                      input_signals=signals)
     t = res["time"]
-    c, g = envelope_growth(t, res["a_y1"], window=window, span=span)
+    c, g = metrics.envelope_rate_series(t, res["a_y1"], window=window, span=span,
+                                        step=ENVELOPE_STEP)
     v0_rpm = kmh_to_rad_s(v0_kmh, rolling_radius) / RPM
     onset_t = first_upward_crossing(c, g, after=skip)
     onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
@@ -224,7 +175,7 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     return StopResult(pressure=pressure, clamp_force=F, v0_kmh=v0_kmh, duration=duration,
                       rolling_radius=rolling_radius, result=res, env_t=c, env_growth=g,
                       onset_time=onset_t, onset_rpm=onset_rpm,
-                      critical_rpm=critical_speed(F, p, rpm_max=max(2 * v0_rpm, 10.0)),
+                      critical_rpm=critical_speed(F, p=p),
                       linear_growth=lin)
 
 
@@ -263,18 +214,13 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
              output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
              skip: float = 0.3, p: Parameters = DEFAULT):
     """One drag from rest at constant pressure and speed: (DragPoint, FMU result)."""
-    from harness.analysis import metrics
-
     if duration <= skip + 0.2:
         raise UsageError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")
     start = dict(parameters or {})
     start.update(drag_start_values(pressure, rpm))
     res = runner.run(start, stop_time=duration, output_interval=output_interval)
     t, a = res["time"], res["a_y1"]
-    late = t >= skip
-    c, r = envelope(t[late], a[late])
-    logr = np.log(np.maximum(r, 1e-300))
-    growth = float(np.polyfit(c, logr, 1)[0])
+    growth = metrics.envelope_rate(t, a, t0=skip, window=ENVELOPE_WINDOW, step=ENVELOPE_STEP)
     spec = linear.spectrum(pressure * p.A_piston, rpm, p)
     tail = t >= t[-1] - 0.2
     return DragPoint(rpm=float(rpm), growth=growth, linear_growth=spec.growth_rate,
@@ -308,7 +254,7 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
             onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
     F = pressure * p.A_piston
     return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
-                     critical_rpm=critical_speed(F, p), results=results, params=p)
+                     critical_rpm=critical_speed(F, p=p), results=results, params=p)
 
 
 # --------------------------------------------------------------------------- files
@@ -356,7 +302,7 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
     late = t >= min(0.5, 0.5 * t[-1])
     lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) or 1.0
     ax[1].set_ylim(-lim, lim)  # the start-up transient is clipped so the late growth shows
-    c, r = envelope(t, res["a_y1"])
+    c, r = metrics.envelope(t, res["a_y1"], ENVELOPE_WINDOW, ENVELOPE_STEP)
     ax[1].plot(c, r * math.sqrt(2.0), "C1", lw=1, label="sqrt(2) x 40 ms RMS (envelope)")
     ax[1].legend(loc="upper right", fontsize=8)
     ax[1].set_title(f"Deceleration stop: {stop.pressure / 1e6:g} MPa (F = {stop.clamp_force:.0f} N), "

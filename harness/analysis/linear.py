@@ -11,10 +11,9 @@ import numpy as np
 
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
-
-#: real parts below this [1/s] count as zero (the x-block has no zero modes; this only
-#: guards rounding near the stability boundary)
-ZERO_TOL = 1e-9
+#: real parts above this [1/s] count as unstable: the FMU's own threshold (its live
+#: n_unstable output), so that the harness and the FMU count alike
+from discbrake7dof.stability import ZERO_TOL  # noqa: F401  (re-exported for the harness)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Physics metrics of vibration signals: RMS, dominant frequency, growth rate, RMS error.
+"""Physics metrics of vibration signals: RMS, dominant frequency, envelope growth, RMS error.
 
 fmpy's tube comparison is loose for oscillating signals (a 25 % friction change
 passes it); these metrics catch a 5 % stiffness change.
@@ -6,6 +6,8 @@ passes it); these metrics catch a 5 % stiffness change.
 from __future__ import annotations
 
 import numpy as np
+
+from harness.errors import UsageError
 
 
 def window(t: np.ndarray, x: np.ndarray, t0: float, t1: float | None = None) -> np.ndarray:
@@ -48,30 +50,83 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray) -> float:
     return float(k / (n * dt))
 
 
-def growth_rate(t: np.ndarray, x: np.ndarray, n_windows: int = 10) -> float:
-    """Exponential growth rate of the envelope [1/s] (negative: decay).
+def envelope(t: np.ndarray, x: np.ndarray, window: float, step: float | None = None):
+    """The envelope of x: RMS about the window mean in windows of ``window`` s.
 
-    The run is cut into n_windows equal windows; the slope of log(RMS) over the
-    window centres is fitted by least squares.
+    Windows [c - window/2, c + window/2) centred at c = t[0] + window/2, + step, ...
+    (step default: window, i.e. windows side by side), each inside the signal.
+    Returns (centres [s], rms). For a sine of whole periods per window the RMS is the
+    amplitude / sqrt(2); for exp(g t) sin(w t) it follows exp(g c).
     """
     t = np.asarray(t, dtype=float)
-    return log_rms_slope(t, x, np.linspace(t[0], t[-1], n_windows + 1))
+    x = np.asarray(x, dtype=float)
+    step = window if step is None else step
+    if not (window > 0 and step > 0):
+        raise UsageError(f"envelope window {window!r} s and step {step!r} s must be > 0")
+    if t.size < 2 or t[-1] - t[0] < window:
+        raise UsageError(f"signal of {t[-1] - t[0] if t.size else 0} s is shorter than the "
+                         f"window {window} s")
+    centres = np.arange(t[0] + window / 2, t[-1] - window / 2 + 1e-12, step)
+    lo = np.searchsorted(t, centres - window / 2 - 1e-12)
+    hi = np.searchsorted(t, centres + window / 2 - 1e-12)
+    # cumulative sums give window means of x and x^2 in O(n); x is shifted by its mean
+    # first so the difference of the sums does not lose the small variance of a large offset
+    xs = x - x.mean()
+    c1 = np.concatenate([[0.0], np.cumsum(xs)])
+    c2 = np.concatenate([[0.0], np.cumsum(xs * xs)])
+    n = np.maximum(hi - lo, 1)
+    mean = (c1[hi] - c1[lo]) / n
+    var = np.maximum((c2[hi] - c2[lo]) / n - mean * mean, 0.0)
+    return centres, np.sqrt(var)
 
 
-def log_rms_slope(t: np.ndarray, x: np.ndarray, edges: np.ndarray) -> float:
-    """Least-squares slope of log(RMS about the mean) over windows [edges[i], edges[i+1]) [1/s]."""
+def _log_slope(c: np.ndarray, r: np.ndarray) -> float:
+    """Least-squares slope of log(r) over c, windows with r = 0 left out; nan if < 2 remain."""
+    m = r > 0
+    if np.count_nonzero(m) < 2:
+        return float("nan")
+    cs, ls = c[m], np.log(r[m])
+    cm = cs - cs.mean()
+    return float(np.dot(cm, ls - ls.mean()) / np.dot(cm, cm))
+
+
+def envelope_rate(t: np.ndarray, x: np.ndarray, t0: float | None = None, t1: float | None = None,
+                  window: float = 0.05, step: float | None = None) -> float:
+    """Exponential growth rate of the envelope of x over [t0, t1] [1/s] (negative: decay).
+
+    The least-squares slope of log(envelope(x, window, step)) over the window centres:
+    the one envelope-growth measure of the project (time-domain verdicts, drags, stops).
+    """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
-    centres, logs = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        w = x[(t >= a) & (t < b)]
-        r = rms(w - w.mean()) if w.size else 0.0
-        if r > 0:
-            centres.append(0.5 * (a + b))
-            logs.append(np.log(r))
-    if len(centres) < 2:
-        return float("nan")
-    return float(np.polyfit(centres, logs, 1)[0])
+    m = np.ones(t.shape, dtype=bool)
+    if t0 is not None:
+        m &= t >= t0 - 1e-12
+    if t1 is not None:
+        m &= t <= t1 + 1e-12
+    c, r = envelope(t[m], x[m], window, step)
+    return _log_slope(c, r)
+
+
+def envelope_rate_series(t: np.ndarray, x: np.ndarray, window: float = 0.04, span: float = 0.3,
+                         step: float = 0.005):
+    """The envelope growth rate as it changes in time: (centres [s], rate [1/s]).
+
+    envelope(x, window, step), then at each centre the least-squares slope of its log
+    over ``span`` s around it (the slope envelope_rate fits, taken locally).
+    """
+    c, r = envelope(t, x, window, step)
+    half = max(int(round(span / step / 2)), 1)
+    centres = c[half:len(c) - half]
+    rates = np.array([_log_slope(c[k - half:k + half + 1], r[k - half:k + half + 1])
+                      for k in range(half, len(c) - half)])
+    return centres, rates
+
+
+def growth_rate(t: np.ndarray, x: np.ndarray, n_windows: int = 10) -> float:
+    """envelope_rate over the whole signal in n_windows equal windows [1/s]."""
+    t = np.asarray(t, dtype=float)
+    return envelope_rate(t, x, window=(t[-1] - t[0]) / n_windows * (1 - 1e-9))
 
 
 def normalized_rms_error(x: np.ndarray, ref: np.ndarray) -> float:

@@ -19,8 +19,10 @@ samples x 72 cells are then stacked 6x6 matrices for one batched np.linalg.eigva
 The same structure gives the critical clamp force of every sample in closed form:
 the y-block turns unstable at one critical negative damping n* (found once with
 brentq on the growth rate of A_y(n)), so F_crit(Omega, p) = n* / n1(Omega, p). The
-deterministic boundary and the local sensitivities use brentq on the full 14x14
-growth rate of harness.analysis.linear instead, which cross-checks the shortcut.
+deterministic boundary and the local sensitivities use the project's one critical force
+(harness.analysis.boundary.critical_force: brentq on the full 14x14 spectrum of
+harness.analysis.linear) instead, which cross-checks the shortcut. A sample that never
+turns unstable has F_crit = math.inf, the same convention.
 
 Note that mu_c does not enter the linearization at all (only the equilibrium):
 its sensitivity is exactly zero and varying it cannot change a verdict.
@@ -46,8 +48,10 @@ from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM, Parameters
 
 from harness.analysis import linear
-from harness.analysis.stability_map import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
+from harness.analysis import verdict as V
+from harness.analysis.boundary import critical_force
 from harness.errors import UsageError
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS, paper_count
 
 #: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
 FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
@@ -56,9 +60,6 @@ FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
 Y_INDEX = (0, 1, 2, 7, 8, 9)
 #: state indices of the normal (x) block
 X_INDEX = (3, 4, 5, 6, 10, 11, 12, 13)
-
-#: the paper's Table 3 grid and counts: one copy in the project, in harness.analysis.stability_map
-TABLE3_FORCES, TABLE3_SPEEDS, TABLE3 = PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
 
 #: largest number of stacked 6x6 matrices per np.linalg.eigvals call (memory bound)
 _BATCH = 150_000
@@ -168,11 +169,6 @@ class Samples:
     def parameters(self, i: int) -> Parameters:
         """The Parameters of sample i."""
         return self.base.with_values(**{k: float(v[i]) for k, v in self.values.items()})
-
-    def subset(self, index) -> "Samples":
-        index = np.asarray(index)
-        return Samples(n=int(index.size), seed=self.seed, sd=self.sd,
-                       values={k: v[index] for k, v in self.values.items()}, base=self.base)
 
 
 def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = DEFAULT) -> Samples:
@@ -359,26 +355,6 @@ def wilson_interval(k, n, confidence: float = 0.95):
 
 # --------------------------------------------------------------------------- deterministic
 
-def critical_force(rpm: float, p: Parameters = DEFAULT, F_max: float = 1e7,
-                   xtol: float = 1e-9) -> float:
-    """Smallest clamp force [N] at which the full 14x14 linearization turns unstable.
-
-    brentq on harness.analysis.linear.growth_rate between F = 0 (stable) and a doubling upper
-    bracket; math.inf if it stays stable up to F_max.
-    """
-    def g(F):
-        return linear.growth_rate(F, rpm, p)
-
-    if g(0.0) >= 0:
-        return 0.0
-    hi = 1000.0
-    while g(hi) <= 0:
-        hi *= 2.0
-        if hi > F_max:
-            return math.inf
-    return float(brentq(g, 0.0, hi, xtol=xtol, rtol=1e-13))
-
-
 @dataclass(frozen=True)
 class Sensitivity:
     """dF_crit/dp by central differences, per speed, for one parameter."""
@@ -391,9 +367,9 @@ class Sensitivity:
 
 def sensitivities(speeds_rpm: Sequence[float], p: Parameters = DEFAULT,
                   names: Sequence[str] = FIT_PARAMETERS, rel_step: float = 1.0) -> list[Sensitivity]:
-    """Local derivatives of the critical force by central differences of critical_force.
-
-    The step is rel_step times the fit's standard error of each parameter.
+    """Local derivatives of the critical force (boundary.critical_force, n >= 2) by
+    central differences. The step is rel_step times the fit's standard error of each
+    parameter. A speed where the critical force is math.inf has a nan derivative.
     """
     out = []
     for name in names:
@@ -402,8 +378,8 @@ def sensitivities(speeds_rpm: Sequence[float], p: Parameters = DEFAULT,
         v0 = getattr(p, name)
         d = []
         for rpm in speeds_rpm:
-            fp = critical_force(rpm, p.with_values(**{name: v0 + h}))
-            fm = critical_force(rpm, p.with_values(**{name: v0 - h}))
+            fp = critical_force(rpm, 2, p.with_values(**{name: v0 + h}))
+            fm = critical_force(rpm, 2, p.with_values(**{name: v0 - h}))
             d.append((fp - fm) / (2 * h))
         d = np.asarray(d)
         out.append(Sensitivity(name=name, step=h, derivative=d, per_standard_error=d * se))
@@ -438,9 +414,23 @@ class MonteCarloResult:
                 "q05": np.quantile(f, 0.05, axis=0), "q50": np.quantile(f, 0.5, axis=0),
                 "q95": np.quantile(f, 0.95, axis=0)}
 
+    def p_matches_paper(self, i: int, j: int):
+        """Share of samples whose unstable-eigenvalue count at cell [speed i, force j] is the
+        paper's Table 3 count; None if the cell is not in Table 3."""
+        c = paper_count(self.forces[j], self.speeds[i])
+        return None if c is None else float(self.count_hist[c, i, j] / self.samples.n)
+
+
+def linearized_sd(res: MonteCarloResult, sens: Sequence[Sensitivity]) -> np.ndarray:
+    """sqrt(sum (dF_crit/dp * sd_p)^2): the first-order spread of F_crit per speed [N]."""
+    var = np.zeros(len(res.speeds))
+    for s in sens:
+        var += (s.derivative * res.samples.sd.get(s.name, 0.0)) ** 2
+    return np.sqrt(var)
+
 
 def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_PARAMETERS,
-                spread=None, forces=TABLE3_FORCES, speeds=TABLE3_SPEEDS,
+                spread=None, forces=PAPER_FORCES, speeds=PAPER_SPEEDS,
                 confidence: float = 0.95, base: Parameters = DEFAULT, scheduler=None,
                 workers: int | None = None, chunk_size: int = 2000,
                 progress: bool = False) -> MonteCarloResult:
@@ -457,9 +447,9 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
         for name in vary:
             sd.setdefault(name, FIT_STANDARD_ERROR[name])
     forces = parse_grid(forces if not isinstance(forces, np.ndarray) else list(forces),
-                        TABLE3_FORCES, "force")
+                        PAPER_FORCES, "force")
     speeds = parse_grid(speeds if not isinstance(speeds, np.ndarray) else list(speeds),
-                        TABLE3_SPEEDS, "speed")
+                        PAPER_SPEEDS, "speed")
     if not 0 < confidence < 1:
         raise UsageError(f"confidence must be between 0 and 1, got {confidence!r}")
     if int(chunk_size) < 1:
@@ -472,7 +462,7 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
     hist = sum(np.asarray(r["count_hist"], dtype=np.int64) for r in parts)
     f_crit = np.concatenate([r["f_crit"] for r in parts], axis=0)
     lo, hi = wilson_interval(k, samples.n, confidence)
-    det = np.array([critical_force(v, base) for v in speeds])
+    det = np.array([critical_force(v, 2, base) for v in speeds])
     nominal = np.array([[linear.spectrum(F, v, base).n_unstable for F in forces] for v in speeds])
     return MonteCarloResult(forces=forces, speeds=speeds, samples=samples, confidence=confidence,
                             k_unstable=k, probability=k / samples.n, lower=lo, upper=hi,
@@ -481,10 +471,6 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
 
 
 # --------------------------------------------------------------------------- time-domain check
-
-#: FMU parameters that a confirmation run sets per sample
-_CONFIRM_OUTPUTS = ("y1", "stuck1")
-
 
 @dataclass(frozen=True)
 class ConfirmItem:
@@ -505,50 +491,39 @@ class ConfirmSettings:
     fmu_path: str
     stop_time: float = 2.0
     output_interval: float = 1e-3
-    fit_start: float = 0.5        #: envelope growth fitted on [fit_start, stop_time] [s]
-
-
-def time_domain_verdict(t: np.ndarray, y1: np.ndarray, stuck1: np.ndarray,
-                        fit_start: float) -> tuple[bool, float, bool]:
-    """(unstable, envelope growth rate [1/s], sticks late) of a run from rest.
-
-    The y1 envelope's growth rate (metrics.growth_rate, window means removed) follows
-    the largest real part of the linearization until the motion reaches the stick-slip
-    limit cycle, where it levels off; so a run counts as unstable if its envelope grows
-    or if a lining still sticks in the last quarter of the run (limit cycle reached).
-    """
-    from harness.analysis import metrics
-
-    m = t >= fit_start
-    g = metrics.growth_rate(t[m], y1[m])
-    late = t >= t[-1] - 0.25 * (t[-1] - t[0])
-    sticks = bool(np.any(stuck1[late] > 0))
-    return bool(g > 0 or sticks), float(g), sticks
+    fit_start: float = V.FIT_START  #: envelope growth fitted on [fit_start, stop_time] [s]
 
 
 def confirm_chunk(items: Sequence[ConfirmItem], settings: ConfirmSettings) -> list[dict]:
-    """Run a chunk of confirmation items through one FMU instance; one dict per item."""
-    from harness.simulation.fmu import FMURunner, operating_point_start_values
+    """Run a chunk of confirmation items through one FMU instance; one dict per item.
+
+    Each run is judged by harness.analysis.verdict with rate threshold 0 (the sign of the
+    fitted envelope rate, or a stick-slip limit cycle) and set beside the sign of the
+    linearization's growth rate (marginal band ZERO_TOL).
+    """
+    from harness.analysis.time_domain import run_verdict
+    from harness.simulation.fmu import FMURunner
 
     out = []
     with FMURunner(settings.fmu_path) as runner:
         for it in items:
-            start = operating_point_start_values(F=it.F, rpm=it.rpm)
-            start.update(dict(it.params))
-            res = runner.run(start, stop_time=settings.stop_time,
-                             output_interval=settings.output_interval,
-                             outputs=list(_CONFIRM_OUTPUTS))
-            unstable, g, sticks = time_domain_verdict(res["time"], res["y1"], res["stuck1"],
-                                                      settings.fit_start)
+            v, _ = run_verdict(runner, it.F, it.rpm, DEFAULT.with_values(**dict(it.params)),
+                               settings.stop_time,
+                               settings.output_interval, settings.fit_start, rate_threshold=0.0)
+            status = V.agreement(V.eigen_verdict(it.linear_growth, V.ZERO_TOL), v.verdict)
             out.append({"sample": it.sample, "F": it.F, "rpm": it.rpm, **dict(it.params),
                         "linear_growth": it.linear_growth, "linear_unstable": it.linear_unstable,
-                        "td_growth": g, "td_sticks_late": sticks, "td_unstable": unstable,
-                        "agree": unstable == it.linear_unstable})
+                        "td_verdict": v.verdict, "td_growth": v.rate,
+                        "td_sticks_late": v.sticks_late, "td_unstable": v.unstable,
+                        "agree": status == "agree"})
     return out
 
 
 def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None) -> list[ConfirmItem]:
     """n (sample, cell) pairs for a time-domain check, drawn reproducibly.
+
+    Each item carries the sample's whole parameter set for the FMU: the three fit
+    parameters and every other parameter of the base that differs from the FMU default.
 
     Cells whose probability is strictly between 0 and 1 are preferred (that is where a
     time-domain check says something); if there are none, all cells are used. The draw
@@ -559,6 +534,8 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
         raise UsageError(f"the confirmation count must be a whole number >= 0, got {n!r}")
     if n == 0:
         return []
+    from harness.operating_point import parameter_start_values
+
     rng = np.random.default_rng(np.random.SeedSequence([result.samples.seed if seed is None
                                                         else seed, 1]))
     P = result.probability
@@ -566,6 +543,9 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
     if cells.size == 0:
         cells = np.argwhere(np.ones_like(P, dtype=bool))
     picks = rng.integers(0, len(cells), size=int(n))
+    # the fit's three, then every other parameter of the base that differs from the FMU default
+    names = FIT_PARAMETERS + tuple(k for k in parameter_start_values(result.samples.base)
+                                   if k not in FIT_PARAMETERS)
     idx = rng.integers(0, result.samples.n, size=int(n))
     items = []
     for c, i in zip(picks, idx):
@@ -574,7 +554,7 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
         F, rpm = float(result.forces[iF]), float(result.speeds[iv])
         s = linear.spectrum(F, rpm, p)
         items.append(ConfirmItem(sample=int(i), F=F, rpm=rpm,
-                                 params=tuple((k, float(getattr(p, k))) for k in FIT_PARAMETERS),
+                                 params=tuple((k, float(getattr(p, k))) for k in names),
                                  linear_growth=s.growth_rate, linear_unstable=s.n_unstable > 0))
     return items
 

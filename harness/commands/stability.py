@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from harness import options
-from harness.analysis import stability_map as st
+from harness.analysis import boundary, time_domain
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+from harness.presentation import stability_plots as plots, tables
 
 
 def register(sub):
@@ -40,7 +42,7 @@ def register(sub):
 def grid_from_args(args):
     """(forces [N], speeds [rpm], parameters) from the parsed arguments."""
     p = options.brake_parameters(args)
-    forces, speeds = options.grid(args, st.PAPER_FORCES, st.PAPER_SPEEDS, p)
+    forces, speeds = options.grid(args, PAPER_FORCES, PAPER_SPEEDS, p)
     return forces, speeds, p
 
 
@@ -54,38 +56,36 @@ def _main(args) -> int:
         fmu = options.fmu_path(args)
     out = options.output_dir(args, "stability")
 
-    grid = st.evaluate_grid(forces, speeds, p)
-    files = [st.write_grid_csv(grid, out / "grid.csv"), st.plot_count_map(grid, out / "unstable_counts.png"),
-             st.plot_growth_map(grid, out / "growth_rate.png")]
+    grid = boundary.evaluate_grid(forces, speeds, p)
+    files = [tables.write_grid_csv(grid, out / "grid.csv"),
+             plots.plot_count_map(grid, out / "unstable_counts.png"),
+             plots.plot_growth_map(grid, out / "growth_rate.png")]
     print(f"grid: {len(forces)} forces x {len(speeds)} speeds, "
           f"{int(np.sum(grid.n_unstable > 0))} unstable cells")
 
-    if np.any(grid.paper() >= 0):
-        comp = st.compare_table3(p)
-        files.append(st.write_table3_csv(comp, out / "table3_differences.csv"))
+    if grid.has_paper_cells:
+        comp = boundary.compare_table3(p)
+        files.append(tables.write_table3_csv(comp, out / "table3_differences.csv"))
         print(f"Table 3: model agrees with the paper in {comp.agree} of {comp.total} cells")
         for d in comp.differing:
-            print("  differs: " + st.describe_difference(d))
+            print("  differs: " + boundary.describe_difference(d))
 
-    v_max = max(args.boundary_max_rpm, max(speeds))
-    fb = st.force_boundary(np.linspace(0.0, v_max, 301), p=p)
-    f_hi = max(max(forces), float(np.nanmax(fb.critical[2])) if np.any(np.isfinite(fb.critical[2])) else 0.0)
-    sb = st.speed_boundary(np.linspace(0.0, f_hi, 201), p=p)
-    files += [st.write_boundary_csv(fb, out / "boundary_force_vs_speed.csv"),
-              st.write_boundary_csv(sb, out / "boundary_speed_vs_force.csv"),
-              st.plot_boundary(fb, grid, out / "boundary.png", sb)]
+    fb, sb = boundary.boundary_curves(forces, speeds, p, max_rpm=args.boundary_max_rpm)
+    files += [tables.write_boundary_csv(fb, out / "boundary_force_vs_speed.csv"),
+              tables.write_boundary_csv(sb, out / "boundary_speed_vs_force.csv"),
+              plots.plot_boundary(fb, grid, out / "boundary.png", sb)]
     for v in speeds:
         print(f"  critical force at {v:7.2f} rpm: " + ", ".join(
-            f"n>={k}: {st.critical_force(v, k, p):8.1f} N" for k in (2, 4, 6)))
+            f"n>={k}: {boundary.critical_force(v, k, p):8.1f} N" for k in (2, 4, 6)))
 
     rc = 0
     if args.time_domain:
         with engine.session(args.scheduler, workers=args.workers) as sched:
-            td = st.time_domain_sweep(fmu, p=p, stop_time=args.stop_time,
-                                      output_interval=args.output_interval, workers=args.workers,
-                                      progress=not args.no_progress, grid=grid, scheduler=sched)
-        files += [st.write_time_domain_csv(td, out / "time_domain.csv"),
-                  st.plot_agreement_map(td, out / "time_domain_agreement.png")]
+            td = time_domain.time_domain_sweep(
+                fmu, p=p, stop_time=args.stop_time, output_interval=args.output_interval,
+                workers=args.workers, progress=not args.no_progress, grid=grid, scheduler=sched)
+        files += [tables.write_time_domain_csv(td, out / "time_domain.csv"),
+                  plots.plot_agreement_map(td, out / "time_domain_agreement.png")]
         decided = len(td.cells) - td.count("marginal")
         print(f"time domain ({args.stop_time:g} s from rest, output interval {args.output_interval:g} s): "
               f"{td.count('agree')} of {decided} decided cells agree with the eigenvalues; "

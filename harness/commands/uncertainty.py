@@ -10,17 +10,14 @@ Writes to the output folder (default artifacts/uncertainty/):
 """
 from __future__ import annotations
 
-import csv
-import math
 import time
-from pathlib import Path
 
 import numpy as np
 
 from harness import options
 from harness.analysis import uncertainty as unc
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS
-from harness.presentation import figures
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS, paper_count
+from harness.presentation import tables, uncertainty_plots
 from harness.errors import UsageError
 
 
@@ -89,83 +86,18 @@ def _main(args) -> int:
             confirmation = unc.confirm(items, settings, scheduler=sched, workers=args.workers,
                                        progress=not args.no_progress)
             res.confirmation = confirmation
-    write_probability_csv(res, out / "probability.csv")
-    write_critical_csv(res, sens, out / "critical_force.csv")
+    tables.write_probability_csv(res, out / "probability.csv")
+    tables.write_critical_csv(res, sens, out / "critical_force.csv")
     if confirmation:
-        write_confirmation_csv(confirmation, out / "confirmation.csv")
+        tables.write_confirmation_csv(confirmation, out / "confirmation.csv")
     if not args.no_plot:
-        plot_probability_map(res, out / "probability_map.png")
+        uncertainty_plots.plot_probability_map(res, out / "probability_map.png")
     print_summary(res, sens, confirmation, t_mc)
     print(f"wrote {out}")
     return 0
 
 
 # --------------------------------------------------------------------------- output
-
-def _paper_count(rpm: float, F: float):
-    try:
-        i = unc.TABLE3_SPEEDS.index(float(rpm))
-        j = unc.TABLE3_FORCES.index(float(F))
-    except ValueError:
-        return ""
-    return unc.TABLE3[i][j]
-
-
-def _p_paper(res, i, j):
-    """Fraction of samples whose unstable-eigenvalue count equals the paper's ('' if no cell)."""
-    c = _paper_count(res.speeds[i], res.forces[j])
-    return "" if c == "" else f"{res.count_hist[c, i, j] / res.samples.n:.6g}"
-
-
-def write_probability_csv(res: unc.MonteCarloResult, path: Path):
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["rpm", "F_N", "samples", "unstable", "P_unstable",
-                    f"P_lower_{res.confidence:g}", f"P_upper_{res.confidence:g}",
-                    "nominal_n_unstable", "paper_n_unstable", "P_matches_paper"]
-                   + [f"samples_with_{c}_unstable" for c in range(7)])
-        for i, v in enumerate(res.speeds):
-            for j, F in enumerate(res.forces):
-                w.writerow([f"{v:g}", f"{F:g}", res.samples.n, int(res.k_unstable[i, j]),
-                            f"{res.probability[i, j]:.6g}", f"{res.lower[i, j]:.6g}",
-                            f"{res.upper[i, j]:.6g}", int(res.nominal_count[i, j]),
-                            _paper_count(v, F), _p_paper(res, i, j)]
-                           + [int(res.count_hist[c, i, j]) for c in range(7)])
-
-
-def _linearized_sd(res, sens):
-    """sqrt(sum (dF/dp * sd_p)^2): the first-order spread of F_crit per speed."""
-    var = np.zeros(len(res.speeds))
-    for s in sens:
-        var += (s.derivative * res.samples.sd.get(s.name, 0.0)) ** 2
-    return np.sqrt(var)
-
-
-def write_critical_csv(res: unc.MonteCarloResult, sens, path: Path):
-    st = res.f_crit_stats()
-    lin_sd = _linearized_sd(res, sens)
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["rpm", "F_crit_nominal_N", "F_crit_mc_mean_N", "F_crit_mc_std_N",
-                    "F_crit_q05_N", "F_crit_q50_N", "F_crit_q95_N", "F_crit_linearized_std_N"]
-                   + [f"dFcrit_d{s.name}" for s in sens]
-                   + [f"dFcrit_per_se_{s.name}_N" for s in sens])
-        for i, v in enumerate(res.speeds):
-            w.writerow([f"{v:g}", f"{res.deterministic[i]:.6f}", f"{st['mean'][i]:.6f}",
-                        f"{st['std'][i]:.6f}", f"{st['q05'][i]:.6f}", f"{st['q50'][i]:.6f}",
-                        f"{st['q95'][i]:.6f}", f"{lin_sd[i]:.6f}"]
-                       + [f"{s.derivative[i]:.6g}" for s in sens]
-                       + [f"{s.per_standard_error[i]:.6g}" for s in sens])
-
-
-def write_confirmation_csv(rows, path: Path):
-    keys = list(rows[0].keys())
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
-
 
 def print_summary(res, sens, confirmation, t_mc):
     n = res.samples.n
@@ -188,16 +120,16 @@ def print_summary(res, sens, confirmation, t_mc):
     if not any_mid:
         print("  none")
     diff = [(i, j) for i, v in enumerate(res.speeds) for j, F in enumerate(res.forces)
-            if _paper_count(v, F) != "" and _paper_count(v, F) != res.nominal_count[i, j]]
+            if paper_count(F, v) not in (None, res.nominal_count[i, j])]
     if diff:
         print("Table 3 cells where the nominal model differs from the paper "
               "(P = share of samples with the paper's count):")
         for i, j in diff:
             print(f"  {res.speeds[i]:6g} rpm {res.forces[j]:7g} N  paper "
-                  f"{_paper_count(res.speeds[i], res.forces[j])}, nominal "
-                  f"{res.nominal_count[i, j]}, P = {_p_paper(res, i, j)}")
+                  f"{paper_count(res.forces[j], res.speeds[i])}, nominal "
+                  f"{res.nominal_count[i, j]}, P = {res.p_matches_paper(i, j):.6g}")
     st = res.f_crit_stats()
-    lin_sd = _linearized_sd(res, sens)
+    lin_sd = unc.linearized_sd(res, sens)
     print("critical clamp force [N]: nominal | MC mean, std, 5-95% | linearized std | "
           "dF_crit per standard error: " + ", ".join(s.name for s in sens))
     for i, v in enumerate(res.speeds):
@@ -214,48 +146,3 @@ def print_summary(res, sens, confirmation, t_mc):
                 print(f"  differs: sample {r['sample']} at {r['rpm']:g} rpm {r['F']:g} N: "
                       f"linear growth {r['linear_growth']:+.4f} 1/s, envelope growth "
                       f"{r['td_growth']:+.4f} 1/s, sticks late {r['td_sticks_late']}")
-
-
-def table3_boundary():
-    """Per Table 3 speed, the force midway between the last stable and first unstable column."""
-    out = []
-    for i, v in enumerate(unc.TABLE3_SPEEDS):
-        row = unc.TABLE3[i]
-        j = next((j for j, c in enumerate(row) if c > 0), None)
-        if j is None or j == 0:
-            out.append((v, math.nan))
-        else:
-            out.append((v, 0.5 * (unc.TABLE3_FORCES[j - 1] + unc.TABLE3_FORCES[j])))
-    return out
-
-
-def plot_probability_map(res: unc.MonteCarloResult, path: Path):
-    plt = figures.pyplot()
-    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=120)
-    F, V = res.forces, res.speeds
-    if len(F) > 1 and len(V) > 1:
-        mesh = ax.pcolormesh(F, V, res.probability, shading="nearest", cmap="RdYlBu_r",
-                             vmin=0, vmax=1)
-        ax.contour(F, V, res.probability, levels=[0.5], colors="k", linewidths=1.5)
-        ax.plot([], [], "k-", lw=1.5, label="P = 0.5 contour (grid)")
-    else:
-        mesh = ax.scatter(np.repeat(F[None, :], len(V), 0).ravel(),
-                          np.repeat(V[:, None], len(F), 1).ravel(), c=res.probability.ravel(),
-                          cmap="RdYlBu_r", vmin=0, vmax=1, s=200)
-    fig.colorbar(mesh, ax=ax, label="P(linearization unstable)")
-    st = res.f_crit_stats()
-    ax.fill_betweenx(V, st["q05"], st["q95"], color="k", alpha=0.12,
-                     label="5-95 % of sampled F_crit")
-    ax.plot(st["q50"], V, "k:", lw=1.2, label="median sampled F_crit (P = 0.5)")
-    vv = np.linspace(V.min(), V.max(), 60) if len(V) > 1 else V
-    ax.plot([unc.critical_force(v) for v in vv], vv, "m--", lw=1.5,
-            label="deterministic boundary (nominal fit)")
-    tb = table3_boundary()
-    ax.plot([b for _, b in tb], [v for v, _ in tb], "gs-", ms=5, lw=1,
-            label="paper Table 3 boundary (midpoints)")
-    ax.set_xlabel("clamp force F [N]")
-    ax.set_ylabel("disc speed v0 [rpm]")
-    ax.set_title(f"Probability of instability, {res.samples.n} samples of the Stribeck fit "
-                 f"(seed {res.samples.seed})", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
-    figures.save(fig, path, dpi=120)

@@ -24,7 +24,8 @@ import numpy as np
 
 from harness.simulation import container, cosim, ssp
 from harness.presentation import figures
-from harness.analysis import braking
+from harness.analysis import braking, metrics
+from harness.analysis.boundary import critical_speed
 from harness.paths import ARTIFACTS
 from discbrake7dof.physics import RPM
 
@@ -40,13 +41,6 @@ COLUMNS = {
     "y1": "brake.y1",
     "v_y1": "brake.v_y1",
 }
-
-
-def build_vehicle_fmu(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
-    """Run build_vehicle_fmu.py in a new interpreter (see harness.simulation.build); return the path."""
-    from harness.simulation.build import run_builder
-
-    return run_builder("build_vehicle_fmu.py", output)
 
 
 def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:
@@ -181,12 +175,13 @@ def run_libcosim_ssp(ssp_path: str | Path, stop_time: float, step: float) -> np.
 def onset(res: np.ndarray, pressure: float = braking.STOP_PRESSURE, skip: float = 0.3):
     """Onset of growth in a closed-loop result: (time, disc speed [rpm], critical speed [rpm])."""
     t = res["time"]
-    c, g = braking.envelope_growth(t, res["a_y1"])
+    c, g = metrics.envelope_rate_series(t, res["a_y1"], braking.ENVELOPE_WINDOW,
+                                        braking.ENVELOPE_SPAN, braking.ENVELOPE_STEP)
     t_on = braking.first_upward_crossing(c, g, after=skip)
     rpm = float(np.interp(t_on, t, res["disc_speed"]) / RPM) if math.isfinite(t_on) else math.nan
     from discbrake7dof.physics import DEFAULT
 
-    return t_on, rpm, braking.critical_speed(pressure * DEFAULT.A_piston)
+    return t_on, rpm, critical_speed(pressure * DEFAULT.A_piston)
 
 
 def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> list[Path]:

@@ -1,0 +1,153 @@
+"""FMU runs from rest at constant operating points, judged by harness.analysis.verdict.
+
+* ``run_verdict``: one run from rest on an FMURunner and its time-domain verdict; the FMU
+  is given what harness.operating_point.OperatingPoint.start_values gives for the point
+  and the parameter set (every parameter that differs from the FMU's default, and the
+  inputs brake_pressure = F / A_piston, disc_speed);
+* ``time_domain_sweep``: every cell of a stability grid run through the FMU for 3 s from
+  rest (in parallel, harness.simulation.engine) and compared with the eigenvalue verdict.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+from discbrake7dof.physics import DEFAULT, RPM, Parameters
+
+from harness.analysis import verdict as V
+from harness.analysis.boundary import StabilityGrid, evaluate_grid
+from harness.errors import UsageError
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+
+#: FMU outputs a verdict needs
+OUTPUTS = ("a_y1", "stuck1", "stuck2")
+
+
+def run_verdict(runner, F: float, rpm: float, p: Parameters = DEFAULT, stop_time: float = 3.0,
+                output_interval: float = 1e-3, fit_start: float = V.FIT_START,
+                rate_threshold: float = V.TD_RATE):
+    """(Verdict, FMU result) of one run from rest at clamp force F [N], disc speed [rpm]
+    with parameter set p, on an FMURunner."""
+    from harness.operating_point import OperatingPoint
+
+    res = runner.run(OperatingPoint(F, rpm * RPM, p).start_values(), stop_time=stop_time,
+                     output_interval=output_interval, outputs=list(OUTPUTS))
+    stuck = np.maximum(res["stuck1"], res["stuck2"])
+    return V.time_domain_verdict(res["time"], res["a_y1"], stuck, fit_start, rate_threshold), res
+
+
+@dataclass(frozen=True)
+class TimeDomainTask:
+    """One FMU run from rest: clamp force F [N], disc speed [rpm]."""
+
+    fmu_path: str
+    F: float
+    rpm: float
+    stop_time: float = 3.0
+    output_interval: float = 1e-3
+    parameters: Parameters = DEFAULT
+
+
+@dataclass
+class TimeDomainResult:
+    F: float
+    rpm: float
+    verdict: str
+    td_rate: float
+    late_rate: float
+    stick_fraction: float
+    rms_late: float
+    error: str = ""
+
+
+def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]:
+    """Worker function for harness.simulation.engine.map_chunks: one FMU instance for the whole chunk."""
+    from harness.simulation.fmu import FMURunError, FMURunner
+
+    out = []
+    if not tasks:
+        return out
+    with FMURunner(tasks[0].fmu_path) as runner:
+        for task in tasks:
+            if task.fmu_path != str(runner.path):
+                raise UsageError("all tasks of a chunk must use the same FMU")
+            try:
+                v, res = run_verdict(runner, task.F, task.rpm, task.parameters, task.stop_time,
+                                     task.output_interval)
+            except FMURunError as exc:
+                out.append(TimeDomainResult(task.F, task.rpm, "failed", float("nan"), float("nan"),
+                                            float("nan"), float("nan"), str(exc)))
+                continue
+            t, a = res["time"], res["a_y1"]
+            late = t >= t[-1] - V.LATE_WINDOW
+            out.append(TimeDomainResult(task.F, task.rpm, v.verdict, v.rate, v.late_rate,
+                                        v.stick_fraction, float(np.sqrt(np.mean(a[late] ** 2)))))
+    return out
+
+
+@dataclass
+class TimeDomainCell:
+    rpm: float
+    F: float
+    n_unstable: int
+    growth_rate: float
+    eigen: str
+    td: TimeDomainResult
+    status: str
+
+
+@dataclass
+class TimeDomainComparison:
+    grid: StabilityGrid
+    cells: List[TimeDomainCell]
+    output_interval: float
+    stop_time: float
+    marginal_rate: float = V.MARGINAL_RATE
+
+    def count(self, status: str) -> int:
+        return sum(1 for c in self.cells if c.status == status)
+
+    @property
+    def disagreements(self) -> List[TimeDomainCell]:
+        return [c for c in self.cells if c.status == "disagree"]
+
+    def status_array(self) -> np.ndarray:
+        """Per cell [speed, force]: 1 agree, 0 marginal, -1 disagree."""
+        code = {"agree": 1, "marginal": 0, "disagree": -1}
+        arr = np.zeros(self.grid.n_unstable.shape, dtype=int)
+        for k, c in enumerate(self.cells):
+            i, j = divmod(k, len(self.grid.forces))
+            arr[i, j] = code[c.status]
+        return arr
+
+
+def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
+                      speeds: Sequence[float] = PAPER_SPEEDS, p: Parameters = DEFAULT,
+                      stop_time: float = 3.0, output_interval: float = 1e-3,
+                      workers: Optional[int] = None, chunk_size: Optional[int] = None,
+                      progress: bool = True, grid: Optional[StabilityGrid] = None,
+                      scheduler=None) -> TimeDomainComparison:
+    """Run every cell through the FMU from rest in parallel and compare with the eigenvalues.
+
+    The runs use the grid's parameter set (grid.parameters; p if no grid is given).
+    scheduler: execution engine of harness.simulation.engine.map_chunks (None: local processes;
+    "serial", "dask-local:N", "tcp://host:port" or a distributed.Client).
+    """
+    from harness.simulation.engine import map_chunks
+
+    grid = grid if grid is not None else evaluate_grid(forces, speeds, p)
+    tasks = [TimeDomainTask(str(fmu_path), float(f), float(v), stop_time, output_interval,
+                            grid.parameters)
+             for v in grid.speeds for f in grid.forces]
+    results = map_chunks(run_time_domain_chunk, tasks, workers=workers, chunk_size=chunk_size,
+                         progress=progress, desc="time domain", scheduler=scheduler)
+    cells = []
+    for k, r in enumerate(results):
+        i, j = divmod(k, len(grid.forces))
+        g = float(grid.growth_rate[i, j])
+        ev = V.eigen_verdict(g)
+        cells.append(TimeDomainCell(float(grid.speeds[i]), float(grid.forces[j]),
+                                    int(grid.n_unstable[i, j]), g, ev, r, V.agreement(ev, r.verdict)))
+    return TimeDomainComparison(grid, cells, output_interval, stop_time)

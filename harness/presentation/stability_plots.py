@@ -1,0 +1,145 @@
+"""Figures of the stability analysis: unstable counts, growth rate, boundary, time-domain agreement.
+
+Inputs come from harness.analysis.boundary (StabilityGrid, BoundaryCurve) and
+harness.analysis.time_domain (TimeDomainComparison); the paper's Table 3 is mentioned
+only on grids that hold Table 3 cells.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from harness.analysis.boundary import BoundaryCurve, StabilityGrid
+from harness.analysis.time_domain import TimeDomainComparison
+from harness.presentation import figures
+
+
+def _axes_labels(ax, grid):
+    ax.set_xticks(range(len(grid.forces)))
+    ax.set_xticklabels([f"{f:g}" for f in grid.forces], rotation=45 if len(grid.forces) > 12 else 0)
+    ax.set_yticks(range(len(grid.speeds)))
+    ax.set_yticklabels([f"{v:g}" for v in grid.speeds])
+    ax.set_xlabel("clamp force F [N]")
+    ax.set_ylabel("disc speed v0 [rpm]")
+
+
+def count_map_title(grid: StabilityGrid) -> str:
+    if grid.has_paper_cells:
+        return "Unstable eigenvalues: model (paper Table 3 in brackets, differing cells outlined)"
+    return "Unstable eigenvalues of the linearization"
+
+
+def plot_count_map(grid: StabilityGrid, path) -> Path:
+    """Heat map of unstable counts; on Table 3 cells the paper's value in brackets,
+    differing cells outlined."""
+    plt = figures.pyplot()
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    paper = grid.paper()
+    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(grid.forces), 1.2 + 0.5 * len(grid.speeds)))
+    cmap = ListedColormap(["#f7f7f7", "#fdd49e", "#fc8d59", "#b30000"])
+    im = ax.imshow(grid.n_unstable, cmap=cmap, norm=BoundaryNorm([-1, 1, 3, 5, 7], 4),
+                   origin="lower", aspect="auto")
+    small = len(grid.forces) * len(grid.speeds) <= 400
+    for i in range(len(grid.speeds)):
+        for j in range(len(grid.forces)):
+            n = int(grid.n_unstable[i, j])
+            if paper[i, j] >= 0:
+                ax.text(j, i, f"{n}\n({paper[i, j]})", ha="center", va="center", fontsize=8)
+                if paper[i, j] != n:
+                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False,
+                                               edgecolor="blue", linewidth=2.5))
+            elif small:
+                ax.text(j, i, f"{n}", ha="center", va="center", fontsize=8)
+    _axes_labels(ax, grid)
+    cb = fig.colorbar(im, ax=ax, ticks=[0, 2, 4, 6])
+    cb.set_label("eigenvalues with Re > 0")
+    ax.set_title(count_map_title(grid), fontsize=9)
+    return figures.save(fig, path, dpi=120)
+
+
+def plot_growth_map(grid: StabilityGrid, path) -> Path:
+    """Heat map of the growth rate (largest real part), diverging about 0."""
+    plt = figures.pyplot()
+    from matplotlib.colors import TwoSlopeNorm
+    g = grid.growth_rate
+    lo, hi = min(float(g.min()), -1e-3), max(float(g.max()), 1e-3)
+    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(grid.forces), 1.2 + 0.5 * len(grid.speeds)))
+    im = ax.imshow(g, cmap="RdBu_r", norm=TwoSlopeNorm(0.0, lo, hi), origin="lower", aspect="auto")
+    if g.size <= 400:
+        for i in range(g.shape[0]):
+            for j in range(g.shape[1]):
+                ax.text(j, i, f"{g[i, j]:.2f}", ha="center", va="center", fontsize=7)
+    _axes_labels(ax, grid)
+    cb = fig.colorbar(im, ax=ax)
+    cb.set_ticks(np.r_[np.linspace(lo, 0.0, 4), np.linspace(0.0, hi, 5)[1:]])
+    cb.set_label("growth rate max Re(lambda) [1/s]")
+    ax.set_title("Growth rate of the least-stable mode", fontsize=9)
+    return figures.save(fig, path, dpi=120)
+
+
+def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], path,
+                  speed_curve: Optional[BoundaryCurve] = None) -> Path:
+    """Critical clamp force vs disc speed (n >= 2, 4, 6), with the grid cells marked.
+
+    Critical values at the ends of their range (0 or inf: boundary.critical_force) are
+    not drawn."""
+    plt = figures.pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    styles = {2: "-", 4: "--", 6: ":"}
+    for k in sorted(force_curve.critical):
+        fc = force_curve.critical[k]
+        ax.plot(force_curve.values, np.where(np.isfinite(fc), fc, np.nan), "k" + styles.get(k, "-"),
+                label=f"critical force, n_unstable >= {k}")
+    if speed_curve is not None:
+        vc = speed_curve.critical[2]
+        inside = (vc > 0) & np.isfinite(vc)
+        ax.plot(vc[inside], speed_curve.values[inside], "o", ms=3, mfc="none", color="gray",
+                label="critical speed vs force (n >= 2)")
+    if grid is not None:
+        paper = grid.paper()
+        for i, v in enumerate(grid.speeds):
+            for j, f in enumerate(grid.forces):
+                unstable = grid.n_unstable[i, j] > 0
+                ax.plot(v, f, "o" if unstable else "s", color="#b30000" if unstable else "#2166ac",
+                        ms=5)
+                if paper[i, j] >= 0 and paper[i, j] != grid.n_unstable[i, j]:
+                    ax.plot(v, f, "o", ms=11, mfc="none", mec="blue", mew=1.5)
+        ax.plot([], [], "o", color="#b30000", label="grid cell, model unstable")
+        ax.plot([], [], "s", color="#2166ac", label="grid cell, model stable")
+        if grid.has_paper_cells:
+            ax.plot([], [], "o", ms=11, mfc="none", mec="blue", label="differs from paper")
+    ax.set_xlabel("disc speed v0 [rpm]")
+    ax.set_ylabel("clamp force F [N]")
+    ax.set_title("Stability boundary of the sliding equilibrium (unstable above the curves)",
+                 fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(alpha=0.3)
+    return figures.save(fig, path, dpi=120)
+
+
+def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
+    """Heat map of eigenvalue vs time-domain agreement, with the time-domain verdicts."""
+    plt = figures.pyplot()
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    grid = comp.grid
+    arr = comp.status_array()
+    fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(grid.forces), 1.2 + 0.55 * len(grid.speeds)))
+    cmap = ListedColormap(["#d73027", "#fee08b", "#1a9850"])
+    im = ax.imshow(arr, cmap=cmap, norm=BoundaryNorm([-1.5, -0.5, 0.5, 1.5], 3), origin="lower",
+                   aspect="auto")
+    short = {"decaying": "dec", "growing": "grow", "limit cycle": "LC", "marginal": "marg",
+             "failed": "FAIL"}
+    if arr.size <= 400:
+        for k, c in enumerate(comp.cells):
+            i, j = divmod(k, len(grid.forces))
+            ax.text(j, i, f"{short.get(c.td.verdict, c.td.verdict)}\n{c.growth_rate:+.2f}",
+                    ha="center", va="center", fontsize=7)
+    _axes_labels(ax, grid)
+    cb = fig.colorbar(im, ax=ax, ticks=[-1, 0, 1])
+    cb.ax.set_yticklabels(["disagree", "marginal", "agree"])
+    ax.set_title(f"FMU time domain ({comp.stop_time:g} s from rest) vs eigenvalues; "
+                 f"text: verdict, growth rate [1/s]; marginal: |g| < {comp.marginal_rate:.3f} 1/s",
+                 fontsize=8)
+    return figures.save(fig, path, dpi=120)

@@ -1,0 +1,120 @@
+"""CSV tables of the stability and uncertainty analyses (one writer per table).
+
+Stability (harness.analysis.boundary, .time_domain): grid.csv, table3_differences.csv,
+boundary_*.csv, time_domain.csv. Uncertainty (harness.analysis.uncertainty):
+probability.csv, critical_force.csv, confirmation.csv.
+
+Critical forces and speeds follow harness.analysis.boundary's convention: 0 where the
+count is reached at the lower end of the range, inf where it is not reached at all.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Sequence
+
+from harness.analysis import uncertainty as unc
+from harness.analysis.boundary import BoundaryCurve, StabilityGrid, Table3Comparison, critical_force
+from harness.analysis.time_domain import TimeDomainComparison
+from harness.paper import paper_count
+from harness.paths import ensure_dir
+
+
+def write_csv(path, header: Sequence[str], rows) -> Path:
+    """A CSV with a header row; floats written with 10 significant digits."""
+    path = Path(path)
+    ensure_dir(path.parent)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in rows:
+            w.writerow([f"{x:.10g}" if isinstance(x, float) else x for x in row])
+    return path
+
+
+# --------------------------------------------------------------------------- stability
+
+def write_grid_csv(grid: StabilityGrid, path) -> Path:
+    paper = grid.paper()
+    rows = []
+    for i, v in enumerate(grid.speeds):
+        fc = critical_force(float(v), 2, grid.parameters)
+        for j, f in enumerate(grid.forces):
+            rows.append([float(v), float(f), int(grid.n_unstable[i, j]),
+                         "" if paper[i, j] < 0 else int(paper[i, j]),
+                         float(grid.growth_rate[i, j]), float(grid.frequency[i, j]),
+                         float(grid.damping_ratio[i, j]), fc])
+    return write_csv(path, ["rpm", "F_N", "n_unstable", "paper_n_unstable", "growth_rate_1_s",
+                            "frequency_Hz", "damping_ratio", "critical_force_N"], rows)
+
+
+def write_table3_csv(comp: Table3Comparison, path) -> Path:
+    rows = [[d.rpm, d.F, d.paper, d.model, d.growth_rate, d.level, d.critical_force, d.margin]
+            for d in comp.differing]
+    return write_csv(path, ["rpm", "F_N", "paper_n_unstable", "model_n_unstable",
+                            "growth_rate_1_s", "level", "critical_force_N", "margin"], rows)
+
+
+def write_boundary_csv(curve: BoundaryCurve, path) -> Path:
+    levels = sorted(curve.critical)
+    if curve.variable == "rpm":
+        header = ["rpm"] + [f"critical_force_N_n{k}" for k in levels]
+    else:
+        header = ["F_N"] + [f"critical_speed_rpm_n{k}" for k in levels]
+    rows = [[float(x)] + [float(curve.critical[k][i]) for k in levels]
+            for i, x in enumerate(curve.values)]
+    return write_csv(path, header, rows)
+
+
+def write_time_domain_csv(comp: TimeDomainComparison, path) -> Path:
+    rows = [[c.rpm, c.F, c.n_unstable, c.growth_rate, c.eigen, c.td.verdict, c.td.td_rate,
+             c.td.late_rate, c.td.stick_fraction, c.td.rms_late, c.status, c.td.error]
+            for c in comp.cells]
+    return write_csv(path, ["rpm", "F_N", "n_unstable", "growth_rate_1_s", "eigen_verdict",
+                            "time_domain_verdict", "envelope_rate_1_s", "late_envelope_rate_1_s",
+                            "late_stick_fraction", "late_rms_a_y1_m_s2", "agreement", "error"], rows)
+
+
+# --------------------------------------------------------------------------- uncertainty
+
+def write_probability_csv(res: unc.MonteCarloResult, path) -> Path:
+    """Per (speed, force) cell: unstable samples, P, Wilson interval, nominal and paper
+    counts, the share of samples with the paper's count, the count histogram."""
+    rows = []
+    for i, v in enumerate(res.speeds):
+        for j, F in enumerate(res.forces):
+            paper = paper_count(F, v)
+            share = res.p_matches_paper(i, j)
+            rows.append([f"{v:g}", f"{F:g}", res.samples.n, int(res.k_unstable[i, j]),
+                         f"{res.probability[i, j]:.6g}", f"{res.lower[i, j]:.6g}",
+                         f"{res.upper[i, j]:.6g}", int(res.nominal_count[i, j]),
+                         "" if paper is None else paper, "" if share is None else f"{share:.6g}"]
+                        + [int(res.count_hist[c, i, j]) for c in range(7)])
+    return write_csv(path, ["rpm", "F_N", "samples", "unstable", "P_unstable",
+                            f"P_lower_{res.confidence:g}", f"P_upper_{res.confidence:g}",
+                            "nominal_n_unstable", "paper_n_unstable", "P_matches_paper"]
+                     + [f"samples_with_{c}_unstable" for c in range(7)], rows)
+
+
+def write_critical_csv(res: unc.MonteCarloResult, sens, path) -> Path:
+    """Per speed: deterministic F_crit, Monte Carlo mean/std/quantiles, first-order std and
+    the sensitivities."""
+    st = res.f_crit_stats()
+    lin_sd = unc.linearized_sd(res, sens)
+    rows = [[f"{v:g}", f"{res.deterministic[i]:.6f}", f"{st['mean'][i]:.6f}",
+             f"{st['std'][i]:.6f}", f"{st['q05'][i]:.6f}", f"{st['q50'][i]:.6f}",
+             f"{st['q95'][i]:.6f}", f"{lin_sd[i]:.6f}"]
+            + [f"{s.derivative[i]:.6g}" for s in sens]
+            + [f"{s.per_standard_error[i]:.6g}" for s in sens]
+            for i, v in enumerate(res.speeds)]
+    return write_csv(path, ["rpm", "F_crit_nominal_N", "F_crit_mc_mean_N", "F_crit_mc_std_N",
+                            "F_crit_q05_N", "F_crit_q50_N", "F_crit_q95_N",
+                            "F_crit_linearized_std_N"]
+                     + [f"dFcrit_d{s.name}" for s in sens]
+                     + [f"dFcrit_per_se_{s.name}_N" for s in sens], rows)
+
+
+def write_confirmation_csv(rows, path) -> Path:
+    """The time-domain confirmation runs (harness.analysis.uncertainty.confirm), one per row."""
+    keys = list(rows[0].keys())
+    return write_csv(path, keys, [[r[k] for k in keys] for r in rows])
