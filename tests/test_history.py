@@ -141,3 +141,27 @@ def test_bad_input_exits_2(tmp_path, capsys, args, message):
 def test_conflicting_operating_point_options_exit_2(capsys):
     assert main(["history", "--force", "500", "--pressure", "1", "--rpm", "100"]) == 2
     assert "not allowed with" in capsys.readouterr().err
+
+
+def test_summary_reports_no_frequency_for_a_signal_at_rest():
+    """summary.json: a dominant frequency only where the final-window RMS acceleration about
+    the mean reaches H.FREQUENCY_FLOOR (1e-9 m/s2); below it, null."""
+    case = H.operating_point_case(F=500.0, rpm=150.0, stop_time=1.0, output_interval=1e-4)
+    t = np.arange(0.0, 1.0 + 5e-5, 1e-4)
+    names = ["time", "stuck1"] + [f"a_{q}" for q in H.PLOTTED] + list(H.PLOTTED) \
+        + [f"v_{q}" for q in H.PLOTTED]
+    res = np.zeros(t.size, dtype=[(n, float) for n in names])
+    res["time"] = t
+    sine = np.sin(2 * np.pi * 77.0 * t)
+    res["a_y1"] = 3.0 * sine               # a vibration
+    res["a_x1"] = 1e-12 * sine             # rounding of a signal at rest
+    res["a_y2"] = 3e-9 * sine              # just above the floor (RMS 2.1e-9 m/s2)
+    res["a_yc"] = 5.0 + 1e-12 * sine       # a constant offset is not a vibration either
+    summary = json.loads(json.dumps(H.summarize(case, res)))
+    signals = summary["signals"]
+    assert signals["y1"]["dominant_frequency_Hz"] == pytest.approx(77.0, abs=0.05)
+    assert signals["y2"]["dominant_frequency_Hz"] == pytest.approx(77.0, abs=0.05)
+    assert signals["x1"]["dominant_frequency_Hz"] is None
+    assert signals["yc"]["dominant_frequency_Hz"] is None
+    assert signals["x2"]["dominant_frequency_Hz"] is None      # all zeros
+    assert signals["x1"]["rms_accel_final"] == pytest.approx(1e-12 / np.sqrt(2), rel=0.01)

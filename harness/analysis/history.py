@@ -36,6 +36,12 @@ CSV_OUTPUTS = (tuple(f"a_{q}" for q in PLOTTED) + PLOTTED + tuple(f"v_{q}" for q
 
 HISTORY_DIR = ARTIFACTS / "history"
 
+#: RMS acceleration about the mean [m/s2] below which a signal has no dominant frequency
+#: (summary.json reports null). In the paper's cases the final 0.5 s of the y-motion has
+#: 0.9 m/s2 (stable case) to 670 m/s2 (limit cycle); the x-motion has decayed to rounding,
+#: about 2e-12 m/s2, whose spectral peak means nothing
+FREQUENCY_FLOOR = 1e-9
+
 
 @dataclass
 class HistoryCase:
@@ -149,7 +155,19 @@ def linear_mode(case: HistoryCase):
     return linear.spectrum(case.F, case.rpm, DEFAULT.with_values(**case.parameters))
 
 
+def dominant_frequency(t: np.ndarray, a: np.ndarray):
+    """metrics.dominant_frequency of an acceleration [Hz], or None when its RMS about the
+    mean is below FREQUENCY_FLOOR (no vibration to speak of)."""
+    a = np.asarray(a, dtype=float)
+    if a.size == 0 or metrics.rms(a - a.mean()) < FREQUENCY_FLOOR:
+        return None
+    return metrics.dominant_frequency(t, a)
+
+
 def summarize(case: HistoryCase, res: np.ndarray) -> dict:
+    """What summary.json holds: per plotted DOF the final-window RMS acceleration, dominant
+    frequency (None without vibration: FREQUENCY_FLOOR) and final state; the equilibrium and
+    linearization at a constant operating point; the final share of stuck samples."""
     t = res["time"]
     late0 = final_window_start(t)
     out = {"name": case.name, "title": case.title, "stop_time": case.stop_time,
@@ -159,7 +177,7 @@ def summarize(case: HistoryCase, res: np.ndarray) -> dict:
         a = res[f"a_{q}"]
         lt, la = metrics.window(t, t, late0), metrics.window(t, a, late0)
         out["signals"][q] = {"rms_accel_final": metrics.rms(la),
-                             "dominant_frequency_Hz": metrics.dominant_frequency(lt, la),
+                             "dominant_frequency_Hz": dominant_frequency(lt, la),
                              "final_displacement": float(res[q][-1]),
                              "final_velocity": float(res[f"v_{q}"][-1])}
     eq = case.equilibrium()
@@ -245,9 +263,9 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     for q, color in (("y1", "tab:blue"), ("yc", "tab:orange")):
         f, P = final_window_psd(t, res[f"a_{q}"], late0)
         top.semilogy(f, np.maximum(P, 1e-30), lw=0.8, color=color, label=f"{q}''")
-    f_dom = metrics.dominant_frequency(metrics.window(t, t, late0),
-                                       metrics.window(t, res["a_y1"], late0))
-    if math.isfinite(f_dom) and f_dom > 0:
+    f_dom = dominant_frequency(metrics.window(t, t, late0),
+                               metrics.window(t, res["a_y1"], late0))
+    if f_dom is not None and math.isfinite(f_dom) and f_dom > 0:
         top.axvline(f_dom, color="k", lw=0.8, label=f"dominant {f_dom:.2f} Hz")
     mode = linear_mode(case)
     if mode is not None and mode.n_unstable > 0:
