@@ -224,7 +224,7 @@ def test_time_domain_agrees_away_from_boundary(fmu_path):
 @pytest.mark.parametrize("argv,words", [
     (["--forces", ""], "empty"),
     (["--forces", ",,"], "empty"),
-    (["--forces=300,-5"], "negative"),
+    (["--forces=300,-5"], "below 0 N"),
     (["--forces", "300,abc"], "not a number"),
     (["--speeds", "nan"], "finite"),
     (["--speeds=-15"], "negative"),
