@@ -1,0 +1,161 @@
+"""Mutation score of the physics core: stage the core, run mutmut on the `core` test tier, report.
+
+    python benchmarks/mutation_score.py [--stage build/mutation] [--max-children 2]
+                                        [--timeout 1500] [--report-only]
+
+mutmut 3 names every mutant by its file's path (``fmu_src/discbrake7dof/physics.py`` would
+become module ``fmu_src.discbrake7dof.physics``) and only recognises the source at the top
+level, in src/ or in source/; the tests import ``discbrake7dof``. So this script copies the
+core into a stage folder with ``discbrake7dof/`` and ``harness/`` side by side at the top
+level, together with tests/ and a pyproject.toml holding the repository's ``[tool.mutmut]``
+and ``[tool.pytest.ini_options]`` sections, and runs ``mutmut run`` there (mutmut then
+copies the stage into stage/mutants/ and puts that first on sys.path, ahead of the editable
+install). The working tree is never modified.
+
+Prints the score per module (killed / (killed + survived); timeouts count as killed,
+mutants no core test reaches are listed apart) and every survivor with its diff, which is
+what docs/mutation.md records and explains. Exit status 0 if the run completed, 1 if not.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MUTMUT = Path(sys.executable).with_name("mutmut")
+
+#: what goes into the stage: (source in the checkout, name in the stage)
+STAGE = (("fmu_src/discbrake7dof", "discbrake7dof"), ("harness", "harness"), ("tests", "tests"))
+
+#: mutmut status -> counted as
+KILLED = {"killed", "timeout", "segfault"}
+SURVIVED = {"survived", "suspicious"}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} to TOML")
+
+
+def stage(dest: Path) -> None:
+    """A fresh stage: the core at the top level and the mutmut/pytest configuration."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
+    for src, name in STAGE:
+        shutil.copytree(ROOT / src, dest / name, ignore=ignore)
+    lines = []
+    for section in ("mutmut", "pytest.ini_options"):
+        table = config
+        for key in section.split("."):
+            table = table[key]
+        lines.append(f"[tool.{section}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+        lines.append("")
+    (dest / "pyproject.toml").write_text("\n".join(lines))
+
+
+def run_mutmut(dest: Path, max_children: int, timeout: float) -> bool:
+    env = dict(os.environ, DISCBRAKE_NORMAL_EXIT="1")  # see tests/conftest.py (os._exit after fmpy)
+    log = dest / "mutmut-run.log"
+    t0 = time.monotonic()
+    with open(log, "w") as out:
+        try:
+            proc = subprocess.run([str(MUTMUT), "run", "--max-children", str(max_children)], cwd=dest,
+                                  env=env, stdout=out, stderr=subprocess.STDOUT, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            print(f"mutmut did not finish within {timeout:.0f} s (log: {log}); partial results follow")
+            return False
+    print(f"mutmut run: exit {proc.returncode} after {time.monotonic() - t0:.0f} s (log: {log})")
+    return proc.returncode == 0
+
+
+def results(dest: Path) -> dict:
+    """{mutant name: status} of every mutant."""
+    out = subprocess.run([str(MUTMUT), "results", "--all", "true"], cwd=dest, capture_output=True,
+                         text=True, env=dict(os.environ, DISCBRAKE_NORMAL_EXIT="1"), check=True).stdout
+    status = {}
+    for line in out.splitlines():
+        name, sep, st = line.strip().rpartition(": ")
+        if sep and "__mutmut_" in name:
+            status[name] = st.strip()
+    return status
+
+
+def module_of(name: str) -> str:
+    return name.split(".x")[0]
+
+
+def report(dest: Path, show_diffs: bool = True) -> None:
+    status = results(dest)
+    if not status:
+        print("no mutmut results in", dest)
+        return
+    per = collections.defaultdict(collections.Counter)
+    for name, st in status.items():
+        per[module_of(name)][st] += 1
+    total = collections.Counter()
+    print(f"{'module':36s} {'mutants':>8s} {'killed':>7s} {'survived':>9s} {'no tests':>9s} {'score':>7s}")
+    for mod in sorted(per):
+        c = per[mod]
+        total.update(c)
+        k = sum(c[s] for s in KILLED)
+        s = sum(c[s] for s in SURVIVED)
+        print(f"{mod:36s} {sum(c.values()):8d} {k:7d} {s:9d} {c['no tests']:9d} {100 * k / max(k + s, 1):6.1f}%")
+    k = sum(total[s] for s in KILLED)
+    s = sum(total[s] for s in SURVIVED)
+    print(f"{'all':36s} {sum(total.values()):8d} {k:7d} {s:9d} {total['no tests']:9d} {100 * k / max(k + s, 1):6.1f}%")
+    other = {st: n for st, n in total.items() if st not in KILLED | SURVIVED | {"no tests"}}
+    if other:
+        print("other statuses:", other)
+    for label, wanted in (("survived", SURVIVED), ("no tests", {"no tests"})):
+        names = sorted((n for n, st in status.items() if st in wanted),
+                       key=lambda n: (module_of(n), n.split("__mutmut_")[0], int(n.rsplit("_", 1)[1])))
+        print(f"\n== {label}: {len(names)}")
+        for name in names:
+            if not show_diffs:
+                print(name)
+                continue
+            diff = subprocess.run([str(MUTMUT), "show", name], cwd=dest, capture_output=True, text=True,
+                                  env=dict(os.environ, DISCBRAKE_NORMAL_EXIT="1")).stdout
+            changed = [l for l in diff.splitlines() if l[:1] in "+-" and l[:3] not in ("+++", "---")]
+            print(name)
+            for l in changed:
+                print("    " + l.strip()[:1] + " " + l[1:].strip())
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--stage", type=Path, default=ROOT / "build" / "mutation",
+                    help="stage folder (default build/mutation, git-ignored)")
+    ap.add_argument("--max-children", type=int, default=2, help="parallel mutmut workers (default 2)")
+    ap.add_argument("--timeout", type=float, default=1500.0, help="limit for the mutmut run [s]")
+    ap.add_argument("--report-only", action="store_true", help="only report the stage's last run")
+    ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
+    args = ap.parse_args(argv)
+    ok = True
+    if not args.report_only:
+        stage(args.stage)
+        ok = run_mutmut(args.stage, args.max_children, args.timeout)
+    report(args.stage, show_diffs=not args.no_diffs)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
