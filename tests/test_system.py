@@ -44,6 +44,7 @@ IMPORTER_TOL = 1e-9
 
 def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
     from harness.analysis import braking as system
+    from harness.presentation import stop_and_drag
 
     stop = system.run_stop(runner)  # 2 MPa, 50 km/h to rest in 3 s, rolling radius 0.318 m
     assert stop.result["time"][-1] == pytest.approx(3.0)
@@ -56,7 +57,7 @@ def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
     c, g, lin = stop.env_t, stop.env_growth, stop.linear_growth
     settled = c > 0.5
     assert np.max(np.abs(g[settled] - lin[settled])) < 0.1
-    files = system.write_stop_files(stop, tmp_path)
+    files = stop_and_drag.write_stop_files(stop, tmp_path)
     assert [f.name for f in files] == ["stop.csv", "stop_envelope.csv", "stop.png"]
     assert files[0].read_text().splitlines()[0].startswith("time_s,disc_speed_rpm,a_y1")
     assert files[2].stat().st_size > 10_000
@@ -64,6 +65,7 @@ def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
 
 def test_drag_sweep_onset_and_growth_rates(runner, tmp_path):
     from harness.analysis import braking as system
+    from harness.presentation import stop_and_drag
 
     sweep = system.run_drag_sweep(runner, pressure=2e6, rpms=(25.0, 100.0, 150.0), duration=1.2)
     low, mid, high = sweep.points
@@ -75,7 +77,7 @@ def test_drag_sweep_onset_and_growth_rates(runner, tmp_path):
         assert pt.frequency == pytest.approx(77.4, abs=0.5)
     assert mid.growth > 0 > high.growth
     assert abs(sweep.onset_rpm - sweep.critical_rpm) <= ONSET_TOL * sweep.critical_rpm, sweep.summary()
-    csv, png = system.write_drag_files(sweep, tmp_path)
+    csv, png = stop_and_drag.write_drag_files(sweep, tmp_path)
     assert len(csv.read_text().splitlines()) == 4 and png.stat().st_size > 5_000
 
 

@@ -3,6 +3,8 @@
 The inputs reach the FMU through fmpy's input signals (a structured array with
 'time', 'brake_pressure', 'disc_speed', linearly interpolated by fmpy).
 
+Analysis only; its CSVs and figures are written by harness.presentation.stop_and_drag.
+
 Where the vibration starts to grow is read from the time-domain envelope alone,
 then set beside the eigenvalue analysis (harness.analysis.linear) at the same pressure:
 
@@ -26,14 +28,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
-from harness.presentation import figures
 from harness.analysis import linear, metrics
 from harness.analysis.boundary import critical_speed
 from harness.paper import DYNAMOMETER_STOP, ROLLING_RADIUS
@@ -255,98 +255,3 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
     F = pressure * p.A_piston
     return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
                      critical_rpm=critical_speed(F, p=p), results=results, params=p)
-
-
-# --------------------------------------------------------------------------- files
-
-def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list[Path]:
-    """CSV of the time history and of the envelope analysis, and a PNG (time history,
-    envelope growth vs eigenvalue growth, spectrogram of a_y1)."""
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    res = stop.result
-    t = res["time"]
-    v0_rpm = kmh_to_rad_s(stop.v0_kmh, stop.rolling_radius) / RPM
-    rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in t])
-    cols = ["a_y1", "a_y2", "a_yc", "a_x1", "Ff1", "Ff2", "brake_torque", "clamp_force",
-            "stuck1", "stuck2"]
-    data = np.column_stack([t, rpm] + [res[c] for c in cols])
-    hist = outdir / f"{stem}.csv"
-    np.savetxt(hist, data, delimiter=",", header=",".join(["time_s", "disc_speed_rpm"] + cols),
-               comments="", fmt="%.10g")
-    env = outdir / f"{stem}_envelope.csv"
-    env_rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in stop.env_t])
-    np.savetxt(env, np.column_stack([stop.env_t, env_rpm, stop.env_growth, stop.linear_growth]),
-               delimiter=",", comments="", fmt="%.10g",
-               header="time_s,disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s")
-    png = outdir / f"{stem}.png"
-    _plot_stop(stop, rpm, png)
-    return [hist, env, png]
-
-
-def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
-    plt = figures.pyplot()
-
-    res = stop.result
-    t = res["time"]
-    fs = 1.0 / float(np.median(np.diff(t)))
-    fig, ax = plt.subplots(4, 1, figsize=(9, 11), sharex=True,
-                           gridspec_kw={"height_ratios": [1, 2, 1.3, 2]})
-    ax[0].plot(t, rpm, "k")
-    ax[0].set_ylabel("disc speed [rpm]")
-    ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
-                  label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
-    ax[0].legend(loc="upper right", fontsize=8)
-    ax[1].plot(t, res["a_y1"], lw=0.4)
-    ax[1].set_ylabel("a_y1 [m/s$^2$]")
-    late = t >= min(0.5, 0.5 * t[-1])
-    lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) or 1.0
-    ax[1].set_ylim(-lim, lim)  # the start-up transient is clipped so the late growth shows
-    c, r = metrics.envelope(t, res["a_y1"], ENVELOPE_WINDOW, ENVELOPE_STEP)
-    ax[1].plot(c, r * math.sqrt(2.0), "C1", lw=1, label="sqrt(2) x 40 ms RMS (envelope)")
-    ax[1].legend(loc="upper right", fontsize=8)
-    ax[1].set_title(f"Deceleration stop: {stop.pressure / 1e6:g} MPa (F = {stop.clamp_force:.0f} N), "
-                    f"{stop.v0_kmh:g} km/h to rest in {stop.duration:g} s", fontsize=10)
-    ax[2].plot(stop.env_t, stop.env_growth, label="envelope growth rate (FMU)")
-    ax[2].plot(stop.env_t, stop.linear_growth, "--", label="largest Re(eigenvalue)")
-    ax[2].axhline(0, color="k", lw=0.5)
-    ax[2].set_ylabel("growth [1/s]")
-    ax[2].legend(loc="upper left", fontsize=8)
-    for a in ax[:3]:
-        if math.isfinite(stop.onset_time):
-            a.axvline(stop.onset_time, color="C2", lw=1)
-    nfft = 1024
-    ax[3].specgram(res["a_y1"] - res["a_y1"].mean(), NFFT=nfft, Fs=fs, noverlap=nfft * 7 // 8,
-                   cmap="viridis", scale="dB")
-    ax[3].set_ylim(0, 400)
-    ax[3].set_ylabel("frequency [Hz]")
-    ax[3].set_xlabel("time [s]")
-    ax[3].set_title("spectrogram of a_y1", fontsize=10)
-    figures.save(fig, png)
-
-
-def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list[Path]:
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    csv = outdir / f"{stem}.csv"
-    rows = [(pt.rpm, pt.growth, pt.linear_growth, pt.n_unstable, pt.frequency, pt.rms_late,
-             pt.stick_fraction)
-            for pt in sweep.points]
-    np.savetxt(csv, np.array(rows, dtype=float), delimiter=",", comments="", fmt="%.10g",
-               header="disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s,"
-                      "n_unstable,frequency_Hz,rms_a_y1_late_m_per_s2,stick_fraction_late")
-    plt = figures.pyplot()
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    r = [pt.rpm for pt in sweep.points]
-    ax.plot(r, [pt.growth for pt in sweep.points], "o-", label="envelope growth rate (FMU drags)")
-    fine = np.linspace(min(r), max(r), 200)
-    ax.plot(fine, [linear.growth_rate(sweep.clamp_force, x, sweep.params) for x in fine], "--",
-            label="largest Re(eigenvalue)")
-    ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(sweep.critical_rpm, color="C3", lw=1, ls=":")
-    ax.set_xlabel("disc speed [rpm]")
-    ax.set_ylabel("growth rate [1/s]")
-    ax.set_title(f"Drags at {sweep.pressure / 1e6:g} MPa (F = {sweep.clamp_force:.0f} N)", fontsize=10)
-    ax.legend(fontsize=8)
-    return [csv, figures.save(fig, outdir / f"{stem}.png")]

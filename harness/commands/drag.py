@@ -11,6 +11,7 @@ from pathlib import Path
 
 from harness import options
 from harness.analysis import braking
+from harness.presentation import stop_and_drag
 from harness.simulation.fmu import FMURunner
 
 
@@ -57,6 +58,6 @@ def _main(args) -> int:
               + (f", stick-slip limit cycle (stuck {100 * pt.stick_fraction:.0f} % of the time: "
                  "growth saturated)" if pt.stick_fraction > 0 else ""))
     print(sweep.summary())
-    for path in braking.write_drag_files(sweep, out):
+    for path in stop_and_drag.write_drag_files(sweep, out):
         print(f"wrote {path}")
     return 0

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from harness import options
 from harness.analysis import braking
+from harness.presentation import stop_and_drag
 from harness.errors import UsageError
 from harness.simulation.fmu import FMURunner
 
@@ -50,6 +51,6 @@ def _main(args) -> int:
                                 rolling_radius=args.rolling_radius,
                                 output_interval=args.output_interval, parameters=overrides)
     print(stop.summary())
-    for path in braking.write_stop_files(stop, out):
+    for path in stop_and_drag.write_stop_files(stop, out):
         print(f"wrote {path}")
     return 0
