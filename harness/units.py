@@ -34,10 +34,14 @@ QUANTITIES = {
     "speed": ("rad/s", {"rad/s": 1.0, "rpm": RPM}),
     "force": ("N", {"N": 1.0, "kN": 1e3}),
     "time": ("s", {"s": 1.0, "ms": 1e-3}),
+    "slip_speed": ("m/s", {"m/s": 1.0, "mm/s": 1e-3}),
+    "vehicle_speed": ("m/s", {"m/s": 1.0, "km/h": KMH}),
+    "frequency": ("Hz", {"Hz": 1.0, "kHz": 1e3}),
 }
 #: quantity of each CSV column the project reads
 COLUMNS = {"time": "time", "brake_pressure": "pressure", "disc_speed": "speed",
-           "pressure": "pressure", "force": "force", "clamp_force": "force", "rpm": "speed"}
+           "pressure": "pressure", "force": "force", "clamp_force": "force", "rpm": "speed",
+           "slip": "slip_speed", "speed": "vehicle_speed", "frequency": "frequency"}
 #: plausible range of each quantity in SI, for the warnings of read_signal_csv:
 #: brake line pressures up to 25 MPa, disc speeds up to ~2500 rpm
 PLAUSIBLE = {"pressure": (1e3, 25e6), "speed": (0.0, 260.0), "force": (0.0, 2e4)}
@@ -90,6 +94,16 @@ def rpm_from_kmh(v_kmh: float, rolling_radius: float = ROLLING_RADIUS) -> float:
 def kmh_from_rpm(rpm: float, rolling_radius: float = ROLLING_RADIUS) -> float:
     """Vehicle speed [km/h] from the disc speed [rpm]."""
     return kmh_from_rad_s(rad_s_from_rpm(rpm), rolling_radius)
+
+
+def rad_s_from_slip(v_slip: float, p: Parameters = DEFAULT) -> float:
+    """Slip speed as a disc angular speed [rad/s] from the sliding speed at R_E [m/s]."""
+    return float(v_slip) / p.R_E
+
+
+def slip_from_rad_s(omega: float, p: Parameters = DEFAULT) -> float:
+    """Sliding speed at the effective radius [m/s] = R_E * angular slip speed [rad/s]."""
+    return float(omega) * p.R_E
 
 
 def force_from_pressure(pressure: float, p: Parameters = DEFAULT) -> float:

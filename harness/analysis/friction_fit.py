@@ -1,0 +1,270 @@
+"""The Stribeck law fitted to a user's friction measurements (paper eq. 7, Table 1, Figure 3).
+
+    mu(v) = mu_c + delta_mu * exp(-(|v| / omega_s) ** delta)
+
+v is the slip speed as a disc angular speed [rad/s] (what the FMU uses; a slip speed in
+m/s is v * R_E), omega_s the Stribeck speed in the same unit. The paper fitted its 1412
+dynamometer points (mu over disc rpm, Figure 3) with delta = 1 and gives mu_c, delta_mu,
+v_s with standard errors (Table 1; physics.FIT_STANDARD_ERROR).
+
+``fit_stribeck`` is a weighted nonlinear least-squares fit (scipy.optimize.least_squares,
+analytic Jacobian, started from the linear least squares in mu_c, delta_mu at a few
+trial Stribeck speeds) of the free parameters; the others are fixed. Standard errors and
+the covariance are those of curve_fit with relative weights: s^2 (J^T W J)^-1 with
+s^2 = sum(w r^2) / (n - k). ``band`` gives the confidence band of the fitted curve by the
+delta method. Data a fit cannot use raise UsageError saying what is wrong.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+from discbrake7dof.physics import DEFAULT, Parameters
+
+from harness import units
+from harness.analysis.measurements import Table, read_columns
+from harness.errors import UsageError
+
+#: the Stribeck parameters in fit order (the FMU's names, SI: -, -, rad/s, -)
+NAMES = ("mu_c", "delta_mu", "omega_s", "delta")
+UNITS = {"mu_c": "1", "delta_mu": "1", "omega_s": "rad/s", "delta": "1"}
+#: bounds of the search: mu_c, delta_mu >= 0 (physics.Parameters.validated), omega_s, delta > 0
+_LOWER = {"mu_c": 0.0, "delta_mu": 0.0, "omega_s": 1e-9, "delta": 0.05}
+_UPPER = {"mu_c": math.inf, "delta_mu": math.inf, "omega_s": math.inf, "delta": 20.0}
+
+
+@dataclass
+class FrictionData:
+    """Measured friction coefficients at slip speeds v [rad/s] (>= 0), with weights."""
+
+    speed: np.ndarray
+    mu: np.ndarray
+    weight: np.ndarray
+    speed_column: str = "rpm"          #: "rpm" or "slip": how the file gave the speed
+    R_E: float = DEFAULT.R_E           #: the radius that turned m/s into rad/s
+    source: str = ""
+
+
+@dataclass
+class FrictionFit:
+    parameters: Dict[str, float]       #: all four, SI (fixed ones included)
+    std_errors: Dict[str, float]       #: free ones; 0.0 for fixed ones
+    free: List[str]
+    fixed: Dict[str, float]
+    covariance: np.ndarray             #: of the free parameters, in `free` order
+    n_points: int
+    rmse: float                        #: weighted RMS residual [-] (plain RMS without weights)
+    r2: float
+    residuals: np.ndarray              #: mu_data - mu_fit
+    data: FrictionData
+    nfev: int = 0
+    dof: int = field(init=False)
+
+    def __post_init__(self):
+        self.dof = self.n_points - len(self.free)
+
+    def predict(self, speed) -> np.ndarray:
+        return stribeck(np.asarray(speed, dtype=float), self.parameters)
+
+    def band(self, speed, level: float = 0.95) -> tuple:
+        """(lower, upper) confidence band of the fitted curve at `speed` [rad/s] by the
+        delta method: mu +- t * sqrt(g C g^T), g the gradient in the free parameters."""
+        from scipy.stats import t as student
+
+        v = np.asarray(speed, dtype=float)
+        g = gradient(v, self.parameters, self.free)
+        se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
+        q = float(student.ppf(0.5 + level / 2.0, max(self.dof, 1)))
+        mu = self.predict(v)
+        return mu - q * se, mu + q * se
+
+
+# --------------------------------------------------------------------------- the law
+
+def stribeck(v: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
+    """mu at slip speeds v [rad/s] (vectorized physics.stribeck_mu)."""
+    s = np.abs(np.asarray(v, dtype=float)) / params["omega_s"]
+    return params["mu_c"] + params["delta_mu"] * np.exp(-(s ** params["delta"]))
+
+
+def gradient(v: np.ndarray, params: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
+    """d mu / d parameter at each speed, columns in `names` order (n x len(names))."""
+    v = np.abs(np.asarray(v, dtype=float))
+    d, vs, dmu = params["delta"], params["omega_s"], params["delta_mu"]
+    s = v / vs
+    sd = s ** d
+    e = np.exp(-sd)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logs = np.where(s > 0, np.log(np.where(s > 0, s, 1.0)), 0.0)
+    cols = {"mu_c": np.ones_like(v), "delta_mu": e, "omega_s": dmu * e * d * sd / vs,
+            "delta": -dmu * e * sd * logs}
+    return np.column_stack([cols[n] for n in names])
+
+
+# --------------------------------------------------------------------------- data
+
+def read_friction_csv(path, p: Parameters = DEFAULT) -> FrictionData:
+    """mu over slip speed from a CSV: column mu and one of rpm (disc speed, rpm unless the
+    header says rad/s) or slip[m/s] (sliding speed at R_E of `p`); optional weight."""
+    t = read_columns(path, [("mu",), ("rpm", "slip")], optional=("weight",),
+                     bare_units={"rpm": "rpm", "slip": "m/s"})
+    column = "rpm" if t.has("rpm") else "slip"
+    speed = t.columns[column]
+    if column == "slip":
+        speed = np.array([units.rad_s_from_slip(v, p) for v in speed])
+    weight = t.columns.get("weight", np.ones(len(t)))
+    return check_data(FrictionData(speed, t.columns["mu"], weight, column, p.R_E, str(t.path)),
+                      t)
+
+
+def check_data(data: FrictionData, table: Optional[Table] = None) -> FrictionData:
+    """UsageError for data no fit can use: non-finite values, mu <= 0, negative speeds or
+    weights."""
+    where = f"{data.source}: " if data.source else ""
+
+    def line(i):
+        return f"{data.source}, line {table.lines[i]}" if table is not None else f"{where}row {i + 1}"
+
+    for name, arr in (("mu", data.mu), ("speed", data.speed), ("weight", data.weight)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise UsageError(f"{line(bad[0])}: {name} is not finite ({arr[bad[0]]!r})")
+    bad = np.flatnonzero(data.mu <= 0)
+    if bad.size:
+        raise UsageError(f"{line(bad[0])}: mu = {data.mu[bad[0]]:g}: a friction coefficient "
+                         "must be > 0")
+    bad = np.flatnonzero(data.speed < 0)
+    if bad.size:
+        raise UsageError(f"{line(bad[0])}: negative speed {data.speed[bad[0]]:g} rad/s: give the "
+                         "slip speed's magnitude (the law depends on |v|)")
+    bad = np.flatnonzero(data.weight <= 0)
+    if bad.size:
+        raise UsageError(f"{line(bad[0])}: weight {data.weight[bad[0]]:g} must be > 0 (leave a "
+                         "point out rather than weighting it 0)")
+    return data
+
+
+# --------------------------------------------------------------------------- fit
+
+def _linear_start(v, mu, w, vs, delta):
+    """mu_c, delta_mu by weighted linear least squares at a given omega_s, delta."""
+    e = np.exp(-((v / vs) ** delta))
+    A = np.column_stack([np.ones_like(v), e]) * np.sqrt(w)[:, None]
+    sol, *_ = np.linalg.lstsq(A, mu * np.sqrt(w), rcond=None)
+    return max(float(sol[0]), 0.0), max(float(sol[1]), 1e-6)
+
+
+def fit_stribeck(data: FrictionData, fix: Mapping[str, float] | None = None) -> FrictionFit:
+    """Weighted least-squares fit of the free Stribeck parameters (the names not in `fix`)."""
+    from scipy.optimize import least_squares
+
+    fix = dict(fix or {})
+    for name, value in fix.items():
+        if name not in NAMES:
+            raise UsageError(f"--fix {name}: not a Stribeck parameter (one of {', '.join(NAMES)})")
+        if not (math.isfinite(value) and _LOWER[name] <= value <= _UPPER[name]) or \
+                (name in ("omega_s", "delta") and value <= 0):
+            raise UsageError(f"--fix {name}={value:g}: outside the law's range "
+                             f"({_LOWER[name]:g} .. {_UPPER[name]:g})")
+    free = [n for n in NAMES if n not in fix]
+    v, mu, w = data.speed, data.mu, data.weight
+    n, k = len(mu), len(free)
+    src = f"{data.source}: " if data.source else ""
+    if k == 0:
+        raise UsageError("every Stribeck parameter is fixed: nothing to fit")
+    if n <= k:
+        raise UsageError(f"{src}{n} points for {k} free parameters ({', '.join(free)}): need at "
+                         f"least {k + 1} for a fit with standard errors")
+    distinct = np.unique(v).size
+    if distinct == 1:
+        raise UsageError(f"{src}all {n} points are at the same speed ({v[0]:g} rad/s): the "
+                         "Stribeck law needs measurements over a range of speeds")
+    if distinct < k:
+        raise UsageError(f"{src}only {distinct} distinct speeds for {k} free parameters: they "
+                         "cannot all be determined")
+    sw = np.sqrt(w)
+
+    def params_of(x):
+        out = dict(fix)
+        out.update(zip(free, x))
+        return out
+
+    def residual(x):
+        return (stribeck(v, params_of(x)) - mu) * sw
+
+    def jac(x):
+        return gradient(v, params_of(x), free) * sw[:, None]
+
+    lo = [_LOWER[nm] for nm in free]
+    hi = [_UPPER[nm] for nm in free]
+    vmax = float(v.max())
+    best = None
+    for frac in (0.05, 0.15, 0.4, 1.0):
+        vs0 = fix.get("omega_s", frac * vmax)
+        d0 = fix.get("delta", 1.0)
+        mc0, dm0 = _linear_start(v, mu, w, vs0, d0)
+        start = {"mu_c": fix.get("mu_c", mc0), "delta_mu": fix.get("delta_mu", dm0),
+                 "omega_s": vs0, "delta": d0}
+        x0 = np.clip([start[nm] for nm in free], [a + 1e-12 for a in lo], hi)
+        r = least_squares(residual, x0, jac=jac, bounds=(lo, hi), x_scale="jac", method="trf",
+                          xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+        if best is None or (r.status > 0 and (best.status <= 0 or r.cost < best.cost)):
+            best = r
+    r = best
+    if r.status <= 0:
+        raise UsageError(f"{src}the fit did not converge ({r.message}); the data may not follow "
+                         "a Stribeck curve (friction falling with speed towards a level)")
+    on_bound = [nm for nm, a in zip(free, r.active_mask) if a != 0]
+    if on_bound:
+        x = dict(zip(free, r.x))
+        raise UsageError(f"{src}the fit ends on the bound of {', '.join(on_bound)} ("
+                         + ", ".join(f"{nm} = {x[nm]:.4g}" for nm in on_bound)
+                         + "): the data show no Stribeck drop of friction with speed that these "
+                         "parameters could describe")
+    J = r.jac
+    JtJ = J.T @ J
+    dof = n - k
+    s2 = float(2.0 * r.cost / dof)
+    cond = np.linalg.cond(JtJ)
+    if not np.isfinite(cond) or cond > 1e14:
+        raise UsageError(f"{src}the parameters {', '.join(free)} are not determined by these data "
+                         "(the fit's Jacobian is singular): are the speeds all far above or below "
+                         "the Stribeck speed? Fix some with --fix NAME=VALUE")
+    cov = s2 * np.linalg.inv(JtJ)
+    params = params_of(r.x)
+    params = {nm: float(params[nm]) for nm in NAMES}
+    se = {nm: 0.0 for nm in NAMES}
+    se.update({nm: float(math.sqrt(max(cov[i, i], 0.0))) for i, nm in enumerate(free)})
+    res = mu - stribeck(v, params)
+    wsum = float(w.sum())
+    mean = float((w * mu).sum() / wsum)
+    ss_tot = float((w * (mu - mean) ** 2).sum())
+    ss_res = float((w * res ** 2).sum())
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else (1.0 if ss_res == 0 else 0.0)
+    return FrictionFit(params, se, free, {k_: float(v_) for k_, v_ in fix.items()}, cov, n,
+                       math.sqrt(ss_res / wsum), r2, res, data, int(r.nfev))
+
+
+def parse_fix(items: Sequence[tuple]) -> dict:
+    """{name: value} of --fix NAME=VALUE (SI values, omega_s in rad/s)."""
+    out = {}
+    for name, value in items or ():
+        if name in out:
+            raise UsageError(f"--fix {name} is given twice")
+        out[name] = float(value)
+    return out
+
+
+def sample_paper_curve(n: int = 1412, noise: float = 0.0, seed: int = 0, max_rpm: float = 400.0,
+                       p: Parameters = DEFAULT) -> FrictionData:
+    """n points on the Stribeck curve of parameter set p (default: the paper's Table 1) at
+    disc speeds uniform over 0..max_rpm (a stop at constant deceleration, as in Figure 3),
+    with Gaussian noise of standard deviation `noise` added to mu."""
+    rng = np.random.default_rng(seed)
+    rpm = np.sort(rng.uniform(0.0, max_rpm, n))
+    v = rpm * units.rad_s_from_rpm(1.0)
+    mu = stribeck(v, {nm: getattr(p, nm) for nm in NAMES}) + noise * rng.standard_normal(n)
+    return FrictionData(v, mu, np.ones(n), "rpm", p.R_E, "")

@@ -1,0 +1,58 @@
+"""``discbrake fit-friction``: fit the Stribeck law to your own friction measurements.
+
+    discbrake fit-friction mu.csv                       # columns mu, rpm [, weight]
+    discbrake fit-friction mu.csv --fix delta=1         # the paper's exponent
+    discbrake fit-friction slip.csv --set R_E=0.12      # columns mu, slip[m/s]
+
+Fits mu = mu_c + delta_mu exp(-(v / omega_s)^delta) (paper eq. 7, Table 1) by weighted
+nonlinear least squares. Writes friction_fit.json (parameters, standard errors, covariance,
+R^2, RMSE; SI under the FMU's names, omega_s in rad/s), friction.ssv (an SSP parameter
+set for --parameters) and friction_fit.png to artifacts/friction/ (or --output-dir).
+"""
+from __future__ import annotations
+
+from harness import options, units
+
+
+def register(sub):
+    p = sub.add_parser("fit-friction", help="fit the Stribeck friction law (mu_c, delta_mu, omega_s, "
+                                            "delta) to measured mu over speed",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.PARAMETERS],
+                       epilog="The CSV has a header; columns mu and one speed column: rpm (disc "
+                              "speed, as the paper's Figure 3) or slip[m/s] (sliding speed, turned "
+                              "into a disc speed with R_E of --parameters/--set); optional weight "
+                              "(relative, > 0). Exit codes: 0 done; 2 unusable data (missing "
+                              "column, non-finite values, mu <= 0, too few points or speeds, a fit "
+                              "that does not converge); 3 internal error.")
+    p.add_argument("data", metavar="DATA.csv", help="the measurements")
+    p.add_argument("--fix", action="append", type=options._setting, default=[],
+                   metavar="NAME=VALUE",
+                   help="hold a Stribeck parameter at a value (SI: omega_s in rad/s), e.g. "
+                        "--fix delta=1 (repeatable)")
+    p.set_defaults(func=_main)
+
+
+def _main(args) -> int:
+    from harness.analysis import friction_fit as ff
+    from harness.presentation import calibration_plots as out_files
+
+    p = options.brake_parameters(args)
+    fix = ff.parse_fix(args.fix)
+    data = ff.read_friction_csv(args.data, p)
+    fit = ff.fit_stribeck(data, fix)
+    out = options.output_dir(args, "friction")
+    files = out_files.write_friction_files(fit, out)
+    print(f"Stribeck fit of {fit.n_points} points ({len(fit.free)} free parameters): "
+          f"R^2 = {fit.r2:.5f}, RMSE = {fit.rmse:.5g}")
+    for name in ff.NAMES:
+        v, se = fit.parameters[name], fit.std_errors[name]
+        extra = ""
+        if name == "omega_s":
+            extra = (f"  (v_s = {units.rpm_from_rad_s(v):.4f} +- {units.rpm_from_rad_s(se):.4f} rpm"
+                     f" = {units.slip_from_rad_s(v, p):.5g} m/s at R_E = {p.R_E:g} m)")
+        tag = "fixed" if name in fit.fixed else f"+- {se:.5g}"
+        print(f"  {name:9s} = {v:.6g} {ff.UNITS[name] if ff.UNITS[name] != '1' else ''} {tag}{extra}")
+    for f in files:
+        print(f"wrote {f}")
+    return 0
