@@ -12,7 +12,7 @@ import pytest
 
 from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT, RPM
-from harness import cli, paper
+from harness import cli, paper, units
 from harness.analysis import boundary as st
 from harness.analysis import time_domain, verdict
 from harness.presentation import stability_plots as plots, tables
@@ -43,15 +43,15 @@ def test_dynamometer_findings_with_the_default_piston_area():
     """The paper's three drags (squeal at 3 km/h and 1.5 MPa only) from the linearization."""
     assert [d.squeal for d in paper.DYNAMOMETER_DRAGS] == [True, False, False]
     for d in paper.DYNAMOMETER_DRAGS:
-        (rpm,) = st.rpm_from_kmh([d.speed_kmh])
-        (F,) = st.forces_from_pressures([d.pressure / 1e6])
+        rpm = units.rpm_from_kmh(d.speed_kmh)
+        F = units.force_from_pressure(d.pressure)
         assert (linear_count(F, rpm) > 0) == d.squeal, d
         # and not by a hair: the critical force is >= 8 % away from the drag's clamp force
         assert abs(F - st.critical_force(rpm)) > 0.08 * F, d
     # the 2 MPa stop from 50 km/h: unstable only in its final, low-speed stage
     stop = paper.DYNAMOMETER_STOP
-    (F,) = st.forces_from_pressures([stop.pressure / 1e6])
-    (v0,) = st.rpm_from_kmh([stop.speed_kmh])
+    F = units.force_from_pressure(stop.pressure)
+    v0 = units.rpm_from_kmh(stop.speed_kmh)
     assert 0 < st.critical_speed(F) < 0.35 * v0
 
 

@@ -35,7 +35,7 @@ from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
 from harness.analysis import linear
 from harness.errors import UsageError
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3, ROLLING_RADIUS, paper_count
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3, paper_count
 
 #: default upper ends of the root searches
 F_MAX = 1e7
@@ -43,19 +43,6 @@ RPM_MAX = 1e4
 
 
 # --------------------------------------------------------------------------- grid input
-# (unit conversions of the stability verb's grid; harness.units is to be their one home)
-
-def forces_from_pressures(pressures_mpa: Sequence[float], p: Parameters = DEFAULT) -> List[float]:
-    """Clamp forces [N] from line pressures [MPa]: F = p * A_piston."""
-    return [float(x) * 1e6 * p.A_piston for x in pressures_mpa]
-
-
-def rpm_from_kmh(speeds_kmh: Sequence[float], rolling_radius: float = ROLLING_RADIUS) -> List[float]:
-    """Disc speeds [rpm] from vehicle speeds [km/h] for a tyre rolling radius [m]."""
-    if not (rolling_radius > 0 and math.isfinite(rolling_radius)):
-        raise UsageError(f"rolling radius must be a finite number > 0 m, got {rolling_radius!r}")
-    return [float(v) / 3.6 / rolling_radius / RPM for v in speeds_kmh]
-
 
 def check_grid(forces: Sequence[float], speeds: Sequence[float]):
     """Validate a grid: non-empty, finite, forces >= 0 N, speeds >= 0 rpm (raise UsageError)."""

@@ -34,6 +34,7 @@ import numpy as np
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
+from harness import units
 from harness.analysis import linear, metrics
 from harness.analysis.boundary import critical_speed
 from harness.paper import DYNAMOMETER_STOP, ROLLING_RADIUS
@@ -54,15 +55,6 @@ DRAG_RPMS = (25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 250.0)
 SIGNAL_DTYPE = [("time", float), ("brake_pressure", float), ("disc_speed", float)]
 
 
-def kmh_to_rad_s(v_kmh: float, rolling_radius: float = ROLLING_RADIUS) -> float:
-    """Wheel (= disc) angular speed [rad/s] for a vehicle speed [km/h] without slip."""
-    return v_kmh / 3.6 / rolling_radius
-
-
-def rad_s_to_kmh(omega: float, rolling_radius: float = ROLLING_RADIUS) -> float:
-    return omega * rolling_radius * 3.6
-
-
 # --------------------------------------------------------------------------- inputs
 
 def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
@@ -79,7 +71,7 @@ def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH
     stop_time = duration if stop_time is None else stop_time
     if stop_time < duration:
         raise UsageError(f"stop_time {stop_time!r} must not be before the end of the stop {duration!r}")
-    w0 = kmh_to_rad_s(v0_kmh, rolling_radius)
+    w0 = units.rad_s_from_kmh(v0_kmh, rolling_radius)
     rows = [(0.0, pressure, w0), (duration, pressure, 0.0)]
     if stop_time > duration:
         rows.append((stop_time, pressure, 0.0))
@@ -130,11 +122,11 @@ class StopResult:
 
     @property
     def onset_kmh(self) -> float:
-        return rad_s_to_kmh(self.onset_rpm * RPM, self.rolling_radius)
+        return units.kmh_from_rpm(self.onset_rpm, self.rolling_radius)
 
     @property
     def critical_kmh(self) -> float:
-        return rad_s_to_kmh(self.critical_rpm * RPM, self.rolling_radius)
+        return units.kmh_from_rpm(self.critical_rpm, self.rolling_radius)
 
     def summary(self) -> str:
         rel = (self.onset_rpm - self.critical_rpm) / self.critical_rpm \
@@ -167,7 +159,7 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     t = res["time"]
     c, g = metrics.envelope_rate_series(t, res["a_y1"], window=window, span=span,
                                         step=ENVELOPE_STEP)
-    v0_rpm = kmh_to_rad_s(v0_kmh, rolling_radius) / RPM
+    v0_rpm = units.rpm_from_kmh(v0_kmh, rolling_radius)
     onset_t = first_upward_crossing(c, g, after=skip)
     onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
     F = pressure * p.A_piston

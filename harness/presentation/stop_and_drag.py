@@ -10,11 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from discbrake7dof.physics import RPM
-
 from harness.analysis import linear, metrics
-from harness.analysis.braking import (ENVELOPE_STEP, ENVELOPE_WINDOW, DragSweep, StopResult,
-                                      kmh_to_rad_s, speed_at)
+from harness import units
+from harness.analysis.braking import ENVELOPE_STEP, ENVELOPE_WINDOW, DragSweep, StopResult, speed_at
 from harness.presentation import figures
 
 
@@ -25,7 +23,7 @@ def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list
     outdir.mkdir(parents=True, exist_ok=True)
     res = stop.result
     t = res["time"]
-    v0_rpm = kmh_to_rad_s(stop.v0_kmh, stop.rolling_radius) / RPM
+    v0_rpm = units.rpm_from_kmh(stop.v0_kmh, stop.rolling_radius)
     rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in t])
     cols = ["a_y1", "a_y2", "a_yc", "a_x1", "Ff1", "Ff2", "brake_torque", "clamp_force",
             "stuck1", "stuck2"]
