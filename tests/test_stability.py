@@ -195,6 +195,10 @@ def test_classifier_on_synthetic_envelopes():
     assert verdict.eigen_verdict(-2 * verdict.MARGINAL_RATE) == "stable"
     assert verdict.eigen_verdict(0.5 * verdict.MARGINAL_RATE) == "marginal"
     assert math.isclose(math.exp(verdict.MARGINAL_RATE * 2.5), 2.0)
+    # a run too short for the fit (stop time <= FIT_START) decides nothing
+    short = t <= 0.5
+    v = verdict.time_domain_verdict(t[short], np.exp(1.5 * t[short]) * carrier[short], none[short])
+    assert v.verdict == "marginal" and math.isnan(v.rate)
     assert verdict.agreement("marginal", "failed") == "disagree"
     assert verdict.agreement("unstable", "limit cycle") == "agree"
     assert verdict.agreement("stable", "marginal") == "disagree"

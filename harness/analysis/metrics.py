@@ -96,6 +96,7 @@ def envelope_rate(t: np.ndarray, x: np.ndarray, t0: float | None = None, t1: flo
 
     The least-squares slope of log(envelope(x, window, step)) over the window centres:
     the one envelope-growth measure of the project (time-domain verdicts, drags, stops).
+    nan if [t0, t1] holds fewer than two windows.
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -104,6 +105,8 @@ def envelope_rate(t: np.ndarray, x: np.ndarray, t0: float | None = None, t1: flo
         m &= t >= t0 - 1e-12
     if t1 is not None:
         m &= t <= t1 + 1e-12
+    if np.count_nonzero(m) < 2 or t[m][-1] - t[m][0] < window:
+        return float("nan")
     c, r = envelope(t[m], x[m], window, step)
     return _log_slope(c, r)
 
