@@ -27,6 +27,11 @@ def register(sub):
     p.add_argument("--tolerance", type=options.quantity("--tolerance", "", 0.0), default=1e-9,
                    help="largest accepted relative difference between the runs (measured: 0 "
                         "between master, container and SSP; 1.4e-13 for libcosim over 3.5 s)")
+    p.add_argument("--exchange", choices=("jacobi", "gauss-seidel"), default="jacobi",
+                   help="exchange order of the harness master: jacobi (default; the order of "
+                        "the container, fmpy's SSP runner and libcosim, checked against "
+                        "--tolerance) or gauss-seidel (OMSimulator's dependency order; then "
+                        "also run and print how far it is from the Jacobi runs, unchecked)")
     p.set_defaults(func=_main)
 
 
@@ -51,6 +56,23 @@ def _main(args) -> int:
     loop = closed_loop.run_three_ways(brake, vehicle, out, stop_time=args.stop_time,
                                       step=args.output_interval, ways=tuple(ways))
     print(loop.summary())
+    if args.exchange == "gauss-seidel":
+        import numpy as np
+
+        from harness.simulation import cosim
+
+        gs = closed_loop._common(cosim.run_closed_loop(brake, vehicle, stop_time=args.stop_time,
+                                                       step=args.output_interval,
+                                                       exchange="gauss-seidel"),
+                                 closed_loop.COLUMNS)
+        gap = cosim.compare(gs[1:], loop.results["master"][1:])
+        print(f"  master gauss-seidel vs master jacobi: {gap.summary()}; vehicle_speed "
+              f"{gap.max_rel['vehicle_speed']:.3g}, distance {gap.max_rel['distance']:.3g} "
+              f"(the exchange order's O(h) difference, not checked against --tolerance)")
+        path = out / "closed_loop_master_gauss_seidel.csv"
+        np.savetxt(path, np.column_stack([gs[c] for c in gs.dtype.names]), delimiter=",",
+                   header=",".join(gs.dtype.names), comments="", fmt="%.17g")
+        print(f"wrote {path}")
     t_on, rpm, crit = closed_loop.onset(loop.results["master"])
     print(f"vibration starts to grow at t = {t_on:.3f} s, disc speed {rpm:.1f} rpm; eigenvalue "
           f"critical speed at 2 MPa {crit:.1f} rpm")

@@ -15,10 +15,19 @@ container in its default (non-sequential) mode and as fmpy.ssp.simulate_ssp.
 After initialization the outputs are exchanged once in dependency order
 (vehicle -> brake, then brake -> vehicle), so the inputs at t = 0 are consistent.
 
+``exchange="gauss-seidel"`` keeps the step (both FMUs step from t to t + h) but
+exchanges in dependency order after it, as OMSimulator's fixed-step master (oms-ma,
+SystemWC::doStep then updateInputs over the sorted connections) does: the vehicle's
+outputs at t + h go to the brake first, then ``brake_torque`` is read again (it has
+direct feedthrough of disc_speed and brake_pressure) and passed to the vehicle. The
+two orders differ by O(h); see docs/system-tools.md for how far at which step.
+
 Result: a structured array with 'time' and one column '<component>.<variable>'
 per recorded variable. At t = 0 it is sampled after the initial exchange; at every
-later communication point t + h right after the step, before the exchange, i.e. the
-outputs computed with the inputs held from t, which are the values passed on. This
+later communication point t + h (Jacobi) right after the step, before the exchange, i.e. the
+outputs computed with the inputs held from t, which are the values passed on
+(Gauss-Seidel: after the exchange, the values passed on in that order, as OMSimulator
+records them). This
 is what the container and fmpy.ssp.simulate_ssp report too (the brake's outputs
 have direct feedthrough of its inputs, so sampling after the exchange would differ).
 """
@@ -39,7 +48,10 @@ CONNECTIONS = (
     ("vehicle", "brake_pressure", "brake", "brake_pressure"),
     ("brake", "brake_torque", "vehicle", "brake_torque"),
 )
-"""(start component, start variable, end component, end variable)."""
+"""(start component, start variable, end component, end variable), in dependency order."""
+
+EXCHANGES = ("jacobi", "gauss-seidel")
+"""Exchange orders of the master loop (see the module docstring)."""
 
 RECORDED = (
     ("vehicle", "disc_speed"), ("vehicle", "brake_pressure"), ("vehicle", "vehicle_speed"),
@@ -113,13 +125,18 @@ def run_closed_loop(brake_fmu: str | Path, vehicle_fmu: str | Path, *, stop_time
                     brake_start: Mapping[str, float] | None = None,
                     vehicle_start: Mapping[str, float] | None = None,
                     record: Sequence[tuple[str, str]] = RECORDED,
-                    stop_when_stopped: bool = False) -> np.ndarray:
+                    stop_when_stopped: bool = False,
+                    exchange: str = "jacobi") -> np.ndarray:
     """Co-simulate the closed loop from 0 to stop_time with communication step ``step``.
 
     brake_start / vehicle_start: start values (parameters, and inputs that are not
     connected, e.g. vehicle ``driver_pressure`` in Pa). stop_when_stopped: end the run at
-    the first communication point after the vehicle came to rest.
+    the first communication point after the vehicle came to rest. exchange: "jacobi"
+    (outputs of t + h all read, then all passed on) or "gauss-seidel" (dependency
+    order, re-reading each output after its FMU's inputs were set; OMSimulator's order).
     """
+    if exchange not in EXCHANGES:
+        raise UsageError(f"exchange must be one of {', '.join(EXCHANGES)}, got {exchange!r}")
     n = n_steps(stop_time, step)
     messages: list[str] = []
     comps = {}
@@ -152,22 +169,38 @@ def run_closed_loop(brake_fmu: str | Path, vehicle_fmu: str | Path, *, stop_time
             dst = {name: [comps[b].vr(bv) for a, av, b, bv in CONNECTIONS if b == name]
                    for name in comps}
             order = [(a, b) for a, av, b, bv in CONNECTIONS]
+            # Gauss-Seidel: runs of consecutive connections between the same two FMUs,
+            # exchanged one run after the other (get from a, set on b)
+            runs = []
+            for a, av, b, bv in CONNECTIONS:
+                if runs and runs[-1][0] == a and runs[-1][1] == b:
+                    runs[-1][2].append(comps[a].vr(av))
+                    runs[-1][3].append(comps[b].vr(bv))
+                else:
+                    runs.append((a, b, [comps[a].vr(av)], [comps[b].vr(bv)]))
+            runs = [(comps[a].fmu, comps[b].fmu, s, d) for a, b, s, d in runs]
+            jacobi = exchange == "jacobi"
             brake, vehicle = comps["brake"].fmu, comps["vehicle"].fmu
             for k in range(n):
                 t = k * step
-                for c in (vehicle, brake):  # Jacobi: both step with the inputs of time t
+                for c in (vehicle, brake):  # both step with the inputs of time t
                     c.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-                # outputs at t + h, computed with the inputs held from t: these are recorded
-                # and passed on (the brake's outputs have direct feedthrough of its inputs)
-                rows.append(((k + 1) * step, *sample()))
-                out = {name: list(comps[name].fmu.getReal(src[name])) if src[name] else []
-                       for name in comps}
-                inp = {name: [] for name in comps}
-                for a, b in order:
-                    inp[b].append(out[a].pop(0))
-                for name, vrs in dst.items():
-                    if vrs:
-                        comps[name].fmu.setReal(vrs, inp[name])
+                if jacobi:
+                    # outputs at t + h, computed with the inputs held from t: these are
+                    # recorded and passed on (the brake's outputs have direct feedthrough)
+                    rows.append(((k + 1) * step, *sample()))
+                    out = {name: list(comps[name].fmu.getReal(src[name])) if src[name] else []
+                           for name in comps}
+                    inp = {name: [] for name in comps}
+                    for a, b in order:
+                        inp[b].append(out[a].pop(0))
+                    for name, vrs in dst.items():
+                        if vrs:
+                            comps[name].fmu.setReal(vrs, inp[name])
+                else:
+                    for fa, fb, s_vrs, d_vrs in runs:
+                        fb.setReal(d_vrs, list(fa.getReal(s_vrs)))
+                    rows.append(((k + 1) * step, *sample()))
                 if stop_when_stopped and comps["vehicle"].get("stopped"):
                     break
         except ValueError:

@@ -158,8 +158,11 @@ def c_host_environment() -> dict:
 
 def run_c_host(fmu_path, start: Mapping[str, float], stop_time: float, step: float,
                outputs: Sequence[str] = OUTPUTS, host: str | Path | None = None,
-               workdir: str | Path | None = None) -> np.ndarray:
-    """Run the FMU in the compiled C host (compiled into workdir if host is not given)."""
+               workdir: str | Path | None = None, env: Mapping[str, str] | None = None) -> np.ndarray:
+    """Run the FMU in the compiled C host (compiled into workdir if host is not given).
+
+    env: the host's environment (default c_host_environment(); `discbrake host-env`
+    prints the same two variables as shell export lines)."""
     from fmpy import extract, read_model_description
 
     tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="c_host_"))
@@ -174,7 +177,8 @@ def run_c_host(fmu_path, start: Mapping[str, float], stop_time: float, step: flo
     for name, value in start.items():
         args += [str(vr[name]), repr(float(value))]
     args += [str(vr[name]) for name in outputs]
-    proc = subprocess.run(args, capture_output=True, text=True, env=c_host_environment())
+    proc = subprocess.run(args, capture_output=True, text=True,
+                          env=dict(env) if env is not None else c_host_environment())
     if proc.returncode != 0:
         raise RuntimeError(f"C host failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
     data = np.loadtxt(proc.stdout.splitlines(), delimiter=",", ndmin=2)

@@ -28,6 +28,9 @@ from harness.errors import UsageError
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+"""Namespace of OMSimulator's vendor annotations (the URI its own SSP export declares)."""
+OMS_ANNOTATION_TYPE = "org.openmodelica"
 SYSTEM_NAME = "BrakingQuarterVehicle"
 COMPONENTS = {"vehicle": "QuarterVehicle.fmu", "brake": "DiscBrake7DOF.fmu"}
 SYSTEM_OUTPUTS = (("vehicle", "vehicle_speed"), ("vehicle", "disc_speed"),
@@ -45,11 +48,12 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -
     """
     ET.register_namespace("ssd", SSD_NS)
     ET.register_namespace("ssc", SSC_NS)
+    ET.register_namespace("oms", OMS_NS)
     d, c = f"{{{SSD_NS}}}", f"{{{SSC_NS}}}"
     root = ET.Element(d + "SystemStructureDescription", version="1.0", name=SYSTEM_NAME,
                       generationTool="DiscBrake7DOF harness.simulation.ssp",
                       description="Quarter vehicle braked by the 7-DOF disc-brake FMU "
-                                  f"(fixed step {step!r} s, Jacobi)")
+                                  f"(fixed step {step!r} s; the exchange order is the host's)")
     system = ET.SubElement(root, d + "System", name=SYSTEM_NAME)
     outputs = SYSTEM_OUTPUTS if boundary else ()
     if outputs:
@@ -78,9 +82,33 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -
     for comp, var in outputs:
         ET.SubElement(connections, d + "Connection", startElement=comp, startConnector=var,
                       endConnector=var)
-    ET.SubElement(root, d + "DefaultExperiment", startTime="0.0", stopTime=repr(float(stop_time)))
+    # OMSimulator (2.x) takes the kind of system (here: weakly coupled, its fixed-step
+    # master "oms-ma") and the step only from this vendor annotation on ssd:System
+    _oms_annotation(system, "FixedStepMaster", description="oms-ma", stepSize=repr(float(step)),
+                    absoluteTolerance="0.0001", relativeTolerance="0.0001")
+    experiment = ET.SubElement(root, d + "DefaultExperiment", startTime="0.0",
+                               stopTime=repr(float(stop_time)))
+    # and its result file from this one (without it OMSimulator warns "Wrong/deprecated
+    # content detected"): every signal, every step, as CSV
+    _oms_annotation(experiment, None, resultFile=f"{SYSTEM_NAME}_res.csv", loggingInterval="0.0",
+                    bufferSize="10", signalFilter=".*")
     text = ET.tostring(root, encoding="unicode")
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _oms_annotation(parent, solver: str | None, **attrs: str) -> None:
+    """Append OMSimulator's vendor annotation to parent (ssd:System or ssd:DefaultExperiment):
+    ssd:Annotations/ssc:Annotation[type=org.openmodelica]/oms:Annotations/oms:SimulationInformation,
+    with attrs on oms:SimulationInformation (solver None) or on its child oms:<solver>.
+    SSP 1.0 allows any content in an ssc:Annotation (xs:any, processContents lax)."""
+    d, c, o = f"{{{SSD_NS}}}", f"{{{SSC_NS}}}", f"{{{OMS_NS}}}"
+    annotation = ET.SubElement(ET.SubElement(parent, d + "Annotations"), c + "Annotation",
+                               type=OMS_ANNOTATION_TYPE)
+    info = ET.SubElement(ET.SubElement(annotation, o + "Annotations"), o + "SimulationInformation")
+    if solver is None:
+        info.attrib.update(attrs)
+    else:
+        ET.SubElement(info, o + solver, **attrs)
 
 
 def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path,

@@ -1,0 +1,230 @@
+"""The FMU and the closed-loop SSP in system tools no one on this project wrote (issue 11).
+
+* the SSP carries OMSimulator's vendor annotations under the literal element names
+  OMSimulator's pugixml code looks up (it matches prefixed names, not namespaces);
+* the master loop's two exchange orders (Jacobi, Gauss-Seidel = OMSimulator's) differ
+  by O(h), and each records the values it passes on (angular momentum balance);
+* ``discbrake host-env`` prints export lines after which a plain C host runs the FMU;
+* with an OMSimulator on PATH (or $OMSIMULATOR), the SSP runs in it unmodified, with
+  no warning, and matches the Gauss-Seidel master (skipped otherwise; CI has none).
+"""
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.dom import minidom
+
+import numpy as np
+import pytest
+
+from discbrake7dof.physics import RPM
+
+REPO = Path(__file__).resolve().parents[1]
+J_EQ = 1.0 + 30.0 * 0.318 ** 2          # vehicle defaults, as in test_system.py
+T_RR = 0.01 * 30.0 * 9.80665 * 0.318
+
+
+def _children(node, name):
+    return [c for c in node.childNodes if c.nodeType == c.ELEMENT_NODE and c.tagName == name]
+
+
+def _oms_info(parent):
+    """oms:SimulationInformation under parent's OMSimulator annotation, by literal names."""
+    (anns,) = _children(parent, "ssd:Annotations")
+    (ann,) = [a for a in _children(anns, "ssc:Annotation")
+              if a.getAttribute("type") == "org.openmodelica"]
+    (oms,) = _children(ann, "oms:Annotations")
+    (info,) = _children(oms, "oms:SimulationInformation")
+    return info
+
+
+@pytest.mark.parametrize("boundary", [True, False])
+def test_ssd_has_omsimulator_annotations_and_stays_valid(fmu_path, vehicle_fmu, tmp_path, boundary):
+    from harness.simulation import ssp
+
+    path = ssp.write_ssp(fmu_path, vehicle_fmu, tmp_path / "x.ssp", stop_time=2.5, step=2e-4,
+                         boundary=boundary)
+    assert ssp.validate_ssp(path) == []  # both SSP 1.0 schemas still accept it
+    with zipfile.ZipFile(path) as z:
+        doc = minidom.parseString(z.read("SystemStructure.ssd"))
+    root = doc.documentElement
+    assert root.tagName == "ssd:SystemStructureDescription" and root.getAttribute("version") == "1.0"
+    (system,) = _children(root, "ssd:System")
+    # OMSimulator's Model::getSystemTypeHelper: a weakly coupled system needs a description
+    (master,) = _children(_oms_info(system), "oms:FixedStepMaster")
+    assert master.getAttribute("description") == "oms-ma"
+    assert float(master.getAttribute("stepSize")) == 2e-4
+    # Annotations is the last child of ssd:System in the SSP 1.0 schema
+    elements = [c.tagName for c in system.childNodes if c.nodeType == c.ELEMENT_NODE]
+    assert elements[-1] == "ssd:Annotations"
+    (experiment,) = _children(root, "ssd:DefaultExperiment")
+    assert float(experiment.getAttribute("stopTime")) == 2.5
+    info = _oms_info(experiment)  # without it OMSimulator warns "Wrong/deprecated content"
+    assert info.getAttribute("resultFile").endswith(".csv")
+    assert info.getAttribute("signalFilter") == ".*"
+
+
+def test_ssd_validation_catches_a_misplaced_annotation(fmu_path, vehicle_fmu, tmp_path):
+    """The schema check sees the annotation's place: ssd:Annotations before ssd:Elements fails."""
+    from harness.simulation import ssp
+
+    path = ssp.write_ssp(fmu_path, vehicle_fmu, tmp_path / "x.ssp")
+    with zipfile.ZipFile(path) as z:
+        doc = minidom.parseString(z.read("SystemStructure.ssd"))
+    (system,) = _children(doc.documentElement, "ssd:System")
+    (anns,) = _children(system, "ssd:Annotations")
+    system.insertBefore(system.removeChild(anns), _children(system, "ssd:Elements")[0])
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            zout.writestr(item, doc.toxml(encoding="UTF-8") if item.filename.endswith(".ssd") else data)
+    assert any("schema" in p for p in ssp.validate_ssp(bad))
+
+
+# --------------------------------------------------------------------------- exchange orders
+
+@pytest.fixture(scope="module")
+def orders(fmu_path, vehicle_fmu):
+    """0.5 s of the stop (still rolling) in both orders at h = 2e-4 and 1e-4 s."""
+    from harness.simulation import cosim
+
+    rec = (("vehicle", "disc_speed"), ("vehicle", "vehicle_speed"), ("brake", "brake_torque"),
+           ("brake", "a_y1"))
+    return {(h, ex): cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=0.5, step=h,
+                                           exchange=ex, record=rec)
+            for h in (2e-4, 1e-4) for ex in cosim.EXCHANGES}
+
+
+@pytest.mark.parametrize("exchange", ["jacobi", "gauss-seidel"])
+def test_each_order_records_the_torque_it_passes_on(orders, exchange):
+    """The vehicle integrates the torque it is given at each communication point; each
+    order records that value (Jacobi: before the exchange, Gauss-Seidel: after), so the
+    disc's loss of angular momentum is the sum of the recorded torques times h."""
+    h = 1e-4
+    res = orders[(h, exchange)]
+    w, T = res["vehicle.disc_speed"], res["brake.brake_torque"]
+    assert np.all(w > 0) and T.max() > 30
+    impulse = np.sum(T[:-1] + T_RR) * h
+    assert J_EQ * (w[0] - w[-1]) == pytest.approx(impulse, rel=1e-9)
+
+
+def test_gauss_seidel_differs_from_jacobi_by_order_h(orders):
+    gaps = {}
+    for h in (2e-4, 1e-4):
+        j, g = orders[(h, "jacobi")], orders[(h, "gauss-seidel")]
+        assert np.array_equal(j["time"], g["time"])
+        # the first sample (after the same initial exchange) is the same
+        assert j[0].tolist() == g[0].tolist()
+        v = j["vehicle.vehicle_speed"]
+        gaps[h] = float(np.max(np.abs(g["vehicle.vehicle_speed"] - v)) / np.max(np.abs(v)))
+    assert gaps[1e-4] > 1e-7, "the two orders gave the same result: no Gauss-Seidel exchange"
+    assert 1.7 < gaps[2e-4] / gaps[1e-4] < 2.3, gaps  # first order in h
+
+
+def test_unknown_exchange_is_a_usage_error(fmu_path, vehicle_fmu):
+    from harness.errors import UsageError
+    from harness.simulation import cosim
+
+    with pytest.raises(UsageError, match="exchange"):
+        cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=0.01, step=1e-3, exchange="seidel")
+
+
+def test_cli_vehicle_gauss_seidel_prints_the_gap(fmu_path, vehicle_fmu, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(fmu_path),
+                           "--vehicle-fmu", str(vehicle_fmu), "--stop-time", "0.1",
+                           "--exchange", "gauss-seidel", "--output-dir", str(tmp_path)],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if "master gauss-seidel vs master jacobi" in x)
+    gap = float(line.split("worst relative difference ")[1].split()[0])
+    assert 0 < gap < 0.5, line
+    assert (tmp_path / "closed_loop_master_gauss_seidel.csv").is_file()
+
+
+# --------------------------------------------------------------------------- host-env
+
+def _shell_env(python_cmd: str) -> dict:
+    """The environment a shell has after eval "$(discbrake host-env)", from a clean one."""
+    base = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
+    script = f'eval "$({python_cmd} -m harness host-env)" && env -0'
+    proc = subprocess.run(["bash", "-c", script], capture_output=True, env=base, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    env = dict(x.split("=", 1) for x in proc.stdout.decode().split("\0") if "=" in x)
+    return env
+
+
+def test_host_env_lets_a_plain_c_host_run_the_fmu(fmu_path, tmp_path):
+    from harness.simulation import importers
+
+    try:
+        host = importers.compile_c_host(tmp_path / "host")
+        importers.libpython()
+    except FileNotFoundError as exc:
+        pytest.skip(str(exc))
+    env = _shell_env(sys.executable)
+    assert env["LD_PRELOAD"] == str(importers.libpython())
+    assert env["PYTHONHOME"] == sys.base_prefix
+    env.pop("PYTHONPATH", None)
+    start = {"brake_pressure": 1000.0 / 3.6e-4, "disc_speed": 150.0 * RPM}
+    res = importers.run_c_host(fmu_path, start, 0.05, 1e-4, host=host, workdir=tmp_path / "a", env=env)
+    ref = importers.run_fmpy(fmu_path, start, 0.05, 1e-4)
+    worst = importers.compare(res, ref)
+    assert max(worst.values()) <= 1e-9, worst
+    # and the host needs them: without the preload it cannot load the FMU
+    bare = {k: v for k, v in env.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
+    with pytest.raises(RuntimeError, match="C host failed"):
+        importers.run_c_host(fmu_path, start, 0.05, 1e-4, host=host, workdir=tmp_path / "b", env=bare)
+
+
+def test_host_env_refuses_a_python_that_is_not_there():
+    proc = subprocess.run([sys.executable, "-m", "harness", "host-env", "--python", "/no/such/python"],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 2 and "cannot run it" in proc.stderr
+
+
+# --------------------------------------------------------------------------- OMSimulator
+
+def _omsimulator():
+    exe = os.environ.get("OMSIMULATOR") or shutil.which("OMSimulator")
+    return exe if exe and Path(exe).is_file() else None
+
+
+def test_omsimulator_runs_the_ssp_unmodified(fmu_path, vehicle_fmu, tmp_path):
+    """OMSimulator (built locally; not in CI) runs the SSP as written, with no warning,
+    to the stop time, and reproduces the Gauss-Seidel master on its time points."""
+    from harness.commands.host_env import lines
+    from harness.simulation import cosim, ssp
+
+    exe = _omsimulator()
+    if exe is None:
+        pytest.skip("no OMSimulator on PATH and no $OMSIMULATOR")
+    stop, h = 0.2, 1e-4
+    path = ssp.write_ssp(fmu_path, vehicle_fmu, tmp_path / f"{ssp.SYSTEM_NAME}.ssp",
+                         stop_time=stop, step=h)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    for line in lines():
+        k, v = line.removeprefix("export ").split("=", 1)
+        env[k] = v
+    # OMSimulator's command line sets the stop time from --stopTime (default 1 s) for SSPs
+    proc = subprocess.run([exe, f"--stopTime={stop}", str(path)], capture_output=True, text=True,
+                          env=env, cwd=tmp_path, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "warning" not in out.lower() and "error" not in out.lower(), out
+    with open(tmp_path / f"{ssp.SYSTEM_NAME}_res.csv") as f:
+        rows = list(csv.reader(f))
+    head, data = rows[0], np.array(rows[1:], dtype=float)
+    t = data[:, head.index("time")]
+    assert t[-1] == pytest.approx(stop)
+    gs = cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=stop, step=h, exchange="gauss-seidel")
+    name = next(c for c in head if c.endswith("brake.a_y1"))
+    k = np.rint(t / h).astype(int)
+    a = data[:, head.index(name)]
+    ref = gs["brake.a_y1"][k]
+    assert np.max(np.abs(a - ref)) <= 1e-12 * np.max(np.abs(ref)), name
