@@ -45,15 +45,17 @@ RPM_MAX = 1e4
 # --------------------------------------------------------------------------- grid input
 
 def check_grid(forces: Sequence[float], speeds: Sequence[float]):
-    """Validate a grid: non-empty, finite, forces >= 0 N, speeds >= 0 rpm (raise UsageError)."""
+    """Validate a grid: non-empty, finite, forces >= 0 N; speeds [rpm] of either sign (a
+    negative speed is reverse rotation, which mirrors the motion); raise UsageError."""
     for name, values, unit in (("force", forces, "N"), ("speed", speeds, "rpm")):
         if len(values) == 0:
-            raise UsageError(f"the {name} list is empty: give at least one {name}")
+            raise UsageError(f"the {name} list is empty: give at least one {name} in {unit}")
         for v in values:
             if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise UsageError(f"{name} {v!r} is not a finite number")
-            if v < 0:
-                raise UsageError(f"{name} {v!r} {unit} is negative: {name}s must be >= 0")
+                raise UsageError(f"{name} {v!r} is not a finite number ({unit})")
+    bad = [f for f in forces if f < 0]
+    if bad:
+        raise UsageError(f"force {bad[0]:g} N is below 0 N: clamp forces must be >= 0")
 
 
 # --------------------------------------------------------------------------- grid evaluation
