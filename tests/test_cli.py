@@ -64,7 +64,9 @@ def test_a_mistyped_fmu_path_exits_2_and_builds_or_creates_nothing(verb, tmp_pat
                                                                    no_build):
     missing = tmp_path / "nope" / "missing.fmu"
     out = tmp_path / "out"
-    rc = main([verb, "--fmu", str(missing), "--output-dir", str(out), *FMU_VERBS[verb]])
+    flags = {s for a in _verb_parsers()[verb]._actions for s in a.option_strings}
+    extra = ["--output-dir", str(out)] if "--output-dir" in flags else []
+    rc = main([verb, "--fmu", str(missing), *extra, *FMU_VERBS[verb]])
     err = capsys.readouterr().err
     assert rc == 2, err
     assert str(missing) in err and "does not exist" in err
@@ -80,7 +82,8 @@ def test_every_verb_shares_the_common_options():
         assert {"--debug", "--no-progress"} <= flags, name
         assert not flags & {"--outdir", "--out"}, f"{name}: use --output-dir"
         if name in FMU_VERBS:
-            assert {"--fmu", "--output-dir"} <= flags, name
+            assert "--fmu" in flags, name
+            assert "--output-dir" in flags or name == "run", name  # run only prints
         if name in FMU_VERBS and name not in ("report", "vehicle"):
             assert {"--set", "--parameters"} <= flags, name
 
