@@ -122,7 +122,7 @@ def calibration_record(cal, rolling_radius: float, base_overrides: dict) -> dict
     rows = []
     for o, pr, vm, fm, cl in zip(cal.observations, cal.predictions, cal.verdict_matched,
                                  cal.frequency_matched, cal.closest_frequency):
-        row = dict(o.inputs)
+        row = {}
         row.update({"line": o.line, "force[N]": pr.F, "rpm": pr.rpm,
                     "pressure[MPa]": units.mpa_from_pa(units.pressure_from_force(pr.F, cal.parameters)),
                     "critical_force[N]": pr.critical_force, "predicted_noise": pr.predicted_noise,
