@@ -1,7 +1,7 @@
 """Mutation score of the physics core: stage the core, run mutmut on the `core` test tier, report.
 
     python benchmarks/mutation_score.py [--stage build/mutation] [--max-children 2]
-                                        [--timeout 1500] [--report-only]
+                                        [--timeout 1500] [--resume] [--report-only]
 
 mutmut 3 names every mutant by its file's path (``fmu_src/discbrake7dof/physics.py`` would
 become module ``fmu_src.discbrake7dof.physics``) and only recognises the source at the top
@@ -147,11 +147,14 @@ def main(argv=None) -> int:
     ap.add_argument("--max-children", type=int, default=2, help="parallel mutmut workers (default 2)")
     ap.add_argument("--timeout", type=float, default=1500.0, help="limit for the mutmut run [s]")
     ap.add_argument("--report-only", action="store_true", help="only report the stage's last run")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the stage and its results: run only the mutants not yet checked")
     ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
     args = ap.parse_args(argv)
     ok = True
     if not args.report_only:
-        stage(args.stage)
+        if not (args.resume and (args.stage / "mutants").is_dir()):
+            stage(args.stage)
         ok = run_mutmut(args.stage, args.max_children, args.timeout)
     report(args.stage, show_diffs=not args.no_diffs)
     return 0 if ok else 1

@@ -136,3 +136,85 @@ def test_stick_slip_from_rest_equals_the_scipy_reference(p, F, rpm):
         for name in ("Ff1", "Ff2", "a_y1", "a_y2", "a_yc"):
             assert row[name] == pytest.approx(ref[name][k], rel=1e-5, abs=1e-5 * F), (k, name)
     assert integ.n_events >= 2 and min(stuck) > 0  # both linings stuck at some point
+
+
+# --------------------------------------------------------------------------- output row corners
+
+def test_output_row_without_clamp_force():
+    """F = 0: no friction (Ff = 0, springs and dampers only), and mu_i is the Stribeck
+    coefficient the lining would mobilize at its slip speed (not |Ff| / F = 0 / 0)."""
+    p = ASYM
+    integ = stepper.StickSlipIntegrator(p)
+    Omega = 40 * RPM
+    z = [2e-6, -1e-6, 5e-7, -3e-6, 2e-6, 1e-7, -2e-7, 0.3 * Omega * p.R_E, 1.9 * Omega * p.R_E,
+         1e-3, 2e-3, -1e-3, 5e-4, -5e-4]
+    integ.set_initial(z)
+    row = dict(zip(stepper.OUTPUT_NAMES, integ.outputs(0.0, Omega)))
+    y1, y2, yc, x1, x2, xc, xd, u1, u2, uc, w1, w2, wc, wd = z
+    ay = physics.y_accelerations(y1, y2, yc, u1, u2, uc, 0.0, 0.0, p)
+    ax = physics.x_accelerations(x1, x2, xc, xd, w1, w2, wc, wd, 0.0, p)
+    assert [row[n] for n in ("a_y1", "a_y2", "a_yc")] == pytest.approx(ay, rel=1e-12)
+    assert [row[n] for n in ("a_x1", "a_x2", "a_xc", "a_xd")] == pytest.approx(ax, rel=1e-12)
+    assert row["Ff1"] == row["Ff2"] == 0.0
+    assert row["mu1"] == pytest.approx(physics.stribeck_mu(Omega - u1 / p.R_E, p), rel=1e-12)
+    assert row["mu2"] == pytest.approx(physics.stribeck_mu(Omega - u2 / p.R_E, p), rel=1e-12)
+    assert row["mu1"] != row["mu2"]
+
+
+@pytest.mark.parametrize("F", [0.8, 500.0])
+def test_output_row_of_a_stuck_lining(F):
+    """A lining at the disc surface speed with a spring load within F mu_s sticks: its
+    acceleration is 0, its friction output is the stick force, mu = |Ff| / F (also for F < 1 N)."""
+    p = ASYM.with_values(R_E=0.125)  # Omega R_E / R_E == Omega exactly: v_rel is exactly 0
+    Omega = 16 * RPM
+    V = Omega * p.R_E
+    load = 0.6 * F * physics.static_mu(p)  # within the stick limit
+    z = [load / p.k2, 0.0, 0.0, 0, 0, 0, 0, V, 0.5 * V, V, 0, 0, 0, 0]
+    integ = stepper.StickSlipIntegrator(p)
+    integ.set_initial(z)
+    row = dict(zip(stepper.OUTPUT_NAMES, integ.outputs(F, Omega)))
+    assert integ.modes == [stepper.STICK, 1]
+    assert row["a_y1"] == 0.0 and row["v_y1"] == V
+    assert row["Ff1"] == pytest.approx(load, rel=1e-12)
+    assert row["mu1"] == pytest.approx(0.6 * physics.static_mu(p), rel=1e-12)
+    assert row["Ff2"] == pytest.approx(physics.friction_force(F, Omega, 0.5 * V, p), rel=1e-12)
+
+
+@pytest.mark.parametrize("F", [1.0, 600.0])
+def test_a_lining_reaching_the_disc_speed_overloaded_slides_through(F):
+    """A lining that reaches the disc surface speed while its spring load exceeds F mu_s does
+    not stick: it slides on with the friction reversed (mode +1), one event, no stick phase."""
+    p = ASYM
+    Omega = 15 * RPM
+    V = Omega * p.R_E
+    load = 1.5 * F * physics.static_mu(p)
+    # lining 1 just faster than the disc, pulled back by its spring; caliper moving with it
+    z = [load / p.k2, 0.0, 0.0, 0, 0, 0, 0, V * (1 + 1e-5), 0.5 * V, V, 0, 0, 0, 0]
+    integ = stepper.StickSlipIntegrator(p)
+    integ.set_initial(z)
+    integ.refresh_modes(F, Omega)
+    assert integ.modes == [-1, 1]
+    integ.advance(1e-5, F, Omega)
+    assert integ.n_events == 1
+    assert integ.modes == [1, 1]
+    assert integ.state()[7] < V  # now slower than the disc surface
+
+
+# --------------------------------------------------------------------------- spectrum corners
+
+def test_spectrum_of_a_free_brake_has_zero_damping_ratio():
+    """No springs, dampers or clamp force: every eigenvalue is 0; the damping ratio is 0 by
+    convention (no 0/0), the growth rate 0, nothing counts as unstable."""
+    free = DEFAULT.with_values(**{f"{k}{i}": 0.0 for k in "kc" for i in range(1, 7)})
+    s = linear.spectrum(0.0, 100.0, free)
+    assert (s.n_unstable, s.growth_rate, s.frequency, s.damping_ratio) == (0, 0.0, 0.0, 0.0)
+
+
+def test_spectrum_of_a_soft_brake():
+    """Eigenvalues well below 1 rad/s in magnitude: the damping ratio is still -Re/|lambda|."""
+    soft = DEFAULT.with_values(**{f"k{i}": getattr(DEFAULT, f"k{i}") * 1e-7 for i in range(1, 7)},
+                               **{f"c{i}": getattr(DEFAULT, f"c{i}") * 1e-3 for i in range(1, 7)})
+    s = linear.spectrum(0.0, 100.0, soft)
+    top, _ = top_eigenvalue(0.0, 100.0, soft)
+    assert abs(top) < 1.0
+    assert s.damping_ratio == pytest.approx(-top.real / abs(top), rel=1e-9) and s.damping_ratio > 0
