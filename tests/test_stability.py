@@ -231,7 +231,7 @@ def test_time_domain_agrees_away_from_boundary(fmu_path):
     (["--forces=300,-5"], "below 0 N"),
     (["--forces", "300,abc"], "not a number"),
     (["--speeds", "nan"], "finite"),
-    (["--speeds=-15"], "negative"),
+    (["--speeds", "15:x:3"], "not a number"),
     (["--pressures", "1.0,x"], "not a number"),
     (["--speeds-kmh", ""], "empty"),
     (["--speeds-kmh", "3", "--rolling-radius", "0"], "rolling-radius"),

@@ -291,8 +291,8 @@ def test_chunk_seeds_depend_on_seed_and_chunk_index_only():
 def test_verb_on_a_local_dask_cluster_gives_the_serial_csv(tmp_path, capsys):
     argv = ["uncertainty", "--samples", "200", "--seed", "8", "--speeds", "25,150",
             "--forces", "450,500,800", "--chunk-size", "50", "--no-plot"]
-    assert cli_main(argv + ["--scheduler", "serial", "--out", str(tmp_path / "s")]) == 0
-    assert cli_main(argv + ["--scheduler", "dask-local:2", "--out", str(tmp_path / "d")]) == 0
+    assert cli_main(argv + ["--scheduler", "serial", "--output-dir", str(tmp_path / "s")]) == 0
+    assert cli_main(argv + ["--scheduler", "dask-local:2", "--output-dir", str(tmp_path / "d")]) == 0
     capsys.readouterr()
     for name in ("probability.csv", "critical_force.csv"):
         assert (tmp_path / "s" / name).read_text() == (tmp_path / "d" / name).read_text()
@@ -303,15 +303,18 @@ def test_verb_on_a_local_dask_cluster_gives_the_serial_csv(tmp_path, capsys):
 def test_verb_writes_csv_and_png(tmp_path, capsys):
     out = tmp_path / "unc"
     rc = cli_main(["uncertainty", "--samples", "300", "--seed", "5", "--scheduler", "serial",
-                   "--speeds", "25,150", "--forces", "400:600:5", "--out", str(out)])
+                   "--speeds", "25,150", "--forces", "400:600:5", "--output-dir", str(out)])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert (out / "probability_map.png").stat().st_size > 10_000
     rows = (out / "probability.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 5
     ref = _mc(n=300, seed=5, speeds=np.array([25.0, 150.0]), forces=np.linspace(400, 600, 5))
-    cells = [r.split(",") for r in rows[1:]]
-    assert [int(c[3]) for c in cells] == list(ref.k_unstable.ravel())
+    header, cells = rows[0].split(","), [r.split(",") for r in rows[1:]]
+    k = header.index("unstable")
+    assert [int(c[k]) for c in cells] == list(ref.k_unstable.ravel())
+    p_mpa = header.index("brake_pressure[MPa]")  # the user's units beside N and rpm
+    assert float(cells[0][p_mpa]) == pytest.approx(400 / 3.6e-4 / 1e6, rel=1e-9)
     crit = (out / "critical_force.csv").read_text().splitlines()
     assert len(crit) == 3 and crit[1].startswith("25,488.46")
     assert "P = " in text and "critical clamp force" in text
@@ -328,7 +331,7 @@ def test_verb_writes_csv_and_png(tmp_path, capsys):
 ])
 def test_bad_options_fail_fast_with_a_message(argv, message, capsys, tmp_path):
     t = time.perf_counter()
-    rc = cli_main(["uncertainty", "--samples", "10", "--out", str(tmp_path)] + argv)
+    rc = cli_main(["uncertainty", "--samples", "10", "--output-dir", str(tmp_path)] + argv)
     err = capsys.readouterr().err
     assert rc == 2
     assert message in err

@@ -11,6 +11,8 @@ from typing import Optional
 
 import numpy as np
 
+from discbrake7dof.physics import DEFAULT
+
 from harness.analysis.boundary import BoundaryCurve, StabilityGrid
 from harness.analysis.time_domain import TimeDomainComparison
 from harness.presentation import figures
@@ -23,6 +25,7 @@ def _axes_labels(ax, grid):
     ax.set_yticklabels([f"{v:g}" for v in grid.speeds])
     ax.set_xlabel("clamp force F [N]")
     ax.set_ylabel("disc speed v0 [rpm]")
+    figures.category_labels_in_user_units(ax, grid.forces, grid.speeds, grid.parameters)
 
 
 def count_map_title(grid: StabilityGrid) -> str:
@@ -112,6 +115,9 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
             ax.plot([], [], "o", ms=11, mfc="none", mec="blue", label="differs from paper")
     ax.set_xlabel("disc speed v0 [rpm]")
     ax.set_ylabel("clamp force F [N]")
+    figures.force_axis_in_mpa(ax, grid.parameters if grid is not None else DEFAULT,
+                              axis="y")
+    figures.speed_axis_in_kmh(ax, axis="x")
     ax.set_title("Stability boundary of the sliding equilibrium (unstable above the curves)",
                  fontsize=9)
     ax.legend(fontsize=7, loc="upper left")

@@ -32,6 +32,18 @@ def write_csv(path, header: Sequence[str], rows) -> Path:
     return path
 
 
+#: the user-unit columns every force x speed table carries beside F [N] and rpm
+USER_UNIT_COLUMNS = ["brake_pressure[MPa]", "vehicle_speed[km/h]"]
+
+
+def user_units(F: float, rpm: float, p) -> list[float]:
+    """[line pressure MPa, vehicle speed km/h] of a cell (harness.units; paper's rolling radius)."""
+    from harness import units
+
+    return [units.mpa_from_pa(units.pressure_from_force(float(F), p)),
+            units.kmh_from_rpm(float(rpm))]
+
+
 # --------------------------------------------------------------------------- stability
 
 def write_grid_csv(grid: StabilityGrid, path) -> Path:
@@ -40,11 +52,13 @@ def write_grid_csv(grid: StabilityGrid, path) -> Path:
     for i, v in enumerate(grid.speeds):
         fc = critical_force(float(v), 2, grid.parameters)
         for j, f in enumerate(grid.forces):
-            rows.append([float(v), float(f), int(grid.n_unstable[i, j]),
+            rows.append([float(v), float(f), *user_units(f, v, grid.parameters),
+                         int(grid.n_unstable[i, j]),
                          "" if paper[i, j] < 0 else int(paper[i, j]),
                          float(grid.growth_rate[i, j]), float(grid.frequency[i, j]),
                          float(grid.damping_ratio[i, j]), fc])
-    return write_csv(path, ["rpm", "F_N", "n_unstable", "paper_n_unstable", "growth_rate_1_s",
+    return write_csv(path, ["rpm", "F_N", *USER_UNIT_COLUMNS, "n_unstable", "paper_n_unstable",
+                            "growth_rate_1_s",
                             "frequency_Hz", "damping_ratio", "critical_force_N"], rows)
 
 
@@ -67,10 +81,12 @@ def write_boundary_csv(curve: BoundaryCurve, path) -> Path:
 
 
 def write_time_domain_csv(comp: TimeDomainComparison, path) -> Path:
-    rows = [[c.rpm, c.F, c.n_unstable, c.growth_rate, c.eigen, c.td.verdict, c.td.td_rate,
+    rows = [[c.rpm, c.F, *user_units(c.F, c.rpm, comp.grid.parameters), c.n_unstable,
+             c.growth_rate, c.eigen, c.td.verdict, c.td.td_rate,
              c.td.late_rate, c.td.stick_fraction, c.td.rms_late, c.status, c.td.error]
             for c in comp.cells]
-    return write_csv(path, ["rpm", "F_N", "n_unstable", "growth_rate_1_s", "eigen_verdict",
+    return write_csv(path, ["rpm", "F_N", *USER_UNIT_COLUMNS, "n_unstable", "growth_rate_1_s",
+                            "eigen_verdict",
                             "time_domain_verdict", "envelope_rate_1_s", "late_envelope_rate_1_s",
                             "late_stick_fraction", "late_rms_a_y1_m_s2", "agreement", "error"], rows)
 
@@ -85,12 +101,13 @@ def write_probability_csv(res: unc.MonteCarloResult, path) -> Path:
         for j, F in enumerate(res.forces):
             paper = paper_count(F, v)
             share = res.p_matches_paper(i, j)
-            rows.append([f"{v:g}", f"{F:g}", res.samples.n, int(res.k_unstable[i, j]),
+            rows.append([f"{v:g}", f"{F:g}", *user_units(F, v, res.samples.base), res.samples.n,
+                         int(res.k_unstable[i, j]),
                          f"{res.probability[i, j]:.6g}", f"{res.lower[i, j]:.6g}",
                          f"{res.upper[i, j]:.6g}", int(res.nominal_count[i, j]),
                          "" if paper is None else paper, "" if share is None else f"{share:.6g}"]
                         + [int(res.count_hist[c, i, j]) for c in range(7)])
-    return write_csv(path, ["rpm", "F_N", "samples", "unstable", "P_unstable",
+    return write_csv(path, ["rpm", "F_N", *USER_UNIT_COLUMNS, "samples", "unstable", "P_unstable",
                             f"P_lower_{res.confidence:g}", f"P_upper_{res.confidence:g}",
                             "nominal_n_unstable", "paper_n_unstable", "P_matches_paper"]
                      + [f"samples_with_{c}_unstable" for c in range(7)], rows)

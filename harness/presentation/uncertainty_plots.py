@@ -41,6 +41,8 @@ def plot_probability_map(res: unc.MonteCarloResult, path) -> Path:
             label="paper Table 3 boundary (midpoints)")
     ax.set_xlabel("clamp force F [N]")
     ax.set_ylabel("disc speed v0 [rpm]")
+    figures.force_axis_in_mpa(ax, res.samples.base, axis="x")
+    figures.speed_axis_in_kmh(ax, axis="y")
     ax.set_title(f"Probability of instability, {res.samples.n} samples of the Stribeck fit "
                  f"(seed {res.samples.seed})", fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
