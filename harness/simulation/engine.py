@@ -123,13 +123,16 @@ def _worker(conn, func, scratch: str, parent_pid: int):
 
     worker_setup(parent_pid)
     tempfile.tempdir = scratch
+    code = 1  # unless the loop ends as asked (or orphaned)
     try:
         while True:
             try:
                 msg = conn.recv()
             except (EOFError, OSError):
+                code = 0
                 break
             if msg is None:
+                code = 0
                 break
             index, chunk = msg
             try:
@@ -145,7 +148,7 @@ def _worker(conn, func, scratch: str, parent_pid: int):
     finally:
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(0)
+        os._exit(code)
 
 
 def _exit_reason(code) -> str:

@@ -1,0 +1,198 @@
+"""Interrupts end every worker (issue 10, defect 2) and leave no result claiming success.
+
+Each test starts the command line as a subprocess in its own session (as a terminal
+or a CI runner does), waits until its worker processes exist and are running, then
+sends SIGINT to the whole process group (Ctrl-C in a terminal) or SIGTERM to the
+parent only (a CI timeout). The verb must exit 130 / 143 with one line on stderr
+naming the interruption and no traceback (not one per worker either), no process of
+the session may be left after a few seconds, and no verdict or result file may be
+in the output folder. A normal validate run leaves no temporary folders behind.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULT_FILES = ("junit.xml", "validation.json", "time_domain.csv")
+
+
+def _session(sid: int) -> list[int]:
+    """Live (not zombie) processes of session sid."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()  # after "pid (comm) "
+        if fields[0] != "Z" and int(fields[3]) == sid:
+            out.append(int(d.name))
+    return out
+
+
+def _workers(pid: int) -> list[int]:
+    """Worker processes of pid (spawned multiprocessing children; not the resource tracker)."""
+    kids = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            kids += [int(k) for k in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    found = []
+    for k in kids:
+        try:
+            cmd = Path(f"/proc/{k}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmd:
+            found.append(k)
+    return found
+
+
+def _start(tmp_path: Path, *args: str) -> tuple[subprocess.Popen, Path, Path]:
+    """Start the verb; its stdout/stderr go to files (a pipe would stay open as long as any
+    worker lives, and waiting for it would hide a worker that outlives its parent)."""
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
+    out.mkdir()
+    tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp), PYTHONUNBUFFERED="1")
+    with open(tmp_path / "stdout", "wb") as so, open(tmp_path / "stderr", "wb") as se:
+        proc = subprocess.Popen([sys.executable, "-m", "harness", *args, "--output-dir", str(out)],
+                                cwd=tmp_path, env=env, stdout=so, stderr=se,
+                                start_new_session=True)
+    proc.stderr_path = tmp_path / "stderr"
+    return proc, out, tmp
+
+
+def _wait(proc: subprocess.Popen, timeout: float = 20.0) -> str:
+    """Wait for the parent only; return its stderr."""
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise AssertionError(f"the parent did not exit within {timeout} s of the signal")
+    return proc.stderr_path.read_text(errors="replace")
+
+
+def _wait_until_running(proc: subprocess.Popen, tmp: Path, n: int = 2,
+                        timeout: float = 60.0) -> list[int]:
+    """Wait until proc has n workers and the FMU is extracted (the workers are in FMU runs)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, _wait(proc)
+        workers = _workers(proc.pid)
+        if len(workers) >= n and any(tmp.rglob("discbrake_discbrake_*")):
+            time.sleep(0.3)
+            return workers
+        time.sleep(0.05)
+    raise AssertionError(f"no {n} workers running the FMU within {timeout} s")
+
+
+def _interrupt_and_check(proc, out: Path, tmp: Path, sig: int, to_group: bool, verb: str):
+    t0 = time.monotonic()
+    if to_group:
+        os.killpg(proc.pid, sig)
+    else:
+        os.kill(proc.pid, sig)
+    err = _wait(proc)
+    took = time.monotonic() - t0
+    deadline = time.monotonic() + 5.0
+    while _session(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = _session(proc.pid)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    code, word = {signal.SIGINT: (130, "interrupted (SIGINT)"),
+                  signal.SIGTERM: (143, "terminated (SIGTERM)")}[sig]
+    assert proc.returncode == code, err
+    assert took < 3.0, f"the parent took {took:.1f} s to exit: it waited for its workers"
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"discbrake {verb}: {word}"), err
+    assert "Traceback" not in err
+    assert not left, f"processes left alive 5 s after the parent exited: {left}"
+    assert not [f for f in RESULT_FILES if (out / f).exists()], sorted(os.listdir(out))
+    assert not list(tmp.glob("discbrake_*")), sorted(os.listdir(tmp))
+
+
+VALIDATE = ("validate", "--workers", "2")
+STABILITY = ("stability", "--time-domain", "--forces", "300,500,1000", "--speeds", "15,150,250",
+             "--workers", "2", "--no-progress", "--stop-time", "6")
+
+
+@pytest.mark.parametrize("verb_args", [VALIDATE, STABILITY], ids=["validate", "stability"])
+@pytest.mark.parametrize("sig,to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)],
+                         ids=["sigint-group", "sigterm-parent"])
+def test_interrupt_ends_every_worker(fmu_path, tmp_path, verb_args, sig, to_group):
+    proc, out, tmp = _start(tmp_path, *verb_args, "--fmu", str(fmu_path))
+    _wait_until_running(proc, tmp)
+    assert proc.poll() is None, "the run ended before the signal: make it longer"
+    _interrupt_and_check(proc, out, tmp, sig, to_group, verb_args[0])
+
+
+def test_ctrl_c_while_workers_start(fmu_path, tmp_path):
+    """Ctrl-C the moment the workers exist (still importing): no traceback from any of them
+    (they start with SIGINT blocked, inherited from the parent, and then ignore it)."""
+    proc, out, tmp = _start(tmp_path, *VALIDATE, "--fmu", str(fmu_path))
+    deadline = time.monotonic() + 60
+    while len(_workers(proc.pid)) < 2 and time.monotonic() < deadline:
+        assert proc.poll() is None, _wait(proc)
+        time.sleep(0.01)
+    _interrupt_and_check(proc, out, tmp, signal.SIGINT, True, "validate")
+
+
+def test_workers_die_with_a_killed_parent(fmu_path, tmp_path):
+    """SIGKILL leaves the parent no chance to clean up: the kernel ends its workers at once
+    (long runs here, so that a worker that merely noticed the parent's end after its
+    chunk would still be running)."""
+    args = [*STABILITY[:-1], "30"]  # --stop-time 30: each cell runs for seconds
+    proc, out, tmp = _start(tmp_path, *args, "--fmu", str(fmu_path))
+    workers = _wait_until_running(proc, tmp)
+    os.kill(proc.pid, signal.SIGKILL)
+    _wait(proc)
+    deadline = time.monotonic() + 1.5
+    while _session(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = _session(proc.pid)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert workers and not left, f"processes left alive 1.5 s after the parent was killed: {left}"
+    assert not [f for f in RESULT_FILES if (out / f).exists()]
+
+
+def test_ctrl_c_on_history_exits_130(fmu_path, tmp_path):
+    """history runs the FMU in this process: Ctrl-C inside the FMU's Python code must come
+    out as an interrupt, not as an FMU failure (formerly exit 1 with chained tracebacks)."""
+    proc, out, tmp = _start(tmp_path, "history", "--fmu", str(fmu_path), "--force", "1000",
+                            "--rpm", "150", "--stop-time", "60")
+    deadline = time.monotonic() + 30
+    while not list(tmp.glob("discbrake_*")) and time.monotonic() < deadline:
+        time.sleep(0.05)  # the FMU is extracted: it runs now, or a moment later
+    time.sleep(1.0)
+    assert proc.poll() is None
+    os.killpg(proc.pid, signal.SIGINT)
+    err = _wait(proc)
+    assert proc.returncode == 130, err
+    assert [line for line in err.splitlines() if line.strip()] == [
+        "discbrake history: interrupted (SIGINT); workers stopped, no result written"], err
+    assert not list(tmp.glob("discbrake_*"))
+
+
+def test_validate_leaves_no_temporary_folders(fmu_path, tmp_path):
+    """Each worker removes the folder its FMU was extracted to (formerly two left per run)."""
+    proc, out, tmp = _start(tmp_path, "validate", "--fmu", str(fmu_path), "--workers", "2",
+                            "--cases", "paper_150rpm_500N", "paper_15rpm_500N")
+    err = _wait(proc, timeout=120)
+    assert proc.returncode == 0, err
+    assert (out / "junit.xml").is_file()
+    assert sorted(os.listdir(tmp)) == []
