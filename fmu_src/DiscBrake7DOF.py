@@ -33,6 +33,24 @@ _core = base.load_beside(__file__, "discbrake7dof").__name__
 physics, stepper, interface, stability = (importlib.import_module(f"{_core}.{m}") for m in
                                           ("physics", "stepper", "interface", "stability"))
 _FF1, _FF2 = stepper.OUTPUT_NAMES.index("Ff1"), stepper.OUTPUT_NAMES.index("Ff2")
+#: a parameter set baked in at build time (build --parameters FILE.ssv): {"source", "values"}
+BAKED = "parameter_set.json"
+
+
+def _baked_values(resources) -> dict:
+    """Start values of the parameters the FMU was built with (empty: the paper's brake).
+
+    Read from this instance's resources folder, not from beside this module: a host that
+    loads two builds of this FMU runs the module of the first one for both (pythonfmu
+    imports the slave by its name), while each instance gets its own resources path."""
+    folder = resources or os.path.dirname(os.path.abspath(__file__))
+    path = os.path.join(folder, BAKED)
+    if not os.path.isfile(path):
+        return {}
+    import json
+
+    with open(path, encoding="utf-8") as fh:
+        return dict(json.load(fh)["values"])
 
 
 class DiscBrake7DOF(base.TableSlave):
@@ -45,7 +63,9 @@ class DiscBrake7DOF(base.TableSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        defaults = physics.Parameters().as_dict()
+        baked = _baked_values(self.resources)
+        defaults = physics.Parameters(**{k: v for k, v in baked.items()
+                                         if k in interface.PARAMETERS}).as_dict()
         self._warned_negative_pressure = False
         self._p = None  # the validated Parameters of the running model (self._model)
         self._stab_key = None  # (F, Omega, Parameters) of the cached live stability outputs
@@ -58,7 +78,8 @@ class DiscBrake7DOF(base.TableSlave):
         self.add_variables("parameter", [(n, float(defaults[n]), s[2])
                                          for n, s in interface.PARAMETERS.items()])
         for kind in ("Real", "Boolean"):
-            self.add_variables("parameter", [(n, s[2], s[3]) for n, s in interface.SETTINGS.items()
+            self.add_variables("parameter", [(n, baked.get(n, s[2]), s[3])
+                                             for n, s in interface.SETTINGS.items()
                                              if s[0] == kind], kind=kind, group="settings")
         vr = self._vr
         self._vr_p, self._vr_omega = vr["brake_pressure"], vr["disc_speed"]

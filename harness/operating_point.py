@@ -86,10 +86,16 @@ class OperatingPoint:
            pressure_mpa: float | None = None, rpm: float | None = None,
            Omega: float | None = None, speed_kmh: float | None = None,
            rolling_radius: float = ROLLING_RADIUS, overrides: Mapping[str, float] | None = None,
-           parameters: Parameters | None = None) -> "OperatingPoint":
+           parameters: Parameters | None = None,
+           parameter_set: str | None = None) -> "OperatingPoint":
         """From exactly one of F [N], pressure [Pa], pressure_mpa [MPa] and exactly one of
         rpm, Omega [rad/s], speed_kmh [km/h] (with rolling_radius [m]); overrides are FMU
-        parameter start values by name (physics parameters and FMU settings)."""
+        parameter start values by name (physics parameters and FMU settings);
+        parameter_set: an SSP .ssv file read first (overrides win over it)."""
+        if parameter_set is not None:
+            from harness.parameter_sets import read_ssv
+
+            overrides = {**read_ssv(parameter_set), **dict(overrides or {})}
         given = [k for k, v in (("F", F), ("pressure", pressure), ("pressure_mpa", pressure_mpa))
                  if v is not None]
         if len(given) != 1:

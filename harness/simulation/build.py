@@ -174,12 +174,14 @@ def patch_vehicle_description(xml_text: bytes, src: Path = FMU_SRC / "vehicle") 
 
 # ---------------------------------------------------------------------------- the build
 
-def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch) -> Path:
+def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch,
+                extra_files: dict | None = None) -> Path:
     """Build a pythonfmu slave (src_dir/slave with the project files or folders beside it)
     into output, with its modelDescription passed through patch(xml, copied src_dir);
     return output.
 
-    project: names in src_dir, or paths elsewhere (copied beside the slave)."""
+    project: names in src_dir, or paths elsewhere (copied beside the slave);
+    extra_files: {file name: bytes} written beside the slave and shipped with it."""
     from pythonfmu.builder import FmuBuilder
 
     output = Path(output).resolve()
@@ -193,8 +195,11 @@ def build_slave(src_dir: Path, slave: str, project: list, output: Path, patch) -
         for item in map(Path, project):
             if item.is_absolute():
                 shutil.copy(item, src / item.name)
+        for name, data in (extra_files or {}).items():
+            (src / name).write_bytes(data)
         raw = FmuBuilder.build_FMU(src / slave, dest=tmp / "raw.fmu",
-                                   project_files=[src / Path(item).name for item in project],
+                                   project_files=[src / Path(item).name for item in project]
+                                   + [src / name for name in (extra_files or {})],
                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         repack(raw, output, functools.partial(patch, src=src))
     return output
@@ -213,10 +218,29 @@ def repack(raw: Path, output: Path, patch) -> Path:
     return output
 
 
-def build_brake(output: str | Path = DEFAULT_FMU) -> Path:
-    """Build DiscBrake7DOF.fmu at output in this process; return its path."""
+def build_brake(output: str | Path = DEFAULT_FMU, parameters: dict | None = None,
+                source: str | None = None) -> Path:
+    """Build DiscBrake7DOF.fmu at output in this process; return its path.
+
+    parameters: {name: SI value} baked in as the FMU's start values (a brake of your own;
+    read them from an .ssv with harness.parameter_sets.read_ssv); source: where they came
+    from, named in the FMU's description. Every build gets a new GUID (pythonfmu)."""
+    extra, patch = None, patch_brake_description
+    if parameters:
+        import json
+
+        record = {"source": source or "parameters given to the build",
+                  "values": {k: v for k, v in parameters.items()}}
+        extra = {"parameter_set.json": json.dumps(record, indent=1).encode()}
+
+        def patch(xml_text, src=FMU_SRC):
+            root = ET.fromstring(patch_brake_description(xml_text, src))
+            root.set("description", root.get("description", "") + "; parameters from "
+                     + record["source"] + ": " + ", ".join(f"{k}={v:g}" for k, v in
+                                                          sorted(record["values"].items())))
+            return _pretty(parse_bare(ET.tostring(root)))
     return build_slave(FMU_SRC, "DiscBrake7DOF.py", ["discbrake7dof", FOUNDATION], output,
-                       patch_brake_description)
+                       patch, extra_files=extra)
 
 
 def build_vehicle(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
@@ -247,11 +271,29 @@ def main(argv=None, target: str | None = None) -> int:
     parser.add_argument("--output", "-o", type=Path, default=None,
                         help="where to write the FMU (default: artifacts/<name>.fmu, see "
                              "harness.paths.ARTIFACTS)")
+    if target in (None, "brake"):
+        parser.add_argument("--parameters", metavar="FILE.ssv", type=Path, default=None,
+                            help="bake this SSP parameter set in as the brake FMU's start values "
+                                 "(a new GUID; the description names the file)")
     args = parser.parse_args(argv)
-    build, default_output, _ = TARGETS[target or args.target]
+    which = target or args.target
+    build, default_output, _ = TARGETS[which]
     output = args.output or default_output
     if output.suffix != ".fmu":
         parser.error(f"--output must end in .fmu, got {output}")
+    if getattr(args, "parameters", None) is not None:
+        from harness.errors import UsageError
+        from harness.parameter_sets import read_ssv
+
+        if which != "brake":
+            parser.error("--parameters bakes a brake parameter set: build the brake FMU")
+        try:
+            values = read_ssv(args.parameters)
+        except UsageError as exc:
+            print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {build(output, values, source=args.parameters.name)}")
+        return 0
     print(f"wrote {build(output)}")
     return 0
 

@@ -181,8 +181,13 @@ class FMURunner(FMUInstance):
     def run(self, start_values: Mapping[str, float] | None = None, *, stop_time: float = 3.0,
             output_interval: float = 1e-4, input_signals: np.ndarray | None = None,
             outputs: Sequence[str] | None = None, start_time: float = 0.0,
-            max_rows: int | None = None, progress: bool | None = False) -> np.ndarray:
+            max_rows: int | None = None, progress: bool | None = False,
+            steps_per_output: int = 1) -> np.ndarray:
         """Simulate from start_time to stop_time; return fmpy's structured result array.
+
+        steps_per_output: communication steps per output interval (the inputs are held over
+        each; harness.simulation.held_inputs.steps_per_output picks it for an input table);
+        the result keeps every steps_per_output-th sample.
 
         max_rows: refuse (UsageError, before anything runs) a run that would record more
         time points than this (default DEFAULT_MAX_ROWS); progress: a tqdm bar for a run
@@ -201,6 +206,9 @@ class FMURunner(FMUInstance):
             1 for v in self.model_description.modelVariables if v.causality == "output")
         rows = check_size(stop_time - start_time, output_interval, n_cols,
                           DEFAULT_MAX_ROWS if max_rows is None else max_rows)
+        k = int(steps_per_output)
+        if k < 1 or k != steps_per_output:
+            raise UsageError(f"steps_per_output must be a whole number >= 1, got {steps_per_output!r}")
         if self._failed:  # after fmi2Error/fmi2Fatal only fmi2FreeInstance is allowed
             self.fmu.freeInstance()
             self._instantiate()
@@ -208,13 +216,13 @@ class FMURunner(FMUInstance):
             self.fmu.reset()
         self._fresh = False
         self.messages.clear()
-        bar = _progress_bar(rows, progress, stop_time - start_time)
+        bar = _progress_bar(rows * k, progress, stop_time - start_time)
         # fmu_call: Ctrl-C/SIGTERM that land in the FMU's Python code come out as themselves,
         # not as the fmi2Fatal pythonfmu makes of them (harness.simulation.interrupts)
         with fmu_call():
             try:
                 result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
-                                      output_interval=output_interval, start_values=start_values,
+                                      output_interval=output_interval / k, start_values=start_values,
                                       input=input_signals, output=list(outputs) if outputs else None,
                                       model_description=self.model_description, fmu_instance=self.fmu,
                                       fmi_type="CoSimulation",
@@ -228,6 +236,8 @@ class FMURunner(FMUInstance):
             finally:
                 if bar is not None:
                     bar.close()
+        if k > 1:
+            result = result[::k]
         end = float(result["time"][-1])
         if not math.isclose(end, stop_time, rel_tol=0, abs_tol=0.5 * output_interval):
             raise FMURunError(f"FMU run ended at t = {end} s before stop_time = {stop_time} s",
@@ -244,15 +254,20 @@ def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
              output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
              input_signals: np.ndarray | None = None,
              outputs: Sequence[str] | None = None, max_rows: int | None = None,
-             progress: bool | None = False) -> np.ndarray:
+             progress: bool | None = False, parameter_set: str | Path | None = None) -> np.ndarray:
     """Run the FMU once at a constant operating point or with input_signals.
 
     F [N] or pressure [Pa]; rpm or disc_speed [rad/s] (omit both pairs when
     input_signals, a structured array with 'time', 'brake_pressure' [Pa], 'disc_speed'
-    [rad/s], gives the inputs); parameters: FMU parameter start values by name.
+    [rad/s], gives the inputs); parameters: FMU parameter start values by name;
+    parameter_set: an SSP .ssv file of parameter values (parameters win over it).
     """
     from harness.operating_point import OperatingPoint, split_overrides
 
+    if parameter_set is not None:
+        from harness.parameter_sets import read_ssv
+
+        parameters = {**read_ssv(parameter_set), **dict(parameters or {})}
     if input_signals is None:
         start = OperatingPoint.of(F=F, pressure=pressure, rpm=rpm, Omega=disc_speed,
                                   overrides=parameters).start_values()
