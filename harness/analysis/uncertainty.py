@@ -123,31 +123,57 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
     return sd
 
 
-def parse_grid(text: str | Sequence[float] | None, default: Sequence[float], what: str) -> np.ndarray:
-    """A grid from ``a,b,c`` or ``start:stop:num`` (inclusive linspace); default if None."""
-    if text is None:
-        values = list(default)
-    elif isinstance(text, str):
-        t = text.strip()
-        try:
-            if ":" in t:
-                a, b, n = t.split(":")
-                if int(n) < 1:
-                    raise ValueError
-                values = list(np.linspace(float(a), float(b), int(n)))
-            else:
-                values = [float(v) for v in t.split(",") if v.strip()]
-        except ValueError:
-            raise UsageError(f"cannot read the {what} grid {text!r}: use a,b,c or start:stop:num") \
-                from None
-    else:
-        values = [float(v) for v in text]
-    arr = np.asarray(values, dtype=float)
+def grid_values(values: Sequence[float] | None, default: Sequence[float], what: str) -> np.ndarray:
+    """A force [N] or speed [rpm] grid as an array (default if None); UsageError unless
+    finite and > 0. Text grids ('a,b,c', 'a:b:n') are the command line's job
+    (harness.options.parse_values)."""
+    arr = np.asarray(list(default if values is None else values), dtype=float)
     if arr.size == 0:
         raise UsageError(f"the {what} grid is empty")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise UsageError(f"the {what} grid must hold finite values > 0, got {text!r}")
+        raise UsageError(f"the {what} grid must hold finite values > 0, got {list(arr)!r}")
     return arr
+
+
+def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
+    """(fitted values, covariance of FIT_PARAMETERS [SI], names) from a friction_fit.json.
+
+    The file is what ``discbrake fit-friction`` writes: ``parameters`` and ``covariance``
+    (``{"names": [...], "matrix": [[...]]}``). Only the fit parameters the Monte Carlo
+    varies (mu_c, delta_mu, omega_s) are kept: the marginal of a normal distribution is
+    its sub-matrix, so a fitted delta stays at its value. UsageError for a file that is
+    not such a fit or a matrix that is not a covariance (symmetric, positive semi-definite).
+    """
+    import json
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"--covariance {path}: no such file")
+    try:
+        data = json.loads(path.read_text())
+        names = list(data["covariance"]["names"])
+        matrix = np.asarray(data["covariance"]["matrix"], dtype=float)
+        values = {k: float(v) for k, v in data["parameters"].items()}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"{path}: not a friction fit (need parameters and covariance.names/"
+                         f"matrix as written by discbrake fit-friction): {exc}") from None
+    if matrix.shape != (len(names), len(names)) or not np.all(np.isfinite(matrix)):
+        raise UsageError(f"{path}: the covariance must be a finite {len(names)}x{len(names)} matrix")
+    keep = [n for n in FIT_PARAMETERS if n in names]
+    if not keep:
+        raise UsageError(f"{path}: the covariance holds none of {', '.join(FIT_PARAMETERS)}")
+    idx = [names.index(n) for n in keep]
+    sub = matrix[np.ix_(idx, idx)]
+    if not np.allclose(sub, sub.T, rtol=1e-9, atol=0.0):
+        raise UsageError(f"{path}: the covariance matrix is not symmetric")
+    if np.min(np.linalg.eigvalsh(sub)) < -1e-12 * max(1.0, float(np.max(np.abs(sub)))):
+        raise UsageError(f"{path}: the covariance matrix is not positive semi-definite")
+    cov = np.zeros((len(FIT_PARAMETERS), len(FIT_PARAMETERS)))
+    for i, a in enumerate(keep):
+        for j, b in enumerate(keep):
+            cov[FIT_PARAMETERS.index(a), FIT_PARAMETERS.index(b)] = sub[i, j]
+    return {n: values[n] for n in keep if n in values}, cov, tuple(keep)
 
 
 # --------------------------------------------------------------------------- sampling
@@ -171,12 +197,16 @@ class Samples:
         return self.base.with_values(**{k: float(v[i]) for k, v in self.values.items()})
 
 
-def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = DEFAULT) -> Samples:
+def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = DEFAULT,
+                 covariance: np.ndarray | None = None) -> Samples:
     """n normal draws around base with standard deviations sd (seeded, reproducible).
 
     One (n, 3) standard-normal array is always drawn in FIT_PARAMETERS order and scaled by
     the sd of each parameter (0 for parameters not varied), so a parameter's draws do not
     change when another parameter is added to or removed from the varied set.
+    covariance: a full 3x3 covariance in FIT_PARAMETERS order (read_covariance) instead of
+    independent sds: correlated draws z L^T with L its Cholesky factor (rows and columns of
+    parameters not varied, i.e. not in sd, are set to 0).
     Raises ValueError for n < 1 or a draw outside the parameter's physical range.
     """
     if isinstance(n, bool) or int(n) != n or n < 1:
@@ -190,8 +220,20 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = 
     rng = np.random.default_rng(seed)
     z = rng.standard_normal((n, len(FIT_PARAMETERS)))
     values = {}
-    for j, name in enumerate(FIT_PARAMETERS):
-        values[name] = getattr(base, name) + float(sd.get(name, 0.0)) * z[:, j]
+    if covariance is not None:
+        cov = np.array(covariance, dtype=float)
+        on = [j for j, name in enumerate(FIT_PARAMETERS) if name in sd]
+        L = np.zeros_like(cov)
+        sub = cov[np.ix_(on, on)]
+        # a jitter of 1e-15 of the scale keeps a semi-definite matrix factorizable
+        L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * np.max(np.abs(sub)))
+        dz = z @ L.T
+        sd = {FIT_PARAMETERS[j]: float(math.sqrt(max(cov[j, j], 0.0))) for j in on}
+        for j, name in enumerate(FIT_PARAMETERS):
+            values[name] = getattr(base, name) + dz[:, j]
+    else:
+        for j, name in enumerate(FIT_PARAMETERS):
+            values[name] = getattr(base, name) + float(sd.get(name, 0.0)) * z[:, j]
     bad = {"mu_c": values["mu_c"] < 0, "delta_mu": values["delta_mu"] < 0,
            "omega_s": values["omega_s"] <= 0}
     for name, mask in bad.items():
@@ -433,10 +475,12 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
                 spread=None, forces=PAPER_FORCES, speeds=PAPER_SPEEDS,
                 confidence: float = 0.95, base: Parameters = DEFAULT, scheduler=None,
                 workers: int | None = None, chunk_size: int = 2000,
-                progress: bool = False) -> MonteCarloResult:
+                progress: bool = False, covariance: np.ndarray | None = None) -> MonteCarloResult:
     """Probability of linear instability per (force, speed) cell under the fit's uncertainty.
 
     spread: spread specs for parse_spread (or a name -> sd [SI] mapping).
+    covariance: a 3x3 covariance of FIT_PARAMETERS (read_covariance: a user's own friction
+    fit) for correlated draws; spread is then ignored.
     scheduler/workers: passed to harness.simulation.engine.map_chunks (None: local processes;
     workers=1 or scheduler='serial' runs in this process).
     """
@@ -446,15 +490,13 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
     if isinstance(spread, Mapping):
         for name in vary:
             sd.setdefault(name, FIT_STANDARD_ERROR[name])
-    forces = parse_grid(forces if not isinstance(forces, np.ndarray) else list(forces),
-                        PAPER_FORCES, "force")
-    speeds = parse_grid(speeds if not isinstance(speeds, np.ndarray) else list(speeds),
-                        PAPER_SPEEDS, "speed")
+    forces = grid_values(forces, PAPER_FORCES, "force")
+    speeds = grid_values(speeds, PAPER_SPEEDS, "speed")
     if not 0 < confidence < 1:
         raise UsageError(f"confidence must be between 0 and 1, got {confidence!r}")
     if int(chunk_size) < 1:
         raise UsageError(f"chunk_size must be >= 1, got {chunk_size!r}")
-    samples = draw_samples(n_samples, seed, sd, base)
+    samples = draw_samples(n_samples, seed, sd, base, covariance=covariance)
     tasks = _chunk_tasks(samples, forces, speeds, int(chunk_size))
     parts = engine.map_chunks(chunk_kernels, tasks, scheduler=scheduler, workers=workers,
                               chunk_size=1, progress=progress, desc="sample chunks")

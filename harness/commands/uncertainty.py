@@ -36,6 +36,11 @@ def register(sub):
                    help="standard deviation: a multiple of the fit's standard error (default 1, "
                         "unit se), an absolute SI value (abs) or rpm for omega_s; repeatable, "
                         "e.g. --spread 2 --spread omega_s=15rpm")
+    p.add_argument("--covariance", metavar="friction_fit.json", default=None,
+                   help="sample mu_c, delta_mu, omega_s from this fit's full covariance "
+                        "(correlated; what discbrake fit-friction writes), centred on its "
+                        "fitted values (--set/--parameters win); default: Table 1's "
+                        "independent standard errors")
     p.add_argument("--confidence", type=float, default=0.95,
                    help="confidence level of the Wilson intervals (default 0.95)")
     p.add_argument("--confirm", type=int, default=0, metavar="N",
@@ -60,7 +65,16 @@ def _vary(text: str):
 def _main(args) -> int:
     if args.confirm < 0:
         raise UsageError(f"--confirm must be >= 0, got {args.confirm}")
-    base = options.brake_parameters(args)
+    covariance = None
+    if args.covariance:
+        if args.spread:
+            raise UsageError("--spread and --covariance both give the spread: use one")
+        from harness.operating_point import parameters_from
+
+        fitted, covariance, _ = unc.read_covariance(args.covariance)
+        base = parameters_from({**fitted, **options.overrides(args)})
+    else:
+        base = options.brake_parameters(args)
     forces, speeds = options.grid(args, PAPER_FORCES, PAPER_SPEEDS, base)
     forces, speeds = np.asarray(forces, dtype=float), np.asarray(speeds, dtype=float)
     vary = _vary(args.vary)
@@ -76,7 +90,7 @@ def _main(args) -> int:
                               speeds=speeds, confidence=args.confidence, base=base,
                               scheduler=sched,
                               workers=args.workers, chunk_size=args.chunk_size,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, covariance=covariance)
         t_mc = time.perf_counter() - t0
         sens = unc.sensitivities(speeds, base)
         confirmation = []
