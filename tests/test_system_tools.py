@@ -219,12 +219,113 @@ def test_omsimulator_runs_the_ssp_unmodified(fmu_path, vehicle_fmu, tmp_path):
     assert "warning" not in out.lower() and "error" not in out.lower(), out
     with open(tmp_path / f"{ssp.SYSTEM_NAME}_res.csv") as f:
         rows = list(csv.reader(f))
-    head, data = rows[0], np.array(rows[1:], dtype=float)
+    head, data = [x.strip() for x in rows[0]], np.array(rows[1:], dtype=float)
     t = data[:, head.index("time")]
     assert t[-1] == pytest.approx(stop)
-    gs = cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=stop, step=h, exchange="gauss-seidel")
-    name = next(c for c in head if c.endswith("brake.a_y1"))
-    k = np.rint(t / h).astype(int)
-    a = data[:, head.index(name)]
-    ref = gs["brake.a_y1"][k]
-    assert np.max(np.abs(a - ref)) <= 1e-12 * np.max(np.abs(ref)), name
+    # OMSimulator emits each time point twice (after the step, after the exchange): the last
+    _, first_of_reversed = np.unique(t[::-1], return_index=True)
+    last = len(t) - 1 - first_of_reversed
+    k = np.rint(t[last] / h).astype(int)
+    assert np.array_equal(k, np.arange(len(k)))
+    runs = {ex: cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=stop, step=h, exchange=ex)
+            for ex in cosim.EXCHANGES}
+    for col in ("brake.a_y1", "brake.brake_torque", "vehicle.vehicle_speed"):
+        name = next(c for c in head if c.endswith("." + col))
+        a = data[last, head.index(name)]
+        gap = {ex: float(np.max(np.abs(a - r[col][k])) / np.max(np.abs(r[col]))) for ex, r in runs.items()}
+        # the CSV holds 12 significant digits; the Jacobi order is far off
+        assert gap["gauss-seidel"] <= 1e-10 and gap["jacobi"] > 1e-6, (col, gap)
+
+
+# --------------------------------------------------------------------------- held inputs
+
+def test_pythonfmu_cannot_take_input_derivatives(fmu_path, tmp_path):
+    """pythonfmu 0.7.0's fmi2.cpp answers fmi2SetRealInputDerivatives with fmi2Error
+    ("FMI function not supported"), so the FMU declares canInterpolateInputs="false" and
+    a host can only hold the inputs over a step."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave, fmi2Error
+    from fmpy.fmi1 import FMICallException
+
+    md = read_model_description(str(fmu_path))
+    assert md.coSimulation.canInterpolateInputs is False
+    unzip = extract(str(fmu_path), unzipdir=str(tmp_path / "u"))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="derivatives")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        vr = next(v.valueReference for v in md.modelVariables if v.name == "brake_pressure")
+        with pytest.raises(FMICallException) as info:
+            fmu.setRealInputDerivatives([vr], [1], [4e6])
+        assert info.value.status == fmi2Error
+    finally:
+        fmu.freeInstance()
+
+
+def _ramp(p_end: float, t_end: float, rpm: float = 100.0):
+    from harness.analysis.braking import SIGNAL_DTYPE
+
+    return np.array([(0.0, 0.0, rpm * RPM), (t_end, p_end, rpm * RPM)], dtype=SIGNAL_DTYPE)
+
+
+def test_steps_per_output_keeps_every_jump_within_its_limit():
+    from harness.analysis import braking
+    from harness.simulation.held_inputs import JUMP_LIMIT, MAX_STEPS_PER_OUTPUT, steps_per_output
+
+    for sig, dt in ((_ramp(2e6, 0.5), 1e-4), (_ramp(2e6, 0.5), 1e-3), (braking.stop_signals(), 1e-4),
+                    (braking.stop_signals(), 1e-3), (_ramp(1e5, 3.0), 1e-4)):
+        held = steps_per_output(sig, dt)
+        assert held.converged() and held.step * held.steps == pytest.approx(dt)
+        jumps = held.jumps()
+        assert all(jumps[k] <= JUMP_LIMIT[k] * (1 + 1e-9) for k in jumps)
+        if held.steps > 1:  # and no fewer steps would do
+            assert any(r * dt / (held.steps - 1) > JUMP_LIMIT[k] for k, r in held.rates.items())
+    # a jump in the table (two rows at one time) cannot be resolved by any step
+    step = np.array([(0.0, 0.0, 10.0), (0.1, 0.0, 10.0), (0.1, 1e6, 10.0), (0.2, 1e6, 10.0)],
+                    dtype=braking.SIGNAL_DTYPE)
+    held = steps_per_output(step, 1e-4)
+    assert held.steps == MAX_STEPS_PER_OUTPUT and not held.converged()
+    assert "NOT converged" in held.summary()
+
+
+def test_held_ramp_converges_at_the_chosen_step(fmu_path):
+    """A 4 MPa/s pressure ramp at 100 rpm: held over the output interval (1e-4 s) the
+    staircase excites the brake (RMS a_y1 off by ~4 %, mean a_x1 ~0.2 m/s2 instead of ~0);
+    at the step steps_per_output chooses, halving the step again changes RMS a_y1 by
+    < 0.2 % and the mean a_x1 bias (proportional to the step) is 10x smaller."""
+    from harness.simulation.fmu import FMURunner
+    from harness.simulation.held_inputs import steps_per_output
+
+    sig = _ramp(4e5, 0.1)
+    held = steps_per_output(sig, 1e-4)
+    assert held.steps > 1
+    stats = {}
+    with FMURunner(fmu_path) as runner:
+        for k in (1, held.steps, 2 * held.steps):
+            res = runner.run({"brake_pressure": 0.0, "disc_speed": 100 * RPM}, stop_time=0.1,
+                             output_interval=1e-4, input_signals=sig, outputs=["a_y1", "a_x1"],
+                             steps_per_output=k)
+            assert len(res) == 1001 and res["time"][-1] == pytest.approx(0.1)
+            w = res["time"] >= 0.05
+            stats[k] = (float(np.sqrt(np.mean(res["a_y1"][w] ** 2))), float(np.mean(res["a_x1"][w])))
+    ref = stats[2 * held.steps]
+    assert abs(stats[held.steps][0] - ref[0]) <= 2e-3 * ref[0], stats
+    assert abs(stats[1][0] - ref[0]) >= 2e-2 * ref[0], stats
+    assert abs(stats[held.steps][1]) <= 0.15 * abs(stats[1][1]), stats
+
+
+def test_cli_history_inputs_says_which_step(fmu_path, tmp_path):
+    ramp = tmp_path / "ramp.csv"
+    ramp.write_text("time,brake_pressure[MPa],disc_speed[rpm]\n0,0,100\n0.02,0.08,100\n")
+    proc = subprocess.run([sys.executable, "-m", "harness", "history", "--fmu", str(fmu_path),
+                           "--inputs", str(ramp), "--output-interval", "1e-3", "--no-progress",
+                           "--output-dir", str(tmp_path / "out")], capture_output=True, text=True,
+                          cwd=REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "inputs held over communication steps of 1e-05 s (100 per output interval 0.001 s)" \
+        in proc.stdout, proc.stdout
+    with open(tmp_path / "out" / "ramp" / "result.csv") as f:
+        assert sum(1 for _ in f) == 1 + 21  # the output interval's rows, not the step's

@@ -146,16 +146,17 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
              duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
              output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
              skip: float = 0.3, window: float = ENVELOPE_WINDOW,
-             span: float = ENVELOPE_SPAN) -> StopResult:
+             span: float = ENVELOPE_SPAN, steps_per_output: int = 1) -> StopResult:
     """Run a stop through the FMU and locate the onset of growth (see module docstring).
 
     skip: start-up transient [s] (the pressure step at t = 0) ignored by the onset search.
+    steps_per_output: communication steps per output interval (harness.simulation.held_inputs).
     """
     par = dict(parameters or {})
     p = DEFAULT.with_values(**{k: v for k, v in par.items() if k in DEFAULT.as_dict()})
     signals = stop_signals(pressure, v0_kmh, duration, rolling_radius)
     res = runner.run(par, stop_time=duration, output_interval=output_interval,
-                     input_signals=signals)
+                     input_signals=signals, steps_per_output=steps_per_output)
     t = res["time"]
     c, g = metrics.envelope_rate_series(t, res["a_y1"], window=window, span=span,
                                         step=ENVELOPE_STEP)

@@ -62,8 +62,15 @@ def _main(args) -> int:
     with FMURunner(fmu) as runner:
         for case in cases:
             t0 = time.perf_counter()
+            hold = {}
+            if case.inputs is not None:  # time-varying inputs: a step that converges
+                from harness.simulation.held_inputs import steps_per_output
+
+                held = steps_per_output(case.inputs, case.output_interval)
+                print(f"{case.name}: {held.summary()}")
+                hold = {"steps_per_output": held.steps}
             res = H.run_history(runner, case, max_rows=args.max_rows,
-                                progress=False if args.no_progress else None)
+                                progress=False if args.no_progress else None, **hold)
             files = H.write_history(case, res, root / case.name)
             s = H.summarize(case, res)["signals"]["y1"]
             f = s["dominant_frequency_Hz"]

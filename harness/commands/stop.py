@@ -45,11 +45,18 @@ def _main(args) -> int:
                          f"--duration {args.duration:g} s")
     fmu = options.fmu_path(args)
     out = options.output_dir(args, "system")
+    from harness.simulation.held_inputs import steps_per_output
+
+    held = steps_per_output(braking.stop_signals(units.pa_from_mpa(args.pressure), args.speed_kmh,
+                                                 args.duration, args.rolling_radius),
+                            args.output_interval)
+    print(held.summary())
     with FMURunner(fmu) as runner:
         stop = braking.run_stop(runner, pressure=units.pa_from_mpa(args.pressure),
                                 v0_kmh=args.speed_kmh, duration=args.duration,
                                 rolling_radius=args.rolling_radius,
-                                output_interval=args.output_interval, parameters=overrides)
+                                output_interval=args.output_interval, parameters=overrides,
+                                steps_per_output=held.steps)
     print(stop.summary())
     for path in stop_and_drag.write_stop_files(stop, out):
         print(f"wrote {path}")
