@@ -1,7 +1,7 @@
 """Mutation score of the physics core: stage the core, run mutmut on the `core` test tier, report.
 
     python benchmarks/mutation_score.py [--stage build/mutation] [--max-children 2]
-                                        [--timeout 1500] [--resume] [--report-only]
+                                        [--timeout 1500] [--resume [--recheck]] [--report-only]
 
 mutmut 3 names every mutant by its file's path (``fmu_src/discbrake7dof/physics.py`` would
 become module ``fmu_src.discbrake7dof.physics``) and only recognises the source at the top
@@ -71,13 +71,21 @@ def stage(dest: Path) -> None:
     (dest / "pyproject.toml").write_text("\n".join(lines))
 
 
-def run_mutmut(dest: Path, max_children: int, timeout: float) -> bool:
+def refresh_tests(dest: Path) -> None:
+    """The checkout's tests into an existing stage (the staged sources and results stay)."""
+    shutil.rmtree(dest / "tests")
+    shutil.copytree(ROOT / "tests", dest / "tests",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache"))
+
+
+def run_mutmut(dest: Path, max_children: int, timeout: float, names=()) -> bool:
+    """mutmut run in the stage (names: re-test just these mutants, whatever their last verdict)."""
     env = dict(os.environ, DISCBRAKE_NORMAL_EXIT="1")  # see tests/conftest.py (os._exit after fmpy)
     log = dest / "mutmut-run.log"
     t0 = time.monotonic()
-    with open(log, "w") as out:
+    with open(log, "a") as out:
         try:
-            proc = subprocess.run([str(MUTMUT), "run", "--max-children", str(max_children)], cwd=dest,
+            proc = subprocess.run([str(MUTMUT), "run", "--max-children", str(max_children), *names], cwd=dest,
                                   env=env, stdout=out, stderr=subprocess.STDOUT, timeout=timeout)
         except subprocess.TimeoutExpired:
             print(f"mutmut did not finish within {timeout:.0f} s (log: {log}); partial results follow")
@@ -148,14 +156,23 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=1500.0, help="limit for the mutmut run [s]")
     ap.add_argument("--report-only", action="store_true", help="only report the stage's last run")
     ap.add_argument("--resume", action="store_true",
-                    help="keep the stage and its results: run only the mutants not yet checked")
+                    help="keep the staged sources and results, refresh the tests, run the mutants "
+                         "not yet checked")
+    ap.add_argument("--recheck", action="store_true",
+                    help="with --resume: re-test the survivors of the last run against the current tests")
     ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
     args = ap.parse_args(argv)
     ok = True
     if not args.report_only:
-        if not (args.resume and (args.stage / "mutants").is_dir()):
+        names = ()
+        if args.resume and (args.stage / "mutants").is_dir():
+            refresh_tests(args.stage)
+            if args.recheck:
+                names = sorted(n for n, st in results(args.stage).items() if st in SURVIVED)
+                print(f"re-testing {len(names)} survivors")
+        else:
             stage(args.stage)
-        ok = run_mutmut(args.stage, args.max_children, args.timeout)
+        ok = run_mutmut(args.stage, args.max_children, args.timeout, names)
     report(args.stage, show_diffs=not args.no_diffs)
     return 0 if ok else 1
 

@@ -218,3 +218,50 @@ def test_spectrum_of_a_soft_brake():
     top, _ = top_eigenvalue(0.0, 100.0, soft)
     assert abs(top) < 1.0
     assert s.damping_ratio == pytest.approx(-top.real / abs(top), rel=1e-9) and s.damping_ratio > 0
+
+
+# --------------------------------------------------------------------------- live eigenvalue corners
+
+def assert_live_equals_numpy(F, Omega, p, ref=None):
+    ref = np.asarray(linear.eigenvalues(F, Omega, p) if ref is None else ref)
+    mine = np.array(live.eigenvalues(F, Omega, p))
+    assert mine.size == ref.size
+    scale = max(np.abs(ref).max(), 1.0)
+    for lam in ref:
+        assert np.min(np.abs(mine - lam)) <= 1e-8 * max(abs(lam), 1e-3 * scale), (F, Omega, lam, mine)
+    return mine
+
+
+@pytest.mark.parametrize("F", [0.0, 400.0, 1200.0])
+def test_live_eigenvalues_of_an_overdamped_brake(F):
+    """Heavy lining and caliper damping: the anti-phase lining mode (the closed-form quadratic
+    of the symmetric split) and the stuck caliper mode are overdamped, with real roots."""
+    p = DEFAULT.with_values(c2=5.0e4, c6=2.0e5, c3=3.0e4)
+    mine = assert_live_equals_numpy(F, 60 * RPM, p)
+    assert np.sum(np.abs(mine.imag) < 1e-9 * np.abs(mine)) >= 2  # real roots were needed
+    if F > 0:  # stuck: caliper y alone (a quadratic) plus the x-block
+        M, C, K = physics.mass_damping_stiffness(F, 0.0, p)
+        keep = [2, 3, 4, 5, 6]
+        Mi = np.diag([1.0 / M[i] for i in keep])
+        A = np.block([[np.zeros((5, 5)), np.eye(5)],
+                      [-Mi @ np.array(K)[np.ix_(keep, keep)], -Mi @ np.array(C)[np.ix_(keep, keep)]]])
+        assert_live_equals_numpy(F, 0.0, p, np.linalg.eigvals(A))
+
+
+def test_live_eigenvalues_of_a_free_brake():
+    """No springs or dampers: zero roots (the quadratic's q == 0 case), no division by zero."""
+    free = DEFAULT.with_values(**{f"{k}{i}": 0.0 for k in "kc" for i in range(1, 7)})
+    mine = np.array(live.eigenvalues(0.0, 50 * RPM, free))
+    assert mine.size == 14 and np.all(np.abs(mine) < 1e-6)
+    n, g, f = live.live_outputs(0.0, 50 * RPM, free)
+    assert n == 0 and abs(g) < 1e-6 and f < 1e-6
+
+
+def test_live_eigenvalues_of_a_nearly_critically_damped_lining_mode():
+    """Anti-phase mode m s^2 + c2 s + k2 with a discriminant just above 0 (c2^2 - 4 m k2 =
+    1e-4 (N.s/m)^2): two close real roots, not a complex pair."""
+    p = DEFAULT.with_values(m1=1.0, m2=1.0, c2=1.0, k2=0.249975)
+    mine = assert_live_equals_numpy(0.0, 50 * RPM, p)
+    for root in (-0.505, -0.495):  # -c2/2 -+ sqrt(1e-4)/2, real
+        k = int(np.argmin(np.abs(mine - root)))
+        assert abs(mine[k] - root) < 1e-9 and mine[k].imag == 0.0
