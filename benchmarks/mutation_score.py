@@ -53,13 +53,18 @@ def _toml_value(v) -> str:
 
 def stage(dest: Path) -> None:
     """A fresh stage: the core at the top level and the mutmut/pytest configuration."""
-    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
     if dest.exists():
         shutil.rmtree(dest)
     dest.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
     for src, name in STAGE:
         shutil.copytree(ROOT / src, dest / name, ignore=ignore)
+    write_config(dest)
+
+
+def write_config(dest: Path) -> None:
+    """The stage's pyproject.toml: the checkout's [tool.mutmut] and [tool.pytest.ini_options]."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
     lines = []
     for section in ("mutmut", "pytest.ini_options"):
         table = config
@@ -167,6 +172,7 @@ def main(argv=None) -> int:
         names = ()
         if args.resume and (args.stage / "mutants").is_dir():
             refresh_tests(args.stage)
+            write_config(args.stage)
             if args.recheck:
                 names = sorted(n for n, st in results(args.stage).items() if st in SURVIVED)
                 print(f"re-testing {len(names)} survivors")

@@ -265,3 +265,38 @@ def test_live_eigenvalues_of_a_nearly_critically_damped_lining_mode():
     for root in (-0.505, -0.495):  # -c2/2 -+ sqrt(1e-4)/2, real
         k = int(np.argmin(np.abs(mine - root)))
         assert abs(mine[k] - root) < 1e-9 and mine[k].imag == 0.0
+
+
+# --------------------------------------------------------------------------- event location cost
+
+def counted_run(p, F, rpm, T=0.06, dt=1e-3):
+    """Run from rest; count every RK4 step evaluation (substeps and event re-integrations)."""
+    integ = stepper.StickSlipIntegrator(p, max_step=1e-5)
+    calls = [0]
+    make = integ._make_rk4
+
+    def counting_make(F_, Omega_):
+        step = make(F_, Omega_)
+
+        def counted(y, h):
+            calls[0] += 1
+            return step(y, h)
+        counted.holds, counted.report = step.holds, step.report
+        return counted
+
+    integ._make_rk4 = counting_make
+    integ.set_initial([0.0] * 14)
+    for _ in range(int(round(T / dt))):
+        integ.advance(dt, F, rpm * RPM)
+    return calls[0], integ
+
+
+@pytest.mark.parametrize("F, rpm", [(1500.0, 15.0), (800.0, -3.0)])
+def test_events_are_located_superlinearly(F, rpm):
+    """Illinois regula falsi locates a stick/slip switch to EVENT_TIME_TOL = 1e-12 s within a
+    1e-5 s substep in about 9 re-integrations; plain bisection needs ~23, one-sided regula
+    falsi more. A locator that still converges, only slower, is caught here."""
+    calls, integ = counted_run(DEFAULT, F, rpm)
+    assert integ.n_events >= 4
+    per_event = (calls - integ.n_substeps) / integ.n_events
+    assert 2 <= per_event <= 14, per_event
