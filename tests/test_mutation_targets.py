@@ -300,3 +300,32 @@ def test_events_are_located_superlinearly(F, rpm):
     assert integ.n_events >= 4
     per_event = (calls - integ.n_substeps) / integ.n_events
     assert 2 <= per_event <= 14, per_event
+
+
+# --------------------------------------------------------------------------- advance bookkeeping
+
+@pytest.mark.parametrize("dt", [0.0, -1e-4, math.nan, math.inf])
+def test_advance_refuses_a_step_that_is_not_finite_and_positive(dt):
+    integ = stepper.StickSlipIntegrator(DEFAULT)
+    with pytest.raises(stepper.IntegrationError, match="communication step"):
+        integ.advance(dt, 500.0, 50 * RPM)
+    assert integ.t == 0.0 and integ.n_substeps == 0
+
+
+def test_advance_keeps_time_and_notices_a_new_max_step():
+    integ = stepper.StickSlipIntegrator(DEFAULT, max_step=1e-4)
+    integ.set_initial([0.0] * 14, t=0.5)
+    for _ in range(3):
+        integ.advance(1e-3, 0.0, 50 * RPM)
+    assert integ.t == pytest.approx(0.503, abs=1e-15)
+    assert integ.n_substeps == 30
+    integ.max_step = 2.5e-4  # a changed setting: the cached plan for dt = 1e-3 must not be used
+    integ.advance(1e-3, 0.0, 50 * RPM)
+    assert integ.n_substeps == 34
+
+
+def test_a_non_finite_state_is_reported():
+    integ = stepper.StickSlipIntegrator(DEFAULT)
+    integ.set_initial([0.0] * 13 + [math.nan])
+    with pytest.raises(stepper.IntegrationError, match="non-finite"):
+        integ.advance(1e-4, 500.0, 50 * RPM)
