@@ -107,6 +107,10 @@ class RefCase:
 
 
 RPM420 = 420.0 * RPM
+#: a brake unlike the paper's in every way the FMU's paths depend on: unequal linings and a
+#: Stribeck exponent delta != 1 (the stepper's general friction branch)
+ASYMMETRIC_BRAKE = {"m1": 0.30, "m2": 0.42, "mu_c": 0.31, "delta_mu": 0.18,
+                    "omega_s": 200.0 * RPM, "delta": 1.4}
 
 CASES: tuple[RefCase, ...] = (
     RefCase("paper_150rpm_500N", "Paper Figs. 4-5: F = 500 N, 150 rpm, from rest. Stable: all "
@@ -141,6 +145,16 @@ CASES: tuple[RefCase, ...] = (
             "Stable with these parameters (it would be unstable with the defaults): the vibrations "
             "decay.", "decaying", F=800.0, rpm=100.0,
             parameters={"k2": 6.0e5, "mu_c": 0.30, "c6": 80.0}),
+    RefCase("asym_delta1.4_100rpm_300N", "An asymmetric brake with another friction law (a "
+            "brake of a user's own, not the paper's): m1 = 0.30 kg, m2 = 0.42 kg, mu_c = 0.31, "
+            "Delta mu = 0.18, v_s = 200 rpm, Stribeck exponent delta = 1.4; F = 300 N, 100 rpm, "
+            "from rest. Stable (growth rate -0.82 1/s): the vibrations decay. Exercises the "
+            "FMU's m1 != m2 rows and its delta != 1 friction path.", "decaying", F=300.0,
+            rpm=100.0, parameters=ASYMMETRIC_BRAKE),
+    RefCase("asym_delta1.4_100rpm_600N", "The same asymmetric brake (m1 = 0.30 kg, m2 = 0.42 kg, "
+            "delta = 1.4, ...) at F = 600 N, 100 rpm, from rest: unstable (two eigenvalues, "
+            "growth rate +2.30 1/s at 77.2 Hz), growing into stick-slip.", "limit_cycle",
+            F=600.0, rpm=100.0, parameters=ASYMMETRIC_BRAKE),
 )
 
 CASES_BY_NAME = {c.name: c for c in CASES}
