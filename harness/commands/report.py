@@ -210,6 +210,17 @@ def _tolerance(tol: dict, metric: str):
     return None
 
 
+#: what every reader of the results needs first (docs/limits.md has the reasons)
+PREDICTS = [
+    "## What the model predicts", "",
+    "The lumped 7-DOF model predicts *where* in pressure and speed the sliding equilibrium turns "
+    "unstable (the tables below) and how the vibration then grows into stick-slip. It does not "
+    "predict the squeal's frequency: its unstable mode is the in-phase tangential mode near "
+    "78 Hz, while the paper's dynamometer squeal was at 11.1 kHz, a structural mode of disc and "
+    "pads that four rigid bodies do not have (docs/limits.md). `discbrake calibrate` shows how "
+    "far a measured frequency can be matched within a parameter's bounds.", ""]
+
+
 def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool = True,
                 progress: bool = True) -> int:
     """Run the main job into folder `out`; return the worst exit code of its steps.
@@ -217,6 +228,8 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     progress=False passes --no-progress to the steps."""
     out = ensure_dir(out)
     report_dir = ensure_dir(out / "report")
+    # an interrupted or failed main job must not leave an earlier run's report behind
+    (report_dir / "README.md").unlink(missing_ok=True)
     if fmu:  # the user's build: report on it, never rebuild or overwrite it
         fmu = Path(fmu)
         print(f"== FMU: {fmu} (given; not rebuilt)")
@@ -252,6 +265,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                        [[title, f"`discbrake {' '.join(argv)}`", f"{wall:.1f} s",
                          "ok" if code == 0 else f"**exit code {code}**"]
                         for title, argv, code, wall, _ in log]) + [""]
+    lines += PREDICTS
     lines += table3_lines()
     lines += time_domain_lines(out / "stability" / "time_domain.csv")
     if validate:
@@ -264,7 +278,9 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         folder = Path(argv[argv.index("--output-dir") + 1])
         lines += [f"![{Path(f).stem}]({f})" for f in _figures(folder, report_dir)] + [""]
     path = report_dir / "README.md"
-    path.write_text("\n".join(lines))
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)
     print(f"\nwrote {path}")
     return max([code for _, _, code, _, _ in log] + [0])
 
