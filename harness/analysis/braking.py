@@ -32,7 +32,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, RPM, Parameters
+from discbrake7dof.physics import DEFAULT, Parameters
 
 from harness import units
 from harness.analysis import linear, metrics
@@ -78,13 +78,12 @@ def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH
     return np.array(rows, dtype=SIGNAL_DTYPE)
 
 
-def drag_start_values(pressure: float, rpm: float) -> dict:
-    """Constant inputs of a drag (set as start values of the inputs)."""
-    if not (math.isfinite(pressure) and pressure >= 0):
-        raise UsageError(f"pressure must be finite and >= 0, got {pressure!r}")
-    if not math.isfinite(rpm):
-        raise UsageError(f"rpm must be finite, got {rpm!r}")
-    return {"brake_pressure": float(pressure), "disc_speed": float(rpm) * RPM}
+def brake_of(parameters: Mapping[str, float] | None) -> Parameters:
+    """physics.Parameters of FMU start values (settings such as max_step are skipped;
+    unknown names and invalid values raise UsageError: harness.operating_point)."""
+    from harness.operating_point import parameters_from, split_overrides
+
+    return parameters_from(split_overrides(parameters)[0])
 
 
 # --------------------------------------------------------------------------- onset
@@ -153,7 +152,7 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     steps_per_output: communication steps per output interval (harness.simulation.held_inputs).
     """
     par = dict(parameters or {})
-    p = DEFAULT.with_values(**{k: v for k, v in par.items() if k in DEFAULT.as_dict()})
+    p = brake_of(par)
     signals = stop_signals(pressure, v0_kmh, duration, rolling_radius)
     res = runner.run(par, stop_time=duration, output_interval=output_interval,
                      input_signals=signals, steps_per_output=steps_per_output)
@@ -163,7 +162,7 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     v0_rpm = units.rpm_from_kmh(v0_kmh, rolling_radius)
     onset_t = first_upward_crossing(c, g, after=skip)
     onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
-    F = pressure * p.A_piston
+    F = units.force_from_pressure(pressure, p)
     lin = np.array([linear.growth_rate(F, speed_at(tc, v0_rpm, duration), p) for tc in c])
     return StopResult(pressure=pressure, clamp_force=F, v0_kmh=v0_kmh, duration=duration,
                       rolling_radius=rolling_radius, result=res, env_t=c, env_growth=g,
@@ -209,12 +208,16 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
     """One drag from rest at constant pressure and speed: (DragPoint, FMU result)."""
     if duration <= skip + 0.2:
         raise UsageError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")
-    start = dict(parameters or {})
-    start.update(drag_start_values(pressure, rpm))
-    res = runner.run(start, stop_time=duration, output_interval=output_interval)
+    from harness.operating_point import OperatingPoint
+
+    if not (math.isfinite(pressure) and pressure >= 0):
+        raise UsageError(f"pressure must be finite and >= 0, got {pressure!r}")
+    op = OperatingPoint.of(pressure=pressure, rpm=rpm, overrides=parameters,
+                           parameters=p if parameters is None else None)
+    res = runner.run(op.start_values(), stop_time=duration, output_interval=output_interval)
     t, a = res["time"], res["a_y1"]
     growth = metrics.envelope_rate(t, a, t0=skip, window=ENVELOPE_WINDOW, step=ENVELOPE_STEP)
-    spec = linear.spectrum(pressure * p.A_piston, rpm, p)
+    spec = op.spectrum()
     tail = t >= t[-1] - 0.2
     return DragPoint(rpm=float(rpm), growth=growth, linear_growth=spec.growth_rate,
                      n_unstable=spec.n_unstable,
@@ -232,7 +235,7 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
     if not rpms:
         raise UsageError("give at least one drag speed")
     par = dict(parameters or {})
-    p = DEFAULT.with_values(**{k: v for k, v in par.items() if k in DEFAULT.as_dict()})
+    p = brake_of(par)
     points, results = [], []
     for r in rpms:
         pt, res = run_drag(runner, pressure, r, duration, output_interval, par, p=p)
@@ -245,6 +248,6 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
     for a, b in zip(linear_pts[:-1], linear_pts[1:]):  # growing below, decaying above
         if a.growth > 0.0 >= b.growth:
             onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
-    F = pressure * p.A_piston
+    F = units.force_from_pressure(pressure, p)
     return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
                      critical_rpm=critical_speed(F, p=p), results=results, params=p)

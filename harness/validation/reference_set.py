@@ -92,8 +92,10 @@ class RefCase:
         if self.breakpoints is not None:
             t, P, W = (np.asarray(c, dtype=float) for c in zip(*self.breakpoints))
             return InputProfile(t, P, W)
-        pressure = self.pressure_mpa * 1e6 if self.pressure_mpa is not None else self.F / p.A_piston
-        return InputProfile.constant(pressure, self.rpm * RPM)
+        from harness.operating_point import OperatingPoint
+
+        op = OperatingPoint.of(F=self.F, pressure_mpa=self.pressure_mpa, rpm=self.rpm, parameters=p)
+        return InputProfile.constant(op.pressure, op.Omega)
 
     def start_values(self) -> dict:
         """FMU start values: parameter overrides, start option and constant inputs."""
