@@ -6,7 +6,7 @@ and with Gauss-Seidel exchange (dependency order, OMSimulator's oms-ma), at seve
 communication steps h, over the whole stop. Printed per h:
 
 * gap J-GS: max |jacobi - gauss-seidel| / max |jacobi| per column (the price of a host's
-  choice of order at that step);
+  choice of order at that step), and for a_y1 also after the start-up transient (0.1 s);
 * J err / GS err: each order's distance from the Jacobi run at the finest h, on the
   time points common to all steps (multiples of the coarsest h), same scaling;
 * the onset of growth (closed_loop.onset) of both orders.
@@ -27,6 +27,8 @@ import numpy as np
 from harness.simulation import closed_loop, cosim
 
 COLS = ("vehicle_speed", "distance", "brake_torque", "a_y1")
+SETTLE = 0.1
+"""[s] the start-up transient (line pressure rising with the vehicle's hydraulic lag)."""
 
 
 def _rel(a, b):
@@ -59,12 +61,15 @@ def main(argv=None) -> int:
     print(f"\nclosed loop, {args.stop_time:g} s stop; relative to max |column| of the Jacobi run; "
           f"reference: Jacobi at h = {fine:g} s on multiples of {coarse:g} s")
     head = "| h [s] | " + " | ".join(f"J-GS {c}" for c in COLS) + \
-           " | J err speed | GS err speed | J err a_y1 | GS err a_y1 | onset J / GS [s] |"
+           f" | J-GS a_y1 after {SETTLE:g} s | J err speed | GS err speed | J err a_y1 | GS err a_y1 " \
+           "| onset J / GS [s] |"
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for h in steps:
         j, g = runs[h]["jacobi"], runs[h]["gauss-seidel"]
         gap = [_rel(g[c][1:], j[c][1:]) for c in COLS]
+        late = j["time"] >= SETTLE  # after the hydraulic lag's pressure rise (20 kPa per 1e-4 s)
+        gap.append(float(np.max(np.abs(g["a_y1"][late] - j["a_y1"][late])) / np.max(np.abs(j["a_y1"]))))
         k = int(round(coarse / h))
         jc, gc = j[::k], g[::k]
         err = [_rel(jc["vehicle_speed"], ref["vehicle_speed"]), _rel(gc["vehicle_speed"], ref["vehicle_speed"]),

@@ -7,8 +7,11 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
 * the FMU's wall time;
 * the wall time of Trivial7DOF, a pythonfmu FMU with the same variables whose
   do_step does nothing and whose getters index a flat list like the FMU's (the
-  floor), and the ratio FMU / floor (target <= 2.0); also Trivial7DOF with
-  pythonfmu's default one-call-per-variable getters, for comparison;
+  floor), with the same inputs and the same outputs recorded, and the ratio FMU /
+  floor, for three recorded sets: the seven accelerations (what a host that records
+  the vibration sees; the headline, target <= 2.0, aim 1.7), three outputs, and all
+  outputs (fmpy's default; its cost per recorded variable lowers the ratio); also
+  Trivial7DOF with pythonfmu's default one-call-per-variable getters, for comparison;
 * the FMU's integrator (discbrake7dof.stepper) run in process, without FMI;
 * the in-process scipy solutions: harness.analysis.scipy_reference (solve_ivp DOP853 with located
   stick/slip events) at the tolerance that meets the FMU's accuracy requirement
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -32,6 +36,12 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 CASE = {"F": 1000.0, "rpm": 150.0, "stop_time": 3.0, "output_interval": 1e-4}
+RECORDED = {  # what the host records: name -> fmpy's output list (None: all outputs)
+    "seven accelerations": ["a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd"],
+    "3 outputs": ["a_y1", "y1", "brake_torque"],
+    "all outputs": None,
+}
+HEADLINE = "seven accelerations"
 
 _RUN_FMU = r"""
 import json, sys, time
@@ -42,7 +52,7 @@ sv = {"brake_pressure": case["F"] / DEFAULT.A_piston, "disc_speed": case["rpm"] 
 sv.update(json.loads(sys.argv[3]) if len(sys.argv) > 3 else {})
 t0 = time.perf_counter()
 r = fmpy.simulate_fmu(sys.argv[1], stop_time=case["stop_time"], output_interval=case["output_interval"],
-                      start_values=sv)
+                      start_values=sv, output=case.get("output"))
 wall = time.perf_counter() - t0
 assert abs(r["time"][-1] - case["stop_time"]) < 1e-9, "truncated run"
 print(json.dumps({"wall": wall, "rows": len(r)}))
@@ -110,19 +120,26 @@ def main(argv=None) -> int:
         subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--output", str(fmu)],
                        check=True, capture_output=True)
         trivial = build_trivial(tmp / "Trivial7DOF.fmu")
-        case = json.dumps(CASE)
+        cases = {k: json.dumps(dict(CASE, output=v)) for k, v in RECORDED.items()}
+        case = cases[HEADLINE]
         # interleaved, so that a slow phase of a shared machine hits every figure alike
-        coarse = json.dumps(dict(CASE, output_interval=1e-3))
-        walls = {"fmu": [], "floor": [], "default": [], "step": [], "coarse": []}
+        coarse = json.dumps(dict(CASE, output_interval=1e-3, output=RECORDED[HEADLINE]))
+        walls = {"default": [], "step": [], "coarse": []}
+        walls.update({(w, k): [] for k in RECORDED for w in ("fmu", "floor")})
+        loads = []
         for _ in range(args.repeat):
+            loads.append(os.getloadavg()[0])
             walls["coarse"].append(_fresh(_RUN_FMU, str(fmu), coarse)["wall"])
-            walls["fmu"].append(_fresh(_RUN_FMU, str(fmu), case)["wall"])
-            walls["floor"].append(_fresh(_RUN_FMU, str(trivial), case)["wall"])
+            for k, c in cases.items():
+                walls[("fmu", k)].append(_fresh(_RUN_FMU, str(fmu), c)["wall"])
+                walls[("floor", k)].append(_fresh(_RUN_FMU, str(trivial), c)["wall"])
             walls["default"].append(_fresh(_RUN_FMU, str(trivial), case,
                                            json.dumps({"flat_getters": False}))["wall"])
             walls["step"].append(_fresh(_RUN_STEPPER, case)["wall"])
-        t_fmu, t_floor, t_default, t_step = (min(walls[k]) for k in ("fmu", "floor", "default", "step"))
-        ratios = sorted(f / t for f, t in zip(walls["fmu"], walls["floor"]))
+        t_fmu, t_floor = min(walls[("fmu", HEADLINE)]), min(walls[("floor", HEADLINE)])
+        t_default, t_step = min(walls["default"]), min(walls["step"])
+        ratios = {k: sorted(f / t for f, t in zip(walls[("fmu", k)], walls[("floor", k)]))
+                  for k in RECORDED}
         t_coarse = min(walls["coarse"])
     ref = _fresh(_RUN_SCIPY, json.dumps(CASE), "1e-10")
     # the loosest tolerance whose late-window RMS is within 1 % of the tight solution
@@ -136,12 +153,16 @@ def main(argv=None) -> int:
     print(f"case: v0 = {CASE['rpm']:g} rpm, F = {CASE['F']:g} N, {CASE['stop_time']:g} s, "
           f"output_interval {CASE['output_interval']:g} s "
           f"({int(round(CASE['stop_time'] / CASE['output_interval']))} steps), best of {args.repeat}")
-    print(f"DiscBrake7DOF FMU through fmpy      : {t_fmu:8.3f} s")
-    print(f"Trivial7DOF FMU (floor) through fmpy: {t_floor:8.3f} s")
-    print(f"  with pythonfmu's default getters  : {t_default:8.3f} s   "
+    print(f"load average during the runs: {', '.join(f'{x:.2f}' for x in loads)} "
+          f"({os.cpu_count()} cores)")
+    print(f"{'recorded':22s} {'FMU [s]':>8s} {'floor [s]':>9s} {'FMU/floor':>9s}   per-run ratios")
+    for k in RECORDED:
+        f, t = min(walls[("fmu", k)]), min(walls[("floor", k)])
+        mark = "   <- headline (target <= 2.0, aim 1.7)" if k == HEADLINE else ""
+        print(f"{k:22s} {f:8.3f} {t:9.3f} {f / t:9.2f}   "
+              f"{', '.join(f'{r:.2f}' for r in ratios[k])}{mark}")
+    print(f"Trivial7DOF, pythonfmu's default getters ({HEADLINE}): {t_default:.3f} s "
           f"(FMU / this = {t_fmu / t_default:.2f})")
-    print(f"ratio FMU / floor                   : {t_fmu / t_floor:8.2f}   (target <= 2.0, aim 1.5)")
-    print(f"  per-run ratios (each pair back to back): {', '.join(f'{r:.2f}' for r in ratios)}")
     print(f"FMU compute above the floor         : {t_fmu - t_floor:8.3f} s")
     print(f"FMU's integrator in process (no FMI): {t_step:8.3f} s")
     print(f"scipy reference rtol 1e-10          : {ref['wall']:8.3f} s")

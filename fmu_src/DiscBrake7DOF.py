@@ -33,6 +33,8 @@ _core = base.load_beside(__file__, "discbrake7dof").__name__
 physics, stepper, interface, stability = (importlib.import_module(f"{_core}.{m}") for m in
                                           ("physics", "stepper", "interface", "stability"))
 _FF1, _FF2 = stepper.OUTPUT_NAMES.index("Ff1"), stepper.OUTPUT_NAMES.index("Ff2")
+_STICK = stepper.STICK
+_clamp_force, _brake_torque = physics.clamp_force, physics.brake_torque
 #: a parameter set baked in at build time (build --parameters FILE.ssv): {"source", "values"}
 BAKED = "parameter_set.json"
 
@@ -70,6 +72,7 @@ class DiscBrake7DOF(base.TableSlave):
         self._p = None  # the validated Parameters of the running model (self._model)
         self._stab_key = None  # (F, Omega, Parameters) of the cached live stability outputs
         self._warm = {}  # this instance's starting roots for the live eigenvalues
+        self._clamp = (None, None, 0.0)  # (pressure, Parameters, clamp force) of the last step
         self.add_variables("input", [(n, s[2], s[3]) for n, s in interface.INPUTS.items()],
                            on_set={"brake_pressure": self._check_pressure})
         self.add_variables("output", [(n, None, s[2]) for n, s in interface.OUTPUTS.items()])
@@ -117,29 +120,44 @@ class DiscBrake7DOF(base.TableSlave):
         self._p, self._model = p, integ
 
     def _inputs(self, p):
-        """(clamp force F [N], disc speed Omega [rad/s]) from the stored inputs."""
-        return physics.clamp_force(self._reals[self._vr_p], p), self._reals[self._vr_omega]
+        """(clamp force F [N], disc speed Omega [rad/s]) from the stored inputs.
+
+        Hot path (every step): the clamp force is recomputed only when the pressure or
+        the parameters changed."""
+        reals = self._reals
+        pressure = reals[self._vr_p]
+        last = self._clamp
+        if pressure != last[0] or p is not last[1]:
+            last = self._clamp = (pressure, p, _clamp_force(pressure, p))
+        return last[2], reals[self._vr_omega]
 
     def _advance(self, current_time, step_size):
-        F, Omega = self._inputs(self._p)
+        p = self._p
+        F, Omega = self._inputs(p)
         try:
             self._model.advance(step_size, F, Omega)
         except stepper.IntegrationError as exc:
             self._fail(f"do_step at t = {current_time!r} s, step {step_size!r} s: {exc}")
-        self._update_outputs(F, Omega)
+        self._write_outputs(p, self._model, F, Omega)
 
     def _update_outputs(self, F=None, Omega=None):
         """Write the outputs for the state and the inputs (F [N], Omega [rad/s])."""
-        p, integ = self._p, self._model
+        p = self._p
         if F is None:
             F, Omega = self._inputs(p)
+        self._write_outputs(p, self._model, F, Omega)
+
+    def _write_outputs(self, p, integ, F, Omega):
         row = integ.outputs(F, Omega)  # stepper.OUTPUT_NAMES, then clamp_force and brake_torque
-        row += (F, physics.brake_torque(row[_FF1], row[_FF2], p))
+        row.append(F)
+        row.append(_brake_torque(row[_FF1], row[_FF2], p))
         self._reals[self._out0:self._vr_growth] = row
-        self._ints[self._vr_stuck1] = int(integ.modes[0] == stepper.STICK and F > 0.0)
-        self._ints[self._vr_stuck2] = int(integ.modes[1] == stepper.STICK and F > 0.0)
-        if self._stab_key is None or self._stab_key[0] != F or self._stab_key[1] != Omega \
-                or self._stab_key[2] is not p:  # eigenvalues only when the inputs changed
+        ints, (mode1, mode2), pressed = self._ints, integ.modes, F > 0.0
+        ints[self._vr_stuck1] = int(pressed and mode1 == _STICK)
+        ints[self._vr_stuck2] = int(pressed and mode2 == _STICK)
+        key = self._stab_key
+        if key is None or key[0] != F or key[1] != Omega or key[2] is not p:
+            # eigenvalues only when the inputs changed
             self._stab_key = (F, Omega, p)
             self._set_stability(*stability.live_outputs(F, Omega, p, self._warm))
 

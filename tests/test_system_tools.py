@@ -329,3 +329,57 @@ def test_cli_history_inputs_says_which_step(fmu_path, tmp_path):
         in proc.stdout, proc.stdout
     with open(tmp_path / "out" / "ramp" / "result.csv") as f:
         assert sum(1 for _ in f) == 1 + 21  # the output interval's rows, not the step's
+
+
+def test_clamp_force_follows_the_held_pressure_and_the_parameters(fmu_path):
+    """The adapter caches the clamp force between steps: it must follow every change of
+    the pressure (held over each step) and of A_piston (a new run on the same instance)."""
+    from harness.simulation.fmu import FMURunner
+    from discbrake7dof.physics import DEFAULT
+
+    sig = _ramp(2e6, 0.01)
+    with FMURunner(fmu_path) as runner:
+        res = runner.run({"brake_pressure": 0.0, "disc_speed": 100 * RPM}, stop_time=0.01,
+                         output_interval=1e-4, input_signals=sig, outputs=["clamp_force"])
+        held = np.interp(res["time"][:-1], sig["time"], sig["brake_pressure"])
+        assert np.allclose(res["clamp_force"][1:], held * DEFAULT.A_piston, rtol=1e-12, atol=1e-9)
+        assert len(np.unique(res["clamp_force"])) > 90
+        forces = []
+        for area in (DEFAULT.A_piston, 2 * DEFAULT.A_piston):  # same pressure, new parameters
+            r = runner.run({"brake_pressure": 1e6, "disc_speed": 100 * RPM, "A_piston": area},
+                           stop_time=1e-3, output_interval=1e-4, outputs=["clamp_force"])
+            forces.append(float(r["clamp_force"][-1]))
+    assert forces == pytest.approx([1e6 * DEFAULT.A_piston, 2e6 * DEFAULT.A_piston], rel=1e-12)
+
+
+def test_clamp_force_after_restoring_a_state_of_other_parameters(fmu_path, tmp_path):
+    """A serialized FMU state carries its parameters: restored into an instance built with
+    another A_piston at the same pressure, the clamp force is the state's, not a cached one."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from discbrake7dof.physics import DEFAULT
+
+    md = read_model_description(str(fmu_path))
+    unzip = extract(str(fmu_path), unzipdir=str(tmp_path / "u"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+
+    def started(area, name):
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.setReal([vr["A_piston"], vr["brake_pressure"], vr["disc_speed"]], [area, 1e6, 100 * RPM])
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 1e-4)
+        return fmu
+
+    a, b = started(DEFAULT.A_piston, "a"), started(2 * DEFAULT.A_piston, "b")
+    try:
+        blob = a.serializeFMUstate(a.getFMUstate())
+        b.setFMUstate(b.deSerializeFMUstate(blob))
+        b.doStep(1e-4, 1e-4)
+        assert b.getReal([vr["clamp_force"]])[0] == pytest.approx(1e6 * DEFAULT.A_piston, rel=1e-12)
+    finally:
+        a.freeInstance()
+        b.freeInstance()

@@ -56,6 +56,11 @@ def _main(args) -> int:
     loop = closed_loop.run_three_ways(brake, vehicle, out, stop_time=args.stop_time,
                                       step=args.output_interval, ways=tuple(ways))
     print(loop.summary())
+    from harness.simulation.held_inputs import jump_summary
+
+    m = loop.master
+    print("brake " + jump_summary(m["time"], {"brake_pressure": m["vehicle.brake_pressure"],
+                                             "disc_speed": m["vehicle.disc_speed"]}))
     if args.exchange == "gauss-seidel":
         import numpy as np
 
@@ -78,6 +83,8 @@ def _main(args) -> int:
           f"critical speed at 2 MPa {crit:.1f} rpm")
     problems = ssp.validate_ssp(loop.files["ssp"])
     print(f"SSP {loop.files['ssp']}: " + ("valid" if not problems else "; ".join(problems)))
+    print(f"  in OMSimulator: eval \"$(discbrake host-env)\"; OMSimulator --stopTime={args.stop_time:g} "
+          f"{loop.files['ssp']}  (its command line takes the stop time from --stopTime, default 1 s)")
     print(f"container {loop.files['container']}")
     for path in closed_loop.write_files(loop, out):
         print(f"wrote {path}")

@@ -65,6 +65,7 @@ class ClosedLoop:
     results: dict                      # way -> structured array with 'time' + COLUMNS keys
     agreement: dict                    # "container vs master" -> cosim.Agreement
     files: dict = field(default_factory=dict)
+    master: np.ndarray | None = None   # the master's own result (all cosim.RECORDED columns)
 
     @property
     def worst_rel(self) -> float:
@@ -88,8 +89,9 @@ def run_three_ways(brake_fmu: str | Path, vehicle_fmu: str | Path, workdir: str 
     n = cosim.n_steps(stop_time, step)
     files = {}
     results = {}
+    master = None
     if "master" in ways:
-        res = cosim.run_closed_loop(brake_fmu, vehicle_fmu, stop_time=stop_time, step=step)
+        master = res = cosim.run_closed_loop(brake_fmu, vehicle_fmu, stop_time=stop_time, step=step)
         results["master"] = _common(res, COLUMNS)
     if "container" in ways or "ssp" in ways:
         files["ssp"] = ssp.write_ssp(brake_fmu, vehicle_fmu, workdir / f"{ssp.SYSTEM_NAME}.ssp",
@@ -125,7 +127,7 @@ def run_three_ways(brake_fmu: str | Path, vehicle_fmu: str | Path, workdir: str 
         m = min(len(results[other]), len(results[base]))  # libcosim: samples 0 .. n - 1
         agreement[f"{other} vs {base}"] = cosim.compare(results[other][1:m], results[base][1:m])
     return ClosedLoop(step=step, stop_time=stop_time, results=results, agreement=agreement,
-                      files=files)
+                      files=files, master=master)
 
 
 def run_libcosim_ssp(ssp_path: str | Path, stop_time: float, step: float) -> np.ndarray:

@@ -85,3 +85,21 @@ def steps_per_output(signals: np.ndarray, output_interval: float) -> HeldInputs:
                 else MAX_STEPS_PER_OUTPUT
             need = max(need, k)
     return HeldInputs(output_interval, min(need, MAX_STEPS_PER_OUTPUT), r)
+
+
+def jump_summary(time: np.ndarray, inputs: dict) -> str:
+    """What a run's held inputs did: the largest jump per communication step of each input
+    (a closed loop's inputs come from the other FMU), against JUMP_LIMIT, and until when
+    each was above it."""
+    t = np.asarray(time, dtype=float)
+    parts = []
+    for name, u in inputs.items():
+        d = np.abs(np.diff(np.asarray(u, dtype=float)))
+        if not len(d):
+            continue
+        over = np.nonzero(d > JUMP_LIMIT[name])[0]
+        text = f"{name} {d.max():.3g} (limit {JUMP_LIMIT[name]:g}"
+        text += f"; above it until t = {t[over[-1] + 1]:.3g} s)" if len(over) else ")"
+        parts.append(text)
+    h = float(t[1] - t[0]) if len(t) > 1 else float("nan")
+    return f"inputs held over communication steps of {h:.3g} s; largest jump per step: " + ", ".join(parts)
