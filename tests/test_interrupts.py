@@ -42,7 +42,8 @@ def _session(sid: int) -> list[int]:
 
 
 def _workers(pid: int) -> list[int]:
-    """Worker processes of pid (spawned multiprocessing children; not the resource tracker)."""
+    """Worker processes of pid (spawned multiprocessing children or Dask workers; not the
+    resource tracker)."""
     kids = []
     for task in Path(f"/proc/{pid}/task").glob("*"):
         try:
@@ -55,7 +56,7 @@ def _workers(pid: int) -> list[int]:
             cmd = Path(f"/proc/{k}/cmdline").read_bytes()
         except OSError:
             continue
-        if b"spawn_main" in cmd:
+        if b"spawn_main" in cmd or cmd.startswith(b"dask worker"):
             found.append(k)
     return found
 
@@ -105,7 +106,7 @@ def _interrupt_and_check(proc, out: Path, tmp: Path, sig: int, to_group: bool, v
         os.killpg(proc.pid, sig)
     else:
         os.kill(proc.pid, sig)
-    err = _wait(proc)
+    _wait(proc)
     took = time.monotonic() - t0
     deadline = time.monotonic() + 5.0
     while _session(proc.pid) and time.monotonic() < deadline:
@@ -113,6 +114,7 @@ def _interrupt_and_check(proc, out: Path, tmp: Path, sig: int, to_group: bool, v
     left = _session(proc.pid)
     for pid in left:
         os.kill(pid, signal.SIGKILL)
+    err = proc.stderr_path.read_text(errors="replace")  # with what the children wrote last
     code, word = {signal.SIGINT: (130, "interrupted (SIGINT)"),
                   signal.SIGTERM: (143, "terminated (SIGTERM)")}[sig]
     assert proc.returncode == code, err
@@ -138,6 +140,15 @@ def test_interrupt_ends_every_worker(fmu_path, tmp_path, verb_args, sig, to_grou
     _wait_until_running(proc, tmp)
     assert proc.poll() is None, "the run ended before the signal: make it longer"
     _interrupt_and_check(proc, out, tmp, sig, to_group, verb_args[0])
+
+
+def test_sigterm_closes_a_local_dask_cluster(fmu_path, tmp_path):
+    """A Dask LocalCluster started for the run: its busy workers end at once, without the
+    heartbeat errors a graceful close would log."""
+    proc, out, tmp = _start(tmp_path, *STABILITY, "--scheduler", "dask-local:2",
+                            "--fmu", str(fmu_path))
+    _wait_until_running(proc, tmp)
+    _interrupt_and_check(proc, out, tmp, signal.SIGTERM, False, "stability")
 
 
 def test_ctrl_c_while_workers_start(fmu_path, tmp_path):

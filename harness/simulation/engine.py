@@ -38,8 +38,12 @@ import math
 import multiprocessing
 import os
 import re
+import shutil
+import signal
+import tempfile
 from typing import Callable, Iterable, List, Sequence
 from harness.errors import UsageError
+from harness.simulation.interrupts import deferred, sigint_ignored, signals_blocked
 
 #: seconds to wait for an existing Dask scheduler (tcp://...) before giving up
 DASK_CONNECT_TIMEOUT = float(os.environ.get("DISCBRAKE_DASK_TIMEOUT", "3"))
@@ -152,8 +156,6 @@ def _worker(conn, func, scratch: str, parent_pid: int):
 
 
 def _exit_reason(code) -> str:
-    import signal
-
     if code is not None and code < 0:
         try:
             return f"killed by {signal.Signals(-code).name}"
@@ -199,12 +201,8 @@ def _process(func, chunks, workers, progress, on_error=None):
     the scratch folder holding the workers' temporary files is removed.
     """
     import collections
-    import shutil
-    import tempfile
     from multiprocessing.connection import wait
     from multiprocessing.pool import RemoteTraceback
-
-    from harness.simulation.interrupts import sigint_blocked
 
     ctx = multiprocessing.get_context("spawn")
     n = min(workers, len(chunks))
@@ -219,10 +217,10 @@ def _process(func, chunks, workers, progress, on_error=None):
         parent, child = ctx.Pipe()
         proc = ctx.Process(target=_worker, args=(child, func, scratch, os.getpid()),
                            daemon=True, name="discbrake-worker")
-        with sigint_blocked():
+        with signals_blocked():  # a signal now takes effect once the worker is recorded
             proc.start()
+            procs.append((proc, parent))
         child.close()
-        procs.append((proc, parent))
         return proc, parent
 
     def failed(i, message):
@@ -345,17 +343,29 @@ def session(scheduler=None, workers: int | None = None,
         from distributed import Client, LocalCluster
 
         n = value or workers or default_workers()
-        cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
-                               dashboard_address=None, host="127.0.0.1",
-                               silence_logs=logging.ERROR)
+        # the workers' files (Dask's and the FMUs' extracted to temporary folders) go to one
+        # scratch folder, removed on the way out even if a worker was killed mid-run; no
+        # dashboard, and the scheduler's HTTP server (always started) on a free port, not on
+        # 8787 with a "Port 8787 is already in use" warning when another cluster runs
+        scratch = tempfile.mkdtemp(prefix="discbrake_dask_")
+        cluster = client = None
+        done = False
         try:
-            client = Client(cluster, set_as_default=False)
-            try:
-                yield client
-            finally:
-                client.close()
+            # SIGTERM during start-up acts once there is a cluster to close. SIGINT is
+            # ignored meanwhile (the Dask workers inherit that and keep ignoring it):
+            # Ctrl-C reaches the whole process group, and a Dask worker hit by it while
+            # starting fails the start-up with a traceback; a Ctrl-C in these 1-3 s is lost
+            with deferred(), sigint_ignored():
+                cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
+                                       dashboard_address=None, host="127.0.0.1",
+                                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                       local_directory=scratch, silence_logs=logging.ERROR)
+                client = Client(cluster, set_as_default=False)
+                client.run(_use_tempdir, scratch)
+            yield client
+            done = True
         finally:
-            cluster.close()
+            _close_local_cluster(cluster, client, scratch, interrupted=not done)
     elif kind == "dask":
         client = _connect(value, DASK_CONNECT_TIMEOUT if connect_timeout is None
                           else connect_timeout)
@@ -365,6 +375,86 @@ def session(scheduler=None, workers: int | None = None,
             client.close()
     else:
         yield scheduler
+
+
+def _close_local_cluster(cluster, client, scratch: str, interrupted: bool) -> None:
+    """Close client and cluster and remove the scratch folder (each step even if one fails).
+
+    interrupted (or failed): the work in flight is disposable, so the workers are killed
+    first instead of waiting for busy ones (see _kill_dask_workers).
+    """
+    semaphores = []
+    try:
+        if interrupted and cluster is not None:
+            semaphores = _nanny_semaphores(cluster)
+            _kill_dask_workers(cluster)
+        if client is not None:
+            client.close()
+    finally:
+        try:
+            if cluster is not None:
+                cluster.close()
+        finally:
+            shutil.rmtree(scratch, ignore_errors=True)
+            _release_semaphores(semaphores)
+
+
+def _nanny_semaphores(cluster) -> list:
+    """The multiprocessing semaphores of the nannies' worker-process queues (see below)."""
+    found = []
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        wp = getattr(nanny, "process", None)
+        for q in (getattr(wp, "init_result_q", None), getattr(wp, "child_stop_q", None)):
+            for name in ("_rlock", "_wlock", "_sem"):
+                lock = getattr(q, name, None)
+                if lock is not None and hasattr(lock, "_semlock"):
+                    found.append(lock)
+    return found
+
+
+def _release_semaphores(locks) -> None:
+    """Run the cleanup (unlink, unregister) of these semaphores now, not at garbage collection.
+
+    On an interrupt the unwinding traceback keeps the closed cluster's nanny queues alive
+    until the command line ends with os._exit; their semaphores then stay registered and
+    the resource tracker prints "There appear to be N leaked semaphore objects" on stderr.
+    """
+    from multiprocessing import util
+
+    wanted = {id(lock) for lock in locks}
+    for key, fin in list(getattr(util, "_finalizer_registry", {}).items()):
+        ref = getattr(fin, "_weakref", None)
+        obj = ref() if ref is not None else None
+        if obj is not None and id(obj) in wanted:
+            with contextlib.suppress(Exception):
+                fin()
+
+
+def _use_tempdir(folder: str) -> None:
+    """On a Dask worker: make temporary files and folders in folder."""
+    import tempfile
+
+    tempfile.tempdir = folder
+
+
+def _kill_dask_workers(cluster) -> None:
+    """SIGKILL the worker processes of a LocalCluster, with their nannies' restart off.
+
+    A worker in the middle of a long FMU run does not answer a graceful close: closing
+    would wait for it and fill stderr with heartbeat errors. Its results are no longer
+    wanted, so it ends now; cluster.close() then closes the nannies and the scheduler.
+    """
+    from distributed.core import Status
+
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        pid = getattr(nanny, "pid", None)
+        with contextlib.suppress(Exception):
+            # a nanny restarts a worker that died, unless it is closing gracefully; then
+            # it closes itself (the path of a retired worker)
+            nanny.status = Status.closing_gracefully
+        if pid:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def dask_workers(client) -> int:

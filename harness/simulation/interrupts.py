@@ -10,9 +10,12 @@ Two things stand between a signal and a clean stop:
   FMU and re-raises the interruption itself after the call.
 - spawned worker processes share the terminal's process group, so Ctrl-C reaches each
   of them too. ``worker_setup()`` makes a worker ignore SIGINT (its parent decides) and
-  die with its parent; ``sigint_blocked()`` keeps SIGINT blocked in the parent while it
-  starts workers, so that a worker inherits the block and cannot be interrupted in the
-  moment before worker_setup runs.
+  die with its parent; ``signals_blocked()`` keeps SIGINT/SIGTERM blocked in the parent
+  while it starts a worker, so that the worker inherits the block and cannot be
+  interrupted in the moment before worker_setup runs.
+- ``deferred()`` holds both signals back during a start-up that cannot be undone
+  half-way (a Dask LocalCluster), and acts on them right after; ``sigint_ignored()``
+  makes processes started meanwhile by others (Dask's workers) ignore Ctrl-C.
 """
 from __future__ import annotations
 
@@ -76,19 +79,71 @@ def fmu_call():
 
 
 @contextlib.contextmanager
-def sigint_blocked():
-    """Block SIGINT in this thread while starting worker processes (they inherit the mask).
+def signals_blocked(signals=_SIGNALS):
+    """Block signals (default SIGINT and SIGTERM) in this thread while starting workers.
 
-    A SIGINT that arrives meanwhile stays pending and is delivered when the block ends.
+    A worker process (and a thread) started meanwhile inherits the mask, so it cannot
+    be interrupted before worker_setup runs (which ignores SIGINT and unblocks SIGTERM),
+    and the parent cannot be interrupted between starting a worker and recording it. A
+    signal that arrives meanwhile stays pending and takes effect when the block ends.
     """
     if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, set(signals))
     try:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def deferred():
+    """Hold SIGINT/SIGTERM back until the block ends, then act on the first one.
+
+    For a start-up that must not be cut in half (a Dask LocalCluster half-started has
+    no handle to close it by): the handlers are replaced by ones that only note the
+    signal; at the end of the block the noted signal is acted on as its own handler
+    would (KeyboardInterrupt, Terminated), where the caller can clean up. Main thread
+    only (elsewhere this does nothing).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    noted: list[int] = []
+    previous = {}
+    for s in _SIGNALS:
+        handler = signal.getsignal(s)
+        if handler is signal.SIG_IGN or handler is None:
+            continue
+        previous[s] = handler
+        signal.signal(s, lambda signum, frame: noted.append(signum))
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if noted:
+        _redeliver(noted[0], previous[noted[0]])
+
+
+@contextlib.contextmanager
+def sigint_ignored():
+    """Ignore SIGINT in the whole process during the block (main thread only).
+
+    For starting processes this module does not control (Dask's workers): SIG_IGN is
+    the one disposition a child keeps across exec, and Python leaves an inherited
+    SIG_IGN alone, so the children ignore Ctrl-C from the start, even while importing.
+    The price: a Ctrl-C during the block is lost for this process too.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _die_with_parent(parent_pid: int) -> None:
