@@ -329,3 +329,43 @@ def test_a_non_finite_state_is_reported():
     integ.set_initial([0.0] * 13 + [math.nan])
     with pytest.raises(stepper.IntegrationError, match="non-finite"):
         integ.advance(1e-4, 500.0, 50 * RPM)
+
+
+# --------------------------------------------------------------------------- equilibrium corners
+
+def test_equilibrium_at_zero_speed_carries_no_friction_load():
+    """Omega = 0: no sliding equilibrium; eq. 9 returns the unloaded static state (springs
+    in y relaxed), the x-motion still clamped."""
+    for p in (DEFAULT, ASYM):
+        z = physics.equilibrium(900.0, 0.0, p)
+        assert z[:3] == [0.0, 0.0, 0.0]
+        assert z[3:7] == pytest.approx(physics.x_static(900.0, p), rel=1e-15)
+    # any other speed, however slow, carries the friction load (1 rad/s included)
+    for Omega in (1e-6, 1.0, -1.0):
+        z = physics.equilibrium(900.0, Omega, ASYM)
+        Ff0 = physics.friction_force(900.0, Omega, 0.0, ASYM)
+        assert z[2] == pytest.approx(2 * Ff0 / ASYM.k6, rel=1e-12)
+        assert z[0] == z[1] == pytest.approx(z[2] + Ff0 / ASYM.k2, rel=1e-12)
+
+
+@pytest.mark.parametrize("k2, k6", [(0.8, 0.5), (7.5e5, 0.9)])
+def test_equilibrium_with_soft_supports_is_a_rest_point(k2, k6):
+    """Stiffnesses below 1 N/m are valid: eq. 9 still balances the friction load."""
+    p = ASYM.with_values(k2=k2, k6=k6)
+    z = physics.equilibrium(300.0, 80 * RPM, p)
+    dz = physics.rhs(z, 300.0, 80 * RPM, p)
+    assert max(abs(v) for v in dz) < 1e-9 * 300.0 / p.m1
+    assert z[2] > 0 and z[0] > z[2]
+
+
+@pytest.mark.parametrize("name", ["k2", "k6"])
+def test_equilibrium_without_a_tangential_spring_is_finite(name):
+    """k2 = 0 or k6 = 0 (allowed, >= 0): nothing holds the friction load statically; eq. 9
+    returns finite values (0 for the undetermined displacements) instead of dividing by 0."""
+    p = DEFAULT.with_values(**{name: 0.0}).validated()
+    z = physics.equilibrium(500.0, 50 * RPM, p)
+    assert all(math.isfinite(v) for v in z)
+    if name == "k6":
+        assert z[2] == 0.0
+    else:
+        assert z[0] == z[1] == 0.0 and z[2] > 0
