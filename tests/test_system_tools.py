@@ -383,3 +383,19 @@ def test_clamp_force_after_restoring_a_state_of_other_parameters(fmu_path, tmp_p
     finally:
         a.freeInstance()
         b.freeInstance()
+
+
+def test_fmucheck_passes_after_host_env(fmu_path, tmp_path):
+    """The FMU Compliance Checker (built locally; not in CI) in the environment that
+    eval "$(discbrake host-env)" leaves: 0 warnings, 0 errors (skipped without one)."""
+    exe = os.environ.get("FMUCHECK") or shutil.which("fmuCheck.linux64")
+    if not exe or not Path(exe).is_file():
+        pytest.skip("no fmuCheck.linux64 on PATH and no $FMUCHECK")
+    env = _shell_env(sys.executable)
+    env.pop("PYTHONPATH", None)
+    proc = subprocess.run([exe, "-h", "1e-4", "-s", "0.05", "-o", str(tmp_path / "out.csv"),
+                           str(fmu_path)], capture_output=True, text=True, env=env, cwd=tmp_path,
+                          timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "0 Warning(s)" in out and "0 Error(s)" in out, out
