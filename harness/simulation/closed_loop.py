@@ -9,7 +9,8 @@
    SSP parser cannot read) run by the Open Simulation Platform's libcosim.
 
 All of them use the same communication step and Jacobi scheduling, so they should
-agree to rounding. fmpy.simulate_ssp labels each row with the time at the start of
+agree to rounding. OMSimulator (which runs the same SSP, see docs/system-tools.md) exchanges
+Gauss-Seidel: compare it with cosim.run_closed_loop(..., exchange="gauss-seidel"). fmpy.simulate_ssp labels each row with the time at the start of
 its step (row k holds t = (k + 1) h) and starts its connectors at 0 instead of
 exchanging initial outputs: with the vehicle's default p_start = 0 the brake sees
 zero clamp force in the first step either way, so the results still coincide.
