@@ -369,3 +369,99 @@ def test_equilibrium_without_a_tangential_spring_is_finite(name):
         assert z[2] == 0.0
     else:
         assert z[0] == z[1] == 0.0 and z[2] > 0
+
+
+# --------------------------------------------------------------------------- modes at new inputs
+
+def stuck_start(F=500.0, load_factor=0.6, u2_factor=0.5):
+    """Lining 1 stuck to the disc with a spring load load_factor * F mu_s, lining 2 sliding."""
+    p = ASYM.with_values(R_E=0.125)  # V / R_E == Omega exactly
+    Omega = 16 * RPM
+    V = Omega * p.R_E
+    load = load_factor * F * physics.static_mu(p)
+    integ = stepper.StickSlipIntegrator(p)
+    integ.set_initial([load / p.k2, 0.0, 0.0, 0, 0, 0, 0, V, u2_factor * V, V, 0, 0, 0, 0])
+    integ.refresh_modes(F, Omega)
+    assert integ.modes == [stepper.STICK, 1 if u2_factor < 1 else -1]
+    return integ, p, F, Omega, V
+
+
+def test_a_stuck_lining_stays_stuck_while_the_load_is_within_the_limit():
+    integ, p, F, Omega, V = stuck_start()
+    integ.y[3] = V * (1 + 1e-14)  # rounding off the disc speed is snapped back
+    integ.refresh_modes(0.7 * F, Omega)  # load 0.6 / 0.7 of the limit
+    assert integ.modes[0] == stepper.STICK and integ.y[3] == V
+    integ.advance(1e-4, 0.7 * F, Omega)
+    assert integ.state()[7] == V
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_stuck_lining_breaks_loose_when_the_clamp_force_drops(sign):
+    integ, p, F, Omega, V = stuck_start()
+    integ.y[0] *= sign
+    integ.refresh_modes(0.5 * F, Omega)  # load 0.6 / 0.5 of the limit
+    assert integ.modes[0] == (1 if sign > 0 else -1)  # slides the way its spring pulls it
+
+
+@pytest.mark.parametrize("factor, mode", [(1.2, 1), (0.8, -1)])
+def test_a_stuck_lining_slides_when_the_disc_speed_changes(factor, mode):
+    integ, p, F, Omega, V = stuck_start()
+    integ.refresh_modes(F, factor * Omega)
+    assert integ.modes[0] == mode  # the disc outruns it (+1) or it outruns the disc (-1)
+
+
+def test_modes_follow_the_slip_without_clamp_force():
+    integ, p, F, Omega, V = stuck_start(u2_factor=1.5)
+    integ.refresh_modes(0.0, Omega)
+    assert integ.modes == [1, -1]  # lining 1 at v_rel == 0 counts as +1, lining 2 is faster
+    integ.refresh_modes(0.0, -Omega)
+    assert integ.modes == [-1, -1]
+
+
+def test_a_sliding_lining_follows_a_reversed_disc():
+    integ, p, F, Omega, V = stuck_start()
+    integ.refresh_modes(F, -Omega)
+    assert integ.modes == [-1, -1]
+
+
+@pytest.mark.parametrize("load_factor, mode", [(1.5, 1), (-1.5, -1), (0.5, stepper.STICK)])
+def test_a_sliding_lining_at_the_disc_speed_sticks_or_slides_on(load_factor, mode):
+    """Sliding (mode -1) with v_rel exactly 0 at a step start: it sticks if its load is within
+    F mu_s, else slides the way the load pulls."""
+    integ, p, F, Omega, V = stuck_start()
+    integ.modes = [-1, 1]
+    integ.y[0] = load_factor * F * physics.static_mu(p) / p.k2
+    integ.refresh_modes(F, Omega)
+    assert integ.modes[0] == mode
+
+
+# --------------------------------------------------------------------------- settings
+
+@pytest.mark.parametrize("max_step", [0.0, -1e-4, math.nan, math.inf, 0.5 * stepper.MIN_MAX_STEP])
+def test_max_step_out_of_range_is_refused(max_step):
+    with pytest.raises(ValueError, match="max_step"):
+        stepper.StickSlipIntegrator(DEFAULT, max_step=max_step)
+
+
+def test_the_shortest_max_step_is_accepted():
+    integ = stepper.StickSlipIntegrator(DEFAULT, max_step=stepper.MIN_MAX_STEP)
+    assert integ.max_step == stepper.MIN_MAX_STEP and integ.modes == [1, 1] and integ.t == 0.0
+
+
+@pytest.mark.parametrize("p", [DEFAULT, ASYM, DEFAULT.with_values(k2=3e6, m2=0.2, k6=4e6)])
+def test_rk4_step_limit_is_conservative_but_not_far_off(p):
+    """2 / omega_max with a Gershgorin bound of the y-block's highest natural frequency:
+    below RK4's 2.83 / omega_max, within a factor 2 of 2 / omega_max."""
+    M, _, K = physics.mass_damping_stiffness(0.0, 1.0, p)
+    w_max = math.sqrt(max(np.linalg.eigvals(np.diag([1 / m for m in M[:3]]) @ np.array(K)[:3, :3]).real))
+    limit = stepper.rk4_step_limit(p)
+    assert 1.0 / w_max <= limit <= 2.0 / w_max
+
+
+def test_releasing_the_brake_frees_a_stuck_lining_even_without_spring_load():
+    """F -> 0: nothing holds a lining to the disc, even one whose springs carry no load."""
+    integ, p, F, Omega, V = stuck_start(load_factor=0.0)
+    integ.refresh_modes(0.0, Omega)
+    assert integ.modes[0] == 1
+    integ.advance(1e-3, 0.0, Omega)
+    assert integ.state()[7] != V  # it no longer moves with the disc (the caliper pulls it)
