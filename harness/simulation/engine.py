@@ -381,9 +381,14 @@ def _close_local_cluster(cluster, client, scratch: str, interrupted: bool) -> No
     """Close client and cluster and remove the scratch folder (each step even if one fails).
 
     interrupted (or failed): the work in flight is disposable, so the workers are killed
-    first instead of waiting for busy ones (see _kill_dask_workers).
+    first instead of waiting for busy ones (see _kill_dask_workers), and Dask's logging
+    is off while the cluster goes down (its comms to the killed workers break, which it
+    logs with tracebacks: noise after the one line that says the run was interrupted).
     """
     semaphores = []
+    logging_was = logging.root.manager.disable
+    if interrupted:
+        logging.disable(logging.CRITICAL)
     try:
         if interrupted and cluster is not None:
             semaphores = _nanny_semaphores(cluster)
@@ -397,6 +402,7 @@ def _close_local_cluster(cluster, client, scratch: str, interrupted: bool) -> No
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
             _release_semaphores(semaphores)
+            logging.disable(logging_was)
 
 
 def _nanny_semaphores(cluster) -> list:
