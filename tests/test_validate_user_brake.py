@@ -12,7 +12,7 @@ import pytest
 from harness.cli import main
 from harness.validation import reference_set
 
-CASES = ["asym_delta1.4_100rpm_300N", "asym_delta1.4_100rpm_600N"]
+CASES = ["asym_delta1.4_100rpm_300N", "asym_delta1.4_100rpm_500N"]
 
 
 def _validate(fmu: Path, out: Path) -> tuple[int, dict]:
@@ -47,4 +47,4 @@ def test_the_fmu_matches_the_reference_and_a_slip_of_its_delta_path_fails(fmu_pa
     rc, bad = _validate(bad_fmu, tmp_path / "bad")
     assert rc == 1
     failed = {(c["case"], c["signal"]) for c in bad["checks"] if not c["passed"]}
-    assert ("asym_delta1.4_100rpm_600N", "a_y1") in failed
+    assert ("asym_delta1.4_100rpm_500N", "a_y1") in failed

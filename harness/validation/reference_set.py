@@ -153,10 +153,10 @@ CASES: tuple[RefCase, ...] = (
             "from rest. Stable (growth rate -0.82 1/s): the vibrations decay. Exercises the "
             "FMU's m1 != m2 rows and its delta != 1 friction path.", "decaying", F=300.0,
             rpm=100.0, parameters=ASYMMETRIC_BRAKE),
-    RefCase("asym_delta1.4_100rpm_600N", "The same asymmetric brake (m1 = 0.30 kg, m2 = 0.42 kg, "
-            "delta = 1.4, ...) at F = 600 N, 100 rpm, from rest: unstable (two eigenvalues, "
-            "growth rate +2.30 1/s at 77.2 Hz), growing into stick-slip.", "limit_cycle",
-            F=600.0, rpm=100.0, parameters=ASYMMETRIC_BRAKE),
+    RefCase("asym_delta1.4_100rpm_500N", "The same asymmetric brake (m1 = 0.30 kg, m2 = 0.42 kg, "
+            "delta = 1.4, ...) at F = 500 N, 100 rpm, from rest: unstable (two eigenvalues, "
+            "growth rate +1.26 1/s at 77.2 Hz), growing towards stick-slip.", "limit_cycle",
+            F=500.0, rpm=100.0, parameters=ASYMMETRIC_BRAKE),
 )
 
 CASES_BY_NAME = {c.name: c for c in CASES}
