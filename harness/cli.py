@@ -69,6 +69,22 @@ def _value_options(parser: argparse.ArgumentParser) -> set:
     return out
 
 
+def _remove_stale_results(argv: list[str]) -> None:
+    """After a usage error, delete the verdict files an earlier run of the verb left where
+    this run would have written them (a verb module's ``stale_results(argv)``), so that a
+    CI step that exits 2 never leaves a stale passing junit.xml behind."""
+    if not argv:
+        return
+    try:
+        module = importlib.import_module(f"{commands.__name__}.{argv[0].replace('-', '_')}")
+    except ImportError:
+        return
+    from harness.presentation.results import remove_stale
+
+    if hasattr(module, "stale_results"):
+        remove_stale(module.stale_results(argv[1:]))
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 
@@ -85,7 +101,10 @@ def main(argv=None) -> int:
     try:
         args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
     except SystemExit as exc:  # argparse's usage errors (2) and --help/--version (0)
-        return int(exc.code or 0) if not isinstance(exc.code, str) else UNUSABLE_INPUT
+        code = int(exc.code or 0) if not isinstance(exc.code, str) else UNUSABLE_INPUT
+        if code != 0:
+            _remove_stale_results(argv)
+        return code
     debug = getattr(args, "debug", False)
     previous = None
     if threading.current_thread() is threading.main_thread():

@@ -223,6 +223,17 @@ def test_stale_verdict_is_removed_by_an_unusable_run(fmu_path, tmp_path, capsys)
     assert sorted(p.name for p in (tmp_path / "val").iterdir()) == []
 
 
+@pytest.mark.parametrize("bad", [["--set", "k2"], ["--workers", "0"], ["--no-such-option"]])
+def test_stale_verdict_is_removed_by_a_usage_error_too(fmu_path, tmp_path, capsys, bad):
+    """Errors argparse catches (before the verb runs) remove the old verdict all the same."""
+    rc, _ = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_500N")
+    assert rc == 0 and (tmp_path / "val" / "junit.xml").is_file()
+    rc, _ = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_500N", *bad)
+    assert rc == 2
+    assert not (tmp_path / "val" / "junit.xml").exists()
+    assert not (tmp_path / "val" / "validation.json").exists()
+
+
 def test_verdict_files_are_written_atomically(tmp_path, monkeypatch):
     """A write that fails half-way keeps the old file whole and leaves no temporary file."""
     from harness.presentation import results

@@ -31,6 +31,20 @@ def register(sub):
     p.set_defaults(func=_main)
 
 
+def stale_results(argv: list[str]) -> list[Path]:
+    """The verdict files a run with these (unparseable) arguments would have replaced."""
+    from harness.paths import ARTIFACTS
+    from harness.validation.validate import VERDICT_FILES
+
+    out = ARTIFACTS / "validation"
+    for i, tok in enumerate(argv):
+        if tok.startswith("--output-dir="):
+            out = Path(tok.split("=", 1)[1])
+        elif tok == "--output-dir" and i + 1 < len(argv):
+            out = Path(argv[i + 1])
+    return [out / name for name in VERDICT_FILES]
+
+
 def _fmu(args) -> Path:
     """The FMU to validate: PATH.fmu or --fmu (not both; an explicit one must exist)."""
     if args.fmu_positional and args.fmu and args.fmu_positional != args.fmu:
