@@ -251,3 +251,25 @@ def test_a_long_single_run_shows_progress(fmu_path, monkeypatch, capsys):
     fmu.simulate(fmu_path, F=500.0, rpm=100.0, stop_time=0.05, output_interval=1e-4,
                  progress=False)
     assert "FMU run" not in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- extras
+
+@pytest.mark.parametrize("argv, module, extra", [
+    (["stability", "--forces", "500", "--speeds", "150", "--time-domain", "--scheduler",
+      "dask-local:2"], "distributed", "dask"),
+    (["vehicle", "--stop-time", "0.1"], "fmu_manipulation_toolbox", "system"),
+])
+def test_a_verb_that_needs_a_missing_extra_says_which(argv, module, extra, monkeypatch, tmp_path,
+                                                     capsys, fmu_path):
+    """Dask and the system tools are extras: without them the verb exits 2 and names the extra."""
+    import sys
+
+    for name in [m for m in sys.modules if m == module or m.startswith(module + ".")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, module, None)  # import of it (or its parts) now fails
+    rc = main([argv[0], "--fmu", str(fmu_path), "--output-dir", str(tmp_path / "o"), "--debug",
+               *argv[1:]])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert f"pip install 'discbrake7dof[{extra}]'" in err

@@ -313,8 +313,13 @@ def parse_scheduler(scheduler):
 
 
 def check_scheduler(scheduler) -> None:
-    """Raise ValueError if scheduler is not a valid spec (does not connect or start anything)."""
-    parse_scheduler(scheduler)
+    """Raise UsageError if scheduler is not a valid spec, or names Dask while the 'dask'
+    extra is not installed (does not connect or start anything)."""
+    kind, _ = parse_scheduler(scheduler)
+    if kind in ("dask-local", "dask"):
+        from harness.errors import require
+
+        require("distributed", "dask", f"--scheduler {scheduler}")
 
 
 def _connect(address: str, timeout: float):
@@ -338,6 +343,7 @@ def session(scheduler=None, workers: int | None = None,
     and closes it on exit. "tcp://..." connects with connect_timeout (default
     DASK_CONNECT_TIMEOUT) and disconnects on exit.
     """
+    check_scheduler(scheduler)
     kind, value = parse_scheduler(scheduler)
     if kind == "dask-local":
         from distributed import Client, LocalCluster
