@@ -94,9 +94,24 @@ def run_mutmut(dest: Path, max_children: int, timeout: float, names=()) -> bool:
                                   env=env, stdout=out, stderr=subprocess.STDOUT, timeout=timeout)
         except subprocess.TimeoutExpired:
             print(f"mutmut did not finish within {timeout:.0f} s (log: {log}); partial results follow")
+            drop_broken_results(dest)
             return False
     print(f"mutmut run: exit {proc.returncode} after {time.monotonic() - t0:.0f} s (log: {log})")
     return proc.returncode == 0
+
+
+def drop_broken_results(dest: Path) -> None:
+    """A killed mutmut can leave a results file (mutants/<module>.meta) half written; drop it
+    with its mutants, so that --resume generates and tests that module again."""
+    import json
+
+    for meta in (dest / "mutants").rglob("*.meta"):
+        try:
+            json.loads(meta.read_text())
+        except ValueError:
+            print(f"dropping the unreadable {meta} (its module is tested again on --resume)")
+            for suffix in (".meta", ".spans", ""):
+                Path(str(meta)[: -len(".meta")] + suffix).unlink(missing_ok=True)
 
 
 def results(dest: Path) -> dict:
@@ -164,7 +179,8 @@ def main(argv=None) -> int:
                     help="keep the staged sources and results, refresh the tests, run the mutants "
                          "not yet checked")
     ap.add_argument("--recheck", action="store_true",
-                    help="with --resume: re-test the survivors of the last run against the current tests")
+                    help="with --resume: re-test the survivors (and untested mutants) of the last run "
+                         "against the current tests")
     ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
     args = ap.parse_args(argv)
     ok = True
@@ -174,8 +190,15 @@ def main(argv=None) -> int:
             refresh_tests(args.stage)
             write_config(args.stage)
             if args.recheck:
-                names = sorted(n for n, st in results(args.stage).items() if st in SURVIVED)
-                print(f"re-testing {len(names)} survivors")
+                status = results(args.stage)
+                names = sorted(n for n, st in status.items() if st in SURVIVED | {"not checked", "no tests"})
+                # modules without results yet (never generated, or dropped after a kill)
+                done = {module_of(n) for n in status}
+                for path in tomllib.loads((args.stage / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]:
+                    module = path[: -len(".py")].replace("/", ".")
+                    if module not in done:
+                        names.append(module + ".*")
+                print(f"re-testing {len(names)} survivors / unchecked mutants (patterns)")
         else:
             stage(args.stage)
         ok = run_mutmut(args.stage, args.max_children, args.timeout, names)

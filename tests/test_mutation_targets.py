@@ -465,3 +465,35 @@ def test_releasing_the_brake_frees_a_stuck_lining_even_without_spring_load():
     assert integ.modes[0] == 1
     integ.advance(1e-3, 0.0, Omega)
     assert integ.state()[7] != V  # it no longer moves with the disc (the caliper pulls it)
+
+
+# --------------------------------------------------------------------------- state and small helpers
+
+def test_get_state_set_state_replays_bit_identically():
+    """The FMU's state save/restore: a run resumed from a saved state (stick/slip events and
+    counters included) continues exactly as the uninterrupted one."""
+    a = stepper.StickSlipIntegrator(ASYM, max_step=1e-5)
+    a.set_initial([0.0] * 14)
+    for _ in range(20):
+        a.advance(1e-3, 1500.0, 15 * RPM)
+    saved = a.get_state()
+    assert saved["n_events"] > 0 and saved["t"] == pytest.approx(0.02)
+    for _ in range(10):
+        a.advance(1e-3, 1500.0, 15 * RPM)
+    b = stepper.StickSlipIntegrator(ASYM, max_step=1e-5)
+    b.set_state(saved)
+    assert b.get_state() == saved
+    for _ in range(10):
+        b.advance(1e-3, 1500.0, 15 * RPM)
+    assert b.get_state() == a.get_state()
+    assert b.outputs(1500.0, 15 * RPM) == a.outputs(1500.0, 15 * RPM)
+
+
+def test_clamp_force_brake_torque_and_parameter_dict():
+    p = ASYM
+    assert physics.clamp_force(1.5e6, p) == pytest.approx(1.5e6 * p.A_piston, rel=1e-15)
+    assert physics.clamp_force(-2e5, p) == 0.0  # a negative line pressure releases the brake
+    assert physics.brake_torque(120.0, 80.0, p) == pytest.approx(200.0 * p.R_E, rel=1e-15)
+    assert physics.brake_torque(-120.0, -80.0, p) < 0  # reverse rotation
+    d = p.as_dict()
+    assert d["m2"] == 0.42 and d["delta"] == 1.4 and physics.Parameters(**d) == p
