@@ -39,12 +39,19 @@ SYSTEM_OUTPUTS = (("vehicle", "vehicle_speed"), ("vehicle", "disc_speed"),
 """System output connectors: (component, variable), named like the variable."""
 
 
-def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -> bytes:
+#: where write_ssp puts a brake parameter set inside the archive
+BRAKE_SSV = "resources/DiscBrake7DOF.ssv"
+
+
+def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True,
+            brake_parameters: bool = False) -> bytes:
     """The SystemStructure.ssd text of the closed loop.
 
     boundary: expose SYSTEM_OUTPUTS as system connectors. libcosim's SSP parser requires
     startElement and endElement on every connection, so the variant it reads has none
     (its observers read the components' variables instead).
+    brake_parameters: bind the parameter set BRAKE_SSV to the brake component
+    (ssd:ParameterBindings, SSP 1.0).
     """
     ET.register_namespace("ssd", SSD_NS)
     ET.register_namespace("ssc", SSC_NS)
@@ -75,6 +82,10 @@ def ssd_xml(stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -
         for var, kind in sorted(used[name].items(), key=lambda kv: (kv[1] != "input", kv[0])):
             con = ET.SubElement(ec, d + "Connector", name=var, kind=kind)
             ET.SubElement(con, c + "Real")
+        if name == "brake" and brake_parameters:
+            bindings = ET.SubElement(e, d + "ParameterBindings")
+            ET.SubElement(bindings, d + "ParameterBinding", source=BRAKE_SSV,
+                          type="application/x-ssp-parameter-set")
     connections = ET.SubElement(system, d + "Connections")
     for a, av, b, bv in CONNECTIONS:
         ET.SubElement(connections, d + "Connection", startElement=a, startConnector=av,
@@ -112,10 +123,15 @@ def _oms_annotation(parent, solver: str | None, **attrs: str) -> None:
 
 
 def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path,
-              stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True) -> Path:
+              stop_time: float = 3.5, step: float = 1e-4, boundary: bool = True,
+              parameter_set: str | Path | None = None) -> Path:
     """Write the .ssp archive (SystemStructure.ssd + resources/*.fmu) and return its path.
 
-    boundary=False: no system connectors (the variant libcosim can read, see ssd_xml)."""
+    boundary=False: no system connectors (the variant libcosim can read, see ssd_xml).
+    parameter_set: a brake .ssv (harness.parameter_sets.read_ssv checks it first), carried
+    as BRAKE_SSV and bound to the brake component. Hosts that apply SSP parameter bindings
+    run that brake; fmpy's SSP runner does not, simulate_with_fmpy applies it.
+    (For hosts that ignore bindings, bake the set into the FMU: build_fmu.py --parameters.)"""
     output = Path(output)
     if output.suffix != ".ssp":
         raise UsageError(f"SSP file name must end in .ssp, got {output}")
@@ -124,11 +140,35 @@ def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path
     for name, path in sources.items():
         if not path.is_file():
             raise FileNotFoundError(f"no {name} FMU at {path}")
+    ssv = None
+    if parameter_set is not None:
+        from harness.parameter_sets import read_ssv, write_ssv
+
+        values = read_ssv(parameter_set)
+        with tempfile.TemporaryDirectory(prefix="ssp_ssv_") as tmp:
+            ssv = write_ssv(values, Path(tmp) / "brake.ssv", name="brake",
+                            description=f"from {Path(parameter_set).name}").read_bytes()
     with zipfile.ZipFile(output, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd_xml(stop_time, step, boundary))
+        z.writestr("SystemStructure.ssd", ssd_xml(stop_time, step, boundary, ssv is not None))
         for name, path in sources.items():
             z.write(path, f"resources/{COMPONENTS[name]}")
+        if ssv is not None:
+            z.writestr(BRAKE_SSV, ssv)
     return output
+
+
+def bound_brake_parameters(ssp_path: str | Path) -> dict:
+    """{name: SI value} of the brake parameter set an SSP written by write_ssp carries ({}
+    when it carries none); read with harness.parameter_sets.read_ssv."""
+    from harness.parameter_sets import read_ssv
+
+    with zipfile.ZipFile(ssp_path) as z:
+        if BRAKE_SSV not in z.namelist():
+            return {}
+        with tempfile.TemporaryDirectory(prefix="ssp_ssv_") as tmp:
+            path = Path(tmp) / "brake.ssv"
+            path.write_bytes(z.read(BRAKE_SSV))
+            return read_ssv(path)
 
 
 def validate_ssp(path: str | Path) -> list[str]:
@@ -212,7 +252,13 @@ def simulate_with_fmpy(ssp_path: str | Path, stop_time: float, step: float):
     Returns fmpy's structured array. Note fmpy labels each row with the time at the
     start of the step whose results it holds: row k holds the values at (k + 1) * step.
     """
+    from types import SimpleNamespace
+
     from fmpy.ssp.simulation import simulate_ssp
 
-    return simulate_ssp(str(ssp_path), start_time=0.0, stop_time=stop_time, step_size=step)
+    bound = bound_brake_parameters(ssp_path)  # fmpy does not apply ssd:ParameterBindings
+    parameter_set = SimpleNamespace(parameters=[SimpleNamespace(name=f"brake.{k}", value=v)
+                                                for k, v in bound.items()]) if bound else None
+    return simulate_ssp(str(ssp_path), start_time=0.0, stop_time=stop_time, step_size=step,
+                        parameter_set=parameter_set)
 
