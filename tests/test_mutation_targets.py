@@ -474,14 +474,18 @@ def test_get_state_set_state_replays_bit_identically():
     counters included) continues exactly as the uninterrupted one."""
     a = stepper.StickSlipIntegrator(ASYM, max_step=1e-5)
     a.set_initial([0.0] * 14)
-    for _ in range(20):
+    for _ in range(60):  # to a moment at which a lining sticks
         a.advance(1e-3, 1500.0, 15 * RPM)
+        if stepper.STICK in a.modes and a.t > 0.01:
+            break
+    then = (a.t, list(a.y), list(a.x), list(a.modes), a.n_substeps, a.n_events)
     saved = a.get_state()
-    assert saved["n_events"] > 0 and saved["t"] == pytest.approx(0.02)
+    assert a.n_events > 0 and stepper.STICK in a.modes
     for _ in range(10):
         a.advance(1e-3, 1500.0, 15 * RPM)
     b = stepper.StickSlipIntegrator(ASYM, max_step=1e-5)
     b.set_state(saved)
+    assert (b.t, b.y, b.x, b.modes, b.n_substeps, b.n_events) == then
     assert b.get_state() == saved
     for _ in range(10):
         b.advance(1e-3, 1500.0, 15 * RPM)
