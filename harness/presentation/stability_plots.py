@@ -18,6 +18,13 @@ from harness.analysis.time_domain import TimeDomainComparison
 from harness.presentation import figures
 
 
+def _map_size(grid, per_force: float, per_speed: float) -> tuple:
+    """Figure size [in] of a heat map: per cell, but wide and tall enough for both unit
+    scales (N and MPa, rpm and km/h) and the colour bar on the smallest grids."""
+    return (max(6.0, 2.5 + per_force * len(grid.forces)),
+            max(3.5, 1.8 + per_speed * len(grid.speeds)))
+
+
 def _axes_labels(ax, grid):
     ax.set_xticks(range(len(grid.forces)))
     ax.set_xticklabels([f"{f:g}" for f in grid.forces], rotation=45 if len(grid.forces) > 12 else 0)
@@ -40,7 +47,7 @@ def plot_count_map(grid: StabilityGrid, path) -> Path:
     plt = figures.pyplot()
     from matplotlib.colors import BoundaryNorm, ListedColormap
     paper = grid.paper()
-    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(grid.forces), 1.2 + 0.5 * len(grid.speeds)))
+    fig, ax = plt.subplots(figsize=_map_size(grid, 0.75, 0.5))
     cmap = ListedColormap(["#f7f7f7", "#fdd49e", "#fc8d59", "#b30000"])
     im = ax.imshow(grid.n_unstable, cmap=cmap, norm=BoundaryNorm([-1, 1, 3, 5, 7], 4),
                    origin="lower", aspect="auto")
@@ -56,7 +63,7 @@ def plot_count_map(grid: StabilityGrid, path) -> Path:
             elif small:
                 ax.text(j, i, f"{n}", ha="center", va="center", fontsize=8)
     _axes_labels(ax, grid)
-    cb = fig.colorbar(im, ax=ax, ticks=[0, 2, 4, 6])
+    cb = fig.colorbar(im, ax=ax, ticks=[0, 2, 4, 6], pad=0.1)
     cb.set_label("eigenvalues with Re > 0")
     ax.set_title(count_map_title(grid), fontsize=9)
     return figures.save(fig, path, dpi=120)
@@ -68,14 +75,14 @@ def plot_growth_map(grid: StabilityGrid, path) -> Path:
     from matplotlib.colors import TwoSlopeNorm
     g = grid.growth_rate
     lo, hi = min(float(g.min()), -1e-3), max(float(g.max()), 1e-3)
-    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(grid.forces), 1.2 + 0.5 * len(grid.speeds)))
+    fig, ax = plt.subplots(figsize=_map_size(grid, 0.75, 0.5))
     im = ax.imshow(g, cmap="RdBu_r", norm=TwoSlopeNorm(0.0, lo, hi), origin="lower", aspect="auto")
     if g.size <= 400:
         for i in range(g.shape[0]):
             for j in range(g.shape[1]):
                 ax.text(j, i, f"{g[i, j]:.2f}", ha="center", va="center", fontsize=7)
     _axes_labels(ax, grid)
-    cb = fig.colorbar(im, ax=ax)
+    cb = fig.colorbar(im, ax=ax, pad=0.1)
     cb.set_ticks(np.r_[np.linspace(lo, 0.0, 4), np.linspace(0.0, hi, 5)[1:]])
     cb.set_label("growth rate max Re(lambda) [1/s]")
     ax.set_title("Growth rate of the least-stable mode", fontsize=9)
@@ -131,7 +138,7 @@ def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
     from matplotlib.colors import BoundaryNorm, ListedColormap
     grid = comp.grid
     arr = comp.status_array()
-    fig, ax = plt.subplots(figsize=(1.0 + 0.85 * len(grid.forces), 1.2 + 0.55 * len(grid.speeds)))
+    fig, ax = plt.subplots(figsize=_map_size(grid, 0.85, 0.55))
     cmap = ListedColormap(["#d73027", "#fee08b", "#1a9850"])
     im = ax.imshow(arr, cmap=cmap, norm=BoundaryNorm([-1.5, -0.5, 0.5, 1.5], 3), origin="lower",
                    aspect="auto")
@@ -143,7 +150,7 @@ def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
             ax.text(j, i, f"{short.get(c.td.verdict, c.td.verdict)}\n{c.growth_rate:+.2f}",
                     ha="center", va="center", fontsize=7)
     _axes_labels(ax, grid)
-    cb = fig.colorbar(im, ax=ax, ticks=[-1, 0, 1])
+    cb = fig.colorbar(im, ax=ax, ticks=[-1, 0, 1], pad=0.1)
     cb.ax.set_yticklabels(["disagree", "marginal", "agree"])
     ax.set_title(f"FMU time domain ({comp.stop_time:g} s from rest) vs eigenvalues; "
                  f"text: verdict, growth rate [1/s]; marginal: |g| < {comp.marginal_rate:.3f} 1/s",
