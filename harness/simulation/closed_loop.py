@@ -23,12 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import units
+
 from harness.simulation import container, cosim, ssp
 from harness.presentation import figures
 from harness.analysis import braking, metrics
 from harness.analysis.boundary import critical_speed
 from harness.paths import ARTIFACTS
-from discbrake7dof.physics import RPM
 
 DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
 
@@ -181,10 +182,11 @@ def onset(res: np.ndarray, pressure: float = braking.STOP_PRESSURE, skip: float 
     c, g = metrics.envelope_rate_series(t, res["a_y1"], braking.ENVELOPE_WINDOW,
                                         braking.ENVELOPE_SPAN, braking.ENVELOPE_STEP)
     t_on = braking.first_upward_crossing(c, g, after=skip)
-    rpm = float(np.interp(t_on, t, res["disc_speed"]) / RPM) if math.isfinite(t_on) else math.nan
+    rpm = units.rpm_from_rad_s(float(np.interp(t_on, t, res["disc_speed"]))) if math.isfinite(t_on) \
+        else math.nan
     from discbrake7dof.physics import DEFAULT
 
-    return t_on, rpm, critical_speed(pressure * DEFAULT.A_piston)
+    return t_on, rpm, critical_speed(units.force_from_pressure(pressure, DEFAULT))
 
 
 def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> list[Path]:
@@ -201,7 +203,7 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     for way, res in loop.results.items():
         ls = {"master": "-", "container": "--", "ssp": ":", "libcosim": "-."}.get(way, "-")
-        ax[0].plot(res["time"], res["vehicle_speed"] * 3.6, ls, label=way)
+        ax[0].plot(res["time"], res["vehicle_speed"] / units.KMH, ls, label=way)
         ax[1].plot(res["time"], res["brake_torque"], ls, lw=0.6, label=way)
         ax[2].plot(res["time"], res["a_y1"], ls, lw=0.4, label=way)
     ax[0].set_ylabel("vehicle speed [km/h]")
