@@ -24,14 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from harness import units
-
 from harness.simulation import container, cosim, ssp
 from harness.presentation import figures
 from harness.analysis import braking, metrics
 from harness.analysis.boundary import critical_speed
-from harness.paths import ARTIFACTS
-
-DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
+from harness.paths import DEFAULT_VEHICLE_FMU  # noqa: F401  (callers name it from here)
 
 #: common column name -> (master column, column of the container / SSP system outputs)
 COLUMNS = {
