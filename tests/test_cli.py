@@ -84,7 +84,7 @@ def test_every_verb_shares_the_common_options():
         if name in FMU_VERBS:
             assert "--fmu" in flags, name
             assert "--output-dir" in flags or name == "run", name  # run only prints
-        if name in FMU_VERBS and name not in ("report", "vehicle"):
+        if name in FMU_VERBS and name != "report":
             assert {"--set", "--parameters"} <= flags, name
 
 

@@ -54,3 +54,34 @@ def test_a_bad_set_is_refused_before_an_archive_is_written(fmu_path, vehicle_fmu
     with pytest.raises(UsageError, match="unknown parameter 'm9'"):
         ssp.write_ssp(fmu_path, vehicle_fmu, tmp_path / "x.ssp", parameter_set=bad)
     assert not (tmp_path / "x.ssp").exists()
+
+
+def test_vehicle_runs_a_brake_of_one_s_own_the_same_in_every_host(vehicle_fmu, tmp_path):
+    """--set on the vehicle verb bakes the brake, so master, container and SSP agree."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "veh"
+    out.mkdir()
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--vehicle-fmu",
+                           str(vehicle_fmu), "--stop-time", "0.2", "--set", "m2=0.45",
+                           "--output-dir", str(out), "--no-progress"],
+                          capture_output=True, text=True, env=_env(tmp_path))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "baked into" in proc.stdout
+    assert "container vs master: worst relative difference 0" in proc.stdout
+    assert (out / "DiscBrake7DOF_parameters.fmu").is_file()
+
+
+def test_vehicle_refuses_a_set_for_a_given_build(fmu_path, vehicle_fmu, tmp_path, capsys):
+    from harness.cli import main
+
+    assert main(["vehicle", "--fmu", str(fmu_path), "--vehicle-fmu", str(vehicle_fmu),
+                 "--set", "m2=0.45", "--output-dir", str(tmp_path / "o")]) == 2
+    assert "bake the set into that build" in capsys.readouterr().err
+
+
+def _env(tmp_path):
+    import os
+
+    return {**os.environ, "DISCBRAKE_ARTIFACTS": str(tmp_path / "artifacts")}

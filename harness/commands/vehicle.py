@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness import options
+from harness.errors import UsageError
 from harness.simulation import closed_loop, importers, ssp
 
 
@@ -19,7 +20,7 @@ def register(sub):
     p = sub.add_parser("vehicle", help="closed loop quarter vehicle + brake FMU: master loop, "
                                        "FMU container and SSP, agreement and onset speed",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.FMU,
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
                                 options.span(stop_time=3.5, output_interval=1e-4)])
     p.add_argument("--vehicle-fmu", metavar="PATH", default=None,
                    help="QuarterVehicle FMU; it must exist (default: the default build "
@@ -43,10 +44,25 @@ def _main(args) -> int:
         require(module, "system", "discbrake vehicle")
 
     check_size(args.stop_time, args.output_interval, len(closed_loop.COLUMNS), args.max_rows)
-    brake = options.fmu_path(args)
+    overrides = options.overrides(args)
+    brake = options.fmu_path(args, build=not overrides)
+    out = options.output_dir(args, "system")
+    if overrides and args.fmu:
+        raise UsageError("--set/--parameters with --fmu: bake the set into that build instead "
+                         "(python build_fmu.py --parameters FILE.ssv --output X.fmu), so that "
+                         "every host runs the same brake")
+    if overrides:
+        # every host (master, container, SSP, libcosim) must run the same brake: bake the
+        # set into a brake FMU of its own rather than rely on each host's start values
+        from harness.parameter_sets import write_ssv
+        from harness.simulation.build import build_fmu
+
+        ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
+        brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
+        print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
+              f"baked into {brake}")
     vehicle = options.fmu_path(args, option="vehicle_fmu", default=closed_loop.DEFAULT_VEHICLE_FMU,
                                ensure=closed_loop.ensure_vehicle_fmu)
-    out = options.output_dir(args, "system")
     ways = ["master", "container", "ssp"]
     ok, why = importers.libcosim_available()
     if ok:

@@ -300,24 +300,27 @@ def main(argv=None, target: str | None = None) -> int:
 
 # ---------------------------------------------------------------------------- fresh process
 
-def run_builder(script: str, output: str | Path) -> Path:
+def run_builder(script: str, output: str | Path, parameter_set: str | Path | None = None) -> Path:
     """Build an FMU in a new interpreter (``python -m harness.simulation.build``); return
     output. script: "brake" or "vehicle", or the name of the build script of a checkout
-    ("build_fmu.py", "build_vehicle_fmu.py") that builds it."""
+    ("build_fmu.py", "build_vehicle_fmu.py") that builds it; parameter_set: an .ssv baked
+    into the brake FMU as its start values."""
     target = SCRIPTS.get(script, script)
     if target not in TARGETS:
         raise ValueError(f"unknown FMU {script!r}: one of {sorted(TARGETS)} or {sorted(SCRIPTS)}")
     output = Path(output)
+    extra = ["--parameters", str(parameter_set)] if parameter_set is not None else []
     proc = subprocess.run([sys.executable, "-m", "harness.simulation.build", target,
-                           "--output", str(output)], capture_output=True, text=True)
+                           "--output", str(output), *extra], capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"building {target} FMU failed:\n{proc.stdout}{proc.stderr}")
     return output
 
 
-def build_fmu(output: str | Path = DEFAULT_FMU) -> Path:
-    """Build the brake FMU in a new interpreter; return the FMU path."""
-    return run_builder("brake", output)
+def build_fmu(output: str | Path = DEFAULT_FMU, parameter_set: str | Path | None = None) -> Path:
+    """Build the brake FMU in a new interpreter (with parameter_set, an .ssv, baked in as
+    its start values); return the FMU path."""
+    return run_builder("brake", output, parameter_set)
 
 
 def ensure_built(script: str, path: str | Path, rebuild: bool = False) -> Path:
