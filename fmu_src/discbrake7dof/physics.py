@@ -50,7 +50,7 @@ class Parameters:
         delta_mu: static minus Coulomb friction coefficient, Delta mu [-]
         omega_s: Stribeck speed v_s as a disc angular speed [rad/s]
         delta: Stribeck exponent delta [-] (paper: 1)
-        R_E: effective friction radius R_E [m] (0.118 m, see README)
+        R_E: effective friction radius R_E [m] (0.118 m, see docs/model.md)
         A_piston: effective piston area, clamp force F = p * A_piston [m2]
     """
 
