@@ -156,16 +156,39 @@ def report(dest: Path, show_diffs: bool = True) -> None:
         names = sorted((n for n, st in status.items() if st in wanted),
                        key=lambda n: (module_of(n), n.split("__mutmut_")[0], int(n.rsplit("_", 1)[1])))
         print(f"\n== {label}: {len(names)}")
+        sources = {}
         for name in names:
-            if not show_diffs:
-                print(name)
-                continue
-            diff = subprocess.run([str(MUTMUT), "show", name], cwd=dest, capture_output=True, text=True,
-                                  env=dict(os.environ, DISCBRAKE_NORMAL_EXIT="1")).stdout
-            changed = [l for l in diff.splitlines() if l[:1] in "+-" and l[:3] not in ("+++", "---")]
             print(name)
-            for l in changed:
-                print("    " + l.strip()[:1] + " " + l[1:].strip())
+            if show_diffs:
+                for line in mutant_diff(dest, name, sources):
+                    print("    " + line)
+
+
+def mutant_diff(dest: Path, name: str, cache: dict) -> list:
+    """The changed lines of one mutant ('- original', '+ mutated'), read from mutmut's
+    generated module (the same as `mutmut show`, without starting mutmut for every mutant)."""
+    import ast
+    import difflib
+
+    module, _, func = name.partition(".x")
+    func = "x" + func
+    path = dest / "mutants" / (module.replace(".", "/") + ".py")
+    if path not in cache:
+        text = path.read_text()
+        lines = text.splitlines()
+        cache[path] = {node.name: "\n".join(lines[node.lineno - 1:node.end_lineno])
+                       for node in ast.walk(ast.parse(text))
+                       if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))}
+    defs = cache[path]
+    orig = defs.get(func.rpartition("__mutmut_")[0] + "__mutmut_orig")
+    mutated = defs.get(func)
+    if orig is None or mutated is None:
+        return ["(source not found)"]
+    a = orig.splitlines()[1:]
+    b = mutated.splitlines()[1:]
+    return [("- " if l[0] == "-" else "+ ") + l[1:].strip()
+            for l in difflib.unified_diff(a, b, lineterm="", n=0)
+            if l[:1] in "+-" and l[:3] not in ("+++", "---")]
 
 
 def main(argv=None) -> int:

@@ -395,9 +395,10 @@ def test_a_stuck_lining_stays_stuck_while_the_load_is_within_the_limit():
     assert integ.state()[7] == V
 
 
+@pytest.mark.parametrize("F", [500.0, 1.0])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
-def test_a_stuck_lining_breaks_loose_when_the_clamp_force_drops(sign):
-    integ, p, F, Omega, V = stuck_start()
+def test_a_stuck_lining_breaks_loose_when_the_clamp_force_drops(sign, F):
+    integ, p, F, Omega, V = stuck_start(F)
     integ.y[0] *= sign
     integ.refresh_modes(0.5 * F, Omega)  # load 0.6 / 0.5 of the limit
     assert integ.modes[0] == (1 if sign > 0 else -1)  # slides the way its spring pulls it
@@ -422,6 +423,24 @@ def test_a_sliding_lining_follows_a_reversed_disc():
     integ, p, F, Omega, V = stuck_start()
     integ.refresh_modes(F, -Omega)
     assert integ.modes == [-1, -1]
+    integ.refresh_modes(F, Omega)  # and back: lining 2 (half the surface speed) slides at +1
+    assert integ.modes[1] == 1
+
+
+def test_without_clamp_force_both_linings_follow_their_slip():
+    integ, p, F, Omega, V = stuck_start()  # lining 2 at half the surface speed: mode +1
+    integ.refresh_modes(0.0, -Omega)
+    assert integ.modes == [-1, -1]
+
+
+def test_no_events_without_clamp_force():
+    """F = 0: a lining crossing the disc surface speed is no event (there is no friction)."""
+    p = DEFAULT
+    integ = stepper.StickSlipIntegrator(p)
+    V = 30 * RPM * p.R_E
+    integ.set_initial([0.0] * 7 + [0.2 * V, 1.8 * V, 0.0] + [0.0] * 4)
+    integ.advance(1e-3, 0.0, 30 * RPM)
+    assert integ.n_events == 0 and integ.n_substeps == 10
 
 
 @pytest.mark.parametrize("load_factor, mode", [(1.5, 1), (-1.5, -1), (0.5, stepper.STICK)])
@@ -446,6 +465,16 @@ def test_max_step_out_of_range_is_refused(max_step):
 def test_the_shortest_max_step_is_accepted():
     integ = stepper.StickSlipIntegrator(DEFAULT, max_step=stepper.MIN_MAX_STEP)
     assert integ.max_step == stepper.MIN_MAX_STEP and integ.modes == [1, 1] and integ.t == 0.0
+    assert integ.state() == [0.0] * 14  # a new integrator is at rest
+
+
+def test_rk4_step_limit_without_tangential_springs():
+    """No y-stiffness: no oscillation to resolve, no limit; very soft springs: a long one."""
+    free = DEFAULT.with_values(k2=0.0, k6=0.0)
+    assert stepper.rk4_step_limit(free) == math.inf
+    stepper.StickSlipIntegrator(free, max_step=1e-3)
+    soft = DEFAULT.with_values(k2=0.1, k6=0.1)
+    assert 1.0 < stepper.rk4_step_limit(soft) < math.inf
 
 
 @pytest.mark.parametrize("p", [DEFAULT, ASYM, DEFAULT.with_values(k2=3e6, m2=0.2, k6=4e6)])
