@@ -530,3 +530,22 @@ def test_clamp_force_brake_torque_and_parameter_dict():
     assert physics.brake_torque(-120.0, -80.0, p) < 0  # reverse rotation
     d = p.as_dict()
     assert d["m2"] == 0.42 and d["delta"] == 1.4 and physics.Parameters(**d) == p
+
+
+def test_friction_law_at_zero_slip():
+    """v_rel == 0 exactly: eq. 7 gives no friction force (sticking is the integrator's call)."""
+    p = ASYM.with_values(R_E=0.125)
+    Omega = 16 * RPM
+    assert physics.friction_force(700.0, Omega, Omega * p.R_E, p) == 0.0
+    assert physics.friction_force(700.0, Omega, 0.999 * Omega * p.R_E, p) > 0
+
+
+@pytest.mark.parametrize("delta, expected", [(1.5, 0.0), (2.5, 0.0), (0.5, math.inf)])
+def test_negative_damping_at_zero_speed(delta, expected):
+    """The slope of s**delta at s = 0: 0 for delta > 1, unbounded for delta < 1; the limit of
+    the slope at small speeds agrees."""
+    p = DEFAULT.with_values(delta=delta)
+    assert physics.negative_damping(800.0, 0.0, p) == expected
+    small = physics.negative_damping(800.0, 1e-9 * p.omega_s, p)
+    # n(s) ~ s**(delta - 1): 1.7e-3 N.s/m at s = 1e-9 for delta = 1.5, 5.7e5 for delta = 0.5
+    assert (small < 1e-2) if expected == 0.0 else (small > 1e5)
