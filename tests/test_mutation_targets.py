@@ -549,3 +549,11 @@ def test_negative_damping_at_zero_speed(delta, expected):
     small = physics.negative_damping(800.0, 1e-9 * p.omega_s, p)
     # n(s) ~ s**(delta - 1): 1.7e-3 N.s/m at s = 1e-9 for delta = 1.5, 5.7e5 for delta = 0.5
     assert (small < 1e-2) if expected == 0.0 else (small > 1e5)
+
+
+def test_a_light_clamp_force_at_zero_speed_is_stuck_too():
+    """Any F > 0 at Omega = 0 holds the linings (0.5 N as well as 500 N): the stuck system."""
+    assert live.is_stuck(0.5, 0.0) and not live.is_stuck(0.0, 0.0) and not live.is_stuck(0.5, 1e-9)
+    n, g, f = live.live_outputs(0.5, 0.0)
+    assert live.live_outputs(500.0, 0.0) == pytest.approx((n, g, f), rel=1e-9)  # F only enters x
+    assert len(live.eigenvalues(0.5, 0.0)) == 10
