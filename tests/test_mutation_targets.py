@@ -443,11 +443,12 @@ def test_no_events_without_clamp_force():
     assert integ.n_events == 0 and integ.n_substeps == 10
 
 
+@pytest.mark.parametrize("F", [500.0, 1.0])
 @pytest.mark.parametrize("load_factor, mode", [(1.5, 1), (-1.5, -1), (0.5, stepper.STICK)])
-def test_a_sliding_lining_at_the_disc_speed_sticks_or_slides_on(load_factor, mode):
+def test_a_sliding_lining_at_the_disc_speed_sticks_or_slides_on(load_factor, mode, F):
     """Sliding (mode -1) with v_rel exactly 0 at a step start: it sticks if its load is within
     F mu_s, else slides the way the load pulls."""
-    integ, p, F, Omega, V = stuck_start()
+    integ, p, F, Omega, V = stuck_start(F)
     integ.modes = [-1, 1]
     integ.y[0] = load_factor * F * physics.static_mu(p) / p.k2
     integ.refresh_modes(F, Omega)
@@ -466,6 +467,9 @@ def test_the_shortest_max_step_is_accepted():
     integ = stepper.StickSlipIntegrator(DEFAULT, max_step=stepper.MIN_MAX_STEP)
     assert integ.max_step == stepper.MIN_MAX_STEP and integ.modes == [1, 1] and integ.t == 0.0
     assert integ.state() == [0.0] * 14  # a new integrator is at rest
+    integ.t = 3.0
+    integ.set_initial([1e-6] * 14)  # a new initial state starts at t = 0 unless told otherwise
+    assert integ.t == 0.0 and integ.state() == [1e-6] * 14
 
 
 def test_rk4_step_limit_without_tangential_springs():
