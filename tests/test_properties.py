@@ -277,3 +277,10 @@ def test_validated_accepts_exactly_the_documented_bounds(changes):
         assert any(f"parameter {name} " in str(err.value) for name in bad), (changes, str(err.value))
     else:
         assert p.validated() is p
+
+
+@pytest.mark.parametrize("value", [True, False, "1", None])
+def test_validated_refuses_values_that_are_not_numbers(value):
+    """bool is an int in Python: True would pass for a mass of 1 kg without this check."""
+    with pytest.raises(ValueError, match="parameter m2 must be a finite number"):
+        DEFAULT.with_values(m2=value).validated()

@@ -81,7 +81,8 @@ class Parameters:
         """Return self after checking every value; raise ValueError naming the bad one."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
                 raise ValueError(f"parameter {f.name} must be a finite number, got {value!r}")
         for name in ("m1", "m2", "mc", "md", "R_E", "A_piston", "omega_s", "delta"):
             if getattr(self, name) <= 0.0:
