@@ -186,6 +186,13 @@ RADIUS.add_argument("--rolling-radius", type=quantity("--rolling-radius", "m", 0
                     help=f"tyre rolling radius [m] for km/h (default {ROLLING_RADIUS})")
 
 
+def brake_pressure(parser, default_pa: float) -> None:
+    """--pressure MPa with a default for verbs that brake at one pressure (stop, drag)."""
+    parser.add_argument("--pressure", type=quantity("--pressure", "MPa", 0.0, True),
+                        default=units.mpa_from_pa(default_pa), metavar="MPa",
+                        help=f"brake line pressure [MPa] (default {units.mpa_from_pa(default_pa):g})")
+
+
 def span(stop_time: float | None = 3.0, output_interval: float = 1e-4) -> argparse.ArgumentParser:
     """Run length, communication step and the row limit (defaults per verb)."""
     p = _parent()

@@ -21,9 +21,7 @@ def register(sub):
                        description=__doc__.split("\n\n")[0],
                        parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
                                 options.RADIUS])
-    p.add_argument("--pressure", type=options.quantity("--pressure", "MPa", 0.0, True),
-                   default=braking.STOP_PRESSURE / 1e6, metavar="MPa",
-                   help="brake pressure [MPa] (default 2)")
+    options.brake_pressure(p, braking.STOP_PRESSURE)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--speeds", type=options.values_type("speed", "rpm", 0.0, "--speeds 25:250:10"),
                    default=None, metavar="LIST",

@@ -23,9 +23,7 @@ def register(sub):
                        description=__doc__.split("\n\n")[0],
                        parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
                                 options.RADIUS])
-    p.add_argument("--pressure", type=options.quantity("--pressure", "MPa", 0.0, True),
-                   default=braking.STOP_PRESSURE / 1e6, metavar="MPa",
-                   help="brake pressure [MPa] (default 2)")
+    options.brake_pressure(p, braking.STOP_PRESSURE)
     p.add_argument("--speed-kmh", type=options.quantity("--speed-kmh", "km/h", 0.0, True),
                    default=braking.STOP_SPEED_KMH, metavar="KMH",
                    help="initial vehicle speed [km/h] (default 50)")
