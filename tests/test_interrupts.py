@@ -207,3 +207,21 @@ def test_validate_leaves_no_temporary_folders(fmu_path, tmp_path):
     assert proc.returncode == 0, err
     assert (out / "junit.xml").is_file()
     assert sorted(os.listdir(tmp)) == []
+
+
+def test_ctrl_c_on_the_vehicle_co_simulation_exits_130(fmu_path, vehicle_fmu, tmp_path):
+    """The closed loop runs both FMUs in this process (master, container, SSP): Ctrl-C in
+    any of them is an interrupt, not an FMU failure."""
+    proc, out, tmp = _start(tmp_path, "vehicle", "--fmu", str(fmu_path), "--vehicle-fmu",
+                            str(vehicle_fmu), "--stop-time", "60", "--max-rows", "1000000")
+    deadline = time.monotonic() + 30
+    while not list(tmp.glob("discbrake_*")) and time.monotonic() < deadline:
+        time.sleep(0.05)  # the FMUs are extracted: the master loop runs now
+    time.sleep(1.5)
+    assert proc.poll() is None
+    os.killpg(proc.pid, signal.SIGINT)
+    err = _wait(proc)
+    assert proc.returncode == 130, err
+    assert [line for line in err.splitlines() if line.strip()] == [
+        "discbrake vehicle: interrupted (SIGINT); workers stopped, no result written"], err
+    assert not list(tmp.glob("discbrake_*"))  # both FMUs' extracted folders removed

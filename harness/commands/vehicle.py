@@ -69,8 +69,11 @@ def _main(args) -> int:
         ways.append("libcosim")
     else:
         print(f"libcosim skipped: {why}")
-    loop = closed_loop.run_three_ways(brake, vehicle, out, stop_time=args.stop_time,
-                                      step=args.output_interval, ways=tuple(ways))
+    from harness.simulation.interrupts import fmu_call
+
+    with fmu_call():  # Ctrl-C/SIGTERM inside either FMU's Python: an interrupt, not an FMU error
+        loop = closed_loop.run_three_ways(brake, vehicle, out, stop_time=args.stop_time,
+                                          step=args.output_interval, ways=tuple(ways))
     print(loop.summary())
     from harness.simulation.held_inputs import jump_summary
 
