@@ -15,8 +15,9 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 from discbrake7dof.physics import DEFAULT, RPM, Parameters
 
@@ -183,49 +184,100 @@ def read_signal_csv(path: str | Path, required: Iterable[str]) -> "numpy.ndarray
 
     Headers are NAME or NAME[unit] (unit from QUANTITIES; none means SI). Raises
     UsageError for a missing column, an unknown unit, non-finite values or a time that
-    decreases; warns (warnings.warn) on values implausible for their declared unit.
+    decreases (read_columns); warns (warnings.warn) on values implausible for their
+    declared unit.
     """
+    import numpy as np
+
+    required = tuple(required)
+    table = read_columns(path, [(c,) for c in required])
+    for c in required:
+        check_plausible(c, table.columns[c], table.units[c], str(table.path))
+    if "time" in table.columns and np.any(np.diff(table.columns["time"]) < 0):
+        raise UsageError(f"{table.path}: time must not decrease")
+    out = np.zeros(len(table), dtype=[(c, float) for c in required])
+    for c in required:
+        out[c] = table.columns[c]
+    return out
+
+
+@dataclass
+class Table:
+    """SI columns of a CSV with ``name[unit]`` headers (numpy arrays by column name)."""
+
+    path: Path
+    columns: Dict[str, "np.ndarray"]
+    units: Dict[str, Optional[str]]     #: unit declared in the header (None: bare)
+    headers: Dict[str, str]             #: the header as written
+    lines: "np.ndarray"                 #: file line number of each row
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    def has(self, name: str) -> bool:
+        return name in self.columns
+
+
+def read_columns(path, required: Sequence[Tuple[str, ...]], optional: Sequence[str] = (),
+                 blank_ok: Sequence[str] = (), bare_units: Mapping[str, str] | None = None) -> Table:
+    """A CSV of one row per sample or measurement, its columns converted to SI.
+
+    Read `path`: every group of `required` must be present exactly once (one of its
+    alternative names), the `optional` columns may be; cells of `blank_ok` columns may be
+    empty (NaN). `bare_units` gives the unit of a column written without one (e.g.
+    ``{"rpm": "rpm"}``: a column named rpm is in rpm, not rad/s)."""
     import csv
 
     import numpy as np
 
     path = Path(path)
+    bare_units = dict(bare_units or {})
     if not path.is_file():
         raise UsageError(f"no input file {path}")
-    required = tuple(required)
     with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+        rows = [(i, r) for i, r in enumerate(csv.reader(fh), start=1)
+                if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    need = " and ".join(" or ".join(g) for g in required)
     if not rows:
-        raise UsageError(f"{path}: empty file (need a header with {', '.join(required)})")
-    header = [split_header(h) for h in rows[0]]
-    names = [n for n, _ in header]
-    missing = [c for c in required if c not in names]
-    if missing:
-        raise UsageError(f"{path}: missing column(s) {', '.join(missing)} (need "
-                         f"{', '.join(required)}, units in brackets, e.g. brake_pressure[MPa], "
-                         f"disc_speed[rpm]; found {', '.join(rows[0])})")
+        raise UsageError(f"{path}: empty file (need a header with the columns {need})")
+    head_line, header = rows[0]
+    parsed = [split_header(h) for h in header]
+    names = [n for n, _ in parsed]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise UsageError(f"{path}: column {dup[0]} is given twice")
+    wanted = []
+    for group in required:
+        present = [n for n in group if n in names]
+        if not present:
+            raise UsageError(f"{path}: missing column {' or '.join(group)} (need {need}; "
+                             f"found {', '.join(header)})")
+        if len(present) > 1:
+            raise UsageError(f"{path}: give one of the columns {' or '.join(present)}, not both")
+        wanted.append(present[0])
+    wanted += [n for n in optional if n in names]
     if len(rows) < 2:
         raise UsageError(f"{path}: no rows after the header")
-    cols = {}
-    for c in required:
-        k = names.index(c)
-        unit = header[k][1]
-        factor = column_factor(c, unit)
-        raw = []
-        for i, r in enumerate(rows[1:], start=2):
+    cols, declared, headers = {}, {}, {}
+    for name in wanted:
+        k = names.index(name)
+        unit = parsed[k][1]
+        factor = column_factor(name, unit if unit else bare_units.get(name))
+        values = []
+        for line, r in rows[1:]:
+            cell = r[k].strip() if k < len(r) else ""
+            if cell == "" and name in blank_ok:
+                values.append(math.nan)
+                continue
             try:
-                raw.append(float(r[k]))
-            except (ValueError, IndexError):
-                raise UsageError(f"{path}, line {i}: column {rows[0][k]} is not a number "
-                                 f"({r[k] if k < len(r) else 'missing'!r})") from None
-        if not all(math.isfinite(v) for v in raw):
-            raise UsageError(f"{path}: column {rows[0][k]} has non-finite values")
-        si = [v * factor for v in raw]
-        check_plausible(c, si, unit, str(path))
-        cols[c] = si
-    if "time" in cols and any(b < a for a, b in zip(cols["time"], cols["time"][1:])):
-        raise UsageError(f"{path}: time must not decrease")
-    out = np.zeros(len(rows) - 1, dtype=[(c, float) for c in required])
-    for c in required:
-        out[c] = cols[c]
-    return out
+                v = float(cell)
+            except ValueError:
+                raise UsageError(f"{path}, line {line}: column {header[k]} is not a number "
+                                 f"({cell!r})") from None
+            if not math.isfinite(v):
+                raise UsageError(f"{path}, line {line}: column {header[k]} is not finite ({cell})")
+            values.append(v * factor)
+        cols[name] = np.array(values, dtype=float)
+        declared[name] = unit if unit else bare_units.get(name)
+        headers[name] = header[k].strip()
+    return Table(path, cols, declared, headers, np.array([line for line, _ in rows[1:]]))

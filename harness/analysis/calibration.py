@@ -40,7 +40,7 @@ from discbrake7dof.physics import DEFAULT, Parameters
 
 from harness import units
 from harness.analysis import boundary, linear
-from harness.analysis.measurements import read_columns
+from harness.units import read_columns
 from harness.errors import UsageError
 from harness.operating_point import PARAMETER_NAMES
 from harness.paper import ROLLING_RADIUS

@@ -25,7 +25,7 @@ import numpy as np
 from discbrake7dof.physics import DEFAULT, Parameters
 
 from harness import units
-from harness.analysis.measurements import Table, read_columns
+from harness.units import Table, read_columns
 from harness.errors import UsageError
 
 #: the Stribeck parameters in fit order (the FMU's names, SI: -, -, rad/s, -)
