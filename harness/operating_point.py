@@ -17,14 +17,15 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Mapping
 
+from discbrake7dof import interface
 from discbrake7dof.physics import DEFAULT, Parameters
 
 from harness import units
 from harness.errors import UsageError
 from harness.paper import ROLLING_RADIUS
 
-#: FMU parameters that are not physics (harness start values that are not Parameters fields)
-FMU_SETTINGS = ("start_at_equilibrium", "max_step")
+#: FMU parameters that are not physics (the FMU's settings table: start_at_equilibrium, max_step)
+FMU_SETTINGS = tuple(interface.SETTINGS)
 PARAMETER_NAMES = tuple(f.name for f in fields(Parameters))
 
 

@@ -68,10 +68,11 @@ class HistoryCase:
 def point_case(op, stop_time: float = 3.0, output_interval: float = 1e-4,
                from_equilibrium: bool = False, name: str | None = None) -> HistoryCase:
     """A constant operating point (harness.operating_point.OperatingPoint) from rest or eq. 9."""
+    from harness.operating_point import parameter_start_values
+
     _check_span(stop_time, output_interval)
     sv = op.start_values(from_equilibrium=from_equilibrium)
-    params = {k: v for k, v in sv.items() if k not in ("brake_pressure", "disc_speed",
-                                                       "start_at_equilibrium", "max_step")}
+    params = parameter_start_values(op.parameters)
     name = name or f"F{op.F:g}N_{op.rpm:g}rpm" + ("_eq" if from_equilibrium else "")
     title = f"{op.label()}, from " + ("equilibrium" if from_equilibrium else "rest")
     return HistoryCase(name, title, sv, None, stop_time, output_interval, op.F, op.rpm, params)
