@@ -132,13 +132,13 @@ class DiscBrake7DOF(base.TableSlave):
         return last[2], reals[self._vr_omega]
 
     def _advance(self, current_time, step_size):
-        p = self._p
+        p, integ = self._p, self._model
         F, Omega = self._inputs(p)
         try:
-            self._model.advance(step_size, F, Omega)
+            integ.advance(step_size, F, Omega)
         except stepper.IntegrationError as exc:
             self._fail(f"do_step at t = {current_time!r} s, step {step_size!r} s: {exc}")
-        self._write_outputs(p, self._model, F, Omega)
+        self._write_outputs(p, integ, F, Omega)
 
     def _update_outputs(self, F=None, Omega=None):
         """Write the outputs for the state and the inputs (F [N], Omega [rad/s])."""
@@ -149,12 +149,11 @@ class DiscBrake7DOF(base.TableSlave):
 
     def _write_outputs(self, p, integ, F, Omega):
         row = integ.outputs(F, Omega)  # stepper.OUTPUT_NAMES, then clamp_force and brake_torque
-        row.append(F)
-        row.append(_brake_torque(row[_FF1], row[_FF2], p))
+        row += (F, _brake_torque(row[_FF1], row[_FF2], p))
         self._reals[self._out0:self._vr_growth] = row
-        ints, (mode1, mode2), pressed = self._ints, integ.modes, F > 0.0
-        ints[self._vr_stuck1] = int(pressed and mode1 == _STICK)
-        ints[self._vr_stuck2] = int(pressed and mode2 == _STICK)
+        ints, (mode1, mode2) = self._ints, integ.modes
+        ints[self._vr_stuck1] = 1 if mode1 == _STICK and F > 0.0 else 0
+        ints[self._vr_stuck2] = 1 if mode2 == _STICK and F > 0.0 else 0
         key = self._stab_key
         if key is None or key[0] != F or key[1] != Omega or key[2] is not p:
             # eigenvalues only when the inputs changed

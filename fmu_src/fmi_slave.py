@@ -58,24 +58,43 @@ def fail(slave: Fmi2Slave, message: str):
     raise FMUError(message)
 
 
+def entry_failed(slave: Fmi2Slave, name: str, exc: Exception):
+    """What the guard does when an exception leaves entry point `name` of `slave` (before
+    it is re-raised): log it with fmi2Error status, unless it is an FMUError (already
+    logged), and add the references pythonfmu 0.7.0 will release once too often."""
+    if not isinstance(exc, FMUError):
+        slave.log(f"{name} failed: {exc!r}", Fmi2Status.error)
+    for obj in (type(slave), slave, slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
 def fmi_entry(method):
     """Guard one FMI entry point (see the module docstring)."""
+    if getattr(method, "guarded", False):
+        return method
+
     @functools.wraps(method)
     def entry(self, *args):
         try:
             return method(self, *args)
         except Exception as exc:
-            if not isinstance(exc, FMUError):
-                self.log(f"{method.__name__} failed: {exc!r}", Fmi2Status.error)
-            for obj in (type(self), self, self.log_queue):
-                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+            entry_failed(self, method.__name__, exc)
             raise
+    entry.guarded = True
     return entry
+
+
+def guarded(method):
+    """Mark an entry point that guards itself (``try: ... except Exception as exc:
+    entry_failed(self, name, exc); raise``), so that fmi_entry adds no wrapper: the
+    calls of every communication step (do_step, get_real) save a Python call."""
+    method.guarded = True
+    return method
 
 
 def guard_entry_points(cls):
     """Class decorator: every method in ENTRY_POINTS of `cls` (own or inherited) goes through
-    fmi_entry."""
+    fmi_entry, unless it guards itself (``guarded``)."""
     for name in ENTRY_POINTS:
         setattr(cls, name, fmi_entry(getattr(cls, name)))
     return cls
@@ -99,6 +118,8 @@ def load_beside(slave_file: str, name: str):
 
 
 # ---------------------------------------------------------------------------- the base slave
+
+_INF = math.inf
 
 _KINDS = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _CAUSALITY = {  # causality -> keyword arguments of the pythonfmu variable, per type
@@ -140,6 +161,7 @@ class TableSlave(Fmi2Slave):
         self._groups = {}  # group -> [names]
         self._model = None
         self._dirty = True  # outputs not up to date with the state and the inputs
+        self._real_vrs = set()  # value references of the Real variables
 
     # ------------------------------------------------------------------ registration
     def add_variables(self, causality: str, rows, kind: str = "Real", group: str = None,
@@ -172,6 +194,8 @@ class TableSlave(Fmi2Slave):
                 self._settable.append((name, store, vr))
             self.register_variable(_KINDS[kind](name, getter=getter, setter=setter,
                                                 description=description, **extra))
+            if kind == "Real":
+                self._real_vrs.add(vr)
             assert self.vars[vr].name == name
             self._vr[name] = vr
             names.append(name)
@@ -225,14 +249,19 @@ class TableSlave(Fmi2Slave):
     def exit_initialization_mode(self):
         self._begin()
 
+    @guarded
     def do_step(self, current_time, step_size):
-        if not (step_size > 0.0 and math.isfinite(step_size)):
-            self._fail(f"communication step size must be finite and > 0, got {step_size!r}")
-        if self._model is None:
-            self._begin()
-        self._advance(current_time, step_size)
-        self._dirty = False
-        return True
+        try:
+            if not 0.0 < step_size < _INF:
+                self._fail(f"communication step size must be finite and > 0, got {step_size!r}")
+            if self._model is None:
+                self._begin()
+            self._advance(current_time, step_size)
+            self._dirty = False
+            return True
+        except Exception as exc:
+            entry_failed(self, "do_step", exc)
+            raise
 
     def _begin(self):
         self._start()
@@ -248,13 +277,23 @@ class TableSlave(Fmi2Slave):
             self._dirty = False
 
     # ------------------------------------------------------------------ fast getters
+    @guarded
     def get_real(self, vrs):
         """fmi2GetReal: the host reads every output each step, so this is a hot path.
 
         Indexes the flat value list (outputs brought up to date once per call) instead
         of one getter call per variable.
         """
-        return self._get_values(vrs, self._reals, "Real")
+        try:
+            if self._dirty:
+                self._refresh()
+            if not self._real_vrs.issuperset(vrs):
+                self._wrong_type(vrs, self._real_vrs, "Real")
+            reals = self._reals
+            return [reals[vr] for vr in vrs]
+        except Exception as exc:
+            entry_failed(self, "get_real", exc)
+            raise
 
     def get_integer(self, vrs):
         return self._get_values(vrs, self._ints, "Integer")
@@ -265,14 +304,15 @@ class TableSlave(Fmi2Slave):
     def _get_values(self, vrs, values, kind):
         if self._dirty:
             self._refresh()
-        try:
-            got = [values[vr] for vr in vrs]
-        except IndexError:
-            got = [None]
-        if None in got:
-            bad = next(vr for vr in vrs if vr >= len(values) or values[vr] is None)
-            raise TypeError(f"variable with valueReference={bad} is not of type {kind}")
-        return got
+        valid = {vr for vr, v in enumerate(values) if v is not None}
+        if not valid.issuperset(vrs):
+            self._wrong_type(vrs, valid, kind)
+        return [values[vr] for vr in vrs]
+
+    @staticmethod
+    def _wrong_type(vrs, valid, kind):
+        bad = next(vr for vr in vrs if vr not in valid)
+        raise TypeError(f"variable with valueReference={bad} is not of type {kind}")
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):

@@ -139,14 +139,16 @@ def test_x_block_motion_is_exact_for_unequal_linings(p):
         scale = np.abs(sol.y).max(axis=1)
         t, X = 0.0, list(X0)
         for h in (2.5e-4, 1e-3, 3.7e-3, 1e-2, 2.5e-4, 3.5e-2):
-            X = xb.stepper(h)(X, F)
+            X, acc_after = xb.stepper(h)(X, F)
             t += h
             assert np.all(np.abs(np.array(X) - sol.sol(t)) <= 1e-8 * scale), (h, t)
+            # the step also gives the accelerations at its end, as the continuous-time rows do
+            assert acc_after == xb.accelerations()(X, F)
         # the continuous-time rows the output a_x* come from
         acc = xb.accelerations()(X, F)
         assert acc == pytest.approx(physics.x_accelerations(*X, F, p), rel=1e-12, abs=1e-12 * F / p.m1)
     # the lining displacements really are asymmetric early on (the test distinguishes m1, m2)
-    X = stepper.XBlock(p).stepper(2e-4)([0.0] * 8, F)
+    X, _ = stepper.XBlock(p).stepper(2e-4)([0.0] * 8, F)
     assert abs(X[0] + X[1]) > 1e-3 * abs(X[1])
 
 

@@ -278,10 +278,14 @@ def counted_run(p, F, rpm, T=0.06, dt=1e-3):
     def counting_make(F_, Omega_):
         step = make(F_, Omega_)
 
-        def counted(y, h):
+        def counted(y, h, k=None):
             calls[0] += 1
-            return step(y, h)
-        counted.holds, counted.report = step.holds, step.report
+            return step(y, h, k)
+
+        def stride(y, h, k):  # the step of a substep without event, in one call
+            calls[0] += 1
+            return step.stride(y, h, k)
+        counted.holds, counted.report, counted.stride = step.holds, step.report, stride
         return counted
 
     integ._make_rk4 = counting_make
@@ -373,6 +377,11 @@ def test_equilibrium_without_a_tangential_spring_is_finite(name):
 
 # --------------------------------------------------------------------------- modes at new inputs
 
+def set_y(integ, i, value):
+    """Set tangential state i of the integrator (its state is an immutable tuple)."""
+    integ.y = integ.y[:i] + (value,) + integ.y[i + 1:]
+
+
 def stuck_start(F=500.0, load_factor=0.6, u2_factor=0.5):
     """Lining 1 stuck to the disc with a spring load load_factor * F mu_s, lining 2 sliding."""
     p = ASYM.with_values(R_E=0.125)  # V / R_E == Omega exactly
@@ -388,7 +397,7 @@ def stuck_start(F=500.0, load_factor=0.6, u2_factor=0.5):
 
 def test_a_stuck_lining_stays_stuck_while_the_load_is_within_the_limit():
     integ, p, F, Omega, V = stuck_start()
-    integ.y[3] = V * (1 + 1e-14)  # rounding off the disc speed is snapped back
+    set_y(integ, 3, V * (1 + 1e-14))  # rounding off the disc speed is snapped back
     integ.refresh_modes(0.7 * F, Omega)  # load 0.6 / 0.7 of the limit
     assert integ.modes[0] == stepper.STICK and integ.y[3] == V
     integ.advance(1e-4, 0.7 * F, Omega)
@@ -399,7 +408,7 @@ def test_a_stuck_lining_stays_stuck_while_the_load_is_within_the_limit():
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_a_stuck_lining_breaks_loose_when_the_clamp_force_drops(sign, F):
     integ, p, F, Omega, V = stuck_start(F)
-    integ.y[0] *= sign
+    set_y(integ, 0, sign * integ.y[0])
     integ.refresh_modes(0.5 * F, Omega)  # load 0.6 / 0.5 of the limit
     assert integ.modes[0] == (1 if sign > 0 else -1)  # slides the way its spring pulls it
 
@@ -450,7 +459,7 @@ def test_a_sliding_lining_at_the_disc_speed_sticks_or_slides_on(load_factor, mod
     F mu_s, else slides the way the load pulls."""
     integ, p, F, Omega, V = stuck_start(F)
     integ.modes = [-1, 1]
-    integ.y[0] = load_factor * F * physics.static_mu(p) / p.k2
+    set_y(integ, 0, load_factor * F * physics.static_mu(p) / p.k2)
     integ.refresh_modes(F, Omega)
     assert integ.modes[0] == mode
 
@@ -518,7 +527,7 @@ def test_get_state_set_state_replays_bit_identically():
         a.advance(1e-3, 1500.0, 15 * RPM)
     b = stepper.StickSlipIntegrator(ASYM, max_step=1e-5)
     b.set_state(saved)
-    assert (b.t, b.y, b.x, b.modes, b.n_substeps, b.n_events) == then
+    assert (b.t, list(b.y), list(b.x), b.modes, b.n_substeps, b.n_events) == then
     assert b.get_state() == saved
     for _ in range(10):
         b.advance(1e-3, 1500.0, 15 * RPM)

@@ -39,11 +39,13 @@ model; shorter substeps buy nothing and would stall the host (1e-12 s: 1e8 subst
 0.1 ms communication step), so a typo there is refused rather than run."""
 
 MAX_EVENTS_PER_SUBSTEP = 200
+"""More mode switches than this within one substep means the switching does not settle."""
 
 OUTPUT_NAMES = (tuple("a_" + q for q in COORDINATES) + COORDINATES
                 + tuple("v_" + q for q in COORDINATES) + ("Ff1", "Ff2", "mu1", "mu2"))
 """The order of StickSlipIntegrator.outputs()."""
-"""More mode switches than this within one substep means the switching does not settle."""
+
+_INF = math.inf
 
 
 class IntegrationError(RuntimeError):
@@ -75,6 +77,34 @@ def _expm(A):
     return E
 
 
+def _affine_rows(A, b, names):
+    """Expressions of the rows of A x + b F over the variables `names` of x."""
+    rows = []
+    for row, g in zip(A, b):
+        terms = [f"{a!r} * {names[j]}" for j, a in enumerate(row) if a != 0.0]
+        if g != 0.0:
+            terms.append(f"{g!r} * F")
+        rows.append(" + ".join(terms) or "0.0")
+    return rows
+
+
+def _affine_map(A, b, name: str, then=None):
+    """A function (x, F) -> A x + b F (a tuple) with the numbers of A and b compiled in: the
+    matrix-vector product unrolled over the unpacked x (the hot path of every communication
+    step). With then = (A2, b2) it returns (z, A2 z + b2 F) of z = A x + b F."""
+    n = len(A[0])
+    names, new = [f"x{j}" for j in range(n)], [f"z{j}" for j in range(len(A))]
+    rows = _affine_rows(A, b, names)
+    if then is None:
+        body = f"    return ({', '.join(rows)},)\n"
+    else:
+        body = (f"    {', '.join(new)} = {', '.join(rows)}\n"
+                f"    return ({', '.join(new)}), ({', '.join(_affine_rows(*then, new))},)\n")
+    scope = {}
+    exec(compile(f"def affine(x, F):\n    {', '.join(names)}, = x\n" + body, name, "exec"), scope)
+    return scope["affine"]
+
+
 class XBlock:
     """Exact zero-order-hold discretization of the linear x-motion.
 
@@ -96,37 +126,154 @@ class XBlock:
         self._cache = {}
         self._acc = None
 
-    def accelerations(self):
-        """A function (X, F) -> [x1'', x2'', xc'', xd''] [m/s2] (eq. 1) with the numbers compiled in.
+    def _acceleration_rows(self):
+        """(matrix, force column) of the accelerations: rows of the same continuous-time
+        matrix the transition is the exponential of."""
+        return [row[:8] for row in self._A[4:8]], [row[8] for row in self._A[4:8]]
 
-        The rows of the same continuous-time matrix the transition is the exponential of.
-        """
+    def accelerations(self):
+        """A function (X, F) -> (x1'', x2'', xc'', xd'') [m/s2] (eq. 1) with the numbers compiled in."""
         if self._acc is None:
-            rows = []
-            for row in self._A[4:8]:
-                terms = [f"{a!r} * x[{j}]" for j, a in enumerate(row[:8]) if a != 0.0]
-                if row[8] != 0.0:
-                    terms.append(f"{row[8]!r} * F")
-                rows.append(" + ".join(terms) or "0.0")
-            self._acc = eval(compile("lambda x, F: [" + ", ".join(rows) + "]", "<xacc>", "eval"))
+            self._acc = _affine_map(*self._acceleration_rows(), "<xacc>")
         return self._acc
 
     def stepper(self, h: float):
-        """A function (X, F) -> X(t + h): Phi(h) X + Gamma(h) F with the numbers compiled in;
-        cached by h to 12 significant digits."""
+        """A function (X, F) -> (X(t + h), X''(t + h)): Phi(h) X + Gamma(h) F and the
+        accelerations there, F held, with the numbers compiled in; cached by h to 12
+        significant digits."""
         key = float(f"{h:.12g}")
         fn = self._cache.get(key)
         if fn is None:
             E = _expm([[v * key for v in row] for row in self._A])
-            Phi, Gam = [row[:8] for row in E[:8]], [row[8] for row in E[:8]]
-            # unrolled matrix-vector product: the hot path of every communication step
-            rows = [" + ".join(f"{a!r} * x[{j}]" for j, a in enumerate(row) if a != 0.0)
-                    + f" + {g!r} * F" for row, g in zip(Phi, Gam)]
-            fn = eval(compile("lambda x, F: [" + ", ".join(rows) + "]", "<xblock>", "eval"))
+            fn = _affine_map([row[:8] for row in E[:8]], [row[8] for row in E[:8]], "<xblock>",
+                             then=self._acceleration_rows())
             if len(self._cache) > 16:
                 self._cache.clear()
             self._cache[key] = fn
         return fn
+
+
+# --------------------------------------------------------------------------- generated RK4 steps
+
+_RK4_FACTORIES = {}
+"""(mode1, mode2, delta == 1) -> compiled factory of the (step, holds, report, stride) closures."""
+
+
+def _lining_force(i: int, exponential: bool, U: str) -> str:
+    """Friction force on sliding lining i at lining velocity U (eq. 7 inside a mode)."""
+    if exponential:  # s F mu(s v_rel) = A + B exp(g u + z): the exponent is linear in u
+        return f"(A{i} + B{i} * exp(g{i} * {U} + z{i}))"
+    return f"(fs{i} * (mu_c + dmu * exp(-(max(q{i} * (Omega - {U} * invR), 0.0) ** dlt))))"
+
+
+def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
+    """Source of a factory whose closures step the y-motion for lining modes s1, s2 (+1/-1
+    sliding, 0 stuck), with the numbers of the step (F, Omega and the parameters) bound:
+
+    * ``step(y, h, k=None)``: one classical RK4 step of h [s] from state y;
+    * ``holds(y)``: 2 if both modes hold strictly at y, True if they hold, False if not;
+    * ``report(y)``: (y1'', y2'', yc'', Ff1, Ff2) at y, the friction forces being the stick
+      forces of stuck linings;
+    * ``stride(y, h, k)``: the common case in one call: step, and if both modes hold
+      strictly at the end, (end state, report there), else None.
+
+    Eq. 1's tangential rows are written out for each of the four stages (no function call
+    per stage; a stuck lining has no acceleration). The first stage can be passed in (``k``,
+    a report of y): the report computes it with the same operations as the stage, so a
+    step that reuses the report of its start is bit-identical to one that does not."""
+    mode = {1: s1, 2: s2}
+
+    def stage(out, Y, U, pad="        ", force=None):
+        """Eq. 1's y-rows at positions Y, velocities U into out1, out2, outc: with r_i the
+        force of lining-caliper spring and damper on lining i, m_i y_i'' = Ff_i - r_i and
+        m_c y_c'' = r_1 + r_2 - c6 y_c' - k6 y_c (force: also name the Ff_i and r_i)."""
+        (Y1, Y2, YC), (U1, U2, UC) = Y, U
+        r, f = (("r", "Ff") if force else (out + "r", out + "f"))
+        lines = []
+        for i, Yi, Ui in ((1, Y1, U1), (2, Y2, U2)):
+            lines.append(f"{r}{i} = c2 * ({Ui} - {UC}) + k2 * ({Yi} - {YC})")
+            if not mode[i]:  # stuck: no acceleration; the friction force is the stick force
+                lines += [f"{f}{i} = {r}{i}"] if force else []
+                lines.append(f"{out}{i} = 0.0")
+            elif force:
+                lines += [f"{f}{i} = {_lining_force(i, exponential, Ui)}",
+                          f"{out}{i} = ({f}{i} - {r}{i}) * im{i}"]
+            else:
+                lines.append(f"{out}{i} = ({_lining_force(i, exponential, Ui)} - {r}{i}) * im{i}")
+        lines.append(f"{out}c = ({r}1 + {r}2 - c6 * {UC} - k6 * {YC}) * imc")
+        return "".join(f"{pad}{line}\n" for line in lines)
+
+    rk4 = (  # y1 .. uc at the start -> the new state as one tuple expression
+        "        y1, y2, yc, u1, u2, uc = y\n"
+        "        if k is None:\n"
+        + stage("a", ("y1", "y2", "yc"), ("u1", "u2", "uc"), pad="            ", force=True)
+        + "        else:\n"
+        "            a1, a2, ac = k[0], k[1], k[2]\n"
+        "        hh = 0.5 * h\n"
+        "        U1 = u1 + hh * a1\n        U2 = u2 + hh * a2\n        UC = uc + hh * ac\n"
+        "        P1 = y1 + hh * u1\n        P2 = y2 + hh * u2\n        PC = yc + hh * uc\n"
+        + stage("b", ("P1", "P2", "PC"), ("U1", "U2", "UC"))
+        + "        W1 = u1 + hh * b1\n        W2 = u2 + hh * b2\n        WC = uc + hh * bc\n"
+        "        P1 = y1 + hh * U1\n        P2 = y2 + hh * U2\n        PC = yc + hh * UC\n"
+        + stage("d", ("P1", "P2", "PC"), ("W1", "W2", "WC"))
+        + "        X1 = u1 + h * d1\n        X2 = u2 + h * d2\n        XC = uc + h * dc\n"
+        "        P1 = y1 + h * W1\n        P2 = y2 + h * W2\n        PC = yc + h * WC\n"
+        + stage("e", ("P1", "P2", "PC"), ("X1", "X2", "XC"))
+        + "        h6 = h / 6.0\n")
+    new_state = ("(y1 + h6 * (u1 + 2.0 * (U1 + W1) + X1), y2 + h6 * (u2 + 2.0 * (U2 + W2) + X2),\n"
+                 "                yc + h6 * (uc + 2.0 * (UC + WC) + XC), u1 + h6 * (a1 + 2.0 * (b1 + d1) + e1),\n"
+                 "                u2 + h6 * (a2 + 2.0 * (b2 + d2) + e2), uc + h6 * (ac + 2.0 * (bc + dc) + ec))")
+
+    def guard(i):  # m_i >= 0 while lining i's mode holds (sliding: the slip speed times the mode)
+        if mode[i]:
+            slip = f"Omega - u{i} * invR" if mode[i] > 0 else f"u{i} * invR - Omega"
+            return f"        m{i} = {slip}\n"
+        return f"        m{i} = limit - abs(c2 * (u{i} - uc) + k2 * (y{i} - yc))\n"
+
+    guards = guard(1) + guard(2)
+    # strictly: a sliding lining off v_rel = 0 (refresh_modes decides stick or slide there);
+    # a stuck lining within the limit (all refresh_modes would check again)
+    strict = " and ".join(f"m{i} {'>' if mode[i] else '>='} 0.0" for i in (1, 2))
+
+    report = stage("a", ("y1", "y2", "yc"), ("u1", "u2", "uc"), force=True)
+    return (
+        "def factory(F, Omega, A1, B1, g1, z1, A2, B2, g2, z2, fs1, fs2, q1, q2, mu_c, dmu, dlt,\n"
+        "            invR, k2, c2, k6, c6, im1, im2, imc, limit, exp):\n"
+        "    def step(y, h, k=None):\n"
+        + rk4
+        + f"        return {new_state}\n"
+        "\n"
+        "    def holds(y):\n"
+        "        if F <= 0.0:\n"
+        "            return True\n"
+        "        y1, y2, yc, u1, u2, uc = y\n"
+        + guards
+        + f"        if {strict}:\n"
+        "            return 2\n"
+        "        return m1 >= 0.0 and m2 >= 0.0\n"
+        "\n"
+        "    def report(y):\n"
+        "        y1, y2, yc, u1, u2, uc = y\n"
+        + report
+        + "        return a1, a2, ac, Ff1, Ff2\n"
+        "\n"
+        "    def stride(y, h, k):\n"
+        "        if F <= 0.0:\n"
+        "            return None\n"
+        + rk4
+        + f"        y1, y2, yc, u1, u2, uc = {new_state}\n"
+        + guards
+        + f"        if not ({strict}):\n"
+        "            return None\n"
+        + report
+        + "        return (y1, y2, yc, u1, u2, uc), (a1, a2, ac, Ff1, Ff2)\n"
+        "\n"
+        "    return step, holds, report, stride\n")
+
+
+def _with_speed(y: tuple, i: int, V: float) -> tuple:
+    """State y with lining i's (0 or 1) tangential speed set to V [m/s]."""
+    return y[:3 + i] + (V,) + y[4 + i:]
 
 
 def rk4_step_limit(p: Parameters) -> float:
@@ -144,8 +291,9 @@ class StickSlipIntegrator:
     """Integrates the 14 states of the model over communication steps.
 
     Attributes (all SI):
-        y: [y1, y2, yc, y1', y2', yc'] tangential states [m, m/s]
-        x: [x1, x2, xc, xd, x1', x2', xc', xd'] normal states [m, m/s]
+        y: (y1, y2, yc, y1', y2', yc') tangential states [m, m/s], a tuple: each step makes a
+           new one, so what was computed at a state is known to belong to it
+        x: (x1, x2, xc, xd, x1', x2', xc', xd') normal states [m, m/s], a tuple
         modes: [mode1, mode2] of the linings: +1/-1 sliding (sign of v_rel), 0 stuck
         t: time [s]
         n_substeps, n_events: work counters
@@ -167,25 +315,31 @@ class StickSlipIntegrator:
         self._x_acc = self.xblock.accelerations()
         self.mu_s = static_mu(p)
         self.t = 0.0
-        self.y = [0.0] * 6
-        self.x = [0.0] * 8
+        self.y = (0.0,) * 6
+        self.x = (0.0,) * 8
         self.modes = [1, 1]
         self.n_substeps = 0
         self.n_events = 0
         self._step_key = None
         self._step_fn = None
-        self._last_inputs = None
+        self._forget_inputs()
         self._plans = {}  # exact dt -> _plan(dt)
+
+    def _forget_inputs(self):
+        """Forget the inputs of the last step and what was computed for them."""
+        self._last_F = self._last_Omega = None
+        self._settled_F = self._settled_Omega = None
+        self._report = None  # (y, step function, step.report(y)) computed last
 
     # ----------------------------------------------------------------- state
     def set_initial(self, z14, t: float = 0.0):
         """Set the 14-state vector (q1..q7, q1'..q7') and the time."""
         z = [float(v) for v in z14]
-        self.y = [z[0], z[1], z[2], z[7], z[8], z[9]]
-        self.x = [z[3], z[4], z[5], z[6], z[10], z[11], z[12], z[13]]
+        self.y = (z[0], z[1], z[2], z[7], z[8], z[9])
+        self.x = (z[3], z[4], z[5], z[6], z[10], z[11], z[12], z[13])
         self.t = float(t)
         self.modes = [1, 1]
-        self._last_inputs = None
+        self._forget_inputs()
 
     def state(self):
         """The 14-state vector in the paper's order (q, q')."""
@@ -199,12 +353,12 @@ class StickSlipIntegrator:
 
     def set_state(self, s: dict):
         self.t = float(s["t"])
-        self.y = [float(v) for v in s["y"]]
-        self.x = [float(v) for v in s["x"]]
+        self.y = tuple(float(v) for v in s["y"])
+        self.x = tuple(float(v) for v in s["x"])
         self.modes = [int(m) for m in s["modes"]]
         self.n_substeps = int(s["n_substeps"])
         self.n_events = int(s["n_events"])
-        self._last_inputs = None
+        self._forget_inputs()
 
     # ----------------------------------------------------------------- modes
     def _stick_force(self, i: int, y) -> float:
@@ -224,7 +378,8 @@ class StickSlipIntegrator:
                 continue
             if mode == STICK:
                 if abs(y[3 + i] - V) <= 1e-12 * (abs(V) + 1e-3):
-                    y[3 + i] = V
+                    if y[3 + i] != V:
+                        self.y = y = _with_speed(y, i, V)
                     Freq = self._stick_force(i, y)
                     if abs(Freq) > F * self.mu_s:
                         self.modes[i] = 1 if Freq > 0.0 else -1
@@ -244,18 +399,34 @@ class StickSlipIntegrator:
     # ----------------------------------------------------------------- stepping
     def advance(self, dt: float, F: float, Omega: float):
         """Advance all states by dt [s] with clamp force F [N] and disc speed Omega [rad/s] held."""
-        if not (dt > 0.0 and math.isfinite(dt)):
+        if not 0.0 < dt < _INF:
             raise IntegrationError(f"communication step must be a finite number > 0, got {dt!r}")
         plan = self._plans.get(dt)
         if plan is None or plan[3] != self.max_step:
             plan = self._plan(dt)
         x_step, n, h, _ = plan
-        self.x = x_step(self.x, F)
-        self.refresh_modes(F, Omega)
+        self.x, self._x_acc_now = x_step(self.x, F)
+        if F != self._settled_F or Omega != self._settled_Omega:
+            self.refresh_modes(F, Omega)
+        step = self._rk4_fn(F, Omega)
+        settled = False
         for _ in range(n):
-            self._substep(h, F, Omega)
+            y, known = self.y, self._report  # known: (state, step function, report there)
+            got = step.stride(y, h, known[2] if known is not None and known[0] is y
+                              and known[1] is step else None)
+            if got is None:  # an event within the substep, a mode only just holding, or F <= 0
+                settled = self._substep(h, F, Omega)
+                step = self._rk4_fn(F, Omega)
+            else:
+                self.y = got[0]
+                self._report = (got[0], step, got[1])
+                self.n_substeps += 1
+                settled = True
+        # a step that ended with every mode strictly holding leaves nothing for
+        # refresh_modes to change while the inputs stay the same
+        self._settled_F, self._settled_Omega = (F, Omega) if settled else (None, None)
         self.t += dt
-        self._last_inputs = (F, Omega)
+        self._last_F, self._last_Omega = F, Omega
         check = sum(self.y) + sum(self.x)
         if check - check != 0.0:  # inf or nan somewhere
             raise IntegrationError(f"the state became non-finite at t = {self.t:.9g} s")
@@ -281,99 +452,26 @@ class StickSlipIntegrator:
         return self._step_fn
 
     def _make_rk4(self, F: float, Omega: float):
+        """The RK4 step of the current modes (see _rk4_source) with this step's numbers bound."""
         p = self.p
-        k2, c2, k6, c6 = p.k2, p.c2, p.k6, p.c6
-        im1, im2, imc = 1.0 / p.m1, 1.0 / p.m2, 1.0 / p.mc
-        invR, iws, mu_c, dmu, dlt = 1.0 / p.R_E, 1.0 / p.omega_s, p.mu_c, p.delta_mu, p.delta
-        exp = math.exp
         s1, s2 = self.modes
+        exponential = p.delta == 1.0
+        pattern = (s1, s2, exponential)
+        factory = _RK4_FACTORIES.get(pattern)
+        if factory is None:
+            scope = {}
+            exec(compile(_rk4_source(*pattern), f"<rk4 modes {s1} {s2}>", "exec"), scope)
+            factory = _RK4_FACTORIES[pattern] = scope["factory"]
+        invR, iws = 1.0 / p.R_E, 1.0 / p.omega_s
         fs1, fs2 = s1 * F, s2 * F
-
-        if dlt == 1.0:
-            # s F mu(s v_rel) = s F mu_c + s F dmu exp(g u + c): the exponent is linear in u
-            A1, B1, g1, c1 = fs1 * mu_c, fs1 * dmu, s1 * invR * iws, -s1 * Omega * iws
-            A2, B2, g2, c2_ = fs2 * mu_c, fs2 * dmu, s2 * invR * iws, -s2 * Omega * iws
-
-            def f(y1, y2, yc, u1, u2, uc):
-                a1 = (A1 + B1 * exp(g1 * u1 + c1) - c2 * (u1 - uc) - k2 * (y1 - yc)) * im1 if s1 else 0.0
-                a2 = (A2 + B2 * exp(g2 * u2 + c2_) - c2 * (u2 - uc) - k2 * (y2 - yc)) * im2 if s2 else 0.0
-                ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
-                return a1, a2, ac
-
-            def friction1(u1):
-                return A1 + B1 * exp(g1 * u1 + c1)
-
-            def friction2(u2):
-                return A2 + B2 * exp(g2 * u2 + c2_)
-        else:
-            def mu(arg):  # arg = |v_rel| / omega_s, continued smoothly past 0 inside a mode
-                return mu_c + dmu * exp(-(max(arg, 0.0) ** dlt))
-
-            def f(y1, y2, yc, u1, u2, uc):
-                if s1:
-                    a1 = (fs1 * mu(s1 * (Omega - u1 * invR) * iws) - c2 * (u1 - uc) - k2 * (y1 - yc)) * im1
-                else:
-                    a1 = 0.0
-                if s2:
-                    a2 = (fs2 * mu(s2 * (Omega - u2 * invR) * iws) - c2 * (u2 - uc) - k2 * (y2 - yc)) * im2
-                else:
-                    a2 = 0.0
-                ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
-                return a1, a2, ac
-
-            def friction1(u1):
-                return fs1 * mu(s1 * (Omega - u1 * invR) * iws)
-
-            def friction2(u2):
-                return fs2 * mu(s2 * (Omega - u2 * invR) * iws)
-
-        def step(y, h):
-            y1, y2, yc, u1, u2, uc = y
-            hh = 0.5 * h
-            a1, a2, ac = f(y1, y2, yc, u1, u2, uc)
-            b1, b2, bc = f(y1 + hh * u1, y2 + hh * u2, yc + hh * uc,
-                           u1 + hh * a1, u2 + hh * a2, uc + hh * ac)
-            U1, U2, UC = u1 + hh * a1, u2 + hh * a2, uc + hh * ac
-            d1, d2, dc = f(y1 + hh * U1, y2 + hh * U2, yc + hh * UC,
-                           u1 + hh * b1, u2 + hh * b2, uc + hh * bc)
-            W1, W2, WC = u1 + hh * b1, u2 + hh * b2, uc + hh * bc
-            e1, e2, ec = f(y1 + h * W1, y2 + h * W2, yc + h * WC,
-                           u1 + h * d1, u2 + h * d2, uc + h * dc)
-            X1, X2, XC = u1 + h * d1, u2 + h * d2, uc + h * dc
-            h6 = h / 6.0
-            return [y1 + h6 * (u1 + 2.0 * (U1 + W1) + X1),
-                    y2 + h6 * (u2 + 2.0 * (U2 + W2) + X2),
-                    yc + h6 * (uc + 2.0 * (UC + WC) + XC),
-                    u1 + h6 * (a1 + 2.0 * (b1 + d1) + e1),
-                    u2 + h6 * (a2 + 2.0 * (b2 + d2) + e2),
-                    uc + h6 * (ac + 2.0 * (bc + dc) + ec)]
-
-        def report(y):
-            """(y1'', y2'', yc'', Ff1, Ff2) at state y: eq. 1 with this step's friction law."""
-            y1, y2, yc, u1, u2, uc = y
-            r1 = c2 * (u1 - uc) + k2 * (y1 - yc)  # lining-caliper force on lining 1 (stick force)
-            r2 = c2 * (u2 - uc) + k2 * (y2 - yc)
-            Ff1, Ff2 = (friction1(u1) if s1 else r1), (friction2(u2) if s2 else r2)
-            a1 = (Ff1 - r1) * im1 if s1 else 0.0
-            a2 = (Ff2 - r2) * im2 if s2 else 0.0
-            ac = (-c6 * uc + c2 * (u1 + u2 - 2.0 * uc) - k6 * yc + k2 * (y1 + y2 - 2.0 * yc)) * imc
-            return a1, a2, ac, Ff1, Ff2
-
-        limit = F * self.mu_s
-
-        def holds(y):  # both modes still hold at state y (the fast path of _guards)
-            if F <= 0.0:
-                return True
-            y1, y2, yc, u1, u2, uc = y
-            ok1 = (s1 * (Omega - u1 * invR) >= 0.0) if s1 else \
-                (abs(c2 * (u1 - uc) + k2 * (y1 - yc)) <= limit)
-            if not ok1:
-                return False
-            return (s2 * (Omega - u2 * invR) >= 0.0) if s2 else \
-                (abs(c2 * (u2 - uc) + k2 * (y2 - yc)) <= limit)
-
-        step.holds = holds
-        step.report = report
+        step, holds, report, stride = factory(
+            F, Omega,
+            fs1 * p.mu_c, fs1 * p.delta_mu, s1 * invR * iws, -s1 * Omega * iws,
+            fs2 * p.mu_c, fs2 * p.delta_mu, s2 * invR * iws, -s2 * Omega * iws,
+            fs1, fs2, s1 * iws, s2 * iws, p.mu_c, p.delta_mu, p.delta,
+            invR, p.k2, p.c2, p.k6, p.c6, 1.0 / p.m1, 1.0 / p.m2, 1.0 / p.mc,
+            F * self.mu_s, math.exp)
+        step.holds, step.report, step.stride = holds, report, stride
         return step
 
     def _guards(self, y, F: float, Omega: float):
@@ -390,16 +488,22 @@ class StickSlipIntegrator:
                 g.append(mode * (Omega - y[3 + i] / p.R_E))
         return g
 
-    def _substep(self, h: float, F: float, Omega: float):
+    def _substep(self, h: float, F: float, Omega: float) -> bool:
+        """One substep of h [s] with its stick/slip events located; True if it ended with
+        every mode strictly holding (and F > 0). (The common case, no event, is advance's.)"""
         step = self._rk4_fn(F, Omega)
         y = self.y
+        known = self._report
+        k = known[2] if known is not None and known[0] is y and known[1] is step else None
         remaining = h
         for _ in range(MAX_EVENTS_PER_SUBSTEP):
-            y_new = step(y, remaining)
-            if step.holds(y_new):
+            y_new = step(y, remaining, k)
+            k = None
+            ok = step.holds(y_new)
+            if ok:
                 self.y = y_new
                 self.n_substeps += 1
-                return
+                return ok == 2
             g_new = self._guards(y_new, F, Omega)
             g_old = self._guards(y, F, Omega)
             tau, y_ev = remaining, y_new
@@ -409,14 +513,13 @@ class StickSlipIntegrator:
                                             F, Omega, tau)
                     if t_i < tau or y_ev is y_new:
                         tau, y_ev = t_i, y_i
-            y = y_ev
             remaining -= tau
             self.n_events += 1
-            self._switch(y, F, Omega)
+            y = self._switch(y_ev, F, Omega)
             if remaining <= EVENT_TIME_TOL:
                 self.y = y
                 self.n_substeps += 1
-                return
+                return False
             step = self._rk4_fn(F, Omega)
         raise IntegrationError(
             f"stick-slip switching did not settle within one substep at t = {self.t:.9g} s")
@@ -450,7 +553,8 @@ class StickSlipIntegrator:
         return b, yb
 
     def _switch(self, y, F: float, Omega: float):
-        """Apply the mode changes that hold at state y (just past an event)."""
+        """Apply the mode changes that hold at state y (just past an event); return the state
+        with the speed of a lining that sticks now set to the disc surface speed."""
         p = self.p
         V = Omega * p.R_E
         g = self._guards(y, F, Omega)
@@ -460,9 +564,10 @@ class StickSlipIntegrator:
             Freq = self._stick_force(i, y)
             if self.modes[i] != STICK and abs(Freq) <= F * self.mu_s:
                 self.modes[i] = STICK
-                y[3 + i] = V
+                y = _with_speed(y, i, V)
             else:
                 self.modes[i] = 1 if Freq > 0.0 else -1
+        return y
 
     # ----------------------------------------------------------------- outputs
     def outputs(self, F: float, Omega: float) -> list:
@@ -473,15 +578,24 @@ class StickSlipIntegrator:
         (the Stribeck coefficient at the current slip speed when F = 0), for clamp force
         F [N] and disc speed Omega [rad/s].
         """
-        if (F, Omega) != self._last_inputs:  # inputs changed since the last step
-            self.refresh_modes(F, Omega)
-        a1, a2, ac, Ff1, Ff2 = self._rk4_fn(F, Omega).report(self.y)
         y, x = self.y, self.x
+        if F != self._last_F or Omega != self._last_Omega:  # inputs changed since the last step
+            self.refresh_modes(F, Omega)
+            y, x_acc = self.y, self._x_acc(x, F)
+        else:
+            x_acc = self._x_acc_now  # computed by the step, F held
+        step = self._rk4_fn(F, Omega)
+        known = self._report
+        if known is not None and known[0] is y and known[1] is step:
+            a1, a2, ac, Ff1, Ff2 = known[2]
+        else:
+            a1, a2, ac, Ff1, Ff2 = report = step.report(y)
+            self._report = (y, step, report)  # the next step's first stage
         if F > 0.0:
             mu1, mu2 = abs(Ff1) / F, abs(Ff2) / F
         else:  # no clamp force: the coefficient the linings would mobilize at this slip speed
             p = self.p
             mu1, mu2 = stribeck_mu(Omega - y[3] / p.R_E, p), stribeck_mu(Omega - y[4] / p.R_E, p)
-        return [a1, a2, ac, *self._x_acc(x, F),
+        return [a1, a2, ac, *x_acc,
                 y[0], y[1], y[2], x[0], x[1], x[2], x[3], y[3], y[4], y[5], x[4], x[5], x[6], x[7],
                 Ff1, Ff2, mu1, mu2]
