@@ -135,20 +135,22 @@ class DiscBrake7DOF(base.TableSlave):
         p, integ = self._p, self._model
         F, Omega = self._inputs(p)
         try:
-            integ.advance(step_size, F, Omega)
+            row = integ.advance_outputs(step_size, F, Omega)
         except stepper.IntegrationError as exc:
             self._fail(f"do_step at t = {current_time!r} s, step {step_size!r} s: {exc}")
-        self._write_outputs(p, integ, F, Omega)
+        self._publish(row, p, integ, F, Omega)
 
     def _update_outputs(self, F=None, Omega=None):
         """Write the outputs for the state and the inputs (F [N], Omega [rad/s])."""
         p = self._p
         if F is None:
             F, Omega = self._inputs(p)
-        self._write_outputs(p, self._model, F, Omega)
+        self._publish(self._model.outputs(F, Omega), p, self._model, F, Omega)
 
-    def _write_outputs(self, p, integ, F, Omega):
-        row = integ.outputs(F, Omega)  # stepper.OUTPUT_NAMES, then clamp_force and brake_torque
+    def _publish(self, row, p, integ, F, Omega):
+        """Store an output row of the integrator (stepper.OUTPUT_NAMES), then clamp_force and
+        brake_torque, the stuck flags and the live eigenvalue outputs (computed again only
+        when the inputs changed)."""
         row += (F, _brake_torque(row[_FF1], row[_FF2], p))
         self._reals[self._out0:self._vr_growth] = row
         ints, (mode1, mode2) = self._ints, integ.modes

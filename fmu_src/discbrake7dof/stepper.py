@@ -24,6 +24,7 @@ Standard library only (the FMU runs inside C hosts that abort at exit with numpy
 from __future__ import annotations
 
 import math
+import textwrap
 
 from .physics import COORDINATES, DEFAULT, Parameters, mass_damping_stiffness, static_mu, stribeck_mu
 
@@ -268,7 +269,20 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         + report
         + "        return (y1, y2, yc, u1, u2, uc), (a1, a2, ac, Ff1, Ff2)\n"
         "\n"
-        "    return step, holds, report, stride\n")
+        "    def fuse(h, xstep):\n"
+        "        def fused(y, x, k):\n"
+        + textwrap.indent(rk4 + f"        y1, y2, yc, u1, u2, uc = {new_state}\n" + guards
+                          + f"        if not ({strict}):\n            return None\n" + report, "    ")
+        + "            X, XA = xstep(x, F)\n"
+        "            check = ac + sum(X)\n"
+        "            if check - check != 0.0:  # inf or nan\n"
+        "                return None\n"
+        "            row = [a1, a2, ac, XA[0], XA[1], XA[2], XA[3], y1, y2, yc, X[0], X[1], X[2], X[3],\n"
+        "                   u1, u2, uc, X[4], X[5], X[6], X[7], Ff1, Ff2, abs(Ff1) / F, abs(Ff2) / F]\n"
+        "            return (y1, y2, yc, u1, u2, uc), X, XA, (a1, a2, ac, Ff1, Ff2), row\n"
+        "        return fused\n"
+        "\n"
+        "    return step, holds, report, stride, fuse\n")
 
 
 def _with_speed(y: tuple, i: int, V: float) -> tuple:
@@ -330,6 +344,7 @@ class StickSlipIntegrator:
         self._last_F = self._last_Omega = None
         self._settled_F = self._settled_Omega = None
         self._report = None  # (y, step function, step.report(y)) computed last
+        self._fast = None  # (dt, F, Omega, max_step, fused step, step function) of advance_outputs
 
     # ----------------------------------------------------------------- state
     def set_initial(self, z14, t: float = 0.0):
@@ -431,6 +446,33 @@ class StickSlipIntegrator:
         if check - check != 0.0:  # inf or nan somewhere
             raise IntegrationError(f"the state became non-finite at t = {self.t:.9g} s")
 
+    def advance_outputs(self, dt: float, F: float, Omega: float) -> list:
+        """advance(dt, F, Omega), then outputs(F, Omega), in one call: a communication step.
+
+        A step like the last one (the same dt, inputs and max_step, one substep, the last
+        step ended with every mode strictly holding) runs as one generated function (the
+        ``fuse`` of the RK4 closures, with the x-block's transition), bit-identical to
+        advance() and outputs(). Anything else, or a step with an event, takes advance()."""
+        fast, known = self._fast, self._report
+        if (fast is not None and fast[0] == dt and fast[1] == F and fast[2] == Omega
+                and fast[3] == self.max_step and known[0] is self.y and known[1] is fast[5]):
+            got = fast[4](self.y, self.x, known[2])
+            if got is not None:
+                self.y, self.x, self._x_acc_now, report, row = got
+                self._report = (self.y, fast[5], report)
+                self.t += dt
+                self.n_substeps += 1
+                return row
+        self.advance(dt, F, Omega)
+        row = self.outputs(F, Omega)
+        x_step, n, h, _ = self._plans[dt]
+        if self._settled_F is not None and n == 1:  # the next step like this one is fused
+            step = self._report[1]
+            self._fast = (dt, F, Omega, self.max_step, step.fuse(h, x_step), step)
+        else:
+            self._fast = None
+        return row
+
     def _plan(self, dt: float):
         """(x-block step function, number of substeps, substep, max_step) for a step dt [s].
 
@@ -464,14 +506,14 @@ class StickSlipIntegrator:
             factory = _RK4_FACTORIES[pattern] = scope["factory"]
         invR, iws = 1.0 / p.R_E, 1.0 / p.omega_s
         fs1, fs2 = s1 * F, s2 * F
-        step, holds, report, stride = factory(
+        step, holds, report, stride, fuse = factory(
             F, Omega,
             fs1 * p.mu_c, fs1 * p.delta_mu, s1 * invR * iws, -s1 * Omega * iws,
             fs2 * p.mu_c, fs2 * p.delta_mu, s2 * invR * iws, -s2 * Omega * iws,
             fs1, fs2, s1 * iws, s2 * iws, p.mu_c, p.delta_mu, p.delta,
             invR, p.k2, p.c2, p.k6, p.c6, 1.0 / p.m1, 1.0 / p.m2, 1.0 / p.mc,
             F * self.mu_s, math.exp)
-        step.holds, step.report, step.stride = holds, report, stride
+        step.holds, step.report, step.stride, step.fuse = holds, report, stride, fuse
         return step
 
     def _guards(self, y, F: float, Omega: float):
