@@ -342,7 +342,7 @@ class StickSlipIntegrator:
     def _forget_inputs(self):
         """Forget the inputs of the last step and what was computed for them."""
         self._last_F = self._last_Omega = None
-        self._settled_F = self._settled_Omega = None
+        self._settled = None  # (F, Omega, y) after a step that ended strictly inside its modes
         self._report = None  # (y, step function, step.report(y)) computed last
         self._fast = None  # (dt, F, Omega, max_step, fused step, step function) of advance_outputs
 
@@ -421,7 +421,8 @@ class StickSlipIntegrator:
             plan = self._plan(dt)
         x_step, n, h, _ = plan
         self.x, self._x_acc_now = x_step(self.x, F)
-        if F != self._settled_F or Omega != self._settled_Omega:
+        settled = self._settled
+        if settled is None or settled[2] is not self.y or settled[0] != F or settled[1] != Omega:
             self.refresh_modes(F, Omega)
         step = self._rk4_fn(F, Omega)
         settled = False
@@ -439,7 +440,7 @@ class StickSlipIntegrator:
                 settled = True
         # a step that ended with every mode strictly holding leaves nothing for
         # refresh_modes to change while the inputs stay the same
-        self._settled_F, self._settled_Omega = (F, Omega) if settled else (None, None)
+        self._settled = (F, Omega, self.y) if settled else None
         self.t += dt
         self._last_F, self._last_Omega = F, Omega
         check = sum(self.y) + sum(self.x)
@@ -466,7 +467,7 @@ class StickSlipIntegrator:
         self.advance(dt, F, Omega)
         row = self.outputs(F, Omega)
         x_step, n, h, _ = self._plans[dt]
-        if self._settled_F is not None and n == 1:  # the next step like this one is fused
+        if self._settled is not None and n == 1:  # the next step like this one is fused
             step = self._report[1]
             self._fast = (dt, F, Omega, self.max_step, step.fuse(h, x_step), step)
         else:
