@@ -12,7 +12,8 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
   the vibration sees; the headline, target <= 2.0, aim 1.7), three outputs, and all
   outputs (fmpy's default; its cost per recorded variable lowers the ratio); also
   Trivial7DOF with pythonfmu's default one-call-per-variable getters, for comparison;
-* the FMU's integrator (discbrake7dof.stepper) run in process, without FMI;
+* the FMU's integrator (discbrake7dof.stepper) run in process, without FMI, through the
+  call the FMU's do_step makes (advance_outputs: the step and the output row);
 * the in-process scipy solutions: harness.analysis.scipy_reference (solve_ivp DOP853 with located
   stick/slip events) at the tolerance that meets the FMU's accuracy requirement
   (late-window RMS within 1 %), and the speed-ups over it (target >= 5).
@@ -20,7 +21,11 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
 Each figure is the best of --repeat runs, each run in a fresh process (a process
 that already ran an FMU keeps its module), so the machine's load matters little.
 
-    python benchmarks/bench_fmu.py [--repeat 3]
+With --instructions (needs valgrind) it also counts the machine instructions per
+communication step of the FMU and of the floor (cachegrind, the difference of a 0.5 s and
+a 1.5 s run, so start-up cancels): a figure that does not drift with the machine's load.
+
+    python benchmarks/bench_fmu.py [--repeat 3] [--instructions]
 """
 from __future__ import annotations
 
@@ -68,8 +73,7 @@ integ.set_initial([0.0] * 14)
 n = int(round(case["stop_time"] / case["output_interval"]))
 t0 = time.perf_counter()
 for _ in range(n):
-    integ.advance(case["output_interval"], F, W)
-    integ.outputs(F, W)  # the output row the FMU publishes
+    integ.advance_outputs(case["output_interval"], F, W)  # the step and the row the FMU publishes
 print(json.dumps({"wall": time.perf_counter() - t0}))
 """
 
@@ -110,10 +114,35 @@ def build_trivial(dest: Path) -> Path:
     return dest
 
 
+def instructions_per_step(fmu: Path, case: dict) -> tuple:
+    """(instructions, L1 data misses) per communication step of fmpy.simulate_fmu on `fmu`,
+    counted by valgrind's cachegrind as the difference of a 0.5 s and a 1.5 s run."""
+    counts = []
+    for stop in (0.5, 1.5):
+        with tempfile.NamedTemporaryFile(suffix=".out") as out:
+            run = subprocess.run(
+                ["valgrind", "--tool=cachegrind", "--cache-sim=yes", f"--cachegrind-out-file={out.name}",
+                 sys.executable, "-c", _RUN_FMU, str(fmu), json.dumps(dict(case, stop_time=stop))],
+                capture_output=True, text=True, check=True, cwd=REPO)
+        found = {}
+        for line in run.stderr.splitlines():
+            for key in ("I   refs:", "D1  misses:"):
+                if key in line:
+                    found[key] = int(line.split(key)[1].split()[0].replace(",", ""))
+        counts.append((found["I   refs:"], found["D1  misses:"]))
+    steps = round(1.0 / case["output_interval"])
+    return tuple((b - a) / steps for a, b in zip(*counts))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="FMU speed against the fmpy/pythonfmu floor and scipy")
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure (best is kept)")
+    ap.add_argument("--instructions", action="store_true",
+                    help="also count instructions per step with valgrind (cachegrind)")
     args = ap.parse_args(argv)
+    if args.instructions and shutil.which("valgrind") is None:
+        print("--instructions needs valgrind on PATH", file=sys.stderr)
+        return 2
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         fmu = tmp / "DiscBrake7DOF.fmu"
@@ -141,6 +170,9 @@ def main(argv=None) -> int:
         ratios = {k: sorted(f / t for f, t in zip(walls[("fmu", k)], walls[("floor", k)]))
                   for k in RECORDED}
         t_coarse = min(walls["coarse"])
+        if args.instructions:
+            counted = {name: instructions_per_step(path, dict(CASE, output=RECORDED[HEADLINE]))
+                       for name, path in (("FMU", fmu), ("floor", trivial))}
     ref = _fresh(_RUN_SCIPY, json.dumps(CASE), "1e-10")
     # the loosest tolerance whose late-window RMS is within 1 % of the tight solution
     chosen = None
@@ -174,6 +206,11 @@ def main(argv=None) -> int:
         print(f"scipy(1 %) / integrator in process  : {wall / t_step:8.2f}")
     # not the target case: what a user gains with a coarser communication step, which keeps
     # RMS and frequency within 0.1 % (the FMU still substeps at max_step = 1e-4 s)
+    if args.instructions:
+        (i_fmu, d_fmu), (i_floor, d_floor) = counted["FMU"], counted["floor"]
+        print(f"instructions per step ({HEADLINE}): FMU {i_fmu:,.0f}, floor {i_floor:,.0f}, "
+              f"FMU/floor {i_fmu / i_floor:.2f}; the model's own {i_fmu - i_floor:,.0f}")
+        print(f"L1 data-cache misses per step      : FMU {d_fmu:,.0f}, floor {d_floor:,.0f}")
     sc = _fresh(_RUN_SCIPY, coarse, chosen[0] if chosen else "1e-10")
     print(f"at output_interval 1e-3 (3000 steps): FMU {t_coarse:.3f} s, scipy "
           f"{sc['wall']:.3f} s, scipy / FMU = {sc['wall'] / t_coarse:.2f}")

@@ -204,12 +204,13 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         lines.append(f"{out}c = ({r}1 + {r}2 - c6 * {UC} - k6 * {YC}) * imc")
         return "".join(f"{pad}{line}\n" for line in lines)
 
-    rk4 = (  # y1 .. uc at the start -> the new state as one tuple expression
+    first = (  # y1 .. uc and the first stage a1, a2, ac: computed, or from k (a report of y)
         "        y1, y2, yc, u1, u2, uc = y\n"
         "        if k is None:\n"
         + stage("a", ("y1", "y2", "yc"), ("u1", "u2", "uc"), pad="            ", force=True)
         + "        else:\n"
-        "            a1, a2, ac = k[0], k[1], k[2]\n"
+        "            a1, a2, ac, _, _ = k\n")
+    rk4 = (  # from y1 .. uc and the first stage: the new state as one tuple expression
         "        hh = 0.5 * h\n"
         "        U1 = u1 + hh * a1\n        U2 = u2 + hh * a2\n        UC = uc + hh * ac\n"
         "        P1 = y1 + hh * u1\n        P2 = y2 + hh * u2\n        PC = yc + hh * uc\n"
@@ -241,7 +242,7 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         "def factory(F, Omega, A1, B1, g1, z1, A2, B2, g2, z2, fs1, fs2, q1, q2, mu_c, dmu, dlt,\n"
         "            invR, k2, c2, k6, c6, im1, im2, imc, limit, exp):\n"
         "    def step(y, h, k=None):\n"
-        + rk4
+        + first + rk4
         + f"        return {new_state}\n"
         "\n"
         "    def holds(y):\n"
@@ -261,7 +262,7 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         "    def stride(y, h, k):\n"
         "        if F <= 0.0:\n"
         "            return None\n"
-        + rk4
+        + first + rk4
         + f"        y1, y2, yc, u1, u2, uc = {new_state}\n"
         + guards
         + f"        if not ({strict}):\n"
@@ -270,15 +271,18 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         + "        return (y1, y2, yc, u1, u2, uc), (a1, a2, ac, Ff1, Ff2)\n"
         "\n"
         "    def fuse(h, xstep):\n"
-        "        def fused(y, x, k):\n"
-        + textwrap.indent(rk4 + f"        y1, y2, yc, u1, u2, uc = {new_state}\n" + guards
+        "        def fused(y, x, k):  # k: the report of y\n"
+        + textwrap.indent("        y1, y2, yc, u1, u2, uc = y\n        a1, a2, ac, _, _ = k\n"
+                          + rk4 + f"        y1, y2, yc, u1, u2, uc = {new_state}\n" + guards
                           + f"        if not ({strict}):\n            return None\n" + report, "    ")
         + "            X, XA = xstep(x, F)\n"
-        "            check = ac + sum(X)\n"
+        "            x1, x2, xc, xd, w1, w2, wc, wd = X\n"
+        "            check = ac + x1 + x2 + xc + xd + w1 + w2 + wc + wd\n"
         "            if check - check != 0.0:  # inf or nan\n"
         "                return None\n"
-        "            row = [a1, a2, ac, XA[0], XA[1], XA[2], XA[3], y1, y2, yc, X[0], X[1], X[2], X[3],\n"
-        "                   u1, u2, uc, X[4], X[5], X[6], X[7], Ff1, Ff2, abs(Ff1) / F, abs(Ff2) / F]\n"
+        "            b1, b2, bc, bd = XA\n"
+        "            row = [a1, a2, ac, b1, b2, bc, bd, y1, y2, yc, x1, x2, xc, xd,\n"
+        "                   u1, u2, uc, w1, w2, wc, wd, Ff1, Ff2, abs(Ff1) / F, abs(Ff2) / F]\n"
         "            return (y1, y2, yc, u1, u2, uc), X, XA, (a1, a2, ac, Ff1, Ff2), row\n"
         "        return fused\n"
         "\n"
