@@ -135,6 +135,17 @@ def test_unknown_exchange_is_a_usage_error(fmu_path, vehicle_fmu):
         cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=0.01, step=1e-3, exchange="seidel")
 
 
+def test_a_long_closed_loop_shows_progress(fmu_path, vehicle_fmu, monkeypatch, capsys):
+    """The master loop shows a bar over simulated time on long runs, none when told not to."""
+    from harness.simulation import cosim, fmu
+
+    monkeypatch.setattr(fmu, "PROGRESS_STEPS", 20)
+    cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=0.05, step=1e-3, progress=True)
+    assert "closed loop" in capsys.readouterr().err
+    cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=0.05, step=1e-3, progress=False)
+    assert "closed loop" not in capsys.readouterr().err
+
+
 def test_cli_vehicle_gauss_seidel_prints_the_gap(fmu_path, vehicle_fmu, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(fmu_path),
                            "--vehicle-fmu", str(vehicle_fmu), "--stop-time", "0.1",

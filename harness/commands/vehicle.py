@@ -73,7 +73,8 @@ def _main(args) -> int:
 
     with fmu_call():  # Ctrl-C/SIGTERM inside either FMU's Python: an interrupt, not an FMU error
         loop = closed_loop.run_three_ways(brake, vehicle, out, stop_time=args.stop_time,
-                                          step=args.output_interval, ways=tuple(ways))
+                                          step=args.output_interval, ways=tuple(ways),
+                                          progress=False if args.no_progress else None)
     print(loop.summary())
     from harness.simulation.held_inputs import jump_summary
 
@@ -87,7 +88,8 @@ def _main(args) -> int:
 
         gs = closed_loop._common(cosim.run_closed_loop(brake, vehicle, stop_time=args.stop_time,
                                                        step=args.output_interval,
-                                                       exchange="gauss-seidel"),
+                                                       exchange="gauss-seidel",
+                                                       progress=False if args.no_progress else None),
                                  closed_loop.COLUMNS)
         gap = cosim.compare(gs[1:], loop.results["master"][1:])
         print(f"  master gauss-seidel vs master jacobi: {gap.summary()}; vehicle_speed "

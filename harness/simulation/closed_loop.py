@@ -79,8 +79,9 @@ class ClosedLoop:
 
 def run_three_ways(brake_fmu: str | Path, vehicle_fmu: str | Path, workdir: str | Path,
                    stop_time: float = 3.5, step: float = 1e-4,
-                   ways=("master", "container", "ssp")) -> ClosedLoop:
-    """Write the SSP and the container into workdir, run the requested ways, compare them."""
+                   ways=("master", "container", "ssp"), progress: bool | None = False) -> ClosedLoop:
+    """Write the SSP and the container into workdir, run the requested ways, compare them
+    (progress: the master loop's bar, see cosim.run_closed_loop)."""
     from fmpy import simulate_fmu
 
     workdir = Path(workdir)
@@ -90,7 +91,8 @@ def run_three_ways(brake_fmu: str | Path, vehicle_fmu: str | Path, workdir: str 
     results = {}
     master = None
     if "master" in ways:
-        master = res = cosim.run_closed_loop(brake_fmu, vehicle_fmu, stop_time=stop_time, step=step)
+        master = res = cosim.run_closed_loop(brake_fmu, vehicle_fmu, stop_time=stop_time, step=step,
+                                             progress=progress)
         results["master"] = _common(res, COLUMNS)
     if "container" in ways or "ssp" in ways:
         files["ssp"] = ssp.write_ssp(brake_fmu, vehicle_fmu, workdir / f"{ssp.SYSTEM_NAME}.ssp",

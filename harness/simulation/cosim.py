@@ -40,7 +40,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from harness.simulation.fmu import FMUInstance
+from harness.simulation.fmu import FMUInstance, progress_bar
 from harness.errors import UsageError
 
 CONNECTIONS = (
@@ -126,7 +126,7 @@ def run_closed_loop(brake_fmu: str | Path, vehicle_fmu: str | Path, *, stop_time
                     vehicle_start: Mapping[str, float] | None = None,
                     record: Sequence[tuple[str, str]] = RECORDED,
                     stop_when_stopped: bool = False,
-                    exchange: str = "jacobi") -> np.ndarray:
+                    exchange: str = "jacobi", progress: bool | None = False) -> np.ndarray:
     """Co-simulate the closed loop from 0 to stop_time with communication step ``step``.
 
     brake_start / vehicle_start: start values (parameters, and inputs that are not
@@ -134,12 +134,15 @@ def run_closed_loop(brake_fmu: str | Path, vehicle_fmu: str | Path, *, stop_time
     the first communication point after the vehicle came to rest. exchange: "jacobi"
     (outputs of t + h all read, then all passed on) or "gauss-seidel" (dependency
     order, re-reading each output after its FMU's inputs were set; OMSimulator's order).
+    progress: a tqdm bar over simulated time for runs of more than fmu.PROGRESS_STEPS steps
+    (None: only on a terminal, True: always, False: never).
     """
     if exchange not in EXCHANGES:
         raise UsageError(f"exchange must be one of {', '.join(EXCHANGES)}, got {exchange!r}")
     n = n_steps(stop_time, step)
     messages: list[str] = []
     comps = {}
+    bar = progress_bar(n, progress, stop_time, desc="closed loop")
     try:
         comps["vehicle"] = _Component("vehicle", Path(vehicle_fmu), messages)
         comps["brake"] = _Component("brake", Path(brake_fmu), messages)
@@ -201,6 +204,8 @@ def run_closed_loop(brake_fmu: str | Path, vehicle_fmu: str | Path, *, stop_time
                     for fa, fb, s_vrs, d_vrs in runs:
                         fb.setReal(d_vrs, list(fa.getReal(s_vrs)))
                     rows.append(((k + 1) * step, *sample()))
+                if bar is not None:
+                    bar.step((k + 1) * step, None)
                 if stop_when_stopped and comps["vehicle"].get("stopped"):
                     break
         except ValueError:
@@ -208,6 +213,8 @@ def run_closed_loop(brake_fmu: str | Path, vehicle_fmu: str | Path, *, stop_time
         except Exception as exc:
             raise CosimError(f"closed-loop co-simulation failed: {exc}", messages) from exc
     finally:
+        if bar is not None:
+            bar.close()
         for c in comps.values():
             c.close()
     dtype = [("time", float)]

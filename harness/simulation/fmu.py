@@ -53,10 +53,10 @@ def check_size(duration: float, output_interval: float, n_columns: int, max_rows
 
 
 class _Bar:
-    def __init__(self, total: int, duration: float, enabled):
+    def __init__(self, total: int, duration: float, enabled, desc: str = "FMU run"):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=round(duration, 9), unit="s", desc="FMU run", disable=None if enabled is None
+        self.bar = tqdm(total=round(duration, 9), unit="s", desc=desc, disable=None if enabled is None
                         else not enabled, dynamic_ncols=True,
                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3g}/{total:.3g} s "
                                    "[{elapsed}<{remaining}]")
@@ -75,10 +75,12 @@ class _Bar:
         self.bar.close()
 
 
-def _progress_bar(rows: int, progress, duration: float):
-    if progress is False or rows <= PROGRESS_STEPS:
+def progress_bar(steps: int, progress, duration: float, desc: str = "FMU run"):
+    """A tqdm bar over `duration` simulated seconds for a run of `steps` steps, or None for
+    runs of at most PROGRESS_STEPS steps or progress False (None: only on a terminal)."""
+    if progress is False or steps <= PROGRESS_STEPS:
         return None
-    return _Bar(rows, duration, progress)
+    return _Bar(steps, duration, progress, desc)
 
 
 class FMURunError(RuntimeError):
@@ -216,7 +218,7 @@ class FMURunner(FMUInstance):
             self.fmu.reset()
         self._fresh = False
         self.messages.clear()
-        bar = _progress_bar(rows * k, progress, stop_time - start_time)
+        bar = progress_bar(rows * k, progress, stop_time - start_time)
         # fmu_call: Ctrl-C/SIGTERM that land in the FMU's Python code come out as themselves,
         # not as the fmi2Fatal pythonfmu makes of them (harness.simulation.interrupts)
         with fmu_call():
