@@ -209,6 +209,16 @@ def test_validate_leaves_no_temporary_folders(fmu_path, tmp_path):
     assert sorted(os.listdir(tmp)) == []
 
 
+def test_a_local_dask_cluster_leaves_no_temporary_folders(fmu_path, tmp_path):
+    """Dask's work space (its lock files) and the workers' files go to the run's scratch
+    folder, removed at the end (Dask's dask-scratch-space used to stay in the temp folder)."""
+    proc, out, tmp = _start(tmp_path, "stability", "--fmu", str(fmu_path), "--forces", "500",
+                            "--speeds", "150", "--time-domain", "--scheduler", "dask-local:1")
+    err = _wait(proc, timeout=120)
+    assert proc.returncode == 0, err
+    assert sorted(os.listdir(tmp)) == []
+
+
 def test_ctrl_c_on_the_vehicle_co_simulation_exits_130(fmu_path, vehicle_fmu, tmp_path):
     """The closed loop runs both FMUs in this process (master, container, SSP): Ctrl-C in
     any of them is an interrupt, not an FMU failure."""

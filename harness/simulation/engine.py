@@ -346,6 +346,7 @@ def session(scheduler=None, workers: int | None = None,
     check_scheduler(scheduler)
     kind, value = parse_scheduler(scheduler)
     if kind == "dask-local":
+        import dask
         from distributed import Client, LocalCluster
 
         n = value or workers or default_workers()
@@ -361,15 +362,18 @@ def session(scheduler=None, workers: int | None = None,
             # ignored meanwhile (the Dask workers inherit that and keep ignoring it):
             # Ctrl-C reaches the whole process group, and a Dask worker hit by it while
             # starting fails the start-up with a traceback; a Ctrl-C in these 1-3 s is lost
-            with deferred(), sigint_ignored():
-                cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
-                                       dashboard_address=None, host="127.0.0.1",
-                                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                       local_directory=scratch, silence_logs=logging.ERROR)
-                client = Client(cluster, set_as_default=False)
-                client.run(_use_tempdir, scratch)
-            yield client
-            done = True
+            # Dask's own work space (its lock files) goes there too, not to the system temp
+            # folder, where it would stay behind
+            with dask.config.set({"temporary-directory": scratch}):
+                with deferred(), sigint_ignored():
+                    cluster = LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
+                                           dashboard_address=None, host="127.0.0.1",
+                                           scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                           local_directory=scratch, silence_logs=logging.ERROR)
+                    client = Client(cluster, set_as_default=False)
+                    client.run(_use_tempdir, scratch)
+                yield client
+                done = True
         finally:
             _close_local_cluster(cluster, client, scratch, interrupted=not done)
     elif kind == "dask":
