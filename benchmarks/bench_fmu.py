@@ -12,6 +12,9 @@ communication steps) through fmpy.simulate_fmu. Printed, all measured in this ru
   the vibration sees; the headline, target <= 2.0, aim 1.7), three outputs, and all
   outputs (fmpy's default; its cost per recorded variable lowers the ratio); also
   Trivial7DOF with pythonfmu's default one-call-per-variable getters, for comparison;
+* the same with the pressure ramped (an fmpy input signal, half to twice the case's
+  pressure over the run), the seven accelerations recorded: inputs that change every step,
+  as in a co-simulation (the FMU then forms its live eigenvalue outputs only if read);
 * the FMU's integrator (discbrake7dof.stepper) run in process, without FMI, through the
   call the FMU's do_step makes (advance_outputs: the step and the output row);
 * the in-process scipy solutions: harness.analysis.scipy_reference (solve_ivp DOP853 with located
@@ -55,9 +58,16 @@ from discbrake7dof.physics import RPM, DEFAULT
 case = json.loads(sys.argv[2])
 sv = {"brake_pressure": case["F"] / DEFAULT.A_piston, "disc_speed": case["rpm"] * RPM}
 sv.update(json.loads(sys.argv[3]) if len(sys.argv) > 3 else {})
+signal = None
+if case.get("ramp"):  # the pressure ramps from half to twice the case's over the run
+    import numpy as np
+    t = np.linspace(0.0, case["stop_time"], 11)
+    p0 = sv.pop("brake_pressure")
+    signal = np.array(list(zip(t, np.linspace(0.5 * p0, 2.0 * p0, 11), np.full(11, sv.pop("disc_speed")))),
+                      dtype=[("time", float), ("brake_pressure", float), ("disc_speed", float)])
 t0 = time.perf_counter()
 r = fmpy.simulate_fmu(sys.argv[1], stop_time=case["stop_time"], output_interval=case["output_interval"],
-                      start_values=sv, output=case.get("output"))
+                      start_values=sv, output=case.get("output"), input=signal)
 wall = time.perf_counter() - t0
 assert abs(r["time"][-1] - case["stop_time"]) < 1e-9, "truncated run"
 print(json.dumps({"wall": wall, "rows": len(r)}))
@@ -153,7 +163,8 @@ def main(argv=None) -> int:
         case = cases[HEADLINE]
         # interleaved, so that a slow phase of a shared machine hits every figure alike
         coarse = json.dumps(dict(CASE, output_interval=1e-3, output=RECORDED[HEADLINE]))
-        walls = {"default": [], "step": [], "coarse": []}
+        ramp = json.dumps(dict(CASE, output=RECORDED[HEADLINE], ramp=True))
+        walls = {"default": [], "step": [], "coarse": [], "ramp": [], "ramp floor": []}
         walls.update({(w, k): [] for k in RECORDED for w in ("fmu", "floor")})
         loads = []
         for _ in range(args.repeat):
@@ -165,6 +176,8 @@ def main(argv=None) -> int:
             walls["default"].append(_fresh(_RUN_FMU, str(trivial), case,
                                            json.dumps({"flat_getters": False}))["wall"])
             walls["step"].append(_fresh(_RUN_STEPPER, case)["wall"])
+            walls["ramp"].append(_fresh(_RUN_FMU, str(fmu), ramp)["wall"])
+            walls["ramp floor"].append(_fresh(_RUN_FMU, str(trivial), ramp)["wall"])
         t_fmu, t_floor = min(walls[("fmu", HEADLINE)]), min(walls[("floor", HEADLINE)])
         t_default, t_step = min(walls["default"]), min(walls["step"])
         ratios = {k: sorted(f / t for f, t in zip(walls[("fmu", k)], walls[("floor", k)]))
@@ -193,6 +206,9 @@ def main(argv=None) -> int:
         mark = "   <- headline (target <= 2.0, aim 1.7)" if k == HEADLINE else ""
         print(f"{k:22s} {f:8.3f} {t:9.3f} {f / t:9.2f}   "
               f"{', '.join(f'{r:.2f}' for r in ratios[k])}{mark}")
+    t_ramp, t_ramp_floor = min(walls["ramp"]), min(walls["ramp floor"])
+    print(f"{'ramped pressure (7 acc.)':22s} {t_ramp:8.3f} {t_ramp_floor:9.3f} "
+          f"{t_ramp / t_ramp_floor:9.2f}   inputs change every step")
     print(f"Trivial7DOF, pythonfmu's default getters ({HEADLINE}): {t_default:.3f} s "
           f"(FMU / this = {t_fmu / t_default:.2f})")
     print(f"FMU compute above the floor         : {t_fmu - t_floor:8.3f} s")

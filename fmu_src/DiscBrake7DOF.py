@@ -91,6 +91,9 @@ class DiscBrake7DOF(base.TableSlave):
         self._vr_growth, self._vr_freq = vr["growth_rate"], vr["unstable_frequency"]
         self._vr_stuck1, self._vr_stuck2 = vr["stuck1"], vr["stuck2"]
         self._vr_n_unstable = vr["n_unstable"]
+        # the live eigenvalues (~0.1-0.5 ms, every step while the inputs change): on the first read
+        self._stability_pending = (frozenset((self._vr_growth, self._vr_freq, self._vr_n_unstable)),
+                                   self._form_stability)
         assert tuple(interface.OUTPUTS)[:self._vr_growth - self._out0] == \
             stepper.OUTPUT_NAMES + ("clamp_force", "brake_torque")
 
@@ -158,9 +161,15 @@ class DiscBrake7DOF(base.TableSlave):
         ints[self._vr_stuck2] = 1 if mode2 == _STICK and F > 0.0 else 0
         key = self._stab_key
         if key is None or key[0] != F or key[1] != Omega or key[2] is not p:
-            # eigenvalues only when the inputs changed
+            # eigenvalues only when the inputs changed, and only once they are read
             self._stab_key = (F, Omega, p)
-            self._set_stability(*stability.live_outputs(F, Omega, p, self._warm))
+            self._pending = self._stability_pending
+
+    def _form_stability(self):
+        """Write the live stability outputs for the inputs of the last step (see _publish)."""
+        F, Omega, p = self._stab_key
+        self._pending = None
+        self._set_stability(*stability.live_outputs(F, Omega, p, self._warm))
 
     def _set_stability(self, n_unstable, growth_rate, unstable_frequency):
         self._ints[self._vr_n_unstable] = int(n_unstable)
@@ -169,9 +178,11 @@ class DiscBrake7DOF(base.TableSlave):
     # ------------------------------------------------------------------ FMU state
     def _adapter_state(self):
         stab = None
-        if self._stab_key is not None:
+        if self._stab_key is not None:  # with the values of the last read, and whether the
+            # inputs changed since (pending: formed on the next read, from the same warm roots)
             stab = [self._stab_key[0], self._stab_key[1], self._ints[self._vr_n_unstable],
-                    self._reals[self._vr_growth], self._reals[self._vr_freq]]
+                    self._reals[self._vr_growth], self._reals[self._vr_freq],
+                    self._pending is not None]
         return {"warned": self._warned_negative_pressure, "stab": stab,
                 "warm": {str(n): [[z.real, z.imag] for z in roots] for n, roots in self._warm.items()},
                 "integ": None if self._model is None else self._model.get_state()}
@@ -187,8 +198,11 @@ class DiscBrake7DOF(base.TableSlave):
             self._model.set_state(state["integ"])
         self._warm = {int(n): tuple(complex(re, im) for re, im in roots)
                       for n, roots in state["warm"].items()}
-        self._stab_key = None
+        self._stab_key, self._pending = None, None
         if state["stab"] is not None and self._p is not None:
-            F, Omega, n, g, f = state["stab"]
+            F, Omega, n, g, f, pending = state["stab"]
             self._stab_key = (F, Omega, self._p)
-            self._set_stability(n, g, f)
+            if n is not None:  # None: never formed yet
+                self._set_stability(n, g, f)
+            if pending:
+                self._pending = self._stability_pending

@@ -147,6 +147,10 @@ class TableSlave(Fmi2Slave):
       already checked), then write the outputs.
     * ``_adapter_state()`` / ``_restore_adapter_state(state)``: the adapter's own part of
       the FMU state (JSON-serializable), the model's state included (None if not started).
+
+    Outputs that are costly and often not read can be formed on the first read: set
+    ``self._pending = (value references, form)``; every getter calls ``form()`` (which
+    writes those outputs and sets ``_pending`` back to None) before it reads any of them.
     """
 
     def __init_subclass__(cls, **kwargs):
@@ -162,6 +166,7 @@ class TableSlave(Fmi2Slave):
         self._model = None
         self._dirty = True  # outputs not up to date with the state and the inputs
         self._real_vrs = set()  # value references of the Real variables
+        self._pending = None  # (value references, form()) of outputs formed only when read
 
     # ------------------------------------------------------------------ registration
     def add_variables(self, causality: str, rows, kind: str = "Real", group: str = None,
@@ -208,6 +213,9 @@ class TableSlave(Fmi2Slave):
         def get():
             if self._dirty:
                 self._refresh()
+            pending = self._pending
+            if pending is not None and vr in pending[0]:
+                pending[1]()
             return store[vr]
         return get
 
@@ -289,6 +297,9 @@ class TableSlave(Fmi2Slave):
                 self._refresh()
             if not self._real_vrs.issuperset(vrs):
                 self._wrong_type(vrs, self._real_vrs, "Real")
+            pending = self._pending
+            if pending is not None and not pending[0].isdisjoint(vrs):
+                pending[1]()
             reals = self._reals
             return [reals[vr] for vr in vrs]
         except Exception as exc:
@@ -304,6 +315,9 @@ class TableSlave(Fmi2Slave):
     def _get_values(self, vrs, values, kind):
         if self._dirty:
             self._refresh()
+        pending = self._pending
+        if pending is not None and not pending[0].isdisjoint(vrs):
+            pending[1]()
         valid = {vr for vr, v in enumerate(values) if v is not None}
         if not valid.issuperset(vrs):
             self._wrong_type(vrs, valid, kind)

@@ -315,6 +315,53 @@ def test_rollback_with_changing_inputs_replays_live_stability_bit_identically(lo
         s.freeInstance()
 
 
+def test_live_stability_is_formed_when_read(low_level):
+    """With inputs that change every step, the live eigenvalues are formed only when a host
+    reads them: read every 25th step (and across a saved/restored state) they equal those of
+    a host that reads them every step, and the eigenvalues of the Jacobian at those inputs;
+    the motion is the same whatever is read."""
+    from discbrake7dof import stability
+    from discbrake7dof.physics import DEFAULT, RPM
+
+    unzip, md, vr = low_level
+    live = ("growth_rate", "unstable_frequency")
+
+    def inputs(k):
+        return 1.5e6 + 2e4 * k, (120.0 - 0.2 * k) * RPM
+
+    def run(name, every):
+        s = _slave(unzip, md, name)
+        rows, motion = {}, []
+        try:
+            _start(s, vr, 500.0, 120.0)
+            state = None
+            for k in range(200):
+                s.setReal([vr["brake_pressure"], vr["disc_speed"]], list(inputs(k)))
+                s.doStep(currentCommunicationPoint=k * 1e-4, communicationStepSize=1e-4)
+                motion.append(s.getReal([vr["a_y1"], vr["x1"]]))
+                if k == 80:
+                    state = s.getFMUstate()  # pending eigenvalues are part of the state
+                if k == 120:
+                    s.setFMUstate(state)
+                    s.freeFMUstate(state)
+                if k % every == 0:
+                    rows[k] = (*s.getReal([vr[n] for n in live]), *s.getInteger([vr["n_unstable"]]))
+        finally:
+            s.terminate()
+            s.freeInstance()
+        return rows, np.array(motion)
+
+    eager, motion_e = run("live_eager", 1)
+    lazy, motion_l = run("live_lazy", 25)
+    assert np.array_equal(motion_e, motion_l)
+    assert set(lazy) == set(range(0, 200, 25))
+    for k, (g, f, n) in lazy.items():
+        assert (g, f) == pytest.approx(eager[k][:2], rel=1e-9, abs=1e-9) and n == eager[k][2]
+        pressure, omega = inputs(k)  # the inputs of that step
+        cold = stability.live_outputs(pressure * DEFAULT.A_piston, omega, DEFAULT)
+        assert (n, g, f) == pytest.approx(cold, rel=1e-9, abs=1e-9)
+
+
 def test_reset_returns_to_a_fresh_instance(runner):
     a = runner.run(op(1000.0, 150.0, k2=8e5), stop_time=0.2, output_interval=1e-4)
     b = runner.run(op(1000.0, 150.0, k2=8e5), stop_time=0.2, output_interval=1e-4)

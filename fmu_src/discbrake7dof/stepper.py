@@ -345,7 +345,7 @@ class StickSlipIntegrator:
 
     def _forget_inputs(self):
         """Forget the inputs of the last step and what was computed for them."""
-        self._last_F = self._last_Omega = None
+        self._last_F = self._last_Omega = self._last_dt = None
         self._settled = None  # (F, Omega, y) after a step that ended strictly inside its modes
         self._report = None  # (y, step function, step.report(y)) computed last
         self._fast = None  # (dt, F, Omega, max_step, fused step, step function) of advance_outputs
@@ -468,10 +468,14 @@ class StickSlipIntegrator:
                 self.t += dt
                 self.n_substeps += 1
                 return row
+        # inputs that change every step (a ramp, a co-simulation) never reach the fused
+        # step: it is made only once a step repeats the last one's step and inputs
+        repeated = dt == self._last_dt and F == self._last_F and Omega == self._last_Omega
         self.advance(dt, F, Omega)
         row = self.outputs(F, Omega)
+        self._last_dt = dt
         x_step, n, h, _ = self._plans[dt]
-        if self._settled is not None and n == 1:  # the next step like this one is fused
+        if repeated and self._settled is not None and n == 1:  # the next step like this is fused
             step = self._report[1]
             self._fast = (dt, F, Omega, self.max_step, step.fuse(h, x_step), step)
         else:
