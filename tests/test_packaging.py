@@ -115,3 +115,55 @@ def test_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 3 and all("RMS a_y1(late)" in line for line in lines), proc.stdout
     assert _snapshot(site) == before  # nothing written into the installed package
+
+
+# --------------------------------------------------------------------------- stale default builds
+
+def _rewrite(fmu: Path, name: str, data: bytes) -> None:
+    """Replace one member of an FMU archive (as an FMU built from older sources has it)."""
+    import zipfile
+
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            zout.writestr(item.filename, data if item.filename == name else zin.read(item.filename))
+    tmp.replace(fmu)
+
+
+def test_a_default_build_from_older_sources_is_rebuilt(fmu_path, tmp_path, capsys):
+    """The default FMU (artifacts/) is rebuilt, with a note, when the tool's sources changed
+    since it was built (an upgrade); a current one is used as it is."""
+    from fmpy import read_model_description
+
+    from harness.simulation import build
+
+    default = tmp_path / "artifacts" / "DiscBrake7DOF.fmu"
+    default.parent.mkdir()
+    shutil.copy(fmu_path, default)
+    guid = read_model_description(str(default)).guid
+    assert build.stale("brake", default) is None
+    assert build.ensure_fmu(default) == default
+    assert read_model_description(str(default)).guid == guid  # current: not rebuilt
+    assert "rebuilding" not in capsys.readouterr().err
+
+    _rewrite(default, "resources/discbrake7dof/stepper.py", b"# an older stepper\n")
+    assert build.stale("brake", default) == "discbrake7dof/stepper.py changed since it was built"
+    build.ensure_fmu(default)
+    assert "note: rebuilding" in capsys.readouterr().err
+    assert read_model_description(str(default)).guid != guid
+    assert build.stale("brake", default) is None
+
+
+def test_a_default_build_missing_a_source_file_is_stale(fmu_path, tmp_path):
+    import zipfile
+
+    from harness.simulation import build
+
+    old = tmp_path / "old.fmu"
+    with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(old, "w") as zout:
+        for item in zin.infolist():
+            if item.filename != "resources/discbrake7dof/stability.py":
+                zout.writestr(item.filename, zin.read(item.filename))
+    assert build.stale("brake", old) == "discbrake7dof/stability.py is not in it"
+    (tmp_path / "junk.fmu").write_bytes(b"not a zip")
+    assert "not a readable FMU" in build.stale("brake", tmp_path / "junk.fmu")

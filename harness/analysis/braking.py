@@ -57,6 +57,13 @@ SIGNAL_DTYPE = [("time", float), ("brake_pressure", float), ("disc_speed", float
 
 # --------------------------------------------------------------------------- inputs
 
+STOP_OUTPUTS = ("a_y1", "a_y2", "a_yc", "a_x1", "Ff1", "Ff2", "brake_torque", "clamp_force",
+                "stuck1", "stuck2")
+"""What a stop records: its disc speed changes every step, so recording the FMU's live
+eigenvalue outputs as well would form them every step (harness.analysis.linear gives the
+growth rates the onset is compared with)."""
+
+
 def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
                  duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
                  stop_time: float | None = None) -> np.ndarray:
@@ -155,7 +162,8 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     p = brake_of(par)
     signals = stop_signals(pressure, v0_kmh, duration, rolling_radius)
     res = runner.run(par, stop_time=duration, output_interval=output_interval,
-                     input_signals=signals, steps_per_output=steps_per_output)
+                     input_signals=signals, steps_per_output=steps_per_output,
+                     outputs=STOP_OUTPUTS)
     t = res["time"]
     c, g = metrics.envelope_rate_series(t, res["a_y1"], window=window, span=span,
                                         step=ENVELOPE_STEP)

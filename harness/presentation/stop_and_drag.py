@@ -12,7 +12,8 @@ import numpy as np
 
 from harness.analysis import linear, metrics
 from harness import units
-from harness.analysis.braking import ENVELOPE_STEP, ENVELOPE_WINDOW, DragSweep, StopResult, speed_at
+from harness.analysis.braking import (ENVELOPE_STEP, ENVELOPE_WINDOW, STOP_OUTPUTS, DragSweep,
+                                      StopResult, speed_at)
 from harness.presentation import figures
 
 
@@ -25,8 +26,7 @@ def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list
     t = res["time"]
     v0_rpm = units.rpm_from_kmh(stop.v0_kmh, stop.rolling_radius)
     rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in t])
-    cols = ["a_y1", "a_y2", "a_yc", "a_x1", "Ff1", "Ff2", "brake_torque", "clamp_force",
-            "stuck1", "stuck2"]
+    cols = list(STOP_OUTPUTS)
     data = np.column_stack([t, rpm] + [res[c] for c in cols])
     hist = outdir / f"{stem}.csv"
     np.savetxt(hist, data, delimiter=",", header=",".join(["time_s", "disc_speed_rpm"] + cols),

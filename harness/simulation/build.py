@@ -218,6 +218,12 @@ def repack(raw: Path, output: Path, patch) -> Path:
     return output
 
 
+#: FMU -> (the source folder of its slave, the slave, the project files packed beside it)
+PACKED = {"brake": (FMU_SRC, "DiscBrake7DOF.py", ("discbrake7dof", FMU_SRC / FOUNDATION)),
+          "vehicle": (FMU_SRC / "vehicle", "QuarterVehicle.py",
+                      ("quarter_vehicle.py", FMU_SRC / FOUNDATION))}
+
+
 def build_brake(output: str | Path = DEFAULT_FMU, parameters: dict | None = None,
                 source: str | None = None) -> Path:
     """Build DiscBrake7DOF.fmu at output in this process; return its path.
@@ -239,15 +245,14 @@ def build_brake(output: str | Path = DEFAULT_FMU, parameters: dict | None = None
                      + record["source"] + ": " + ", ".join(f"{k}={v:g}" for k, v in
                                                           sorted(record["values"].items())))
             return _pretty(parse_bare(ET.tostring(root)))
-    return build_slave(FMU_SRC, "DiscBrake7DOF.py", ["discbrake7dof", FOUNDATION], output,
-                       patch, extra_files=extra)
+    src_dir, slave, project = PACKED["brake"]
+    return build_slave(src_dir, slave, list(project), output, patch, extra_files=extra)
 
 
 def build_vehicle(output: str | Path = DEFAULT_VEHICLE_FMU) -> Path:
     """Build QuarterVehicle.fmu at output in this process; return its path."""
-    return build_slave(FMU_SRC / "vehicle", "QuarterVehicle.py",
-                       ["quarter_vehicle.py", FMU_SRC / FOUNDATION], output,
-                       patch_vehicle_description)
+    src_dir, slave, project = PACKED["vehicle"]
+    return build_slave(src_dir, slave, list(project), output, patch_vehicle_description)
 
 
 #: FMU -> (in-process build routine, default output, one-line description)
@@ -323,10 +328,44 @@ def build_fmu(output: str | Path = DEFAULT_FMU, parameter_set: str | Path | None
     return run_builder("brake", output, parameter_set)
 
 
+def stale(script: str, path: str | Path) -> str | None:
+    """Why the FMU at path was not built from the current sources of `script`'s FMU (a
+    Python file of its resources/ that differs from the source, or a source file it lacks),
+    or None if it was."""
+    target = SCRIPTS.get(script, script)
+    src_dir, slave, project = PACKED[target]
+    sources = {slave: src_dir / slave}
+    for item in project:
+        item = Path(item) if Path(item).is_absolute() else src_dir / item
+        if item.is_dir():
+            sources.update({f"{item.name}/{f.relative_to(item).as_posix()}": f
+                            for f in sorted(item.rglob("*.py")) if "__pycache__" not in f.parts})
+        else:
+            sources[item.name] = item
+    try:
+        with zipfile.ZipFile(path) as fmu:
+            for rel, src in sources.items():
+                try:
+                    packed = fmu.read("resources/" + rel)
+                except KeyError:
+                    return f"{rel} is not in it"
+                if packed != src.read_bytes():
+                    return f"{rel} changed since it was built"
+    except zipfile.BadZipFile:
+        return "it is not a readable FMU (zip) file"
+    return None
+
+
 def ensure_built(script: str, path: str | Path, rebuild: bool = False) -> Path:
-    """The FMU at path, built by run_builder(script) first if it is missing (or rebuild is set)."""
+    """The default FMU at path, built by run_builder(script) first if it is missing, was
+    built from other sources than the current ones (an older version of the tool: it is
+    rebuilt, with a note on stderr), or rebuild is set. Never called for an FMU the user
+    named (an explicit --fmu is used as it is)."""
     path = Path(path)
-    if rebuild or not path.is_file():
+    reason = None if rebuild or not path.is_file() else stale(script, path)
+    if reason:
+        print(f"note: rebuilding {path}: {reason}", file=sys.stderr)
+    if rebuild or not path.is_file() or reason:
         run_builder(script, path)
     return path
 
