@@ -18,16 +18,29 @@ CASES = {  # FMU fixture: (inputs of the normal run, refused input, output read 
 }
 
 
+#: the refused call of each cycle: the entry points with a guard of their own (do_step and
+#: get_real, the calls of every step) and one through the guard's wrapper (set_real)
+REFUSALS = {
+    "NaN input": 's.setReal([vr[{refused_input!r}]], [float("nan")])',
+    "NaN step": 's.exitInitializationMode(); s.doStep(0.0, float("nan"))',
+    "zero step": "s.exitInitializationMode(); s.doStep(0.0, 0.0)",
+    "Integer read as Real": "s.exitInitializationMode(); s.getReal([INTEGER])",
+}
+
+
+@pytest.mark.parametrize("refusal", sorted(REFUSALS))
 @pytest.mark.parametrize("fixture", sorted(CASES))
-def test_many_refused_inputs_then_reset_and_run_normally(fixture, request):
+def test_many_refused_inputs_then_reset_and_run_normally(fixture, refusal, request):
     fmu = str(request.getfixturevalue(fixture))
     inputs, refused_input, outputs = CASES[fixture]
+    refused_call = REFUSALS[refusal].format(refused_input=refused_input)
     code = textwrap.dedent(f"""
         import gc, sys
         from fmpy import read_model_description, extract
         from fmpy.fmi2 import FMU2Slave
         md = read_model_description({fmu!r})
         vr = {{v.name: v.valueReference for v in md.modelVariables}}
+        INTEGER = next(v.valueReference for v in md.modelVariables if v.type != "Real")
         s = FMU2Slave(guid=md.guid, unzipDirectory=extract({fmu!r}),
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
         s.instantiate()
@@ -51,7 +64,7 @@ def test_many_refused_inputs_then_reset_and_run_normally(fixture, request):
             s.setupExperiment(startTime=0.0)
             s.enterInitializationMode()
             try:
-                s.setReal([vr[{refused_input!r}]], [float("nan")])
+                {refused_call}
             except Exception:
                 refused += 1
             s.reset()
