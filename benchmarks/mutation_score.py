@@ -2,6 +2,7 @@
 
     python benchmarks/mutation_score.py [--stage build/mutation] [--max-children 2]
                                         [--timeout 1500] [--resume [--recheck]] [--report-only]
+                                        [--only discbrake7dof/stepper.py ...]
 
 mutmut 3 names every mutant by its file's path (``fmu_src/discbrake7dof/physics.py`` would
 become module ``fmu_src.discbrake7dof.physics``) and only recognises the source at the top
@@ -15,6 +16,11 @@ install). The working tree is never modified.
 Prints the score per module (killed / (killed + survived); timeouts count as killed,
 mutants no core test reaches are listed apart) and every survivor with its diff, which is
 what docs/mutation.md records and explains. Exit status 0 if the run completed, 1 if not.
+
+``--only`` restricts the staged ``only_mutate`` to some of its paths (stage paths, as in
+pyproject.toml's ``[tool.mutmut]``), e.g. to measure one module again after it changed; the
+tests run are the same. Give it again with ``--resume`` (the stage's configuration is
+rewritten then).
 """
 from __future__ import annotations
 
@@ -51,7 +57,7 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {v!r} to TOML")
 
 
-def stage(dest: Path) -> None:
+def stage(dest: Path, only=None) -> None:
     """A fresh stage: the core at the top level and the mutmut/pytest configuration."""
     if dest.exists():
         shutil.rmtree(dest)
@@ -59,12 +65,20 @@ def stage(dest: Path) -> None:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
     for src, name in STAGE:
         shutil.copytree(ROOT / src, dest / name, ignore=ignore)
-    write_config(dest)
+    write_config(dest, only)
 
 
-def write_config(dest: Path) -> None:
-    """The stage's pyproject.toml: the checkout's [tool.mutmut] and [tool.pytest.ini_options]."""
+def only_mutate() -> list:
+    """The checkout's [tool.mutmut] only_mutate (stage paths)."""
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]
+
+
+def write_config(dest: Path, only=None) -> None:
+    """The stage's pyproject.toml: the checkout's [tool.mutmut] and [tool.pytest.ini_options]
+    (only: a subset of only_mutate to mutate instead of all of it)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
+    if only:
+        config["mutmut"]["only_mutate"] = list(only)
     lines = []
     for section in ("mutmut", "pytest.ini_options"):
         table = config
@@ -205,13 +219,19 @@ def main(argv=None) -> int:
                     help="with --resume: re-test the survivors (and untested mutants) of the last run "
                          "against the current tests")
     ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
+    ap.add_argument("--only", nargs="+", metavar="PATH",
+                    help="mutate only these of pyproject.toml's only_mutate paths (stage paths, "
+                         "e.g. discbrake7dof/stepper.py; default: all of them)")
     args = ap.parse_args(argv)
+    unknown = [p for p in args.only or () if p not in only_mutate()]
+    if unknown:
+        ap.error(f"--only: {', '.join(unknown)} not in [tool.mutmut] only_mutate {only_mutate()}")
     ok = True
     if not args.report_only:
         names = ()
         if args.resume and (args.stage / "mutants").is_dir():
             refresh_tests(args.stage)
-            write_config(args.stage)
+            write_config(args.stage, args.only)
             if args.recheck:
                 status = results(args.stage)
                 names = sorted(n for n, st in status.items() if st in SURVIVED | {"not checked", "no tests"})
@@ -223,7 +243,7 @@ def main(argv=None) -> int:
                         names.append(module + ".*")
                 print(f"re-testing {len(names)} survivors / unchecked mutants (patterns)")
         else:
-            stage(args.stage)
+            stage(args.stage, args.only)
         ok = run_mutmut(args.stage, args.max_children, args.timeout, names)
     report(args.stage, show_diffs=not args.no_diffs)
     return 0 if ok else 1

@@ -404,6 +404,22 @@ def test_a_stuck_lining_stays_stuck_while_the_load_is_within_the_limit():
     assert integ.state()[7] == V
 
 
+def test_a_stuck_outer_lining_stays_stuck_while_the_load_is_within_the_limit():
+    """The same for lining 2 (its speed is y[4]). Slip: the stick test of lining i reading
+    y[3 - i] (lining 2 then compared the caliper's position with the disc speed and slid)."""
+    p = ASYM.with_values(R_E=0.125)  # V / R_E == Omega exactly
+    F, Omega = 500.0, 16 * RPM
+    V = Omega * p.R_E
+    load = 0.6 * F * physics.static_mu(p)
+    integ = stepper.StickSlipIntegrator(p)
+    integ.set_initial([0.0, load / p.k2, 0.0, 0, 0, 0, 0, 0.5 * V, V, V, 0, 0, 0, 0])
+    integ.refresh_modes(F, Omega)  # sliding at v_rel == 0 within the limit: sticks
+    assert integ.modes == [1, stepper.STICK]
+    set_y(integ, 4, V * (1 + 1e-14))  # rounding off the disc speed is snapped back
+    integ.refresh_modes(0.7 * F, Omega)
+    assert integ.modes == [1, stepper.STICK] and integ.y[4] == V
+
+
 @pytest.mark.parametrize("F", [500.0, 1.0])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_a_stuck_lining_breaks_loose_when_the_clamp_force_drops(sign, F):
@@ -570,3 +586,131 @@ def test_a_light_clamp_force_at_zero_speed_is_stuck_too():
     n, g, f = live.live_outputs(0.5, 0.0)
     assert live.live_outputs(500.0, 0.0) == pytest.approx((n, g, f), rel=1e-9)  # F only enters x
     assert len(live.eigenvalues(0.5, 0.0)) == 10
+
+
+# --------------------------------------------------------------------------- reused work (fast paths)
+
+@pytest.fixture(autouse=True)
+def cold_rk4_factories():
+    """Each test here generates the RK4 closures it steps with (stepper._RK4_FACTORIES is a
+    module-wide cache: otherwise only the first test that needs a mode pattern generates it,
+    and mutmut, which maps tests to the functions they call, would test the generator's
+    mutants with those few tests alone; see docs/mutation.md)."""
+    stepper._RK4_FACTORIES.clear()
+
+
+@pytest.mark.parametrize("modes", [(1, -1), (-1, 1), (0, 1)])
+def test_output_row_with_a_quadratic_stribeck_exponent(modes):
+    """delta = 2 (a Gaussian Stribeck curve): the rows are eq. 1 with mu = mu_c + Delta mu
+    exp(-(v_rel / omega_s)^2). Slip: the closed form of delta = 1, A + B exp(g u + z), chosen
+    for another delta (`p.delta == 2.0`)."""
+    p = ASYM.with_values(delta=2.0, R_E=0.125)  # V / R_E == Omega exactly
+    F, Omega = 700.0, 30 * RPM
+    V = Omega * p.R_E
+    u = [V if s == 0 else V * (1.0 - 0.4 * s) for s in modes]  # v_rel of sign s: sliding s
+    y1 = 0.3 * F * physics.static_mu(p) / p.k2 if modes[0] == 0 else 2e-6
+    z = [y1, -1e-6, 5e-7, 0, 0, 0, 0, u[0], u[1], 1e-3, 0, 0, 0, 0]
+    integ = stepper.StickSlipIntegrator(p)
+    integ.set_initial(z)
+    row = dict(zip(stepper.OUTPUT_NAMES, integ.outputs(F, Omega)))
+    assert tuple(integ.modes) == modes
+    Ff = [p.c2 * (u[i] - z[9]) + p.k2 * (z[i] - z[2]) if modes[i] == 0
+          else physics.friction_force(F, Omega, u[i], p) for i in (0, 1)]
+    ay = physics.y_accelerations(z[0], z[1], z[2], u[0], u[1], z[9], *Ff, p)
+    assert [row["Ff1"], row["Ff2"]] == pytest.approx(Ff, rel=1e-12)
+    for i, name in ((0, "a_y1"), (1, "a_y2")):
+        assert row[name] == (0.0 if modes[i] == 0 else pytest.approx(ay[i], rel=1e-10))
+    assert row["a_yc"] == pytest.approx(ay[2], rel=1e-10)
+
+
+def fresh_copy(integ):
+    """A new integrator restored from integ's state: it has computed nothing yet."""
+    b = stepper.StickSlipIntegrator(integ.p, max_step=integ.max_step)
+    b.set_state(integ.get_state())
+    return b
+
+
+CHANGES = ["clamp force", "disc speed", "lining speed set", "caliper moved", "none"]
+
+
+@pytest.mark.parametrize("change", CHANGES)
+@pytest.mark.parametrize("drive", ["advance, outputs", "advance_outputs", "outputs first"])
+def test_reused_work_belongs_to_its_state_and_inputs(change, drive):
+    """What the stepper reuses (the report of a state as the next step's first RK4 stage,
+    the mode refresh skipped after steps that ended strictly inside their modes, the step's
+    x accelerations in the output row, the fused step of advance_outputs) belongs to one
+    state and one set of inputs: after the inputs change or the state is set from outside,
+    a running integrator computes, bit for bit, what a fresh one restored from its state
+    computes. Slips: the report reused for another state or step function, the settled check
+    joined by `and` or reading the wrong field, outputs() keeping the modes and x
+    accelerations of the last step's inputs."""
+    a, p, F, Omega, V = stuck_start()  # lining 1 stuck at 0.6 of its limit, lining 2 sliding
+    dt = 1e-4
+    for _ in range(6):  # lining 2 sticks too; settled steps (advance_outputs: fused ones)
+        if drive == "advance_outputs":
+            a.advance_outputs(dt, F, Omega)
+        else:
+            a.advance(dt, F, Omega)
+            a.outputs(F, Omega)
+    assert a._settled is not None and a.modes == [stepper.STICK, stepper.STICK]  # the premise
+    F2, W2 = {"clamp force": (0.5 * F, Omega), "disc speed": (F, 1.2 * Omega)}.get(change, (F, Omega))
+    if change == "lining speed set":  # off the disc speed: it slides
+        set_y(a, 3, 0.9 * V)
+    elif change == "caliper moved":  # the stick forces change, within the limit: same modes
+        set_y(a, 2, a.y[2] + 0.05 * F * physics.static_mu(p) / p.k2)
+    b = fresh_copy(a)
+    n_events = a.n_events
+    if drive == "outputs first" and change != "lining speed set":
+        # the row at the new inputs before any step with them (outputs() at the last step's
+        # inputs keeps its modes: a speed set from outside is looked at by the next step)
+        assert a.outputs(F2, W2) == b.outputs(F2, W2)
+    slid = False
+    for _ in range(4):
+        if drive == "advance_outputs":
+            row_a = a.advance_outputs(dt, F2, W2)
+        else:
+            a.advance(dt, F2, W2)
+            row_a = a.outputs(F2, W2)
+        b.advance(dt, F2, W2)
+        assert row_a == b.outputs(F2, W2)
+        assert a.get_state() == b.get_state()
+        slid |= a.modes[0] != stepper.STICK or a.n_events > n_events  # (or slid and stuck again)
+    assert slid == (change in ("clamp force", "disc speed", "lining speed set"))
+
+
+def test_fused_steps_are_taken_only_for_the_step_they_were_made_for():
+    """advance_outputs against advance() + outputs(), bit for bit, from rest at the paper's
+    brake (stick/slip events at constant inputs): one substep per step (fused steps meeting
+    events), steps of two substeps repeated, a finer max_step, a step a few ulp longer.
+    Slips: a fused step made for a step of several substeps (it would step the tangential
+    motion by one substep only), taken for another dt or max_step, or a refused fused step
+    (an event) not handed to advance()."""
+    a, b = stepper.StickSlipIntegrator(DEFAULT), stepper.StickSlipIntegrator(DEFAULT)
+    for integ in (a, b):
+        integ.set_initial([0.0] * 14)
+    F, Omega, h = 1500.0, 15 * RPM, a.max_step
+    fused = 0
+    for k in range(400):
+        dt = 2 * h if 100 <= k < 150 else (h * (1 + 4e-16) if k % 40 == 39 else h)
+        if k == 250:
+            for integ in (a, b):
+                integ.max_step = 0.5 * h
+        fused += a._fast is not None and a._fast[0] == dt
+        row = a.advance_outputs(dt, F, Omega)
+        b.advance(dt, F, Omega)
+        assert row == b.outputs(F, Omega)
+        assert a.get_state() == b.get_state()
+    assert fused >= 150 and a.n_events >= 4  # the premise: fused steps, and events among them
+
+
+def test_a_non_finite_state_in_a_fused_step_is_reported():
+    """Slip: the fused step's finiteness check returning something else than None (it must
+    hand the step to advance(), which reports it)."""
+    integ = stepper.StickSlipIntegrator(DEFAULT)
+    integ.set_initial([0.0] * 14)
+    for _ in range(3):
+        integ.advance_outputs(1e-4, 500.0, 50 * RPM)
+    assert integ._fast is not None  # the next step is fused
+    integ.x = (1e308,) * 8
+    with pytest.raises(stepper.IntegrationError, match="non-finite"):
+        integ.advance_outputs(1e-4, 500.0, 50 * RPM)
