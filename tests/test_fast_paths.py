@@ -35,8 +35,9 @@ PATTERNS = [(s1, s2) for s1 in (1, 0, -1) for s2 in (1, 0, -1)]
 
 
 def plain(k):
-    """Step k of the schedule is a nominal step after a nominal step, by advance_outputs."""
-    return all(j % 7 != 3 and j % 50 != 25 and j % 11 != 5 for j in (k - 1, k))
+    """Step k of the schedule is a nominal step by advance_outputs after two such steps (the
+    second made the fused step, which step k may take)."""
+    return all(j % 7 != 3 and j % 50 != 25 and j % 11 != 5 for j in (k - 2, k - 1, k))
 
 
 def schedule(h, F, Omega, steps=240):
@@ -128,6 +129,33 @@ def test_plain_steps_through_an_event_leave_no_stale_fused_step():
         if switched >= 20:
             break
     assert phase == 3 and switched >= 20
+
+
+def test_outputs_at_other_inputs_between_steps_refresh_the_modes_again():
+    """A host reads outputs at inputs it then does not step with (it set a new disc speed and
+    took it back): the next step refreshes the modes for its own inputs, as the plain path
+    does. Here both linings stick; the probe at a faster disc makes them slide, and back at
+    the old speed they stick again."""
+    p = DEFAULT.with_values(R_E=0.125)  # V / R_E == Omega exactly
+    F, Omega = 500.0, 16 * RPM
+    V = Omega * p.R_E
+    load = 0.6 * F * physics.static_mu(p) / p.k2
+    a, b = stepper.StickSlipIntegrator(p), stepper.StickSlipIntegrator(p)
+    for integ in (a, b):
+        integ.set_initial([load, load, 0.0, 0, 0, 0, 0, V, V, V, 0, 0, 0, 0])
+    for k in range(20):
+        if k == 10:
+            a.outputs(F, 1.2 * Omega)
+            assert a.modes == [1, 1]  # at that speed they would slide
+        if k == 9:  # a step other than the fused one (here a shorter one) settles the modes
+            row_a = a.advance_outputs(0.5e-4, F, Omega)
+            b.advance(0.5e-4, F, Omega)
+            assert row_a == b.outputs(F, Omega)
+            continue
+        row_a = a.advance_outputs(1e-4, F, Omega)
+        b.advance(1e-4, F, Omega)
+        assert row_a == b.outputs(F, Omega) and a.get_state() == b.get_state(), k
+    assert a.modes == [stepper.STICK, stepper.STICK]
 
 
 def test_the_fast_path_is_the_general_path_through_stick_slip():

@@ -386,6 +386,7 @@ class StickSlipIntegrator:
 
     def refresh_modes(self, F: float, Omega: float):
         """Make the lining modes consistent with new inputs (called at each step start)."""
+        self._settled = None  # whatever a step settled was for the modes before this
         p = self.p
         V = Omega * p.R_E
         y = self.y
