@@ -70,7 +70,11 @@ r = fmpy.simulate_fmu(sys.argv[1], stop_time=case["stop_time"], output_interval=
                       start_values=sv, output=case.get("output"), input=signal)
 wall = time.perf_counter() - t0
 assert abs(r["time"][-1] - case["stop_time"]) < 1e-9, "truncated run"
-print(json.dumps({"wall": wall, "rows": len(r)}))
+print(json.dumps({"wall": wall, "rows": len(r)}), flush=True)
+# pythonfmu 0.7.0's export library can abort the process at exit (NTNU-IHB/PythonFMU#229,
+# see tests/conftest.py): the figure is out, so end without the interpreter's finalization
+import os
+os._exit(0)
 """
 
 _RUN_STEPPER = r"""

@@ -93,7 +93,7 @@ class DiscBrake7DOF(base.TableSlave):
         self._vr_n_unstable = vr["n_unstable"]
         # the live eigenvalues (~0.1-0.5 ms, every step while the inputs change): on the first read
         self._stability_pending = (frozenset((self._vr_growth, self._vr_freq, self._vr_n_unstable)),
-                                   self._form_stability)
+                                   DiscBrake7DOF._form_stability)  # not bound: no cycle
         assert tuple(interface.OUTPUTS)[:self._vr_growth - self._out0] == \
             stepper.OUTPUT_NAMES + ("clamp_force", "brake_torque")
 

@@ -149,8 +149,10 @@ class TableSlave(Fmi2Slave):
       the FMU state (JSON-serializable), the model's state included (None if not started).
 
     Outputs that are costly and often not read can be formed on the first read: set
-    ``self._pending = (value references, form)``; every getter calls ``form()`` (which
-    writes those outputs and sets ``_pending`` back to None) before it reads any of them.
+    ``self._pending = (value references, form)``; every getter calls ``form(self)`` (a plain
+    function, not a bound method, so that the slave is in no reference cycle and is freed
+    at fmi2FreeInstance; it writes those outputs and sets ``_pending`` back to None) before
+    it reads any of them.
     """
 
     def __init_subclass__(cls, **kwargs):
@@ -215,7 +217,7 @@ class TableSlave(Fmi2Slave):
                 self._refresh()
             pending = self._pending
             if pending is not None and vr in pending[0]:
-                pending[1]()
+                pending[1](self)
             return store[vr]
         return get
 
@@ -299,7 +301,7 @@ class TableSlave(Fmi2Slave):
                 self._wrong_type(vrs, self._real_vrs, "Real")
             pending = self._pending
             if pending is not None and not pending[0].isdisjoint(vrs):
-                pending[1]()
+                pending[1](self)
             reals = self._reals
             return [reals[vr] for vr in vrs]
         except Exception as exc:
@@ -317,7 +319,7 @@ class TableSlave(Fmi2Slave):
             self._refresh()
         pending = self._pending
         if pending is not None and not pending[0].isdisjoint(vrs):
-            pending[1]()
+            pending[1](self)
         valid = {vr for vr, v in enumerate(values) if v is not None}
         if not valid.issuperset(vrs):
             self._wrong_type(vrs, valid, kind)
