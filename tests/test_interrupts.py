@@ -235,3 +235,17 @@ def test_ctrl_c_on_the_vehicle_co_simulation_exits_130(fmu_path, vehicle_fmu, tm
     assert [line for line in err.splitlines() if line.strip()] == [
         "discbrake vehicle: interrupted (SIGINT); workers stopped, no result written"], err
     assert not list(tmp.glob("discbrake_*"))  # both FMUs' extracted folders removed
+
+
+def test_an_fmu_runner_never_closed_leaves_no_temporary_folder(fmu_path, tmp_path):
+    """A Python user who forgets FMURunner.close(): the extracted FMU goes at exit."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    code = (f"from harness.simulation.fmu import FMURunner\n"
+            f"r = FMURunner({str(fmu_path)!r})\n"
+            f"r.run({{'brake_pressure': 1e6, 'disc_speed': 10.0}}, stop_time=0.01)\n"
+            f"import os; print(sorted(os.listdir({str(tmp)!r})))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=dict(os.environ, TMPDIR=str(tmp)), timeout=120)
+    assert "discbrake_discbrake_" in proc.stdout, (proc.stdout, proc.stderr[-2000:])  # it was there
+    assert sorted(os.listdir(tmp)) == []

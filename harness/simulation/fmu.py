@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import shutil
 import tempfile
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -126,6 +127,8 @@ class FMUInstance:
         self.model_description = read_model_description(str(fmu_path))
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self._tmp = tempfile.mkdtemp(prefix=f"discbrake_{instance_name}_")
+        # the extracted FMU goes at close(), or at exit for an instance never closed
+        self._remove_tmp = weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
         self.unzipdir = extract(str(fmu_path), unzipdir=self._tmp)
         self.messages: list[str] = [] if messages is None else messages
 
@@ -158,7 +161,7 @@ class FMUInstance:
         try:
             self.fmu.freeInstance()
         finally:
-            shutil.rmtree(self._tmp, ignore_errors=True)
+            self._remove_tmp()
 
     def __enter__(self):
         return self
