@@ -167,7 +167,8 @@ class TableSlave(Fmi2Slave):
         self._groups = {}  # group -> [names]
         self._model = None
         self._dirty = True  # outputs not up to date with the state and the inputs
-        self._real_vrs = set()  # value references of the Real variables
+        self._vrs_of = {kind: set() for kind in _KINDS}  # value references by type
+        self._real_vrs = self._vrs_of["Real"]
         self._pending = None  # (value references, form()) of outputs formed only when read
 
     # ------------------------------------------------------------------ registration
@@ -201,8 +202,7 @@ class TableSlave(Fmi2Slave):
                 self._settable.append((name, store, vr))
             self.register_variable(_KINDS[kind](name, getter=getter, setter=setter,
                                                 description=description, **extra))
-            if kind == "Real":
-                self._real_vrs.add(vr)
+            self._vrs_of[kind].add(vr)
             assert self.vars[vr].name == name
             self._vr[name] = vr
             names.append(name)
@@ -320,7 +320,7 @@ class TableSlave(Fmi2Slave):
         pending = self._pending
         if pending is not None and not pending[0].isdisjoint(vrs):
             pending[1](self)
-        valid = {vr for vr, v in enumerate(values) if v is not None}
+        valid = self._vrs_of[kind]
         if not valid.issuperset(vrs):
             self._wrong_type(vrs, valid, kind)
         return [values[vr] for vr in vrs]
