@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from harness.paper import PARAMETERS
 from harness.simulation import closed_loop, cosim
 
 COLS = ("vehicle_speed", "distance", "brake_torque", "a_y1")
@@ -74,7 +75,7 @@ def main(argv=None) -> int:
         jc, gc = j[::k], g[::k]
         err = [_rel(jc["vehicle_speed"], ref["vehicle_speed"]), _rel(gc["vehicle_speed"], ref["vehicle_speed"]),
                _rel(jc["a_y1"], ref["a_y1"]), _rel(gc["a_y1"], ref["a_y1"])]
-        on = [closed_loop.onset(r)[0] for r in (j, g)]
+        on = [closed_loop.onset(r, PARAMETERS)[0] for r in (j, g)]
         print(f"| {h:g} | " + " | ".join(f"{x:.2g}" for x in gap) + " | " +
               " | ".join(f"{x:.2g}" for x in err) + f" | {on[0]:.3f} / {on[1]:.3f} |")
     return 0

@@ -97,8 +97,9 @@ import numpy as np
 from harness.analysis import scipy_reference as reference, metrics
 case = json.loads(sys.argv[1]); rtol = float(sys.argv[2])
 t0 = time.perf_counter()
+from harness.paper import PARAMETERS
 r = reference.solve(case["F"], case["rpm"], stop_time=case["stop_time"],
-                    output_interval=case["output_interval"], rtol=rtol)
+                    output_interval=case["output_interval"], p=PARAMETERS, rtol=rtol)
 wall = time.perf_counter() - t0
 late = r["time"] >= case["stop_time"] - 0.5
 print(json.dumps({"wall": wall, "rms": metrics.rms(r["a_y1"][late])}))

@@ -33,14 +33,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from harness.simulation import engine
 from harness.analysis import time_domain
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS, PARAMETERS as PAPER
 from harness.analysis import uncertainty as unc
 from harness.simulation.build import ensure_fmu  # noqa: E402
 
 
 def tasks(n: int, fmu: str, stop_time: float):
     cells = [(f, v) for v in PAPER_SPEEDS for f in PAPER_FORCES]
-    return [time_domain.TimeDomainTask(fmu, float(f), float(v), stop_time, 1e-3)
+    return [time_domain.TimeDomainTask(fmu, float(f), float(v), stop_time, 1e-3, parameters=PAPER)
             for f, v in (cells[i % len(cells)] for i in range(n))]
 
 
@@ -148,15 +148,15 @@ def main(argv=None) -> int:
     print(f"Monte Carlo eigenvalues ({args.samples} samples x 72 cells, "
           f"chunks of {args.chunk_size} samples):")
     for label, sched, w in (("serial", "serial", 1), ("processes", "processes", 2)):
-        t, res = timed(lambda: unc.monte_carlo(args.samples, 0, scheduler=sched, workers=w,
+        t, res = timed(lambda: unc.monte_carlo(args.samples, 0, base=PAPER, scheduler=sched, workers=w,
                                                     chunk_size=args.chunk_size))
         print(f"  {label:9s} {w} worker(s) {t:6.2f} s  {args.samples * 72 / t:9.0f} "
               "sample-cells/s", flush=True)
         ref = res.k_unstable
     for w in (1, 2):
         with engine.session(f"dask-local:{w}") as client:
-            unc.monte_carlo(200, 0, scheduler=client)  # warm-up
-            t, res = timed(lambda: unc.monte_carlo(args.samples, 0, scheduler=client,
+            unc.monte_carlo(200, 0, base=PAPER, scheduler=client)  # warm-up
+            t, res = timed(lambda: unc.monte_carlo(args.samples, 0, base=PAPER, scheduler=client,
                                                    chunk_size=args.chunk_size))
         same = np.array_equal(res.k_unstable, ref)
         print(f"  dask      {w} worker(s) {t:6.2f} s  {args.samples * 72 / t:9.0f} "
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
     print("Monte Carlo growth with the number of samples (serial, x 72 cells):")
     mc_n, mc_t = [], []
     for n in (args.samples // 4, args.samples // 2, args.samples, 2 * args.samples):
-        t, _ = timed(lambda: unc.monte_carlo(n, 0, scheduler="serial"))
+        t, _ = timed(lambda: unc.monte_carlo(n, 0, base=PAPER, scheduler="serial"))
         mc_n.append(n * 72)
         mc_t.append(t)
         print(f"  {n:6d} samples {t:6.2f} s  {n * 72 / t:9.0f} sample-cells/s", flush=True)

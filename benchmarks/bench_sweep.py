@@ -29,16 +29,17 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from harness.analysis import boundary, time_domain
+    from harness.paper import PARAMETERS as PAPER
     from harness.simulation.build import build_fmu
     from harness.simulation.engine import default_workers
 
     workers = args.workers or default_workers()
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         fmu = Path(args.fmu) if args.fmu else build_fmu(Path(tmp) / "DiscBrake7DOF.fmu")
-        grid = boundary.evaluate_grid()
+        grid = boundary.evaluate_grid(p=PAPER)
         cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        comp = time_domain.time_domain_sweep(fmu, grid=grid, workers=workers,
+        comp = time_domain.time_domain_sweep(fmu, p=PAPER, grid=grid, workers=workers,
                                              stop_time=args.stop_time,
                                              output_interval=args.output_interval, progress=True)
         wall = time.perf_counter() - t0

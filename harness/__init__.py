@@ -17,6 +17,9 @@ conversions at the edge), ``harness.operating_point`` (one operating point type)
 The names most scripts need are importable from here::
 
     from harness import OperatingPoint, simulate, spectrum, critical_force
+
+These convenience names default to the paper's brake (``harness.api``; ``simulate`` to the
+brake the FMU was built with); everything below them takes the brake as a required argument.
 """
 from __future__ import annotations
 
@@ -29,10 +32,11 @@ _EXPORTS = {
     "simulate": ("harness.simulation.fmu", "simulate"),
     "FMURunner": ("harness.simulation.fmu", "FMURunner"),
     "FMURunError": ("harness.simulation.fmu", "FMURunError"),
-    "spectrum": ("harness.analysis.linear", "spectrum"),
-    "critical_force": ("harness.analysis.boundary", "critical_force"),
-    "critical_speed": ("harness.analysis.boundary", "critical_speed"),
-    "solve_reference": ("harness.analysis.scipy_reference", "solve"),
+    # the paper's brake by default in these four (harness.api); p= for your own
+    "spectrum": ("harness.api", "spectrum"),
+    "critical_force": ("harness.api", "critical_force"),
+    "critical_speed": ("harness.api", "critical_speed"),
+    "solve_reference": ("harness.api", "solve_reference"),
     "validate": ("harness.validation.validate", "validate"),
     "UsageError": ("harness.errors", "UsageError"),
 }

@@ -110,8 +110,18 @@ def main(argv=None) -> int:
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     what = f"discbrake {args.verb}"
+    from harness.presentation import staging
+
+    from harness import units
+    from harness.options import check_plausible
+
     try:
-        return int(args.func(args) or 0)
+        check_plausible(args)
+        with units.implausible_allowed(getattr(args, "allow_implausible", False)):
+            code = int(args.func(args) or 0)
+        # the run is whole (done, or a check failed): its result folders move into place
+        staging.commit(getattr(args, "_stages", ()), args.verb)
+        return code
     except UsageError as exc:
         print(f"{what}: error: {exc}", file=sys.stderr)
         if debug:
@@ -134,6 +144,8 @@ def main(argv=None) -> int:
             traceback.print_exc()
         return INTERNAL_ERROR
     finally:
+        # an error or an interrupt: what this run staged goes, earlier results stay as they were
+        staging.discard(getattr(args, "_stages", ()))
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

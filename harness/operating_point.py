@@ -5,7 +5,8 @@ constant point builds an ``OperatingPoint`` and asks it for what it needs, so th
 the FMU's start values and the eigen-analysis see the same brake:
 
     op = OperatingPoint.of(pressure_mpa=2.0, speed_kmh=3.0, overrides={"k2": 8e5})
-    op.start_values()      # {'brake_pressure': Pa, 'disc_speed': rad/s, 'k2': 800000.0}
+    op.start_values()      # {'m1': ..., 'k2': 800000.0, ... every parameter,
+                           #  'brake_pressure': Pa, 'disc_speed': rad/s}
     op.spectrum()          # harness.analysis.linear.spectrum at (op.F, op.rpm, op.parameters)
 
 Force and pressure are tied by the piston area of the parameter set (F = p A_piston);
@@ -18,7 +19,7 @@ from dataclasses import dataclass, field, fields
 from typing import Mapping
 
 from discbrake7dof import interface
-from discbrake7dof.physics import DEFAULT, Parameters
+from discbrake7dof.physics import DEFAULT as PAPER, Parameters
 
 from harness import units
 from harness.errors import UsageError
@@ -43,7 +44,7 @@ def split_overrides(overrides: Mapping[str, float] | None) -> tuple[dict, dict]:
     return physics, settings
 
 
-def parameters_from(overrides: Mapping[str, float] | None, base: Parameters = DEFAULT) -> Parameters:
+def parameters_from(overrides: Mapping[str, float] | None, base: Parameters) -> Parameters:
     """base with the physics overrides applied and validated (UsageError naming a bad value)."""
     physics, _ = split_overrides(overrides)
     try:
@@ -52,10 +53,17 @@ def parameters_from(overrides: Mapping[str, float] | None, base: Parameters = DE
         raise UsageError(str(exc)) from None
 
 
-def parameter_start_values(p: Parameters, base: Parameters = DEFAULT) -> dict:
-    """FMU start values of every physics parameter of p that differs from the FMU's default."""
+def parameter_start_values(p: Parameters) -> dict:
+    """FMU start values of every physics parameter of p (all of them, always: an FMU built
+    with a parameter set of its own then still runs exactly the brake the analysis sees)."""
+    return {f.name: float(getattr(p, f.name)) for f in fields(Parameters)}
+
+
+def parameter_changes(p: Parameters, reference: Parameters) -> dict:
+    """{name: value} of the physics parameters of p that differ from `reference` (labels,
+    summaries: what makes this brake another one than the reference)."""
     return {f.name: float(getattr(p, f.name)) for f in fields(Parameters)
-            if getattr(p, f.name) != getattr(base, f.name)}
+            if getattr(p, f.name) != getattr(reference, f.name)}
 
 
 @dataclass(frozen=True)
@@ -70,7 +78,7 @@ class OperatingPoint:
 
     F: float
     Omega: float
-    parameters: Parameters = DEFAULT
+    parameters: Parameters
     settings: Mapping = field(default_factory=dict)
 
     def __post_init__(self):
@@ -92,7 +100,12 @@ class OperatingPoint:
         """From exactly one of F [N], pressure [Pa], pressure_mpa [MPa] and exactly one of
         rpm, Omega [rad/s], speed_kmh [km/h] (with rolling_radius [m]); overrides are FMU
         parameter start values by name (physics parameters and FMU settings);
-        parameter_set: an SSP .ssv file read first (overrides win over it)."""
+        parameter_set: an SSP .ssv file read first (overrides win over it).
+
+        parameters: the brake the overrides apply to. This is a convenience of the public
+        API (README, ``from harness import OperatingPoint``): without `parameters` the base
+        is the paper's brake (harness.paper.PARAMETERS). Code of the tool itself always
+        passes the brake it resolved at the edge."""
         if parameter_set is not None:
             from harness.parameter_sets import read_ssv
 
@@ -108,7 +121,7 @@ class OperatingPoint:
             raise UsageError("give exactly one of rpm, Omega [rad/s] or speed_kmh [km/h] "
                              f"(got {', '.join(speeds) or 'none'})")
         physics, settings = split_overrides(overrides)
-        p = parameters_from(physics, parameters or DEFAULT)
+        p = parameters_from(physics, PAPER if parameters is None else parameters)
         for label, v in (("F", F), ("pressure", pressure), ("pressure_mpa", pressure_mpa),
                          ("rpm", rpm), ("Omega", Omega), ("speed_kmh", speed_kmh)):
             if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
@@ -147,7 +160,7 @@ class OperatingPoint:
 
     # ------------------------------------------------------------------ what consumers need
     def start_values(self, from_equilibrium: bool | None = None) -> dict:
-        """FMU start values: inputs, every non-default physics parameter, the settings."""
+        """FMU start values: inputs, every physics parameter, the settings."""
         sv = parameter_start_values(self.parameters)
         sv.update(self.settings)
         if from_equilibrium is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+from dataclasses import fields
 from pathlib import Path
 
 from harness import units
@@ -126,6 +127,10 @@ COMMON = _parent()
 _g = COMMON.add_argument_group("common options")
 _g.add_argument("--no-progress", action="store_true", help="no progress bars")
 _g.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
+_g.add_argument("--allow-implausible", action="store_true",
+                help="run values outside the plausible ranges of a disc brake (harness.units."
+                     "PLAUSIBLE: pressures to 25 MPa, forces to 50 kN, speeds to 3000 rpm, mu to "
+                     "1.5, each parameter) instead of refusing them as a likely unit slip")
 
 OUTPUT = _parent()
 OUTPUT.add_argument("--output-dir", metavar="DIR", default=None,
@@ -228,7 +233,9 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
             what = "is a folder, not an FMU file" if path.is_dir() else "does not exist"
             raise UsageError(f"{flag} {path}: {what} (nothing was built; omit {flag} to use the "
                              f"default build {default})")
-        return path
+        from harness.simulation.fmu import check_is_fmu
+
+        return check_is_fmu(path, flag)
     if not build:
         return default
     if ensure is None:
@@ -237,29 +244,38 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
 
 
 def output_dir(args, default_name: str) -> Path:
-    """--output-dir (created if its parent exists) or artifacts/<default_name>/."""
+    """The folder this run writes into: a staging folder for --output-dir D (created if its
+    parent exists) or artifacts/<default_name>/, moved into place by the command line when
+    the verb has returned, removed when it failed or was interrupted (a result folder is
+    whole or absent: harness.presentation.staging). Messages name the final paths
+    (staging.final_path)."""
     from harness import paths
+    from harness.presentation import staging
 
     if getattr(args, "output_dir", None):
         out = Path(args.output_dir)
         if out.exists() and not out.is_dir():
             raise UsageError(f"--output-dir {out} is a file, not a folder")
-        if not out.exists():
-            if not out.parent.is_dir():
-                raise UsageError(f"--output-dir {out}: its parent folder {out.parent} does not "
-                                 "exist (nothing was created)")
-            out.mkdir()
-        return out
-    return paths.ensure_dir(paths.ARTIFACTS / default_name)
+        if not out.exists() and not out.parent.is_dir():
+            raise UsageError(f"--output-dir {out}: its parent folder {out.parent} does not "
+                             "exist (nothing was created)")
+    else:
+        out = paths.ensure_dir(paths.ARTIFACTS) / default_name
+    s = staging.stage(out)
+    try:
+        args._stages.append(s)
+    except AttributeError:
+        args._stages = [s]
+    return s
 
 
 def overrides(args) -> dict:
     """{name: value} from --parameters FILE.ssv, then --set NAME=VALUE (which wins).
 
     Every name is checked against the FMU's parameters (UsageError naming an unknown one)
-    and the whole set is validated before anything runs.
+    and the whole set is validated (on the brake of brake_parameters) before anything runs.
     """
-    from harness.operating_point import parameters_from, split_overrides
+    from harness.operating_point import split_overrides
 
     out: dict = {}
     if getattr(args, "parameters", None):
@@ -269,20 +285,78 @@ def overrides(args) -> dict:
     for name, value in getattr(args, "overrides", None) or ():
         out[name] = value
     split_overrides(out)
-    parameters_from(out)
     return out
 
 
-def brake_parameters(args):
-    """physics.Parameters of --parameters/--set (validated)."""
-    from harness.operating_point import parameters_from
+#: option dest -> (quantity, unit, option) of the values the plausibility check reads back
+_CHECKED = {"pressure": ("pressure", "MPa", "--pressure"), "pressures": ("pressure", "MPa", "--pressures"),
+            "force": ("force", "N", "--force"), "forces": ("force", "N", "--forces"),
+            "rpm": ("speed", "rpm", "--rpm"), "speeds": ("speed", "rpm", "--speeds"),
+            "speed_kmh": ("vehicle_speed", "km/h", "--speed-kmh"),
+            "speeds_kmh": ("vehicle_speed", "km/h", "--speeds-kmh")}
 
-    return parameters_from(overrides(args))
+
+def check_plausible(args) -> None:
+    """UsageError naming the first load or speed option whose value is outside the plausible
+    range of harness.units.PLAUSIBLE (a unit slip: Pa typed where MPa is meant), unless
+    --allow-implausible. Run by the command line before the verb."""
+    if getattr(args, "allow_implausible", False):
+        return
+    for dest, (quantity, unit, option) in _CHECKED.items():
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        for v in (value if isinstance(value, list) else [value]):
+            units.check_value(quantity, v, unit, option, f"give {option} in {unit}")
+    for name, value in getattr(args, "overrides", None) or ():
+        units.check_parameter(name, value, f"--set {name}")
+
+
+def base_brake(args):
+    """The brake --parameters/--set apply to: the parameters an explicit --fmu was built with
+    (the start values in its modelDescription: a build with a baked parameter set carries its
+    own brake), else the paper's (harness.paper.PARAMETERS)."""
+    from harness.paper import PARAMETERS
+
+    fmu = getattr(args, "fmu", None)
+    if not fmu:
+        return PARAMETERS
+    from harness.simulation.fmu import fmu_brake
+
+    return fmu_brake(fmu_path(args, build=False))
+
+
+def brake_parameters(args):
+    """physics.Parameters of this run, resolved once at the edge and passed explicitly to
+    everything below: base_brake(args), then --parameters, then --set (validated)."""
+    cached = getattr(args, "_brake", None)
+    if cached is not None:
+        return cached
+    from harness.operating_point import parameters_from, split_overrides
+
+    physics, _ = split_overrides(overrides(args))
+    p = parameters_from(physics, base_brake(args))
+    source = f"--parameters {args.parameters}" if getattr(args, "parameters", None) else "brake"
+    for f in fields(p):  # the whole brake, whatever set each value
+        units.check_parameter(f.name, getattr(p, f.name), source)
+    try:
+        args._brake = p
+    except AttributeError:  # not an argparse.Namespace
+        pass
+    return p
+
+
+def fmu_settings(args) -> dict:
+    """The FMU settings (start_at_equilibrium, max_step) of --parameters/--set."""
+    from harness.operating_point import split_overrides
+
+    return split_overrides(overrides(args))[1]
 
 
 def operating_point(args, required: bool = True):
-    """OperatingPoint from --force/--pressure and --rpm/--speed-kmh (+ --set/--parameters);
-    None when neither pair is given and not required."""
+    """OperatingPoint from --force/--pressure and --rpm/--speed-kmh on the brake of
+    brake_parameters(args) (with the FMU settings of --set/--parameters); None when neither
+    pair is given and not required."""
     from harness.operating_point import OperatingPoint
 
     f_given = args.force is not None or args.pressure is not None
@@ -296,14 +370,11 @@ def operating_point(args, required: bool = True):
     return OperatingPoint.of(F=args.force, pressure_mpa=args.pressure, rpm=args.rpm,
                              speed_kmh=getattr(args, "speed_kmh", None),
                              rolling_radius=getattr(args, "rolling_radius", ROLLING_RADIUS),
-                             overrides=overrides(args))
+                             overrides=fmu_settings(args), parameters=brake_parameters(args))
 
 
-def grid(args, default_forces, default_speeds, p=None) -> tuple[list, list]:
-    """(forces [N], speeds [rpm]) from the grid options, converting MPa and km/h."""
-    from harness.operating_point import parameters_from
-
-    p = p or parameters_from(overrides(args))
+def grid(args, default_forces, default_speeds, p) -> tuple[list, list]:
+    """(forces [N], speeds [rpm]) from the grid options on brake p, converting MPa and km/h."""
     if args.pressures is not None:
         forces = [units.force_from_pressure(units.pa_from_mpa(v), p) for v in args.pressures]
     elif args.forces is not None:

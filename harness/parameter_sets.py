@@ -18,7 +18,7 @@ from typing import Mapping
 from xml.etree import ElementTree as ET
 
 from discbrake7dof import interface
-from discbrake7dof.physics import DEFAULT
+from discbrake7dof.physics import DEFAULT as PAPER
 
 from harness.errors import UsageError
 
@@ -91,7 +91,7 @@ def read_ssv(path: str | Path) -> dict:
         raise UsageError(f"{path}: the parameter set is empty")
     physics, settings = split_overrides(values)
     try:
-        parameters_from(physics)
+        parameters_from(physics, PAPER)  # each value checked (the base fills the rest)
     except UsageError as exc:
         raise UsageError(f"{path}: {exc} (no value of this set was applied)") from None
     if "max_step" in settings and not (1e-7 <= settings["max_step"] <= 9.7e-4):
@@ -130,7 +130,3 @@ def write_ssv(values: Mapping[str, float], path: str | Path, name: str = "DiscBr
     path.write_bytes(ET.tostring(root, xml_declaration=True, encoding="UTF-8") + b"\n")
     return path
 
-
-def default_values() -> dict:
-    """{name: value} of the FMU's default physics parameters (the paper's brake)."""
-    return DEFAULT.as_dict()

@@ -12,14 +12,15 @@ MPa written without a unit would otherwise run at 1e-6 of the intended pressure)
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import re
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
-from discbrake7dof.physics import DEFAULT, RPM, Parameters
+from discbrake7dof.physics import RPM, Parameters
 
 from harness.errors import UsageError
 from harness.paper import ROLLING_RADIUS
@@ -38,14 +39,115 @@ QUANTITIES = {
     "slip_speed": ("m/s", {"m/s": 1.0, "mm/s": 1e-3}),
     "vehicle_speed": ("m/s", {"m/s": 1.0, "km/h": KMH}),
     "frequency": ("Hz", {"Hz": 1.0, "kHz": 1e3}),
+    "friction": ("1", {"1": 1.0, "%": 0.01}),
 }
 #: quantity of each CSV column the project reads
 COLUMNS = {"time": "time", "brake_pressure": "pressure", "disc_speed": "speed",
            "pressure": "pressure", "force": "force", "clamp_force": "force", "rpm": "speed",
-           "slip": "slip_speed", "speed": "vehicle_speed", "frequency": "frequency"}
-#: plausible range of each quantity in SI, for the warnings of read_signal_csv:
-#: brake line pressures up to 25 MPa, disc speeds up to ~2500 rpm
-PLAUSIBLE = {"pressure": (1e3, 25e6), "speed": (0.0, 260.0), "force": (0.0, 2e4)}
+           "slip": "slip_speed", "speed": "vehicle_speed", "frequency": "frequency",
+           "mu": "friction"}
+#: The one plausibility table: the range [lo, hi] in SI that a value of each quantity may take
+#: (a disc brake of a road vehicle), what it is, and the units a user may have typed instead.
+#: Every argparse type, grid, --set/--parameters value and CSV column is held to it at the
+#: edge; outside it the tool refuses the value (exit 2) and names the likely slip, unless
+#: --allow-implausible. magnitude: the range applies to |value| (speeds: either direction).
+PLAUSIBLE = {
+    "pressure": dict(lo=0.0, hi=25e6, what="a brake line pressure"),
+    "force": dict(lo=0.0, hi=5e4, what="a clamp force on one lining"),
+    "speed": dict(lo=0.0, hi=3000 * RPM, what="a disc speed", magnitude=True),
+    "vehicle_speed": dict(lo=0.0, hi=400 * KMH, what="a vehicle speed", magnitude=True),
+    "friction": dict(lo=0.0, hi=1.5, what="a friction coefficient"),
+}
+#: smallest plausible non-zero brake pressure read from a CSV in Pa (a column of MPa values
+#: written without a unit reads as a few Pa)
+PLAUSIBLE_PRESSURE_FLOOR = 1e3
+#: plausible range of each brake parameter [SI]: masses, stiffnesses, dampings, the Stribeck
+#: law, the effective radius and the piston area of a passenger-car or truck disc brake
+PLAUSIBLE_PARAMETERS = {
+    **{m: (1e-3, 1e3) for m in ("m1", "m2", "mc", "md")},            # kg
+    **{k: (0.0, 1e10) for k in ("k1", "k2", "k3", "k4", "k5", "k6")},  # N/m
+    **{c: (0.0, 1e5) for c in ("c1", "c2", "c3", "c4", "c5", "c6")},   # N s/m
+    "mu_c": (0.0, 1.5), "delta_mu": (0.0, 1.5),                       # -
+    "omega_s": (1e-3, 1e4),                                           # rad/s
+    "delta": (0.05, 10.0),                                            # -
+    "R_E": (0.01, 1.0),                                               # m
+    "A_piston": (1e-6, 5e-2),                                         # m2
+}
+#: alternative readings of a value (unit the user may have meant -> factor to SI)
+_SLIPS = {
+    "pressure": {"Pa": 1.0, "kPa": 1e3, "bar": 1e5, "MPa": MPA},
+    "force": {"N": 1.0, "kN": 1e3},
+    "speed": {"rpm": RPM, "rad/s": 1.0},
+    "vehicle_speed": {"km/h": KMH, "m/s": 1.0},
+    "friction": {"1": 1.0, "percent": 0.01},
+}
+_ALLOW = contextvars.ContextVar("allow_implausible", default=False)
+
+
+@contextlib.contextmanager
+def implausible_allowed(allow: bool = True):
+    """Within this block values outside PLAUSIBLE pass (the CLI's --allow-implausible)."""
+    token = _ALLOW.set(bool(allow))
+    try:
+        yield
+    finally:
+        _ALLOW.reset(token)
+
+
+def _in(rng: dict, v: float) -> bool:
+    x = abs(v) if rng.get("magnitude") else v
+    return rng["lo"] <= x <= rng["hi"]
+
+
+def implausible(quantity: str, value: float, unit: str, label: str, hint: str = "") -> str | None:
+    """The refusal message for `value` given in `unit` (label: where it came from, e.g.
+    '--pressures'), or None when it is plausible (or --allow-implausible is in force).
+
+    The message names the value, the range in the unit expected and the likely slip
+    ('1500000 MPa: did you mean Pa?')."""
+    if _ALLOW.get():
+        return None
+    rng = PLAUSIBLE[quantity]
+    factors = _SLIPS[quantity]
+    si = float(value) * factors.get(unit, to_si(1.0, unit, quantity) if unit else 1.0)
+    if _in(rng, si):
+        return None
+    f = factors.get(unit, 1.0)
+    u = "" if unit == "1" else f" {unit}"
+    if not rng.get("magnitude") and si < rng["lo"]:  # no unit slip: a value below the range
+        return f"{label}: {value:.10g}{u} must be >= {rng['lo'] / f:g}{u} ({rng['what']})"
+    lo = -rng["hi"] if rng.get("magnitude") else rng["lo"]
+    msg = (f"{label}: {value:.10g}{u} is not plausible for {rng['what']} "
+           f"({lo / f:g} to {rng['hi'] / f:g}{u})")
+    for alt, g in factors.items():
+        if alt != unit and _in(rng, float(value) * g):
+            msg += (f": did you mean {alt}? ({value:.10g} {alt} = {float(value) * g / f:.4g}{u})")
+            break
+    return msg + (f"; {hint}" if hint else "") + " (--allow-implausible runs it anyway)"
+
+
+def check_value(quantity: str, value: float, unit: str, label: str, hint: str = "") -> None:
+    """UsageError with implausible()'s message when value is outside the plausible range."""
+    msg = implausible(quantity, value, unit, label, hint)
+    if msg:
+        raise UsageError(msg)
+
+
+def check_parameter(name: str, value: float, label: str = "") -> None:
+    """UsageError when a brake parameter [SI] is outside PLAUSIBLE_PARAMETERS (a typo of a
+    unit: k2 in N/mm given as N/m, a mass in g given as kg, mu in percent)."""
+    if _ALLOW.get() or name not in PLAUSIBLE_PARAMETERS or isinstance(value, bool) \
+            or not (isinstance(value, (int, float)) and float(value) > 0):
+        return  # zero, negative, non-finite: physics.Parameters.validated names those
+    lo, hi = PLAUSIBLE_PARAMETERS[name]
+    if not (lo <= float(value) <= hi):
+        where = f"{label}: " if label else ""
+        hint = ""
+        if name in ("mu_c", "delta_mu") and lo <= float(value) / 100 <= hi:
+            hint = f": did you mean percent? give {name} as a fraction ({float(value) / 100:g})"
+        raise UsageError(f"{where}parameter {name} = {float(value):g} is not plausible for a disc "
+                         f"brake ({lo:g} to {hi:g} in SI){hint} (--allow-implausible runs it "
+                         "anyway)")
 
 
 # --------------------------------------------------------------------------- conversions
@@ -97,22 +199,22 @@ def kmh_from_rpm(rpm: float, rolling_radius: float = ROLLING_RADIUS) -> float:
     return kmh_from_rad_s(rad_s_from_rpm(rpm), rolling_radius)
 
 
-def rad_s_from_slip(v_slip: float, p: Parameters = DEFAULT) -> float:
+def rad_s_from_slip(v_slip: float, p: Parameters) -> float:
     """Slip speed as a disc angular speed [rad/s] from the sliding speed at R_E [m/s]."""
     return float(v_slip) / p.R_E
 
 
-def slip_from_rad_s(omega: float, p: Parameters = DEFAULT) -> float:
+def slip_from_rad_s(omega: float, p: Parameters) -> float:
     """Sliding speed at the effective radius [m/s] = R_E * angular slip speed [rad/s]."""
     return float(omega) * p.R_E
 
 
-def force_from_pressure(pressure: float, p: Parameters = DEFAULT) -> float:
+def force_from_pressure(pressure: float, p: Parameters) -> float:
     """Clamp force on each lining F = pressure * A_piston [N], pressure in Pa."""
     return float(pressure) * p.A_piston
 
 
-def pressure_from_force(F: float, p: Parameters = DEFAULT) -> float:
+def pressure_from_force(F: float, p: Parameters) -> float:
     """Brake pressure [Pa] that gives clamp force F [N]: F / A_piston."""
     return float(F) / p.A_piston
 
@@ -156,43 +258,40 @@ def header_with_unit(name: str, unit: str | None) -> str:
 
 
 def check_plausible(name: str, values: Sequence[float], unit: str | None,
-                    source: str = "") -> list[str]:
-    """Warnings (also issued with warnings.warn) for values implausible in SI after conversion."""
+                    source: str = "") -> None:
+    """UsageError when a CSV column's values [SI, after conversion] are implausible for its
+    quantity (PLAUSIBLE), naming the column, the peak and the likely unit slip."""
     quantity = COLUMNS.get(name)
-    if quantity not in PLAUSIBLE or len(values) == 0:
-        return []
-    lo, hi = PLAUSIBLE[quantity]
-    si = QUANTITIES[quantity][0]
-    declared = unit or si
-    peak = max(abs(float(v)) for v in values)
+    if quantity not in PLAUSIBLE or len(values) == 0 or _ALLOW.get():
+        return
+    declared = unit or QUANTITIES[quantity][0]
+    factor = column_factor(name, unit)  # declared unit -> SI
     where = f"{source}: " if source else ""
-    out = []
-    if peak > hi:
-        out.append(f"{where}{name} peaks at {peak:.4g} {si} (declared unit {declared}): implausibly "
-                   f"large; is the unit in the header right (e.g. {name}[rpm] or [MPa])?")
-    elif quantity == "pressure" and 0 < peak < lo:
-        out.append(f"{where}{name} peaks at {peak:.4g} Pa (declared unit {declared}): implausibly "
-                   f"small for a brake pressure; if the values are MPa, write the header "
-                   f"{name}[MPa]")
-    for message in out:
-        warnings.warn(message, UserWarning, stacklevel=2)
-    return out
+    header = header_with_unit(name, unit)
+    for v in (max(values, key=lambda x: abs(float(x))), min(values)):
+        msg = implausible(quantity, float(v) / factor, declared or "", f"{where}column {header}",
+                          f"write the unit in the header ({name}[unit]) or convert the column")
+        if msg:
+            raise UsageError(msg)
+    if quantity == "pressure" and declared in ("Pa", "") and 0 < max(abs(float(v)) for v in values) \
+            < PLAUSIBLE_PRESSURE_FLOOR:
+        peak = max(abs(float(v)) for v in values)
+        raise UsageError(f"{where}column {header} peaks at {peak:.4g} Pa: implausibly small for a "
+                         f"brake pressure; if the values are MPa, write the header {name}[MPa] "
+                         "(--allow-implausible runs it anyway)")
 
 
 def read_signal_csv(path: str | Path, required: Iterable[str]) -> "numpy.ndarray":  # noqa: F821
     """A CSV of signals with unit headers as a structured array in SI, columns `required`.
 
     Headers are NAME or NAME[unit] (unit from QUANTITIES; none means SI). Raises
-    UsageError for a missing column, an unknown unit, non-finite values or a time that
-    decreases (read_columns); warns (warnings.warn) on values implausible for their
-    declared unit.
+    UsageError for a missing column, an unknown unit, non-finite values, values implausible
+    for their declared unit (check_plausible) or a time that decreases (read_columns).
     """
     import numpy as np
 
     required = tuple(required)
     table = read_columns(path, [(c,) for c in required])
-    for c in required:
-        check_plausible(c, table.columns[c], table.units[c], str(table.path))
     if "time" in table.columns and np.any(np.diff(table.columns["time"]) < 0):
         raise UsageError(f"{table.path}: time must not decrease")
     out = np.zeros(len(table), dtype=[(c, float) for c in required])
@@ -280,4 +379,6 @@ def read_columns(path, required: Sequence[Tuple[str, ...]], optional: Sequence[s
         cols[name] = np.array(values, dtype=float)
         declared[name] = unit if unit else bare_units.get(name)
         headers[name] = header[k].strip()
+    for name in wanted:  # every known quantity is held to the plausibility table
+        check_plausible(name, cols[name], declared[name], str(path))
     return Table(path, cols, declared, headers, np.array([line for line, _ in rows[1:]]))

@@ -216,7 +216,7 @@ def test_live_count_just_across_the_boundary(p, rpm):
     second boundary), as harness.analysis.linear counts them. The growth rate there is
     ~4e-4 1/s, so the count depends on the zero threshold being small."""
     for level in (2, 4):
-        fc = boundary.critical_force(rpm, level, p)
+        fc = boundary.critical_force(rpm, level, p=p)
         assert math.isfinite(fc) and 0 < fc < 5000
         below, above = fc * (1 - 1e-4), fc * (1 + 1e-4)
         n_below, g_below, _ = live.live_outputs(below, rpm * RPM, p)

@@ -12,6 +12,7 @@ import pytest
 
 from harness.simulation import importers
 from harness.simulation.fmu import operating_point_start_values
+from discbrake7dof.physics import DEFAULT  # the paper's brake, passed explicitly
 
 OUTPUTS = ["a_y1", "a_y2", "a_yc", "a_x1", "y1", "yc", "x1", "Ff1", "brake_torque"]
 
@@ -26,7 +27,7 @@ def host(tmp_path_factory):
 
 @pytest.mark.parametrize("F, rpm", [(1000.0, 150.0), (500.0, 15.0)])
 def test_c_host_runs_the_fmu_exits_0_and_matches_fmpy(host, fmu_path, runner, tmp_path, F, rpm):
-    sv = operating_point_start_values(F=F, rpm=rpm)
+    sv = operating_point_start_values(F=F, rpm=rpm, p=DEFAULT)
     c = importers.run_c_host(fmu_path, sv, 0.3, 1e-4, outputs=OUTPUTS, host=host, workdir=tmp_path)
     ref = runner.run(sv, stop_time=0.3, output_interval=1e-4, outputs=OUTPUTS)
     assert len(c) == len(ref)
@@ -36,7 +37,7 @@ def test_c_host_runs_the_fmu_exits_0_and_matches_fmpy(host, fmu_path, runner, tm
 
 
 def test_c_host_gets_an_error_status_and_the_reason_for_a_bad_input(host, fmu_path, tmp_path):
-    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    sv = operating_point_start_values(F=500.0, rpm=15.0, p=DEFAULT)
     sv["brake_pressure"] = float("nan")
     with pytest.raises(RuntimeError) as info:
         importers.run_c_host(fmu_path, sv, 0.01, 1e-3, outputs=["a_y1"], host=host, workdir=tmp_path)

@@ -41,7 +41,7 @@ def _around_boundary(p, speeds, rel=0.08):
     """(force [N], rpm, noise) just above (noise) and below (quiet) p's boundary."""
     rows = []
     for v in speeds:
-        fc = boundary.critical_force(v, 2, p)
+        fc = boundary.critical_force(v, 2, p=p)
         rows += [(fc * (1 + rel), v, 1), (fc * (1 - rel), v, 0)]
     return rows
 
@@ -67,7 +67,9 @@ def test_delta_mu_is_recovered_from_verdicts_around_its_boundary(tmp_path, capsy
         assert 70 < o["frequency"] < 85 and o["matched"]
         for key in ("force[N]", "rpm", "noise"):
             assert key in o
-    assert read_ssv(out / "calibration.ssv") == pytest.approx({"delta_mu": js["parameters"]["delta_mu"]})
+    # the .ssv is the whole calibrated brake: the fitted value, every other one the base's
+    ssv = read_ssv(out / "calibration.ssv")
+    assert ssv == pytest.approx({**DEFAULT.as_dict(), "delta_mu": js["parameters"]["delta_mu"]})
     assert (out / "calibration.png").stat().st_size > 10_000
     assert "feasible delta_mu: [0.111111" in capsys.readouterr().out
 
@@ -96,7 +98,7 @@ def test_two_free_parameters_match_every_observation(tmp_path):
     assert js["worst_margin"] > 0.03
     p = DEFAULT.with_values(**js["parameters"])
     for o in js["observations"]:   # the verdicts hold for the reported set, recomputed here
-        fc = boundary.critical_force(o["rpm"], 2, p)
+        fc = boundary.critical_force(o["rpm"], 2, p=p)
         assert (o["force[N]"] > fc) == bool(o["noise"])
 
 
@@ -109,8 +111,8 @@ def test_the_paper_s_dynamometer_findings_give_the_documented_A_piston_interval(
     rc, js, _ = _run(tmp_path, _paper_csv(tmp_path / "dyno.csv"), "--free", "A_piston")
     assert rc == 0 and js["matched"] == js["total"] == 3
     (lo, hi), = js["feasible"]["A_piston"]
-    fc3 = boundary.critical_force(units.rpm_from_kmh(3.0), 2, DEFAULT)
-    fc10 = boundary.critical_force(units.rpm_from_kmh(10.0), 2, DEFAULT)
+    fc3 = boundary.critical_force(units.rpm_from_kmh(3.0), 2, p=DEFAULT)
+    fc10 = boundary.critical_force(units.rpm_from_kmh(10.0), 2, p=DEFAULT)
     # squeal at 1.5 MPa and 3 km/h: A > F_crit(3 km/h)/1.5 MPa; quiet at 1.0 MPa: A <
     # F_crit/1.0 MPa; quiet at 10 km/h and 1.5 MPa: A < F_crit(10 km/h)/1.5 MPa
     assert lo == pytest.approx(fc3 / 1.5e6, rel=1e-7)
@@ -218,5 +220,5 @@ def test_the_closest_frequency_is_that_of_an_unstable_mode(tmp_path):
     assert rc == 1
     reach = js["observations"][0]["closest_frequency"]
     p = DEFAULT.with_values(**reach["parameters"])
-    assert 1.5e6 * p.A_piston > boundary.critical_force(units.rpm_from_kmh(3.0), 2, p)
+    assert 1.5e6 * p.A_piston > boundary.critical_force(units.rpm_from_kmh(3.0), 2, p=p)
     assert reach["parameters"]["k6"] > 0.75e6 and 55.0 < reach["frequency"] < 70.0

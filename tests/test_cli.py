@@ -7,7 +7,9 @@ differed per verb, every ValueError reported as a user error.
 from __future__ import annotations
 
 import argparse
-import warnings
+import warnings  # noqa: F401
+
+from harness.errors import UsageError
 
 import numpy as np
 import pytest
@@ -203,20 +205,26 @@ def test_csv_units_in_the_header_give_the_same_run(fmu_path, tmp_path):
     assert np.array_equal(a["a_y1"], b["a_y1"])
 
 
-def test_a_csv_in_mpa_without_its_unit_is_warned_about(tmp_path):
-    from harness.units import read_signal_csv
+def test_a_csv_in_the_wrong_unit_is_refused_naming_the_fix(tmp_path):
+    """MPa values under a bare (Pa) header, rpm under a bare (rad/s) one, Pa under [MPa]: each
+    refused (UsageError, exit 2 at the CLI) with the header to write; implausible_allowed
+    (--allow-implausible) reads them as declared."""
+    from harness.units import implausible_allowed, read_signal_csv
 
+    cols = ("time", "brake_pressure", "disc_speed")
     csv = _ramp(tmp_path / "bad.csv", "time,brake_pressure,disc_speed", 1, 2, 10)
-    with pytest.warns(UserWarning, match=r"brake_pressure\[MPa\]"):
-        data = read_signal_csv(csv, ("time", "brake_pressure", "disc_speed"))
-    assert data["brake_pressure"][-1] == 2.0  # read as declared (Pa): the warning says why
+    with pytest.raises(UsageError, match=r"brake_pressure\[MPa\]"):
+        read_signal_csv(csv, cols)
+    with implausible_allowed():
+        assert read_signal_csv(csv, cols)["brake_pressure"][-1] == 2.0  # as declared (Pa)
     rpm_as_rad_s = _ramp(tmp_path / "rpm.csv", "time,brake_pressure[MPa],disc_speed", 1, 2, 1500)
-    with pytest.warns(UserWarning, match="implausibly large"):
-        read_signal_csv(rpm_as_rad_s, ("time", "brake_pressure", "disc_speed"))
+    with pytest.raises(UsageError, match=r"disc_speed.*1500 rad/s is not plausible.*did you mean rpm"):
+        read_signal_csv(rpm_as_rad_s, cols)
+    pa_as_mpa = _ramp(tmp_path / "pa.csv", "time,brake_pressure[MPa],disc_speed[rpm]", 1.5e6, 2e6, 150)
+    with pytest.raises(UsageError, match=r"2000000 MPa is not plausible.*did you mean Pa"):
+        read_signal_csv(pa_as_mpa, cols)
     good = _ramp(tmp_path / "good.csv", "time,brake_pressure[bar],disc_speed[rpm]", 10, 20, 1500)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        data = read_signal_csv(good, ("time", "brake_pressure", "disc_speed"))
+    data = read_signal_csv(good, cols)
     assert data["brake_pressure"][-1] == pytest.approx(2e6)
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from discbrake7dof.physics import DEFAULT  # the paper's brake, passed explicitly
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 IDS = [str(p.relative_to(ROOT)) for p in PAGES]
@@ -154,8 +156,8 @@ def test_report_has_table3_agreement_and_every_differing_cell():
     from harness.commands.report import table3_lines
     from harness.paper import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3
 
-    text = "\n".join(table3_lines())
-    comp = boundary.compare_table3()
+    text = "\n".join(table3_lines(DEFAULT))
+    comp = boundary.compare_table3(DEFAULT)
     assert f"**{comp.agree} of {len(PAPER_SPEEDS) * len(PAPER_FORCES)} cells**" in text
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
             for line in text.splitlines() if re.match(r"^\| \d+ \|", line)}

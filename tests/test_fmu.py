@@ -26,7 +26,7 @@ def same(a, b) -> bool:
 
 
 def op(F, rpm, **extra):
-    sv = operating_point_start_values(F=F, rpm=rpm)
+    sv = operating_point_start_values(F=F, rpm=rpm, p=DEFAULT)
     sv.update(extra)
     return sv
 
@@ -82,7 +82,7 @@ def test_first_row_holds_the_initial_outputs(runner):
     assert first["clamp_force"] == pytest.approx(F)
     assert first["a_x1"] == pytest.approx(-F / DEFAULT.m1)
     assert first["a_x2"] == pytest.approx(F / DEFAULT.m2)
-    mu = physics.stribeck_mu(rpm * RPM)
+    mu = physics.stribeck_mu(rpm * RPM, DEFAULT)
     assert first["Ff1"] == pytest.approx(F * mu) and first["mu1"] == pytest.approx(mu)
     assert first["a_y1"] == pytest.approx(F * mu / DEFAULT.m1)
     assert first["brake_torque"] == pytest.approx(2 * F * mu * DEFAULT.R_E)
@@ -92,7 +92,7 @@ def test_stable_case_decays_to_the_equilibrium_of_eq9(runner):
     F, rpm = 500.0, 150.0
     r = runner.run(op(F, rpm), stop_time=3.0, output_interval=1e-4,
                    outputs=["y1", "y2", "yc", "x1", "x2", "xc", "xd", "v_y1"])
-    ze = physics.equilibrium(F, rpm * RPM)
+    ze = physics.equilibrium(F, rpm * RPM, DEFAULT)
     late = r["time"] >= 2.5
     for k, q in enumerate(("y1", "y2", "yc", "x1", "x2")):
         assert np.mean(r[q][late]) == pytest.approx(ze[k], rel=5e-3), q
@@ -104,7 +104,7 @@ def test_start_at_equilibrium_stays_there(runner):
     F, rpm = 500.0, 150.0
     r = runner.run(op(F, rpm, start_at_equilibrium=True), stop_time=0.5, output_interval=1e-3,
                    outputs=["y1", "yc", "x1", "a_y1", "a_x1"])
-    ze = physics.equilibrium(F, rpm * RPM)
+    ze = physics.equilibrium(F, rpm * RPM, DEFAULT)
     assert np.allclose(r["y1"], ze[0], rtol=1e-9)
     assert np.allclose(r["yc"], ze[2], rtol=1e-9)
     assert np.allclose(r["x1"], ze[3], rtol=1e-9)
@@ -154,7 +154,7 @@ def test_zero_speed_sticks_without_chatter(runner):
 @pytest.fixture(scope="module")
 def references():
     """Converged scipy solutions (DOP853, rtol 1e-10, located stick/slip) of the paper's cases."""
-    return {c.name: reference.solve(c.F, c.rpm, stop_time=c.stop_time, output_interval=1e-4)
+    return {c.name: reference.solve(c.F, c.rpm, stop_time=c.stop_time, output_interval=1e-4, p=DEFAULT)
             for c in PAPER_CASES}
 
 

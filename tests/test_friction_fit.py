@@ -44,7 +44,7 @@ def _csv_of(data, path, slip=False, R_E=DEFAULT.R_E):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_known_parameters_come_back_within_three_standard_errors_delta_fixed(seed):
-    fit = ff.fit_stribeck(ff.sample_paper_curve(n=300, noise=0.006, seed=seed), {"delta": 1.0})
+    fit = ff.fit_stribeck(ff.sample_paper_curve(n=300, noise=0.006, seed=seed, p=DEFAULT), {"delta": 1.0})
     assert fit.free == ["mu_c", "delta_mu", "omega_s"] and fit.parameters["delta"] == 1.0
     for name, truth in TABLE1.items():
         se = fit.std_errors[name]
@@ -67,7 +67,7 @@ def test_standard_errors_are_the_scatter_of_the_estimates():
     (a wrong covariance scale, e.g. s^2 left out or sqrt(w) applied twice, fails this)."""
     est, se = [], []
     for seed in range(30):
-        fit = ff.fit_stribeck(ff.sample_paper_curve(n=200, noise=0.005, seed=100 + seed),
+        fit = ff.fit_stribeck(ff.sample_paper_curve(n=200, noise=0.005, seed=100 + seed, p=DEFAULT),
                               {"delta": 1.0})
         est.append([fit.parameters[n] for n in TABLE1])
         se.append([fit.std_errors[n] for n in TABLE1])
@@ -99,12 +99,12 @@ def test_the_analytic_gradient_is_the_numerical_one():
 
 
 def test_the_paper_s_table_1_comes_back_from_its_own_curve():
-    exact = ff.fit_stribeck(ff.sample_paper_curve(n=1412, noise=0.0), {"delta": 1.0})
+    exact = ff.fit_stribeck(ff.sample_paper_curve(n=1412, noise=0.0, p=DEFAULT), {"delta": 1.0})
     for name, truth in TABLE1.items():
         assert exact.parameters[name] == pytest.approx(truth, rel=1e-7)
     # 1412 points (the paper's count) uniform over its Figure 3 range 0..400 rpm with a
     # scatter of 0.0077 give Table 1's standard errors
-    noisy = ff.fit_stribeck(ff.sample_paper_curve(n=1412, noise=0.0077, seed=7), {"delta": 1.0})
+    noisy = ff.fit_stribeck(ff.sample_paper_curve(n=1412, noise=0.0077, seed=7, p=DEFAULT), {"delta": 1.0})
     for name, truth in TABLE1.items():
         assert noisy.std_errors[name] == pytest.approx(FIT_STANDARD_ERROR[name], rel=0.15), name
         assert abs(noisy.parameters[name] - truth) < 3 * FIT_STANDARD_ERROR[name], name
@@ -112,8 +112,8 @@ def test_the_paper_s_table_1_comes_back_from_its_own_curve():
 
 
 def test_confidence_band_is_the_delta_method_and_narrows_with_data():
-    small = ff.fit_stribeck(ff.sample_paper_curve(n=60, noise=0.006, seed=3), {"delta": 1.0})
-    large = ff.fit_stribeck(ff.sample_paper_curve(n=1200, noise=0.006, seed=3), {"delta": 1.0})
+    small = ff.fit_stribeck(ff.sample_paper_curve(n=60, noise=0.006, seed=3, p=DEFAULT), {"delta": 1.0})
+    large = ff.fit_stribeck(ff.sample_paper_curve(n=1200, noise=0.006, seed=3, p=DEFAULT), {"delta": 1.0})
     v = np.array([0.0, 10.0, 30.0])
     lo, hi = small.band(v)
     g = ff.gradient(v, small.parameters, small.free)
@@ -126,7 +126,7 @@ def test_confidence_band_is_the_delta_method_and_narrows_with_data():
 
 
 def test_cli_files_keys_units_and_the_ssv_reads_back(tmp_path, capsys):
-    data = _csv_of(ff.sample_paper_curve(n=400, noise=0.006, seed=5), tmp_path / "mu.csv")
+    data = _csv_of(ff.sample_paper_curve(n=400, noise=0.006, seed=5, p=DEFAULT), tmp_path / "mu.csv")
     out = tmp_path / "out"
     assert main(["fit-friction", str(data), "--fix", "delta=1", "--output-dir", str(out)]) == 0
     js = json.loads((out / "friction_fit.json").read_text())
@@ -149,8 +149,8 @@ def test_cli_files_keys_units_and_the_ssv_reads_back(tmp_path, capsys):
 
 
 def test_slip_speed_in_m_per_s_uses_R_E(tmp_path):
-    d = ff.sample_paper_curve(n=300, noise=0.006, seed=9)
-    a = ff.fit_stribeck(ff.read_friction_csv(_csv_of(d, tmp_path / "a.csv")), {"delta": 1.0})
+    d = ff.sample_paper_curve(n=300, noise=0.006, seed=9, p=DEFAULT)
+    a = ff.fit_stribeck(ff.read_friction_csv(_csv_of(d, tmp_path / "a.csv"), DEFAULT), {"delta": 1.0})
     p = DEFAULT.with_values(R_E=0.13)
     b = ff.fit_stribeck(ff.read_friction_csv(_csv_of(d, tmp_path / "b.csv", slip=True, R_E=0.13), p),
                         {"delta": 1.0})
@@ -164,15 +164,15 @@ def test_slip_speed_in_m_per_s_uses_R_E(tmp_path):
 
 
 def test_a_weight_of_two_is_the_point_given_twice(tmp_path):
-    d = ff.sample_paper_curve(n=60, noise=0.006, seed=4)
+    d = ff.sample_paper_curve(n=60, noise=0.006, seed=4, p=DEFAULT)
     rows = [(repr(float(v / RPM)), repr(float(m))) for v, m in zip(d.speed, d.mu)]
     header = ["rpm", "mu", "weight"]
     weighted = ff.fit_stribeck(ff.read_friction_csv(_write(
-        tmp_path / "w.csv", header, [r + ("2" if i in (5, 30) else "1",) for i, r in enumerate(rows)])),
+        tmp_path / "w.csv", header, [r + ("2" if i in (5, 30) else "1",) for i, r in enumerate(rows)]), DEFAULT),
         {"delta": 1.0})
     twice = ff.fit_stribeck(ff.read_friction_csv(_write(
-        tmp_path / "t.csv", ["rpm", "mu"], rows + [rows[5], rows[30]])), {"delta": 1.0})
-    plain = ff.fit_stribeck(ff.read_friction_csv(_write(tmp_path / "p.csv", ["rpm", "mu"], rows)),
+        tmp_path / "t.csv", ["rpm", "mu"], rows + [rows[5], rows[30]]), DEFAULT), {"delta": 1.0})
+    plain = ff.fit_stribeck(ff.read_friction_csv(_write(tmp_path / "p.csv", ["rpm", "mu"], rows), DEFAULT),
                             {"delta": 1.0})
     assert weighted.parameters == pytest.approx(twice.parameters, rel=1e-7)
     assert weighted.parameters != pytest.approx(plain.parameters, rel=1e-6)
@@ -224,4 +224,4 @@ def test_a_fit_that_does_not_converge_is_a_usage_error(monkeypatch):
 
     monkeypatch.setattr(scipy.optimize, "least_squares", stalls)
     with pytest.raises(UsageError, match="did not converge"):
-        ff.fit_stribeck(ff.sample_paper_curve(n=100, noise=0.006, seed=1))
+        ff.fit_stribeck(ff.sample_paper_curve(n=100, noise=0.006, seed=1, p=DEFAULT))

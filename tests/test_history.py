@@ -12,6 +12,7 @@ from discbrake7dof import physics
 from discbrake7dof.physics import RPM
 from harness.analysis import history as H
 from harness.cli import main
+from discbrake7dof.physics import DEFAULT  # the paper's brake, passed explicitly
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -58,7 +59,7 @@ def test_stable_case_phase_trajectory_converges_to_equilibrium(fmu_path, tmp_pat
     assert rc == 0
     res = read_csv(tmp_path / "stable" / "result.csv")
     t = res["time"]
-    eq = physics.equilibrium(500.0, 150.0 * RPM)
+    eq = physics.equilibrium(500.0, 150.0 * RPM, DEFAULT)
     summary = json.loads((tmp_path / "stable" / "summary.json").read_text())
     for q in H.PLOTTED:
         qe = eq[physics.COORDINATES.index(q)]
@@ -82,10 +83,10 @@ def test_from_equilibrium_stays_there(fmu_path, tmp_path):
                "--from-equilibrium", "--stop-time", "0.2", "--output-interval", "1e-3",
                "--output-dir", str(tmp_path)])
     assert rc == 0
-    folder = next(tmp_path.iterdir())
+    folder = next(p for p in tmp_path.iterdir() if not p.name.startswith("."))
     assert folder.name.endswith("_eq")
     res = read_csv(folder / "result.csv")
-    eq = physics.equilibrium(1.0e6 * physics.DEFAULT.A_piston, 250 * RPM)
+    eq = physics.equilibrium(1.0e6 * physics.DEFAULT.A_piston, 250 * RPM, DEFAULT)
     for i, q in enumerate(physics.COORDINATES[:5]):
         assert np.max(np.abs(res[q] - eq[i])) < 1e-9 * max(abs(eq[i]), 1e-4), q
 
@@ -146,7 +147,7 @@ def test_conflicting_operating_point_options_exit_2(capsys):
 def test_summary_reports_no_frequency_for_a_signal_at_rest():
     """summary.json: a dominant frequency only where the final-window RMS acceleration about
     the mean reaches H.FREQUENCY_FLOOR (1e-9 m/s2); below it, null."""
-    case = H.operating_point_case(F=500.0, rpm=150.0, stop_time=1.0, output_interval=1e-4)
+    case = H.operating_point_case(F=500.0, rpm=150.0, stop_time=1.0, output_interval=1e-4, p=DEFAULT)
     t = np.arange(0.0, 1.0 + 5e-5, 1e-4)
     names = ["time", "stuck1"] + [f"a_{q}" for q in H.PLOTTED] + list(H.PLOTTED) \
         + [f"v_{q}" for q in H.PLOTTED]

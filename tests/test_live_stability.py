@@ -80,8 +80,8 @@ def test_counts_and_frequency_match_harness_spectrum():
     unstable = 0
     for v in PAPER_SPEEDS:
         for F in PAPER_FORCES:
-            s = linear.spectrum(F, v)
-            n, g, f = live.live_outputs(F, v * RPM)
+            s = linear.spectrum(F, v, DEFAULT)
+            n, g, f = live.live_outputs(F, v * RPM, DEFAULT)
             assert (n, ) == (s.n_unstable, )
             assert g == pytest.approx(s.growth_rate, abs=1e-8 * 2 * math.pi * s.frequency)
             assert f == pytest.approx(s.frequency, rel=1e-8)
@@ -137,7 +137,7 @@ def test_fmu_live_outputs_equal_numpy(runner, F, rpm, pars):
 
     p = DEFAULT.with_values(**pars)
     start = dict(pars)
-    start.update(operating_point_start_values(F=F, rpm=rpm))
+    start.update(operating_point_start_values(F=F, rpm=rpm, p=DEFAULT))
     res = runner.run(start, stop_time=0.01, output_interval=1e-3, outputs=LIVE)
     Omega = rpm * RPM
     ref = stuck_eigenvalues_numpy(F, p) if live.is_stuck(F, Omega) else linear.eigenvalues(F, Omega, p)
@@ -164,7 +164,7 @@ def test_fmu_live_outputs_follow_input_steps(runner):
     for t0, F, rpm in segments:
         mid = np.argmin(np.abs(res["time"] - (t0 + 0.01)))
         Omega = rpm * RPM
-        ref = stuck_eigenvalues_numpy(F, DEFAULT) if Omega == 0 else linear.eigenvalues(F, Omega)
+        ref = stuck_eigenvalues_numpy(F, DEFAULT) if Omega == 0 else linear.eigenvalues(F, Omega, DEFAULT)
         n_ref, g_ref, f_ref = numpy_summary(ref)
         assert int(res["n_unstable"][mid]) == n_ref, (t0, F, rpm)
         assert res["growth_rate"][mid] == pytest.approx(g_ref, abs=1e-6), (t0, F, rpm)

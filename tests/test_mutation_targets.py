@@ -72,7 +72,7 @@ def top_eigenvalue(F, rpm, p):
 def test_damping_ratio_sign_on_both_sides_of_the_boundary(p, rpm):
     """Slip: damping ratio sign flipped (+Re/|lambda|). Positive on the stable side, negative
     on the unstable side, and equal to -Re/|lambda| of the least-stable eigenvalue."""
-    fc = boundary.critical_force(rpm, 2, p)
+    fc = boundary.critical_force(rpm, 2, p=p)
     for F, side in ((fc * (1 - 1e-4), +1), (fc * (1 + 1e-4), -1), (0.5 * fc, +1), (2.0 * fc, -1)):
         s = linear.spectrum(F, rpm, p)
         top, lam = top_eigenvalue(F, rpm, p)
@@ -87,7 +87,7 @@ def test_damping_ratio_sign_on_both_sides_of_the_boundary(p, rpm):
 
 
 def test_spectrum_of_a_well_damped_point():
-    s = linear.spectrum(300.0, 250.0)
+    s = linear.spectrum(300.0, 250.0, DEFAULT)
     top, _ = top_eigenvalue(300.0, 250.0, DEFAULT)
     assert s.n_unstable == 0 and s.growth_rate < 0 < s.damping_ratio < 1
     assert s.damping_ratio == pytest.approx(-top.real / abs(top), rel=1e-9)
@@ -100,10 +100,10 @@ def test_spectrum_of_a_well_damped_point():
 @pytest.mark.parametrize("rpm", [15.0, 83.0, 200.0])
 def test_live_n_unstable_just_above_and_below_the_boundary(rpm):
     """Slip: live-stability zero threshold 1e-9 -> 1e-3 (0 instead of 2 just above F_crit)."""
-    fc = boundary.critical_force(rpm, 2)
+    fc = boundary.critical_force(rpm, 2, p=DEFAULT)
     for F, n in ((fc * (1 - 1e-4), 0), (fc * (1 + 1e-4), 2)):
-        got = live.live_outputs(F, rpm * RPM)
-        assert got[0] == n == linear.spectrum(F, rpm).n_unstable, (F, got)
+        got = live.live_outputs(F, rpm * RPM, DEFAULT)
+        assert got[0] == n == linear.spectrum(F, rpm, DEFAULT).n_unstable, (F, got)
         assert abs(got[1]) < 1e-3  # the case only means something this close to the boundary
 
 
@@ -583,9 +583,9 @@ def test_negative_damping_at_zero_speed(delta, expected):
 def test_a_light_clamp_force_at_zero_speed_is_stuck_too():
     """Any F > 0 at Omega = 0 holds the linings (0.5 N as well as 500 N): the stuck system."""
     assert live.is_stuck(0.5, 0.0) and not live.is_stuck(0.0, 0.0) and not live.is_stuck(0.5, 1e-9)
-    n, g, f = live.live_outputs(0.5, 0.0)
-    assert live.live_outputs(500.0, 0.0) == pytest.approx((n, g, f), rel=1e-9)  # F only enters x
-    assert len(live.eigenvalues(0.5, 0.0)) == 10
+    n, g, f = live.live_outputs(0.5, 0.0, DEFAULT)
+    assert live.live_outputs(500.0, 0.0, DEFAULT) == pytest.approx((n, g, f), rel=1e-9)  # F only enters x
+    assert len(live.eigenvalues(0.5, 0.0, DEFAULT)) == 10
 
 
 # --------------------------------------------------------------------------- reused work (fast paths)

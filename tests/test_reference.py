@@ -13,6 +13,7 @@ from harness.validation import reference_set as refset
 from harness.cli import main
 from harness.paths import REFERENCE_DIR, REPO
 from harness.validation.validate import load_tolerances, signal_metrics
+from discbrake7dof.physics import DEFAULT  # the paper's brake, passed explicitly
 
 
 @pytest.mark.parametrize("case", refset.CASES, ids=lambda c: c.name)
@@ -69,9 +70,9 @@ def test_required_cases_present():
     # the ramp crosses the stability boundary: stable at its start, unstable at its end
     from harness.analysis.linear import spectrum
 
-    F0, F1 = (b[1] * refset.DEFAULT.A_piston for b in (ramp[0], ramp[-1]))
+    F0, F1 = (b[1] * DEFAULT.A_piston for b in (ramp[0], ramp[-1]))
     rpm = ramp[0][2] * 60 / (2 * np.pi)
-    assert spectrum(F0, rpm).n_unstable == 0 and spectrum(F1, rpm).n_unstable > 0
+    assert spectrum(F0, rpm, DEFAULT).n_unstable == 0 and spectrum(F1, rpm, DEFAULT).n_unstable > 0
 
 
 def test_regenerating_reproduces_committed_files(tmp_path):

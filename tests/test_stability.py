@@ -44,15 +44,15 @@ def test_dynamometer_findings_with_the_default_piston_area():
     assert [d.squeal for d in paper.DYNAMOMETER_DRAGS] == [True, False, False]
     for d in paper.DYNAMOMETER_DRAGS:
         rpm = units.rpm_from_kmh(d.speed_kmh)
-        F = units.force_from_pressure(d.pressure)
+        F = units.force_from_pressure(d.pressure, DEFAULT)
         assert (linear_count(F, rpm) > 0) == d.squeal, d
         # and not by a hair: the critical force is >= 8 % away from the drag's clamp force
-        assert abs(F - st.critical_force(rpm)) > 0.08 * F, d
+        assert abs(F - st.critical_force(rpm, p=DEFAULT)) > 0.08 * F, d
     # the 2 MPa stop from 50 km/h: unstable only in its final, low-speed stage
     stop = paper.DYNAMOMETER_STOP
-    F = units.force_from_pressure(stop.pressure)
+    F = units.force_from_pressure(stop.pressure, DEFAULT)
     v0 = units.rpm_from_kmh(stop.speed_kmh)
-    assert 0 < st.critical_speed(F) < 0.35 * v0
+    assert 0 < st.critical_speed(F, p=DEFAULT) < 0.35 * v0
 
 
 def linear_count(F, rpm, p=DEFAULT):
@@ -64,7 +64,7 @@ def test_table3_agreement_and_differing_cells():
     table = np.array(paper.PAPER_TABLE3)
     expected = {(v, f) for i, v in enumerate(paper.PAPER_SPEEDS)
                 for j, f in enumerate(paper.PAPER_FORCES) if counts[i, j] != table[i, j]}
-    comp = st.compare_table3()
+    comp = st.compare_table3(DEFAULT)
     assert comp.total == 72
     assert comp.agree == 68  # the model reaches 68 of 72 cells (issue/spec)
     assert int(np.sum(counts == table)) == comp.agree
@@ -75,8 +75,8 @@ def test_table3_agreement_and_differing_cells():
         assert (d.paper, d.model) == (table[i, j], counts[i, j])
         # the critical force is a root of the level-th real part and on the model's side
         assert d.level == max(d.paper, d.model)
-        below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level)
-        above = st.ordered_real_part(d.critical_force * (1 + 1e-6), d.rpm, d.level)
+        below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level, p=DEFAULT)
+        above = st.ordered_real_part(d.critical_force * (1 + 1e-6), d.rpm, d.level, p=DEFAULT)
         assert below < 0 < above
         if d.model > d.paper:
             assert d.critical_force < d.F
@@ -95,14 +95,14 @@ def test_table3_comparison_uses_the_parameter_set():
     comp = st.compare_table3(p)
     counts = model_counts(paper.PAPER_FORCES, paper.PAPER_SPEEDS, p)
     assert comp.agree == int(np.sum(counts == np.array(paper.PAPER_TABLE3)))
-    assert comp.agree != st.compare_table3().agree or comp.differing
+    assert comp.agree != st.compare_table3(DEFAULT).agree or comp.differing
     assert len(comp.differing) >= 3
     for d in comp.differing:
         # a root of p's level-th real part, to 1e-6 (the defaults' root is 3 % away)
-        below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level, p)
-        above = st.ordered_real_part(d.critical_force * (1 + 1e-6), d.rpm, d.level, p)
+        below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level, p=p)
+        above = st.ordered_real_part(d.critical_force * (1 + 1e-6), d.rpm, d.level, p=p)
         assert below < 0 < above, d
-        assert abs(d.critical_force / st.critical_force(d.rpm, d.level) - 1) > 0.01
+        assert abs(d.critical_force / st.critical_force(d.rpm, d.level, p=DEFAULT) - 1) > 0.01
 
 
 # --------------------------------------------------------------------------- boundary
@@ -112,10 +112,10 @@ def test_table3_comparison_uses_the_parameter_set():
     (tuple(np.linspace(5.0, 400.0, 9)), tuple(np.linspace(100.0, 3000.0, 30))),
 ])
 def test_boundary_between_grid_forces(speeds, forces):
-    grid = st.evaluate_grid(forces, speeds)
+    grid = st.evaluate_grid(forces, speeds, p=DEFAULT)
     for i, v in enumerate(speeds):
         for level in (2, 4, 6):
-            fc = st.critical_force(v, level)
+            fc = st.critical_force(v, level, p=DEFAULT)
             n = grid.n_unstable[i]
             below = [f for f, c in zip(forces, n) if c < level]
             above = [f for f, c in zip(forces, n) if c >= level]
@@ -129,37 +129,37 @@ def test_boundary_between_grid_forces(speeds, forces):
 
 
 def test_force_and_speed_boundaries_are_inverse():
-    fb = st.force_boundary(np.linspace(10.0, 300.0, 7))
+    fb = st.force_boundary(np.linspace(10.0, 300.0, 7), p=DEFAULT)
     for v, fc in zip(fb.values, fb.critical[2]):
-        assert math.isclose(st.critical_speed(fc), v, rel_tol=1e-6)
+        assert math.isclose(st.critical_speed(fc, p=DEFAULT), v, rel_tol=1e-6)
         # just above the critical force: unstable at that speed; just below: stable
-        assert st.ordered_real_part(fc * 1.001, v) > 0 > st.ordered_real_part(fc * 0.999, v)
-    sb = st.speed_boundary([600.0, 1000.0])
+        assert st.ordered_real_part(fc * 1.001, v, p=DEFAULT) > 0 > st.ordered_real_part(fc * 0.999, v, p=DEFAULT)
+    sb = st.speed_boundary([600.0, 1000.0], p=DEFAULT)
     assert sb.critical[2][0] < sb.critical[2][1]
 
 
 def test_ends_of_the_boundary_convention():
     """critical_force: 0.0 if unstable at F = 0, inf if stable up to F_max; critical_speed:
     0.0 if stable at every speed, inf if unstable up to rpm_max (harness.analysis.boundary)."""
-    assert st.critical_speed(100.0) == 0.0                       # stable at every speed
-    assert st.critical_speed(1e5, rpm_max=500.0) == math.inf     # unstable over the whole range
-    assert st.critical_force(150.0, F_max=700.0) == math.inf     # F_crit is 793 N
-    assert st.critical_force(150.0, F_max=800.0) == pytest.approx(793.3, abs=0.05)
-    assert st.critical_force(1e4) == math.inf                    # beyond 1e7 N
+    assert st.critical_speed(100.0, p=DEFAULT) == 0.0                       # stable at every speed
+    assert st.critical_speed(1e5, rpm_max=500.0, p=DEFAULT) == math.inf     # unstable over the whole range
+    assert st.critical_force(150.0, F_max=700.0, p=DEFAULT) == math.inf     # F_crit is 793 N
+    assert st.critical_force(150.0, F_max=800.0, p=DEFAULT) == pytest.approx(793.3, abs=0.05)
+    assert st.critical_force(1e4, p=DEFAULT) == math.inf                    # beyond 1e7 N
     negative = DEFAULT.with_values(c2=-1.0)                      # unstable without friction
     assert linear_count(0.0, 150.0, negative) > 0
     assert st.critical_force(150.0, p=negative) == 0.0
     # the CSVs and the boundary curve carry the same values
-    curve = st.force_boundary([150.0, 1e4])
+    curve = st.force_boundary([150.0, 1e4], p=DEFAULT)
     assert curve.critical[2][0] == pytest.approx(793.3085, abs=1e-3)
     assert curve.critical[2][1] == math.inf
 
 
 def test_writers(tmp_path):
-    grid = st.evaluate_grid()
-    comp = st.compare_table3()
-    fb = st.force_boundary(np.linspace(0, 300, 16))
-    sb = st.speed_boundary(np.linspace(0, 1500, 16))
+    grid = st.evaluate_grid(p=DEFAULT)
+    comp = st.compare_table3(DEFAULT)
+    fb = st.force_boundary(np.linspace(0, 300, 16), p=DEFAULT)
+    sb = st.speed_boundary(np.linspace(0, 1500, 16), p=DEFAULT)
     files = [tables.write_grid_csv(grid, tmp_path / "g.csv"),
              tables.write_table3_csv(comp, tmp_path / "t.csv"),
              tables.write_boundary_csv(fb, tmp_path / "fb.csv"),
@@ -206,10 +206,10 @@ def test_classifier_on_synthetic_envelopes():
 
 def test_time_domain_agrees_away_from_boundary(fmu_path):
     forces, speeds = (300.0, 1500.0), (15.0, 150.0, 250.0)
-    grid = st.evaluate_grid(forces, speeds)
+    grid = st.evaluate_grid(forces, speeds, p=DEFAULT)
     # these cells are well away from the boundary: several times the marginal band
     assert np.all(np.abs(grid.growth_rate) > 3 * verdict.MARGINAL_RATE)
-    comp = time_domain.time_domain_sweep(fmu_path, grid=grid, workers=2, progress=False)
+    comp = time_domain.time_domain_sweep(fmu_path, grid=grid, workers=2, progress=False, p=DEFAULT)
     assert len(comp.cells) == 6
     for c in comp.cells:
         assert c.td.error == ""
@@ -273,9 +273,9 @@ def test_cli_off_paper_grid_says_nothing_of_table3(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0
     assert "Table 3" not in out and not (tmp_path / "table3_differences.csv").exists()
-    grid = st.evaluate_grid([650.0], [120.0])
+    grid = st.evaluate_grid([650.0], [120.0], p=DEFAULT)
     assert not grid.has_paper_cells and "Table 3" not in plots.count_map_title(grid)
-    assert "Table 3" in plots.count_map_title(st.evaluate_grid([650.0, 700.0], [100.0]))
+    assert "Table 3" in plots.count_map_title(st.evaluate_grid([650.0, 700.0], [100.0], p=DEFAULT))
 
 
 def test_cli_time_domain_small_grid(tmp_path, capsys, fmu_path):

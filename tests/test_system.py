@@ -30,6 +30,7 @@ import numpy as np
 import pytest
 
 from discbrake7dof.physics import RPM
+from discbrake7dof.physics import DEFAULT  # the paper's brake, passed explicitly
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -46,7 +47,7 @@ def test_stop_onset_speed_matches_eigenvalue_critical_speed(runner, tmp_path):
     from harness.analysis import braking as system
     from harness.presentation import stop_and_drag
 
-    stop = system.run_stop(runner)  # 2 MPa, 50 km/h to rest in 3 s, rolling radius 0.318 m
+    stop = system.run_stop(runner, p=DEFAULT)  # 2 MPa, 50 km/h to rest in 3 s, rolling radius 0.318 m
     assert stop.result["time"][-1] == pytest.approx(3.0)
     # the spec: 720 N turns unstable below about 125 rpm
     assert stop.critical_rpm == pytest.approx(125.0, abs=1.0)
@@ -67,7 +68,7 @@ def test_drag_sweep_onset_and_growth_rates(runner, tmp_path):
     from harness.analysis import braking as system
     from harness.presentation import stop_and_drag
 
-    sweep = system.run_drag_sweep(runner, pressure=2e6, rpms=(25.0, 100.0, 150.0), duration=1.2)
+    sweep = system.run_drag_sweep(runner, pressure=2e6, rpms=(25.0, 100.0, 150.0), duration=1.2, p=DEFAULT)
     low, mid, high = sweep.points
     # 25 rpm ends in the stick-slip limit cycle: flagged, and left out of the onset
     assert low.stick_fraction > 0 and low.n_unstable > 0
@@ -137,8 +138,8 @@ def test_stop_inputs_and_critical_speed_edges():
     for bad in (dict(pressure=-1.0), dict(duration=0.0), dict(v0_kmh=math.nan)):
         with pytest.raises(ValueError):
             system.stop_signals(**bad)
-    assert critical_speed(100.0) == 0.0          # stable at every speed
-    assert critical_speed(1e5, rpm_max=500.0) == math.inf  # unstable over the whole range
+    assert critical_speed(100.0, p=DEFAULT) == 0.0          # stable at every speed
+    assert critical_speed(1e5, rpm_max=500.0, p=DEFAULT) == math.inf  # unstable over the whole range
     assert math.isnan(system.first_upward_crossing([0, 1, 2], [-1.0, -0.5, -0.1]))
     assert system.first_upward_crossing([0, 1, 2], [-1.0, -0.5, 0.5]) == pytest.approx(1.5)
 
@@ -253,7 +254,7 @@ def test_closed_loop_is_physically_closed(full_stop):
     # Jacobi: the vehicle integrates the torque sampled at the start of each step
     impulse = np.sum(T[:k - 1] + T_rr) * loop.step
     assert J_eq * (w[0] - w[k - 1]) == pytest.approx(impulse, rel=1e-9)
-    t_on, rpm, crit = closed_loop.onset(res)
+    t_on, rpm, crit = closed_loop.onset(res, DEFAULT)
     assert abs(rpm - crit) <= ONSET_TOL * crit, (t_on, rpm, crit)
 
 

@@ -17,6 +17,7 @@ from harness.cli import main as cli_main
 
 def _mc(n=300, seed=11, **kw):
     kw.setdefault("scheduler", "serial")
+    kw.setdefault("base", DEFAULT)
     return unc.monte_carlo(n, seed, **kw)
 
 
@@ -36,13 +37,13 @@ def test_same_seed_same_numbers_other_seed_other_numbers():
 
 
 def test_draws_of_a_parameter_do_not_depend_on_what_else_varies():
-    all3 = unc.draw_samples(50, 3, unc.parse_spread(None))
-    one = unc.draw_samples(50, 3, unc.parse_spread(None, vary=("delta_mu",)))
+    all3 = unc.draw_samples(50, 3, unc.parse_spread(None), DEFAULT)
+    one = unc.draw_samples(50, 3, unc.parse_spread(None, vary=("delta_mu",)), DEFAULT)
     np.testing.assert_array_equal(all3.values["delta_mu"], one.values["delta_mu"])
     assert np.all(one.values["omega_s"] == DEFAULT.omega_s)
     assert np.all(one.values["mu_c"] == DEFAULT.mu_c)
     # the draws have the fit's spread
-    big = unc.draw_samples(20000, 1, unc.parse_spread(None))
+    big = unc.draw_samples(20000, 1, unc.parse_spread(None), DEFAULT)
     for name in unc.FIT_PARAMETERS:
         assert big.values[name].std() == pytest.approx(FIT_STANDARD_ERROR[name], rel=0.03)
         assert big.values[name].mean() == pytest.approx(getattr(DEFAULT, name),
@@ -62,17 +63,17 @@ def test_spread_specs():
     with pytest.raises(ValueError):
         unc.parse_spread("omega_s=1", vary=("mu_c",))
     with pytest.raises(ValueError):
-        unc.draw_samples(0, 1, {"mu_c": 0.01})
+        unc.draw_samples(0, 1, {"mu_c": 0.01}, DEFAULT)
     with pytest.raises(ValueError, match="physical range"):
-        unc.draw_samples(100, 1, {"omega_s": 100 * DEFAULT.omega_s})
+        unc.draw_samples(100, 1, {"omega_s": 100 * DEFAULT.omega_s}, DEFAULT)
 
 
 # --------------------------------------------------------------------------- physics of the shortcut
 
 def test_y_block_reproduces_the_full_jacobian():
     """Batched 6x6 y-block == harness.analysis.linear's 14x14 analysis, sample by sample."""
-    s = unc.draw_samples(6, 2, unc.parse_spread("5"))
-    block = unc.y_block()
+    s = unc.draw_samples(6, 2, unc.parse_spread("5"), DEFAULT)
+    block = unc.y_block(DEFAULT)
     assert block.x_unstable == 0 and block.x_growth < 0
     speeds = (15.0, 83.0, 250.0)
     n1 = unc.unit_negative_damping(s, speeds)
@@ -91,11 +92,11 @@ def test_sampled_critical_force_matches_brentq_on_the_full_model():
     for i in (0, 17, 39):
         p = res.samples.parameters(i)
         for j, rpm in enumerate(res.speeds[::3]):
-            assert res.f_crit[i, 3 * j] == pytest.approx(critical_force(rpm, 2, p), rel=1e-8)
+            assert res.f_crit[i, 3 * j] == pytest.approx(critical_force(rpm, 2, p=p), rel=1e-8)
     # nominal boundary: 489 N at 25 rpm and 612 N at 83 rpm (MODEL_SPEC.md)
-    assert critical_force(25.0) == pytest.approx(488.46, abs=0.05)
-    assert critical_force(83.0) == pytest.approx(611.72, abs=0.05)
-    np.testing.assert_array_equal(res.deterministic, [critical_force(v) for v in res.speeds])
+    assert critical_force(25.0, p=DEFAULT) == pytest.approx(488.46, abs=0.05)
+    assert critical_force(83.0, p=DEFAULT) == pytest.approx(611.72, abs=0.05)
+    np.testing.assert_array_equal(res.deterministic, [critical_force(v, p=DEFAULT) for v in res.speeds])
 
 
 def test_critical_force_statistics_are_exact():
@@ -113,7 +114,7 @@ def test_critical_force_statistics_are_exact():
     for q in (5, 50, 95):
         np.testing.assert_array_equal(st[f"q{q:02d}"], np.quantile(f, q / 100, axis=0))
     # the first-order spread of the verb's critical_force.csv
-    sens = unc.sensitivities(res.speeds)
+    sens = unc.sensitivities(res.speeds, DEFAULT)
     lin = np.sqrt(sum((s.derivative * res.samples.sd[s.name]) ** 2 for s in sens))
     np.testing.assert_allclose(unc.linearized_sd(res, sens), lin, rtol=1e-14)
 
@@ -154,11 +155,11 @@ def test_wilson_interval():
 
 def test_sensitivities_of_the_critical_force():
     speeds = (25.0, 150.0, 250.0)
-    sens = {s.name: s for s in unc.sensitivities(speeds)}
+    sens = {s.name: s for s in unc.sensitivities(speeds, DEFAULT)}
     # mu_c does not enter the linearization
     np.testing.assert_array_equal(sens["mu_c"].derivative, 0.0)
     # F_crit is proportional to 1/delta_mu (the negative damping is linear in delta_mu)
-    fc = np.array([critical_force(v) for v in speeds])
+    fc = np.array([critical_force(v, p=DEFAULT) for v in speeds])
     # (central difference of c/x with step h: -c/(x^2 - h^2), exactly)
     x, h = DEFAULT.delta_mu, sens["delta_mu"].step
     np.testing.assert_allclose(sens["delta_mu"].derivative, -fc * x / (x * x - h * h), rtol=1e-7)
@@ -195,7 +196,7 @@ def test_dask_cluster_gives_the_serial_numbers(dask_client):
     kw = dict(n=240, seed=9, chunk_size=40, spread="3",
               forces=np.linspace(400, 900, 6), speeds=np.array([25.0, 100.0, 200.0]))
     serial = _mc(**kw)
-    dask = unc.monte_carlo(kw.pop("n"), kw.pop("seed"), scheduler=dask_client, **kw)
+    dask = unc.monte_carlo(kw.pop("n"), kw.pop("seed"), scheduler=dask_client, base=DEFAULT, **kw)
     np.testing.assert_array_equal(serial.k_unstable, dask.k_unstable)
     np.testing.assert_array_equal(serial.count_hist, dask.count_hist)
     np.testing.assert_array_equal(serial.f_crit, dask.f_crit)
@@ -227,7 +228,7 @@ def test_time_domain_confirmation_same_on_dask_and_serial(dask_client, fmu_path)
         s = linear.spectrum(F, rpm, p0)
         items.append(unc.ConfirmItem(0, F, rpm, tuple((k, getattr(p0, k)) for k in
                                                        unc.FIT_PARAMETERS),
-                                     s.growth_rate, s.n_unstable > 0))
+                                     s.growth_rate, s.n_unstable > 0, p=p0))
     settings = unc.ConfirmSettings(fmu_path=str(fmu_path), stop_time=1.5)
     serial = unc.confirm(items, settings, scheduler="serial")
     dask = unc.confirm(items, settings, scheduler=dask_client, chunk_size=3)
@@ -344,8 +345,8 @@ def test_stability_time_domain_sweep_same_on_dask_as_on_local_processes(dask_cli
     from harness.analysis.boundary import evaluate_grid
     from harness.analysis.time_domain import time_domain_sweep
 
-    grid = evaluate_grid([400.0, 1200.0], [25.0, 150.0])
-    kw = dict(grid=grid, stop_time=1.0, progress=False, chunk_size=1)
+    grid = evaluate_grid([400.0, 1200.0], [25.0, 150.0], p=DEFAULT)
+    kw = dict(grid=grid, p=DEFAULT, stop_time=1.0, progress=False, chunk_size=1)
     local = time_domain_sweep(fmu_path, workers=2, **kw)
     dask = time_domain_sweep(fmu_path, scheduler=dask_client, **kw)
     assert [c.td for c in local.cells] == [c.td for c in dask.cells]

@@ -51,7 +51,7 @@ def test_draws_have_the_fit_s_covariance(tmp_path):
 def test_a_parameter_not_varied_stays_at_its_value(tmp_path):
     path, _ = _fit(tmp_path)
     _, c3, _ = unc.read_covariance(path)
-    s = unc.draw_samples(1000, 1, unc.parse_spread(None, vary=("delta_mu",)), covariance=c3)
+    s = unc.draw_samples(1000, 1, unc.parse_spread(None, vary=("delta_mu",)), DEFAULT, covariance=c3)
     assert np.all(s.values["mu_c"] == DEFAULT.mu_c) and np.std(s.values["delta_mu"]) > 0
 
 

@@ -109,7 +109,7 @@ FIT_STANDARD_ERROR = {"mu_c": 0.00278, "delta_mu": 0.00230, "omega_s": 10.03653 
 
 # --------------------------------------------------------------------------- friction
 
-def stribeck_mu(slip_speed: float, p: Parameters = DEFAULT) -> float:
+def stribeck_mu(slip_speed: float, p: Parameters) -> float:
     """Friction coefficient mu(|v_rel|) of eq. 7 for a slip speed >= 0 [rad/s].
 
     mu = mu_c + Delta mu * exp(-(|v_rel| / omega_s) ** delta)
@@ -120,12 +120,12 @@ def stribeck_mu(slip_speed: float, p: Parameters = DEFAULT) -> float:
     return p.mu_c + p.delta_mu * math.exp(-(s ** p.delta))
 
 
-def static_mu(p: Parameters = DEFAULT) -> float:
+def static_mu(p: Parameters) -> float:
     """Static friction coefficient mu_s = mu_c + Delta mu (the stick limit)."""
     return p.mu_c + p.delta_mu
 
 
-def relative_speed(Omega: float, v_y: float, p: Parameters = DEFAULT) -> float:
+def relative_speed(Omega: float, v_y: float, p: Parameters) -> float:
     """Slip speed of a lining v_rel = Omega - v_y / R_E [rad/s] (eq. 4, in rad/s).
 
     Omega: disc angular speed [rad/s]; v_y: tangential lining velocity [m/s].
@@ -133,7 +133,7 @@ def relative_speed(Omega: float, v_y: float, p: Parameters = DEFAULT) -> float:
     return Omega - v_y / p.R_E
 
 
-def friction_force(F: float, Omega: float, v_y: float, p: Parameters = DEFAULT) -> float:
+def friction_force(F: float, Omega: float, v_y: float, p: Parameters) -> float:
     """Friction force on one lining along +y [N] (eq. 7) while it slides.
 
     Ff = sgn(v_rel) F mu(|v_rel|); at v_rel = 0 exactly this returns 0: whether a
@@ -145,12 +145,12 @@ def friction_force(F: float, Omega: float, v_y: float, p: Parameters = DEFAULT) 
     return math.copysign(F * stribeck_mu(v_rel, p), v_rel)
 
 
-def clamp_force(pressure: float, p: Parameters = DEFAULT) -> float:
+def clamp_force(pressure: float, p: Parameters) -> float:
     """Clamp force on each lining F = p * A_piston [N]; negative pressure counts as 0."""
     return max(pressure, 0.0) * p.A_piston
 
 
-def brake_torque(Ff1: float, Ff2: float, p: Parameters = DEFAULT) -> float:
+def brake_torque(Ff1: float, Ff2: float, p: Parameters) -> float:
     """Brake torque of the two linings on the disc T = (Ff1 + Ff2) * R_E [N.m].
 
     Ff1, Ff2: friction forces of the disc on the inner and outer lining along +y [N]
@@ -164,7 +164,7 @@ def brake_torque(Ff1: float, Ff2: float, p: Parameters = DEFAULT) -> float:
 
 # --------------------------------------------------------------------------- motion
 
-def y_accelerations(y1, y2, yc, u1, u2, uc, Ff1, Ff2, p: Parameters = DEFAULT):
+def y_accelerations(y1, y2, yc, u1, u2, uc, Ff1, Ff2, p: Parameters):
     """Tangential accelerations (y1'', y2'', yc'') of eq. 1 [m/s2].
 
     y*: displacements [m], u*: velocities [m/s], Ff1, Ff2: friction forces [N].
@@ -176,7 +176,7 @@ def y_accelerations(y1, y2, yc, u1, u2, uc, Ff1, Ff2, p: Parameters = DEFAULT):
     return a1, a2, ac
 
 
-def x_accelerations(x1, x2, xc, xd, w1, w2, wc, wd, F, p: Parameters = DEFAULT):
+def x_accelerations(x1, x2, xc, xd, w1, w2, wc, wd, F, p: Parameters):
     """Normal accelerations (x1'', x2'', xc'', xd'') of eq. 1 [m/s2].
 
     x*: displacements [m], w*: velocities [m/s], F: clamp force [N].
@@ -188,7 +188,7 @@ def x_accelerations(x1, x2, xc, xd, w1, w2, wc, wd, F, p: Parameters = DEFAULT):
     return a1, a2, ac, ad
 
 
-def stick_force(y_i, yc, u_i, uc, a_i, m_i, p: Parameters = DEFAULT) -> float:
+def stick_force(y_i, yc, u_i, uc, a_i, m_i, p: Parameters) -> float:
     """Friction force a lining needs to move with the disc (stuck) [N].
 
     From the lining's y row of eq. 1: Ff = m_i a_i + c2 (u_i - uc) + k2 (y_i - yc),
@@ -198,7 +198,7 @@ def stick_force(y_i, yc, u_i, uc, a_i, m_i, p: Parameters = DEFAULT) -> float:
     return m_i * a_i + p.c2 * (u_i - uc) + p.k2 * (y_i - yc)
 
 
-def rhs(z, F: float, Omega: float, p: Parameters = DEFAULT):
+def rhs(z, F: float, Omega: float, p: Parameters):
     """Time derivative of the 14-state vector z for sliding linings (eqs. 1, 7).
 
     Reference form for analysis and tests; the FMU's integrator (stepper.py) uses
@@ -214,7 +214,7 @@ def rhs(z, F: float, Omega: float, p: Parameters = DEFAULT):
 
 # --------------------------------------------------------------------------- equilibrium
 
-def equilibrium(F: float, Omega: float, p: Parameters = DEFAULT):
+def equilibrium(F: float, Omega: float, p: Parameters):
     """Sliding equilibrium of eq. 9: the 14-state vector (velocities zero).
 
     Ff0 = sgn(Omega) F mu(|Omega|), y1e = y2e = Ff0 (2/k6 + 1/k2) for the symmetric
@@ -231,7 +231,7 @@ def equilibrium(F: float, Omega: float, p: Parameters = DEFAULT):
     return [y1, y2, yc, *xs, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
 
-def x_static(F: float, p: Parameters = DEFAULT):
+def x_static(F: float, p: Parameters):
     """Static normal displacements (x1, x2, xc, xd) under clamp force F [m].
 
     Solves the 4x4 stiffness system of the x rows of eq. 1; with the symmetric
@@ -244,7 +244,7 @@ def x_static(F: float, p: Parameters = DEFAULT):
     return solve(K, [-F, F, 0.0, 0.0])
 
 
-def negative_damping(F: float, Omega: float, p: Parameters = DEFAULT) -> float:
+def negative_damping(F: float, Omega: float, p: Parameters) -> float:
     """dFf_i / dy_i' at the sliding equilibrium [N.s/m] (eqs. 10-12).
 
     For delta = 1: F Delta mu exp(-|Omega|/omega_s) / (omega_s R_E). Positive, so it
@@ -261,7 +261,7 @@ def negative_damping(F: float, Omega: float, p: Parameters = DEFAULT) -> float:
     return F * dmu / p.R_E
 
 
-def mass_damping_stiffness(F: float, Omega: float, p: Parameters = DEFAULT):
+def mass_damping_stiffness(F: float, Omega: float, p: Parameters):
     """M (diagonal, list), C and K (7x7 nested lists) of the linearized eq. 1.
 
     M q'' + C q' + K q = f0, with the friction slope folded into C:
@@ -297,7 +297,7 @@ def mass_damping_stiffness(F: float, Omega: float, p: Parameters = DEFAULT):
     return M, C, K
 
 
-def jacobian(F: float, Omega: float, p: Parameters = DEFAULT):
+def jacobian(F: float, Omega: float, p: Parameters):
     """14x14 Jacobian A of the state equations at the sliding equilibrium (nested lists).
 
     z' = A (z - z_e) near the equilibrium; its eigenvalues decide stability (Table 3).

@@ -70,7 +70,7 @@ def is_stuck(F: float, Omega: float) -> bool:
     return Omega == 0.0 and F > 0.0
 
 
-def eigenvalues(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT,
+def eigenvalues(F: float, Omega: float, p: physics.Parameters,
                 warm: dict | None = None):
     """The eigenvalues (complex) of the linearization at (F [N], Omega [rad/s]).
 
@@ -99,7 +99,7 @@ def summary(eigs):
     return n, top.real, abs(top.imag) / _TWO_PI
 
 
-def live_outputs(F: float, Omega: float, p: physics.Parameters = physics.DEFAULT,
+def live_outputs(F: float, Omega: float, p: physics.Parameters,
                  warm: dict | None = None):
     """(n_unstable, growth_rate [1/s], unstable_frequency [Hz]) at (F [N], Omega [rad/s]).
 

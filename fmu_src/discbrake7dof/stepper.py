@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import textwrap
 
-from .physics import COORDINATES, DEFAULT, Parameters, mass_damping_stiffness, static_mu, stribeck_mu
+from .physics import COORDINATES, Parameters, mass_damping_stiffness, static_mu, stribeck_mu
 
 STICK = 0
 """Mode value of a lining that sticks to the disc; +1 / -1 is the sign of v_rel while sliding."""
@@ -317,7 +317,7 @@ class StickSlipIntegrator:
         n_substeps, n_events: work counters
     """
 
-    def __init__(self, p: Parameters = DEFAULT, max_step: float = 1e-4):
+    def __init__(self, p: Parameters, max_step: float = 1e-4):
         if not (max_step > 0.0 and math.isfinite(max_step)):
             raise ValueError(f"max_step must be a finite number > 0, got {max_step!r}")
         if max_step < MIN_MAX_STEP:

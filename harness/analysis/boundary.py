@@ -31,7 +31,7 @@ from typing import Dict, List, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from discbrake7dof.physics import DEFAULT, RPM, Parameters
+from discbrake7dof.physics import RPM, Parameters
 
 from harness.analysis import linear
 from harness.errors import UsageError
@@ -70,7 +70,7 @@ class StabilityGrid:
     growth_rate: np.ndarray
     frequency: np.ndarray
     damping_ratio: np.ndarray
-    parameters: Parameters = DEFAULT
+    parameters: Parameters
 
     def paper(self) -> np.ndarray:
         """The paper's counts on this grid (-1 where the cell is not in Table 3)."""
@@ -88,7 +88,7 @@ class StabilityGrid:
 
 
 def evaluate_grid(forces: Sequence[float] = PAPER_FORCES, speeds: Sequence[float] = PAPER_SPEEDS,
-                  p: Parameters = DEFAULT) -> StabilityGrid:
+                  *, p: Parameters) -> StabilityGrid:
     """Eigenvalue summary (harness.analysis.linear.spectrum) for every (force [N], speed [rpm]) cell."""
     forces = [float(f) for f in forces]
     speeds = [float(v) for v in speeds]
@@ -105,7 +105,7 @@ def evaluate_grid(forces: Sequence[float] = PAPER_FORCES, speeds: Sequence[float
 
 # --------------------------------------------------------------------------- boundary
 
-def ordered_real_part(F: float, rpm: float, level: int = 2, p: Parameters = DEFAULT) -> float:
+def ordered_real_part(F: float, rpm: float, level: int = 2, *, p: Parameters) -> float:
     """The level-th largest real part [1/s]: n_unstable >= level exactly when it is > 0.
 
     level 2 gives the growth rate's boundary (0 -> 2 unstable), 4 and 6 the next ones.
@@ -114,7 +114,7 @@ def ordered_real_part(F: float, rpm: float, level: int = 2, p: Parameters = DEFA
     return float(re[level - 1])
 
 
-def critical_force(rpm: float, level: int = 2, p: Parameters = DEFAULT,
+def critical_force(rpm: float, level: int = 2, *, p: Parameters,
                    F_max: float = F_MAX) -> float:
     """Smallest clamp force [N] at which n_unstable reaches `level` at disc speed rpm.
 
@@ -122,7 +122,7 @@ def critical_force(rpm: float, level: int = 2, p: Parameters = DEFAULT,
     from 1000 N (at most F_max). 0.0 if the count is reached at F = 0 already,
     math.inf if it is not reached by F_max (see the module docstring).
     """
-    f = lambda F: ordered_real_part(F, rpm, level, p)
+    f = lambda F: ordered_real_part(F, rpm, level, p=p)
     if f(0.0) >= 0.0:
         return 0.0
     hi = min(1000.0, F_max)
@@ -133,7 +133,7 @@ def critical_force(rpm: float, level: int = 2, p: Parameters = DEFAULT,
     return float(brentq(f, 0.0, hi, xtol=1e-9, rtol=1e-13, maxiter=200))
 
 
-def critical_speed(F: float, level: int = 2, p: Parameters = DEFAULT,
+def critical_speed(F: float, level: int = 2, *, p: Parameters,
                    rpm_max: float = RPM_MAX) -> float:
     """Disc speed [rpm] below which n_unstable >= level at clamp force F [N].
 
@@ -142,7 +142,7 @@ def critical_speed(F: float, level: int = 2, p: Parameters = DEFAULT,
     vanishing speed (stable at every speed), math.inf if it is still reached at rpm_max
     (see the module docstring).
     """
-    f = lambda v: ordered_real_part(F, v, level, p)
+    f = lambda v: ordered_real_part(F, v, level, p=p)
     if f(0.0) <= 0.0:
         return 0.0
     if f(rpm_max) > 0.0:
@@ -157,21 +157,22 @@ class BoundaryCurve:
     variable: str            # "rpm" (critical force vs speed) or "F" (critical speed vs force)
     values: np.ndarray
     critical: Dict[int, np.ndarray]
+    parameters: Parameters   # the brake the curve belongs to
 
 
-def force_boundary(speeds: Sequence[float], levels=(2, 4, 6), p: Parameters = DEFAULT) -> BoundaryCurve:
+def force_boundary(speeds: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> BoundaryCurve:
     """Critical clamp force [N] vs disc speed [rpm] for each count level."""
     v = np.asarray(speeds, dtype=float)
-    return BoundaryCurve("rpm", v, {k: np.array([critical_force(x, k, p) for x in v]) for k in levels})
+    return BoundaryCurve("rpm", v, {k: np.array([critical_force(x, k, p=p) for x in v]) for k in levels}, p)
 
 
-def speed_boundary(forces: Sequence[float], levels=(2, 4, 6), p: Parameters = DEFAULT) -> BoundaryCurve:
+def speed_boundary(forces: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> BoundaryCurve:
     """Critical disc speed [rpm] vs clamp force [N] for each count level."""
     f = np.asarray(forces, dtype=float)
-    return BoundaryCurve("F", f, {k: np.array([critical_speed(x, k, p) for x in f]) for k in levels})
+    return BoundaryCurve("F", f, {k: np.array([critical_speed(x, k, p=p) for x in f]) for k in levels}, p)
 
 
-def boundary_curves(forces: Sequence[float], speeds: Sequence[float], p: Parameters = DEFAULT,
+def boundary_curves(forces: Sequence[float], speeds: Sequence[float], p: Parameters,
                     max_rpm: float = 300.0, n_speeds: int = 301, n_forces: int = 201):
     """(force_boundary, speed_boundary) spanning a grid: speeds 0 .. max(max_rpm, grid),
     forces 0 .. max(grid forces, finite critical forces of n >= 2 on that speed range)."""
@@ -205,9 +206,9 @@ class Table3Comparison:
     differing: List[CellDifference]
 
 
-def compare_table3(p: Parameters = DEFAULT) -> Table3Comparison:
+def compare_table3(p: Parameters) -> Table3Comparison:
     """The model's unstable counts for parameter set p on the paper's grid beside Table 3."""
-    grid = evaluate_grid(PAPER_FORCES, PAPER_SPEEDS, p)
+    grid = evaluate_grid(PAPER_FORCES, PAPER_SPEEDS, p=p)
     paper = np.array(PAPER_TABLE3)
     diffs = []
     for i, v in enumerate(PAPER_SPEEDS):
@@ -215,7 +216,7 @@ def compare_table3(p: Parameters = DEFAULT) -> Table3Comparison:
             a, b = int(paper[i, j]), int(grid.n_unstable[i, j])
             if a != b:
                 level = max(a, b)
-                fc = critical_force(v, level, p)
+                fc = critical_force(v, level, p=p)
                 margin = (f - fc) / fc if 0.0 < fc < math.inf else float("nan")
                 diffs.append(CellDifference(v, f, a, b, float(grid.growth_rate[i, j]), level, fc,
                                             margin))

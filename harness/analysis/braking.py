@@ -32,7 +32,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, Parameters
+from discbrake7dof.physics import Parameters
 
 from harness import units
 from harness.analysis import linear, metrics
@@ -83,14 +83,6 @@ def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH
     if stop_time > duration:
         rows.append((stop_time, pressure, 0.0))
     return np.array(rows, dtype=SIGNAL_DTYPE)
-
-
-def brake_of(parameters: Mapping[str, float] | None) -> Parameters:
-    """physics.Parameters of FMU start values (settings such as max_step are skipped;
-    unknown names and invalid values raise UsageError: harness.operating_point)."""
-    from harness.operating_point import parameters_from, split_overrides
-
-    return parameters_from(split_overrides(parameters)[0])
 
 
 # --------------------------------------------------------------------------- onset
@@ -150,18 +142,21 @@ def speed_at(t: float, v0_rpm: float, duration: float) -> float:
 
 def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
              duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
-             output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
+             output_interval: float = 1e-4, *, p: Parameters,
+             settings: Mapping[str, float] | None = None,
              skip: float = 0.3, window: float = ENVELOPE_WINDOW,
              span: float = ENVELOPE_SPAN, steps_per_output: int = 1) -> StopResult:
-    """Run a stop through the FMU and locate the onset of growth (see module docstring).
+    """Run a stop of brake p through the FMU and locate the onset of growth (see module
+    docstring). settings: FMU settings (max_step).
 
     skip: start-up transient [s] (the pressure step at t = 0) ignored by the onset search.
     steps_per_output: communication steps per output interval (harness.simulation.held_inputs).
     """
-    par = dict(parameters or {})
-    p = brake_of(par)
+    from harness.operating_point import parameter_start_values, split_overrides
+
+    start = {**parameter_start_values(p), **split_overrides(settings)[1]}
     signals = stop_signals(pressure, v0_kmh, duration, rolling_radius)
-    res = runner.run(par, stop_time=duration, output_interval=output_interval,
+    res = runner.run(start, stop_time=duration, output_interval=output_interval,
                      input_signals=signals, steps_per_output=steps_per_output,
                      outputs=STOP_OUTPUTS)
     t = res["time"]
@@ -200,7 +195,7 @@ class DragSweep:
     onset_rpm: float
     critical_rpm: float
     results: list = field(repr=False, default_factory=list)
-    params: Parameters = DEFAULT
+    params: Parameters = field(kw_only=True)
 
     def summary(self) -> str:
         rel = (self.onset_rpm - self.critical_rpm) / self.critical_rpm \
@@ -211,17 +206,17 @@ class DragSweep:
 
 
 def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1.5,
-             output_interval: float = 1e-4, parameters: Mapping[str, float] | None = None,
-             skip: float = 0.3, p: Parameters = DEFAULT):
-    """One drag from rest at constant pressure and speed: (DragPoint, FMU result)."""
+             output_interval: float = 1e-4, *, p: Parameters,
+             settings: Mapping[str, float] | None = None, skip: float = 0.3):
+    """One drag of brake p from rest at constant pressure [Pa] and speed [rpm]: (DragPoint,
+    FMU result); settings: FMU settings (max_step)."""
     if duration <= skip + 0.2:
         raise UsageError(f"drag duration {duration!r} s must exceed skip + 0.2 s = {skip + 0.2} s")
     from harness.operating_point import OperatingPoint
 
     if not (math.isfinite(pressure) and pressure >= 0):
         raise UsageError(f"pressure must be finite and >= 0, got {pressure!r}")
-    op = OperatingPoint.of(pressure=pressure, rpm=rpm, overrides=parameters,
-                           parameters=p if parameters is None else None)
+    op = OperatingPoint.of(pressure=pressure, rpm=rpm, overrides=settings, parameters=p)
     res = runner.run(op.start_values(), stop_time=duration, output_interval=output_interval)
     t, a = res["time"], res["a_y1"]
     growth = metrics.envelope_rate(t, a, t0=skip, window=ENVELOPE_WINDOW, step=ENVELOPE_STEP)
@@ -236,17 +231,17 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
 
 def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
                    rpms: Sequence[float] = DRAG_RPMS, duration: float = 1.5,
-                   output_interval: float = 1e-4,
-                   parameters: Mapping[str, float] | None = None) -> DragSweep:
-    """Drags at several speeds; onset = where the envelope growth changes sign from + to -."""
+                   output_interval: float = 1e-4, *, p: Parameters,
+                   settings: Mapping[str, float] | None = None) -> DragSweep:
+    """Drags of brake p at several speeds; onset = where the envelope growth changes sign
+    from + to -."""
     rpms = sorted(float(r) for r in rpms)
     if not rpms:
         raise UsageError("give at least one drag speed")
-    par = dict(parameters or {})
-    p = brake_of(par)
     points, results = [], []
     for r in rpms:
-        pt, res = run_drag(runner, pressure, r, duration, output_interval, par, p=p)
+        pt, res = run_drag(runner, pressure, r, duration, output_interval, p=p,
+                           settings=settings)
         points.append(pt)
         results.append(res)
     onset = math.nan

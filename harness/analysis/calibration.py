@@ -36,7 +36,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, Parameters
+from discbrake7dof.physics import Parameters
 
 from harness import units
 from harness.analysis import boundary, linear
@@ -95,8 +95,6 @@ def read_observations(path, rolling_radius: float = ROLLING_RADIUS) -> List[Obse
     t = read_columns(path, [("pressure", "force"), ("speed", "rpm"), ("noise",)],
                      optional=("frequency",), blank_ok=("frequency",),
                      bare_units={"rpm": "rpm"})
-    if t.has("pressure"):
-        units.check_plausible("pressure", t.columns["pressure"], t.units["pressure"], str(t.path))
     raw = {}  # the values as written, for the report
     for name, col in t.columns.items():
         factor = units.column_factor(name, t.units[name]) if name in units.COLUMNS else 1.0
@@ -145,7 +143,7 @@ def observations_from_findings(findings, rolling_radius: float = ROLLING_RADIUS)
 @lru_cache(maxsize=65536)
 def _critical(rpm: float, key: tuple) -> float:
     # A_piston does not enter the Jacobian: the key leaves it out (see _key)
-    return boundary.critical_force(rpm, 2, Parameters(*key))
+    return boundary.critical_force(rpm, 2, p=Parameters(*key))
 
 
 def _key(p: Parameters) -> tuple:
@@ -258,7 +256,7 @@ def parse_bounds(items: Sequence[str]) -> Dict[str, Tuple[float, float]]:
 
 
 def make_space(free: Sequence[str], bounds: Mapping[str, Tuple[float, float]],
-               base: Parameters = DEFAULT) -> Space:
+               base: Parameters) -> Space:
     """Bounds of each free parameter: --bounds, else x0.5 .. x2 of its base value."""
     extra = [n for n in bounds if n not in free]
     if extra:

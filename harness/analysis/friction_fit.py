@@ -22,7 +22,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, Parameters
+from discbrake7dof.physics import Parameters
 
 from harness import units
 from harness.units import Table, read_columns
@@ -43,8 +43,8 @@ class FrictionData:
     speed: np.ndarray
     mu: np.ndarray
     weight: np.ndarray
-    speed_column: str = "rpm"          #: "rpm" or "slip": how the file gave the speed
-    R_E: float = DEFAULT.R_E           #: the radius that turned m/s into rad/s
+    speed_column: str                  #: "rpm" or "slip": how the file gave the speed
+    R_E: float                         #: the radius [m] of the brake that turned m/s into rad/s
     source: str = ""
 
 
@@ -106,7 +106,7 @@ def gradient(v: np.ndarray, params: Mapping[str, float], names: Sequence[str]) -
 
 # --------------------------------------------------------------------------- data
 
-def read_friction_csv(path, p: Parameters = DEFAULT) -> FrictionData:
+def read_friction_csv(path, p: Parameters) -> FrictionData:
     """mu over slip speed from a CSV: column mu and one of rpm (disc speed, rpm unless the
     header says rad/s) or slip[m/s] (sliding speed at R_E of `p`); optional weight."""
     t = read_columns(path, [("mu",), ("rpm", "slip")], optional=("weight",),
@@ -259,7 +259,7 @@ def parse_fix(items: Sequence[tuple]) -> dict:
 
 
 def sample_paper_curve(n: int = 1412, noise: float = 0.0, seed: int = 0, max_rpm: float = 400.0,
-                       p: Parameters = DEFAULT) -> FrictionData:
+                       *, p: Parameters) -> FrictionData:
     """n points on the Stribeck curve of parameter set p (default: the paper's Table 1) at
     disc speeds uniform over 0..max_rpm (a stop at constant deceleration, as in Figure 3),
     with Gaussian noise of standard deviation `noise` added to mu."""

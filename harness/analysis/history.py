@@ -19,7 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from discbrake7dof import physics
-from discbrake7dof.physics import DEFAULT, RPM
+from discbrake7dof.physics import DEFAULT as PAPER, RPM, Parameters
 
 from harness.presentation import figures
 from harness.analysis import linear, metrics
@@ -55,38 +55,38 @@ class HistoryCase:
     output_interval: float = 1e-4
     F: float | None = None
     rpm: float | None = None
-    parameters: dict = field(default_factory=dict)
+    parameters: Parameters = field(kw_only=True)   #: the brake the case runs (all of it)
 
     def equilibrium(self):
         """Eq. 9 at the (constant) operating point, or None for time-varying inputs."""
         if self.inputs is not None or self.F is None:
             return None
-        p = DEFAULT.with_values(**self.parameters)
-        return physics.equilibrium(self.F, self.rpm * RPM, p)
+        return physics.equilibrium(self.F, self.rpm * RPM, self.parameters)
 
 
 def point_case(op, stop_time: float = 3.0, output_interval: float = 1e-4,
                from_equilibrium: bool = False, name: str | None = None) -> HistoryCase:
-    """A constant operating point (harness.operating_point.OperatingPoint) from rest or eq. 9."""
-    from harness.operating_point import parameter_start_values
-
+    """A constant operating point (harness.operating_point.OperatingPoint, which carries the
+    brake) from rest or eq. 9."""
     _check_span(stop_time, output_interval)
     sv = op.start_values(from_equilibrium=from_equilibrium)
-    params = parameter_start_values(op.parameters)
     name = name or f"F{op.F:g}N_{op.rpm:g}rpm" + ("_eq" if from_equilibrium else "")
     title = f"{op.label()}, from " + ("equilibrium" if from_equilibrium else "rest")
-    return HistoryCase(name, title, sv, None, stop_time, output_interval, op.F, op.rpm, params)
+    return HistoryCase(name, title, sv, None, stop_time, output_interval, op.F, op.rpm,
+                       parameters=op.parameters)
 
 
-def operating_point_case(F: float | None = None, pressure_mpa: float | None = None,
+def operating_point_case(p: Parameters, F: float | None = None, pressure_mpa: float | None = None,
                          rpm: float | None = None, stop_time: float = 3.0,
                          output_interval: float = 1e-4, from_equilibrium: bool = False,
-                         parameters: Mapping[str, float] | None = None,
+                         settings: Mapping[str, float] | None = None,
                          name: str | None = None) -> HistoryCase:
-    """A constant operating point from clamp force F [N] or pressure [MPa] and rpm."""
+    """A constant operating point of brake p from clamp force F [N] or pressure [MPa] and
+    rpm; settings: FMU settings (max_step, start_at_equilibrium)."""
     from harness.operating_point import OperatingPoint
 
-    op = OperatingPoint.of(F=F, pressure_mpa=pressure_mpa, rpm=rpm, overrides=parameters)
+    op = OperatingPoint.of(F=F, pressure_mpa=pressure_mpa, rpm=rpm, overrides=settings,
+                           parameters=p)
     return point_case(op, stop_time, output_interval, from_equilibrium, name)
 
 
@@ -98,31 +98,39 @@ def read_inputs(path: Path) -> np.ndarray:
     return read_signal_csv(path, INPUT_COLUMNS)
 
 
-def inputs_case(path: Path, stop_time: float | None = None, output_interval: float = 1e-4,
-                from_equilibrium: bool = False, parameters: Mapping[str, float] | None = None,
+def inputs_case(path: Path, p: Parameters, stop_time: float | None = None,
+                output_interval: float = 1e-4, from_equilibrium: bool = False,
+                settings: Mapping[str, float] | None = None,
                 name: str | None = None) -> HistoryCase:
-    """Time-varying inputs from a CSV (read_inputs), held by fmpy between its rows."""
-    from harness.operating_point import parameter_start_values, parameters_from, split_overrides
+    """Time-varying inputs from a CSV (read_inputs), held by fmpy between its rows, on brake p."""
+    from harness.operating_point import parameter_start_values, split_overrides
 
     data = read_inputs(path)
     stop = float(data["time"][-1]) if stop_time is None else stop_time
     _check_span(stop, output_interval)
-    physics, settings = split_overrides(parameters)
-    sv = parameter_start_values(parameters_from(physics))
-    sv.update(settings)
+    physics_, settings_ = split_overrides(settings)
+    if physics_:
+        raise ValueError("inputs_case: physics parameters belong in p, not in settings")
+    sv = parameter_start_values(p)
+    sv.update(settings_)
     sv.update({"brake_pressure": float(data["brake_pressure"][0]),
                "disc_speed": float(data["disc_speed"][0]),
                "start_at_equilibrium": bool(from_equilibrium)})
     return HistoryCase(name or Path(path).stem, f"inputs from {Path(path).name}", sv, data, stop,
-                       output_interval, parameters=dict(physics))
+                       output_interval, parameters=p)
 
 
-def paper_cases(output_interval: float = 1e-4, stop_time: float | None = None, overrides=None):
-    """The paper's three cases (harness.paper.PAPER_CASES) as history cases."""
+def paper_cases(p: Parameters, output_interval: float = 1e-4, stop_time: float | None = None,
+                settings: Mapping[str, float] | None = None):
+    """The paper's three operating points (harness.paper.PAPER_CASES) as history cases on
+    brake p. With another brake than the paper's, the cases are named after the operating
+    point (F1000N_150rpm), not paper_..., so that a folder named paper_ holds the paper's brake."""
     from harness.operating_point import OperatingPoint
 
-    return [point_case(OperatingPoint.of(F=c.F, rpm=c.rpm, overrides=overrides),
-                       stop_time or c.stop_time, output_interval, name=c.name)
+    own = p != PAPER
+    return [point_case(OperatingPoint.of(F=c.F, rpm=c.rpm, overrides=settings, parameters=p),
+                       stop_time or c.stop_time, output_interval,
+                       name=f"F{c.F:g}N_{c.rpm:g}rpm" if own else c.name)
             for c in PAPER_CASES]
 
 
@@ -153,7 +161,7 @@ def linear_mode(case: HistoryCase):
     """linear.Spectrum at the case's constant operating point, or None for time-varying inputs."""
     if case.inputs is not None or case.F is None or case.rpm is None:
         return None
-    return linear.spectrum(case.F, case.rpm, DEFAULT.with_values(**case.parameters))
+    return linear.spectrum(case.F, case.rpm, case.parameters)
 
 
 def dominant_frequency(t: np.ndarray, a: np.ndarray):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from discbrake7dof import physics
-from discbrake7dof.physics import DEFAULT, RPM, Parameters
+from discbrake7dof.physics import RPM, Parameters
 #: real parts above this [1/s] count as unstable: the FMU's own threshold (its live
 #: n_unstable output), so that the harness and the FMU count alike
 from discbrake7dof.stability import ZERO_TOL  # noqa: F401  (re-exported for the harness)
@@ -34,12 +34,12 @@ class Spectrum:
     damping_ratio: float
 
 
-def eigenvalues(F: float, Omega: float, p: Parameters = DEFAULT) -> np.ndarray:
+def eigenvalues(F: float, Omega: float, p: Parameters) -> np.ndarray:
     """The 14 eigenvalues of the Jacobian at clamp force F [N] and disc speed Omega [rad/s]."""
     return np.linalg.eigvals(np.array(physics.jacobian(F, Omega, p)))
 
 
-def spectrum(F: float, rpm: float, p: Parameters = DEFAULT) -> Spectrum:
+def spectrum(F: float, rpm: float, p: Parameters) -> Spectrum:
     """Summarize the eigenvalues at clamp force F [N] and disc speed rpm."""
     lam = eigenvalues(F, rpm * RPM, p)
     k = int(np.argmax(lam.real))
@@ -50,6 +50,6 @@ def spectrum(F: float, rpm: float, p: Parameters = DEFAULT) -> Spectrum:
                     damping_ratio=float(-top.real / mag) if mag > 0 else 0.0)
 
 
-def growth_rate(F: float, rpm: float, p: Parameters = DEFAULT) -> float:
+def growth_rate(F: float, rpm: float, p: Parameters) -> float:
     """Largest real part of the eigenvalues [1/s]."""
     return float(eigenvalues(F, rpm * RPM, p).real.max())

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from discbrake7dof import physics
-from discbrake7dof.physics import COORDINATES, DEFAULT, RPM, Parameters
+from discbrake7dof.physics import COORDINATES, RPM, Parameters
 from harness.errors import UsageError
 
 STICK = 0
@@ -138,7 +138,7 @@ class _Model:
 
 def solve(F: float | None = None, rpm: float | None = None, *, pressure: float | None = None,
           inputs: InputProfile | None = None, stop_time: float = 3.0,
-          output_interval: float = 1e-4, p: Parameters = DEFAULT, start: str = "rest",
+          output_interval: float = 1e-4, p: Parameters, start: str = "rest",
           rtol: float = 1e-10, max_events: int = 200000) -> dict:
     """Solve from t = 0 to stop_time; return {signal name: array} sampled every output_interval.
 

@@ -9,12 +9,12 @@
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import List, Optional, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, RPM, Parameters
+from discbrake7dof.physics import RPM, Parameters
 
 from harness.analysis import verdict as V
 from harness.analysis.boundary import StabilityGrid, evaluate_grid
@@ -25,7 +25,7 @@ from harness.paper import PAPER_FORCES, PAPER_SPEEDS
 OUTPUTS = ("a_y1", "stuck1", "stuck2")
 
 
-def run_verdict(runner, F: float, rpm: float, p: Parameters = DEFAULT, stop_time: float = 3.0,
+def run_verdict(runner, F: float, rpm: float, p: Parameters, stop_time: float = 3.0,
                 output_interval: float = 1e-3, fit_start: float = V.FIT_START,
                 rate_threshold: float = V.TD_RATE):
     """(Verdict, FMU result) of one run from rest at clamp force F [N], disc speed [rpm]
@@ -47,7 +47,7 @@ class TimeDomainTask:
     rpm: float
     stop_time: float = 3.0
     output_interval: float = 1e-3
-    parameters: Parameters = DEFAULT
+    parameters: Parameters = field(kw_only=True)
 
 
 @dataclass
@@ -124,7 +124,7 @@ class TimeDomainComparison:
 
 
 def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
-                      speeds: Sequence[float] = PAPER_SPEEDS, p: Parameters = DEFAULT,
+                      speeds: Sequence[float] = PAPER_SPEEDS, *, p: Parameters,
                       stop_time: float = 3.0, output_interval: float = 1e-3,
                       workers: Optional[int] = None, chunk_size: Optional[int] = None,
                       progress: bool = True, grid: Optional[StabilityGrid] = None,
@@ -137,9 +137,11 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
     """
     from harness.simulation.engine import map_chunks
 
-    grid = grid if grid is not None else evaluate_grid(forces, speeds, p)
+    if grid is not None and grid.parameters != p:
+        raise ValueError("time_domain_sweep: the grid was evaluated on another brake than p")
+    grid = grid if grid is not None else evaluate_grid(forces, speeds, p=p)
     tasks = [TimeDomainTask(str(fmu_path), float(f), float(v), stop_time, output_interval,
-                            grid.parameters)
+                            parameters=grid.parameters)
              for v in grid.speeds for f in grid.forces]
     results = map_chunks(run_time_domain_chunk, tasks, workers=workers, chunk_size=chunk_size,
                          progress=progress, desc="time domain", scheduler=scheduler)

@@ -45,7 +45,7 @@ from scipy.optimize import brentq
 from scipy.stats import norm
 
 from discbrake7dof import physics
-from discbrake7dof.physics import DEFAULT, FIT_STANDARD_ERROR, RPM, Parameters
+from discbrake7dof.physics import DEFAULT as PAPER, FIT_STANDARD_ERROR, RPM, Parameters
 
 from harness.analysis import linear
 from harness.analysis import verdict as V
@@ -190,14 +190,14 @@ class Samples:
     seed: int
     sd: dict
     values: dict
-    base: Parameters = DEFAULT
+    base: Parameters
 
     def parameters(self, i: int) -> Parameters:
         """The Parameters of sample i."""
         return self.base.with_values(**{k: float(v[i]) for k, v in self.values.items()})
 
 
-def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters = DEFAULT,
+def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters,
                  covariance: np.ndarray | None = None) -> Samples:
     """n normal draws around base with standard deviations sd (seeded, reproducible).
 
@@ -255,7 +255,7 @@ class YBlock:
     x_growth: float
 
 
-def y_block(p: Parameters = DEFAULT) -> YBlock:
+def y_block(p: Parameters) -> YBlock:
     """Split physics.jacobian into the constant part and the negative-damping direction.
 
     Raises ValueError if a friction parameter reaches the x-block or the x-block is
@@ -407,7 +407,7 @@ class Sensitivity:
     per_standard_error: np.ndarray  #: derivative * fit standard error [N], per speed
 
 
-def sensitivities(speeds_rpm: Sequence[float], p: Parameters = DEFAULT,
+def sensitivities(speeds_rpm: Sequence[float], p: Parameters,
                   names: Sequence[str] = FIT_PARAMETERS, rel_step: float = 1.0) -> list[Sensitivity]:
     """Local derivatives of the critical force (boundary.critical_force, n >= 2) by
     central differences. The step is rel_step times the fit's standard error of each
@@ -420,8 +420,8 @@ def sensitivities(speeds_rpm: Sequence[float], p: Parameters = DEFAULT,
         v0 = getattr(p, name)
         d = []
         for rpm in speeds_rpm:
-            fp = critical_force(rpm, 2, p.with_values(**{name: v0 + h}))
-            fm = critical_force(rpm, 2, p.with_values(**{name: v0 - h}))
+            fp = critical_force(rpm, 2, p=p.with_values(**{name: v0 + h}))
+            fm = critical_force(rpm, 2, p=p.with_values(**{name: v0 - h}))
             d.append((fp - fm) / (2 * h))
         d = np.asarray(d)
         out.append(Sensitivity(name=name, step=h, derivative=d, per_standard_error=d * se))
@@ -473,7 +473,7 @@ def linearized_sd(res: MonteCarloResult, sens: Sequence[Sensitivity]) -> np.ndar
 
 def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_PARAMETERS,
                 spread=None, forces=PAPER_FORCES, speeds=PAPER_SPEEDS,
-                confidence: float = 0.95, base: Parameters = DEFAULT, scheduler=None,
+                confidence: float = 0.95, *, base: Parameters, scheduler=None,
                 workers: int | None = None, chunk_size: int = 2000,
                 progress: bool = False, covariance: np.ndarray | None = None) -> MonteCarloResult:
     """Probability of linear instability per (force, speed) cell under the fit's uncertainty.
@@ -504,7 +504,7 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
     hist = sum(np.asarray(r["count_hist"], dtype=np.int64) for r in parts)
     f_crit = np.concatenate([r["f_crit"] for r in parts], axis=0)
     lo, hi = wilson_interval(k, samples.n, confidence)
-    det = np.array([critical_force(v, 2, base) for v in speeds])
+    det = np.array([critical_force(v, 2, p=base) for v in speeds])
     nominal = np.array([[linear.spectrum(F, v, base).n_unstable for F in forces] for v in speeds])
     return MonteCarloResult(forces=forces, speeds=speeds, samples=samples, confidence=confidence,
                             k_unstable=k, probability=k / samples.n, lower=lo, upper=hi,
@@ -521,9 +521,10 @@ class ConfirmItem:
     sample: int
     F: float
     rpm: float
-    params: tuple                 #: ((name, value), ...) FMU parameter start values
+    params: tuple                 #: ((name, value), ...) the parameters the table shows
     linear_growth: float          #: largest real part of the full linearization [1/s]
     linear_unstable: bool
+    p: Parameters = field(kw_only=True)   #: the sample's whole brake, as the FMU runs it
 
 
 @dataclass(frozen=True)
@@ -549,7 +550,7 @@ def confirm_chunk(items: Sequence[ConfirmItem], settings: ConfirmSettings) -> li
     out = []
     with FMURunner(settings.fmu_path) as runner:
         for it in items:
-            v, _ = run_verdict(runner, it.F, it.rpm, DEFAULT.with_values(**dict(it.params)),
+            v, _ = run_verdict(runner, it.F, it.rpm, it.p,
                                settings.stop_time,
                                settings.output_interval, settings.fit_start, rate_threshold=0.0)
             status = V.agreement(V.eigen_verdict(it.linear_growth, V.ZERO_TOL), v.verdict)
@@ -576,7 +577,7 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
         raise UsageError(f"the confirmation count must be a whole number >= 0, got {n!r}")
     if n == 0:
         return []
-    from harness.operating_point import parameter_start_values
+    from harness.operating_point import parameter_changes
 
     rng = np.random.default_rng(np.random.SeedSequence([result.samples.seed if seed is None
                                                         else seed, 1]))
@@ -585,8 +586,9 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
     if cells.size == 0:
         cells = np.argwhere(np.ones_like(P, dtype=bool))
     picks = rng.integers(0, len(cells), size=int(n))
-    # the fit's three, then every other parameter of the base that differs from the FMU default
-    names = FIT_PARAMETERS + tuple(k for k in parameter_start_values(result.samples.base)
+    # shown: the fit's three, then every other parameter of the base that differs from the
+    # paper's brake; the FMU runs the sample's whole brake (ConfirmItem.p)
+    names = FIT_PARAMETERS + tuple(k for k in parameter_changes(result.samples.base, PAPER)
                                    if k not in FIT_PARAMETERS)
     idx = rng.integers(0, result.samples.n, size=int(n))
     items = []
@@ -597,7 +599,8 @@ def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None
         s = linear.spectrum(F, rpm, p)
         items.append(ConfirmItem(sample=int(i), F=F, rpm=rpm,
                                  params=tuple((k, float(getattr(p, k))) for k in names),
-                                 linear_growth=s.growth_rate, linear_unstable=s.n_unstable > 0))
+                                 linear_growth=s.growth_rate, linear_unstable=s.n_unstable > 0,
+                                 p=p))
     return items
 
 

@@ -15,6 +15,7 @@ calibration.png to artifacts/calibration/ (or --output-dir).
 from __future__ import annotations
 
 from harness import options
+from harness.presentation.staging import final_path
 
 
 def register(sub):
@@ -63,5 +64,5 @@ def _main(args) -> int:
         print(line)
     print("note: " + C.NOTE)
     for f in files:
-        print(f"wrote {f}")
+        print(f"wrote {final_path(f)}")
     return 0 if cal.n_matched == len(obs) else 1

@@ -3,13 +3,14 @@
 Each drag starts from rest; the envelope growth rate of a_y1 after the start-up
 transient is set beside the largest real part of the eigenvalues, and the speed
 where the measured growth changes sign is compared with the eigenvalue critical
-speed. Writes drag.csv and drag.png into artifacts/system/.
+speed. Writes drag.csv and drag.png into artifacts/drag/.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.analysis import braking
 from harness.presentation import stop_and_drag
 from harness.simulation.fmu import FMURunner
@@ -38,17 +39,17 @@ def register(sub):
 def _main(args) -> int:
     from harness import units
 
-    overrides = options.overrides(args)
+    p = options.brake_parameters(args)
     if args.speeds_kmh is not None:
         rpms = [units.rpm_from_kmh(v, args.rolling_radius) for v in args.speeds_kmh]
     else:
         rpms = list(args.speeds) if args.speeds is not None else list(braking.DRAG_RPMS)
     fmu = options.fmu_path(args)
-    out = options.output_dir(args, "system")
+    out = options.output_dir(args, "drag")
     with FMURunner(fmu) as runner:
         sweep = braking.run_drag_sweep(runner, pressure=units.pa_from_mpa(args.pressure), rpms=rpms,
                                        duration=args.duration, output_interval=args.output_interval,
-                                       parameters=overrides)
+                                       p=p, settings=options.fmu_settings(args))
     for pt in sweep.points:
         print(f"  {pt.rpm:7.1f} rpm: envelope growth {pt.growth:+7.3f} 1/s, eigenvalue "
               f"{pt.linear_growth:+7.3f} 1/s ({pt.n_unstable} unstable), f = {pt.frequency:6.2f} Hz, "
@@ -57,5 +58,5 @@ def _main(args) -> int:
                  "growth saturated)" if pt.stick_fraction > 0 else ""))
     print(sweep.summary())
     for path in stop_and_drag.write_drag_files(sweep, out):
-        print(f"wrote {path}")
+        print(f"wrote {final_path(path)}")
     return 0

@@ -12,6 +12,7 @@ set for --parameters) and friction_fit.png to artifacts/friction/ (or --output-d
 from __future__ import annotations
 
 from harness import options, units
+from harness.presentation.staging import final_path
 
 
 def register(sub):
@@ -54,5 +55,5 @@ def _main(args) -> int:
         tag = "fixed" if name in fit.fixed else f"+- {se:.5g}"
         print(f"  {name:9s} = {v:.6g} {ff.UNITS[name] if ff.UNITS[name] != '1' else ''} {tag}{extra}")
     for f in files:
-        print(f"wrote {f}")
+        print(f"wrote {final_path(f)}")
     return 0

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.errors import UsageError
 
 
@@ -38,15 +39,16 @@ def _main(args) -> int:
     from harness.analysis import history as H
     from harness.simulation.fmu import FMURunner, check_size
 
-    overrides = options.overrides(args)
+    p = options.brake_parameters(args)
+    settings = options.fmu_settings(args)
     op = options.operating_point(args, required=False)
     if args.inputs:
         if op is not None or args.force is not None or args.pressure is not None \
                 or args.rpm is not None or args.speed_kmh is not None:
             raise UsageError("--inputs gives the inputs: it cannot be combined with --force, "
                              "--pressure, --rpm or --speed-kmh")
-        cases = [H.inputs_case(Path(args.inputs), args.stop_time, args.output_interval,
-                               args.from_equilibrium, overrides, args.name)]
+        cases = [H.inputs_case(Path(args.inputs), p, args.stop_time, args.output_interval,
+                               args.from_equilibrium, settings, args.name)]
     elif op is not None:
         cases = [H.point_case(op, args.stop_time or 3.0, args.output_interval,
                               args.from_equilibrium, args.name)]
@@ -54,7 +56,7 @@ def _main(args) -> int:
         if args.from_equilibrium or args.name:
             raise UsageError("--from-equilibrium and --name need an operating point "
                              "(--force/--pressure and --rpm/--speed-kmh) or --inputs")
-        cases = H.paper_cases(args.output_interval, args.stop_time, overrides)
+        cases = H.paper_cases(p, args.output_interval, args.stop_time, settings)
     for case in cases:  # refuse a run too large to hold before any of them starts
         check_size(case.stop_time, case.output_interval, len(H.CSV_OUTPUTS), args.max_rows)
     fmu = options.fmu_path(args)
@@ -77,5 +79,5 @@ def _main(args) -> int:
             print(f"{case.name}: {case.title}; RMS y1'' over the final window "
                   f"{s['rms_accel_final']:.4g} m/s2"
                   + (f" at {f:.2f} Hz" if f is not None else "")
-                  + f" ({time.perf_counter() - t0:.1f} s) -> {files['csv'].parent}")
+                  + f" ({time.perf_counter() - t0:.1f} s) -> {final_path(files['csv'].parent)}")
     return 0

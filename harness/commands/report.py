@@ -68,13 +68,11 @@ def _g(x, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
-def table3_lines(p=None) -> list:
-    """The model beside the paper's Table 3 (eigenvalues, default parameters unless p)."""
-    from discbrake7dof.physics import DEFAULT
-
+def table3_lines(p) -> list:
+    """The model of brake p beside the paper's Table 3 (eigenvalues)."""
     from harness.analysis import boundary
 
-    comp = boundary.compare_table3(p or DEFAULT)
+    comp = boundary.compare_table3(p)
     grid, paper = comp.grid, comp.grid.paper()
     lines = ["## Table 3: the model beside the paper", "",
              f"Unstable eigenvalues of the linearization (default parameters): the model agrees "
@@ -266,7 +264,9 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                          "ok" if code == 0 else f"**exit code {code}**"]
                         for title, argv, code, wall, _ in log]) + [""]
     lines += PREDICTS
-    lines += table3_lines()
+    from harness.simulation.fmu import fmu_brake
+
+    lines += table3_lines(fmu_brake(fmu))  # the brake the FMU was built with
     lines += time_domain_lines(out / "stability" / "time_domain.csv")
     if validate:
         lines += validation_lines(out / "validation" / "validation.json")
@@ -279,9 +279,12 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         lines += [f"![{Path(f).stem}]({f})" for f in _figures(folder, report_dir)] + [""]
     path = report_dir / "README.md"
     tmp = path.with_name(path.name + ".part")
-    tmp.write_text("\n".join(lines))
+    from harness.presentation.staging import final_path
+
+    # paths as they are once this run's folder is in place (not its staging folder)
+    tmp.write_text("\n".join(lines).replace(str(out), str(final_path(out))))
     tmp.replace(path)
-    print(f"\nwrote {path}")
+    print(f"\nwrote {final_path(path)}")
     return max([code for _, _, code, _, _ in log] + [0])
 
 

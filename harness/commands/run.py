@@ -8,12 +8,13 @@ from harness.paper import PAPER_CASES
 from harness.simulation.fmu import FMURunner
 
 
-def run_paper_cases(fmu_path, output_interval: float = 1e-4, overrides=None):
-    """Run the paper's cases; return a list of (case, result array)."""
+def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
+    """Run the paper's operating points on brake p (physics.Parameters; settings: FMU
+    settings such as max_step); return a list of (case, result array)."""
     out = []
     with FMURunner(fmu_path) as runner:
         for case in PAPER_CASES:
-            op = OperatingPoint.of(F=case.F, rpm=case.rpm, overrides=overrides)
+            op = OperatingPoint.of(F=case.F, rpm=case.rpm, overrides=settings, parameters=p)
             res = runner.run(op.start_values(), stop_time=case.stop_time,
                              output_interval=output_interval)
             out.append((case, res))
@@ -40,8 +41,8 @@ def register(sub):
 
 
 def _main(args) -> int:
-    overrides = options.overrides(args)
     fmu = options.fmu_path(args)
-    for case, res in run_paper_cases(fmu, args.output_interval, overrides):
+    p = options.brake_parameters(args)
+    for case, res in run_paper_cases(fmu, p, args.output_interval, options.fmu_settings(args)):
         print(summary_line(case, res))
     return 0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.analysis import boundary, time_domain
 from harness.paper import PAPER_FORCES, PAPER_SPEEDS
 from harness.presentation import stability_plots as plots, tables
@@ -56,7 +57,7 @@ def _main(args) -> int:
         fmu = options.fmu_path(args)
     out = options.output_dir(args, "stability")
 
-    grid = boundary.evaluate_grid(forces, speeds, p)
+    grid = boundary.evaluate_grid(forces, speeds, p=p)
     files = [tables.write_grid_csv(grid, out / "grid.csv"),
              plots.plot_count_map(grid, out / "unstable_counts.png"),
              plots.plot_growth_map(grid, out / "growth_rate.png")]
@@ -76,7 +77,7 @@ def _main(args) -> int:
               plots.plot_boundary(fb, grid, out / "boundary.png", sb)]
     for v in speeds:
         print(f"  critical force at {v:7.2f} rpm: " + ", ".join(
-            f"n>={k}: {boundary.critical_force(v, k, p):8.1f} N" for k in (2, 4, 6)))
+            f"n>={k}: {boundary.critical_force(v, k, p=p):8.1f} N" for k in (2, 4, 6)))
 
     rc = 0
     if args.time_domain:
@@ -105,5 +106,5 @@ def _main(args) -> int:
                   f"{c.td.td_rate:+.3g} 1/s){' ' + c.td.error if c.td.error else ''}")
         rc = 1 if td.disagreements else 0
     for f in files:
-        print(f"wrote {f}")
+        print(f"wrote {final_path(f)}")
     return rc

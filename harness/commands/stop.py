@@ -4,13 +4,14 @@ Constant pressure (default 2 MPa), disc speed falling linearly from 50 km/h to r
 (rolling radius 0.318 m) in 3 s. Prints the speed at which the vibration starts to
 grow (time-domain envelope) beside the eigenvalue critical speed, and writes
 stop.csv, stop_envelope.csv and stop.png (time history, growth rates,
-spectrogram of a_y1) into artifacts/system/.
+spectrogram of a_y1) into artifacts/stop/.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.analysis import braking
 from harness.presentation import stop_and_drag
 from harness.errors import UsageError
@@ -37,12 +38,12 @@ def register(sub):
 def _main(args) -> int:
     from harness import units
 
-    overrides = options.overrides(args)
+    p = options.brake_parameters(args)
     if args.output_interval >= args.duration:
         raise UsageError(f"--output-interval {args.output_interval:g} s must be shorter than "
                          f"--duration {args.duration:g} s")
     fmu = options.fmu_path(args)
-    out = options.output_dir(args, "system")
+    out = options.output_dir(args, "stop")
     from harness.simulation.held_inputs import steps_per_output
 
     held = steps_per_output(braking.stop_signals(units.pa_from_mpa(args.pressure), args.speed_kmh,
@@ -53,9 +54,10 @@ def _main(args) -> int:
         stop = braking.run_stop(runner, pressure=units.pa_from_mpa(args.pressure),
                                 v0_kmh=args.speed_kmh, duration=args.duration,
                                 rolling_radius=args.rolling_radius,
-                                output_interval=args.output_interval, parameters=overrides,
+                                output_interval=args.output_interval, p=p,
+                                settings=options.fmu_settings(args),
                                 steps_per_output=held.steps)
     print(stop.summary())
     for path in stop_and_drag.write_stop_files(stop, out):
-        print(f"wrote {path}")
+        print(f"wrote {final_path(path)}")
     return 0

@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.analysis import uncertainty as unc
 from harness.paper import PAPER_FORCES, PAPER_SPEEDS, paper_count
 from harness.presentation import tables, uncertainty_plots
@@ -72,7 +73,7 @@ def _main(args) -> int:
         from harness.operating_point import parameters_from
 
         fitted, covariance, _ = unc.read_covariance(args.covariance)
-        base = parameters_from({**fitted, **options.overrides(args)})
+        base = parameters_from({**fitted, **options.overrides(args)}, options.base_brake(args))
     else:
         base = options.brake_parameters(args)
     forces, speeds = options.grid(args, PAPER_FORCES, PAPER_SPEEDS, base)
@@ -107,7 +108,7 @@ def _main(args) -> int:
     if not args.no_plot:
         uncertainty_plots.plot_probability_map(res, out / "probability_map.png")
     print_summary(res, sens, confirmation, t_mc)
-    print(f"wrote {out}")
+    print(f"wrote {final_path(out)}")
     return 0
 
 

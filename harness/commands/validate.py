@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.paths import REFERENCE_DIR, ensure_dir
 from harness.errors import UsageError
 
@@ -42,7 +43,10 @@ def stale_results(argv: list[str]) -> list[Path]:
             out = Path(tok.split("=", 1)[1])
         elif tok == "--output-dir" and i + 1 < len(argv):
             out = Path(argv[i + 1])
-    return [out / name for name in VERDICT_FILES]
+    from harness.presentation.staging import MANIFEST
+
+    # the folder's manifest too: without its verdict the folder is no whole result any more
+    return [out / name for name in (*VERDICT_FILES, MANIFEST)]
 
 
 def _fmu(args) -> Path:
@@ -60,7 +64,10 @@ def _main(args) -> int:
     out = options.output_dir(args, "validation")
     # first of all: an earlier run's verdict must not outlive a run that gives none
     # (unusable input, a crash, an interrupt); the new one is written atomically
-    remove_stale(out / name for name in V.VERDICT_FILES)
+    # (in the folder the verdict goes to, not in this run's staging folder)
+    from harness.presentation.staging import MANIFEST
+
+    remove_stale(final_path(out) / name for name in (*V.VERDICT_FILES, MANIFEST))
     overrides = options.overrides(args)
     args.fmu = str(_fmu(args))
     args.reference_dir = args.reference_dir or str(REFERENCE_DIR)
@@ -71,5 +78,5 @@ def _main(args) -> int:
     V.print_report(report)
     V.write_json(report, out / "validation.json")
     V.write_junit(report, out / "junit.xml")
-    print(f"wrote {out / 'validation.json'} and {out / 'junit.xml'}")
+    print(f"wrote {final_path(out / 'validation.json')} and {final_path(out / 'junit.xml')}")
     return 0 if report.passed else 1

@@ -12,7 +12,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.errors import UsageError
+from harness import units
+from harness.analysis import braking
 from harness.simulation import closed_loop, importers, ssp
 
 
@@ -60,7 +63,7 @@ def _main(args) -> int:
         ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
-              f"baked into {brake}")
+              f"baked into {final_path(brake)}")
     vehicle = options.fmu_path(args, option="vehicle_fmu", default=closed_loop.DEFAULT_VEHICLE_FMU,
                                ensure=closed_loop.ensure_vehicle_fmu)
     ways = ["master", "container", "ssp"]
@@ -98,16 +101,16 @@ def _main(args) -> int:
         path = out / "closed_loop_master_gauss_seidel.csv"
         np.savetxt(path, np.column_stack([gs[c] for c in gs.dtype.names]), delimiter=",",
                    header=",".join(gs.dtype.names), comments="", fmt="%.17g")
-        print(f"wrote {path}")
-    t_on, rpm, crit = closed_loop.onset(loop.results["master"])
+        print(f"wrote {final_path(path)}")
+    t_on, rpm, crit = closed_loop.onset(loop.results["master"], options.brake_parameters(args))
     print(f"vibration starts to grow at t = {t_on:.3f} s, disc speed {rpm:.1f} rpm; eigenvalue "
-          f"critical speed at 2 MPa {crit:.1f} rpm")
+          f"critical speed at {units.mpa_from_pa(braking.STOP_PRESSURE):g} MPa {crit:.1f} rpm")
     problems = ssp.validate_ssp(loop.files["ssp"])
-    print(f"SSP {loop.files['ssp']}: " + ("valid" if not problems else "; ".join(problems)))
+    print(f"SSP {final_path(loop.files['ssp'])}: " + ("valid" if not problems else "; ".join(problems)))
     print(f"  in OMSimulator: eval \"$(discbrake host-env)\"; OMSimulator --stopTime={args.stop_time:g} "
-          f"{loop.files['ssp']}  (its command line takes the stop time from --stopTime, default 1 s)")
-    print(f"container {loop.files['container']}")
+          f"{final_path(loop.files['ssp'])}  (its command line takes the stop time from --stopTime, default 1 s)")
+    print(f"container {final_path(loop.files['container'])}")
     for path in closed_loop.write_files(loop, out):
-        print(f"wrote {path}")
+        print(f"wrote {final_path(path)}")
     ok = all(a.worst_rel <= args.tolerance for a in loop.agreement.values())
     return 0 if ok and not problems else 1

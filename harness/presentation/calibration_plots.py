@@ -161,8 +161,10 @@ def write_calibration_files(cal, out: Path, rolling_radius: float, base_override
     out = Path(out)
     files = [write_json(calibration_record(cal, rolling_radius, base_overrides),
                         out / "calibration.json")]
-    values = {**{k: v for k, v in base_overrides.items() if k in cal.parameters.as_dict()},
-              **cal.values}
+    # the whole calibrated brake (every parameter, and the FMU settings given), so that
+    # --parameters calibration.ssv is this brake whatever build or base it is used with
+    values = {**cal.parameters.as_dict(),
+              **{k: v for k, v in base_overrides.items() if k not in cal.parameters.as_dict()}}
     files.append(write_ssv(values, out / "calibration.ssv", name="Calibration",
                            description=f"calibrated {', '.join(cal.space.names)}: "
                                        f"{cal.n_matched} of {len(cal.observations)} observations "

@@ -11,7 +11,6 @@ from typing import Optional
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT
 
 from harness.analysis.boundary import BoundaryCurve, StabilityGrid
 from harness.analysis.time_domain import TimeDomainComparison
@@ -122,7 +121,7 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
             ax.plot([], [], "o", ms=11, mfc="none", mec="blue", label="differs from paper")
     ax.set_xlabel("disc speed v0 [rpm]")
     ax.set_ylabel("clamp force F [N]")
-    figures.force_axis_in_mpa(ax, grid.parameters if grid is not None else DEFAULT,
+    figures.force_axis_in_mpa(ax, force_curve.parameters,
                               axis="y")
     figures.speed_axis_in_kmh(ax, axis="x")
     ax.set_title("Stability boundary of the sliding equilibrium (unstable above the curves)",

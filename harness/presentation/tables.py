@@ -50,7 +50,7 @@ def write_grid_csv(grid: StabilityGrid, path) -> Path:
     paper = grid.paper()
     rows = []
     for i, v in enumerate(grid.speeds):
-        fc = critical_force(float(v), 2, grid.parameters)
+        fc = critical_force(float(v), 2, p=grid.parameters)
         for j, f in enumerate(grid.forces):
             rows.append([float(v), float(f), *user_units(f, v, grid.parameters),
                          int(grid.n_unstable[i, j]),

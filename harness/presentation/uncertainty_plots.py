@@ -33,7 +33,7 @@ def plot_probability_map(res: unc.MonteCarloResult, path) -> Path:
                      label="5-95 % of sampled F_crit")
     ax.plot(st["q50"], V, "k:", lw=1.2, label="median sampled F_crit (P = 0.5)")
     vv = np.linspace(V.min(), V.max(), 60) if len(V) > 1 else V
-    fc = np.array([critical_force(v, 2, res.samples.base) for v in vv])
+    fc = np.array([critical_force(v, 2, p=res.samples.base) for v in vv])
     ax.plot(np.where(np.isfinite(fc), fc, np.nan), vv, "m--", lw=1.5,
             label="deterministic boundary (base parameters)")
     tb = table3_boundary()

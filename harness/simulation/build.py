@@ -113,6 +113,20 @@ def _load(path: Path):
     return sys.modules[name]
 
 
+def exact_starts(root, values: dict) -> None:
+    """Write the start value of each Real named in `values` as repr(value) where the start
+    pythonfmu wrote is that value rounded (it prints 16 digits): a host, or fmu_brake, that
+    reads the modelDescription then gets the slave's own value, not one 1 ulp off."""
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        real = sv.find("Real")
+        name = sv.get("name")
+        if real is None or name not in values or real.get("start") is None:
+            continue
+        v = float(values[name])
+        if abs(float(real.get("start")) - v) <= 1e-15 * abs(v):
+            real.set("start", repr(v))
+
+
 def patch_brake_description(xml_text: bytes, src: Path = FMU_SRC) -> bytes:
     """Add units, display units, bounds and InitialUnknowns to the brake FMU's
     modelDescription, from the interface tables of the discbrake7dof package in `src`."""
@@ -128,6 +142,9 @@ def patch_brake_description(xml_text: bytes, src: Path = FMU_SRC) -> bytes:
     minimum = {name: "0" for name in interface.PARAMETERS}
     minimum["max_step"] = repr(stepper.MIN_MAX_STEP)
     add_units(root, units_of, minimum, interface.UNITS)
+
+    physics = importlib.import_module(f"{core}.physics")
+    exact_starts(root, physics.Parameters().as_dict())
 
     # ModelStructure: every output is calculated during initialization -> InitialUnknowns
     structure = root.find("ModelStructure")
@@ -241,6 +258,8 @@ def build_brake(output: str | Path = DEFAULT_FMU, parameters: dict | None = None
 
         def patch(xml_text, src=FMU_SRC):
             root = ET.fromstring(patch_brake_description(xml_text, src))
+            exact_starts(root, {k: v for k, v in record["values"].items()
+                                if isinstance(v, float)})
             root.set("description", root.get("description", "") + "; parameters from "
                      + record["source"] + ": " + ", ".join(f"{k}={v:g}" for k, v in
                                                           sorted(record["values"].items())))

@@ -28,6 +28,7 @@ from harness.simulation import container, cosim, ssp
 from harness.presentation import figures
 from harness.analysis import braking, metrics
 from harness.analysis.boundary import critical_speed
+from discbrake7dof.physics import Parameters
 from harness.paths import DEFAULT_VEHICLE_FMU  # noqa: F401  (callers name it from here)
 
 #: common column name -> (master column, column of the container / SSP system outputs)
@@ -175,17 +176,17 @@ def run_libcosim_ssp(ssp_path: str | Path, stop_time: float, step: float) -> np.
     return out
 
 
-def onset(res: np.ndarray, pressure: float = braking.STOP_PRESSURE, skip: float = 0.3):
-    """Onset of growth in a closed-loop result: (time, disc speed [rpm], critical speed [rpm])."""
+def onset(res: np.ndarray, p: Parameters, pressure: float = braking.STOP_PRESSURE,
+          skip: float = 0.3):
+    """Onset of growth in a closed-loop result of brake p: (time, disc speed [rpm], the
+    eigenvalue critical speed [rpm] of p at `pressure` [Pa])."""
     t = res["time"]
     c, g = metrics.envelope_rate_series(t, res["a_y1"], braking.ENVELOPE_WINDOW,
                                         braking.ENVELOPE_SPAN, braking.ENVELOPE_STEP)
     t_on = braking.first_upward_crossing(c, g, after=skip)
     rpm = units.rpm_from_rad_s(float(np.interp(t_on, t, res["disc_speed"]))) if math.isfinite(t_on) \
         else math.nan
-    from discbrake7dof.physics import DEFAULT
-
-    return t_on, rpm, critical_speed(units.force_from_pressure(pressure, DEFAULT))
+    return t_on, rpm, critical_speed(units.force_from_pressure(pressure, p), p=p)
 
 
 def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> list[Path]:

@@ -22,7 +22,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, RPM
+from dataclasses import fields
+
+from discbrake7dof.physics import RPM, Parameters
 
 from harness.paths import DEFAULT_FMU
 from harness.errors import UsageError
@@ -93,16 +95,57 @@ class FMURunError(RuntimeError):
         super().__init__(message + (f" -- FMU says: {detail}" if detail else ""))
 
 
-def operating_point_start_values(F: float | None = None, pressure: float | None = None,
-                                 rpm: float | None = None, disc_speed: float | None = None,
-                                 A_piston: float = DEFAULT.A_piston) -> dict:
-    """FMU input start values from a clamp force [N] or pressure [Pa] and a speed [rpm or
-    rad/s] (harness.operating_point.OperatingPoint: that one also carries parameters)."""
+def operating_point_start_values(p: Parameters, F: float | None = None,
+                                 pressure: float | None = None, rpm: float | None = None,
+                                 disc_speed: float | None = None) -> dict:
+    """FMU input start values from a clamp force [N] or pressure [Pa] (F = pressure *
+    p.A_piston) and a speed [rpm or rad/s] on brake p (harness.operating_point.OperatingPoint:
+    that one also carries the parameters into the start values)."""
     from harness.operating_point import OperatingPoint
 
-    op = OperatingPoint.of(F=F, pressure=pressure, rpm=rpm, Omega=disc_speed,
-                           overrides={"A_piston": A_piston} if A_piston != DEFAULT.A_piston else None)
+    op = OperatingPoint.of(F=F, pressure=pressure, rpm=rpm, Omega=disc_speed, parameters=p)
     return {"brake_pressure": op.pressure, "disc_speed": op.Omega}
+
+
+def check_is_fmu(path: str | Path, option: str = "--fmu") -> Path:
+    """path, if it is an FMU file (a zip archive with a modelDescription.xml); UsageError
+    naming what it is otherwise (a CSV given as --fmu must not end in a zip error)."""
+    import zipfile
+
+    path = Path(path)
+    if not path.is_file():
+        what = "is a folder, not an FMU file" if path.is_dir() else "does not exist"
+        raise UsageError(f"{option} {path}: {what}")
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise UsageError(f"{option} {path}: not an FMU (an FMU is a zip archive with a "
+                         f"modelDescription.xml; this file is not a zip archive: {exc})") from None
+    if "modelDescription.xml" not in names:
+        raise UsageError(f"{option} {path}: not a usable FMU (the archive has no modelDescription.xml)")
+    return path
+
+
+def fmu_brake(fmu_path: str | Path) -> Parameters:
+    """The brake an FMU was built with: physics.Parameters from the start values of its
+    modelDescription (a build with a baked parameter set carries its own brake; a parameter
+    the FMU does not list keeps the paper's value). UsageError for a file that is not one of
+    this project's brake FMUs."""
+    from fmpy import read_model_description
+
+    from discbrake7dof.physics import DEFAULT as PAPER
+    from harness.operating_point import parameters_from
+
+    path = check_is_fmu(fmu_path)
+    md = read_model_description(str(path))
+    names = {f.name for f in fields(Parameters)}
+    values = {v.name: float(v.start) for v in md.modelVariables
+              if v.name in names and v.causality == "parameter" and v.start is not None}
+    if "disc_speed" not in {v.name for v in md.modelVariables} or not values:
+        raise UsageError(f"--fmu {path}: not a DiscBrake7DOF brake FMU (model "
+                         f"{md.modelName!r} has no disc_speed input and no brake parameters)")
+    return parameters_from(values, PAPER)
 
 
 class FMUInstance:
@@ -274,8 +317,11 @@ def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
 
         parameters = {**read_ssv(parameter_set), **dict(parameters or {})}
     if input_signals is None:
+        # the brake the FMU was built with, then `parameters`: the start values carry every
+        # parameter, so a build with a baked parameter set runs its own brake
         start = OperatingPoint.of(F=F, pressure=pressure, rpm=rpm, Omega=disc_speed,
-                                  overrides=parameters).start_values()
+                                  overrides=parameters,
+                                  parameters=fmu_brake(fmu_path)).start_values()
     else:
         split_overrides(parameters)  # unknown names are refused before the FMU runs
         start = dict(parameters or {})

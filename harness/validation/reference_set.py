@@ -27,7 +27,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import DEFAULT, RPM, Parameters
+from discbrake7dof.physics import DEFAULT as PAPER, RPM, Parameters
 
 from harness.paths import REFERENCE_DIR, ensure_dir
 from harness.errors import UsageError
@@ -83,7 +83,8 @@ class RefCase:
             object.__setattr__(self, "step_size", 1e-3 if self.breakpoints is None else 1e-4)
 
     def params(self) -> Parameters:
-        return DEFAULT.with_values(**dict(self.parameters)).validated()
+        # a reference case is defined as the paper's brake with the case's changes
+        return PAPER.with_values(**dict(self.parameters)).validated()
 
     def input_profile(self):
         from harness.analysis.scipy_reference import InputProfile
