@@ -52,7 +52,8 @@ COLUMNS = {"time": "time", "brake_pressure": "pressure", "disc_speed": "speed",
 #: edge; outside it the tool refuses the value (exit 2) and names the likely slip, unless
 #: --allow-implausible. magnitude: the range applies to |value| (speeds: either direction).
 PLAUSIBLE = {
-    "pressure": dict(lo=0.0, hi=25e6, what="a brake line pressure"),
+    # hint_lo: the smallest value a "did you mean" reading may land on (0.1 MPa, not 150 Pa)
+    "pressure": dict(lo=0.0, hi=25e6, what="a brake line pressure", hint_lo=1e5),
     "force": dict(lo=0.0, hi=5e4, what="a clamp force on one lining"),
     "speed": dict(lo=0.0, hi=3000 * RPM, what="a disc speed", magnitude=True),
     "vehicle_speed": dict(lo=0.0, hi=400 * KMH, what="a vehicle speed", magnitude=True),
@@ -75,7 +76,7 @@ PLAUSIBLE_PARAMETERS = {
 }
 #: alternative readings of a value (unit the user may have meant -> factor to SI)
 _SLIPS = {
-    "pressure": {"Pa": 1.0, "kPa": 1e3, "bar": 1e5, "MPa": MPA},
+    "pressure": {"Pa": 1.0, "bar": 1e5, "kPa": 1e3, "MPa": MPA},
     "force": {"N": 1.0, "kN": 1e3},
     "speed": {"rpm": RPM, "rad/s": 1.0},
     "vehicle_speed": {"km/h": KMH, "m/s": 1.0},
@@ -119,8 +120,9 @@ def implausible(quantity: str, value: float, unit: str, label: str, hint: str = 
     lo = -rng["hi"] if rng.get("magnitude") else rng["lo"]
     msg = (f"{label}: {value:.10g}{u} is not plausible for {rng['what']} "
            f"({lo / f:g} to {rng['hi'] / f:g}{u})")
+    reading = {**rng, "lo": rng.get("hint_lo", rng["lo"])}
     for alt, g in factors.items():
-        if alt != unit and _in(rng, float(value) * g):
+        if alt != unit and _in(reading, float(value) * g):
             msg += (f": did you mean {alt}? ({value:.10g} {alt} = {float(value) * g / f:.4g}{u})")
             break
     return msg + (f"; {hint}" if hint else "") + " (--allow-implausible runs it anyway)"
