@@ -5,7 +5,8 @@ Each verb lives in its own module under harness/commands/ and provides
 exit code. Verbs are thin: they parse, call library functions, print, write files.
 
 Exit codes (harness.errors): 0 done, 1 a check failed, 2 unusable input, 3 internal
-error (a bug: one line, the traceback with --debug), 130 SIGINT, 143 SIGTERM.
+error (a bug: one line, the traceback with --debug), 130 SIGINT, 143 SIGTERM, 141 the reader
+of the output closed the pipe (``| head``: no message).
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import argparse
 import importlib
 import os
 import pkgutil
+import re
 import signal
 import sys
 import threading
@@ -22,7 +24,7 @@ from harness import commands
 from harness.options import join_negative_values
 
 
-from harness.errors import (CHECK_FAILED, EXIT_SIGINT, EXIT_SIGTERM, INTERNAL_ERROR,
+from harness.errors import (EXIT_SIGINT, EXIT_SIGPIPE, EXIT_SIGTERM, INTERNAL_ERROR,
                             UNUSABLE_INPUT, Terminated, UsageError)
 
 __all__ = ["main", "run", "build_parser", "UsageError"]
@@ -54,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
         module.register(sub)
+    for verb in sub.choices.values():  # the modules' docstrings begin with ``discbrake VERB``:
+        text = re.sub(r"^``discbrake [\w-]+``:\s*", "", verb.description or "")
+        verb.description = text[:1].upper() + text[1:]
     return parser
 
 
@@ -83,6 +88,15 @@ def _remove_stale_results(argv: list[str]) -> None:
 
     if hasattr(module, "stale_results"):
         remove_stale(module.stale_results(argv[1:]))
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that flushing it at exit raises no second BrokenPipeError."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file behind stdout (tests)
+        pass
 
 
 def _on_sigterm(signum, frame):
@@ -134,6 +148,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{what}: interrupted (SIGINT); workers stopped, no result written", file=sys.stderr)
         return EXIT_SIGINT
+    except BrokenPipeError:
+        # the reader of our output went away (discbrake ... | head -1): end quietly, as a
+        # command killed by SIGPIPE does; what the run staged is discarded (it did not finish)
+        _silence_stdout()
+        return EXIT_SIGPIPE
     except Terminated:
         print(f"{what}: terminated (SIGTERM); workers stopped, no result written", file=sys.stderr)
         return EXIT_SIGTERM
@@ -159,8 +178,14 @@ def exit_process(code: int):
     which would turn a passed validation into a failed CI step. So the command line
     flushes its streams and leaves with os._exit: the exit code is the verdict.
     """
-    sys.stdout.flush()
-    sys.stderr.flush()
+    fmu = sys.modules.get("harness.simulation.fmu")
+    if fmu is not None:  # os._exit runs no finalizer: extracted FMUs go here
+        fmu.remove_extracted()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, OSError, ValueError):  # a reader that went away
+            pass
     os._exit(code)
 
 

@@ -5,6 +5,7 @@
     2  unusable input (a missing file, a bad value, a run too large to hold, a missing extra)
     3  internal error: a bug of this tool (one line; the traceback with --debug)
   130  interrupted by SIGINT (Ctrl-C)
+  141  the reader of the output closed the pipe (``discbrake ... | head``; no message)
   143  terminated by SIGTERM (what a CI timeout sends)
 
 Library code raises ``UsageError`` (or a subclass) for input it cannot use and
@@ -17,6 +18,8 @@ import signal
 
 OK, CHECK_FAILED, UNUSABLE_INPUT, INTERNAL_ERROR = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
+#: the reader of stdout closed the pipe (discbrake ... | head -1): ended quietly, as by SIGPIPE
+EXIT_SIGPIPE = 128 + signal.SIGPIPE
 
 
 class UsageError(ValueError):

@@ -231,8 +231,8 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
         path = Path(getattr(args, option))
         if not path.is_file():
             what = "is a folder, not an FMU file" if path.is_dir() else "does not exist"
-            raise UsageError(f"{flag} {path}: {what} (nothing was built; omit {flag} to use the "
-                             f"default build {default})")
+            raise UsageError(f"{flag} {path}: {what} (an FMU given by name is never built; omit "
+                             f"{flag} to use the default build {default})")
         from harness.simulation.fmu import check_is_fmu
 
         return check_is_fmu(path, flag)
@@ -241,6 +241,22 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
     if ensure is None:
         from harness.simulation.build import ensure_fmu as ensure
     return ensure(default)
+
+
+def result_path(args, default_name: str) -> Path:
+    """Where this run's results go, checked and not created: --output-dir D (UsageError if it
+    is a file or its parent does not exist) or artifacts/<default_name>/."""
+    from harness import paths
+
+    if getattr(args, "output_dir", None):
+        out = Path(args.output_dir)
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--output-dir {out} is a file, not a folder")
+        if not out.exists() and not out.parent.is_dir():
+            raise UsageError(f"--output-dir {out}: its parent folder {out.parent} does not "
+                             "exist (nothing was created)")
+        return out
+    return paths.ARTIFACTS / default_name
 
 
 def output_dir(args, default_name: str) -> Path:
@@ -252,15 +268,9 @@ def output_dir(args, default_name: str) -> Path:
     from harness import paths
     from harness.presentation import staging
 
-    if getattr(args, "output_dir", None):
-        out = Path(args.output_dir)
-        if out.exists() and not out.is_dir():
-            raise UsageError(f"--output-dir {out} is a file, not a folder")
-        if not out.exists() and not out.parent.is_dir():
-            raise UsageError(f"--output-dir {out}: its parent folder {out.parent} does not "
-                             "exist (nothing was created)")
-    else:
-        out = paths.ensure_dir(paths.ARTIFACTS) / default_name
+    out = result_path(args, default_name)
+    if not getattr(args, "output_dir", None):
+        paths.ensure_dir(paths.ARTIFACTS)
     s = staging.stage(out)
     try:
         args._stages.append(s)

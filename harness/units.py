@@ -319,14 +319,37 @@ class Table:
         return name in self.columns
 
 
+#: cell values of a yes/no column (read_columns' `boolean`), case-insensitive
+_YES = {"1", "yes", "y", "true", "t", "1.0"}
+_NO = {"0", "no", "n", "false", "f", "0.0"}
+
+
+def _dialect(text: str):
+    """The CSV dialect of text: ',' as written by this tool, ';' or a tab as spreadsheets in
+    many locales write it (csv.Sniffer on the first lines; ',' when it cannot tell)."""
+    import csv
+
+    head = "\n".join(line for line in text.splitlines()[:20] if not line.lstrip().startswith("#"))
+    try:
+        return csv.Sniffer().sniff(head, delimiters=",;\t")
+    except csv.Error:
+        return csv.excel
+
+
 def read_columns(path, required: Sequence[Tuple[str, ...]], optional: Sequence[str] = (),
-                 blank_ok: Sequence[str] = (), bare_units: Mapping[str, str] | None = None) -> Table:
+                 blank_ok: Sequence[str] = (), bare_units: Mapping[str, str] | None = None,
+                 boolean: Sequence[str] = (), aliases: Mapping[str, str] | None = None) -> Table:
     """A CSV of one row per sample or measurement, its columns converted to SI.
 
     Read `path`: every group of `required` must be present exactly once (one of its
     alternative names), the `optional` columns may be; cells of `blank_ok` columns may be
-    empty (NaN). `bare_units` gives the unit of a column written without one (e.g.
-    ``{"rpm": "rpm"}``: a column named rpm is in rpm, not rad/s)."""
+    empty (NaN); cells of `boolean` columns may be yes/no/true/false/1/0 (read as 1/0).
+    `bare_units` gives the unit of a column written without one (e.g. ``{"rpm": "rpm"}``: a
+    column named rpm is in rpm, not rad/s); `aliases` maps another name of a column to the
+    one the reader knows (``{"disc_speed": "rpm"}``).
+
+    Files as spreadsheets write them are read too: a UTF-8 byte order mark (Excel's "CSV
+    UTF-8"), ';' or tab separators, and with ';' decimal commas (``1,5``)."""
     import csv
 
     import numpy as np
@@ -335,14 +358,26 @@ def read_columns(path, required: Sequence[Tuple[str, ...]], optional: Sequence[s
     bare_units = dict(bare_units or {})
     if not path.is_file():
         raise UsageError(f"no input file {path}")
-    with path.open(newline="") as fh:
-        rows = [(i, r) for i, r in enumerate(csv.reader(fh), start=1)
-                if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start}): "
+                         "save it as CSV UTF-8") from None
+    dialect = _dialect(text)
+    decimal_comma = getattr(dialect, "delimiter", ",") != ","
+    rows = [(i, [c.strip() for c in r]) for i, r in
+            enumerate(csv.reader(text.splitlines(), dialect), start=1)
+            if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
     need = " and ".join(" or ".join(g) for g in required)
     if not rows:
         raise UsageError(f"{path}: empty file (need a header with the columns {need})")
     head_line, header = rows[0]
     parsed = [split_header(h) for h in header]
+    aliased = set()  # their bare unit is the SI one of the name as written, not bare_units'
+    for k, (n, u) in enumerate(parsed):
+        if aliases and n in aliases:
+            parsed[k] = (aliases[n], u)
+            aliased.add(aliases[n])
     names = [n for n, _ in parsed]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -363,23 +398,30 @@ def read_columns(path, required: Sequence[Tuple[str, ...]], optional: Sequence[s
     for name in wanted:
         k = names.index(name)
         unit = parsed[k][1]
-        factor = column_factor(name, unit if unit else bare_units.get(name))
+        bare = None if name in aliased else bare_units.get(name)
+        factor = column_factor(name, unit if unit else bare)
         values = []
         for line, r in rows[1:]:
             cell = r[k].strip() if k < len(r) else ""
             if cell == "" and name in blank_ok:
                 values.append(math.nan)
                 continue
+            if name in boolean and cell.lower() in _YES | _NO:
+                values.append(1.0 if cell.lower() in _YES else 0.0)
+                continue
+            if decimal_comma and "," in cell and "." not in cell:
+                cell = cell.replace(",", ".")
             try:
                 v = float(cell)
             except ValueError:
-                raise UsageError(f"{path}, line {line}: column {header[k]} is not a number "
+                what = "yes/no (or 1/0)" if name in boolean else "a number"
+                raise UsageError(f"{path}, line {line}: column {header[k]} is not {what} "
                                  f"({cell!r})") from None
             if not math.isfinite(v):
                 raise UsageError(f"{path}, line {line}: column {header[k]} is not finite ({cell})")
             values.append(v * factor)
         cols[name] = np.array(values, dtype=float)
-        declared[name] = unit if unit else bare_units.get(name)
+        declared[name] = unit if unit else bare
         headers[name] = header[k].strip()
     for name in wanted:  # every known quantity is held to the plausibility table
         check_plausible(name, cols[name], declared[name], str(path))

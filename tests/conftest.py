@@ -6,10 +6,19 @@ module name keeps running the old code.
 from __future__ import annotations
 
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
+
+# Everything the session and its child processes put in the temporary folder (extracted FMUs,
+# worker scratch folders, Dask's dask-scratch-space, C hosts' builds) goes to one folder of
+# its own, removed when the session ends: a test run leaves nothing behind in TMPDIR.
+_SESSION_TMP = tempfile.mkdtemp(prefix="discbrake_tests_")
+os.environ["TMPDIR"] = _SESSION_TMP
+tempfile.tempdir = _SESSION_TMP
 
 
 #: modules whose FMU-free tests belong to the fast `core` tier (pytest -m core; mutmut runs
@@ -62,6 +71,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
+    shutil.rmtree(_SESSION_TMP, ignore_errors=True)
     if "code" in _EXIT_STATUS and "fmpy" in sys.modules and not os.environ.get("DISCBRAKE_NORMAL_EXIT"):
         sys.stdout.flush()
         sys.stderr.flush()

@@ -25,7 +25,8 @@ REL = 1e-8
 def numpy_summary(eigs):
     eigs = np.asarray(eigs)
     k = int(np.argmax(eigs.real))
-    return int(np.sum(eigs.real > 1e-9)), float(eigs[k].real), float(abs(eigs[k].imag) / (2 * np.pi))
+    n = int(np.sum(eigs.real > 1e-9))
+    return n, float(eigs[k].real), float(abs(eigs[k].imag) / (2 * np.pi)) if n else 0.0
 
 
 def stuck_eigenvalues_numpy(F, p):
@@ -84,7 +85,8 @@ def test_counts_and_frequency_match_harness_spectrum():
             n, g, f = live.live_outputs(F, v * RPM, DEFAULT)
             assert (n, ) == (s.n_unstable, )
             assert g == pytest.approx(s.growth_rate, abs=1e-8 * 2 * math.pi * s.frequency)
-            assert f == pytest.approx(s.frequency, rel=1e-8)
+            # unstable_frequency: the least-stable mode's while it is unstable, else 0
+            assert f == (pytest.approx(s.frequency, rel=1e-8) if n else 0.0)
             unstable += n > 0
     assert unstable > 0  # the grid has unstable cells: the comparison means something
 

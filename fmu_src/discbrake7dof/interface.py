@@ -65,9 +65,9 @@ OUTPUTS.update({
                                  "squeal propensity); at zero disc speed with F > 0 the linings "
                                  "stick and it is that of the stuck system (caliper y with the "
                                  "linings held, and the x-motion): negative"),
-    "unstable_frequency": ("Hz", None, "|Im| / (2 pi) of the eigenvalue with the largest real "
-                                       "part (the least-stable mode, whether or not unstable); at "
-                                       "zero disc speed that of the stuck system"),
+    "unstable_frequency": ("Hz", None, "|Im| / (2 pi) of the unstable eigenvalue with the "
+                                       "largest real part; 0 when n_unstable = 0 (no mode "
+                                       "grows)"),
 })
 
 #: integer outputs: name -> description

@@ -93,10 +93,12 @@ def eigenvalues(F: float, Omega: float, p: physics.Parameters,
 
 
 def summary(eigs):
-    """(n_unstable, growth_rate [1/s], frequency [Hz]) of a list of eigenvalues."""
+    """(n_unstable, growth_rate [1/s], unstable_frequency [Hz]) of a list of eigenvalues:
+    the frequency of the least-stable mode when it is unstable, 0.0 when none is (a
+    frequency that does not squeal is not reported as one)."""
     n = sum(1 for s in eigs if s.real > ZERO_TOL)
     top = max(eigs, key=lambda s: s.real)
-    return n, top.real, abs(top.imag) / _TWO_PI
+    return n, top.real, abs(top.imag) / _TWO_PI if n > 0 else 0.0
 
 
 def live_outputs(F: float, Omega: float, p: physics.Parameters,

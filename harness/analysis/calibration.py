@@ -94,7 +94,9 @@ def read_observations(path, rolling_radius: float = ROLLING_RADIUS) -> List[Obse
     optional frequency[Hz] (blank where none was measured)."""
     t = read_columns(path, [("pressure", "force"), ("speed", "rpm"), ("noise",)],
                      optional=("frequency",), blank_ok=("frequency",),
-                     bare_units={"rpm": "rpm"})
+                     bare_units={"rpm": "rpm"}, boolean=("noise",),
+                     aliases={"brake_pressure": "pressure", "disc_speed": "rpm",
+                              "clamp_force": "force"})
     raw = {}  # the values as written, for the report
     for name, col in t.columns.items():
         factor = units.column_factor(name, t.units[name]) if name in units.COLUMNS else 1.0

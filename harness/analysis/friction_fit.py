@@ -110,7 +110,8 @@ def read_friction_csv(path, p: Parameters) -> FrictionData:
     """mu over slip speed from a CSV: column mu and one of rpm (disc speed, rpm unless the
     header says rad/s) or slip[m/s] (sliding speed at R_E of `p`); optional weight."""
     t = read_columns(path, [("mu",), ("rpm", "slip")], optional=("weight",),
-                     bare_units={"rpm": "rpm", "slip": "m/s"})
+                     bare_units={"rpm": "rpm", "slip": "m/s"},
+                     aliases={"disc_speed": "rpm", "slip_speed": "slip"})
     column = "rpm" if t.has("rpm") else "slip"
     speed = t.columns[column]
     if column == "slip":

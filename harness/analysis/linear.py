@@ -34,14 +34,44 @@ class Spectrum:
     damping_ratio: float
 
 
+#: the disc speed, as a fraction of omega_s, at which the sliding linearization's limit
+#: Omega -> 0+ is taken when delta < 1 (mu's slope is infinite at zero slip there)
+ZERO_SPEED_LIMIT = 1e-9
+
+
 def eigenvalues(F: float, Omega: float, p: Parameters) -> np.ndarray:
-    """The 14 eigenvalues of the Jacobian at clamp force F [N] and disc speed Omega [rad/s]."""
+    """The 14 eigenvalues of the sliding linearization (the Jacobian) at clamp force F [N]
+    and disc speed Omega [rad/s]. At Omega = 0 this is the limit Omega -> 0+ (for delta < 1,
+    whose friction slope is infinite at zero slip, taken at ZERO_SPEED_LIMIT * omega_s): the
+    boundary curves' end at zero speed. The stability of the brake at Omega = 0 itself is
+    that of the stuck brake (spectrum, stuck_eigenvalues)."""
+    if Omega == 0.0 and p.delta < 1.0:
+        Omega = ZERO_SPEED_LIMIT * p.omega_s
     return np.linalg.eigvals(np.array(physics.jacobian(F, Omega, p)))
 
 
+def stuck_eigenvalues(F: float, p: Parameters) -> np.ndarray:
+    """The 10 eigenvalues of the brake with both linings stuck to a disc at rest (Omega = 0,
+    F > 0): the caliper's y and the x-block, the linings' tangential DOFs held. As the FMU's
+    live outputs (discbrake7dof.stability) count them; friction does not enter."""
+    M, C, K = physics.mass_damping_stiffness(F, p.omega_s, p)
+    keep = [2, 3, 4, 5, 6]
+    Mi = np.diag([1.0 / M[i] for i in keep])
+    Ck = np.array(C)[np.ix_(keep, keep)]
+    Kk = np.array(K)[np.ix_(keep, keep)]
+    n = len(keep)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ Kk, -Mi @ Ck]])
+    return np.linalg.eigvals(A)
+
+
 def spectrum(F: float, rpm: float, p: Parameters) -> Spectrum:
-    """Summarize the eigenvalues at clamp force F [N] and disc speed rpm."""
-    lam = eigenvalues(F, rpm * RPM, p)
+    """Summarize the eigenvalues at clamp force F [N] and disc speed rpm: those of the sliding
+    equilibrium, or at rpm = 0 with F > 0 (no sliding equilibrium: the linings stick) those
+    of the stuck brake, as the FMU's live outputs."""
+    from discbrake7dof.stability import is_stuck
+
+    Omega = rpm * RPM
+    lam = stuck_eigenvalues(F, p) if is_stuck(F, Omega) else eigenvalues(F, Omega, p)
     k = int(np.argmax(lam.real))
     top = lam[k]
     mag = abs(top)

@@ -27,7 +27,11 @@ def register(sub):
                               "inside the bounds (named in the report); 2 unusable input; 3 "
                               "internal error. The model predicts where instability begins, not "
                               "the squeal's kHz frequency (its unstable mode is near 78 Hz).")
-    p.add_argument("observations", metavar="OBS.csv", help="the observations")
+    p.add_argument("observations", metavar="OBS.csv",
+                   help="the observations, one row each: pressure[MPa] (or bar, kPa, Pa) or "
+                        "force[N]; speed[km/h] or rpm; noise (1/0, yes/no, true/false); optional "
+                        "frequency[Hz] (blank where none was measured). ',' or ';' separated, "
+                        "a UTF-8 BOM is fine")
     p.add_argument("--free", required=True, metavar="NAME[,NAME...]",
                    help="parameters to calibrate (FMU names, e.g. A_piston or delta_mu,omega_s)")
     p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",

@@ -26,7 +26,11 @@ def register(sub):
                               "(relative, > 0). Exit codes: 0 done; 2 unusable data (missing "
                               "column, non-finite values, mu <= 0, too few points or speeds, a fit "
                               "that does not converge); 3 internal error.")
-    p.add_argument("data", metavar="DATA.csv", help="the measurements")
+    p.add_argument("data", metavar="DATA.csv",
+                   help="the measurements, one row each: mu (a fraction, 0.35 not 35 %%) and the "
+                        "speed as rpm (or disc_speed[rpm], disc_speed[rad/s]) or slip[m/s] "
+                        "(sliding speed at R_E); optional weight. ',' or ';' separated, a UTF-8 "
+                        "BOM is fine")
     p.add_argument("--fix", action="append", type=options._setting, default=[],
                    metavar="NAME=VALUE",
                    help="hold a Stribeck parameter at a value (SI: omega_s in rad/s), e.g. "
@@ -54,6 +58,14 @@ def _main(args) -> int:
                      f" = {units.slip_from_rad_s(v, p):.5g} m/s at R_E = {p.R_E:g} m)")
         tag = "fixed" if name in fit.fixed else f"+- {se:.5g}"
         print(f"  {name:9s} = {v:.6g} {ff.UNITS[name] if ff.UNITS[name] != '1' else ''} {tag}{extra}")
+    if "delta" in fit.free:
+        d, se = fit.parameters["delta"], fit.std_errors["delta"]
+        if d < 1.0:
+            print(f"warning: the fit gives delta = {d:.4g} < 1: mu then has an infinite slope at zero "
+                  "slip (docs/model.md); if the data do not demand it, fit with --fix delta=1")
+        elif not (se <= 0.5 * d):
+            print(f"warning: delta = {d:.4g} is poorly determined by these data (standard error "
+                  f"{se:.3g}); consider --fix delta=1")
     for f in files:
         print(f"wrote {final_path(f)}")
     return 0

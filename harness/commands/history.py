@@ -79,5 +79,5 @@ def _main(args) -> int:
             print(f"{case.name}: {case.title}; RMS y1'' over the final window "
                   f"{s['rms_accel_final']:.4g} m/s2"
                   + (f" at {f:.2f} Hz" if f is not None else "")
-                  + f" ({time.perf_counter() - t0:.1f} s) -> {final_path(files['csv'].parent)}")
+                  + f" (wall time {time.perf_counter() - t0:.1f} s) -> {final_path(files['csv'].parent)}")
     return 0

@@ -85,7 +85,14 @@ def table3_lines(p) -> list:
             m, q = int(grid.n_unstable[i, j]), int(paper[i, j])
             cells.append(str(m) if m == q else f"**{m}** ({q})")
         rows.append([f"{v:g}"] + cells)
-    lines += _md_table(["rpm \\ N"] + [f"{f:g}" for f in grid.forces], rows) + [""]
+    from harness import units
+
+    lines += _md_table(["rpm \\ N (MPa)"] + [f"{f:g} ({units.mpa_from_pa(units.pressure_from_force(f, p)):.2f})"
+                                             for f in grid.forces], rows) + [""]
+    lines += ["The count is the number of eigenvalues with a positive real part: 0 stable; 2 one "
+              "unstable mode (a complex pair, the in-phase tangential mode near 78 Hz); 4 and 6 "
+              "a second and third mode unstable too. Columns: clamp force on each lining [N] and "
+              "the line pressure that gives it with this brake's piston area.", ""]
     if comp.differing:
         lines += ["The differing cells, with the model's own boundary at that speed (the force "
                   "at which it reaches the larger of the two counts):", ""]
@@ -152,7 +159,13 @@ def validation_lines(json_path: Path) -> list:
               f"against `{_shown_path(data.get('reference_dir', '?'))}`"
               + (f", overrides {data['overrides']}" if data.get("overrides") else "") + ". "
               "Each cell is the error and the tolerance (tolerances in "
-              "`harness/validation/tolerances.json`; see docs/numerics.md).", ""]
+              "`harness/validation/tolerances.json`; see docs/numerics.md). The checks: "
+              "**nrmse** the pointwise difference over the judged window, relative to the "
+              "reference's range; **rms_final** the RMS over the final window; **frequency** the "
+              "dominant frequency; **growth_rate** the envelope's growth rate [1/s]; **tube** "
+              "fmpy's tube test (`fmpy.util.validate_signal`), reported but loose for vibration; "
+              "'died out': the reference signal has decayed to rounding, so only its smallness is "
+              "checked.", ""]
     metrics_order = []
     by = {}
     for c in checks:
@@ -273,8 +286,12 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     lines += ["## Output of the steps", ""]
     for title, argv, code, wall, text in log:
         verdict = "ok" if code == 0 else f"exit code {code}"
+        shown = text.rstrip().splitlines()
+        if argv and argv[0] == "validate" and len(shown) > 12:  # its table is above already
+            shown = shown[:3] + [f"... ({len(shown) - 6} lines of the check table: see "
+                                 "'Validation against the reference traces' above) ..."] + shown[-3:]
         lines += [f"### {title}", "", f"`discbrake {' '.join(argv)}` ({wall:.1f} s, {verdict})", "",
-                  "```", text.rstrip(), "```", ""]
+                  "```", "\n".join(shown), "```", ""]
         folder = Path(argv[argv.index("--output-dir") + 1])
         lines += [f"![{Path(f).stem}]({f})" for f in _figures(folder, report_dir)] + [""]
     path = report_dir / "README.md"

@@ -61,15 +61,16 @@ def _main(args) -> int:
     from harness.presentation.results import remove_stale
     from harness.validation import validate as V
 
-    out = options.output_dir(args, "validation")
     # first of all: an earlier run's verdict must not outlive a run that gives none
-    # (unusable input, a crash, an interrupt); the new one is written atomically
-    # (in the folder the verdict goes to, not in this run's staging folder)
+    # (unusable input, a crash, an interrupt); nothing is created before the FMU is known
     from harness.presentation.staging import MANIFEST
 
-    remove_stale(final_path(out) / name for name in (*V.VERDICT_FILES, MANIFEST))
+    final = options.result_path(args, "validation")
+    if final.is_dir():
+        remove_stale(final / name for name in (*V.VERDICT_FILES, MANIFEST))
     overrides = options.overrides(args)
     args.fmu = str(_fmu(args))
+    out = options.output_dir(args, "validation")
     args.reference_dir = args.reference_dir or str(REFERENCE_DIR)
     tol = V.load_tolerances(Path(args.tolerances)) if args.tolerances else None
     report = V.validate(Path(args.fmu), Path(args.reference_dir), cases=args.cases,

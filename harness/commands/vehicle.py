@@ -29,7 +29,7 @@ def register(sub):
                    help="QuarterVehicle FMU; it must exist (default: the default build "
                         "artifacts/QuarterVehicle.fmu, built first if missing)")
     p.add_argument("--tolerance", type=options.quantity("--tolerance", "", 0.0), default=1e-9,
-                   help="largest accepted relative difference between the runs (measured: 0 "
+                   help="largest accepted relative difference between the runs (default 1e-9; measured: 0 "
                         "between master, container and SSP; 1.4e-13 for libcosim over 3.5 s)")
     p.add_argument("--exchange", choices=("jacobi", "gauss-seidel"), default="jacobi",
                    help="exchange order of the harness master: jacobi (default; the order of "

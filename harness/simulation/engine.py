@@ -264,8 +264,15 @@ def _process(func, chunks, workers, progress, on_error=None):
                 failed(i, f"{type(exc).__name__}: {exc}")
         graceful = True
     finally:
-        _stop_workers(procs, graceful)
-        shutil.rmtree(scratch, ignore_errors=True)
+        # a second Ctrl-C/SIGTERM must not cut the clean-up short (that left discbrake_pool_*
+        # folders behind): it waits until every worker has ended and the scratch folder is gone
+        from harness.simulation.interrupts import signals_blocked
+
+        with signals_blocked():
+            _stop_workers(procs, graceful)
+            shutil.rmtree(scratch, ignore_errors=True)
+            if os.path.exists(scratch):  # a worker still writing when it was killed
+                shutil.rmtree(scratch, ignore_errors=True)
     return [r for part in results for r in part]
 
 

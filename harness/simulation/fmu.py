@@ -148,6 +148,22 @@ def fmu_brake(fmu_path: str | Path) -> Parameters:
     return parameters_from(values, PAPER)
 
 
+#: folders of extracted FMUs not removed yet (this process)
+_EXTRACTED: set = set()
+
+
+def _remove_extracted_folder(path: str) -> None:
+    shutil.rmtree(path, ignore_errors=True)
+    _EXTRACTED.discard(path)
+
+
+def remove_extracted() -> None:
+    """Remove every extracted-FMU folder of this process still there (for a process that
+    ends with os._exit, which runs no finalizer)."""
+    for path in list(_EXTRACTED):
+        _remove_extracted_folder(path)
+
+
 class FMUInstance:
     """An FMU extracted to a temporary folder with one fmpy FMU2Slave instance on it.
 
@@ -170,8 +186,10 @@ class FMUInstance:
         self.model_description = read_model_description(str(fmu_path))
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self._tmp = tempfile.mkdtemp(prefix=f"discbrake_{instance_name}_")
-        # the extracted FMU goes at close(), or at exit for an instance never closed
-        self._remove_tmp = weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
+        # the extracted FMU goes at close(), or at exit for an instance never closed (also
+        # when the process ends with os._exit: harness.cli.exit_process calls remove_extracted)
+        _EXTRACTED.add(self._tmp)
+        self._remove_tmp = weakref.finalize(self, _remove_extracted_folder, self._tmp)
         self.unzipdir = extract(str(fmu_path), unzipdir=self._tmp)
         self.messages: list[str] = [] if messages is None else messages
 
