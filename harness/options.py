@@ -338,3 +338,29 @@ def join_negative_values(argv: list[str], value_options: set[str]) -> list[str]:
         out.append(tok)
         i += 1
     return out
+
+
+def sweep_points(args, p, default_force: float, default_rpm: float) -> tuple[list, list]:
+    """(forces [N], speeds [rpm]) of a verb that takes one point or a sweep: one of
+    --force/--pressure or --forces/--pressures, one of --rpm/--speed-kmh or
+    --speeds/--speeds-kmh (MPa and km/h converted with the brake p and --rolling-radius);
+    the defaults where neither is given. UsageError if a single value and a list are both given."""
+    radius = getattr(args, "rolling_radius", ROLLING_RADIUS)
+    single_f = args.force is not None or args.pressure is not None
+    single_v = args.rpm is not None or getattr(args, "speed_kmh", None) is not None
+    if single_f and (args.forces is not None or args.pressures is not None):
+        raise UsageError("give the load as one value (--force/--pressure) or as a sweep "
+                         "(--forces/--pressures), not both")
+    if single_v and (args.speeds is not None or args.speeds_kmh is not None):
+        raise UsageError("give the speed as one value (--rpm/--speed-kmh) or as a sweep "
+                         "(--speeds/--speeds-kmh), not both")
+    forces, speeds = grid(args, [default_force], [default_rpm], p)
+    if args.force is not None:
+        forces = [float(args.force)]
+    elif args.pressure is not None:
+        forces = [units.force_from_pressure(units.pa_from_mpa(args.pressure), p)]
+    if args.rpm is not None:
+        speeds = [float(args.rpm)]
+    elif getattr(args, "speed_kmh", None) is not None:
+        speeds = [units.rpm_from_kmh(args.speed_kmh, radius)]
+    return forces, speeds

@@ -1,0 +1,75 @@
+"""``discbrake modes``: complex eigenvalue analysis, all 14 modes with their shapes.
+
+    discbrake modes                                   # the paper's unstable case, 1000 N, 150 rpm
+    discbrake modes --pressure 1.5 --speed-kmh 3
+    discbrake modes --pressures 0.5:3:26 --rpm 25     # a pressure sweep at one speed
+    discbrake modes --force 1000 --speeds 0:300:31 --parameters friction.ssv
+
+Writes modes.json, modes.csv, stability_diagram.png (frequency against real part along the
+sweep), mode_shape.png and mode_animation.gif (the least stable mode at the least stable
+point) to artifacts/modes/ (or --output-dir).
+"""
+from __future__ import annotations
+
+from harness import options
+from harness.analysis import modes as M
+from harness.paper import PAPER_CASES
+
+#: the operating point without load or speed options: the paper's unstable case (Figs. 6-7)
+DEFAULT_CASE = next(c for c in PAPER_CASES if c.name == "paper_150rpm_1000N")
+
+
+def register(sub):
+    p = sub.add_parser("modes", help="complex eigenvalue analysis: all 14 eigenvalues, mode "
+                                     "shapes, stability diagram, animation of the least stable mode",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.PARAMETERS, options.POINT,
+                                options.GRID, options.RADIUS],
+                       epilog="One point (--force/--pressure with --rpm/--speed-kmh) or a sweep "
+                              "(--forces/--pressures and/or --speeds/--speeds-kmh; every "
+                              "combination). Default: 1000 N at 150 rpm. Exit codes: 0 done; 2 "
+                              "unusable input; 3 internal error.")
+    p.add_argument("--no-animation", action="store_true", help="skip the GIF")
+    p.set_defaults(func=_main)
+
+
+def _main(args) -> int:
+    from harness.presentation import modes_plots as out_files
+    from harness.presentation.design_files import staged
+
+    p = options.brake_parameters(args)
+    forces, speeds = options.sweep_points(args, p, DEFAULT_CASE.F, DEFAULT_CASE.rpm)
+    out = options.output_dir(args, "modes")
+    points = M.sweep(forces, speeds, p)
+    worst = M.least_stable_point(points)
+    with staged(out) as stage:
+        files = [out_files.write_modes_json(points, p, args.rolling_radius, stage / "modes.json"),
+                 out_files.write_modes_csv(points, p, args.rolling_radius, stage / "modes.csv"),
+                 out_files.plot_stability_diagram(points, stage / "stability_diagram.png", p),
+                 out_files.plot_mode_shape(worst, stage / "mode_shape.png", p)]
+        if not args.no_animation:
+            files.append(out_files.animate_mode(worst, stage / "mode_animation.gif"))
+    print(f"{len(points)} operating point(s): {len(forces)} force(s) x {len(speeds)} speed(s); "
+          f"{sum(pt.n_unstable > 0 for pt in points)} unstable")
+    for pt in points[:1] if len(points) > 1 else points:
+        _print_point(pt)
+    if len(points) > 1:
+        print("least stable point:")
+        _print_point(worst)
+    for f in files:
+        print(f"wrote {out / f.name}")
+    return 0
+
+
+def _print_point(pt):
+    print(f"  {pt.F:g} N, {pt.rpm:g} rpm: {pt.n_unstable} unstable eigenvalue(s)")
+    print(f"    {'#':>2} {'real [1/s]':>12} {'freq [Hz]':>10} {'damping':>9}  largest DOFs")
+    for k, m in enumerate(pt.modes):
+        if m.imag < 0:
+            continue  # the conjugate of the line above
+        top = sorted(range(len(M.DOFS)), key=lambda i: -m.magnitude[i])[:3]
+        dofs = ", ".join(f"{M.DOFS[i]} {m.magnitude[i]:.2f}@{m.phase_deg[i]:+.0f}deg"
+                         for i in top if m.magnitude[i] > 0.05)
+        flag = "  UNSTABLE" if m.unstable else ""
+        print(f"    {k:>2} {m.real:>+12.5g} {m.frequency:>10.3f} {m.damping_ratio:>+9.4f}  "
+              f"{dofs}{flag}")

@@ -1,0 +1,194 @@
+"""Files of ``discbrake modes``: modes.json, modes.csv, the stability diagram, the mode shape
+of the least stable mode and its animation on a sketch of the four bodies.
+
+Inputs are harness.analysis.modes.ModePoint lists; the brake (physics.Parameters) is passed
+explicitly for the pressure columns (F = p A_piston).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from harness import units
+from harness.analysis.modes import DOFS, Mode, ModePoint, animation_frames
+from harness.presentation import figures
+from harness.presentation.design_files import write_json
+from harness.presentation.tables import write_csv
+
+
+def modes_json(points: Sequence[ModePoint], p, rolling_radius: float) -> dict:
+    """The modes.json structure (issue 17): per point force, rpm and all 14 eigenvalues."""
+    out = []
+    for pt in points:
+        out.append({
+            "force": pt.F, "rpm": pt.rpm,
+            "pressure_mpa": units.mpa_from_pa(units.pressure_from_force(pt.F, p)),
+            "speed_kmh": units.kmh_from_rpm(pt.rpm, rolling_radius),
+            "n_unstable": pt.n_unstable,
+            "eigenvalues": [{"real": m.real, "imag": m.imag, "frequency": m.frequency,
+                             "damping_ratio": m.damping_ratio, "unstable": bool(m.unstable),
+                             "shape": m.shape()} for m in pt.modes]})
+    return {"units": {"force": "N", "rpm": "rpm", "real": "1/s", "imag": "1/s",
+                      "frequency": "Hz", "damping_ratio": "1", "magnitude": "1 (relative to the "
+                      "largest DOF)", "phase_deg": "deg (relative to the largest DOF)"},
+            "dofs": list(DOFS), "points": out}
+
+
+def write_modes_json(points, p, rolling_radius, path) -> Path:
+    return write_json(modes_json(points, p, rolling_radius), path)
+
+
+def write_modes_csv(points: Sequence[ModePoint], p, rolling_radius: float, path) -> Path:
+    header = (["force[N]", "brake_pressure[MPa]", "disc_speed[rpm]", "vehicle_speed[km/h]",
+               "mode", "real[1/s]", "imag[1/s]", "frequency[Hz]", "damping_ratio[1]",
+               "unstable"]
+              + [h for d in DOFS for h in (f"{d}_magnitude[1]", f"{d}_phase[deg]")])
+    rows = []
+    for pt in points:
+        lead = [pt.F, units.mpa_from_pa(units.pressure_from_force(pt.F, p)), pt.rpm,
+                units.kmh_from_rpm(pt.rpm, rolling_radius)]
+        for k, m in enumerate(pt.modes):
+            rows.append(lead + [k, m.real, m.imag, m.frequency, m.damping_ratio, int(m.unstable)]
+                        + [float(x) for mg, ph in zip(m.magnitude, m.phase_deg) for x in (mg, ph)])
+    return write_csv(path, header, rows)
+
+
+def swept_variable(points: Sequence[ModePoint]) -> tuple[str, np.ndarray]:
+    """("force"|"rpm"|"point", values) of what changes along the points."""
+    F = np.array([pt.F for pt in points])
+    v = np.array([pt.rpm for pt in points])
+    if len(points) > 1 and np.ptp(F) > 0 and np.ptp(v) == 0:
+        return "force", F
+    if len(points) > 1 and np.ptp(v) > 0 and np.ptp(F) == 0:
+        return "rpm", v
+    return "point", np.arange(len(points), dtype=float)
+
+
+def plot_stability_diagram(points: Sequence[ModePoint], path, p) -> Path:
+    """Frequency [Hz] against real part [1/s] of every eigenvalue with Im >= 0 along the
+    sweep (the stability diagram of CEA tools), coloured by the swept variable."""
+    plt = figures.pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    what, values = swept_variable(points)
+    re, fr, c = [], [], []
+    for pt, val in zip(points, values):
+        for m in pt.modes:
+            if m.imag >= 0:
+                re.append(m.real)
+                fr.append(m.frequency)
+                c.append(val)
+    sc = ax.scatter(re, fr, c=c, s=14, cmap="viridis")
+    if what != "point" or len(points) > 1:
+        label = {"force": "clamp force F [N]", "rpm": "disc speed [rpm]",
+                 "point": "operating point (order of the sweep)"}[what]
+        fig.colorbar(sc, ax=ax, label=label)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.axvspan(0.0, max(max(re), 0.0) * 1.05 + 1e-9, color="tab:red", alpha=0.08,
+               label="unstable (Re > 0)")
+    ax.set_xlabel("real part [1/s]")
+    ax.set_ylabel("frequency [Hz]")
+    if len(points) == 1:
+        title = f"Eigenvalues at {points[0].F:g} N, {points[0].rpm:g} rpm"
+    else:
+        title = f"Stability diagram: {len(points)} operating points"
+    ax.set_title(title)
+    ax.legend(loc="lower left", fontsize=8)
+    ax.grid(alpha=0.3)
+    return figures.save(fig, path)
+
+
+def plot_mode_shape(pt: ModePoint, path, p) -> Path:
+    """Magnitude and phase per DOF of the least stable mode at point pt."""
+    plt = figures.pyplot()
+    m = pt.least_stable
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True)
+    x = np.arange(len(DOFS))
+    a1.bar(x, m.magnitude, color=["tab:red" if m.unstable else "tab:blue"])
+    a1.set_ylabel("magnitude [-]\n(relative to largest)")
+    a1.set_ylim(0, 1.1)
+    a2.bar(x, m.phase_deg, color="tab:gray")
+    a2.set_ylabel("phase [deg]\n(relative to largest)")
+    a2.set_ylim(-190, 190)
+    a2.set_yticks([-180, -90, 0, 90, 180])
+    a2.set_xticks(x)
+    a2.set_xticklabels(DOFS)
+    for a in (a1, a2):
+        a.grid(alpha=0.3, axis="y")
+    state = "unstable" if m.unstable else "stable"
+    a1.set_title(f"Least stable mode at {pt.F:g} N "
+                 f"({units.mpa_from_pa(units.pressure_from_force(pt.F, p)):.3g} MPa), "
+                 f"{pt.rpm:g} rpm: {m.frequency:.2f} Hz, Re {m.real:+.4g} 1/s ({state})",
+                 fontsize=9)
+    return figures.save(fig, path)
+
+
+# --------------------------------------------------------------------------- animation
+
+#: the four bodies on the sketch: x (clamping direction) to the right, y (sliding) up;
+#: (x centre, y centre, width, height) in sketch units, and the DOFs that move them
+_BODIES = {
+    "disc": ((0.0, 0.0, 0.16, 3.0), (None, "xd")),
+    "inner lining": ((-0.3, 0.0, 0.36, 1.0), ("y1", "x1")),
+    "outer lining": ((0.3, 0.0, 0.36, 1.0), ("y2", "x2")),
+}
+_COLORS = {"disc": "0.55", "inner lining": "tab:orange", "outer lining": "tab:orange",
+           "caliper": "tab:blue"}
+
+
+def _caliper_outline(xc: float, yc: float):
+    """A C-shaped caliper around the linings: two jaws joined by a bridge above."""
+    pts = [(-0.95, -0.8), (-0.6, -0.8), (-0.6, 1.2), (0.6, 1.2), (0.6, -0.8), (0.95, -0.8),
+           (0.95, 1.55), (-0.95, 1.55)]
+    return [(x + xc, y + yc) for x, y in pts]
+
+
+def animate_mode(pt: ModePoint, path, n_frames: int = 24, amplitude: float = 0.25) -> Path:
+    """GIF of the least stable mode of pt on a sketch of disc, linings and caliper
+    (matplotlib.animation with the Pillow writer). The largest DOF moves by `amplitude`
+    sketch units; every other DOF in proportion and with its phase (one period)."""
+    from matplotlib import animation
+    from matplotlib.patches import Polygon, Rectangle
+
+    plt = figures.pyplot()
+    m: Mode = pt.least_stable
+    frames = animation_frames(m, n_frames) * amplitude
+    idx = {d: k for k, d in enumerate(DOFS)}
+    fig, ax = plt.subplots(figsize=(4.6, 4.6))
+    ax.set_xlim(-1.5, 1.5)
+    ax.set_ylim(-2.0, 2.2)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_xlabel("x: clamping direction")
+    ax.set_ylabel("y: sliding direction")
+    ax.set_title(f"{m.frequency:.1f} Hz, Re {m.real:+.3g} 1/s at {pt.F:g} N, {pt.rpm:g} rpm",
+                 fontsize=8)
+    patches = {}
+    for name, ((x, y, w, h), _) in _BODIES.items():
+        r = Rectangle((x - w / 2, y - h / 2), w, h, fc=_COLORS[name], ec="k", alpha=0.85)
+        ax.add_patch(r)
+        patches[name] = r
+    cal = Polygon(_caliper_outline(0.0, 0.0), closed=True, fc=_COLORS["caliper"], ec="k",
+                  alpha=0.5)
+    ax.add_patch(cal)
+    for name, (x, y, w, h) in ((n, b[0]) for n, b in _BODIES.items()):
+        ax.add_patch(Rectangle((x - w / 2, y - h / 2), w, h, fill=False, ec="0.6", ls=":"))
+    ax.text(0.0, -1.85, "disc", ha="center", fontsize=7)
+    ax.text(0.0, 1.7, "caliper", ha="center", fontsize=7)
+
+    def draw(k):
+        d = frames[k]
+        for name, ((x, y, w, h), (ydof, xdof)) in _BODIES.items():
+            dx = d[idx[xdof]]
+            dy = d[idx[ydof]] if ydof else 0.0
+            patches[name].set_xy((x - w / 2 + dx, y - h / 2 + dy))
+        cal.set_xy(_caliper_outline(d[idx["xc"]], d[idx["yc"]]))
+        return list(patches.values()) + [cal]
+
+    anim = animation.FuncAnimation(fig, draw, frames=n_frames, blit=False)
+    path = Path(path)
+    anim.save(str(path), writer=animation.PillowWriter(fps=12), dpi=70)
+    plt.close(fig)
+    return path
