@@ -143,3 +143,19 @@ def test_sensitivity_verb_writes_the_issue_keys_ranked(tmp_path):
 def test_sensitivity_refuses_a_disc_speed_of_zero(tmp_path, capsys):
     assert main(["sensitivity", "--rpm", "0", "--output-dir", str(tmp_path / "s")]) == 2
     assert "disc speed > 0" in capsys.readouterr().err
+
+
+def test_report_has_a_cheap_sensitivity_section_for_the_paper_brake():
+    import time
+
+    from harness.commands.report import sensitivity_lines
+
+    t0 = time.perf_counter()
+    text = "\n".join(sensitivity_lines(DEFAULT))
+    assert time.perf_counter() - t0 < 10.0
+    s = S.at_point(1000.0, 150.0, DEFAULT)
+    assert f"{s.critical_force:.1f} N" in text and f"{s.critical_speed:.1f} rpm" in text
+    rows = [line for line in text.splitlines() if line.startswith("| `")]
+    top = s.ranked("critical_force")[:len(rows)]
+    assert [r.split("`")[1] for r in rows] == top and len(rows) >= 5
+    assert f"{s.elasticities['critical_force'][top[0]]:.3g}" in rows[0]

@@ -102,6 +102,27 @@ def table3_lines(p=None) -> list:
     return lines
 
 
+def sensitivity_lines(p, F: float = 1000.0, rpm: float = 150.0, n_top: int = 6) -> list:
+    """What moves the boundary of brake p at (F [N], rpm): the largest analytic sensitivities
+    (harness.analysis.sensitivity; a few eigenvalue solves, well under a second)."""
+    from harness.analysis import sensitivity as S
+    from harness.presentation.sensitivity_plots import table_rows
+
+    s = S.at_point(F, rpm, p)
+    lines = ["## What moves the boundary: sensitivities", "",
+             f"At {F:g} N and {rpm:g} rpm (the paper's unstable case) the least stable eigenvalue "
+             f"has real part {s.growth_rate:+.4g} 1/s at {s.frequency:.1f} Hz; the critical force "
+             f"at this speed is {s.critical_force:.1f} N and the critical speed at this force "
+             f"{s.critical_speed:.1f} rpm. The largest first-order effects of the parameters "
+             "(analytic, `discbrake sensitivity`), ranked by the critical force's elasticity "
+             "(% per %; a positive one raises the force at which squeal begins):", ""]
+    rows = [[f"`{n}`", _g(g, 4), _g(ef, 3), _g(ev, 3)] for _, n, _, _, g, ef, ev, _ in
+            table_rows(s)[:n_top]]
+    lines += _md_table(["parameter", "d Re λ / d ln p [1/s]", "elasticity of F_crit",
+                        "elasticity of v_crit"], rows) + [""]
+    return lines
+
+
 def time_domain_lines(csv_path: Path) -> list:
     """Counts of the time-domain confirmation and every cell that is not a plain agreement."""
     import csv
@@ -267,6 +288,9 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                         for title, argv, code, wall, _ in log]) + [""]
     lines += PREDICTS
     lines += table3_lines()
+    from discbrake7dof.physics import DEFAULT
+
+    lines += sensitivity_lines(DEFAULT)
     lines += time_domain_lines(out / "stability" / "time_domain.csv")
     if validate:
         lines += validation_lines(out / "validation" / "validation.json")
