@@ -1,0 +1,325 @@
+"""The smallest parameter change that makes an operating envelope quiet with a margin.
+
+An **envelope** is a set of operating points (line pressure P [Pa], disc speed [rpm]); the
+clamp force follows the brake's piston area, F = P A_piston (harness.units). The brake is
+quiet at a point with margin m when the critical force at its speed
+(harness.analysis.boundary.critical_force, level 2: the first unstable pair) is at least
+(1 + m) times its clamp force:
+
+    margin_i = F_crit(rpm_i) / F_i - 1  >= m        (inf where no force is unstable)
+
+``design`` looks for the change of the free parameters, as relative changes
+r_j = p_j / p_j0 - 1 inside their limits, with the smallest **Euclidean norm of the relative
+changes** ||r||_2 for which every point has margin >= m: SLSQP on the constraints
+ln F_crit,i - ln F_i - ln(1 + m) >= 0 with their analytic gradients (the critical force's
+elasticities of harness.analysis.sensitivity), started from no change and from the best
+points of a seeded sample of the box. If no change inside the limits reaches the margin it
+maximizes the worst margin instead and names the points that block (their margin stays below
+m at that best reachable set).
+
+Units: P [Pa], F [N], rpm; margins and changes are relative (0.1 = 10 %).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+from scipy.optimize import minimize
+
+from discbrake7dof.physics import Parameters
+
+from harness import units
+from harness.analysis import boundary
+from harness.analysis import sensitivity as S
+from harness.errors import UsageError
+from harness.operating_point import PARAMETER_NAMES
+from harness.paper import DYNAMOMETER_DRAGS, ROLLING_RADIUS
+
+#: the norm minimized (what countermeasure.json says)
+NORM = "L2 norm of the relative changes, sqrt(sum_j (p_j/p_j0 - 1)^2)"
+#: the margin is met with this much to spare [relative], so that rounding never leaves a
+#: reported solution a hair below it
+SLACK = 1e-6
+#: cap of ln(F_crit / F) where no force is unstable (F_crit = inf)
+_LN_CAP = math.log(boundary.F_MAX)
+
+
+@dataclass(frozen=True)
+class EnvelopePoint:
+    """An operating point of the envelope: line pressure [Pa], disc speed [rpm]."""
+
+    pressure: float
+    rpm: float
+    label: str = ""
+
+    @property
+    def pressure_mpa(self) -> float:
+        return units.mpa_from_pa(self.pressure)
+
+    def force(self, p: Parameters) -> float:
+        return units.force_from_pressure(self.pressure, p)
+
+    def describe(self, rolling_radius: float = ROLLING_RADIUS) -> str:
+        return (f"{self.pressure_mpa:g} MPa, {self.rpm:.4g} rpm "
+                f"({units.kmh_from_rpm(self.rpm, rolling_radius):.3g} km/h)"
+                + (f" [{self.label}]" if self.label else ""))
+
+
+def in_model_range(pt: EnvelopePoint) -> bool:
+    """A point the linear analysis can judge: a sliding disc (0 < rpm < boundary.RPM_MAX) and
+    a plausible line pressure (harness.units.PLAUSIBLE)."""
+    lo, hi = units.PLAUSIBLE["pressure"]
+    return 0.0 < abs(pt.rpm) < boundary.RPM_MAX and lo <= pt.pressure <= hi
+
+
+def default_envelope(rolling_radius: float = ROLLING_RADIUS) -> List[EnvelopePoint]:
+    """The drag points of the paper's dynamometer matrix (harness.paper.DYNAMOMETER_DRAGS)
+    that lie in the model's range (in_model_range)."""
+    pts = [EnvelopePoint(d.pressure, units.rpm_from_kmh(d.speed_kmh, rolling_radius),
+                         f"dyno drag {d.speed_kmh:g} km/h, {'squeal' if d.squeal else 'quiet'}")
+           for d in DYNAMOMETER_DRAGS]
+    return [pt for pt in pts if in_model_range(pt)]
+
+
+def grid_envelope(pressures: Sequence[float], speeds: Sequence[float]) -> List[EnvelopePoint]:
+    """Every (pressure [Pa], speed [rpm]) pair."""
+    return [EnvelopePoint(float(P), float(v)) for v in speeds for P in pressures]
+
+
+def read_envelope(path, rolling_radius: float = ROLLING_RADIUS) -> List[EnvelopePoint]:
+    """Envelope points from a CSV: pressure[MPa] (or another pressure unit) and speed[km/h]
+    or rpm, one point per row."""
+    t = units.read_columns(path, [("pressure",), ("speed", "rpm")], bare_units={"rpm": "rpm"})
+    units.check_plausible("pressure", t.columns["pressure"], t.units["pressure"], str(t.path))
+    out = []
+    for i in range(len(t)):
+        P = float(t.columns["pressure"][i])
+        rpm = (units.rpm_from_rad_s(t.columns["rpm"][i]) if t.has("rpm") else
+               units.rpm_from_kmh(t.columns["speed"][i] / units.KMH, rolling_radius))
+        out.append(EnvelopePoint(P, rpm, f"line {int(t.lines[i])}"))
+    return out
+
+
+def check_envelope(points: Sequence[EnvelopePoint]) -> None:
+    if not points:
+        raise UsageError("the envelope is empty: give --pressures and --speeds(-kmh), or "
+                         "--envelope FILE.csv")
+    bad = [pt for pt in points if not in_model_range(pt)]
+    if bad:
+        lo, hi = units.PLAUSIBLE["pressure"]
+        raise UsageError(f"envelope point {bad[0].describe()} is outside the model's range "
+                         f"(disc speed > 0 and < {boundary.RPM_MAX:g} rpm, pressure "
+                         f"{units.mpa_from_pa(lo):g}..{units.mpa_from_pa(hi):g} MPa)")
+
+
+# --------------------------------------------------------------------------- margins
+
+def margin(pt: EnvelopePoint, p: Parameters) -> float:
+    """F_crit(rpm) / F - 1 at an envelope point (inf where no force is unstable)."""
+    fc = boundary.critical_force(pt.rpm, 2, p=p)
+    F = pt.force(p)
+    if math.isinf(fc):
+        return math.inf
+    return fc / F - 1.0 if F > 0 else math.inf
+
+
+def margins(points: Sequence[EnvelopePoint], p: Parameters) -> np.ndarray:
+    return np.array([margin(pt, p) for pt in points])
+
+
+# --------------------------------------------------------------------------- the change
+
+@dataclass
+class Limits:
+    """The free parameters and the range of each as relative changes [lo, hi] of its base."""
+
+    names: Tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    base: Parameters
+
+    def parameters(self, r) -> Parameters:
+        r = np.clip(np.asarray(r, dtype=float), self.lower, self.upper)
+        return self.base.with_values(**{n: float(getattr(self.base, n)) * (1.0 + x)
+                                        for n, x in zip(self.names, r)})
+
+    def values(self, r) -> Dict[str, float]:
+        p = self.parameters(r)
+        return {n: float(getattr(p, n)) for n in self.names}
+
+
+def make_limits(free: Sequence[str], base: Parameters, max_change: Optional[float] = None,
+                bounds: Optional[Mapping[str, Tuple[float, float]]] = None) -> Limits:
+    """Relative ranges of the free parameters: --bounds NAME=LO:HI (SI) where given, else
+    +-max_change; each end must give a valid brake (UsageError naming the one that does not)."""
+    bounds = dict(bounds or {})
+    extra = [n for n in bounds if n not in free]
+    if extra:
+        raise UsageError(f"--bounds {extra[0]}: not a free parameter (--free {','.join(free)})")
+    lo, hi = [], []
+    for n in free:
+        if n not in PARAMETER_NAMES:
+            raise UsageError(f"--free {n}: not a physics parameter of the FMU")
+        v = float(getattr(base, n))
+        if v <= 0:
+            raise UsageError(f"--free {n}: its value is {v:g}; a relative change of 0 needs a "
+                             "value > 0")
+        if n in bounds:
+            a, b = bounds[n]
+            if not a <= v <= b:
+                raise UsageError(f"--bounds {n}={a:g}:{b:g} does not contain its current value "
+                                 f"{v:g}")
+            ra, rb = a / v - 1.0, b / v - 1.0
+        else:
+            if max_change is None:
+                raise UsageError(f"give a limit for {n}: --max-change or --bounds {n}=LO:HI")
+            ra, rb = -max_change, max_change
+        for end in (ra, rb):
+            try:
+                base.with_values(**{n: v * (1.0 + end)}).validated()
+            except ValueError as exc:
+                raise UsageError(f"the limit of {n} ({v * (1 + end):g}) is not a valid "
+                                 f"brake: {exc}") from None
+        lo.append(ra)
+        hi.append(rb)
+    return Limits(tuple(free), np.array(lo), np.array(hi), base)
+
+
+def _constraints(points, limits: Limits, m: float, r) -> tuple[np.ndarray, np.ndarray]:
+    """(c, dc/dr): c_i = ln F_crit,i - ln F_i - ln(1 + m) and its analytic gradient."""
+    p = limits.parameters(r)
+    r = np.clip(np.asarray(r, dtype=float), limits.lower, limits.upper)
+    c = np.empty(len(points))
+    J = np.zeros((len(points), len(limits.names)))
+    target = math.log1p(m)
+    for i, pt in enumerate(points):
+        F = pt.force(p)
+        fc = boundary.critical_force(pt.rpm, 2, p=p)
+        lnF = math.log(F)
+        if math.isinf(fc):
+            c[i] = _LN_CAP - lnF - target
+            continue
+        if fc <= 0.0:
+            c[i] = -_LN_CAP
+            continue
+        c[i] = math.log(fc) - lnF - target
+        e = S.critical_force_elasticities(pt.rpm, p, F_crit=fc)
+        for j, n in enumerate(limits.names):
+            de = e[n] - (1.0 if n == "A_piston" else 0.0)  # F = P A_piston
+            J[i, j] = de / (1.0 + r[j])
+    return c, J
+
+
+@dataclass
+class Countermeasure:
+    """The result of ``design``."""
+
+    points: List[EnvelopePoint]
+    limits: Limits
+    margin: float
+    feasible: bool
+    change: Dict[str, float]                #: relative change per free parameter
+    parameters: Parameters                  #: the changed brake (all parameters)
+    margin_before: np.ndarray
+    margin_after: np.ndarray
+    norm_value: float                       #: ||r||_2 of the change
+    blocking: List[int] = field(default_factory=list)   #: points below the margin (infeasible)
+    best_margin: float = math.nan           #: worst margin reached by the change
+
+    @property
+    def norm(self) -> str:
+        return NORM
+
+
+def _sample(limits: Limits, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    k = len(limits.names)
+    u = rng.random((n, k))
+    pts = limits.lower + u * (limits.upper - limits.lower)
+    corners = [np.where(np.array([(b >> j) & 1 for j in range(k)]), limits.upper, limits.lower)
+               for b in range(2 ** k)] if k <= 6 else []
+    axes = []
+    for j in range(k):
+        for end in (limits.lower[j], limits.upper[j]):
+            a = np.zeros(k)
+            a[j] = end
+            axes.append(a)
+    return np.vstack([np.zeros(k), *axes, *corners, pts])
+
+
+def design(points: Sequence[EnvelopePoint], limits: Limits, m: float, samples: int = 24,
+           seed: int = 0) -> Countermeasure:
+    """The smallest change (NORM) of the free parameters inside their limits for which every
+    envelope point has margin >= m; else the change with the best worst margin (see the
+    module docstring)."""
+    if not (math.isfinite(m) and m > -1.0):
+        raise UsageError(f"--margin must be > -100 %, got {m:g}")
+    points = list(points)
+    check_envelope(points)
+    k = len(limits.names)
+    box = list(zip(limits.lower, limits.upper))
+    m_eff = m + SLACK
+    before = margins(points, limits.base)
+
+    cache: dict = {}
+
+    def cons(r):
+        key = tuple(np.round(np.asarray(r, dtype=float), 15))
+        if key not in cache:
+            cache[key] = _constraints(points, limits, m_eff, r)
+        return cache[key]
+
+    starts = _sample(limits, samples, seed)
+    worst = np.array([cons(r)[0].min() for r in starts])
+
+    # 1. minimum norm among the changes that meet the margin
+    best = None
+    norms = [float(np.linalg.norm(s)) if w >= 0 else np.inf for s, w in zip(starts, worst)]
+    feasible_starts = [starts[i] for i in np.argsort(norms)[:4] if worst[i] >= 0]
+    for x0 in [np.zeros(k)] + feasible_starts + [starts[int(np.argmax(worst))]]:
+        res = minimize(lambda r: float(r @ r), x0, jac=lambda r: 2.0 * r, method="SLSQP",
+                       bounds=box, constraints=[{"type": "ineq", "fun": lambda r: cons(r)[0],
+                                                 "jac": lambda r: cons(r)[1]}],
+                       options={"maxiter": 200, "ftol": 1e-12})
+        r = np.clip(res.x, limits.lower, limits.upper)
+        if cons(r)[0].min() >= -SLACK / 2 and (best is None or r @ r < best @ best):
+            best = r
+    for i in np.flatnonzero(worst >= 0):  # a sampled change that works is a fallback
+        if best is None or starts[i] @ starts[i] < best @ best:
+            best = starts[i]
+    if best is not None:
+        p_new = limits.parameters(best)
+        after = margins(points, p_new)
+        return Countermeasure(points, limits, m, True, dict(zip(limits.names, map(float, best))),
+                              p_new, before, after, float(np.linalg.norm(best)),
+                              best_margin=float(after.min()))
+
+    # 2. nothing meets the margin: the best reachable worst margin (maximin over the box)
+    x0 = starts[int(np.argmax(worst))]
+    t0 = float(worst.max())
+    res = minimize(lambda z: -z[-1], np.append(x0, t0),
+                   jac=lambda z: np.append(np.zeros(k), -1.0), method="SLSQP",
+                   bounds=box + [(None, None)],
+                   constraints=[{"type": "ineq", "fun": lambda z: cons(z[:-1])[0] - z[-1],
+                                 "jac": lambda z: np.hstack([cons(z[:-1])[1],
+                                                             -np.ones((len(points), 1))])}],
+                   options={"maxiter": 200, "ftol": 1e-12})
+    r = np.clip(res.x[:-1], limits.lower, limits.upper)
+    if cons(r)[0].min() < t0:
+        r = x0
+    p_new = limits.parameters(r)
+    after = margins(points, p_new)
+    blocking = [i for i, a in enumerate(after) if a < m]
+    return Countermeasure(points, limits, m, False, dict(zip(limits.names, map(float, r))), p_new,
+                          before, after, float(np.linalg.norm(r)), blocking,
+                          best_margin=float(after.min()))
+
+
+def worst_points(cm: Countermeasure, n: int) -> List[int]:
+    """Indices of the n points with the smallest margin before, and of the n with the smallest
+    margin after the change (the points the FMU checks), in envelope order."""
+    lo_b = list(np.argsort(cm.margin_before, kind="stable")[:n])
+    lo_a = list(np.argsort(cm.margin_after, kind="stable")[:n])
+    return sorted({int(i) for i in lo_b + lo_a})

@@ -1,0 +1,146 @@
+"""``discbrake countermeasure``: the smallest parameter change that makes an envelope quiet.
+
+    discbrake countermeasure --free c6,k2                 # the paper's dyno drags, 30 %, 10 %
+    discbrake countermeasure --free A_piston --margin 15%
+    discbrake countermeasure --free c2,k2 --bounds k2=6e5:9e5 --max-change 50%
+    discbrake countermeasure --free c6 --pressures 1:2:5 --speeds-kmh 3,5,10 --parameters calibration.ssv
+    discbrake countermeasure --free c6 --envelope points.csv     # pressure[MPa], speed[km/h]
+
+At every envelope point the critical force at its speed must be at least (1 + margin) times
+its clamp force (F = P A_piston). Finds the change of the --free parameters inside their
+limits with the smallest Euclidean norm of the relative changes, checks it in the FMU's time
+domain at the envelope's worst points before and after, and writes countermeasure.json,
+countermeasure.ssv (for --parameters and build_fmu.py --parameters), boundary.png and
+maps.png to artifacts/countermeasure/ (or --output-dir).
+"""
+from __future__ import annotations
+
+import argparse
+
+from harness import options, units
+from harness.errors import UsageError
+
+
+def fraction(what: str):
+    """argparse type: '30%' or '0.3' -> 0.3."""
+    def parse(text: str) -> float:
+        t = text.strip()
+        pct = t.endswith("%")
+        v = options.number(t[:-1] if pct else t, what)
+        return v / 100.0 if pct else v
+    parse.__name__ = what
+    return parse
+
+
+def register(sub):
+    p = sub.add_parser("countermeasure",
+                       help="smallest change of free parameters that makes an envelope of "
+                            "pressures x speeds quiet with a margin, checked through the FMU",
+                       description=__doc__.split("\n\n")[0],
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
+                                options.GRID, options.RADIUS,
+                                options.span(stop_time=3.0, output_interval=1e-3)],
+                       epilog="Default envelope: the paper's dynamometer drags in the model's "
+                              "range (3 km/h at 1.0 and 1.5 MPa, 10 km/h at 1.5 MPa). Exit "
+                              "codes: 0 done (the change works, and the FMU agrees at the points "
+                              "it ran); 1 no change inside the limits reaches the margin (the "
+                              "blocking points and the best reachable margin are named) or the "
+                              "FMU still shows instability after the change; 2 unusable input; "
+                              "3 internal error.")
+    p.add_argument("--free", required=True, metavar="NAME[,NAME...]",
+                   help="parameters that may change (FMU names, e.g. c6,k2,A_piston)")
+    p.add_argument("--max-change", type=fraction("--max-change"), default=0.30, metavar="PCT",
+                   help="largest relative change of a free parameter, e.g. 30%% (default) or 0.3")
+    p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
+                   help="absolute range of a free parameter in SI (repeatable; wins over "
+                        "--max-change for that parameter)")
+    p.add_argument("--margin", type=fraction("--margin"), default=0.10, metavar="PCT",
+                   help="required margin: F_crit >= (1 + margin) F at every point (default 10%%)")
+    p.add_argument("--envelope", metavar="FILE.csv", default=None,
+                   help="envelope points: pressure[MPa] and speed[km/h] or rpm per row")
+    p.add_argument("--fmu-points", type=options.positive_int("--fmu-points"), default=3,
+                   metavar="N", help="run the FMU at the N worst points before and the N worst "
+                                     "after the change (default 3)")
+    p.add_argument("--no-fmu", action="store_true", help="skip the FMU's time-domain check")
+    p.set_defaults(func=_main)
+
+
+def envelope_from_args(args, p):
+    from harness.analysis import countermeasure as C
+
+    grid_given = args.pressures is not None or args.speeds is not None or args.speeds_kmh is not None
+    if args.forces is not None:
+        raise UsageError("give the envelope in line pressures (--pressures MPa): with a clamp "
+                         "force held fixed, A_piston could not act")
+    if args.envelope and grid_given:
+        raise UsageError("give the envelope as --envelope FILE.csv or as --pressures/--speeds, "
+                         "not both")
+    if args.envelope:
+        return C.read_envelope(args.envelope, args.rolling_radius)
+    if grid_given:
+        if args.pressures is None or (args.speeds is None and args.speeds_kmh is None):
+            raise UsageError("an envelope grid needs --pressures and --speeds or --speeds-kmh")
+        speeds = (args.speeds if args.speeds is not None else
+                  [units.rpm_from_kmh(v, args.rolling_radius) for v in args.speeds_kmh])
+        return C.grid_envelope([units.pa_from_mpa(x) for x in args.pressures], speeds)
+    return C.default_envelope(args.rolling_radius)
+
+
+def fmu_verdicts(fmu, cm, indices, stop_time, output_interval) -> dict:
+    """{point index: (verdict before, verdict after)} of runs from rest through the FMU."""
+    from harness.analysis.time_domain import run_verdict
+    from harness.simulation.fmu import FMURunner
+
+    out = {}
+    with FMURunner(fmu) as runner:
+        for i in indices:
+            pt = cm.points[i]
+            pair = []
+            for p in (cm.limits.base, cm.parameters):
+                v, _ = run_verdict(runner, pt.force(p), pt.rpm, p, stop_time, output_interval)
+                pair.append(v.verdict)
+            out[i] = tuple(pair)
+    return out
+
+
+def _main(args) -> int:
+    from harness.analysis import calibration
+    from harness.analysis import countermeasure as C
+    from harness.analysis.verdict import UNSTABLE
+    from harness.presentation import countermeasure_plots as out_files
+    from harness.presentation.design_files import staged
+
+    base = options.brake_parameters(args)
+    free = calibration.parse_free(args.free)
+    if not args.max_change > 0:
+        raise UsageError(f"--max-change must be > 0, got {args.max_change:g}")
+    limits = C.make_limits(free, base, args.max_change, calibration.parse_bounds(args.bounds))
+    points = envelope_from_args(args, base)
+    C.check_envelope(points)
+    fmu = None if args.no_fmu else options.fmu_path(args)
+    out = options.output_dir(args, "countermeasure")
+    cm = C.design(points, limits, args.margin)
+    verdicts = {}
+    if fmu is not None:
+        verdicts = fmu_verdicts(fmu, cm, C.worst_points(cm, args.fmu_points), args.stop_time,
+                                args.output_interval)
+    with staged(out) as stage:
+        files = [out_files.write_countermeasure_json(cm, verdicts, args.rolling_radius,
+                                                     stage / "countermeasure.json"),
+                 out_files.write_countermeasure_ssv(cm, stage / "countermeasure.ssv"),
+                 out_files.plot_boundary(cm, stage / "boundary.png"),
+                 out_files.plot_maps(cm, stage / "maps.png")]
+    for line in out_files.summary_lines(cm, verdicts, args.rolling_radius):
+        print(line)
+    for f in files:
+        print(f"wrote {out / f.name}")
+    if not cm.feasible:
+        print("blocking: " + "; ".join(cm.points[i].describe(args.rolling_radius)
+                                       for i in cm.blocking))
+        return 1
+    still = [i for i, (_, after) in verdicts.items() if after in UNSTABLE]
+    if still:
+        print("the FMU still shows instability after the change at: " + "; ".join(
+            cm.points[i].describe(args.rolling_radius) for i in still))
+        return 1
+    return 0
