@@ -26,6 +26,7 @@ FMU_VERBS = {
     "uncertainty": ["--samples", "10", "--confirm", "1", "--forces", "500", "--speeds", "150"],
     "validate": [],
     "report": [],
+    "countermeasure": ["--free", "c6"],
 }
 
 

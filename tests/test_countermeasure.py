@@ -1,0 +1,147 @@
+"""``discbrake countermeasure``: the smallest change that makes an envelope quiet with a margin,
+against a brute-force grid on two free parameters, through the FMU, and on a calibrated brake
+(issue 17, item 3)."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from discbrake7dof.physics import DEFAULT
+from harness import units
+from harness.analysis import boundary
+from harness.analysis import countermeasure as C
+from harness.cli import main
+from harness.paper import DYNAMOMETER_DRAGS, ROLLING_RADIUS
+from harness.parameter_sets import read_ssv
+
+MARGIN = 0.10
+
+
+def worst_margin_brute(p, envelope):
+    """min_i F_crit(rpm_i)/(P_i A_piston) - 1, one critical force per distinct speed."""
+    fc = {v: boundary.critical_force(v, 2, p=p) for v in {pt.rpm for pt in envelope}}
+    return min(fc[pt.rpm] / (pt.pressure * p.A_piston) - 1.0 for pt in envelope)
+
+
+def test_default_envelope_is_the_paper_dyno_drags_and_one_squeals_in_the_model():
+    env = C.default_envelope()
+    assert [(pt.pressure, pt.rpm) for pt in env] == [
+        (d.pressure, units.rpm_from_kmh(d.speed_kmh, ROLLING_RADIUS)) for d in DYNAMOMETER_DRAGS]
+    m = C.margins(env, DEFAULT)
+    squeal = [d.squeal for d in DYNAMOMETER_DRAGS]
+    assert all((mi < 0) == s for mi, s in zip(m, squeal))  # the paper's brake squeals where the dyno did
+
+
+def test_the_smallest_change_of_two_parameters_against_a_brute_force_grid():
+    env = C.default_envelope()
+    lim = C.make_limits(("c6", "k2"), DEFAULT, max_change=0.30)
+    cm = C.design(env, lim, MARGIN)
+    assert cm.feasible and not cm.blocking
+    assert worst_margin_brute(cm.parameters, env) >= MARGIN
+    assert cm.margin_after.min() == pytest.approx(MARGIN, abs=1e-4)  # the margin binds at the optimum
+    n = 41
+    axis = np.linspace(-0.30, 0.30, n)
+    h = axis[1] - axis[0]
+    best = math.inf
+    for a in axis:
+        for b in axis:
+            p = DEFAULT.with_values(c6=DEFAULT.c6 * (1 + a), k2=DEFAULT.k2 * (1 + b))
+            if worst_margin_brute(p, env) >= MARGIN:
+                best = min(best, math.hypot(a, b))
+    assert math.isfinite(best)
+    assert cm.norm_value <= best + 1e-9            # no grid change is smaller and works
+    assert best <= cm.norm_value + math.sqrt(2) * h  # and the grid finds one about as small
+    assert cm.norm_value == pytest.approx(math.hypot(*cm.change.values()))
+
+
+def test_when_nothing_inside_the_limits_works_the_best_margin_and_the_blockers_are_named(tmp_path,
+                                                                                         capsys):
+    env = C.default_envelope()
+    out = tmp_path / "c"
+    rc = main(["countermeasure", "--free", "c6", "--max-change", "5%", "--no-fmu",
+               "--output-dir", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 1
+    data = json.loads((out / "countermeasure.json").read_text())
+    assert data["feasible"] is False
+    grid = [worst_margin_brute(DEFAULT.with_values(c6=DEFAULT.c6 * (1 + r)), env)
+            for r in np.linspace(-0.05, 0.05, 101)]
+    assert data["worst_margin_after"] == pytest.approx(max(grid), abs=1e-6)
+    assert data["worst_margin_after"] < MARGIN
+    blocking = [env[i] for i in data["blocking"]]
+    assert blocking and all(C.margin(pt, C.make_limits(("c6",), DEFAULT, 0.05).parameters(
+        [data["change"]["c6"]])) < MARGIN for pt in blocking)
+    assert "blocking: 1.5 MPa, 25.02 rpm" in text and "best reachable worst margin" in text
+
+
+def test_countermeasure_through_the_fmu_and_its_parameter_set(fmu_path, tmp_path):
+    out = tmp_path / "c"
+    rc = main(["countermeasure", "--free", "A_piston,c6", "--fmu", str(fmu_path),
+               "--output-dir", str(out), "--margin", "10%"])
+    assert rc == 0
+    data = json.loads((out / "countermeasure.json").read_text())
+    assert {"free", "norm", "feasible", "change", "parameters", "envelope"} <= set(data)
+    assert data["free"] == ["A_piston", "c6"] and data["feasible"] is True
+    assert "L2" in data["norm"]
+    for e in data["envelope"]:
+        assert {"pressure_mpa", "rpm", "margin_before", "margin_after", "fmu_before",
+                "fmu_after"} <= set(e)
+        assert e["margin_after"] >= MARGIN
+    squeal = data["envelope"][0]
+    assert squeal["margin_before"] < 0
+    assert squeal["fmu_before"] in ("growing", "limit cycle")   # the FMU squeals before ...
+    assert all(e["fmu_after"] == "decaying" for e in data["envelope"])  # ... and not after
+    # the parameter set is the changed brake, and it is quiet with the margin
+    values = read_ssv(out / "countermeasure.ssv")
+    for name, v in data["parameters"].items():
+        assert values[name] == pytest.approx(v, rel=1e-12)
+        base = getattr(DEFAULT, name)
+        assert v == pytest.approx(base * (1 + data["change"][name]), rel=1e-12)
+    p = DEFAULT.with_values(**values)
+    assert worst_margin_brute(p, C.default_envelope()) >= MARGIN
+    assert {f.name for f in out.iterdir()} == {"countermeasure.json", "countermeasure.ssv",
+                                              "boundary.png", "maps.png"}
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--free", "c6", "--forces", "500", "--speeds", "25"], "line pressures"),
+    (["--free", "c6", "--bounds", "c6=60:80"], "does not contain"),
+    (["--free", "c6", "--bounds", "k2=1:2"], "not a free parameter"),
+    (["--free", "nope"], "not a physics parameter"),
+    (["--free", "c6", "--pressures", "1.5", "--speeds", "0"], "outside the model's range"),
+])
+def test_countermeasure_refuses_unusable_input(argv, message, tmp_path, capsys):
+    assert main(["countermeasure", *argv, "--no-fmu", "--output-dir", str(tmp_path / "x")]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_the_design_verbs_work_on_a_calibrated_brake(tmp_path):
+    """calibrate the piston area to the paper's dyno drags, then modes, sensitivity and
+    countermeasure on that brake (--parameters calibration.ssv)."""
+    obs = tmp_path / "obs.csv"
+    obs.write_text("pressure[MPa],speed[km/h],noise\n" + "".join(
+        f"{units.mpa_from_pa(d.pressure):g},{d.speed_kmh:g},{int(d.squeal)}\n"
+        for d in DYNAMOMETER_DRAGS))
+    assert main(["calibrate", str(obs), "--free", "A_piston", "--output-dir",
+                 str(tmp_path / "cal")]) == 0
+    ssv = str(tmp_path / "cal" / "calibration.ssv")
+    p = DEFAULT.with_values(**read_ssv(ssv))
+    assert p.A_piston != DEFAULT.A_piston
+    assert main(["modes", "--parameters", ssv, "--pressure", "1.5", "--speed-kmh", "3",
+                 "--no-animation", "--output-dir", str(tmp_path / "m")]) == 0
+    pt = json.loads((tmp_path / "m" / "modes.json").read_text())["points"][0]
+    assert pt["force"] == pytest.approx(1.5e6 * p.A_piston)
+    assert main(["sensitivity", "--parameters", ssv, "--pressure", "1.5", "--speed-kmh", "3",
+                 "--output-dir", str(tmp_path / "s")]) == 0
+    s = json.loads((tmp_path / "s" / "sensitivity.json").read_text())
+    assert s["critical_force"] == pytest.approx(
+        boundary.critical_force(units.rpm_from_kmh(3.0), 2, p=p), rel=1e-9)
+    assert main(["countermeasure", "--parameters", ssv, "--free", "c6", "--no-fmu",
+                 "--output-dir", str(tmp_path / "c")]) == 0
+    c = json.loads((tmp_path / "c" / "countermeasure.json").read_text())
+    assert c["feasible"] and all(e["margin_after"] >= MARGIN for e in c["envelope"])
+    assert c["envelope"][0]["margin_before"] == pytest.approx(
+        C.margin(C.default_envelope()[0], p), rel=1e-9)
