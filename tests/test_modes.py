@@ -146,3 +146,8 @@ def test_modes_refuses_a_value_and_a_sweep_of_the_same_quantity(tmp_path, capsys
     rc = main(["modes", "--force", "500", "--forces", "300,500", "--output-dir", str(tmp_path / "x")])
     assert rc == 2 and "not both" in capsys.readouterr().err
     assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
+
+
+def test_a_point_without_a_linearization_is_unusable_input(tmp_path, capsys):
+    rc = main(["modes", "--rpm", "0", "--set", "delta=0.8", "--output-dir", str(tmp_path / "m")])
+    assert rc == 2 and "unbounded" in capsys.readouterr().err

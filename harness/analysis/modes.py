@@ -11,6 +11,9 @@ lambda = sigma + i omega, in complex-conjugate pairs. For each:
   largest one and its phase [deg] relative to that largest DOF (which has magnitude 1 and
   phase 0). A mode shape is defined up to a complex factor; this normalization removes it.
 
+At 0 rpm this is the limit of the sliding linearization, as in ``discbrake stability`` (the
+FMU's live outputs hold the linings stuck there instead).
+
 Modes are listed least stable first (real part descending; of a conjugate pair the one with
 positive imaginary part first), so ``ModePoint.modes[0]`` is the mode whose real part is the
 FMU's ``growth_rate`` output and ``harness.analysis.linear.spectrum``'s growth rate.
@@ -29,6 +32,7 @@ from discbrake7dof import physics
 from discbrake7dof.physics import RPM, Parameters
 
 from harness.analysis.linear import ZERO_TOL
+from harness.errors import UsageError
 
 #: the 7 degrees of freedom a mode shape is given over (state order)
 DOFS = physics.COORDINATES
@@ -127,6 +131,10 @@ def shape_of(vector: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def eig(F: float, rpm: float, p: Parameters) -> tuple[np.ndarray, np.ndarray]:
     """(eigenvalues, right eigenvectors as columns) of the Jacobian, least stable first."""
     A = np.array(physics.jacobian(float(F), float(rpm) * RPM, p))
+    if not np.all(np.isfinite(A)):
+        raise UsageError(f"no linearization at {F:g} N, {rpm:g} rpm: the friction slope is "
+                         f"unbounded there (delta = {p.delta:g} < 1 at zero speed); give a disc "
+                         "speed > 0")
     lam, V = np.linalg.eig(A)
     order = np.lexsort((-lam.imag, -lam.real))
     return lam[order], V[:, order]
