@@ -151,3 +151,4 @@ def test_modes_refuses_a_value_and_a_sweep_of_the_same_quantity(tmp_path, capsys
 def test_a_point_without_a_linearization_is_unusable_input(tmp_path, capsys):
     rc = main(["modes", "--rpm", "0", "--set", "delta=0.8", "--output-dir", str(tmp_path / "m")])
     assert rc == 2 and "unbounded" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()  # nothing created for a refused run

@@ -118,8 +118,8 @@ def _main(args) -> int:
     points = envelope_from_args(args, base)
     C.check_envelope(points)
     fmu = None if args.no_fmu else options.fmu_path(args)
-    out = options.output_dir(args, "countermeasure")
     cm = C.design(points, limits, args.margin)
+    out = options.output_dir(args, "countermeasure")
     verdicts = {}
     if fmu is not None:
         verdicts = fmu_verdicts(fmu, cm, C.worst_points(cm, args.fmu_points), args.stop_time,

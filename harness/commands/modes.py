@@ -39,8 +39,8 @@ def _main(args) -> int:
 
     p = options.brake_parameters(args)
     forces, speeds = options.sweep_points(args, p, DEFAULT_CASE.F, DEFAULT_CASE.rpm)
-    out = options.output_dir(args, "modes")
     points = M.sweep(forces, speeds, p)
+    out = options.output_dir(args, "modes")
     worst = M.least_stable_point(points)
     with staged(out) as stage:
         files = [out_files.write_modes_json(points, p, args.rolling_radius, stage / "modes.json"),
