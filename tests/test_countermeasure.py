@@ -145,3 +145,30 @@ def test_the_design_verbs_work_on_a_calibrated_brake(tmp_path):
     assert c["feasible"] and all(e["margin_after"] >= MARGIN for e in c["envelope"])
     assert c["envelope"][0]["margin_before"] == pytest.approx(
         C.margin(C.default_envelope()[0], p), rel=1e-9)
+
+
+def test_the_robust_option_keeps_the_probability_of_instability_below_p():
+    """--probability 5 % with no deterministic margin: the change must leave at most 5 % of the
+    Stribeck fit's samples unstable at every point; checked with independent draws and the
+    full critical-force root search (not the Monte Carlo's y-block shortcut)."""
+    from harness.analysis import uncertainty as unc
+
+    env = C.default_envelope()
+    lim = C.make_limits(("c6", "k2"), DEFAULT, max_change=0.30)
+    plain = C.design(env, lim, 0.0)
+    cm = C.design_robust(env, lim, 0.0, C.Robust(0.05, samples=2000, seed=0))
+    assert cm.feasible and np.all(cm.probability_after <= 0.05)
+    assert cm.probability_before[0] > 0.5  # the squeal point is unstable for most samples before
+    assert cm.norm_value > plain.norm_value + 0.01  # robustness costs a larger change
+    assert cm.margin_after.min() > 0.02          # a deterministic margin it did not ask for
+    draws = unc.draw_samples(300, 123, dict(unc.FIT_STANDARD_ERROR), base=cm.parameters)
+    squeal = env[0]
+    F = squeal.force(cm.parameters)
+    share = np.mean([boundary.critical_force(squeal.rpm, 2, p=draws.parameters(i)) < F
+                     for i in range(draws.n)])
+    assert share <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / draws.n)
+    draws0 = unc.draw_samples(300, 123, dict(unc.FIT_STANDARD_ERROR), base=plain.parameters)
+    F0 = squeal.force(plain.parameters)
+    share0 = np.mean([boundary.critical_force(squeal.rpm, 2, p=draws0.parameters(i)) < F0
+                      for i in range(draws0.n)])
+    assert share0 > 0.25  # without the option the margin-0 change is a coin toss

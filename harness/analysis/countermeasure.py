@@ -187,14 +187,16 @@ def make_limits(free: Sequence[str], base: Parameters, max_change: Optional[floa
     return Limits(tuple(free), np.array(lo), np.array(hi), base)
 
 
-def _constraints(points, limits: Limits, m: float, r) -> tuple[np.ndarray, np.ndarray]:
-    """(c, dc/dr): c_i = ln F_crit,i - ln F_i - ln(1 + m) and its analytic gradient."""
+def _constraints(points, limits: Limits, m, r) -> tuple[np.ndarray, np.ndarray]:
+    """(c, dc/dr): c_i = ln F_crit,i - ln F_i - ln(1 + m_i) and its analytic gradient
+    (m: one margin, or one per point)."""
     p = limits.parameters(r)
     r = np.clip(np.asarray(r, dtype=float), limits.lower, limits.upper)
     c = np.empty(len(points))
     J = np.zeros((len(points), len(limits.names)))
-    target = math.log1p(m)
+    targets = np.log1p(np.broadcast_to(np.asarray(m, dtype=float), (len(points),)))
     for i, pt in enumerate(points):
+        target = targets[i]
         F = pt.force(p)
         fc = boundary.critical_force(pt.rpm, 2, p=p)
         lnF = math.log(F)
@@ -227,6 +229,10 @@ class Countermeasure:
     norm_value: float                       #: ||r||_2 of the change
     blocking: List[int] = field(default_factory=list)   #: points below the margin (infeasible)
     best_margin: float = math.nan           #: worst margin reached by the change
+    required: Optional[np.ndarray] = None   #: the margin each point had to reach
+    robust: Optional["Robust"] = None       #: the probability requirement, if any
+    probability_before: Optional[np.ndarray] = None   #: Monte Carlo P(unstable) per point
+    probability_after: Optional[np.ndarray] = None
 
     @property
     def norm(self) -> str:
@@ -249,18 +255,20 @@ def _sample(limits: Limits, n: int, seed: int) -> np.ndarray:
     return np.vstack([np.zeros(k), *axes, *corners, pts])
 
 
-def design(points: Sequence[EnvelopePoint], limits: Limits, m: float, samples: int = 24,
+def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24,
            seed: int = 0) -> Countermeasure:
     """The smallest change (NORM) of the free parameters inside their limits for which every
-    envelope point has margin >= m; else the change with the best worst margin (see the
-    module docstring)."""
-    if not (math.isfinite(m) and m > -1.0):
-        raise UsageError(f"--margin must be > -100 %, got {m:g}")
+    envelope point has margin >= m (one margin, or one per point); else the change with the
+    best worst margin (see the module docstring)."""
     points = list(points)
     check_envelope(points)
+    m_arr = np.broadcast_to(np.asarray(m, dtype=float), (len(points),)).copy()
+    if not (np.all(np.isfinite(m_arr)) and np.all(m_arr > -1.0)):
+        raise UsageError(f"--margin must be > -100 %, got {m!r}")
+    m_base = float(m_arr.min())
     k = len(limits.names)
     box = list(zip(limits.lower, limits.upper))
-    m_eff = m + SLACK
+    m_eff = m_arr + SLACK
     before = margins(points, limits.base)
 
     cache: dict = {}
@@ -292,9 +300,10 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m: float, samples: i
     if best is not None:
         p_new = limits.parameters(best)
         after = margins(points, p_new)
-        return Countermeasure(points, limits, m, True, dict(zip(limits.names, map(float, best))),
-                              p_new, before, after, float(np.linalg.norm(best)),
-                              best_margin=float(after.min()))
+        return Countermeasure(points, limits, m_base, True,
+                              dict(zip(limits.names, map(float, best))), p_new, before, after,
+                              float(np.linalg.norm(best)), best_margin=float(after.min()),
+                              required=m_arr)
 
     # 2. nothing meets the margin: the best reachable worst margin (maximin over the box)
     x0 = starts[int(np.argmax(worst))]
@@ -311,10 +320,10 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m: float, samples: i
         r = x0
     p_new = limits.parameters(r)
     after = margins(points, p_new)
-    blocking = [i for i, a in enumerate(after) if a < m]
-    return Countermeasure(points, limits, m, False, dict(zip(limits.names, map(float, r))), p_new,
-                          before, after, float(np.linalg.norm(r)), blocking,
-                          best_margin=float(after.min()))
+    blocking = [i for i, a in enumerate(after) if a < m_arr[i]]
+    return Countermeasure(points, limits, m_base, False, dict(zip(limits.names, map(float, r))),
+                          p_new, before, after, float(np.linalg.norm(r)), blocking,
+                          best_margin=float(after.min()), required=m_arr)
 
 
 def worst_points(cm: Countermeasure, n: int) -> List[int]:
@@ -323,3 +332,67 @@ def worst_points(cm: Countermeasure, n: int) -> List[int]:
     lo_b = list(np.argsort(cm.margin_before, kind="stable")[:n])
     lo_a = list(np.argsort(cm.margin_after, kind="stable")[:n])
     return sorted({int(i) for i in lo_b + lo_a})
+
+
+# --------------------------------------------------------------------------- robust option
+
+@dataclass(frozen=True)
+class Robust:
+    """The probability requirement: P(unstable) <= probability at every envelope point under
+    the Stribeck fit's uncertainty (harness.analysis.uncertainty.monte_carlo: `samples` seeded
+    draws of mu_c, delta_mu, omega_s from `covariance` (a friction fit's, read_covariance) or
+    Table 1's independent standard errors)."""
+
+    probability: float
+    samples: int = 2000
+    seed: int = 0
+    covariance: Optional[np.ndarray] = None
+
+
+def instability_probability(points: Sequence[EnvelopePoint], p: Parameters, robust: Robust
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """(P(unstable) per point, F_crit / (the robust.probability quantile of the sampled F_crit)
+    per point) for the brake p, by the uncertainty verb's Monte Carlo."""
+    from harness.analysis import uncertainty as unc
+
+    forces = sorted({pt.force(p) for pt in points})
+    speeds = sorted({pt.rpm for pt in points})
+    res = unc.monte_carlo(robust.samples, robust.seed, forces=forces, speeds=speeds, base=p,
+                          scheduler="serial", workers=1, covariance=robust.covariance)
+    prob, ratio = [], []
+    for pt in points:
+        i, j = speeds.index(pt.rpm), forces.index(pt.force(p))
+        prob.append(float(res.probability[i, j]))
+        q = float(np.quantile(res.f_crit[:, i], robust.probability))
+        fc = boundary.critical_force(pt.rpm, 2, p=p)
+        ratio.append(fc / q if math.isfinite(fc) and q > 0 else 1.0)
+    return np.array(prob), np.array(ratio)
+
+
+def design_robust(points: Sequence[EnvelopePoint], limits: Limits, m: float, robust: Robust,
+                  iterations: int = 6) -> Countermeasure:
+    """design with, at every point, the margin m and P(unstable) <= robust.probability.
+
+    The probability requirement becomes a margin per point: the nominal critical force must
+    exceed the clamp force by the ratio of the nominal F_crit to the P-quantile of the sampled
+    F_crit (which hardly depends on the change); design is re-run with those margins until
+    the Monte Carlo of the changed brake meets the probability (at most `iterations` times)."""
+    if not 0.0 < robust.probability < 1.0:
+        raise UsageError(f"--probability must be between 0 and 1, got {robust.probability:g}")
+    points = list(points)
+    prob_before, _ = instability_probability(points, limits.base, robust)
+    required = np.full(len(points), float(m))
+    cm = None
+    for _ in range(iterations):
+        cm = design(points, limits, required)
+        prob, ratio = instability_probability(points, cm.parameters, robust)
+        cm.probability_before, cm.probability_after = prob_before, prob
+        if not cm.feasible or np.all(prob <= robust.probability):
+            break
+        required = np.maximum(required, ratio * (1.0 + 1e-3) - 1.0)
+    cm.margin = float(m)
+    cm.robust = robust
+    if cm.feasible and np.any(cm.probability_after > robust.probability):
+        cm.feasible = False
+        cm.blocking = [i for i, x in enumerate(cm.probability_after) if x > robust.probability]
+    return cm

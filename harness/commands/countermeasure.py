@@ -62,6 +62,16 @@ def register(sub):
                    metavar="N", help="run the FMU at the N worst points before and the N worst "
                                      "after the change (default 3)")
     p.add_argument("--no-fmu", action="store_true", help="skip the FMU's time-domain check")
+    g = p.add_argument_group("robust option")
+    g.add_argument("--probability", type=fraction("--probability"), default=None, metavar="PCT",
+                   help="also require P(unstable) <= PCT at every point under the Stribeck "
+                        "fit's uncertainty (Monte Carlo as discbrake uncertainty does), e.g. 5%%")
+    g.add_argument("--covariance", metavar="friction_fit.json", default=None,
+                   help="sample mu_c, delta_mu, omega_s from this fit's covariance (what "
+                        "discbrake fit-friction writes); default: Table 1's standard errors")
+    g.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
+                   help="Monte Carlo samples of the robust option (default 2000)")
+    g.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
     p.set_defaults(func=_main)
 
 
@@ -117,8 +127,17 @@ def _main(args) -> int:
     limits = C.make_limits(free, base, args.max_change, calibration.parse_bounds(args.bounds))
     points = envelope_from_args(args, base)
     C.check_envelope(points)
+    robust = None
+    if args.covariance and args.probability is None:
+        raise UsageError("--covariance belongs to the robust option: give --probability too")
+    if args.probability is not None:
+        from harness.analysis import uncertainty as unc
+
+        cov = unc.read_covariance(args.covariance)[1] if args.covariance else None
+        robust = C.Robust(args.probability, args.samples, args.seed, cov)
     fmu = None if args.no_fmu else options.fmu_path(args)
-    cm = C.design(points, limits, args.margin)
+    cm = (C.design(points, limits, args.margin) if robust is None else
+          C.design_robust(points, limits, args.margin, robust))
     out = options.output_dir(args, "countermeasure")
     verdicts = {}
     if fmu is not None:

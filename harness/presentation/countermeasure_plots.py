@@ -33,12 +33,19 @@ def countermeasure_json(cm: Countermeasure, verdicts: Mapping[int, tuple],
                                                              cm.limits.base),
                     "growth_rate_after": linear.growth_rate(pt.force(cm.parameters), pt.rpm,
                                                             cm.parameters),
-                    "label": pt.label})
+                    "label": pt.label,
+                    "required_margin": float(cm.required[i]) if cm.required is not None
+                    else cm.margin,
+                    "probability_before": _at(cm.probability_before, i),
+                    "probability_after": _at(cm.probability_after, i)})
     return {"free": list(cm.limits.names), "norm": NORM, "feasible": bool(cm.feasible),
             "change": dict(cm.change),
             "parameters": {n: float(getattr(cm.parameters, n)) for n in cm.limits.names},
             "envelope": env,
-            "margin": cm.margin, "norm_value": cm.norm_value, "worst_margin_after": cm.best_margin,
+            "margin": cm.margin,
+            "probability": cm.robust.probability if cm.robust else None,
+            "samples": cm.robust.samples if cm.robust else None,
+            "norm_value": cm.norm_value, "worst_margin_after": cm.best_margin,
             "blocking": [i for i in cm.blocking],
             "limits": {n: {"relative": [float(a), float(b)],
                            "si": [float(getattr(cm.limits.base, n)) * (1 + a),
@@ -47,6 +54,10 @@ def countermeasure_json(cm: Countermeasure, verdicts: Mapping[int, tuple],
             "units": {"pressure_mpa": "MPa", "rpm": "rpm", "margin": "1 (F_crit/F - 1)",
                       "change": "1 (p/p0 - 1)", "parameters": "SI"},
             "all_parameters": cm.parameters.as_dict()}
+
+
+def _at(arr, i):
+    return None if arr is None else float(arr[i])
 
 
 def write_countermeasure_json(cm, verdicts, rolling_radius, path) -> Path:
@@ -139,9 +150,17 @@ def summary_lines(cm: Countermeasure, verdicts: Optional[Mapping[int, tuple]] = 
     if cm.feasible:
         lines.append(f"smallest change ({NORM}: {cm.norm_value:.4g}) for a margin of "
                      f"{100 * cm.margin:g} % at every envelope point:")
+    elif cm.robust is not None and cm.best_margin >= cm.margin:
+        lines.append(f"NO change inside the limits gives P(unstable) <= "
+                     f"{100 * cm.robust.probability:g} % at every point; the closest:")
     else:
         lines.append(f"NO change inside the limits gives a margin of {100 * cm.margin:g} % at every "
                      f"point; best reachable worst margin {100 * cm.best_margin:+.2f} % with:")
+    if cm.robust is not None:
+        lines.append(f"  (with P(unstable) <= {100 * cm.robust.probability:g} % at every point: "
+                     f"{cm.robust.samples} Monte Carlo samples of the Stribeck fit, seed "
+                     f"{cm.robust.seed}; required margins "
+                     + ", ".join(f"{100 * x:.2f} %" for x in cm.required) + ")")
     for n, r in cm.change.items():
         b = float(getattr(cm.limits.base, n))
         lines.append(f"  {n}: {b:.6g} -> {b * (1 + r):.6g} ({100 * r:+.2f} %)")
@@ -149,6 +168,9 @@ def summary_lines(cm: Countermeasure, verdicts: Optional[Mapping[int, tuple]] = 
     for i, pt in enumerate(cm.points):
         vb, va = verdicts.get(i, (None, None))
         fmu = f"; FMU {vb} -> {va}" if vb is not None else ""
+        if cm.probability_after is not None:
+            fmu += (f"; P(unstable) {100 * cm.probability_before[i]:.1f} % -> "
+                    f"{100 * cm.probability_after[i]:.1f} %")
         flag = "  BLOCKS" if i in cm.blocking else ""
         lines.append(f"  {pt.describe(rolling_radius)}: {100 * cm.margin_before[i]:+.2f} % -> "
                      f"{100 * cm.margin_after[i]:+.2f} %{fmu}{flag}")
