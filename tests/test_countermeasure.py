@@ -172,3 +172,27 @@ def test_the_robust_option_keeps_the_probability_of_instability_below_p():
     share0 = np.mean([boundary.critical_force(squeal.rpm, 2, p=draws0.parameters(i)) < F0
                       for i in range(draws0.n)])
     assert share0 > 0.25  # without the option the margin-0 change is a coin toss
+
+
+def test_the_robust_option_samples_a_friction_fit_s_covariance(tmp_path, capsys):
+    """--covariance: correlated draws centred on the fit, as discbrake uncertainty does."""
+    names = ["mu_c", "delta_mu", "omega_s"]
+    sd = np.array([0.003, 0.004, 1.5])
+    corr = np.array([[1.0, -0.8, 0.2], [-0.8, 1.0, 0.3], [0.2, 0.3, 1.0]])
+    fit = tmp_path / "friction_fit.json"
+    fit.write_text(json.dumps({"parameters": {"mu_c": 0.28, "delta_mu": 0.15, "omega_s": 26.0},
+                               "covariance": {"names": names,
+                                              "matrix": (corr * np.outer(sd, sd)).tolist()}}))
+    out = tmp_path / "c"
+    rc = main(["countermeasure", "--free", "c6", "--max-change", "50%", "--margin", "0",
+               "--probability", "10%", "--covariance", str(fit), "--samples", "1000",
+               "--no-fmu", "--output-dir", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    data = json.loads((out / "countermeasure.json").read_text())
+    assert data["probability"] == pytest.approx(0.10) and data["samples"] == 1000
+    assert data["all_parameters"]["delta_mu"] == 0.15  # centred on the fit
+    assert all(e["probability_after"] <= 0.10 for e in data["envelope"])
+    assert max(e["probability_before"] for e in data["envelope"]) > 0.10
+    assert main(["countermeasure", "--free", "c6", "--covariance", str(fit), "--no-fmu",
+                 "--output-dir", str(tmp_path / "d")]) == 2
+    assert "give --probability too" in capsys.readouterr().err

@@ -68,7 +68,9 @@ def register(sub):
                         "fit's uncertainty (Monte Carlo as discbrake uncertainty does), e.g. 5%%")
     g.add_argument("--covariance", metavar="friction_fit.json", default=None,
                    help="sample mu_c, delta_mu, omega_s from this fit's covariance (what "
-                        "discbrake fit-friction writes); default: Table 1's standard errors")
+                        "discbrake fit-friction writes), centred on its fitted values "
+                        "(--set/--parameters win), as discbrake uncertainty does; default: "
+                        "Table 1's standard errors")
     g.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples of the robust option (default 2000)")
     g.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
@@ -120,7 +122,17 @@ def _main(args) -> int:
     from harness.presentation import countermeasure_plots as out_files
     from harness.presentation.design_files import staged
 
-    base = options.brake_parameters(args)
+    if args.covariance and args.probability is None:
+        raise UsageError("--covariance belongs to the robust option: give --probability too")
+    cov = None
+    if args.covariance:  # as discbrake uncertainty: centred on the fit (--set/--parameters win)
+        from harness.analysis import uncertainty as unc
+        from harness.operating_point import parameters_from
+
+        fitted, cov, _ = unc.read_covariance(args.covariance)
+        base = parameters_from({**fitted, **options.overrides(args)})
+    else:
+        base = options.brake_parameters(args)
     free = calibration.parse_free(args.free)
     if not args.max_change > 0:
         raise UsageError(f"--max-change must be > 0, got {args.max_change:g}")
@@ -128,12 +140,7 @@ def _main(args) -> int:
     points = envelope_from_args(args, base)
     C.check_envelope(points)
     robust = None
-    if args.covariance and args.probability is None:
-        raise UsageError("--covariance belongs to the robust option: give --probability too")
     if args.probability is not None:
-        from harness.analysis import uncertainty as unc
-
-        cov = unc.read_covariance(args.covariance)[1] if args.covariance else None
         robust = C.Robust(args.probability, args.samples, args.seed, cov)
     fmu = None if args.no_fmu else options.fmu_path(args)
     cm = (C.design(points, limits, args.margin) if robust is None else
