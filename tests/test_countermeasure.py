@@ -196,3 +196,23 @@ def test_the_robust_option_samples_a_friction_fit_s_covariance(tmp_path, capsys)
     assert main(["countermeasure", "--free", "c6", "--covariance", str(fit), "--no-fmu",
                  "--output-dir", str(tmp_path / "d")]) == 2
     assert "give --probability too" in capsys.readouterr().err
+
+
+def test_an_envelope_from_a_csv_is_the_same_as_the_grid(tmp_path):
+    csv_path = tmp_path / "points.csv"
+    csv_path.write_text("pressure[MPa],speed[km/h]\n1.2,3\n1.4,5\n")
+    runs = {}
+    for name, argv in (("csv", ["--envelope", str(csv_path)]),
+                       ("grid", ["--pressures", "1.2,1.4", "--speeds-kmh", "3,5"])):
+        out = tmp_path / name
+        assert main(["countermeasure", "--free", "c6", "--no-fmu", *argv,
+                     "--output-dir", str(out)]) == 0
+        runs[name] = json.loads((out / "countermeasure.json").read_text())
+    csv_pts = {(e["pressure_mpa"], round(e["rpm"], 9)): e for e in runs["csv"]["envelope"]}
+    assert len(csv_pts) == 2 and len(runs["grid"]["envelope"]) == 4
+    for e in runs["grid"]["envelope"]:
+        key = (e["pressure_mpa"], round(e["rpm"], 9))
+        if key in csv_pts:
+            assert csv_pts[key]["margin_before"] == pytest.approx(e["margin_before"], rel=1e-12)
+    assert main(["countermeasure", "--free", "c6", "--no-fmu", "--envelope", str(csv_path),
+                 "--pressures", "1", "--speeds", "25", "--output-dir", str(tmp_path / "x")]) == 2

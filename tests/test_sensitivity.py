@@ -133,6 +133,12 @@ def test_sensitivity_verb_writes_the_issue_keys_ranked(tmp_path):
     worst = max(((f, v) for f in (600.0, 900.0) for v in (30.0, 120.0)),
                 key=lambda fv: linear.growth_rate(fv[0], fv[1], DEFAULT.with_values(m2=0.4)))
     assert (data["point"]["force"], data["point"]["rpm"]) == worst
+    # the largest effect of each parameter over the four points
+    pts = [S.at_point(f, v, DEFAULT.with_values(m2=0.4)) for f in (600.0, 900.0) for v in (30.0, 120.0)]
+    for name in ("c6", "k2", "delta_mu"):
+        vals = [q.elasticities["critical_force"][name] for q in pts]
+        assert data["worst_over_envelope"]["critical_force"][name] == pytest.approx(
+            max(vals, key=abs), rel=1e-12)
     with open(out / "sensitivity.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     e = [abs(float(r["elasticity_critical_force[1]"])) for r in rows]
