@@ -122,7 +122,9 @@ def test_modes_files_have_the_issue_keys_and_units(tmp_path):
     assert {f.name for f in out.iterdir()} == {"modes.json", "modes.csv", "stability_diagram.png",
                                               "mode_shape.png", "mode_animation.gif"}
     data = json.loads((out / "modes.json").read_text())
+    assert set(data) == {"points"}
     (pt,) = data["points"]
+    assert set(pt) == {"force", "rpm", "eigenvalues"}
     assert pt["force"] == pytest.approx(1.5e6 * DEFAULT.A_piston)
     assert pt["rpm"] == pytest.approx(3.0 / 3.6 / 0.318 / RPM)
     assert len(pt["eigenvalues"]) == 14

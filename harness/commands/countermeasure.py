@@ -154,7 +154,7 @@ def _main(args) -> int:
         files = [out_files.write_countermeasure_json(cm, verdicts, args.rolling_radius,
                                                      stage / "countermeasure.json"),
                  out_files.write_countermeasure_ssv(cm, stage / "countermeasure.ssv"),
-                 out_files.plot_boundary(cm, stage / "boundary.png"),
+                 out_files.plot_boundary(cm, stage / "boundary.png", args.rolling_radius),
                  out_files.plot_maps(cm, stage / "maps.png")]
     for line in out_files.summary_lines(cm, verdicts, args.rolling_radius):
         print(line)

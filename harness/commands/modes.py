@@ -43,7 +43,7 @@ def _main(args) -> int:
     out = options.output_dir(args, "modes")
     worst = M.least_stable_point(points)
     with staged(out) as stage:
-        files = [out_files.write_modes_json(points, p, args.rolling_radius, stage / "modes.json"),
+        files = [out_files.write_modes_json(points, stage / "modes.json"),
                  out_files.write_modes_csv(points, p, args.rolling_radius, stage / "modes.csv"),
                  out_files.plot_stability_diagram(points, stage / "stability_diagram.png", p),
                  out_files.plot_mode_shape(worst, stage / "mode_shape.png", p)]

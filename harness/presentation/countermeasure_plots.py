@@ -11,6 +11,7 @@ import numpy as np
 from harness import units
 from harness.analysis import boundary, linear
 from harness.analysis.countermeasure import NORM, Countermeasure
+from harness.paper import ROLLING_RADIUS
 from harness.parameter_sets import write_ssv
 from harness.presentation import figures
 from harness.presentation.design_files import write_json
@@ -79,7 +80,7 @@ def _speeds(cm: Countermeasure) -> np.ndarray:
     return np.linspace(max(vmax / 200, 0.1), 2.5 * vmax, 120)
 
 
-def plot_boundary(cm: Countermeasure, path) -> Path:
+def plot_boundary(cm: Countermeasure, path, rolling_radius: float = ROLLING_RADIUS) -> Path:
     """Critical line pressure vs disc speed before and after, the margin line (P_crit/(1+m))
     and the envelope points (filled: margin met after the change)."""
     plt = figures.pyplot()
@@ -100,7 +101,7 @@ def plot_boundary(cm: Countermeasure, path) -> Path:
     ax.plot([], [], "o", mfc="none", mec="tab:red", label="envelope point, margin not met")
     ax.set_xlabel("disc speed [rpm]")
     ax.set_ylabel("line pressure [MPa]")
-    figures.speed_axis_in_kmh(ax, "x")
+    figures.speed_axis_in_kmh(ax, "x", rolling_radius)
     top = max(pt.pressure_mpa for pt in cm.points)
     ax.set_ylim(0, 2.0 * top)
     ax.set_xlim(0, v[-1])
@@ -144,7 +145,7 @@ def plot_maps(cm: Countermeasure, path, n: int = 41) -> Path:
 
 
 def summary_lines(cm: Countermeasure, verdicts: Optional[Mapping[int, tuple]] = None,
-                  rolling_radius: float = 0.318) -> list:
+                  rolling_radius: float = ROLLING_RADIUS) -> list:
     verdicts = verdicts or {}
     lines = []
     if cm.feasible:

@@ -18,26 +18,21 @@ from harness.presentation.design_files import write_json
 from harness.presentation.tables import write_csv
 
 
-def modes_json(points: Sequence[ModePoint], p, rolling_radius: float) -> dict:
-    """The modes.json structure (issue 17): per point force, rpm and all 14 eigenvalues."""
-    out = []
-    for pt in points:
-        out.append({
-            "force": pt.F, "rpm": pt.rpm,
-            "pressure_mpa": units.mpa_from_pa(units.pressure_from_force(pt.F, p)),
-            "speed_kmh": units.kmh_from_rpm(pt.rpm, rolling_radius),
-            "n_unstable": pt.n_unstable,
-            "eigenvalues": [{"real": m.real, "imag": m.imag, "frequency": m.frequency,
-                             "damping_ratio": m.damping_ratio, "unstable": bool(m.unstable),
-                             "shape": m.shape()} for m in pt.modes]})
-    return {"units": {"force": "N", "rpm": "rpm", "real": "1/s", "imag": "1/s",
-                      "frequency": "Hz", "damping_ratio": "1", "magnitude": "1 (relative to the "
-                      "largest DOF)", "phase_deg": "deg (relative to the largest DOF)"},
-            "dofs": list(DOFS), "points": out}
+def modes_json(points: Sequence[ModePoint]) -> dict:
+    """The modes.json structure, exactly the keys of issue 17: per point force [N], rpm and
+    all 14 eigenvalues (real, imag [1/s], frequency [Hz], damping_ratio, unstable, shape per
+    DOF with magnitude and phase_deg relative to the largest DOF). modes.csv carries the
+    same numbers with the line pressure and vehicle speed, units in its headers."""
+    return {"points": [
+        {"force": pt.F, "rpm": pt.rpm,
+         "eigenvalues": [{"real": m.real, "imag": m.imag, "frequency": m.frequency,
+                          "damping_ratio": m.damping_ratio, "unstable": bool(m.unstable),
+                          "shape": m.shape()} for m in pt.modes]}
+        for pt in points]}
 
 
-def write_modes_json(points, p, rolling_radius, path) -> Path:
-    return write_json(modes_json(points, p, rolling_radius), path)
+def write_modes_json(points, path) -> Path:
+    return write_json(modes_json(points), path)
 
 
 def write_modes_csv(points: Sequence[ModePoint], p, rolling_radius: float, path) -> Path:
