@@ -22,7 +22,7 @@ MARGIN = 0.10
 
 def worst_margin_brute(p, envelope):
     """min_i F_crit(rpm_i)/(P_i A_piston) - 1, one critical force per distinct speed."""
-    fc = {v: boundary.critical_force(v, 2, p=p) for v in {pt.rpm for pt in envelope}}
+    fc = {v: boundary.critical_force(v, level=2, p=p) for v in {pt.rpm for pt in envelope}}
     return min(fc[pt.rpm] / (pt.pressure * p.A_piston) - 1.0 for pt in envelope)
 
 
@@ -138,7 +138,7 @@ def test_the_design_verbs_work_on_a_calibrated_brake(tmp_path):
                  "--output-dir", str(tmp_path / "s")]) == 0
     s = json.loads((tmp_path / "s" / "sensitivity.json").read_text())
     assert s["critical_force"] == pytest.approx(
-        boundary.critical_force(units.rpm_from_kmh(3.0), 2, p=p), rel=1e-9)
+        boundary.critical_force(units.rpm_from_kmh(3.0), level=2, p=p), rel=1e-9)
     assert main(["countermeasure", "--parameters", ssv, "--free", "c6", "--no-fmu",
                  "--output-dir", str(tmp_path / "c")]) == 0
     c = json.loads((tmp_path / "c" / "countermeasure.json").read_text())
@@ -164,12 +164,12 @@ def test_the_robust_option_keeps_the_probability_of_instability_below_p():
     draws = unc.draw_samples(300, 123, dict(unc.FIT_STANDARD_ERROR), base=cm.parameters)
     squeal = env[0]
     F = squeal.force(cm.parameters)
-    share = np.mean([boundary.critical_force(squeal.rpm, 2, p=draws.parameters(i)) < F
+    share = np.mean([boundary.critical_force(squeal.rpm, level=2, p=draws.parameters(i)) < F
                      for i in range(draws.n)])
     assert share <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / draws.n)
     draws0 = unc.draw_samples(300, 123, dict(unc.FIT_STANDARD_ERROR), base=plain.parameters)
     F0 = squeal.force(plain.parameters)
-    share0 = np.mean([boundary.critical_force(squeal.rpm, 2, p=draws0.parameters(i)) < F0
+    share0 = np.mean([boundary.critical_force(squeal.rpm, level=2, p=draws0.parameters(i)) < F0
                       for i in range(draws0.n)])
     assert share0 > 0.25  # without the option the margin-0 change is a coin toss
 

@@ -69,7 +69,7 @@ def test_growth_rate_and_critical_force_against_finite_differences(p, F, rpm):
     assert n_nonzero >= 8  # not a test of zeros
     assert 0 < s.critical_force < math.inf
     for name in S.NAMES:
-        e = central(lambda q: math.log(boundary.critical_force(rpm, 2, p=q)), p, name)
+        e = central(lambda q: math.log(boundary.critical_force(rpm, level=2, p=q)), p, name)
         assert s.elasticities["critical_force"][name] == pytest.approx(e, rel=1e-5, abs=1e-6), name
     assert s.elasticities["critical_force"]["delta_mu"] != pytest.approx(0.0)
 
@@ -78,14 +78,14 @@ def test_growth_rate_and_critical_force_against_finite_differences(p, F, rpm):
 def test_critical_speed_against_finite_differences(seed):
     """delta = 1 (boundary.critical_speed needs it, see sensitivity.critical_speed), m1 != m2."""
     p = random_brake(np.random.default_rng(seed)).with_values(delta=1.0)
-    F = 1.3 * boundary.critical_force(60.0, 2, p=p)
+    F = 1.3 * boundary.critical_force(60.0, level=2, p=p)
     s = S.at_point(F, 60.0, p)
     assert 60.0 < s.critical_speed < boundary.RPM_MAX
     n_nonzero = 0
     # not delta: off delta = 1 boundary.critical_speed gives 0 or nothing (see the next test,
     # which checks the delta elasticity at the upper edge of the unstable band)
     for name in (n for n in S.NAMES if n != "delta"):
-        e = central(lambda q: math.log(boundary.critical_speed(F, 2, p=q)), p, name)
+        e = central(lambda q: math.log(boundary.critical_speed(F, level=2, p=q)), p, name)
         assert s.elasticities["critical_speed"][name] == pytest.approx(e, rel=1e-5, abs=1e-6), name
         n_nonzero += abs(e) > 1e-3
     assert n_nonzero >= 8
@@ -96,9 +96,9 @@ def test_critical_speed_formula_at_the_upper_edge_of_a_band_for_delta_above_1():
     implicit-function elasticity at its upper edge against finite differences of that edge."""
     p = random_brake(np.random.default_rng(7), (1.2, 1.5))
     F, v_in = 1200.0, 40.0
-    edge = lambda q: brentq(lambda v: boundary.ordered_real_part(F, v, 2, p=q), v_in,  # noqa: E731
+    edge = lambda q: brentq(lambda v: boundary.ordered_real_part(F, v, level=2, p=q), v_in,  # noqa: E731
                             boundary.RPM_MAX, xtol=1e-12, rtol=1e-14)
-    assert boundary.ordered_real_part(F, v_in, 2, p=p) > 0
+    assert boundary.ordered_real_part(F, v_in, level=2, p=p) > 0
     vc = edge(p)
     e = S.critical_speed_elasticities(F, p, rpm_crit=vc)
     for name in S.NAMES:

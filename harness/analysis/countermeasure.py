@@ -118,7 +118,7 @@ def check_envelope(points: Sequence[EnvelopePoint]) -> None:
 
 def margin(pt: EnvelopePoint, p: Parameters) -> float:
     """F_crit(rpm) / F - 1 at an envelope point (inf where no force is unstable)."""
-    fc = boundary.critical_force(pt.rpm, 2, p=p)
+    fc = boundary.critical_force(pt.rpm, level=2, p=p)
     F = pt.force(p)
     if math.isinf(fc):
         return math.inf
@@ -198,7 +198,7 @@ def _constraints(points, limits: Limits, m, r) -> tuple[np.ndarray, np.ndarray]:
     for i, pt in enumerate(points):
         target = targets[i]
         F = pt.force(p)
-        fc = boundary.critical_force(pt.rpm, 2, p=p)
+        fc = boundary.critical_force(pt.rpm, level=2, p=p)
         lnF = math.log(F)
         if math.isinf(fc):
             c[i] = _LN_CAP - lnF - target
@@ -364,7 +364,7 @@ def instability_probability(points: Sequence[EnvelopePoint], p: Parameters, robu
         i, j = speeds.index(pt.rpm), forces.index(pt.force(p))
         prob.append(float(res.probability[i, j]))
         q = float(np.quantile(res.f_crit[:, i], robust.probability))
-        fc = boundary.critical_force(pt.rpm, 2, p=p)
+        fc = boundary.critical_force(pt.rpm, level=2, p=p)
         ratio.append(fc / q if math.isfinite(fc) and q > 0 else 1.0)
     return np.array(prob), np.array(ratio)
 

@@ -195,14 +195,14 @@ def critical_speed(F: float, p: Parameters, level: int = 2) -> float:
     sense either; its elasticities are nan)."""
     if p.delta < 1.0:
         return math.nan
-    return boundary.critical_speed(F, level, p=p)
+    return boundary.critical_speed(F, level=level, p=p)
 
 
 def critical_force_elasticities(rpm: float, p: Parameters, level: int = 2,
                                 F_crit: Optional[float] = None) -> Dict[str, float]:
     """{name: d ln F_crit / d ln p} at disc speed rpm by the implicit function theorem on the
     crossing eigenvalue's real part at (boundary.critical_force(rpm, level, p), rpm)."""
-    Fc = boundary.critical_force(rpm, level, p=p) if F_crit is None else F_crit
+    Fc = boundary.critical_force(rpm, level=level, p=p) if F_crit is None else F_crit
     if not (0.0 < Fc < math.inf):
         return _nan_dict(NAMES)
     d = real_part_derivatives(Fc, rpm, p, level=level, with_operating=True)
@@ -234,7 +234,7 @@ def at_point(F: float, rpm: float, p: Parameters, pressure_held: bool = False,
     deriv = {n: d[n] for n in NAMES}
     if pressure_held:
         deriv["A_piston"] += d[LOAD]
-    Fc = boundary.critical_force(rpm, level, p=p)
+    Fc = boundary.critical_force(rpm, level=level, p=p)
     vc = critical_speed(F, p, level)
     ef = critical_force_elasticities(rpm, p, level, Fc)
     ev = critical_speed_elasticities(F, p, level, vc, pressure_held)

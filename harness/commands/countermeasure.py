@@ -109,7 +109,8 @@ def fmu_verdicts(fmu, cm, indices, stop_time, output_interval) -> dict:
             pt = cm.points[i]
             pair = []
             for p in (cm.limits.base, cm.parameters):
-                v, _ = run_verdict(runner, pt.force(p), pt.rpm, p, stop_time, output_interval)
+                v, _ = run_verdict(runner, pt.force(p), pt.rpm, p=p, stop_time=stop_time,
+                                   output_interval=output_interval)
                 pair.append(v.verdict)
             out[i] = tuple(pair)
     return out

@@ -31,9 +31,9 @@ def countermeasure_json(cm: Countermeasure, verdicts: Mapping[int, tuple],
                     "speed_kmh": units.kmh_from_rpm(pt.rpm, rolling_radius),
                     "force_before": pt.force(cm.limits.base), "force_after": pt.force(cm.parameters),
                     "growth_rate_before": linear.growth_rate(pt.force(cm.limits.base), pt.rpm,
-                                                             cm.limits.base),
+                                                             p=cm.limits.base),
                     "growth_rate_after": linear.growth_rate(pt.force(cm.parameters), pt.rpm,
-                                                            cm.parameters),
+                                                            p=cm.parameters),
                     "label": pt.label,
                     "required_margin": float(cm.required[i]) if cm.required is not None
                     else cm.margin,
@@ -123,7 +123,7 @@ def plot_maps(cm: Countermeasure, path, n: int = 41) -> Path:
     grids = []
     for p in (cm.limits.base, cm.parameters):
         forces = [units.force_from_pressure(x, p) for x in P]
-        grids.append(boundary.evaluate_grid(forces, v, p).growth_rate)
+        grids.append(boundary.evaluate_grid(forces, v, p=p).growth_rate)
     lim = max(float(np.abs(g).max()) for g in grids) or 1.0
     for ax, g, name in zip(axes, grids, ("before", "after")):
         im = ax.pcolormesh(v, units.mpa_from_pa(1.0) * P, g.T, cmap="RdBu_r", vmin=-lim, vmax=lim,
