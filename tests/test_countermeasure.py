@@ -104,6 +104,19 @@ def test_countermeasure_through_the_fmu_and_its_parameter_set(fmu_path, tmp_path
     assert worst_margin_brute(p, C.default_envelope()) >= MARGIN
     assert {f.name for f in out.iterdir()} == {"countermeasure.json", "countermeasure.ssv",
                                               "boundary.png", "maps.png"}
+    # baked into an FMU of its own (build_fmu.py --parameters), the squeal point decays in the
+    # FMU's time domain with no start values given
+    from harness.analysis.verdict import time_domain_verdict
+    from harness.simulation.build import run_builder
+    from harness.simulation.fmu import FMURunner
+
+    baked = run_builder("build_fmu.py", tmp_path / "Quiet.fmu", out / "countermeasure.ssv")
+    with FMURunner(baked) as r:
+        res = r.run({"brake_pressure": 1.5e6,
+                     "disc_speed": units.rad_s_from_rpm(C.default_envelope()[0].rpm)},
+                    stop_time=3.0, output_interval=1e-3, outputs=["a_y1", "stuck1", "stuck2"])
+    v = time_domain_verdict(res["time"], res["a_y1"], np.maximum(res["stuck1"], res["stuck2"]))
+    assert v.verdict == "decaying"
 
 
 @pytest.mark.parametrize("argv, message", [
