@@ -229,3 +229,34 @@ def test_an_envelope_from_a_csv_is_the_same_as_the_grid(tmp_path):
             assert csv_pts[key]["margin_before"] == pytest.approx(e["margin_before"], rel=1e-12)
     assert main(["countermeasure", "--free", "c6", "--no-fmu", "--envelope", str(csv_path),
                  "--pressures", "1", "--speeds", "25", "--output-dir", str(tmp_path / "x")]) == 2
+
+
+def test_the_design_verbs_work_on_a_brake_from_fit_friction(tmp_path):
+    """fit-friction with delta free on a sampled Stribeck curve, then the three verbs on its
+    friction.ssv (and countermeasure's robust option on its covariance)."""
+    from discbrake7dof.physics import RPM
+    from harness.analysis import friction_fit as ff
+    from harness.analysis import sensitivity as S
+
+    data = ff.sample_paper_curve(n=300, noise=0.006, seed=9)
+    csv_path = tmp_path / "mu.csv"
+    csv_path.write_text("rpm,mu\n" + "".join(f"{float(v) / RPM!r},{float(m)!r}\n"
+                                              for v, m in zip(data.speed, data.mu)))
+    assert main(["fit-friction", str(csv_path), "--output-dir", str(tmp_path / "f")]) == 0
+    ssv, fit = str(tmp_path / "f" / "friction.ssv"), str(tmp_path / "f" / "friction_fit.json")
+    p = DEFAULT.with_values(**read_ssv(ssv))
+    assert p.delta != 1.0 and p.delta_mu != DEFAULT.delta_mu
+    assert main(["modes", "--parameters", ssv, "--pressures", "1:2:3", "--speed-kmh", "3",
+                 "--no-animation", "--output-dir", str(tmp_path / "m")]) == 0
+    assert main(["sensitivity", "--parameters", ssv, "--output-dir", str(tmp_path / "s")]) == 0
+    s = json.loads((tmp_path / "s" / "sensitivity.json").read_text())
+    ref = S.at_point(1000.0, 150.0, p)
+    assert s["derivatives"]["growth_rate"]["c6"] == pytest.approx(ref.derivatives["c6"], rel=1e-12)
+    if p.delta != 1.0:  # no critical speed in stability's sense: null, not a number
+        assert all(v is None for v in s["elasticities"]["critical_speed"].values())
+    assert main(["countermeasure", "--parameters", ssv, "--free", "c6,k2", "--probability", "10%",
+                 "--covariance", fit, "--samples", "500", "--no-fmu",
+                 "--output-dir", str(tmp_path / "c")]) == 0
+    c = json.loads((tmp_path / "c" / "countermeasure.json").read_text())
+    assert c["feasible"] and all(e["probability_after"] <= 0.10 for e in c["envelope"])
+    assert c["all_parameters"]["delta"] == p.delta
