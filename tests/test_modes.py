@@ -142,6 +142,15 @@ def test_modes_files_have_the_issue_keys_and_units(tmp_path):
 
     with Image.open(out / "mode_animation.gif") as im:
         assert im.n_frames > 10
+    # a second run into the same folder without the GIF leaves no GIF of the first run behind,
+    # and a refused run leaves the folder as it was
+    assert main(["modes", "--force", "800", "--rpm", "50", "--no-animation",
+                 "--output-dir", str(out)]) == 0
+    assert not (out / "mode_animation.gif").exists()
+    before = (out / "modes.json").read_bytes()
+    assert main(["modes", "--rpm", "0", "--set", "delta=0.5", "--output-dir", str(out)]) == 2
+    assert (out / "modes.json").read_bytes() == before
+    assert sorted(f.name for f in out.parent.iterdir()) == ["m"]  # no staging folder left
 
 
 def test_modes_refuses_a_value_and_a_sweep_of_the_same_quantity(tmp_path, capsys):
@@ -154,3 +163,20 @@ def test_a_point_without_a_linearization_is_unusable_input(tmp_path, capsys):
     rc = main(["modes", "--rpm", "0", "--set", "delta=0.8", "--output-dir", str(tmp_path / "m")])
     assert rc == 2 and "unbounded" in capsys.readouterr().err
     assert not (tmp_path / "m").exists()  # nothing created for a refused run
+
+
+def test_a_result_folder_is_whole_or_unchanged(tmp_path):
+    from harness.presentation.design_files import staged
+
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "a.json").write_text("old")
+    with pytest.raises(RuntimeError):
+        with staged(out, owned=("a.json", "b.png")) as stage:
+            (stage / "a.json").write_text("new")
+            raise RuntimeError("interrupted while writing")
+    assert (out / "a.json").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+    with staged(out, owned=("a.json", "b.png")) as stage:
+        (stage / "b.png").write_text("new")
+    assert sorted(p.name for p in out.iterdir()) == ["b.png"]

@@ -17,6 +17,9 @@ from harness.paper import PAPER_CASES
 
 #: the operating point without load or speed options: the paper's unstable case (Figs. 6-7)
 DEFAULT_CASE = next(c for c in PAPER_CASES if c.name == "paper_150rpm_1000N")
+#: every file the verb writes (the GIF only without --no-animation)
+FILES = ("modes.json", "modes.csv", "stability_diagram.png", "mode_shape.png",
+         "mode_animation.gif")
 
 
 def register(sub):
@@ -42,7 +45,7 @@ def _main(args) -> int:
     points = M.sweep(forces, speeds, p)
     out = options.output_dir(args, "modes")
     worst = M.least_stable_point(points)
-    with staged(out) as stage:
+    with staged(out, owned=FILES) as stage:
         files = [out_files.write_modes_json(points, stage / "modes.json"),
                  out_files.write_modes_csv(points, p, args.rolling_radius, stage / "modes.csv"),
                  out_files.plot_stability_diagram(points, stage / "stability_diagram.png", p),

@@ -15,17 +15,25 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Iterable
 
 
 @contextlib.contextmanager
-def staged(out: Path):
-    """Yield a staging folder; on success move its files into `out` (created if needed)."""
+def staged(out: Path, owned: Iterable[str] = ()):
+    """Yield a staging folder; on success move its files into `out` (created if needed).
+
+    owned: every file name the verb can write; one of them that this run did not write (an
+    optional figure it skipped) is removed from `out`, so no earlier run's file stays beside
+    the new ones."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staging", dir=out.parent))
     try:
         yield stage
         out.mkdir(exist_ok=True)
+        written = {f.name for f in stage.iterdir()}
+        for name in set(owned) - written:
+            (out / name).unlink(missing_ok=True)
         for f in sorted(stage.iterdir()):
             os.replace(f, out / f.name)
     finally:
