@@ -102,7 +102,7 @@ def test_countermeasure_through_the_fmu_and_its_parameter_set(fmu_path, tmp_path
         assert v == pytest.approx(base * (1 + data["change"][name]), rel=1e-12)
     p = DEFAULT.with_values(**values)
     assert worst_margin_brute(p, C.default_envelope()) >= MARGIN
-    assert {f.name for f in out.iterdir()} == {"countermeasure.json", "countermeasure.ssv",
+    assert {f.name for f in out.iterdir() if not f.name.startswith(".")} == {"countermeasure.json", "countermeasure.ssv",
                                               "boundary.png", "maps.png"}
     # baked into an FMU of its own (build_fmu.py --parameters), the squeal point decays in the
     # FMU's time domain with no start values given

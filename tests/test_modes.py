@@ -89,7 +89,9 @@ def test_modes_agree_with_the_fmu_live_outputs(runner, F, rpm, k):
     row = res[-1]
     assert int(row["n_unstable"]) == pt.n_unstable
     assert abs(row["growth_rate"] - pt.growth_rate) <= 1e-8 * scale
-    assert row["unstable_frequency"] == pytest.approx(pt.frequency, rel=1e-8)
+    # the FMU's unstable_frequency is the least-stable mode's while it is unstable, else 0
+    assert row["unstable_frequency"] == (pytest.approx(pt.frequency, rel=1e-8) if pt.n_unstable
+                                         else 0.0)
 
 
 def test_modes_verb_agrees_with_the_stability_verb_at_the_same_points(tmp_path):
@@ -119,7 +121,7 @@ def test_modes_verb_agrees_with_the_stability_verb_at_the_same_points(tmp_path):
 def test_modes_files_have_the_issue_keys_and_units(tmp_path):
     out = tmp_path / "m"
     assert main(["modes", "--pressure", "1.5", "--speed-kmh", "3", "--output-dir", str(out)]) == 0
-    assert {f.name for f in out.iterdir()} == {"modes.json", "modes.csv", "stability_diagram.png",
+    assert {f.name for f in out.iterdir() if not f.name.startswith(".")} == {"modes.json", "modes.csv", "stability_diagram.png",
                                               "mode_shape.png", "mode_animation.gif"}
     data = json.loads((out / "modes.json").read_text())
     assert set(data) == {"points"}
@@ -165,18 +167,24 @@ def test_a_point_without_a_linearization_is_unusable_input(tmp_path, capsys):
     assert not (tmp_path / "m").exists()  # nothing created for a refused run
 
 
-def test_a_result_folder_is_whole_or_unchanged(tmp_path):
-    from harness.presentation.design_files import staged
+def test_a_result_folder_is_whole_or_unchanged(tmp_path, monkeypatch):
+    """An interrupted modes run leaves the earlier result as it was; a finished one replaces
+    it whole (the animation of the first run does not stay beside a run without one)."""
+    from harness.presentation import modes_plots
 
     out = tmp_path / "r"
-    out.mkdir()
-    (out / "a.json").write_text("old")
-    with pytest.raises(RuntimeError):
-        with staged(out, owned=("a.json", "b.png")) as stage:
-            (stage / "a.json").write_text("new")
-            raise RuntimeError("interrupted while writing")
-    assert (out / "a.json").read_text() == "old"
+    base = ["modes", "--force", "1000", "--rpm", "150", "--output-dir", str(out)]
+    assert main(base) == 0
+    before = {f.name: f.read_bytes() for f in out.iterdir()}
+    assert "mode_animation.gif" in before
+
+    def broken(*a, **k):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(modes_plots, "plot_mode_shape", broken)
+        assert main(base[:3] + ["--rpm", "100"] + base[5:]) == 130
+    assert {f.name: f.read_bytes() for f in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
-    with staged(out, owned=("a.json", "b.png")) as stage:
-        (stage / "b.png").write_text("new")
-    assert sorted(p.name for p in out.iterdir()) == ["b.png"]
+    assert main(base + ["--no-animation"]) == 0
+    assert not (out / "mode_animation.gif").exists()

@@ -70,7 +70,7 @@ class EnvelopePoint:
 def in_model_range(pt: EnvelopePoint) -> bool:
     """A point the linear analysis can judge: a sliding disc (0 < rpm < boundary.RPM_MAX) and
     a plausible line pressure (harness.units.PLAUSIBLE)."""
-    lo, hi = units.PLAUSIBLE["pressure"]
+    lo, hi = units.PLAUSIBLE_PRESSURE_FLOOR, units.PLAUSIBLE["pressure"]["hi"]
     return 0.0 < abs(pt.rpm) < boundary.RPM_MAX and lo <= pt.pressure <= hi
 
 
@@ -108,7 +108,7 @@ def check_envelope(points: Sequence[EnvelopePoint]) -> None:
                          "--envelope FILE.csv")
     bad = [pt for pt in points if not in_model_range(pt)]
     if bad:
-        lo, hi = units.PLAUSIBLE["pressure"]
+        lo, hi = units.PLAUSIBLE_PRESSURE_FLOOR, units.PLAUSIBLE["pressure"]["hi"]
         raise UsageError(f"envelope point {bad[0].describe()} is outside the model's range "
                          f"(disc speed > 0 and < {boundary.RPM_MAX:g} rpm, pressure "
                          f"{units.mpa_from_pa(lo):g}..{units.mpa_from_pa(hi):g} MPa)")
