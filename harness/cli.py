@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
         module.register(sub)
     for verb in sub.choices.values():  # the modules' docstrings begin with ``discbrake VERB``:
-        text = re.sub(r"^``discbrake [\w-]+``:\s*", "", verb.description or "")
+        text = re.sub(r"^``discbrake [^`]*``:\s*", "", verb.description or "")
         verb.description = text[:1].upper() + text[1:]
     return parser
 

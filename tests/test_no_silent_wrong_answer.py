@@ -290,3 +290,94 @@ def test_an_fmu_option_that_is_not_an_fmu_is_exit_2(tmp_path, capsys):
     data.write_text("rpm,mu\n1,0.4\n")
     assert main(["history", "--fmu", str(data), "--force", "500", "--rpm", "50"]) == 2
     assert "not an FMU" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- 4. edges users meet
+
+def test_a_fitted_delta_below_1_is_an_answer_not_an_internal_error(tmp_path, capsys):
+    """delta < 1 (infinite slope of mu at zero slip): stability runs with its boundary to 0 rpm."""
+    assert main(["stability", "--set", "delta=0.8", "--forces", "500,1000", "--speeds", "15,150",
+                 "--output-dir", str(tmp_path / "s")]) == 0
+    fb = boundary.force_boundary([0.0, 15.0], p=DEFAULT.with_values(delta=0.8))
+    assert np.all(np.isfinite(fb.critical[2])) and fb.critical[2][0] < fb.critical[2][1]
+
+
+def test_zero_speed_is_one_answer(fmu_path):
+    """At 0 rpm with a clamp force the linings stick: the grid, the FMU's live outputs and the
+    time domain all call it stable (the grid called it unstable before)."""
+    from harness.simulation.fmu import simulate
+
+    s = linear.spectrum(1000.0, 0.0, DEFAULT)
+    res = simulate(fmu_path, F=1000.0, rpm=0.0, stop_time=0.2, output_interval=1e-3,
+                   outputs=["n_unstable", "growth_rate", "unstable_frequency", "stuck1"])
+    assert s.n_unstable == 0 == res["n_unstable"][-1]
+    assert s.growth_rate == pytest.approx(res["growth_rate"][-1], rel=1e-8)
+    assert res["unstable_frequency"][-1] == 0.0 and res["stuck1"][-1] == 1
+    # the boundary curve's end at 0 rpm is the sliding limit: finite, below the 15 rpm one
+    assert 0 < boundary.critical_force(0.0, p=DEFAULT) < boundary.critical_force(15.0, p=DEFAULT)
+
+
+def test_spreadsheet_csvs_are_read(tmp_path, capsys):
+    """A UTF-8 BOM, ';' separators with decimal commas, yes/no noise verdicts, disc_speed[rpm]
+    in fit-friction: read as the plain CSV they stand for."""
+    from harness.analysis import friction_fit as ff
+    from harness.analysis.calibration import read_observations
+
+    rows = [(float(v), physics.stribeck_mu(float(v) * physics.RPM, DEFAULT))
+            for v in np.linspace(5, 350, 30)]
+    plain = tmp_path / "plain.csv"
+    plain.write_text("rpm,mu\n" + "".join(f"{v!r},{m!r}\n" for v, m in rows))
+    excel = tmp_path / "excel.csv"
+    excel.write_bytes("\ufeffdisc_speed[rpm];mu\n".encode("utf-8") + "".join(
+        f"{v!r};{m!r}\n".replace(".", ",") for v, m in rows).encode())
+    a, b = ff.read_friction_csv(plain, DEFAULT), ff.read_friction_csv(excel, DEFAULT)
+    np.testing.assert_array_equal(a.speed, b.speed)
+    np.testing.assert_array_equal(a.mu, b.mu)
+    obs = tmp_path / "obs.csv"
+    obs.write_text("pressure[MPa];speed[km/h];noise\n1,5;3;yes\n0,5;30;No\n0,5;10;false\n")
+    o = read_observations(obs)
+    assert [x.noise for x in o] == [True, False, False] and o[0].pressure == 1.5e6
+    bad = tmp_path / "bad.csv"
+    bad.write_text("pressure[MPa],speed[km/h],noise\n1.5,3,maybe\n")
+    with pytest.raises(UsageError, match="yes/no"):
+        read_observations(bad)
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path):
+    """discbrake stability | head -1: no traceback, no 'internal error', exit 141 (SIGPIPE)."""
+    import os
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "stability", "--forces", "500",
+                             "--speeds", "15:300:40", "--output-dir", str(tmp_path / "s")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    proc.stdout.readline()
+    proc.stdout.close()  # the reader goes away
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, err
+    assert "Traceback" not in err and "internal error" not in err
+    assert not (tmp_path / "s").exists()
+
+
+def test_validate_of_a_missing_fmu_creates_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    import harness.paths
+
+    monkeypatch.setattr(harness.paths, "ARTIFACTS", tmp_path / "artifacts")
+    assert main(["validate", "nosuch.fmu"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_help_texts_name_no_literal_verb_and_list_csv_columns(capsys):
+    from harness.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    for verb, parser in sub.choices.items():
+        assert not (parser.description or "").startswith("``"), verb
+    for verb, column in (("calibrate", "noise (1/0, yes/no"), ("fit-friction", "disc_speed[rpm]"),
+                         ("history", "brake_pressure[MPa]")):
+        text = " ".join(sub.choices[verb].format_help().split())
+        assert column in text, verb
