@@ -206,7 +206,8 @@ def test_live_eigenvalues_match_numpy_for_asymmetric_brakes(p):
             s = linear.spectrum(F, rpm, p)
             assert n == s.n_unstable, (F, rpm)
             assert g == pytest.approx(s.growth_rate, abs=1e-8 * scale)
-            assert f == pytest.approx(s.frequency, rel=1e-8, abs=1e-8 * scale)
+            # unstable_frequency: the least-stable mode's while unstable, else 0
+            assert f == (pytest.approx(s.frequency, rel=1e-8, abs=1e-8 * scale) if n else 0.0)
 
 
 @pytest.mark.parametrize("p", [DEFAULT] + PARS, ids=["default"] + IDS)

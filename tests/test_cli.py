@@ -191,7 +191,7 @@ def _ramp(path, header, p0, p1, w):
 
 def test_csv_units_in_the_header_give_the_same_run(fmu_path, tmp_path):
     """brake_pressure[MPa], disc_speed[rpm] and SI columns are the same inputs."""
-    from fmpy.util import read_csv
+    from harness.analysis.history import read_result_csv
 
     from discbrake7dof.physics import RPM
 
@@ -200,8 +200,8 @@ def test_csv_units_in_the_header_give_the_same_run(fmu_path, tmp_path):
     for csv in (si, mpa):
         assert main(["history", "--fmu", str(fmu_path), "--inputs", str(csv), "--output-interval",
                      "1e-3", "--output-dir", str(tmp_path / csv.stem)]) == 0
-    a = read_csv(tmp_path / "si" / "si" / "result.csv")
-    b = read_csv(tmp_path / "mpa" / "mpa" / "result.csv")
+    a = read_result_csv(tmp_path / "si" / "si" / "result.csv")
+    b = read_result_csv(tmp_path / "mpa" / "mpa" / "result.csv")
     assert np.array_equal(a["clamp_force"], b["clamp_force"])
     assert np.array_equal(a["a_y1"], b["a_y1"])
 

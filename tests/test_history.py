@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from fmpy.util import read_csv
+from harness.analysis.history import read_result_csv
 
 from discbrake7dof import physics
 from discbrake7dof.physics import RPM
@@ -24,7 +24,7 @@ def test_paper_cases_produce_csvs_and_figures(fmu_path, tmp_path):
     rms = {}
     for name in ("paper_150rpm_500N", "paper_150rpm_1000N", "paper_15rpm_500N"):
         folder = tmp_path / name
-        res = read_csv(folder / "result.csv")
+        res = read_result_csv(folder / "result.csv")
         assert res["time"][0] == 0.0 and res["time"][-1] == pytest.approx(3.0)
         assert res.size == 6001
         for q in H.PLOTTED:
@@ -57,7 +57,7 @@ def test_stable_case_phase_trajectory_converges_to_equilibrium(fmu_path, tmp_pat
                "--stop-time", "8", "--output-interval", "1e-3", "--name", "stable",
                "--output-dir", str(tmp_path)])
     assert rc == 0
-    res = read_csv(tmp_path / "stable" / "result.csv")
+    res = read_result_csv(tmp_path / "stable" / "result.csv")
     t = res["time"]
     eq = physics.equilibrium(500.0, 150.0 * RPM, DEFAULT)
     summary = json.loads((tmp_path / "stable" / "summary.json").read_text())
@@ -85,7 +85,7 @@ def test_from_equilibrium_stays_there(fmu_path, tmp_path):
     assert rc == 0
     folder = next(p for p in tmp_path.iterdir() if not p.name.startswith("."))
     assert folder.name.endswith("_eq")
-    res = read_csv(folder / "result.csv")
+    res = read_result_csv(folder / "result.csv")
     eq = physics.equilibrium(1.0e6 * physics.DEFAULT.A_piston, 250 * RPM, DEFAULT)
     for i, q in enumerate(physics.COORDINATES[:5]):
         assert np.max(np.abs(res[q] - eq[i])) < 1e-9 * max(abs(eq[i]), 1e-4), q
@@ -97,7 +97,7 @@ def test_time_varying_inputs_from_csv(fmu_path, tmp_path):
     rc = main(["history", "--fmu", str(fmu_path), "--inputs", str(csv), "--output-interval",
                "1e-3", "--output-dir", str(tmp_path / "out")])
     assert rc == 0
-    res = read_csv(tmp_path / "out" / "stop" / "result.csv")
+    res = read_result_csv(tmp_path / "out" / "stop" / "result.csv")
     assert res["time"][-1] == pytest.approx(0.4)  # stop time from the CSV
     A = physics.DEFAULT.A_piston
     expected = np.interp(res["time"], [0, 0.4], [1e6 * A, 2e6 * A])

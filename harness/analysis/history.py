@@ -200,15 +200,48 @@ def summarize(case: HistoryCase, res: np.ndarray) -> dict:
     return out
 
 
-def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
-    """Write result.csv, accelerations.png, phase.png, spectrum.png and summary.json; return the paths."""
-    from fmpy.util import write_csv
+def result_units() -> dict:
+    """SI unit of every column a history's result.csv can hold (the FMU's variable table)."""
+    from discbrake7dof import interface
 
+    out = {"time": "s", **{n: spec[0] for n, spec in interface.OUTPUTS.items()},
+           **{n: spec[0] for n, spec in interface.INPUTS.items()}}
+    out.update({n: "1" for n in interface.INTEGER_OUTPUTS})
+    return out
+
+
+def write_result_csv(res: np.ndarray, path: Path) -> Path:
+    """fmpy's result as a CSV whose header carries each column's SI unit, ``a_y1[m/s2]``, as
+    the tool's other CSVs do (read_result_csv reads it back; any CSV reader sees the units)."""
+    unit = result_units()
+    header = ",".join(f"{n}[{unit[n]}]" if unit.get(n) not in (None, "", "1") else n
+                      for n in res.dtype.names)
+    np.savetxt(path, np.column_stack([res[n] for n in res.dtype.names]), delimiter=",",
+               header=header, comments="", fmt="%.17g")
+    return Path(path)
+
+
+def read_result_csv(path: Path) -> np.ndarray:
+    """A result.csv written by write_result_csv as a structured array with the plain names."""
+    import re
+
+    with open(path) as fh:
+        names = [re.sub(r"\[.*\]$", "", h.strip()) for h in fh.readline().split(",")]
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    out = np.zeros(len(data), dtype=[(n, float) for n in names])
+    for k, n in enumerate(names):
+        out[n] = data[:, k]
+    return out
+
+
+def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
+    """Write result.csv (units in the header), accelerations.png, phase.png, spectrum.png and
+    summary.json; return the paths."""
     out_dir = ensure_dir(out_dir)
     files = {"csv": out_dir / "result.csv", "accelerations": out_dir / "accelerations.png",
              "phase": out_dir / "phase.png", "spectrum": out_dir / "spectrum.png",
              "summary": out_dir / "summary.json"}
-    write_csv(files["csv"], res)
+    write_result_csv(res, files["csv"])
     plot_accelerations(case, res, files["accelerations"])
     plot_phase(case, res, files["phase"])
     plot_spectrum(case, res, files["spectrum"])

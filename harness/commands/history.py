@@ -1,7 +1,7 @@
 """``discbrake history``: time histories, phase plots and spectra through the FMU (paper Figs. 4-9).
 
 Without an operating point it runs the paper's three cases. Output per case under
-artifacts/history/<case>/ (or --output-dir): result.csv (fmpy), accelerations.png,
+artifacts/history/<case>/ (or --output-dir): result.csv (units in its header), accelerations.png,
 phase.png, spectrum.png, summary.json.
 
     discbrake history                                     # the paper's three cases

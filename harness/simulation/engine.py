@@ -266,8 +266,6 @@ def _process(func, chunks, workers, progress, on_error=None):
     finally:
         # a second Ctrl-C/SIGTERM must not cut the clean-up short (that left discbrake_pool_*
         # folders behind): it waits until every worker has ended and the scratch folder is gone
-        from harness.simulation.interrupts import signals_blocked
-
         with signals_blocked():
             _stop_workers(procs, graceful)
             shutil.rmtree(scratch, ignore_errors=True)
