@@ -212,6 +212,19 @@ def test_the_user_s_own_files_in_the_folder_stay(tmp_path, capsys):
     assert "55" in (d / "grid.csv").read_text()
 
 
+def test_a_result_folder_gets_the_usual_mode(tmp_path, capsys):
+    import os
+    import stat
+
+    umask = os.umask(0o022)
+    try:
+        assert main(["stability", "--forces", "500", "--speeds", "50", "--output-dir",
+                     str(tmp_path / "D")]) == 0
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "D").stat().st_mode) == 0o755
+
+
 def test_wrote_lines_name_the_final_paths(tmp_path, capsys):
     d = tmp_path / "D"
     assert main(["stability", "--forces", "500", "--speeds", "50", "--output-dir", str(d)]) == 0

@@ -41,6 +41,10 @@ def stage(final: Path) -> Path:
     """A new empty staging folder beside `final` (whose parent must exist)."""
     final = Path(final).absolute()
     s = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}{_PARTIAL}{os.getpid()}-"))
+    # mkdtemp makes it private (0700); the result folder it becomes gets the usual mode
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(s, 0o777 & ~umask)
     _ACTIVE[s] = final
     return s
 
