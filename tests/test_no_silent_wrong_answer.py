@@ -210,6 +210,12 @@ def test_the_user_s_own_files_in_the_folder_stay(tmp_path, capsys):
     assert main(["stability", "--forces", "510", "--speeds", "55", "--output-dir", str(d)]) == 0
     assert (d / "notes.txt").read_text() == "mine" and (d / "grid.csv").is_file()
     assert "55" in (d / "grid.csv").read_text()
+    # the manifest, written last, lists this run's files and not the user's
+    import json
+
+    entries = json.loads((d / ".discbrake-result.json").read_text())["entries"]
+    assert "grid.csv" in entries and "notes.txt" not in entries
+    assert set(entries) == {p.name for p in d.iterdir()} - {"notes.txt", ".discbrake-result.json"}
 
 
 def test_a_result_folder_gets_the_usual_mode(tmp_path, capsys):

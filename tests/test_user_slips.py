@@ -3,6 +3,7 @@ for a user: every test here fails on the slip it is named after."""
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -184,3 +185,43 @@ def test_the_parameters_base_is_kept():
     assert op.parameters == ASYM.with_values(k2=9e5)
     assert op.start_values()["m2"] == ASYM.m2
     assert op.spectrum() == linear.spectrum(800.0, 100.0, ASYM.with_values(k2=9e5))
+
+
+# --------------------------------------------------------------------------- found by benchmarks/slip_score.py
+
+def test_a_quiet_observation_where_nothing_squeals_is_matched():
+    """At a speed where no force makes the brake unstable (F_crit = inf) the margin is -1, so a
+    quiet observation there is matched (a margin of 0 there left it unmatched)."""
+    from harness.analysis import calibration as C
+
+    flat = DEFAULT.with_values(delta_mu=0.0)  # no Stribeck slope: no negative damping
+    assert boundary.critical_force(150.0, 2, p=flat) == math.inf
+    quiet = C.Observation(line=2, rpm=150.0, noise=False, force=1000.0)
+    assert C.relative_margin(1000.0, math.inf) == -1.0
+    assert C.margins(flat, [quiet])[0] == 1.0
+
+
+def test_kpa_and_bar_columns_are_converted(tmp_path):
+    from harness.units import read_signal_csv
+
+    cols = ("time", "brake_pressure", "disc_speed")
+    for unit, value in (("kPa", 2000.0), ("bar", 20.0), ("MPa", 2.0), ("Pa", 2e6)):
+        path = tmp_path / f"{unit}.csv"
+        path.write_text(f"time,brake_pressure[{unit}],disc_speed[rpm]\n0,{value},150\n1,{value},150\n")
+        assert read_signal_csv(path, cols)["brake_pressure"][-1] == pytest.approx(2e6), unit
+
+
+def test_an_earlier_run_s_files_go_when_the_user_s_files_stay(tmp_path, capsys):
+    """A folder with a file of the user's: committed file by file, the earlier run's files
+    this run did not write are removed (table3_differences.csv of a grid with paper cells)."""
+    from harness.cli import main
+
+    d = tmp_path / "D"
+    d.mkdir()
+    (d / "notes.txt").write_text("mine")
+    assert main(["stability", "--forces", "500,1000", "--speeds", "50,150", "--output-dir",
+                 str(d)]) == 0
+    assert (d / "table3_differences.csv").is_file()
+    assert main(["stability", "--forces", "510", "--speeds", "55", "--output-dir", str(d)]) == 0
+    assert not (d / "table3_differences.csv").exists()
+    assert (d / "notes.txt").read_text() == "mine"
