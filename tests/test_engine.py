@@ -102,7 +102,11 @@ def test_interrupt_terminates_the_workers(tmp_path):
         deadline = time.monotonic() + 60
         while len(list(tmp_path.glob("*.pid"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.02)
-        os.kill(os.getpid(), signal.SIGINT)
+        # to the main thread itself: a process-directed signal may be handed to this thread,
+        # which sets Python's flag without waking the main thread's wait (the engine polls
+        # every WAIT_POLL s for that case, which test_engine_acts_on_a_signal_another_thread_got
+        # covers)
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
 
     threading.Thread(target=interrupt_when_running, daemon=True).start()
     t0 = time.monotonic()
@@ -112,3 +116,21 @@ def test_interrupt_terminates_the_workers(tmp_path):
     assert time.monotonic() - t0 < 15  # not the 120 s the chunks would take
     pids = [int(p.stem) for p in tmp_path.glob("*.pid")]
     assert len(pids) == 2 and not [p for p in pids if _alive(p)]
+
+
+def test_engine_acts_on_a_signal_another_thread_got(tmp_path):
+    """SIGINT delivered to another thread (os.kill of the process from a thread that does not
+    block it, as a host application's thread may get it): map_chunks still ends at once."""
+    def interrupt_when_running():
+        deadline = time.monotonic() + 60
+        while len(list(tmp_path.glob("*.pid"))) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt_when_running, daemon=True).start()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        engine.map_chunks(_sleep_forever, [str(tmp_path)] * 2, workers=2, chunk_size=1,
+                          progress=False)
+    assert time.monotonic() - t0 < 15

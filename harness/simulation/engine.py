@@ -164,6 +164,10 @@ def _exit_reason(code) -> str:
     return f"exit code {code}"
 
 
+#: longest the parent waits for its workers before it looks at pending signals again [s]
+WAIT_POLL = 0.25
+
+
 def _stop_workers(procs, graceful: bool, grace: float = 2.0) -> None:
     """End every worker: ask (graceful) or SIGTERM, then SIGKILL what is left; reap all."""
     import time
@@ -238,7 +242,10 @@ def _process(func, chunks, workers, progress, on_error=None):
                 i = todo.popleft()
                 conn.send((i, chunks[i]))
                 busy[conn] = (proc, i)
-            ready = wait(list(busy) + [p.sentinel for p, _ in busy.values()])
+            # with a timeout: a Ctrl-C the kernel hands to another thread of this process
+            # (a host application's, a test's) sets Python's flag but does not wake a wait
+            # without one; the main thread then acts on it within WAIT_POLL seconds
+            ready = wait(list(busy) + [p.sentinel for p, _ in busy.values()], timeout=WAIT_POLL)
             for conn in [c for c in busy if c in ready or busy[c][0].sentinel in ready]:
                 proc, i = busy.pop(conn)
                 try:
