@@ -400,3 +400,60 @@ def test_help_texts_name_no_literal_verb_and_list_csv_columns(capsys):
                          ("history", "brake_pressure[MPa]")):
         text = " ".join(sub.choices[verb].format_help().split())
         assert column in text, verb
+
+
+# --------------------------------------------------------------------------- what the data cannot tell
+
+def test_calibrate_names_the_combination_noise_verdicts_determine(tmp_path, capsys):
+    """From noise verdicts alone only A_piston * delta_mu is determined (issue 17 item 4)."""
+    import json
+
+    obs = tmp_path / "obs.csv"
+    obs.write_text("pressure[MPa],speed[km/h],noise\n1.5,3,1\n0.5,30,0\n1.0,10,0\n")
+    out = tmp_path / "cal"
+    assert main(["calibrate", str(obs), "--free", "A_piston,delta_mu", "--output-dir",
+                 str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "only the combination A_piston * delta_mu is determined" in text
+    ident = json.loads((out / "calibration.json").read_text())["identifiability"]
+    assert ident["condition_number"] > 1e6 and ident["undetermined"]
+    # one free parameter: determined, nothing to warn about unless it ends at a bound
+    assert main(["calibrate", str(obs), "--free", "A_piston", "--output-dir",
+                 str(tmp_path / "one")]) == 0
+    assert "do not tell apart" not in capsys.readouterr().out
+
+
+def test_fit_friction_reports_correlation_and_what_the_data_cannot_tell(tmp_path, capsys):
+    import json
+
+    from harness.analysis import friction_fit as ff
+
+    # speeds only well above the Stribeck speed: mu_c and delta_mu hardly separate
+    v = np.linspace(250, 400, 25)
+    rng = np.random.default_rng(1)
+    mu = [physics.stribeck_mu(x * physics.RPM, DEFAULT) + rng.normal(0, 0.002) for x in v]
+    csv = tmp_path / "mu.csv"
+    csv.write_text("rpm,mu\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(v.tolist(), mu)))
+    fit = ff.fit_stribeck(ff.read_friction_csv(csv, DEFAULT), {"delta": 1.0})
+    C = fit.covariance
+    np.testing.assert_allclose(fit.correlation, C / np.sqrt(np.outer(np.diag(C), np.diag(C))))
+    assert any("correlated" in w for w in fit.warnings())
+    assert main(["fit-friction", str(csv), "--fix", "delta=1", "--output-dir",
+                 str(tmp_path / "f")]) == 0
+    assert "warning:" in capsys.readouterr().out
+    rec = json.loads((tmp_path / "f" / "friction_fit.json").read_text())
+    assert rec["condition_number"] == pytest.approx(fit.condition_number)
+    assert rec["warnings"] == fit.warnings()
+
+
+def test_a_fitted_delta_below_1_is_said(tmp_path):
+    from harness.analysis import friction_fit as ff
+
+    p = DEFAULT.with_values(delta=0.7)
+    v = np.linspace(2, 400, 60)
+    csv = tmp_path / "mu.csv"
+    csv.write_text("rpm,mu\n" + "".join(f"{a!r},{physics.stribeck_mu(a * physics.RPM, p)!r}\n"
+                                        for a in v.tolist()))
+    fit = ff.fit_stribeck(ff.read_friction_csv(csv, DEFAULT))
+    assert fit.parameters["delta"] == pytest.approx(0.7, rel=1e-4)
+    assert any("< 1" in w and "--fix delta=1" in w for w in fit.warnings())

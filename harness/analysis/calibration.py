@@ -535,3 +535,73 @@ def describe(cal: Calibration) -> List[str]:
         out.append(f"  {cal.observations[i].label()} can be matched alone, but not together "
                    "with the others")
     return out
+
+
+# --------------------------------------------------------------------------- what the data cannot tell
+
+#: a direction of the free parameters whose singular value is below this fraction of the
+#: largest changes no margin noticeably: the observations do not determine it
+UNDETERMINED = 1e-3
+#: relative distance to a bound below which a calibrated value "ends at the bound"
+AT_BOUND = 1e-3
+
+
+def identifiability(cal: "Calibration", rel_step: float = 1e-4) -> dict:
+    """What the observations determine of the free parameters at the calibrated set.
+
+    J[i, k] = d(s_i m_i) / d ln p_k (central differences of the signed margins, the quantity
+    the calibration maximizes the minimum of); its singular values give the condition number
+    and its right singular vectors the combinations the observations fix or leave open: when
+    every margin depends on A_piston * delta_mu only (noise verdicts alone), ln A_piston +
+    ln delta_mu is fixed and ln A_piston - ln delta_mu is not. Returns {"names",
+    "condition_number", "correlation" (of the linearized least-squares problem),
+    "at_bounds", "undetermined", "warnings"}.
+    """
+    names = list(cal.space.names)
+    base = cal.parameters
+    at_bounds = [n for n, lo, hi in zip(names, cal.space.lower, cal.space.upper)
+                 if min(abs(cal.values[n] - lo), abs(hi - cal.values[n])) <= AT_BOUND * (hi - lo)]
+    warnings = [f"{n} = {cal.values[n]:.6g} ends at a bound of its search range: widen --bounds "
+                f"{n}=LO:HI, the observations may want a value beyond it" for n in at_bounds]
+    out = {"names": names, "condition_number": 1.0, "correlation": [[1.0]] if names else [],
+           "at_bounds": at_bounds, "undetermined": [], "warnings": warnings}
+    if len(names) < 2:
+        return out
+    cols = []
+    for n in names:
+        v = float(getattr(base, n))
+        h = rel_step * abs(v) if v != 0 else rel_step
+        up = margins(base.with_values(**{n: v + h}), cal.observations)
+        dn = margins(base.with_values(**{n: v - h}), cal.observations)
+        cols.append((up - dn) / (2.0 * h) * (v if v != 0 else 1.0))  # per ln p
+    J = np.column_stack(cols)
+    J = np.where(np.isfinite(J), J, 0.0)
+    sv = np.linalg.svd(J, compute_uv=True)
+    U, S, Vt = sv
+    top = float(S[0]) if S.size else 0.0
+    cond = math.inf if top == 0 or S[-1] == 0 else float(top / S[-1])
+    out["condition_number"] = cond
+    JtJ = J.T @ J
+    d = np.sqrt(np.clip(np.diag(JtJ), 1e-300, None))
+    try:
+        inv = np.linalg.pinv(JtJ)
+        di = np.sqrt(np.clip(np.diag(inv), 1e-300, None))
+        out["correlation"] = (inv / np.outer(di, di)).tolist()
+    except np.linalg.LinAlgError:
+        out["correlation"] = (JtJ / np.outer(d, d)).tolist()
+    for s, v in zip(S, Vt):
+        if top > 0 and s > UNDETERMINED * top:
+            continue
+        v = v / v[int(np.argmax(np.abs(v)))]
+        change = " and ".join(f"{n} x{math.exp(0.1 * c):.3f}" for n, c in zip(names, v) if abs(c) > 1e-6)
+        fixed = [row for row, s2 in zip(Vt, S) if s2 > UNDETERMINED * top]
+        text = f"the observations do not tell apart the changes along {change} (every margin "
+        text += "stays the same)"
+        if len(fixed) == 1:
+            w = fixed[0] / fixed[0][int(np.argmax(np.abs(fixed[0])))]  # largest exponent +1
+            combo = " * ".join(f"{n}^{c:.3g}" if abs(c - 1) > 1e-3 else n
+                               for n, c in zip(names, w) if abs(c) > 1e-3)
+            text += f": only the combination {combo} is determined"
+        out["undetermined"].append(text)
+        warnings.append(text)
+    return out

@@ -69,6 +69,41 @@ class FrictionFit:
     def predict(self, speed) -> np.ndarray:
         return stribeck(np.asarray(speed, dtype=float), self.parameters)
 
+    @property
+    def correlation(self) -> np.ndarray:
+        """Correlation matrix of the free parameters (`free` order)."""
+        d = np.sqrt(np.clip(np.diag(self.covariance), 1e-300, None))
+        return self.covariance / np.outer(d, d)
+
+    @property
+    def condition_number(self) -> float:
+        """Condition number of the correlation matrix: 1 when the data determine each free
+        parameter on its own, large when a combination of them is all they determine."""
+        return float(np.linalg.cond(self.correlation))
+
+    def warnings(self) -> List[str]:
+        """What the data cannot tell: pairs of free parameters the data hardly separate
+        (|correlation| > CORRELATED), and a Stribeck exponent below 1 or poorly determined."""
+        out = []
+        r = self.correlation
+        for i in range(len(self.free)):
+            for j in range(i + 1, len(self.free)):
+                if abs(r[i, j]) > CORRELATED:
+                    a, b = self.free[i], self.free[j]
+                    how = "sum-like" if r[i, j] < 0 else "difference-like"
+                    out.append(f"{a} and {b} are correlated {r[i, j]:+.3f}: these data determine "
+                               f"a {how} combination of them far better than each one; measure "
+                               "over a wider speed range or fix one with --fix")
+        if "delta" in self.free:
+            d, se = self.parameters["delta"], self.std_errors["delta"]
+            if d < 1.0:
+                out.append(f"delta = {d:.4g} < 1: mu then has an infinite slope at zero slip "
+                           "(docs/model.md); unless the data demand it, fit with --fix delta=1")
+            elif not se <= 0.5 * d:
+                out.append(f"delta = {d:.4g} is poorly determined (standard error {se:.3g}, more "
+                           "than half its value): consider --fix delta=1")
+        return out
+
     def band(self, speed, level: float = 0.95) -> tuple:
         """(lower, upper) confidence band of the fitted curve at `speed` [rad/s] by the
         delta method: mu +- t * sqrt(g C g^T), g the gradient in the free parameters."""
@@ -149,6 +184,9 @@ def check_data(data: FrictionData, table: Optional[Table] = None) -> FrictionDat
 
 
 # --------------------------------------------------------------------------- fit
+
+#: |correlation| of two fitted parameters above which the data are said not to separate them
+CORRELATED = 0.98
 
 def _linear_start(v, mu, w, vs, delta):
     """mu_c, delta_mu by weighted linear least squares at a given omega_s, delta."""

@@ -66,6 +66,12 @@ def _main(args) -> int:
                                           or "none inside the bounds"))
     for line in C.describe(cal):
         print(line)
+    ident = C.identifiability(cal)
+    if len(ident["names"]) > 1:
+        print(f"condition number of the margins in ln({', '.join(ident['names'])}): "
+              f"{ident['condition_number']:.3g}")
+    for w in ident["warnings"]:
+        print(f"warning: {w}")
     print("note: " + C.NOTE)
     for f in files:
         print(f"wrote {final_path(f)}")

@@ -58,14 +58,13 @@ def _main(args) -> int:
                      f" = {units.slip_from_rad_s(v, p):.5g} m/s at R_E = {p.R_E:g} m)")
         tag = "fixed" if name in fit.fixed else f"+- {se:.5g}"
         print(f"  {name:9s} = {v:.6g} {ff.UNITS[name] if ff.UNITS[name] != '1' else ''} {tag}{extra}")
-    if "delta" in fit.free:
-        d, se = fit.parameters["delta"], fit.std_errors["delta"]
-        if d < 1.0:
-            print(f"warning: the fit gives delta = {d:.4g} < 1: mu then has an infinite slope at zero "
-                  "slip (docs/model.md); if the data do not demand it, fit with --fix delta=1")
-        elif not (se <= 0.5 * d):
-            print(f"warning: delta = {d:.4g} is poorly determined by these data (standard error "
-                  f"{se:.3g}); consider --fix delta=1")
+    r = fit.correlation
+    if len(fit.free) > 1:
+        print(f"  correlation of {', '.join(fit.free)} (condition number {fit.condition_number:.3g}):")
+        for name, row in zip(fit.free, r):
+            print(f"    {name:9s} " + " ".join(f"{x:+.3f}" for x in row))
+    for w in fit.warnings():
+        print(f"warning: {w}")
     for f in files:
         print(f"wrote {final_path(f)}")
     return 0

@@ -55,6 +55,9 @@ def friction_record(fit) -> dict:
         "free": fit.free,
         "fixed": fit.fixed,
         "covariance": {"names": fit.free, "matrix": fit.covariance.tolist()},
+        "correlation": {"names": fit.free, "matrix": fit.correlation.tolist()},
+        "condition_number": fit.condition_number,
+        "warnings": fit.warnings(),
         "n_points": fit.n_points,
         "rmse": fit.rmse,
         "r2": fit.r2,
@@ -154,6 +157,10 @@ def calibration_record(cal, rolling_radius: float, base_overrides: dict) -> dict
     }
     if cal.feasible is not None:
         out["feasible"] = cal.feasible
+    from harness.analysis.calibration import identifiability
+
+    out["identifiability"] = identifiability(cal)
+    out["warnings"] = out["identifiability"]["warnings"]
     return out
 
 
