@@ -30,15 +30,9 @@ def numpy_summary(eigs):
 
 
 def stuck_eigenvalues_numpy(F, p):
-    """numpy eigenvalues with the linings' tangential DOFs (0, 1) held: 5 DOFs, 10 states."""
-    M, C, K = physics.mass_damping_stiffness(F, 0.0, p)
-    keep = [2, 3, 4, 5, 6]
-    Mi = np.diag([1.0 / M[i] for i in keep])
-    Ck = np.array(C)[np.ix_(keep, keep)]
-    Kk = np.array(K)[np.ix_(keep, keep)]
-    n = len(keep)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ Kk, -Mi @ Ck]])
-    return np.linalg.eigvals(A)
+    """numpy eigenvalues with the linings' tangential DOFs (0, 1) held: 5 DOFs, 10 states
+    (harness.analysis.linear.stuck_eigenvalues, the harness's numpy solve)."""
+    return linear.stuck_eigenvalues(F, p)
 
 
 def assert_same(F, Omega, p, ref):
