@@ -1,0 +1,380 @@
+/* The native twin's model: the stick-slip stepping of discbrake7dof/stepper.py in C.
+ *
+ * Only control flow lives here (the x-block transition by scaling and squaring, the
+ * substep plan, the lining modes, event location by Illinois regula falsi), written
+ * line for line after stepper.py (StickSlipIntegrator: advance, _substep, _locate,
+ * _switch, refresh_modes, outputs). Every equation comes from dbk_model_gen.c, which
+ * harness/simulation/native_codegen.py generates from physics.py and stepper.py at
+ * build time. Standard C99 and libm only; no allocation (the state is one struct, so
+ * the FMU state is a copy of it).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifndef DBK_GEN /* the generated functions: static (tests compile them with DBK_GEN empty) */
+#if defined(__GNUC__)
+#define DBK_GEN static __attribute__((unused)) /* some are there for the term-by-term tests */
+#else
+#define DBK_GEN static
+#endif
+#endif
+#include "dbk_model_gen.c"
+
+#define DBK_STICK 0
+#define DBK_EVENT_TIME_TOL 1e-12      /* stepper.EVENT_TIME_TOL */
+#define DBK_MAX_EVENTS_PER_SUBSTEP 200 /* stepper.MAX_EVENTS_PER_SUBSTEP */
+#define DBK_N_ROW 25                  /* len(stepper.OUTPUT_NAMES) */
+
+typedef struct {
+    dbk_params p;
+    double max_step, mu_s, invR;
+    double A9[81];             /* stepper.XBlock._A */
+    double t, y[6], x[8];
+    int modes[2];
+    double n_substeps, n_events;
+    int have_last;             /* _last_F/_last_Omega known (not None) */
+    double last_F, last_Omega;
+    /* deterministic caches (functions of the above and of the arguments) */
+    int have_plan;
+    double plan_dt, plan_max_step, plan_h;
+    long plan_n;
+    double phi[72];            /* rows of exp(A9 key)[:8], 9 columns */
+    int have_coef, coef_mode[2];
+    double coef_F, coef_Omega, coef[DBK_N_COEF];
+} dbk_model;
+
+/* ---------------------------------------------------------------- set up */
+
+/* The reason a parameter set or max_step is refused (NULL: fine), as Parameters.validated
+ * and StickSlipIntegrator.__init__ check them; msg gets the text. */
+static const char *dbk_check(const dbk_params *p, const double *values, const char *const *names,
+                             const char *positive, double max_step, double min_max_step,
+                             char *msg, size_t n) {
+    for (int i = 0; i < DBK_N_PARAMS; i++) {
+        double v = values[i];
+        if (!isfinite(v)) {
+            snprintf(msg, n, "invalid parameter: parameter %s must be a finite number, got %.17g", names[i], v);
+            return msg;
+        }
+        if (positive[i] ? !(v > 0.0) : !(v >= 0.0)) {
+            snprintf(msg, n, "invalid parameter: parameter %s must be %s 0, got %.17g", names[i],
+                     positive[i] ? ">" : ">=", v);
+            return msg;
+        }
+    }
+    if (!(max_step > 0.0 && isfinite(max_step))) {
+        snprintf(msg, n, "invalid parameter: max_step must be a finite number > 0, got %.17g", max_step);
+        return msg;
+    }
+    if (max_step < min_max_step) {
+        snprintf(msg, n, "invalid parameter: max_step = %.17g s is below %g s, where RK4 is already "
+                 "at rounding level; it would only stall the host", max_step, min_max_step);
+        return msg;
+    }
+    double limit;
+    gen_rk4_step_limit(p, 0.0, &limit);
+    if (max_step > limit) {
+        snprintf(msg, n, "invalid parameter: max_step = %.17g s is beyond the RK4 stability limit "
+                 "%.3g s of the tangential motion (its fastest mode)", max_step, limit);
+        return msg;
+    }
+    return NULL;
+}
+
+static void dbk_init(dbk_model *m, const dbk_params *p, double max_step) {
+    memset(m, 0, sizeof *m);
+    m->p = *p;
+    m->max_step = max_step;
+    gen_static_mu(p, 0.0, &m->mu_s);
+    m->invR = 1.0 / p->R_E;
+    gen_xblock_matrix(p, m->A9);
+    m->modes[0] = m->modes[1] = 1;
+}
+
+/* set_initial: the 14-state vector (q, q') and the time */
+static void dbk_set_initial(dbk_model *m, const double *z, double t) {
+    const double y[6] = {z[0], z[1], z[2], z[7], z[8], z[9]};
+    const double x[8] = {z[3], z[4], z[5], z[6], z[10], z[11], z[12], z[13]};
+    memcpy(m->y, y, sizeof y);
+    memcpy(m->x, x, sizeof x);
+    m->t = t;
+    m->modes[0] = m->modes[1] = 1;
+    m->have_last = 0;
+}
+
+/* ---------------------------------------------------------------- the x-block */
+
+static void dbk_matmul(int n, const double *A, const double *B, double *out) {
+    double tmp[81];
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double s = 0.0;
+            for (int k = 0; k < n; k++) s += A[i * n + k] * B[k * n + j];
+            tmp[i * n + j] = s;
+        }
+    memcpy(out, tmp, sizeof(double) * n * n);
+}
+
+/* stepper._expm: scaling and squaring with 19 Taylor terms */
+static void dbk_expm(int n, const double *A, double *E) {
+    double norm = 0.0;
+    for (int i = 0; i < n; i++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += fabs(A[i * n + j]);
+        if (i == 0 || s > norm) norm = s;
+    }
+    int s = 0;
+    if (norm > 0.25) {
+        s = (int)ceil(log2(norm / 0.25));
+        if (s < 0) s = 0;
+    }
+    double scale = ldexp(1.0, -s), As[81], term[81];
+    for (int i = 0; i < n * n; i++) As[i] = A[i] * scale;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) E[i * n + j] = term[i * n + j] = (i == j) ? 1.0 : 0.0;
+    for (int k = 1; k < 20; k++) {
+        dbk_matmul(n, term, As, term);
+        for (int i = 0; i < n * n; i++) term[i] = term[i] / k;
+        for (int i = 0; i < n * n; i++) E[i] = E[i] + term[i];
+    }
+    for (int k = 0; k < s; k++) dbk_matmul(n, E, E, E);
+}
+
+/* stepper._affine_rows: sum of the nonzero a_j x_j in order, then g F */
+static double dbk_affine(const double *row, int n, const double *x, double g, double F) {
+    double acc = 0.0;
+    int any = 0;
+    for (int j = 0; j < n; j++)
+        if (row[j] != 0.0) { double term = row[j] * x[j]; acc = any ? acc + term : term; any = 1; }
+    if (g != 0.0) { double term = g * F; acc = any ? acc + term : term; any = 1; }
+    return any ? acc : 0.0;
+}
+
+/* XBlock accelerations (x1'', x2'', xc'', xd'') at X, F */
+static void dbk_x_acc(const dbk_model *m, const double *X, double F, double *out) {
+    for (int r = 0; r < 4; r++) out[r] = dbk_affine(&m->A9[(4 + r) * 9], 8, X, m->A9[(4 + r) * 9 + 8], F);
+}
+
+/* _plan: substeps and the x transition of a communication step dt (cached by dt) */
+static void dbk_plan(dbk_model *m, double dt) {
+    if (m->have_plan && m->plan_dt == dt && m->plan_max_step == m->max_step) return;
+    long n = (long)ceil(dt / m->max_step - 1e-9);
+    if (n < 1) n = 1;
+    char text[40];
+    snprintf(text, sizeof text, "%.12g", dt);  /* XBlock.stepper: keyed by h to 12 digits */
+    double key = strtod(text, NULL), Ak[81], E[81];
+    for (int i = 0; i < 81; i++) Ak[i] = m->A9[i] * key;
+    dbk_expm(9, Ak, E);
+    for (int r = 0; r < 8; r++) memcpy(&m->phi[r * 9], &E[r * 9], 9 * sizeof(double));
+    m->plan_dt = dt; m->plan_max_step = m->max_step; m->plan_n = n; m->plan_h = dt / (double)n;
+    m->have_plan = 1;
+}
+
+/* ---------------------------------------------------------------- the y-block */
+
+static int dbk_index(const dbk_model *m) {
+    return 9 * (m->p.delta != 1.0) + 3 * (m->modes[0] + 1) + (m->modes[1] + 1);
+}
+
+static const double *dbk_coef(dbk_model *m, double F, double Omega) {
+    if (!(m->have_coef && m->coef_F == F && m->coef_Omega == Omega && m->coef_mode[0] == m->modes[0]
+          && m->coef_mode[1] == m->modes[1])) {
+        gen_coef_table[dbk_index(m)](&m->p, m->mu_s, F, Omega, m->coef);
+        m->have_coef = 1; m->coef_F = F; m->coef_Omega = Omega;
+        m->coef_mode[0] = m->modes[0]; m->coef_mode[1] = m->modes[1];
+    }
+    return m->coef;
+}
+
+static void dbk_rk4(dbk_model *m, double F, double Omega, const double *y, double h, double *out) {
+    const double *c = dbk_coef(m, F, Omega);
+    gen_rk4_table[dbk_index(m)](c, y, h, out);
+}
+
+static double dbk_stick_force(const dbk_model *m, int i, const double *y) {
+    return m->p.c2 * (y[3 + i] - y[5]) + m->p.k2 * (y[i] - y[2]);
+}
+
+/* the holds() closure of stepper._rk4_source: 2 strictly, 1 holds, 0 not */
+static int dbk_holds(const dbk_model *m, const double *y, double F, double Omega) {
+    if (F <= 0.0) return 1;
+    double g[2], limit = F * m->mu_s;
+    int strict = 1;
+    for (int i = 0; i < 2; i++) {
+        if (m->modes[i] > 0) g[i] = Omega - y[3 + i] * m->invR;
+        else if (m->modes[i] < 0) g[i] = y[3 + i] * m->invR - Omega;
+        else g[i] = limit - fabs(m->p.c2 * (y[3 + i] - y[5]) + m->p.k2 * (y[i] - y[2]));
+        strict = strict && (m->modes[i] ? g[i] > 0.0 : g[i] >= 0.0);
+    }
+    if (strict) return 2;
+    return g[0] >= 0.0 && g[1] >= 0.0;
+}
+
+/* _guards: >= 0 while the current mode holds */
+static void dbk_guards(const dbk_model *m, const double *y, double F, double Omega, double *g) {
+    for (int i = 0; i < 2; i++) {
+        if (F <= 0.0) g[i] = 1.0;
+        else if (m->modes[i] == DBK_STICK) g[i] = F * m->mu_s - fabs(dbk_stick_force(m, i, y));
+        else g[i] = (double)m->modes[i] * (Omega - y[3 + i] / m->p.R_E);
+    }
+}
+
+/* refresh_modes: make the modes consistent with new inputs */
+static void dbk_refresh_modes(dbk_model *m, double F, double Omega) {
+    double V = Omega * m->p.R_E;
+    for (int i = 0; i < 2; i++) {
+        double v_rel = Omega - m->y[3 + i] / m->p.R_E;
+        int mode = m->modes[i];
+        if (F <= 0.0) { m->modes[i] = v_rel >= 0.0 ? 1 : -1; continue; }
+        if (mode == DBK_STICK) {
+            if (fabs(m->y[3 + i] - V) <= 1e-12 * (fabs(V) + 1e-3)) {
+                if (m->y[3 + i] != V) m->y[3 + i] = V;
+                double Freq = dbk_stick_force(m, i, m->y);
+                if (fabs(Freq) > F * m->mu_s) m->modes[i] = Freq > 0.0 ? 1 : -1;
+            } else {
+                m->modes[i] = v_rel > 0.0 ? 1 : -1;
+            }
+        } else if (v_rel * mode > 0.0) {
+        } else if (v_rel == 0.0) {
+            double Freq = dbk_stick_force(m, i, m->y);
+            if (fabs(Freq) <= F * m->mu_s) m->modes[i] = DBK_STICK;
+            else m->modes[i] = Freq > 0.0 ? 1 : -1;
+        } else {
+            m->modes[i] = v_rel > 0.0 ? 1 : -1;
+        }
+    }
+}
+
+/* _locate: the time (<= h) just past the zero of guard i, and the state there */
+static double dbk_locate(dbk_model *m, const double *y0, double h, int i, double g0, double g1,
+                         double F, double Omega, double t_limit, double *yb) {
+    double a = 0.0, b = h, ga = g0, gb = g1, yt[6], g[2];
+    int have_yb = 0, side = 0;
+    for (int it = 0; it < 100; it++) {
+        if (b - a <= DBK_EVENT_TIME_TOL || a >= t_limit) break;
+        double t = gb != ga ? b - gb * (b - a) / (gb - ga) : 0.5 * (a + b);
+        if (!(a < t && t < b)) t = 0.5 * (a + b);
+        dbk_rk4(m, F, Omega, y0, t, yt);
+        dbk_guards(m, yt, F, Omega, g);
+        if (g[i] < 0.0) {
+            b = t; gb = g[i]; memcpy(yb, yt, sizeof yt); have_yb = 1;
+            if (side == -1) ga *= 0.5;
+            side = -1;
+        } else {
+            a = t; ga = g[i];
+            if (side == 1) gb *= 0.5;
+            side = 1;
+        }
+    }
+    if (!have_yb) dbk_rk4(m, F, Omega, y0, b, yb);
+    return b;
+}
+
+/* _switch: the mode changes that hold just past an event */
+static void dbk_switch(dbk_model *m, double *y, double F, double Omega) {
+    double V = Omega * m->p.R_E, g[2];
+    dbk_guards(m, y, F, Omega, g);
+    for (int i = 0; i < 2; i++) {
+        if (g[i] >= 0.0) continue;
+        double Freq = dbk_stick_force(m, i, y);
+        if (m->modes[i] != DBK_STICK && fabs(Freq) <= F * m->mu_s) {
+            m->modes[i] = DBK_STICK;
+            y[3 + i] = V;
+        } else {
+            m->modes[i] = Freq > 0.0 ? 1 : -1;
+        }
+    }
+}
+
+/* _substep: one substep of h with its events; 0 fine, -1 switching did not settle */
+static int dbk_substep(dbk_model *m, double h, double F, double Omega) {
+    double y[6], y_new[6], y_ev[6], y_i[6], g_new[2], g_old[2];
+    memcpy(y, m->y, sizeof y);
+    double remaining = h;
+    for (int it = 0; it < DBK_MAX_EVENTS_PER_SUBSTEP; it++) {
+        dbk_rk4(m, F, Omega, y, remaining, y_new);
+        if (dbk_holds(m, y_new, F, Omega)) {
+            memcpy(m->y, y_new, sizeof y_new);
+            m->n_substeps += 1;
+            return 0;
+        }
+        dbk_guards(m, y_new, F, Omega, g_new);
+        dbk_guards(m, y, F, Omega, g_old);
+        double tau = remaining;
+        int ev_is_new = 1;
+        memcpy(y_ev, y_new, sizeof y_new);
+        for (int i = 0; i < 2; i++) {
+            if (g_new[i] < 0.0) {
+                double g0 = (0.0 > g_old[i]) ? 0.0 : g_old[i];
+                double t_i = dbk_locate(m, y, remaining, i, g0, g_new[i], F, Omega, tau, y_i);
+                if (t_i < tau || ev_is_new) { tau = t_i; memcpy(y_ev, y_i, sizeof y_i); ev_is_new = 0; }
+            }
+        }
+        remaining -= tau;
+        m->n_events += 1;
+        memcpy(y, y_ev, sizeof y);
+        dbk_switch(m, y, F, Omega);
+        if (remaining <= DBK_EVENT_TIME_TOL) {
+            memcpy(m->y, y, sizeof y);
+            m->n_substeps += 1;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* advance: all states by dt with F and Omega held; 0 fine, else msg (state unchanged) */
+static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *msg, size_t n) {
+    if (!(0.0 < dt && dt < INFINITY)) {
+        snprintf(msg, n, "communication step must be a finite number > 0, got %.17g", dt);
+        return -1;
+    }
+    dbk_model backup = *m;
+    dbk_plan(m, dt);
+    double X[8];
+    for (int r = 0; r < 8; r++) X[r] = dbk_affine(&m->phi[r * 9], 8, m->x, m->phi[r * 9 + 8], F);
+    memcpy(m->x, X, sizeof X);
+    dbk_refresh_modes(m, F, Omega);
+    for (long k = 0; k < m->plan_n; k++) {
+        if (dbk_substep(m, m->plan_h, F, Omega) != 0) {
+            snprintf(msg, n, "stick-slip switching did not settle within one substep at t = %.9g s", m->t);
+            *m = backup;
+            return -1;
+        }
+    }
+    m->t += dt;
+    m->last_F = F; m->last_Omega = Omega; m->have_last = 1;
+    double check = 0.0;
+    for (int i = 0; i < 6; i++) check += m->y[i];
+    for (int i = 0; i < 8; i++) check += m->x[i];
+    if (check - check != 0.0) {
+        snprintf(msg, n, "the state became non-finite at t = %.9g s", m->t);
+        *m = backup;
+        return -1;
+    }
+    return 0;
+}
+
+/* outputs: the row of stepper.OUTPUT_NAMES at the current state and inputs */
+static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
+    if (!m->have_last || F != m->last_F || Omega != m->last_Omega) dbk_refresh_modes(m, F, Omega);
+    double xa[4], rep[5];
+    dbk_x_acc(m, m->x, F, xa);
+    const double *c = dbk_coef(m, F, Omega);
+    gen_report_table[dbk_index(m)](c, m->y, rep);
+    double mu1, mu2;
+    if (F > 0.0) { mu1 = fabs(rep[3]) / F; mu2 = fabs(rep[4]) / F; }
+    else {
+        gen_stribeck_mu(&m->p, Omega - m->y[3] / m->p.R_E, &mu1);
+        gen_stribeck_mu(&m->p, Omega - m->y[4] / m->p.R_E, &mu2);
+    }
+    const double *y = m->y, *x = m->x;
+    const double out[DBK_N_ROW] = {rep[0], rep[1], rep[2], xa[0], xa[1], xa[2], xa[3],
+                                   y[0], y[1], y[2], x[0], x[1], x[2], x[3],
+                                   y[3], y[4], y[5], x[4], x[5], x[6], x[7], rep[3], rep[4], mu1, mu2};
+    memcpy(row, out, sizeof out);
+}
+
+#include "dbk_stability.c"

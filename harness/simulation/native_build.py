@@ -1,0 +1,287 @@
+"""Build the native twin of the brake FMU: DiscBrake7DOF-native.fmu (FMI 2.0 CS, C, no Python).
+
+    python build_fmu.py --native [--parameters FILE.ssv] [--output X.fmu]
+
+One model, not two:
+
+* the variables (names, value references, causalities, units, display units, bounds, start
+  values, descriptions) are those of the reference build: the pythonfmu FMU is built first
+  (``build.build_brake``, from ``interface.py``, with the same baked parameter set) and its
+  modelDescription.xml is the twin's, with its own GUID, ``needsExecutionTool="false"`` and
+  ``<SourceFiles>``; the C variable table (``dbk_interface_gen.h``) is generated from it;
+* the equations are generated from ``physics.py`` and the RK4 closures of ``stepper.py``
+  (``native_codegen``: ``dbk_model_gen.c``); the C files of ``fmu_src/native/`` hold only
+  control flow (the stepping of stepper.py, line for line) and the FMI plumbing.
+
+The generated files are made at build time and shipped in the FMU's ``sources/`` (nothing
+generated is committed). The shared library is compiled here with the system C compiler:
+C99, ``-Wall -Wextra -Werror``, libc and libm only, with the FMI 2 headers fmpy ships.
+No compiler: ``NativeBuildUnavailable`` (build_fmu.py --native exits 2 naming it).
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from harness.paths import ARTIFACTS, FMU_SRC
+
+NATIVE_SRC = FMU_SRC / "native"
+"""The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
+dbk_stability.c (eigenvalues)."""
+
+DEFAULT_NATIVE_FMU = ARTIFACTS / "DiscBrake7DOF-native.fmu"
+SOURCE_FILES = ("fmi2_cs.c", "dbk_model.c", "dbk_stability.c")
+GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
+#: the one file a host compiles (it includes the others): <SourceFiles>
+COMPILED = "fmi2_cs.c"
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fvisibility=default",
+          "-Wall", "-Wextra", "-Werror")
+
+
+class NativeBuildUnavailable(RuntimeError):
+    """What the native build needs is missing (a C compiler, fmpy's FMI headers)."""
+
+
+def compiler() -> str:
+    """The system C compiler (gcc, else cc) or NativeBuildUnavailable naming what is missing."""
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise NativeBuildUnavailable("no C compiler: neither gcc nor cc is on PATH "
+                                     "(install gcc, e.g. apt-get install gcc)")
+    return cc
+
+
+def fmi_headers() -> Path:
+    """The folder of the FMI 2.0 headers fmpy ships (fmpy/c-code)."""
+    try:
+        import fmpy
+    except ImportError as exc:  # pragma: no cover - fmpy is a dependency
+        raise NativeBuildUnavailable(f"fmpy is not installed ({exc})") from exc
+    folder = Path(fmpy.__file__).parent / "c-code"
+    if not (folder / "fmi2Functions.h").is_file():
+        raise NativeBuildUnavailable(f"fmpy's FMI 2 headers are missing (no {folder / 'fmi2Functions.h'})")
+    return folder
+
+
+def unavailable_reason() -> str | None:
+    """Why the twin cannot be built here (None: it can)."""
+    try:
+        compiler()
+        fmi_headers()
+    except NativeBuildUnavailable as exc:
+        return str(exc)
+    return None
+
+
+def _modules(src: Path):
+    from harness.simulation.build import _load
+
+    core = _load(Path(src) / "discbrake7dof").__name__
+    return tuple(importlib.import_module(f"{core}.{m}") for m in ("physics", "stepper", "interface"))
+
+
+# ---------------------------------------------------------------------------- generated parts
+
+def variables_of(xml_text: bytes) -> list[dict]:
+    """The ScalarVariables of a modelDescription: name, vr, type, causality, start."""
+    root = ET.fromstring(xml_text)
+    out = []
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        kind = next(iter(sv))
+        out.append({"name": sv.get("name"), "vr": int(sv.get("valueReference")), "type": kind.tag,
+                    "causality": sv.get("causality"), "start": kind.get("start")})
+    return out
+
+
+def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC) -> str:
+    """dbk_interface_gen.h: the variable table of the FMU (from its modelDescription and
+    interface.py) and the parameter rules (from physics.Parameters.validated)."""
+    physics, stepper, interface = _modules(src)
+    variables = variables_of(xml_text)
+    by_name = {v["name"]: v for v in variables}
+    vrs = [v["vr"] for v in variables]
+    if vrs != list(range(len(vrs))):
+        raise RuntimeError("the native twin needs value references 0..n-1 in order")
+    expected = (list(interface.INPUTS) + list(interface.OUTPUTS) + list(interface.INTEGER_OUTPUTS)
+                + list(interface.PARAMETERS) + [n for n, s in interface.SETTINGS.items() if s[0] == "Real"]
+                + [n for n, s in interface.SETTINGS.items() if s[0] == "Boolean"])
+    if sorted(expected) != sorted(by_name):
+        raise RuntimeError("modelDescription variables differ from interface.py's tables")
+    row = list(stepper.OUTPUT_NAMES) + ["clamp_force", "brake_torque"]
+    row0 = by_name[row[0]]["vr"]
+    if [by_name[n]["vr"] for n in row] != list(range(row0, row0 + len(row))):
+        raise RuntimeError("the outputs of stepper.OUTPUT_NAMES are not consecutive")
+    caus = {"input": "i", "output": "o", "parameter": "p"}
+    typ = {"Real": "R", "Integer": "I", "Boolean": "B"}
+    lines = ["/* GENERATED by harness/simulation/native_build.py from modelDescription.xml and",
+             " * discbrake7dof/interface.py: do not edit (rebuild the native FMU). */",
+             "typedef struct { const char *name; char type, causality; double start; } dbk_var;",
+             f'#define DBK_GUID "{guid}"', f"#define DBK_N_VARS {len(variables)}",
+             f"#define DBK_VR_ROW0 {row0}",
+             f"#define DBK_MIN_MAX_STEP {stepper.MIN_MAX_STEP!r}"]
+    for name in ("brake_pressure", "disc_speed", "clamp_force", "brake_torque", "growth_rate",
+                 "unstable_frequency", "stuck1", "stuck2", "n_unstable", "max_step",
+                 "start_at_equilibrium"):
+        lines.append(f"#define DBK_VR_{name.upper()} {by_name[name]['vr']}")
+    rows = []
+    for v in variables:
+        start = v["start"]
+        if v["type"] == "Boolean":
+            value = "1.0" if start == "true" else "0.0"
+        elif start is None:
+            value = "0.0"
+        else:
+            value = repr(float(start))
+        rows.append(f'    {{"{v["name"]}", \'{typ[v["type"]]}\', \'{caus[v["causality"]]}\', {value}}}')
+    lines.append("static const dbk_var dbk_vars[DBK_N_VARS] = {\n" + ",\n".join(rows) + "\n};")
+    from dataclasses import fields
+
+    names = [f.name for f in fields(physics.Parameters)]
+    positive = []
+    for n in names:  # the rule validated() applies: refuses 0 (> 0) or accepts it (>= 0)
+        try:
+            physics.Parameters().with_values(**{n: 0.0}).validated()
+            positive.append(0)
+        except ValueError:
+            positive.append(1)
+        try:
+            physics.Parameters().with_values(**{n: -1.0}).validated()
+            raise RuntimeError(f"parameter {n} accepts negative values: the C checks assume not")
+        except ValueError:
+            pass
+    lines.append("static const char *const dbk_param_names[DBK_N_PARAMS] = {"
+                 + ", ".join(f'"{n}"' for n in names) + "};")
+    lines.append("static const char dbk_param_positive[DBK_N_PARAMS] = {"
+                 + ", ".join(map(str, positive)) + "};")
+    lines.append("static const int dbk_param_vr[DBK_N_PARAMS] = {"
+                 + ", ".join(str(by_name[n]["vr"]) for n in names) + "};")
+    return "\n".join(lines) + "\n"
+
+
+def model_source(src: Path = FMU_SRC) -> str:
+    """dbk_model_gen.c: the equations, generated from physics.py and stepper.py."""
+    from harness.simulation import native_codegen
+
+    physics, stepper, _ = _modules(src)
+    return "#include <math.h>\n" + native_codegen.generate(physics, stepper)
+
+
+def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC) -> Path:
+    """The twin's complete C sources (hand-written and generated) into folder."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in SOURCE_FILES:
+        shutil.copy(Path(src) / "native" / name, folder / name)
+    (folder / "dbk_model_gen.c").write_text(model_source(src))
+    (folder / "dbk_interface_gen.h").write_text(interface_header(xml_text, guid, src))
+    return folder
+
+
+def compile_shared(sources: Path, output: Path, extra: tuple = ()) -> Path:
+    """Compile sources/fmi2_cs.c into the shared library output (or raise with gcc's output)."""
+    cc = compiler()
+    cmd = [cc, *CFLAGS, *extra, "-shared", "-I", str(sources), "-I", str(fmi_headers()),
+           str(Path(sources) / COMPILED), "-o", str(output), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the native twin failed:\n{' '.join(cmd)}\n{proc.stderr}")
+    return Path(output)
+
+
+def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
+    """A shared library exporting the generated equations (gen_*) and the stepping, for tests
+    (ctypes): the same sources, with DBK_GEN empty so nothing is static."""
+    with tempfile.TemporaryDirectory(prefix="dbk_model_") as tmp:
+        tmp = Path(tmp)
+        for name in ("dbk_model.c", "dbk_stability.c"):
+            shutil.copy(Path(src) / "native" / name, tmp / name)
+        (tmp / "dbk_model_gen.c").write_text(model_source(src))
+        (tmp / "lib.c").write_text('#include "dbk_model.c"\n'
+                                   "size_t dbk_model_size(void) { return sizeof(dbk_model); }\n"
+                                   "void dbk_api_init(dbk_model *m, const dbk_params *p, double h) "
+                                   "{ dbk_init(m, p, h); }\n"
+                                   "void dbk_api_set_initial(dbk_model *m, const double *z) "
+                                   "{ dbk_set_initial(m, z, 0.0); }\n"
+                                   "int dbk_api_advance(dbk_model *m, double dt, double F, double W) "
+                                   "{ char msg[256]; return dbk_advance(m, dt, F, W, msg, sizeof msg); }\n"
+                                   "void dbk_api_outputs(dbk_model *m, double F, double W, double *row) "
+                                   "{ dbk_outputs(m, F, W, row); }\n"
+                                   "int dbk_api_live(const dbk_params *p, double F, double W, int *n, "
+                                   "double *g, double *f) { return dbk_live_outputs(p, F, W, n, g, f); }\n")
+        cc = compiler()
+        cmd = [cc, *CFLAGS, "-Wno-unused-function", "-DDBK_GEN=", "-shared", "-I", str(tmp),
+               str(tmp / "lib.c"), "-o", str(output), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling the model library failed:\n{proc.stderr}")
+    return Path(output)
+
+
+# ---------------------------------------------------------------------------- the FMU
+
+def native_description(xml_text: bytes, guid: str) -> bytes:
+    """The twin's modelDescription: the reference build's, with its own GUID, no execution
+    tool, and the C sources listed."""
+    from harness.simulation.build import _pretty, parse_bare
+
+    root = parse_bare(xml_text)
+    root.set("guid", guid)
+    root.set("generationTool", "discbrake native twin (harness/simulation/native_build.py)")
+    root.set("description", root.get("description", "") + " [native C twin: no Python needed]")
+    cs = root.find("CoSimulation")
+    cs.set("needsExecutionTool", "false")
+    for old in cs.findall("SourceFiles"):
+        cs.remove(old)
+    files = ET.SubElement(cs, "SourceFiles")
+    ET.SubElement(files, "File", name=COMPILED)
+    return _pretty(root)
+
+
+def build_native(output: str | Path = DEFAULT_NATIVE_FMU, parameters: dict | None = None,
+                 source: str | None = None, src: Path = FMU_SRC) -> Path:
+    """Build the native twin at output; return its path. parameters/source: a baked parameter
+    set, as for build.build_brake (its start values become the twin's)."""
+    from harness.simulation.build import build_brake
+
+    compiler()
+    fmi_headers()
+    output = Path(output).resolve()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="native_build_") as tmp:
+        tmp = Path(tmp)
+        ref = build_brake(tmp / "DiscBrake7DOF.fmu", parameters, source)
+        with zipfile.ZipFile(ref) as z:
+            ref_xml = z.read("modelDescription.xml")
+        guid = "{" + str(uuid.uuid4()) + "}"
+        xml = native_description(ref_xml, guid)
+        identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
+        sources = write_sources(tmp / "sources", xml, guid, src)
+        lib = compile_shared(sources, tmp / f"{identifier}.so")
+        part = Path(str(output) + ".part")
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml)
+            z.write(lib, f"binaries/linux64/{identifier}.so")
+            for f in sorted(sources.iterdir()):
+                z.write(f, f"sources/{f.name}")
+            if parameters:
+                z.writestr("resources/parameter_set.json", json.dumps(
+                    {"source": source or "parameters given to the build", "values": dict(parameters)},
+                    indent=1))
+        part.replace(output)
+    return output
+
+
+def is_native(path: str | Path) -> bool:
+    """True for an FMU that needs no execution tool and carries the twin's sources."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return f"sources/{COMPILED}" in z.namelist() and "resources/DiscBrake7DOF.py" not in z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
