@@ -2,12 +2,17 @@
 """Build the DiscBrake7DOF FMU (FMI 2.0 Co-Simulation) with pythonfmu.
 
     python build_fmu.py [--output artifacts/DiscBrake7DOF.fmu]
+    python build_fmu.py --native [--parameters FILE.ssv] [--output artifacts/DiscBrake7DOF-native.fmu]
 
 A thin command line over the build routine of the package, harness.simulation.build
 (also ``python -m harness.simulation.build brake``): the slave fmu_src/DiscBrake7DOF.py
 with the discbrake7dof package and the slave foundation fmu_src/fmi_slave.py, and
 modelDescription.xml rewritten with units, display units, bounds and InitialUnknowns.
 The result passes fmpy.validation.validate_fmu with no problems.
+
+--native builds the brake's native C twin instead (harness.simulation.native_build): the
+same variables, its equations generated from the same physics.py, compiled here with the
+system C compiler (exit 2 naming what is missing if there is none).
 """
 from __future__ import annotations
 

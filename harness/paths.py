@@ -48,6 +48,9 @@ ARTIFACTS = Path(os.environ.get("DISCBRAKE_ARTIFACTS") or Path.cwd() / "artifact
 DEFAULT_FMU = ARTIFACTS / "DiscBrake7DOF.fmu"
 """Where the brake FMU is built by default."""
 
+DEFAULT_NATIVE_FMU = ARTIFACTS / "DiscBrake7DOF-native.fmu"
+"""Where the native C twin of the brake FMU is built by default (build_fmu.py --native)."""
+
 DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
 """Where the quarter-vehicle FMU is built by default."""
 

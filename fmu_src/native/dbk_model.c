@@ -41,6 +41,8 @@ typedef struct {
     double plan_dt, plan_max_step, plan_h;
     long plan_n;
     double phi[72];            /* rows of exp(A9 key)[:8], 9 columns */
+    int n_event_log;           /* the stick/slip events of the last step: their times */
+    double event_t[8];
     int have_coef, coef_mode[2];
     double coef_F, coef_Omega, coef[DBK_N_COEF];
 } dbk_model;
@@ -289,10 +291,10 @@ static void dbk_switch(dbk_model *m, double *y, double F, double Omega) {
 }
 
 /* _substep: one substep of h with its events; 0 fine, -1 switching did not settle */
-static int dbk_substep(dbk_model *m, double h, double F, double Omega) {
+static int dbk_substep(dbk_model *m, double h, double F, double Omega, double t0) {
     double y[6], y_new[6], y_ev[6], y_i[6], g_new[2], g_old[2];
     memcpy(y, m->y, sizeof y);
-    double remaining = h;
+    double remaining = h, elapsed = 0.0;
     for (int it = 0; it < DBK_MAX_EVENTS_PER_SUBSTEP; it++) {
         dbk_rk4(m, F, Omega, y, remaining, y_new);
         if (dbk_holds(m, y_new, F, Omega)) {
@@ -313,6 +315,8 @@ static int dbk_substep(dbk_model *m, double h, double F, double Omega) {
             }
         }
         remaining -= tau;
+        elapsed += tau;
+        if (m->n_event_log < 8) m->event_t[m->n_event_log++] = t0 + elapsed;
         m->n_events += 1;
         memcpy(y, y_ev, sizeof y);
         dbk_switch(m, y, F, Omega);
@@ -337,8 +341,9 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
     for (int r = 0; r < 8; r++) X[r] = dbk_affine(&m->phi[r * 9], 8, m->x, m->phi[r * 9 + 8], F);
     memcpy(m->x, X, sizeof X);
     dbk_refresh_modes(m, F, Omega);
+    m->n_event_log = 0;
     for (long k = 0; k < m->plan_n; k++) {
-        if (dbk_substep(m, m->plan_h, F, Omega) != 0) {
+        if (dbk_substep(m, m->plan_h, F, Omega, m->t + (double)k * m->plan_h) != 0) {
             snprintf(msg, n, "stick-slip switching did not settle within one substep at t = %.9g s", m->t);
             *m = backup;
             return -1;

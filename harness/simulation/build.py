@@ -277,12 +277,26 @@ def main(argv=None, target: str | None = None) -> int:
                         help="where to write the FMU (default: artifacts/<name>.fmu, see "
                              "harness.paths.ARTIFACTS)")
     if target in (None, "brake"):
+        parser.add_argument("--native", action="store_true",
+                            help="build the native C twin instead (artifacts/DiscBrake7DOF-native.fmu: "
+                                 "FMI 2.0 CS compiled here with the system C compiler, no Python "
+                                 "needed by the host; exit 2 if no compiler)")
         parser.add_argument("--parameters", metavar="FILE.ssv", type=Path, default=None,
                             help="bake this SSP parameter set in as the brake FMU's start values "
                                  "(a new GUID; the description names the file)")
     args = parser.parse_args(argv)
     which = target or args.target
     build, default_output, _ = TARGETS[which]
+    if getattr(args, "native", False):
+        if which != "brake":
+            parser.error("--native builds the brake FMU's twin: build the brake FMU")
+        from harness.simulation import native_build
+
+        build, default_output = native_build.build_native, native_build.DEFAULT_NATIVE_FMU
+        reason = native_build.unavailable_reason()
+        if reason:
+            print(f"{parser.prog}: error: cannot build the native twin: {reason}", file=sys.stderr)
+            return 2
     output = args.output or default_output
     if output.suffix != ".fmu":
         parser.error(f"--output must end in .fmu, got {output}")

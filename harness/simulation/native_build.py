@@ -30,13 +30,12 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.paths import ARTIFACTS, FMU_SRC
+from harness.paths import DEFAULT_NATIVE_FMU, FMU_SRC
 
 NATIVE_SRC = FMU_SRC / "native"
 """The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
 dbk_stability.c (eigenvalues)."""
 
-DEFAULT_NATIVE_FMU = ARTIFACTS / "DiscBrake7DOF-native.fmu"
 SOURCE_FILES = ("fmi2_cs.c", "dbk_model.c", "dbk_stability.c")
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
 #: the one file a host compiles (it includes the others): <SourceFiles>
@@ -100,10 +99,25 @@ def variables_of(xml_text: bytes) -> list[dict]:
     return out
 
 
-def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC) -> str:
+def exact_starts(physics, interface, parameters: dict | None) -> dict:
+    """The start values the pythonfmu FMU runs with, as doubles (its slave takes them from
+    physics.Parameters and interface.SETTINGS with the baked set, not from the modelDescription,
+    whose start attributes pythonfmu writes to 16 digits)."""
+    baked = dict(parameters or {})
+    values = physics.Parameters(**{k: v for k, v in baked.items()
+                                   if k in interface.PARAMETERS}).as_dict()
+    values.update({n: baked.get(n, s[2]) for n, s in interface.SETTINGS.items()})
+    values.update({n: s[2] for n, s in interface.INPUTS.items()})
+    return values
+
+
+def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC,
+                     parameters: dict | None = None) -> str:
     """dbk_interface_gen.h: the variable table of the FMU (from its modelDescription and
-    interface.py) and the parameter rules (from physics.Parameters.validated)."""
+    interface.py; start values as exact doubles, see exact_starts) and the parameter rules
+    (from physics.Parameters.validated). parameters: the baked set, if any."""
     physics, stepper, interface = _modules(src)
+    exact = exact_starts(physics, interface, parameters)
     variables = variables_of(xml_text)
     by_name = {v["name"]: v for v in variables}
     vrs = [v["vr"] for v in variables]
@@ -135,10 +149,16 @@ def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC) -> str:
         start = v["start"]
         if v["type"] == "Boolean":
             value = "1.0" if start == "true" else "0.0"
+            if bool(exact[v["name"]]) != (start == "true"):
+                raise RuntimeError(f"start of {v['name']} differs from the slave's")
         elif start is None:
             value = "0.0"
         else:
-            value = repr(float(start))
+            x = float(exact[v["name"]])
+            if abs(x - float(start)) > 1e-15 * abs(x):
+                raise RuntimeError(f"start of {v['name']}: {start} in the modelDescription, {x!r} "
+                                   "in the slave")
+            value = repr(x)
         rows.append(f'    {{"{v["name"]}", \'{typ[v["type"]]}\', \'{caus[v["causality"]]}\', {value}}}')
     lines.append("static const dbk_var dbk_vars[DBK_N_VARS] = {\n" + ",\n".join(rows) + "\n};")
     from dataclasses import fields
@@ -173,14 +193,15 @@ def model_source(src: Path = FMU_SRC) -> str:
     return "#include <math.h>\n" + native_codegen.generate(physics, stepper)
 
 
-def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC) -> Path:
+def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
+                  parameters: dict | None = None) -> Path:
     """The twin's complete C sources (hand-written and generated) into folder."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     for name in SOURCE_FILES:
         shutil.copy(Path(src) / "native" / name, folder / name)
     (folder / "dbk_model_gen.c").write_text(model_source(src))
-    (folder / "dbk_interface_gen.h").write_text(interface_header(xml_text, guid, src))
+    (folder / "dbk_interface_gen.h").write_text(interface_header(xml_text, guid, src, parameters))
     return folder
 
 
@@ -213,6 +234,10 @@ def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
                                    "{ char msg[256]; return dbk_advance(m, dt, F, W, msg, sizeof msg); }\n"
                                    "void dbk_api_outputs(dbk_model *m, double F, double W, double *row) "
                                    "{ dbk_outputs(m, F, W, row); }\n"
+                                   "int dbk_api_events(const dbk_model *m, double *t) "
+                                   "{ for (int i = 0; i < m->n_event_log; i++) t[i] = m->event_t[i]; "
+                                   "return m->n_event_log; }\n"
+                                   "int dbk_api_modes(const dbk_model *m, int i) { return m->modes[i]; }\n"
                                    "int dbk_api_live(const dbk_params *p, double F, double W, int *n, "
                                    "double *g, double *f) { return dbk_live_outputs(p, F, W, n, g, f); }\n")
         cc = compiler()
@@ -262,7 +287,7 @@ def build_native(output: str | Path = DEFAULT_NATIVE_FMU, parameters: dict | Non
         guid = "{" + str(uuid.uuid4()) + "}"
         xml = native_description(ref_xml, guid)
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
-        sources = write_sources(tmp / "sources", xml, guid, src)
+        sources = write_sources(tmp / "sources", xml, guid, src, parameters)
         lib = compile_shared(sources, tmp / f"{identifier}.so")
         part = Path(str(output) + ".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:

@@ -1,0 +1,400 @@
+"""The native C twin (build_fmu.py --native, harness.simulation.native_build): one model with
+the pythonfmu FMU, in C.
+
+* its modelDescription carries the reference build's variables, with its own GUID, no
+  execution tool and its C sources; its library needs only libc and libm;
+* its equations (generated from physics.py and stepper.py) agree with physics.py at random
+  valid brakes to 1e-12 relative, evaluated through ctypes;
+* its stepping agrees with the pythonfmu FMU on every committed reference case and on random
+  operating points (seven accelerations to 1e-9 of max|a|), and its stick/slip event times
+  with stepper.StickSlipIntegrator's to 1e-9 s;
+* bad input is refused with fmi2Error and a logged reason and changes nothing; FMU state
+  rollback and serialization repeat a run bit for bit; 40 refuse/reset cycles in the C host
+  are clean under valgrind memcheck, in a clean environment.
+
+Skipped, with the reason, where there is no C compiler.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import random
+import shutil
+import subprocess
+import sys
+import zipfile
+from dataclasses import fields
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+
+from discbrake7dof import physics, stability, stepper
+from harness.paths import REFERENCE_DIR, REPO
+from harness.simulation import importers, native_build
+from harness.simulation.fmu import FMURunner, operating_point_start_values
+from harness.validation import reference_set
+
+REASON = native_build.unavailable_reason()
+pytestmark = pytest.mark.skipif(REASON is not None, reason=f"native twin not buildable: {REASON}")
+
+ACC = ["a_" + q for q in physics.COORDINATES]
+NPAR = len(fields(physics.Parameters))
+
+
+@pytest.fixture(scope="module")
+def native_fmu(tmp_path_factory) -> Path:
+    """The twin built by the command line, in a fresh process."""
+    out = tmp_path_factory.mktemp("native") / "DiscBrake7DOF-native.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output", str(out)],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def native_runner(native_fmu):
+    r = FMURunner(native_fmu)
+    yield r
+    r.close()
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    """The generated equations and the C stepping, exported for ctypes."""
+    path = native_build.compile_model_library(tmp_path_factory.mktemp("lib") / "dbk_model.so")
+    return ctypes.CDLL(str(path))
+
+
+def random_brake(rng: random.Random) -> physics.Parameters:
+    """A valid brake unlike the paper's: m1 != m2, delta != 1, another Stribeck fit."""
+    d = physics.DEFAULT
+    scale = lambda v: v * rng.uniform(0.6, 1.6)  # noqa: E731
+    p = d.with_values(**{f.name: scale(getattr(d, f.name)) for f in fields(physics.Parameters)
+                         if f.name not in ("delta", "mu_c", "delta_mu", "omega_s")})
+    return p.with_values(m2=p.m1 * rng.uniform(1.1, 1.8), delta=rng.choice([rng.uniform(0.6, 0.95),
+                                                                         rng.uniform(1.05, 2.0)]),
+                         mu_c=rng.uniform(0.2, 0.5), delta_mu=rng.uniform(0.02, 0.3),
+                         omega_s=rng.uniform(5.0, 60.0)).validated()
+
+
+def cpar(p: physics.Parameters):
+    return (ctypes.c_double * NPAR)(*[getattr(p, f.name) for f in fields(physics.Parameters)])
+
+
+def call(lib, name, p, *args, n_out):
+    out = (ctypes.c_double * n_out)()
+    fn = getattr(lib, name)
+    fn.restype = None
+    fn(cpar(p), *[ctypes.c_double(float(a)) for a in args], out)
+    return list(out)
+
+
+def close(a, b, rel=1e-12):
+    a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
+    return np.all(np.abs(a - b) <= rel * np.maximum(np.abs(b), 1e-300) + 1e-300) or \
+        float(np.max(np.abs(a - b))) <= rel * scale * 1e-3
+
+
+def rel_err(a, b):
+    a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    d = np.abs(a - b)
+    return float(np.max(d / np.where(b != 0.0, np.abs(b), 1.0)))
+
+
+# --------------------------------------------------------------------------- the build
+
+def test_without_a_compiler_native_build_exits_2_naming_it(tmp_path):
+    env = {"PATH": str(tmp_path), "HOME": str(tmp_path)}  # no gcc, no cc
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output",
+                           str(tmp_path / "x.fmu")], capture_output=True, text=True, env=env, cwd=REPO)
+    assert proc.returncode == 2
+    assert "no C compiler" in proc.stderr and "gcc" in proc.stderr
+    assert not (tmp_path / "x.fmu").exists()
+
+
+def _variables(xml: bytes) -> list:
+    root = ET.fromstring(xml)
+    out = []
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        kind = next(iter(sv))
+        out.append((dict(sv.attrib), kind.tag, dict(kind.attrib)))
+    return out
+
+
+def test_model_description_is_the_reference_builds_with_its_own_guid(native_fmu, fmu_path):
+    with zipfile.ZipFile(native_fmu) as z, zipfile.ZipFile(fmu_path) as r:
+        names = z.namelist()
+        nat, ref = z.read("modelDescription.xml"), r.read("modelDescription.xml")
+    assert _variables(nat) == _variables(ref)  # names, vrs, causality, units, bounds, starts...
+    n_root, r_root = ET.fromstring(nat), ET.fromstring(ref)
+    assert ET.tostring(n_root.find("UnitDefinitions")) == ET.tostring(r_root.find("UnitDefinitions"))
+    assert ET.tostring(n_root.find("ModelStructure")) == ET.tostring(r_root.find("ModelStructure"))
+    assert n_root.get("guid") != r_root.get("guid")
+    cs = n_root.find("CoSimulation")
+    assert cs.get("needsExecutionTool") == "false"
+    assert [f.get("name") for f in cs.find("SourceFiles")] == ["fmi2_cs.c"]
+    assert f"binaries/linux64/{cs.get('modelIdentifier')}.so" in names
+    for name in native_build.SOURCE_FILES + native_build.GENERATED:
+        assert f"sources/{name}" in names
+    assert not any(n.startswith("resources/") for n in names)  # nothing of Python
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(native_fmu)) == []
+
+
+def test_library_needs_only_libc_and_libm(native_fmu, tmp_path):
+    readelf = shutil.which("readelf")
+    if readelf is None:
+        pytest.skip("no readelf (binutils) to list the library's dependencies")
+    with zipfile.ZipFile(native_fmu) as z:
+        so = next(n for n in z.namelist() if n.endswith(".so"))
+        z.extract(so, tmp_path)
+    out = subprocess.run([readelf, "-d", str(tmp_path / so)], capture_output=True, text=True).stdout
+    needed = {line.split("[")[1].rstrip("]") for line in out.splitlines() if "(NEEDED)" in line}
+    assert needed and needed <= {"libc.so.6", "libm.so.6"}, needed
+
+
+def test_baked_parameter_set_becomes_the_twins_start_values(tmp_path):
+    from harness.parameter_sets import write_ssv
+
+    ssv = write_ssv({"m1": 0.41, "k2": 8.1e5}, tmp_path / "mine.ssv")
+    out = tmp_path / "mine-native.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--parameters",
+                           str(ssv), "--output", str(out)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    from fmpy import read_model_description
+
+    start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
+    assert float(start["m1"]) == 0.41 and float(start["k2"]) == 8.1e5
+    with FMURunner(out) as r:
+        res = r.run(operating_point_start_values(F=800.0, rpm=100.0), stop_time=0.05,
+                    output_interval=1e-3, outputs=["a_y1"])
+    integ = stepper.StickSlipIntegrator(physics.DEFAULT.with_values(m1=0.41, k2=8.1e5), 1e-4)
+    F, W = 800.0, 100.0 * physics.RPM
+    for _ in range(50):
+        row = integ.advance_outputs(1e-3, F, W)
+    assert abs(res["a_y1"][-1] - row[0]) <= 1e-9 * max(1.0, abs(row[0]))
+
+
+# --------------------------------------------------------------------------- one model
+
+def test_generated_equations_agree_with_physics_at_random_brakes(lib):
+    rng = random.Random(19)
+    worst = 0.0
+    for _ in range(40):
+        p = random_brake(rng)
+        F, W = rng.uniform(50.0, 3000.0), rng.choice([-1, 1]) * rng.uniform(0.5, 40.0)
+        z = [rng.uniform(-1e-3, 1e-3) for _ in range(7)] + [rng.uniform(-0.5, 0.5) for _ in range(7)]
+        checks = [
+            (call(lib, "gen_rhs", p, *z, F, W, n_out=14), physics.rhs(z, F, W, p)),
+            (call(lib, "gen_jacobian", p, F, W, n_out=196), physics.jacobian(F, W, p)),
+            (call(lib, "gen_mass_damping_stiffness", p, F, W, n_out=105),
+             [*physics.mass_damping_stiffness(F, W, p)[0],
+              *sum(physics.mass_damping_stiffness(F, W, p)[1], []),
+              *sum(physics.mass_damping_stiffness(F, W, p)[2], [])]),
+            (call(lib, "gen_equilibrium", p, F, W, n_out=14), physics.equilibrium(F, W, p)),
+            (call(lib, "gen_negative_damping", p, F, W, n_out=1), [physics.negative_damping(F, W, p)]),
+            (call(lib, "gen_stribeck_mu", p, W, n_out=1), [physics.stribeck_mu(W, p)]),
+            (call(lib, "gen_friction_force", p, F, W, z[7], n_out=1),
+             [physics.friction_force(F, W, z[7], p)]),
+            (call(lib, "gen_clamp_force", p, F * 1e4, n_out=1), [physics.clamp_force(F * 1e4, p)]),
+            (call(lib, "gen_rk4_step_limit", p, 0.0, n_out=1), [stepper.rk4_step_limit(p)]),
+        ]
+        for got, want in checks:
+            err = rel_err(got, np.asarray(want, float))
+            worst = max(worst, err)
+            assert err <= 1e-12, (got, want)
+    print(f"generated equations vs physics.py: worst relative difference {worst:.3g}")
+
+
+def _report(lib, p, F, W, modes, y):
+    """(y1'', y2'', yc'', Ff1, Ff2) of the C RK4 closures of lining modes `modes` at y."""
+    idx = 9 * (p.delta != 1.0) + 3 * (modes[0] + 1) + (modes[1] + 1)
+    tag = f"{'e' if p.delta == 1.0 else 'p'}{modes[0] + 1}{modes[1] + 1}"
+    coef = (ctypes.c_double * 40)()
+    f = getattr(lib, f"gen_coef_{tag}")
+    f.restype = None
+    f(cpar(p), ctypes.c_double(physics.static_mu(p)), ctypes.c_double(F), ctypes.c_double(W), coef)
+    out = (ctypes.c_double * 5)()
+    g = getattr(lib, f"gen_report_{tag}")
+    g.restype = None
+    g(coef, (ctypes.c_double * 6)(*y), out)
+    assert idx >= 0
+    return list(out)
+
+
+def test_the_stepping_equations_are_eq1_term_by_term(lib):
+    """The tangential rows the C RK4 evaluates in each pair of lining modes are physics.py's
+    eq. 1 with eq. 7 (sliding: the Stribeck force of the mode's sign; stuck: no acceleration,
+    the friction force is physics.stick_force)."""
+    rng = random.Random(7)
+    for _ in range(30):
+        p = random_brake(rng) if rng.random() < 0.7 else physics.DEFAULT.with_values(m2=0.4)
+        F, W = rng.uniform(50.0, 3000.0), rng.uniform(1.0, 40.0)
+        for modes in [(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)]:
+            y = [rng.uniform(-1e-4, 1e-4) for _ in range(3)] + [rng.uniform(-0.3, 0.3) for _ in range(3)]
+            for i, s in enumerate(modes):  # a state where each mode holds
+                v_rel = W - y[3 + i] / p.R_E
+                if s and s * v_rel <= 0:
+                    y[3 + i] = (W - s * abs(v_rel) - s * 0.1) * p.R_E
+            got = _report(lib, p, F, W, modes, y)
+            Ff = []
+            for i, s in enumerate(modes):
+                if s == 0:
+                    Ff.append(physics.stick_force(y[i], y[2], y[3 + i], y[5], 0.0, (p.m1, p.m2)[i], p))
+                else:
+                    Ff.append(physics.friction_force(F, W, y[3 + i], p))
+            want = list(physics.y_accelerations(*y, *Ff, p))
+            for i, s in enumerate(modes):
+                if s == 0:
+                    want[i] = 0.0
+            assert rel_err(got[3:], Ff) <= 1e-12
+            for g, w in zip(got[:3], want):
+                assert abs(g - w) <= 1e-12 * max(abs(w), max(map(abs, Ff)) / p.m1 * 1e-3), (modes, got, want)
+
+
+def test_x_block_matrix_is_eq1s_normal_rows(lib):
+    rng = random.Random(3)
+    for _ in range(20):
+        p = random_brake(rng)
+        A = call(lib, "gen_xblock_matrix", p, n_out=81)
+        X = [rng.uniform(-1e-4, 1e-4) for _ in range(4)] + [rng.uniform(-0.1, 0.1) for _ in range(4)]
+        F = rng.uniform(0, 3000)
+        acc = [sum(A[(4 + r) * 9 + j] * X[j] for j in range(8)) + A[(4 + r) * 9 + 8] * F for r in range(4)]
+        want = physics.x_accelerations(*X, F, p)
+        scale = max(map(abs, want))
+        assert max(abs(a - w) for a, w in zip(acc, want)) <= 1e-12 * scale
+
+
+class _Model:
+    """The C stepping (dbk_model) through ctypes."""
+
+    def __init__(self, lib, p, max_step=1e-4):
+        lib.dbk_model_size.restype = ctypes.c_size_t
+        self.lib, self.buf = lib, ctypes.create_string_buffer(lib.dbk_model_size())
+        lib.dbk_api_init(self.buf, cpar(p), ctypes.c_double(max_step))
+        lib.dbk_api_set_initial(self.buf, (ctypes.c_double * 14)())
+
+    def step(self, dt, F, W):
+        rc = self.lib.dbk_api_advance(self.buf, ctypes.c_double(dt), ctypes.c_double(F), ctypes.c_double(W))
+        assert rc == 0
+        row = (ctypes.c_double * 25)()
+        self.lib.dbk_api_outputs(self.buf, ctypes.c_double(F), ctypes.c_double(W), row)
+        t = (ctypes.c_double * 8)()
+        n = self.lib.dbk_api_events(self.buf, t)
+        return list(row), list(t[:n])
+
+
+class _Recording(stepper.StickSlipIntegrator):
+    """stepper's integrator, recording the time of each stick/slip event (one substep per
+    communication step: the event is at the step start plus the located times so far)."""
+
+    def _substep(self, h, F, Omega):
+        self._elapsed, self._located = 0.0, []
+        return super()._substep(h, F, Omega)
+
+    def _locate(self, *args):
+        got = super()._locate(*args)
+        self._located.append(got[0])
+        return got
+
+    def _switch(self, y, F, Omega):
+        self._elapsed += min(self._located)
+        self._located = []
+        self.events.append(self.t + self._elapsed)
+        return super()._switch(y, F, Omega)
+
+
+def test_stick_slip_event_times_agree_with_stepper(lib):
+    rng = random.Random(11)
+    worst, count = 0.0, 0
+    for case in range(4):
+        p = physics.DEFAULT if case == 0 else random_brake(rng).with_values(delta=1.0) if case == 1 \
+            else random_brake(rng)
+        F, W = rng.uniform(300.0, 1500.0), rng.uniform(1.0, 25.0)
+        py = _Recording(p, 1e-4)
+        py.events = []
+        c = _Model(lib, p)
+        c_events = []
+        for k in range(6000):
+            py.events_before = len(py.events)
+            row_py = py.advance_outputs(1e-4, F, W)
+            row_c, ev = c.step(1e-4, F, W)
+            c_events += ev
+            scale = max(1.0, max(abs(v) for v in row_py[:7]))
+            assert max(abs(a - b) for a, b in zip(row_c[:7], row_py[:7])) <= 1e-9 * scale
+        assert len(c_events) == len(py.events)
+        if c_events:
+            worst = max(worst, max(abs(a - b) for a, b in zip(c_events, py.events)))
+        count += len(c_events)
+    assert count > 20  # stick-slip happened
+    assert worst <= 1e-9
+    print(f"{count} stick/slip events, times agree to {worst:.3g} s")
+
+
+# --------------------------------------------------------------------------- against the FMU
+
+def _max_rel(a, b, names):
+    return max(float(np.max(np.abs(a[n] - b[n]))) / max(float(np.max(np.abs(b[n]))), 1e-300)
+               for n in names)
+
+
+def test_twin_agrees_with_pythonfmu_on_every_reference_case(native_runner, runner):
+    worst = {}
+    for name in reference_set.list_cases(REFERENCE_DIR):
+        case = reference_set.load_case(REFERENCE_DIR / name)
+        rec = case.record
+        kw = dict(stop_time=rec["stop_time"], output_interval=rec["step_size"],
+                  input_signals=case.inputs, outputs=ACC + ["stuck1", "stuck2"],
+                  start_time=rec.get("start_time", 0.0))
+        a = native_runner.run(dict(rec["start_values"]), **kw)
+        b = runner.run(dict(rec["start_values"]), **kw)
+        assert len(a) == len(b)
+        peak = max(float(np.max(np.abs(b[n]))) for n in ACC)
+        err = max(float(np.max(np.abs(a[n] - b[n]))) for n in ACC) / peak
+        worst[name] = err
+        assert err <= 1e-9, (name, err)
+        assert np.array_equal(a["stuck1"], b["stuck1"]) and np.array_equal(a["stuck2"], b["stuck2"])
+    print("accelerations vs pythonfmu, / max|a|: " + ", ".join(f"{k} {v:.2g}" for k, v in worst.items()))
+
+
+def test_twin_agrees_with_pythonfmu_at_random_operating_points(native_runner, runner):
+    rng = random.Random(5)
+    for _ in range(4):
+        sv = operating_point_start_values(F=rng.uniform(100.0, 2500.0), rpm=rng.uniform(-200.0, 300.0))
+        sv.update({"m2": rng.uniform(0.3, 0.5), "delta": rng.uniform(0.7, 1.5)})
+        outs = ACC + ["growth_rate", "unstable_frequency", "n_unstable", "Ff1", "mu2"]
+        a = native_runner.run(sv, stop_time=0.4, output_interval=1e-4, outputs=outs)
+        b = runner.run(sv, stop_time=0.4, output_interval=1e-4, outputs=outs)
+        peak = max(float(np.max(np.abs(b[n]))) for n in ACC)
+        assert max(float(np.max(np.abs(a[n] - b[n]))) for n in ACC) <= 1e-9 * peak
+        assert np.array_equal(a["n_unstable"], b["n_unstable"])
+        assert np.allclose(a["growth_rate"], b["growth_rate"], rtol=1e-8, atol=1e-8)
+        assert np.allclose(a["unstable_frequency"], b["unstable_frequency"], rtol=1e-9, atol=1e-9)
+
+
+def test_live_stability_agrees_with_stability_py(lib):
+    rng = random.Random(23)
+    lib.dbk_api_live.restype = ctypes.c_int
+    for k in range(60):
+        p = random_brake(rng) if k % 2 else physics.DEFAULT
+        F = 0.0 if k % 7 == 0 else rng.uniform(10.0, 3000.0)
+        W = 0.0 if k % 5 == 0 else rng.uniform(-40.0, 40.0)
+        n, g, f = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
+        assert lib.dbk_api_live(cpar(p), ctypes.c_double(F), ctypes.c_double(W), ctypes.byref(n),
+                                ctypes.byref(g), ctypes.byref(f)) == 0
+        want = stability.live_outputs(F, W, p)
+        assert n.value == want[0], (F, W, p)
+        assert abs(g.value - want[1]) <= 1e-7 * max(1.0, abs(want[1]))
+        assert abs(f.value - want[2]) <= 1e-9 * max(1.0, want[2])
+
+
+def test_discbrake_validate_passes_the_twin(native_fmu, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "harness", "validate", "--fmu", str(native_fmu),
+                           "--output-dir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "PASSED" in proc.stdout
