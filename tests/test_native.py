@@ -398,3 +398,165 @@ def test_discbrake_validate_passes_the_twin(native_fmu, tmp_path):
                            "--output-dir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert "PASSED" in proc.stdout
+
+
+# --------------------------------------------------------------------------- refusals, state
+
+def _instance(path):
+    from harness.simulation.fmu import FMUInstance
+
+    inst = FMUInstance(path, "refusals")
+    inst.vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
+    return inst
+
+
+def _refused(inst, call, *args):
+    from fmpy.fmi1 import FMICallException
+
+    inst.messages.clear()
+    with pytest.raises(FMICallException) as info:
+        call(*args)
+    assert info.value.status >= 3  # fmi2Error (pythonfmu: fmi2Fatal)
+    return " ".join(m for m in inst.messages if m.startswith(("[ERROR]", "[FATAL]")))
+
+
+BAD_SETS = [("brake_pressure", math.nan, "input brake_pressure must be finite, got nan"),
+            ("disc_speed", math.inf, "input disc_speed must be finite, got inf"),
+            ("m1", -math.inf, "parameter m1 must be finite, got -inf"),
+            ("delta", math.nan, "parameter delta must be finite, got nan")]
+BAD_PARAMETERS = [("m1", -1.0, "invalid parameter: parameter m1 must be > 0, got -1.0"),
+                  ("k2", -5.0, "invalid parameter: parameter k2 must be >= 0, got -5.0"),
+                  ("max_step", 1e-9, "max_step = 1e-09 s is below 1e-07 s"),
+                  ("max_step", 1e-2, "is beyond the RK4 stability limit")]
+BAD_STEPS = [0.0, -1e-4, math.inf, math.nan]
+
+
+@pytest.mark.parametrize("build", ["native", "pythonfmu"])
+def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(build, native_fmu, fmu_path):
+    """The same reasons from both builds; the twin's refusal changes nothing (a run with the
+    refused calls repeats one without them bit for bit)."""
+    path = native_fmu if build == "native" else fmu_path
+    for name, value, reason in BAD_SETS:
+        inst = _instance(path)
+        f, vr = inst.fmu, inst.vr
+        f.setupExperiment(startTime=0.0)
+        assert reason in _refused(inst, f.setReal, [vr[name]], [value])
+        inst.close()
+    for name, value, reason in BAD_PARAMETERS:
+        inst = _instance(path)
+        f, vr = inst.fmu, inst.vr
+        f.setupExperiment(startTime=0.0)
+        f.setReal([vr[name]], [value])
+        f.enterInitializationMode()
+        assert reason in _refused(inst, f.exitInitializationMode)
+        inst.close()
+    for step in BAD_STEPS:
+        inst = _instance(path)
+        f, vr = inst.fmu, inst.vr
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        assert "communication step size must be finite and > 0" in _refused(inst, f.doStep, 0.0, step)
+        inst.close()
+
+
+def _run(f, vr, steps, refuse=None):
+    out = []
+    for k in range(steps):
+        if refuse is not None and k % 7 == 3:
+            refuse(k)
+        f.doStep(k * 1e-4, 1e-4)
+        out.append(f.getReal([vr[n] for n in ACC + ["y1", "v_y1"]]) + f.getInteger([vr["stuck1"]]))
+    return out
+
+
+def _started(inst, F=1000.0, rpm=150.0):
+    f, vr = inst.fmu, inst.vr
+    f.setupExperiment(startTime=0.0)
+    sv = operating_point_start_values(F=F, rpm=rpm)
+    f.setReal([vr[k] for k in sv], list(sv.values()))
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    return f, vr
+
+
+def test_twins_refusals_change_nothing(native_fmu):
+    clean = _instance(native_fmu)
+    want = _run(*_started(clean), 400)
+    clean.close()
+    inst = _instance(native_fmu)
+    f, vr = inst.fmu, inst.vr
+    f.setupExperiment(startTime=0.0)
+    f.setReal([vr["m1"]], [-1.0])
+    f.enterInitializationMode()
+    assert "m1 must be > 0" in _refused(inst, f.exitInitializationMode)
+    f.setReal([vr["m1"]], [physics.DEFAULT.m1])  # still in initialization mode: fix it and go on
+    sv = operating_point_start_values(F=1000.0, rpm=150.0)
+    f.setReal([vr[k] for k in sv], list(sv.values()))
+    f.exitInitializationMode()
+
+    def refuse(k):
+        assert "must be finite" in _refused(inst, f.setReal, [vr["brake_pressure"], vr["disc_speed"]],
+                                            [sv["brake_pressure"] * 2, math.nan])
+        assert "step size" in _refused(inst, f.doStep, k * 1e-4, -1.0)
+        assert "fixed parameter" in _refused(inst, f.setReal, [vr["k2"]], [1e5])
+        assert "not of type Real" in _refused(inst, f.getReal, [vr["stuck1"]])
+        assert "called in step mode" in _refused(inst, f.enterInitializationMode)
+    assert _run(f, vr, 400, refuse) == want
+    f.terminate()
+    assert "called in terminated" in _refused(inst, f.doStep, 0.04, 1e-4)
+    inst.close(terminate=False)
+
+
+def test_twin_rollback_and_serialized_state_repeat_a_run_bit_for_bit(native_fmu):
+    inst = _instance(native_fmu)
+    f, vr = _started(inst, F=500.0, rpm=15.0)  # stick-slip: modes and events in the state
+    _run(f, vr, 10)  # saved while a lining sticks
+    state = f.getFMUstate()
+    blob = f.serializeFMUstate(state)
+    first = _run(f, vr, 1500)
+    f.setFMUstate(state)
+    assert _run(f, vr, 1500) == first
+    f.freeFMUstate(state)
+    other = _instance(native_fmu)
+    g, _ = _started(other)
+    restored = g.deSerializeFMUstate(blob)
+    g.setFMUstate(restored)
+    g.freeFMUstate(restored)
+    assert _run(g, other.vr, 1500) == first
+    assert any(row[-1] == 1 for row in first)  # a lining stuck in the repeated part
+    bad = bytearray(blob)
+    bad[3] ^= 0xFF  # another build's (another GUID's) state is refused
+    assert "not a state of this FMU" in _refused(other, g.deSerializeFMUstate, bytes(bad))
+    other.close()
+    inst.close()
+
+
+def test_forty_refuse_reset_cycles_are_clean_under_valgrind(native_fmu, tmp_path):
+    valgrind = shutil.which("valgrind") or ("/usr/bin/valgrind" if os.path.exists("/usr/bin/valgrind")
+                                            else None)
+    if valgrind is None:
+        pytest.skip("valgrind is not installed")
+    host = importers.compile_c_host(tmp_path / "host")
+    # refused at fmi2SetReal and at fmi2ExitInitializationMode; refused at fmi2SetReal, then
+    # 100 steps (stuck linings: F > 0 at zero disc speed) with the live eigenvalues read
+    for k, (start, refusals) in enumerate(((
+            {"brake_pressure": math.nan, "disc_speed": 15.0, "m1": -1.0}, 80),
+            ({"brake_pressure": 2.8e6, "disc_speed": math.inf}, 40))):
+        args = importers.c_host_command(native_fmu, start, 0.01, 1e-4,
+                                        outputs=ACC + ["growth_rate", "brake_torque"], host=host,
+                                        workdir=tmp_path / str(k), options=["--cycles", "40"])
+        proc = subprocess.run(["env", "-i", valgrind, "--error-exitcode=99", "--leak-check=full",
+                               "--errors-for-leak-kinds=definite,indirect", *args],
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        assert proc.stdout.split() == ["cycles", "40", "refused", str(refusals)]
+        assert "ERROR SUMMARY: 0 errors" in proc.stderr
+
+
+def test_c_host_runs_the_twin_in_a_clean_environment(native_fmu, runner, tmp_path):
+    sv = operating_point_start_values(F=1000.0, rpm=150.0)
+    c = importers.run_c_host(native_fmu, sv, 0.3, 1e-4, outputs=ACC, workdir=tmp_path, env={})
+    ref = runner.run(sv, stop_time=0.3, output_interval=1e-4, outputs=ACC)
+    peak = max(float(np.max(np.abs(ref[n]))) for n in ACC)
+    assert max(float(np.max(np.abs(c[n] - ref[n]))) for n in ACC) <= 1e-9 * peak

@@ -49,6 +49,20 @@ typedef struct {
 
 /* ---------------------------------------------------------------- set up */
 
+/* a double as Python's repr writes it (the shortest text that reads back), for messages */
+typedef struct { char s[40]; } dbk_text;
+static dbk_text dbk_repr(double v) {
+    dbk_text t;
+    if (isnan(v)) { snprintf(t.s, sizeof t.s, "nan"); return t; }
+    if (isinf(v)) { snprintf(t.s, sizeof t.s, v > 0 ? "inf" : "-inf"); return t; }
+    for (int prec = 1; prec <= 17; prec++) {
+        snprintf(t.s, sizeof t.s, "%.*g", prec, v);
+        if (strtod(t.s, NULL) == v) break;
+    }
+    if (!strpbrk(t.s, ".e")) strncat(t.s, ".0", sizeof t.s - strlen(t.s) - 1);
+    return t;
+}
+
 /* The reason a parameter set or max_step is refused (NULL: fine), as Parameters.validated
  * and StickSlipIntegrator.__init__ check them; msg gets the text. */
 static const char *dbk_check(const dbk_params *p, const double *values, const char *const *names,
@@ -57,29 +71,29 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
     for (int i = 0; i < DBK_N_PARAMS; i++) {
         double v = values[i];
         if (!isfinite(v)) {
-            snprintf(msg, n, "invalid parameter: parameter %s must be a finite number, got %.17g", names[i], v);
+            snprintf(msg, n, "invalid parameter: parameter %s must be a finite number, got %s", names[i], dbk_repr(v).s);
             return msg;
         }
         if (positive[i] ? !(v > 0.0) : !(v >= 0.0)) {
-            snprintf(msg, n, "invalid parameter: parameter %s must be %s 0, got %.17g", names[i],
-                     positive[i] ? ">" : ">=", v);
+            snprintf(msg, n, "invalid parameter: parameter %s must be %s 0, got %s", names[i],
+                     positive[i] ? ">" : ">=", dbk_repr(v).s);
             return msg;
         }
     }
     if (!(max_step > 0.0 && isfinite(max_step))) {
-        snprintf(msg, n, "invalid parameter: max_step must be a finite number > 0, got %.17g", max_step);
+        snprintf(msg, n, "invalid parameter: max_step must be a finite number > 0, got %s", dbk_repr(max_step).s);
         return msg;
     }
     if (max_step < min_max_step) {
-        snprintf(msg, n, "invalid parameter: max_step = %.17g s is below %g s, where RK4 is already "
-                 "at rounding level; it would only stall the host", max_step, min_max_step);
+        snprintf(msg, n, "invalid parameter: max_step = %s s is below %g s, where RK4 is already "
+                 "at rounding level; it would only stall the host", dbk_repr(max_step).s, min_max_step);
         return msg;
     }
     double limit;
     gen_rk4_step_limit(p, 0.0, &limit);
     if (max_step > limit) {
-        snprintf(msg, n, "invalid parameter: max_step = %.17g s is beyond the RK4 stability limit "
-                 "%.3g s of the tangential motion (its fastest mode)", max_step, limit);
+        snprintf(msg, n, "invalid parameter: max_step = %s s is beyond the RK4 stability limit "
+                 "%.3g s of the tangential motion (its fastest mode)", dbk_repr(max_step).s, limit);
         return msg;
     }
     return NULL;
@@ -332,7 +346,7 @@ static int dbk_substep(dbk_model *m, double h, double F, double Omega, double t0
 /* advance: all states by dt with F and Omega held; 0 fine, else msg (state unchanged) */
 static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *msg, size_t n) {
     if (!(0.0 < dt && dt < INFINITY)) {
-        snprintf(msg, n, "communication step must be a finite number > 0, got %.17g", dt);
+        snprintf(msg, n, "communication step must be a finite number > 0, got %s", dbk_repr(dt).s);
         return -1;
     }
     dbk_model backup = *m;

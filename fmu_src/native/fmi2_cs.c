@@ -47,8 +47,12 @@ static void dbk_log(dbk_instance *in, fmi2Status status, const char *category, c
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    if (in && in->cb.logger && (in->logging || status >= fmi2Warning))
-        in->cb.logger(in->cb.componentEnvironment, in->name, status, category, "%s", msg);
+    if (in && in->cb.logger && (in->logging || status >= fmi2Warning)) {
+        /* the message is the format (hosts such as fmpy do not format it): no conversions */
+        for (char *c = msg; *c; c++)
+            if (*c == '%') *c = '#';
+        in->cb.logger(in->cb.componentEnvironment, in->name, status, category, msg);
+    }
 }
 
 #define FAIL(...) do { dbk_log(in, fmi2Error, "logStatusError", __VA_ARGS__); return fmi2Error; } while (0)
@@ -316,13 +320,13 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
         if (!isfinite(value[i]))
             FAIL("%s %s must be finite, got %s", dbk_vars[vr[i]].causality == 'i' ? "input" : "parameter",
-                 dbk_vars[vr[i]].name, isnan(value[i]) ? "nan" : value[i] > 0 ? "inf" : "-inf");
+                 dbk_vars[vr[i]].name, dbk_repr(value[i]).s);
     }
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == DBK_VR_BRAKE_PRESSURE && value[i] < 0.0 && !in->core.warned_negative_pressure) {
             in->core.warned_negative_pressure = 1;
-            dbk_log(in, fmi2Warning, "logStatusWarning", "brake_pressure %.17g Pa < 0 is treated as 0 "
-                    "(brake released); this warning is given once", value[i]);
+            dbk_log(in, fmi2Warning, "logStatusWarning", "brake_pressure %s Pa < 0 is treated as 0 "
+                    "(brake released); this warning is given once", dbk_repr(value[i]).s);
         }
         in->core.reals[vr[i]] = value[i];
         if (dbk_vars[vr[i]].causality == 'i') in->core.dirty = 1;
@@ -367,7 +371,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (in->core.phase != ST_STEP)
         FAIL("fmi2DoStep called in %s (only after fmi2ExitInitializationMode)", dbk_phase_name[in->core.phase]);
     if (!(0.0 < step && step < INFINITY))
-        FAIL("communication step size must be finite and > 0, got %.17g", step);
+        FAIL("communication step size must be finite and > 0, got %s", dbk_repr(step).s);
     if (!isfinite(currentCommunicationPoint))
         FAIL("communication point must be finite, got %.17g", currentCommunicationPoint);
     dbk_core *core = &in->core;
@@ -376,7 +380,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     dbk_model saved = core->model;
     if (dbk_advance(&core->model, step, F, Omega, msg, sizeof msg) != 0) {
         core->model = saved;
-        FAIL("do_step at t = %.17g s, step %.17g s: %s", currentCommunicationPoint, step, msg);
+        FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(currentCommunicationPoint).s,
+             dbk_repr(step).s, msg);
     }
     dbk_publish(core);
     return fmi2OK;

@@ -156,13 +156,11 @@ def c_host_environment() -> dict:
     return env
 
 
-def run_c_host(fmu_path, start: Mapping[str, float], stop_time: float, step: float,
-               outputs: Sequence[str] = OUTPUTS, host: str | Path | None = None,
-               workdir: str | Path | None = None, env: Mapping[str, str] | None = None) -> np.ndarray:
-    """Run the FMU in the compiled C host (compiled into workdir if host is not given).
-
-    env: the host's environment (default c_host_environment(); `discbrake host-env`
-    prints the same two variables as shell export lines)."""
+def c_host_command(fmu_path, start: Mapping[str, float], stop_time: float, step: float,
+                   outputs: Sequence[str] = OUTPUTS, host: str | Path | None = None,
+                   workdir: str | Path | None = None, options: Sequence[str] = ()) -> list[str]:
+    """The command line of the C host on the FMU (extracted into workdir; the host compiled
+    there if not given). options: the host's own (--time, --cycles N)."""
     from fmpy import extract, read_model_description
 
     tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="c_host_"))
@@ -172,11 +170,23 @@ def run_c_host(fmu_path, start: Mapping[str, float], stop_time: float, step: flo
     unzip = Path(extract(str(fmu_path), unzipdir=str(tmp / "fmu")))
     lib = unzip / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    args = [str(host), str(lib), (unzip / "resources").as_uri(), md.guid, repr(stop_time),
+    args = [str(host), *options, str(lib), (unzip / "resources").as_uri(), md.guid, repr(stop_time),
             repr(step), str(len(start))]
     for name, value in start.items():
         args += [str(vr[name]), repr(float(value))]
     args += [str(vr[name]) for name in outputs]
+    return args
+
+
+def run_c_host(fmu_path, start: Mapping[str, float], stop_time: float, step: float,
+               outputs: Sequence[str] = OUTPUTS, host: str | Path | None = None,
+               workdir: str | Path | None = None, env: Mapping[str, str] | None = None) -> np.ndarray:
+    """Run the FMU in the compiled C host (compiled into workdir if host is not given).
+
+    env: the host's environment (default c_host_environment(); `discbrake host-env`
+    prints the same two variables as shell export lines). A native FMU (the twin) needs
+    none of it: pass env={} to run it in a clean environment."""
+    args = c_host_command(fmu_path, start, stop_time, step, outputs, host, workdir)
     proc = subprocess.run(args, capture_output=True, text=True,
                           env=dict(env) if env is not None else c_host_environment())
     if proc.returncode != 0:
