@@ -26,6 +26,8 @@
 #define DBK_EVENT_TIME_TOL 1e-12      /* stepper.EVENT_TIME_TOL */
 #define DBK_MAX_EVENTS_PER_SUBSTEP 200 /* stepper.MAX_EVENTS_PER_SUBSTEP */
 #define DBK_N_ROW 25                  /* len(stepper.OUTPUT_NAMES) */
+#define DBK_N_MEMO 8
+#define DBK_N_PHI 4
 
 typedef struct {
     dbk_params p;
@@ -37,10 +39,15 @@ typedef struct {
     int have_last;             /* _last_F/_last_Omega known (not None) */
     double last_F, last_Omega;
     /* deterministic caches (functions of the above and of the arguments) */
-    int have_plan;
-    double plan_dt, plan_max_step, plan_h;
+    int have_plan;             /* the plan of the step being taken: */
+    double plan_dt, plan_max_step, plan_h, plan_key;
     long plan_n;
-    double phi[72];            /* rows of exp(A9 key)[:8], 9 columns */
+    int phi_slot;              /* its x transition: phi_cache[phi_slot] (an index, not a pointer:
+                                  the struct is copied as the FMU state) */
+    int n_memo, n_phi, next_phi;
+    double memo[DBK_N_MEMO][2];  /* exact steps seen and their keys */
+    double phi_key[DBK_N_PHI];   /* x transitions by key (XBlock.stepper's cache) */
+    double phi_cache[DBK_N_PHI][72]; /* rows of exp(A9 key)[:8], 9 columns */
     int n_event_log;           /* the stick/slip events of the last step: their times */
     double event_t[8];
     int have_coef, coef_mode[2];
@@ -173,18 +180,42 @@ static void dbk_x_acc(const dbk_model *m, const double *X, double F, double *out
     for (int r = 0; r < 4; r++) out[r] = dbk_affine(&m->A9[(4 + r) * 9], 8, X, m->A9[(4 + r) * 9 + 8], F);
 }
 
-/* _plan: substeps and the x transition of a communication step dt (cached by dt) */
+/* _plan: substeps and the x transition of a communication step dt. The transition is keyed,
+ * as XBlock.stepper is, by dt to 12 significant digits. Hosts pass steps a few ulp apart
+ * (differences of time points, up to 4e-12 relative late in a run, which can change the 12th
+ * digit): the exact steps seen are remembered with their keys, and a few transitions by key. */
 static void dbk_plan(dbk_model *m, double dt) {
     if (m->have_plan && m->plan_dt == dt && m->plan_max_step == m->max_step) return;
+    double key = NAN;
+    for (int i = 0; i < m->n_memo; i++)
+        if (m->memo[i][0] == dt) { key = m->memo[i][1]; break; }
+    if (isnan(key)) {
+        char text[40];
+        snprintf(text, sizeof text, "%.12g", dt);
+        key = strtod(text, NULL);
+        if (m->n_memo == DBK_N_MEMO) {
+            memmove(m->memo[0], m->memo[1], (DBK_N_MEMO - 1) * sizeof m->memo[0]);
+            m->n_memo--;
+        }
+        m->memo[m->n_memo][0] = dt; m->memo[m->n_memo][1] = key; m->n_memo++;
+    }
+    int slot = -1;
+    for (int i = 0; i < m->n_phi; i++)
+        if (m->phi_key[i] == key) { slot = i; break; }
+    if (slot < 0) {
+        double Ak[81], E[81];
+        for (int i = 0; i < 81; i++) Ak[i] = m->A9[i] * key;
+        dbk_expm(9, Ak, E);
+        slot = m->n_phi < DBK_N_PHI ? m->n_phi++ : m->next_phi;
+        m->next_phi = (slot + 1) % DBK_N_PHI;
+        for (int r = 0; r < 8; r++) memcpy(&m->phi_cache[slot][r * 9], &E[r * 9], 9 * sizeof(double));
+        m->phi_key[slot] = key;
+    }
+    m->phi_slot = slot;
     long n = (long)ceil(dt / m->max_step - 1e-9);
     if (n < 1) n = 1;
-    char text[40];
-    snprintf(text, sizeof text, "%.12g", dt);  /* XBlock.stepper: keyed by h to 12 digits */
-    double key = strtod(text, NULL), Ak[81], E[81];
-    for (int i = 0; i < 81; i++) Ak[i] = m->A9[i] * key;
-    dbk_expm(9, Ak, E);
-    for (int r = 0; r < 8; r++) memcpy(&m->phi[r * 9], &E[r * 9], 9 * sizeof(double));
     m->plan_dt = dt; m->plan_max_step = m->max_step; m->plan_n = n; m->plan_h = dt / (double)n;
+    m->plan_key = key;
     m->have_plan = 1;
 }
 
@@ -343,6 +374,18 @@ static int dbk_substep(dbk_model *m, double h, double F, double Omega, double t0
     return -1;
 }
 
+#ifdef DBK_DO_NOTHING
+/* the benchmark floor (benchmarks/bench_native.py): the same FMU with no model work at all */
+static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *msg, size_t n) {
+    (void)F; (void)Omega; (void)msg; (void)n;
+    m->t += dt;
+    return 0;
+}
+static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
+    (void)m; (void)F; (void)Omega;
+    memset(row, 0, sizeof(double) * DBK_N_ROW);
+}
+#else
 /* advance: all states by dt with F and Omega held; 0 fine, else msg (state unchanged) */
 static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *msg, size_t n) {
     if (!(0.0 < dt && dt < INFINITY)) {
@@ -352,7 +395,8 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
     dbk_model backup = *m;
     dbk_plan(m, dt);
     double X[8];
-    for (int r = 0; r < 8; r++) X[r] = dbk_affine(&m->phi[r * 9], 8, m->x, m->phi[r * 9 + 8], F);
+    const double *phi = m->phi_cache[m->phi_slot];
+    for (int r = 0; r < 8; r++) X[r] = dbk_affine(&phi[r * 9], 8, m->x, phi[r * 9 + 8], F);
     memcpy(m->x, X, sizeof X);
     dbk_refresh_modes(m, F, Omega);
     m->n_event_log = 0;
@@ -395,5 +439,6 @@ static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
                                    y[3], y[4], y[5], x[4], x[5], x[6], x[7], rep[3], rep[4], mu1, mu2};
     memcpy(row, out, sizeof out);
 }
+#endif
 
 #include "dbk_stability.c"

@@ -270,9 +270,10 @@ def native_description(xml_text: bytes, guid: str) -> bytes:
 
 
 def build_native(output: str | Path = DEFAULT_NATIVE_FMU, parameters: dict | None = None,
-                 source: str | None = None, src: Path = FMU_SRC) -> Path:
+                 source: str | None = None, src: Path = FMU_SRC, do_nothing: bool = False) -> Path:
     """Build the native twin at output; return its path. parameters/source: a baked parameter
-    set, as for build.build_brake (its start values become the twin's)."""
+    set, as for build.build_brake (its start values become the twin's). do_nothing: the
+    benchmark floor instead, the same FMU whose steps and outputs do no model work."""
     from harness.simulation.build import build_brake
 
     compiler()
@@ -288,7 +289,8 @@ def build_native(output: str | Path = DEFAULT_NATIVE_FMU, parameters: dict | Non
         xml = native_description(ref_xml, guid)
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
         sources = write_sources(tmp / "sources", xml, guid, src, parameters)
-        lib = compile_shared(sources, tmp / f"{identifier}.so")
+        lib = compile_shared(sources, tmp / f"{identifier}.so",
+                             ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else ())
         part = Path(str(output) + ".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
