@@ -392,7 +392,18 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
         snprintf(msg, n, "communication step must be a finite number > 0, got %s", dbk_repr(dt).s);
         return -1;
     }
-    dbk_model backup = *m;
+    /* what a failed step must put back (the caches are functions of the arguments) */
+    const double t = m->t, n_sub = m->n_substeps, n_ev = m->n_events;
+    const double last_F = m->last_F, last_Omega = m->last_Omega;
+    const int have_last = m->have_last;
+    double y[6], x[8];
+    const int modes[2] = {m->modes[0], m->modes[1]};
+    memcpy(y, m->y, sizeof y);
+    memcpy(x, m->x, sizeof x);
+#define DBK_RESTORE() do { m->t = t; m->n_substeps = n_sub; m->n_events = n_ev; \
+        memcpy(m->y, y, sizeof y); memcpy(m->x, x, sizeof x); \
+        m->modes[0] = modes[0]; m->modes[1] = modes[1]; m->n_event_log = 0; \
+        m->have_last = have_last; m->last_F = last_F; m->last_Omega = last_Omega; } while (0)
     dbk_plan(m, dt);
     double X[8];
     const double *phi = m->phi_cache[m->phi_slot];
@@ -403,7 +414,7 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
     for (long k = 0; k < m->plan_n; k++) {
         if (dbk_substep(m, m->plan_h, F, Omega, m->t + (double)k * m->plan_h) != 0) {
             snprintf(msg, n, "stick-slip switching did not settle within one substep at t = %.9g s", m->t);
-            *m = backup;
+            DBK_RESTORE();
             return -1;
         }
     }
@@ -414,7 +425,7 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
     for (int i = 0; i < 8; i++) check += m->x[i];
     if (check - check != 0.0) {
         snprintf(msg, n, "the state became non-finite at t = %.9g s", m->t);
-        *m = backup;
+        DBK_RESTORE();
         return -1;
     }
     return 0;

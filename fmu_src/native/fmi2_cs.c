@@ -261,8 +261,9 @@ static fmi2Status dbk_get(dbk_instance *in, const fmi2ValueReference vr[], size_
         if (dbk_vars[vr[i]].causality == 'o') needs_outputs = 1;
         if (dbk_is_stability(vr[i])) needs_stab = 1;
     }
-    if (needs_outputs || in->core.dirty) {
-        dbk_core saved = in->core;
+    (void)needs_outputs;  /* outputs are up to date unless the model is not started or dirty */
+    if (!in->core.started || in->core.dirty || (needs_stab && in->core.stab_pending)) {
+        dbk_core saved = in->core;  /* a refused read changes nothing */
         if (dbk_refresh(in) != fmi2OK) { in->core = saved; return fmi2Error; }
         if (needs_stab && dbk_form_stability(in) != fmi2OK) { in->core = saved; return fmi2Error; }
     }
@@ -377,9 +378,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     dbk_core *core = &in->core;
     char msg[512];
     double F = dbk_clamp(core), Omega = core->reals[DBK_VR_DISC_SPEED];
-    dbk_model saved = core->model;
-    if (dbk_advance(&core->model, step, F, Omega, msg, sizeof msg) != 0) {
-        core->model = saved;
+    if (dbk_advance(&core->model, step, F, Omega, msg, sizeof msg) != 0) {  /* restores its state */
         FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(currentCommunicationPoint).s,
              dbk_repr(step).s, msg);
     }
