@@ -560,3 +560,23 @@ def test_c_host_runs_the_twin_in_a_clean_environment(native_fmu, runner, tmp_pat
     ref = runner.run(sv, stop_time=0.3, output_interval=1e-4, outputs=ACC)
     peak = max(float(np.max(np.abs(ref[n]))) for n in ACC)
     assert max(float(np.max(np.abs(c[n] - ref[n]))) for n in ACC) <= 1e-9 * peak
+
+
+# --------------------------------------------------------------------------- the harness runs it
+
+def test_harness_verbs_run_the_twin_as_they_run_the_pythonfmu_fmu(native_fmu, fmu_path, tmp_path):
+    """`run` prints the same summary with either build; `stop` and `vehicle` (the twin as the
+    brake in the closed loop) run it."""
+    lines = {}
+    for build, path in (("native", native_fmu), ("pythonfmu", fmu_path)):
+        proc = subprocess.run([sys.executable, "-m", "harness", "run", "--no-progress", "--fmu", str(path)],
+                              capture_output=True, text=True, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        lines[build] = proc.stdout.strip().splitlines()
+    assert len(lines["native"]) == 3 and lines["native"] == lines["pythonfmu"]
+    for verb in (["stop"], ["vehicle", "--stop-time", "0.5"]):
+        proc = subprocess.run([sys.executable, "-m", "harness", *verb, "--no-progress", "--fmu",
+                               str(native_fmu), "--output-dir", str(tmp_path / verb[0])],
+                              capture_output=True, text=True, cwd=tmp_path)
+        assert proc.returncode == 0, verb[0] + ": " + (proc.stdout + proc.stderr)[-3000:]
+    assert not (tmp_path / "artifacts" / "DiscBrake7DOF.fmu").exists()  # nothing built instead

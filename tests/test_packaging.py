@@ -72,6 +72,8 @@ def test_wheel_ships_the_fmu_sources_reference_set_and_c_host(wheel):
         assert f"harness/fmu_src/{name}" in names, name
     assert "harness/validation/tolerances.json" in names
     assert "harness/simulation/c_host/fmi2_cs_host.c" in names
+    for f in sorted((REPO / "fmu_src" / "native").glob("*.c")):  # the native twin's C sources
+        assert f"harness/fmu_src/native/{f.name}" in names, f
     cases = sorted(p for p in (REPO / "artifacts" / "reference").iterdir() if p.is_dir())
     assert len(cases) >= 5
     for case in cases:
@@ -114,6 +116,13 @@ def test_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     assert (work / "artifacts" / "DiscBrake7DOF.fmu").is_file()
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 3 and all("RMS a_y1(late)" in line for line in lines), proc.stdout
+    from harness.simulation.native_build import unavailable_reason
+
+    if unavailable_reason() is None:  # the native twin builds from the installed package too
+        proc = subprocess.run([sys.executable, "-m", "harness.simulation.build", "brake", "--native"],
+                              capture_output=True, text=True, cwd=work, env=env, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert (work / "artifacts" / "DiscBrake7DOF-native.fmu").is_file()
     assert _snapshot(site) == before  # nothing written into the installed package
 
 
