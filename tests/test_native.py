@@ -580,3 +580,35 @@ def test_harness_verbs_run_the_twin_as_they_run_the_pythonfmu_fmu(native_fmu, fm
                               capture_output=True, text=True, cwd=tmp_path)
         assert proc.returncode == 0, verb[0] + ": " + (proc.stdout + proc.stderr)[-3000:]
     assert not (tmp_path / "artifacts" / "DiscBrake7DOF.fmu").exists()  # nothing built instead
+
+
+def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(native_fmu, native_runner,
+                                                                           tmp_path):
+    """sources/ and <SourceFiles> are enough: fmpy.build.build_platform_binary (CMake with fmpy's
+    own FMI headers) compiles them into a binary that runs the same brake."""
+    if shutil.which("cmake") is None:
+        pytest.skip("no cmake: fmpy's build support needs it")
+    from fmpy.build import build_platform_binary
+
+    unzip = tmp_path / "fmu"
+    with zipfile.ZipFile(native_fmu) as z:
+        z.extractall(unzip)
+    shutil.rmtree(unzip / "binaries")
+    (tmp_path / "build").mkdir()
+    proc = subprocess.run([sys.executable, "-c", "import sys; from fmpy.build import build_platform_binary;"
+                           " build_platform_binary(sys.argv[1], build_dir=sys.argv[2])", str(unzip),
+                           str(tmp_path / "build")], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert build_platform_binary is not None
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for f in sorted(unzip.rglob("*")):
+            if f.is_file():
+                z.write(f, f.relative_to(unzip).as_posix())
+    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    with FMURunner(rebuilt) as r:
+        a = r.run(sv, stop_time=0.5, output_interval=1e-4, outputs=ACC + ["stuck1"])
+    b = native_runner.run(sv, stop_time=0.5, output_interval=1e-4, outputs=ACC + ["stuck1"])
+    peak = max(float(np.max(np.abs(b[n]))) for n in ACC)
+    assert max(float(np.max(np.abs(a[n] - b[n]))) for n in ACC) <= 1e-9 * peak
+    assert np.array_equal(a["stuck1"], b["stuck1"])
