@@ -612,3 +612,36 @@ def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(nativ
     peak = max(float(np.max(np.abs(b[n]))) for n in ACC)
     assert max(float(np.max(np.abs(a[n] - b[n]))) for n in ACC) <= 1e-9 * peak
     assert np.array_equal(a["stuck1"], b["stuck1"])
+
+
+def test_vehicle_brake_native_builds_the_default_twin_once_and_runs_it(tmp_path):
+    env = dict(os.environ, DISCBRAKE_ARTIFACTS=str(tmp_path / "artifacts"))
+    cmd = [sys.executable, "-m", "harness", "vehicle", "--brake", "native", "--stop-time", "0.3",
+           "--no-progress", "--output-dir", str(tmp_path)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    twin = tmp_path / "artifacts" / "DiscBrake7DOF-native.fmu"
+    assert f"brake: the native twin {twin}" in proc.stdout
+    assert native_build.is_native(twin) and native_build.stale(twin) is None
+    assert not (tmp_path / "artifacts" / "DiscBrake7DOF.fmu").exists()  # the pythonfmu build not needed
+    built = twin.stat().st_mtime_ns
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 0 and "rebuilding" not in proc.stderr
+    assert twin.stat().st_mtime_ns == built  # up to date: used as it is
+    bad = [sys.executable, "-m", "harness", "vehicle", "--brake", "native", "--fmu", str(twin)]
+    proc = subprocess.run(bad, capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 2 and "--brake native with --fmu" in proc.stderr
+
+
+def test_a_stale_default_twin_is_named_and_rebuilt(native_fmu, tmp_path):
+    old = tmp_path / "DiscBrake7DOF-native.fmu"
+    with zipfile.ZipFile(native_fmu) as zin, zipfile.ZipFile(old, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "sources/dbk_model_gen.c":
+                data = data.replace(b"exp(", b"expm1(", 1)  # as if generated from another model
+            zout.writestr(item.filename, data)
+    assert native_build.stale(native_fmu) is None
+    assert "physics.py, stepper.py" in native_build.stale(old)
+    native_build.ensure_native(old)
+    assert native_build.stale(old) is None

@@ -22,6 +22,10 @@ def register(sub):
                        description=__doc__.split("\n\n")[0],
                        parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
                                 options.span(stop_time=3.5, output_interval=1e-4)])
+    p.add_argument("--brake", choices=("pythonfmu", "native"), default="pythonfmu",
+                   help="which build brakes the vehicle when --fmu is not given: the pythonfmu FMU "
+                        "(default) or its native C twin, artifacts/DiscBrake7DOF-native.fmu "
+                        "(built first if missing or stale; exit 2 without a C compiler)")
     p.add_argument("--vehicle-fmu", metavar="PATH", default=None,
                    help="QuarterVehicle FMU; it must exist (default: the default build "
                         "artifacts/QuarterVehicle.fmu, built first if missing)")
@@ -45,13 +49,33 @@ def _main(args) -> int:
 
     check_size(args.stop_time, args.output_interval, len(closed_loop.COLUMNS), args.max_rows)
     overrides = options.overrides(args)
-    brake = options.fmu_path(args, build=not overrides)
+    native = args.brake == "native"
+    if native and args.fmu:
+        raise UsageError("--brake native with --fmu: give one (--fmu names the brake FMU itself)")
+    brake = options.fmu_path(args, build=not overrides and not native)
     out = options.output_dir(args, "system")
     if overrides and args.fmu:
         raise UsageError("--set/--parameters with --fmu: bake the set into that build instead "
                          "(python build_fmu.py --parameters FILE.ssv --output X.fmu), so that "
                          "every host runs the same brake")
-    if overrides:
+    if native:
+        from harness.simulation import native_build
+
+        try:
+            if overrides:
+                from harness.parameter_sets import write_ssv
+
+                ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
+                brake = native_build.ensure_native(out / "DiscBrake7DOF-native_parameters.fmu",
+                                                   parameter_set=ssv)
+                print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
+                      f"baked into {brake}")
+            else:
+                brake = native_build.ensure_native()
+        except native_build.NativeBuildUnavailable as exc:
+            raise UsageError(f"--brake native: the twin cannot be built here: {exc}") from exc
+        print(f"brake: the native twin {brake}")
+    elif overrides:
         # every host (master, container, SSP, libcosim) must run the same brake: bake the
         # set into a brake FMU of its own rather than rely on each host's start values
         from harness.parameter_sets import write_ssv

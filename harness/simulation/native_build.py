@@ -312,3 +312,45 @@ def is_native(path: str | Path) -> bool:
             return f"sources/{COMPILED}" in z.namelist() and "resources/DiscBrake7DOF.py" not in z.namelist()
     except (OSError, zipfile.BadZipFile):
         return False
+
+
+def stale(path: str | Path, src: Path = FMU_SRC) -> str | None:
+    """Why the twin at path was not built from the current sources (a C file of its sources/
+    that differs from fmu_src/native/ or from what the generator makes of physics.py and
+    stepper.py now), or None if it was."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            for name in SOURCE_FILES:
+                if f"sources/{name}" not in names:
+                    return f"sources/{name} is not in it"
+                if z.read(f"sources/{name}") != (Path(src) / "native" / name).read_bytes():
+                    return f"{name} changed since it was built"
+            if z.read("sources/dbk_model_gen.c").decode() != model_source(src):
+                return "the model it was generated from (physics.py, stepper.py) changed"
+    except (zipfile.BadZipFile, KeyError):
+        return "it is not a native twin FMU (zip) file"
+    return None
+
+
+def ensure_native(path: str | Path = DEFAULT_NATIVE_FMU, rebuild: bool = False,
+                  parameter_set: str | Path | None = None) -> Path:
+    """The default twin at path, built first (in a new interpreter, like the pythonfmu build) if
+    it is missing, stale (a note on stderr) or rebuild is set; NativeBuildUnavailable if it
+    cannot be built here. Never called for an FMU the user named."""
+    import sys
+
+    path = Path(path)
+    reason = None if rebuild or parameter_set or not path.is_file() else stale(path)
+    if reason:
+        print(f"note: rebuilding {path}: {reason}", file=sys.stderr)
+    if rebuild or parameter_set or reason or not path.is_file():
+        why = unavailable_reason()
+        if why:
+            raise NativeBuildUnavailable(why)
+        extra = ["--parameters", str(parameter_set)] if parameter_set is not None else []
+        proc = subprocess.run([sys.executable, "-m", "harness.simulation.build", "brake", "--native",
+                               "--output", str(path), *extra], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"building the native twin failed:\n{proc.stdout}{proc.stderr}")
+    return path
