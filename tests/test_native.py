@@ -92,13 +92,6 @@ def call(lib, name, p, *args, n_out):
     return list(out)
 
 
-def close(a, b, rel=1e-12):
-    a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
-    scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
-    return np.all(np.abs(a - b) <= rel * np.maximum(np.abs(b), 1e-300) + 1e-300) or \
-        float(np.max(np.abs(a - b))) <= rel * scale * 1e-3
-
-
 def rel_err(a, b):
     a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
     d = np.abs(a - b)
@@ -213,7 +206,6 @@ def test_generated_equations_agree_with_physics_at_random_brakes(lib):
 
 def _report(lib, p, F, W, modes, y):
     """(y1'', y2'', yc'', Ff1, Ff2) of the C RK4 closures of lining modes `modes` at y."""
-    idx = 9 * (p.delta != 1.0) + 3 * (modes[0] + 1) + (modes[1] + 1)
     tag = f"{'e' if p.delta == 1.0 else 'p'}{modes[0] + 1}{modes[1] + 1}"
     coef = (ctypes.c_double * 40)()
     f = getattr(lib, f"gen_coef_{tag}")
@@ -223,7 +215,6 @@ def _report(lib, p, F, W, modes, y):
     g = getattr(lib, f"gen_report_{tag}")
     g.restype = None
     g(coef, (ctypes.c_double * 6)(*y), out)
-    assert idx >= 0
     return list(out)
 
 
@@ -588,7 +579,6 @@ def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(nativ
     own FMI headers) compiles them into a binary that runs the same brake."""
     if shutil.which("cmake") is None:
         pytest.skip("no cmake: fmpy's build support needs it")
-    from fmpy.build import build_platform_binary
 
     unzip = tmp_path / "fmu"
     with zipfile.ZipFile(native_fmu) as z:
@@ -599,7 +589,6 @@ def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(nativ
                            " build_platform_binary(sys.argv[1], build_dir=sys.argv[2])", str(unzip),
                            str(tmp_path / "build")], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert build_platform_binary is not None
     rebuilt = tmp_path / "rebuilt.fmu"
     with zipfile.ZipFile(rebuilt, "w") as z:
         for f in sorted(unzip.rglob("*")):
