@@ -13,138 +13,20 @@
  * after an input changed; the live eigenvalues are formed on their first read after the
  * inputs changed. The FMU state is a copy of the instance's values and model.
  */
-#include <stdarg.h>
-#include <stdint.h>
 #include "fmi2Functions.h"
-#include "dbk_model.c"
-#include "dbk_interface_gen.h"
-
-typedef enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED } dbk_phase;
-static const char *const dbk_phase_name[] = {"instantiated", "initialization mode", "step mode",
-                                            "terminated"};
+#include "dbk_instance.c"
 
 typedef struct {
-    dbk_phase phase;
-    int started, dirty, stab_pending, have_stab, warned_negative_pressure;
-    double stab_F, stab_Omega;
-    double reals[DBK_N_VARS];
-    int ints[DBK_N_VARS];
-    dbk_model model;
-} dbk_core;  /* everything an FMU state holds */
-
-typedef struct {
-    dbk_core core;
+    dbk_instance base;  /* first: a dbk_instance * is an fmi2_instance * */
     fmi2CallbackFunctions cb;
-    char name[128];
-    int logging;
-} dbk_instance;
+} fmi2_instance;
 
-#define DBK_STATE_MAGIC 0x444b4231u /* "DKB1" */
-
-static void dbk_log(dbk_instance *in, fmi2Status status, const char *category, const char *fmt, ...) {
-    char msg[1024];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    if (in && in->cb.logger && (in->logging || status >= fmi2Warning)) {
-        /* the message is the format (hosts such as fmpy do not format it): no conversions */
-        for (char *c = msg; *c; c++)
-            if (*c == '%') *c = '#';
-        in->cb.logger(in->cb.componentEnvironment, in->name, status, category, msg);
-    }
+static void fmi2_emit(dbk_instance *in, int status, const char *category, const char *msg) {
+    const fmi2_instance *f = (const fmi2_instance *)in;
+    if (f->cb.logger) f->cb.logger(f->cb.componentEnvironment, in->name, (fmi2Status)status, category, msg);
 }
 
-#define FAIL(...) do { dbk_log(in, fmi2Error, "logStatusError", __VA_ARGS__); return fmi2Error; } while (0)
-
-static void dbk_load_starts(dbk_core *c) {
-    for (int vr = 0; vr < DBK_N_VARS; vr++) {
-        c->reals[vr] = dbk_vars[vr].type == 'R' ? dbk_vars[vr].start : 0.0;
-        c->ints[vr] = dbk_vars[vr].type != 'R' ? (int)dbk_vars[vr].start : 0;
-    }
-    c->started = 0; c->dirty = 1; c->stab_pending = 0; c->have_stab = 0;
-    c->warned_negative_pressure = 0;
-    c->phase = ST_INSTANTIATED;
-}
-
-static void dbk_param_values(const dbk_core *c, dbk_params *p, double *values) {
-    double *fields = (double *)p;  /* dbk_params: DBK_N_PARAMS doubles in field order */
-    for (int i = 0; i < DBK_N_PARAMS; i++) values[i] = fields[i] = c->reals[dbk_param_vr[i]];
-}
-
-static double dbk_clamp(const dbk_core *c) {
-    double F;
-    gen_clamp_force(&c->model.p, c->reals[DBK_VR_BRAKE_PRESSURE], &F);
-    return F;
-}
-
-/* write the outputs of the model at the stored inputs (stepper.outputs + the slave's _publish) */
-static void dbk_publish(dbk_core *c) {
-    double F = dbk_clamp(c), Omega = c->reals[DBK_VR_DISC_SPEED], row[DBK_N_ROW];
-    dbk_outputs(&c->model, F, Omega, row);
-    for (int i = 0; i < DBK_N_ROW; i++) c->reals[DBK_VR_ROW0 + i] = row[i];
-    c->reals[DBK_VR_CLAMP_FORCE] = F;
-    gen_brake_torque(&c->model.p, row[21], row[22], &c->reals[DBK_VR_BRAKE_TORQUE]);
-    c->ints[DBK_VR_STUCK1] = c->model.modes[0] == DBK_STICK && F > 0.0;
-    c->ints[DBK_VR_STUCK2] = c->model.modes[1] == DBK_STICK && F > 0.0;
-    if (!c->have_stab || c->stab_F != F || c->stab_Omega != Omega) {
-        c->have_stab = 1; c->stab_F = F; c->stab_Omega = Omega; c->stab_pending = 1;
-    }
-    c->dirty = 0;
-}
-
-/* _start: check the parameters, make the model and place the initial state */
-static fmi2Status dbk_start(dbk_instance *in) {
-    dbk_core *c = &in->core;
-    dbk_params p;
-    double values[DBK_N_PARAMS];
-    char msg[512];
-    dbk_param_values(c, &p, values);
-    const char *why = dbk_check(&p, values, dbk_param_names, dbk_param_positive,
-                                c->reals[DBK_VR_MAX_STEP], DBK_MIN_MAX_STEP, msg, sizeof msg);
-    if (why) FAIL("%s", why);
-    dbk_model m;
-    dbk_init(&m, &p, c->reals[DBK_VR_MAX_STEP]);
-    double z[14] = {0};
-    if (c->ints[DBK_VR_START_AT_EQUILIBRIUM]) {
-        double F;
-        gen_clamp_force(&p, c->reals[DBK_VR_BRAKE_PRESSURE], &F);
-        gen_equilibrium(&p, F, c->reals[DBK_VR_DISC_SPEED], z);
-        for (int i = 0; i < 14; i++)
-            if (!isfinite(z[i])) FAIL("invalid parameter: no equilibrium for these parameters (singular stiffness)");
-    }
-    dbk_set_initial(&m, z, 0.0);
-    c->model = m;
-    c->started = 1;
-    c->have_stab = 0;
-    dbk_publish(c);
-    return fmi2OK;
-}
-
-static fmi2Status dbk_refresh(dbk_instance *in) {
-    if (!in->core.started) return dbk_start(in);
-    if (in->core.dirty) dbk_publish(&in->core);
-    return fmi2OK;
-}
-
-static fmi2Status dbk_form_stability(dbk_instance *in) {
-    dbk_core *c = &in->core;
-    if (!c->stab_pending) return fmi2OK;
-    int n;
-    double g, f;
-    if (dbk_live_outputs(&c->model.p, c->stab_F, c->stab_Omega, &n, &g, &f) != 0)
-        FAIL("the eigenvalues of the linearization at F = %.17g N, disc_speed = %.17g rad/s "
-             "could not be found", c->stab_F, c->stab_Omega);
-    c->ints[DBK_VR_N_UNSTABLE] = n;
-    c->reals[DBK_VR_GROWTH_RATE] = g;
-    c->reals[DBK_VR_UNSTABLE_FREQUENCY] = f;
-    c->stab_pending = 0;
-    return fmi2OK;
-}
-
-static int dbk_is_stability(fmi2ValueReference vr) {
-    return vr == DBK_VR_N_UNSTABLE || vr == DBK_VR_GROWTH_RATE || vr == DBK_VR_UNSTABLE_FREQUENCY;
-}
+#define CB(in) (((fmi2_instance *)(in))->cb)
 
 /* ---------------------------------------------------------------- FMI functions */
 
@@ -156,31 +38,32 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)fmuResourceLocation; (void)visible;
     if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
-    dbk_instance probe;
+    fmi2_instance probe;
     memset(&probe, 0, sizeof probe);
     probe.cb = *functions;
-    snprintf(probe.name, sizeof probe.name, "%s", instanceName ? instanceName : "?");
-    dbk_instance *in = &probe;
+    probe.base.emit = fmi2_emit;
+    snprintf(probe.base.name, sizeof probe.base.name, "%s", instanceName ? instanceName : "?");
+    dbk_instance *in = &probe.base;
     if (fmuType != fmi2CoSimulation) {
-        dbk_log(in, fmi2Error, "logStatusError", "this FMU supports Co-Simulation only");
+        dbk_log(in, DBK_ERROR, "logStatusError", "this FMU supports Co-Simulation only");
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, DBK_GUID) != 0) {
-        dbk_log(in, fmi2Error, "logStatusError", "GUID %s does not match this FMU's %s",
+        dbk_log(in, DBK_ERROR, "logStatusError", "GUID %s does not match this FMU's %s",
                 fmuGUID ? fmuGUID : "(null)", DBK_GUID);
         return NULL;
     }
-    in = (dbk_instance *)functions->allocateMemory(1, sizeof(dbk_instance));
-    if (!in) return NULL;
-    *in = probe;
-    in->logging = loggingOn ? 1 : 0;
-    dbk_load_starts(&in->core);
-    return in;
+    fmi2_instance *f = (fmi2_instance *)functions->allocateMemory(1, sizeof(fmi2_instance));
+    if (!f) return NULL;
+    *f = probe;
+    f->base.logging = loggingOn ? 1 : 0;
+    dbk_load_starts(&f->base.core);
+    return f;
 }
 
 void fmi2FreeInstance(fmi2Component c) {
     dbk_instance *in = (dbk_instance *)c;
-    if (in) in->cb.freeMemory(in);
+    if (in) CB(in).freeMemory(in);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String cats[]) {
@@ -238,38 +121,6 @@ fmi2Status fmi2Reset(fmi2Component c) {
     return fmi2OK;
 }
 
-static fmi2Status dbk_check_vrs(dbk_instance *in, const fmi2ValueReference vr[], size_t n, char type,
-                                const char *what) {
-    if (n > 0 && !vr) FAIL("%s: no value references", what);
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= DBK_N_VARS) FAIL("%s: no variable with valueReference=%u", what, (unsigned)vr[i]);
-        char t = dbk_vars[vr[i]].type;
-        if (!(t == type || (type == 'I' && t == 'I') || (type == 'B' && t == 'B')))
-            FAIL("variable with valueReference=%u is not of type %s", (unsigned)vr[i],
-                 type == 'R' ? "Real" : type == 'I' ? "Integer" : "Boolean");
-    }
-    return fmi2OK;
-}
-
-static fmi2Status dbk_get(dbk_instance *in, const fmi2ValueReference vr[], size_t n, char type,
-                          const char *what) {
-    if (dbk_check_vrs(in, vr, n, type, what) != fmi2OK) return fmi2Error;
-    if (in->core.phase == ST_TERMINATED && !in->core.started)
-        FAIL("%s called after fmi2Terminate of a model that never started", what);
-    int needs_outputs = 0, needs_stab = 0;
-    for (size_t i = 0; i < n; i++) {
-        if (dbk_vars[vr[i]].causality == 'o') needs_outputs = 1;
-        if (dbk_is_stability(vr[i])) needs_stab = 1;
-    }
-    (void)needs_outputs;  /* outputs are up to date unless the model is not started or dirty */
-    if (!in->core.started || in->core.dirty || (needs_stab && in->core.stab_pending)) {
-        dbk_core saved = in->core;  /* a refused read changes nothing */
-        if (dbk_refresh(in) != fmi2OK) { in->core = saved; return fmi2Error; }
-        if (needs_stab && dbk_form_stability(in) != fmi2OK) { in->core = saved; return fmi2Error; }
-    }
-    return fmi2OK;
-}
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
@@ -300,16 +151,6 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     if (!in) return fmi2Error;
     if (n == 0) return fmi2OK;
     FAIL("variable with valueReference=%u is not of type String", (unsigned)vr[0]);
-}
-
-/* may the host set variable vr now? NULL if so, else why not */
-static const char *dbk_settable(const dbk_instance *in, fmi2ValueReference vr) {
-    char caus = dbk_vars[vr].causality;
-    if (caus == 'o') return "is an output";
-    if (in->core.phase == ST_TERMINATED) return "cannot be set after fmi2Terminate";
-    if (caus == 'p' && in->core.phase == ST_STEP)
-        return "is a fixed parameter: it can be set only before fmi2ExitInitializationMode";
-    return NULL;
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
@@ -450,7 +291,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     if (!state) FAIL("fmi2GetFMUstate: no place for the state");
     dbk_saved *s = (dbk_saved *)*state;
     if (!s) {
-        s = (dbk_saved *)in->cb.allocateMemory(1, sizeof *s);
+        s = (dbk_saved *)CB(in).allocateMemory(1, sizeof *s);
         if (!s) FAIL("fmi2GetFMUstate: out of memory");
     } else if (s->magic != DBK_STATE_MAGIC) {
         FAIL("fmi2GetFMUstate: the state given was not made by this FMU");
@@ -473,7 +314,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (state && *state) { in->cb.freeMemory(*state); *state = NULL; }
+    if (state && *state) { CB(in).freeMemory(*state); *state = NULL; }
     return fmi2OK;
 }
 
@@ -506,7 +347,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     memcpy(&tmp, bytes + sizeof DBK_GUID, sizeof tmp);
     if (tmp.magic != DBK_STATE_MAGIC || tmp.size != sizeof tmp)
         FAIL("fmi2DeSerializeFMUstate: not a state of this FMU");
-    dbk_saved *s = (dbk_saved *)in->cb.allocateMemory(1, sizeof *s);
+    dbk_saved *s = (dbk_saved *)CB(in).allocateMemory(1, sizeof *s);
     if (!s) FAIL("fmi2DeSerializeFMUstate: out of memory");
     *s = tmp;
     *state = s;

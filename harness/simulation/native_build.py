@@ -36,7 +36,7 @@ NATIVE_SRC = FMU_SRC / "native"
 """The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
 dbk_stability.c (eigenvalues)."""
 
-SOURCE_FILES = ("fmi2_cs.c", "dbk_model.c", "dbk_stability.c")
+SOURCE_FILES = ("fmi2_cs.c", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
 #: the one file a host compiles (it includes the others): <SourceFiles>
 COMPILED = "fmi2_cs.c"
