@@ -14,6 +14,8 @@
 #define DBK_DISCARD 2
 #define DBK_ERROR 3
 
+typedef unsigned int dbk_vr; /* fmi2ValueReference, fmi3ValueReference (uint32_t) */
+
 typedef enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED } dbk_phase;
 static const char *const dbk_phase_name[] = {"instantiated", "initialization mode", "step mode",
                                             "terminated"};
@@ -139,11 +141,11 @@ static int dbk_form_stability(dbk_instance *in) {
     return DBK_OK;
 }
 
-static int dbk_is_stability(fmi2ValueReference vr) {
+static int dbk_is_stability(dbk_vr vr) {
     return vr == DBK_VR_N_UNSTABLE || vr == DBK_VR_GROWTH_RATE || vr == DBK_VR_UNSTABLE_FREQUENCY;
 }
 
-static int dbk_check_vrs(dbk_instance *in, const fmi2ValueReference vr[], size_t n, char type,
+static int dbk_check_vrs(dbk_instance *in, const dbk_vr vr[], size_t n, char type,
                                 const char *what) {
     if (n > 0 && !vr) FAIL("%s: no value references", what);
     for (size_t i = 0; i < n; i++) {
@@ -156,7 +158,7 @@ static int dbk_check_vrs(dbk_instance *in, const fmi2ValueReference vr[], size_t
     return DBK_OK;
 }
 
-static int dbk_get(dbk_instance *in, const fmi2ValueReference vr[], size_t n, char type,
+static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, char type,
                           const char *what) {
     if (dbk_check_vrs(in, vr, n, type, what) != DBK_OK) return DBK_ERROR;
     if (in->core.phase == ST_TERMINATED && !in->core.started)
@@ -176,7 +178,7 @@ static int dbk_get(dbk_instance *in, const fmi2ValueReference vr[], size_t n, ch
 }
 
 /* may the host set variable vr now? NULL if so, else why not */
-static const char *dbk_settable(const dbk_instance *in, fmi2ValueReference vr) {
+static const char *dbk_settable(const dbk_instance *in, dbk_vr vr) {
     char caus = dbk_vars[vr].causality;
     if (caus == 'o') return "is an output";
     if (in->core.phase == ST_TERMINATED) return "cannot be set after fmi2Terminate";
@@ -185,3 +187,100 @@ static const char *dbk_settable(const dbk_instance *in, fmi2ValueReference vr) {
     return NULL;
 }
 
+
+/* ---------------------------------------------------------------- calls, whatever the API */
+
+/* set Reals (inputs and parameters): all checked first, a refused call changes nothing */
+static int dbk_set_reals(dbk_instance *in, const dbk_vr vr[], size_t n, const double value[],
+                         const char *what) {
+    if (dbk_check_vrs(in, vr, n, 'R', what) != DBK_OK) return DBK_ERROR;
+    for (size_t i = 0; i < n; i++) {
+        const char *why = dbk_settable(in, vr[i]);
+        if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
+        if (!isfinite(value[i]))
+            FAIL("%s %s must be finite, got %s", dbk_vars[vr[i]].causality == 'i' ? "input" : "parameter",
+                 dbk_vars[vr[i]].name, dbk_repr(value[i]).s);
+    }
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] == DBK_VR_BRAKE_PRESSURE && value[i] < 0.0 && !in->core.warned_negative_pressure) {
+            in->core.warned_negative_pressure = 1;
+            dbk_log(in, DBK_WARNING, "logStatusWarning", "brake_pressure %s Pa < 0 is treated as 0 "
+                    "(brake released); this warning is given once", dbk_repr(value[i]).s);
+        }
+        in->core.reals[vr[i]] = value[i];
+        if (dbk_vars[vr[i]].causality == 'i') in->core.dirty = 1;
+    }
+    return DBK_OK;
+}
+
+/* may the host set these Integer/Boolean variables now (type: 'I' or 'B')? */
+static int dbk_check_set(dbk_instance *in, const dbk_vr vr[], size_t n, char type, const char *what) {
+    if (dbk_check_vrs(in, vr, n, type, what) != DBK_OK) return DBK_ERROR;
+    for (size_t i = 0; i < n; i++) {
+        const char *why = dbk_settable(in, vr[i]);
+        if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
+    }
+    return DBK_OK;
+}
+
+static int dbk_enter_init(dbk_instance *in, const char *what) {
+    if (in->core.phase != ST_INSTANTIATED) FAIL("%s called in %s", what, dbk_phase_name[in->core.phase]);
+    in->core.phase = ST_INIT;
+    return DBK_OK;
+}
+
+static int dbk_exit_init(dbk_instance *in, const char *what) {
+    if (in->core.phase != ST_INIT) FAIL("%s called in %s", what, dbk_phase_name[in->core.phase]);
+    dbk_core saved = in->core;
+    if (dbk_start(in) != DBK_OK) { in->core = saved; return DBK_ERROR; }
+    in->core.phase = ST_STEP;
+    return DBK_OK;
+}
+
+static int dbk_terminate(dbk_instance *in, const char *what) {
+    if (in->core.phase != ST_STEP && in->core.phase != ST_INIT)
+        FAIL("%s called in %s", what, dbk_phase_name[in->core.phase]);
+    in->core.phase = ST_TERMINATED;
+    return DBK_OK;
+}
+
+/* one communication step: the model advanced with the stored inputs, then the outputs */
+static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
+    if (in->core.phase != ST_STEP)
+        FAIL("%s called in %s (only after the end of initialization mode)", what,
+             dbk_phase_name[in->core.phase]);
+    if (!(0.0 < step && step < INFINITY))
+        FAIL("communication step size must be finite and > 0, got %s", dbk_repr(step).s);
+    if (!isfinite(t)) FAIL("communication point must be finite, got %s", dbk_repr(t).s);
+    dbk_core *core = &in->core;
+    char msg[512];
+    double F = dbk_clamp(core), Omega = core->reals[DBK_VR_DISC_SPEED];
+    if (dbk_advance(&core->model, step, F, Omega, msg, sizeof msg) != 0)  /* restores its state */
+        FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(t).s, dbk_repr(step).s, msg);
+    dbk_publish(core);
+    return DBK_OK;
+}
+
+/* the FMU state: a copy of the core, with a header; serialized after the build's GUID */
+typedef struct { uint32_t magic, size; dbk_core core; } dbk_saved;
+#define DBK_SERIALIZED_SIZE (sizeof(dbk_saved) + sizeof DBK_GUID)
+
+static int dbk_is_saved(const void *state) {
+    const dbk_saved *s = (const dbk_saved *)state;
+    return s && s->magic == DBK_STATE_MAGIC && s->size == sizeof *s;
+}
+
+static void dbk_serialize(const dbk_saved *s, unsigned char *bytes) {
+    memcpy(bytes, DBK_GUID, sizeof DBK_GUID);
+    memcpy(bytes + sizeof DBK_GUID, s, sizeof *s);
+}
+
+/* bytes -> *out (checked: this build's GUID, header) */
+static int dbk_deserialize(dbk_instance *in, const unsigned char *bytes, size_t size, dbk_saved *out,
+                           const char *what) {
+    if (!bytes || size != DBK_SERIALIZED_SIZE || memcmp(bytes, DBK_GUID, sizeof DBK_GUID) != 0)
+        FAIL("%s: these %zu bytes are not a state of this FMU build", what, size);
+    memcpy(out, bytes + sizeof DBK_GUID, sizeof *out);
+    if (!dbk_is_saved(out)) FAIL("%s: not a state of this FMU", what);
+    return DBK_OK;
+}

@@ -88,30 +88,19 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (in->core.phase != ST_INSTANTIATED)
-        FAIL("fmi2EnterInitializationMode called in %s", dbk_phase_name[in->core.phase]);
-    in->core.phase = ST_INIT;
-    return fmi2OK;
+    return dbk_enter_init(in, "fmi2EnterInitializationMode");
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (in->core.phase != ST_INIT)
-        FAIL("fmi2ExitInitializationMode called in %s", dbk_phase_name[in->core.phase]);
-    dbk_core saved = in->core;
-    if (dbk_start(in) != fmi2OK) { in->core = saved; return fmi2Error; }
-    in->core.phase = ST_STEP;
-    return fmi2OK;
+    return dbk_exit_init(in, "fmi2ExitInitializationMode");
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (in->core.phase != ST_STEP && in->core.phase != ST_INIT)
-        FAIL("fmi2Terminate called in %s", dbk_phase_name[in->core.phase]);
-    in->core.phase = ST_TERMINATED;
-    return fmi2OK;
+    return dbk_terminate(in, "fmi2Terminate");
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
@@ -156,24 +145,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_check_vrs(in, vr, n, 'R', "fmi2SetReal") != fmi2OK) return fmi2Error;
-    for (size_t i = 0; i < n; i++) {  /* check all first: a refused call changes nothing */
-        const char *why = dbk_settable(in, vr[i]);
-        if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
-        if (!isfinite(value[i]))
-            FAIL("%s %s must be finite, got %s", dbk_vars[vr[i]].causality == 'i' ? "input" : "parameter",
-                 dbk_vars[vr[i]].name, dbk_repr(value[i]).s);
-    }
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] == DBK_VR_BRAKE_PRESSURE && value[i] < 0.0 && !in->core.warned_negative_pressure) {
-            in->core.warned_negative_pressure = 1;
-            dbk_log(in, fmi2Warning, "logStatusWarning", "brake_pressure %s Pa < 0 is treated as 0 "
-                    "(brake released); this warning is given once", dbk_repr(value[i]).s);
-        }
-        in->core.reals[vr[i]] = value[i];
-        if (dbk_vars[vr[i]].causality == 'i') in->core.dirty = 1;
-    }
-    return fmi2OK;
+    return dbk_set_reals(in, vr, n, value, "fmi2SetReal");
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[]) {
@@ -188,11 +160,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_check_vrs(in, vr, n, 'B', "fmi2SetBoolean") != fmi2OK) return fmi2Error;
-    for (size_t i = 0; i < n; i++) {
-        const char *why = dbk_settable(in, vr[i]);
-        if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
-    }
+    if (dbk_check_set(in, vr, n, 'B', "fmi2SetBoolean") != DBK_OK) return fmi2Error;
     for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = value[i] ? 1 : 0;
     return fmi2OK;
 }
@@ -210,21 +178,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     (void)noSetFMUStatePriorToCurrentPoint;
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (in->core.phase != ST_STEP)
-        FAIL("fmi2DoStep called in %s (only after fmi2ExitInitializationMode)", dbk_phase_name[in->core.phase]);
-    if (!(0.0 < step && step < INFINITY))
-        FAIL("communication step size must be finite and > 0, got %s", dbk_repr(step).s);
-    if (!isfinite(currentCommunicationPoint))
-        FAIL("communication point must be finite, got %.17g", currentCommunicationPoint);
-    dbk_core *core = &in->core;
-    char msg[512];
-    double F = dbk_clamp(core), Omega = core->reals[DBK_VR_DISC_SPEED];
-    if (dbk_advance(&core->model, step, F, Omega, msg, sizeof msg) != 0) {  /* restores its state */
-        FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(currentCommunicationPoint).s,
-             dbk_repr(step).s, msg);
-    }
-    dbk_publish(core);
-    return fmi2OK;
+    return dbk_step(in, currentCommunicationPoint, step, "fmi2DoStep");
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
@@ -283,7 +237,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 /* ---------------------------------------------------------------- FMU state */
 
-typedef struct { uint32_t magic, size; dbk_core core; } dbk_saved;
+
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     dbk_instance *in = (dbk_instance *)c;
@@ -321,20 +275,17 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    const dbk_saved *s = (const dbk_saved *)state;
-    if (!s || s->magic != DBK_STATE_MAGIC) FAIL("fmi2SerializedFMUstateSize: not a state of this FMU");
-    *size = sizeof *s + sizeof DBK_GUID;
+    if (!dbk_is_saved(state)) FAIL("fmi2SerializedFMUstateSize: not a state of this FMU");
+    *size = DBK_SERIALIZED_SIZE;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    const dbk_saved *s = (const dbk_saved *)state;
-    if (!s || s->magic != DBK_STATE_MAGIC) FAIL("fmi2SerializeFMUstate: not a state of this FMU");
-    if (size < sizeof *s + sizeof DBK_GUID) FAIL("fmi2SerializeFMUstate: %zu bytes is too small", size);
-    memcpy(bytes, DBK_GUID, sizeof DBK_GUID);
-    memcpy(bytes + sizeof DBK_GUID, s, sizeof *s);
+    if (!dbk_is_saved(state)) FAIL("fmi2SerializeFMUstate: not a state of this FMU");
+    if (size < DBK_SERIALIZED_SIZE) FAIL("fmi2SerializeFMUstate: %zu bytes is too small", size);
+    dbk_serialize((const dbk_saved *)state, (unsigned char *)bytes);
     return fmi2OK;
 }
 
@@ -342,11 +293,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
     dbk_saved tmp;
-    if (!bytes || size != sizeof tmp + sizeof DBK_GUID || memcmp(bytes, DBK_GUID, sizeof DBK_GUID) != 0)
-        FAIL("fmi2DeSerializeFMUstate: these %zu bytes are not a state of this FMU build", size);
-    memcpy(&tmp, bytes + sizeof DBK_GUID, sizeof tmp);
-    if (tmp.magic != DBK_STATE_MAGIC || tmp.size != sizeof tmp)
-        FAIL("fmi2DeSerializeFMUstate: not a state of this FMU");
+    if (dbk_deserialize(in, (const unsigned char *)bytes, size, &tmp, "fmi2DeSerializeFMUstate") != DBK_OK)
+        return fmi2Error;
     dbk_saved *s = (dbk_saved *)CB(in).allocateMemory(1, sizeof *s);
     if (!s) FAIL("fmi2DeSerializeFMUstate: out of memory");
     *s = tmp;

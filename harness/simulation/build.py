@@ -281,6 +281,9 @@ def main(argv=None, target: str | None = None) -> int:
                             help="build the native C twin instead (artifacts/DiscBrake7DOF-native.fmu: "
                                  "FMI 2.0 CS compiled here with the system C compiler, no Python "
                                  "needed by the host; exit 2 if no compiler)")
+        parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                            help="with --native: 2 (default, DiscBrake7DOF-native.fmu) or 3 (FMI 3.0 "
+                                 "Co-Simulation, artifacts/DiscBrake7DOF-fmi3.fmu)")
         parser.add_argument("--parameters", metavar="FILE.ssv", type=Path, default=None,
                             help="bake this SSP parameter set in as the brake FMU's start values "
                                  "(a new GUID; the description names the file)")
@@ -292,11 +295,15 @@ def main(argv=None, target: str | None = None) -> int:
             parser.error("--native builds the brake FMU's twin: build the brake FMU")
         from harness.simulation import native_build
 
-        build, default_output = native_build.build_native, native_build.DEFAULT_NATIVE_FMU
+        version = args.fmi_version
+        build = functools.partial(native_build.build_native, fmi_version=version)
+        default_output = native_build.DEFAULT_NATIVE_FMU if version == 2 else native_build.DEFAULT_FMI3_FMU
         reason = native_build.unavailable_reason()
         if reason:
             print(f"{parser.prog}: error: cannot build the native twin: {reason}", file=sys.stderr)
             return 2
+    if getattr(args, "fmi_version", 2) != 2 and not getattr(args, "native", False):
+        parser.error("--fmi-version 3 is the native twin's: give --native too")
     output = args.output or default_output
     if output.suffix != ".fmu":
         parser.error(f"--output must end in .fmu, got {output}")

@@ -30,13 +30,18 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.paths import DEFAULT_NATIVE_FMU, FMU_SRC
+from harness.paths import ARTIFACTS, DEFAULT_NATIVE_FMU, FMU_SRC
+
+DEFAULT_FMI3_FMU = ARTIFACTS / "DiscBrake7DOF-fmi3.fmu"
+"""Where the FMI 3.0 build of the twin goes by default (build_fmu.py --native --fmi-version 3)."""
 
 NATIVE_SRC = FMU_SRC / "native"
 """The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
 dbk_stability.c (eigenvalues)."""
 
 SOURCE_FILES = ("fmi2_cs.c", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+SOURCE_FILES3 = ("fmi3_cs.c", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+COMPILED3 = "fmi3_cs.c"
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
 #: the one file a host compiles (it includes the others): <SourceFiles>
 COMPILED = "fmi2_cs.c"
@@ -194,22 +199,24 @@ def model_source(src: Path = FMU_SRC) -> str:
 
 
 def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
-                  parameters: dict | None = None) -> Path:
-    """The twin's complete C sources (hand-written and generated) into folder."""
+                  parameters: dict | None = None, fmi_version: int = 2) -> Path:
+    """The twin's complete C sources (hand-written and generated) into folder; xml_text: the
+    FMI 2.0 modelDescription (whose variables the FMI 3.0 build keeps)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    for name in SOURCE_FILES:
+    for name in (SOURCE_FILES if fmi_version == 2 else SOURCE_FILES3):
         shutil.copy(Path(src) / "native" / name, folder / name)
     (folder / "dbk_model_gen.c").write_text(model_source(src))
     (folder / "dbk_interface_gen.h").write_text(interface_header(xml_text, guid, src, parameters))
     return folder
 
 
-def compile_shared(sources: Path, output: Path, extra: tuple = ()) -> Path:
-    """Compile sources/fmi2_cs.c into the shared library output (or raise with gcc's output)."""
+def compile_shared(sources: Path, output: Path, extra: tuple = (), fmi_version: int = 2) -> Path:
+    """Compile sources/fmi2_cs.c (fmi3_cs.c) into the shared library output (or raise with gcc's
+    output)."""
     cc = compiler()
     cmd = [cc, *CFLAGS, *extra, "-shared", "-I", str(sources), "-I", str(fmi_headers()),
-           str(Path(sources) / COMPILED), "-o", str(output), "-lm"]
+           str(Path(sources) / (COMPILED if fmi_version == 2 else COMPILED3)), "-o", str(output), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"compiling the native twin failed:\n{' '.join(cmd)}\n{proc.stderr}")
@@ -269,15 +276,81 @@ def native_description(xml_text: bytes, guid: str) -> bytes:
     return _pretty(root)
 
 
-def build_native(output: str | Path = DEFAULT_NATIVE_FMU, parameters: dict | None = None,
-                 source: str | None = None, src: Path = FMU_SRC, do_nothing: bool = False) -> Path:
+def fmi3_description(xml2: bytes, token: str) -> bytes:
+    """The FMI 3.0 modelDescription of the twin from its FMI 2.0 one: the same variables, value
+    references, causalities, variabilities, starts, units, display units, bounds and
+    descriptions (Real -> Float64, Integer -> Int32), the independent variable time after them,
+    outputs and initial unknowns by value reference."""
+    from harness.simulation.build import _pretty, parse_bare
+
+    r2 = parse_bare(xml2)
+    root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0", "instantiationToken": token})
+    for key in ("modelName", "description", "author", "version", "license", "generationTool",
+                "generationDateAndTime", "variableNamingConvention"):
+        if r2.get(key) is not None:
+            root.set(key, r2.get(key))
+    cs2 = r2.find("CoSimulation")
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": cs2.get("modelIdentifier"), "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "hasEventMode": "false",
+        "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false"})
+    for tag in ("UnitDefinitions", "DefaultExperiment"):
+        if r2.find(tag) is not None:
+            root.append(r2.find(tag))
+    variables = ET.SubElement(root, "ModelVariables")
+    svs = r2.find("ModelVariables").findall("ScalarVariable")
+    kinds = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+    vr_of_index = {}
+    for k, sv in enumerate(svs, start=1):
+        kind = next(iter(sv))
+        attrs = {a: sv.get(a) for a in ("name", "valueReference", "description", "causality",
+                                        "variability", "initial") if sv.get(a) is not None}
+        attrs.update(kind.attrib)
+        ET.SubElement(variables, kinds[kind.tag], attrs)
+        vr_of_index[str(k)] = sv.get("valueReference")
+    time_vr = str(len(svs))
+    if time_vr in vr_of_index.values():
+        raise RuntimeError("the FMI 3.0 time variable needs value reference n_variables")
+    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": time_vr,
+                                         "causality": "independent", "variability": "continuous",
+                                         "description": "Simulation time", "unit": "s"})
+    structure = ET.SubElement(root, "ModelStructure")
+    s2 = r2.find("ModelStructure")
+    for group, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+        node = s2.find(group)
+        for unknown in (node.findall("Unknown") if node is not None else []):
+            ET.SubElement(structure, tag, valueReference=vr_of_index[unknown.get("index")])
+    return _pretty(root)
+
+
+def build_description3() -> bytes:
+    """sources/buildDescription.xml of the FMI 3.0 build: one C99 file to compile."""
+    from harness.simulation.build import _pretty
+
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier="DiscBrake7DOF")
+    files = ET.SubElement(config, "SourceFileSet", language="C99")
+    ET.SubElement(files, "SourceFile", name=COMPILED3)
+    ET.SubElement(files, "IncludeDirectory", name=".")
+    return _pretty(root)
+
+
+def build_native(output: str | Path | None = None, parameters: dict | None = None,
+                 source: str | None = None, src: Path = FMU_SRC, do_nothing: bool = False,
+                 fmi_version: int = 2) -> Path:
     """Build the native twin at output; return its path. parameters/source: a baked parameter
     set, as for build.build_brake (its start values become the twin's). do_nothing: the
-    benchmark floor instead, the same FMU whose steps and outputs do no model work."""
+    benchmark floor instead, the same FMU whose steps and outputs do no model work. fmi_version:
+    2 (DiscBrake7DOF-native.fmu) or 3 (DiscBrake7DOF-fmi3.fmu, FMI 3.0 CS)."""
     from harness.simulation.build import build_brake
 
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     compiler()
     fmi_headers()
+    if output is None:
+        output = DEFAULT_NATIVE_FMU if fmi_version == 2 else DEFAULT_FMI3_FMU
     output = Path(output).resolve()
     output.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="native_build_") as tmp:
@@ -288,13 +361,19 @@ def build_native(output: str | Path = DEFAULT_NATIVE_FMU, parameters: dict | Non
         guid = "{" + str(uuid.uuid4()) + "}"
         xml = native_description(ref_xml, guid)
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
-        sources = write_sources(tmp / "sources", xml, guid, src, parameters)
+        sources = write_sources(tmp / "sources", xml, guid, src, parameters, fmi_version)
         lib = compile_shared(sources, tmp / f"{identifier}.so",
-                             ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else ())
+                             ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else (),
+                             fmi_version)
+        platform = "linux64"
+        if fmi_version == 3:
+            xml = fmi3_description(xml, guid)
+            (sources / "buildDescription.xml").write_bytes(build_description3())
+            platform = "x86_64-linux"
         part = Path(str(output) + ".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
-            z.write(lib, f"binaries/linux64/{identifier}.so")
+            z.write(lib, f"binaries/{platform}/{identifier}.so")
             for f in sorted(sources.iterdir()):
                 z.write(f, f"sources/{f.name}")
             if parameters:
