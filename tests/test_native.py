@@ -573,12 +573,15 @@ def test_harness_verbs_run_the_twin_as_they_run_the_pythonfmu_fmu(native_fmu, fm
     assert not (tmp_path / "artifacts" / "DiscBrake7DOF.fmu").exists()  # nothing built instead
 
 
-def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(native_fmu, native_runner,
+@pytest.mark.parametrize("build", ["fmi2", "fmi3"])
+def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(build, request, native_runner,
                                                                            tmp_path):
-    """sources/ and <SourceFiles> are enough: fmpy.build.build_platform_binary (CMake with fmpy's
-    own FMI headers) compiles them into a binary that runs the same brake."""
+    """sources/ and <SourceFiles> (FMI 3.0: buildDescription.xml) are enough:
+    fmpy.build.build_platform_binary (CMake with fmpy's own FMI headers) compiles them into a
+    binary that runs the same brake."""
     if shutil.which("cmake") is None:
         pytest.skip("no cmake: fmpy's build support needs it")
+    native_fmu = request.getfixturevalue("native_fmu" if build == "fmi2" else "fmi3_fmu")
 
     unzip = tmp_path / "fmu"
     with zipfile.ZipFile(native_fmu) as z:
@@ -634,3 +637,83 @@ def test_a_stale_default_twin_is_named_and_rebuilt(native_fmu, tmp_path):
     assert "physics.py, stepper.py" in native_build.stale(old)
     native_build.ensure_native(old)
     assert native_build.stale(old) is None
+
+
+# --------------------------------------------------------------------------- the FMI 3.0 build
+
+@pytest.fixture(scope="module")
+def fmi3_fmu(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fmi3") / "DiscBrake7DOF-fmi3.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--fmi-version", "3",
+                           "--output", str(out)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_fmi3_build_has_the_same_variables_and_validates(fmi3_fmu, native_fmu):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmi3_fmu)) == []
+    m3, m2 = read_model_description(str(fmi3_fmu)), read_model_description(str(native_fmu))
+    assert m3.fmiVersion == "3.0" and m3.coSimulation.needsExecutionTool is not True
+    types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+    v3 = {v.name: v for v in m3.modelVariables}
+    assert v3.pop("time").causality == "independent"
+    assert list(v3) == [v.name for v in m2.modelVariables]
+    for v in m2.modelVariables:
+        w = v3[v.name]
+        assert (w.valueReference, w.causality, w.variability, w.type, w.start, w.unit,
+                w.displayUnit, w.min, w.description) == (
+            v.valueReference, v.causality, v.variability, types[v.type], v.start, v.unit,
+            v.displayUnit, v.min, v.description), v.name
+    with zipfile.ZipFile(fmi3_fmu) as z:
+        names = z.namelist()
+    assert "sources/buildDescription.xml" in names and "sources/fmi3_cs.c" in names
+    assert "binaries/x86_64-linux/DiscBrake7DOF.so" in names
+
+
+def test_fmi3_build_runs_the_fmi2_twin_bit_for_bit_and_passes_validate(fmi3_fmu, native_runner, tmp_path):
+    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    outs = ACC + ["stuck1", "growth_rate", "n_unstable", "brake_torque"]
+    with FMURunner(fmi3_fmu) as r:
+        a = r.run(sv, stop_time=1.0, output_interval=1e-4, outputs=outs)
+        with pytest.raises(Exception) as info:
+            r.run(dict(sv, brake_pressure=math.nan), stop_time=0.01, output_interval=1e-4, outputs=ACC)
+        assert "input brake_pressure must be finite, got nan" in str(info.value)
+    b = native_runner.run(sv, stop_time=1.0, output_interval=1e-4, outputs=outs)
+    for n in outs:
+        assert np.array_equal(a[n], b[n]), n
+    proc = subprocess.run([sys.executable, "-m", "harness", "validate", "--fmu", str(fmi3_fmu),
+                           "--output-dir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0 and "PASSED" in proc.stdout, proc.stdout[-2000:] + proc.stderr[-2000:]
+
+
+def test_fmi3_rollback_and_serialized_state_repeat_a_run_bit_for_bit(fmi3_fmu):
+    from harness.simulation.fmu import FMUInstance
+
+    def run(f, vr, steps, t0):
+        rows = []
+        for k in range(steps):
+            f.doStep(t0 + k * 1e-4, 1e-4)
+            rows.append(f.getFloat64([vr[n] for n in ACC]) + f.getInt32([vr["stuck1"]]))
+        return rows
+
+    inst = FMUInstance(fmi3_fmu, "fmi3_state")
+    vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
+    f = inst.fmu
+    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    f.enterInitializationMode()
+    f.setFloat64([vr[k] for k in sv], list(sv.values()))
+    f.exitInitializationMode()
+    run(f, vr, 10, 0.0)
+    state = f.getFMUState()
+    blob = f.serializeFMUState(state)
+    first = run(f, vr, 1500, 1e-3)
+    f.setFMUState(state)
+    assert run(f, vr, 1500, 1e-3) == first
+    f.setFMUState(f.deserializeFMUState(blob))
+    assert run(f, vr, 1500, 1e-3) == first
+    assert any(row[-1] == 1 for row in first)
+    assert f.getFloat64([vr["time"]])[0] == pytest.approx(1e-3 + 1500e-4, abs=1e-12)
+    inst.close()

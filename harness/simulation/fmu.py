@@ -106,7 +106,8 @@ def operating_point_start_values(F: float | None = None, pressure: float | None 
 
 
 class FMUInstance:
-    """An FMU extracted to a temporary folder with one fmpy FMU2Slave instance on it.
+    """An FMU extracted to a temporary folder with one fmpy FMU2Slave instance on it (an
+    FMU3Slave for an FMI 3.0 FMU: the native twin's FMI 3.0 build).
 
     The FMU's log messages are appended to ``messages`` (as "[LEVEL] text", after
     ``log_prefix``); ``close()`` terminates and frees the instance and removes the folder.
@@ -141,12 +142,24 @@ class FMUInstance:
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._callbacks, self._log = callbacks, log  # keep the ctypes callbacks alive
+
+        def log3(env, status, category, message):
+            log(None, None, status, category, message)
+        self._log3 = log3
         self._instantiate()
 
     def _instantiate(self):
         from fmpy.fmi2 import FMU2Slave
 
         md = self.model_description
+        if md.fmiVersion.startswith("3"):
+            from fmpy.fmi3 import FMU3Slave
+
+            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                                 modelIdentifier=md.coSimulation.modelIdentifier,
+                                 instanceName=self.instance_name)
+            self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
+            return
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=self.instance_name)
