@@ -687,6 +687,9 @@ def test_fmi3_build_runs_the_fmi2_twin_bit_for_bit_and_passes_validate(fmi3_fmu,
     proc = subprocess.run([sys.executable, "-m", "harness", "validate", "--fmu", str(fmi3_fmu),
                            "--output-dir", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0 and "PASSED" in proc.stdout, proc.stdout[-2000:] + proc.stderr[-2000:]
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(fmi3_fmu),
+                           "--output-dir", str(tmp_path)], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and "the closed loop" in proc.stderr and "FMI 2.0" in proc.stderr
 
 
 def test_fmi3_rollback_and_serialized_state_repeat_a_run_bit_for_bit(fmi3_fmu):

@@ -85,6 +85,11 @@ def _main(args) -> int:
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
               f"baked into {brake}")
+    from fmpy import read_model_description
+
+    if read_model_description(str(brake)).fmiVersion.startswith("3"):
+        raise UsageError(f"--fmu {brake} is an FMI 3.0 FMU; the closed loop (master, container, SSP, "
+                         "libcosim) is FMI 2.0: use the FMI 2.0 twin (--brake native)")
     vehicle = options.fmu_path(args, option="vehicle_fmu", default=closed_loop.DEFAULT_VEHICLE_FMU,
                                ensure=closed_loop.ensure_vehicle_fmu)
     ways = ["master", "container", "ssp"]
