@@ -720,3 +720,26 @@ def test_fmi3_rollback_and_serialized_state_repeat_a_run_bit_for_bit(fmi3_fmu):
     assert any(row[-1] == 1 for row in first)
     assert f.getFloat64([vr["time"]])[0] == pytest.approx(1e-3 + 1500e-4, abs=1e-12)
     inst.close()
+
+
+def test_cross_check_layout_of_both_builds_passes_fmpys_validation(native_fmu, fmu_path, tmp_path):
+    out = tmp_path / "xc"
+    proc = subprocess.run([sys.executable, "-m", "harness", "cross-check", "--no-progress", "--fmu",
+                           str(fmu_path), "--native-fmu", str(native_fmu), "--case", "ramp_83rpm_1to3MPa",
+                           "--output-dir", str(out)], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    assert "2 FMU folder(s), no problems" in proc.stdout
+    root = out / "fmus" / "2.0" / "cs" / "linux64"
+    folders = {tool: root / tool / "0.1.0" / "DiscBrake7DOF" for tool in ("discbrake", "discbrake-native")}
+    for folder in folders.values():
+        for name in ("DiscBrake7DOF.fmu", "DiscBrake7DOF_ref.csv", "DiscBrake7DOF_in.csv",
+                     "DiscBrake7DOF_ref.opt", "ReadMe.md"):
+            assert (folder / name).is_file(), folder / name
+    ref = {t: (f / "DiscBrake7DOF_ref.csv").read_text() for t, f in folders.items()}
+    assert ref["discbrake"] == ref["discbrake-native"]  # the same results, to the last digit written
+    # the check can fail: a column that is no variable of the FMU is a problem
+    from fmpy.cross_check.validate_vendor_repo import validate_repo
+
+    bad = folders["discbrake-native"] / "DiscBrake7DOF_ref.csv"
+    bad.write_text(ref["discbrake-native"].replace('"a_y1"', '"a_q1"', 1))
+    assert validate_repo(str(out))[2]
