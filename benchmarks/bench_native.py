@@ -14,8 +14,8 @@ seven accelerations read every step. Printed:
 * with --instructions (needs valgrind): instructions per step of the twin in the C host
   (cachegrind; the difference of a 1 s and a 3 s run, so start-up cancels).
 
-Each wall time is the best of --repeat runs (each fmpy run in a fresh process), so the
-machine's load matters little. Ratios, not absolute times, are the figures to compare.
+Each wall time is the best of --repeat runs (each fmpy run in a fresh process, the twin's and
+the floor's interleaved), so the machine's load matters little. Ratios, not absolute times, are the figures to compare.
 
     python benchmarks/bench_native.py [--repeat 3] [--instructions]
 """
@@ -52,13 +52,16 @@ os._exit(0)
 """
 
 
-def fmpy_seconds(fmu: Path, repeat: int) -> float:
+def fmpy_seconds(fmus: list, repeat: int) -> list:
+    """Best wall time of each FMU, the runs interleaved (a, b, a, b, ...) so that a drift of
+    the machine's load hits both alike."""
     case = dict(CASE, outputs=ACC)
-    best = float("inf")
+    best = [float("inf")] * len(fmus)
     for _ in range(repeat):
-        out = subprocess.run([sys.executable, "-c", _FMPY_RUN, str(fmu), json.dumps(case)],
-                             capture_output=True, text=True, check=True, cwd=REPO).stdout
-        best = min(best, float(out.split()[-1]))
+        for i, fmu in enumerate(fmus):
+            out = subprocess.run([sys.executable, "-c", _FMPY_RUN, str(fmu), json.dumps(case)],
+                                 capture_output=True, text=True, check=True, cwd=REPO).stdout
+            best[i] = min(best[i], float(out.split()[-1]))
     return best
 
 
@@ -118,7 +121,7 @@ def main(argv=None) -> int:
         floor = native_build.build_native(tmp / "floor" / "DiscBrake7DOF-native.fmu", do_nothing=True)
         py = build_brake(tmp / "py" / "DiscBrake7DOF.fmu")
         host = importers.compile_c_host(tmp / "host")
-        t_twin, t_floor = fmpy_seconds(twin, args.repeat), fmpy_seconds(floor, args.repeat)
+        t_twin, t_floor = fmpy_seconds([twin, floor], args.repeat)
         us_twin = c_host_us(twin, host, tmp / "h1", args.repeat, env={})
         us_floor = c_host_us(floor, host, tmp / "h2", args.repeat, env={})
         us_py = c_host_us(py, host, tmp / "h3", args.repeat, env=importers.c_host_environment(),
