@@ -743,3 +743,34 @@ def test_cross_check_layout_of_both_builds_passes_fmpys_validation(native_fmu, f
     bad = folders["discbrake-native"] / "DiscBrake7DOF_ref.csv"
     bad.write_text(ref["discbrake-native"].replace('"a_y1"', '"a_q1"', 1))
     assert validate_repo(str(out))[2]
+
+
+def test_live_stability_rules_are_read_from_stability_py(tmp_path):
+    """ZERO_TOL and what unstable_frequency is when nothing is unstable come from stability.py:
+    a copy of the sources with the other rule gives a twin that follows it."""
+    from harness.paths import FMU_SRC
+
+    src = tmp_path / "fmu_src"
+    shutil.copytree(FMU_SRC, src, ignore=shutil.ignore_patterns("__pycache__"))
+    path = src / "discbrake7dof" / "stability.py"
+    text = path.read_text()
+    always = "return n, top.real, abs(top.imag) / _TWO_PI\n"
+    only = "return n, top.real, abs(top.imag) / _TWO_PI if n > 0 else 0.0\n"
+    assert (always in text) != (only in text)
+    path.write_text(text.replace(always, only) if always in text else text.replace(only, always))
+    from harness.simulation.build import _load
+    import importlib
+
+    patched = importlib.import_module(_load(src / "discbrake7dof").__name__ + ".stability")
+    rules = {True: native_build.stability_rules(), False: native_build.stability_rules(src)}
+    assert rules[True] != rules[False]
+    lib2 = ctypes.CDLL(str(native_build.compile_model_library(tmp_path / "lib.so", src)))
+    lib2.dbk_api_live.restype = ctypes.c_int
+    p = physics.DEFAULT
+    for F, W in ((500.0, 150.0 * physics.RPM), (1000.0, 150.0 * physics.RPM)):  # stable, unstable
+        n, g, f = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
+        assert lib2.dbk_api_live(cpar(p), ctypes.c_double(F), ctypes.c_double(W), ctypes.byref(n),
+                                 ctypes.byref(g), ctypes.byref(f)) == 0
+        want = patched.live_outputs(F, W, p)
+        assert n.value == want[0] and abs(f.value - want[2]) <= 1e-9 * max(1.0, want[2])
+    assert patched.live_outputs(500.0, 150.0 * physics.RPM, p)[0] == 0  # the first point is stable

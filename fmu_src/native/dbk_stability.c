@@ -8,7 +8,12 @@
  * tangential DOFs held (caliper y plus the x-block).
  * Included into dbk_model.c (one translation unit). */
 
-#define DBK_ZERO_TOL 1e-9 /* stability.ZERO_TOL */
+/* DBK_ZERO_TOL (stability.ZERO_TOL) and DBK_FREQUENCY_ONLY_IF_UNSTABLE (what stability.summary
+ * reports as unstable_frequency when no mode is unstable: 1, 0.0; 0, the least-stable mode's
+ * frequency) come with dbk_model_gen.c, read from stability.py at build time. */
+#if !defined(DBK_ZERO_TOL) || !defined(DBK_FREQUENCY_ONLY_IF_UNSTABLE)
+#error "dbk_model_gen.c (harness/simulation/native_build.py) defines the stability rules"
+#endif
 
 static void dbk_balance(int n, double *a) {
     int done = 0;
@@ -192,6 +197,6 @@ static int dbk_live_outputs(const dbk_params *p, double F, double Omega, int *n_
     }
     *n_unstable = count;
     *growth_rate = wr[top];
-    *frequency = fabs(wi[top]) / (2.0 * 3.141592653589793);
+    *frequency = (count > 0 || !DBK_FREQUENCY_ONLY_IF_UNSTABLE) ? fabs(wi[top]) / (2.0 * 3.141592653589793) : 0.0;
     return 0;
 }

@@ -190,12 +190,34 @@ def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC,
     return "\n".join(lines) + "\n"
 
 
+def stability_rules(src: Path = FMU_SRC) -> str:
+    """The C macros of what stability.py reports, read from it: its threshold for an unstable
+    eigenvalue (ZERO_TOL), and whether unstable_frequency is that of the least-stable mode
+    always or only when a mode is unstable (0.0 otherwise), by asking stability.summary."""
+    from harness.simulation.build import _load
+
+    core = _load(Path(src) / "discbrake7dof").__name__
+    stability = importlib.import_module(f"{core}.stability")
+    f = 5.0  # Hz: a damped mode alone, and with an unstable one
+    stable = stability.summary([complex(-1.0, 2.0 * 3.141592653589793 * f)])
+    unstable = stability.summary([complex(-1.0, 1.0), complex(2.0, 2.0 * 3.141592653589793 * f)])
+    if not (stable[0] == 0 and unstable[0] == 1 and abs(unstable[2] - f) < 1e-9 * f
+            and (stable[2] == 0.0 or abs(stable[2] - f) < 1e-9 * f)):
+        raise RuntimeError("stability.summary does not report as the native twin can: "
+                           f"{stable}, {unstable}")
+    only_unstable = 1 if stable[2] == 0.0 else 0
+    return (f"#define DBK_ZERO_TOL {stability.ZERO_TOL!r} /* stability.ZERO_TOL */\n"
+            f"#define DBK_FREQUENCY_ONLY_IF_UNSTABLE {only_unstable} /* stability.summary */\n")
+
+
 def model_source(src: Path = FMU_SRC) -> str:
-    """dbk_model_gen.c: the equations, generated from physics.py and stepper.py."""
+    """dbk_model_gen.c: the equations, generated from physics.py and stepper.py, and the rules
+    of the live stability outputs read from stability.py."""
     from harness.simulation import native_codegen
 
     physics, stepper, _ = _modules(src)
-    return "#include <math.h>\n" + native_codegen.generate(physics, stepper)
+    return ("#include <math.h>\n" + native_codegen.generate(physics, stepper) + "\n"
+            + stability_rules(src))
 
 
 def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
