@@ -58,24 +58,7 @@ def _main(args) -> int:
         raise UsageError("--set/--parameters with --fmu: bake the set into that build instead "
                          "(python build_fmu.py --parameters FILE.ssv --output X.fmu), so that "
                          "every host runs the same brake")
-    if native:
-        from harness.simulation import native_build
-
-        try:
-            if overrides:
-                from harness.parameter_sets import write_ssv
-
-                ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
-                brake = native_build.ensure_native(out / "DiscBrake7DOF-native_parameters.fmu",
-                                                   parameter_set=ssv)
-                print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
-                      f"baked into {brake}")
-            else:
-                brake = native_build.ensure_native()
-        except native_build.NativeBuildUnavailable as exc:
-            raise UsageError(f"--brake native: the twin cannot be built here: {exc}") from exc
-        print(f"brake: the native twin {brake}")
-    elif overrides:
+    if overrides and not native:
         # every host (master, container, SSP, libcosim) must run the same brake: bake the
         # set into a brake FMU of its own rather than rely on each host's start values
         from harness.parameter_sets import write_ssv
@@ -85,13 +68,11 @@ def _main(args) -> int:
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
               f"baked into {brake}")
-    from fmpy import read_model_description
-
-    if read_model_description(str(brake)).fmiVersion.startswith("3"):
-        raise UsageError(f"--fmu {brake} is an FMI 3.0 FMU; the closed loop (master, container, SSP, "
-                         "libcosim) is FMI 2.0: use the FMI 2.0 twin (--brake native)")
     vehicle = options.fmu_path(args, option="vehicle_fmu", default=closed_loop.DEFAULT_VEHICLE_FMU,
                                ensure=closed_loop.ensure_vehicle_fmu)
+    if native:
+        brake = _native_brake(overrides, out)
+    _require_fmi2(brake)
     ways = ["master", "container", "ssp"]
     ok, why = importers.libcosim_available()
     if ok:
@@ -140,3 +121,34 @@ def _main(args) -> int:
         print(f"wrote {path}")
     ok = all(a.worst_rel <= args.tolerance for a in loop.agreement.values())
     return 0 if ok and not problems else 1
+
+
+def _native_brake(overrides: dict, out: Path) -> Path:
+    """--brake native: the default twin (built first if missing or stale), or one with the
+    --set/--parameters values baked in."""
+    from harness.simulation import native_build
+
+    try:
+        if overrides:
+            from harness.parameter_sets import write_ssv
+
+            ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
+            brake = native_build.ensure_native(out / "DiscBrake7DOF-native_parameters.fmu",
+                                               parameter_set=ssv)
+            print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
+                  f"baked into the native twin")
+        else:
+            brake = native_build.ensure_native()
+    except native_build.NativeBuildUnavailable as exc:
+        raise UsageError(f"--brake native: the twin cannot be built here: {exc}") from exc
+    print(f"brake: the native twin {brake}")
+    return brake
+
+
+def _require_fmi2(brake: Path) -> None:
+    """The closed loop (master, container, SSP, libcosim) runs FMI 2.0 FMUs."""
+    from fmpy import read_model_description
+
+    if read_model_description(str(brake)).fmiVersion.startswith("3"):
+        raise UsageError(f"--fmu {brake} is an FMI 3.0 FMU; the closed loop (master, container, SSP, "
+                         "libcosim) is FMI 2.0: use the FMI 2.0 twin (--brake native)")
