@@ -40,9 +40,8 @@ ACC = ["a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd"]
 _FMPY_RUN = """
 import json, os, sys, time
 from fmpy import simulate_fmu
-from harness.simulation.fmu import operating_point_start_values
 case = json.loads(sys.argv[2])
-sv = operating_point_start_values(F=case["F"], rpm=case["rpm"])
+sv = case["start_values"]
 t0 = time.perf_counter()
 simulate_fmu(sys.argv[1], start_values=sv, stop_time=case["stop_time"], step_size=case["step"],
              output_interval=case["step"], output=case["outputs"])
@@ -52,10 +51,18 @@ os._exit(0)
 """
 
 
+def start_values() -> dict:
+    """The case's inputs for the paper's brake (its piston area turns F into the pressure)."""
+    from discbrake7dof import physics
+
+    p = physics.DEFAULT
+    return {"brake_pressure": CASE["F"] / p.A_piston, "disc_speed": CASE["rpm"] * physics.RPM}
+
+
 def fmpy_seconds(fmus: list, repeat: int) -> list:
     """Best wall time of each FMU, the runs interleaved (a, b, a, b, ...) so that a drift of
     the machine's load hits both alike."""
-    case = dict(CASE, outputs=ACC)
+    case = dict(CASE, outputs=ACC, start_values=start_values())
     best = [float("inf")] * len(fmus)
     for _ in range(repeat):
         for i, fmu in enumerate(fmus):
@@ -67,9 +74,8 @@ def fmpy_seconds(fmus: list, repeat: int) -> list:
 
 def c_host_us(fmu: Path, host: Path, work: Path, repeat: int, env: dict, stop: float | None = None) -> float:
     from harness.simulation import importers
-    from harness.simulation.fmu import operating_point_start_values
 
-    sv = operating_point_start_values(F=CASE["F"], rpm=CASE["rpm"])
+    sv = start_values()
     args = importers.c_host_command(fmu, sv, stop or CASE["stop_time"], CASE["step"], outputs=ACC,
                                     host=host, workdir=work, options=["--time"])
     best = float("inf")
@@ -86,9 +92,8 @@ def instructions_per_step(fmu: Path, host: Path, work: Path) -> float | None:
     if valgrind is None:
         return None
     from harness.simulation import importers
-    from harness.simulation.fmu import operating_point_start_values
 
-    sv = operating_point_start_values(F=CASE["F"], rpm=CASE["rpm"])
+    sv = start_values()
     counts = {}
     for stop in (1.0, 3.0):
         args = importers.c_host_command(fmu, sv, stop, CASE["step"], outputs=ACC, host=host,

@@ -34,7 +34,7 @@ import pytest
 from discbrake7dof import physics, stability, stepper
 from harness.paths import REFERENCE_DIR, REPO
 from harness.simulation import importers, native_build
-from harness.simulation.fmu import FMURunner, operating_point_start_values
+from harness.simulation.fmu import FMURunner
 from harness.validation import reference_set
 
 REASON = native_build.unavailable_reason()
@@ -66,6 +66,12 @@ def lib(tmp_path_factory):
     """The generated equations and the C stepping, exported for ctypes."""
     path = native_build.compile_model_library(tmp_path_factory.mktemp("lib") / "dbk_model.so")
     return ctypes.CDLL(str(path))
+
+
+def operating_point_start_values(F: float, rpm: float, p: physics.Parameters) -> dict:
+    """FMU input start values for clamp force F [N] and disc speed [rpm] of brake p (its piston
+    area turns F into the line pressure)."""
+    return {"brake_pressure": F / p.A_piston, "disc_speed": rpm * physics.RPM}
 
 
 def random_brake(rng: random.Random) -> physics.Parameters:
@@ -164,7 +170,7 @@ def test_baked_parameter_set_becomes_the_twins_start_values(tmp_path):
     start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
     assert float(start["m1"]) == 0.41 and float(start["k2"]) == 8.1e5
     with FMURunner(out) as r:
-        res = r.run(operating_point_start_values(F=800.0, rpm=100.0), stop_time=0.05,
+        res = r.run(operating_point_start_values(800.0, 100.0, physics.DEFAULT), stop_time=0.05,
                     output_interval=1e-3, outputs=["a_y1"])
     integ = stepper.StickSlipIntegrator(physics.DEFAULT.with_values(m1=0.41, k2=8.1e5), 1e-4)
     F, W = 800.0, 100.0 * physics.RPM
@@ -356,7 +362,8 @@ def test_twin_agrees_with_pythonfmu_on_every_reference_case(native_runner, runne
 def test_twin_agrees_with_pythonfmu_at_random_operating_points(native_runner, runner):
     rng = random.Random(5)
     for _ in range(4):
-        sv = operating_point_start_values(F=rng.uniform(100.0, 2500.0), rpm=rng.uniform(-200.0, 300.0))
+        sv = operating_point_start_values(rng.uniform(100.0, 2500.0), rng.uniform(-200.0, 300.0),
+                                          physics.DEFAULT)
         sv.update({"m2": rng.uniform(0.3, 0.5), "delta": rng.uniform(0.7, 1.5)})
         outs = ACC + ["growth_rate", "unstable_frequency", "n_unstable", "Ff1", "mu2"]
         a = native_runner.run(sv, stop_time=0.4, output_interval=1e-4, outputs=outs)
@@ -464,7 +471,7 @@ def _run(f, vr, steps, refuse=None):
 def _started(inst, F=1000.0, rpm=150.0):
     f, vr = inst.fmu, inst.vr
     f.setupExperiment(startTime=0.0)
-    sv = operating_point_start_values(F=F, rpm=rpm)
+    sv = operating_point_start_values(F, rpm, physics.DEFAULT)
     f.setReal([vr[k] for k in sv], list(sv.values()))
     f.enterInitializationMode()
     f.exitInitializationMode()
@@ -482,7 +489,7 @@ def test_twins_refusals_change_nothing(native_fmu):
     f.enterInitializationMode()
     assert "m1 must be > 0" in _refused(inst, f.exitInitializationMode)
     f.setReal([vr["m1"]], [physics.DEFAULT.m1])  # still in initialization mode: fix it and go on
-    sv = operating_point_start_values(F=1000.0, rpm=150.0)
+    sv = operating_point_start_values(1000.0, 150.0, physics.DEFAULT)
     f.setReal([vr[k] for k in sv], list(sv.values()))
     f.exitInitializationMode()
 
@@ -546,7 +553,7 @@ def test_forty_refuse_reset_cycles_are_clean_under_valgrind(native_fmu, tmp_path
 
 
 def test_c_host_runs_the_twin_in_a_clean_environment(native_fmu, runner, tmp_path):
-    sv = operating_point_start_values(F=1000.0, rpm=150.0)
+    sv = operating_point_start_values(1000.0, 150.0, physics.DEFAULT)
     c = importers.run_c_host(native_fmu, sv, 0.3, 1e-4, outputs=ACC, workdir=tmp_path, env={})
     ref = runner.run(sv, stop_time=0.3, output_interval=1e-4, outputs=ACC)
     peak = max(float(np.max(np.abs(ref[n]))) for n in ACC)
@@ -597,7 +604,7 @@ def test_source_fmu_compiled_by_fmpys_build_support_gives_the_same_results(build
         for f in sorted(unzip.rglob("*")):
             if f.is_file():
                 z.write(f, f.relative_to(unzip).as_posix())
-    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    sv = operating_point_start_values(500.0, 15.0, physics.DEFAULT)
     with FMURunner(rebuilt) as r:
         a = r.run(sv, stop_time=0.5, output_interval=1e-4, outputs=ACC + ["stuck1"])
     b = native_runner.run(sv, stop_time=0.5, output_interval=1e-4, outputs=ACC + ["stuck1"])
@@ -674,7 +681,7 @@ def test_fmi3_build_has_the_same_variables_and_validates(fmi3_fmu, native_fmu):
 
 
 def test_fmi3_build_runs_the_fmi2_twin_bit_for_bit_and_passes_validate(fmi3_fmu, native_runner, tmp_path):
-    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    sv = operating_point_start_values(500.0, 15.0, physics.DEFAULT)
     outs = ACC + ["stuck1", "growth_rate", "n_unstable", "brake_torque"]
     with FMURunner(fmi3_fmu) as r:
         a = r.run(sv, stop_time=1.0, output_interval=1e-4, outputs=outs)
@@ -705,7 +712,7 @@ def test_fmi3_rollback_and_serialized_state_repeat_a_run_bit_for_bit(fmi3_fmu):
     inst = FMUInstance(fmi3_fmu, "fmi3_state")
     vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
     f = inst.fmu
-    sv = operating_point_start_values(F=500.0, rpm=15.0)
+    sv = operating_point_start_values(500.0, 15.0, physics.DEFAULT)
     f.enterInitializationMode()
     f.setFloat64([vr[k] for k in sv], list(sv.values()))
     f.exitInitializationMode()
