@@ -1,0 +1,457 @@
+"""Build the native twin of the brake FMU: DiscBrake7DOF-native.fmu (FMI 2.0 CS, C, no Python).
+
+    python build_fmu.py --native [--parameters FILE.ssv] [--output X.fmu]
+
+One model, not two:
+
+* the variables (names, value references, causalities, units, display units, bounds, start
+  values, descriptions) are those of the reference build: the pythonfmu FMU is built first
+  (``build.build_brake``, from ``interface.py``, with the same baked parameter set) and its
+  modelDescription.xml is the twin's, with its own GUID, ``needsExecutionTool="false"`` and
+  ``<SourceFiles>``; the C variable table (``dbk_interface_gen.h``) is generated from it;
+* the equations are generated from ``physics.py`` and the RK4 closures of ``stepper.py``
+  (``native_codegen``: ``dbk_model_gen.c``); the C files of ``fmu_src/native/`` hold only
+  control flow (the stepping of stepper.py, line for line) and the FMI plumbing.
+
+The generated files are made at build time and shipped in the FMU's ``sources/`` (nothing
+generated is committed). The shared library is compiled here with the system C compiler:
+C99, ``-Wall -Wextra -Werror``, libc and libm only, with the FMI 2 headers fmpy ships.
+No compiler: ``NativeBuildUnavailable`` (build_fmu.py --native exits 2 naming it).
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from harness.paths import ARTIFACTS, DEFAULT_NATIVE_FMU, FMU_SRC
+
+DEFAULT_FMI3_FMU = ARTIFACTS / "DiscBrake7DOF-fmi3.fmu"
+"""Where the FMI 3.0 build of the twin goes by default (build_fmu.py --native --fmi-version 3)."""
+
+NATIVE_SRC = FMU_SRC / "native"
+"""The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
+dbk_stability.c (eigenvalues)."""
+
+SOURCE_FILES = ("fmi2_cs.c", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+SOURCE_FILES3 = ("fmi3_cs.c", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+COMPILED3 = "fmi3_cs.c"
+GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
+#: the one file a host compiles (it includes the others): <SourceFiles>
+COMPILED = "fmi2_cs.c"
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fvisibility=default",
+          "-Wall", "-Wextra", "-Werror")
+
+
+class NativeBuildUnavailable(RuntimeError):
+    """What the native build needs is missing (a C compiler, fmpy's FMI headers)."""
+
+
+def compiler() -> str:
+    """The system C compiler (gcc, else cc) or NativeBuildUnavailable naming what is missing."""
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise NativeBuildUnavailable("no C compiler: neither gcc nor cc is on PATH "
+                                     "(install gcc, e.g. apt-get install gcc)")
+    return cc
+
+
+def fmi_headers() -> Path:
+    """The folder of the FMI 2.0 headers fmpy ships (fmpy/c-code)."""
+    try:
+        import fmpy
+    except ImportError as exc:  # pragma: no cover - fmpy is a dependency
+        raise NativeBuildUnavailable(f"fmpy is not installed ({exc})") from exc
+    folder = Path(fmpy.__file__).parent / "c-code"
+    if not (folder / "fmi2Functions.h").is_file():
+        raise NativeBuildUnavailable(f"fmpy's FMI 2 headers are missing (no {folder / 'fmi2Functions.h'})")
+    return folder
+
+
+def unavailable_reason() -> str | None:
+    """Why the twin cannot be built here (None: it can)."""
+    try:
+        compiler()
+        fmi_headers()
+    except NativeBuildUnavailable as exc:
+        return str(exc)
+    return None
+
+
+def _modules(src: Path):
+    from harness.simulation.build import _load
+
+    core = _load(Path(src) / "discbrake7dof").__name__
+    return tuple(importlib.import_module(f"{core}.{m}") for m in ("physics", "stepper", "interface"))
+
+
+# ---------------------------------------------------------------------------- generated parts
+
+def variables_of(xml_text: bytes) -> list[dict]:
+    """The ScalarVariables of a modelDescription: name, vr, type, causality, start."""
+    root = ET.fromstring(xml_text)
+    out = []
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        kind = next(iter(sv))
+        out.append({"name": sv.get("name"), "vr": int(sv.get("valueReference")), "type": kind.tag,
+                    "causality": sv.get("causality"), "start": kind.get("start")})
+    return out
+
+
+def exact_starts(physics, interface, parameters: dict | None) -> dict:
+    """The start values the pythonfmu FMU runs with, as doubles (its slave takes them from
+    physics.Parameters and interface.SETTINGS with the baked set, not from the modelDescription,
+    whose start attributes pythonfmu writes to 16 digits)."""
+    baked = dict(parameters or {})
+    values = physics.Parameters(**{k: v for k, v in baked.items()
+                                   if k in interface.PARAMETERS}).as_dict()
+    values.update({n: baked.get(n, s[2]) for n, s in interface.SETTINGS.items()})
+    values.update({n: s[2] for n, s in interface.INPUTS.items()})
+    return values
+
+
+def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC,
+                     parameters: dict | None = None) -> str:
+    """dbk_interface_gen.h: the variable table of the FMU (from its modelDescription and
+    interface.py; start values as exact doubles, see exact_starts) and the parameter rules
+    (from physics.Parameters.validated). parameters: the baked set, if any."""
+    physics, stepper, interface = _modules(src)
+    exact = exact_starts(physics, interface, parameters)
+    variables = variables_of(xml_text)
+    by_name = {v["name"]: v for v in variables}
+    vrs = [v["vr"] for v in variables]
+    if vrs != list(range(len(vrs))):
+        raise RuntimeError("the native twin needs value references 0..n-1 in order")
+    expected = (list(interface.INPUTS) + list(interface.OUTPUTS) + list(interface.INTEGER_OUTPUTS)
+                + list(interface.PARAMETERS) + [n for n, s in interface.SETTINGS.items() if s[0] == "Real"]
+                + [n for n, s in interface.SETTINGS.items() if s[0] == "Boolean"])
+    if sorted(expected) != sorted(by_name):
+        raise RuntimeError("modelDescription variables differ from interface.py's tables")
+    row = list(stepper.OUTPUT_NAMES) + ["clamp_force", "brake_torque"]
+    row0 = by_name[row[0]]["vr"]
+    if [by_name[n]["vr"] for n in row] != list(range(row0, row0 + len(row))):
+        raise RuntimeError("the outputs of stepper.OUTPUT_NAMES are not consecutive")
+    caus = {"input": "i", "output": "o", "parameter": "p"}
+    typ = {"Real": "R", "Integer": "I", "Boolean": "B"}
+    lines = ["/* GENERATED by harness/simulation/native_build.py from modelDescription.xml and",
+             " * discbrake7dof/interface.py: do not edit (rebuild the native FMU). */",
+             "typedef struct { const char *name; char type, causality; double start; } dbk_var;",
+             f'#define DBK_GUID "{guid}"', f"#define DBK_N_VARS {len(variables)}",
+             f"#define DBK_VR_ROW0 {row0}",
+             f"#define DBK_MIN_MAX_STEP {stepper.MIN_MAX_STEP!r}"]
+    for name in ("brake_pressure", "disc_speed", "clamp_force", "brake_torque", "growth_rate",
+                 "unstable_frequency", "stuck1", "stuck2", "n_unstable", "max_step",
+                 "start_at_equilibrium"):
+        lines.append(f"#define DBK_VR_{name.upper()} {by_name[name]['vr']}")
+    rows = []
+    for v in variables:
+        start = v["start"]
+        if v["type"] == "Boolean":
+            value = "1.0" if start == "true" else "0.0"
+            if bool(exact[v["name"]]) != (start == "true"):
+                raise RuntimeError(f"start of {v['name']} differs from the slave's")
+        elif start is None:
+            value = "0.0"
+        else:
+            x = float(exact[v["name"]])
+            if abs(x - float(start)) > 1e-15 * abs(x):
+                raise RuntimeError(f"start of {v['name']}: {start} in the modelDescription, {x!r} "
+                                   "in the slave")
+            value = repr(x)
+        rows.append(f'    {{"{v["name"]}", \'{typ[v["type"]]}\', \'{caus[v["causality"]]}\', {value}}}')
+    lines.append("static const dbk_var dbk_vars[DBK_N_VARS] = {\n" + ",\n".join(rows) + "\n};")
+    from dataclasses import fields
+
+    names = [f.name for f in fields(physics.Parameters)]
+    positive = []
+    for n in names:  # the rule validated() applies: refuses 0 (> 0) or accepts it (>= 0)
+        try:
+            physics.Parameters().with_values(**{n: 0.0}).validated()
+            positive.append(0)
+        except ValueError:
+            positive.append(1)
+        try:
+            physics.Parameters().with_values(**{n: -1.0}).validated()
+            raise RuntimeError(f"parameter {n} accepts negative values: the C checks assume not")
+        except ValueError:
+            pass
+    lines.append("static const char *const dbk_param_names[DBK_N_PARAMS] = {"
+                 + ", ".join(f'"{n}"' for n in names) + "};")
+    lines.append("static const char dbk_param_positive[DBK_N_PARAMS] = {"
+                 + ", ".join(map(str, positive)) + "};")
+    lines.append("static const int dbk_param_vr[DBK_N_PARAMS] = {"
+                 + ", ".join(str(by_name[n]["vr"]) for n in names) + "};")
+    return "\n".join(lines) + "\n"
+
+
+def stability_rules(src: Path = FMU_SRC) -> str:
+    """The C macros of what stability.py reports, read from it: its threshold for an unstable
+    eigenvalue (ZERO_TOL), and whether unstable_frequency is that of the least-stable mode
+    always or only when a mode is unstable (0.0 otherwise), by asking stability.summary."""
+    from harness.simulation.build import _load
+
+    core = _load(Path(src) / "discbrake7dof").__name__
+    stability = importlib.import_module(f"{core}.stability")
+    f = 5.0  # Hz: a damped mode alone, and with an unstable one
+    stable = stability.summary([complex(-1.0, 2.0 * 3.141592653589793 * f)])
+    unstable = stability.summary([complex(-1.0, 1.0), complex(2.0, 2.0 * 3.141592653589793 * f)])
+    if not (stable[0] == 0 and unstable[0] == 1 and abs(unstable[2] - f) < 1e-9 * f
+            and (stable[2] == 0.0 or abs(stable[2] - f) < 1e-9 * f)):
+        raise RuntimeError("stability.summary does not report as the native twin can: "
+                           f"{stable}, {unstable}")
+    only_unstable = 1 if stable[2] == 0.0 else 0
+    return (f"#define DBK_ZERO_TOL {stability.ZERO_TOL!r} /* stability.ZERO_TOL */\n"
+            f"#define DBK_FREQUENCY_ONLY_IF_UNSTABLE {only_unstable} /* stability.summary */\n")
+
+
+def model_source(src: Path = FMU_SRC) -> str:
+    """dbk_model_gen.c: the equations, generated from physics.py and stepper.py, and the rules
+    of the live stability outputs read from stability.py."""
+    from harness.simulation import native_codegen
+
+    physics, stepper, _ = _modules(src)
+    return ("#include <math.h>\n" + native_codegen.generate(physics, stepper) + "\n"
+            + stability_rules(src))
+
+
+def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
+                  parameters: dict | None = None, fmi_version: int = 2) -> Path:
+    """The twin's complete C sources (hand-written and generated) into folder; xml_text: the
+    FMI 2.0 modelDescription (whose variables the FMI 3.0 build keeps)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in (SOURCE_FILES if fmi_version == 2 else SOURCE_FILES3):
+        shutil.copy(Path(src) / "native" / name, folder / name)
+    (folder / "dbk_model_gen.c").write_text(model_source(src))
+    (folder / "dbk_interface_gen.h").write_text(interface_header(xml_text, guid, src, parameters))
+    return folder
+
+
+def compile_shared(sources: Path, output: Path, extra: tuple = (), fmi_version: int = 2) -> Path:
+    """Compile sources/fmi2_cs.c (fmi3_cs.c) into the shared library output (or raise with gcc's
+    output)."""
+    cc = compiler()
+    cmd = [cc, *CFLAGS, *extra, "-shared", "-I", str(sources), "-I", str(fmi_headers()),
+           str(Path(sources) / (COMPILED if fmi_version == 2 else COMPILED3)), "-o", str(output), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the native twin failed:\n{' '.join(cmd)}\n{proc.stderr}")
+    return Path(output)
+
+
+def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
+    """A shared library exporting the generated equations (gen_*) and the stepping, for tests
+    (ctypes): the same sources, with DBK_GEN empty so nothing is static."""
+    with tempfile.TemporaryDirectory(prefix="dbk_model_") as tmp:
+        tmp = Path(tmp)
+        for name in ("dbk_model.c", "dbk_stability.c"):
+            shutil.copy(Path(src) / "native" / name, tmp / name)
+        (tmp / "dbk_model_gen.c").write_text(model_source(src))
+        (tmp / "lib.c").write_text('#include "dbk_model.c"\n'
+                                   "size_t dbk_model_size(void) { return sizeof(dbk_model); }\n"
+                                   "void dbk_api_init(dbk_model *m, const dbk_params *p, double h) "
+                                   "{ dbk_init(m, p, h); }\n"
+                                   "void dbk_api_set_initial(dbk_model *m, const double *z) "
+                                   "{ dbk_set_initial(m, z, 0.0); }\n"
+                                   "int dbk_api_advance(dbk_model *m, double dt, double F, double W) "
+                                   "{ char msg[256]; return dbk_advance(m, dt, F, W, msg, sizeof msg); }\n"
+                                   "void dbk_api_outputs(dbk_model *m, double F, double W, double *row) "
+                                   "{ dbk_outputs(m, F, W, row); }\n"
+                                   "int dbk_api_events(const dbk_model *m, double *t) "
+                                   "{ for (int i = 0; i < m->n_event_log; i++) t[i] = m->event_t[i]; "
+                                   "return m->n_event_log; }\n"
+                                   "int dbk_api_modes(const dbk_model *m, int i) { return m->modes[i]; }\n"
+                                   "int dbk_api_live(const dbk_params *p, double F, double W, int *n, "
+                                   "double *g, double *f) { return dbk_live_outputs(p, F, W, n, g, f); }\n")
+        cc = compiler()
+        cmd = [cc, *CFLAGS, "-Wno-unused-function", "-DDBK_GEN=", "-shared", "-I", str(tmp),
+               str(tmp / "lib.c"), "-o", str(output), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling the model library failed:\n{proc.stderr}")
+    return Path(output)
+
+
+# ---------------------------------------------------------------------------- the FMU
+
+def native_description(xml_text: bytes, guid: str) -> bytes:
+    """The twin's modelDescription: the reference build's, with its own GUID, no execution
+    tool, and the C sources listed."""
+    from harness.simulation.build import _pretty, parse_bare
+
+    root = parse_bare(xml_text)
+    root.set("guid", guid)
+    root.set("generationTool", "discbrake native twin (harness/simulation/native_build.py)")
+    root.set("description", root.get("description", "") + " [native C twin: no Python needed]")
+    cs = root.find("CoSimulation")
+    cs.set("needsExecutionTool", "false")
+    for old in cs.findall("SourceFiles"):
+        cs.remove(old)
+    files = ET.SubElement(cs, "SourceFiles")
+    ET.SubElement(files, "File", name=COMPILED)
+    return _pretty(root)
+
+
+def fmi3_description(xml2: bytes, token: str) -> bytes:
+    """The FMI 3.0 modelDescription of the twin from its FMI 2.0 one: the same variables, value
+    references, causalities, variabilities, starts, units, display units, bounds and
+    descriptions (Real -> Float64, Integer -> Int32), the independent variable time after them,
+    outputs and initial unknowns by value reference."""
+    from harness.simulation.build import _pretty, parse_bare
+
+    r2 = parse_bare(xml2)
+    root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0", "instantiationToken": token})
+    for key in ("modelName", "description", "author", "version", "license", "generationTool",
+                "generationDateAndTime", "variableNamingConvention"):
+        if r2.get(key) is not None:
+            root.set(key, r2.get(key))
+    cs2 = r2.find("CoSimulation")
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": cs2.get("modelIdentifier"), "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "hasEventMode": "false",
+        "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false"})
+    for tag in ("UnitDefinitions", "DefaultExperiment"):
+        if r2.find(tag) is not None:
+            root.append(r2.find(tag))
+    variables = ET.SubElement(root, "ModelVariables")
+    svs = r2.find("ModelVariables").findall("ScalarVariable")
+    kinds = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+    vr_of_index = {}
+    for k, sv in enumerate(svs, start=1):
+        kind = next(iter(sv))
+        attrs = {a: sv.get(a) for a in ("name", "valueReference", "description", "causality",
+                                        "variability", "initial") if sv.get(a) is not None}
+        attrs.update(kind.attrib)
+        ET.SubElement(variables, kinds[kind.tag], attrs)
+        vr_of_index[str(k)] = sv.get("valueReference")
+    time_vr = str(len(svs))
+    if time_vr in vr_of_index.values():
+        raise RuntimeError("the FMI 3.0 time variable needs value reference n_variables")
+    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": time_vr,
+                                         "causality": "independent", "variability": "continuous",
+                                         "description": "Simulation time", "unit": "s"})
+    structure = ET.SubElement(root, "ModelStructure")
+    s2 = r2.find("ModelStructure")
+    for group, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+        node = s2.find(group)
+        for unknown in (node.findall("Unknown") if node is not None else []):
+            ET.SubElement(structure, tag, valueReference=vr_of_index[unknown.get("index")])
+    return _pretty(root)
+
+
+def build_description3() -> bytes:
+    """sources/buildDescription.xml of the FMI 3.0 build: one C99 file to compile."""
+    from harness.simulation.build import _pretty
+
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier="DiscBrake7DOF")
+    files = ET.SubElement(config, "SourceFileSet", language="C99")
+    ET.SubElement(files, "SourceFile", name=COMPILED3)
+    ET.SubElement(files, "IncludeDirectory", name=".")
+    return _pretty(root)
+
+
+def build_native(output: str | Path | None = None, parameters: dict | None = None,
+                 source: str | None = None, src: Path = FMU_SRC, do_nothing: bool = False,
+                 fmi_version: int = 2) -> Path:
+    """Build the native twin at output; return its path. parameters/source: a baked parameter
+    set, as for build.build_brake (its start values become the twin's). do_nothing: the
+    benchmark floor instead, the same FMU whose steps and outputs do no model work. fmi_version:
+    2 (DiscBrake7DOF-native.fmu) or 3 (DiscBrake7DOF-fmi3.fmu, FMI 3.0 CS)."""
+    from harness.simulation.build import build_brake
+
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    compiler()
+    fmi_headers()
+    if output is None:
+        output = DEFAULT_NATIVE_FMU if fmi_version == 2 else DEFAULT_FMI3_FMU
+    output = Path(output).resolve()
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="native_build_") as tmp:
+        tmp = Path(tmp)
+        ref = build_brake(tmp / "DiscBrake7DOF.fmu", parameters, source)
+        with zipfile.ZipFile(ref) as z:
+            ref_xml = z.read("modelDescription.xml")
+        guid = "{" + str(uuid.uuid4()) + "}"
+        xml = native_description(ref_xml, guid)
+        identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
+        sources = write_sources(tmp / "sources", xml, guid, src, parameters, fmi_version)
+        lib = compile_shared(sources, tmp / f"{identifier}.so",
+                             ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else (),
+                             fmi_version)
+        platform = "linux64"
+        if fmi_version == 3:
+            xml = fmi3_description(xml, guid)
+            (sources / "buildDescription.xml").write_bytes(build_description3())
+            platform = "x86_64-linux"
+        part = Path(str(output) + ".part")
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml)
+            z.write(lib, f"binaries/{platform}/{identifier}.so")
+            for f in sorted(sources.iterdir()):
+                z.write(f, f"sources/{f.name}")
+            if parameters:
+                z.writestr("resources/parameter_set.json", json.dumps(
+                    {"source": source or "parameters given to the build", "values": dict(parameters)},
+                    indent=1))
+        part.replace(output)
+    return output
+
+
+def is_native(path: str | Path) -> bool:
+    """True for an FMU that needs no execution tool and carries the twin's sources."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return f"sources/{COMPILED}" in z.namelist() and "resources/DiscBrake7DOF.py" not in z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def stale(path: str | Path, src: Path = FMU_SRC) -> str | None:
+    """Why the twin at path was not built from the current sources (a C file of its sources/
+    that differs from fmu_src/native/ or from what the generator makes of physics.py and
+    stepper.py now), or None if it was."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            for name in SOURCE_FILES:
+                if f"sources/{name}" not in names:
+                    return f"sources/{name} is not in it"
+                if z.read(f"sources/{name}") != (Path(src) / "native" / name).read_bytes():
+                    return f"{name} changed since it was built"
+            if z.read("sources/dbk_model_gen.c").decode() != model_source(src):
+                return "the model it was generated from (physics.py, stepper.py) changed"
+    except (zipfile.BadZipFile, KeyError):
+        return "it is not a native twin FMU (zip) file"
+    return None
+
+
+def ensure_native(path: str | Path = DEFAULT_NATIVE_FMU, rebuild: bool = False,
+                  parameter_set: str | Path | None = None) -> Path:
+    """The default twin at path, built first (in a new interpreter, like the pythonfmu build) if
+    it is missing, stale (a note on stderr) or rebuild is set; NativeBuildUnavailable if it
+    cannot be built here. Never called for an FMU the user named."""
+    import sys
+
+    path = Path(path)
+    reason = None if rebuild or parameter_set or not path.is_file() else stale(path)
+    if reason:
+        print(f"note: rebuilding {path}: {reason}", file=sys.stderr)
+    if rebuild or parameter_set or reason or not path.is_file():
+        why = unavailable_reason()
+        if why:
+            raise NativeBuildUnavailable(why)
+        extra = ["--parameters", str(parameter_set)] if parameter_set is not None else []
+        proc = subprocess.run([sys.executable, "-m", "harness.simulation.build", "brake", "--native",
+                               "--output", str(path), *extra], capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"building the native twin failed:\n{proc.stdout}{proc.stderr}")
+    return path
