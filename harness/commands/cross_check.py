@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 
 from harness import options
+from harness.presentation.staging import final_path
 from harness.errors import UsageError
 
 MODEL = "DiscBrake7DOF"
@@ -65,9 +66,9 @@ def _main(args) -> int:
     builds = [("discbrake", options.fmu_path(args))]
     if not args.no_native:
         if args.native_fmu:
-            twin = Path(args.native_fmu)
-            if not twin.is_file():
-                raise UsageError(f"--native-fmu {twin}: does not exist (nothing was built)")
+            from harness.simulation.fmu import check_is_fmu
+
+            twin = check_is_fmu(Path(args.native_fmu), "--native-fmu")
             builds.append(("discbrake-native", twin))
         elif native_build.unavailable_reason():
             print(f"native twin left out: {native_build.unavailable_reason()}")
@@ -97,7 +98,7 @@ def _main(args) -> int:
         if case.inputs is not None:
             shutil.copy(case.folder / reference_set.IN_CSV, folder / f"{MODEL}_in.csv")
         (folder / "ReadMe.md").write_text(_readme(tool, fmu, case, signals, sampled))
-        print(f"{tool:17s} -> {folder}")
+        print(f"{tool:17s} -> {final_path(folder)}")
     n_fmus, _, problems = validate_repo(str(out))
     for problem in problems:
         print(f"problem: {problem}")
