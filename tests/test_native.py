@@ -781,3 +781,24 @@ def test_live_stability_rules_are_read_from_stability_py(tmp_path):
         want = patched.live_outputs(F, W, p)
         assert n.value == want[0] and abs(f.value - want[2]) <= 1e-9 * max(1.0, want[2])
     assert patched.live_outputs(500.0, 150.0 * physics.RPM, p)[0] == 0  # the first point is stable
+
+
+def test_the_report_shows_both_builds_side_by_side(native_fmu, fmu_path, tmp_path):
+    """discbrake report's 'The two builds': each build's validation verdict from its own
+    validation.json and its run time, the failing one marked."""
+    import json
+
+    from harness.commands.report import builds_lines
+
+    for folder, passed in (("validation", True), ("validation-native", False)):
+        (tmp_path / folder).mkdir()
+        checks = [{"metric": "nrmse", "error": 1e-4, "passed": True},
+                  {"metric": "rms_final", "error": 1e-3, "passed": passed}]
+        (tmp_path / folder / "validation.json").write_text(json.dumps({"passed": passed,
+                                                                       "checks": checks}))
+    text = "\n".join(builds_lines(fmu_path, native_fmu, None, tmp_path))
+    ref_row, twin_row = [line for line in text.splitlines() if line.startswith("| ") and "FMU" not in line.split("|")[1]][-2:]
+    assert "PASSED" in ref_row and "2 of 2" in ref_row
+    assert "**FAILED**" in twin_row and "1 of 2" in twin_row
+    assert float(twin_row.rstrip(" |").rsplit("|", 1)[1]) > 0
+    assert "was not built: no C compiler" in "\n".join(builds_lines(fmu_path, None, "no C compiler", tmp_path))

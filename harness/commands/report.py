@@ -18,6 +18,7 @@ from pathlib import Path
 
 from harness.simulation.build import build_fmu
 from harness import options
+from harness.presentation.staging import final_path
 from harness.paths import ARTIFACTS, ensure_dir
 
 
@@ -242,6 +243,52 @@ def _tolerance(tol: dict, metric: str):
     return None
 
 
+def _run_seconds(fmu: Path, repeat: int = 3) -> float:
+    """Best wall time [s] of the paper's 1000 N / 150 rpm case, 3 s at 1e-4 s, recording the
+    seven accelerations, through fmpy (one instance, runs after the first)."""
+    from harness.simulation.fmu import FMURunner
+    from harness.operating_point import OperatingPoint
+    from harness.simulation.fmu import fmu_brake
+
+    op = OperatingPoint.of(F=1000.0, rpm=150.0, parameters=fmu_brake(fmu))
+    acc = ["a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "a_xc", "a_xd"]
+    best = math.inf
+    with FMURunner(fmu) as runner:
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            runner.run(op.start_values(), stop_time=3.0, output_interval=1e-4, outputs=acc)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path) -> list:
+    """The pythonfmu build beside its native twin: validation verdicts and speed."""
+    import json
+
+    lines = ["## The two builds", ""]
+    if twin is None:
+        return lines + [f"The native twin was not built: {why_not or 'the report is on a given FMU'}.",
+                        ""] if why_not else []
+    rows = []
+    for label, path, folder in (("pythonfmu (reference build)", fmu, "validation"),
+                                ("native twin (C)", twin, "validation-native")):
+        js = out / folder / "validation.json"
+        data = json.loads(js.read_text()) if js.is_file() else {}
+        checks = data.get("checks", [])
+        worst = max((c.get("error") or 0.0 for c in checks if c.get("metric") == "nrmse"),
+                    default=math.nan)
+        verdict = ("PASSED" if data.get("passed") else "**FAILED**") if data else "not run"
+        rows.append([label, f"`{_shown_path(str(path))}`", verdict,
+                     f"{sum(1 for c in checks if c.get('passed'))} of {len(checks)}",
+                     _g(worst, 2), f"{_run_seconds(path):.3f}"])
+    lines += ["The same model built twice: the pythonfmu FMU (the reference build, which needs a "
+              "Python in every host) and its native twin, C generated from the same physics "
+              "(docs/hosting.md says when to use which).", ""]
+    lines += _md_table(["build", "FMU", "validation", "checks passed", "worst nrmse",
+                        "1000 N / 150 rpm, 3 s at 1e-4 s through fmpy [s]"], rows) + [""]
+    return lines
+
+
 #: what every reader of the results needs first (docs/limits.md has the reasons)
 PREDICTS = [
     "## What the model predicts", "",
@@ -262,6 +309,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     report_dir = ensure_dir(out / "report")
     # an interrupted or failed main job must not leave an earlier run's report behind
     (report_dir / "README.md").unlink(missing_ok=True)
+    given = bool(fmu)
     if fmu:  # the user's build: report on it, never rebuild or overwrite it
         fmu = Path(fmu)
         print(f"== FMU: {fmu} (given; not rebuilt)")
@@ -278,6 +326,17 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     if validate:
         _step("Validation against the reference traces",
               ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")] + quiet, log)
+    twin, twin_note = None, None
+    if validate and not given:  # the twin of the default build, when a C compiler is there
+        from harness.simulation import native_build
+
+        twin_note = native_build.unavailable_reason()
+        if twin_note is None:
+            twin = native_build.build_native(out / native_build.DEFAULT_NATIVE_FMU.name)
+            print(f"== native twin: {final_path(twin)}")
+            _step("Validation of the native twin (C, FMI 2.0)",
+                  ["validate", "--fmu", str(twin), "--output-dir", str(out / "validation-native")]
+                  + quiet, log)
 
     from importlib.metadata import PackageNotFoundError, version
 
@@ -306,6 +365,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     lines += time_domain_lines(out / "stability" / "time_domain.csv")
     if validate:
         lines += validation_lines(out / "validation" / "validation.json")
+        lines += builds_lines(fmu, twin, twin_note, out)
     lines += ["## Output of the steps", ""]
     for title, argv, code, wall, text in log:
         verdict = "ok" if code == 0 else f"exit code {code}"
@@ -319,8 +379,6 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         lines += [f"![{Path(f).stem}]({f})" for f in _figures(folder, report_dir)] + [""]
     path = report_dir / "README.md"
     tmp = path.with_name(path.name + ".part")
-    from harness.presentation.staging import final_path
-
     # paths as they are once this run's folder is in place (not its staging folder)
     tmp.write_text("\n".join(lines).replace(str(out), str(final_path(out))))
     tmp.replace(path)
