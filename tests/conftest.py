@@ -17,6 +17,7 @@ import pytest
 # worker scratch folders, Dask's dask-scratch-space, C hosts' builds) goes to one folder of
 # its own, removed when the session ends: a test run leaves nothing behind in TMPDIR.
 _SESSION_TMP = tempfile.mkdtemp(prefix="discbrake_tests_")
+_SESSION_PID = os.getpid()  # processes forked from this one (mutmut's) leave it to the creator
 os.environ["TMPDIR"] = _SESSION_TMP
 tempfile.tempdir = _SESSION_TMP
 
@@ -24,13 +25,16 @@ tempfile.tempdir = _SESSION_TMP
 #: modules whose FMU-free tests belong to the fast `core` tier (pytest -m core; mutmut runs
 #: it, see docs/mutation.md); new core test files mark themselves with pytestmark instead
 _CORE_MODULES = {"test_physics.py", "test_live_stability.py"}
-_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner"}
+_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner", "baked_fmu", "native_fmu", "native_runner"}
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.path.name in _CORE_MODULES and not _FMU_FIXTURES & set(getattr(item, "fixturenames", ())):
+        uses_fmu = bool(_FMU_FIXTURES & set(getattr(item, "fixturenames", ())))
+        if item.path.name in _CORE_MODULES and not uses_fmu:
             item.add_marker(pytest.mark.core)
+        if uses_fmu:
+            item.add_marker(pytest.mark.fmu)
 
 
 @pytest.fixture(scope="session")
@@ -71,7 +75,8 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    shutil.rmtree(_SESSION_TMP, ignore_errors=True)
+    if os.getpid() == _SESSION_PID:
+        shutil.rmtree(_SESSION_TMP, ignore_errors=True)
     if "code" in _EXIT_STATUS and "fmpy" in sys.modules and not os.environ.get("DISCBRAKE_NORMAL_EXIT"):
         sys.stdout.flush()
         sys.stderr.flush()
