@@ -17,6 +17,12 @@ The generated files are made at build time and shipped in the FMU's ``sources/``
 generated is committed). The shared library is compiled here with the system C compiler:
 C99, ``-Wall -Wextra -Werror``, libc and libm only, with the FMI 2 headers fmpy ships.
 No compiler: ``NativeBuildUnavailable`` (build_fmu.py --native exits 2 naming it).
+
+Where Debian's mingw-w64 cross compiler is on PATH (``x86_64-w64-mingw32-gcc``, package
+gcc-mingw-w64-x86-64), the same sources with the same flags are also compiled into
+``binaries/win64/DiscBrake7DOF.dll`` (FMI 3.0: ``binaries/x86_64-windows/``), which needs only
+KERNEL32.dll and msvcrt.dll. Where it is not, the build says so in one line on stderr and the
+FMU carries the linux binary alone (its description names the platforms it carries).
 """
 from __future__ import annotations
 
@@ -24,6 +30,7 @@ import importlib
 import json
 import shutil
 import subprocess
+import sys
 import tempfile
 import uuid
 import zipfile
@@ -45,6 +52,13 @@ COMPILED3 = "fmi3_cs.c"
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
 #: the one file a host compiles (it includes the others): <SourceFiles>
 COMPILED = "fmi2_cs.c"
+MINGW = "x86_64-w64-mingw32-gcc"
+"""Debian's cross compiler for 64-bit Windows (package gcc-mingw-w64-x86-64)."""
+NO_MINGW = (f"note: no {MINGW} on PATH (apt-get install gcc-mingw-w64-x86-64): the native twin "
+            "carries no Windows binary, only the linux one")
+PLATFORMS = {2: {"linux": "linux64", "windows": "win64"},
+             3: {"linux": "x86_64-linux", "windows": "x86_64-windows"}}
+"""The binaries/ folder of each platform, by FMI version."""
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-ffp-contract=off", "-fvisibility=default",
           "-Wall", "-Wextra", "-Werror")
 
@@ -60,6 +74,11 @@ def compiler() -> str:
         raise NativeBuildUnavailable("no C compiler: neither gcc nor cc is on PATH "
                                      "(install gcc, e.g. apt-get install gcc)")
     return cc
+
+
+def cross_compiler() -> str | None:
+    """The mingw-w64 cross compiler for win64 (x86_64-w64-mingw32-gcc), or None."""
+    return shutil.which(MINGW)
 
 
 def fmi_headers() -> Path:
@@ -233,10 +252,12 @@ def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
     return folder
 
 
-def compile_shared(sources: Path, output: Path, extra: tuple = (), fmi_version: int = 2) -> Path:
+def compile_shared(sources: Path, output: Path, extra: tuple = (), fmi_version: int = 2,
+                   cc: str | None = None) -> Path:
     """Compile sources/fmi2_cs.c (fmi3_cs.c) into the shared library output (or raise with gcc's
-    output)."""
-    cc = compiler()
+    output). cc: the compiler (default: the system one; cross_compiler() for the win64 DLL,
+    whose FMI functions fmpy's headers mark __declspec(dllexport))."""
+    cc = cc or compiler()
     cmd = [cc, *CFLAGS, *extra, "-shared", "-I", str(sources), "-I", str(fmi_headers()),
            str(Path(sources) / (COMPILED if fmi_version == 2 else COMPILED3)), "-o", str(output), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -280,15 +301,16 @@ def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
 
 # ---------------------------------------------------------------------------- the FMU
 
-def native_description(xml_text: bytes, guid: str) -> bytes:
+def native_description(xml_text: bytes, guid: str, platforms: tuple = ("linux64",)) -> bytes:
     """The twin's modelDescription: the reference build's, with its own GUID, no execution
-    tool, and the C sources listed."""
+    tool, and the C sources listed; its description names the binaries/ platforms."""
     from harness.simulation.build import _pretty, parse_bare
 
     root = parse_bare(xml_text)
     root.set("guid", guid)
     root.set("generationTool", "discbrake native twin (harness/simulation/native_build.py)")
-    root.set("description", root.get("description", "") + " [native C twin: no Python needed]")
+    root.set("description", root.get("description", "")
+             + f" [native C twin: no Python needed; binaries: {', '.join(platforms)}]")
     cs = root.find("CoSimulation")
     cs.set("needsExecutionTool", "false")
     for old in cs.findall("SourceFiles"):
@@ -360,17 +382,28 @@ def build_description3() -> bytes:
 
 def build_native(output: str | Path | None = None, parameters: dict | None = None,
                  source: str | None = None, src: Path = FMU_SRC, do_nothing: bool = False,
-                 fmi_version: int = 2) -> Path:
+                 fmi_version: int = 2, windows: bool | None = None) -> Path:
     """Build the native twin at output; return its path. parameters/source: a baked parameter
     set, as for build.build_brake (its start values become the twin's). do_nothing: the
     benchmark floor instead, the same FMU whose steps and outputs do no model work. fmi_version:
-    2 (DiscBrake7DOF-native.fmu) or 3 (DiscBrake7DOF-fmi3.fmu, FMI 3.0 CS)."""
+    2 (DiscBrake7DOF-native.fmu) or 3 (DiscBrake7DOF-fmi3.fmu, FMI 3.0 CS). windows: also the
+    win64 DLL (None: when the mingw-w64 cross compiler is there, else NO_MINGW on stderr;
+    True: NativeBuildUnavailable without it; False: the linux binary only)."""
+
     from harness.simulation.build import build_brake
 
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     compiler()
     fmi_headers()
+    mingw = cross_compiler() if windows is not False else None
+    if windows and mingw is None:
+        raise NativeBuildUnavailable(f"no {MINGW} on PATH for the win64 binary "
+                                     "(apt-get install gcc-mingw-w64-x86-64)")
+    if windows is None and mingw is None:
+        print(NO_MINGW, file=sys.stderr)
+    folders = PLATFORMS[fmi_version]
+    platforms = (folders["linux"],) + ((folders["windows"],) if mingw else ())
     if output is None:
         output = DEFAULT_NATIVE_FMU if fmi_version == 2 else DEFAULT_FMI3_FMU
     output = Path(output).resolve()
@@ -381,21 +414,23 @@ def build_native(output: str | Path | None = None, parameters: dict | None = Non
         with zipfile.ZipFile(ref) as z:
             ref_xml = z.read("modelDescription.xml")
         guid = "{" + str(uuid.uuid4()) + "}"
-        xml = native_description(ref_xml, guid)
+        xml = native_description(ref_xml, guid, platforms)
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
         sources = write_sources(tmp / "sources", xml, guid, src, parameters, fmi_version)
-        lib = compile_shared(sources, tmp / f"{identifier}.so",
-                             ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else (),
-                             fmi_version)
-        platform = "linux64"
+        extra = ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else ()
+        lib = compile_shared(sources, tmp / f"{identifier}.so", extra, fmi_version)
+        dll = None
+        if mingw:
+            dll = compile_shared(sources, tmp / f"{identifier}.dll", extra, fmi_version, cc=mingw)
         if fmi_version == 3:
             xml = fmi3_description(xml, guid)
             (sources / "buildDescription.xml").write_bytes(build_description3())
-            platform = "x86_64-linux"
         part = Path(str(output) + ".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
-            z.write(lib, f"binaries/{platform}/{identifier}.so")
+            z.write(lib, f"binaries/{folders['linux']}/{identifier}.so")
+            if dll is not None:
+                z.write(dll, f"binaries/{folders['windows']}/{identifier}.dll")
             for f in sorted(sources.iterdir()):
                 z.write(f, f"sources/{f.name}")
             if parameters:
