@@ -15,14 +15,35 @@
  *
  * For a pythonfmu FMU, preload the shared libpython (LD_PRELOAD) and set PYTHONHOME to
  * that Python's prefix (see docs/hosting.md). The host never dlcloses the FMU.
+ *
+ * The same source builds for Windows (x86_64-w64-mingw32-gcc; LIB.dll loaded with
+ * LoadLibrary): importers.compile_c_host(..., windows=True), run under wine by
+ * harness.simulation.wine.
  */
+#ifndef _WIN32
 #define _POSIX_C_SOURCE 199309L
-#include <dlfcn.h>
+#endif
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include "fmi2Functions.h"
+#ifdef _WIN32  /* one source for both: LoadLibrary/GetProcAddress, QueryPerformanceCounter */
+#include <windows.h>
+typedef HMODULE lib_handle;
+static lib_handle lib_open(const char *path) { return LoadLibraryA(path); }
+/* via void (*)(void): FARPROC to the FMI function types without a cast warning */
+#define lib_symbol(lib, name) ((void (*)(void))GetProcAddress(lib, name))
+static void lib_error(const char *path) {
+    fprintf(stderr, "LoadLibrary %s: error %lu\n", path, (unsigned long)GetLastError());
+}
+#else
+#include <dlfcn.h>
+#include <time.h>
+typedef void *lib_handle;
+static lib_handle lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+#define lib_symbol(lib, name) dlsym(lib, name)
+static void lib_error(const char *path) { (void)path; fprintf(stderr, "dlopen: %s\n", dlerror()); }
+#endif
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
@@ -30,15 +51,22 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     fprintf(stderr, "[%s status %d] %s\n", name, (int)status, message);
 }
 
-#define LOAD(T, name) T name = (T)dlsym(lib, #name); \
+#define LOAD(T, name) T name = (T)lib_symbol(lib, #name); \
     if (!name) { fprintf(stderr, "missing symbol %s\n", #name); return 1; }
 #define CHECK(call) do { fmi2Status s_ = (call); if (s_ > fmi2Warning) { \
     fprintf(stderr, "%s failed with status %d\n", #call, (int)s_); return 1; } } while (0)
 
 static double now(void) {
+#ifdef _WIN32
+    LARGE_INTEGER count, freq;
+    QueryPerformanceCounter(&count);
+    QueryPerformanceFrequency(&freq);
+    return (double)count.QuadPart / (double)freq.QuadPart;
+#else
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
+#endif
 }
 
 int main(int argc, char **argv) {
@@ -53,8 +81,8 @@ int main(int argc, char **argv) {
     int n_set = atoi(argv[6]);
     int first_out = 7 + 2 * n_set;
     if (n_set < 0 || argc <= first_out) { fprintf(stderr, "bad argument count\n"); return 2; }
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
+    lib_handle lib = lib_open(argv[1]);
+    if (!lib) { lib_error(argv[1]); return 1; }
     LOAD(fmi2InstantiateTYPE *, fmi2Instantiate)
     LOAD(fmi2SetupExperimentTYPE *, fmi2SetupExperiment)
     LOAD(fmi2EnterInitializationModeTYPE *, fmi2EnterInitializationMode)
