@@ -18,7 +18,8 @@
  *
  * The same source builds for Windows (x86_64-w64-mingw32-gcc; LIB.dll loaded with
  * LoadLibrary): importers.compile_c_host(..., windows=True), run under wine by
- * harness.simulation.wine.
+ * harness.simulation.wine. Numbers are read with strtod, not atof: msvcrt's atof reads "nan"
+ * and "inf" as 0, mingw-w64's strtod (like glibc's) reads them.
  */
 #ifndef _WIN32
 #define _POSIX_C_SOURCE 199309L
@@ -94,7 +95,7 @@ int main(int argc, char **argv) {
     LOAD(fmi2FreeInstanceTYPE *, fmi2FreeInstance)
     LOAD(fmi2ResetTYPE *, fmi2Reset)
 
-    double stop = atof(argv[4]), h = atof(argv[5]);
+    double stop = strtod(argv[4], NULL), h = strtod(argv[5], NULL);
     int n_out = argc - first_out;
     fmi2ValueReference *vr_out = malloc(sizeof(fmi2ValueReference) * n_out);
     fmi2Real *out = malloc(sizeof(fmi2Real) * n_out);
@@ -110,7 +111,7 @@ int main(int argc, char **argv) {
             CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop));
             for (int i = 0; i < n_set; i++) {
                 fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[7 + 2 * i], NULL, 10);
-                fmi2Real v = atof(argv[8 + 2 * i]);
+                fmi2Real v = strtod(argv[8 + 2 * i], NULL);
                 if (fmi2SetReal(c, &vr, 1, &v) > fmi2Warning) refused++;
             }
             CHECK(fmi2EnterInitializationMode(c));
@@ -129,7 +130,7 @@ int main(int argc, char **argv) {
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop));
     for (int i = 0; i < n_set; i++) {   /* start values, before initialization */
         fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[7 + 2 * i], NULL, 10);
-        fmi2Real v = atof(argv[8 + 2 * i]);
+        fmi2Real v = strtod(argv[8 + 2 * i], NULL);
         CHECK(fmi2SetReal(c, &vr, 1, &v));
     }
     CHECK(fmi2EnterInitializationMode(c));
