@@ -123,17 +123,26 @@ def libpython() -> Path:
     return path
 
 
-def compile_c_host(output: str | Path, source: Path = C_HOST_SOURCE) -> Path:
-    """Compile the C host with the FMI 2.0 headers that FMPy ships; return the executable."""
+def compile_c_host(output: str | Path, source: Path = C_HOST_SOURCE, windows: bool = False) -> Path:
+    """Compile the C host with the FMI 2.0 headers that FMPy ships; return the executable.
+    windows: a win64 .exe instead, with the mingw-w64 cross compiler (x86_64-w64-mingw32-gcc;
+    the same source, LoadLibrary under _WIN32), to run under wine (harness.simulation.wine)."""
     import fmpy
 
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise FileNotFoundError("no C compiler (cc/gcc) on PATH")
+    if windows:
+        from harness.simulation.native_build import MINGW, cross_compiler
+
+        cc = cross_compiler()
+        if cc is None:
+            raise FileNotFoundError(f"no {MINGW} on PATH (apt-get install gcc-mingw-w64-x86-64)")
+    else:
+        cc = shutil.which("cc") or shutil.which("gcc")
+        if cc is None:
+            raise FileNotFoundError("no C compiler (cc/gcc) on PATH")
     include = Path(fmpy.__file__).parent / "c-code"
     output = Path(output)
     proc = subprocess.run([cc, "-O2", "-std=c99", "-Wall", "-I", str(include), str(source), "-o",
-                           str(output), "-ldl"], capture_output=True, text=True)
+                           str(output), *(() if windows else ("-ldl",))], capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"compiling {source} failed:\n{proc.stderr}")
     return output
@@ -156,22 +165,36 @@ def c_host_environment() -> dict:
     return env
 
 
+def windows_path(path: str | Path) -> str:
+    """The path wine's Z: drive (the root of the linux file system) gives path."""
+    return "Z:" + str(Path(path).resolve()).replace("/", "\\")
+
+
 def c_host_command(fmu_path, start: Mapping[str, float], stop_time: float, step: float,
                    outputs: Sequence[str] = OUTPUTS, host: str | Path | None = None,
-                   workdir: str | Path | None = None, options: Sequence[str] = ()) -> list[str]:
+                   workdir: str | Path | None = None, options: Sequence[str] = (),
+                   windows: bool = False) -> list[str]:
     """The command line of the C host on the FMU (extracted into workdir; the host compiled
-    there if not given). options: the host's own (--time, --cycles N)."""
+    there if not given). options: the host's own (--time, --cycles N). windows: the win64 host
+    on binaries/win64/*.dll, the paths as wine sees them (run it with wine, see
+    harness.simulation.wine)."""
     from fmpy import extract, read_model_description
 
     tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="c_host_"))
     tmp.mkdir(parents=True, exist_ok=True)
-    host = Path(host) if host else compile_c_host(tmp / "fmi2_cs_host")
+    host = Path(host) if host else compile_c_host(tmp / ("fmi2_cs_host.exe" if windows else "fmi2_cs_host"),
+                                                  windows=windows)
     md = read_model_description(str(fmu_path))
     unzip = Path(extract(str(fmu_path), unzipdir=str(tmp / "fmu")))
-    lib = unzip / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    identifier = md.coSimulation.modelIdentifier
+    if windows:
+        lib = windows_path(unzip / "binaries" / "win64" / f"{identifier}.dll")
+        resources = "file:///" + windows_path(unzip / "resources").replace("\\", "/")
+    else:
+        lib = str(unzip / "binaries" / "linux64" / f"{identifier}.so")
+        resources = (unzip / "resources").as_uri()
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    args = [str(host), *options, str(lib), (unzip / "resources").as_uri(), md.guid, repr(stop_time),
-            repr(step), str(len(start))]
+    args = [str(host), *options, lib, resources, md.guid, repr(stop_time), repr(step), str(len(start))]
     for name, value in start.items():
         args += [str(vr[name]), repr(float(value))]
     args += [str(vr[name]) for name in outputs]
