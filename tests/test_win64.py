@@ -52,7 +52,7 @@ def twin(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("win64") / "DiscBrake7DOF-native.fmu"
     proc = _build(out)
     assert proc.returncode == 0, proc.stderr
-    assert native_build.MINGW not in proc.stderr or MINGW is not None
+    assert (native_build.NO_MINGW in proc.stderr) == (MINGW is not None)  # the note iff no mingw
     return out
 
 
