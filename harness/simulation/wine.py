@@ -2,9 +2,10 @@
 
 There is no Windows machine here: this is how the Windows binary is exercised. A throw-away
 wine prefix (``Prefix``: WINEPREFIX in a temporary folder, created by ``wineboot --init``,
-its wineserver ended with ``wineserver -k`` when done), a clean environment (``environment``:
-PATH, WINEPREFIX, WINEDEBUG=-all, WINEDLLOVERRIDES turning off the Mono and Gecko installers;
-nothing inherited), and ``run_c_host`` runs ``importers.c_host_command(..., windows=True)``
+its wineserver ended with ``wineserver -k`` when done, the folder removed), a clean environment
+(``environment``: PATH, WINEPREFIX, WINEDEBUG=-all, WINEDLLOVERRIDES turning off the Mono and
+Gecko installers, TMPDIR inside the temporary folder for wineserver's socket; nothing
+inherited), and ``run_c_host`` runs ``importers.c_host_command(..., windows=True)``
 through wine and reads its CSV like importers.run_c_host.
 """
 from __future__ import annotations
@@ -47,10 +48,14 @@ def unavailable_reason() -> str | None:
     return None
 
 
-def environment(prefix: str | Path) -> dict:
-    """All of wine's environment, nothing inherited: the prefix, quiet, no Mono/Gecko prompts."""
-    return {"PATH": "/usr/bin:/bin", "WINEPREFIX": str(prefix), "WINEDEBUG": "-all",
-            "WINEDLLOVERRIDES": "mscoree,mshtml="}
+def environment(prefix: str | Path, tmpdir: str | Path | None = None) -> dict:
+    """All of wine's environment, nothing inherited: the prefix, quiet, no Mono/Gecko prompts;
+    tmpdir: where wineserver puts its socket folder (default /tmp, where it would stay)."""
+    env = {"PATH": "/usr/bin:/bin", "WINEPREFIX": str(prefix), "WINEDEBUG": "-all",
+           "WINEDLLOVERRIDES": "mscoree,mshtml="}
+    if tmpdir is not None:
+        env["TMPDIR"] = str(tmpdir)
+    return env
 
 
 class Prefix:
@@ -67,7 +72,8 @@ class Prefix:
     def __enter__(self) -> "Prefix":
         self._tmp = tempfile.TemporaryDirectory(prefix="wineprefix_")
         self.path = Path(self._tmp.name) / "prefix"
-        self.env = environment(self.path)
+        (Path(self._tmp.name) / "tmp").mkdir()
+        self.env = environment(self.path, Path(self._tmp.name) / "tmp")
         t0 = time.perf_counter()
         try:
             proc = subprocess.run([self.wine, "wineboot", "--init"], env=self.env, capture_output=True,
