@@ -6,7 +6,9 @@
   by O(h), and each records the values it passes on (angular momentum balance);
 * ``discbrake host-env`` prints export lines after which a plain C host runs the FMU;
 * with an OMSimulator on PATH (or $OMSIMULATOR), the SSP runs in it unmodified, with
-  no warning, and matches the Gauss-Seidel master (skipped otherwise; CI has none).
+  no warning, and matches the Gauss-Seidel master (skipped otherwise; CI has none);
+* with an fmuCheck (FMU Compliance Checker) on PATH or in $FMUCHECK, it passes the FMU after
+  host-env, and runs the native C twin in an empty environment (env -i) matching fmpy.
 """
 from __future__ import annotations
 
@@ -396,12 +398,17 @@ def test_clamp_force_after_restoring_a_state_of_other_parameters(fmu_path, tmp_p
         b.freeInstance()
 
 
-def test_fmucheck_passes_after_host_env(fmu_path, tmp_path):
-    """The FMU Compliance Checker (built locally; not in CI) in the environment that
-    eval "$(discbrake host-env)" leaves: 0 warnings, 0 errors (skipped without one)."""
+def _fmucheck() -> str:
     exe = os.environ.get("FMUCHECK") or shutil.which("fmuCheck.linux64")
     if not exe or not Path(exe).is_file():
         pytest.skip("no fmuCheck.linux64 on PATH and no $FMUCHECK")
+    return exe
+
+
+def test_fmucheck_passes_after_host_env(fmu_path, tmp_path):
+    """The FMU Compliance Checker (built locally; not in CI) in the environment that
+    eval "$(discbrake host-env)" leaves: 0 warnings, 0 errors (skipped without one)."""
+    exe = _fmucheck()
     env = _shell_env(sys.executable)
     env.pop("PYTHONPATH", None)
     proc = subprocess.run([exe, "-h", "1e-4", "-s", "0.05", "-o", str(tmp_path / "out.csv"),
@@ -410,3 +417,46 @@ def test_fmucheck_passes_after_host_env(fmu_path, tmp_path):
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert "0 Warning(s)" in out and "0 Error(s)" in out, out
+
+
+@pytest.mark.fmu  # builds its own twin (no fmu fixture for conftest to see)
+def test_fmucheck_runs_the_native_twin_in_a_clean_environment(tmp_path):
+    """The native C twin needs no Python: the FMU Compliance Checker runs it in an empty
+    environment (no LD_PRELOAD, no PYTHONHOME, as env -i) with 0 warnings and 0 errors, and
+    its a_y1 (a squealing operating point, one output per 1e-4 s step, inputs from a CSV)
+    matches the twin run through fmpy at the same step to 1e-9 of max|a_y1| (skipped without
+    an fmuCheck or a C compiler)."""
+    from harness.simulation import native_build
+    from harness.simulation.fmu import FMURunner
+
+    exe = _fmucheck()
+    reason = native_build.unavailable_reason()
+    if reason is not None:
+        pytest.skip(f"native twin not buildable: {reason}")
+    fmu = native_build.build_native(tmp_path / "X-native.fmu", windows=False)
+    start = {"brake_pressure": 1000.0 / 3.6e-4, "disc_speed": 150.0 * RPM}
+    inputs = tmp_path / "inputs.csv"
+    inputs.write_text("time,brake_pressure,disc_speed\n"
+                      + "".join(f"{t!r},{start['brake_pressure']!r},{start['disc_speed']!r}\n"
+                                for t in (0.0, 1.0)))
+    (tmp_path / "unpack").mkdir()
+    out_csv = tmp_path / "out.csv"
+    env = {}  # env -i: nothing inherited, so no LD_PRELOAD/PYTHONHOME/PATH
+    proc = subprocess.run([exe, "-h", "1e-4", "-s", "0.05", "-n", "0", "-i", str(inputs),
+                           "-t", str(tmp_path / "unpack"), "-o", str(out_csv), str(fmu)],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "Simulation finished successfully at time 0.05" in out, out
+    assert "0 warning(s) and error(s)" in out and "0 Warning(s)" in out and "0 Error(s)" in out, out
+    with open(out_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    t_chk = np.array([float(r["time"]) for r in rows])
+    a_chk = np.array([float(r["a_y1"]) for r in rows])
+    with FMURunner(fmu) as runner:
+        ref = runner.run(start, stop_time=0.05, output_interval=1e-4, outputs=["a_y1"])
+    assert len(t_chk) == len(ref) == 501
+    assert np.allclose(t_chk, ref["time"], rtol=0, atol=1e-12)
+    scale = float(np.max(np.abs(ref["a_y1"])))
+    assert scale > 1.0  # the operating point squeals: a real signal, not zeros
+    assert float(np.max(np.abs(a_chk - ref["a_y1"]))) <= 1e-9 * scale
