@@ -6,7 +6,10 @@
   by O(h), and each records the values it passes on (angular momentum balance);
 * ``discbrake host-env`` prints export lines after which a plain C host runs the FMU;
 * with an OMSimulator on PATH (or $OMSIMULATOR), the SSP runs in it unmodified, with
-  no warning, and matches the Gauss-Seidel master (skipped otherwise; CI has none);
+  no warning, and matches the Gauss-Seidel master (skipped otherwise; CI has none); it runs
+  the native twin alone in an empty environment (env -i) matching fmpy, and the twin's
+  closed-loop SSP with only the two host-env variables (the quarter vehicle's) matching the
+  Gauss-Seidel master;
 * with an fmuCheck (FMU Compliance Checker) on PATH or in $FMUCHECK, it passes the FMU after
   host-env, and runs the native C twin in an empty environment (env -i) matching fmpy.
 """
@@ -208,11 +211,58 @@ def _omsimulator():
     return exe if exe and Path(exe).is_file() else None
 
 
+def _oms_last_rows(csv_path, h):
+    """OMSimulator's result CSV as (header, data, rows of each time point's last record, step
+    indices); it emits each time point twice (after the step, after the exchange): the last
+    is the exchanged state."""
+    with open(csv_path) as f:
+        rows = list(csv.reader(f))
+    head, data = [x.strip() for x in rows[0]], np.array(rows[1:], dtype=float)
+    t = data[:, head.index("time")]
+    _, first_of_reversed = np.unique(t[::-1], return_index=True)
+    last = len(t) - 1 - first_of_reversed
+    k = np.rint(t[last] / h).astype(int)
+    assert np.array_equal(k, np.arange(len(k)))
+    return head, data, last, k
+
+
+def _oms_matches_gauss_seidel(tmp_path, brake_fmu, vehicle_fmu, stop, h):
+    """OMSimulator's result reproduces the harness's Gauss-Seidel master on its time points."""
+    from harness.simulation import cosim, ssp
+
+    head, data, last, k = _oms_last_rows(tmp_path / f"{ssp.SYSTEM_NAME}_res.csv", h)
+    assert data[-1, head.index("time")] == pytest.approx(stop)
+    runs = {ex: cosim.run_closed_loop(brake_fmu, vehicle_fmu, stop_time=stop, step=h, exchange=ex)
+            for ex in cosim.EXCHANGES}
+    for col in ("brake.a_y1", "brake.brake_torque", "vehicle.vehicle_speed"):
+        name = next(c for c in head if c.endswith("." + col))
+        a = data[last, head.index(name)]
+        gap = {ex: float(np.max(np.abs(a - r[col][k])) / np.max(np.abs(r[col]))) for ex, r in runs.items()}
+        # the CSV holds 12 significant digits; the Jacobi order is far off
+        assert gap["gauss-seidel"] <= 1e-10 and gap["jacobi"] > 1e-6, (col, gap)
+
+
+def _host_env_only() -> dict:
+    """The two variables of discbrake host-env and nothing else (env -i plus those two)."""
+    from harness.commands.host_env import lines
+
+    return dict(line.removeprefix("export ").split("=", 1) for line in lines())
+
+
+def _native_twin(tmp_path) -> Path:
+    from harness.simulation import native_build
+
+    reason = native_build.unavailable_reason()
+    if reason is not None:
+        pytest.skip(f"native twin not buildable: {reason}")
+    return native_build.build_native(tmp_path / "DiscBrake7DOF-native.fmu", windows=False)
+
+
 def test_omsimulator_runs_the_ssp_unmodified(fmu_path, vehicle_fmu, tmp_path):
     """OMSimulator (built locally; not in CI) runs the SSP as written, with no warning,
     to the stop time, and reproduces the Gauss-Seidel master on its time points."""
     from harness.commands.host_env import lines
-    from harness.simulation import cosim, ssp
+    from harness.simulation import ssp
 
     exe = _omsimulator()
     if exe is None:
@@ -230,24 +280,79 @@ def test_omsimulator_runs_the_ssp_unmodified(fmu_path, vehicle_fmu, tmp_path):
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert "warning" not in out.lower() and "error" not in out.lower(), out
-    with open(tmp_path / f"{ssp.SYSTEM_NAME}_res.csv") as f:
-        rows = list(csv.reader(f))
-    head, data = [x.strip() for x in rows[0]], np.array(rows[1:], dtype=float)
-    t = data[:, head.index("time")]
-    assert t[-1] == pytest.approx(stop)
-    # OMSimulator emits each time point twice (after the step, after the exchange): the last
-    _, first_of_reversed = np.unique(t[::-1], return_index=True)
-    last = len(t) - 1 - first_of_reversed
-    k = np.rint(t[last] / h).astype(int)
-    assert np.array_equal(k, np.arange(len(k)))
-    runs = {ex: cosim.run_closed_loop(fmu_path, vehicle_fmu, stop_time=stop, step=h, exchange=ex)
-            for ex in cosim.EXCHANGES}
-    for col in ("brake.a_y1", "brake.brake_torque", "vehicle.vehicle_speed"):
-        name = next(c for c in head if c.endswith("." + col))
-        a = data[last, head.index(name)]
-        gap = {ex: float(np.max(np.abs(a - r[col][k])) / np.max(np.abs(r[col]))) for ex, r in runs.items()}
-        # the CSV holds 12 significant digits; the Jacobi order is far off
-        assert gap["gauss-seidel"] <= 1e-10 and gap["jacobi"] > 1e-6, (col, gap)
+    _oms_matches_gauss_seidel(tmp_path, fmu_path, vehicle_fmu, stop, h)
+
+
+@pytest.mark.fmu  # builds its own twin (no fmu fixture for conftest to see)
+def test_omsimulator_runs_the_native_twin_in_a_clean_environment(tmp_path):
+    """OMSimulator in an empty environment (env -i: no LD_PRELOAD, no PYTHONHOME, no PATH)
+    runs the native C twin alone from a Lua script, at a squealing operating point with a
+    1e-4 s step, with exit 0 and no warning, and its a_y1 matches the twin through fmpy to
+    1e-10 of max|a_y1| (the CSV's 12 digits; skipped without OMSimulator or a C compiler)."""
+    from harness.simulation.fmu import FMURunner
+
+    exe = _omsimulator()
+    if exe is None:
+        pytest.skip("no OMSimulator on PATH and no $OMSIMULATOR")
+    twin = _native_twin(tmp_path)
+    stop, h = 0.05, 1e-4
+    start = {"brake_pressure": 1000.0 / 3.6e-4, "disc_speed": 150.0 * RPM}
+    script = tmp_path / "twin_alone.lua"
+    script.write_text(
+        'oms_setTempDirectory("./oms-temp")\n'
+        'oms_newModel("m")\n'
+        'oms_addSystem("m.root", oms_system_wc)\n'
+        f'oms_addSubModel("m.root.brake", "{twin.name}")\n'
+        f'oms_setReal("m.root.brake.brake_pressure", {start["brake_pressure"]!r})\n'
+        f'oms_setReal("m.root.brake.disc_speed", {start["disc_speed"]!r})\n'
+        f'oms_setFixedStepSize("m.root", {h!r})\n'
+        f'oms_setStopTime("m", {stop!r})\n'
+        'oms_setResultFile("m", "twin_alone_res.csv")\n'
+        'oms_instantiate("m"); oms_initialize("m"); oms_simulate("m")\n'
+        'oms_terminate("m"); oms_delete("m")\n')
+    proc = subprocess.run([exe, script.name], capture_output=True, text=True, env={},
+                          cwd=tmp_path, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "warning" not in out.lower() and "error" not in out.lower(), out
+    head, data, last, k = _oms_last_rows(tmp_path / "twin_alone_res.csv", h)
+    assert len(k) == 501
+    a_oms = data[last, head.index("m.root.brake.a_y1")]
+    with FMURunner(twin) as runner:
+        ref = runner.run(start, stop_time=stop, output_interval=h, outputs=["a_y1"])
+    assert len(ref) == len(k)
+    scale = float(np.max(np.abs(ref["a_y1"])))
+    assert scale > 1.0  # the operating point squeals: a real signal, not zeros
+    assert float(np.max(np.abs(a_oms - ref["a_y1"]))) <= 1e-10 * scale
+
+
+def test_omsimulator_runs_the_twins_ssp_with_only_the_vehicles_host_env(vehicle_fmu, tmp_path):
+    """The closed-loop SSP with the native twin as the brake (as discbrake vehicle --brake
+    native writes it): in an empty environment OMSimulator stops at the quarter vehicle, a
+    pythonfmu FMU (undefined _Py_NoneStruct), not at the twin; with the two host-env variables
+    and nothing else it runs to the stop time with no warning and reproduces the Gauss-Seidel
+    master (skipped without OMSimulator or a C compiler)."""
+    from harness.simulation import ssp
+
+    exe = _omsimulator()
+    if exe is None:
+        pytest.skip("no OMSimulator on PATH and no $OMSIMULATOR")
+    twin = _native_twin(tmp_path)
+    stop, h = 0.2, 1e-4
+    path = ssp.write_ssp(twin, vehicle_fmu, tmp_path / f"{ssp.SYSTEM_NAME}.ssp",
+                         stop_time=stop, step=h)
+    cmd = [exe, f"--stopTime={stop}", "--tempDir=./oms-temp", str(path)]
+    clean = subprocess.run(cmd, capture_output=True, text=True, env={}, cwd=tmp_path, timeout=600)
+    out = clean.stdout + clean.stderr
+    assert clean.returncode != 0, out
+    assert "QuarterVehicle.so" in out and "_Py_NoneStruct" in out, out
+    assert "DiscBrake7DOF" not in out, out
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=_host_env_only(), cwd=tmp_path,
+                          timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "warning" not in out.lower() and "error" not in out.lower(), out
+    _oms_matches_gauss_seidel(tmp_path, twin, vehicle_fmu, stop, h)
 
 
 # --------------------------------------------------------------------------- held inputs
