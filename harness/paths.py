@@ -54,6 +54,9 @@ DEFAULT_NATIVE_FMU = ARTIFACTS / "DiscBrake7DOF-native.fmu"
 DEFAULT_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle.fmu"
 """Where the quarter-vehicle FMU is built by default."""
 
+DEFAULT_NATIVE_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle-native.fmu"
+"""Where the native C build of the quarter vehicle goes by default (build_vehicle_fmu.py --native)."""
+
 
 def reference_output_dir() -> Path:
     """Where `discbrake reference` writes by default: the checkout's committed set, or

@@ -32,6 +32,12 @@ def register(sub):
     p.add_argument("--vehicle-fmu", metavar="PATH", default=None,
                    help="QuarterVehicle FMU; it must exist (default: the default build "
                         "artifacts/QuarterVehicle.fmu, built first if missing)")
+    p.add_argument("--vehicle", choices=("pythonfmu", "native"), default="pythonfmu",
+                   help="which build of the quarter vehicle when --vehicle-fmu is not given: the "
+                        "pythonfmu FMU (default) or its native C build, "
+                        "artifacts/QuarterVehicle-native.fmu (built first if missing or stale; exit 2 "
+                        "without a C compiler). With --brake native too, the SSP holds no Python "
+                        "FMU and OMSimulator runs it under a bare env -i")
     p.add_argument("--tolerance", type=options.quantity("--tolerance", "", 0.0), default=1e-9,
                    help="largest accepted relative difference between the runs (default 1e-9; measured: 0 "
                         "between master, container and SSP; 1.4e-13 for libcosim over 3.5 s)")
@@ -71,8 +77,15 @@ def _main(args) -> int:
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
               f"baked into {final_path(brake)}")
-    vehicle = options.fmu_path(args, option="vehicle_fmu", default=closed_loop.DEFAULT_VEHICLE_FMU,
-                               ensure=closed_loop.ensure_vehicle_fmu)
+    if args.vehicle == "native" and args.vehicle_fmu:
+        raise UsageError("--vehicle native with --vehicle-fmu: give one (--vehicle-fmu names the "
+                         "vehicle FMU itself)")
+    if args.vehicle == "native":
+        vehicle = _native_vehicle()
+    else:
+        vehicle = options.fmu_path(args, option="vehicle_fmu",
+                                   default=closed_loop.DEFAULT_VEHICLE_FMU,
+                                   ensure=closed_loop.ensure_vehicle_fmu)
     if native:
         brake = _native_brake(overrides, out)
     _require_fmi2(brake)
@@ -117,8 +130,15 @@ def _main(args) -> int:
           f"critical speed at {units.mpa_from_pa(braking.STOP_PRESSURE):g} MPa {crit:.1f} rpm")
     problems = ssp.validate_ssp(loop.files["ssp"])
     print(f"SSP {final_path(loop.files['ssp'])}: " + ("valid" if not problems else "; ".join(problems)))
-    print(f"  in OMSimulator: eval \"$(discbrake host-env)\"; OMSimulator --stopTime={args.stop_time:g} "
-          f"{final_path(loop.files['ssp'])}  (its command line takes the stop time from --stopTime, default 1 s)")
+    from harness.simulation import native_build
+
+    if native_build.is_native(brake) and args.vehicle == "native":
+        print(f"  in OMSimulator (both FMUs native, no Python: runs under env -i): OMSimulator "
+              f"--stopTime={args.stop_time:g} {final_path(loop.files['ssp'])}")
+    else:
+        print(f"  in OMSimulator: eval \"$(discbrake host-env)\"; OMSimulator --stopTime={args.stop_time:g} "
+                f"{final_path(loop.files['ssp'])}  (its command line takes the stop time from --stopTime, "
+              "default 1 s)")
     print(f"container {final_path(loop.files['container'])}")
     for path in closed_loop.write_files(loop, out):
         print(f"wrote {final_path(path)}")
@@ -146,6 +166,18 @@ def _native_brake(overrides: dict, out: Path) -> Path:
         raise UsageError(f"--brake native: the twin cannot be built here: {exc}") from exc
     print(f"brake: the native twin {brake}")
     return brake
+
+
+def _native_vehicle() -> Path:
+    """--vehicle native: the default native quarter vehicle (built first if missing or stale)."""
+    from harness.simulation import native_build, native_vehicle
+
+    try:
+        vehicle = native_vehicle.ensure_native_vehicle()
+    except native_build.NativeBuildUnavailable as exc:
+        raise UsageError(f"--vehicle native: it cannot be built here: {exc}") from exc
+    print(f"vehicle: the native C build {vehicle}")
+    return vehicle
 
 
 def _require_fmi2(brake: Path) -> None:

@@ -297,9 +297,17 @@ def main(argv=None, target: str | None = None) -> int:
                              "harness.paths.ARTIFACTS)")
     if target in (None, "brake"):
         parser.add_argument("--native", action="store_true",
-                            help="build the native C twin instead (artifacts/DiscBrake7DOF-native.fmu: "
+                            help="build the native C twin instead (artifacts/DiscBrake7DOF-native.fmu; "
+                                 "vehicle: artifacts/QuarterVehicle-native.fmu): "
                                  "FMI 2.0 CS compiled here with the system C compiler, no Python "
                                  "needed by the host; exit 2 if no compiler)")
+    if target == "vehicle":
+        parser.add_argument("--native", action="store_true",
+                            help="build the native C quarter vehicle instead "
+                                 "(artifacts/QuarterVehicle-native.fmu: FMI 2.0 CS compiled here "
+                                 "with the system C compiler, no Python needed by the host; exit 2 "
+                                 "if no compiler)")
+    if target in (None, "brake"):
         parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                             help="with --native: 2 (default, DiscBrake7DOF-native.fmu) or 3 (FMI 3.0 "
                                  "Co-Simulation, artifacts/DiscBrake7DOF-fmi3.fmu)")
@@ -309,9 +317,18 @@ def main(argv=None, target: str | None = None) -> int:
     args = parser.parse_args(argv)
     which = target or args.target
     build, default_output, _ = TARGETS[which]
-    if getattr(args, "native", False):
-        if which != "brake":
-            parser.error("--native builds the brake FMU's twin: build the brake FMU")
+    if getattr(args, "native", False) and which == "vehicle":
+        from harness.simulation import native_build, native_vehicle
+
+        if getattr(args, "fmi_version", 2) != 2 or getattr(args, "parameters", None) is not None:
+            parser.error("--fmi-version/--parameters are the brake FMU's: not with vehicle --native")
+        build = native_vehicle.build_native_vehicle
+        default_output = native_vehicle.DEFAULT_NATIVE_VEHICLE_FMU
+        reason = native_build.unavailable_reason()
+        if reason:
+            print(f"{parser.prog}: error: cannot build the native vehicle: {reason}", file=sys.stderr)
+            return 2
+    elif getattr(args, "native", False):
         from harness.simulation import native_build
 
         version = args.fmi_version
