@@ -2,6 +2,9 @@
 """Build the QuarterVehicle FMU (FMI 2.0 Co-Simulation) with pythonfmu.
 
     python build_vehicle_fmu.py [--output artifacts/QuarterVehicle.fmu]
+    python build_vehicle_fmu.py --native [--output artifacts/QuarterVehicle-native.fmu]
+
+(--native: the native C build, harness.simulation.native_vehicle; no Python in the host.)
 
 A thin command line over the build routine of the package, harness.simulation.build
 (also ``python -m harness.simulation.build vehicle``). The quarter-vehicle model

@@ -13,6 +13,10 @@ line for one FMU each.)
   quarter_vehicle.py and fmi_slave.py. Its disc_speed and brake_pressure outputs feed
   the brake FMU's inputs, the brake FMU's brake_torque feeds back.
 
+``--native`` builds the native C build of either instead (no Python in the host):
+``brake --native`` the twin (native_build.py), ``vehicle --native``
+QuarterVehicle-native.fmu (native_vehicle.py).
+
 pythonfmu 0.7.0 writes no units, no bounds and no InitialUnknowns, so after it builds
 the archive the modelDescription.xml is rewritten from the FMU's own interface tables
 (those of the sources being built): UnitDefinitions with display units (MPa, bar,
