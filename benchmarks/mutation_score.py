@@ -40,6 +40,16 @@ MUTMUT = Path(sys.executable).with_name("mutmut")
 #: what goes into the stage: (source in the checkout, name in the stage)
 STAGE = (("fmu_src/discbrake7dof", "discbrake7dof"), ("harness", "harness"), ("tests", "tests"))
 
+#: the suites: what is mutated and by which tests. "core" is pyproject.toml's [tool.mutmut];
+#: "edge" is the result staging and the time-domain verdict (issue 18) with the FMU-free tests
+#: that guard them (-m "not fmu": no FMU is built per mutant)
+SUITES = {
+    "edge": {"only_mutate": ["harness/presentation/staging.py", "harness/analysis/verdict.py"],
+             "pytest_add_cli_args_test_selection": [
+                 "-m", "not fmu", "-k", "not closed_pipe", "tests/test_no_silent_wrong_answer.py",
+                 "tests/test_user_slips.py", "tests/test_stability.py"]},
+}
+
 #: mutmut status -> counted as
 KILLED = {"killed", "timeout", "segfault"}
 SURVIVED = {"survived", "suspicious"}
@@ -57,7 +67,7 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {v!r} to TOML")
 
 
-def stage(dest: Path, only=None) -> None:
+def stage(dest: Path, only=None, suite: str = "core") -> None:
     """A fresh stage: the core at the top level and the mutmut/pytest configuration."""
     if dest.exists():
         shutil.rmtree(dest)
@@ -65,7 +75,7 @@ def stage(dest: Path, only=None) -> None:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
     for src, name in STAGE:
         shutil.copytree(ROOT / src, dest / name, ignore=ignore)
-    write_config(dest, only)
+    write_config(dest, only, suite)
 
 
 def only_mutate() -> list:
@@ -73,10 +83,12 @@ def only_mutate() -> list:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]
 
 
-def write_config(dest: Path, only=None) -> None:
+def write_config(dest: Path, only=None, suite: str = "core") -> None:
     """The stage's pyproject.toml: the checkout's [tool.mutmut] and [tool.pytest.ini_options]
-    (only: a subset of only_mutate to mutate instead of all of it)."""
+    (only: a subset of only_mutate to mutate instead of all of it; suite: SUITES' settings
+    instead of the core's)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
+    config["mutmut"].update(SUITES.get(suite, {}))
     if only:
         config["mutmut"]["only_mutate"] = list(only)
     lines = []
@@ -219,11 +231,15 @@ def main(argv=None) -> int:
                     help="with --resume: re-test the survivors (and untested mutants) of the last run "
                          "against the current tests")
     ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
+    ap.add_argument("--suite", choices=["core", *SUITES], default="core",
+                    help="core (default: pyproject.toml's [tool.mutmut]) or edge (staging and "
+                         "verdict with the FMU-free tests; give it its own --stage)")
     ap.add_argument("--only", nargs="+", metavar="PATH",
                     help="mutate only these of pyproject.toml's only_mutate paths (stage paths, "
                          "e.g. discbrake7dof/stepper.py; default: all of them)")
     args = ap.parse_args(argv)
-    unknown = [p for p in args.only or () if p not in only_mutate()]
+    allowed = SUITES[args.suite]["only_mutate"] if args.suite in SUITES else only_mutate()
+    unknown = [p for p in args.only or () if p not in allowed]
     if unknown:
         ap.error(f"--only: {', '.join(unknown)} not in [tool.mutmut] only_mutate {only_mutate()}")
     ok = True
@@ -231,7 +247,7 @@ def main(argv=None) -> int:
         names = ()
         if args.resume and (args.stage / "mutants").is_dir():
             refresh_tests(args.stage)
-            write_config(args.stage, args.only)
+            write_config(args.stage, args.only, args.suite)
             if args.recheck:
                 status = results(args.stage)
                 names = sorted(n for n, st in status.items() if st in SURVIVED | {"not checked", "no tests"})
@@ -243,7 +259,7 @@ def main(argv=None) -> int:
                         names.append(module + ".*")
                 print(f"re-testing {len(names)} survivors / unchecked mutants (patterns)")
         else:
-            stage(args.stage, args.only)
+            stage(args.stage, args.only, args.suite)
         ok = run_mutmut(args.stage, args.max_children, args.timeout, names)
     report(args.stage, show_diffs=not args.no_diffs)
     return 0 if ok else 1

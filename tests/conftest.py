@@ -18,7 +18,8 @@ import pytest
 # its own, removed when the session ends: a test run leaves nothing behind in TMPDIR.
 _SESSION_TMP = tempfile.mkdtemp(prefix="discbrake_tests_")
 _SESSION_PID = os.getpid()  # processes forked from this one (mutmut's) leave it to the creator
-os.environ["TMPDIR"] = _SESSION_TMP
+_OUTER_TMP = (os.environ.get("TMPDIR"), tempfile.tempdir)  # put back at the end (pytest.main
+os.environ["TMPDIR"] = _SESSION_TMP                        # in a process that goes on: mutmut)
 tempfile.tempdir = _SESSION_TMP
 
 
@@ -77,6 +78,11 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_unconfigure(config):
     if os.getpid() == _SESSION_PID:
         shutil.rmtree(_SESSION_TMP, ignore_errors=True)
+        if _OUTER_TMP[0] is None:
+            os.environ.pop("TMPDIR", None)
+        else:
+            os.environ["TMPDIR"] = _OUTER_TMP[0]
+        tempfile.tempdir = _OUTER_TMP[1]
     if "code" in _EXIT_STATUS and "fmpy" in sys.modules and not os.environ.get("DISCBRAKE_NORMAL_EXIT"):
         sys.stdout.flush()
         sys.stderr.flush()
