@@ -47,7 +47,7 @@ SUITES = {
     "edge": {"only_mutate": ["harness/presentation/staging.py", "harness/analysis/verdict.py"],
              "pytest_add_cli_args_test_selection": [
                  "-m", "not fmu", "-k", "not closed_pipe", "tests/test_no_silent_wrong_answer.py",
-                 "tests/test_user_slips.py", "tests/test_stability.py"]},
+                 "tests/test_user_slips.py", "tests/test_stability.py", "tests/test_edge_units.py"]},
 }
 
 #: mutmut status -> counted as
