@@ -118,6 +118,49 @@ def test_interrupt_terminates_the_workers(tmp_path):
     assert len(pids) == 2 and not [p for p in pids if _alive(p)]
 
 
+@pytest.mark.skipif(threading.current_thread() is not threading.main_thread(),
+                    reason="needs the main thread for SIGINT")
+def test_a_signal_while_a_worker_starts_leaves_no_worker_traceback(monkeypatch, capfd):
+    """SIGINT taken by another thread just after a worker was spawned and before its start-up
+    data was written (the moment test_interrupts::test_ctrl_c_while_workers_start hit only under
+    load): Python ran the handler in the main thread inside Process.start(), the child read an
+    empty pipe and printed "EOFError: Ran out of input". Made deterministic here: the spawn
+    itself is followed by the signal, taken by a thread that does not block it."""
+    import multiprocessing.util
+
+    spawned = []
+    spawn = multiprocessing.util.spawnv_passfds
+
+    def spawn_then_signal(*args, **kwargs):
+        pid = spawn(*args, **kwargs)
+        if "spawn_main" not in " ".join(map(str, args[1])):
+            return pid  # the resource tracker
+        spawned.append(pid)
+        if len(spawned) == 1:
+            def deliver():
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+                os.kill(os.getpid(), signal.SIGINT)
+            t = threading.Thread(target=deliver)
+            t.start()
+            t.join()  # the C-level handler has run: Python acts at the next bytecode
+        return pid
+
+    monkeypatch.setattr(multiprocessing.util, "spawnv_passfds", spawn_then_signal)
+    with pytest.raises(KeyboardInterrupt):
+        engine.map_chunks(_square_pid, range(4), workers=2, chunk_size=1, progress=False)
+    deadline = time.monotonic() + 20
+    while any(_alive(pid) for pid in spawned) and time.monotonic() < deadline:
+        for pid in spawned:
+            try:
+                os.waitpid(pid, os.WNOHANG)  # a child the pool never recorded is ours to reap
+            except ChildProcessError:
+                pass
+        time.sleep(0.05)
+    assert spawned and not [pid for pid in spawned if _alive(pid)]
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "EOFError" not in err, err
+
+
 def test_engine_acts_on_a_signal_another_thread_got(tmp_path):
     """SIGINT delivered to another thread (os.kill of the process from a thread that does not
     block it, as a host application's thread may get it): map_chunks still ends at once."""

@@ -221,7 +221,13 @@ def _process(func, chunks, workers, progress, on_error=None):
         parent, child = ctx.Pipe()
         proc = ctx.Process(target=_worker, args=(child, func, scratch, os.getpid()),
                            daemon=True, name="discbrake-worker")
-        with signals_blocked():  # a signal now takes effect once the worker is recorded
+        # a signal now takes effect once the worker is recorded. Blocking it in this thread
+        # is not enough: the kernel hands a process-directed signal to any thread that does
+        # not block it (tqdm's monitor, a host's), and Python then runs the handler here,
+        # at the next bytecode, possibly inside start() between spawning the child and
+        # writing its start-up data: the child read an empty pipe and printed an EOFError
+        # traceback. deferred() replaces the handlers by ones that only note the signal.
+        with deferred(), signals_blocked():
             proc.start()
             procs.append((proc, parent))
         child.close()
