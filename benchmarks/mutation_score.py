@@ -37,8 +37,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MUTMUT = Path(sys.executable).with_name("mutmut")
 
-#: what goes into the stage: (source in the checkout, name in the stage)
-STAGE = (("fmu_src/discbrake7dof", "discbrake7dof"), ("harness", "harness"), ("tests", "tests"))
+#: what goes into the stage: (source in the checkout, name in the stage); the FMU's slave
+#: (the FMI adapter and its foundation) at the top level, as pythonfmu imports them
+STAGE = (("fmu_src/discbrake7dof", "discbrake7dof"), ("harness", "harness"), ("tests", "tests"),
+         ("fmu_src/DiscBrake7DOF.py", "DiscBrake7DOF.py"), ("fmu_src/fmi_slave.py", "fmi_slave.py"))
+
+#: the modules around the core (issue 18), each with its fast tests in tests/test_outside_*.py
+OUTSIDE = ["DiscBrake7DOF.py", "fmi_slave.py", "harness/validation/validate.py",
+           "harness/analysis/time_domain.py", "harness/analysis/calibration.py",
+           "harness/analysis/uncertainty.py", "harness/analysis/braking.py",
+           "harness/operating_point.py", "harness/parameter_sets.py", "harness/units.py",
+           "harness/simulation/ssp.py"]
 
 #: the suites: what is mutated and by which tests. "core" is pyproject.toml's [tool.mutmut];
 #: "edge" is the result staging and the time-domain verdict (issue 18) with the FMU-free tests
@@ -48,6 +57,14 @@ SUITES = {
              "pytest_add_cli_args_test_selection": [
                  "-m", "not fmu", "-k", "not closed_pipe", "tests/test_no_silent_wrong_answer.py",
                  "tests/test_user_slips.py", "tests/test_stability.py", "tests/test_edge_units.py"]},
+    # the FMI adapter (driven in-process, tests/slave_in_process.py), validate, calibration,
+    # uncertainty, braking, operating points, parameter sets, units, SSP: with the fast tests
+    # written for them (tests/test_outside_*.py, found when the stage is made) and the FMU-free
+    # unit tests of the edge; no FMU is built per mutant
+    "outside": {"only_mutate": OUTSIDE,
+                "source_paths": ["discbrake7dof", "harness", "DiscBrake7DOF.py", "fmi_slave.py"],
+                "pytest_add_cli_args_test_selection": [
+                    "-m", "not fmu", "tests/test_edge_units.py", "tests/test_outside_*.py"]},
 }
 
 #: mutmut status -> counted as
@@ -74,7 +91,10 @@ def stage(dest: Path, only=None, suite: str = "core") -> None:
     dest.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", ".pytest_cache")
     for src, name in STAGE:
-        shutil.copytree(ROOT / src, dest / name, ignore=ignore)
+        if (ROOT / src).is_dir():
+            shutil.copytree(ROOT / src, dest / name, ignore=ignore)
+        else:
+            shutil.copy2(ROOT / src, dest / name)
     write_config(dest, only, suite)
 
 
@@ -89,6 +109,13 @@ def write_config(dest: Path, only=None, suite: str = "core") -> None:
     instead of the core's)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
     config["mutmut"].update(SUITES.get(suite, {}))
+    selection = []
+    for arg in config["mutmut"]["pytest_add_cli_args_test_selection"]:
+        if "*" in arg:  # a glob of test files, expanded in the checkout
+            selection += sorted(str(f.relative_to(ROOT)) for f in ROOT.glob(arg))
+        else:
+            selection.append(arg)
+    config["mutmut"]["pytest_add_cli_args_test_selection"] = selection
     if only:
         config["mutmut"]["only_mutate"] = list(only)
     lines = []
@@ -232,8 +259,10 @@ def main(argv=None) -> int:
                          "against the current tests")
     ap.add_argument("--no-diffs", action="store_true", help="list survivors without their diffs")
     ap.add_argument("--suite", choices=["core", *SUITES], default="core",
-                    help="core (default: pyproject.toml's [tool.mutmut]) or edge (staging and "
-                         "verdict with the FMU-free tests; give it its own --stage)")
+                    help="core (default: pyproject.toml's [tool.mutmut]), edge (staging and "
+                         "verdict with the FMU-free tests) or outside (the FMI adapter, validate, "
+                         "calibration, uncertainty, braking, operating points, parameter sets, "
+                         "units, SSP with tests/test_outside_*.py); give each its own --stage")
     ap.add_argument("--only", nargs="+", metavar="PATH",
                     help="mutate only these of pyproject.toml's only_mutate paths (stage paths, "
                          "e.g. discbrake7dof/stepper.py; default: all of them)")
@@ -241,7 +270,7 @@ def main(argv=None) -> int:
     allowed = SUITES[args.suite]["only_mutate"] if args.suite in SUITES else only_mutate()
     unknown = [p for p in args.only or () if p not in allowed]
     if unknown:
-        ap.error(f"--only: {', '.join(unknown)} not in [tool.mutmut] only_mutate {only_mutate()}")
+        ap.error(f"--only: {', '.join(unknown)} not in the suite's only_mutate {allowed}")
     ok = True
     if not args.report_only:
         names = ()
