@@ -110,10 +110,10 @@ def implausible(quantity: str, value: float, unit: str, label: str, hint: str = 
         return None
     rng = PLAUSIBLE[quantity]
     factors = _SLIPS[quantity]
-    si = float(value) * factors.get(unit, to_si(1.0, unit, quantity) if unit else 1.0)
+    f = factors.get(unit, to_si(1.0, unit, quantity) if unit else 1.0)  # unit -> SI
+    si = float(value) * f
     if _in(rng, si):
         return None
-    f = factors.get(unit, 1.0)
     u = "" if unit == "1" else f" {unit}"
     if not rng.get("magnitude") and si < rng["lo"]:  # no unit slip: a value below the range
         return f"{label}: {value:.10g}{u} must be >= {rng['lo'] / f:g}{u} ({rng['what']})"

@@ -204,6 +204,20 @@ def test_a_friction_coefficient_in_percent_is_named_without_a_unit():
          "percent? (27 percent = 0.27)" + ALLOW)
 
 
+def test_a_friction_column_in_percent_names_its_range_in_percent():
+    """mu[%] = 200 is refused with the range 0 to 150 %, not '0 to 1.5 %' (the SI limit
+    printed with the % sign: a unit accepted by QUANTITIES but not a _SLIPS reading)."""
+    assert units.implausible("friction", 150, "%", "x") is None
+    assert units.implausible("friction", 200, "%", "column mu[%]") == \
+        "column mu[%]: 200 % is not plausible for a friction coefficient (0 to 150 %)" + ALLOW
+    with pytest.raises(UsageError) as exc:
+        units.check_plausible("mu", [0.3, 2.0], "%")
+    assert str(exc.value).startswith("column mu[%]: 200 % is not plausible for a friction "
+                                     "coefficient (0 to 150 %); write the unit")
+    assert units.implausible("friction", -5, "%", "mu") == \
+        "mu: -5 % must be >= 0 % (a friction coefficient)"
+
+
 def test_a_unitless_value_is_read_in_si():
     """An empty unit means SI: 3e7 (Pa) is out of range, 2e7 is not."""
     assert units.implausible("pressure", 2e7, "", "x") is None
