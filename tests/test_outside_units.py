@@ -824,3 +824,86 @@ def test_doctype_and_entities_are_refused_before_parsing(tmp_path):
     path.write_text(f'<!-- {"x" * 5000} --><!ENTITY e "1">')
     with pytest.raises(UsageError, match="DOCTYPE/ENTITY"):
         read_ssv(path)
+
+
+# --------------------------------------------------------------------------- written against survivors
+
+def test_factor_lists_every_display_unit_separated_by_commas():
+    """R_E's display units are mm and um: both named, comma separated, in the refusal."""
+    with pytest.raises(UsageError) as exc:
+        _factor("R_E", "in")
+    assert str(exc.value) == "parameter R_E: unit 'in' is not m or one of its display units (mm, um)"
+
+
+def test_a_boolean_setting_without_a_value_reads_as_false(tmp_path):
+    """An ssv:Boolean with no value attribute is false, not a traceback (exit 3)."""
+    path = _ssv(tmp_path / "b.ssv", '<ssv:Parameter name="start_at_equilibrium"><ssv:Boolean/>'
+                                    '</ssv:Parameter>')
+    assert read_ssv(path) == {"start_at_equilibrium": False}
+
+
+def test_write_ssv_writes_units_with_the_ssc_prefix(tmp_path):
+    """The Units elements are in the SSP common namespace under its usual prefix 'ssc' (not
+    ns0 or another name), as SSP tools write and read them."""
+    text = write_ssv({"k2": 8e5}, tmp_path / "s.ssv").read_bytes()
+    assert f'xmlns:ssc="{SSC_NS}"'.encode() in text
+    assert f'xmlns:ssv="{SSV_NS}"'.encode() in text
+    assert b'<ssc:Unit name="N/m">' in text and b'<ssc:BaseUnit kg="1" s="-2" />' in text
+
+
+def test_the_percent_hint_edges_follow_the_friction_range():
+    """mu_c = 150 (percent) is 1.5, the top of the range: hinted; 151 -> 1.51 is not."""
+    with pytest.raises(UsageError) as exc:
+        units.check_parameter("mu_c", 150)
+    assert str(exc.value).endswith(": did you mean percent? give mu_c as a fraction (1.5)" + ALLOW)
+    with pytest.raises(UsageError) as exc:
+        units.check_parameter("mu_c", 151)
+    assert str(exc.value) == ("parameter mu_c = 151 is not plausible for a disc brake (0 to 1.5 in "
+                              "SI)" + ALLOW)
+
+
+def test_check_plausible_names_the_largest_magnitude_when_both_ends_are_implausible():
+    """disc_speed[rpm] from -5000 to 4000: the message names the peak, -5000 rpm."""
+    values = [4000 * TWO_PI_OVER_60, 0.0, -5000 * TWO_PI_OVER_60]
+    with pytest.raises(UsageError) as exc:
+        units.check_plausible("disc_speed", values, "rpm")
+    assert str(exc.value).startswith("column disc_speed[rpm]: -5000 rpm is not plausible")
+
+
+def test_a_bare_pressure_column_peaking_below_one_pa_is_refused():
+    """0.25 and 0.5 (MPa written without a unit) peak at 0.5 Pa: refused as well."""
+    with pytest.raises(UsageError, match="^column brake_pressure peaks at 0.5 Pa: implausibly"):
+        units.check_plausible("brake_pressure", [0.0, 0.25, 0.5], None)
+
+
+def test_check_value_without_a_hint_adds_no_separator():
+    """No hint given: the message has no '; ' part."""
+    with pytest.raises(UsageError) as exc:
+        units.check_value("force", 6e4, "N", "--force")
+    assert str(exc.value) == ("--force: 60000 N is not plausible for a clamp force on one lining "
+                              "(0 to 50000 N)" + ALLOW)
+
+
+def test_a_quoted_comma_in_a_comma_file_is_not_a_decimal_comma(tmp_path):
+    """In a ',' file a quoted "1,5" is refused, not read as 1.5 (it may be 1,500)."""
+    path = _csv(tmp_path, 'time,force\n0,"1,5"\n1,2\n')
+    with pytest.raises(UsageError) as exc:
+        units.read_columns(path, [("time",), ("force",)])
+    assert str(exc.value) == f"{path}, line 2: column force is not a number ('1,5')"
+
+
+def test_a_cell_with_a_point_and_a_comma_is_named_as_written(tmp_path):
+    """'1.000,5' in a ';' file is refused and quoted unchanged (not rewritten to 1.000.5)."""
+    path = _csv(tmp_path, "pressure[bar];force\n1.000,5;100\n2;200\n")
+    with pytest.raises(UsageError) as exc:
+        units.read_columns(path, [("pressure",), ("force",)])
+    assert str(exc.value) == f"{path}, line 2: column pressure[bar] is not a number ('1.000,5')"
+
+
+def test_indented_comments_are_comments(tmp_path):
+    """'  # ...' lines before the header are skipped, and their commas do not make a ';'
+    file be read as ','."""
+    path = _csv(tmp_path, "  # a, b, c, d, e\n  # f, g, h, i\nforce;time\n1;0\n2;1\n")
+    t = units.read_columns(path, [("force",), ("time",)])
+    np.testing.assert_allclose(t.columns["force"], [1.0, 2.0])
+    assert t.lines.tolist() == [4, 5]
