@@ -54,8 +54,8 @@ def read_ssv(path: str | Path) -> dict:
     if not path.is_file():
         raise UsageError(f"--parameters {path}: no such file")
     raw = path.read_bytes()
-    head = raw[:4096].upper()
-    if b"<!DOCTYPE" in head or b"<!ENTITY" in raw.upper():
+    upper = raw.upper()  # the whole file: a prolog may hold kilobytes of comments first
+    if b"<!DOCTYPE" in upper or b"<!ENTITY" in upper:
         raise UsageError(f"{path}: DOCTYPE/ENTITY declarations are not accepted in a parameter "
                          "set (nothing is resolved or fetched)")
     try:

@@ -264,20 +264,22 @@ def check_plausible(name: str, values: Sequence[float], unit: str | None,
     """UsageError when a CSV column's values [SI, after conversion] are implausible for its
     quantity (PLAUSIBLE), naming the column, the peak and the likely unit slip."""
     quantity = COLUMNS.get(name)
+    # blank cells of a column that may have them are NaN here: they are not values to judge
+    values = [float(v) for v in values if not math.isnan(float(v))]
     if quantity not in PLAUSIBLE or len(values) == 0 or _ALLOW.get():
         return
     declared = unit or QUANTITIES[quantity][0]
     factor = column_factor(name, unit)  # declared unit -> SI
     where = f"{source}: " if source else ""
     header = header_with_unit(name, unit)
-    for v in (max(values, key=lambda x: abs(float(x))), min(values)):
-        msg = implausible(quantity, float(v) / factor, declared or "", f"{where}column {header}",
+    for v in (max(values, key=abs), min(values)):
+        msg = implausible(quantity, v / factor, declared or "", f"{where}column {header}",
                           f"write the unit in the header ({name}[unit]) or convert the column")
         if msg:
             raise UsageError(msg)
-    if quantity == "pressure" and declared in ("Pa", "") and 0 < max(abs(float(v)) for v in values) \
+    if quantity == "pressure" and declared in ("Pa", "") and 0 < max(map(abs, values)) \
             < PLAUSIBLE_PRESSURE_FLOOR:
-        peak = max(abs(float(v)) for v in values)
+        peak = max(map(abs, values))
         raise UsageError(f"{where}column {header} peaks at {peak:.4g} Pa: implausibly small for a "
                          f"brake pressure; if the values are MPa, write the header {name}[MPa] "
                          "(--allow-implausible runs it anyway)")

@@ -907,3 +907,27 @@ def test_indented_comments_are_comments(tmp_path):
     t = units.read_columns(path, [("force",), ("time",)])
     np.testing.assert_allclose(t.columns["force"], [1.0, 2.0])
     assert t.lines.tolist() == [4, 5]
+
+
+# --------------------------------------------------------------------------- rough edges seen by the mutation work
+
+def test_a_late_doctype_is_refused_too(tmp_path):
+    """A DOCTYPE after 4 KiB of comments in the prolog is still a DOCTYPE (it was only looked
+    for in the first 4096 bytes)."""
+    path = tmp_path / "late_doctype.ssv"
+    path.write_text(f'<?xml version="1.0"?><!-- {"x" * 5000} --><!DOCTYPE x>'
+                    '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
+                    ' version="1.0" name="p"><ssv:Parameters/></ssv:ParameterSet>')
+    with pytest.raises(UsageError, match="DOCTYPE/ENTITY"):
+        read_ssv(path)
+
+
+@pytest.mark.parametrize("values", [[math.nan, 2e6], [2e6, math.nan]], ids=["first", "later"])
+def test_blank_cells_are_not_judged_wherever_they_stand(values):
+    """A blank (NaN) cell of a column that may be blank is skipped by the plausibility check
+    whether it is the first cell or a later one (the first was reported as 'nan ... is not
+    plausible', a later one skipped); the other values [SI] are still judged."""
+    units.check_plausible("pressure", values, "MPa")
+    with pytest.raises(UsageError, match="1500000 MPa"):
+        units.check_plausible("pressure", [math.nan, 1.5e12], "MPa")  # [Pa]: 1500000 MPa typed
+    units.check_plausible("pressure", [math.nan, math.nan], "MPa")  # nothing to judge
