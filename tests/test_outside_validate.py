@@ -867,7 +867,7 @@ def test_the_report_table_shows_each_error_coloured_by_its_verdict():
     assert "c1" not in row_y1 and "0.002" in row_y1  # the case named once per group
     assert "\x1b[32m0\x1b[0m" in raw and "\x1b[1;31m0.0123\x1b[0m" in raw  # green pass, bold red fail
     assert "\x1b[32mdied out\x1b[0m" in raw
-    assert "RUN FAILED: solver diverged" in out  # the run row (markup taken as markup in the table)
+    assert "RUN FAILED: solver [bold]diverged[/bold]" in out  # the run's reason, literally
     assert "FAILED (2 checks): 5 checks in 2 cases, 2.2 s" in out  # 2.25 s to 0.1 s
 
 
@@ -877,6 +877,16 @@ def test_the_report_lists_the_failed_checks_with_their_numbers():
     assert "  fail c2: solver [bold]diverged[/bold]\n" in out  # a run's reason shown literally
     assert "errors: tube = fraction outside fmpy's band" in out
     assert "and" not in out.split("fail c2")[1]
+
+
+def test_a_run_s_reason_with_bracketed_text_is_shown_not_parsed_as_markup():
+    """A reason holding '[/x]' (a path, a KeyError) crashed the table with rich's MarkupError;
+    '[bold]' vanished from it. The table must show the reason as it is, like the fail list."""
+    note = "KeyError: '[/x]' in [bold]y"
+    rep = validate.Report("f.fmu", "r", {}, ["c"], tolerances=TOL,
+                          checks=[_check(signal="*", metric="run", passed=False, note=note)])
+    out = _plain(_print(rep))
+    assert f"RUN FAILED: {note}" in out and f"  fail c: {note}" in out
 
 
 def test_a_failed_check_s_note_is_shown_in_brackets():

@@ -355,7 +355,9 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
         shown = case if case != last else ""
         last = case
         if "run" in ms:
-            table.add_row(shown, sig, f"[red]RUN FAILED: {ms['run'].note}[/red]")
+            from rich.markup import escape as rich_escape
+
+            table.add_row(shown, sig, f"[red]RUN FAILED: {rich_escape(ms['run'].note)}[/red]")
             continue
         cells = []
         for m in METRICS:
