@@ -18,8 +18,12 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-import numpy as np
+import fmpy.util  # noqa: F401  (imported here, at collection: the first judge_case call
+import numpy as np  # would otherwise pay fmpy's and scipy's import time inside a test)
 import pytest
+import rich.console  # noqa: F401
+import scipy.interpolate  # noqa: F401
+import scipy.ndimage  # noqa: F401
 
 from discbrake7dof.physics import DEFAULT, RPM
 from harness import paths
@@ -1241,3 +1245,233 @@ def test_the_sweep_evaluates_the_eigenvalues_when_no_grid_is_given(monkeypatch):
     expected = [linear.spectrum(1000.0, v, DEFAULT).growth_rate for v in (150.0, 15.0)]
     assert [c.growth_rate for c in cmp.cells] == pytest.approx(expected, rel=1e-12)
     assert cmp.grid.parameters == DEFAULT and sum(len(r.calls) for r in made) == 2
+
+
+# =========================================================================== written against survivors
+
+def test_a_chunk_refuses_tasks_for_another_fmu_with_the_exact_message(monkeypatch):
+    _patch_td(monkeypatch)
+    tasks = [TD.TimeDomainTask("td.fmu", 500.0, 15.0, parameters=DEFAULT),
+             TD.TimeDomainTask("other.fmu", 500.0, 15.0, parameters=DEFAULT)]
+    with pytest.raises(UsageError) as e:
+        TD.run_time_domain_chunk(tasks)
+    assert str(e.value) == "all tasks of a chunk must use the same FMU"
+
+
+def test_the_sweep_s_refusal_of_another_brake_names_the_function():
+    with pytest.raises(ValueError) as e:
+        TD.time_domain_sweep("td.fmu", p=DEFAULT.with_values(k2=8e5), grid=_grid(),
+                             scheduler="serial", progress=False)
+    assert str(e.value) == "time_domain_sweep: the grid was evaluated on another brake than p"
+
+
+def test_the_sweep_hands_its_engine_options_to_map_chunks(monkeypatch):
+    """workers, chunk_size, progress and scheduler reach the engine; the bar says 'time domain';
+    every task runs the given FMU (as a string path); progress is on by default."""
+    made = _patch_td(monkeypatch, rate=_rate_by_cell)
+    seen = []
+    real = engine.map_chunks
+
+    def spy(func, items, **kw):
+        seen.append(dict(kw, func=func, items=list(items)))
+        return real(func, items, **dict(kw, scheduler="serial", progress=False))
+    monkeypatch.setattr(engine, "map_chunks", spy)
+    TD.time_domain_sweep(Path("/x/td.fmu"), p=DEFAULT, grid=_grid(), workers=3, chunk_size=2,
+                         scheduler="dask-local:2", progress=False)
+    TD.time_domain_sweep("/x/td.fmu", p=DEFAULT, grid=_grid())
+    a, b = seen
+    assert a["func"] is TD.run_time_domain_chunk
+    assert (a["workers"], a["chunk_size"], a["progress"], a["desc"], a["scheduler"]) == (
+        3, 2, False, "time domain", "dask-local:2")
+    assert (b["workers"], b["chunk_size"], b["progress"], b["scheduler"]) == (None, None, True, None)
+    assert {t.fmu_path for t in a["items"]} == {"/x/td.fmu"}
+    assert {str(r.path) for r in made} == {"/x/td.fmu"}
+
+
+def test_the_status_array_is_integer_codes(monkeypatch):
+    _patch_td(monkeypatch, rate=_rate_by_cell)
+    cmp = TD.time_domain_sweep("td.fmu", p=DEFAULT, grid=_grid(), scheduler="serial", progress=False)
+    arr = cmp.status_array()
+    assert arr.dtype.kind == "i" and arr.shape == (2, 2)
+
+
+def test_case_run_results_are_float_arrays_even_for_integer_outputs():
+    """An FMU integer output (a flag) comes back as float64, so the metrics see floats."""
+    class IntRunner(StubRunner):
+        def run(self, sv, **kw):
+            res = super().run(sv, **kw)
+            out = np.zeros(res.size, dtype=[("time", float), ("flag", np.int32)])
+            out["time"], out["flag"] = res["time"], 3
+            return out
+    out = validate._run_one(IntRunner(), _task())
+    assert out["flag"].dtype == np.float64 and np.all(out["flag"] == 3.0)
+
+
+def test_a_single_case_chunk_loads_its_own_fmu(monkeypatch):
+    made = []
+
+    def factory(path):
+        made.append(path)
+        return StubRunner()
+    _patch_runner(monkeypatch, factory)
+    out = validate.run_case_chunk([_task()])
+    assert made == ["some.fmu"] and "error" not in out[0]
+
+
+def test_a_result_starting_later_is_still_taken_sample_by_sample():
+    """A result from 0.5 s (start_time) with reference times carrying rounding noise: each
+    reference time snaps to the sample it is on, not an interpolated neighbour."""
+    rng = np.random.default_rng(2)
+    t_res = 0.5 + grid(0.2, 5e-4)
+    y = rng.normal(size=t_res.size)
+    t_ref = t_res[::2] + 2e-7 * rng.uniform(-1, 1, size=t_res[::2].size)
+    assert np.array_equal(validate.at_reference_times(t_res, y, t_ref), y[::2])
+
+
+def test_the_snap_tolerance_is_absolute_in_steps_not_relative_to_the_time():
+    """At t near 3 s a 2e-6 s offset (2e-3 steps of 1 ms) is interpolated; a relative time
+    tolerance (1e-5 x 3 s = 3e-5 s) would snap it."""
+    t_res = grid()
+    y = t_res ** 2
+    t_ref = t_res[2000:2990] + 2e-6
+    out = validate.at_reference_times(t_res, y, t_ref)
+    assert np.allclose(out, t_ref ** 2, rtol=1e-9, atol=0)  # y = t^2, interpolated: ~t_ref^2
+    assert not np.array_equal(out, y[2000:2990])
+
+
+@pytest.mark.parametrize("n_out, label, passed", [(60, "warning", True), (300, "warning", False),
+                                                  (301, "fail", False)])
+def test_the_tube_limits_are_inclusive(n_out, label, passed):
+    """On 3000 samples, 60 outside is exactly 0.02 (passes: <= the limit) and 300 exactly 0.1
+    (fmpy's 'warning' up to and including 0.1); 301 is a 'fail'."""
+    t = grid(2.999)
+    assert t.size == 3000
+    y = sine(t)
+    y[1000:1000 + n_out] = 1e6
+    by, _ = judge(make_case("limit_cycle", sine(t), t), t, y)
+    assert by["tube"].result == n_out / 3000 and by["tube"].passed is passed
+    assert by["tube"].note.endswith(f"label {label}")
+
+
+def test_a_died_out_check_names_its_case_and_signal_and_the_next_signal_is_judged():
+    """First signal died out in the reference, second rings: both judged, the died-out check
+    carries the case and signal names."""
+    t = grid()
+    ref = np.zeros(len(t), dtype=[("time", float), ("a_x1", float), ("a_y1", float)])
+    ref["time"], ref["a_x1"], ref["a_y1"] = t, _died(t), sine(t)
+    record = {"name": "two", "kind": "limit_cycle", "stop_time": 3.0, "signals": ["a_x1", "a_y1"],
+              "windows": WINDOWS}
+    case = LoadedCase(folder=None, record=record, reference=ref, inputs=None)
+    checks = validate.judge_case(case, {"time": t, "a_x1": _died(t), "a_y1": sine(t)}, TOL)
+    assert [(c.case, c.signal, c.metric) for c in checks] == [
+        ("two", "a_x1", "tube"), ("two", "a_x1", "nrmse"), ("two", "a_x1", "rms_final"),
+        ("two", "a_y1", "tube"), ("two", "a_y1", "nrmse"), ("two", "a_y1", "rms_final"),
+        ("two", "a_y1", "frequency"), ("two", "a_y1", "growth_rate")]
+    assert all(c.passed for c in checks)
+
+
+def test_an_override_value_holding_an_equals_sign_is_refused():
+    """'k2=1=2': the name is up to the first '=', so the value '1=2' is not a number (it must
+    not set a variable named 'k2=1')."""
+    with pytest.raises(validate.UnusableInput) as e:
+        validate.parse_overrides(["k2=1=2"])
+    assert str(e.value) == "--set 'k2=1=2': '1=2' is not a number"
+
+
+def _rows(out):
+    return [l for l in out.splitlines() if l.startswith("│")]
+
+
+def test_the_table_has_case_and_signal_columns_with_right_aligned_numbers():
+    out = _plain(_print(_report()))
+    head = next(l for l in out.splitlines() if "case" in l and "signal" in l)
+    assert re.match(r"┃ case\s+┃ signal\s+┃", head)
+    rows = _rows(out)
+    assert re.match(r"│ c1\s+│ a_y1\s+│\s+0 │\s+0\.0123 │\s+died out │\s+n/a │\s+n/a │$", rows[0])
+    assert re.match(r"│\s+│ y1\s+│\s+n/a │\s+0\.002 │", rows[1])  # case shown once, blank after
+    assert re.match(r"│ c2\s+│ \*\s+│ RUN FAILED: solver \[bold\]diverged\[/bold\]", rows[2])
+    assert len(rows) == 3
+
+
+def test_the_table_goes_on_after_a_failed_run():
+    rep = _report()
+    rep.checks = rep.checks[4:] + rep.checks[:4]  # the run failure first
+    rows = _rows(_plain(_print(rep)))
+    assert rows[0].startswith("│ c2 ") and rows[1].startswith("│ c1 ") and len(rows) == 3
+
+
+def test_names_and_numbers_are_not_wrapped_in_a_narrow_table():
+    """A long case name at 90 columns is cut to one line, not wrapped over several."""
+    checks = [_check("paper_150rpm_1000N_long_case_name", "a_y1_long_signal", "nrmse", False,
+                     result=0.0123, error=0.0123),
+              _check("paper_150rpm_1000N_long_case_name", "a_y1_long_signal", "tube", True,
+                     result=0.0123, error=0.0123)]
+    rep = validate.Report("f.fmu", "r", {}, ["x"], checks=checks, tolerances=TOL)
+    from rich.console import Console
+
+    buf = io.StringIO()
+    validate.print_report(rep, console=Console(file=buf, width=90))
+    rows = _rows(buf.getvalue())
+    assert len(rows) == 1 and "paper_150rpm" in rows[0]
+
+
+def test_the_title_is_the_fmu_alone_without_overrides():
+    rep = validate.Report("f.fmu", "r", {}, ["c"], checks=[_check()], tolerances=TOL)
+    title = _plain(_print(rep)).splitlines()[0]
+    assert title.strip() == "validate f.fmu"
+
+
+def test_the_report_explains_its_errors():
+    out = _plain(_print(_report()))
+    assert ("errors: tube = fraction outside fmpy's band; nrmse, rms_final, frequency relative; "
+            "growth rate absolute. 'died out': the reference signal has decayed below the "
+            "negligible level and so has the result; n/a: not compared then.") in out
+
+
+def test_a_run_failure_line_is_not_highlighted_and_the_list_goes_on():
+    """The run's reason is printed plain (no number/quote highlighting), then the next failure."""
+    rep = validate.Report("f.fmu", "r", {}, ["c2", "c"], tolerances=TOL, checks=[
+        _check("c2", "*", "run", False, result=None, error=None, note="exit code -11 'x'"),
+        _check("c", "a_y1", "nrmse", False, reference=0.5)])
+    raw = _print(rep)
+    line = next(l for l in raw.splitlines() if "exit code" in l and "RUN FAILED" not in l)
+    assert line.endswith(": exit code -11 'x'") and "\x1b" not in line.split("fail\x1b[0m")[1]
+    assert "fail c a_y1 nrmse: result 0.001, reference 0.5, error 0.001 > 0.003" in _plain(raw)
+
+
+def test_twenty_one_failures_show_twenty_and_one_more():
+    checks = [_check(signal=f"s{k:02d}", passed=False) for k in range(21)]
+    rep = validate.Report("f.fmu", "r", {}, ["c"], checks=checks, tolerances=TOL)
+    assert "  ... and 1 more (see the JSON summary)" in _plain(_print(rep))
+
+
+def test_on_a_terminal_the_report_uses_the_terminal_width(monkeypatch, capsys):
+    from rich import console as rc
+
+    monkeypatch.setattr(rc.Console, "is_terminal", property(lambda self: True))
+    monkeypatch.setenv("COLUMNS", "100")
+    rep = validate.Report("f.fmu", "r", {}, ["c"], checks=[_check(signal="s" * 200, passed=False)],
+                          tolerances=TOL)
+    validate.print_report(rep)
+    out = _plain(capsys.readouterr().out)
+    assert max(len(l) for l in out.splitlines()) == 100
+
+
+def test_the_junit_file_closes_each_testcase_and_suite_on_its_own_line(tmp_path):
+    rep = _report()
+    validate.write_junit(rep, tmp_path / "j.xml")
+    lines = (tmp_path / "j.xml").read_text().splitlines()
+    assert lines.count("    </testcase>") == 5 and lines.count("  </testsuite>") == 2
+    assert lines[-1] == "</testsuites>"
+
+
+def test_a_zero_tolerance_passes_an_identical_result():
+    """Tolerance 0 (accepted by the table) means 'exactly equal': an identical result passes
+    every check (error 0 <= 0), a result 1e-12 off fails nrmse and rms_final."""
+    t = grid()
+    case = make_case("transient", sine(t, 1.0, 0.1), t)
+    zero = tol_with(tube=0, nrmse=0, rms_final=0, frequency=0, growth_rate=0)
+    by, checks = judge(case, t, sine(t, 1.0, 0.1), zero)
+    assert all(c.passed and c.error == 0.0 for c in checks) and len(checks) == 5
+    by, _ = judge(case, t, (1 + 1e-12) * sine(t, 1.0, 0.1), zero)
+    assert not by["nrmse"].passed and not by["rms_final"].passed and by["tube"].passed
