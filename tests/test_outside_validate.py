@@ -113,7 +113,7 @@ def test_a_negative_nan_or_non_number_tolerance_is_refused(tmp_path, bad):
     data = json.loads(json.dumps(TOL))
     data["growth_rate"]["max_abs"] = bad
     p = tmp_path / "tol.json"
-    p.write_text(json.dumps(data).replace("NaN", "NaN"))
+    p.write_text(json.dumps(data))  # nan is written as NaN, which json reads back
     with pytest.raises(UsageError, match="growth_rate.max_abs"):
         validate.load_tolerances(p)
 
@@ -172,6 +172,7 @@ def test_a_folder_is_not_an_fmu_file(tmp_path):
 
 
 def test_a_file_that_is_not_a_zip_is_unusable(tmp_path):
+    """A file that is not a zip archive is refused as 'not an FMU' (not passed on to fmpy)."""
     p = tmp_path / "x.fmu"
     p.write_text("not a zip")
     with pytest.raises(validate.UnusableInput) as e:
@@ -180,6 +181,7 @@ def test_a_file_that_is_not_a_zip_is_unusable(tmp_path):
 
 
 def test_a_zip_without_a_model_description_is_unusable_with_fmpy_s_reason(tmp_path):
+    """fmpy's failure to read the model description becomes UnusableInput with fmpy's reason chained."""
     p = tmp_path / "x.fmu"
     with zipfile.ZipFile(p, "w") as z:
         z.writestr("readme.txt", "hi")
@@ -190,6 +192,7 @@ def test_a_zip_without_a_model_description_is_unusable_with_fmpy_s_reason(tmp_pa
 
 
 def test_an_fmu_without_co_simulation_is_unusable(tmp_path):
+    """A Model-Exchange-only FMU is refused: validate runs Co-Simulation."""
     p = _fake_fmu(tmp_path / "me.fmu", cosim=False)
     with pytest.raises(validate.UnusableInput) as e:
         validate.check_fmu(p, ["a_y1"])
@@ -197,6 +200,7 @@ def test_an_fmu_without_co_simulation_is_unusable(tmp_path):
 
 
 def test_an_fmu_lacking_variables_names_every_missing_one_in_order(tmp_path):
+    """Every missing variable is named, in the order asked, and present ones are not."""
     p = _fake_fmu(tmp_path / "cs.fmu", names=("a_y1", "disc_speed"))
     with pytest.raises(validate.UnusableInput) as e:
         validate.check_fmu(str(p), ["zeta", "a_y1", "brake_pressure", "disc_speed"])
@@ -205,6 +209,7 @@ def test_an_fmu_lacking_variables_names_every_missing_one_in_order(tmp_path):
 
 
 def test_an_fmu_with_every_variable_passes(tmp_path):
+    """An FMU that has every needed variable (in any order) is accepted."""
     p = _fake_fmu(tmp_path / "cs.fmu", names=("a_y1", "disc_speed"))
     assert validate.check_fmu(p, ["disc_speed", "a_y1"]) is None
 
@@ -218,6 +223,7 @@ def test_overrides_are_parsed_to_floats_with_names_stripped():
 
 
 def test_no_overrides_give_an_empty_table():
+    """No --set (None or an empty list) means no overrides, not an error."""
     assert validate.parse_overrides(None) == {} and validate.parse_overrides([]) == {}
 
 
@@ -230,6 +236,7 @@ def test_an_override_without_name_or_equals_is_refused(item):
 
 
 def test_an_override_that_is_not_a_number_is_refused_without_a_chained_traceback():
+    """'k2=stiff' is a usage error quoting item and value, raised 'from None'."""
     with pytest.raises(validate.UnusableInput) as e:
         validate.parse_overrides(["k2=stiff"])
     assert str(e.value) == "--set 'k2=stiff': 'stiff' is not a number"
@@ -238,6 +245,7 @@ def test_an_override_that_is_not_a_number_is_refused_without_a_chained_traceback
 
 @pytest.mark.parametrize("value", ["inf", "-inf", "nan"])
 def test_an_override_that_is_not_finite_is_refused(value):
+    """inf and nan parse as floats but must not reach the FMU."""
     with pytest.raises(validate.UnusableInput) as e:
         validate.parse_overrides([f"k2={value}"])
     assert str(e.value) == f"--set 'k2={value}': value must be finite"
@@ -298,6 +306,7 @@ def test_a_case_run_passes_the_record_and_overrides_to_the_runner():
 
 
 def test_a_case_run_uses_the_case_s_start_time():
+    """A case that starts at 0.25 s is run from 0.25 s, not from 0."""
     r = StubRunner()
     validate._run_one(r, _task(start_time=0.25))
     assert r.calls[0][1]["start_time"] == 0.25
@@ -311,6 +320,7 @@ def test_a_failed_fmu_run_fails_the_case_with_its_message_only():
 
 
 def test_another_exception_fails_the_case_with_its_type():
+    """A non-FMU exception keeps its type name in the reason (a bare 'a_q' would say nothing)."""
     out = validate._run_one(StubRunner(KeyError("a_q")), _task())
     assert out["error"] == "KeyError: 'a_q'"
 
@@ -320,6 +330,7 @@ def _patch_runner(monkeypatch, factory):
 
 
 def test_a_chunk_uses_one_runner_for_its_cases_in_order(monkeypatch):
+    """One FMU instance per chunk, the chunk's FMU, results in task order."""
     made = []
 
     def factory(path):
@@ -348,6 +359,7 @@ def test_a_chunk_runs_its_cases_inside_the_runner_s_context(monkeypatch):
 
 
 def test_an_empty_chunk_loads_no_fmu(monkeypatch):
+    """An empty chunk returns no results and does not load an FMU."""
     def factory(path):
         raise AssertionError("loaded an FMU for no cases")
     _patch_runner(monkeypatch, factory)
@@ -355,6 +367,7 @@ def test_an_empty_chunk_loads_no_fmu(monkeypatch):
 
 
 def test_an_fmu_that_cannot_load_fails_every_case_of_the_chunk(monkeypatch):
+    """A load failure fails each case of the chunk with the reason, instead of raising."""
     def factory(path):
         raise OSError("bad dll")
     _patch_runner(monkeypatch, factory)
@@ -363,6 +376,7 @@ def test_an_fmu_that_cannot_load_fails_every_case_of_the_chunk(monkeypatch):
 
 
 def test_a_crashed_worker_fails_the_cases_of_its_chunk_by_name():
+    """A dead worker's chunk becomes one failed result per case, each naming its case."""
     tasks = [_task(name="a"), _task(name="b")]
     assert validate._failed_chunk(tasks, "exit code -11") == [
         {"error": "worker process failed on a: exit code -11"},
@@ -400,6 +414,7 @@ def test_cases_run_isolated_in_at_most_one_worker_per_case(monkeypatch, workers,
 
 
 def test_cases_run_with_two_workers_by_default(monkeypatch):
+    """The default is two worker processes (capped by the case count) and the engine's chunking."""
     seen = {}
     monkeypatch.setattr(engine, "map_chunks", lambda f, items, **kw: seen.update(kw) or [])
     validate.run_cases("a.fmu", [_loaded("a"), _loaded("b"), _loaded("c")], {})
@@ -407,6 +422,7 @@ def test_cases_run_with_two_workers_by_default(monkeypatch):
 
 
 def test_the_required_variables_are_the_inputs_signals_start_values_and_overrides():
+    """The FMU must have the two inputs, every case's signals and start values and the overrides, sorted."""
     loaded = [_loaded("a", ("a_y1", "y1"), {"k2": 1.0}), _loaded("b", ("v_y1",), {"c2": 2.0})]
     assert validate.required_variables(loaded, {"mu_c": 0.3}) == sorted(
         ["brake_pressure", "disc_speed", "a_y1", "y1", "k2", "v_y1", "c2", "mu_c"])
@@ -510,6 +526,7 @@ def test_signal_metrics_growth_stops_at_the_stop_time_when_open():
 # =========================================================================== judge_case
 
 def test_a_result_equal_to_the_reference_passes_every_check_with_zero_error():
+    """An identical result passes all five checks with error 0, final RMS 100 sqrt(250/501), 80 Hz."""
     t = grid()
     case = make_case("limit_cycle", sine(t), t)
     by, checks = judge(case, t, sine(t))
@@ -527,6 +544,7 @@ def test_a_result_equal_to_the_reference_passes_every_check_with_zero_error():
 
 
 def test_a_run_that_failed_is_one_failed_check_with_the_reason():
+    """A failed run is one failed 'run' check carrying the reason (no metrics of missing arrays)."""
     t = grid()
     case = make_case("decaying", sine(t), t)
     checks = validate.judge_case(case, {"error": "solver diverged"}, TOL)
@@ -535,6 +553,7 @@ def test_a_run_that_failed_is_one_failed_check_with_the_reason():
 
 
 def test_a_signal_missing_from_the_result_fails_and_the_others_are_still_judged():
+    """A missing signal fails with 'signal missing' and does not stop the next signal's checks."""
     t = grid()
     case = make_case("limit_cycle", sine(t), t, signals=("a_q", "a_y1"))
     checks = validate.judge_case(case, {"time": t, "a_y1": sine(t)}, TOL)
@@ -562,6 +581,7 @@ def test_the_tube_fraction_counts_result_samples_outside_the_band(n_out, label, 
 
 
 def test_the_tube_limit_is_read_from_the_tolerances():
+    """The tube limit is the table's max_outlier_fraction: 30/3001 = 0.01 fails a limit of 0.005."""
     t = grid()
     y = sine(t)
     y[500:530] = 1e6
@@ -728,6 +748,7 @@ def test_the_negligible_fraction_is_read_from_the_tolerances():
 
 
 def test_every_signal_of_a_case_is_judged():
+    """Each signal gets its own five checks; a 1 % high signal fails nrmse and rms_final only."""
     t = grid()
     case = make_case("limit_cycle", sine(t), t, signals=("a_y1", "y1"))
     checks = validate.judge_case(case, {"time": t, "a_y1": sine(t), "y1": 1.01 * sine(t)}, TOL)
@@ -751,6 +772,7 @@ def test_a_report_without_checks_has_not_passed():
 
 
 def test_a_report_passes_only_when_every_check_passed():
+    """One failed check fails the report; failed() lists exactly the failed ones."""
     a, b, c = _check(), _check(metric="tube", passed=False), _check(metric="frequency")
     r = validate.Report("f.fmu", "ref", {}, ["c"], checks=[a, c])
     assert r.passed is True and r.failed() == []
@@ -759,6 +781,7 @@ def test_a_report_passes_only_when_every_check_passed():
 
 
 def test_reports_do_not_share_their_lists():
+    """Checks and run seconds of one report must not appear in another (shared defaults)."""
     r1, r2 = validate.Report("a", "r", {}, []), validate.Report("b", "r", {}, [])
     r1.checks.append(_check())
     r1.run_seconds["x"] = 1.0
@@ -807,6 +830,7 @@ def test_validate_judges_every_selected_case_with_the_given_build(tmp_path, monk
 
 
 def test_validate_runs_only_the_chosen_cases_with_the_committed_tolerances(tmp_path, monkeypatch):
+    """cases=[...] runs only those; no tolerances given means the committed table; 2 workers by default."""
     t = _write_case_folder(tmp_path, "a_case", sine(grid()))
     _write_case_folder(tmp_path, "b_case", sine(grid()))
     seen = {}
@@ -822,6 +846,7 @@ def test_validate_runs_only_the_chosen_cases_with_the_committed_tolerances(tmp_p
 
 
 def test_validate_without_cases_is_file_not_found(tmp_path):
+    """An empty reference folder is an error, not an empty (or passed) report."""
     with pytest.raises(FileNotFoundError, match=re.escape(f"no reference cases in {tmp_path}")):
         validate.validate("b.fmu", tmp_path, tolerances=TOL)
 
@@ -829,6 +854,7 @@ def test_validate_without_cases_is_file_not_found(tmp_path):
 # =========================================================================== output
 
 def test_numbers_are_shown_with_three_significant_digits():
+    """None shows '-', nan 'n/a', numbers 3 significant digits."""
     assert [validate._num(x) for x in (None, float("nan"), 0.00123456, 12345.0, 5, 0.0)] == [
         "-", "n/a", "0.00123", "1.23e+04", "5", "0"]
 
@@ -859,6 +885,7 @@ def _plain(text):
 
 
 def test_the_report_table_shows_each_error_coloured_by_its_verdict():
+    """The title, tolerance heads, error cells (green pass, bold red fail, 'died out', n/a) and the verdict line."""
     raw = _print(_report())
     out = _plain(raw)
     assert "validate f.fmu  (overrides: {'k2': 800000.0})" in out
@@ -876,6 +903,7 @@ def test_the_report_table_shows_each_error_coloured_by_its_verdict():
 
 
 def test_the_report_lists_the_failed_checks_with_their_numbers():
+    """Each failed check is listed with result, reference, error and tolerance; a run failure with its reason."""
     out = _plain(_print(_report()))
     assert "  fail c1 a_y1 nrmse: result 0.0123, reference -, error 0.0123 > 0.003\n" in out
     assert "  fail c2: solver [bold]diverged[/bold]\n" in out  # a run's reason shown literally
@@ -894,6 +922,7 @@ def test_a_run_s_reason_with_bracketed_text_is_shown_not_parsed_as_markup():
 
 
 def test_a_failed_check_s_note_is_shown_in_brackets():
+    """A failed check's note (its window) follows the numbers in brackets."""
     rep = validate.Report("f.fmu", "r", {}, ["c"], tolerances=TOL,
                           checks=[_check(passed=False, note="window 0-3 s")])
     out = _plain(_print(rep))
@@ -901,6 +930,7 @@ def test_a_failed_check_s_note_is_shown_in_brackets():
 
 
 def test_a_passed_report_says_passed_and_has_no_overrides_in_the_title():
+    """A passing report says PASSED with the counts and lists no failures."""
     rep = validate.Report("f.fmu", "r", {}, ["c"], checks=[_check()], seconds=0.04, tolerances=TOL)
     out = _plain(_print(rep))
     assert "PASSED: 1 checks in 1 cases, 0.0 s" in out and "overrides" not in out
@@ -908,6 +938,7 @@ def test_a_passed_report_says_passed_and_has_no_overrides_in_the_title():
 
 
 def test_only_twenty_failures_are_listed_and_the_rest_counted():
+    """23 failures: the first 20 listed, '... and 3 more'; exactly 20: no such line."""
     checks = [_check(signal=f"s{k:02d}", passed=False) for k in range(23)]
     rep = validate.Report("f.fmu", "r", {}, ["c"], checks=checks, tolerances=TOL)
     out = _plain(_print(rep))
@@ -927,13 +958,17 @@ def test_the_table_heads_show_the_tolerances_given():
 
 
 def test_the_table_falls_back_to_the_committed_tolerances():
+    """A report without tolerances shows the committed table's limits in the heads."""
     rep = _report()
     rep.tolerances = {}
     out = _plain(_print(rep))
     assert "<= 2e-05" in out and "<= 0.02" in out
 
 
-def test_the_report_goes_to_stdout_140_columns_wide_without_a_console(capsys):
+def test_the_report_goes_to_stdout_140_columns_wide_without_a_console(capsys, monkeypatch):
+    """Without a console and not on a terminal, the report is 140 columns wide on stdout."""
+    for name in ("FORCE_COLOR", "TTY_COMPATIBLE", "TTY_INTERACTIVE", "COLUMNS"):
+        monkeypatch.delenv(name, raising=False)
     checks = [_check(signal="s" * 200, passed=False)]
     rep = validate.Report("f.fmu", "r", {}, ["c"], checks=checks, tolerances=TOL)
     validate.print_report(rep)
@@ -943,6 +978,7 @@ def test_the_report_goes_to_stdout_140_columns_wide_without_a_console(capsys):
 
 
 def test_the_json_summary_holds_the_verdict_and_every_check(tmp_path):
+    """The JSON has the verdict, counts, tolerances and each check; inf and nan become null."""
     rep = _report()
     rep.checks.append(_check("c1", "v_y1", "frequency", True, result=float("inf"),
                              reference=float("nan"), error=float("-inf")))
@@ -964,12 +1000,14 @@ def test_the_json_summary_holds_the_verdict_and_every_check(tmp_path):
 
 
 def test_the_json_summary_rounds_the_seconds(tmp_path):
+    """The run time is rounded to 0.01 s."""
     rep = validate.Report("f", "r", {}, [], seconds=1.23456)
     validate.write_json(rep, tmp_path / "v.json")
     assert json.loads((tmp_path / "v.json").read_text())["seconds"] == 1.23
 
 
 def test_the_junit_file_has_a_suite_per_case_and_a_testcase_per_check(tmp_path):
+    """One testsuite per case with its counts and run time, one testcase per check, failures with the message."""
     rep = _report()
     rep.cases.append("c3 \"q\"")
     p = tmp_path / "junit.xml"
@@ -1000,6 +1038,7 @@ def test_the_junit_file_has_a_suite_per_case_and_a_testcase_per_check(tmp_path):
 
 
 def test_the_junit_file_escapes_markup_characters(tmp_path):
+    """'<' and '&' in a note are escaped, so the XML stays well-formed."""
     rep = validate.Report("f", "r", {}, ["c"], checks=[_check(passed=False, note="a<b & c")])
     validate.write_junit(rep, tmp_path / "j.xml")
     text = (tmp_path / "j.xml").read_text()
@@ -1009,6 +1048,7 @@ def test_the_junit_file_escapes_markup_characters(tmp_path):
 
 
 def test_the_verdict_files_and_their_folder():
+    """The verdict files a run writes and their default folder artifacts/validation."""
     assert validate.VERDICT_FILES == ("validation.json", "junit.xml")
     assert validate.default_output_dir() == paths.ARTIFACTS / "validation"
 
@@ -1060,6 +1100,7 @@ def test_a_run_from_rest_gets_the_operating_point_s_start_values():
 
 
 def test_a_run_passes_its_length_and_output_interval():
+    """stop_time and output_interval reach the runner."""
     r = TDRunner()
     TD.run_verdict(r, 500.0, 15.0, DEFAULT, stop_time=2.0, output_interval=5e-4)
     assert r.calls[0][1:3] == (2.0, 5e-4)
@@ -1103,6 +1144,7 @@ def test_the_fit_starts_where_asked():
 
 
 def test_a_task_is_the_paper_s_3_s_run_at_1_ms_by_default():
+    """A task is the paper's 3 s run at 1 ms unless told otherwise."""
     task = TD.TimeDomainTask("a.fmu", 1.0, 2.0, parameters=DEFAULT)
     assert (task.stop_time, task.output_interval) == (3.0, 1e-3)
 
@@ -1138,6 +1180,7 @@ def test_a_chunk_gives_each_run_s_verdict_rates_and_late_rms(monkeypatch):
 
 
 def test_a_chunk_reports_a_late_stick_fraction(monkeypatch):
+    """Sticking in the last 0.25 of the final 0.5 s: stick fraction 251/501, a limit cycle."""
     _patch_td(monkeypatch, rate=lambda sv: 0.0,
               stuck=lambda t, sv: ((t >= 2.75).astype(float), np.zeros_like(t)))
     r, = TD.run_time_domain_chunk([TD.TimeDomainTask("td.fmu", 500.0, 15.0, parameters=DEFAULT)])
@@ -1145,6 +1188,7 @@ def test_a_chunk_reports_a_late_stick_fraction(monkeypatch):
 
 
 def test_a_failed_run_is_a_failed_cell_and_the_chunk_goes_on(monkeypatch):
+    """An FMURunError fails that cell (verdict 'failed', nan rates, the message) and the next cell still runs."""
     _patch_td(monkeypatch, fail=lambda sv: sv["disc_speed"] < 10)
     tasks = [TD.TimeDomainTask("td.fmu", 500.0, 15.0, parameters=DEFAULT),
              TD.TimeDomainTask("td.fmu", 500.0, 150.0, parameters=DEFAULT)]
@@ -1155,6 +1199,7 @@ def test_a_failed_run_is_a_failed_cell_and_the_chunk_goes_on(monkeypatch):
 
 
 def test_a_chunk_refuses_tasks_for_another_fmu(monkeypatch):
+    """Tasks of a chunk that name another FMU are refused, not run on the chunk's FMU."""
     _patch_td(monkeypatch)
     tasks = [TD.TimeDomainTask("td.fmu", 500.0, 15.0, parameters=DEFAULT),
              TD.TimeDomainTask("other.fmu", 500.0, 15.0, parameters=DEFAULT)]
@@ -1163,6 +1208,7 @@ def test_a_chunk_refuses_tasks_for_another_fmu(monkeypatch):
 
 
 def test_an_empty_chunk_opens_no_fmu(monkeypatch):
+    """An empty chunk returns nothing and opens no FMU."""
     made = _patch_td(monkeypatch)
     assert TD.run_time_domain_chunk([]) == [] and made == []
 
@@ -1206,6 +1252,7 @@ def test_the_sweep_compares_every_cell_with_its_eigenvalue_verdict(monkeypatch):
 
 
 def test_the_sweep_runs_3_s_at_1_ms_by_default(monkeypatch):
+    """The sweep's runs are the paper's 3 s at 1 ms by default."""
     made = _patch_td(monkeypatch, rate=_rate_by_cell)
     cmp = TD.time_domain_sweep("td.fmu", p=DEFAULT, grid=_grid(), scheduler="serial", progress=False)
     assert {c[1:3] for r in made for c in r.calls} == {(3.0, 1e-3)}
@@ -1213,6 +1260,7 @@ def test_the_sweep_runs_3_s_at_1_ms_by_default(monkeypatch):
 
 
 def test_a_failed_cell_of_the_sweep_disagrees(monkeypatch):
+    """A failed run disagrees with its eigenvalue verdict, even in the marginal band."""
     _patch_td(monkeypatch, rate=_rate_by_cell, fail=lambda sv: sv["disc_speed"] < 10)
     cmp = TD.time_domain_sweep(Path("td.fmu"), p=DEFAULT, grid=_grid(), scheduler="serial",
                                progress=False)
@@ -1220,6 +1268,7 @@ def test_a_failed_cell_of_the_sweep_disagrees(monkeypatch):
 
 
 def test_the_sweep_refuses_a_grid_of_another_brake(monkeypatch):
+    """A grid evaluated on another parameter set is refused (its eigenvalues are not p's)."""
     _patch_td(monkeypatch)
     with pytest.raises(ValueError, match="the grid was evaluated on another brake than p"):
         TD.time_domain_sweep("td.fmu", p=DEFAULT.with_values(k2=8e5), grid=_grid(),
@@ -1250,6 +1299,7 @@ def test_the_sweep_evaluates_the_eigenvalues_when_no_grid_is_given(monkeypatch):
 # =========================================================================== written against survivors
 
 def test_a_chunk_refuses_tasks_for_another_fmu_with_the_exact_message(monkeypatch):
+    """The refusal says what is wrong, word for word."""
     _patch_td(monkeypatch)
     tasks = [TD.TimeDomainTask("td.fmu", 500.0, 15.0, parameters=DEFAULT),
              TD.TimeDomainTask("other.fmu", 500.0, 15.0, parameters=DEFAULT)]
@@ -1259,6 +1309,7 @@ def test_a_chunk_refuses_tasks_for_another_fmu_with_the_exact_message(monkeypatc
 
 
 def test_the_sweep_s_refusal_of_another_brake_names_the_function():
+    """The refusal names time_domain_sweep and the reason, word for word."""
     with pytest.raises(ValueError) as e:
         TD.time_domain_sweep("td.fmu", p=DEFAULT.with_values(k2=8e5), grid=_grid(),
                              scheduler="serial", progress=False)
@@ -1289,6 +1340,7 @@ def test_the_sweep_hands_its_engine_options_to_map_chunks(monkeypatch):
 
 
 def test_the_status_array_is_integer_codes(monkeypatch):
+    """The status array holds integer codes 1/0/-1 (not floats)."""
     _patch_td(monkeypatch, rate=_rate_by_cell)
     cmp = TD.time_domain_sweep("td.fmu", p=DEFAULT, grid=_grid(), scheduler="serial", progress=False)
     arr = cmp.status_array()
@@ -1308,6 +1360,7 @@ def test_case_run_results_are_float_arrays_even_for_integer_outputs():
 
 
 def test_a_single_case_chunk_loads_its_own_fmu(monkeypatch):
+    """A one-case chunk loads its FMU from that case (not from a second task)."""
     made = []
 
     def factory(path):
@@ -1383,6 +1436,7 @@ def _rows(out):
 
 
 def test_the_table_has_case_and_signal_columns_with_right_aligned_numbers():
+    """Columns case and signal, numbers right-aligned, the case shown once per group, a run row spanning the metrics."""
     out = _plain(_print(_report()))
     head = next(l for l in out.splitlines() if "case" in l and "signal" in l)
     assert re.match(r"┃ case\s+┃ signal\s+┃", head)
@@ -1394,6 +1448,7 @@ def test_the_table_has_case_and_signal_columns_with_right_aligned_numbers():
 
 
 def test_the_table_goes_on_after_a_failed_run():
+    """A failed run's row does not end the table: the next case's rows follow."""
     rep = _report()
     rep.checks = rep.checks[4:] + rep.checks[:4]  # the run failure first
     rows = _rows(_plain(_print(rep)))
@@ -1416,12 +1471,14 @@ def test_names_and_numbers_are_not_wrapped_in_a_narrow_table():
 
 
 def test_the_title_is_the_fmu_alone_without_overrides():
+    """Without overrides the title is 'validate <fmu>' and nothing more."""
     rep = validate.Report("f.fmu", "r", {}, ["c"], checks=[_check()], tolerances=TOL)
     title = _plain(_print(rep)).splitlines()[0]
     assert title.strip() == "validate f.fmu"
 
 
 def test_the_report_explains_its_errors():
+    """The footnote says what each error cell means."""
     out = _plain(_print(_report()))
     assert ("errors: tube = fraction outside fmpy's band; nrmse, rms_final, frequency relative; "
             "growth rate absolute. 'died out': the reference signal has decayed below the "
@@ -1440,12 +1497,14 @@ def test_a_run_failure_line_is_not_highlighted_and_the_list_goes_on():
 
 
 def test_twenty_one_failures_show_twenty_and_one_more():
+    """21 failures: 20 listed and '... and 1 more' (the cut is at 20)."""
     checks = [_check(signal=f"s{k:02d}", passed=False) for k in range(21)]
     rep = validate.Report("f.fmu", "r", {}, ["c"], checks=checks, tolerances=TOL)
     assert "  ... and 1 more (see the JSON summary)" in _plain(_print(rep))
 
 
 def test_on_a_terminal_the_report_uses_the_terminal_width(monkeypatch, capsys):
+    """On a terminal of 100 columns the report is 100 wide, not the 140 used for files."""
     from rich import console as rc
 
     monkeypatch.setattr(rc.Console, "is_terminal", property(lambda self: True))
@@ -1458,6 +1517,7 @@ def test_on_a_terminal_the_report_uses_the_terminal_width(monkeypatch, capsys):
 
 
 def test_the_junit_file_closes_each_testcase_and_suite_on_its_own_line(tmp_path):
+    """Each testcase and testsuite is closed on its own line."""
     rep = _report()
     validate.write_junit(rep, tmp_path / "j.xml")
     lines = (tmp_path / "j.xml").read_text().splitlines()
