@@ -1478,11 +1478,12 @@ def test_the_title_is_the_fmu_alone_without_overrides():
 
 
 def test_the_report_explains_its_errors():
-    """The footnote says what each error cell means."""
-    out = _plain(_print(_report()))
+    """The footnote says what each error cell means (wrapped as the console's width wants)."""
+    out = " ".join(_plain(_print(_report())).split())
     assert ("errors: tube = fraction outside fmpy's band; nrmse, rms_final, frequency relative; "
             "growth rate absolute. 'died out': the reference signal has decayed below the "
-            "negligible level and so has the result; n/a: not compared then.") in out
+            "negligible level and so has the result; 'at rest': the reference signal is 0 "
+            "throughout and so is the result; n/a: not compared then.") in out
 
 
 def test_a_run_failure_line_is_not_highlighted_and_the_list_goes_on():
@@ -1535,3 +1536,21 @@ def test_a_zero_tolerance_passes_an_identical_result():
     assert all(c.passed and c.error == 0.0 for c in checks) and len(checks) == 5
     by, _ = judge(case, t, (1 + 1e-12) * sine(t, 1.0, 0.1), zero)
     assert not by["nrmse"].passed and not by["rms_final"].passed and by["tube"].passed
+
+
+def test_a_reference_at_rest_needs_a_result_at_rest_and_is_not_fitted():
+    """A signal that is 0 throughout in the reference (xc = xd = 0 of a symmetric brake): an
+    identical result passes (it failed growth_rate on the nan fit of zeros) with one late check;
+    a result that is not 0 somewhere fails it, however small."""
+    t = grid()
+    zeros = np.zeros_like(t)
+    case = make_case("limit_cycle", zeros, t)
+    by, checks = judge(case, t, zeros.copy())
+    assert [c.metric for c in checks] == ["tube", "nrmse", "rms_final"]
+    c = by["rms_final"]
+    assert c.passed and c.result == 0.0 and c.tolerance == 0.0 and c.error is None
+    assert c.note == "at rest: the reference is 0 throughout; so must the result be"
+    tiny = zeros.copy()
+    tiny[10] = 1e-12  # early: the final RMS stays 0, but the result is not at rest
+    by, _ = judge(case, t, tiny)
+    assert not by["rms_final"].passed

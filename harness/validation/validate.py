@@ -252,6 +252,15 @@ def judge_case(case: reference_set.LoadedCase, run: dict, tol: dict) -> list[Che
         m_res = signal_metrics(t_ref, y, windows, stop)
         m_ref = signal_metrics(t_ref, y_ref, windows, stop)
         floor = tol["negligible"]["fraction_of_peak"] * m_ref["peak"]
+        if m_ref["peak"] == 0.0:
+            # the reference is 0 throughout (a signal at rest, e.g. xc = xd = 0 of a
+            # symmetric brake): it has no growth or frequency to compare (their fits of zeros
+            # are nan, which failed every such case); the result must be 0 throughout too
+            ok = bool(m_res["peak"] == 0.0)
+            checks.append(Check(name, s, "rms_final", m_res["rms_final"], m_ref["rms_final"], None,
+                                0.0, ok, "at rest: the reference is 0 throughout; so must the "
+                                         "result be"))
+            continue
         if m_ref["rms_final"] < floor:
             # the signal has died out in the reference: its late frequency and growth are
             # rounding noise; the result must have died out as well
@@ -366,13 +375,15 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
                 cells.append("[dim]n/a[/dim]")
                 continue
             colour = "green" if c.passed else "bold red"
-            text = "died out" if c.error is None else _num(c.error)
+            text = (("at rest" if c.note.startswith("at rest") else "died out")
+                    if c.error is None else _num(c.error))
             cells.append(f"[{colour}]{text}[/{colour}]")
         table.add_row(shown, sig, *cells)
     console.print(table)
     console.print("errors: tube = fraction outside fmpy's band; nrmse, rms_final, frequency "
                   "relative; growth rate absolute. 'died out': the reference signal has decayed "
-                  "below the negligible level and so has the result; n/a: not compared then.")
+                  "below the negligible level and so has the result; 'at rest': the reference "
+                  "signal is 0 throughout and so is the result; n/a: not compared then.")
     n_fail = len(report.failed())
     verdict = "[green]PASSED[/green]" if report.passed else f"[bold red]FAILED[/bold red] ({n_fail} checks)"
     console.print(f"{verdict}: {len(report.checks)} checks in {len(report.cases)} cases, "
