@@ -8,6 +8,11 @@ inputs (discbrake7dof.stepper / physics / stability, the modules the adapter loa
 the interface tables, or by hand (F = max(p, 0) * A_piston, T = (Ff1 + Ff2) * R_E).
 The foundation (fmi_slave.TableSlave, the guard, load_beside) is also tested on a small
 slave of its own (``_toy_class``) for the variable kinds the brake does not use.
+
+The references the guard adds on a refused call (for pythonfmu's C layer, which releases
+them once too often) are left in place here, where no C layer releases them: each refused
+call keeps its test's slave alive. Releasing them by hand would crash the test process
+under a mutant that took none; only the test that counts them releases what it counted.
 """
 from __future__ import annotations
 
@@ -151,9 +156,6 @@ def test_entry_failed_logs_a_foreign_exception_but_not_an_fmu_error_again():
     assert _toy_log(slave) == []
     fmi_slave.entry_failed(slave, "get_real", KeyError(7))
     assert _toy_log(slave) == [("error", "get_real failed: KeyError(7)")]
-    for obj in (type(slave), slave, slave.log_queue):  # undo the two calls' references
-        for _ in range(2):
-            ctypes.pythonapi.Py_DecRef(ctypes.py_object(obj))
 
 
 def test_entry_failed_keeps_one_extra_reference_to_class_instance_and_log_queue():
@@ -165,8 +167,9 @@ def test_entry_failed_keeps_one_extra_reference_to_class_instance_and_log_queue(
     before = [sys.getrefcount(o) for o in objs]
     fmi_slave.entry_failed(slave, "set_real", fmi_slave.FMUError("x"))
     after = [sys.getrefcount(o) for o in objs]
-    for o in objs:
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
+    for o, a, b in zip(objs, after, before):  # release what was taken (none if none was)
+        for _ in range(a - b):
+            ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
     assert [a - b for a, b in zip(after, before)] == [1, 1, 1]
 
 
@@ -198,8 +201,6 @@ def test_fmi_entry_logs_a_failure_under_the_method_name_and_re_raises_it():
     with pytest.raises(KeyError):
         fmi_slave.fmi_entry(set_thing)(slave, "v")
     assert sys.getrefcount(slave) - before == 1
-    for o in (type(slave), slave, slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
     assert _toy_log(slave) == [("error", "set_thing failed: KeyError('v')")]
 
 
@@ -224,8 +225,6 @@ def test_a_wrong_type_through_an_inherited_entry_point_is_logged_and_raised():
         slave.set_integer([vr["gain"]], [4])
     (status, msg), = _toy_log(slave)
     assert status == "error" and msg.startswith("set_integer failed: TypeError(")
-    for o in (type(slave), slave, slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 def test_load_beside_imports_a_module_under_a_private_name_once(tmp_path):
@@ -324,8 +323,6 @@ def test_a_non_finite_real_parameter_is_refused_naming_it(bad):
         slave.set_real([vr["gain"]], [bad])
     assert _toy_log(slave) == [("error", f"parameter gain must be finite, got {bad!r}")]
     assert slave.value("gain") == 2.0
-    for o in (type(slave), slave, slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 def test_on_set_sees_the_checked_value_before_it_is_stored():
@@ -396,8 +393,6 @@ def test_a_non_positive_or_non_finite_step_is_refused(bad):
     assert _toy_log(slave) == [
         ("error", f"communication step size must be finite and > 0, got {bad!r}")]
     assert slave.get_integer([vr["count"]]) == [3]
-    for o in (type(slave), slave, slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 def test_a_tiny_positive_step_is_accepted():
@@ -421,8 +416,6 @@ def test_reading_a_variable_of_another_type_names_its_value_reference(getter, ki
     expected = f"variable with valueReference={vr[bad]} is not of type {kind}"
     assert str(info.value) == expected
     assert _toy_log(slave) == [("error", f"{getter} failed: TypeError({expected!r})")]
-    for o in (type(slave), slave, slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 def test_pending_outputs_are_formed_once_and_only_when_one_of_them_is_read():
@@ -482,8 +475,6 @@ def test_an_adapter_without_the_model_hooks_fails_loudly():
     with pytest.raises(NotImplementedError):
         slave.exit_initialization_mode()
     assert _toy_log(slave) == [("error", "exit_initialization_mode failed: NotImplementedError()")]
-    for o in (type(slave), slave, slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
     with pytest.raises(NotImplementedError):
         fmi_slave.TableSlave._update_outputs(slave)
     with pytest.raises(NotImplementedError):
@@ -709,8 +700,6 @@ def test_a_bad_parameter_is_refused_at_initialization_naming_it(name, value, rea
         d.start()
     (msg,) = _errors(d)
     assert msg == str(info.value) and msg.startswith("invalid parameter: " + reason)
-    for o in (type(d.slave), d.slave, d.slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 @pytest.mark.parametrize("name", ["brake_pressure", "disc_speed"])
@@ -722,8 +711,6 @@ def test_a_non_finite_input_is_refused_naming_it(name):
         d.set(name, math.nan)
     assert _errors(d) == [f"input {name} must be finite, got nan"]
     assert d.slave.values("input") == {"brake_pressure": 2.0e6, "disc_speed": 10.0}
-    for o in (type(d.slave), d.slave, d.slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 def test_a_non_positive_step_is_refused_with_a_logged_reason():
@@ -747,8 +734,6 @@ def test_a_state_that_blows_up_fails_the_step_with_time_and_step_in_the_reason()
         d.slave.do_step(0.25, DT)
     assert _errors(d) == ["do_step at t = 0.25 s, step 0.0001 s: "
                           "the state became non-finite at t = 0.0001 s"]
-    for o in (type(d.slave), d.slave, d.slave.log_queue):
-        ctypes.pythonapi.Py_DecRef(ctypes.py_object(o))
 
 
 def _replay(d, steps, changes=()):
