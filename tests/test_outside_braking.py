@@ -11,6 +11,7 @@ hold only a modelDescription.xml). This is the fast tier of the `outside` mutati
 from __future__ import annotations
 
 import math
+import sys
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -169,6 +170,17 @@ def test_stop_summary_reads_the_onset_against_the_critical_speed():
         "difference +20.0 %")
 
 
+def test_summaries_give_the_pressure_in_mpa_to_six_digits():
+    """Guards against a pressure divided by anything but 1e6 Pa/MPa (1000015.1 Pa = 1.00002 MPa;
+    at six digits a divisor off by one part in 1e6 shows as 1.00001)."""
+    r = _stop_result()
+    r.pressure = 1000015.1
+    assert r.summary().startswith("stop 1.00002 MPa (F = 720 N)")
+    s = braking.DragSweep(pressure=1000015.1, clamp_force=360.0, points=[], onset_rpm=90.0,
+                          critical_rpm=100.0, params=PAPER)
+    assert s.summary().startswith("drag sweep 1.00002 MPa (F = 360 N)")
+
+
 @pytest.mark.parametrize("onset, critical", [(math.nan, 125.0), (150.0, 0.0), (150.0, math.inf)])
 def test_stop_summary_has_no_difference_without_a_finite_onset_and_critical_speed(onset, critical):
     """Guards against a difference computed against 0 rpm, infinity or a missing onset."""
@@ -227,6 +239,28 @@ def test_run_stop_passes_its_arguments_through():
     sig = kw["input_signals"]
     assert sig["time"].tolist() == [0.0, 2.5] and sig["brake_pressure"][0] == 1.5e6
     assert sig["disc_speed"][0] == pytest.approx(40.0 * KMH / 0.3, rel=1e-12)
+
+
+def test_run_stop_onset_speed_uses_the_given_rolling_radius_and_keeps_the_fmu_result():
+    """Guards against the onset speed converted with the default radius (40 km/h on a 0.3 m
+    wheel is 40 / 3.6 / 0.3 rad/s) or the FMU result dropped from the StopResult."""
+    runner = StubRunner(_stop_signal)
+    res = braking.run_stop(runner, 1.5e6, 40.0, 2.5, 0.3, 2e-4, p=PAPER)
+    v0_rpm = 40.0 * KMH / 0.3 / RPM
+    assert res.onset_time == pytest.approx(T0 + P, abs=3e-3)
+    assert res.onset_rpm == pytest.approx(v0_rpm * (1.0 - res.onset_time / 2.5), rel=1e-9)
+    assert res.onset_kmh == pytest.approx(40.0 * (1.0 - res.onset_time / 2.5), rel=1e-9)
+    assert res.result is not None and res.result["time"][-1] == pytest.approx(2.5)
+    assert len(res.result["time"]) == 12501
+
+
+def test_run_stop_envelope_uses_the_given_window_and_span():
+    """Guards against window= or span= not reaching the envelope: an 80 ms window and a 0.5 s
+    span put the first centre at 0.04 + 0.25 s."""
+    res = braking.run_stop(StubRunner(_stop_signal), p=PAPER, window=0.08, span=0.5)
+    assert res.env_t[0] == pytest.approx(0.29, abs=1e-9)
+    assert res.env_t[-1] == pytest.approx(3.0 - 0.29, abs=1e-9)
+    assert res.onset_time == pytest.approx(T0 + P, abs=5e-3)  # sinusoid: same zero crossings
 
 
 def test_run_stop_finds_the_onset_after_the_transient_and_its_speed():
@@ -348,6 +382,45 @@ def test_run_drag_late_rms_and_stick_fraction_cover_the_last_0_2_s():
     assert pt.stick_fraction == pytest.approx(0.5, abs=1e-3)
 
 
+def test_run_drag_late_window_starts_0_2_s_before_the_last_sample():
+    """Guards against the late window reaching back one sample further (10 ms output grid:
+    the linings stuck up to 1.29 s only are not stuck in the last 0.2 s)."""
+    def make(start, kw):
+        t = np.round(np.arange(0.0, 1.5 + 5e-3, 0.01), 10)
+        return {"time": t, "a_y1": np.sin(2 * math.pi * 10.0 * t),
+                "stuck1": (t < 1.295).astype(float)}
+
+    pt, _ = braking.run_drag(StubRunner(make), 1.0e6, 100.0, output_interval=0.01, p=PAPER)
+    assert pt.stick_fraction == 0.0
+
+
+def test_run_drag_growth_is_read_in_40_ms_windows_every_5_ms():
+    """Guards against the envelope of a drag taken with other windows than the documented
+    40 ms every 5 ms after skip (a slowly modulated signal: the windows change the slope)."""
+    t = np.arange(0.0, 1.5 + 5e-5, 1e-4)
+    a = np.exp(1.5 * t) * (1.0 + 0.9 * np.sin(2 * math.pi * 3.3 * t)) * np.sin(2 * math.pi * 150 * t)
+
+    def make(start, kw):
+        return {"time": t, "a_y1": a, "stuck1": np.zeros(t.shape)}
+
+    from harness.analysis import metrics
+
+    pt, _ = braking.run_drag(StubRunner(make), 1.0e6, 100.0, p=PAPER)
+    # the definition, written out: RMS about the mean in [c - 20 ms, c + 20 ms), c from
+    # 0.32 s every 5 ms; least-squares slope of log RMS
+    c = np.arange(0.32, 1.48 + 1e-9, 0.005)
+    env = []
+    for ck in c:
+        w = a[(t >= ck - 0.02 - 1e-12) & (t < ck + 0.02 - 1e-12)]
+        env.append(math.sqrt(np.mean((w - w.mean()) ** 2)))
+    expected = np.polyfit(c, np.log(env), 1)[0]
+    assert pt.growth == pytest.approx(expected, rel=1e-3)
+    # the other windows give another growth: the test can tell them apart
+    for window, step in ((0.04, 0.04), (0.05, 0.005), (0.05, 0.05)):
+        other = metrics.envelope_rate(t, a, t0=0.3, window=window, step=step)
+        assert abs(other - expected) > 0.01  # 1/s (the growth is about 1.05 1/s)
+
+
 def test_run_drag_reports_the_eigenvalues_of_its_point_with_the_users_piston():
     """Guards against the linear growth of a drag taken at another force or speed."""
     pt, _ = braking.run_drag(_drag_runner(lambda rpm: 0.0), 2.0e6, 100.0, p=USER)
@@ -360,8 +433,11 @@ def test_run_drag_reports_the_eigenvalues_of_its_point_with_the_users_piston():
 @pytest.mark.parametrize("duration, skip", [(0.5, 0.3), (0.45, 0.3), (0.7, 0.5)])
 def test_run_drag_shorter_than_skip_plus_the_late_window_is_refused(duration, skip):
     """Guards against a drag with no samples after the transient and the 0.2 s late window."""
-    with pytest.raises(UsageError, match=rf"drag duration {duration} s must exceed skip \+ 0\.2 s"):
+    with pytest.raises(UsageError) as exc:
         braking.run_drag(_drag_runner(lambda r: 0.0), 1e6, 100.0, duration, p=PAPER, skip=skip)
+    assert str(exc.value) == (f"drag duration {duration!r} s must exceed skip + 0.2 s = "
+                              f"{skip + 0.2} s")
+    assert str(skip + 0.2) in ("0.5", "0.7")
 
 
 def test_run_drag_just_longer_than_skip_plus_the_late_window_runs():
@@ -401,6 +477,9 @@ def test_drag_sweep_interpolates_the_onset_where_growth_changes_sign():
     assert len(sw.results) == 5 and sw.results[0]["time"][-1] == pytest.approx(1.0)
     assert all(kw == {"stop_time": 1.0, "output_interval": 2e-4} for _, kw in runner.calls)
     assert all(s["max_step"] == 5e-5 for s, _ in runner.calls)
+    assert all(s["A_piston"] == 4.5e-4 and s["k2"] == 8e5 for s, _ in runner.calls)  # the user's
+    assert sw.points[0].linear_growth == pytest.approx(
+        linear.eigenvalues(900.0, 50.0 * RPM, USER).real.max(), rel=1e-9)
     assert [pt.stick_fraction for pt in sw.points] == [0.0, 0.0, 0.0, 1.0, 0.0]
     # 75 rpm: +2.5 1/s, 150 rpm: -5 1/s -> 75 + 2.5 * 75 / 7.5 = 100 rpm
     assert sw.onset_rpm == pytest.approx(100.0, abs=1.0)
@@ -408,6 +487,14 @@ def test_drag_sweep_interpolates_the_onset_where_growth_changes_sign():
     assert sw.pressure == 2.0e6 and sw.params is USER
     assert n_unstable(900.0, sw.critical_rpm * 0.995, USER) >= 2
     assert n_unstable(900.0, sw.critical_rpm * 1.005, USER) < 2
+
+
+def test_drag_sweep_finds_a_sign_change_from_a_small_growth():
+    """Guards against a threshold other than zero: +0.6 1/s at 50 rpm, -0.2 1/s at 100 rpm
+    change sign at 50 + 0.6 * 50 / 0.8 = 87.5 rpm."""
+    sw = braking.run_drag_sweep(_drag_runner(lambda r: {50: 0.6, 100: -0.2}[round(r)]), 1e6,
+                                rpms=[50, 100], duration=0.6, p=PAPER)
+    assert sw.onset_rpm == pytest.approx(87.5, abs=1.5)
 
 
 def test_drag_sweep_takes_the_last_sign_change():
@@ -442,7 +529,7 @@ def test_drag_sweep_defaults_are_the_paper_pressure_and_speed_grid():
 
 def test_drag_sweep_without_speeds_is_refused():
     """Guards against an empty sweep passing silently."""
-    with pytest.raises(UsageError, match="give at least one drag speed"):
+    with pytest.raises(UsageError, match="^give at least one drag speed$"):
         braking.run_drag_sweep(_drag_runner(lambda r: 0.0), 1e6, rpms=[], p=PAPER)
 
 
@@ -942,10 +1029,23 @@ def test_validate_ssp_reports_both_schemas(tmp_path, schema_tools):
 
     bad = _rezip(src, tmp_path / "bad.ssp", ssd=_edited_ssd(src, edit))
     problems = ssp.validate_ssp(bad)
-    assert problems[0].startswith("pyssp-standard SSD schema: ")
-    assert "\n" not in problems[0]
-    assert any(p.startswith("FMPy SSD schema: line ") and "bogus" in p for p in problems[1:])
+    # the first line of xmlschema's message names the element and the refused attribute
+    assert problems[0].startswith("pyssp-standard SSD schema: failed validating {")
+    assert "'bogus': '1'" in problems[0] and "\n" not in problems[0]
+    assert problems[1].startswith("FMPy SSD schema: line ")
+    assert problems[1].endswith("The attribute 'bogus' is not allowed.")
     assert len(problems) == 2
+
+
+@pytest.mark.parametrize("module", ["xmlschema", "lxml.etree", "pyssp_standard"])
+def test_validate_ssp_without_a_schema_package_names_the_extra(tmp_path, monkeypatch, module):
+    """Guards against a bare ImportError (or a wrong pip hint) when the 'system' extra is missing."""
+    src = ssp.write_ssp(*_fmus(tmp_path), tmp_path / "a.ssp")
+    monkeypatch.setitem(sys.modules, module, None)  # import of it now raises ImportError
+    with pytest.raises(UsageError) as exc:
+        ssp.validate_ssp(src)
+    assert str(exc.value) == (f"SSP schema validation needs the 'system' extra ({module} is not "
+                              "installed): pip install 'discbrake7dof[system]'")
 
 
 def test_validate_ssp_without_a_system(tmp_path, schema_tools):
