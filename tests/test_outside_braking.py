@@ -394,6 +394,19 @@ def test_run_drag_late_window_starts_0_2_s_before_the_last_sample():
     assert pt.stick_fraction == 0.0
 
 
+def test_run_drag_late_window_includes_the_sample_0_2_s_before_the_last():
+    """Guards against the late window losing its first sample: on a 10 ms grid ending at 1.5 s
+    the last 0.2 s are the 21 samples 1.30 ... 1.50 (both ends), stuck only at 1.30: 1/21."""
+    def make(start, kw):
+        t = np.round(np.arange(0.0, 1.5 + 5e-3, 0.01), 10)
+        return {"time": t, "a_y1": np.sin(2 * math.pi * 10.0 * t),
+                "stuck1": (t < 1.305).astype(float)}
+
+    assert 1.5 - 0.2 == 1.3  # the grid point 1.30 is exactly 0.2 s before the end
+    pt, _ = braking.run_drag(StubRunner(make), 1.0e6, 100.0, output_interval=0.01, p=PAPER)
+    assert pt.stick_fraction == pytest.approx(1.0 / 21.0, rel=1e-12)
+
+
 def test_run_drag_growth_is_read_in_40_ms_windows_every_5_ms():
     """Guards against the envelope of a drag taken with other windows than the documented
     40 ms every 5 ms after skip (a slowly modulated signal: the windows change the slope)."""
