@@ -949,6 +949,25 @@ def test_write_ssp_carries_and_binds_the_brake_parameter_set(tmp_path):
     assert ssp.bound_brake_parameters(out) == {"k2": 9e5, "mu_c": 0.3, "max_step": 5e-5}
 
 
+def test_a_broken_parameter_set_in_an_ssp_is_named_as_the_file_inside_the_archive(tmp_path):
+    """The refusal names x.ssp:resources/DiscBrake7DOF.ssv, not the temporary copy it was read
+    from (a path that no longer exists when the user reads the message)."""
+    good = tmp_path / "good.ssp"
+    ssv = write_ssv({"k2": 9e5}, tmp_path / "mine.ssv")
+    ssp.write_ssp(*_fmus(tmp_path), good, parameter_set=ssv)
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(good) as src, zipfile.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == ssp.BRAKE_SSV:
+                data = data.replace(b'name="k2"', b'name="k9"')
+            dst.writestr(info, data)
+    with pytest.raises(UsageError) as exc:
+        ssp.bound_brake_parameters(bad)
+    msg = str(exc.value)
+    assert msg.startswith(f"{bad}:{ssp.BRAKE_SSV}: ") and "k9" in msg and "ssp_ssv_" not in msg
+
+
 def test_write_ssp_refuses_a_wrong_suffix_and_missing_fmus(tmp_path):
     """Guards against an archive hosts do not recognise, or one without an FMU."""
     b, v = _fmus(tmp_path)

@@ -160,6 +160,7 @@ def write_ssp(brake_fmu: str | Path, vehicle_fmu: str | Path, output: str | Path
 def bound_brake_parameters(ssp_path: str | Path) -> dict:
     """{name: SI value} of the brake parameter set an SSP written by write_ssp carries ({}
     when it carries none); read with harness.parameter_sets.read_ssv."""
+    from harness.errors import UsageError
     from harness.parameter_sets import read_ssv
 
     with zipfile.ZipFile(ssp_path) as z:
@@ -168,7 +169,10 @@ def bound_brake_parameters(ssp_path: str | Path) -> dict:
         with tempfile.TemporaryDirectory(prefix="ssp_ssv_") as tmp:
             path = Path(tmp) / "brake.ssv"
             path.write_bytes(z.read(BRAKE_SSV))
-            return read_ssv(path)
+            try:
+                return read_ssv(path)
+            except UsageError as exc:  # named as the file inside the archive, not the copy
+                raise UsageError(str(exc).replace(str(path), f"{ssp_path}:{BRAKE_SSV}")) from None
 
 
 def validate_ssp(path: str | Path) -> list[str]:
