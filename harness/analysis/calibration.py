@@ -578,6 +578,9 @@ def identifiability(cal: "Calibration", rel_step: float = 1e-4) -> dict:
     J = np.where(np.isfinite(J), J, 0.0)
     sv = np.linalg.svd(J, compute_uv=True)
     U, S, Vt = sv
+    # fewer observations than free parameters: svd returns only min(n, k) singular values;
+    # the directions of Vt beyond them change no margin at all (singular value 0)
+    S = np.concatenate([S, np.zeros(len(names) - S.size)])
     top = float(S[0]) if S.size else 0.0
     cond = math.inf if top == 0 or S[-1] == 0 else float(top / S[-1])
     out["condition_number"] = cond
