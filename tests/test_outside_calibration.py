@@ -181,8 +181,9 @@ def test_a_negative_load_is_refused_even_when_implausible_values_are_allowed(tmp
 def test_zero_load_and_a_positive_frequency_on_a_squeal_are_accepted(tmp_path):
     """0 MPa is a valid (released) load; a frequency on a noise row is fine."""
     obs = C.read_observations(_write(tmp_path / "o.csv", "pressure[MPa],rpm,noise,frequency[Hz]\n"
-                                                         "0,25,0,\n1.5,25,1,80\n"))
+                                                         "0,25,0,\n1.5,25,1,80\n1.5,25,1,0.5\n"))
     assert obs[0].pressure == 0.0 and obs[1].frequency == 80.0
+    assert obs[2].frequency == 0.5                   # any positive frequency, not only >= 1 Hz
 
 
 def test_observations_from_the_paper_s_findings():
@@ -202,6 +203,7 @@ def test_observations_from_the_paper_s_findings():
 @pytest.mark.parametrize("F, F_crit, expected", [
     (110.0, 100.0, 0.1), (90.0, 100.0, -0.1), (300.0, 200.0, 0.5), (0.0, 50.0, -1.0),
     (5.0, math.inf, -1.0), (0.0, math.inf, -1.0), (5.0, 0.0, math.inf), (0.0, 0.0, math.inf),
+    (1.0, 0.5, 1.0), (0.3, 0.2, 0.5),    # a critical force below 1 N is still a force
 ])
 def test_relative_margin_is_relative_to_the_critical_force(F, F_crit, expected):
     """(F - F_crit) / F_crit, -1 where nothing is unstable, +inf where everything is."""
@@ -260,13 +262,15 @@ def test_parse_free_splits_strips_and_refuses_unknown_empty_or_repeated_names():
     """The --free list: comma-separated names of physics parameters, each once."""
     assert C.parse_free(" k2, A_piston ,") == ("k2", "A_piston")
     assert C.parse_free("delta_mu") == ("delta_mu",)
-    with pytest.raises(UsageError, match="give at least one parameter name, e.g. --free A_piston"):
+    with pytest.raises(UsageError, match=r"^--free: give at least one parameter name, e.g. --free A_piston$"):
         C.parse_free(" , ")
     with pytest.raises(UsageError) as exc:
         C.parse_free("k2,A_pistn")
     assert str(exc.value).startswith("--free A_pistn: not a physics parameter of the FMU (one of m1, m2, mc")
     with pytest.raises(UsageError, match=r"^--free: k2 is given twice$"):
         C.parse_free("k2,A_piston,k2")
+    with pytest.raises(UsageError, match=r"^--free: k2 is given twice$"):   # the first one repeated
+        C.parse_free("k2,A_piston,A_piston,k2")
 
 
 def test_parse_bounds_reads_name_lo_hi_in_si():
@@ -288,6 +292,7 @@ def test_parse_bounds_reads_name_lo_hi_in_si():
     ("k2=-inf:1", "need finite LO < HI, got -inf:1"),
     ("k2=1:inf", "need finite LO < HI, got 1:inf"),
     ("k2=nan:1", "need finite LO < HI"),
+    ("k2==1:2", "--bounds 'k2==1:2': LO and HI must be numbers (SI)"),   # the first '=' splits
 ])
 def test_parse_bounds_refuses_malformed_items(item, message):
     """Each malformed --bounds item is refused with what was expected."""
@@ -456,7 +461,7 @@ def test_slsqp_keeps_the_start_after_a_degenerate_step():
 
 def test_calibrate_rejects_an_empty_observation_list():
     """Nothing to calibrate to is a usage error, not a crash."""
-    with pytest.raises(UsageError, match="no observations"):
+    with pytest.raises(UsageError, match=r"^no observations$"):
         C.calibrate([], _area_space())
 
 
@@ -464,7 +469,9 @@ def test_one_parameter_feasible_interval_and_optimum_of_the_paper_s_drags():
     """A_piston: feasible from F_crit(3 km/h) / 1.5 MPa up to the smaller of F_crit(3 km/h)
     / 1.0 MPa and F_crit(10 km/h) / 1.5 MPa; the calibrated value balances the binding
     pair (hand-derived)."""
-    cal = C.calibrate(_paper(), _area_space())
+    sp = _area_space()
+    cal = C.calibrate(_paper(), sp)
+    assert cal.space is sp and cal.observations == _paper()
     fc3, fc10 = _fc(R3), _fc(R10)
     (lo, hi), = cal.feasible["A_piston"]
     assert lo == pytest.approx(fc3 / 1.5e6, rel=1e-9)
@@ -581,18 +588,24 @@ def test_two_parameters_name_the_impossible_observation():
     assert cal.worst_margin == pytest.approx(t, rel=1e-5)
 
 
-def test_two_parameters_find_an_observation_matchable_alone_off_the_grid():
-    """A squeal that no scan point matches but some set inside the bounds does is
-    conflicting, not impossible (the local search after the scan finds it)."""
-    fc = _fc(R10)
-    # margin 0.2e6 * A * (dmu / dmu0) / Fc - 1 > 0 needs A * dmu / dmu0 > Fc / 0.2e6
-    need = fc / 0.2e6                                   # about 3.1e-3 (x4 max = 1.44e-3)
-    P = fc / (4 * 3.6e-4) * 1.02                        # just matchable at the far corner
-    obs = [O(1, R10, True, pressure=P), O(2, R10, False, pressure=P)]
-    assert need > 4 * 3.6e-4
-    cal = C.calibrate(obs, _area_dmu_space())
-    assert cal.impossible == []
-    assert sorted(cal.conflicting + [i for i, v in enumerate(cal.verdict_matched) if v]) == [0, 1]
+def test_two_parameters_find_an_observation_matchable_only_between_scan_points():
+    """F_crit at 150 rpm has a minimum in omega_s between the scan's 0.5 x and 0.75 x
+    (the Stribeck slope is steepest where omega_s is near the slip speed): a squeal just
+    above that minimum (0.3 %) is matched by no scan point, yet it is not impossible; the
+    calibrated omega_s is the minimum's, found here by a separate 1-D search."""
+    from scipy.optimize import minimize_scalar
+    w0 = DEFAULT.omega_s
+    fc = lambda m: _fc(150.0, DEFAULT.with_values(omega_s=m * w0))
+    r = minimize_scalar(fc, bounds=(0.5, 0.75), method="bounded", options={"xatol": 1e-5})
+    F = 1.003 * r.fun
+    assert F < min(fc(0.5), fc(0.75))                  # no scan point matches it
+    # A_piston (F_crit's cache is shared across it) at its upper end gives F
+    sp = C.make_space(["omega_s", "A_piston"], {}, DEFAULT)
+    cal = C.calibrate([O(1, 150.0, True, pressure=F / 7.2e-4)], sp)
+    assert cal.impossible == [] and cal.verdict_matched == [True]
+    assert cal.worst_margin == pytest.approx(0.003, rel=1e-3)
+    assert cal.values["omega_s"] / w0 == pytest.approx(r.x, abs=2e-3)
+    assert cal.values["A_piston"] == pytest.approx(7.2e-4, rel=1e-6)
 
 
 # --------------------------------------------------------------------------- frequencies
@@ -764,7 +777,9 @@ def test_identifiability_of_one_parameter_is_trivial_but_flags_a_bound():
     """One free parameter: condition 1, correlation [[1]]; a value within 1e-3 of the range
     of a bound ends there and is warned about, one a little further in is not."""
     obs = _paper()
+    # 1.5e-3 of the range: outside 1e-3 of the range (5.4e-4), inside 1e-3 of hi + lo (9e-4)
     for A, at in ((7.2e-4, True), (7.2e-4 - 0.5e-3 * 5.4e-4, True), (7.2e-4 - 2e-3 * 5.4e-4, False),
+                  (7.2e-4 - 1.5e-3 * 5.4e-4, False),
                   (1.8e-4 + 0.5e-3 * 5.4e-4, True), (1.8e-4 + 2e-3 * 5.4e-4, False), (3.6e-4, False)):
         out = C.identifiability(_ident_cal(obs, ["A_piston"], {"A_piston": A}, {}))
         assert out["names"] == ["A_piston"] and out["condition_number"] == 1.0
@@ -864,3 +879,150 @@ def test_identifiability_writes_the_exponent_of_the_determined_combination():
     # the open direction: k6 up by e^0.1 with A_piston down by e^(-0.1 e) keeps the margin
     assert f"A_piston x{math.exp(-0.1 * e):.3f} and k6 x{math.exp(0.1):.3f}" in text or \
         f"A_piston x{math.exp(0.1 * e):.3f} and k6 x{math.exp(-0.1):.3f}" in text
+
+
+# --------------------------------------------------------------------------- written against survivors
+
+def test_a_breakpoint_in_the_last_scan_interval_is_found():
+    """A squeal whose threshold area lies at x = 0.99 of the range (between the last two
+    scan points): the feasible interval starts there, not at the scan point 1.0 or nowhere."""
+    A_thr = 1.8e-4 + 0.99 * 5.4e-4
+    obs = [O(1, R3, True, pressure=_fc(R3) / A_thr)]
+    sp = _area_space()
+    xs = C._grid(1)[:, 0]
+    S = np.array([C.margins(sp.params([x]), obs) for x in xs])
+    assert C._scan_1d(sp, obs, S, xs) == [pytest.approx(0.99, abs=1e-10)]
+    cal = C.calibrate(obs, sp)
+    assert cal.feasible == {"A_piston": [[pytest.approx(A_thr, rel=1e-9), pytest.approx(7.2e-4)]]}
+
+
+def test_a_brake_unstable_at_zero_force_matches_every_squeal_with_infinite_margin():
+    """No damping at all (c1..c6 = 0): two eigenvalues are unstable already at F = 0
+    (F_crit = 0, margin +inf), so a squeal is matched at any area and a quiet drag never."""
+    undamped = DEFAULT.with_values(c1=0.0, c2=0.0, c3=0.0, c4=0.0, c5=0.0, c6=0.0)
+    assert _fc(25.0, undamped) == 0.0
+    obs = [O(1, 25.0, True, pressure=1.0e6), O(2, 83.0, False, force=100.0)]
+    cal = C.calibrate(obs, C.make_space(["A_piston"], {}, undamped))
+    assert [pr.margin for pr in cal.predictions] == [math.inf, math.inf]
+    assert cal.verdict_matched == [True, False] and cal.impossible == [1]
+    assert cal.worst_margin == math.inf
+
+
+def test_two_parameters_with_nothing_matchable_name_every_observation_impossible():
+    """Two squeals far below F_crit: even at A x2 and delta_mu x2 (F = 72 N, F_crit / 2)
+    both stay stable; both are impossible and the worst margin is that corner's,
+    72 / (F_crit(10 km/h) / 2) - 1, the larger of the two worst ones."""
+    obs = [O(1, R10, True, pressure=0.1e6), O(2, R3, True, pressure=0.1e6)]
+    cal = C.calibrate(obs, _area_dmu_space())
+    assert cal.impossible == [0, 1] and cal.conflicting == [] and cal.verdict_matched == [False, False]
+    assert cal.worst_margin == pytest.approx(72.0 / (_fc(R10) / 2) - 1, rel=1e-6)
+    assert cal.values == pytest.approx({"A_piston": 7.2e-4, "delta_mu": 2 * DEFAULT.delta_mu}, rel=1e-6)
+
+
+def test_the_frequency_search_starts_from_the_scan_point_nearest_the_frequency():
+    """At 3 km/h the least-stable mode jumps from 77 Hz to 233 Hz once F passes about
+    768 N (A about 5.12e-4). Squeal at 1.5 MPa with 233 Hz, quiet where F_crit / P = 7e-4:
+    the verdicts alone balance at A* = 2 / (1/A1 + 1/7e-4) (77 Hz mode); half their
+    margin allows A up to 7e-4 (1 - t*/2), inside the 233 Hz regime, which only the scan
+    points reach (the 77 Hz mode's frequency barely moves with A)."""
+    fc3 = _fc(R3)
+    A1, Aq = fc3 / 1.5e6, 7.0e-4
+    obs = [O(1, R3, True, pressure=1.5e6, frequency=233.0), O(2, R3, False, pressure=fc3 / Aq)]
+    A_star = 2.0 / (1 / A1 + 1 / Aq)
+    t_star = A_star / A1 - 1
+    assert linear.spectrum(1.5e6 * A_star, R3, DEFAULT).frequency < 80       # where the verdicts put it
+    cal = C.calibrate(obs, _area_space())
+    A = cal.values["A_piston"]
+    assert 5.12e-4 < A <= Aq * (1 - t_star / 2) * (1 + 1e-6)
+    assert cal.predictions[0].frequency == pytest.approx(233.0, abs=0.1)
+    assert cal.frequency_matched == [True, None] and cal.verdict_matched == [True, True]
+    assert cal.worst_margin == pytest.approx(1 - A / Aq, rel=1e-6)
+    assert cal.worst_margin >= 0.5 * t_star * (1 - 1e-6)
+
+
+def _undetermined_free_pair(a_scale, b_scale):
+    """A pressure squeal with P A / Fc = a_scale and a quiet drag given as a force
+    F = b_scale Fc: J per ln(A_piston, delta_mu) is [[a, a], [0, -b]] (by hand)."""
+    fc3, fc10 = _fc(R3), _fc(R10)
+    obs = [O(1, R3, True, pressure=a_scale * fc3 / 3.6e-4), O(2, R10, False, force=b_scale * fc10)]
+    return _ident_cal(obs, ["A_piston", "delta_mu"], {"A_piston": 3.6e-4, "delta_mu": DEFAULT.delta_mu}, {})
+
+
+@pytest.mark.parametrize("a, b", [(0.4, 0.3), (3.0, 5.0)])
+def test_identifiability_of_a_determined_pair_at_small_and_large_sensitivities(a, b):
+    """The condition number and the correlation -a / sqrt(a^2 + b^2) of J = [[a, a],
+    [0, -b]] (hand-derived) hold whether J's entries are below 1 (largest singular value
+    < 1: still nothing undetermined) or above it (J^T J's inverse below 1)."""
+    out = C.identifiability(_undetermined_free_pair(a, b))
+    sv = np.linalg.svd(np.array([[a, a], [0.0, -b]]), compute_uv=False)
+    assert out["condition_number"] == pytest.approx(sv[0] / sv[1], rel=1e-5)
+    r = -a / math.sqrt(a * a + b * b)
+    assert np.array(out["correlation"]) == pytest.approx(np.array([[1.0, r], [r, 1.0]]), rel=1e-5)
+    assert out["undetermined"] == []
+
+
+def test_undetermined_means_small_relative_to_the_largest_singular_value():
+    """J = [[3, 3], [0, -0.002]]: singular values 4.24 and 0.0014, i.e. 3.3e-4 of the
+    largest (below UNDETERMINED = 1e-3 of it, though above 1e-3 / 4.24 in absolute terms):
+    the difference direction is undetermined and the product is named as the one
+    determined combination."""
+    out = C.identifiability(_undetermined_free_pair(3.0, 0.002))
+    sv = np.linalg.svd(np.array([[3.0, 3.0], [0.0, -0.002]]), compute_uv=False)
+    assert 1e-3 / sv[0] < sv[1] < 1e-3 * sv[0]
+    (text,) = out["undetermined"]
+    assert text.endswith("only the combination A_piston * delta_mu is determined")
+
+
+def test_identifiability_of_a_parameter_whose_value_is_zero_steps_in_absolute_terms():
+    """c6 = 0 cannot be stepped relatively (0 * (1 +- h)): it is stepped by 1e-4 in its
+    own unit and its column is d m / d c6 (not per ln). The condition number is that of J
+    with that column, computed here by finite differences of F_crit with a wider step."""
+    base = DEFAULT.with_values(c6=0.0)
+    fa, fb = _fc(R3, base), _fc(R10, base)
+    obs = [O(1, R3, True, pressure=1.5 * fa / 3.6e-4), O(2, R10, False, force=0.6 * fb)]
+    sp = C.make_space(["A_piston", "c6"], {"c6": (0.0, 10.0)}, base)
+    preds = [C.predict(base, o) for o in obs]
+    cal = C.Calibration(sp, obs, {"A_piston": 3.6e-4, "c6": 0.0}, base, preds, [True, True],
+                        [None, None], [None, None], [], [], 0.1)
+    out = C.identifiability(cal)
+    h = 1e-3
+    d = [(_fc(r, base.with_values(c6=h)) - _fc(r, base.with_values(c6=-h))) / (2 * h) for r in (R3, R10)]
+    F = [1.5 * fa, 0.6 * fb]
+    # m = s (F / Fc - 1): d m / d c6 = -s F / Fc^2 dFc/dc6; d m / d ln A = s F / Fc for the pressure one
+    J = np.array([[F[0] / fa, -F[0] / fa ** 2 * d[0]], [0.0, F[1] / fb ** 2 * d[1]]])
+    sv = np.linalg.svd(J, compute_uv=False)
+    assert out["condition_number"] == pytest.approx(sv[0] / sv[1], rel=2e-3)
+    assert out["undetermined"] == []
+
+
+def test_identifiability_of_three_parameters_divides_by_the_smallest_singular_value():
+    """A_piston, delta_mu and omega_s with three observations: per ln p the columns are
+    F/Fc (A, pressure observation only), s F / Fc (delta_mu: F_crit ~ 1/delta_mu) and
+    -s F / Fc d ln Fc / d ln omega_s (speed-dependent, by finite differences here); the condition number is
+    the largest over the smallest of J's three singular values."""
+    rpms = (R3, R10, 150.0)
+    fcs = [_fc(r) for r in rpms]
+    obs = [O(1, R3, True, pressure=1.2 * fcs[0] / 3.6e-4), O(2, R10, False, force=0.8 * fcs[1]),
+           O(3, 150.0, True, force=1.1 * fcs[2])]
+    out = C.identifiability(_ident_cal(obs, ["A_piston", "delta_mu", "omega_s"],
+                                       {"A_piston": 3.6e-4, "delta_mu": DEFAULT.delta_mu,
+                                        "omega_s": DEFAULT.omega_s}, {}))
+    h = 1e-3
+    e = [(math.log(_fc(r, DEFAULT.with_values(omega_s=DEFAULT.omega_s * (1 + h))))
+          - math.log(_fc(r, DEFAULT.with_values(omega_s=DEFAULT.omega_s * (1 - h))))) / (2 * h) for r in rpms]
+    s, q = [1, -1, 1], [1.2, 0.8, 1.1]
+    J = np.array([[q[0] if i == 0 else 0.0, s[i] * q[i], -s[i] * q[i] * e[i]] for i in range(3)])
+    sv = np.linalg.svd(J, compute_uv=False)
+    assert sv[2] > 1e-3 * sv[0]
+    assert out["condition_number"] == pytest.approx(sv[0] / sv[2], rel=2e-3)
+    assert out["undetermined"] == []
+
+
+def test_identifiability_correlation_of_a_parameter_nothing_depends_on_is_zero_not_nan():
+    """A_piston with force observations only: its column of J is 0; its correlation with
+    delta_mu is reported as 0 (and its own as 0), not as NaN from 0 / 0."""
+    fc = _fc(R10)
+    obs = [O(1, R10, True, force=1.2 * fc), O(2, R10, False, force=0.7 * fc)]
+    out = C.identifiability(_ident_cal(obs, ["A_piston", "delta_mu"],
+                                       {"A_piston": 3.6e-4, "delta_mu": DEFAULT.delta_mu}, {}))
+    assert np.array(out["correlation"]) == pytest.approx(np.array([[0.0, 0.0], [0.0, 1.0]]), abs=1e-9)
