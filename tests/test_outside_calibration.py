@@ -1026,3 +1026,21 @@ def test_identifiability_correlation_of_a_parameter_nothing_depends_on_is_zero_n
     out = C.identifiability(_ident_cal(obs, ["A_piston", "delta_mu"],
                                        {"A_piston": 3.6e-4, "delta_mu": DEFAULT.delta_mu}, {}))
     assert np.array(out["correlation"]) == pytest.approx(np.array([[0.0, 0.0], [0.0, 1.0]]), abs=1e-9)
+
+
+def test_identifiability_of_infinite_margins_leaves_every_parameter_undetermined():
+    """Undamped brake (F_crit = 0 at every speed): every margin is +inf whatever the
+    parameters, so their differences (inf - inf) carry nothing: J counts as 0, the
+    condition number is inf (not nan) and each parameter alone is named undetermined."""
+    undamped = DEFAULT.with_values(c1=0.0, c2=0.0, c3=0.0, c4=0.0, c5=0.0, c6=0.0)
+    obs = [O(1, 25.0, True, pressure=1.0e6), O(2, 83.0, True, force=100.0)]
+    sp = C.make_space(["A_piston", "delta_mu"], {}, undamped)
+    preds = [C.predict(undamped, o) for o in obs]
+    cal = C.Calibration(sp, obs, {"A_piston": 3.6e-4, "delta_mu": DEFAULT.delta_mu}, undamped, preds,
+                        [True, True], [None, None], [None, None], [], [], math.inf)
+    with np.errstate(invalid="ignore"):
+        out = C.identifiability(cal)
+    assert out["condition_number"] == math.inf
+    assert out["undetermined"] == [
+        "the observations do not tell apart the changes along A_piston x1.105 (every margin stays the same)",
+        "the observations do not tell apart the changes along delta_mu x1.105 (every margin stays the same)"]
