@@ -1044,3 +1044,19 @@ def test_identifiability_of_infinite_margins_leaves_every_parameter_undetermined
     assert out["undetermined"] == [
         "the observations do not tell apart the changes along A_piston x1.105 (every margin stays the same)",
         "the observations do not tell apart the changes along delta_mu x1.105 (every margin stays the same)"]
+
+
+def test_two_parameter_search_is_at_least_as_good_as_a_known_feasible_set():
+    """The paper's drags plus a quiet drag of 705 N at 150 rpm, omega_s and A_piston free:
+    at the base omega_s and the paper's optimum area every verdict holds with worst margin
+    min(t, 1 - 705 / F_crit(150 rpm)) (computed here), so the search's maximum may not be
+    below that (started from the wrong scan points it ends near 0.007)."""
+    A, t = _paper_optimum()
+    lower = min(t, 1 - 705.0 / _fc(150.0))
+    assert lower > 0.1
+    obs = _paper() + [O(4, 150.0, False, force=705.0)]
+    cal = C.calibrate(obs, C.make_space(["omega_s", "A_piston"], {}, DEFAULT))
+    assert cal.verdict_matched == [True] * 4
+    assert cal.worst_margin >= lower - 1e-9
+    signed = [o.sign * pr.margin for o, pr in zip(cal.observations, cal.predictions)]
+    assert min(signed) == pytest.approx(cal.worst_margin, rel=1e-9)
