@@ -1060,3 +1060,19 @@ def test_two_parameter_search_is_at_least_as_good_as_a_known_feasible_set():
     assert cal.worst_margin >= lower - 1e-9
     signed = [o.sign * pr.margin for o, pr in zip(cal.observations, cal.predictions)]
     assert min(signed) == pytest.approx(cal.worst_margin, rel=1e-9)
+
+
+def test_two_free_parameters_on_a_brake_unstable_at_rest_give_an_answer_not_a_linalg_error():
+    """No damping (F_crit = 0 at every A_piston and delta_mu): the squeal is matched with an
+    infinite margin and the quiet drag is impossible; the searches have no slope to follow
+    (L-BFGS-B's finite differences of an infinite margin stepped to NaN parameters and
+    calibrate raised LinAlgError), and no RuntimeWarning is printed on the way."""
+    import warnings
+
+    undamped = DEFAULT.with_values(c1=0.0, c2=0.0, c3=0.0, c4=0.0, c5=0.0, c6=0.0)
+    obs = [O(1, 25.0, True, pressure=1.0e6), O(2, 83.0, False, force=100.0)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        cal = C.calibrate(obs, C.make_space(["A_piston", "delta_mu"], {}, undamped))
+    assert cal.verdict_matched == [True, False] and cal.impossible == [1]
+    assert cal.worst_margin == -math.inf

@@ -425,6 +425,8 @@ def calibrate(obs: Sequence[Observation], space: Space,
         def maximin(idx, x0):
             """SLSQP on (x, t): max t subject to s_i m_i(x) >= t for i in idx."""
             t0 = float(np.min(sm(np.asarray(x0), idx)))
+            if not math.isfinite(t0):  # an infinite margin (F_crit = 0): nothing to climb
+                return np.asarray(x0, dtype=float), t0
             z = _slsqp(lambda z: -z[k], lambda z: sm(z, idx) - z[k], np.append(x0, t0), k)
             x = np.clip(z[:k], 0.0, 1.0)
             t = float(np.min(sm(x, idx)))
@@ -457,7 +459,14 @@ def calibrate(obs: Sequence[Observation], space: Space,
         for i in range(n):
             if best_alone[i] <= 0:
                 j = int(np.argmax(S[:, i]))
-                f = lambda z: -float(margins(space.params(z), [obs[i]])[0])
+                # clipped: where F_crit = 0 the margin is infinite, and finite differences of
+                # inf are NaN (|margin| <= 1e6 keeps every meaningful margin as it is)
+                f = lambda z: -min(max(float(margins(space.params(z), [obs[i]])[0]), -1e6), 1e6)
+                if not math.isfinite(best_alone[i]):
+                    # an infinite margin at the best scan point (F_crit = 0: unstable at rest,
+                    # e.g. no damping): there is no slope to follow, and L-BFGS-B's finite
+                    # differences of inf stepped to NaN parameters (a LinAlgError)
+                    continue
                 from scipy.optimize import minimize
                 r = minimize(f, xs[j], method="L-BFGS-B", bounds=[(0.0, 1.0)] * k,
                              options={"maxiter": 40, "eps": 1e-6})
