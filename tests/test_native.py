@@ -531,10 +531,8 @@ def test_twin_rollback_and_serialized_state_repeat_a_run_bit_for_bit(native_fmu)
 
 
 def test_forty_refuse_reset_cycles_are_clean_under_valgrind(native_fmu, tmp_path):
-    valgrind = shutil.which("valgrind") or ("/usr/bin/valgrind" if os.path.exists("/usr/bin/valgrind")
-                                            else None)
-    if valgrind is None:
-        pytest.skip("valgrind is not installed")
+    from memcheck import memcheck
+
     host = importers.compile_c_host(tmp_path / "host")
     # refused at fmi2SetReal and at fmi2ExitInitializationMode; refused at fmi2SetReal, then
     # 100 steps (stuck linings: F > 0 at zero disc speed) with the live eigenvalues read
@@ -544,12 +542,7 @@ def test_forty_refuse_reset_cycles_are_clean_under_valgrind(native_fmu, tmp_path
         args = importers.c_host_command(native_fmu, start, 0.01, 1e-4,
                                         outputs=ACC + ["growth_rate", "brake_torque"], host=host,
                                         workdir=tmp_path / str(k), options=["--cycles", "40"])
-        proc = subprocess.run(["env", "-i", valgrind, "--error-exitcode=99", "--leak-check=full",
-                               "--errors-for-leak-kinds=definite,indirect", *args],
-                              capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        assert proc.stdout.split() == ["cycles", "40", "refused", str(refusals)]
-        assert "ERROR SUMMARY: 0 errors" in proc.stderr
+        assert memcheck(args).stdout.split() == ["cycles", "40", "refused", str(refusals)]
 
 
 def test_c_host_runs_the_twin_in_a_clean_environment(native_fmu, runner, tmp_path):

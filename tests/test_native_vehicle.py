@@ -300,12 +300,10 @@ def test_forty_refuse_reset_cycles_are_clean_under_valgrind(native_vehicle_fmu, 
     """The vehicle's C code under valgrind memcheck in a bare environment, as the brake twin's
     (test_native.py): refused sets and a refused initialization, then stopping runs to the
     end, each followed by fmi2Reset, 40 times on one instance; no error, no leak."""
+    from memcheck import memcheck
+
     from harness.simulation import importers
 
-    valgrind = shutil.which("valgrind") or ("/usr/bin/valgrind" if os.path.exists("/usr/bin/valgrind")
-                                            else None)
-    if valgrind is None:
-        pytest.skip("valgrind is not installed")
     host = importers.compile_c_host(tmp_path / "host")
     # a NaN input refused at fmi2SetReal and a negative mass at fmi2ExitInitializationMode (2
     # per cycle, no run); an infinite torque refused at fmi2SetReal, then 0.5 s of braking on
@@ -317,12 +315,7 @@ def test_forty_refuse_reset_cycles_are_clean_under_valgrind(native_vehicle_fmu, 
         args = importers.c_host_command(native_vehicle_fmu, start, 0.5, 1e-3,
                                         outputs=list(REAL_OUTPUTS), host=host,
                                         workdir=tmp_path / str(k), options=["--cycles", "40"])
-        proc = subprocess.run(["env", "-i", valgrind, "--error-exitcode=99", "--leak-check=full",
-                               "--errors-for-leak-kinds=definite,indirect", *args],
-                              capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        assert proc.stdout.split() == ["cycles", "40", "refused", str(refusals)]
-        assert "ERROR SUMMARY: 0 errors" in proc.stderr
+        assert memcheck(args).stdout.split() == ["cycles", "40", "refused", str(refusals)]
 
 
 # --------------------------------------------------------------------------- the closed loop
