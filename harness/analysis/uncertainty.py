@@ -131,7 +131,7 @@ def grid_values(values: Sequence[float] | None, default: Sequence[float], what: 
     if arr.size == 0:
         raise UsageError(f"the {what} grid is empty")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise UsageError(f"the {what} grid must hold finite values > 0, got {list(arr)!r}")
+        raise UsageError(f"the {what} grid must hold finite values > 0, got {arr.tolist()!r}")
     return arr
 
 
