@@ -155,7 +155,7 @@ def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
         names = list(data["covariance"]["names"])
         matrix = np.asarray(data["covariance"]["matrix"], dtype=float)
         values = {k: float(v) for k, v in data["parameters"].items()}
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise UsageError(f"{path}: not a friction fit (need parameters and covariance.names/"
                          f"matrix as written by discbrake fit-friction): {exc}") from None
     if matrix.shape != (len(names), len(names)) or not np.all(np.isfinite(matrix)):
