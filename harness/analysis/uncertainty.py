@@ -265,6 +265,12 @@ def y_block(p: Parameters) -> YBlock:
     J0 = np.array(physics.jacobian(0.0, Omega, p))
     J1 = np.array(physics.jacobian(1.0, Omega, p))
     n1 = physics.negative_damping(1.0, Omega, p)
+    if not n1 > 0:
+        # no friction slope (delta_mu = 0): D, where the negative damping enters, is the
+        # same for every slope, so it is taken from the same brake with delta_mu = 1
+        ref = p.with_values(delta_mu=1.0)
+        J1 = np.array(physics.jacobian(1.0, Omega, ref))
+        n1 = physics.negative_damping(1.0, Omega, ref)
     y, x = np.array(Y_INDEX), np.array(X_INDEX)
     if np.any(J0[np.ix_(y, x)]) or np.any(J0[np.ix_(x, y)]) or not np.array_equal(
             J0[np.ix_(x, x)], J1[np.ix_(x, x)]):
