@@ -961,3 +961,14 @@ def test_a_brake_without_a_stribeck_drop_is_stable_with_infinite_critical_force(
     assert np.all(np.isinf(res.f_crit)) and np.all(np.isinf(res.deterministic))
     assert res.nominal_count.tolist() == [[0, 0], [0, 0]]
     assert res.count_hist[0].tolist() == [[4, 4], [4, 4]]
+
+
+def test_varied_parameter_with_zero_covariance_stays_at_its_value():
+    """A fit without mu_c has a zero mu_c row; varying mu_c alone must leave it at the
+    base value (no spread), not fail to factorize a zero matrix (LinAlgError)."""
+    cov = np.zeros((3, 3))
+    cov[1:, 1:] = [[1e-6, 0.0], [0.0, 1.0]]
+    s = unc.draw_samples(3, 1, {"mu_c": 1.0}, DEFAULT, covariance=cov)
+    np.testing.assert_array_equal(s.values["mu_c"], np.full(3, DEFAULT.mu_c))
+    np.testing.assert_array_equal(s.values["omega_s"], np.full(3, DEFAULT.omega_s))
+    assert s.sd == {"mu_c": 0.0}

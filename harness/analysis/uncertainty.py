@@ -225,8 +225,10 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters,
         on = [j for j, name in enumerate(FIT_PARAMETERS) if name in sd]
         L = np.zeros_like(cov)
         sub = cov[np.ix_(on, on)]
-        # a jitter of 1e-15 of the scale keeps a semi-definite matrix factorizable
-        L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * np.max(np.abs(sub)))
+        scale = float(np.max(np.abs(sub))) if on else 0.0
+        if scale > 0:  # an all-zero block (no spread for what is varied) leaves L at 0
+            # a jitter of 1e-15 of the scale keeps a semi-definite matrix factorizable
+            L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * scale)
         dz = z @ L.T
         sd = {FIT_PARAMETERS[j]: float(math.sqrt(max(cov[j, j], 0.0))) for j in on}
         for j, name in enumerate(FIT_PARAMETERS):
