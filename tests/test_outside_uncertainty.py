@@ -593,6 +593,8 @@ def test_wilson_interval_ends_are_exact_at_zero_and_all():
     assert lo[0] == 0.0 and hi[1] == 1.0
     assert hi[0] == pytest.approx(z * z / (10 + z * z), rel=1e-12)
     assert lo[1] == pytest.approx(10 / (10 + z * z), rel=1e-12)
+    # at n = 3 the formula leaves 5.6e-17 for k = 0: the end is set, not computed
+    assert unc.wilson_interval(0, 3)[0] == 0.0
     lo, hi = unc.wilson_interval(1, 1)
     assert hi == 1.0 and lo == pytest.approx(1 / (1 + z * z), rel=1e-12)
 
@@ -972,3 +974,184 @@ def test_varied_parameter_with_zero_covariance_stays_at_its_value():
     np.testing.assert_array_equal(s.values["mu_c"], np.full(3, DEFAULT.mu_c))
     np.testing.assert_array_equal(s.values["omega_s"], np.full(3, DEFAULT.omega_s))
     assert s.sd == {"mu_c": 0.0}
+
+
+# --------------------------------------------------------------------------- second batch: survivors
+
+def _bump_block(k, a, onset=None):
+    """y-block [[-a, n], [k - n, -a]] (+ optionally a mode -onset + n): real part of the
+    pair -a + sqrt(n (k - n)) where n (k - n) > 0, else -a; the other modes at -1."""
+    A0 = np.diag([-a, -a, -1.0, -1.0, -1.0, -1.0])
+    A0[1, 0] = k
+    D = np.zeros((6, 6))
+    D[0, 1], D[1, 0] = 1.0, -1.0
+    if onset is not None:
+        A0[2, 2], D[2, 2] = -onset, 1.0
+    return unc.YBlock(A0, D, 0, -1.0)
+
+
+def test_critical_negative_damping_of_a_bump_is_its_first_crossing():
+    """Growth -0.5 + sqrt(n (2 - n)) is > 0 only on (0.134, 1.866) and never again: the
+    first bracket [0, 1] holds the onset 1 - sqrt(0.75); widening the bracket first (or
+    asking for growth > 1) would miss the bump and report no instability."""
+    n_star = unc.critical_negative_damping(_bump_block(2.0, 0.5))
+    assert n_star == pytest.approx(1 - math.sqrt(0.75), abs=1e-10)
+
+
+def test_critical_negative_damping_refuses_a_narrow_bump_below_the_root():
+    """A bump positive only on (0.0035, 0.0055) and a mode turning unstable at 0.9: brentq
+    finds 0.9, and the 400-point check below it must see the bump at n = 0.0045."""
+    blk = _bump_block(0.009, math.sqrt(0.009 ** 2 / 4 - 1e-6), onset=0.9)
+    g, _ = unc.batched_growth(blk, np.array([0.0045, 0.0184, 0.5, 0.95]))
+    assert g[0] > 0 > g[1] and g[2] < 0 < g[3]
+    with pytest.raises(RuntimeError) as e:
+        unc.critical_negative_damping(blk)
+    assert str(e.value) == "the growth rate crosses zero more than once below n*"
+
+
+def test_sample_without_friction_slope_raises_no_division_warning():
+    """F_crit = n* / n1 at n1 = 0 is inf without a RuntimeWarning printed to the user."""
+    import warnings
+
+    values = {"mu_c": np.array([0.27, 0.27]), "delta_mu": np.array([0.0, DEFAULT.delta_mu]),
+              "omega_s": np.array([DEFAULT.omega_s] * 2)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (r,) = unc.chunk_kernels([unc.ChunkTask(values, DEFAULT, (400.0,), (25.0,))])
+    assert r["f_crit"][0, 0] == math.inf
+    assert r["f_crit"][1, 0] == pytest.approx(488.46, abs=0.01)
+
+
+def test_integer_covariance_is_not_truncated():
+    """An integer covariance (variance 2 of omega_s) gives sd sqrt(2), not a Cholesky
+    factor truncated to the integer 1."""
+    cov = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 2]])
+    s = unc.draw_samples(4, 3, {"omega_s": 1.0}, DEFAULT.with_values(omega_s=30.0), covariance=cov)
+    z = np.random.default_rng(3).standard_normal((4, 3))
+    np.testing.assert_allclose(s.values["omega_s"], 30.0 + math.sqrt(2) * z[:, 2], rtol=1e-12)
+    assert s.sd == {"omega_s": pytest.approx(math.sqrt(2))}
+
+
+def test_covariance_with_nothing_varied_keeps_the_base():
+    """sd = {} with a covariance: no parameter moves (an empty block, not a crash)."""
+    s = unc.draw_samples(3, 1, {}, DEFAULT, covariance=np.eye(3) * 1e-6)
+    for n in FIT:
+        np.testing.assert_array_equal(s.values[n], np.full(3, getattr(DEFAULT, n)))
+    assert s.sd == {}
+
+
+def test_slow_stribeck_velocity_below_one_rad_per_s_is_valid():
+    """omega_s = 0.5 rad/s is physical (> 0): its draws are kept, not refused."""
+    s = unc.draw_samples(3, 1, {"omega_s": 0.0}, DEFAULT.with_values(omega_s=0.5))
+    assert s.values["omega_s"].tolist() == [0.5] * 3
+
+
+def test_integer_grids_come_back_as_floats():
+    """[400, 500] (ints) is returned as a float array, like the default grid."""
+    g = unc.grid_values([400, 500], (300.0,), "force")
+    assert g.dtype == np.float64 and g.tolist() == [400.0, 500.0]
+
+
+def test_spread_value_with_a_capital_exponent():
+    """1E-3 is a number: 'mu_c=1E-3abs' is 0.001, not a parse error."""
+    assert unc.parse_spread("mu_c=1E-3abs")["mu_c"] == 0.001
+
+
+def test_covariance_with_a_null_entry_is_a_usage_error(tmp_path):
+    """A null in the matrix is refused as not finite (a UsageError, not a TypeError)."""
+    path = _write_fit(tmp_path, ["mu_c"], [[None]], {})
+    with pytest.raises(UsageError, match="the covariance must be a finite 1x1 matrix"):
+        unc.read_covariance(path)
+
+
+def test_negative_eigenvalue_floor_is_one_e_minus_twelve_for_small_matrices():
+    """For a matrix of scale < 1 the floor is -1e-12 absolute: -1.5e-12 is refused."""
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        path = _write_fit(Path(d), ["mu_c", "delta_mu"], [[1e-6, 0.0], [0.0, -1.5e-12]], {})
+        with pytest.raises(UsageError, match="not positive semi-definite"):
+            unc.read_covariance(path)
+
+
+def test_sample_std_of_two_samples_is_the_ddof_one_formula():
+    """Two samples: std = |a - b| / sqrt(2) (ddof = 1), not 0."""
+    res = _mc(n=2)
+    res.f_crit = np.array([[1.0, 5.0], [3.0, 5.0]])
+    np.testing.assert_allclose(res.f_crit_stats()["std"], [math.sqrt(2), 0.0], rtol=1e-15)
+
+
+def test_monte_carlo_defaults_are_2000_samples_seed_0_and_the_paper_grid():
+    """Without n_samples/seed: 2000 draws of seed 0; forces/speeds None: Table 3's grid."""
+    res = unc.monte_carlo(base=DEFAULT, scheduler="serial", forces=[500.0], speeds=[25.0])
+    assert res.samples.n == 2000 and res.samples.seed == 0
+    z = np.random.default_rng(0).standard_normal((2000, 3))
+    np.testing.assert_array_equal(res.samples.values["delta_mu"],
+                                  DEFAULT.delta_mu + SE["delta_mu"] * z[:, 1])
+    res = unc.monte_carlo(2, 1, base=DEFAULT, scheduler="serial", forces=None, speeds=None)
+    assert res.probability.shape == (8, 9)
+
+
+@pytest.mark.parametrize("confidence", [0.0, 1.0, 1.5])
+def test_monte_carlo_checks_the_confidence_before_sampling(confidence):
+    """A bad confidence is reported first, before the sample count is even looked at."""
+    with pytest.raises(UsageError) as e:
+        _mc(n=0, confidence=confidence)
+    assert str(e.value) == f"confidence must be between 0 and 1, got {confidence!r}"
+
+
+def test_confirm_chunk_marginal_band_is_zero_tol_not_the_sweep_s(monkeypatch):
+    """linear growth +0.1 1/s (inside the sweep's 0.277 marginal band, outside ZERO_TOL)
+    with a growing run agrees: the check uses rate threshold 0 on both sides."""
+    import harness.analysis.time_domain as td
+    import harness.simulation.fmu as fmu
+
+    monkeypatch.setattr(fmu, "FMURunner", _StubRunner)
+    monkeypatch.setattr(td, "run_verdict", _stub_run_verdict([]))
+    rows = unc.confirm_chunk([unc.ConfirmItem(0, 700.0, 25.0, (), 0.1, True, p=DEFAULT)],
+                             unc.ConfirmSettings("z.fmu"))
+    assert rows[0]["agree"] is True
+
+
+def _recording_map_chunks(monkeypatch):
+    """Wrap engine.map_chunks: record the options, run the chunks serially in process."""
+    from harness.simulation import engine
+
+    real = engine.map_chunks
+    seen = []
+
+    def fake(func, items, workers=None, chunk_size=None, progress=True, desc="cells",
+             scheduler=None, **kw):
+        seen.append(dict(workers=workers, progress=progress, desc=desc, scheduler=scheduler))
+        return real(func, items, chunk_size=chunk_size, progress=False, scheduler="serial", **kw)
+
+    monkeypatch.setattr(engine, "map_chunks", fake)
+    return seen
+
+
+def test_monte_carlo_passes_scheduler_workers_and_progress_to_the_engine(monkeypatch):
+    """The user's scheduler, workers and progress choice reach the engine, with the bar
+    labelled 'sample chunks'; by default no bar is shown."""
+    seen = _recording_map_chunks(monkeypatch)
+    _mc(n=2, scheduler="dask-local:3", workers=3, progress=True)
+    _mc(n=2, scheduler=None)
+    assert seen == [dict(workers=3, progress=True, desc="sample chunks", scheduler="dask-local:3"),
+                    dict(workers=None, progress=False, desc="sample chunks", scheduler=None)]
+
+
+def test_confirm_passes_scheduler_workers_and_progress_to_the_engine(monkeypatch):
+    """confirm hands its options to the engine, the bar labelled 'FMU runs'; no bar by
+    default."""
+    import harness.analysis.time_domain as td
+    import harness.simulation.fmu as fmu
+
+    monkeypatch.setattr(fmu, "FMURunner", _StubRunner)
+    monkeypatch.setattr(td, "run_verdict", _stub_run_verdict([]))
+    seen = _recording_map_chunks(monkeypatch)
+    items = [unc.ConfirmItem(0, 700.0, 25.0, (), 1.0, True, p=DEFAULT)]
+    unc.confirm(items, unc.ConfirmSettings("w.fmu"), scheduler="tcp://h:1", workers=4,
+                progress=True)
+    unc.confirm(items, unc.ConfirmSettings("w.fmu"))
+    assert seen == [dict(workers=4, progress=True, desc="FMU runs", scheduler="tcp://h:1"),
+                    dict(workers=None, progress=False, desc="FMU runs", scheduler=None)]
