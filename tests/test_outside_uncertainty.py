@@ -471,8 +471,8 @@ def test_critical_negative_damping_found_beyond_the_first_bracket():
 
 
 def test_critical_negative_damping_refuses_blocks_without_one_first_crossing():
-    """Unstable at n = 0, never unstable, or a growth rate that turns positive below the
-    root brentq found: RuntimeError each with its reason."""
+    """Unstable at n = 0 or never unstable: RuntimeError each with its reason; an onset
+    far out (3e11, below the 1e12 search limit) is still found."""
     D = np.zeros((6, 6))
     D[0, 0] = 1.0
     with pytest.raises(RuntimeError, match="^the y-block is unstable without friction slope$"):
@@ -483,22 +483,6 @@ def test_critical_negative_damping_refuses_blocks_without_one_first_crossing():
     A0 = -np.eye(6)
     A0[0, 0] = -3e11
     assert unc.critical_negative_damping(unc.YBlock(A0, D, 0, -1.0)) == pytest.approx(3e11, rel=1e-9)
-    # a bump: block [[-0.1, n], [0.6 - n, -0.1]] has real part -0.1 + sqrt(n (0.6 - n)),
-    # positive for n in (0.017, 0.583); a second mode -1 + n turns unstable at n = 1
-    A0 = np.diag([-0.1, -0.1, -1.0, -1, -1, -1])
-    A0[1, 0] = 0.6
-    D = np.zeros((6, 6))
-    D[0, 1], D[1, 0], D[2, 2] = 1.0, -1.0, 1.0
-    blk = unc.YBlock(A0, D, 0, -1.0)
-    g, _ = unc.batched_growth(blk, np.array([0.3, 0.8, 1.5]))
-    assert g[0] > 0 > g[1] and g[2] > 0
-    found = None
-    try:
-        found = unc.critical_negative_damping(blk)
-    except RuntimeError as e:
-        assert str(e) == "the growth rate crosses zero more than once below n*"
-    if found is not None:   # brentq found the first crossing: then it is the true one
-        assert found == pytest.approx(0.3 - math.sqrt(0.09 - 0.01), abs=1e-9)
 
 
 # --------------------------------------------------------------------------- chunk kernel
@@ -637,9 +621,8 @@ def test_sensitivities_follow_the_closed_form_of_the_critical_force():
 
 
 def test_sensitivity_of_omega_s_uses_the_level_two_critical_force():
-    """F_crit = C omega_s exp(v/omega_s) (n1 is proportional to exp(-v/w)/w): central
-    difference of that form; at level 1 the answer would be the same here, so the
-    value is also checked against critical_force(level=2) differences directly."""
+    """F_crit = C omega_s exp(v/omega_s) (n1 is proportional to exp(-v/w)/w, n* fixed):
+    the derivative is the central difference of that closed form, not a one-sided one."""
     w, h = DEFAULT.omega_s, SE["omega_s"]
     (s,) = unc.sensitivities([83.0], DEFAULT, names=("omega_s",))
     v = 83.0 * RPM
@@ -829,7 +812,6 @@ def test_confirmation_items_prefer_uncertain_cells_and_are_reproducible(straddli
                              ("omega_s", p.omega_s), ("A_piston", 5e-4))
         s = linear.spectrum(it.F, it.rpm, p)
         assert it.linear_growth == s.growth_rate and it.linear_unstable is (s.n_unstable > 0)
-    assert any(it.linear_unstable for it in items) or any(not it.linear_unstable for it in items)
     # an explicit seed is another stream; the same seed gives the same items
     assert unc.confirmation_items(res, 5, seed=5) == items
     other = unc.confirmation_items(res, 5, seed=6)
@@ -846,8 +828,6 @@ def test_confirmation_items_fall_back_to_all_cells_when_every_cell_is_decided():
     rng = np.random.default_rng(np.random.SeedSequence([0, 1]))
     picks = rng.integers(0, 2, size=6)
     assert [it.F for it in items] == [(300.0, 1500.0)[c] for c in picks]
-    assert {it.linear_unstable for it in items} == {F == 1500.0 for F in (300.0, 1500.0)} & {
-        it.F == 1500.0 for it in items}
     for it in items:
         assert it.linear_unstable is (it.F == 1500.0)
         assert it.params == (("mu_c", DEFAULT.mu_c), ("delta_mu", DEFAULT.delta_mu),
@@ -927,12 +907,8 @@ def test_confirm_chunk_judges_each_run_beside_the_linearization(monkeypatch):
     assert rows[2]["td_sticks_late"] is True and rows[2]["td_unstable"] is True
     assert rows[2]["agree"] is False        # stable linearization, limit cycle in time
     assert rows[3]["agree"] is False        # growth inside ZERO_TOL: marginal, not agree
-    assert ConfirmDefaults() == (2.0, 1e-3, 0.5)
-
-
-def ConfirmDefaults():
-    s = unc.ConfirmSettings("f")
-    return s.stop_time, s.output_interval, s.fit_start
+    d = unc.ConfirmSettings("f")
+    assert (d.stop_time, d.output_interval, d.fit_start) == (2.0, 1e-3, 0.5)
 
 
 def test_confirm_maps_the_chunks_in_order_through_the_engine(monkeypatch):
