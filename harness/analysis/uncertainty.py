@@ -228,7 +228,14 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters,
         scale = float(np.max(np.abs(sub))) if on else 0.0
         if scale > 0:  # an all-zero block (no spread for what is varied) leaves L at 0
             # a jitter of 1e-15 of the scale keeps a semi-definite matrix factorizable
-            L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * scale)
+            try:
+                L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * scale)
+            except np.linalg.LinAlgError:
+                # an eigenvalue read_covariance accepts as rounding (down to -1e-12) but below
+                # the jitter: set the negative eigenvalues to 0, then factor as above
+                w, V = np.linalg.eigh(sub)
+                psd = (V * np.clip(w, 0.0, None)) @ V.T
+                L[np.ix_(on, on)] = np.linalg.cholesky(psd + np.eye(len(on)) * 1e-15 * scale)
         dz = z @ L.T
         sd = {FIT_PARAMETERS[j]: float(math.sqrt(max(cov[j, j], 0.0))) for j in on}
         for j, name in enumerate(FIT_PARAMETERS):
