@@ -1138,13 +1138,15 @@ def test_covariance_accepted_as_rounding_is_also_sampled(tmp_path):
     then sample it (the negative part as 0) instead of failing in the Cholesky factorization."""
     path = _write_fit(tmp_path, ["mu_c", "delta_mu"], [[1e-6, 0.0], [0.0, -1e-13]], {})
     _, cov, _ = unc.read_covariance(path)
-    s = unc.draw_samples(5, 2, unc.parse_spread(None), DEFAULT, covariance=cov)
+    s = unc.draw_samples(5, 2, unc.parse_spread(None, vary=("mu_c", "delta_mu")), DEFAULT,
+                         covariance=cov)
     z = np.random.default_rng(2).standard_normal((5, 3))
+    np.testing.assert_array_equal(s.values["omega_s"], np.full(5, DEFAULT.omega_s))
     # mu_c: sd 1e-3 on its own normal column; delta_mu: no spread beyond the jitter's
     # sqrt(1e-15 * 1e-6) = 3e-11
     np.testing.assert_allclose(s.values["mu_c"] - DEFAULT.mu_c, 1e-3 * z[:, 0], rtol=1e-9)
     np.testing.assert_allclose(s.values["delta_mu"], DEFAULT.delta_mu, rtol=0, atol=1e-9)
-    assert s.sd["delta_mu"] == 0.0 and s.sd["mu_c"] == pytest.approx(1e-3)
+    assert s.sd == {"mu_c": pytest.approx(1e-3), "delta_mu": 0.0}
     # perfectly correlated with a rounding-negative eigenvalue: the two move together
     m = 1e-6 * np.array([[1.0, 1.0], [1.0, 1.0 - 1e-7]])
     path = _write_fit(tmp_path, ["mu_c", "delta_mu"], m, {}, "b.json")
