@@ -131,7 +131,7 @@ def grid_values(values: Sequence[float] | None, default: Sequence[float], what: 
     if arr.size == 0:
         raise UsageError(f"the {what} grid is empty")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise UsageError(f"the {what} grid must hold finite values > 0, got {list(arr)!r}")
+        raise UsageError(f"the {what} grid must hold finite values > 0, got {arr.tolist()!r}")
     return arr
 
 
@@ -155,7 +155,7 @@ def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
         names = list(data["covariance"]["names"])
         matrix = np.asarray(data["covariance"]["matrix"], dtype=float)
         values = {k: float(v) for k, v in data["parameters"].items()}
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise UsageError(f"{path}: not a friction fit (need parameters and covariance.names/"
                          f"matrix as written by discbrake fit-friction): {exc}") from None
     if matrix.shape != (len(names), len(names)) or not np.all(np.isfinite(matrix)):
@@ -225,8 +225,17 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters,
         on = [j for j, name in enumerate(FIT_PARAMETERS) if name in sd]
         L = np.zeros_like(cov)
         sub = cov[np.ix_(on, on)]
-        # a jitter of 1e-15 of the scale keeps a semi-definite matrix factorizable
-        L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * np.max(np.abs(sub)))
+        scale = float(np.max(np.abs(sub))) if on else 0.0
+        if scale > 0:  # an all-zero block (no spread for what is varied) leaves L at 0
+            # a jitter of 1e-15 of the scale keeps a semi-definite matrix factorizable
+            try:
+                L[np.ix_(on, on)] = np.linalg.cholesky(sub + np.eye(len(on)) * 1e-15 * scale)
+            except np.linalg.LinAlgError:
+                # an eigenvalue read_covariance accepts as rounding (down to -1e-12) but below
+                # the jitter: set the negative eigenvalues to 0, then factor as above
+                w, V = np.linalg.eigh(sub)
+                psd = (V * np.clip(w, 0.0, None)) @ V.T
+                L[np.ix_(on, on)] = np.linalg.cholesky(psd + np.eye(len(on)) * 1e-15 * scale)
         dz = z @ L.T
         sd = {FIT_PARAMETERS[j]: float(math.sqrt(max(cov[j, j], 0.0))) for j in on}
         for j, name in enumerate(FIT_PARAMETERS):
@@ -265,6 +274,12 @@ def y_block(p: Parameters) -> YBlock:
     J0 = np.array(physics.jacobian(0.0, Omega, p))
     J1 = np.array(physics.jacobian(1.0, Omega, p))
     n1 = physics.negative_damping(1.0, Omega, p)
+    if not n1 > 0:
+        # no friction slope (delta_mu = 0): D, where the negative damping enters, is the
+        # same for every slope, so it is taken from the same brake with delta_mu = 1
+        ref = p.with_values(delta_mu=1.0)
+        J1 = np.array(physics.jacobian(1.0, Omega, ref))
+        n1 = physics.negative_damping(1.0, Omega, ref)
     y, x = np.array(Y_INDEX), np.array(X_INDEX)
     if np.any(J0[np.ix_(y, x)]) or np.any(J0[np.ix_(x, y)]) or not np.array_equal(
             J0[np.ix_(x, x)], J1[np.ix_(x, x)]):
