@@ -1554,3 +1554,35 @@ def test_a_reference_at_rest_needs_a_result_at_rest_and_is_not_fitted():
     tiny[10] = 1e-12  # early: the final RMS stays 0, but the result is not at rest
     by, _ = judge(case, t, tiny)
     assert not by["rms_final"].passed
+
+
+def test_an_at_rest_check_names_its_case_signal_and_reference_and_the_next_signal_is_judged():
+    """Two signals: a_y1 at rest (0 throughout in the reference), then x1 ringing. The at-rest
+    check carries the case, the signal and the reference's final RMS (0), and x1 still gets its
+    own checks (the at-rest branch must go on to the next signal, not end the case)."""
+    t = grid()
+    case = make_case("limit_cycle", np.zeros_like(t), t, signals=("a_y1", "x1"), name="rest")
+    case.reference["x1"] = sine(t)
+    run = {"time": t, "a_y1": np.zeros_like(t), "x1": sine(t)}
+    checks = validate.judge_case(case, run, TOL)
+    rest = [c for c in checks if c.signal == "a_y1" and c.metric == "rms_final"]
+    assert len(rest) == 1 and rest[0].case == "rest" and rest[0].reference == 0.0
+    assert [c.metric for c in checks if c.signal == "x1"] == [
+        "tube", "nrmse", "rms_final", "frequency", "growth_rate"]
+    assert all(c.case == "rest" for c in checks) and all(c.passed for c in checks)
+
+
+def test_the_table_says_at_rest_for_an_at_rest_check_and_died_out_for_a_died_out_one():
+    """The error cell of a late check without an error reads 'at rest' where the reference is
+    0 throughout and 'died out' where it decayed (the two rules are told apart)."""
+    checks = [_check("c1", "a_y1", "rms_final", True, result=0.0, reference=0.0, error=None,
+                     tolerance=0.0, note="at rest: the reference is 0 throughout; so must the result be"),
+              _check("c1", "x1", "rms_final", True, result=0.0, reference=0.0, error=None,
+                     tolerance=0.1, note="died out: final RMS must stay below 0.1 (0.001 x peak)")]
+    rep = validate.Report("f.fmu", "ref", {}, ["c1"], checks=checks, tolerances=TOL)
+    rows = {}
+    for line in _plain(_print(rep)).splitlines():
+        cells = [c.strip() for c in line.split("│")[1:-1]]
+        if len(cells) == 7 and cells[1] in ("a_y1", "x1"):
+            rows[cells[1]] = cells
+    assert rows["a_y1"][0] == "c1" and rows["a_y1"][4] == "at rest" and rows["x1"][4] == "died out"
