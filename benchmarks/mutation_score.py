@@ -15,7 +15,8 @@ install). The working tree is never modified.
 
 Prints the score per module (killed / (killed + survived); timeouts count as killed,
 mutants no core test reaches are listed apart) and every survivor with its diff, which is
-what docs/mutation.md records and explains. Exit status 0 if the run completed, 1 if not.
+what docs/mutation.md records and explains. Exit status 0 if the run completed, 1 if not,
+2 if --resume finds the checkout's sources changed since the stage was made.
 
 ``--only`` restricts the staged ``only_mutate`` to some of its paths (stage paths, as in
 pyproject.toml's ``[tool.mutmut]``), e.g. to measure one module again after it changed; the
@@ -127,6 +128,27 @@ def write_config(dest: Path, only=None, suite: str = "core") -> None:
         lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
         lines.append("")
     (dest / "pyproject.toml").write_text("\n".join(lines))
+
+
+def stale_sources(dest: Path) -> list:
+    """Staged sources (everything but tests/) that differ from the checkout's: a --resume over
+    them would test the old code's mutants with the new tests (whose run may fail for it)."""
+    import filecmp
+
+    stale = []
+    for src, name in STAGE:
+        if name == "tests":
+            continue
+        a, b = ROOT / src, dest / name
+        if a.is_file():
+            if not b.is_file() or not filecmp.cmp(a, b, shallow=False):
+                stale.append(src)
+            continue
+        for f in sorted(a.rglob("*.py")):
+            g = b / f.relative_to(a)
+            if "__pycache__" not in f.parts and (not g.is_file() or not filecmp.cmp(f, g, shallow=False)):
+                stale.append(str(f.relative_to(ROOT)))
+    return stale
 
 
 def refresh_tests(dest: Path) -> None:
@@ -275,6 +297,13 @@ def main(argv=None) -> int:
     if not args.report_only:
         names = ()
         if args.resume and (args.stage / "mutants").is_dir():
+            stale = stale_sources(args.stage)
+            if stale:
+                print(f"--resume: the checkout's sources changed since {args.stage} was staged "
+                      f"({', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}): its mutants "
+                      "are of the old code, and the new tests may fail on it; stage again "
+                      "(without --resume)", file=sys.stderr)
+                return 2
             refresh_tests(args.stage)
             write_config(args.stage, args.only, args.suite)
             if args.recheck:
