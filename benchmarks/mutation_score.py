@@ -1,8 +1,13 @@
-"""Mutation score of the physics core: stage the core, run mutmut on the `core` test tier, report.
+"""Mutation scores: stage a suite's modules and tests, run mutmut there, report.
 
-    python benchmarks/mutation_score.py [--stage build/mutation] [--max-children 2]
-                                        [--timeout 1500] [--resume [--recheck]] [--report-only]
+    python benchmarks/mutation_score.py [--suite core|edge|outside] [--stage build/mutation]
+                                        [--max-children 2] [--timeout 1500]
+                                        [--resume [--recheck]] [--report-only]
                                         [--only discbrake7dof/stepper.py ...]
+
+Suites: core (the physics core with the `core` test tier, pyproject.toml's [tool.mutmut]),
+edge (the result staging and the time-domain verdict with FMU-free tests), outside (the FMI
+adapter and the modules around the core with tests/test_outside_*.py); see docs/mutation.md.
 
 mutmut 3 names every mutant by its file's path (``fmu_src/discbrake7dof/physics.py`` would
 become module ``fmu_src.discbrake7dof.physics``) and only recognises the source at the top
