@@ -928,15 +928,22 @@ def _stability_of(d):
     return d.get("n_unstable"), d.get("growth_rate"), d.get("unstable_frequency")
 
 
-def test_live_stability_is_not_recomputed_while_the_inputs_stay_the_same():
-    """Steps at unchanged inputs keep the published eigenvalue outputs bit-identical (computed
-    again they would jitter in the last bits, and cost 0.1-0.5 ms per step)."""
+def _stepped_to_the_second_inputs():
+    """A slave stepped at _FROM, read, then stepped at _AT and read: (slave, the eigenvalue
+    outputs at _AT, which equal those of the warm-started sequence)."""
     first, _ = _stability_first_and_again()
     d = Driven(brake_pressure=_FROM[0], disc_speed=_FROM[1]).start().step(DT)
     _stability_of(d)
     d.set("brake_pressure", _AT[0])
     d.step(DT)
     assert _stability_of(d) == first
+    return d, first
+
+
+def test_live_stability_is_not_recomputed_while_the_inputs_stay_the_same():
+    """Steps at unchanged inputs keep the published eigenvalue outputs bit-identical (computed
+    again they would jitter in the last bits, and cost 0.1-0.5 ms per step)."""
+    d, first = _stepped_to_the_second_inputs()
     for _ in range(3):
         d.step(DT)
         assert _stability_of(d) == first
@@ -948,12 +955,7 @@ def test_live_stability_is_not_recomputed_while_the_inputs_stay_the_same():
 def test_a_restored_state_publishes_the_saved_eigenvalue_outputs_not_recomputed_ones():
     """The eigenvalue outputs of the saved read come back with the state (in another instance
     too), not recomputed from the restored warm roots."""
-    first, _ = _stability_first_and_again()
-    d = Driven(brake_pressure=_FROM[0], disc_speed=_FROM[1]).start().step(DT)
-    _stability_of(d)
-    d.set("brake_pressure", _AT[0])
-    d.step(DT)
-    assert _stability_of(d) == first
+    d, first = _stepped_to_the_second_inputs()
     state = _through_json(d.slave, d.slave._get_fmu_state())
     for target in (d, Driven()):
         target.slave._set_fmu_state(state)
