@@ -226,7 +226,9 @@ def _process(func, chunks, workers, progress, on_error=None):
         # not block it (tqdm's monitor, a host's), and Python then runs the handler here,
         # at the next bytecode, possibly inside start() between spawning the child and
         # writing its start-up data: the child read an empty pipe and printed an EOFError
-        # traceback. deferred() replaces the handlers by ones that only note the signal.
+        # traceback. Nor does the block hold: multiprocessing's resource tracker, started with
+        # the first worker, unblocks SIGINT and SIGTERM when it has spawned its process.
+        # deferred() replaces the handlers by ones that only note the signal.
         with deferred(), signals_blocked():
             proc.start()
             procs.append((proc, parent))
