@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import pytest
@@ -21,6 +23,16 @@ _SESSION_PID = os.getpid()  # processes forked from this one (mutmut's) leave it
 _OUTER_TMP = (os.environ.get("TMPDIR"), tempfile.tempdir)  # put back at the end (pytest.main
 os.environ["TMPDIR"] = _SESSION_TMP                        # in a process that goes on: mutmut)
 tempfile.tempdir = _SESSION_TMP
+
+# The interrupt tests (test_engine.py, test_interrupts.py) press Ctrl-C as a terminal does. A
+# pytest started in the background by a non-interactive shell (`cmd &`, some CI runners,
+# nohup) inherits SIGINT ignored, Python then keeps it ignored, and so does every verb it
+# starts: the Ctrl-C was lost (test_interrupt_terminates_the_workers: no KeyboardInterrupt;
+# test_ctrl_c_while_workers_start: the run went on to exit 0). The session takes the
+# disposition a terminal-started Python has; verbs started from it get SIGINT at its default.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN and \
+        threading.current_thread() is threading.main_thread():
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 #: modules whose FMU-free tests belong to the fast `core` tier (pytest -m core; mutmut runs

@@ -161,6 +161,24 @@ def test_a_signal_while_a_worker_starts_leaves_no_worker_traceback(monkeypatch, 
     assert "Traceback" not in err and "EOFError" not in err, err
 
 
+def test_the_interrupt_tests_hold_when_pytest_starts_with_sigint_ignored(tmp_path):
+    """A pytest started in the background by a non-interactive shell inherits SIGINT ignored;
+    the session (tests/conftest.py) takes a terminal's disposition back, so the Ctrl-C these
+    tests send is not lost (it was: no KeyboardInterrupt, the 120 s chunks ran on)."""
+    import subprocess
+    import sys
+
+    code = ("import signal, subprocess, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+            "sys.exit(subprocess.run(sys.argv[1:]).returncode)")
+    proc = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "pytest", "-q",
+                           "-p", "no:cacheprovider", "--basetemp", str(tmp_path / "inner"),
+                           f"{__file__}::test_interrupt_terminates_the_workers"],
+                          capture_output=True, text=True, timeout=90,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "1 passed" in proc.stdout
+
+
 def test_engine_acts_on_a_signal_another_thread_got(tmp_path):
     """SIGINT delivered to another thread (os.kill of the process from a thread that does not
     block it, as a host application's thread may get it): map_chunks still ends at once."""
