@@ -32,6 +32,7 @@ import numpy as np
 import pytest
 
 from discbrake7dof import physics, stability, stepper
+from refusals import check_refusals, instance as _instance, refused as _refused
 from harness.paths import REFERENCE_DIR, REPO
 from harness.simulation import importers, native_build
 from harness.simulation.fmu import FMURunner
@@ -400,24 +401,6 @@ def test_discbrake_validate_passes_the_twin(native_fmu, tmp_path):
 
 # --------------------------------------------------------------------------- refusals, state
 
-def _instance(path):
-    from harness.simulation.fmu import FMUInstance
-
-    inst = FMUInstance(path, "refusals")
-    inst.vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
-    return inst
-
-
-def _refused(inst, call, *args):
-    from fmpy.fmi1 import FMICallException
-
-    inst.messages.clear()
-    with pytest.raises(FMICallException) as info:
-        call(*args)
-    assert info.value.status >= 3  # fmi2Error (pythonfmu: fmi2Fatal)
-    return " ".join(m for m in inst.messages if m.startswith(("[ERROR]", "[FATAL]")))
-
-
 BAD_SETS = [("brake_pressure", math.nan, "input brake_pressure must be finite, got nan"),
             ("disc_speed", math.inf, "input disc_speed must be finite, got inf"),
             ("m1", -math.inf, "parameter m1 must be finite, got -inf"),
@@ -434,28 +417,7 @@ def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(build, native_fmu,
     """The same reasons from both builds; the twin's refusal changes nothing (a run with the
     refused calls repeats one without them bit for bit)."""
     path = native_fmu if build == "native" else fmu_path
-    for name, value, reason in BAD_SETS:
-        inst = _instance(path)
-        f, vr = inst.fmu, inst.vr
-        f.setupExperiment(startTime=0.0)
-        assert reason in _refused(inst, f.setReal, [vr[name]], [value])
-        inst.close()
-    for name, value, reason in BAD_PARAMETERS:
-        inst = _instance(path)
-        f, vr = inst.fmu, inst.vr
-        f.setupExperiment(startTime=0.0)
-        f.setReal([vr[name]], [value])
-        f.enterInitializationMode()
-        assert reason in _refused(inst, f.exitInitializationMode)
-        inst.close()
-    for step in BAD_STEPS:
-        inst = _instance(path)
-        f, vr = inst.fmu, inst.vr
-        f.setupExperiment(startTime=0.0)
-        f.enterInitializationMode()
-        f.exitInitializationMode()
-        assert "communication step size must be finite and > 0" in _refused(inst, f.doStep, 0.0, step)
-        inst.close()
+    check_refusals(path, BAD_SETS, BAD_PARAMETERS, BAD_STEPS)
 
 
 def _run(f, vr, steps, refuse=None):

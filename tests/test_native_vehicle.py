@@ -30,6 +30,7 @@ import numpy as np
 import pytest
 
 from harness.paths import FMU_SRC, REPO
+from refusals import check_refusals, instance, refused as _refused
 from harness.simulation import native_build, native_vehicle
 
 REASON = native_build.unavailable_reason()
@@ -116,14 +117,6 @@ def test_fmpy_validates_the_native_vehicle(native_vehicle_fmu):
 
 # --------------------------------------------------------------------------- C vs Python
 
-def _instance(path, name="qv"):
-    from harness.simulation.fmu import FMUInstance
-
-    inst = FMUInstance(path, name)
-    inst.vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
-    return inst
-
-
 def _torque(t):
     """A varying brake torque [N m]: a ramp, a ripple and a release (0 from 0.9 to 1.0 s)."""
     if 0.9 <= t < 1.0:
@@ -156,7 +149,7 @@ def _python_run(parameters, steps, h):
 
 
 def _fmu_run(path, parameters, steps, h):
-    inst = _instance(path)
+    inst = instance(path)
     f, vr = inst.fmu, inst.vr
     f.setupExperiment(startTime=0.0)
     f.setReal([vr[n] for n in parameters], list(parameters.values()))
@@ -214,16 +207,6 @@ def test_c_equations_agree_with_quarter_vehicle_py(case, native_vehicle_fmu, veh
 
 # --------------------------------------------------------------------------- refusals, state
 
-def _refused(inst, call, *args):
-    from fmpy.fmi1 import FMICallException
-
-    inst.messages.clear()
-    with pytest.raises(FMICallException) as info:
-        call(*args)
-    assert info.value.status >= 3  # fmi2Error (pythonfmu: fmi2Fatal)
-    return " ".join(m for m in inst.messages if m.startswith(("[ERROR]", "[FATAL]")))
-
-
 BAD_SETS = [("brake_torque", math.nan, "input brake_torque must be finite, got nan"),
             ("driver_pressure", math.inf, "input driver_pressure must be finite, got inf"),
             ("mass", math.nan, "parameter mass must be finite, got nan"),
@@ -240,32 +223,11 @@ BAD_STEPS = [0.0, -1e-4, math.inf, math.nan]
 def test_bad_input_is_refused_as_the_pythonfmu_vehicle_refuses_it(build, native_vehicle_fmu,
                                                                    vehicle_fmu):
     path = native_vehicle_fmu if build == "native" else vehicle_fmu
-    for name, value, reason in BAD_SETS:
-        inst = _instance(path)
-        f, vr = inst.fmu, inst.vr
-        f.setupExperiment(startTime=0.0)
-        assert reason in _refused(inst, f.setReal, [vr[name]], [value])
-        inst.close()
-    for name, value, reason in BAD_PARAMETERS:
-        inst = _instance(path)
-        f, vr = inst.fmu, inst.vr
-        f.setupExperiment(startTime=0.0)
-        f.setReal([vr[name]], [value])
-        f.enterInitializationMode()
-        assert reason in _refused(inst, f.exitInitializationMode)
-        inst.close()
-    for step in BAD_STEPS:
-        inst = _instance(path)
-        f, vr = inst.fmu, inst.vr
-        f.setupExperiment(startTime=0.0)
-        f.enterInitializationMode()
-        f.exitInitializationMode()
-        assert "communication step size must be finite and > 0" in _refused(inst, f.doStep, 0.0, step)
-        inst.close()
+    check_refusals(path, BAD_SETS, BAD_PARAMETERS, BAD_STEPS)
 
 
 def test_a_refused_input_changes_nothing_and_state_rollback_repeats(native_vehicle_fmu):
-    inst = _instance(native_vehicle_fmu)
+    inst = instance(native_vehicle_fmu)
     f, vr = inst.fmu, inst.vr
     f.setupExperiment(startTime=0.0)
     f.enterInitializationMode()
