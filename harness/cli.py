@@ -99,6 +99,38 @@ def _silence_stdout() -> None:
         pass
 
 
+def run_record(args, argv) -> dict:
+    """What a result folder's manifest records of the run: the command line, the versions,
+    the brake (every value with its source: harness.brake.Brake.record) and the FMU builds
+    the verb ran (path, GUID, pythonfmu or native, FMI version)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    def _v(dist):
+        try:
+            return version(dist)
+        except PackageNotFoundError:
+            return None
+
+    rec = {"command_line": ["discbrake", *argv],
+           "versions": {"discbrake7dof": _v("discbrake7dof"), "fmpy": _v("fmpy"),
+                        "pythonfmu": _v("pythonfmu"), "numpy": _v("numpy"), "scipy": _v("scipy"),
+                        "python": platform.python_version()}}
+    brake = getattr(args, "_brake_object", None)
+    if brake is not None:
+        rec["brake"] = brake.record()
+    fmus = []
+    for path in getattr(args, "_fmus_used", ()):
+        from harness.brake import Build
+
+        try:
+            fmus.append(Build.read(path).record())
+        except Exception:  # noqa: BLE001 - a build that went away: its path is still worth keeping
+            fmus.append({"path": str(path)})
+    rec["fmus"] = fmus
+    return rec
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 
@@ -132,9 +164,13 @@ def main(argv=None) -> int:
     try:
         check_plausible(args)
         with units.implausible_allowed(getattr(args, "allow_implausible", False)):
+            if hasattr(args, "overrides"):  # a verb that works on a brake: resolved here, once
+                from harness.brake import resolve
+
+                print(resolve(args, args.verb).headline(), flush=True)
             code = int(args.func(args) or 0)
         # the run is whole (done, or a check failed): its result folders move into place
-        staging.commit(getattr(args, "_stages", ()), args.verb)
+        staging.commit(getattr(args, "_stages", ()), args.verb, record=run_record(args, argv))
         return code
     except UsageError as exc:
         print(f"{what}: error: {exc}", file=sys.stderr)

@@ -31,17 +31,11 @@ PARAMETER_NAMES = tuple(f.name for f in fields(Parameters))
 
 
 def split_overrides(overrides: Mapping[str, float] | None) -> tuple[dict, dict]:
-    """({physics parameter: value}, {FMU setting: value}); UsageError for an unknown name."""
-    physics, settings = {}, {}
-    for name, value in dict(overrides or {}).items():
-        if name in PARAMETER_NAMES:
-            physics[name] = float(value)
-        elif name in FMU_SETTINGS:
-            settings[name] = value
-        else:
-            raise UsageError(f"unknown parameter {name!r}: the FMU's parameters are "
-                             f"{', '.join(PARAMETER_NAMES + FMU_SETTINGS)}")
-    return physics, settings
+    """({physics parameter: value}, {FMU setting: typed value}); UsageError for an unknown name
+    or a value of the wrong type (a Boolean setting given as 2: harness.brake.split_layer)."""
+    from harness.brake import split_layer
+
+    return split_layer(overrides)
 
 
 def parameters_from(overrides: Mapping[str, float] | None, base: Parameters) -> Parameters:

@@ -110,11 +110,27 @@ def values_type(what: str, unit: str, minimum: float | None = 0.0, example: str 
     return parse
 
 
-def _setting(text: str) -> tuple[str, float]:
+def _setting(text: str) -> tuple[str, float | str]:
+    """NAME=VALUE of --set: a number for a physics parameter; an FMU setting keeps its text
+    (a Boolean is 0/1 or true/false: harness.brake.parse_setting reads it by its type)."""
+    from harness.brake import SETTING_TYPES
+
     name, sep, value = text.partition("=")
     if not sep or not name.strip():
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    if name.strip() in SETTING_TYPES:
+        return name.strip(), value.strip()
     return name.strip(), number(value.strip(), name.strip())
+
+
+# --------------------------------------------------------------------------- FMU settings
+
+#: a verb's ``settings_apply`` (set_defaults): the FMU settings it honours, with how; a setting
+#: given through --set/--parameters that the verb does not list is refused with the reason
+#: (harness.brake.check_settings), never dropped
+ALL_SETTINGS = {"max_step": "the FMU's longest internal substep",
+                "start_at_equilibrium": "the FMU runs start at the sliding equilibrium (eq. 9)"}
+MAX_STEP_ONLY = {"max_step": ALL_SETTINGS["max_step"]}
 
 
 # --------------------------------------------------------------------------- parent parsers
@@ -141,6 +157,15 @@ FMU = _parent()
 FMU.add_argument("--fmu", metavar="PATH", default=None,
                  help="the FMU to run; it must exist. Without --fmu the default build "
                       "artifacts/DiscBrake7DOF.fmu is used, built first if it is missing")
+
+#: --fmu of a verb that only analyses a brake (modes, sensitivity, calibrate, fit-friction): the
+#: build's brake is read from its start values; nothing is run
+BRAKE_FMU = _parent()
+BRAKE_FMU.add_argument("--fmu", metavar="PATH", default=None,
+                       help="a build whose brake this verb analyses (the start values of its "
+                            "modelDescription: a build with a baked parameter set is that brake); "
+                            "it must exist; --parameters and --set apply on top. Default: the "
+                            "paper's brake")
 
 PARAMETERS = _parent()
 _g = PARAMETERS.add_argument_group("brake parameters")
@@ -225,6 +250,23 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
     default path and its ensure-built function)."""
     from harness import paths
 
+    path = _fmu_path(args, build, option, default, ensure)
+    if not Path(path).is_file():
+        return path
+    try:  # the builds a verb ran go into its result's manifest (harness.cli.run_record)
+        if str(path) not in args._fmus_used:
+            args._fmus_used.append(str(path))
+    except AttributeError:
+        try:
+            args._fmus_used = [str(path)]
+        except AttributeError:  # not an argparse.Namespace
+            pass
+    return path
+
+
+def _fmu_path(args, build, option, default, ensure) -> Path:
+    from harness import paths
+
     flag = "--" + option.replace("_", "-")
     default = paths.DEFAULT_FMU if default is None else default
     if getattr(args, option, None):
@@ -279,23 +321,20 @@ def output_dir(args, default_name: str) -> Path:
     return s
 
 
+def brake(args):
+    """The run's brake (harness.brake.Brake), resolved once at the edge from the --fmu build,
+    --parameters and --set (and a verb's --covariance fit), checked as a whole; every layer
+    below receives it (or its parameters)."""
+    from harness.brake import resolve
+
+    return resolve(args)
+
+
 def overrides(args) -> dict:
-    """{name: value} from --parameters FILE.ssv, then --set NAME=VALUE (which wins).
-
-    Every name is checked against the FMU's parameters (UsageError naming an unknown one)
-    and the whole set is validated (on the brake of brake_parameters) before anything runs.
-    """
-    from harness.operating_point import split_overrides
-
-    out: dict = {}
-    if getattr(args, "parameters", None):
-        from harness.parameter_sets import read_ssv
-
-        out.update(read_ssv(Path(args.parameters)))
-    for name, value in getattr(args, "overrides", None) or ():
-        out[name] = value
-    split_overrides(out)
-    return out
+    """{name: value} the user's layers gave above the base brake (--parameters FILE.ssv, then
+    --set NAME=VALUE, which wins): physics values as floats, FMU settings typed (a Boolean
+    start_at_equilibrium is a bool). What a host applies on top of a build's start values."""
+    return dict(brake(args).given)
 
 
 #: option dest -> (quantity, unit, option) of the values the plausibility check reads back
@@ -318,49 +357,22 @@ def check_plausible(args) -> None:
             continue
         for v in (value if isinstance(value, list) else [value]):
             units.check_value(quantity, v, unit, option, f"give {option} in {unit}")
+    from harness.brake import SETTING_TYPES
+
     for name, value in getattr(args, "overrides", None) or ():
-        units.check_parameter(name, value, f"--set {name}")
-
-
-def base_brake(args):
-    """The brake --parameters/--set apply to: the parameters an explicit --fmu was built with
-    (the start values in its modelDescription: a build with a baked parameter set carries its
-    own brake), else the paper's (harness.paper.PARAMETERS)."""
-    from harness.paper import PARAMETERS
-
-    fmu = getattr(args, "fmu", None)
-    if not fmu:
-        return PARAMETERS
-    from harness.simulation.fmu import fmu_brake
-
-    return fmu_brake(fmu_path(args, build=False))
+        if name not in SETTING_TYPES:
+            units.check_parameter(name, value, f"--set {name}")
 
 
 def brake_parameters(args):
-    """physics.Parameters of this run, resolved once at the edge and passed explicitly to
-    everything below: base_brake(args), then --parameters, then --set (validated)."""
-    cached = getattr(args, "_brake", None)
-    if cached is not None:
-        return cached
-    from harness.operating_point import parameters_from, split_overrides
-
-    physics, _ = split_overrides(overrides(args))
-    p = parameters_from(physics, base_brake(args))
-    source = f"--parameters {args.parameters}" if getattr(args, "parameters", None) else "brake"
-    for f in fields(p):  # the whole brake, whatever set each value
-        units.check_parameter(f.name, getattr(p, f.name), source)
-    try:
-        args._brake = p
-    except AttributeError:  # not an argparse.Namespace
-        pass
-    return p
+    """physics.Parameters of this run: brake(args).parameters."""
+    return brake(args).parameters
 
 
 def fmu_settings(args) -> dict:
-    """The FMU settings (start_at_equilibrium, max_step) of --parameters/--set."""
-    from harness.operating_point import split_overrides
-
-    return split_overrides(overrides(args))[1]
+    """The FMU settings (start_at_equilibrium, max_step) the user gave, typed and checked
+    against the verb (brake(args).settings)."""
+    return dict(brake(args).settings)
 
 
 def operating_point(args, required: bool = True):

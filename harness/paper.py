@@ -2,7 +2,8 @@
 
 * ``PAPER_CASES``: the three time-history cases of Figures 4-9;
 * ``PAPER_FORCES``, ``PAPER_SPEEDS``, ``PAPER_TABLE3`` and ``paper_count``: Table 3
-  (eigenvalues with positive real part) and its look-up;
+  (eigenvalues with positive real part) and its look-up; ``comparable(p)``: whether a brake
+  may be judged against it at all (only the paper's own), ``NOT_COMPARED`` what is said instead;
 * ``table3_boundary``: per Table 3 speed, the force midway between the last stable and
   the first unstable column (the paper's boundary as far as its grid shows it);
 * ``ROLLING_RADIUS``: the tyre rolling radius implied by the paper's 25 rpm = 3 km/h;
@@ -64,6 +65,18 @@ PAPER_TABLE3 = (
     (0, 0, 0, 0, 0, 0, 2, 2, 4),   # 200 rpm
     (0, 0, 0, 0, 0, 0, 0, 2, 2),   # 250 rpm
 )
+
+
+#: what a verb says once, instead of a comparison, for a brake that is not the paper's
+NOT_COMPARED = ("Table 3 is the paper's brake (Table 1's parameters); this brake differs, so its "
+                "counts are not compared with it")
+
+
+def comparable(p) -> bool:
+    """True when brake p (physics.Parameters) is the paper's: only then are its counts judged
+    against Table 3 (a count of another brake beside the paper's is no agreement or
+    disagreement, it is another brake)."""
+    return p == PARAMETERS
 
 
 def paper_count(F: float, rpm: float) -> Optional[int]:

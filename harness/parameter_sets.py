@@ -73,8 +73,18 @@ def read_ssv(path: str | Path) -> dict:
         if name in values:
             raise UsageError(f"{path}: parameter {name} is given twice")
         real = par.find(f"{{{SSV_NS}}}Real")
+        if real is None:
+            real = par.find(f"{{{SSV_NS}}}Integer")
         boolean = par.find(f"{{{SSV_NS}}}Boolean")
-        if real is not None:
+        if boolean is not None and name in interface.SETTINGS \
+                and interface.SETTINGS[name][0] == "Boolean":
+            from harness.brake import parse_setting
+
+            values[name] = parse_setting(name, boolean.get("value", ""), f"{path}: parameter")
+        elif boolean is not None:
+            raise UsageError(f"{path}: parameter {name} is a number, not a Boolean: give it as "
+                             "ssv:Real")
+        elif real is not None:
             try:
                 v = float(real.get("value", ""))
             except ValueError:
@@ -82,9 +92,12 @@ def read_ssv(path: str | Path) -> dict:
                                  "a number") from None
             if not math.isfinite(v):
                 raise UsageError(f"{path}: parameter {name}: value must be finite")
-            values[name] = v * _factor(name, real.get("unit"))
-        elif boolean is not None and name == "start_at_equilibrium":
-            values[name] = boolean.get("value", "").strip().lower() in ("true", "1")
+            if name in interface.SETTINGS and interface.SETTINGS[name][0] == "Boolean":
+                from harness.brake import parse_setting
+
+                values[name] = parse_setting(name, v, f"{path}: parameter")
+            else:
+                values[name] = v * _factor(name, real.get("unit"))
         else:
             raise UsageError(f"{path}: parameter {name} has no ssv:Real value")
     if not values:
@@ -114,6 +127,9 @@ def write_ssv(values: Mapping[str, float], path: str | Path, name: str = "DiscBr
         if unit is None:
             raise UsageError(f"unknown parameter {n!r}")
         p = ET.SubElement(pars, f"{{{SSV_NS}}}Parameter", {"name": n})
+        if isinstance(v, bool):
+            ET.SubElement(p, f"{{{SSV_NS}}}Boolean", {"value": "true" if v else "false"})
+            continue
         attrs = {"value": repr(float(v))}
         if unit != "1":
             attrs["unit"] = unit

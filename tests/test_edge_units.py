@@ -98,9 +98,9 @@ def test_a_commit_holds_interrupts_back(tmp_path, monkeypatch):
     seen = []
     real = staging._commit
 
-    def spy(s, d, verb):
+    def spy(s, d, verb, record=None):
         seen.append(signal.pthread_sigmask(signal.SIG_BLOCK, set()))
-        real(s, d, verb)
+        real(s, d, verb, record)
 
     monkeypatch.setattr(staging, "_commit", spy)
     assert threading.current_thread() is threading.main_thread()

@@ -734,12 +734,22 @@ def test_read_ssv_converts_display_units_to_si(tmp_path):
 
 
 @pytest.mark.parametrize("text, expected", [("true", True), (" True ", True), ("1", True),
-                                            ("false", False), ("0", False), ("yes", False)])
+                                            ("false", False), ("0", False), ("yes", True)])
 def test_read_ssv_reads_the_boolean_setting(tmp_path, text, expected):
-    """start_at_equilibrium is an ssv:Boolean: true/1 (any case, padded) is True."""
+    """start_at_equilibrium is an ssv:Boolean: true/1/yes (any case, padded) is True,
+    false/0/no False (harness.brake.parse_setting)."""
     path = _ssv(tmp_path / "b.ssv", '<ssv:Parameter name="start_at_equilibrium"><ssv:Boolean '
                                     f'value="{text}"/></ssv:Parameter>')
     assert read_ssv(path) == {"start_at_equilibrium": expected}
+
+
+@pytest.mark.parametrize("text", ["2", "0.5", "maybe", ""])
+def test_read_ssv_refuses_a_boolean_that_is_neither(tmp_path, text):
+    """Anything else is refused naming the file and the setting (it was read as false)."""
+    path = _ssv(tmp_path / "b.ssv", '<ssv:Parameter name="start_at_equilibrium"><ssv:Boolean '
+                                    f'value="{text}"/></ssv:Parameter>')
+    with pytest.raises(UsageError, match=f"{path}: parameter: start_at_equilibrium is a Boolean"):
+        read_ssv(path)
 
 
 def test_a_boolean_is_not_accepted_for_a_real_parameter(tmp_path):
@@ -748,7 +758,7 @@ def test_a_boolean_is_not_accepted_for_a_real_parameter(tmp_path):
                                     '</ssv:Parameter>')
     with pytest.raises(UsageError) as exc:
         read_ssv(path)
-    assert str(exc.value) == f"{path}: parameter m2 has no ssv:Real value"
+    assert str(exc.value) == f"{path}: parameter m2 is a number, not a Boolean: give it as ssv:Real"
     path = _ssv(tmp_path / "n.ssv", '<ssv:Parameter name="start_at_equilibrium"/>')
     with pytest.raises(UsageError, match="parameter start_at_equilibrium has no ssv:Real value"):
         read_ssv(path)
@@ -835,11 +845,13 @@ def test_factor_lists_every_display_unit_separated_by_commas():
     assert str(exc.value) == "parameter R_E: unit 'in' is not m or one of its display units (mm, um)"
 
 
-def test_a_boolean_setting_without_a_value_reads_as_false(tmp_path):
-    """An ssv:Boolean with no value attribute is false, not a traceback (exit 3)."""
+def test_a_boolean_setting_without_a_value_is_refused(tmp_path):
+    """An ssv:Boolean with no value attribute is refused (exit 2), not a traceback (exit 3) and
+    not silently false."""
     path = _ssv(tmp_path / "b.ssv", '<ssv:Parameter name="start_at_equilibrium"><ssv:Boolean/>'
                                     '</ssv:Parameter>')
-    assert read_ssv(path) == {"start_at_equilibrium": False}
+    with pytest.raises(UsageError, match="start_at_equilibrium is a Boolean"):
+        read_ssv(path)
 
 
 def test_write_ssv_writes_units_with_the_ssc_prefix(tmp_path):

@@ -115,7 +115,8 @@ def test_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (work / "artifacts" / "DiscBrake7DOF.fmu").is_file()
     lines = proc.stdout.strip().splitlines()
-    assert len(lines) == 3 and all("RMS a_y1(late)" in line for line in lines), proc.stdout
+    assert lines[0].startswith("brake: the paper's"), proc.stdout  # whose brake, first
+    assert len(lines) == 4 and all("RMS a_y1(late)" in line for line in lines[1:]), proc.stdout
     from harness.simulation.native_build import unavailable_reason
 
     if unavailable_reason() is None:  # the native twin builds from the installed package too

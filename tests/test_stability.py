@@ -88,21 +88,20 @@ def test_table3_agreement_and_differing_cells():
         (42.0, 700.0): 776.7, (42.0, 1000.0): 1025.1, (100.0, 700.0): 653.4, (150.0, 800.0): 793.3}
 
 
-def test_table3_comparison_uses_the_parameter_set():
-    """compare_table3(p): counts and critical forces are those of p (here Delta mu + 3 %
-    and an outer lining heavier than the inner one), not of the defaults."""
+def test_table3_is_compared_for_the_paper_s_brake_only():
+    """Table 3 is the paper's brake: another brake (here Delta mu + 3 % and an outer lining
+    heavier than the inner one) is not judged against it (issue 23: 35 of 72 'agreeing' cells
+    were reported for another brake); its own grid carries no paper counts."""
+    from harness.errors import UsageError
+
     p = DEFAULT.with_values(delta_mu=1.03 * DEFAULT.delta_mu, m2=0.42)
-    comp = st.compare_table3(p)
-    counts = model_counts(paper.PAPER_FORCES, paper.PAPER_SPEEDS, p)
-    assert comp.agree == int(np.sum(counts == np.array(paper.PAPER_TABLE3)))
-    assert comp.agree != st.compare_table3(DEFAULT).agree or comp.differing
-    assert len(comp.differing) >= 3
-    for d in comp.differing:
-        # a root of p's level-th real part, to 1e-6 (the defaults' root is 3 % away)
-        below = st.ordered_real_part(d.critical_force * (1 - 1e-6), d.rpm, d.level, p=p)
-        above = st.ordered_real_part(d.critical_force * (1 + 1e-6), d.rpm, d.level, p=p)
-        assert below < 0 < above, d
-        assert abs(d.critical_force / st.critical_force(d.rpm, d.level, p=DEFAULT) - 1) > 0.01
+    with pytest.raises(UsageError, match="Table 3 is the paper's brake"):
+        st.compare_table3(p)
+    grid = st.evaluate_grid(paper.PAPER_FORCES, paper.PAPER_SPEEDS, p=p)
+    assert grid.touches_table3 and not grid.has_paper_cells
+    assert (grid.paper() == -1).all()
+    assert (grid.n_unstable == model_counts(paper.PAPER_FORCES, paper.PAPER_SPEEDS, p)).all()
+    assert st.evaluate_grid(paper.PAPER_FORCES, paper.PAPER_SPEEDS, p=DEFAULT).has_paper_cells
 
 
 # --------------------------------------------------------------------------- boundary

@@ -35,7 +35,8 @@ from discbrake7dof.physics import RPM, Parameters
 
 from harness.analysis import linear
 from harness.errors import UsageError
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3, paper_count
+from harness.paper import (NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS, PAPER_TABLE3, comparable,
+                           paper_count)
 
 #: default upper ends of the root searches
 F_MAX = 1e7
@@ -73,8 +74,11 @@ class StabilityGrid:
     parameters: Parameters
 
     def paper(self) -> np.ndarray:
-        """The paper's counts on this grid (-1 where the cell is not in Table 3)."""
+        """The paper's counts on this grid (-1 where the cell is not in Table 3, and everywhere
+        when the grid's brake is not the paper's: harness.paper.comparable)."""
         out = np.full(self.n_unstable.shape, -1, dtype=int)
+        if not comparable(self.parameters):
+            return out
         for i, v in enumerate(self.speeds):
             for j, f in enumerate(self.forces):
                 c = paper_count(f, v)
@@ -83,8 +87,13 @@ class StabilityGrid:
 
     @property
     def has_paper_cells(self) -> bool:
-        """True if at least one cell of the grid is a cell of the paper's Table 3."""
+        """True if the grid's brake is the paper's and at least one cell is a Table 3 cell."""
         return bool(np.any(self.paper() >= 0))
+
+    @property
+    def touches_table3(self) -> bool:
+        """True if at least one cell of the grid is a Table 3 cell (whatever the brake)."""
+        return any(paper_count(f, v) is not None for v in self.speeds for f in self.forces)
 
 
 def evaluate_grid(forces: Sequence[float] = PAPER_FORCES, speeds: Sequence[float] = PAPER_SPEEDS,
@@ -207,7 +216,10 @@ class Table3Comparison:
 
 
 def compare_table3(p: Parameters) -> Table3Comparison:
-    """The model's unstable counts for parameter set p on the paper's grid beside Table 3."""
+    """The model's unstable counts for the paper's brake p on the paper's grid beside Table 3.
+    UsageError for another brake (harness.paper.comparable: Table 3 is the paper's brake)."""
+    if not comparable(p):
+        raise UsageError(NOT_COMPARED)
     grid = evaluate_grid(PAPER_FORCES, PAPER_SPEEDS, p=p)
     paper = np.array(PAPER_TABLE3)
     diffs = []

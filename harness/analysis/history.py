@@ -65,10 +65,13 @@ class HistoryCase:
 
 
 def point_case(op, stop_time: float = 3.0, output_interval: float = 1e-4,
-               from_equilibrium: bool = False, name: str | None = None) -> HistoryCase:
+               from_equilibrium: bool | None = None, name: str | None = None) -> HistoryCase:
     """A constant operating point (harness.operating_point.OperatingPoint, which carries the
-    brake) from rest or eq. 9."""
+    brake and its FMU settings) from rest or eq. 9: from_equilibrium None takes the point's
+    start_at_equilibrium setting (default false: from rest)."""
     _check_span(stop_time, output_interval)
+    if from_equilibrium is None:
+        from_equilibrium = bool(op.settings.get("start_at_equilibrium", False))
     sv = op.start_values(from_equilibrium=from_equilibrium)
     name = name or f"F{op.F:g}N_{op.rpm:g}rpm" + ("_eq" if from_equilibrium else "")
     title = f"{op.label()}, from " + ("equilibrium" if from_equilibrium else "rest")
@@ -78,7 +81,7 @@ def point_case(op, stop_time: float = 3.0, output_interval: float = 1e-4,
 
 def operating_point_case(p: Parameters, F: float | None = None, pressure_mpa: float | None = None,
                          rpm: float | None = None, stop_time: float = 3.0,
-                         output_interval: float = 1e-4, from_equilibrium: bool = False,
+                         output_interval: float = 1e-4, from_equilibrium: bool | None = None,
                          settings: Mapping[str, float] | None = None,
                          name: str | None = None) -> HistoryCase:
     """A constant operating point of brake p from clamp force F [N] or pressure [MPa] and
@@ -99,10 +102,11 @@ def read_inputs(path: Path) -> np.ndarray:
 
 
 def inputs_case(path: Path, p: Parameters, stop_time: float | None = None,
-                output_interval: float = 1e-4, from_equilibrium: bool = False,
+                output_interval: float = 1e-4, from_equilibrium: bool | None = None,
                 settings: Mapping[str, float] | None = None,
                 name: str | None = None) -> HistoryCase:
-    """Time-varying inputs from a CSV (read_inputs), held by fmpy between its rows, on brake p."""
+    """Time-varying inputs from a CSV (read_inputs), held by fmpy between its rows, on brake p
+    (from_equilibrium None: the settings' start_at_equilibrium, default false)."""
     from harness.operating_point import parameter_start_values, split_overrides
 
     data = read_inputs(path)
@@ -111,6 +115,8 @@ def inputs_case(path: Path, p: Parameters, stop_time: float | None = None,
     physics_, settings_ = split_overrides(settings)
     if physics_:
         raise ValueError("inputs_case: physics parameters belong in p, not in settings")
+    if from_equilibrium is None:
+        from_equilibrium = bool(settings_.get("start_at_equilibrium", False))
     sv = parameter_start_values(p)
     sv.update(settings_)
     sv.update({"brake_pressure": float(data["brake_pressure"][0]),
@@ -128,9 +134,10 @@ def paper_cases(p: Parameters, output_interval: float = 1e-4, stop_time: float |
     from harness.operating_point import OperatingPoint
 
     own = p != PAPER
+    eq = "_eq" if dict(settings or {}).get("start_at_equilibrium") else ""
     return [point_case(OperatingPoint.of(F=c.F, rpm=c.rpm, overrides=settings, parameters=p),
                        stop_time or c.stop_time, output_interval,
-                       name=f"F{c.F:g}N_{c.rpm:g}rpm" if own else c.name)
+                       name=(f"F{c.F:g}N_{c.rpm:g}rpm" if own else c.name) + eq)
             for c in PAPER_CASES]
 
 

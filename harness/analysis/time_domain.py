@@ -10,7 +10,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence
+from typing import List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -27,12 +27,18 @@ OUTPUTS = ("a_y1", "stuck1", "stuck2")
 
 def run_verdict(runner, F: float, rpm: float, p: Parameters, stop_time: float = 3.0,
                 output_interval: float = 1e-3, fit_start: float = V.FIT_START,
-                rate_threshold: float = V.TD_RATE):
+                rate_threshold: float = V.TD_RATE, settings: Mapping | None = None):
     """(Verdict, FMU result) of one run from rest at clamp force F [N], disc speed [rpm]
-    with parameter set p, on an FMURunner."""
+    with parameter set p, on an FMURunner; settings: FMU settings (max_step; a verdict is
+    from rest by definition, so start_at_equilibrium is refused)."""
     from harness.operating_point import OperatingPoint
 
-    res = runner.run(OperatingPoint(F, rpm * RPM, p).start_values(), stop_time=stop_time,
+    settings = dict(settings or {})
+    if settings.get("start_at_equilibrium"):
+        raise UsageError("a time-domain verdict is judged on a run from rest: "
+                         "start_at_equilibrium = true does not apply")
+    op = OperatingPoint(F, rpm * RPM, p, settings)
+    res = runner.run(op.start_values(from_equilibrium=False), stop_time=stop_time,
                      output_interval=output_interval, outputs=list(OUTPUTS))
     stuck = np.maximum(res["stuck1"], res["stuck2"])
     return V.time_domain_verdict(res["time"], res["a_y1"], stuck, fit_start, rate_threshold), res
@@ -48,6 +54,7 @@ class TimeDomainTask:
     stop_time: float = 3.0
     output_interval: float = 1e-3
     parameters: Parameters = field(kw_only=True)
+    settings: Mapping = field(default_factory=dict, kw_only=True)  #: FMU settings (max_step)
 
 
 @dataclass
@@ -75,7 +82,7 @@ def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]
                 raise UsageError("all tasks of a chunk must use the same FMU")
             try:
                 v, res = run_verdict(runner, task.F, task.rpm, task.parameters, task.stop_time,
-                                     task.output_interval)
+                                     task.output_interval, settings=task.settings)
             except FMURunError as exc:
                 out.append(TimeDomainResult(task.F, task.rpm, "failed", float("nan"), float("nan"),
                                             float("nan"), float("nan"), str(exc)))
@@ -128,7 +135,7 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
                       stop_time: float = 3.0, output_interval: float = 1e-3,
                       workers: Optional[int] = None, chunk_size: Optional[int] = None,
                       progress: bool = True, grid: Optional[StabilityGrid] = None,
-                      scheduler=None) -> TimeDomainComparison:
+                      scheduler=None, settings: Optional[Mapping] = None) -> TimeDomainComparison:
     """Run every cell through the FMU from rest in parallel and compare with the eigenvalues.
 
     The runs use the grid's parameter set (grid.parameters; p if no grid is given).
@@ -141,7 +148,7 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
         raise ValueError("time_domain_sweep: the grid was evaluated on another brake than p")
     grid = grid if grid is not None else evaluate_grid(forces, speeds, p=p)
     tasks = [TimeDomainTask(str(fmu_path), float(f), float(v), stop_time, output_interval,
-                            parameters=grid.parameters)
+                            parameters=grid.parameters, settings=dict(settings or {}))
              for v in grid.speeds for f in grid.forces]
     results = map_chunks(run_time_domain_chunk, tasks, workers=workers, chunk_size=chunk_size,
                          progress=progress, desc="time domain", scheduler=scheduler)

@@ -51,7 +51,7 @@ from harness.analysis import linear
 from harness.analysis import verdict as V
 from harness.analysis.boundary import critical_force
 from harness.errors import UsageError
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS, paper_count
+from harness.paper import PAPER_FORCES, PAPER_SPEEDS, comparable, paper_count
 
 #: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
 FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
@@ -474,8 +474,18 @@ class MonteCarloResult:
     def p_matches_paper(self, i: int, j: int):
         """Share of samples whose unstable-eigenvalue count at cell [speed i, force j] is the
         paper's Table 3 count; None if the cell is not in Table 3."""
-        c = paper_count(self.forces[j], self.speeds[i])
+        c = paper_count(self.forces[j], self.speeds[i]) if self.paper_comparable else None
         return None if c is None else float(self.count_hist[c, i, j] / self.samples.n)
+
+    @property
+    def paper_comparable(self) -> bool:
+        """True when the samples are centred on the paper's brake (harness.paper.comparable):
+        only then are the nominal counts set beside Table 3."""
+        return comparable(self.samples.base)
+
+    def paper_count(self, i: int, j: int):
+        """Table 3's count at cell [speed i, force j]; None off the table or for another brake."""
+        return paper_count(self.forces[j], self.speeds[i]) if self.paper_comparable else None
 
 
 def linearized_sd(res: MonteCarloResult, sens: Sequence[Sensitivity]) -> np.ndarray:

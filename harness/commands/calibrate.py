@@ -22,7 +22,8 @@ def register(sub):
     p = sub.add_parser("calibrate", help="fit free parameters to noise observations (verdicts "
                                          "at pressure/speed points, optional frequencies)",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.PARAMETERS, options.RADIUS],
+                       parents=[options.COMMON, options.OUTPUT, options.BRAKE_FMU, options.PARAMETERS,
+                                options.RADIUS],
                        epilog="Exit codes: 0 every observation matched; 1 some cannot be matched "
                               "inside the bounds (named in the report); 2 unusable input; 3 "
                               "internal error. The model predicts where instability begins, not "

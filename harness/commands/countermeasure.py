@@ -75,7 +75,7 @@ def register(sub):
     g.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples of the robust option (default 2000)")
     g.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=_main, settings_apply=options.MAX_STEP_ONLY)
 
 
 def envelope_from_args(args, p):
@@ -99,7 +99,7 @@ def envelope_from_args(args, p):
     return C.default_envelope(args.rolling_radius)
 
 
-def fmu_verdicts(fmu, cm, indices, stop_time, output_interval) -> dict:
+def fmu_verdicts(fmu, cm, indices, stop_time, output_interval, settings=None) -> dict:
     """{point index: (verdict before, verdict after)} of runs from rest through the FMU."""
     from harness.analysis.time_domain import run_verdict
     from harness.simulation.fmu import FMURunner
@@ -111,7 +111,7 @@ def fmu_verdicts(fmu, cm, indices, stop_time, output_interval) -> dict:
             pair = []
             for p in (cm.limits.base, cm.parameters):
                 v, _ = run_verdict(runner, pt.force(p), pt.rpm, p=p, stop_time=stop_time,
-                                   output_interval=output_interval)
+                                   output_interval=output_interval, settings=settings)
                 pair.append(v.verdict)
             out[i] = tuple(pair)
     return out
@@ -129,12 +129,9 @@ def _main(args) -> int:
     cov = None
     if args.covariance:  # as discbrake uncertainty: centred on the fit (--set/--parameters win)
         from harness.analysis import uncertainty as unc
-        from harness.operating_point import parameters_from
-
         fitted, cov, _ = unc.read_covariance(args.covariance)
-        base = parameters_from({**fitted, **options.overrides(args)}, options.base_brake(args))
-    else:
-        base = options.brake_parameters(args)
+    # the brake: the --fmu build's (or the paper's), the fit's values, --parameters, --set
+    base = options.brake_parameters(args)
     free = calibration.parse_free(args.free)
     if not args.max_change > 0:
         raise UsageError(f"--max-change must be > 0, got {args.max_change:g}")
@@ -151,7 +148,7 @@ def _main(args) -> int:
     verdicts = {}
     if fmu is not None:
         verdicts = fmu_verdicts(fmu, cm, C.worst_points(cm, args.fmu_points), args.stop_time,
-                                args.output_interval)
+                                args.output_interval, options.fmu_settings(args))
     with staged(out) as stage:
         files = [out_files.write_countermeasure_json(cm, verdicts, args.rolling_radius,
                                                      stage / "countermeasure.json"),

@@ -19,7 +19,7 @@ def register(sub):
     p = sub.add_parser("fit-friction", help="fit the Stribeck friction law (mu_c, delta_mu, omega_s, "
                                             "delta) to measured mu over speed",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.PARAMETERS],
+                       parents=[options.COMMON, options.OUTPUT, options.BRAKE_FMU, options.PARAMETERS],
                        epilog="The CSV has a header; columns mu and one speed column: rpm (disc "
                               "speed, as the paper's Figure 3) or slip[m/s] (sliding speed, turned "
                               "into a disc speed with R_E of --parameters/--set); optional weight "

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from harness import options
+from harness.options import ALL_SETTINGS
 from harness.presentation.staging import final_path
 from harness.errors import UsageError
 
@@ -32,7 +33,7 @@ def register(sub):
     p.add_argument("--from-equilibrium", action="store_true",
                    help="start at the sliding equilibrium of eq. 9 instead of at rest")
     p.add_argument("--name", help="case folder name (default from the operating point)")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=_main, settings_apply=ALL_SETTINGS)
 
 
 def _main(args) -> int:
@@ -41,6 +42,13 @@ def _main(args) -> int:
 
     p = options.brake_parameters(args)
     settings = options.fmu_settings(args)
+    if args.from_equilibrium:
+        if settings.get("start_at_equilibrium") is False:
+            raise UsageError("--from-equilibrium and start_at_equilibrium = false "
+                             f"({options.brake(args).setting_sources['start_at_equilibrium']}) "
+                             "contradict each other: give one")
+        settings["start_at_equilibrium"] = True
+    from_eq = settings.get("start_at_equilibrium")
     op = options.operating_point(args, required=False)
     if args.inputs:
         if op is not None or args.force is not None or args.pressure is not None \
@@ -48,13 +56,13 @@ def _main(args) -> int:
             raise UsageError("--inputs gives the inputs: it cannot be combined with --force, "
                              "--pressure, --rpm or --speed-kmh")
         cases = [H.inputs_case(Path(args.inputs), p, args.stop_time, args.output_interval,
-                               args.from_equilibrium, settings, args.name)]
+                               from_eq, settings, args.name)]
     elif op is not None:
         cases = [H.point_case(op, args.stop_time or 3.0, args.output_interval,
-                              args.from_equilibrium, args.name)]
+                              from_eq, args.name)]
     else:
-        if args.from_equilibrium or args.name:
-            raise UsageError("--from-equilibrium and --name need an operating point "
+        if args.name:
+            raise UsageError("--name needs an operating point "
                              "(--force/--pressure and --rpm/--speed-kmh) or --inputs")
         cases = H.paper_cases(p, args.output_interval, args.stop_time, settings)
     for case in cases:  # refuse a run too large to hold before any of them starts

@@ -27,7 +27,8 @@ def register(sub):
     p = sub.add_parser("modes", help="complex eigenvalue analysis: all 14 eigenvalues, mode "
                                      "shapes, stability diagram, animation of the least stable mode",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.PARAMETERS, options.POINT,
+                       parents=[options.COMMON, options.OUTPUT, options.BRAKE_FMU, options.PARAMETERS,
+                                options.POINT,
                                 options.GRID, options.RADIUS],
                        epilog="One point (--force/--pressure with --rpm/--speed-kmh) or a sweep "
                               "(--forces/--pressures and/or --speeds/--speeds-kmh; every "

@@ -70,9 +70,13 @@ def _g(x, digits: int = 4) -> str:
 
 
 def table3_lines(p) -> list:
-    """The model of brake p beside the paper's Table 3 (eigenvalues)."""
+    """The model of brake p beside the paper's Table 3 (eigenvalues); for another brake than
+    the paper's, one sentence saying why it is not compared (harness.paper.comparable)."""
     from harness.analysis import boundary
+    from harness.paper import NOT_COMPARED, comparable
 
+    if not comparable(p):
+        return ["## Table 3", "", f"{NOT_COMPARED}.", ""]
     comp = boundary.compare_table3(p)
     grid, paper = comp.grid, comp.grid.paper()
     lines = ["## Table 3: the model beside the paper", "",

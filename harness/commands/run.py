@@ -37,7 +37,7 @@ def register(sub):
                        description=__doc__)
     p.add_argument("--output-interval", type=options.quantity("--output-interval", "s", 0.0, True),
                    default=1e-4, help="communication step [s] (default 1e-4)")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=_main, settings_apply=options.ALL_SETTINGS)
 
 
 def _main(args) -> int:

@@ -23,7 +23,8 @@ def register(sub):
     p = sub.add_parser("sensitivity", help="analytic sensitivities of the growth rate, critical "
                                            "force and critical speed to every parameter; tornado",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.PARAMETERS, options.POINT,
+                       parents=[options.COMMON, options.OUTPUT, options.BRAKE_FMU, options.PARAMETERS,
+                                options.POINT,
                                 options.GRID, options.RADIUS],
                        epilog="A load given as a pressure is held as a pressure (A_piston then "
                               "moves the clamp force). Exit codes: 0 done; 2 unusable input (a "

@@ -15,7 +15,7 @@ import numpy as np
 from harness import options
 from harness.presentation.staging import final_path
 from harness.analysis import boundary, time_domain
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS
 from harness.presentation import stability_plots as plots, tables
 
 
@@ -37,7 +37,7 @@ def register(sub):
                    help="also run every cell through the FMU (--stop-time s from rest; "
                         "communication step --output-interval, default 1e-3 s: the FMU substeps "
                         "at its max_step 1e-4 s inside) and compare verdicts")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=_main, settings_apply=options.MAX_STEP_ONLY)
 
 
 def grid_from_args(args):
@@ -48,7 +48,14 @@ def grid_from_args(args):
 
 
 def _main(args) -> int:
+    from harness.errors import UsageError
+
     forces, speeds, p = grid_from_args(args)
+    brake = options.brake(args)
+    if brake.settings and not args.time_domain:
+        name = next(iter(brake.settings))
+        raise UsageError(f"{brake.setting_sources[name]}: {name} is an FMU setting and "
+                         "discbrake stability runs the FMU only with --time-domain")
     fmu = None
     if args.time_domain:
         from harness.simulation import engine
@@ -70,6 +77,8 @@ def _main(args) -> int:
         print(f"Table 3: model agrees with the paper in {comp.agree} of {comp.total} cells")
         for d in comp.differing:
             print("  differs: " + boundary.describe_difference(d))
+    elif grid.touches_table3:
+        print(NOT_COMPARED)
 
     fb, sb = boundary.boundary_curves(forces, speeds, p, max_rpm=args.boundary_max_rpm)
     files += [tables.write_boundary_csv(fb, out / "boundary_force_vs_speed.csv"),
@@ -84,7 +93,8 @@ def _main(args) -> int:
         with engine.session(args.scheduler, workers=args.workers) as sched:
             td = time_domain.time_domain_sweep(
                 fmu, p=p, stop_time=args.stop_time, output_interval=args.output_interval,
-                workers=args.workers, progress=not args.no_progress, grid=grid, scheduler=sched)
+                workers=args.workers, progress=not args.no_progress, grid=grid, scheduler=sched,
+                settings=brake.settings)
         files += [tables.write_time_domain_csv(td, out / "time_domain.csv"),
                   plots.plot_agreement_map(td, out / "time_domain_agreement.png")]
         decided = len(td.cells) - td.count("marginal")

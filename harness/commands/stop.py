@@ -32,7 +32,7 @@ def register(sub):
                    default=braking.STOP_DURATION, metavar="S", help="time to rest [s] (default 3)")
     p.add_argument("--output-interval", type=options.quantity("--output-interval", "s", 0.0, True),
                    default=1e-4, metavar="S", help="communication step [s] (default 1e-4)")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=_main, settings_apply=options.ALL_SETTINGS)
 
 
 def _main(args) -> int:

@@ -17,7 +17,7 @@ import numpy as np
 from harness import options
 from harness.presentation.staging import final_path
 from harness.analysis import uncertainty as unc
-from harness.paper import PAPER_FORCES, PAPER_SPEEDS, paper_count
+from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS, paper_count
 from harness.presentation import tables, uncertainty_plots
 from harness.errors import UsageError
 
@@ -70,12 +70,9 @@ def _main(args) -> int:
     if args.covariance:
         if args.spread:
             raise UsageError("--spread and --covariance both give the spread: use one")
-        from harness.operating_point import parameters_from
-
         fitted, covariance, _ = unc.read_covariance(args.covariance)
-        base = parameters_from({**fitted, **options.overrides(args)}, options.base_brake(args))
-    else:
-        base = options.brake_parameters(args)
+    # the brake: the --fmu build's (or the paper's), the fit's values, --parameters, --set
+    base = options.brake_parameters(args)
     forces, speeds = options.grid(args, PAPER_FORCES, PAPER_SPEEDS, base)
     forces, speeds = np.asarray(forces, dtype=float), np.asarray(speeds, dtype=float)
     vary = _vary(args.vary)
@@ -135,7 +132,10 @@ def print_summary(res, sens, confirmation, t_mc):
     if not any_mid:
         print("  none")
     diff = [(i, j) for i, v in enumerate(res.speeds) for j, F in enumerate(res.forces)
-            if paper_count(F, v) not in (None, res.nominal_count[i, j])]
+            if res.paper_count(i, j) not in (None, res.nominal_count[i, j])]
+    if not res.paper_comparable and any(paper_count(F, v) is not None for v in res.speeds
+                                        for F in res.forces):
+        print(NOT_COMPARED)
     if diff:
         print("Table 3 cells where the nominal model differs from the paper "
               "(P = share of samples with the paper's count):")

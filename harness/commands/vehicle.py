@@ -46,7 +46,7 @@ def register(sub):
                         "the container, fmpy's SSP runner and libcosim, checked against "
                         "--tolerance) or gauss-seidel (OMSimulator's dependency order; then "
                         "also run and print how far it is from the Jacobi runs, unchecked)")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=_main, settings_apply=options.ALL_SETTINGS)
 
 
 def _main(args) -> int:

@@ -81,25 +81,27 @@ def _remove(path: Path) -> None:
         path.unlink()
 
 
-def _write_manifest(folder: Path, entries: list[str], verb: str) -> None:
+def _write_manifest(folder: Path, entries: list[str], verb: str, record: dict | None = None) -> None:
     tmp = folder / f"{MANIFEST}.tmp"
-    tmp.write_text(json.dumps({"written_by": f"discbrake {verb}".strip(),
-                               "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                               "entries": sorted(entries)}, indent=1) + "\n")
+    data = {"written_by": f"discbrake {verb}".strip(),
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "entries": sorted(entries)}
+    data.update(record or {})
+    tmp.write_text(json.dumps(data, indent=1, default=str) + "\n")
     os.replace(tmp, folder / MANIFEST)
 
 
-def _commit(s: Path, d: Path, verb: str) -> None:
+def _commit(s: Path, d: Path, verb: str, record: dict | None = None) -> None:
     entries = sorted(p.name for p in s.iterdir() if p.name != MANIFEST)
     if not d.exists():
-        _write_manifest(s, entries, verb)
+        _write_manifest(s, entries, verb, record)
         os.replace(s, d)
         return
     old = _read_manifest(d)
     present = [p.name for p in d.iterdir() if p.name != MANIFEST]
     if old is not None and set(present) <= set(old) or not present:
         # only an earlier run's files (or nothing): swap the whole folder
-        _write_manifest(s, entries, verb)
+        _write_manifest(s, entries, verb, record)
         trash = Path(tempfile.mkdtemp(dir=d.parent, prefix=f".{d.name}.old-"))
         os.replace(d, trash / d.name)
         os.replace(s, d)
@@ -115,7 +117,7 @@ def _commit(s: Path, d: Path, verb: str) -> None:
         if target.is_dir() and not target.is_symlink():
             shutil.rmtree(target)
         os.replace(s / name, target)
-    _write_manifest(d, entries, verb)
+    _write_manifest(d, entries, verb, record)
     shutil.rmtree(s, ignore_errors=True)
 
 
@@ -126,13 +128,15 @@ def _held_signals():
     return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
-def commit(stages, verb: str = "") -> None:
-    """Move each (staging, final) folder into place (see the module docstring)."""
+def commit(stages, verb: str = "", record: dict | None = None) -> None:
+    """Move each (staging, final) folder into place (see the module docstring); record: what
+    the manifest records of the run besides its files (the command line, versions, the brake
+    and the builds: harness.cli.run_record)."""
     mask = _held_signals()
     try:
         for s in stages:
             d = _ACTIVE.pop(s)
-            _commit(s, d, verb)
+            _commit(s, d, verb, record)
     finally:
         if mask is not None:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)

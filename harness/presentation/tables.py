@@ -99,7 +99,7 @@ def write_probability_csv(res: unc.MonteCarloResult, path) -> Path:
     rows = []
     for i, v in enumerate(res.speeds):
         for j, F in enumerate(res.forces):
-            paper = paper_count(F, v)
+            paper = res.paper_count(i, j)
             share = res.p_matches_paper(i, j)
             rows.append([f"{v:g}", f"{F:g}", *user_units(F, v, res.samples.base), res.samples.n,
                          int(res.k_unstable[i, j]),

@@ -36,9 +36,10 @@ def plot_probability_map(res: unc.MonteCarloResult, path) -> Path:
     fc = np.array([critical_force(v, 2, p=res.samples.base) for v in vv])
     ax.plot(np.where(np.isfinite(fc), fc, np.nan), vv, "m--", lw=1.5,
             label="deterministic boundary (base parameters)")
-    tb = table3_boundary()
-    ax.plot([b for _, b in tb], [v for v, _ in tb], "gs-", ms=5, lw=1,
-            label="paper Table 3 boundary (midpoints)")
+    if res.paper_comparable:  # Table 3 is the paper's brake: drawn beside that brake only
+        tb = table3_boundary()
+        ax.plot([b for _, b in tb], [v for v, _ in tb], "gs-", ms=5, lw=1,
+                label="paper Table 3 boundary (midpoints)")
     ax.set_xlabel("clamp force F [N]")
     ax.set_ylabel("disc speed v0 [rpm]")
     figures.force_axis_in_mpa(ax, res.samples.base, axis="x")
