@@ -25,7 +25,7 @@ from pathlib import Path
 from harness import units
 from harness.errors import UsageError
 from harness.paper import ROLLING_RADIUS
-from harness.simulation.fmu import DEFAULT_MAX_ROWS
+from harness.limits import DEFAULT_MAX_ROWS
 
 
 

@@ -30,12 +30,7 @@ from harness.paths import DEFAULT_FMU
 from harness.errors import UsageError
 
 
-#: largest number of recorded time points a run may have unless max_rows raises it:
-#: 2e6 rows of ~20 columns are ~0.3 GB in fmpy's result array, and more again in CSV
-#: writers and plots (a typo like --output-interval 1e-9 must not eat the machine)
-DEFAULT_MAX_ROWS = 2_000_000
-#: runs of more steps than this show a progress bar (about 2-5 s of FMU time here)
-PROGRESS_STEPS = 50_000
+from harness.limits import DEFAULT_MAX_ROWS, PROGRESS_STEPS  # noqa: E402,F401  (re-exported)
 
 
 def check_size(duration: float, output_interval: float, n_columns: int, max_rows: int) -> int:

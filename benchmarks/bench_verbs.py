@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""Every verb beside the floor of its own work: what the user waits for is the tool or the model.
+
+    python benchmarks/bench_verbs.py [--repeat 3] [--only help,eigen,history,td,report]
+                                     [--fmu PATH] [--native-fmu PATH]
+
+Each verb runs as the user runs it, ``discbrake VERB ...`` in a fresh process (cold start,
+its files written, its figures drawn), and its wall time is set beside a floor measured in
+the same run:
+
+* start-up: ``discbrake --help`` and ``discbrake history --help`` against a bare
+  ``python -c pass`` (target: <= 0.3 s each);
+* eigenvalue verbs (``stability`` without ``--time-domain``, ``modes``, ``sensitivity``) on a
+  3 x 3 grid, figures included (target: <= 1.0 s wall);
+* FMU verbs: ``history --force 1000 --rpm 150`` (3 s at 1e-4 s) against fmpy's
+  ``simulate_fmu`` of the same case recording the same outputs, in a process of its own,
+  timed around the call (target: wall <= 1.5 x floor + 0.5 s), for the pythonfmu FMU and the
+  native twin;
+* ``stability --time-domain`` (72 cells, 2 workers) against the 72 ``simulate_fmu`` calls one
+  after another (target: <= 0.5 x that sequential floor), for both builds;
+* ``report`` (the main job), wall time and the sum of its steps.
+
+Each figure is the best of --repeat runs (the machine's speed drifts); the table prints the
+wall time, the floor, the ratio and whether the target is met.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).with_name("discbrake")
+
+_FLOOR = r"""
+import json, sys, time
+from fmpy import simulate_fmu, read_model_description
+from harness.operating_point import OperatingPoint
+from harness.simulation.fmu import fmu_brake
+fmu, cases, stop, dt, outputs = sys.argv[1], json.loads(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), json.loads(sys.argv[5])
+p = fmu_brake(fmu)
+md = read_model_description(fmu)
+t0 = time.perf_counter()
+for F, rpm in cases:
+    sv = OperatingPoint.of(F=F, rpm=rpm, parameters=p).start_values()
+    simulate_fmu(fmu, model_description=md, start_values=sv, stop_time=stop, output_interval=dt,
+                 output=outputs or None, fmi_type="CoSimulation")
+print(json.dumps(time.perf_counter() - t0))
+"""
+
+
+def _wall(cmd, cwd, env=None) -> float:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(map(str, cmd))} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
+    return wall
+
+
+def _floor(fmu, cases, stop, dt, outputs) -> float:
+    proc = subprocess.run([sys.executable, "-c", _FLOOR, str(fmu), json.dumps(cases), str(stop),
+                           str(dt), json.dumps(outputs)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(proc.stderr[-2000:])
+    return float(proc.stdout.strip().splitlines()[-1])
+
+
+def _best(fn, repeat):
+    return min(fn() for _ in range(repeat))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only", default="help,eigen,history,td,report")
+    ap.add_argument("--fmu", default=None, help="the pythonfmu build (default: a fresh one)")
+    ap.add_argument("--native-fmu", default=None, help="the native twin (default: a fresh one)")
+    args = ap.parse_args(argv)
+    only = set(args.only.split(","))
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench_verbs_") as tmp:
+        tmp = Path(tmp)
+        from harness.simulation.build import build_fmu
+
+        builds = {"pythonfmu": Path(args.fmu) if args.fmu else build_fmu(tmp / "DiscBrake7DOF.fmu")}
+        try:
+            from harness.simulation import native_build
+
+            builds["native"] = (Path(args.native_fmu) if args.native_fmu else
+                                native_build.build_native(tmp / "DiscBrake7DOF-native.fmu"))
+        except Exception as exc:  # noqa: BLE001 - no C compiler: the twin is left out, said so
+            print(f"native twin left out: {exc}")
+        work = tmp / "work"
+        work.mkdir()
+        k = [0]
+
+        def out():
+            k[0] += 1
+            return str(work / f"o{k[0]}")
+
+        def verb(*a):
+            return _best(lambda: _wall([str(BIN), *a, "--output-dir", out(), "--no-progress"]
+                                       if a[0] != "--help" and "--help" not in a else
+                                       [str(BIN), *a], work), args.repeat)
+
+        if "help" in only:
+            bare = _best(lambda: _wall([sys.executable, "-c", "pass"], work), args.repeat)
+            for a in (["--help"], ["history", "--help"]):
+                w = verb(*a)
+                rows.append((f"discbrake {' '.join(a)}", w, bare, "<= 0.3 s", w <= 0.3))
+        if "eigen" in only:
+            grid = ["--forces", "500,1000,1500", "--speeds", "25,100,250"]
+            for a in (["stability", *grid], ["modes", "--no-animation", *grid],
+                      ["sensitivity", *grid]):
+                w = verb(*a)
+                rows.append((f"discbrake {a[0]} (3 x 3)", w, None, "<= 1.0 s", w <= 1.0))
+        if "history" in only:
+            from harness.analysis.history import CSV_OUTPUTS
+
+            for kind, fmu in builds.items():
+                w = verb("history", "--fmu", str(fmu), "--force", "1000", "--rpm", "150")
+                f = _best(lambda: _floor(fmu, [[1000.0, 150.0]], 3.0, 1e-4, list(CSV_OUTPUTS)),
+                          args.repeat)
+                rows.append((f"history 1000 N 150 rpm ({kind})", w, f, "<= 1.5 floor + 0.5 s",
+                             w <= 1.5 * f + 0.5))
+        if "td" in only:
+            from harness.analysis.time_domain import OUTPUTS
+            from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+
+            cells = [[f, v] for v in PAPER_SPEEDS for f in PAPER_FORCES]
+            for kind, fmu in builds.items():
+                w = verb("stability", "--time-domain", "--fmu", str(fmu), "--workers", "2")
+                f = _best(lambda: _floor(fmu, cells, 3.0, 1e-3, list(OUTPUTS)), 1)
+                rows.append((f"stability --time-domain, 72 cells ({kind})", w, f,
+                             "<= 0.5 sequential floor", w <= 0.5 * f))
+        if "report" in only:
+            w = _best(lambda: _wall([str(BIN), "report", "--output-dir", out(), "--no-progress"],
+                                    work, {**os.environ, "DISCBRAKE_ARTIFACTS": str(work)}), 1)
+            rows.append(("discbrake report", w, None, "2x faster than before", None))
+    print(f"{'what the user runs':48s} {'wall [s]':>9s} {'floor [s]':>9s} {'ratio':>6s}  target")
+    for name, w, f, target, ok in rows:
+        ratio = f"{w / f:6.2f}" if f else "     -"
+        fl = f"{f:9.3f}" if f else "        -"
+        verdict = "" if ok is None else ("met" if ok else "NOT met")
+        print(f"{name:48s} {w:9.3f} {fl} {ratio}  {target} {verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
