@@ -13,6 +13,7 @@ rad/s, time in s.
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import tempfile
 import weakref
@@ -93,6 +94,40 @@ class FMURunError(RuntimeError):
         self.messages = list(messages)
         detail = "; ".join(m for m in self.messages if m.startswith(("[ERROR]", "[FATAL]")))
         super().__init__(message + (f" -- FMU says: {detail}" if detail else ""))
+
+
+class StartValuesRefused(UsageError, FMURunError):
+    """The FMU refused the values it was given (a parameter or setting it rejects, e.g.
+    max_step = 0, or an input that is not finite): the user's input, not a failure of the
+    tool (exit 2, with the FMU's own reason). Still an FMURunError, for callers that record
+    a failed run."""
+
+    def __init__(self, reasons: Sequence[str], fmu: str | Path, messages: Sequence[str] = ()):
+        self.messages = list(messages)
+        self.reasons = list(reasons)
+        Exception.__init__(self, f"the FMU {fmu} refused the values it was given: "
+                           + "; ".join(self.reasons))
+
+
+#: what the FMUs' (pythonfmu and native) messages say when they refuse a value they were
+#: given: the parameter checks ("invalid parameter: ...") and the finite-value checks of
+#: fmi_slave.py and fmi2_cs.c/fmi3_cs.c ("parameter m1 must be finite, got nan")
+_REFUSAL = re.compile(r"^\[ERROR\] (?:invalid parameter: (?P<why>.+)|(?P<finite>(?:parameter|input) "
+                      r"\w+ must be finite, got .+))$")
+
+
+def run_error(message: str, messages: Sequence[str], fmu: str | Path) -> FMURunError:
+    """The error for a failed FMU call: StartValuesRefused when the FMU's log says it refused a
+    value it was given (and why), else FMURunError (a failure the user's input does not
+    explain stays an internal error)."""
+    reasons = []
+    for m in messages:
+        hit = _REFUSAL.match(m)
+        if hit and (hit["why"] or hit["finite"]) not in reasons:
+            reasons.append(hit["why"] or hit["finite"])
+    if reasons:
+        return StartValuesRefused(reasons, fmu, messages)
+    return FMURunError(message, messages)
 
 
 def operating_point_start_values(p: Parameters, F: float | None = None,
@@ -308,7 +343,7 @@ class FMURunner(FMUInstance):
                                       step_finished=bar.step if bar is not None else None)
             except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
                 self._failed = True
-                raise FMURunError(f"FMU run failed: {exc}", self.messages) from exc
+                raise run_error(f"FMU run failed: {exc}", self.messages, self.path) from exc
             except BaseException:  # Ctrl-C / SIGTERM mid-run: the instance is mid-step
                 self._failed = True
                 raise
