@@ -243,18 +243,67 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
     return ensure(default)
 
 
+def unwritable(path, create_parents: bool = False) -> str | None:
+    """Why the file or folder `path` cannot be written where it is named, or None; nothing is
+    created. Its parent must be a folder (create_parents: its nearest existing ancestor, the
+    folders between are made by the writer), which this user can write into: os.access, the
+    file system's read-only flag, and an unnamed O_TMPFILE (Linux: it has no name and is gone
+    when closed) for the cases os.access cannot see (root on /sys: access says yes, every
+    mkdir fails). The reason names the component that is a file, if one is."""
+    import errno
+    import os
+
+    path = Path(path)
+    parent = path.parent
+    nearest = parent
+    while not nearest.exists() and nearest != nearest.parent:
+        nearest = nearest.parent
+    if nearest.exists() and not nearest.is_dir():
+        return f"{nearest} is a file, not a folder"
+    if nearest != parent and not create_parents:
+        return f"its parent folder {parent} does not exist (nothing was created)"
+    folder = nearest
+    try:
+        read_only = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):
+        read_only = False
+    if read_only:
+        return f"the folder {folder} is on a read-only file system"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"the folder {folder} is not writable by this user (permission denied)"
+    tmpfile = getattr(os, "O_TMPFILE", None)
+    if tmpfile is None:
+        return None
+    try:
+        os.close(os.open(folder, tmpfile | os.O_WRONLY, 0o600))
+    except PermissionError:
+        return f"the folder {folder} is not writable by this user (permission denied)"
+    except OSError as exc:
+        if exc.errno == errno.EROFS:
+            return f"the folder {folder} is on a read-only file system"
+        try:  # O_TMPFILE not supported here: a file system with no blocks and no inodes
+            st = os.statvfs(folder)  # holds no files (/sys, /proc)
+        except OSError:
+            return None
+        if st.f_blocks == 0 and st.f_files == 0:
+            return (f"the folder {folder} can hold no files (a kernel pseudo file system such "
+                    "as /sys or /proc)")
+    return None
+
+
 def result_path(args, default_name: str) -> Path:
     """Where this run's results go, checked and not created: --output-dir D (UsageError if it
-    is a file or its parent does not exist) or artifacts/<default_name>/."""
+    is a file, its parent is not a folder, or that parent is not writable: before any work)
+    or artifacts/<default_name>/."""
     from harness import paths
 
     if getattr(args, "output_dir", None):
         out = Path(args.output_dir)
         if out.exists() and not out.is_dir():
             raise UsageError(f"--output-dir {out} is a file, not a folder")
-        if not out.exists() and not out.parent.is_dir():
-            raise UsageError(f"--output-dir {out}: its parent folder {out.parent} does not "
-                             "exist (nothing was created)")
+        why = unwritable(out)
+        if why:
+            raise UsageError(f"--output-dir {out}: {why}")
         return out
     return paths.ARTIFACTS / default_name
 
