@@ -344,15 +344,34 @@ def main(argv=None, target: str | None = None) -> int:
             return 2
     if getattr(args, "fmi_version", 2) != 2 and not getattr(args, "native", False):
         parser.error("--fmi-version 3 is the native twin's: give --native too")
+    baked = getattr(args, "parameters", None)
+    if baked is not None and which != "brake":
+        parser.error("--parameters bakes a brake parameter set: build the brake FMU")
+    if baked is not None:
+        # a build with a parameter set never takes a default build's place: the verbs run
+        # the default builds without --fmu (vehicle --brake native, cross-check)
+        named = f"{default_output.with_name(f'{default_output.stem}-{baked.stem}.fmu')}"
+        if args.output is None:
+            parser.error(f"--parameters {baked} needs --output: a build with a parameter set never "
+                         f"replaces the default build {default_output}, which the verbs run "
+                         f"without --fmu (e.g. --output {named})")
+        if args.output.absolute() in {p.absolute() for p in default_builds()}:
+            parser.error(f"--output {args.output}: that is where a default build goes, which the "
+                         f"verbs run without --fmu; a build with --parameters {baked} goes "
+                         f"elsewhere (e.g. --output {named})")
     output = args.output or default_output
     if output.suffix != ".fmu":
         parser.error(f"--output must end in .fmu, got {output}")
-    if getattr(args, "parameters", None) is not None:
+    from harness.options import unwritable
+
+    why = "is a folder, not a file" if output.is_dir() else unwritable(output, create_parents=True)
+    if why:
+        print(f"{parser.prog}: error: --output {output}: {why}", file=sys.stderr)
+        return 2
+    if baked is not None:
         from harness.errors import UsageError
         from harness.parameter_sets import read_ssv
 
-        if which != "brake":
-            parser.error("--parameters bakes a brake parameter set: build the brake FMU")
         try:
             values = read_ssv(args.parameters)
         except UsageError as exc:
@@ -362,6 +381,37 @@ def main(argv=None, target: str | None = None) -> int:
         return 0
     print(f"wrote {build(output)}")
     return 0
+
+
+def default_builds() -> tuple:
+    """The FMUs the verbs build and run when no --fmu names one (none of them may be a build
+    with a baked parameter set)."""
+    from harness.paths import DEFAULT_NATIVE_FMU, DEFAULT_NATIVE_VEHICLE_FMU
+    from harness.simulation.native_build import DEFAULT_FMI3_FMU
+
+    return (DEFAULT_FMU, DEFAULT_VEHICLE_FMU, DEFAULT_NATIVE_FMU, DEFAULT_FMI3_FMU,
+            DEFAULT_NATIVE_VEHICLE_FMU)
+
+
+BAKED = "resources/parameter_set.json"
+"""The file a build with a baked parameter set carries (its values and where they came from)."""
+
+
+def baked_source(path: str | Path) -> str | None:
+    """Where the parameter set baked into the FMU at path came from (the .ssv's name), or None
+    for a build without one."""
+    import json
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            if BAKED not in z.namelist():
+                return None
+            try:
+                return str(json.loads(z.read(BAKED)).get("source") or "a parameter set")
+            except (ValueError, AttributeError):
+                return "a parameter set"
+    except (OSError, zipfile.BadZipFile):
+        return None
 
 
 # ---------------------------------------------------------------------------- fresh process
@@ -390,9 +440,9 @@ def build_fmu(output: str | Path = DEFAULT_FMU, parameter_set: str | Path | None
 
 
 def stale(script: str, path: str | Path) -> str | None:
-    """Why the FMU at path was not built from the current sources of `script`'s FMU (a
-    Python file of its resources/ that differs from the source, or a source file it lacks),
-    or None if it was."""
+    """Why the FMU at path is not the default build of the current sources of `script`'s FMU
+    (a Python file of its resources/ that differs from the source, a source file it lacks, or a
+    baked parameter set), or None if it is."""
     target = SCRIPTS.get(script, script)
     src_dir, slave, project = PACKED[target]
     sources = {slave: src_dir / slave}
@@ -403,6 +453,9 @@ def stale(script: str, path: str | Path) -> str | None:
                             for f in sorted(item.rglob("*.py")) if "__pycache__" not in f.parts})
         else:
             sources[item.name] = item
+    baked = baked_source(path)
+    if baked is not None:
+        return f"it is a build with the parameter set {baked} baked in, not the default build"
     try:
         with zipfile.ZipFile(path) as fmu:
             for rel, src in sources.items():

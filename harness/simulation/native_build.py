@@ -451,9 +451,14 @@ def is_native(path: str | Path) -> bool:
 
 
 def stale(path: str | Path, src: Path = FMU_SRC) -> str | None:
-    """Why the twin at path was not built from the current sources (a C file of its sources/
-    that differs from fmu_src/native/ or from what the generator makes of physics.py and
-    stepper.py now), or None if it was."""
+    """Why the twin at path is not the default twin of the current sources (a C file of its
+    sources/ that differs from fmu_src/native/ or from what the generator makes of physics.py
+    and stepper.py now, or a baked parameter set), or None if it is."""
+    from harness.simulation.build import baked_source
+
+    baked = baked_source(path)
+    if baked is not None:  # never the default twin, whatever else it matches
+        return f"it is a build with the parameter set {baked} baked in, not the default build"
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
