@@ -2,7 +2,12 @@
 """Build the DiscBrake7DOF FMU (FMI 2.0 Co-Simulation) with pythonfmu.
 
     python build_fmu.py [--output artifacts/DiscBrake7DOF.fmu]
-    python build_fmu.py --native [--parameters FILE.ssv] [--output artifacts/DiscBrake7DOF-native.fmu]
+    python build_fmu.py --native [--output artifacts/DiscBrake7DOF-native.fmu]
+    python build_fmu.py [--native] --parameters FILE.ssv --output MINE.fmu
+
+A build with --parameters needs an --output that is no default build's path: the verbs run
+the default builds when no --fmu names one. --output is checked before anything is built
+(exit 2 if its folder is a file or cannot be written).
 
 A thin command line over the build routine of the package, harness.simulation.build
 (also ``python -m harness.simulation.build brake``): the slave fmu_src/DiscBrake7DOF.py

@@ -317,7 +317,8 @@ def main(argv=None, target: str | None = None) -> int:
                                  "Co-Simulation, artifacts/DiscBrake7DOF-fmi3.fmu)")
         parser.add_argument("--parameters", metavar="FILE.ssv", type=Path, default=None,
                             help="bake this SSP parameter set in as the brake FMU's start values "
-                                 "(a new GUID; the description names the file)")
+                                 "(a new GUID; the description names the file); needs --output, "
+                                 "not a default build's path")
     args = parser.parse_args(argv)
     which = target or args.target
     build, default_output, _ = TARGETS[which]

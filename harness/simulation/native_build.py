@@ -1,6 +1,7 @@
 """Build the native twin of the brake FMU: DiscBrake7DOF-native.fmu (FMI 2.0 CS, C, no Python).
 
-    python build_fmu.py --native [--parameters FILE.ssv] [--output X.fmu]
+    python build_fmu.py --native [--output X.fmu]
+    python build_fmu.py --native --parameters FILE.ssv --output X.fmu
 
 One model, not two:
 
