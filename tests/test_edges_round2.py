@@ -197,3 +197,17 @@ def test_a_baked_build_at_a_default_path_is_never_taken_for_the_default(ssv, fmu
     assert "own.ssv baked in" in native_build.stale(twin)
     with zipfile.ZipFile(twin) as z:
         assert build.BAKED in z.namelist()
+
+
+def test_a_refusal_crosses_a_worker_process_boundary_whole():
+    """Sweeps run in worker processes, which send an exception back pickled."""
+    import pickle
+
+    from harness.simulation.fmu import StartValuesRefused, run_error
+
+    refused = run_error("failed", ["[ERROR] invalid parameter: max_step must be a finite number > 0,"
+                                   " got 0.0\n(second line)"], "X.fmu")
+    back = pickle.loads(pickle.dumps(refused))
+    assert type(back) is StartValuesRefused and str(back) == str(refused)
+    assert back.reasons == ["max_step must be a finite number > 0, got 0.0\n(second line)"]
+    assert back.messages == refused.messages

@@ -105,15 +105,19 @@ class StartValuesRefused(UsageError, FMURunError):
     def __init__(self, reasons: Sequence[str], fmu: str | Path, messages: Sequence[str] = ()):
         self.messages = list(messages)
         self.reasons = list(reasons)
+        self.fmu = str(fmu)
         Exception.__init__(self, f"the FMU {fmu} refused the values it was given: "
                            + "; ".join(self.reasons))
+
+    def __reduce__(self):  # whole across a worker process boundary (the engine pickles it)
+        return type(self), (self.reasons, self.fmu, self.messages)
 
 
 #: what the FMUs' (pythonfmu and native) messages say when they refuse a value they were
 #: given: the parameter checks ("invalid parameter: ...") and the finite-value checks of
 #: fmi_slave.py and fmi2_cs.c/fmi3_cs.c ("parameter m1 must be finite, got nan")
 _REFUSAL = re.compile(r"^\[ERROR\] (?:invalid parameter: (?P<why>.+)|(?P<finite>(?:parameter|input) "
-                      r"\w+ must be finite, got .+))$")
+                      r"\w+ must be finite, got .+))$", re.S)
 
 
 def run_error(message: str, messages: Sequence[str], fmu: str | Path) -> FMURunError:
