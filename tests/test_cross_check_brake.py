@@ -148,3 +148,16 @@ def test_an_fmi3_build_goes_under_fmus_3_0_and_is_checked_there(tmp_path, capsys
     csv.write_text(csv.read_text().replace('"a_y1"', '"a_q1"', 1))
     assert validate_repo(str(out))[2] == []
     assert any("a_q1" in problem for problem in validate_test_fmu(str(folder)))
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_twin_is_built(fmu_path, tmp_path):
+    import os
+
+    (tmp_path / "env.csv").write_text("x\n")
+    artifacts = tmp_path / "artifacts"
+    proc = subprocess.run([sys.executable, "-m", "harness", "cross-check", "--no-progress", "--fmu",
+                           str(fmu_path), "--output-dir", "env.csv/out"], capture_output=True, text=True,
+                          cwd=tmp_path, env=dict(os.environ, DISCBRAKE_ARTIFACTS=str(artifacts)))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "--output-dir env.csv/out: env.csv is a file, not a folder" in proc.stderr
+    assert not artifacts.exists()  # the default twin was not built first

@@ -221,6 +221,7 @@ def _main(args) -> int:
     if args.case not in names:
         raise UsageError(f"--case {args.case}: no such reference case (one of {', '.join(names)})")
     case = reference_set.load_case(REFERENCE_DIR / args.case)
+    options.result_path(args, "cross-check")  # an output that cannot be written: before any build
     builds = [options.fmu_path(args)]
     if not args.no_native:
         if args.native_fmu:
