@@ -369,10 +369,12 @@ def main(argv=None, target: str | None = None) -> int:
     if why:
         print(f"{parser.prog}: error: --output {output}: {why}", file=sys.stderr)
         return 2
-    if baked is not None:
+    if getattr(args, "parameters", None) is not None:
         from harness.errors import UsageError
         from harness.parameter_sets import read_ssv
 
+        if which != "brake":
+            parser.error("--parameters bakes a brake parameter set: build the brake FMU")
         try:
             values = read_ssv(args.parameters)
         except UsageError as exc:
