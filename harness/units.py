@@ -95,6 +95,12 @@ def implausible_allowed(allow: bool = True):
         _ALLOW.reset(token)
 
 
+def implausible_is_allowed() -> bool:
+    """True within implausible_allowed() (the CLI's --allow-implausible): for the checks of the
+    brake as a whole (harness.analysis.plausibility)."""
+    return _ALLOW.get()
+
+
 def _in(rng: dict, v: float) -> bool:
     x = abs(v) if rng.get("magnitude") else v
     return rng["lo"] <= x <= rng["hi"]
