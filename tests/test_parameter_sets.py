@@ -13,6 +13,7 @@ from fmpy import read_model_description
 
 from discbrake7dof.physics import DEFAULT, RPM
 from harness import options, simulate
+from harness.errors import UsageError
 from harness.cli import main
 from harness.errors import UsageError
 from harness.parameter_sets import read_ssv, write_ssv
@@ -138,3 +139,27 @@ def test_baking_a_bad_set_exits_2_and_writes_no_fmu(tmp_path):
                            "--output", str(out)], capture_output=True, text=True)
     assert proc.returncode == 2 and "unknown parameter 'k99'" in proc.stderr
     assert not out.exists()
+
+
+def test_baking_an_implausible_brake_exits_2_with_the_findings(tmp_path):
+    """delta_mu = 8 (percent typed as a fraction) is inside no plausible brake: it was baked
+    with exit 0; now refused, naming the parameter, its meaning and the slip."""
+    bad = write_ssv({"delta_mu": 8.0, "omega_s": 257.76}, tmp_path / "pct.ssv")
+    out = tmp_path / "X.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--parameters", str(bad),
+                           "--output", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    assert "pct.ssv" in proc.stderr and "not plausible as a whole" in proc.stderr
+    assert "delta_mu = 8 is a static friction coefficient" in proc.stderr
+    assert "percent given as a fraction?" in proc.stderr
+    assert "omega_s = 257.76 rad/s" in proc.stderr and "rpm given as rad/s?" in proc.stderr
+    assert "Traceback" not in proc.stderr and not out.exists()
+
+
+def test_baking_an_implausible_brake_with_allow_implausible_is_checked_no_further():
+    from harness.simulation.build import check_baked
+
+    check_baked({"delta_mu": 8.0}, "x.ssv", allow_implausible=True)  # no error
+    check_baked(MY_BRAKE, "my_brake.ssv")  # the test's own brake is plausible
+    with pytest.raises(UsageError, match="delta_mu"):
+        check_baked({"delta_mu": 8.0}, "x.ssv")

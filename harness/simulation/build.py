@@ -289,6 +289,24 @@ TARGETS = {
 SCRIPTS = {"build_fmu.py": "brake", "build_vehicle_fmu.py": "vehicle"}
 
 
+def check_baked(values: dict, label: str, allow_implausible: bool = False) -> None:
+    """UsageError when the brake of a parameter set to bake (on the paper's other values) fails
+    the checks of the brake as a whole (harness.analysis.plausibility) or a parameter's range
+    (harness.units.check_parameter), unless allow_implausible."""
+    from dataclasses import fields
+
+    from harness import units
+    from harness.analysis import plausibility
+    from harness.operating_point import parameters_from, split_overrides
+    from harness.paper import PARAMETERS
+
+    p = parameters_from(split_overrides(values)[0], PARAMETERS)
+    with units.implausible_allowed(allow_implausible):
+        plausibility.check(p, label)
+        for f in fields(p):
+            units.check_parameter(f.name, getattr(p, f.name), label)
+
+
 def main(argv=None, target: str | None = None) -> int:
     """The build command line: [TARGET] --output PATH.fmu (TARGET fixed by the scripts)."""
     description = TARGETS[target][2] if target else __doc__.splitlines()[0]
@@ -318,6 +336,9 @@ def main(argv=None, target: str | None = None) -> int:
         parser.add_argument("--parameters", metavar="FILE.ssv", type=Path, default=None,
                             help="bake this SSP parameter set in as the brake FMU's start values "
                                  "(a new GUID; the description names the file)")
+        parser.add_argument("--allow-implausible", action="store_true",
+                            help="bake a parameter set that fails the checks of the brake as a "
+                                 "whole (docs/cli.md, 'The brake checked as a whole') anyway")
     args = parser.parse_args(argv)
     which = target or args.target
     build, default_output, _ = TARGETS[which]
@@ -355,6 +376,7 @@ def main(argv=None, target: str | None = None) -> int:
             parser.error("--parameters bakes a brake parameter set: build the brake FMU")
         try:
             values = read_ssv(args.parameters)
+            check_baked(values, str(args.parameters), args.allow_implausible)
         except UsageError as exc:
             print(f"{parser.prog}: error: {exc}", file=sys.stderr)
             return 2
