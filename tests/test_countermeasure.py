@@ -260,3 +260,107 @@ def test_the_design_verbs_work_on_a_brake_from_fit_friction(tmp_path):
     c = json.loads((tmp_path / "c" / "countermeasure.json").read_text())
     assert c["feasible"] and all(e["probability_after"] <= 0.10 for e in c["envelope"])
     assert c["all_parameters"]["delta"] == p.delta
+
+
+# --------------------------------------------------------------------------- issue 23
+
+@pytest.mark.parametrize("argv, message", [
+    (["--margin", "-10%"], "--margin must be >= 0 %, got -10%: a negative margin accepts a brake "
+                           "that is unstable"),
+    (["--margin=-0.1"], "--margin must be >= 0 %"),
+    (["--margin", "200"], "--margin 200 is read as a fraction, 20000 %: did you mean 200 %?"),
+    (["--margin", "30"], "did you mean 30 %? write 30% or 0.3"),
+    (["--margin", "200%"], "--margin must be <= 100 %"),
+    (["--max-change", "30"], "did you mean 30 %? write 30% or 0.3"),
+    (["--max-change", "30"], "100 % is the largest change"),
+    (["--max-change", "150%"], "100 % is the largest change"),
+    (["--max-change", "0"], "--max-change must be > 0 %"),
+    (["--probability", "5"], "did you mean 5 %? write 5% or 0.05"),
+])
+def test_countermeasure_refuses_a_margin_or_change_it_would_misread(argv, message, tmp_path,
+                                                                   capsys):
+    """--margin -10% ran (an .ssv 'quiet with the margin -10 %' of an unstable brake), --margin
+    200 was read as 20000 % and --max-change 30 as 3000 %, all without a word."""
+    out = tmp_path / "x"
+    assert main(["countermeasure", "--free", "c6", *argv, "--no-fmu", "--output-dir",
+                 str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text, value", [("10%", 0.10), ("0.1", 0.10), ("0", 0.0), ("100%", 1.0),
+                                         ("1", 1.0), (" 15 % ", 0.15)])
+def test_the_margin_spellings(text, value):
+    from harness.commands.countermeasure import MARGIN_TYPE
+
+    assert MARGIN_TYPE(text) == pytest.approx(value)
+
+
+def test_holding_the_torque_per_mpa_holds_it_and_costs_norm():
+    """A_piston and R_E free: the smallest change shrinks the piston (less clamp force per
+    MPa) and so the brake's torque per MPa; --hold-torque keeps 2 mu_c A_piston R_E."""
+    env = C.default_envelope()
+    lim = C.make_limits(("A_piston", "R_E", "c6"), DEFAULT, max_change=0.30)
+    free = C.design(env, lim, MARGIN)
+    held = C.design(env, lim, MARGIN, hold_torque=True)
+    assert free.feasible and held.feasible and held.hold_torque and not free.hold_torque
+
+    def torque(p):
+        return 2 * p.mu_c * p.A_piston * p.R_E * 1e6
+
+    assert free.torque_before == pytest.approx(torque(DEFAULT))
+    assert abs(free.torque_change) > 0.01                    # without: the torque moves
+    assert free.torque_after == pytest.approx(torque(free.parameters))
+    assert torque(held.parameters) == pytest.approx(torque(DEFAULT), rel=1e-8)  # with: it holds
+    assert held.change["A_piston"] != 0.0 or held.change["R_E"] != 0.0 or held.change["c6"] != 0.0
+    assert worst_margin_brute(held.parameters, env) >= MARGIN
+    assert held.norm_value >= free.norm_value - 1e-9       # a constraint can only cost
+
+
+def test_the_torque_per_mpa_is_reported_beside_the_margin(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["countermeasure", "--free", "A_piston,c6", "--no-fmu",
+                 "--output-dir", str(out)]) == 0
+    text = capsys.readouterr().out
+    data = json.loads((out / "countermeasure.json").read_text())
+    t = data["torque_per_mpa"]
+    p = DEFAULT.with_values(**data["parameters"])
+    assert t["before"] == pytest.approx(2 * DEFAULT.mu_c * DEFAULT.A_piston * DEFAULT.R_E * 1e6)
+    assert t["after"] == pytest.approx(2 * p.mu_c * p.A_piston * p.R_E * 1e6)
+    assert t["change"] == pytest.approx(data["change"]["A_piston"])  # T is linear in A_piston
+    assert t["held"] is False and t["change"] < -0.01
+    assert (f"brake torque per MPa (2 mu_c A_piston R_E): {t['before']:.4g} -> {t['after']:.4g} "
+            f"N m/MPa ({100 * t['change']:+.2f} %; --hold-torque keeps it)") in text
+    assert main(["countermeasure", "--free", "A_piston,c6", "--no-fmu", "--hold-torque",
+                 "--output-dir", str(tmp_path / "h")]) == 0
+    data = json.loads((tmp_path / "h" / "countermeasure.json").read_text())
+    assert data["torque_per_mpa"]["held"] is True
+    assert abs(data["torque_per_mpa"]["change"]) <= 1e-8
+    assert "held)" in capsys.readouterr().out
+
+
+def test_a_proposal_that_is_no_plausible_brake_says_which_and_exits_1(tmp_path, capsys):
+    """At 1.8 MPa and 25 rpm the smallest change of k2 alone that reaches the margin softens it
+    by 99 %: the lining would deflect 39 mm under its friction force."""
+    argv = ["countermeasure", "--free", "k2", "--bounds", "k2=1000:750000", "--pressures", "1.8",
+            "--speeds", "25", "--no-fmu"]
+    out = tmp_path / "c"
+    assert main([*argv, "--output-dir", str(out)]) == 1
+    text = capsys.readouterr().out
+    data = json.loads((out / "countermeasure.json").read_text())
+    assert data["feasible"] is True and data["plausible"] is False
+    assert [f["name"] for f in data["plausibility"]] == ["k2"]
+    assert "static deflection" in data["plausibility"][0]["quantity"]
+    assert "warning: the changed brake is not plausible: k2 = " in text
+    assert "not a valid countermeasure" in text
+    assert "NOT a plausible brake" in (out / "countermeasure.ssv").read_text()
+    # accepted with --allow-implausible, the warning kept
+    assert main([*argv, "--allow-implausible", "--output-dir", str(tmp_path / "a")]) == 0
+    data = json.loads((tmp_path / "a" / "countermeasure.json").read_text())
+    assert data["plausible"] is False and data["plausibility"]
+    # the paper's envelope with the default limits gives a plausible brake
+    assert main(["countermeasure", "--free", "c6,k2", "--no-fmu", "--output-dir",
+                 str(tmp_path / "p")]) == 0
+    data = json.loads((tmp_path / "p" / "countermeasure.json").read_text())
+    assert data["plausible"] is True and data["plausibility"] == []
