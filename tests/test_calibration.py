@@ -222,3 +222,33 @@ def test_the_closest_frequency_is_that_of_an_unstable_mode(tmp_path):
     p = DEFAULT.with_values(**reach["parameters"])
     assert 1.5e6 * p.A_piston > boundary.critical_force(units.rpm_from_kmh(3.0), 2, p=p)
     assert reach["parameters"]["k6"] > 0.75e6 and 55.0 < reach["frequency"] < 70.0
+
+
+def test_a_calibration_that_lands_on_an_implausible_brake_says_which_and_exits_1(tmp_path, capsys):
+    """Observations of a brake whose Stribeck speed is 257.76 rad/s (the paper's rpm value read
+    as rad/s: a slip speed of 30 m/s) are matched by omega_s near 258 rad/s: every verdict
+    matches, but the calibrated brake is no plausible brake, and the report says so."""
+    truth = DEFAULT.with_values(omega_s=257.76)
+    rows = [(F, v, n) for F, v, n in _around_boundary(truth, (25.0, 83.0, 200.0), 0.05)]
+    path = _write(tmp_path / "obs.csv", ["force[N]", "rpm", "noise"], rows)
+    rc, js, out = _run(tmp_path, path, "--free", "omega_s", "--bounds", "omega_s=10:400")
+    text = capsys.readouterr().out
+    assert js["matched"] == js["total"] == 6
+    assert rc == 1, text
+    assert js["plausible"] is False
+    assert [f["name"] for f in js["plausibility"]] == ["omega_s"]
+    assert "Stribeck slip speed" in js["plausibility"][0]["quantity"]
+    assert "warning: the calibrated brake is not plausible: omega_s = " in text
+    assert "not a valid calibration" in text
+    assert "NOT a plausible brake" in (out / "calibration.ssv").read_text()
+    rc, js, _ = _run(tmp_path, path, "--free", "omega_s", "--bounds", "omega_s=10:400",
+                     "--allow-implausible")
+    assert rc == 0 and js["plausible"] is False
+
+
+def test_a_plausible_calibration_says_so(tmp_path):
+    truth = DEFAULT.with_values(k2=1.0e6)
+    rows = [(F, v, n) for F, v, n in _around_boundary(truth, (25.0, 83.0), 0.05)]
+    path = _write(tmp_path / "obs.csv", ["force[N]", "rpm", "noise"], rows)
+    rc, js, _ = _run(tmp_path, path, "--free", "k2")
+    assert rc == 0 and js["plausible"] is True and js["plausibility"] == []

@@ -300,6 +300,10 @@ class Calibration:
     worst_margin: float                       #: min_i s_i m_i over the matched subset
     feasible: Optional[Dict[str, List[List[float]]]] = None   #: one free parameter only
     frequency_tolerance: float = FREQUENCY_TOLERANCE
+    #: the calibrated brake's findings of the checks of the brake as a whole at the
+    #: observations' points (harness.analysis.plausibility): with findings it is no brake
+    #: that can be built, whatever it matches
+    findings: List = field(default_factory=list)
 
     @property
     def matched(self) -> List[bool]:
@@ -520,7 +524,18 @@ def calibrate(obs: Sequence[Observation], space: Space,
     impossible = [i for i in range(n) if best_alone[i] <= 0]
     conflicting = [i for i in range(n) if not vm[i] and i not in impossible]
     return Calibration(space, obs, space.values(x_best), p_best, preds, vm, fm, closest,
-                       impossible, conflicting, float(t_best), feasible, frequency_tolerance)
+                       impossible, conflicting, float(t_best), feasible, frequency_tolerance,
+                       proposal_findings(p_best, obs))
+
+
+def proposal_findings(p: Parameters, obs: Sequence[Observation]) -> list:
+    """The plausibility findings (harness.analysis.plausibility) of a calibrated brake at the
+    observations' clamp forces and speeds; no unit slip is named (the search typed no unit)."""
+    from harness.analysis import plausibility
+
+    return [replace(f, slip="") for f in
+            plausibility.findings(p, forces=[o.F(p) for o in obs],
+                                  speeds_rpm=[o.rpm for o in obs])]
 
 
 def describe(cal: Calibration) -> List[str]:

@@ -14,7 +14,7 @@ calibration.png to artifacts/calibration/ (or --output-dir).
 """
 from __future__ import annotations
 
-from harness import options
+from harness import options, units
 from harness.presentation.staging import final_path
 
 
@@ -24,7 +24,9 @@ def register(sub):
                        description=__doc__.split("\n\n")[0],
                        parents=[options.COMMON, options.OUTPUT, options.PARAMETERS, options.RADIUS],
                        epilog="Exit codes: 0 every observation matched; 1 some cannot be matched "
-                              "inside the bounds (named in the report); 2 unusable input; 3 "
+                              "inside the bounds (named in the report), or the calibrated brake "
+                              "fails the checks of the brake as a whole (named; not with "
+                              "--allow-implausible); 2 unusable input; 3 "
                               "internal error. The model predicts where instability begins, not "
                               "the squeal's kHz frequency (its unstable mode is near 78 Hz).")
     p.add_argument("observations", metavar="OBS.csv",
@@ -73,6 +75,13 @@ def _main(args) -> int:
     for w in ident["warnings"]:
         print(f"warning: {w}")
     print("note: " + C.NOTE)
+    for f in cal.findings:
+        print(f"warning: the calibrated brake is not plausible: {f.message()}")
     for f in files:
         print(f"wrote {final_path(f)}")
+    if cal.findings and not units.implausible_is_allowed():
+        print("not a valid calibration: the calibrated brake fails the checks of the brake as a "
+              "whole (the warnings above): look for a unit slip in the observations or the "
+              "bounds; --allow-implausible accepts it")
+        return 1
     return 0 if cal.n_matched == len(obs) else 1

@@ -150,6 +150,10 @@ def calibration_record(cal, rolling_radius: float, base_overrides: dict) -> dict
         "impossible": [cal.observations[i].line for i in cal.impossible],
         "conflicting": [cal.observations[i].line for i in cal.conflicting],
         "frequency_tolerance": cal.frequency_tolerance,
+        "plausible": not cal.findings,
+        "plausibility": [{"name": f.name, "value": f.value, "quantity": f.quantity,
+                          "band": f.band, "slip": f.slip, "message": f.message()}
+                         for f in cal.findings],
         "rolling_radius": rolling_radius,
         "note": NOTE,
         "units": {"margin": "(F - F_crit)/F_crit at the observation's speed", "growth_rate": "1/s",
@@ -175,7 +179,9 @@ def write_calibration_files(cal, out: Path, rolling_radius: float, base_override
     files.append(write_ssv(values, out / "calibration.ssv", name="Calibration",
                            description=f"calibrated {', '.join(cal.space.names)}: "
                                        f"{cal.n_matched} of {len(cal.observations)} observations "
-                                       "matched"))
+                                       "matched" + ("; NOT a plausible brake: " + "; ".join(
+                                           f.message() for f in cal.findings)
+                                           if cal.findings else "")))
     files.append(plot_calibration(cal, out / "calibration.png", rolling_radius))
     return files
 
