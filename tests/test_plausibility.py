@@ -155,3 +155,20 @@ def test_the_bands_hold_the_papers_brake_with_room():
 
 def test_a_brake_validated_refuses_is_left_to_validated():
     assert P.findings(DEFAULT.with_values(m1=math.nan)) == []
+
+
+@pytest.mark.parametrize("change, name, quantity", [
+    ({"mc": 0.3}, "mc", "a ratio of 1.17 of the inner lining to caliper mass"),
+    ({"A_piston": 0.03}, "A_piston", "a piston of 195.4 mm diameter, 1.66 times the friction radius"),
+    ({"md": 0.2}, "md", "a ratio of 27.8 of the caliper to disc mass"),
+    ({"m1": 0.05}, "m1", "a ratio of 0.143 of the inner to outer lining mass"),
+])
+def test_a_brake_of_parts_that_do_not_fit_together_is_refused_without_a_slip(change, name,
+                                                                             quantity):
+    """Values no unit slip explains, each inside its wide range, whose parts cannot make one
+    brake: a caliper lighter than its lining, a piston wider than the friction radius."""
+    found = P.findings(DEFAULT.with_values(**change))
+    assert [f.name for f in found][:1] == [name]
+    assert found[0].quantity.startswith(quantity)
+    assert found[0].slip == ""
+    assert found[0].message().endswith(found[0].band)
