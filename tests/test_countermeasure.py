@@ -312,7 +312,7 @@ def test_holding_the_torque_per_mpa_holds_it_and_costs_norm():
     assert free.torque_before == pytest.approx(torque(DEFAULT))
     assert abs(free.torque_change) > 0.01                    # without: the torque moves
     assert free.torque_after == pytest.approx(torque(free.parameters))
-    assert torque(held.parameters) == pytest.approx(torque(DEFAULT), rel=1e-8)  # with: it holds
+    assert torque(held.parameters) == pytest.approx(torque(DEFAULT), rel=1e-12)  # with: it holds
     assert held.change["A_piston"] != 0.0 or held.change["R_E"] != 0.0 or held.change["c6"] != 0.0
     assert worst_margin_brute(held.parameters, env) >= MARGIN
     assert held.norm_value >= free.norm_value - 1e-9       # a constraint can only cost
@@ -364,3 +364,19 @@ def test_a_proposal_that_is_no_plausible_brake_says_which_and_exits_1(tmp_path, 
                  str(tmp_path / "p")]) == 0
     data = json.loads((tmp_path / "p" / "countermeasure.json").read_text())
     assert data["plausible"] is True and data["plausibility"] == []
+
+
+def test_holding_the_torque_with_the_piston_alone_free_leaves_nothing_to_change():
+    """A_piston is the only free parameter: holding 2 mu_c A_piston R_E pins it, so the paper's
+    squealing drag cannot be made quiet (without the hold a smaller piston does it)."""
+    env = C.default_envelope()
+    lim = C.make_limits(("A_piston",), DEFAULT, max_change=0.30)
+    assert C.design(env, lim, MARGIN).feasible
+    held = C.design(env, lim, MARGIN, hold_torque=True)
+    assert not held.feasible and held.blocking
+    assert held.change["A_piston"] == pytest.approx(0.0, abs=1e-12)
+    assert held.torque_change == pytest.approx(0.0, abs=1e-12)
+    # nothing free acts on the torque: the hold is vacuous, and recorded
+    other = C.design(env, C.make_limits(("c6", "k2"), DEFAULT, max_change=0.30), MARGIN,
+                     hold_torque=True)
+    assert other.feasible and other.hold_torque and other.torque_change == 0.0

@@ -228,6 +228,19 @@ def _torque_log_change(limits: Limits, r) -> tuple[float, np.ndarray]:
     return float(h), g
 
 
+def _project(limits: Limits, r, hold_torque: bool) -> np.ndarray:
+    """r inside the limits and, with hold_torque, moved onto T = T0 exactly (the optimizer's
+    last ~1e-10 of ln T/T0 shared equally by the free torque parameters)."""
+    r = np.clip(np.asarray(r, dtype=float), limits.lower, limits.upper)
+    idx = [j for j, n in enumerate(limits.names) if n in TORQUE_PARAMETERS]
+    if hold_torque and idx:
+        h = _torque_log_change(limits, r)[0]
+        for j in idx:
+            r[j] = math.expm1(math.log1p(r[j]) - h / len(idx))
+        r = np.clip(r, limits.lower, limits.upper)
+    return r
+
+
 def _holds(limits: Limits, r, hold_torque: bool) -> bool:
     return not hold_torque or abs(_torque_log_change(limits, r)[0]) <= TORQUE_TOLERANCE
 
@@ -343,7 +356,7 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
                        bounds=box, constraints=[{"type": "ineq", "fun": lambda r: cons(r)[0],
                                                  "jac": lambda r: cons(r)[1]}] + held,
                        options={"maxiter": 200, "ftol": 1e-12})
-        r = np.clip(res.x, limits.lower, limits.upper)
+        r = _project(limits, res.x, hold)
         if cons(r)[0].min() >= -SLACK / 2 and _holds(limits, r, hold) \
                 and (best is None or r @ r < best @ best):
             best = r
@@ -356,7 +369,8 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
         return Countermeasure(points, limits, m_base, True,
                               dict(zip(limits.names, map(float, best))), p_new, before, after,
                               float(np.linalg.norm(best)), best_margin=float(after.min()),
-                              required=m_arr, hold_torque=hold, findings=_findings(points, p_new))
+                              required=m_arr, hold_torque=bool(hold_torque),
+                              findings=_findings(points, p_new))
 
     # 2. nothing meets the margin: the best reachable worst margin (maximin over the box)
     i0 = int(np.argmax(np.where(usable, worst, -np.inf)))  # the zero change always holds
@@ -372,7 +386,7 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
                        "jac": lambda z: np.append(_torque_log_change(limits, z[:-1])[1], 0.0)}
                       for _ in held],
                    options={"maxiter": 200, "ftol": 1e-12})
-    r = np.clip(res.x[:-1], limits.lower, limits.upper)
+    r = _project(limits, res.x[:-1], hold)
     if cons(r)[0].min() < t0 or not _holds(limits, r, hold):
         r = x0
     p_new = limits.parameters(r)
@@ -380,8 +394,8 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
     blocking = [i for i, a in enumerate(after) if a < m_arr[i]]
     return Countermeasure(points, limits, m_base, False, dict(zip(limits.names, map(float, r))),
                           p_new, before, after, float(np.linalg.norm(r)), blocking,
-                          best_margin=float(after.min()), required=m_arr, hold_torque=hold,
-                          findings=_findings(points, p_new))
+                          best_margin=float(after.min()), required=m_arr,
+                          hold_torque=bool(hold_torque), findings=_findings(points, p_new))
 
 
 def worst_points(cm: Countermeasure, n: int) -> List[int]:
