@@ -154,6 +154,12 @@ def test_baking_an_implausible_brake_exits_2_with_the_findings(tmp_path):
     assert "percent given as a fraction?" in proc.stderr
     assert "omega_s = 257.76 rad/s" in proc.stderr and "rpm given as rad/s?" in proc.stderr
     assert "Traceback" not in proc.stderr and not out.exists()
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--parameters", str(bad),
+                           "--output", str(out), "--allow-implausible"], capture_output=True,
+                          text=True)
+    assert proc.returncode == 0, proc.stderr
+    start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
+    assert float(start["delta_mu"]) == 8.0
 
 
 def test_baking_an_implausible_brake_with_allow_implausible_is_checked_no_further():
