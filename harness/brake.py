@@ -284,13 +284,38 @@ def check_physics(p: Parameters, label: str, forces=None, speeds_rpm=None) -> No
     implausible value and its likely slip, unless --allow-implausible."""
     from harness import units
 
+    from harness.analysis import plausibility
+
     for n in PARAMETER_NAMES:
         units.check_parameter(n, getattr(p, n), label)
-    try:
-        from harness.analysis import plausibility
-    except ImportError:  # pragma: no cover - the module ships with the harness
-        return
     plausibility.check(p, label, forces=forces, speeds_rpm=speeds_rpm)
+
+
+def operating_points(args, p: Parameters) -> tuple[list | None, list | None]:
+    """(clamp forces [N], disc speeds [rpm]) the arguments name, for the physics check (None
+    where the verb's defaults apply: the check then takes a typical envelope)."""
+    from harness import units
+    from harness.paper import ROLLING_RADIUS
+
+    forces = speeds = None
+    if getattr(args, "forces", None):
+        forces = list(args.forces)
+    elif getattr(args, "pressures", None):
+        forces = [units.force_from_pressure(units.pa_from_mpa(v), p) for v in args.pressures]
+    elif getattr(args, "force", None) is not None:
+        forces = [args.force]
+    elif getattr(args, "pressure", None) is not None:
+        forces = [units.force_from_pressure(units.pa_from_mpa(args.pressure), p)]
+    radius = getattr(args, "rolling_radius", ROLLING_RADIUS) or ROLLING_RADIUS
+    if getattr(args, "speeds", None):
+        speeds = list(args.speeds)
+    elif getattr(args, "speeds_kmh", None):
+        speeds = [units.rpm_from_kmh(v, radius) for v in args.speeds_kmh]
+    elif getattr(args, "rpm", None) is not None:
+        speeds = [args.rpm]
+    elif getattr(args, "speed_kmh", None) is not None:
+        speeds = [units.rpm_from_kmh(args.speed_kmh, radius)]
+    return forces, speeds
 
 
 # --------------------------------------------------------------------------- resolution
@@ -363,7 +388,8 @@ def resolve(args, verb: str | None = None) -> Brake:
     check_settings(brake.settings, brake.parameters, getattr(args, "settings_apply", {}) or {},
                    brake.setting_sources, verb)
     label = brake.origin() or (base_label if build is not None else "brake")
-    check_physics(brake.parameters, label)
+    forces, speeds = operating_points(args, brake.parameters)
+    check_physics(brake.parameters, label, forces, speeds)
     try:
         args._brake_object = brake
     except AttributeError:  # not an argparse.Namespace

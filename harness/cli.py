@@ -46,11 +46,21 @@ def _version() -> str:
     return ", ".join(parts)
 
 
+class _VersionAction(argparse.Action):
+    """--version, read from the installed metadata only when asked (importlib.metadata is a
+    tenth of a second of every start-up otherwise)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="discbrake",
         description="DiscBrake7DOF: build, run and check the 7-DOF disc-brake squeal FMU.")
-    parser.add_argument("--version", action="version", version=_version())
+    parser.add_argument("--version", action=_VersionAction, nargs=0,
+                        help="show the versions of discbrake, fmpy and pythonfmu and exit")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
@@ -162,6 +172,10 @@ def main(argv=None) -> int:
     from harness.options import check_plausible
 
     try:
+        if getattr(args, "output_dir", None):  # an impossible output is refused before any work
+            from harness.options import result_path
+
+            result_path(args, args.verb)
         check_plausible(args)
         with units.implausible_allowed(getattr(args, "allow_implausible", False)):
             if hasattr(args, "overrides"):  # a verb that works on a brake: resolved here, once

@@ -361,6 +361,11 @@ def output_dir(args, default_name: str) -> Path:
 
     out = result_path(args, default_name)
     if not getattr(args, "output_dir", None):
+        why = unwritable(paths.ARTIFACTS, create_parents=True) if not paths.ARTIFACTS.is_dir() \
+            else unwritable(paths.ARTIFACTS / default_name)
+        if why:
+            raise UsageError(f"the default output folder {paths.ARTIFACTS}: {why} (give "
+                             "--output-dir DIR, or run from a folder you can write)")
         paths.ensure_dir(paths.ARTIFACTS)
     s = staging.stage(out)
     try:

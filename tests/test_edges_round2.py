@@ -57,11 +57,22 @@ def ssv(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("build", ["pythonfmu", "native"])
 def test_a_start_value_the_fmu_refuses_is_exit_2_with_its_reason(build, value, reason, request,
                                                                   capsys):
+    """The command line refuses such a max_step before any run (harness.brake.check_settings);
+    the FMU's own refusal, the safety net behind it, is a StartValuesRefused (exit 2) with the
+    FMU's reason when a library caller hands the value in."""
+    from harness.operating_point import OperatingPoint
+    from harness.simulation.fmu import FMURunner, StartValuesRefused
+
     fmu = request.getfixturevalue("fmu_path" if build == "pythonfmu" else "twin")
     assert main(["run", "--no-progress", "--fmu", str(fmu), "--set", f"max_step={value}"]) == 2
     err = capsys.readouterr().err
     assert "internal error" not in err and "please report" not in err
-    assert f"refused the values it was given: {reason}" in err
+    assert "max_step" in err and "outside what the FMU accepts" in err
+    sv = OperatingPoint.of(F=500.0, rpm=150.0).start_values()
+    sv["max_step"] = float(value)
+    with FMURunner(fmu) as runner, pytest.raises(StartValuesRefused) as exc:
+        runner.run(sv, stop_time=0.01, output_interval=1e-3)
+    assert f"refused the values it was given: {reason}" in str(exc.value)
 
 
 def test_only_a_refusal_the_fmu_states_is_the_users_input():

@@ -41,16 +41,11 @@ from harness.paper import DYNAMOMETER_STOP, ROLLING_RADIUS
 from harness.simulation.fmu import FMURunner
 from harness.errors import UsageError
 
-#: default stop: the paper's dynamometer stop, 2 MPa from 50 km/h to rest, here in 3 s
-STOP_PRESSURE = DYNAMOMETER_STOP.pressure
-STOP_SPEED_KMH = DYNAMOMETER_STOP.speed_kmh
-STOP_DURATION = 3.0
-#: envelope of the stop and drag analysis: 40 ms windows every 5 ms, slopes over 0.3 s
-ENVELOPE_WINDOW = 0.04
-ENVELOPE_STEP = 0.005
-ENVELOPE_SPAN = 0.3
-#: default drag speeds [rpm] (a grid fixed in advance, not derived from the eigenvalues)
-DRAG_RPMS = (25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 250.0)
+#: the defaults (the paper's dynamometer stop, the envelope windows, the drag speeds) live in
+#: harness.analysis.braking_defaults, which the command line reads without importing numpy
+from harness.analysis.braking_defaults import (  # noqa: E402,F401  (re-exported)
+    DRAG_RPMS, ENVELOPE_SPAN, ENVELOPE_STEP, ENVELOPE_WINDOW, STOP_DURATION, STOP_PRESSURE,
+    STOP_SPEED_KMH)
 
 SIGNAL_DTYPE = [("time", float), ("brake_pressure", float), ("disc_speed", float)]
 

@@ -71,7 +71,7 @@ class TimeDomainResult:
 
 def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]:
     """Worker function for harness.simulation.engine.map_chunks: one FMU instance for the whole chunk."""
-    from harness.simulation.fmu import FMURunError, FMURunner
+    from harness.simulation.fmu import FMURunError, FMURunner, StartValuesRefused
 
     out = []
     if not tasks:
@@ -83,6 +83,13 @@ def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]
             try:
                 v, res = run_verdict(runner, task.F, task.rpm, task.parameters, task.stop_time,
                                      task.output_interval, settings=task.settings)
+            except StartValuesRefused as exc:
+                if task.settings:  # the user's settings refused: unusable input (exit 2)
+                    raise
+                out.append(TimeDomainResult(task.F, task.rpm, "failed", float("nan"),
+                                            float("nan"), float("nan"), float("nan"),
+                                            str(exc)))
+                continue
             except FMURunError as exc:
                 out.append(TimeDomainResult(task.F, task.rpm, "failed", float("nan"), float("nan"),
                                             float("nan"), float("nan"), str(exc)))

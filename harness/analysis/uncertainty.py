@@ -54,7 +54,7 @@ from harness.errors import UsageError
 from harness.paper import PAPER_FORCES, PAPER_SPEEDS, comparable, paper_count
 
 #: the parameters of the paper's Stribeck fit, in the fixed order of the random draws
-FIT_PARAMETERS = ("mu_c", "delta_mu", "omega_s")
+FIT_PARAMETERS = tuple(FIT_STANDARD_ERROR)  # ("mu_c", "delta_mu", "omega_s")
 
 #: state indices of the tangential (y) block: y1, y2, yc, y1', y2', yc'
 Y_INDEX = (0, 1, 2, 7, 8, 9)

@@ -11,9 +11,7 @@ from pathlib import Path
 
 from harness import options
 from harness.presentation.staging import final_path
-from harness.analysis import braking
-from harness.presentation import stop_and_drag
-from harness.simulation.fmu import FMURunner
+from harness.analysis import braking_defaults as braking
 
 
 def register(sub):
@@ -37,6 +35,10 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.analysis import braking
+    from harness.presentation import stop_and_drag
+    from harness.simulation.fmu import FMURunner
+
     from harness import units
 
     p = options.brake_parameters(args)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from harness import options
 from harness.presentation.staging import final_path
-from harness.analysis import modes as M
 from harness.paper import PAPER_CASES
 
 #: the operating point without load or speed options: the paper's unstable case (Figs. 6-7)
@@ -39,6 +38,7 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.analysis import modes as M
     from harness.presentation import modes_plots as out_files
     from harness.presentation.design_files import staged
 

@@ -2,15 +2,15 @@
 from __future__ import annotations
 
 from harness import options
-from harness.analysis import metrics
-from harness.operating_point import OperatingPoint
 from harness.paper import PAPER_CASES
-from harness.simulation.fmu import FMURunner
 
 
 def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
     """Run the paper's operating points on brake p (physics.Parameters; settings: FMU
     settings such as max_step); return a list of (case, result array)."""
+    from harness.operating_point import OperatingPoint
+    from harness.simulation.fmu import FMURunner
+
     out = []
     with FMURunner(fmu_path) as runner:
         for case in PAPER_CASES:
@@ -22,6 +22,8 @@ def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
 
 
 def summary_line(case, res) -> str:
+    from harness.analysis import metrics
+
     t = res["time"]
     late = t >= t[-1] - 0.5
     r = metrics.rms(res["a_y1"][late])

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from harness import options
 from harness.presentation.staging import final_path
-from harness.analysis import sensitivity as S
 from harness.commands.modes import DEFAULT_CASE
 
 
@@ -33,6 +32,7 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.analysis import sensitivity as S
     from harness.presentation import sensitivity_plots as out_files
     from harness.presentation.design_files import staged
 

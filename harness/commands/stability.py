@@ -10,13 +10,9 @@ Writes CSV files and PNG figures to artifacts/stability/ (or --output-dir).
 """
 from __future__ import annotations
 
-import numpy as np
-
 from harness import options
 from harness.presentation.staging import final_path
-from harness.analysis import boundary, time_domain
 from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS
-from harness.presentation import stability_plots as plots, tables
 
 
 def register(sub):
@@ -48,6 +44,10 @@ def grid_from_args(args):
 
 
 def _main(args) -> int:
+    import numpy as np
+
+    from harness.analysis import boundary, time_domain
+    from harness.presentation import stability_plots as plots, tables
     from harness.errors import UsageError
 
     forces, speeds, p = grid_from_args(args)

@@ -12,10 +12,8 @@ from pathlib import Path
 
 from harness import options
 from harness.presentation.staging import final_path
-from harness.analysis import braking
-from harness.presentation import stop_and_drag
+from harness.analysis import braking_defaults as braking
 from harness.errors import UsageError
-from harness.simulation.fmu import FMURunner
 
 
 def register(sub):
@@ -36,6 +34,10 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.analysis import braking
+    from harness.presentation import stop_and_drag
+    from harness.simulation.fmu import FMURunner
+
     from harness import units
 
     p = options.brake_parameters(args)

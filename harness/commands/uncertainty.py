@@ -12,13 +12,11 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
+from discbrake7dof.physics import FIT_STANDARD_ERROR
 
 from harness import options
 from harness.presentation.staging import final_path
-from harness.analysis import uncertainty as unc
 from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS, paper_count
-from harness.presentation import tables, uncertainty_plots
 from harness.errors import UsageError
 
 
@@ -31,7 +29,7 @@ def register(sub):
     p.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--vary", default=",".join(unc.FIT_PARAMETERS),
+    p.add_argument("--vary", default=",".join(FIT_STANDARD_ERROR),
                    help="comma list of fit parameters to vary (default mu_c,delta_mu,omega_s)")
     p.add_argument("--spread", action="append", default=None, metavar="[NAME=]VALUE[se|abs|rpm]",
                    help="standard deviation: a multiple of the fit's standard error (default 1, "
@@ -59,11 +57,16 @@ def register(sub):
 def _vary(text: str):
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     if not names:
-        raise UsageError("--vary is empty: give one or more of " + ", ".join(unc.FIT_PARAMETERS))
+        raise UsageError("--vary is empty: give one or more of " + ", ".join(FIT_STANDARD_ERROR))
     return names
 
 
 def _main(args) -> int:
+    import numpy as np
+
+    from harness.analysis import uncertainty as unc
+    from harness.presentation import tables, uncertainty_plots
+
     if args.confirm < 0:
         raise UsageError(f"--confirm must be >= 0, got {args.confirm}")
     covariance = None
@@ -112,6 +115,8 @@ def _main(args) -> int:
 # --------------------------------------------------------------------------- output
 
 def print_summary(res, sens, confirmation, t_mc):
+    from harness.analysis import uncertainty as unc
+
     n = res.samples.n
     sd_txt = ", ".join(f"{k}: sd {v:.4g}" + (f" rad/s = {v / unc.RPM:.4g} rpm"
                                              if k == "omega_s" else "")

@@ -15,8 +15,6 @@ from harness import options
 from harness.presentation.staging import final_path
 from harness.errors import UsageError
 from harness import units
-from harness.analysis import braking
-from harness.simulation import closed_loop, importers, ssp
 
 
 def register(sub):
@@ -50,6 +48,8 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.analysis import braking
+    from harness.simulation import closed_loop, importers, ssp
     from harness.errors import require
     from harness.simulation.fmu import check_size
 

@@ -13,9 +13,13 @@ import csv
 from pathlib import Path
 from typing import Sequence
 
-from harness.analysis import uncertainty as unc
+from typing import TYPE_CHECKING
+
 from harness.analysis.boundary import BoundaryCurve, StabilityGrid, Table3Comparison, critical_force
-from harness.analysis.time_domain import TimeDomainComparison
+
+if TYPE_CHECKING:  # only for the annotations: the uncertainty module brings scipy.stats
+    from harness.analysis import uncertainty as unc
+    from harness.analysis.time_domain import TimeDomainComparison
 from harness.paper import paper_count
 from harness.paths import ensure_dir
 
@@ -117,6 +121,8 @@ def write_critical_csv(res: unc.MonteCarloResult, sens, path) -> Path:
     """Per speed: deterministic F_crit, Monte Carlo mean/std/quantiles, first-order std and
     the sensitivities."""
     st = res.f_crit_stats()
+    from harness.analysis import uncertainty as unc
+
     lin_sd = unc.linearized_sd(res, sens)
     rows = [[f"{v:g}", f"{res.deterministic[i]:.6f}", f"{st['mean'][i]:.6f}",
              f"{st['std'][i]:.6f}", f"{st['q05'][i]:.6f}", f"{st['q50'][i]:.6f}",

@@ -113,7 +113,7 @@ class CaseRun:
 
 
 def _run_one(runner, task: CaseRun) -> dict:
-    from harness.simulation.fmu import FMURunError
+    from harness.simulation.fmu import FMURunError, StartValuesRefused
 
     t0 = time.perf_counter()
     rec = task.record
@@ -123,6 +123,10 @@ def _run_one(runner, task: CaseRun) -> dict:
         res = runner.run(sv, stop_time=rec["stop_time"], output_interval=rec["step_size"],
                          input_signals=task.inputs, outputs=list(rec["signals"]),
                          start_time=rec.get("start_time", 0.0))
+    except StartValuesRefused as exc:
+        if task.overrides:  # the user's --set/--parameters refused: unusable input (exit 2)
+            raise
+        return {"error": str(exc), "seconds": time.perf_counter() - t0}
     except Exception as exc:  # a build that cannot run a case fails that case, with the reason
         kind = "" if isinstance(exc, FMURunError) else f"{type(exc).__name__}: "
         return {"error": kind + str(exc), "seconds": time.perf_counter() - t0}
