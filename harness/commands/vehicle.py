@@ -18,6 +18,9 @@ from harness import units
 from harness.analysis import braking
 from harness.simulation import closed_loop, importers, ssp
 
+TOOL_LOG = "tools.log"
+"""The co-simulation tools' own messages, in the result folder (harness.simulation.tool_log)."""
+
 
 def register(sub):
     p = sub.add_parser("vehicle", help="closed loop quarter vehicle + brake FMU: master loop, "
@@ -32,12 +35,13 @@ def register(sub):
     p.add_argument("--vehicle-fmu", metavar="PATH", default=None,
                    help="QuarterVehicle FMU; it must exist (default: the default build "
                         "artifacts/QuarterVehicle.fmu, built first if missing)")
-    p.add_argument("--vehicle", choices=("pythonfmu", "native"), default="pythonfmu",
+    p.add_argument("--vehicle", choices=("pythonfmu", "native"), default=None,
                    help="which build of the quarter vehicle when --vehicle-fmu is not given: the "
-                        "pythonfmu FMU (default) or its native C build, "
+                        "pythonfmu FMU or its native C build, "
                         "artifacts/QuarterVehicle-native.fmu (built first if missing or stale; exit 2 "
-                        "without a C compiler). With --brake native too, the SSP holds no Python "
-                        "FMU and OMSimulator runs it under a bare env -i")
+                        "without a C compiler). Default: native with a native brake (--brake native, "
+                        "or an --fmu that is a native build), so that the SSP holds no Python FMU "
+                        "and OMSimulator runs it under a bare env -i; pythonfmu otherwise")
     p.add_argument("--tolerance", type=options.quantity("--tolerance", "", 0.0), default=1e-9,
                    help="largest accepted relative difference between the runs (default 1e-9; measured: 0 "
                         "between master, container and SSP; 1.4e-13 for libcosim over 3.5 s)")
@@ -77,18 +81,18 @@ def _main(args) -> int:
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
               f"baked into {final_path(brake)}")
-    if args.vehicle == "native" and args.vehicle_fmu:
-        raise UsageError("--vehicle native with --vehicle-fmu: give one (--vehicle-fmu names the "
-                         "vehicle FMU itself)")
-    if args.vehicle == "native":
+    if args.vehicle is not None and args.vehicle_fmu:
+        raise UsageError(f"--vehicle {args.vehicle} with --vehicle-fmu: give one (--vehicle-fmu names "
+                         "the vehicle FMU itself)")
+    if native:
+        brake = _native_brake(overrides, out)
+    _require_fmi2(brake)
+    if _vehicle_build(args, brake) == "native":
         vehicle = _native_vehicle()
     else:
         vehicle = options.fmu_path(args, option="vehicle_fmu",
                                    default=closed_loop.DEFAULT_VEHICLE_FMU,
                                    ensure=closed_loop.ensure_vehicle_fmu)
-    if native:
-        brake = _native_brake(overrides, out)
-    _require_fmi2(brake)
     ways = ["master", "container", "ssp"]
     ok, why = importers.libcosim_available()
     if ok:
@@ -96,8 +100,11 @@ def _main(args) -> int:
     else:
         print(f"libcosim skipped: {why}")
     from harness.simulation.interrupts import fmu_call
+    from harness.simulation.tool_log import tool_output
 
-    with fmu_call():  # Ctrl-C/SIGTERM inside either FMU's Python: an interrupt, not an FMU error
+    # the toolbox's, the container's, fmpy's and libcosim's own messages: into TOOL_LOG
+    with fmu_call(), tool_output(out / TOOL_LOG):
+        # Ctrl-C/SIGTERM inside either FMU's Python: an interrupt, not an FMU error
         loop = closed_loop.run_three_ways(brake, vehicle, out, stop_time=args.stop_time,
                                           step=args.output_interval, ways=tuple(ways),
                                           progress=False if args.no_progress else None)
@@ -130,18 +137,18 @@ def _main(args) -> int:
           f"critical speed at {units.mpa_from_pa(braking.STOP_PRESSURE):g} MPa {crit:.1f} rpm")
     problems = ssp.validate_ssp(loop.files["ssp"])
     print(f"SSP {final_path(loop.files['ssp'])}: " + ("valid" if not problems else "; ".join(problems)))
-    from harness.simulation import native_build
-
-    if native_build.is_native(brake) and args.vehicle == "native":
+    if not _needs_python(brake) and not _needs_python(vehicle):
         print(f"  in OMSimulator (both FMUs native, no Python: runs under env -i): OMSimulator "
               f"--stopTime={args.stop_time:g} {final_path(loop.files['ssp'])}")
     else:
         print(f"  in OMSimulator: eval \"$(discbrake host-env)\"; OMSimulator --stopTime={args.stop_time:g} "
                 f"{final_path(loop.files['ssp'])}  (its command line takes the stop time from --stopTime, "
               "default 1 s)")
-    print(f"container {final_path(loop.files['container'])}")
+    print(f"FMU container (the closed loop as one FMU) {final_path(loop.files['container'])}")
     for path in closed_loop.write_files(loop, out):
         print(f"wrote {final_path(path)}")
+    print(f"the tools' own messages (fmu-manipulation-toolbox, the container, fmpy, libcosim): "
+          f"{final_path(out / TOOL_LOG)}")
     ok = all(a.worst_rel <= args.tolerance for a in loop.agreement.values())
     return 0 if ok and not problems else 1
 
@@ -164,8 +171,18 @@ def _native_brake(overrides: dict, out: Path) -> Path:
             brake = native_build.ensure_native()
     except native_build.NativeBuildUnavailable as exc:
         raise UsageError(f"--brake native: the twin cannot be built here: {exc}") from exc
-    print(f"brake: the native twin {brake}")
+    print(f"brake: the native twin {final_path(brake)}")
     return brake
+
+
+def _vehicle_build(args, brake: Path) -> str:
+    """The vehicle build to couple: --vehicle-fmu's file ("file"), an explicit --vehicle, else
+    the native vehicle for a native brake (no Python needed in the SSP's host), else pythonfmu."""
+    if args.vehicle_fmu:
+        return "file"
+    if args.vehicle is not None:
+        return args.vehicle
+    return "pythonfmu" if _needs_python(brake) else "native"
 
 
 def _native_vehicle() -> Path:
@@ -178,6 +195,14 @@ def _native_vehicle() -> Path:
         raise UsageError(f"--vehicle native: it cannot be built here: {exc}") from exc
     print(f"vehicle: the native C build {vehicle}")
     return vehicle
+
+
+def _needs_python(fmu: Path) -> bool:
+    """True for an FMU that needs an execution tool (a pythonfmu FMU: a Python in the host)."""
+    from fmpy import read_model_description
+
+    cs = read_model_description(str(fmu)).coSimulation
+    return cs is None or bool(cs.needsExecutionTool)
 
 
 def _require_fmi2(brake: Path) -> None:

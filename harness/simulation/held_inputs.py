@@ -26,6 +26,9 @@ import numpy as np
 JUMP_LIMIT = {"brake_pressure": 40.0, "disc_speed": 1.5e-3}
 """Largest change of each input over one communication step [Pa, rad/s]."""
 
+JUMP_UNIT = {"brake_pressure": "Pa", "disc_speed": "rad/s"}
+"""The unit of each JUMP_LIMIT, for messages."""
+
 MAX_STEPS_PER_OUTPUT = 100
 """More sub-steps than this per output interval are not taken (the choice says so)."""
 
@@ -49,7 +52,8 @@ class HeldInputs:
         return all(self.jumps()[k] <= JUMP_LIMIT[k] * (1 + 1e-9) for k in self.rates)
 
     def summary(self) -> str:
-        jumps = ", ".join(f"{k} {v:.3g} (limit {JUMP_LIMIT[k]:g})" for k, v in self.jumps().items())
+        jumps = ", ".join(f"{k} {v:.3g} {JUMP_UNIT[k]} (limit {JUMP_LIMIT[k]:g} {JUMP_UNIT[k]})"
+                          for k, v in self.jumps().items())
         text = (f"inputs held over communication steps of {self.step:.3g} s ({self.steps} per output "
                 f"interval {self.output_interval:g} s); largest jump per step: {jumps}")
         if not self.converged():
@@ -98,7 +102,8 @@ def jump_summary(time: np.ndarray, inputs: dict) -> str:
         if not len(d):
             continue
         over = np.nonzero(d > JUMP_LIMIT[name])[0]
-        text = f"{name} {d.max():.3g} (limit {JUMP_LIMIT[name]:g}"
+        unit = JUMP_UNIT[name]
+        text = f"{name} {d.max():.3g} {unit} (limit {JUMP_LIMIT[name]:g} {unit}"
         text += f"; above it until t = {t[over[-1] + 1]:.3g} s)" if len(over) else ")"
         parts.append(text)
     h = float(t[1] - t[0]) if len(t) > 1 else float("nan")

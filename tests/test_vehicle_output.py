@@ -1,0 +1,97 @@
+"""What `discbrake vehicle` prints: the user's results with units and final paths; the
+co-simulation tools' own messages in a log file of the result folder (issue 23, section 5)."""
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+import warnings
+from argparse import Namespace
+from pathlib import Path
+
+import pytest
+
+from harness.simulation import native_build, tool_log
+from harness.paths import REPO
+
+pytestmark = pytest.mark.skipif(REPO is None, reason="needs the checkout (C sources)")
+
+CHATTER = ("[ERROR]", "[WARNING]", "is not connected", "Solver configure", "FMUContainer")
+
+
+def test_tool_output_sends_c_and_python_chatter_to_the_log(tmp_path, capfd):
+    log = tmp_path / "tools.log"
+    with tool_log.tool_output(log):
+        os.write(1, b"C-level stdout line\n")
+        os.write(2, b"C-level stderr line\n")
+        print("[ERROR] Solver configure....")
+        logging.getLogger("fmu_manipulation_toolbox").error("Input 'Port x' is not connected")
+        warnings.warn("a tool's warning")
+    print("after the block")
+    out, err = capfd.readouterr()
+    text = log.read_text()
+    for line in ("C-level stdout line", "C-level stderr line", "Solver configure",
+                 "Input 'Port x' is not connected", "a tool's warning"):
+        assert line in text, line
+        assert line not in out + err, line
+    assert "after the block" in out and "after the block" not in text
+    # the loggers are as they were: no handler left behind
+    assert not logging.getLogger("fmu_manipulation_toolbox").handlers
+
+
+def test_tool_output_restores_the_streams_after_an_error(tmp_path, capfd):
+    with pytest.raises(RuntimeError):
+        with tool_log.tool_output(tmp_path / "tools.log"):
+            raise RuntimeError("boom")
+    os.write(1, b"back on fd 1\n")
+    print("back on stdout")
+    out, _ = capfd.readouterr()
+    assert "back on fd 1" in out and "back on stdout" in out
+
+
+@pytest.fixture(scope="module")
+def native_brake(tmp_path_factory) -> Path:
+    return native_build.build_native(tmp_path_factory.mktemp("native_brake") / "DiscBrake7DOF-native.fmu",
+                                     windows=False)
+
+
+def test_a_native_brake_picks_the_native_vehicle_unless_told_otherwise(native_brake, fmu_path):
+    from harness.commands.vehicle import _vehicle_build
+
+    def args(vehicle=None, vehicle_fmu=None):
+        return Namespace(vehicle=vehicle, vehicle_fmu=vehicle_fmu)
+
+    assert _vehicle_build(args(), native_brake) == "native"
+    assert _vehicle_build(args(), fmu_path) == "pythonfmu"
+    assert _vehicle_build(args(vehicle="pythonfmu"), native_brake) == "pythonfmu"  # explicit wins
+    assert _vehicle_build(args(vehicle="native"), fmu_path) == "native"
+    assert _vehicle_build(args(vehicle_fmu="my.fmu"), native_brake) == "file"
+
+
+def test_vehicle_prints_results_with_units_and_keeps_tool_chatter_in_its_log(tmp_path):
+    """--brake native --set: the baked twin is named at its final path (not the staging
+    folder), the native vehicle couples by default (no pythonfmu FMU built), no tool chatter
+    on stdout/stderr, and the log in the result folder holds it."""
+    out = tmp_path / "veh"
+    env = dict(os.environ, DISCBRAKE_ARTIFACTS=str(tmp_path / "artifacts"))
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--brake", "native",
+                           "--set", "c6=60", "--stop-time", "0.1", "--no-progress",
+                           "--output-dir", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    text = proc.stdout + proc.stderr
+    assert ".partial-" not in text, text
+    for chatter in CHATTER:
+        assert chatter not in text, chatter
+    assert f"brake: the native twin {out / 'DiscBrake7DOF-native_parameters.fmu'}" in proc.stdout
+    assert "vehicle: the native C build" in proc.stdout
+    assert not (tmp_path / "artifacts" / "QuarterVehicle.fmu").exists()
+    assert "runs under env -i" in proc.stdout
+    jump = next(x for x in proc.stdout.splitlines() if "largest jump per step" in x)
+    assert " Pa (limit 40 Pa" in jump and " rad/s (limit 0.0015 rad/s)" in jump, jump
+    log = out / "tools.log"
+    assert log.is_file()
+    assert f"{log}" in proc.stdout
+    held = log.read_text()
+    assert "driver_pressure' is not connected" in held and "Solver configure" in held
