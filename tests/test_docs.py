@@ -202,7 +202,9 @@ def _validation_json(tmp_path, fail_one: bool):
 def test_report_has_the_validation_verdicts_and_the_fmu_beside_the_reference(tmp_path, fail_one):
     from harness.commands.report import validation_lines
 
-    text = "\n".join(validation_lines(_validation_json(tmp_path, fail_one)))
+    full = tmp_path / "validation_checks.md"
+    validation_lines(_validation_json(tmp_path, fail_one), full)
+    text = full.read_text()  # the full tables: every check, the FMU beside the reference
     rows = [line for line in text.splitlines() if line.startswith("| paper_150rpm_1000N | a_y1 |")]
     verdicts, side = rows
     if fail_one:

@@ -165,8 +165,31 @@ def _cell(text: str) -> str:
         return text.replace("|", "\\|")
 
 
-def validation_lines(json_path: Path) -> list:
-    """The verdict of every check, and the FMU's figures beside the reference's."""
+VALIDATION_TABLE = "validation_checks.md"
+"""The full validation tables (every check of every signal), beside the report's README.md."""
+
+
+def _use_of_tolerance(c: dict) -> float:
+    """How much of its tolerance a check uses: error / tolerance (a died-out signal: its final
+    RMS over the floor; a run that failed or a signal missing: inf; a signal at rest: 0 if it
+    stayed at rest, else inf). Below 1 passes."""
+    if c.get("metric") == "run":
+        return math.inf
+    err = c.get("error")
+    if err is None:
+        err = c.get("result")
+    tol = c.get("tolerance")
+    if err is None or tol is None:
+        return math.inf if not c.get("passed") else 0.0
+    if tol == 0:
+        return 0.0 if c.get("passed") else math.inf
+    return float(err) / float(tol)
+
+
+def validation_lines(json_path: Path, full_table: Path | None = None) -> list:
+    """The verdict of every case and its check closest to its tolerance; the full tables
+    (every check, the FMU's figures beside the reference's) go to full_table, linked by name
+    (it lies beside the report), or follow when full_table is None."""
     import json
 
     lines = ["## Validation against the reference traces", ""]
@@ -177,17 +200,50 @@ def validation_lines(json_path: Path) -> list:
     n_fail = sum(1 for c in checks if not c.get("passed"))
     verdict = "PASSED" if data.get("passed") else f"FAILED ({n_fail} of {len(checks)} checks)"
     tol = data.get("tolerances", {})
-    lines += [f"**{verdict}**: {len(checks)} checks in {len(data.get('cases', []))} cases "
+    cases = list(dict.fromkeys([*data.get("cases", []), *(c.get("case") for c in checks)]))
+    lines += [f"**{verdict}**: {len(checks)} checks in {len(cases)} cases "
               f"against `{_shown_path(data.get('reference_dir', '?'))}`"
               + (f", overrides {data['overrides']}" if data.get("overrides") else "") + ". "
-              "Each cell is the error and the tolerance (tolerances in "
-              "`harness/validation/tolerances.json`; see docs/numerics.md). The checks: "
-              "**nrmse** the pointwise difference over the judged window, relative to the "
-              "reference's range; **rms_final** the RMS over the final window; **frequency** the "
-              "dominant frequency; **growth_rate** the envelope's growth rate [1/s]; **tube** "
-              "fmpy's tube test (`fmpy.util.validate_signal`), reported but loose for vibration; "
-              "'died out': the reference signal has decayed to rounding, so only its smallness is "
-              "checked.", ""]
+              "Per case: its verdict and the check that comes closest to its tolerance (error / "
+              "tolerance; below 1 passes). Tolerances in `harness/validation/tolerances.json` "
+              "(docs/numerics.md)."
+              + (f" Every check of every signal, and the FMU beside the scipy reference: "
+                 f"[{full_table.name}]({full_table.name})." if full_table is not None else ""), ""]
+    rows = []
+    for case in cases:
+        own = [c for c in checks if c.get("case") == case]
+        if not own:
+            rows.append([case, "**no checks**", "", "", ""])
+            continue
+        failed = [c for c in own if not c.get("passed")]
+        worst = max(own, key=_use_of_tolerance)
+        u = _use_of_tolerance(worst)
+        what = (f"`{worst.get('signal')}` {worst.get('metric')}"
+                + (f": {worst.get('note')}" if worst.get("metric") == "run" else ""))
+        rows.append([case, "passed" if not failed else f"**FAILED ({len(failed)})**",
+                     f"{len(own) - len(failed)} of {len(own)}", what,
+                     _g(u, 2) if math.isfinite(u) else "–"])
+    lines += _md_table(["case", "verdict", "checks passed", "closest to its tolerance",
+                        "error / tolerance"], rows) + [""]
+    full = _validation_full_lines(checks, tol)
+    if full_table is None:
+        return lines + full
+    full_table.write_text("\n".join(["# Validation against the reference traces: every check", "",
+                                     f"**{verdict}** (`{_shown_path(data.get('reference_dir', '?'))}`)."
+                                     " Each cell is the error and, for a failed check, the "
+                                     "tolerance.", ""] + full))
+    return lines
+
+
+def _validation_full_lines(checks: list, tol: dict) -> list:
+    """Every check of every signal, and the FMU beside the reference (the full tables)."""
+    lines = ["The checks: "
+             "**nrmse** the pointwise difference over the judged window, relative to the "
+             "reference's range; **rms_final** the RMS over the final window; **frequency** the "
+             "dominant frequency; **growth_rate** the envelope's growth rate [1/s]; **tube** "
+             "fmpy's tube test (`fmpy.util.validate_signal`), reported but loose for vibration; "
+             "'died out': the reference signal has decayed to rounding, so only its smallness is "
+             "checked.", ""]
     metrics_order = []
     by = {}
     for c in checks:
@@ -309,6 +365,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     report_dir = ensure_dir(out / "report")
     # an interrupted or failed main job must not leave an earlier run's report behind
     (report_dir / "README.md").unlink(missing_ok=True)
+    (report_dir / VALIDATION_TABLE).unlink(missing_ok=True)
     given = bool(fmu)
     if fmu:  # the user's build: report on it, never rebuild or overwrite it
         fmu = Path(fmu)
@@ -364,15 +421,16 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     lines += sensitivity_lines(brake)
     lines += time_domain_lines(out / "stability" / "time_domain.csv")
     if validate:
-        lines += validation_lines(out / "validation" / "validation.json")
+        lines += validation_lines(out / "validation" / "validation.json",
+                                  report_dir / VALIDATION_TABLE)
         lines += builds_lines(fmu, twin, twin_note, out)
     lines += ["## Output of the steps", ""]
     for title, argv, code, wall, text in log:
         verdict = "ok" if code == 0 else f"exit code {code}"
         shown = text.rstrip().splitlines()
-        if argv and argv[0] == "validate" and len(shown) > 12:  # its table is above already
+        if argv and argv[0] == "validate" and len(shown) > 12:  # its table is linked above
             shown = shown[:3] + [f"... ({len(shown) - 6} lines of the check table: see "
-                                 "'Validation against the reference traces' above) ..."] + shown[-3:]
+                                 f"{VALIDATION_TABLE}) ..."] + shown[-3:]
         lines += [f"### {title}", "", f"`discbrake {' '.join(argv)}` ({wall:.1f} s, {verdict})", "",
                   "```", "\n".join(shown), "```", ""]
         folder = Path(argv[argv.index("--output-dir") + 1])
