@@ -323,8 +323,11 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     a = res["a_y1"] - float(np.mean(res["a_y1"]))
     nfft = int(min(a.size // 4, 2 ** math.ceil(math.log2(fs / 10.0))))
     if nfft >= 16:
-        bottom.specgram(a + 1e-30, NFFT=nfft, Fs=fs, noverlap=nfft * 3 // 4, cmap="viridis",
-                        scale="dB")
+        _, _, _, im = bottom.specgram(a + 1e-30, NFFT=nfft, Fs=fs, noverlap=nfft * 3 // 4,
+                                      cmap="viridis", scale="dB")
+        # a colour bar beside the spectrogram, outside its axes: both panels keep one width
+        cax = bottom.inset_axes([1.015, 0.0, 0.025, 1.0])
+        fig.colorbar(im, cax=cax, label="PSD of y1'' [dB re 1 (m/s$^2$)$^2$/Hz]")
     bottom.set_ylim(0, fmax)
     bottom.set_xlabel("time [s]")
     bottom.set_ylabel("frequency [Hz]")

@@ -10,7 +10,7 @@ import numpy as np
 
 from harness import units
 from harness.analysis import boundary, linear
-from harness.analysis.countermeasure import NORM, Countermeasure
+from harness.analysis.countermeasure import NORM, TORQUE_PARAMETERS, Countermeasure
 from harness.paper import ROLLING_RADIUS
 from harness.parameter_sets import write_ssv
 from harness.presentation import figures
@@ -54,6 +54,13 @@ def countermeasure_json(cm: Countermeasure, verdicts: Mapping[int, tuple],
                        for n, a, b in zip(cm.limits.names, cm.limits.lower, cm.limits.upper)},
             "units": {"pressure_mpa": "MPa", "rpm": "rpm", "margin": "1 (F_crit/F - 1)",
                       "change": "1 (p/p0 - 1)", "parameters": "SI"},
+            "torque_per_mpa": {"before": cm.torque_before, "after": cm.torque_after,
+                               "change": cm.torque_change, "held": bool(cm.hold_torque),
+                               "unit": "N m/MPa (2 mu_c A_piston R_E)"},
+            "plausible": not cm.findings,
+            "plausibility": [{"name": f.name, "value": f.value, "quantity": f.quantity,
+                              "band": f.band, "slip": f.slip, "message": f.message()}
+                             for f in cm.findings],
             "all_parameters": cm.parameters.as_dict()}
 
 
@@ -70,9 +77,11 @@ def write_countermeasure_ssv(cm: Countermeasure, path) -> Path:
     and build_fmu.py --parameters)."""
     what = ", ".join(f"{n} {100 * r:+.2f} %" for n, r in cm.change.items())
     state = "quiet with the margin" if cm.feasible else "best reachable, NOT quiet with the margin"
+    warning = ("; NOT a plausible brake: " + "; ".join(f.message() for f in cm.findings)
+               if cm.findings else "")
     return write_ssv(cm.parameters.as_dict(), path, name="countermeasure",
                      description=f"discbrake countermeasure: {what} ({state} "
-                                 f"{100 * cm.margin:g} %)")
+                                 f"{100 * cm.margin:g} %){warning}")
 
 
 def _speeds(cm: Countermeasure) -> np.ndarray:
@@ -165,6 +174,12 @@ def summary_lines(cm: Countermeasure, verdicts: Optional[Mapping[int, tuple]] = 
     for n, r in cm.change.items():
         b = float(getattr(cm.limits.base, n))
         lines.append(f"  {n}: {b:.6g} -> {b * (1 + r):.6g} ({100 * r:+.2f} %)")
+    if any(n in TORQUE_PARAMETERS for n in cm.change) or cm.hold_torque:
+        lines.append(f"  brake torque per MPa (2 mu_c A_piston R_E): {cm.torque_before:.4g} -> "
+                     f"{cm.torque_after:.4g} N m/MPa ({100 * cm.torque_change:+.2f} %"
+                     + (", held)" if cm.hold_torque else "; --hold-torque keeps it)"))
+    for f in cm.findings:
+        lines.append(f"warning: the changed brake is not plausible: {f.message()}")
     lines.append("envelope: margin F_crit/F - 1 before -> after; FMU verdict before -> after")
     for i, pt in enumerate(cm.points):
         vb, va = verdicts.get(i, (None, None))
