@@ -22,7 +22,7 @@ Units: P [Pa], F [N], rpm; margins and changes are relative (0.1 = 10 %).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -31,7 +31,7 @@ from scipy.optimize import minimize
 from discbrake7dof.physics import Parameters
 
 from harness import units
-from harness.analysis import boundary, plausibility
+from harness.analysis import boundary
 from harness.analysis import sensitivity as S
 from harness.errors import UsageError
 from harness.operating_point import PARAMETER_NAMES
@@ -44,10 +44,6 @@ NORM = "L2 norm of the relative changes, sqrt(sum_j (p_j/p_j0 - 1)^2)"
 SLACK = 1e-6
 #: cap of ln(F_crit / F) where no force is unstable (F_crit = inf)
 _LN_CAP = math.log(boundary.F_MAX)
-#: the parameters of the brake torque per line pressure, 2 mu_c A_piston R_E
-TORQUE_PARAMETERS = ("A_piston", "R_E", "mu_c")
-#: how closely hold_torque holds the torque per MPa [relative]
-TORQUE_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -218,20 +214,6 @@ def _constraints(points, limits: Limits, m, r) -> tuple[np.ndarray, np.ndarray]:
     return c, J
 
 
-def _torque_log_change(limits: Limits, r) -> tuple[float, np.ndarray]:
-    """(ln T/T0, its gradient in r) of the torque per MPa T = 2 mu_c A_piston R_E: the sum of
-    ln(1 + r_j) over the free parameters of TORQUE_PARAMETERS."""
-    r = np.asarray(r, dtype=float)
-    g = np.array([1.0 / (1.0 + x) if n in TORQUE_PARAMETERS else 0.0
-                  for n, x in zip(limits.names, r)])
-    h = sum(math.log1p(x) for n, x in zip(limits.names, r) if n in TORQUE_PARAMETERS)
-    return float(h), g
-
-
-def _holds(limits: Limits, r, hold_torque: bool) -> bool:
-    return not hold_torque or abs(_torque_log_change(limits, r)[0]) <= TORQUE_TOLERANCE
-
-
 @dataclass
 class Countermeasure:
     """The result of ``design``."""
@@ -251,30 +233,10 @@ class Countermeasure:
     robust: Optional["Robust"] = None       #: the probability requirement, if any
     probability_before: Optional[np.ndarray] = None   #: Monte Carlo P(unstable) per point
     probability_after: Optional[np.ndarray] = None
-    hold_torque: bool = False               #: the torque per MPa was held (a constraint)
-    #: the changed brake's findings of the checks of the brake as a whole
-    #: (harness.analysis.plausibility) at the envelope's points: a proposal with findings is
-    #: not a brake that can be built
-    findings: List[plausibility.Finding] = field(default_factory=list)
 
     @property
     def norm(self) -> str:
         return NORM
-
-    @property
-    def torque_before(self) -> float:
-        """Brake torque per line pressure of the base brake, 2 mu_c A_piston R_E [N m/MPa]."""
-        return plausibility.torque_per_mpa(self.limits.base)
-
-    @property
-    def torque_after(self) -> float:
-        """Brake torque per line pressure of the changed brake [N m/MPa]."""
-        return plausibility.torque_per_mpa(self.parameters)
-
-    @property
-    def torque_change(self) -> float:
-        """Relative change of the torque per MPa, T_after / T_before - 1."""
-        return self.torque_after / self.torque_before - 1.0
 
 
 def _sample(limits: Limits, n: int, seed: int) -> np.ndarray:
@@ -293,21 +255,11 @@ def _sample(limits: Limits, n: int, seed: int) -> np.ndarray:
     return np.vstack([np.zeros(k), *axes, *corners, pts])
 
 
-def _findings(points, p: Parameters) -> List[plausibility.Finding]:
-    """The plausibility findings of a proposed brake at the envelope's points (no unit slip
-    named: the optimizer typed no unit)."""
-    return [replace(f, slip="") for f in
-            plausibility.findings(p, forces=[pt.force(p) for pt in points],
-                                  speeds_rpm=[pt.rpm for pt in points])]
-
-
 def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24,
-           seed: int = 0, hold_torque: bool = False) -> Countermeasure:
+           seed: int = 0) -> Countermeasure:
     """The smallest change (NORM) of the free parameters inside their limits for which every
     envelope point has margin >= m (one margin, or one per point); else the change with the
-    best worst margin (see the module docstring). hold_torque: keep the brake torque per line
-    pressure 2 mu_c A_piston R_E as it is (an equality constraint on the free ones of
-    TORQUE_PARAMETERS: the driver's pedal feel and the vehicle's brake balance stay)."""
+    best worst margin (see the module docstring)."""
     points = list(points)
     check_envelope(points)
     m_arr = np.broadcast_to(np.asarray(m, dtype=float), (len(points),)).copy()
@@ -327,12 +279,8 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
             cache[key] = _constraints(points, limits, m_eff, r)
         return cache[key]
 
-    hold = bool(hold_torque) and any(n in TORQUE_PARAMETERS for n in limits.names)
-    held = ([{"type": "eq", "fun": lambda r: _torque_log_change(limits, r)[0],
-              "jac": lambda r: _torque_log_change(limits, r)[1]}] if hold else [])
     starts = _sample(limits, samples, seed)
     worst = np.array([cons(r)[0].min() for r in starts])
-    usable = np.array([_holds(limits, r, hold) for r in starts])
 
     # 1. minimum norm among the changes that meet the margin
     best = None
@@ -341,13 +289,12 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
     for x0 in [np.zeros(k)] + feasible_starts + [starts[int(np.argmax(worst))]]:
         res = minimize(lambda r: float(r @ r), x0, jac=lambda r: 2.0 * r, method="SLSQP",
                        bounds=box, constraints=[{"type": "ineq", "fun": lambda r: cons(r)[0],
-                                                 "jac": lambda r: cons(r)[1]}] + held,
+                                                 "jac": lambda r: cons(r)[1]}],
                        options={"maxiter": 200, "ftol": 1e-12})
         r = np.clip(res.x, limits.lower, limits.upper)
-        if cons(r)[0].min() >= -SLACK / 2 and _holds(limits, r, hold) \
-                and (best is None or r @ r < best @ best):
+        if cons(r)[0].min() >= -SLACK / 2 and (best is None or r @ r < best @ best):
             best = r
-    for i in np.flatnonzero((worst >= 0) & usable):  # a sampled change that works: a fallback
+    for i in np.flatnonzero(worst >= 0):  # a sampled change that works is a fallback
         if best is None or starts[i] @ starts[i] < best @ best:
             best = starts[i]
     if best is not None:
@@ -356,32 +303,27 @@ def design(points: Sequence[EnvelopePoint], limits: Limits, m, samples: int = 24
         return Countermeasure(points, limits, m_base, True,
                               dict(zip(limits.names, map(float, best))), p_new, before, after,
                               float(np.linalg.norm(best)), best_margin=float(after.min()),
-                              required=m_arr, hold_torque=hold, findings=_findings(points, p_new))
+                              required=m_arr)
 
     # 2. nothing meets the margin: the best reachable worst margin (maximin over the box)
-    i0 = int(np.argmax(np.where(usable, worst, -np.inf)))  # the zero change always holds
-    x0 = starts[i0]
-    t0 = float(worst[i0])
+    x0 = starts[int(np.argmax(worst))]
+    t0 = float(worst.max())
     res = minimize(lambda z: -z[-1], np.append(x0, t0),
                    jac=lambda z: np.append(np.zeros(k), -1.0), method="SLSQP",
                    bounds=box + [(None, None)],
                    constraints=[{"type": "ineq", "fun": lambda z: cons(z[:-1])[0] - z[-1],
                                  "jac": lambda z: np.hstack([cons(z[:-1])[1],
-                                                             -np.ones((len(points), 1))])}]
-                   + [{"type": "eq", "fun": lambda z: _torque_log_change(limits, z[:-1])[0],
-                       "jac": lambda z: np.append(_torque_log_change(limits, z[:-1])[1], 0.0)}
-                      for _ in held],
+                                                             -np.ones((len(points), 1))])}],
                    options={"maxiter": 200, "ftol": 1e-12})
     r = np.clip(res.x[:-1], limits.lower, limits.upper)
-    if cons(r)[0].min() < t0 or not _holds(limits, r, hold):
+    if cons(r)[0].min() < t0:
         r = x0
     p_new = limits.parameters(r)
     after = margins(points, p_new)
     blocking = [i for i, a in enumerate(after) if a < m_arr[i]]
     return Countermeasure(points, limits, m_base, False, dict(zip(limits.names, map(float, r))),
                           p_new, before, after, float(np.linalg.norm(r)), blocking,
-                          best_margin=float(after.min()), required=m_arr, hold_torque=hold,
-                          findings=_findings(points, p_new))
+                          best_margin=float(after.min()), required=m_arr)
 
 
 def worst_points(cm: Countermeasure, n: int) -> List[int]:
@@ -428,7 +370,7 @@ def instability_probability(points: Sequence[EnvelopePoint], p: Parameters, robu
 
 
 def design_robust(points: Sequence[EnvelopePoint], limits: Limits, m: float, robust: Robust,
-                  iterations: int = 6, hold_torque: bool = False) -> Countermeasure:
+                  iterations: int = 6) -> Countermeasure:
     """design with, at every point, the margin m and P(unstable) <= robust.probability.
 
     The probability requirement becomes a margin per point: the nominal critical force must
@@ -442,7 +384,7 @@ def design_robust(points: Sequence[EnvelopePoint], limits: Limits, m: float, rob
     required = np.full(len(points), float(m))
     cm = None
     for _ in range(iterations):
-        cm = design(points, limits, required, hold_torque=hold_torque)
+        cm = design(points, limits, required)
         prob, ratio = instability_probability(points, cm.parameters, robust)
         cm.probability_before, cm.probability_after = prob_before, prob
         if not cm.feasible or np.all(prob <= robust.probability):

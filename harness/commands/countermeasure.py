@@ -22,52 +22,15 @@ from harness.presentation.staging import final_path
 from harness.errors import UsageError
 
 
-def fraction(what: str, lo: float | None = None, hi: float | None = None,
-             lo_open: bool = False, hi_open: bool = False, why_lo: str = "", why_hi: str = ""):
-    """argparse type of a relative quantity: '30%' or '0.3' -> 0.3.
-
-    The spellings are unambiguous: a number with '%' is a percentage, a bare number a fraction
-    (0.3 = 30 %). The value must lie in [lo, hi] (open ends with lo_open/hi_open); a bare number
-    above 1 is refused with the reading the user likely meant ('--margin 200' is 20000 %: did
-    you mean 200 %?), why_lo/why_hi say why an end is there."""
+def fraction(what: str):
+    """argparse type: '30%' or '0.3' -> 0.3."""
     def parse(text: str) -> float:
         t = text.strip()
         pct = t.endswith("%")
-        v = options.number(t[:-1].strip() if pct else t, what)
-        x = v / 100.0 if pct else v
-        shown = f"{text.strip()}" if pct else f"{v:g} ({100 * v:g} %)"
-        below = lo is not None and (x <= lo if lo_open else x < lo)
-        above = hi is not None and (x >= hi if hi_open else x > hi)
-        if not pct and v > 1.0 and above:
-            alt = (f"write {v:g}% or {v / 100:g}" if v / 100 <= hi else
-                   f"that is above the largest, {100 * hi:g} %")
-            raise argparse.ArgumentTypeError(
-                f"{what} {v:g} is read as a fraction, {100 * v:g} %: did you mean {v:g} %? "
-                f"{alt} ({what} is a fraction, 0.1 = 10 %, or a percentage with %, 10%"
-                + (f"; at most {100 * hi:g} %{': ' + why_hi if why_hi else ''}" if hi is not None
-                   else "") + ")")
-        if below:
-            op = ">" if lo_open else ">="
-            raise argparse.ArgumentTypeError(f"{what} must be {op} {100 * lo:g} %, got {shown}"
-                                             + (f": {why_lo}" if why_lo else ""))
-        if above:
-            op = "<" if hi_open else "<="
-            raise argparse.ArgumentTypeError(f"{what} must be {op} {100 * hi:g} %, got {shown}"
-                                             + (f": {why_hi}" if why_hi else ""))
-        return x
+        v = options.number(t[:-1] if pct else t, what)
+        return v / 100.0 if pct else v
     parse.__name__ = what
     return parse
-
-
-#: the options' ranges (as fractions) and why
-MARGIN_TYPE = fraction("--margin", lo=0.0, hi=1.0,
-                       why_lo="a negative margin accepts a brake that is unstable at the envelope "
-                              "(F_crit < F)",
-                       why_hi="100 % asks F_crit >= 2 F at every point")
-MAX_CHANGE_TYPE = fraction("--max-change", lo=0.0, hi=1.0, lo_open=True,
-                           why_hi="100 % is the largest change (a parameter at -100 % is 0); for "
-                                  "a larger increase give --bounds NAME=LO:HI")
-PROBABILITY_TYPE = fraction("--probability", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
 
 
 def register(sub):
@@ -82,23 +45,18 @@ def register(sub):
                               "range (3 km/h at 1.0 and 1.5 MPa, 10 km/h at 1.5 MPa). Exit "
                               "codes: 0 done (the change works, and the FMU agrees at the points "
                               "it ran); 1 no change inside the limits reaches the margin (the "
-                              "blocking points and the best reachable margin are named), the "
-                              "FMU still shows instability after the change, or the changed "
-                              "brake fails the checks of the brake as a whole (named; not with "
-                              "--allow-implausible); 2 unusable input; 3 internal error.")
+                              "blocking points and the best reachable margin are named) or the "
+                              "FMU still shows instability after the change; 2 unusable input; "
+                              "3 internal error.")
     p.add_argument("--free", required=True, metavar="NAME[,NAME...]",
                    help="parameters that may change (FMU names, e.g. c6,k2,A_piston)")
-    p.add_argument("--max-change", type=MAX_CHANGE_TYPE, default=0.30, metavar="PCT",
+    p.add_argument("--max-change", type=fraction("--max-change"), default=0.30, metavar="PCT",
                    help="largest relative change of a free parameter, e.g. 30%% (default) or 0.3")
     p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
                    help="absolute range of a free parameter in SI (repeatable; wins over "
                         "--max-change for that parameter)")
-    p.add_argument("--margin", type=MARGIN_TYPE, default=0.10, metavar="PCT",
+    p.add_argument("--margin", type=fraction("--margin"), default=0.10, metavar="PCT",
                    help="required margin: F_crit >= (1 + margin) F at every point (default 10%%)")
-    p.add_argument("--hold-torque", action="store_true",
-                   help="keep the brake torque per line pressure, 2 mu_c A_piston R_E [N m/MPa], "
-                        "as it is (a constraint on the free ones of A_piston, R_E, mu_c): the "
-                        "pedal feel and the brake balance stay")
     p.add_argument("--envelope", metavar="FILE.csv", default=None,
                    help="envelope points: pressure[MPa] and speed[km/h] or rpm per row")
     p.add_argument("--fmu-points", type=options.positive_int("--fmu-points"), default=3,
@@ -106,7 +64,7 @@ def register(sub):
                                      "after the change (default 3)")
     p.add_argument("--no-fmu", action="store_true", help="skip the FMU's time-domain check")
     g = p.add_argument_group("robust option")
-    g.add_argument("--probability", type=PROBABILITY_TYPE, default=None, metavar="PCT",
+    g.add_argument("--probability", type=fraction("--probability"), default=None, metavar="PCT",
                    help="also require P(unstable) <= PCT at every point under the Stribeck "
                         "fit's uncertainty (Monte Carlo as discbrake uncertainty does), e.g. 5%%")
     g.add_argument("--covariance", metavar="friction_fit.json", default=None,
@@ -187,8 +145,8 @@ def _main(args) -> int:
     if args.probability is not None:
         robust = C.Robust(args.probability, args.samples, args.seed, cov)
     fmu = None if args.no_fmu else options.fmu_path(args)
-    cm = (C.design(points, limits, args.margin, hold_torque=args.hold_torque) if robust is None
-          else C.design_robust(points, limits, args.margin, robust, hold_torque=args.hold_torque))
+    cm = (C.design(points, limits, args.margin) if robust is None else
+          C.design_robust(points, limits, args.margin, robust))
     out = options.output_dir(args, "countermeasure")
     verdicts = {}
     if fmu is not None:
@@ -204,7 +162,6 @@ def _main(args) -> int:
         print(line)
     for f in files:
         print(f"wrote {final_path(out / f.name)}")
-    implausible = bool(cm.findings) and not units.implausible_is_allowed()
     if not cm.feasible:
         print("blocking: " + "; ".join(cm.points[i].describe(args.rolling_radius)
                                        for i in cm.blocking))
@@ -213,9 +170,5 @@ def _main(args) -> int:
     if still:
         print("the FMU still shows instability after the change at: " + "; ".join(
             cm.points[i].describe(args.rolling_radius) for i in still))
-        return 1
-    if implausible:
-        print("not a valid countermeasure: the changed brake fails the checks of the brake as a "
-              "whole (the warnings above); --allow-implausible accepts it")
         return 1
     return 0
