@@ -10,7 +10,7 @@ import numpy as np
 
 from harness import units
 from harness.analysis import boundary, linear
-from harness.analysis.countermeasure import NORM, TORQUE_PARAMETERS, Countermeasure
+from harness.analysis.countermeasure import NORM, Countermeasure
 from harness.paper import ROLLING_RADIUS
 from harness.parameter_sets import write_ssv
 from harness.presentation import figures
@@ -54,13 +54,6 @@ def countermeasure_json(cm: Countermeasure, verdicts: Mapping[int, tuple],
                        for n, a, b in zip(cm.limits.names, cm.limits.lower, cm.limits.upper)},
             "units": {"pressure_mpa": "MPa", "rpm": "rpm", "margin": "1 (F_crit/F - 1)",
                       "change": "1 (p/p0 - 1)", "parameters": "SI"},
-            "torque_per_mpa": {"before": cm.torque_before, "after": cm.torque_after,
-                               "change": cm.torque_change, "held": bool(cm.hold_torque),
-                               "unit": "N m/MPa (2 mu_c A_piston R_E)"},
-            "plausible": not cm.findings,
-            "plausibility": [{"name": f.name, "value": f.value, "quantity": f.quantity,
-                              "band": f.band, "slip": f.slip, "message": f.message()}
-                             for f in cm.findings],
             "all_parameters": cm.parameters.as_dict()}
 
 
@@ -77,11 +70,9 @@ def write_countermeasure_ssv(cm: Countermeasure, path) -> Path:
     and build_fmu.py --parameters)."""
     what = ", ".join(f"{n} {100 * r:+.2f} %" for n, r in cm.change.items())
     state = "quiet with the margin" if cm.feasible else "best reachable, NOT quiet with the margin"
-    warning = ("; NOT a plausible brake: " + "; ".join(f.message() for f in cm.findings)
-               if cm.findings else "")
     return write_ssv(cm.parameters.as_dict(), path, name="countermeasure",
                      description=f"discbrake countermeasure: {what} ({state} "
-                                 f"{100 * cm.margin:g} %){warning}")
+                                 f"{100 * cm.margin:g} %)")
 
 
 def _speeds(cm: Countermeasure) -> np.ndarray:
@@ -122,35 +113,57 @@ def plot_boundary(cm: Countermeasure, path, rolling_radius: float = ROLLING_RADI
     return figures.save(fig, path)
 
 
+def map_scale(grids, at_points) -> float:
+    """The colour scale's half-range [1/s] of the growth-rate maps: wide enough for the growth
+    rates at the envelope points (before and after, x 2) and at least 1 1/s, never wider
+    than the maps' largest |growth rate|; the far corners of the map saturate (the colour
+    bar's arrows) instead of washing out the envelope's neighbourhood."""
+    full = max(float(np.abs(g).max()) for g in grids) or 1.0
+    near = 2.0 * max((abs(float(x)) for x in at_points), default=0.0)
+    return min(full, max(near, 1.0))
+
+
 def plot_maps(cm: Countermeasure, path, n: int = 41) -> Path:
     """Growth-rate maps over line pressure x disc speed before and after, zero contour and
-    the envelope points."""
+    the envelope points (filled: margin met after the change); fixed layout."""
     plt = figures.pyplot()
     v = _speeds(cm)[:: max(1, len(_speeds(cm)) // n)]
     P = np.linspace(0.05, 2.0, n) * max(pt.pressure for pt in cm.points)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
-    grids = []
+    grids, at_points = [], []
     for p in (cm.limits.base, cm.parameters):
         forces = [units.force_from_pressure(x, p) for x in P]
         grids.append(boundary.evaluate_grid(forces, v, p=p).growth_rate)
-    lim = max(float(np.abs(g).max()) for g in grids) or 1.0
-    for ax, g, name in zip(axes, grids, ("before", "after")):
+        at_points += [linear.growth_rate(pt.force(p), pt.rpm, p=p) for pt in cm.points]
+    lim = map_scale(grids, at_points)
+    width, height = 10.0, 4.4
+    fig = plt.figure(figsize=(width, height))
+    left, right, bottom, top, between, bar = 0.75, 1.15, 0.55, 0.75, 0.25, 0.18
+    w = (width - left - right - between) / 2
+    h = height - bottom - top
+    axes = [fig.add_axes([(left + k * (w + between)) / width, bottom / height, w / width,
+                          h / height]) for k in (0, 1)]
+    cax = fig.add_axes([(width - right + 0.2) / width, bottom / height, bar / width, h / height])
+    change = ", ".join(f"{name} {100 * r:+.1f} %" for name, r in cm.change.items())
+    fig.text(0.5, 1 - 0.1 / height, figures.wrap_title(
+        f"Growth rate of the least-stable mode before and after the change ({change}); black: "
+        f"the stability boundary; circles: the envelope (filled: margin "
+        f"{100 * cm.margin:g} % met after)", width - 0.3, 9), ha="center", va="top", fontsize=9)
+    for k, (ax, g, name) in enumerate(zip(axes, grids, ("before", "after"))):
         im = ax.pcolormesh(v, units.mpa_from_pa(1.0) * P, g.T, cmap="RdBu_r", vmin=-lim, vmax=lim,
                            shading="auto")
         ax.contour(v, units.mpa_from_pa(1.0) * P, g.T, levels=[0.0], colors="k", linewidths=1.0)
-        for pt in cm.points:
-            ax.plot(pt.rpm, pt.pressure_mpa, "o", mfc="none", mec="k", ms=7)
-        ax.set_title(f"growth rate [1/s], {name}", fontsize=9)
+        for i, pt in enumerate(cm.points):
+            met = name == "after" and cm.margin_after[i] >= cm.margin
+            ax.plot(pt.rpm, pt.pressure_mpa, "o", mfc="k" if met else "none", mec="k", ms=7)
+        ax.set_title(name, fontsize=9)
         ax.set_xlabel("disc speed [rpm]")
-    axes[0].set_ylabel("line pressure [MPa]")
-    fig.colorbar(im, ax=axes, label="largest real part [1/s]")
-    path = Path(path)
-    from harness.paths import ensure_dir
-
-    ensure_dir(path.parent)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+        if k:
+            ax.tick_params(labelleft=False)
+        else:
+            ax.set_ylabel("line pressure [MPa]")
+    fig.colorbar(im, cax=cax, extend="both" if lim < max(float(np.abs(g).max()) for g in grids)
+                 else "neither", label="largest real part [1/s]")
+    return figures.save(fig, path, layout=False)
 
 
 def summary_lines(cm: Countermeasure, verdicts: Optional[Mapping[int, tuple]] = None,
@@ -174,12 +187,6 @@ def summary_lines(cm: Countermeasure, verdicts: Optional[Mapping[int, tuple]] = 
     for n, r in cm.change.items():
         b = float(getattr(cm.limits.base, n))
         lines.append(f"  {n}: {b:.6g} -> {b * (1 + r):.6g} ({100 * r:+.2f} %)")
-    if any(n in TORQUE_PARAMETERS for n in cm.change) or cm.hold_torque:
-        lines.append(f"  brake torque per MPa (2 mu_c A_piston R_E): {cm.torque_before:.4g} -> "
-                     f"{cm.torque_after:.4g} N m/MPa ({100 * cm.torque_change:+.2f} %"
-                     + (", held)" if cm.hold_torque else "; --hold-torque keeps it)"))
-    for f in cm.findings:
-        lines.append(f"warning: the changed brake is not plausible: {f.message()}")
     lines.append("envelope: margin F_crit/F - 1 before -> after; FMU verdict before -> after")
     for i, pt in enumerate(cm.points):
         vb, va = verdicts.get(i, (None, None))

@@ -14,12 +14,14 @@ def pyplot():
     return plt
 
 
-def save(fig, path, dpi: int = 110) -> Path:
-    """Lay out `fig`, write it as PNG at `path` (creating the folder), close it; return the path."""
+def save(fig, path, dpi: int = 110, layout: bool = True) -> Path:
+    """Lay out `fig` (tight_layout; layout=False: the figure has a fixed layout of its own, e.g.
+    heatmap_axes), write it as PNG at `path` (creating the folder), close it; return the path."""
     from harness.paths import ensure_dir
 
     path = Path(path)
-    fig.tight_layout()
+    if layout:
+        fig.tight_layout()
     ensure_dir(path.parent)
     fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
@@ -74,3 +76,41 @@ def category_labels_in_user_units(ax, forces, speeds, p, rolling_radius: float |
     right.set_yticks(range(len(speeds)))
     right.set_yticklabels([f"{units.kmh_from_rpm(v, r):.3g}" for v in speeds], fontsize=7)
     right.set_ylabel(f"vehicle speed [km/h] (r = {r:g} m)", fontsize=8)
+
+
+def wrap_title(text: str, width_in: float, fontsize: float) -> str:
+    """text broken into lines that fit width_in inches at fontsize [pt] (DejaVu Sans: about
+    0.5 em per character on average, taken wider so that no line is clipped)."""
+    import textwrap
+
+    per_line = max(16, int(width_in * 72.0 / (0.56 * fontsize)))
+    return "\n".join(textwrap.wrap(text, per_line)) or text
+
+
+def heatmap_axes(width: float, height: float, title: str, fontsize: float = 9,
+                 colorbar_room: float = 0.95, rotated_x: bool = False):
+    """A figure with a fixed layout for a heat map with unit scales on all four sides
+    (category_labels_in_user_units) and a colour bar: (fig, ax, cax).
+
+    width, height [in]: the figure without the title's lines (the title is wrapped to the
+    figure's width and the figure grows by its extra lines); colorbar_room [in]: right of
+    the colour bar, for its tick labels and label. Every margin is fixed in inches (no
+    tight_layout): the right-hand speed label, the colour bar and its labels never meet.
+    """
+    plt = pyplot()
+    text = wrap_title(title, width - 0.3, fontsize)
+    lines = text.count("\n") + 1
+    line_h = fontsize * 1.3 / 72.0
+    height = height + (lines - 1) * line_h
+    fig = plt.figure(figsize=(width, height))
+    top = 0.1 + lines * line_h + (0.72 if rotated_x else 0.5)  # title, the top scale's ticks, label
+    left, bottom = 0.85, (0.85 if rotated_x else 0.62)
+    bar_w, gap = 0.18, 0.15
+    right_scale = 0.62                        # the right scale's tick labels and its label
+    right = right_scale + gap + bar_w + colorbar_room
+    ax = fig.add_axes([left / width, bottom / height, (width - left - right) / width,
+                       (height - bottom - top) / height])
+    cax = fig.add_axes([(width - colorbar_room - bar_w) / width, bottom / height, bar_w / width,
+                        (height - bottom - top) / height])
+    fig.text(0.5, 1 - 0.1 / height, text, ha="center", va="top", fontsize=fontsize)
+    return fig, ax, cax

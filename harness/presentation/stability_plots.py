@@ -24,6 +24,14 @@ def _map_size(grid, per_force: float, per_speed: float) -> tuple:
             max(3.5, 1.8 + per_speed * len(grid.speeds)))
 
 
+def _map_figure(grid, per_force: float, per_speed: float, title: str, fontsize: float = 9,
+                colorbar_room: float = 0.95):
+    """(fig, ax, cax) of a heat map of grid in a fixed layout (figures.heatmap_axes)."""
+    w, h = _map_size(grid, per_force, per_speed)
+    return figures.heatmap_axes(w, h + 0.4, title, fontsize=fontsize, colorbar_room=colorbar_room,
+                                rotated_x=len(grid.forces) > 12)
+
+
 def _axes_labels(ax, grid):
     ax.set_xticks(range(len(grid.forces)))
     ax.set_xticklabels([f"{f:g}" for f in grid.forces], rotation=45 if len(grid.forces) > 12 else 0)
@@ -46,7 +54,7 @@ def plot_count_map(grid: StabilityGrid, path) -> Path:
     plt = figures.pyplot()
     from matplotlib.colors import BoundaryNorm, ListedColormap
     paper = grid.paper()
-    fig, ax = plt.subplots(figsize=_map_size(grid, 0.75, 0.5))
+    fig, ax, cax = _map_figure(grid, 0.75, 0.5, count_map_title(grid))
     cmap = ListedColormap(["#f7f7f7", "#fdd49e", "#fc8d59", "#b30000"])
     im = ax.imshow(grid.n_unstable, cmap=cmap, norm=BoundaryNorm([-1, 1, 3, 5, 7], 4),
                    origin="lower", aspect="auto")
@@ -62,10 +70,9 @@ def plot_count_map(grid: StabilityGrid, path) -> Path:
             elif small:
                 ax.text(j, i, f"{n}", ha="center", va="center", fontsize=8)
     _axes_labels(ax, grid)
-    cb = fig.colorbar(im, ax=ax, ticks=[0, 2, 4, 6], pad=0.1)
+    cb = fig.colorbar(im, cax=cax, ticks=[0, 2, 4, 6])
     cb.set_label("eigenvalues with Re > 0")
-    ax.set_title(count_map_title(grid), fontsize=9)
-    return figures.save(fig, path, dpi=120)
+    return figures.save(fig, path, dpi=120, layout=False)
 
 
 def plot_growth_map(grid: StabilityGrid, path) -> Path:
@@ -74,18 +81,18 @@ def plot_growth_map(grid: StabilityGrid, path) -> Path:
     from matplotlib.colors import TwoSlopeNorm
     g = grid.growth_rate
     lo, hi = min(float(g.min()), -1e-3), max(float(g.max()), 1e-3)
-    fig, ax = plt.subplots(figsize=_map_size(grid, 0.75, 0.5))
+    fig, ax, cax = _map_figure(grid, 0.75, 0.5, "Growth rate of the least-stable mode",
+                               colorbar_room=1.05)
     im = ax.imshow(g, cmap="RdBu_r", norm=TwoSlopeNorm(0.0, lo, hi), origin="lower", aspect="auto")
     if g.size <= 400:
         for i in range(g.shape[0]):
             for j in range(g.shape[1]):
                 ax.text(j, i, f"{g[i, j]:.2f}", ha="center", va="center", fontsize=7)
     _axes_labels(ax, grid)
-    cb = fig.colorbar(im, ax=ax, pad=0.1)
+    cb = fig.colorbar(im, cax=cax)
     cb.set_ticks(np.r_[np.linspace(lo, 0.0, 4), np.linspace(0.0, hi, 5)[1:]])
-    cb.set_label("growth rate max Re(lambda) [1/s]")
-    ax.set_title("Growth rate of the least-stable mode", fontsize=9)
-    return figures.save(fig, path, dpi=120)
+    cb.set_label("growth rate max Re(λ) [1/s]")
+    return figures.save(fig, path, dpi=120, layout=False)
 
 
 def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], path,
@@ -95,7 +102,7 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
     Critical values at the ends of their range (0 or inf: boundary.critical_force) are
     not drawn."""
     plt = figures.pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(7, 5.2))
     styles = {2: "-", 4: "--", 6: ":"}
     for k in sorted(force_curve.critical):
         fc = force_curve.critical[k]
@@ -126,7 +133,8 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
     figures.speed_axis_in_kmh(ax, axis="x")
     ax.set_title("Stability boundary of the sliding equilibrium (unstable above the curves)",
                  fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+    # below the axes: inside, it hid the grid cells at the lowest speeds
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
     ax.grid(alpha=0.3)
     return figures.save(fig, path, dpi=120)
 
@@ -137,7 +145,9 @@ def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
     from matplotlib.colors import BoundaryNorm, ListedColormap
     grid = comp.grid
     arr = comp.status_array()
-    fig, ax = plt.subplots(figsize=_map_size(grid, 0.85, 0.55))
+    title = (f"FMU time domain ({comp.stop_time:g} s from rest) vs eigenvalues; text: verdict, "
+             f"growth rate [1/s]; marginal: |g| < {comp.marginal_rate:.3f} 1/s")
+    fig, ax, cax = _map_figure(grid, 0.85, 0.55, title, colorbar_room=0.85)
     cmap = ListedColormap(["#d73027", "#fee08b", "#1a9850"])
     im = ax.imshow(arr, cmap=cmap, norm=BoundaryNorm([-1.5, -0.5, 0.5, 1.5], 3), origin="lower",
                    aspect="auto")
@@ -149,9 +159,6 @@ def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:
             ax.text(j, i, f"{short.get(c.td.verdict, c.td.verdict)}\n{c.growth_rate:+.2f}",
                     ha="center", va="center", fontsize=7)
     _axes_labels(ax, grid)
-    cb = fig.colorbar(im, ax=ax, ticks=[-1, 0, 1], pad=0.1)
+    cb = fig.colorbar(im, cax=cax, ticks=[-1, 0, 1])
     cb.ax.set_yticklabels(["disagree", "marginal", "agree"])
-    ax.set_title(f"FMU time domain ({comp.stop_time:g} s from rest) vs eigenvalues; "
-                 f"text: verdict, growth rate [1/s]; marginal: |g| < {comp.marginal_rate:.3f} 1/s",
-                 fontsize=8)
-    return figures.save(fig, path, dpi=120)
+    return figures.save(fig, path, dpi=120, layout=False)

@@ -41,20 +41,50 @@ def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list
     return [hist, env, png]
 
 
+def _stacked_axes(fig, ratios, gaps, left=0.9, right=1.25, top=0.6, bottom=0.55):
+    """Axes stacked top to bottom in a fixed layout [in]: heights in `ratios`, gaps[k] below
+    axes k; all of the same width, with room on the right for a colour bar beside any."""
+    W, H = fig.get_size_inches()
+    free = H - top - bottom - sum(gaps)
+    heights = [free * r / sum(ratios) for r in ratios]
+    axes, y = [], H - top
+    for k, h in enumerate(heights):
+        y -= h
+        axes.append(fig.add_axes([left / W, y / H, (W - left - right) / W, h / H]))
+        if k < len(gaps):
+            y -= gaps[k]
+    return axes
+
+
 def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
     plt = figures.pyplot()
 
     res = stop.result
     t = res["time"]
     fs = 1.0 / float(np.median(np.diff(t)))
-    fig, ax = plt.subplots(4, 1, figsize=(9, 11), sharex=True,
-                           gridspec_kw={"height_ratios": [1, 2, 1.3, 2]})
-    ax[0].plot(t, rpm, "k")
+    fig = plt.figure(figsize=(9, 11))
+    ax = _stacked_axes(fig, [1, 2, 1.3, 2], [0.15, 0.15, 0.45])
+    for a in ax[1:]:
+        a.sharex(ax[0])
+    for a in ax[:3]:
+        a.tick_params(labelbottom=False)
+    fig.text(0.5, 1 - 0.15 / 11, f"Deceleration stop: {stop.pressure / 1e6:g} MPa (F = "
+             f"{stop.clamp_force:.0f} N), {stop.v0_kmh:g} km/h to rest in {stop.duration:g} s",
+             ha="center", va="top", fontsize=11)
+    ax[0].plot(t, rpm, "k", label="disc speed")
     ax[0].set_ylabel("disc speed [rpm]")
     ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
                   label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
+    onset = math.isfinite(stop.onset_time)
+    for a in ax:
+        if onset:
+            a.axvline(stop.onset_time, color="C2", lw=1,
+                      label=f"onset of growth (FMU envelope), t = {stop.onset_time:.3f} s, "
+                            f"{stop.onset_rpm:.0f} rpm" if a is ax[0] else None)
+    if not onset:
+        ax[0].plot([], [], " ", label="no onset of growth within the stop")
     ax[0].legend(loc="upper right", fontsize=8)
-    ax[1].plot(t, res["a_y1"], lw=0.4)
+    ax[1].plot(t, res["a_y1"], lw=0.4, label="a_y1 (start-up transient clipped)")
     ax[1].set_ylabel("a_y1 [m/s$^2$]")
     late = t >= min(0.5, 0.5 * t[-1])
     lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) or 1.0
@@ -62,24 +92,25 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
     c, r = metrics.envelope(t, res["a_y1"], ENVELOPE_WINDOW, ENVELOPE_STEP)
     ax[1].plot(c, r * math.sqrt(2.0), "C1", lw=1, label="sqrt(2) x 40 ms RMS (envelope)")
     ax[1].legend(loc="upper right", fontsize=8)
-    ax[1].set_title(f"Deceleration stop: {stop.pressure / 1e6:g} MPa (F = {stop.clamp_force:.0f} N), "
-                    f"{stop.v0_kmh:g} km/h to rest in {stop.duration:g} s", fontsize=10)
     ax[2].plot(stop.env_t, stop.env_growth, label="envelope growth rate (FMU)")
     ax[2].plot(stop.env_t, stop.linear_growth, "--", label="largest Re(eigenvalue)")
     ax[2].axhline(0, color="k", lw=0.5)
     ax[2].set_ylabel("growth [1/s]")
     ax[2].legend(loc="upper left", fontsize=8)
-    for a in ax[:3]:
-        if math.isfinite(stop.onset_time):
-            a.axvline(stop.onset_time, color="C2", lw=1)
     nfft = 1024
-    ax[3].specgram(res["a_y1"] - res["a_y1"].mean(), NFFT=nfft, Fs=fs, noverlap=nfft * 7 // 8,
-                   cmap="viridis", scale="dB")
+    _, _, _, im = ax[3].specgram(res["a_y1"] - res["a_y1"].mean(), NFFT=nfft, Fs=fs,
+                                 noverlap=nfft * 7 // 8, cmap="viridis", scale="dB")
+    hi = im.get_clim()[1]
+    im.set_clim(hi - 80.0, hi)  # 80 dB below the strongest: the late growth stays visible
     ax[3].set_ylim(0, 400)
     ax[3].set_ylabel("frequency [Hz]")
     ax[3].set_xlabel("time [s]")
     ax[3].set_title("spectrogram of a_y1", fontsize=10)
-    figures.save(fig, png)
+    W, H = fig.get_size_inches()
+    pos = ax[3].get_position()
+    cax = fig.add_axes([pos.x1 + 0.12 / W, pos.y0, 0.15 / W, pos.height])
+    fig.colorbar(im, cax=cax, label="PSD of a_y1 [dB re 1 (m/s$^2$)$^2$/Hz]")
+    figures.save(fig, png, layout=False)
 
 
 def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list[Path]:
@@ -101,7 +132,12 @@ def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list
     ax.plot(fine, [linear.growth_rate(sweep.clamp_force, x, sweep.params) for x in fine], "--",
             label="largest Re(eigenvalue)")
     ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(sweep.critical_rpm, color="C3", lw=1, ls=":")
+    if math.isfinite(sweep.critical_rpm) and sweep.critical_rpm > 0:
+        ax.axvline(sweep.critical_rpm, color="C3", lw=1, ls=":",
+                   label=f"eigenvalue critical speed {sweep.critical_rpm:.1f} rpm")
+    if math.isfinite(sweep.onset_rpm):
+        ax.plot(sweep.onset_rpm, 0.0, "D", color="C2", ms=6,
+                label=f"envelope growth changes sign, {sweep.onset_rpm:.1f} rpm")
     ax.set_xlabel("disc speed [rpm]")
     ax.set_ylabel("growth rate [1/s]")
     ax.set_title(f"Drags at {sweep.pressure / 1e6:g} MPa (F = {sweep.clamp_force:.0f} N)", fontsize=10)

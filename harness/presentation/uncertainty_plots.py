@@ -16,7 +16,10 @@ def plot_probability_map(res: unc.MonteCarloResult, path) -> Path:
     forces, the deterministic boundary of the base parameters and the paper's Table 3
     boundary (midpoints between its last stable and first unstable column)."""
     plt = figures.pyplot()
-    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=120)
+    title = (f"Probability of instability, {res.samples.n} samples of the Stribeck fit "
+             f"(seed {res.samples.seed})")
+    # fixed layout: the km/h scale's label and the colour bar each have their own room
+    fig, ax, cax = figures.heatmap_axes(8.0, 5.5, title, fontsize=10, colorbar_room=0.85)
     F, V = res.forces, res.speeds
     if len(F) > 1 and len(V) > 1:
         mesh = ax.pcolormesh(F, V, res.probability, shading="nearest", cmap="RdYlBu_r",
@@ -27,7 +30,7 @@ def plot_probability_map(res: unc.MonteCarloResult, path) -> Path:
         mesh = ax.scatter(np.repeat(F[None, :], len(V), 0).ravel(),
                           np.repeat(V[:, None], len(F), 1).ravel(), c=res.probability.ravel(),
                           cmap="RdYlBu_r", vmin=0, vmax=1, s=200)
-    fig.colorbar(mesh, ax=ax, label="P(linearization unstable)")
+    fig.colorbar(mesh, cax=cax, label="P(linearization unstable)")
     st = res.f_crit_stats()
     ax.fill_betweenx(V, st["q05"], st["q95"], color="k", alpha=0.12,
                      label="5-95 % of sampled F_crit")
@@ -43,7 +46,5 @@ def plot_probability_map(res: unc.MonteCarloResult, path) -> Path:
     ax.set_ylabel("disc speed v0 [rpm]")
     figures.force_axis_in_mpa(ax, res.samples.base, axis="x")
     figures.speed_axis_in_kmh(ax, axis="y")
-    ax.set_title(f"Probability of instability, {res.samples.n} samples of the Stribeck fit "
-                 f"(seed {res.samples.seed})", fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
-    return figures.save(fig, path, dpi=120)
+    return figures.save(fig, path, dpi=120, layout=False)
