@@ -66,3 +66,233 @@ def test_report_validation_section_names_a_run_that_failed(tmp_path):
     text = "\n".join(validation_lines(tmp_path / "v.json", tmp_path / "full.md"))
     row = next(x for x in text.splitlines() if x.startswith("| decel_stop_2MPa"))
     assert "**FAILED (1)**" in row and "FMU error" in row and "| – |" in row
+
+
+# --------------------------------------------------------------------------- figure layout
+
+@pytest.fixture
+def kept(monkeypatch):
+    """The figures that figures.save writes, kept open (drawn) for their layout to be read."""
+    from harness.presentation import figures
+
+    plt = figures.pyplot()
+    real_save, real_close = figures.save, plt.close
+    figs = []
+
+    def save(fig, path, *args, **kwargs):
+        figs.append(fig)
+        return real_save(fig, path, *args, **kwargs)
+
+    monkeypatch.setattr(figures, "save", save)
+    monkeypatch.setattr(plt, "close", lambda *a, **k: None)
+    yield figs
+    for f in figs:
+        real_close(f)
+
+
+def _extents(fig):
+    """Window extents of everything drawn: each axes with its decorations (ticks, labels,
+    title, legend, secondary scales) and the figure's own texts."""
+    r = fig.canvas.get_renderer()
+    boxes = [a.get_tightbbox(r) for a in fig.axes]
+    boxes += [t.get_window_extent(r) for t in fig.texts if t.get_text()]
+    return [b for b in boxes if b is not None]
+
+
+def _all_inside(fig, tol: float = 1.5):
+    W, H = fig.bbox.width, fig.bbox.height
+    for b in _extents(fig):
+        assert b.x0 >= -tol and b.y0 >= -tol and b.x1 <= W + tol and b.y1 <= H + tol, \
+            (b, W, H)
+
+
+def _title(fig):
+    """The figure's title: its own text at the top, else the first axes' title."""
+    texts = [t for t in fig.texts if t.get_text()] or [fig.axes[0].title]
+    return max(texts, key=lambda t: t.get_window_extent(fig.canvas.get_renderer()).y1)
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def _colorbar_of(ax):
+    for artist in [*ax.images, *ax.collections]:
+        if getattr(artist, "colorbar", None) is not None:
+            return artist.colorbar
+    return None
+
+
+def _heatmap_checks(fig):
+    """Title inside the figure, a colour bar, and the right-hand km/h label clear of it."""
+    _all_inside(fig)
+    r = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    cb = _colorbar_of(ax)
+    assert cb is not None, "no colour bar"
+    right = [c for c in ax.child_axes if c.yaxis.get_label().get_text().startswith("vehicle speed")]
+    assert right, "no km/h scale"
+    label = right[0].yaxis.get_label().get_window_extent(r)
+    assert not _overlap(label, cb.ax.get_tightbbox(r)), "the km/h label runs into the colour bar"
+    for t in right[0].get_yticklabels():
+        if t.get_text():
+            assert not _overlap(t.get_window_extent(r), cb.ax.get_tightbbox(r))
+
+
+@pytest.mark.parametrize("forces,speeds", [
+    ([500.0, 1000.0, 1500.0, 2000.0], [15.0, 100.0, 150.0, 250.0]),
+    (None, None),                                         # the paper's Table 3 grid
+    (list(np.arange(200.0, 3200.0, 200.0)), [10.0, 50.0, 100.0, 150.0, 200.0, 300.0])])
+def test_stability_heat_maps_keep_title_labels_and_colour_bar_apart(kept, tmp_path, forces, speeds):
+    from discbrake7dof.physics import Parameters
+    from harness.analysis import boundary
+    from harness.presentation import stability_plots as sp
+
+    grid = boundary.evaluate_grid(forces, speeds, p=Parameters()) if forces else \
+        boundary.evaluate_grid(p=Parameters())
+    sp.plot_count_map(grid, tmp_path / "unstable_counts.png")
+    sp.plot_growth_map(grid, tmp_path / "growth_rate.png")
+    for fig in kept:
+        _heatmap_checks(fig)
+    assert (tmp_path / "unstable_counts.png").is_file()
+
+
+def test_time_domain_agreement_title_is_inside_the_figure(kept, tmp_path):
+    from discbrake7dof.physics import Parameters
+    from harness.analysis import boundary
+    from harness.analysis.time_domain import TimeDomainCell, TimeDomainComparison, TimeDomainResult
+    from harness.presentation import stability_plots as sp
+
+    grid = boundary.evaluate_grid([500.0, 1000.0], [100.0, 150.0], p=Parameters())
+    cells = []
+    for i, v in enumerate(grid.speeds):
+        for j, f in enumerate(grid.forces):
+            g = float(grid.growth_rate[i, j])
+            verdict = "growing" if g > 0 else "decaying"
+            cells.append(TimeDomainCell(v, f, int(grid.n_unstable[i, j]), g, verdict,
+                                        TimeDomainResult(f, v, verdict, g, g, 0.0, 1.0), "agree"))
+    sp.plot_agreement_map(TimeDomainComparison(grid, cells, 1e-3, 3.0), tmp_path / "td.png")
+    fig, = kept
+    _heatmap_checks(fig)
+    title = _title(fig)
+    assert "FMU time domain" in title.get_text()
+    ext = title.get_window_extent(fig.canvas.get_renderer())
+    assert ext.x0 >= 0 and ext.x1 <= fig.bbox.width and ext.y1 <= fig.bbox.height
+
+
+def test_boundary_legend_hides_no_grid_cell(kept, tmp_path):
+    from discbrake7dof.physics import Parameters
+    from harness.analysis import boundary
+    from harness.presentation import stability_plots as sp
+
+    p = Parameters()
+    grid = boundary.evaluate_grid([500.0, 1000.0, 2000.0], [15.0, 100.0, 250.0], p=p)
+    fb = boundary.force_boundary(np.linspace(0.0, 300.0, 31), p=p)
+    sp.plot_boundary(fb, grid, tmp_path / "boundary.png")
+    fig, = kept
+    _all_inside(fig)
+    r = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    legend = ax.get_legend().get_window_extent(r)
+    for v in grid.speeds:
+        for f in grid.forces:
+            x, y = ax.transData.transform((v, f))
+            assert not (legend.x0 <= x <= legend.x1 and legend.y0 <= y <= legend.y1), (v, f)
+
+
+def test_history_spectrogram_has_a_colour_bar_and_keeps_the_panels_aligned(kept, tmp_path):
+    from discbrake7dof.physics import Parameters
+    from harness.analysis import history as H
+
+    t = np.arange(0.0, 1.0 + 1e-12, 1e-4)
+    a = np.sin(2 * np.pi * 78.0 * t) * np.exp(t)
+    res = np.zeros(len(t), dtype=[("time", float), ("a_y1", float), ("a_yc", float)])
+    res["time"], res["a_y1"], res["a_yc"] = t, a, 0.5 * a
+    case = H.operating_point_case(Parameters(), F=1000.0, rpm=150.0, stop_time=1.0)
+    H.plot_spectrum(case, res, tmp_path / "spectrum.png")
+    fig, = kept
+    _all_inside(fig)
+    top, bottom = fig.axes[:2]
+    cb = _colorbar_of(bottom)
+    assert cb is not None and "dB" in cb.ax.get_ylabel()
+    assert abs(top.get_position().x1 - bottom.get_position().x1) < 1e-6  # one width
+
+
+@pytest.fixture(scope="module")
+def stop_result(fmu_path):
+    from discbrake7dof.physics import Parameters
+    from harness.analysis import braking
+    from harness.simulation.fmu import FMURunner
+
+    with FMURunner(fmu_path) as runner:
+        return braking.run_stop(runner, pressure=2e6, v0_kmh=50.0, duration=3.0,
+                                rolling_radius=0.318, output_interval=1e-4, p=Parameters())
+
+
+def test_stop_figure_has_the_onset_in_its_legend_and_a_spectrogram_colour_bar(kept, tmp_path,
+                                                                             stop_result):
+    import math
+
+    from harness.presentation import stop_and_drag
+
+    assert math.isfinite(stop_result.onset_time)
+    stop_and_drag.write_stop_files(stop_result, tmp_path)
+    fig, = kept
+    _all_inside(fig)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any(x.startswith("onset of growth") and f"{stop_result.onset_time:.3f} s" in x
+               for x in labels), labels
+    spec = next(a for a in fig.axes if a.get_title() == "spectrogram of a_y1")
+    cb = _colorbar_of(spec)
+    assert cb is not None and "dB" in cb.ax.get_ylabel()
+    # the colour bar sits beside the spectrogram; all four panels keep one width
+    x1 = {round(a.get_position().x1, 6) for a in fig.axes if a is not cb.ax}
+    assert len(x1) == 1
+
+
+def test_countermeasure_maps_scale_shows_the_envelope_and_has_tight_margins(kept, tmp_path):
+    from harness.cli import main
+    from harness.presentation import countermeasure_plots as cp
+
+    code = main(["countermeasure", "--pressures", "2,3", "--speeds", "100,150", "--free", "c6",
+                 "--no-fmu", "--no-progress", "--output-dir", str(tmp_path / "cm")])
+    assert code in (0, 1)
+    fig = next(f for f in kept if len(f.axes) == 3)  # maps.png: two maps and the colour bar
+    _all_inside(fig)
+    r = fig.canvas.get_renderer()
+    union = fig.axes[0].get_tightbbox(r).union([a.get_tightbbox(r) for a in fig.axes])
+    # margins: the drawing fills the figure but for a thin border (no wide white margins)
+    assert union.width >= 0.93 * fig.bbox.width
+    mesh = fig.axes[0].collections[0]
+    vmax = mesh.norm.vmax
+    full = max(float(np.abs(np.asarray(a.collections[0].get_array())).max()) for a in fig.axes[:2])
+    assert vmax < 0.5 * full  # the far corner saturates; the envelope's range has the colours
+    assert cp.map_scale([np.array([[-3.0, 90.0]])], [0.4, -1.5]) == 3.0
+    assert cp.map_scale([np.array([[-3.0, 90.0]])], [0.1]) == 1.0
+    assert cp.map_scale([np.array([[-0.5, 0.2]])], [0.4]) == 0.5
+
+
+def test_probability_map_keeps_the_km_h_label_clear_of_the_colour_bar(kept, tmp_path):
+    from harness.cli import main
+
+    code = main(["uncertainty", "--forces", "500,1000,1500", "--speeds", "50,150", "--samples",
+                 "40", "--workers", "1", "--no-progress", "--output-dir", str(tmp_path / "u")])
+    assert code == 0
+    fig, = kept
+    _heatmap_checks(fig)
+
+
+def test_closed_loop_title_fits_and_names_every_comparison(kept, tmp_path):
+    from harness.simulation import closed_loop, cosim
+
+    t = np.linspace(0.0, 1.0, 101)
+    res = np.zeros(len(t), dtype=[("time", float)] + [(k, float) for k in closed_loop.COLUMNS])
+    res["time"], res["vehicle_speed"], res["a_y1"] = t, 13.9 * (1 - t), np.sin(400 * t)
+    agreement = {"container vs master": cosim.compare(res, res),
+                 "libcosim vs master": cosim.compare(res, res)}
+    loop = closed_loop.ClosedLoop(1e-4, 1.0, {"master": res, "container": res}, agreement)
+    closed_loop.write_files(loop, tmp_path)
+    fig, = kept
+    _all_inside(fig)
+    title = fig.axes[0].get_title()
+    assert "container vs master" in title and "libcosim vs master" in title

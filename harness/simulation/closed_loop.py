@@ -211,8 +211,9 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
     ax[2].set_ylabel("a_y1 [m/s$^2$]")
     ax[2].set_xlabel("time [s]")
     ax[0].legend(fontsize=8)
-    ax[0].set_title(f"Quarter vehicle braked by the DiscBrake7DOF FMU (closed loop, "
-                    f"h = {loop.step:g} s): {loop.summary().splitlines()[1].strip()}", fontsize=8)
+    gaps = "; ".join(f"{k} {a.worst_rel:.2g}" for k, a in loop.agreement.items())
+    ax[0].set_title(f"Quarter vehicle braked by the brake FMU, closed loop, h = {loop.step:g} s\n"
+                    f"worst relative difference between the runs: {gaps}", fontsize=9)
     late = res["time"] > 0.5
     lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) if late.any() else None
     if lim:
