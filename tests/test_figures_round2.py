@@ -141,6 +141,7 @@ def _heatmap_checks(fig):
 
 @pytest.mark.parametrize("forces,speeds", [
     ([500.0, 1000.0, 1500.0, 2000.0], [15.0, 100.0, 150.0, 250.0]),
+    ([1000.0, 1200.0], [2.0, 4.0, 8.0]),        # km/h ticks of five characters (0.479)
     (None, None),                                         # the paper's Table 3 grid
     (list(np.arange(200.0, 3200.0, 200.0)), [10.0, 50.0, 100.0, 150.0, 200.0, 300.0])])
 def test_stability_heat_maps_keep_title_labels_and_colour_bar_apart(kept, tmp_path, forces, speeds):
@@ -186,9 +187,10 @@ def test_boundary_legend_hides_no_grid_cell(kept, tmp_path):
     from harness.presentation import stability_plots as sp
 
     p = Parameters()
-    grid = boundary.evaluate_grid([500.0, 1000.0, 2000.0], [15.0, 100.0, 250.0], p=p)
-    fb = boundary.force_boundary(np.linspace(0.0, 300.0, 31), p=p)
-    sp.plot_boundary(fb, grid, tmp_path / "boundary.png")
+    forces, speeds = [500.0, 1000.0, 1500.0, 2000.0], [15.0, 100.0, 150.0, 250.0]
+    grid = boundary.evaluate_grid(forces, speeds, p=p)
+    fb, sb = boundary.boundary_curves(forces, speeds, p)   # as `stability` draws it
+    sp.plot_boundary(fb, grid, tmp_path / "boundary.png", sb)
     fig, = kept
     _all_inside(fig)
     r = fig.canvas.get_renderer()
