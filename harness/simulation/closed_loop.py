@@ -72,7 +72,9 @@ class ClosedLoop:
         return max(a.worst_rel for a in self.agreement.values())
 
     def summary(self) -> str:
-        lines = [f"closed loop, step {self.step:g} s, {self.stop_time:g} s:"]
+        lines = [f"closed loop over {self.stop_time:g} s at a communication step of {self.step:g} s; "
+                 f"each run against the {next(iter(self.results), 'first')} (largest difference "
+                 "relative to the column's largest value):"]
         for key, a in self.agreement.items():
             lines.append(f"  {key}: {a.summary()}")
         return "\n".join(lines)
