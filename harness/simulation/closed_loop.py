@@ -72,7 +72,9 @@ class ClosedLoop:
         return max(a.worst_rel for a in self.agreement.values())
 
     def summary(self) -> str:
-        lines = [f"closed loop, step {self.step:g} s, {self.stop_time:g} s:"]
+        lines = [f"closed loop over {self.stop_time:g} s at a communication step of {self.step:g} s; "
+                 f"each run against the {next(iter(self.results), 'first')} (largest difference "
+                 "relative to the column's largest value):"]
         for key, a in self.agreement.items():
             lines.append(f"  {key}: {a.summary()}")
         return "\n".join(lines)
@@ -211,8 +213,9 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
     ax[2].set_ylabel("a_y1 [m/s$^2$]")
     ax[2].set_xlabel("time [s]")
     ax[0].legend(fontsize=8)
-    ax[0].set_title(f"Quarter vehicle braked by the DiscBrake7DOF FMU (closed loop, "
-                    f"h = {loop.step:g} s): {loop.summary().splitlines()[1].strip()}", fontsize=8)
+    gaps = "; ".join(f"{k} {a.worst_rel:.2g}" for k, a in loop.agreement.items())
+    ax[0].set_title(f"Quarter vehicle braked by the brake FMU, closed loop, h = {loop.step:g} s\n"
+                    f"worst relative difference between the runs: {gaps}", fontsize=9)
     late = res["time"] > 0.5
     lim = 1.2 * float(np.max(np.abs(res["a_y1"][late]))) if late.any() else None
     if lim:
