@@ -196,6 +196,26 @@ def _linear_start(v, mu, w, vs, delta):
     return max(float(sol[0]), 0.0), max(float(sol[1]), 1e-6)
 
 
+def check_drop(data: FrictionData) -> None:
+    """UsageError when the data show no Stribeck drop, decided from the data alone (before
+    any fit, so that no floating-point path of the fit chooses the message): the law with
+    delta_mu >= 0 never rises with speed, so the weighted mean of mu at the lower half of the
+    distinct speeds must exceed that at the upper half."""
+    v, mu, w = data.speed, data.mu, data.weight
+    u = np.unique(v)
+    split = u[len(u) // 2]
+    low, high = v < split, v >= split
+    mu_low = float((w[low] * mu[low]).sum() / w[low].sum())
+    mu_high = float((w[high] * mu[high]).sum() / w[high].sum())
+    if not mu_low > mu_high:
+        src = f"{data.source}: " if data.source else ""
+        at = units.rpm_from_rad_s(float(split))
+        raise UsageError(f"{src}the data show no Stribeck drop of friction with speed: the mean mu "
+                         f"below {at:.4g} rpm ({mu_low:.4g}) is not above the mean mu from there on "
+                         f"({mu_high:.4g}), and the law mu_c + delta_mu exp(-(v/omega_s)^delta) can "
+                         "only fall with speed")
+
+
 def fit_stribeck(data: FrictionData, fix: Mapping[str, float] | None = None) -> FrictionFit:
     """Weighted least-squares fit of the free Stribeck parameters (the names not in `fix`)."""
     from scipy.optimize import least_squares
@@ -224,6 +244,8 @@ def fit_stribeck(data: FrictionData, fix: Mapping[str, float] | None = None) -> 
     if distinct < k:
         raise UsageError(f"{src}only {distinct} distinct speeds for {k} free parameters: they "
                          "cannot all be determined")
+    if "delta_mu" not in fix:
+        check_drop(data)
     sw = np.sqrt(w)
 
     def params_of(x):
