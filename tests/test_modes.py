@@ -126,7 +126,7 @@ def test_modes_files_have_the_issue_keys_and_units(tmp_path):
     data = json.loads((out / "modes.json").read_text())
     assert set(data) == {"points"}
     (pt,) = data["points"]
-    assert set(pt) == {"force", "rpm", "eigenvalues"}
+    assert set(pt) == {"force", "rpm", "stuck", "eigenvalues"}
     assert pt["force"] == pytest.approx(1.5e6 * DEFAULT.A_piston)
     assert pt["rpm"] == pytest.approx(3.0 / 3.6 / 0.318 / RPM)
     assert len(pt["eigenvalues"]) == 14
@@ -150,7 +150,7 @@ def test_modes_files_have_the_issue_keys_and_units(tmp_path):
                  "--output-dir", str(out)]) == 0
     assert not (out / "mode_animation.gif").exists()
     before = (out / "modes.json").read_bytes()
-    assert main(["modes", "--rpm", "0", "--set", "delta=0.5", "--output-dir", str(out)]) == 2
+    assert main(["modes", "--set", "delta=-0.5", "--output-dir", str(out)]) == 2
     assert (out / "modes.json").read_bytes() == before
     assert sorted(f.name for f in out.parent.iterdir()) == ["m"]  # no staging folder left
 
@@ -161,10 +161,16 @@ def test_modes_refuses_a_value_and_a_sweep_of_the_same_quantity(tmp_path, capsys
     assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
 
 
-def test_a_point_without_a_linearization_is_unusable_input(tmp_path, capsys):
-    rc = main(["modes", "--rpm", "0", "--set", "delta=0.8", "--output-dir", str(tmp_path / "m")])
-    assert rc == 2 and "unbounded" in capsys.readouterr().err
-    assert not (tmp_path / "m").exists()  # nothing created for a refused run
+def test_zero_speed_with_delta_below_one_is_the_stuck_brake_not_a_refusal(tmp_path, capsys):
+    """At 0 rpm with F > 0 the linings stick (issue 23, one rule for 0 rpm): the unbounded
+    friction slope of delta < 1 does not enter the stuck brake's modes."""
+    rc = main(["modes", "--rpm", "0", "--set", "delta=0.8", "--no-animation",
+               "--output-dir", str(tmp_path / "m")])
+    assert rc == 0
+    assert "linings stick" in capsys.readouterr().out
+    pt = json.loads((tmp_path / "m" / "modes.json").read_text())["points"][0]
+    assert pt["stuck"] and len(pt["eigenvalues"]) == 10
+    assert not any(e["unstable"] for e in pt["eigenvalues"])
 
 
 def test_a_result_folder_is_whole_or_unchanged(tmp_path, monkeypatch):

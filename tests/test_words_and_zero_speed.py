@@ -49,3 +49,55 @@ def test_the_drop_check_weighs_the_points():
     with pytest.raises(UsageError, match="no Stribeck drop"):
         ff.check_drop(ff.FrictionData(v, mu, np.ones(4), "rpm", DEFAULT.R_E))
     ff.check_drop(ff.FrictionData(v, mu, np.array([3.0, 1, 1, 1]), "rpm", DEFAULT.R_E))
+
+
+# --------------------------------------------------------------------------- 0 rpm
+
+def test_modes_at_zero_speed_is_the_stuck_brake_as_stability_says(tmp_path, capsys):
+    """`modes --pressure 3 --rpm 0` gave 2 unstable eigenvalues (+1.18 1/s, the sliding limit)
+    where stability gives the stuck brake, stable: now the same answer, from one rule."""
+    import json
+
+    from harness.analysis import linear, modes as M
+    from harness.cli import main
+
+    F = 3e6 * DEFAULT.A_piston
+    pt = M.analyse(F, 0.0, DEFAULT)
+    spec = linear.spectrum(F, 0.0, DEFAULT)
+    assert pt.stuck and len(pt.modes) == 10
+    assert pt.n_unstable == spec.n_unstable == 0
+    assert pt.growth_rate == pytest.approx(spec.growth_rate, rel=1e-12)
+    assert sorted(m.eigenvalue.real for m in pt.modes) == pytest.approx(
+        sorted(linear.stuck_eigenvalues(F, DEFAULT).real), rel=1e-10)
+    for m in pt.modes:  # the held DOFs y1, y2 do not move in a stuck mode
+        assert m.magnitude[0] == 0.0 and m.magnitude[1] == 0.0
+        assert np.linalg.norm(m.vector) == pytest.approx(1.0)
+    # just above 0 rpm the brake slides and the sliding modes are back (14, unstable here)
+    slide = M.analyse(F, 1e-6, DEFAULT)
+    assert not slide.stuck and len(slide.modes) == 14 and slide.n_unstable > 0
+    # F = 0 at 0 rpm: nothing presses the linings, no friction: 14 modes, no stuck brake
+    assert len(M.analyse(0.0, 0.0, DEFAULT).modes) == 14
+    assert main(["modes", "--pressure", "3", "--rpm", "0", "--no-animation",
+                 "--output-dir", str(tmp_path / "m")]) == 0
+    out = capsys.readouterr().out
+    assert "0 unstable eigenvalue(s)" in out and "linings stick" in out
+    pts = json.loads((tmp_path / "m" / "modes.json").read_text())["points"]
+    assert pts[0]["stuck"] is True and len(pts[0]["eigenvalues"]) == 10
+
+
+def test_the_growth_rate_at_a_point_follows_the_same_rule():
+    from harness.analysis import linear
+
+    F = 3e6 * DEFAULT.A_piston
+    assert linear.growth_rate(F, 0.0, DEFAULT) == pytest.approx(
+        linear.spectrum(F, 0.0, DEFAULT).growth_rate, rel=1e-12)
+    assert linear.growth_rate(F, 0.0, DEFAULT) < 0.0
+    assert linear.growth_rate(F, 10.0, DEFAULT) == pytest.approx(
+        linear.spectrum(F, 10.0, DEFAULT).growth_rate, rel=1e-12)
+
+
+def test_sensitivity_at_zero_speed_says_the_brake_is_stuck_and_stable():
+    from harness.analysis import sensitivity as S
+
+    with pytest.raises(UsageError, match="linings stick.*stable"):
+        S.at_point(3e6 * DEFAULT.A_piston, 0.0, DEFAULT)

@@ -50,28 +50,55 @@ def eigenvalues(F: float, Omega: float, p: Parameters) -> np.ndarray:
     return np.linalg.eigvals(np.array(physics.jacobian(F, Omega, p)))
 
 
-def stuck_eigenvalues(F: float, p: Parameters) -> np.ndarray:
-    """The 10 eigenvalues of the brake with both linings stuck to a disc at rest (Omega = 0,
-    F > 0): the caliper's y and the x-block, the linings' tangential DOFs held. As the FMU's
-    live outputs (discbrake7dof.stability) count them; friction does not enter."""
+#: the coordinates (physics.COORDINATES indices) free to move when both linings stick: the
+#: caliper's y and the x-block; the linings' tangential DOFs y1, y2 are held
+STUCK_COORDINATES = (2, 3, 4, 5, 6)
+
+
+def stuck_matrix(F: float, p: Parameters) -> np.ndarray:
+    """The 10x10 state matrix of the brake with both linings stuck to a disc at rest
+    (Omega = 0, F > 0), states [q_k, dq_k] for k in STUCK_COORDINATES; friction does not
+    enter."""
     M, C, K = physics.mass_damping_stiffness(F, p.omega_s, p)
-    keep = [2, 3, 4, 5, 6]
+    keep = list(STUCK_COORDINATES)
     Mi = np.diag([1.0 / M[i] for i in keep])
     Ck = np.array(C)[np.ix_(keep, keep)]
     Kk = np.array(K)[np.ix_(keep, keep)]
     n = len(keep)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ Kk, -Mi @ Ck]])
-    return np.linalg.eigvals(A)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ Kk, -Mi @ Ck]])
+
+
+def stuck_eigenvalues(F: float, p: Parameters) -> np.ndarray:
+    """The 10 eigenvalues of the brake with both linings stuck to a disc at rest (Omega = 0,
+    F > 0): the caliper's y and the x-block, the linings' tangential DOFs held. As the FMU's
+    live outputs (discbrake7dof.stability) count them; friction does not enter."""
+    return np.linalg.eigvals(stuck_matrix(F, p))
+
+
+def state_matrix(F: float, rpm: float, p: Parameters) -> tuple[np.ndarray, tuple, bool]:
+    """The one rule for the linearization at an operating point, for every verb that
+    linearizes at a point (stability, modes, sensitivity, drag's eigenvalues): (A, the
+    14-state indices its states are, stuck). Sliding: the Jacobian (14 states; at 0 rpm with
+    F = 0, the limit of eigenvalues()). At rpm = 0 with F > 0 there is no sliding equilibrium,
+    the linings stick (discbrake7dof.stability.is_stuck, as the FMU's live outputs): the stuck
+    brake's 10 states, stuck = True."""
+    from discbrake7dof.stability import is_stuck
+
+    Omega = float(rpm) * RPM
+    if is_stuck(float(F), Omega):
+        n = len(physics.COORDINATES)
+        idx = tuple(STUCK_COORDINATES) + tuple(n + k for k in STUCK_COORDINATES)
+        return stuck_matrix(F, p), idx, True
+    if Omega == 0.0 and p.delta < 1.0:
+        Omega = ZERO_SPEED_LIMIT * p.omega_s
+    return np.array(physics.jacobian(float(F), Omega, p)), tuple(range(14)), False
 
 
 def spectrum(F: float, rpm: float, p: Parameters) -> Spectrum:
     """Summarize the eigenvalues at clamp force F [N] and disc speed rpm: those of the sliding
     equilibrium, or at rpm = 0 with F > 0 (no sliding equilibrium: the linings stick) those
     of the stuck brake, as the FMU's live outputs."""
-    from discbrake7dof.stability import is_stuck
-
-    Omega = rpm * RPM
-    lam = stuck_eigenvalues(F, p) if is_stuck(F, Omega) else eigenvalues(F, Omega, p)
+    lam = np.linalg.eigvals(state_matrix(F, rpm, p)[0])
     k = int(np.argmax(lam.real))
     top = lam[k]
     mag = abs(top)
@@ -81,5 +108,6 @@ def spectrum(F: float, rpm: float, p: Parameters) -> Spectrum:
 
 
 def growth_rate(F: float, rpm: float, p: Parameters) -> float:
-    """Largest real part of the eigenvalues [1/s]."""
-    return float(eigenvalues(F, rpm * RPM, p).real.max())
+    """Largest real part of the eigenvalues [1/s] at (F [N], rpm), by state_matrix's rule
+    (the stuck brake at 0 rpm with F > 0)."""
+    return float(np.linalg.eigvals(state_matrix(F, rpm, p)[0]).real.max())

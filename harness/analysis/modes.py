@@ -11,8 +11,10 @@ lambda = sigma + i omega, in complex-conjugate pairs. For each:
   largest one and its phase [deg] relative to that largest DOF (which has magnitude 1 and
   phase 0). A mode shape is defined up to a complex factor; this normalization removes it.
 
-At 0 rpm this is the limit of the sliding linearization, as in ``discbrake stability`` (the
-FMU's live outputs hold the linings stuck there instead).
+At 0 rpm with F > 0 there is no sliding equilibrium: the linings stick, and the modes are
+those of the stuck brake (10: y1 and y2 held), by the one rule every verb follows
+(harness.analysis.linear.state_matrix; ``discbrake stability`` and the FMU's live outputs
+alike, docs/model.md).
 
 Modes are listed least stable first (real part descending; of a conjugate pair the one with
 positive imaginary part first), so ``ModePoint.modes[0]`` is the mode whose real part is the
@@ -31,6 +33,7 @@ import numpy as np
 from discbrake7dof import physics
 from discbrake7dof.physics import RPM, Parameters
 
+from harness.analysis import linear
 from harness.analysis.linear import ZERO_TOL
 from harness.errors import UsageError
 
@@ -93,6 +96,8 @@ class ModePoint:
     F: float
     rpm: float
     modes: List[Mode]
+    #: the linings stick (0 rpm, F > 0): the stuck brake's 10 modes, y1 and y2 held
+    stuck: bool = False
 
     @property
     def least_stable(self) -> Mode:
@@ -129,26 +134,34 @@ def shape_of(vector: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def eig(F: float, rpm: float, p: Parameters) -> tuple[np.ndarray, np.ndarray]:
-    """(eigenvalues, right eigenvectors as columns) of the Jacobian, least stable first."""
-    A = np.array(physics.jacobian(float(F), float(rpm) * RPM, p))
+    """(eigenvalues, right eigenvectors as 14-state columns) of the linearization at (F [N],
+    rpm), least stable first, by the one rule of harness.analysis.linear.state_matrix: at
+    0 rpm with F > 0 the linings stick and the stuck brake's 10 eigenvalues are given, their
+    vectors zero on the held DOFs (y1, y2)."""
+    A, idx, _ = linear.state_matrix(F, rpm, p)
     if not np.all(np.isfinite(A)):
         raise UsageError(f"no linearization at {F:g} N, {rpm:g} rpm: the friction slope is "
                          f"unbounded there (delta = {p.delta:g} < 1 at zero speed); give a disc "
                          "speed > 0")
-    lam, V = np.linalg.eig(A)
+    lam, Vs = np.linalg.eig(A)
+    V = np.zeros((2 * len(DOFS), lam.size), dtype=complex)
+    V[list(idx), :] = Vs
     order = np.lexsort((-lam.imag, -lam.real))
     return lam[order], V[:, order]
 
 
 def analyse(F: float, rpm: float, p: Parameters) -> ModePoint:
-    """All 14 modes at clamp force F [N] and disc speed rpm for the brake p."""
+    """All modes at clamp force F [N] and disc speed rpm for the brake p: 14 while sliding,
+    10 when the linings stick (0 rpm, F > 0; ModePoint.stuck)."""
+    from discbrake7dof.stability import is_stuck
+
     lam, V = eig(F, rpm, p)
     modes = []
     for k in range(lam.size):
         v = V[:, k] / np.linalg.norm(V[:, k])
         mag, ph = shape_of(v)
         modes.append(Mode(complex(lam[k]), v, mag, ph))
-    return ModePoint(float(F), float(rpm), modes)
+    return ModePoint(float(F), float(rpm), modes, is_stuck(float(F), float(rpm) * RPM))
 
 
 def sweep(forces: Sequence[float], speeds: Sequence[float], p: Parameters) -> List[ModePoint]:

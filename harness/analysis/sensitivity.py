@@ -227,6 +227,14 @@ def critical_speed_elasticities(F: float, p: Parameters, level: int = 2,
 def at_point(F: float, rpm: float, p: Parameters, pressure_held: bool = False,
              level: int = 2) -> Sensitivity:
     """All sensitivities at (F [N], rpm) for the brake p (see the module docstring)."""
+    if isinstance(rpm, (int, float)) and rpm == 0 and F > 0:
+        from harness.analysis import linear
+
+        n = linear.spectrum(F, 0.0, p).n_unstable
+        raise UsageError(f"at 0 rpm and {F:g} N the linings stick to the disc at rest (the one "
+                         f"rule for 0 rpm, as in stability and modes): the stuck brake, "
+                         f"{'stable' if n == 0 else f'{n} unstable eigenvalues'}, has no sliding "
+                         "friction to differentiate; give a disc speed > 0 rpm")
     if not (isinstance(rpm, (int, float)) and rpm > 0 and math.isfinite(rpm)):
         raise UsageError(f"the sensitivities need a disc speed > 0 rpm, got {rpm!r}")
     es = eigensystem(F, rpm, p)

@@ -66,7 +66,9 @@ def _main(args) -> int:
 
 
 def _print_point(pt):
-    print(f"  {pt.F:g} N, {pt.rpm:g} rpm: {pt.n_unstable} unstable eigenvalue(s)")
+    stuck = (" (the linings stick to the disc at rest: the stuck brake's 10 modes, y1 and y2 "
+             "held, as in stability and the FMU)" if pt.stuck else "")
+    print(f"  {pt.F:g} N, {pt.rpm:g} rpm: {pt.n_unstable} unstable eigenvalue(s){stuck}")
     print(f"    {'#':>2} {'real [1/s]':>12} {'freq [Hz]':>10} {'damping':>9}  largest DOFs")
     for k, m in enumerate(pt.modes):
         if m.imag < 0:

@@ -20,11 +20,11 @@ from harness.presentation.tables import write_csv
 
 def modes_json(points: Sequence[ModePoint]) -> dict:
     """The modes.json structure, exactly the keys of issue 17: per point force [N], rpm and
-    all 14 eigenvalues (real, imag [1/s], frequency [Hz], damping_ratio, unstable, shape per
+    all 14 eigenvalues (10 with "stuck": the linings stick at 0 rpm; real, imag [1/s], frequency [Hz], damping_ratio, unstable, shape per
     DOF with magnitude and phase_deg relative to the largest DOF). modes.csv carries the
     same numbers with the line pressure and vehicle speed, units in its headers."""
     return {"points": [
-        {"force": pt.F, "rpm": pt.rpm,
+        {"force": pt.F, "rpm": pt.rpm, "stuck": bool(pt.stuck),
          "eigenvalues": [{"real": m.real, "imag": m.imag, "frequency": m.frequency,
                           "damping_ratio": m.damping_ratio, "unstable": bool(m.unstable),
                           "shape": m.shape()} for m in pt.modes]}
