@@ -181,10 +181,17 @@ def test_summaries_give_the_pressure_in_mpa_to_six_digits():
     assert s.summary().startswith("drag sweep 1.00002 MPa (F = 360 N)")
 
 
-@pytest.mark.parametrize("onset, critical", [(math.nan, 125.0), (150.0, 0.0), (150.0, math.inf)])
-def test_stop_summary_has_no_difference_without_a_finite_onset_and_critical_speed(onset, critical):
-    """Guards against a difference computed against 0 rpm, infinity or a missing onset."""
-    assert _stop_result(onset, critical).summary().endswith("difference +nan %")
+@pytest.mark.parametrize("onset, critical, words", [
+    (math.nan, 125.0, "no onset within the stop"),
+    (150.0, 0.0, "stable at vanishing speed: no eigenvalue critical speed"),
+    (150.0, math.inf, "unstable at every speed up to 10000 rpm: no eigenvalue critical speed")])
+def test_stop_summary_has_no_difference_without_a_finite_onset_and_critical_speed(onset, critical,
+                                                                                   words):
+    """Guards against a difference computed against 0 rpm, infinity or a missing onset, and
+    against nan or 0.0 rpm printed for what is not a speed (issue 23)."""
+    text = _stop_result(onset, critical).summary()
+    assert "difference" not in text and "nan" not in text and "speed 0.0" not in text
+    assert words in text
 
 
 def test_drag_sweep_summary_reads_the_onset_against_the_critical_speed():
@@ -195,7 +202,8 @@ def test_drag_sweep_summary_reads_the_onset_against_the_critical_speed():
                            "90.0 rpm; eigenvalue critical speed 100.0 rpm; difference -10.0 %")
     for onset, crit in ((math.nan, 100.0), (90.0, 0.0), (90.0, math.inf)):
         s.onset_rpm, s.critical_rpm = onset, crit
-        assert s.summary().endswith("difference +nan %")
+        text = s.summary()
+        assert "difference" not in text and "nan" not in text and "speed 0.0" not in text
 
 
 # --------------------------------------------------------------------------- run_stop

@@ -2,6 +2,8 @@
 from the data rather than from a numerical outcome near a singularity."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -101,3 +103,91 @@ def test_sensitivity_at_zero_speed_says_the_brake_is_stuck_and_stable():
 
     with pytest.raises(UsageError, match="linings stick.*stable"):
         S.at_point(3e6 * DEFAULT.A_piston, 0.0, DEFAULT)
+
+
+# --------------------------------------------------------------------------- words
+
+def _drag_point(rpm, growth):
+    from harness.analysis import braking
+
+    return braking.DragPoint(rpm=rpm, growth=growth, linear_growth=-1.0, n_unstable=0,
+                             frequency=78.0, rms_late=0.1, stick_fraction=0.0)
+
+
+def test_a_drag_sweep_of_a_brake_stable_at_every_speed_says_so_in_words():
+    """drag printed "changes sign at nan rpm; eigenvalue critical speed 0.0 rpm; difference
+    +nan %" for a brake stable at every speed."""
+    from harness.analysis import braking
+    from harness.analysis.boundary import critical_speed
+
+    F = 300.0  # the paper's brake is stable at every speed below its ~488 N
+    crit = critical_speed(F, p=DEFAULT)
+    assert crit == 0.0
+    s = braking.DragSweep(pressure=F / DEFAULT.A_piston, clamp_force=F,
+                          points=[_drag_point(25.0, -3.0), _drag_point(250.0, -2.0)],
+                          onset_rpm=float("nan"), critical_rpm=crit, params=DEFAULT)
+    text = s.summary()
+    assert "nan" not in text and "speed 0.0" not in text and "difference" not in text
+    assert "no onset within the drags" in text
+    assert "stable at every speed up to 10000 rpm: no eigenvalue critical speed" in text
+
+
+def test_a_brake_stable_at_vanishing_speed_but_unstable_in_a_band_is_not_called_stable():
+    """With delta > 1 the friction slope vanishes at zero speed: boundary's critical speed is
+    0.0 although a band of speeds is unstable; the words say so."""
+    from harness.analysis import braking
+    from harness.analysis.boundary import critical_speed
+
+    p = DEFAULT.with_values(delta=2.0)
+    F = 1500.0
+    assert critical_speed(F, p=p) == 0.0
+    band = braking.unstable_band(F, p)
+    assert band is not None and band[0] > 0.0
+    text = braking.critical_speed_words(0.0, F, p)
+    assert "unstable from about" in text and "stable at every speed" not in text
+
+
+def test_critical_force_words():
+    from harness.analysis import braking
+
+    assert braking.critical_force_words(488.123) == "critical force 488.123 N"
+    assert "no critical force" in braking.critical_force_words(float("inf"))
+    assert "already at 0 N" in braking.critical_force_words(0.0)
+
+
+def _closed_loop_result(t, a, w):
+    res = np.zeros(len(t), dtype=[("time", float), ("a_y1", float), ("disc_speed", float)])
+    res["time"], res["a_y1"], res["disc_speed"] = t, a, w
+    return res
+
+
+def test_an_onset_after_the_disc_stopped_is_not_an_onset():
+    """vehicle --stop-time 2.5 printed an onset at t = 2.270 s with the disc at 0.0 rpm."""
+    from harness.simulation import closed_loop
+
+    t = np.linspace(0.0, 2.5, 25001)
+    w = np.maximum(10.0 * (1.0 - t / 2.0), 0.0)  # the disc stops at t = 2 s
+    env = np.where(t < 2.1, np.exp(-2.0 * t), np.exp(-2.0 * 2.1 + 8.0 * (t - 2.1)))
+    res = _closed_loop_result(t, env * np.sin(2 * np.pi * 78.0 * t), w)
+    t_on, rpm, _ = closed_loop.onset(res, DEFAULT)
+    assert math.isnan(t_on) and math.isnan(rpm)
+    text = closed_loop.onset_words(res, DEFAULT)
+    assert "no onset while the disc turned" in text and "t = 2.000 s" in text
+    assert "nan" not in text
+    # the same growth while the disc still turns is an onset
+    res["disc_speed"] = 10.0
+    t_on, rpm, _ = closed_loop.onset(res, DEFAULT)
+    assert 2.0 < t_on < 2.3 and rpm > 0
+    assert "vibration starts to grow at t = 2." in closed_loop.onset_words(res, DEFAULT)
+
+
+def test_no_growth_in_a_run_is_no_onset_in_words():
+    """vehicle printed "vibration starts to grow at t = nan s"."""
+    from harness.simulation import closed_loop
+
+    t = np.linspace(0.0, 2.0, 20001)
+    res = _closed_loop_result(t, np.exp(-2.0 * t) * np.sin(2 * np.pi * 78.0 * t),
+                              np.full(t.size, 10.0))
+    text = closed_loop.onset_words(res, DEFAULT.with_values(c6=2000.0))
+    assert text.startswith("no onset within the run (0 to 2 s)")
+    assert "nan" not in text

@@ -21,8 +21,9 @@ then set beside the eigenvalue analysis (harness.analysis.linear) at the same pr
 * onset speed of a drag sweep: constant-speed drags at several speeds, the
   envelope growth rate of each, and the speed where it changes sign (linear
   interpolation between neighbouring drags);
-* critical speed: harness.analysis.boundary.critical_speed (0.0 if stable at every
-  speed, math.inf if unstable up to its rpm_max).
+* critical speed: harness.analysis.boundary.critical_speed (0.0 if stable at vanishing
+  speed, math.inf if unstable up to its rpm_max), said in words where it is not a speed
+  (critical_speed_words: "stable at every speed up to 10000 rpm: no critical speed").
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ from discbrake7dof.physics import Parameters
 
 from harness import units
 from harness.analysis import linear, metrics
-from harness.analysis.boundary import critical_speed
+from harness.analysis.boundary import F_MAX, RPM_MAX, critical_speed, ordered_real_part
 from harness.paper import DYNAMOMETER_STOP, ROLLING_RADIUS
 from harness.simulation.fmu import FMURunner
 from harness.errors import UsageError
@@ -99,6 +100,62 @@ def first_upward_crossing(x: np.ndarray, y: np.ndarray, after: float = -math.inf
     return math.nan
 
 
+# --------------------------------------------------------------------------- words
+
+#: speeds [rpm] scanned to say that a brake with no critical speed is stable at every speed
+_SCAN = np.linspace(0.0, RPM_MAX, 1001)
+
+
+def unstable_band(F: float, p: Parameters, level: int = 2) -> tuple[float, float] | None:
+    """(lowest, highest) scanned speed [rpm, 0..boundary.RPM_MAX in 10 rpm steps] at which
+    n_unstable >= level at clamp force F [N] (sliding linearization), or None."""
+    bad = [v for v in _SCAN if ordered_real_part(F, float(v), level, p=p) > 0.0]
+    return (float(bad[0]), float(bad[-1])) if bad else None
+
+
+def critical_speed_words(rpm_crit: float, F: float | None = None, p: Parameters | None = None,
+                         rolling_radius: float | None = None, level: int = 2,
+                         label: str = "critical speed") -> str:
+    """The critical speed [rpm] (boundary.critical_speed's value) as a clause: "critical
+    speed 125.0 rpm" when there is one, else what is the case ("stable at every speed up to
+    10000 rpm: no critical speed"; with F and p the speeds are scanned, so that a brake stable
+    at vanishing speed but unstable in a band of speeds is not called stable)."""
+    if math.isfinite(rpm_crit) and rpm_crit > 0.0:
+        kmh = (f" ({units.kmh_from_rpm(rpm_crit, rolling_radius):.1f} km/h)"
+               if rolling_radius else "")
+        return f"{label} {rpm_crit:.1f} rpm{kmh}"
+    if rpm_crit == math.inf:
+        return f"unstable at every speed up to {RPM_MAX:g} rpm: no {label}"
+    if math.isnan(rpm_crit):
+        return (f"no {label} (undefined with delta < 1: the friction slope is unbounded at "
+                "vanishing speed)")
+    band = unstable_band(F, p, level) if p is not None and F is not None else None
+    if band:
+        return (f"stable at vanishing speed but unstable from about {band[0]:.0f} to "
+                f"{band[1]:.0f} rpm: no {label} below which it is unstable")
+    if p is None or F is None:
+        return f"stable at vanishing speed: no {label}"
+    return f"stable at every speed up to {RPM_MAX:g} rpm: no {label}"
+
+
+def critical_force_words(F_crit: float, label: str = "critical force") -> str:
+    """The critical clamp force [N] (boundary.critical_force's value) as a clause."""
+    if math.isfinite(F_crit) and F_crit > 0.0:
+        return f"{label} {F_crit:.6g} N"
+    if F_crit == math.inf:
+        return f"stable at every clamp force up to {F_MAX:g} N: no {label}"
+    if F_crit == 0.0:
+        return f"unstable already at 0 N: no {label}"
+    return f"no {label} (undefined)"
+
+
+def relative_difference(onset_rpm: float, critical_rpm: float) -> float | None:
+    """(onset - critical) / critical, or None when either is not a finite speed > 0."""
+    if math.isfinite(onset_rpm) and math.isfinite(critical_rpm) and critical_rpm > 0.0:
+        return (onset_rpm - critical_rpm) / critical_rpm
+    return None
+
+
 # --------------------------------------------------------------------------- stop
 
 @dataclass
@@ -117,6 +174,8 @@ class StopResult:
     onset_rpm: float
     critical_rpm: float
     linear_growth: np.ndarray = field(repr=False, default=None)
+    #: the critical speed in words (critical_speed_words with the brake), set by run_stop
+    critical_text: str = ""
 
     @property
     def onset_kmh(self) -> float:
@@ -127,13 +186,19 @@ class StopResult:
         return units.kmh_from_rpm(self.critical_rpm, self.rolling_radius)
 
     def summary(self) -> str:
-        rel = (self.onset_rpm - self.critical_rpm) / self.critical_rpm \
-            if math.isfinite(self.onset_rpm) and self.critical_rpm not in (0.0, math.inf) else math.nan
-        return (f"stop {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N) from "
-                f"{self.v0_kmh:g} km/h in {self.duration:g} s: vibration starts to grow at "
-                f"{self.onset_rpm:.1f} rpm ({self.onset_kmh:.1f} km/h, t = {self.onset_time:.3f} s); "
-                f"eigenvalue critical speed {self.critical_rpm:.1f} rpm ({self.critical_kmh:.1f} km/h); "
-                f"difference {100 * rel:+.1f} %")
+        head = (f"stop {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N) from "
+                f"{self.v0_kmh:g} km/h in {self.duration:g} s: ")
+        if math.isfinite(self.onset_rpm):
+            onset = (f"vibration starts to grow at {self.onset_rpm:.1f} rpm ({self.onset_kmh:.1f} "
+                     f"km/h, t = {self.onset_time:.3f} s)")
+        else:
+            onset = "no onset within the stop (the vibration does not start to grow)"
+        crit = self.critical_text or critical_speed_words(
+            self.critical_rpm, rolling_radius=self.rolling_radius,
+            label="eigenvalue critical speed")
+        rel = relative_difference(self.onset_rpm, self.critical_rpm)
+        return (head + onset + f"; {crit}"
+                + (f"; difference {100 * rel:+.1f} %" if rel is not None else ""))
 
 
 def speed_at(t: float, v0_rpm: float, duration: float) -> float:
@@ -167,11 +232,14 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
     F = units.force_from_pressure(pressure, p)
     lin = np.array([linear.growth_rate(F, speed_at(tc, v0_rpm, duration), p) for tc in c])
+    crit = critical_speed(F, p=p)
     return StopResult(pressure=pressure, clamp_force=F, v0_kmh=v0_kmh, duration=duration,
                       rolling_radius=rolling_radius, result=res, env_t=c, env_growth=g,
                       onset_time=onset_t, onset_rpm=onset_rpm,
-                      critical_rpm=critical_speed(F, p=p),
-                      linear_growth=lin)
+                      critical_rpm=crit,
+                      linear_growth=lin,
+                      critical_text=critical_speed_words(crit, F, p, rolling_radius,
+                                                         label="eigenvalue critical speed"))
 
 
 # --------------------------------------------------------------------------- drag
@@ -198,11 +266,20 @@ class DragSweep:
     params: Parameters = field(kw_only=True)
 
     def summary(self) -> str:
-        rel = (self.onset_rpm - self.critical_rpm) / self.critical_rpm \
-            if math.isfinite(self.onset_rpm) and self.critical_rpm not in (0.0, math.inf) else math.nan
-        return (f"drag sweep {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N): envelope "
-                f"growth changes sign at {self.onset_rpm:.1f} rpm; eigenvalue critical speed "
-                f"{self.critical_rpm:.1f} rpm; difference {100 * rel:+.1f} %")
+        head = f"drag sweep {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N): "
+        if math.isfinite(self.onset_rpm):
+            onset = f"envelope growth changes sign at {self.onset_rpm:.1f} rpm"
+        elif self.points:
+            r = [pt.rpm for pt in self.points]
+            onset = (f"envelope growth does not change sign from growing to decaying between "
+                     f"{min(r):g} and {max(r):g} rpm: no onset within the drags")
+        else:
+            onset = "no drags: no onset"
+        crit = critical_speed_words(self.critical_rpm, self.clamp_force, self.params,
+                                    label="eigenvalue critical speed")
+        rel = relative_difference(self.onset_rpm, self.critical_rpm)
+        return (head + onset + f"; {crit}"
+                + (f"; difference {100 * rel:+.1f} %" if rel is not None else ""))
 
 
 def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1.5,

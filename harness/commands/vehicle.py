@@ -125,9 +125,7 @@ def _main(args) -> int:
         np.savetxt(path, np.column_stack([gs[c] for c in gs.dtype.names]), delimiter=",",
                    header=",".join(gs.dtype.names), comments="", fmt="%.17g")
         print(f"wrote {final_path(path)}")
-    t_on, rpm, crit = closed_loop.onset(loop.results["master"], options.brake_parameters(args))
-    print(f"vibration starts to grow at t = {t_on:.3f} s, disc speed {rpm:.1f} rpm; eigenvalue "
-          f"critical speed at {units.mpa_from_pa(braking.STOP_PRESSURE):g} MPa {crit:.1f} rpm")
+    print(closed_loop.onset_words(loop.results["master"], options.brake_parameters(args)))
     problems = ssp.validate_ssp(loop.files["ssp"])
     print(f"SSP {final_path(loop.files['ssp'])}: " + ("valid" if not problems else "; ".join(problems)))
     from harness.simulation import native_build

@@ -176,17 +176,46 @@ def run_libcosim_ssp(ssp_path: str | Path, stop_time: float, step: float) -> np.
     return out
 
 
+def stopped_at(res: np.ndarray) -> float:
+    """Time [s] of the first sample with the disc at rest (disc_speed <= 0), inf if it turns
+    to the end."""
+    rest = np.flatnonzero(np.asarray(res["disc_speed"], dtype=float) <= 0.0)
+    return float(res["time"][rest[0]]) if rest.size else math.inf
+
+
 def onset(res: np.ndarray, p: Parameters, pressure: float = braking.STOP_PRESSURE,
           skip: float = 0.3):
     """Onset of growth in a closed-loop result of brake p: (time, disc speed [rpm], the
-    eigenvalue critical speed [rpm] of p at `pressure` [Pa])."""
+    eigenvalue critical speed [rpm] of p at `pressure` [Pa]). Only while the disc turns: a
+    growth that starts after the disc stopped (the stuck brake, docs/model.md) is not an
+    onset; time and speed are nan when there is none."""
     t = res["time"]
     c, g = metrics.envelope_rate_series(t, res["a_y1"], braking.ENVELOPE_WINDOW,
                                         braking.ENVELOPE_SPAN, braking.ENVELOPE_STEP)
-    t_on = braking.first_upward_crossing(c, g, after=skip)
+    turning = c < stopped_at(res)
+    t_on = braking.first_upward_crossing(c[turning], g[turning], after=skip)
     rpm = units.rpm_from_rad_s(float(np.interp(t_on, t, res["disc_speed"]))) if math.isfinite(t_on) \
         else math.nan
     return t_on, rpm, critical_speed(units.force_from_pressure(pressure, p), p=p)
+
+
+def onset_words(res: np.ndarray, p: Parameters, pressure: float = braking.STOP_PRESSURE,
+                skip: float = 0.3) -> str:
+    """onset() as the line `discbrake vehicle` prints: the onset, or what is the case (no
+    onset within the run, or none while the disc turned), beside the critical speed in words."""
+    t_on, rpm, crit = onset(res, p, pressure, skip)
+    t_end = float(res["time"][-1])
+    t_stop = stopped_at(res)
+    if math.isfinite(t_on):
+        head = f"vibration starts to grow at t = {t_on:.3f} s, disc speed {rpm:.1f} rpm"
+    elif math.isfinite(t_stop):
+        head = (f"no onset while the disc turned (it stopped at t = {t_stop:.3f} s; a growth "
+                "after that is not an onset: the linings stick)")
+    else:
+        head = f"no onset within the run (0 to {t_end:g} s)"
+    F = units.force_from_pressure(pressure, p)
+    clause = braking.critical_speed_words(crit, F, p, label="eigenvalue critical speed")
+    return f"{head}; at {units.mpa_from_pa(pressure):g} MPa: {clause}"
 
 
 def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> list[Path]:
