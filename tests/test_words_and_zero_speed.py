@@ -191,3 +191,22 @@ def test_no_growth_in_a_run_is_no_onset_in_words():
     text = closed_loop.onset_words(res, DEFAULT.with_values(c6=2000.0))
     assert text.startswith("no onset within the run (0 to 2 s)")
     assert "nan" not in text
+
+
+def test_sensitivity_says_there_is_no_critical_speed_in_words_and_json(tmp_path, capsys):
+    """sensitivity printed "critical speed 0 rpm" (and nan elasticities) for a clamp force at
+    which the brake is stable at every speed; its JSON held 0.0."""
+    import json
+
+    from harness.cli import main
+
+    out = tmp_path / "s"
+    assert main(["sensitivity", "--force", "300", "--rpm", "100", "--output-dir", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "stable at every speed up to 10000 rpm: no critical speed" in text
+    assert "nan" not in text and "critical speed 0 rpm" not in text
+    data = json.loads((out / "sensitivity.json").read_text())
+    assert data["critical_speed"] is None
+    assert data["critical_speed_reason"] == "stable at every speed up to 10000 rpm: no critical speed"
+    assert data["critical_force"] > 0 and "critical_force_reason" not in data
+    assert "NaN" not in (out / "sensitivity.json").read_text()

@@ -21,8 +21,9 @@ def sensitivity_json(s: Sensitivity, envelope: Sequence[Sensitivity] = ()) -> di
     data = {
         "point": {"force": s.F, "rpm": s.rpm},
         "growth_rate": s.growth_rate,
-        "critical_force": s.critical_force,
-        "critical_speed": s.critical_speed,
+        "critical_force": _critical(s.critical_force),
+        "critical_speed": _critical(s.critical_speed),
+        **_reasons(s),
         "derivatives": {"growth_rate": dict(s.derivatives)},
         "elasticities": {"critical_force": dict(s.elasticities["critical_force"]),
                          "critical_speed": dict(s.elasticities["critical_speed"])},
@@ -39,12 +40,37 @@ def sensitivity_json(s: Sensitivity, envelope: Sequence[Sensitivity] = ()) -> di
     }
     if len(envelope) > 1:
         data["envelope"] = [{"force": e.F, "rpm": e.rpm, "growth_rate": e.growth_rate,
-                             "critical_force": e.critical_force,
-                             "critical_speed": e.critical_speed} for e in envelope]
+                             "critical_force": _critical(e.critical_force),
+                             "critical_speed": _critical(e.critical_speed), **_reasons(e)}
+                            for e in envelope]
         data["worst_over_envelope"] = {
             key: {n: _worst([_pick(e, key)[n] for e in envelope]) for n in NAMES}
             for key in ("growth_rate", "critical_force", "critical_speed")}
     return data
+
+
+def _critical(x: float):
+    """A critical value, or None where boundary's convention gives 0, inf or nan (no
+    boundary to move: the *_reason field says why)."""
+    return float(x) if math.isfinite(x) and x > 0.0 else None
+
+
+def _reasons(s: Sensitivity) -> dict:
+    """{"critical_force_reason": ..., "critical_speed_reason": ...} for the critical values
+    that are not numbers: what is the case, in words (harness.analysis.braking)."""
+    from harness.analysis.braking import critical_force_words, critical_speed_words
+
+    out = {}
+    if _critical(s.critical_force) is None:
+        out["critical_force_reason"] = critical_force_words(s.critical_force)
+    if _critical(s.critical_speed) is None:
+        out["critical_speed_reason"] = critical_speed_words(s.critical_speed, s.F, s.parameters)
+    return out
+
+
+def _num(x: float, spec: str, width: int) -> str:
+    """x formatted by spec, or "n/a" (right-aligned to width) where it is not finite."""
+    return format(x, spec) if math.isfinite(x) else format("n/a", f">{width}")
 
 
 def _pick(s: Sensitivity, key: str) -> dict:
@@ -114,19 +140,31 @@ def plot_tornado(s: Sensitivity, path, n_top: int = 12) -> Path:
     axes[0].set_yticklabels(names)
     fig.text(0.01, 0.01, "blue: raising the parameter stabilizes; red: it destabilizes",
              fontsize=8)
+    fc = (f"F_crit {s.critical_force:.4g} N" if _critical(s.critical_force) is not None
+          else "no critical force")
+    vc = (f"v_crit {s.critical_speed:.4g} rpm" if _critical(s.critical_speed) is not None
+          else "no critical speed")
     fig.suptitle(f"Sensitivities at {s.F:g} N, {s.rpm:g} rpm (growth rate {s.growth_rate:+.3g} 1/s, "
-                 f"F_crit {s.critical_force:.4g} N, v_crit {s.critical_speed:.4g} rpm)", fontsize=10)
+                 f"{fc}, {vc})", fontsize=10)
     return figures.save(fig, path)
 
 
 def summary_lines(s: Sensitivity, n_top: int = 8) -> list:
     """A ranked text table of the largest effects (console and report)."""
+    from harness.analysis.braking import critical_force_words, critical_speed_words
+
     lines = [f"at {s.F:g} N, {s.rpm:g} rpm (load held as {s.held}): growth rate "
-             f"{s.growth_rate:+.5g} 1/s at {s.frequency:.2f} Hz; critical force "
-             f"{s.critical_force:.6g} N; critical speed {s.critical_speed:.6g} rpm",
+             f"{s.growth_rate:+.5g} 1/s at {s.frequency:.2f} Hz; "
+             f"{critical_force_words(s.critical_force)}; "
+             + (f"critical speed {s.critical_speed:.6g} rpm"
+                if _critical(s.critical_speed) is not None
+                else critical_speed_words(s.critical_speed, s.F, s.parameters)),
              f"  {'parameter':<10} {'dRe/dln p [1/s]':>16} {'e(F_crit)':>10} {'e(P_crit)':>10} "
              f"{'e(v_crit)':>10}"]
     for row in table_rows(s)[:n_top]:
         _, n, _, _, g, ef, ev, ep = row
-        lines.append(f"  {n:<10} {g:>+16.5g} {ef:>+10.4f} {ep:>+10.4f} {ev:>+10.4f}")
+        lines.append(f"  {n:<10} {_num(g, '>+16.5g', 16)} {_num(ef, '>+10.4f', 10)} "
+                     f"{_num(ep, '>+10.4f', 10)} {_num(ev, '>+10.4f', 10)}")
+    if not any(math.isfinite(v) for v in s.elasticities["critical_speed"].values()):
+        lines.append("  n/a: no critical value there to move")
     return lines
