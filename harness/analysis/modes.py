@@ -180,3 +180,202 @@ def animation_frames(mode: Mode, n_frames: int = 24, cycles: float = 1.0) -> np.
     rel = mode.magnitude * np.exp(1j * np.radians(mode.phase_deg))
     t = np.arange(n_frames) / n_frames * 2.0 * np.pi * cycles
     return np.real(rel[None, :] * np.exp(1j * t)[:, None])
+
+
+# --------------------------------------------------------------------------- mode tracking
+#
+# Each mode followed across a one-dimensional sweep (clamp force or disc speed): at every
+# pair of consecutive points the modes (one of each conjugate pair, Im >= 0) are matched by
+# the modal assurance criterion of their shapes, MAC(u, v) = |u^H v|^2 / (|u|^2 |v|^2) (1: the
+# same shape, 0: orthogonal), maximizing the total MAC by the Hungarian assignment
+# (scipy.optimize.linear_sum_assignment on 1 - MAC). A coalescence (mode-coupling
+# instability, "flutter") is two tracked modes whose frequencies approach each other and
+# merge where one of them turns unstable, their real parts then splitting; the paper's
+# brake turns unstable by the Stribeck law's negative damping instead (one mode, its
+# frequency unchanged), which the tracking tells apart.
+
+#: relative frequency gap |f_i - f_j| / mean below which two modes count as merged [-]
+COALESCENCE_GAP = 0.02
+#: MAC below which a match between consecutive points is called doubtful (refine the sweep)
+MAC_DOUBTFUL = 0.9
+
+
+def mac(u: np.ndarray, v: np.ndarray) -> float:
+    """Modal assurance criterion of two (complex) shapes: |u^H v|^2 / ((u^H u)(v^H v))."""
+    u = np.asarray(u, dtype=complex)
+    v = np.asarray(v, dtype=complex)
+    den = float(np.vdot(u, u).real * np.vdot(v, v).real)
+    return float(abs(np.vdot(u, v)) ** 2 / den) if den > 0 else 0.0
+
+
+def mac_matrix(U: Sequence[np.ndarray], V: Sequence[np.ndarray]) -> np.ndarray:
+    """MAC of every shape of U (rows) with every shape of V (columns)."""
+    return np.array([[mac(u, v) for v in V] for u in U]).reshape(len(U), len(V))
+
+
+@dataclass
+class Track:
+    """One mode followed along the sweep: its eigenvalue at every point (nan where it is not
+    there: a stuck point, or before it appears / after it ends) and the MAC of its match
+    with the previous point (nan at its first point)."""
+
+    number: int
+    eigenvalues: np.ndarray
+    mac: np.ndarray
+
+    @property
+    def real(self) -> np.ndarray:
+        return self.eigenvalues.real
+
+    @property
+    def frequency(self) -> np.ndarray:
+        """[Hz]"""
+        return np.abs(self.eigenvalues.imag) / (2.0 * math.pi)
+
+    @property
+    def unstable(self) -> np.ndarray:
+        return np.nan_to_num(self.real, nan=-np.inf) > ZERO_TOL
+
+    def label(self) -> str:
+        f = self.frequency[np.isfinite(self.frequency)]
+        return f"mode {self.number} ({f[0]:.0f} Hz)" if f.size else f"mode {self.number}"
+
+
+@dataclass(frozen=True)
+class Onset:
+    """A tracked mode turning unstable between points k - 1 and k of the sweep, at `value`
+    of the swept variable (linear interpolation of its real part), `frequency` [Hz] there;
+    partner: the track whose frequency is closest there, `gap` their relative frequency gap
+    [-] at the onset and `gap_before` at the first point of the sweep; coalescence: the two
+    frequencies have merged there (gap < COALESCENCE_GAP, and closer than before) and the
+    real parts split after it (the unstable one rising, the partner falling)."""
+
+    track: int
+    index: int
+    value: float
+    frequency: float
+    partner: Optional[int]
+    gap: float
+    gap_before: float
+    coalescence: bool
+
+
+@dataclass
+class Tracking:
+    """The modes of a sweep followed by MAC (track) with their onsets of instability."""
+
+    variable: str                 # "force" [N] or "rpm"
+    values: np.ndarray
+    tracks: List[Track]
+    onsets: List[Onset]
+    points: List[ModePoint]
+
+    @property
+    def min_mac(self) -> float:
+        """The worst match of the sweep (1: every mode kept its shape exactly)."""
+        m = [x for t in self.tracks for x in t.mac if np.isfinite(x)]
+        return float(min(m)) if m else 1.0
+
+    @property
+    def coalescences(self) -> List[Onset]:
+        return [o for o in self.onsets if o.coalescence]
+
+    def unstable_rows(self) -> List[tuple]:
+        """(point index, track number, Mode) of every unstable mode (Im >= 0 of each pair) at
+        every point of the sweep."""
+        rows = []
+        for k, pt in enumerate(self.points):
+            for t in self.tracks:
+                if t.unstable[k]:
+                    lam = t.eigenvalues[k]
+                    m = min((m for m in pt.modes if m.imag >= 0),
+                            key=lambda m: abs(m.eigenvalue - lam))
+                    rows.append((k, t.number, m))
+        return rows
+
+
+def _upper(pt: ModePoint) -> List[Mode]:
+    """One mode of each conjugate pair (Im >= 0; a real eigenvalue counts once)."""
+    return [m for m in pt.modes if m.imag >= 0]
+
+
+def track(points: Sequence[ModePoint], values: Sequence[float], variable: str) -> Tracking:
+    """Follow every mode along a one-dimensional sweep (points in the order of `values` of
+    the swept variable, "force" [N] or "rpm") by MAC and the Hungarian assignment (see
+    above). Stuck points (0 rpm) have other modes (10 states): they are left out of the
+    tracks (nan), the match bridging them."""
+    from scipy.optimize import linear_sum_assignment
+
+    values = np.asarray(values, dtype=float)
+    if len(points) != values.size or values.size < 2:
+        raise UsageError("mode tracking needs a sweep of at least 2 points along one variable")
+    n = len(points)
+    tracks: List[Track] = []
+    last: List[tuple] = []  # (track, shape) at the last sliding point
+    for k, pt in enumerate(points):
+        if pt.stuck:
+            continue
+        modes = _upper(pt)
+        shapes = [m.vector[:len(DOFS)] for m in modes]
+        assigned = {}
+        if last:
+            M_ = mac_matrix([s for _, s in last], shapes)
+            rows, cols = linear_sum_assignment(1.0 - M_)
+            for r, c in zip(rows, cols):
+                assigned[c] = (last[r][0], M_[r, c])
+        new_last = []
+        for c, m in enumerate(modes):
+            if c in assigned:
+                t, q = assigned[c]
+                t.mac[k] = q
+            else:
+                t = Track(len(tracks), np.full(n, np.nan, dtype=complex), np.full(n, np.nan))
+                tracks.append(t)
+            t.eigenvalues[k] = m.eigenvalue
+            new_last.append((t, shapes[c]))
+        last = new_last
+    # number the tracks by frequency at their first point (mode 0 the lowest)
+    tracks.sort(key=lambda t: t.frequency[np.isfinite(t.frequency)][0])
+    for i, t in enumerate(tracks):
+        t.number = i
+    return Tracking(variable, values, tracks, _onsets(tracks, values), list(points))
+
+
+def _gap(a: float, b: float) -> float:
+    return abs(a - b) / (0.5 * (a + b)) if a + b > 0 else math.inf
+
+
+def _onsets(tracks: List[Track], x: np.ndarray) -> List[Onset]:
+    out = []
+    for t in tracks:
+        re = t.real
+        for k in range(1, x.size):
+            if not (np.isfinite(re[k - 1]) and np.isfinite(re[k])):
+                continue
+            if re[k - 1] <= ZERO_TOL < re[k]:
+                w = (ZERO_TOL - re[k - 1]) / (re[k] - re[k - 1])
+                value = float(x[k - 1] + w * (x[k] - x[k - 1]))
+                f_on = float(t.frequency[k - 1] + w * (t.frequency[k] - t.frequency[k - 1]))
+                out.append(_classify(t, tracks, k, value, f_on))
+    return out
+
+
+def _classify(t: Track, tracks: List[Track], k: int, value: float, f_on: float) -> Onset:
+    """The onset of t between points k - 1 and k, with its partner and whether it is a
+    coalescence (see Onset)."""
+    others = [o for o in tracks if o is not t and np.isfinite(o.frequency[k])]
+    if not others:
+        return Onset(t.number, k, value, f_on, None, math.inf, math.inf, False)
+    partner = min(others, key=lambda o: _gap(t.frequency[k], o.frequency[k]))
+    gap = min(_gap(t.frequency[k], partner.frequency[k]),
+              _gap(t.frequency[k - 1], partner.frequency[k - 1]))
+    both = np.isfinite(t.frequency) & np.isfinite(partner.frequency)
+    first = int(np.flatnonzero(both)[0])
+    gap_before = _gap(t.frequency[first], partner.frequency[first])
+    after = [j for j in range(k, t.real.size) if both[j]]
+    split = (len(after) >= 2
+             and t.real[after[-1]] - t.real[after[0]] > 0.0
+             and partner.real[after[-1]] - partner.real[after[0]] < 0.0)
+    merged = gap < COALESCENCE_GAP and gap < gap_before
+    return Onset(t.number, k, value, f_on, partner.number, float(gap), float(gap_before),
+                 bool(merged and split))

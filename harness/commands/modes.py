@@ -7,7 +7,10 @@
 
 Writes modes.json, modes.csv, stability_diagram.png (frequency against real part along the
 sweep), mode_shape.png and mode_animation.gif (the least stable mode at the least stable
-point) to artifacts/modes/ (or --output-dir).
+point) to artifacts/modes/ (or --output-dir). A sweep of one variable (3 points or more)
+also gets each mode tracked by MAC: mode_tracking.png (frequency and real part against the
+swept variable, onsets and coalescences marked), mode_tracking.json and unstable_modes.csv
+(every unstable mode at every point).
 """
 from __future__ import annotations
 
@@ -20,7 +23,9 @@ from harness.paper import PAPER_CASES
 DEFAULT_CASE = next(c for c in PAPER_CASES if c.name == "paper_150rpm_1000N")
 #: every file the verb writes (the GIF only without --no-animation)
 FILES = ("modes.json", "modes.csv", "stability_diagram.png", "mode_shape.png",
-         "mode_animation.gif")
+         "mode_animation.gif", "mode_tracking.png", "mode_tracking.json", "unstable_modes.csv")
+#: a sweep of one variable with at least this many points is tracked (MAC)
+TRACK_MIN_POINTS = 3
 
 
 def register(sub):
@@ -53,6 +58,12 @@ def _main(args) -> int:
                  out_files.plot_mode_shape(worst, stage / "mode_shape.png", p)]
         if not args.no_animation:
             files.append(out_files.animate_mode(worst, stage / "mode_animation.gif"))
+        tracking = _tracking(points)
+        if tracking is not None:
+            files += [out_files.plot_tracking(tracking, stage / "mode_tracking.png", p),
+                      out_files.write_tracking_json(tracking, stage / "mode_tracking.json"),
+                      out_files.write_unstable_csv(tracking, p, args.rolling_radius,
+                                                   stage / "unstable_modes.csv")]
     print(f"{len(points)} operating point(s): {len(forces)} force(s) x {len(speeds)} speed(s); "
           f"{sum(pt.n_unstable > 0 for pt in points)} unstable")
     for pt in points[:1] if len(points) > 1 else points:
@@ -60,9 +71,44 @@ def _main(args) -> int:
     if len(points) > 1:
         print("least stable point:")
         _print_point(worst)
+    if tracking is not None:
+        _print_tracking(tracking)
     for f in files:
         print(f"wrote {final_path(out / f.name)}")
     return 0
+
+
+def _tracking(points):
+    """The modes tracked along a sweep of one variable (force or speed), else None."""
+    from harness.presentation.modes_plots import swept_variable
+
+    what, values = swept_variable(points)
+    if what == "point" or len(points) < TRACK_MIN_POINTS:
+        return None
+    order = sorted(range(len(points)), key=lambda k: values[k])
+    return M.track([points[k] for k in order], [values[k] for k in order], what)
+
+
+def _print_tracking(tr):
+    unit = "N" if tr.variable == "force" else "rpm"
+    print(f"modes tracked by MAC along the {tr.variable} ({len(tr.tracks)} modes, worst match "
+          f"{tr.min_mac:.4f}):")
+    if tr.min_mac < M.MAC_DOUBTFUL:
+        print(f"  a match is doubtful (MAC {tr.min_mac:.3f} < {M.MAC_DOUBTFUL:g}): refine the sweep")
+    if not tr.onsets:
+        print("  no mode turns unstable within the sweep")
+    for o in tr.onsets:
+        head = f"  mode {o.track} turns unstable at {o.value:.6g} {unit} ({o.frequency:.2f} Hz): "
+        if o.partner is None:
+            print(head + "negative damping (no other mode)")
+        elif o.coalescence:
+            print(head + f"coalescence with mode {o.partner} (frequencies within "
+                         f"{100 * o.gap:.2g} %, {100 * o.gap_before:.2g} % at the start; the "
+                         "real parts split after it)")
+        else:
+            print(head + f"negative damping, no coalescence (the nearest mode, {o.partner}, is "
+                         f"{100 * o.gap:.2g} % away in frequency, {100 * o.gap_before:.2g} % "
+                         "at the start)")
 
 
 def _print_point(pt):

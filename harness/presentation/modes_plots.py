@@ -187,3 +187,134 @@ def animate_mode(pt: ModePoint, path, n_frames: int = 24, amplitude: float = 0.2
     anim.save(str(path), writer=animation.PillowWriter(fps=12), dpi=70)
     plt.close(fig)
     return path
+
+
+# --------------------------------------------------------------------------- mode tracking
+
+_TRACK_LABEL = {"force": "clamp force F [N]", "rpm": "disc speed [rpm]"}
+
+
+def tracking_json(tr) -> dict:
+    """mode_tracking.json: every tracked mode's frequency [Hz], real part [1/s] and MAC with
+    the previous point along the sweep (null where the mode is not there: a stuck point),
+    the onsets of instability (with their partner and whether they are a coalescence) and
+    every unstable mode at every point."""
+    return {
+        "variable": tr.variable, "unit": "N" if tr.variable == "force" else "rpm",
+        "values": [float(v) for v in tr.values],
+        "min_mac": tr.min_mac,
+        "tracks": [{"mode": t.number, "frequency": [float(x) for x in t.frequency],
+                    "real": [float(x) for x in t.real], "mac": [float(x) for x in t.mac]}
+                   for t in tr.tracks],
+        "onsets": [{"mode": o.track, "at": o.value, "frequency": o.frequency,
+                    "partner": o.partner, "gap": o.gap, "gap_at_start": o.gap_before,
+                    "coalescence": o.coalescence,
+                    "mechanism": ("coalescence: the frequencies merge, the real parts split"
+                                  if o.coalescence else
+                                  "negative damping: the mode turns unstable alone, no merging "
+                                  "neighbour")} for o in tr.onsets],
+        "unstable": [{"point": k, "force": tr.points[k].F, "rpm": tr.points[k].rpm, "mode": n,
+                      "real": m.real, "frequency": m.frequency, "damping_ratio": m.damping_ratio,
+                      "dominant_dof": m.dominant_dof} for k, n, m in tr.unstable_rows()],
+        "units": {"frequency": "Hz", "real": "1/s", "mac": "1", "gap": "1 (|f_i - f_j| / mean)"},
+    }
+
+
+def write_tracking_json(tr, path) -> Path:
+    return write_json(tracking_json(tr), path)
+
+
+def write_unstable_csv(tr, p, rolling_radius: float, path) -> Path:
+    """unstable_modes.csv: one row per unstable mode (Im >= 0 of its pair) per point."""
+    header = ["point", "force[N]", "brake_pressure[MPa]", "disc_speed[rpm]",
+              "vehicle_speed[km/h]", "mode", "real[1/s]", "frequency[Hz]", "damping_ratio[1]",
+              "dominant_dof"]
+    rows = []
+    for k, n, m in tr.unstable_rows():
+        pt = tr.points[k]
+        rows.append([k, pt.F, units.mpa_from_pa(units.pressure_from_force(pt.F, p)), pt.rpm,
+                     units.kmh_from_rpm(pt.rpm, rolling_radius), n, m.real, m.frequency,
+                     m.damping_ratio, m.dominant_dof])
+    return write_csv(path, header, rows)
+
+
+def plot_tracking(tr, path, p) -> Path:
+    """Frequency [Hz] (top) and real part [1/s] (bottom) of every tracked mode against the
+    swept variable, one colour per mode; unstable stretches drawn thick, onsets marked
+    (a cross; a coalescence with a ring and a label); the frequency axis broken into the
+    bands where modes are, so that close modes stay apart."""
+    plt = figures.pyplot()
+    x = tr.values
+    freqs = [t.frequency for t in tr.tracks]
+    bands = _frequency_bands(freqs)
+    fig = plt.figure(figsize=(9.0, 7.5))
+    grid = fig.add_gridspec(len(bands) + 1, 1, height_ratios=[1.0] * len(bands) + [1.6],
+                            hspace=0.12)
+    fax = [fig.add_subplot(grid[i, 0]) for i in range(len(bands))]
+    rax = fig.add_subplot(grid[len(bands), 0], sharex=fax[0])
+    colors = plt.get_cmap("tab10")
+    for t in tr.tracks:
+        c = colors(t.number % 10)
+        unst = np.where(t.unstable, t.real, np.nan)
+        for ax in fax:
+            ax.plot(x, t.frequency, color=c, lw=1.2)
+            ax.plot(x, np.where(t.unstable, t.frequency, np.nan), color=c, lw=3.5)
+        rax.plot(x, t.real, color=c, lw=1.2, label=t.label())
+        rax.plot(x, unst, color=c, lw=3.5)
+    for o in tr.onsets:
+        c = colors(o.track % 10)
+        rax.plot([o.value], [0.0], "x", color=c, ms=9, mew=2)
+        for ax in fax:
+            ax.plot([o.value], [o.frequency], "x", color=c, ms=9, mew=2)
+            if o.coalescence:
+                ax.plot([o.value], [o.frequency], "o", mfc="none", mec="k", ms=14)
+                ax.annotate(f"coalescence of modes {o.track} and {o.partner}",
+                            (o.value, o.frequency), xytext=(6, 6), textcoords="offset points",
+                            fontsize=8)
+    for ax, (lo, hi) in zip(fax, bands):
+        ax.set_ylim(lo, hi)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelbottom=False)
+    fax[len(fax) // 2].set_ylabel("frequency [Hz]")
+    rax.axhline(0.0, color="k", lw=0.8)
+    rax.set_ylabel("real part [1/s]\n(> 0: unstable)")
+    rax.set_xlabel(_TRACK_LABEL.get(tr.variable, tr.variable))
+    rax.grid(alpha=0.3)
+    handles, labels = rax.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, ncol=min(len(labels), 4), loc="lower center",
+               frameon=False)
+    n_co = len(tr.coalescences)
+    what = (f"{len(tr.onsets)} onset(s), {n_co} by coalescence" if tr.onsets
+            else "no mode turns unstable")
+    fixed = (f"{tr.points[0].rpm:g} rpm" if tr.variable == "force"
+             else f"{tr.points[0].F:g} N")
+    fax[0].set_title(f"Modes tracked by MAC (worst match {tr.min_mac:.4f}) at {fixed}: {what}; "
+                     "thick: unstable, x: onset", fontsize=9)
+    rows = -(-len(labels) // 4)
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.95, bottom=0.085 + 0.028 * rows)
+    path = Path(path)
+    from harness.paths import ensure_dir
+
+    ensure_dir(path.parent)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _frequency_bands(freqs, pad: float = 0.06) -> list:
+    """(lo, hi) [Hz] ranges that hold every tracked frequency, merged where they are closer
+    than a third of the whole span (at most three), each padded."""
+    f = np.concatenate([np.asarray(a)[np.isfinite(a)] for a in freqs]) if freqs else np.zeros(1)
+    f = np.sort(f)
+    span = max(float(f[-1] - f[0]), 1.0)
+    groups = [[f[0], f[0]]]
+    for v in f[1:]:
+        if v - groups[-1][1] > span / 3.0 and len(groups) < 3:
+            groups.append([v, v])
+        else:
+            groups[-1][1] = v
+    out = []
+    for lo, hi in groups[::-1]:  # highest band on top
+        d = max(hi - lo, 0.02 * hi, 1.0)
+        out.append((lo - pad * d, hi + pad * d))
+    return out
