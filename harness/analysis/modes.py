@@ -229,8 +229,9 @@ class Track:
 
     @property
     def frequency(self) -> np.ndarray:
-        """[Hz]"""
-        return np.abs(self.eigenvalues.imag) / (2.0 * math.pi)
+        """[Hz] (nan where the mode is not there)"""
+        f = np.abs(self.eigenvalues.imag) / (2.0 * math.pi)
+        return np.where(np.isnan(self.eigenvalues.real), np.nan, f)
 
     @property
     def unstable(self) -> np.ndarray:
@@ -244,9 +245,10 @@ class Track:
 @dataclass(frozen=True)
 class Onset:
     """A tracked mode turning unstable between points k - 1 and k of the sweep, at `value`
-    of the swept variable (linear interpolation of its real part), `frequency` [Hz] there;
-    partner: the track whose frequency is closest there, `gap` their relative frequency gap
-    [-] at the onset and `gap_before` at the first point of the sweep; coalescence: the two
+    of the swept variable (linear interpolation of its real part), `frequency` [Hz] there,
+    unstable above `value` or below it; partner: the track whose frequency is closest there,
+    `gap` their relative frequency gap [-] at the onset and `gap_before` at the far end of
+    the stable side of the sweep; coalescence: the two
     frequencies have merged there (gap < COALESCENCE_GAP, and closer than before) and the
     real parts split after it (the unstable one rising, the partner falling)."""
 
@@ -258,6 +260,7 @@ class Onset:
     gap: float
     gap_before: float
     coalescence: bool
+    above: bool = True  #: unstable above `value` (else below it)
 
 
 @dataclass
@@ -346,36 +349,46 @@ def _gap(a: float, b: float) -> float:
 
 
 def _onsets(tracks: List[Track], x: np.ndarray) -> List[Onset]:
+    """Every crossing of a track's real part through ZERO_TOL between consecutive points,
+    either way: unstable above the crossing (above=True; e.g. a rising clamp force) or below
+    it (e.g. a falling disc speed)."""
     out = []
     for t in tracks:
         re = t.real
         for k in range(1, x.size):
             if not (np.isfinite(re[k - 1]) and np.isfinite(re[k])):
                 continue
-            if re[k - 1] <= ZERO_TOL < re[k]:
+            up = re[k - 1] <= ZERO_TOL < re[k]
+            down = re[k - 1] > ZERO_TOL >= re[k]
+            if up or down:
                 w = (ZERO_TOL - re[k - 1]) / (re[k] - re[k - 1])
                 value = float(x[k - 1] + w * (x[k] - x[k - 1]))
                 f_on = float(t.frequency[k - 1] + w * (t.frequency[k] - t.frequency[k - 1]))
-                out.append(_classify(t, tracks, k, value, f_on))
-    return out
+                out.append(_classify(t, tracks, k, value, f_on, above=up))
+    return sorted(out, key=lambda o: o.value)
 
 
-def _classify(t: Track, tracks: List[Track], k: int, value: float, f_on: float) -> Onset:
+def _classify(t: Track, tracks: List[Track], k: int, value: float, f_on: float,
+              above: bool) -> Onset:
     """The onset of t between points k - 1 and k, with its partner and whether it is a
-    coalescence (see Onset)."""
-    others = [o for o in tracks if o is not t and np.isfinite(o.frequency[k])]
+    coalescence (see Onset); the stable side is below the crossing when `above`."""
+    others = [o for o in tracks if o is not t and np.isfinite(o.frequency[k])
+              and np.isfinite(o.frequency[k - 1])]
     if not others:
-        return Onset(t.number, k, value, f_on, None, math.inf, math.inf, False)
+        return Onset(t.number, k, value, f_on, None, math.inf, math.inf, False, above)
     partner = min(others, key=lambda o: _gap(t.frequency[k], o.frequency[k]))
     gap = min(_gap(t.frequency[k], partner.frequency[k]),
               _gap(t.frequency[k - 1], partner.frequency[k - 1]))
-    both = np.isfinite(t.frequency) & np.isfinite(partner.frequency)
-    first = int(np.flatnonzero(both)[0])
-    gap_before = _gap(t.frequency[first], partner.frequency[first])
-    after = [j for j in range(k, t.real.size) if both[j]]
-    split = (len(after) >= 2
-             and t.real[after[-1]] - t.real[after[0]] > 0.0
-             and partner.real[after[-1]] - partner.real[after[0]] < 0.0)
+    both = np.flatnonzero(np.isfinite(t.frequency) & np.isfinite(partner.frequency))
+    # the far end of the stable side, and the unstable side in the sweep's direction away
+    far = int(both[0]) if above else int(both[-1])
+    gap_before = _gap(t.frequency[far], partner.frequency[far])
+    side = [j for j in both if (j >= k if above else j <= k - 1)]
+    if not above:
+        side = side[::-1]
+    split = (len(side) >= 2
+             and t.real[side[-1]] - t.real[side[0]] > 0.0
+             and partner.real[side[-1]] - partner.real[side[0]] < 0.0)
     merged = gap < COALESCENCE_GAP and gap < gap_before
     return Onset(t.number, k, value, f_on, partner.number, float(gap), float(gap_before),
-                 bool(merged and split))
+                 bool(merged and split), above)

@@ -98,17 +98,19 @@ def _print_tracking(tr):
     if not tr.onsets:
         print("  no mode turns unstable within the sweep")
     for o in tr.onsets:
-        head = f"  mode {o.track} turns unstable at {o.value:.6g} {unit} ({o.frequency:.2f} Hz): "
+        side = "above" if o.above else "below"
+        head = (f"  mode {o.track} ({o.frequency:.2f} Hz) is unstable {side} {o.value:.6g} "
+                f"{unit}: ")
         if o.partner is None:
             print(head + "negative damping (no other mode)")
         elif o.coalescence:
             print(head + f"coalescence with mode {o.partner} (frequencies within "
-                         f"{100 * o.gap:.2g} %, {100 * o.gap_before:.2g} % at the start; the "
-                         "real parts split after it)")
+                         f"{100 * o.gap:.2g} %, {100 * o.gap_before:.2g} % at the stable end; "
+                         "the real parts split after it)")
         else:
             print(head + f"negative damping, no coalescence (the nearest mode, {o.partner}, is "
                          f"{100 * o.gap:.2g} % away in frequency, {100 * o.gap_before:.2g} % "
-                         "at the start)")
+                         "at the stable end)")
 
 
 def _print_point(pt):

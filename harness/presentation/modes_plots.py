@@ -206,8 +206,9 @@ def tracking_json(tr) -> dict:
         "tracks": [{"mode": t.number, "frequency": [float(x) for x in t.frequency],
                     "real": [float(x) for x in t.real], "mac": [float(x) for x in t.mac]}
                    for t in tr.tracks],
-        "onsets": [{"mode": o.track, "at": o.value, "frequency": o.frequency,
-                    "partner": o.partner, "gap": o.gap, "gap_at_start": o.gap_before,
+        "onsets": [{"mode": o.track, "at": o.value, "unstable": "above" if o.above else "below",
+                    "frequency": o.frequency,
+                    "partner": o.partner, "gap": o.gap, "gap_at_stable_end": o.gap_before,
                     "coalescence": o.coalescence,
                     "mechanism": ("coalescence: the frequencies merge, the real parts split"
                                   if o.coalescence else
@@ -271,6 +272,14 @@ def plot_tracking(tr, path, p) -> Path:
                 ax.annotate(f"coalescence of modes {o.track} and {o.partner}",
                             (o.value, o.frequency), xytext=(6, 6), textcoords="offset points",
                             fontsize=8)
+    stuck = [v for v, pt in zip(x, tr.points) if pt.stuck]
+    for v in stuck:
+        for ax in fax + [rax]:
+            ax.axvline(v, color="0.5", lw=1, ls=":")
+    if stuck:
+        rax.annotate("linings stuck (0 rpm): the stuck brake,\nnot tracked",
+                     (stuck[0], 0.0), xytext=(8, 12), textcoords="offset points", fontsize=7,
+                     color="0.35")
     for ax, (lo, hi) in zip(fax, bands):
         ax.set_ylim(lo, hi)
         ax.grid(alpha=0.3)

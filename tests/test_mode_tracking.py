@@ -1,0 +1,151 @@
+"""Issue 23, s.5: each mode's frequency and growth rate tracked along a sweep (MAC with the
+Hungarian assignment), the coalescence of two modes marked, every unstable mode tabled.
+
+The paper's brake turns unstable by the Stribeck law's negative damping: the 77 Hz mode's
+real part crosses zero at the critical force (793.3 N at 150 rpm) while its frequency stays
+put, 12 % from its nearest neighbour, i.e. no coalescence (checked against the eigenvalues:
+the frequencies of the paper's brake move by < 0.01 Hz over 400-1600 N). A coalescence is
+checked on a two-mass follower-force model (Hoffmann's), whose two modes merge where theory
+says."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from discbrake7dof.physics import DEFAULT
+
+from harness.analysis import boundary, modes as M
+from harness.cli import main
+
+F_FINE = np.linspace(400.0, 1600.0, 241)
+
+
+@pytest.fixture(scope="module")
+def paper_force_sweep():
+    return M.track([M.analyse(f, 150.0, DEFAULT) for f in F_FINE], F_FINE, "force")
+
+
+def test_the_paper_s_mode_turns_unstable_at_the_critical_force_by_negative_damping(
+        paper_force_sweep):
+    tr = paper_force_sweep
+    first = tr.onsets[0]
+    assert first.value == pytest.approx(boundary.critical_force(150.0, p=DEFAULT), rel=1e-4)
+    assert first.above and first.frequency == pytest.approx(77.38, abs=0.01)
+    # its nearest neighbour is 12 % away and stays there: no merging, so no coalescence
+    assert first.gap > 0.1 and first.gap == pytest.approx(first.gap_before, rel=1e-2)
+    assert not first.coalescence and tr.coalescences == []
+    # the other onsets are those of the 4- and 6-eigenvalue boundaries
+    assert [o.value for o in tr.onsets[1:]] == pytest.approx(
+        [boundary.critical_force(150.0, level=k, p=DEFAULT) for k in (4, 6)], rel=1e-4)
+
+
+def test_tracking_is_continuous_on_a_fine_sweep(paper_force_sweep):
+    """No swaps: every track keeps its shape (MAC ~ 1) and its frequency, although the real
+    parts of the 77 Hz and 233 Hz modes cross near 1250 N (the least-stable order swaps)."""
+    tr = paper_force_sweep
+    assert len(tr.tracks) == 7 and tr.min_mac > 0.9999
+    for t in tr.tracks:
+        assert np.all(np.isfinite(t.frequency))
+        assert np.max(np.abs(np.diff(t.frequency))) < 0.01
+    lo = [t for t in tr.tracks if abs(t.frequency[0] - 77.4) < 0.1][0]
+    hi = [t for t in tr.tracks if abs(t.frequency[0] - 233.0) < 0.1][0]
+    cross = np.diff(np.sign(lo.real - hi.real))
+    assert np.count_nonzero(cross) == 1  # the real parts do cross once in this sweep
+    # a coarse sweep gives the same tracks at its points
+    coarse = F_FINE[::20]
+    tc = M.track([M.analyse(f, 150.0, DEFAULT) for f in coarse], coarse, "force")
+    for a, b in zip(tr.tracks, tc.tracks):
+        assert a.eigenvalues[::20] == pytest.approx(b.eigenvalues, rel=1e-12)
+
+
+def _hoffmann_point(mu: float, kappa: float = 4.0e4, c: float = 0.4) -> M.ModePoint:
+    """Two unit masses on springs k1, k2 with a follower-force (friction) coupling
+    K = [[k1, mu kappa], [-mu kappa, k2]] and damping c each, written into ModePoint's
+    7-DOF shapes (DOFs y1, y2; the rest zero)."""
+    k1, k2 = (2 * math.pi * 70.0) ** 2, (2 * math.pi * 80.0) ** 2
+    K = np.array([[k1, mu * kappa], [-mu * kappa, k2]])
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-K, -c * np.eye(2)]])
+    lam, V = np.linalg.eig(A)
+    modes = []
+    for k in np.lexsort((-lam.imag, -lam.real)):
+        v = np.zeros(14, dtype=complex)
+        v[[0, 1, 7, 8]] = V[:, k] / np.linalg.norm(V[:, k])
+        mag, ph = M.shape_of(v)
+        modes.append(M.Mode(complex(lam[k]), v, mag, ph))
+    return M.ModePoint(mu, 150.0, modes)
+
+
+def test_a_coalescence_is_marked_where_two_modes_merge():
+    """Hoffmann's model: undamped, the frequencies merge at mu kappa = (k2 - k1) / 2; with
+    equal damping c the merged pair splits into real parts -c/2 +- s and turns unstable
+    just after. The tracker marks it a coalescence; it tracks both modes through the merge."""
+    kappa = 4.0e4
+    k1, k2 = (2 * math.pi * 70.0) ** 2, (2 * math.pi * 80.0) ** 2
+    mu_c = (k2 - k1) / 2.0 / kappa
+    mus = np.linspace(0.0, 1.6 * mu_c, 321)
+    tr = M.track([_hoffmann_point(m, kappa) for m in mus], mus, "mu")
+    assert len(tr.tracks) == 2
+    (on,) = tr.onsets
+    assert on.coalescence and on.partner is not None and on.above
+    assert mu_c < on.value < 1.05 * mu_c
+    assert on.gap < M.COALESCENCE_GAP < on.gap_before  # 13 % apart at mu = 0
+    a, b = tr.tracks
+    before = mus < 0.9 * mu_c
+    assert np.all(np.abs(a.frequency[before] - b.frequency[before]) > 0.5)  # distinct
+    after = mus > 1.1 * mu_c
+    # merged: one frequency; the real parts split about -c/2 (trace: their sum is -c)
+    assert np.all(np.abs(a.frequency[after] - b.frequency[after]) < 1e-6 * a.frequency[after])
+    assert np.all(np.maximum(a.real, b.real)[after] > 0) and np.all(
+        np.minimum(a.real, b.real)[after] < -0.4)
+    assert a.real[after] + b.real[after] == pytest.approx(np.full(after.sum(), -0.4), abs=1e-6)
+    # the same model without the coupling never turns unstable: no onset at all
+    flat = M.track([_hoffmann_point(0.0, kappa) for _ in mus[:5]], mus[:5], "mu")
+    assert flat.onsets == []
+
+
+def test_modes_verb_writes_the_tracking_and_the_unstable_table(tmp_path, capsys):
+    out = tmp_path / "m"
+    assert main(["modes", "--forces", "400:1600:25", "--rpm", "150", "--no-animation",
+                 "--output-dir", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "mode 1 (77.38 Hz) is unstable above 793.3" in text
+    assert "negative damping, no coalescence" in text
+    data = json.loads((out / "mode_tracking.json").read_text())
+    assert "NaN" not in (out / "mode_tracking.json").read_text()
+    assert data["variable"] == "force" and len(data["tracks"]) == 7
+    assert [o["coalescence"] for o in data["onsets"]] == [False, False, False]
+    # every unstable mode at every point: n_unstable / 2 rows per point (one per pair)
+    modes_json = json.loads((out / "modes.json").read_text())["points"]
+    expected = sum(sum(e["unstable"] for e in pt["eigenvalues"]) // 2 for pt in modes_json)
+    with open(out / "unstable_modes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == expected == len(data["unstable"]) > 0
+    assert all(float(r["real[1/s]"]) > 0 for r in rows)
+    assert {"force[N]", "disc_speed[rpm]", "mode", "frequency[Hz]"} <= set(rows[0])
+    assert (out / "mode_tracking.png").stat().st_size > 20_000
+
+
+def test_a_speed_sweep_through_zero_leaves_the_stuck_point_out_of_the_tracks(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["modes", "--force", "1000", "--speeds", "0:300:31", "--no-animation",
+                 "--output-dir", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "is unstable below 209.6" in text  # the critical speed at 1000 N: 209.69 rpm
+    data = json.loads((out / "mode_tracking.json").read_text())
+    assert data["values"][0] == 0.0
+    assert all(t["frequency"][0] is None and t["real"][0] is None for t in data["tracks"])
+    assert all(t["frequency"][1] is not None for t in data["tracks"])
+    assert all(o["unstable"] == "below" for o in data["onsets"])
+
+
+def test_a_single_point_or_a_grid_is_not_tracked(tmp_path):
+    out = tmp_path / "p"
+    assert main(["modes", "--no-animation", "--output-dir", str(out)]) == 0
+    assert not (out / "mode_tracking.png").exists()
+    assert main(["modes", "--forces", "600,900,1200", "--speeds", "50,150", "--no-animation",
+                 "--output-dir", str(out)]) == 0
+    assert not (out / "mode_tracking.json").exists()
