@@ -210,3 +210,35 @@ def test_sensitivity_says_there_is_no_critical_speed_in_words_and_json(tmp_path,
     assert data["critical_speed_reason"] == "stable at every speed up to 10000 rpm: no critical speed"
     assert data["critical_force"] > 0 and "critical_force_reason" not in data
     assert "NaN" not in (out / "sensitivity.json").read_text()
+
+
+def test_an_exactly_undetermined_direction_has_condition_number_inf_on_any_blas(monkeypatch):
+    """Force observations do not involve A_piston: J's A_piston column is 0 and the exact
+    answer is an infinite condition number. Another BLAS may give the zero singular value as
+    1e-17 of the largest instead of 0 (simulated here): still inf, not 1e17."""
+    import math
+
+    from harness.analysis import boundary
+    from harness.analysis import calibration as C
+
+    real_svd = np.linalg.svd
+
+    def other_blas(a, *args, **kw):
+        U, S, Vt = real_svd(a, *args, **kw)
+        S = S.copy()
+        if S.size > 1:
+            S[-1] = max(S[-1], 1e-17 * S[0])
+        return U, S, Vt
+
+    rpm = 83.41
+    fc = boundary.critical_force(rpm, 2, p=DEFAULT)
+    obs = [C.Observation(1, rpm, True, force=1.2 * fc), C.Observation(2, rpm, False, force=0.7 * fc)]
+    values = {"A_piston": 3.6e-4, "delta_mu": DEFAULT.delta_mu}
+    sp = C.make_space(list(values), {}, DEFAULT)
+    p = DEFAULT.with_values(**values)
+    cal = C.Calibration(sp, obs, dict(values), p, [C.predict(p, o) for o in obs],
+                        [True, True], [None, None], [None, None], [], [], 0.1)
+    monkeypatch.setattr(np.linalg, "svd", other_blas)
+    out = C.identifiability(cal)
+    assert out["condition_number"] == math.inf
+    assert len(out["undetermined"]) == 1

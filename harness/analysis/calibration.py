@@ -591,6 +591,10 @@ def identifiability(cal: "Calibration", rel_step: float = 1e-4) -> dict:
     # the directions of Vt beyond them change no margin at all (singular value 0)
     S = np.concatenate([S, np.zeros(len(names) - S.size)])
     top = float(S[0]) if S.size else 0.0
+    # a singular value within round-off of 0 (numpy's rank tolerance, max(n, k) eps top) is
+    # 0: an exactly undetermined direction gives inf on every machine, not 1e17 on one BLAS
+    # and inf on another
+    S = np.where(S <= max(J.shape) * np.finfo(float).eps * top, 0.0, S)
     cond = math.inf if top == 0 or S[-1] == 0 else float(top / S[-1])
     out["condition_number"] = cond
     JtJ = J.T @ J
