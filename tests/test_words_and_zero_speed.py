@@ -242,3 +242,20 @@ def test_an_exactly_undetermined_direction_has_condition_number_inf_on_any_blas(
     out = C.identifiability(cal)
     assert out["condition_number"] == math.inf
     assert len(out["undetermined"]) == 1
+
+
+def test_calibrate_says_there_is_no_critical_force_instead_of_0_n_and_inf_margin():
+    """An undamped brake is unstable already at 0 N: calibrate printed "F_crit = 0.0 N,
+    margin +inf"."""
+    from harness.analysis import calibration as C
+
+    undamped = DEFAULT.with_values(c1=0.0, c2=0.0, c3=0.0, c4=0.0, c5=0.0, c6=0.0)
+    obs = [C.Observation(1, 25.0, True, pressure=1.0e6)]
+    sp = C.make_space(["delta_mu"], {}, undamped)
+    preds = [C.predict(undamped, o) for o in obs]
+    assert preds[0].critical_force == 0.0
+    cal = C.Calibration(sp, obs, {"delta_mu": DEFAULT.delta_mu}, undamped, preds, [True],
+                        [None], [None], [], [], 1.0)
+    text = "\n".join(C.describe(cal))
+    assert "unstable already at 0 N: no critical force, so no margin" in text
+    assert "inf" not in text and "F_crit = 0.0" not in text

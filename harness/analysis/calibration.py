@@ -534,9 +534,11 @@ def describe(cal: Calibration) -> List[str]:
                      if cl["frequency"] is not None else cl["why"])
             freq = (f"; observed {o.frequency:g} Hz, model {pr.frequency:.4g} Hz "
                     f"({'matched' if fm else 'not matched'}; {reach})")
+        fc = (f"F_crit = {pr.critical_force:.1f} N, margin {pr.margin:+.4f}"
+              if math.isfinite(pr.critical_force) and pr.critical_force > 0
+              and math.isfinite(pr.margin) else _no_critical_force(pr.critical_force))
         out.append(f"  {o.label()}: predicted {'noise' if pr.predicted_noise else 'quiet'} "
-                   f"(F = {pr.F:.1f} N, F_crit = {pr.critical_force:.1f} N, margin "
-                   f"{pr.margin:+.4f}, growth rate {pr.growth_rate:+.4g} 1/s, "
+                   f"(F = {pr.F:.1f} N, {fc}, growth rate {pr.growth_rate:+.4g} 1/s, "
                    f"{pr.frequency:.4g} Hz) {'ok' if vm else 'MISMATCH'}{freq}")
     for i in cal.impossible:
         out.append(f"  no parameter set inside the bounds matches {cal.observations[i].label()}")
@@ -544,6 +546,13 @@ def describe(cal: Calibration) -> List[str]:
         out.append(f"  {cal.observations[i].label()} can be matched alone, but not together "
                    "with the others")
     return out
+
+
+def _no_critical_force(F_crit: float) -> str:
+    """What is the case when there is no finite critical force > 0 (no margin to give)."""
+    from harness.analysis.braking import critical_force_words
+
+    return critical_force_words(F_crit, label="critical force, so no margin")
 
 
 # --------------------------------------------------------------------------- what the data cannot tell
