@@ -51,8 +51,11 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
                            gridspec_kw={"height_ratios": [1, 2, 1.3, 2]})
     ax[0].plot(t, rpm, "k")
     ax[0].set_ylabel("disc speed [rpm]")
-    ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
-                  label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
+    if math.isfinite(stop.critical_rpm) and stop.critical_rpm > 0:
+        ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
+                      label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
+    else:  # no critical speed: say what is the case (braking.critical_speed_words)
+        ax[0].plot([], [], " ", label=stop.critical_text or "no eigenvalue critical speed")
     ax[0].legend(loc="upper right", fontsize=8)
     ax[1].plot(t, res["a_y1"], lw=0.4)
     ax[1].set_ylabel("a_y1 [m/s$^2$]")
@@ -101,7 +104,9 @@ def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list
     ax.plot(fine, [linear.growth_rate(sweep.clamp_force, x, sweep.params) for x in fine], "--",
             label="largest Re(eigenvalue)")
     ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(sweep.critical_rpm, color="C3", lw=1, ls=":")
+    if math.isfinite(sweep.critical_rpm) and sweep.critical_rpm > 0:
+        ax.axvline(sweep.critical_rpm, color="C3", lw=1, ls=":",
+                   label=f"eigenvalue critical speed {sweep.critical_rpm:.1f} rpm")
     ax.set_xlabel("disc speed [rpm]")
     ax.set_ylabel("growth rate [1/s]")
     ax.set_title(f"Drags at {sweep.pressure / 1e6:g} MPa (F = {sweep.clamp_force:.0f} N)", fontsize=10)
