@@ -259,3 +259,31 @@ def test_calibrate_says_there_is_no_critical_force_instead_of_0_n_and_inf_margin
     text = "\n".join(C.describe(cal))
     assert "unstable already at 0 N: no critical force, so no margin" in text
     assert "inf" not in text and "F_crit = 0.0" not in text
+
+
+def test_drag_prints_no_nan_for_a_drag_without_vibration(tmp_path, capsys, monkeypatch):
+    """A drag whose a_y1 never moves has no envelope growth (nan): said as n/a; with the
+    sweep's summary in words."""
+    import contextlib
+
+    from harness.analysis import braking
+    from harness.cli import main
+    from harness.commands import drag
+
+    def sweep(runner, pressure, rpms, duration, output_interval, p, settings):
+        pts = [_drag_point(r, float("nan")) for r in rpms]
+        F = pressure * p.A_piston
+        return braking.DragSweep(pressure=pressure, clamp_force=F, points=pts,
+                                 onset_rpm=float("nan"),
+                                 critical_rpm=braking.critical_speed(F, p=p), params=p)
+
+    monkeypatch.setattr(braking, "run_drag_sweep", sweep)
+    monkeypatch.setattr(drag, "FMURunner", lambda fmu: contextlib.nullcontext())
+    monkeypatch.setattr(drag.options, "fmu_path", lambda args: tmp_path / "x.fmu")
+    monkeypatch.setattr(drag.stop_and_drag, "write_drag_files", lambda s, out: [])
+    assert main(["drag", "--pressure", "0.5", "--speeds", "50,100",
+                 "--output-dir", str(tmp_path / "d")]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out
+    assert out.count("envelope growth n/a (no vibration to measure)") == 2
+    assert "stable at every speed up to 10000 rpm: no eigenvalue critical speed" in out

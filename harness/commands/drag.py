@@ -7,6 +7,7 @@ speed. Writes drag.csv and drag.png into artifacts/drag/.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from harness import options
@@ -51,7 +52,9 @@ def _main(args) -> int:
                                        duration=args.duration, output_interval=args.output_interval,
                                        p=p, settings=options.fmu_settings(args))
     for pt in sweep.points:
-        print(f"  {pt.rpm:7.1f} rpm: envelope growth {pt.growth:+7.3f} 1/s, eigenvalue "
+        growth = (f"{pt.growth:+7.3f} 1/s" if math.isfinite(pt.growth)
+                  else "n/a (no vibration to measure)")
+        print(f"  {pt.rpm:7.1f} rpm: envelope growth {growth}, eigenvalue "
               f"{pt.linear_growth:+7.3f} 1/s ({pt.n_unstable} unstable), f = {pt.frequency:6.2f} Hz, "
               f"late RMS a_y1 = {pt.rms_late:.4g} m/s2"
               + (f", stick-slip limit cycle (stuck {100 * pt.stick_fraction:.0f} % of the time: "
