@@ -287,3 +287,13 @@ def test_drag_prints_no_nan_for_a_drag_without_vibration(tmp_path, capsys, monke
     assert "nan" not in out
     assert out.count("envelope growth n/a (no vibration to measure)") == 2
     assert "stable at every speed up to 10000 rpm: no eigenvalue critical speed" in out
+
+
+def test_stability_prints_no_inf_critical_force(tmp_path, capsys):
+    """Without a Stribeck drop no force is unstable: stability printed "n>=2: inf N"."""
+    from harness.cli import main
+
+    main(["stability", "--speeds", "25", "--forces", "500", "--set", "delta_mu=0",
+          "--allow-implausible", "--output-dir", str(tmp_path / "s")])
+    line = [x for x in capsys.readouterr().out.splitlines() if "critical force at" in x][0]
+    assert "inf" not in line and "n>=2: none up to 1e+07 N" in line

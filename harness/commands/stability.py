@@ -77,7 +77,7 @@ def _main(args) -> int:
               plots.plot_boundary(fb, grid, out / "boundary.png", sb)]
     for v in speeds:
         print(f"  critical force at {v:7.2f} rpm: " + ", ".join(
-            f"n>={k}: {boundary.critical_force(v, k, p=p):8.1f} N" for k in (2, 4, 6)))
+            _critical_force_text(k, boundary.critical_force(v, k, p=p)) for k in (2, 4, 6)))
 
     rc = 0
     if args.time_domain:
@@ -108,3 +108,12 @@ def _main(args) -> int:
     for f in files:
         print(f"wrote {final_path(f)}")
     return rc
+
+
+def _critical_force_text(level: int, F_crit: float) -> str:
+    """"n>=2:    488.1 N", or in words where boundary's convention gives 0 or inf."""
+    if 0.0 < F_crit < float("inf"):
+        return f"n>={level}: {F_crit:8.1f} N"
+    if F_crit == 0.0:
+        return f"n>={level}: already at 0 N"
+    return f"n>={level}: none up to {boundary.F_MAX:g} N"
