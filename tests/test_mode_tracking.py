@@ -149,3 +149,21 @@ def test_a_single_point_or_a_grid_is_not_tracked(tmp_path):
     assert main(["modes", "--forces", "600,900,1200", "--speeds", "50,150", "--no-animation",
                  "--output-dir", str(out)]) == 0
     assert not (out / "mode_tracking.json").exists()
+
+
+def test_a_coarse_sweep_through_a_coalescence_is_reported_doubtful(capsys):
+    """Four points across Hoffmann's coalescence: the shapes change too much between points
+    (worst MAC 0.75 < 0.9): the verb says to refine the sweep; a fine sweep does not."""
+    from harness.commands.modes import _print_tracking
+
+    kappa = 4.0e4
+    mu_c = ((2 * math.pi * 80.0) ** 2 - (2 * math.pi * 70.0) ** 2) / 2.0 / kappa
+    coarse = np.linspace(0.0, 1.6 * mu_c, 4)
+    tr = M.track([_hoffmann_point(m, kappa) for m in coarse], coarse, "force")
+    assert tr.min_mac < M.MAC_DOUBTFUL
+    _print_tracking(tr)
+    out = capsys.readouterr().out
+    assert "doubtful" in out and "refine the sweep" in out and "coalescence with mode" in out
+    fine = np.linspace(0.0, 1.6 * mu_c, 161)
+    _print_tracking(M.track([_hoffmann_point(m, kappa) for m in fine], fine, "force"))
+    assert "doubtful" not in capsys.readouterr().out
