@@ -174,6 +174,11 @@ def test_an_onset_after_the_disc_stopped_is_not_an_onset():
     text = closed_loop.onset_words(res, DEFAULT)
     assert "no onset while the disc turned" in text and "t = 2.000 s" in text
     assert "nan" not in text
+    # a fast growth after the stop turns the 0.3 s slope positive at t = 1.93 s, while the
+    # disc still turns at 0.3 rad/s: that slope is fitted to data after the stop, no onset
+    env = np.where(t < 2.05, np.exp(-2.0 * t), np.exp(-2.0 * 2.05 + 40.0 * (t - 2.05)))
+    fast = _closed_loop_result(t, env * np.sin(2 * np.pi * 78.0 * t), w)
+    assert math.isnan(closed_loop.onset(fast, DEFAULT)[0])
     # the same growth while the disc still turns is an onset
     res["disc_speed"] = 10.0
     t_on, rpm, _ = closed_loop.onset(res, DEFAULT)

@@ -187,12 +187,15 @@ def onset(res: np.ndarray, p: Parameters, pressure: float = braking.STOP_PRESSUR
           skip: float = 0.3):
     """Onset of growth in a closed-loop result of brake p: (time, disc speed [rpm], the
     eigenvalue critical speed [rpm] of p at `pressure` [Pa]). Only while the disc turns: a
-    growth that starts after the disc stopped (the stuck brake, docs/model.md) is not an
-    onset; time and speed are nan when there is none."""
+    growth measured on data from after the disc stopped (the stuck brake, docs/model.md) is
+    not an onset; time and speed are nan when there is none."""
     t = res["time"]
     c, g = metrics.envelope_rate_series(t, res["a_y1"], braking.ENVELOPE_WINDOW,
                                         braking.ENVELOPE_SPAN, braking.ENVELOPE_STEP)
-    turning = c < stopped_at(res)
+    # the slope at a centre c is fitted to the envelope over c +- span/2, each envelope value
+    # to the signal over +- window/2: only slopes whose data all come from the turning disc
+    reach = 0.5 * (braking.ENVELOPE_SPAN + braking.ENVELOPE_WINDOW)
+    turning = c + reach <= stopped_at(res)
     t_on = braking.first_upward_crossing(c[turning], g[turning], after=skip)
     rpm = units.rpm_from_rad_s(float(np.interp(t_on, t, res["disc_speed"]))) if math.isfinite(t_on) \
         else math.nan
