@@ -72,7 +72,7 @@ def _main(args) -> int:
         print("least stable point:")
         _print_point(worst)
     if tracking is not None:
-        _print_tracking(tracking)
+        _print_tracking(tracking, p)
     for f in files:
         print(f"wrote {final_path(out / f.name)}")
     return 0
@@ -89,7 +89,11 @@ def _tracking(points):
     return M.track([points[k] for k in order], [values[k] for k in order], what)
 
 
-def _print_tracking(tr):
+def _print_tracking(tr, p=None):
+    """The tracking's onsets in words; with the brake p a force is also given as the line
+    pressure (F = P A_piston)."""
+    from harness import units
+
     unit = "N" if tr.variable == "force" else "rpm"
     print(f"modes tracked by MAC along the {tr.variable} ({len(tr.tracks)} modes, worst match "
           f"{tr.min_mac:.4f}):")
@@ -99,8 +103,10 @@ def _print_tracking(tr):
         print("  no mode turns unstable within the sweep")
     for o in tr.onsets:
         side = "above" if o.above else "below"
+        mpa = (f" ({units.mpa_from_pa(units.pressure_from_force(o.value, p)):.4g} MPa)"
+               if p is not None and tr.variable == "force" else "")
         head = (f"  mode {o.track} ({o.frequency:.2f} Hz) is unstable {side} {o.value:.6g} "
-                f"{unit}: ")
+                f"{unit}{mpa}: ")
         if o.partner is None:
             print(head + "negative damping (no other mode)")
         elif o.coalescence:
