@@ -146,9 +146,16 @@ def test_a_single_point_or_a_grid_is_not_tracked(tmp_path):
     out = tmp_path / "p"
     assert main(["modes", "--no-animation", "--output-dir", str(out)]) == 0
     assert not (out / "mode_tracking.png").exists()
+    assert not (out / "unstable_modes.csv").exists()
     assert main(["modes", "--forces", "600,900,1200", "--speeds", "50,150", "--no-animation",
                  "--output-dir", str(out)]) == 0
     assert not (out / "mode_tracking.json").exists()
+    # a grid still gets the table of every unstable mode at every point (no track numbers)
+    with open(out / "unstable_modes.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    pts = [M.analyse(F, v, DEFAULT) for v in (50.0, 150.0) for F in (600.0, 900.0, 1200.0)]
+    assert len(rows) == sum(pt.n_unstable // 2 for pt in pts) > 0
+    assert {r["mode"] for r in rows} == {""}
 
 
 def test_a_coarse_sweep_through_a_coalescence_is_reported_doubtful(capsys):

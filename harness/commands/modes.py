@@ -9,8 +9,8 @@ Writes modes.json, modes.csv, stability_diagram.png (frequency against real part
 sweep), mode_shape.png and mode_animation.gif (the least stable mode at the least stable
 point) to artifacts/modes/ (or --output-dir). A sweep of one variable (3 points or more)
 also gets each mode tracked by MAC: mode_tracking.png (frequency and real part against the
-swept variable, onsets and coalescences marked), mode_tracking.json and unstable_modes.csv
-(every unstable mode at every point).
+swept variable, onsets and coalescences marked) and mode_tracking.json; every sweep
+writes unstable_modes.csv (every unstable mode at every point).
 """
 from __future__ import annotations
 
@@ -61,9 +61,10 @@ def _main(args) -> int:
         tracking = _tracking(points)
         if tracking is not None:
             files += [out_files.plot_tracking(tracking, stage / "mode_tracking.png", p),
-                      out_files.write_tracking_json(tracking, stage / "mode_tracking.json"),
-                      out_files.write_unstable_csv(tracking, p, args.rolling_radius,
-                                                   stage / "unstable_modes.csv")]
+                      out_files.write_tracking_json(tracking, stage / "mode_tracking.json")]
+        if len(points) > 1:
+            files.append(out_files.write_unstable_csv(points, p, args.rolling_radius,
+                                                      stage / "unstable_modes.csv", tracking))
     print(f"{len(points)} operating point(s): {len(forces)} force(s) x {len(speeds)} speed(s); "
           f"{sum(pt.n_unstable > 0 for pt in points)} unstable")
     for pt in points[:1] if len(points) > 1 else points:

@@ -225,14 +225,22 @@ def write_tracking_json(tr, path) -> Path:
     return write_json(tracking_json(tr), path)
 
 
-def write_unstable_csv(tr, p, rolling_radius: float, path) -> Path:
-    """unstable_modes.csv: one row per unstable mode (Im >= 0 of its pair) per point."""
+def write_unstable_csv(points, p, rolling_radius: float, path, tracking=None) -> Path:
+    """unstable_modes.csv: one row per unstable mode (Im >= 0 of its pair) per point of the
+    sweep; `mode` is the tracked mode's number when the sweep was tracked (a sweep of one
+    variable), else empty."""
     header = ["point", "force[N]", "brake_pressure[MPa]", "disc_speed[rpm]",
               "vehicle_speed[km/h]", "mode", "real[1/s]", "frequency[Hz]", "damping_ratio[1]",
               "dominant_dof"]
+    if tracking is not None:
+        points = tracking.points
+        found = tracking.unstable_rows()
+    else:
+        found = [(k, "", m) for k, pt in enumerate(points) for m in pt.modes
+                 if m.imag >= 0 and m.unstable]
     rows = []
-    for k, n, m in tr.unstable_rows():
-        pt = tr.points[k]
+    for k, n, m in found:
+        pt = points[k]
         rows.append([k, pt.F, units.mpa_from_pa(units.pressure_from_force(pt.F, p)), pt.rpm,
                      units.kmh_from_rpm(pt.rpm, rolling_radius), n, m.real, m.frequency,
                      m.damping_ratio, m.dominant_dof])
