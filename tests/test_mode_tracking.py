@@ -140,6 +140,7 @@ def test_a_speed_sweep_through_zero_leaves_the_stuck_point_out_of_the_tracks(tmp
     assert all(t["frequency"][0] is None and t["real"][0] is None for t in data["tracks"])
     assert all(t["frequency"][1] is not None for t in data["tracks"])
     assert all(o["unstable"] == "below" for o in data["onsets"])
+    assert data["stuck_points"] == [0] and "linings stick" in data["null_reason"]["frequency, real"]
 
 
 def test_a_single_point_or_a_grid_is_not_tracked(tmp_path):

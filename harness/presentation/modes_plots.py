@@ -198,7 +198,8 @@ def tracking_json(tr) -> dict:
     """mode_tracking.json: every tracked mode's frequency [Hz], real part [1/s] and MAC with
     the previous point along the sweep (null where the mode is not there: a stuck point),
     the onsets of instability (with their partner and whether they are a coalescence) and
-    every unstable mode at every point."""
+    every unstable mode at every point; null_reason says what each null means."""
+    stuck = [k for k, pt in enumerate(tr.points) if pt.stuck]
     return {
         "variable": tr.variable, "unit": "N" if tr.variable == "force" else "rpm",
         "values": [float(v) for v in tr.values],
@@ -218,6 +219,14 @@ def tracking_json(tr) -> dict:
                       "real": m.real, "frequency": m.frequency, "damping_ratio": m.damping_ratio,
                       "dominant_dof": m.dominant_dof} for k, n, m in tr.unstable_rows()],
         "units": {"frequency": "Hz", "real": "1/s", "mac": "1", "gap": "1 (|f_i - f_j| / mean)"},
+        "null_reason": {
+            "frequency, real": "the mode is not there: "
+                               + (f"at {len(stuck)} stuck point(s) (0 rpm: the linings stick, the "
+                                  "stuck brake has other modes)" if stuck else
+                                  "it appears or ends inside the sweep"),
+            "mac": "the mode's first point (no previous point to match)",
+            "partner, gap": "no other mode at the onset"},
+        "stuck_points": stuck,
     }
 
 
