@@ -549,9 +549,11 @@ def describe(cal: Calibration) -> List[str]:
                      if cl["frequency"] is not None else cl["why"])
             freq = (f"; observed {o.frequency:g} Hz, model {pr.frequency:.4g} Hz "
                     f"({'matched' if fm else 'not matched'}; {reach})")
+        fc = (f"F_crit = {pr.critical_force:.1f} N, margin {pr.margin:+.4f}"
+              if math.isfinite(pr.critical_force) and pr.critical_force > 0
+              and math.isfinite(pr.margin) else _no_critical_force(pr.critical_force))
         out.append(f"  {o.label()}: predicted {'noise' if pr.predicted_noise else 'quiet'} "
-                   f"(F = {pr.F:.1f} N, F_crit = {pr.critical_force:.1f} N, margin "
-                   f"{pr.margin:+.4f}, growth rate {pr.growth_rate:+.4g} 1/s, "
+                   f"(F = {pr.F:.1f} N, {fc}, growth rate {pr.growth_rate:+.4g} 1/s, "
                    f"{pr.frequency:.4g} Hz) {'ok' if vm else 'MISMATCH'}{freq}")
     for i in cal.impossible:
         out.append(f"  no parameter set inside the bounds matches {cal.observations[i].label()}")
@@ -559,6 +561,13 @@ def describe(cal: Calibration) -> List[str]:
         out.append(f"  {cal.observations[i].label()} can be matched alone, but not together "
                    "with the others")
     return out
+
+
+def _no_critical_force(F_crit: float) -> str:
+    """What is the case when there is no finite critical force > 0 (no margin to give)."""
+    from harness.analysis.braking import critical_force_words
+
+    return critical_force_words(F_crit, label="critical force, so no margin")
 
 
 # --------------------------------------------------------------------------- what the data cannot tell
@@ -606,6 +615,10 @@ def identifiability(cal: "Calibration", rel_step: float = 1e-4) -> dict:
     # the directions of Vt beyond them change no margin at all (singular value 0)
     S = np.concatenate([S, np.zeros(len(names) - S.size)])
     top = float(S[0]) if S.size else 0.0
+    # a singular value within round-off of 0 (numpy's rank tolerance, max(n, k) eps top) is
+    # 0: an exactly undetermined direction gives inf on every machine, not 1e17 on one BLAS
+    # and inf on another
+    S = np.where(S <= max(J.shape) * np.finfo(float).eps * top, 0.0, S)
     cond = math.inf if top == 0 or S[-1] == 0 else float(top / S[-1])
     out["condition_number"] = cond
     JtJ = J.T @ J

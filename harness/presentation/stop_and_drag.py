@@ -73,8 +73,11 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
              ha="center", va="top", fontsize=11)
     ax[0].plot(t, rpm, "k", label="disc speed")
     ax[0].set_ylabel("disc speed [rpm]")
-    ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
-                  label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
+    if math.isfinite(stop.critical_rpm) and stop.critical_rpm > 0:
+        ax[0].axhline(stop.critical_rpm, color="C3", ls="--", lw=1,
+                      label=f"eigenvalue critical speed {stop.critical_rpm:.0f} rpm")
+    else:  # no critical speed: say what is the case (braking.critical_speed_words)
+        ax[0].plot([], [], " ", label=stop.critical_text or "no eigenvalue critical speed")
     onset = math.isfinite(stop.onset_time)
     for a in ax:
         if onset:
