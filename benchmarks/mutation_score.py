@@ -1,13 +1,15 @@
 """Mutation scores: stage a suite's modules and tests, run mutmut there, report.
 
-    python benchmarks/mutation_score.py [--suite core|edge|outside] [--stage build/mutation]
+    python benchmarks/mutation_score.py [--suite core|edge|outside|design] [--stage build/mutation]
                                         [--max-children 2] [--timeout 1500]
                                         [--resume [--recheck]] [--report-only]
                                         [--only discbrake7dof/stepper.py ...]
 
 Suites: core (the physics core with the `core` test tier, pyproject.toml's [tool.mutmut]),
 edge (the result staging and the time-domain verdict with FMU-free tests), outside (the FMI
-adapter and the modules around the core with tests/test_outside_*.py); see docs/mutation.md.
+adapter and the modules around the core with tests/test_outside_*.py), design (the design verbs'
+analysis, the friction fit, the brake's resolution and physics check, options, cross-check and
+the engine with tests/test_design_*.py); see docs/mutation.md.
 
 mutmut 3 names every mutant by its file's path (``fmu_src/discbrake7dof/physics.py`` would
 become module ``fmu_src.discbrake7dof.physics``) and only recognises the source at the top
@@ -72,6 +74,22 @@ SUITES = {
                 "pytest_add_cli_args_test_selection": [
                     "-m", "not fmu", "tests/test_edge_units.py", "tests/test_outside_*.py"]},
 }
+
+#: the newer code no mutation run had covered (issue 23 s.7): the design verbs' analysis (modes,
+#: sensitivity, countermeasure), the friction fit's statistics, the brake's resolution and its
+#: physics check, the shared options, cross-check and the parallel engine; each with the fast
+#: tests written against its mutants (tests/test_design_*.py) and the FMU-free tests that name it
+DESIGN = ["harness/analysis/modes.py", "harness/analysis/sensitivity.py",
+          "harness/analysis/countermeasure.py", "harness/analysis/friction_fit.py",
+          "harness/options.py", "harness/brake.py", "harness/analysis/plausibility.py",
+          "harness/commands/cross_check.py", "harness/simulation/engine.py"]
+SUITES["design"] = {
+    "only_mutate": DESIGN,
+    "pytest_add_cli_args_test_selection": [
+        "-m", "not fmu", "tests/test_design_*.py", "tests/test_modes.py", "tests/test_mode_tracking.py",
+        "tests/test_sensitivity.py", "tests/test_countermeasure.py", "tests/test_friction_fit.py",
+        "tests/test_plausibility.py", "tests/test_brake_object.py", "tests/test_engine.py",
+        "tests/test_edge_units.py"]}
 
 #: mutmut status -> counted as
 KILLED = {"killed", "timeout", "segfault"}
