@@ -247,3 +247,26 @@ def test_a_verb_that_runs_an_fmu_records_the_build(fmu_path, tmp_path):
     rec = _manifest(out)
     assert [f["path"] for f in rec["fmus"]] == [str(Path(fmu_path).absolute())]
     assert rec["fmus"][0]["fmi_version"] == "2.0"
+
+
+# --------------------------------------------------------------------------- proposed brakes
+
+def _friction_csv(path: Path, header: str, speeds) -> Path:
+    import math
+
+    rows = [f"{header},mu"] + [f"{v},{0.2709 + 0.14479 * math.exp(-v / 257.75876):.6f}"
+                               for v in speeds]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_a_fitted_friction_law_is_checked_as_a_brake(tmp_path, capsys):
+    """fit-friction proposes a brake (its friction.ssv feeds --parameters): speeds in rpm
+    written as rad/s fit omega_s = 257.8 rad/s, a 30 m/s Stribeck slip speed: named, exit 1."""
+    bad = _friction_csv(tmp_path / "bad.csv", "disc_speed[rad/s]", [5 + 10 * k for k in range(30)])
+    assert main(["fit-friction", str(bad), "--fix", "delta=1", "--output-dir", str(tmp_path / "b")]) == 1
+    out = capsys.readouterr().out
+    assert "the fitted brake is not plausible: omega_s = 257.7" in out and "rpm given as rad/s?" in out
+    good = _friction_csv(tmp_path / "good.csv", "rpm", [5 + 10 * k for k in range(30)])
+    assert main(["fit-friction", str(good), "--fix", "delta=1", "--output-dir", str(tmp_path / "g")]) == 0
+    assert "not plausible" not in capsys.readouterr().out

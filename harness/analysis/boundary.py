@@ -235,8 +235,20 @@ def compare_table3(p: Parameters) -> Table3Comparison:
     return Table3Comparison(grid, int(np.sum(paper == grid.n_unstable)), paper.size, diffs)
 
 
+def boundary_words(d: CellDifference) -> str:
+    """Where the model reaches the cell's level, in words: 'the model reaches 4 unstable at
+    776.7 N, the cell is 9.9 % below it', or what is the case when there is no such force
+    (reached at 0 N already; not reached up to F_MAX)."""
+    fc = d.critical_force
+    if math.isfinite(fc) and fc > 0.0:
+        side = "above" if d.F > fc else "below"
+        return (f"the model reaches {d.level} unstable at {fc:.1f} N, the cell is "
+                f"{abs(d.margin) * 100:.1f} % {side} it")
+    if fc == 0.0:
+        return f"the model has {d.level} unstable already at 0 N"
+    return f"the model does not reach {d.level} unstable up to {F_MAX:g} N"
+
+
 def describe_difference(d: CellDifference) -> str:
-    side = "above" if d.F > d.critical_force else "below"
     return (f"{d.rpm:g} rpm, {d.F:g} N: paper {d.paper}, model {d.model} "
-            f"(growth rate {d.growth_rate:+.4g} 1/s); the model reaches {d.level} unstable at "
-            f"{d.critical_force:.1f} N, the cell is {abs(d.margin) * 100:.1f} % {side} it")
+            f"(growth rate {d.growth_rate:+.4g} 1/s); {boundary_words(d)}")

@@ -25,7 +25,9 @@ def register(sub):
                               "into a disc speed with R_E of --parameters/--set); optional weight "
                               "(relative, > 0). Exit codes: 0 done; 2 unusable data (missing "
                               "column, non-finite values, mu <= 0, too few points or speeds, a fit "
-                              "that does not converge); 3 internal error.")
+                              "that does not converge); 1 a fitted friction law that fails the "
+                              "checks of the brake as a whole (unless --allow-implausible); 3 "
+                              "internal error.")
     p.add_argument("data", metavar="DATA.csv",
                    help="the measurements, one row each: mu (a fraction, 0.35 not 35 %%) and the "
                         "speed as rpm (or disc_speed[rpm], disc_speed[rad/s]) or slip[m/s] "
@@ -65,6 +67,19 @@ def _main(args) -> int:
             print(f"    {name:9s} " + " ".join(f"{x:+.3f}" for x in row))
     for w in fit.warnings():
         print(f"warning: {w}")
+    # the fit proposes a brake (friction.ssv feeds --parameters): checked as a whole, as every
+    # brake a verb proposes (harness.analysis.plausibility)
+    from harness.analysis import plausibility
+
+    fitted = p.with_values(**{n: float(fit.parameters[n]) for n in ff.NAMES})
+    findings = plausibility.findings(fitted)
+    for f in findings:
+        print(f"warning: the fitted brake is not plausible: {f.message()}")
     for f in files:
         print(f"wrote {final_path(f)}")
+    if findings and not units.implausible_is_allowed():
+        print("not a valid fit: the brake with the fitted friction law fails the checks of the "
+              "brake as a whole (the warnings above): look for a unit slip in the data (a speed "
+              "in rpm given as rad/s, mu in percent); --allow-implausible accepts it")
+        return 1
     return 0

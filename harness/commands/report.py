@@ -105,8 +105,11 @@ def table3_lines(p) -> list:
         for d in comp.differing:
             side = "above" if d.F > d.critical_force else "below"
             where = (f"{abs(d.margin) * 100:.1f} % {side}" if math.isfinite(d.margin) else "–")
+            reach = (f"{d.level} unstable from {d.critical_force:.1f} N"
+                     if math.isfinite(d.critical_force) and d.critical_force > 0
+                     else boundary.boundary_words(d).removeprefix("the model "))
             rows.append([f"{d.rpm:g} rpm, {d.F:g} N", d.paper, d.model, f"{d.growth_rate:+.4g}",
-                         f"{d.level} unstable from {d.critical_force:.1f} N", where])
+                         reach, where])
         lines += _md_table(["cell", "paper", "model", "growth rate [1/s]", "model's boundary",
                             "cell vs boundary"], rows) + [""]
     return lines
@@ -116,14 +119,16 @@ def sensitivity_lines(p, F: float = 1000.0, rpm: float = 150.0, n_top: int = 6) 
     """What moves the boundary of brake p at (F [N], rpm): the largest analytic sensitivities
     (harness.analysis.sensitivity; a few eigenvalue solves, well under a second)."""
     from harness.analysis import sensitivity as S
+    from harness.analysis.braking import critical_force_words, critical_speed_words
     from harness.presentation.sensitivity_plots import table_rows
 
     s = S.at_point(F, rpm, p)
     lines = ["## What moves the boundary: sensitivities", "",
              f"At {F:g} N and {rpm:g} rpm (the paper's unstable case) the least stable eigenvalue "
-             f"has real part {s.growth_rate:+.4g} 1/s at {s.frequency:.1f} Hz; the critical force "
-             f"at this speed is {s.critical_force:.1f} N and the critical speed at this force "
-             f"{s.critical_speed:.1f} rpm. The largest first-order effects of the parameters "
+             f"has real part {s.growth_rate:+.4g} 1/s at {s.frequency:.1f} Hz; "
+             f"{critical_force_words(s.critical_force)} at this speed, "
+             f"{critical_speed_words(s.critical_speed, F, p)} at this force. The largest "
+             "first-order effects of the parameters "
              "(analytic, `discbrake sensitivity`), ranked by the critical force's elasticity "
              "(% per %; a positive one raises the force at which squeal begins):", ""]
     rows = [[f"`{n}`", _g(g, 4), _g(ef, 3), _g(ev, 3)] for _, n, _, _, g, ef, ev, _ in

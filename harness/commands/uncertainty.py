@@ -115,7 +115,10 @@ def _main(args) -> int:
 # --------------------------------------------------------------------------- output
 
 def print_summary(res, sens, confirmation, t_mc):
+    import math
+
     from harness.analysis import uncertainty as unc
+    from harness.analysis.braking import critical_force_words
 
     n = res.samples.n
     sd_txt = ", ".join(f"{k}: sd {v:.4g}" + (f" rad/s = {v / unc.RPM:.4g} rpm"
@@ -154,6 +157,9 @@ def print_summary(res, sens, confirmation, t_mc):
           "dF_crit per standard error: " + ", ".join(s.name for s in sens))
     for i, v in enumerate(res.speeds):
         per = ", ".join(f"{s.per_standard_error[i]:+.2f}" for s in sens)
+        if not (math.isfinite(res.deterministic[i]) and res.deterministic[i] > 0):
+            print(f"  {v:6g} rpm  {critical_force_words(res.deterministic[i])}")
+            continue
         print(f"  {v:6g} rpm  {res.deterministic[i]:8.2f} | {st['mean'][i]:8.2f} "
               f"{st['std'][i]:6.2f}  {st['q05'][i]:8.2f}-{st['q95'][i]:8.2f} | "
               f"{lin_sd[i]:6.2f} | {per}")
