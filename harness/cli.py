@@ -134,9 +134,19 @@ def run_record(args, argv) -> dict:
         from harness.brake import Build
 
         try:
-            fmus.append(Build.read(path).record())
+            rec_fmu = Build.read(path).record()
         except Exception:  # noqa: BLE001 - a build that went away: its path is still worth keeping
             fmus.append({"path": str(path)})
+            continue
+        try:  # the brake the build carries in its start values (a vehicle FMU carries none)
+            from harness.brake import Brake
+            from harness.simulation.fmu import fmu_brake
+
+            carried = Brake.of(fmu_brake(path))
+            rec_fmu["brake"] = {"is_paper": carried.is_paper, "differs": carried.differences()}
+        except Exception:  # noqa: BLE001 - not a brake FMU
+            pass
+        fmus.append(rec_fmu)
     rec["fmus"] = fmus
     return rec
 

@@ -247,6 +247,7 @@ def test_a_verb_that_runs_an_fmu_records_the_build(fmu_path, tmp_path):
     rec = _manifest(out)
     assert [f["path"] for f in rec["fmus"]] == [str(Path(fmu_path).absolute())]
     assert rec["fmus"][0]["fmi_version"] == "2.0"
+    assert rec["fmus"][0]["brake"] == {"is_paper": True, "differs": {}}
 
 
 # --------------------------------------------------------------------------- proposed brakes
