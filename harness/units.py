@@ -18,7 +18,11 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Dict, Iterable, Mapping, Optional, Sequence, Tuple
+
+if TYPE_CHECKING:  # the annotations only: numpy is imported where a CSV is read
+    import numpy
+    import numpy as np
 
 from discbrake7dof.physics import RPM, Parameters
 

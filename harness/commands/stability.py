@@ -122,6 +122,8 @@ def _main(args) -> int:
 
 def _critical_force_text(level: int, F_crit: float) -> str:
     """"n>=2:    488.1 N", or in words where boundary's convention gives 0 or inf."""
+    from harness.analysis import boundary
+
     if 0.0 < F_crit < float("inf"):
         return f"n>={level}: {F_crit:8.1f} N"
     if F_crit == 0.0:
