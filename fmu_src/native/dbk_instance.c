@@ -16,14 +16,21 @@
 
 typedef unsigned int dbk_vr; /* fmi2ValueReference, fmi3ValueReference (uint32_t) */
 
-typedef enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED } dbk_phase;
-static const char *const dbk_phase_name[] = {"instantiated", "initialization mode", "step mode",
-                                            "terminated"};
+/* ST_ERROR: a step failed in the model (not a refused call, which changes nothing): only
+ * reads, FMU state calls, reset and free are allowed, as the FMI standards' state machines say */
+typedef enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED, ST_ERROR } dbk_phase;
+#define DBK_N_PHASES 5
+static const char *const dbk_phase_name[DBK_N_PHASES] = {"instantiated", "initialization mode",
+                                                         "step mode", "terminated", "the error state"};
+/* a communication point may differ from the FMU's time by this, relative to the larger of
+ * the time and the step (a host's sum of steps against its product n * h) */
+#define DBK_TIME_TOL 1e-9
 
 typedef struct {
     dbk_phase phase;
     int started, dirty, stab_pending, have_stab, warned_negative_pressure;
     double stab_F, stab_Omega;
+    double t_start;  /* the start time of the experiment [s] */
     double reals[DBK_N_VARS];
     int ints[DBK_N_VARS];
     dbk_model model;
@@ -63,6 +70,7 @@ static void dbk_load_starts(dbk_core *c) {
     }
     c->started = 0; c->dirty = 1; c->stab_pending = 0; c->have_stab = 0;
     c->warned_negative_pressure = 0;
+    c->t_start = 0.0;
     c->phase = ST_INSTANTIATED;
 }
 
@@ -77,20 +85,31 @@ static double dbk_clamp(const dbk_core *c) {
     return F;
 }
 
-/* write the outputs of the model at the stored inputs (stepper.outputs + the slave's _publish) */
-static void dbk_publish(dbk_core *c) {
-    double F = dbk_clamp(c), Omega = c->reals[DBK_VR_DISC_SPEED], row[DBK_N_ROW];
+/* write the outputs of the model at the stored inputs (stepper.outputs + the slave's _publish);
+ * 0, or -1 if one is not finite (then nothing is written) */
+static int dbk_publish(dbk_core *c) {
+    double F = dbk_clamp(c), Omega = c->reals[DBK_VR_DISC_SPEED], row[DBK_N_ROW + 2], torque;
     dbk_outputs(&c->model, F, Omega, row);
+    gen_brake_torque(&c->model.p, row[21], row[22], &torque);
+    row[DBK_N_ROW] = F; row[DBK_N_ROW + 1] = torque;
+    double z0 = 0.0, z1 = 0.0, z2 = 0.0;  /* x - x: 0 if x is finite, else NaN (three chains) */
+    for (int i = 0; i + 2 < DBK_N_ROW + 2; i += 3) {
+        z0 += row[i] - row[i]; z1 += row[i + 1] - row[i + 1]; z2 += row[i + 2] - row[i + 2];
+    }
+    if (z0 + z1 + z2 != 0.0) return -1;
     for (int i = 0; i < DBK_N_ROW; i++) c->reals[DBK_VR_ROW0 + i] = row[i];
     c->reals[DBK_VR_CLAMP_FORCE] = F;
-    gen_brake_torque(&c->model.p, row[21], row[22], &c->reals[DBK_VR_BRAKE_TORQUE]);
+    c->reals[DBK_VR_BRAKE_TORQUE] = torque;
     c->ints[DBK_VR_STUCK1] = c->model.modes[0] == DBK_STICK && F > 0.0;
     c->ints[DBK_VR_STUCK2] = c->model.modes[1] == DBK_STICK && F > 0.0;
     if (!c->have_stab || c->stab_F != F || c->stab_Omega != Omega) {
         c->have_stab = 1; c->stab_F = F; c->stab_Omega = Omega; c->stab_pending = 1;
     }
     c->dirty = 0;
+    return 0;
 }
+#define DBK_NONFINITE "the outputs of the model are not all finite at these inputs and state " \
+    "(brake_pressure = %s Pa, disc_speed = %s rad/s)"
 
 /* _start: check the parameters, make the model and place the initial state */
 static int dbk_start(dbk_instance *in) {
@@ -112,17 +131,20 @@ static int dbk_start(dbk_instance *in) {
         for (int i = 0; i < 14; i++)
             if (!isfinite(z[i])) FAIL("invalid parameter: no equilibrium for these parameters (singular stiffness)");
     }
-    dbk_set_initial(&m, z, 0.0);
+    dbk_set_initial(&m, z, c->t_start);
     c->model = m;
     c->started = 1;
     c->have_stab = 0;
-    dbk_publish(c);
+    if (dbk_publish(c) != 0)
+        FAIL(DBK_NONFINITE, dbk_repr(c->reals[DBK_VR_BRAKE_PRESSURE]).s, dbk_repr(c->reals[DBK_VR_DISC_SPEED]).s);
     return DBK_OK;
 }
 
 static int dbk_refresh(dbk_instance *in) {
     if (!in->core.started) return dbk_start(in);
-    if (in->core.dirty) dbk_publish(&in->core);
+    if (in->core.dirty && dbk_publish(&in->core) != 0)
+        FAIL(DBK_NONFINITE, dbk_repr(in->core.reals[DBK_VR_BRAKE_PRESSURE]).s,
+             dbk_repr(in->core.reals[DBK_VR_DISC_SPEED]).s);
     return DBK_OK;
 }
 
@@ -134,6 +156,9 @@ static int dbk_form_stability(dbk_instance *in) {
     if (dbk_live_outputs(&c->model.p, c->stab_F, c->stab_Omega, &n, &g, &f) != 0)
         FAIL("the eigenvalues of the linearization at F = %.17g N, disc_speed = %.17g rad/s "
              "could not be found", c->stab_F, c->stab_Omega);
+    if (!(isfinite(g) && isfinite(f)))
+        FAIL("the live eigenvalues at F = %.17g N, disc_speed = %.17g rad/s are not finite (growth_rate "
+             "%s 1/s, unstable_frequency %s Hz)", c->stab_F, c->stab_Omega, dbk_repr(g).s, dbk_repr(f).s);
     c->ints[DBK_VR_N_UNSTABLE] = n;
     c->reals[DBK_VR_GROWTH_RATE] = g;
     c->reals[DBK_VR_UNSTABLE_FREQUENCY] = f;
@@ -145,9 +170,10 @@ static int dbk_is_stability(dbk_vr vr) {
     return vr == DBK_VR_N_UNSTABLE || vr == DBK_VR_GROWTH_RATE || vr == DBK_VR_UNSTABLE_FREQUENCY;
 }
 
-static int dbk_check_vrs(dbk_instance *in, const dbk_vr vr[], size_t n, char type,
+static int dbk_check_vrs(dbk_instance *in, const dbk_vr vr[], size_t n, const void *values, char type,
                                 const char *what) {
     if (n > 0 && !vr) FAIL("%s: no value references", what);
+    if (n > 0 && !values) FAIL("%s: no values array for %zu value references", what, n);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= DBK_N_VARS) FAIL("%s: no variable with valueReference=%u", what, (unsigned)vr[i]);
         char t = dbk_vars[vr[i]].type;
@@ -158,9 +184,9 @@ static int dbk_check_vrs(dbk_instance *in, const dbk_vr vr[], size_t n, char typ
     return DBK_OK;
 }
 
-static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, char type,
+static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, const void *values, char type,
                           const char *what) {
-    if (dbk_check_vrs(in, vr, n, type, what) != DBK_OK) return DBK_ERROR;
+    if (dbk_check_vrs(in, vr, n, values, type, what) != DBK_OK) return DBK_ERROR;
     if (in->core.phase == ST_TERMINATED && !in->core.started)
         FAIL("%s called after fmi2Terminate of a model that never started", what);
     int needs_outputs = 0, needs_stab = 0;
@@ -181,6 +207,8 @@ static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, char type,
 static const char *dbk_settable(const dbk_instance *in, dbk_vr vr) {
     char caus = dbk_vars[vr].causality;
     if (caus == 'o') return "is an output";
+    if (in->core.phase == ST_ERROR) return "cannot be set in the error state (after a failed step: "
+                                           "reset the instance or set an FMU state first)";
     if (in->core.phase == ST_TERMINATED) return "cannot be set after fmi2Terminate";
     if (caus == 'p' && in->core.phase == ST_STEP)
         return "is a fixed parameter: it can be set only before fmi2ExitInitializationMode";
@@ -193,7 +221,7 @@ static const char *dbk_settable(const dbk_instance *in, dbk_vr vr) {
 /* set Reals (inputs and parameters): all checked first, a refused call changes nothing */
 static int dbk_set_reals(dbk_instance *in, const dbk_vr vr[], size_t n, const double value[],
                          const char *what) {
-    if (dbk_check_vrs(in, vr, n, 'R', what) != DBK_OK) return DBK_ERROR;
+    if (dbk_check_vrs(in, vr, n, value, 'R', what) != DBK_OK) return DBK_ERROR;
     for (size_t i = 0; i < n; i++) {
         const char *why = dbk_settable(in, vr[i]);
         if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
@@ -214,8 +242,9 @@ static int dbk_set_reals(dbk_instance *in, const dbk_vr vr[], size_t n, const do
 }
 
 /* may the host set these Integer/Boolean variables now (type: 'I' or 'B')? */
-static int dbk_check_set(dbk_instance *in, const dbk_vr vr[], size_t n, char type, const char *what) {
-    if (dbk_check_vrs(in, vr, n, type, what) != DBK_OK) return DBK_ERROR;
+static int dbk_check_set(dbk_instance *in, const dbk_vr vr[], size_t n, const void *values, char type,
+                         const char *what) {
+    if (dbk_check_vrs(in, vr, n, values, type, what) != DBK_OK) return DBK_ERROR;
     for (size_t i = 0; i < n; i++) {
         const char *why = dbk_settable(in, vr[i]);
         if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
@@ -244,20 +273,36 @@ static int dbk_terminate(dbk_instance *in, const char *what) {
     return DBK_OK;
 }
 
-/* one communication step: the model advanced with the stored inputs, then the outputs */
+/* one communication step: the model advanced with the stored inputs, then the outputs. A
+ * refused step (wrong phase, bad arguments, beyond the work bound) changes nothing; a step
+ * the model fails (or whose outputs are not finite) leaves the instance in ST_ERROR. */
 static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
     if (in->core.phase != ST_STEP)
-        FAIL("%s called in %s (only after the end of initialization mode)", what,
-             dbk_phase_name[in->core.phase]);
+        FAIL("%s called in %s (only after the end of initialization mode%s)", what,
+             dbk_phase_name[in->core.phase], in->core.phase == ST_ERROR
+             ? "; after a failed step reset the instance or set an FMU state first" : "");
     if (!(0.0 < step && step < INFINITY))
         FAIL("communication step size must be finite and > 0, got %s", dbk_repr(step).s);
     if (!isfinite(t)) FAIL("communication point must be finite, got %s", dbk_repr(t).s);
     dbk_core *core = &in->core;
+    const double now = core->model.t;
+    if (fabs(t - now) > DBK_TIME_TOL * fmax(fabs(now), step))
+        FAIL("%s: currentCommunicationPoint %s s is not the FMU's time %s s", what, dbk_repr(t).s,
+             dbk_repr(now).s);
+    core->model.t = t;  /* the host's clock (within the tolerance) */
     char msg[512];
     double F = dbk_clamp(core), Omega = core->reals[DBK_VR_DISC_SPEED];
-    if (dbk_advance(&core->model, step, F, Omega, msg, sizeof msg) != 0)  /* restores its state */
+    int failed = dbk_advance(&core->model, step, F, Omega, msg, sizeof msg);  /* restores its state */
+    if (failed) {
+        core->model.t = now;
+        if (failed == -1) core->phase = ST_ERROR;
         FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(t).s, dbk_repr(step).s, msg);
-    dbk_publish(core);
+    }
+    if (dbk_publish(core) != 0) {
+        core->phase = ST_ERROR;
+        FAIL("do_step at t = %s s, step %s s: " DBK_NONFINITE, dbk_repr(t).s, dbk_repr(step).s,
+             dbk_repr(core->reals[DBK_VR_BRAKE_PRESSURE]).s, dbk_repr(core->reals[DBK_VR_DISC_SPEED]).s);
+    }
     return DBK_OK;
 }
 
@@ -275,12 +320,96 @@ static void dbk_serialize(const dbk_saved *s, unsigned char *bytes) {
     memcpy(bytes + sizeof DBK_GUID, s, sizeof *s);
 }
 
-/* bytes -> *out (checked: this build's GUID, header) */
+static int dbk_all_finite(const double *v, size_t n) {
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}
+
+static int dbk_is_flag(int v) { return v == 0 || v == 1; }
+
+/* A deserialized core is input from outside (a file, a host's checkpoint): every field it
+ * restores is checked (integers in range, doubles finite, the parameters as at set-up, the
+ * store agreeing with the model in step mode), and what can be rebuilt is rebuilt instead of
+ * trusted (the derived matrices, the caches). NULL if it is fine (and rebuilt), else why not. */
+static const char *dbk_validate_core(dbk_core *c, char *msg, size_t n) {
+    if (!(c->phase >= ST_INSTANTIATED && c->phase <= ST_ERROR)) return "the phase is not one of the FMU's";
+    if (!(dbk_is_flag(c->started) && dbk_is_flag(c->dirty) && dbk_is_flag(c->stab_pending)
+          && dbk_is_flag(c->have_stab) && dbk_is_flag(c->warned_negative_pressure)))
+        return "a flag of the instance is neither 0 nor 1";
+    if (c->phase == ST_STEP && !c->started) return "step mode with a model that never started";
+    if (!(isfinite(c->stab_F) && isfinite(c->stab_Omega) && isfinite(c->t_start)))
+        return "a time or an operating point of the instance is not finite";
+    for (int vr = 0; vr < DBK_N_VARS; vr++) {
+        if (!isfinite(c->reals[vr])) {
+            snprintf(msg, n, "the value of %s is not finite", dbk_vars[vr].name);
+            return msg;
+        }
+        char t = dbk_vars[vr].type;
+        int v = c->ints[vr];
+        int ok = t == 'R' ? v == 0 : vr == DBK_VR_N_UNSTABLE ? v >= 0 && v <= 14 : dbk_is_flag(v);
+        if (!ok) {
+            snprintf(msg, n, "the value %d of %s is out of its range", v, dbk_vars[vr].name);
+            return msg;
+        }
+    }
+    dbk_model *m = &c->model;
+    if (!c->started) {  /* no model yet: the next start makes it */
+        memset(m, 0, sizeof *m);
+        return NULL;
+    }
+    double values[DBK_N_PARAMS];
+    memcpy(values, &m->p, sizeof values);
+    char why[512];
+    const char *bad = dbk_check(&m->p, values, dbk_param_names, dbk_param_positive, m->max_step,
+                                DBK_MIN_MAX_STEP, why, sizeof why);
+    if (bad) {
+        snprintf(msg, n, "the model's parameters are refused: %s", bad);
+        return msg;
+    }
+    if (c->phase == ST_STEP) {  /* the store shows the parameters the model uses */
+        for (int i = 0; i < DBK_N_PARAMS; i++)
+            if (c->reals[dbk_param_vr[i]] != values[i]) {
+                snprintf(msg, n, "parameter %s is %s in the store but %s in the model", dbk_param_names[i],
+                         dbk_repr(c->reals[dbk_param_vr[i]]).s, dbk_repr(values[i]).s);
+                return msg;
+            }
+        if (c->reals[DBK_VR_MAX_STEP] != m->max_step) return "max_step differs between the store and the model";
+    }
+    if (!(isfinite(m->t) && dbk_all_finite(m->y, 6) && dbk_all_finite(m->x, 8)))
+        return "the model's time or state is not finite";
+    for (int i = 0; i < 2; i++)
+        if (!(m->modes[i] >= -1 && m->modes[i] <= 1)) {
+            snprintf(msg, n, "the mode %d of lining %d is not -1, 0 or 1", m->modes[i], i + 1);
+            return msg;
+        }
+    if (!(isfinite(m->n_substeps) && m->n_substeps >= 0.0 && isfinite(m->n_events) && m->n_events >= 0.0))
+        return "the model's work counters are not finite numbers >= 0";
+    if (!(dbk_is_flag(m->have_last) && isfinite(m->last_F) && isfinite(m->last_Omega)))
+        return "the model's last inputs are not finite";
+    /* rebuilt, not trusted: what dbk_init derives from the parameters, and every cache */
+    gen_static_mu(&m->p, 0.0, &m->mu_s);
+    m->invR = 1.0 / m->p.R_E;
+    gen_xblock_matrix(&m->p, m->A9);
+    m->have_plan = 0; m->plan_dt = m->plan_max_step = m->plan_h = m->plan_key = 0.0; m->plan_n = 0;
+    m->phi_slot = 0; m->n_memo = 0; m->n_phi = 0; m->next_phi = 0;
+    memset(m->memo, 0, sizeof m->memo); memset(m->phi_key, 0, sizeof m->phi_key);
+    memset(m->phi_cache, 0, sizeof m->phi_cache);
+    m->n_event_log = 0; memset(m->event_t, 0, sizeof m->event_t);
+    m->have_coef = 0; m->coef_mode[0] = m->coef_mode[1] = 0; m->coef_F = m->coef_Omega = 0.0;
+    memset(m->coef, 0, sizeof m->coef);
+    return NULL;
+}
+
+/* bytes -> *out (checked: this build's GUID, header, then every field: dbk_validate_core) */
 static int dbk_deserialize(dbk_instance *in, const unsigned char *bytes, size_t size, dbk_saved *out,
                            const char *what) {
     if (!bytes || size != DBK_SERIALIZED_SIZE || memcmp(bytes, DBK_GUID, sizeof DBK_GUID) != 0)
         FAIL("%s: these %zu bytes are not a state of this FMU build", what, size);
     memcpy(out, bytes + sizeof DBK_GUID, sizeof *out);
     if (!dbk_is_saved(out)) FAIL("%s: not a state of this FMU", what);
+    char msg[768];
+    const char *why = dbk_validate_core(&out->core, msg, sizeof msg);
+    if (why) FAIL("%s: the state is refused: %s", what, why);
     return DBK_OK;
 }

@@ -28,6 +28,9 @@
 #define DBK_N_ROW 25                  /* len(stepper.OUTPUT_NAMES) */
 #define DBK_N_MEMO 8
 #define DBK_N_PHI 4
+/* the most substeps one communication step may take (communicationStepSize / max_step): the
+ * bound on the work of one doStep (docs/limits.md); a longer step is refused, changing nothing */
+#define DBK_MAX_SUBSTEPS 1000000.0
 
 typedef struct {
     dbk_params p;
@@ -87,6 +90,36 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
             return msg;
         }
     }
+    /* finite motion: every mass must be large enough that the stiffness and damping acting
+     * on it give finite rates (k/m [1/s^2], c/m [1/s], Gershgorin row sums of M^-1 K, M^-1 C of
+     * the linearization), and the friction law, 1/R_E and the x-block matrix must be finite */
+    double mck[105];
+    gen_mass_damping_stiffness(p, 0.0, 1.0, mck);
+    double k_rate[7], c_rate[7];
+    for (int i = 0; i < 7; i++) {
+        double kr = 0.0, cr = 0.0;
+        for (int j = 0; j < 7; j++) { kr += fabs(mck[56 + 7 * i + j]); cr += fabs(mck[7 + 7 * i + j]); }
+        k_rate[i] = kr / mck[i]; c_rate[i] = cr / mck[i];
+        if (!(isfinite(k_rate[i]) && isfinite(c_rate[i]))) {
+            snprintf(msg, n, "invalid parameter: no finite motion of %s: the stiffness and damping acting "
+                     "on it over its mass %s = %s kg give the rates k/m = %s 1/s^2, c/m = %s 1/s (the "
+                     "mass is too small or a stiffness or damping too large)", dbk_coordinates[i],
+                     dbk_mass_names[i], dbk_repr(mck[i]).s, dbk_repr(k_rate[i]).s, dbk_repr(c_rate[i]).s);
+            return msg;
+        }
+    }
+    double mu_s, A9[81];
+    gen_static_mu(p, 0.0, &mu_s);
+    gen_xblock_matrix(p, A9);
+    int a9_finite = 1;
+    for (int i = 0; i < 81; i++) a9_finite = a9_finite && isfinite(A9[i]);
+    if (!isfinite(mu_s) || !isfinite(1.0 / p->R_E) || !a9_finite) {
+        snprintf(msg, n, "invalid parameter: no finite motion: %s", !isfinite(mu_s)
+                 ? "the static friction coefficient mu_c + delta_mu overflows"
+                 : !isfinite(1.0 / p->R_E) ? "1/R_E overflows (R_E is too small)"
+                 : "the normal (x) motion's matrix is not finite (A_piston over a mass overflows)");
+        return msg;
+    }
     if (!(max_step > 0.0 && isfinite(max_step))) {
         snprintf(msg, n, "invalid parameter: max_step must be a finite number > 0, got %s", dbk_repr(max_step).s);
         return msg;
@@ -95,6 +128,19 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
         snprintf(msg, n, "invalid parameter: max_step = %s s is below %g s, where RK4 is already "
                  "at rounding level; it would only stall the host", dbk_repr(max_step).s, min_max_step);
         return msg;
+    }
+    /* one RK4 substep of the fastest tangential rate must stay finite: its growth factor
+     * 1 + z + z^2/2 + z^3/6 + z^4/24 at z = max_step (c/m + sqrt(k/m)) (the y-motion) */
+    for (int i = 0; i < 3; i++) {
+        double z = max_step * (c_rate[i] + sqrt(k_rate[i]));
+        double g = 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
+        if (!isfinite(g)) {
+            snprintf(msg, n, "invalid parameter: no finite motion of %s with max_step = %s s: one RK4 "
+                     "substep at its rates c/m = %s 1/s, sqrt(k/m) = %s 1/s overflows (a damping or "
+                     "stiffness too large for its mass)", dbk_coordinates[i], dbk_repr(max_step).s,
+                     dbk_repr(c_rate[i]).s, dbk_repr(sqrt(k_rate[i])).s);
+            return msg;
+        }
     }
     double limit;
     gen_rk4_step_limit(p, 0.0, &limit);
@@ -148,10 +194,14 @@ static void dbk_expm(int n, const double *A, double *E) {
         for (int j = 0; j < n; j++) s += fabs(A[i * n + j]);
         if (i == 0 || s > norm) norm = s;
     }
+    if (!isfinite(norm)) {  /* no transition (the caller refuses the non-finite state) */
+        for (int i = 0; i < n * n; i++) E[i] = NAN;
+        return;
+    }
     int s = 0;
     if (norm > 0.25) {
-        s = (int)ceil(log2(norm / 0.25));
-        if (s < 0) s = 0;
+        double sd = ceil(log2(norm / 0.25));  /* <= 1026 for a finite norm: an int */
+        s = sd > 0.0 ? (int)sd : 0;
     }
     double scale = ldexp(1.0, -s), As[81], term[81];
     for (int i = 0; i < n * n; i++) As[i] = A[i] * scale;
@@ -184,8 +234,12 @@ static void dbk_x_acc(const dbk_model *m, const double *X, double F, double *out
  * as XBlock.stepper is, by dt to 12 significant digits. Hosts pass steps a few ulp apart
  * (differences of time points, up to 4e-12 relative late in a run, which can change the 12th
  * digit): the exact steps seen are remembered with their keys, and a few transitions by key. */
-static void dbk_plan(dbk_model *m, double dt) {
-    if (m->have_plan && m->plan_dt == dt && m->plan_max_step == m->max_step) return;
+static int dbk_plan(dbk_model *m, double dt) {
+    if (m->have_plan && m->plan_dt == dt && m->plan_max_step == m->max_step) return 0;
+    /* the work of one call is bounded: at most DBK_MAX_SUBSTEPS substeps (the double is
+     * checked before it becomes an integer) */
+    double n_sub = ceil(dt / m->max_step - 1e-9);
+    if (!(n_sub <= DBK_MAX_SUBSTEPS)) return -1;
     double key = NAN;
     for (int i = 0; i < m->n_memo; i++)
         if (m->memo[i][0] == dt) { key = m->memo[i][1]; break; }
@@ -212,11 +266,11 @@ static void dbk_plan(dbk_model *m, double dt) {
         m->phi_key[slot] = key;
     }
     m->phi_slot = slot;
-    long n = (long)ceil(dt / m->max_step - 1e-9);
-    if (n < 1) n = 1;
+    long n = n_sub >= 1.0 ? (long)n_sub : 1;
     m->plan_dt = dt; m->plan_max_step = m->max_step; m->plan_n = n; m->plan_h = dt / (double)n;
     m->plan_key = key;
     m->have_plan = 1;
+    return 0;
 }
 
 /* ---------------------------------------------------------------- the y-block */
@@ -386,11 +440,13 @@ static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
     memset(row, 0, sizeof(double) * DBK_N_ROW);
 }
 #else
-/* advance: all states by dt with F and Omega held; 0 fine, else msg (state unchanged) */
+/* advance: all states by dt with F and Omega held; 0 fine, else msg and the state unchanged:
+ * -2 the step is refused (not a finite number > 0, or beyond the work bound), -1 the model
+ * failed (switching did not settle, the state became non-finite) */
 static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *msg, size_t n) {
     if (!(0.0 < dt && dt < INFINITY)) {
         snprintf(msg, n, "communication step must be a finite number > 0, got %s", dbk_repr(dt).s);
-        return -1;
+        return -2;
     }
     /* what a failed step must put back (the caches are functions of the arguments) */
     const double t = m->t, n_sub = m->n_substeps, n_ev = m->n_events;
@@ -404,7 +460,12 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
         memcpy(m->y, y, sizeof y); memcpy(m->x, x, sizeof x); \
         m->modes[0] = modes[0]; m->modes[1] = modes[1]; m->n_event_log = 0; \
         m->have_last = have_last; m->last_F = last_F; m->last_Omega = last_Omega; } while (0)
-    dbk_plan(m, dt);
+    if (dbk_plan(m, dt) != 0) {
+        snprintf(msg, n, "communication step %s s needs more than the %.0f substeps of max_step = %s s "
+                 "one call may take (the bound on the work of one doStep): split it into shorter "
+                 "steps", dbk_repr(dt).s, DBK_MAX_SUBSTEPS, dbk_repr(m->max_step).s);
+        return -2;
+    }
     double X[8];
     const double *phi = m->phi_cache[m->phi_slot];
     for (int r = 0; r < 8; r++) X[r] = dbk_affine(&phi[r * 9], 8, m->x, phi[r * 9 + 8], F);

@@ -82,6 +82,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
     if (in->core.phase != ST_INSTANTIATED)
         FAIL("fmi2SetupExperiment called in %s (only after fmi2Instantiate)", dbk_phase_name[in->core.phase]);
     if (!isfinite(startTime)) FAIL("start time must be finite, got %.17g", startTime);
+    in->core.t_start = startTime;
     return fmi2OK;
 }
 
@@ -113,7 +114,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_get(in, vr, n, 'R', "fmi2GetReal") != fmi2OK) return fmi2Error;
+    if (dbk_get(in, vr, n, value, 'R', "fmi2GetReal") != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < n; i++) value[i] = in->core.reals[vr[i]];
     return fmi2OK;
 }
@@ -121,7 +122,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_get(in, vr, n, 'I', "fmi2GetInteger") != fmi2OK) return fmi2Error;
+    if (dbk_get(in, vr, n, value, 'I', "fmi2GetInteger") != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < n; i++) value[i] = in->core.ints[vr[i]];
     return fmi2OK;
 }
@@ -129,7 +130,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_get(in, vr, n, 'B', "fmi2GetBoolean") != fmi2OK) return fmi2Error;
+    if (dbk_get(in, vr, n, value, 'B', "fmi2GetBoolean") != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < n; i++) value[i] = in->core.ints[vr[i]] ? fmi2True : fmi2False;
     return fmi2OK;
 }
@@ -139,6 +140,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
     if (n == 0) return fmi2OK;
+    if (!vr) FAIL("fmi2GetString: no value references");
     FAIL("variable with valueReference=%u is not of type String", (unsigned)vr[0]);
 }
 
@@ -152,7 +154,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     (void)value;
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_check_vrs(in, vr, n, 'I', "fmi2SetInteger") != fmi2OK) return fmi2Error;
+    if (dbk_check_vrs(in, vr, n, value, 'I', "fmi2SetInteger") != fmi2OK) return fmi2Error;
     if (n > 0) FAIL("%s %s", dbk_vars[vr[0]].name, "is an output");
     return fmi2OK;
 }
@@ -160,7 +162,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (dbk_check_set(in, vr, n, 'B', "fmi2SetBoolean") != DBK_OK) return fmi2Error;
+    if (dbk_check_set(in, vr, n, value, 'B', "fmi2SetBoolean") != DBK_OK) return fmi2Error;
     for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = value[i] ? 1 : 0;
     return fmi2OK;
 }
@@ -170,6 +172,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
     if (n == 0) return fmi2OK;
+    if (!vr) FAIL("fmi2SetString: no value references");
     FAIL("variable with valueReference=%u is not of type String", (unsigned)vr[0]);
 }
 
@@ -276,6 +279,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
     if (!dbk_is_saved(state)) FAIL("fmi2SerializedFMUstateSize: not a state of this FMU");
+    if (!size) FAIL("fmi2SerializedFMUstateSize: no place for the size");
     *size = DBK_SERIALIZED_SIZE;
     return fmi2OK;
 }
@@ -284,7 +288,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
     if (!dbk_is_saved(state)) FAIL("fmi2SerializeFMUstate: not a state of this FMU");
-    if (size < DBK_SERIALIZED_SIZE) FAIL("fmi2SerializeFMUstate: %zu bytes is too small", size);
+    if (!bytes || size < DBK_SERIALIZED_SIZE) FAIL("fmi2SerializeFMUstate: %zu bytes is too small", size);
     dbk_serialize((const dbk_saved *)state, (unsigned char *)bytes);
     return fmi2OK;
 }
@@ -292,6 +296,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
+    if (!state) FAIL("fmi2DeSerializeFMUstate: no place for the state");
     dbk_saved tmp;
     if (dbk_deserialize(in, (const unsigned char *)bytes, size, &tmp, "fmi2DeSerializeFMUstate") != DBK_OK)
         return fmi2Error;

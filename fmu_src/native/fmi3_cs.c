@@ -34,6 +34,7 @@ static fmi3Status dbk3_unsupported(fmi3Instance instance, const char *what) {
 static fmi3Status dbk3_split_time(dbk_instance *in, const fmi3ValueReference vr[], size_t n, size_t nValues,
                                   const char *what, int *has_time) {
     if (nValues != n) FAIL("%s: %zu values for %zu value references (all scalars here)", what, nValues, n);
+    if (n > 0 && !vr) FAIL("%s: no value references", what);
     *has_time = 0;
     for (size_t i = 0; i < n; i++)
         if (vr[i] == DBK_VR_TIME) *has_time = 1;
@@ -124,7 +125,9 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (!isfinite(startTime)) FAIL("start time must be finite, got %s", dbk_repr(startTime).s);
-    return (fmi3Status)dbk_enter_init(in, "fmi3EnterInitializationMode");
+    if (dbk_enter_init(in, "fmi3EnterInitializationMode") != DBK_OK) return fmi3Error;
+    in->core.t_start = startTime;
+    return fmi3OK;
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
@@ -159,14 +162,16 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     if (!in) return fmi3Error;
     int has_time;
     if (dbk3_split_time(in, vr, n, nValues, "fmi3GetFloat64", &has_time) != fmi3OK) return fmi3Error;
+    if (n > 0 && !values) FAIL("fmi3GetFloat64: no values array for %zu value references", n);
     if (!has_time) {
-        if (dbk_get(in, vr, n, 'R', "fmi3GetFloat64") != DBK_OK) return fmi3Error;
+        if (dbk_get(in, vr, n, values, 'R', "fmi3GetFloat64") != DBK_OK) return fmi3Error;
     } else {
         for (size_t i = 0; i < n; i++)  /* one by one: the time is no variable of the store */
-            if (vr[i] != DBK_VR_TIME && dbk_get(in, &vr[i], 1, 'R', "fmi3GetFloat64") != DBK_OK) return fmi3Error;
+            if (vr[i] != DBK_VR_TIME && dbk_get(in, &vr[i], 1, values, 'R', "fmi3GetFloat64") != DBK_OK) return fmi3Error;
     }
     for (size_t i = 0; i < n; i++)
-        values[i] = vr[i] == DBK_VR_TIME ? (in->core.started ? in->core.model.t : 0.0) : in->core.reals[vr[i]];
+        values[i] = vr[i] == DBK_VR_TIME ? (in->core.started ? in->core.model.t : in->core.t_start)
+                                         : in->core.reals[vr[i]];
     return fmi3OK;
 }
 
@@ -175,7 +180,7 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (nValues != n) FAIL("fmi3GetInt32: %zu values for %zu value references", nValues, n);
-    if (dbk_get(in, vr, n, 'I', "fmi3GetInt32") != DBK_OK) return fmi3Error;
+    if (dbk_get(in, vr, n, values, 'I', "fmi3GetInt32") != DBK_OK) return fmi3Error;
     for (size_t i = 0; i < n; i++) values[i] = (fmi3Int32)in->core.ints[vr[i]];
     return fmi3OK;
 }
@@ -185,7 +190,7 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (nValues != n) FAIL("fmi3GetBoolean: %zu values for %zu value references", nValues, n);
-    if (dbk_get(in, vr, n, 'B', "fmi3GetBoolean") != DBK_OK) return fmi3Error;
+    if (dbk_get(in, vr, n, values, 'B', "fmi3GetBoolean") != DBK_OK) return fmi3Error;
     for (size_t i = 0; i < n; i++) values[i] = in->core.ints[vr[i]] ? fmi3True : fmi3False;
     return fmi3OK;
 }
@@ -195,6 +200,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (nValues != n) FAIL("fmi3SetFloat64: %zu values for %zu value references", nValues, n);
+    if (n > 0 && !vr) FAIL("fmi3SetFloat64: no value references");
     for (size_t i = 0; i < n; i++)
         if (vr[i] == DBK_VR_TIME) FAIL("time is the independent variable: it cannot be set");
     return (fmi3Status)dbk_set_reals(in, vr, n, values, "fmi3SetFloat64");
@@ -205,7 +211,7 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
     (void)values; (void)nValues;
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
-    if (dbk_check_vrs(in, vr, n, 'I', "fmi3SetInt32") != DBK_OK) return fmi3Error;
+    if (dbk_check_vrs(in, vr, n, values, 'I', "fmi3SetInt32") != DBK_OK) return fmi3Error;
     if (n > 0) FAIL("%s is an output", dbk_vars[vr[0]].name);
     return fmi3OK;
 }
@@ -215,7 +221,7 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (nValues != n) FAIL("fmi3SetBoolean: %zu values for %zu value references", nValues, n);
-    if (dbk_check_set(in, vr, n, 'B', "fmi3SetBoolean") != DBK_OK) return fmi3Error;
+    if (dbk_check_set(in, vr, n, values, 'B', "fmi3SetBoolean") != DBK_OK) return fmi3Error;
     for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = values[i] ? 1 : 0;
     return fmi3OK;
 }
@@ -231,8 +237,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
     int status = dbk_step(in, currentCommunicationPoint, communicationStepSize, "fmi3DoStep");
-    if (lastSuccessfulTime)
-        *lastSuccessfulTime = currentCommunicationPoint + (status == DBK_OK ? communicationStepSize : 0.0);
+    if (lastSuccessfulTime)  /* the FMU's time: reached by a step, kept by a refused or failed one */
+        *lastSuccessfulTime = in->core.started ? in->core.model.t : currentCommunicationPoint;
     return (fmi3Status)status;
 }
 
@@ -272,6 +278,7 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState state,
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (!dbk_is_saved(state)) FAIL("fmi3SerializedFMUStateSize: not a state of this FMU");
+    if (!size) FAIL("fmi3SerializedFMUStateSize: no place for the size");
     *size = DBK_SERIALIZED_SIZE;
     return fmi3OK;
 }
@@ -280,7 +287,7 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState state, fmi3
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
     if (!dbk_is_saved(state)) FAIL("fmi3SerializeFMUState: not a state of this FMU");
-    if (size < DBK_SERIALIZED_SIZE) FAIL("fmi3SerializeFMUState: %zu bytes is too small", size);
+    if (!bytes || size < DBK_SERIALIZED_SIZE) FAIL("fmi3SerializeFMUState: %zu bytes is too small", size);
     dbk_serialize((const dbk_saved *)state, (unsigned char *)bytes);
     return fmi3OK;
 }
@@ -289,6 +296,7 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte bytes[]
                                    fmi3FMUState *state) {
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
+    if (!state) FAIL("fmi3DeserializeFMUState: no place for the state");
     dbk_saved tmp;
     if (dbk_deserialize(in, (const unsigned char *)bytes, size, &tmp, "fmi3DeserializeFMUState") != DBK_OK)
         return fmi3Error;

@@ -276,6 +276,7 @@ def generate(physics, stepper) -> str:
     out.append("typedef struct {\n" + "".join(f"    double {n};\n" for n in par_names)
                + "} dbk_params;\n")
     out.append(f"#define DBK_N_PARAMS {len(par_names)}\n")
+    out.append(_coordinates_c(physics))
     out.append(_solve_c())
     PA = "const dbk_params *p"
 
@@ -318,6 +319,21 @@ def generate(physics, stepper) -> str:
     out.append(_xblock_c(stepper, S, physics))
     out.append(_rk4_c(stepper, S, physics))
     return "\n".join(out)
+
+
+def _coordinates_c(physics) -> str:
+    """The names of the coordinates (physics.COORDINATES) and of the mass parameter of each
+    (the diagonal of physics.mass_damping_stiffness's M), for the C's messages."""
+    tr = _Trace([])
+    M = rebind(physics).mass_damping_stiffness(Sym("F", tr), Sym("Omega", tr),
+                                               sym_parameters(physics, tr))
+    masses = [m.name.removeprefix("p->") for m in M[0]]
+    if len(masses) != len(physics.COORDINATES) or not all(n.isidentifier() for n in masses):
+        raise RuntimeError(f"the masses of the coordinates are not parameters: {masses}")
+    return ("static const char *const dbk_coordinates[%d] = {%s};\n"
+            "static const char *const dbk_mass_names[%d] = {%s};\n"
+            % (len(masses), ", ".join(f'"{c}"' for c in physics.COORDINATES),
+               len(masses), ", ".join(f'"{n}"' for n in masses)))
 
 
 def _sym_solve(A, b):
