@@ -1,0 +1,332 @@
+/* A deterministic fuzz driver of the native twin (issue 24 section 6), compiled from the FMU's
+ * own sources/ into one program (this file includes fmi2_cs.c, or fmi3_cs.c with -DDBK_FMI3),
+ * for AddressSanitizer and UndefinedBehaviorSanitizer (tests/test_native_hostile.py builds it
+ * with -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all).
+ *
+ * usage: native_fuzz SEED SECONDS [MAX_SEQUENCES [ECHO]]
+ *
+ * Random but type-correct FMI call sequences from a fixed seed (xorshift64*): phases out of
+ * order, valid and invalid value references, NaN/inf/1e308/subnormal/negative values, huge and
+ * negative steps and communication points, FMU states got, set, serialized, then truncated,
+ * oversized, random and bit-flipped before deserializing. A call that returns OK with a
+ * non-finite output, or a call that hangs (SIGALRM), prints the sequence as the C calls that
+ * reproduce it and exits 1. Each sequence starts with "sequence N" on stderr: after a sanitizer
+ * report (which ends the program), run again with MAX_SEQUENCES N+1 and ECHO N to have
+ * sequence N's calls printed on stderr as they are made (the sequences depend on the seed
+ * only). At the end: "sequences N calls M ok K" on stdout, exit 0.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <signal.h>
+#include <time.h>
+#include <unistd.h>
+#ifdef DBK_FMI3
+#include "fmi3_cs.c"
+#else
+#include "fmi2_cs.c"
+#endif
+
+static uint64_t rng_state;
+static uint64_t rnd(void) {
+    rng_state ^= rng_state >> 12; rng_state ^= rng_state << 25; rng_state ^= rng_state >> 27;
+    return rng_state * 2685821657736338717ULL;
+}
+static unsigned pick(unsigned n) { return (unsigned)(rnd() % n); }
+
+/* the log of the current sequence, as C */
+static char seq_log[1 << 16];
+static size_t seq_len;
+static int echo;
+static void say(const char *fmt, ...) {
+    va_list ap;
+    if (echo) { va_start(ap, fmt); vfprintf(stderr, fmt, ap); va_end(ap); }
+    va_start(ap, fmt);
+    if (seq_len < sizeof seq_log - 256) {
+        int k = vsnprintf(seq_log + seq_len, sizeof seq_log - seq_len, fmt, ap);
+        if (k > 0) seq_len += (size_t)k;
+    }
+    va_end(ap);
+}
+static void dump(const char *why) {
+    fprintf(stderr, "FUZZ FAILURE: %s\n--- reproducer (C calls) ---\n%.*s--- end ---\n", why, (int)seq_len, seq_log);
+}
+static void on_alarm(int sig) {
+    (void)sig;
+    const char m[] = "FUZZ FAILURE: a call did not return (hang)\n";
+    ssize_t w = write(2, m, sizeof m - 1);
+    w = write(2, seq_log, seq_len);
+    (void)w;
+    _exit(1);
+}
+
+static double hostile_double(double typical) {
+    static const double odd[] = {0.0, -0.0, 1.0, -1.0, 1e308, -1e308, 4.9e-324, -4.9e-324, 2.2e-308,
+                                 1e-300, 1e300, 1e6, -1e6, 1e-12};
+    switch (pick(8)) {
+    case 0: return NAN;
+    case 1: return pick(2) ? INFINITY : -INFINITY;
+    case 2: case 3: return odd[pick(sizeof odd / sizeof odd[0])];
+    default: return typical * (0.25 + (double)pick(1000) / 500.0);
+    }
+}
+
+static unsigned hostile_vr(void) {
+    unsigned r = pick(20);
+    if (r == 0) return 0xFFFFFFFFu;
+    if (r == 1) return (unsigned)DBK_N_VARS + pick(3);
+    return pick(DBK_N_VARS);
+}
+
+static long calls, oks;
+static void check_finite(int status, const double *v, size_t n, const char *what) {
+    calls++;
+    if (status != 0) return;
+    oks++;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(v[i])) {
+            char m[128];
+            snprintf(m, sizeof m, "%s returned OK with a non-finite value %g (index %zu)", what, v[i], i);
+            dump(m);
+            exit(1);
+        }
+}
+
+#ifndef DBK_FMI3
+static void logger2(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
+    (void)env; (void)name; (void)status; (void)cat; (void)msg;
+}
+#endif
+
+#ifdef DBK_FMI3
+typedef fmi3Instance inst_t;
+static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String cat, fmi3String msg) {
+    (void)env; (void)status; (void)cat; (void)msg;
+}
+#else
+typedef fmi2Component inst_t;
+#endif
+
+static inst_t make(void) {
+#ifdef DBK_FMI3
+    say("c = fmi3InstantiateCoSimulation(\"f\", DBK_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger, NULL);\n");
+    return fmi3InstantiateCoSimulation("f", DBK_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger3, NULL);
+#else
+    static fmi2CallbackFunctions cb;
+    cb.logger = (fmi2CallbackLogger)logger2; cb.allocateMemory = calloc; cb.freeMemory = free;
+    say("c = fmi2Instantiate(\"f\", fmi2CoSimulation, DBK_GUID, \"\", &cb, 0, 0);\n");
+    return fmi2Instantiate("f", fmi2CoSimulation, DBK_GUID, "", &cb, 0, 0);
+#endif
+}
+
+static void one_sequence(void) {
+    seq_len = 0;
+    inst_t c = make();
+    if (!c) { dump("instantiate refused"); exit(1); }
+    void *states[3] = {NULL, NULL, NULL};
+    unsigned char blob[DBK_SERIALIZED_SIZE + 64];
+    int have_blob = 0;
+    double t = 0.0, start = 0.0;
+    unsigned n_calls = 5 + pick(60);
+    for (unsigned k = 0; k < n_calls; k++) {
+        unsigned what = pick(16);
+        int s;
+        if (what == 0) {
+            start = pick(4) ? (double)pick(3) : hostile_double(1.0);
+            t = start;
+#ifdef DBK_FMI3
+            say("fmi3EnterInitializationMode(c, 0, 0, %a, 0, 0);\n", start);
+            s = fmi3EnterInitializationMode(c, 0, 0.0, start, 0, 0.0);
+#else
+            say("fmi2SetupExperiment(c, 0, 0, %a, 0, 0);\n", start);
+            s = fmi2SetupExperiment(c, 0, 0.0, start, 0, 0.0);
+            say("fmi2EnterInitializationMode(c);\n");
+            s = fmi2EnterInitializationMode(c);
+#endif
+            (void)s;
+        } else if (what == 1) {
+#ifdef DBK_FMI3
+            say("fmi3ExitInitializationMode(c);\n");
+            s = fmi3ExitInitializationMode(c);
+#else
+            say("fmi2ExitInitializationMode(c);\n");
+            s = fmi2ExitInitializationMode(c);
+#endif
+            (void)s;
+        } else if (what <= 4) {  /* set Reals */
+            unsigned n = 1 + pick(3), vr[3];
+            double v[3];
+            for (unsigned i = 0; i < n; i++) {
+                vr[i] = hostile_vr();
+                v[i] = hostile_double(vr[i] < DBK_N_VARS && dbk_vars[vr[i]].start != 0.0 ? dbk_vars[vr[i]].start : 1.0);
+                say("{ unsigned vr[] = {%u}; double v[] = {%a}; ", vr[i], v[i]);
+#ifdef DBK_FMI3
+                say("fmi3SetFloat64(c, vr, 1, v, 1); }\n");
+#else
+                say("fmi2SetReal(c, vr, 1, v); }\n");
+#endif
+            }
+#ifdef DBK_FMI3
+            s = fmi3SetFloat64(c, vr, n, v, n);
+#else
+            s = fmi2SetReal(c, vr, n, v);
+#endif
+            (void)s;
+        } else if (what <= 7) {  /* get Reals: OK means finite */
+            unsigned n = 1 + pick(DBK_N_VARS), vr[DBK_N_VARS + 1];
+            double v[DBK_N_VARS + 1];
+            say("{ unsigned vr[] = {");
+            for (unsigned i = 0; i < n; i++) { vr[i] = pick(8) ? pick(DBK_N_VARS) : hostile_vr(); say("%u,", vr[i]); }
+#ifdef DBK_FMI3
+            say("}; double v[%u]; fmi3GetFloat64(c, vr, %u, v, %u); }\n", n, n, n);
+            s = fmi3GetFloat64(c, vr, n, v, n);
+#else
+            say("}; double v[%u]; fmi2GetReal(c, vr, %u, v); }\n", n, n);
+            s = fmi2GetReal(c, vr, n, v);
+#endif
+            check_finite(s, v, n, "get");
+        } else if (what <= 10) {  /* step */
+            static const double steps[] = {1e-4, 1e-4, 1e-3, 2.5e-4, 1e-2, 1.0, 150.0, 1e308, -1e-4, 0.0, 4.9e-324, NAN, INFINITY};
+            double h = steps[pick(sizeof steps / sizeof steps[0])];
+            double at = pick(6) ? t : hostile_double(t == 0.0 ? 1.0 : t);
+#ifdef DBK_FMI3
+            fmi3Boolean e, term, early; fmi3Float64 last;
+            say("{ fmi3Boolean e, term, early; fmi3Float64 last; fmi3DoStep(c, %a, %a, 1, &e, &term, &early, &last); }\n", at, h);
+            s = fmi3DoStep(c, at, h, 1, &e, &term, &early, &last);
+            if (s == 0) t = last;
+#else
+            say("fmi2DoStep(c, %a, %a, 1);\n", at, h);
+            s = fmi2DoStep(c, at, h, 1);
+            if (s == 0) t = at + h;
+#endif
+            calls++;
+        } else if (what == 11) {  /* get / set a state */
+            unsigned i = pick(3);
+            if (pick(2)) {
+#ifdef DBK_FMI3
+                say("fmi3GetFMUState(c, &st[%u]);\n", i);
+                s = fmi3GetFMUState(c, &states[i]);
+#else
+                say("fmi2GetFMUstate(c, &st[%u]);\n", i);
+                s = fmi2GetFMUstate(c, &states[i]);
+#endif
+            } else if (states[i]) {
+#ifdef DBK_FMI3
+                say("fmi3SetFMUState(c, st[%u]);\n", i);
+                s = fmi3SetFMUState(c, states[i]);
+#else
+                say("fmi2SetFMUstate(c, st[%u]);\n", i);
+                s = fmi2SetFMUstate(c, states[i]);
+#endif
+                if (s == 0 && ((dbk_instance *)c)->core.started) t = ((dbk_instance *)c)->core.model.t;
+            }
+        } else if (what == 12) {  /* serialize a state */
+            unsigned i = pick(3);
+            if (states[i]) {
+#ifdef DBK_FMI3
+                say("fmi3SerializeFMUState(c, st[%u], blob, sizeof blob);\n", i);
+                have_blob = fmi3SerializeFMUState(c, states[i], (fmi3Byte *)blob, DBK_SERIALIZED_SIZE) == 0;
+#else
+                say("fmi2SerializeFMUstate(c, st[%u], blob, sizeof blob);\n", i);
+                have_blob = fmi2SerializeFMUstate(c, states[i], (fmi2Byte *)blob, DBK_SERIALIZED_SIZE) == 0;
+#endif
+            }
+        } else if (what == 13 && have_blob) {  /* deserialize a mutated copy */
+            unsigned char m[sizeof blob];
+            memcpy(m, blob, sizeof blob);
+            size_t size = DBK_SERIALIZED_SIZE;
+            unsigned how = pick(6);
+            if (how == 0) size = pick(DBK_SERIALIZED_SIZE);
+            else if (how == 1) size = DBK_SERIALIZED_SIZE + 1 + pick(63);
+            else if (how == 2) for (size_t b = sizeof DBK_GUID + 8; b < DBK_SERIALIZED_SIZE; b++) m[b] = (unsigned char)rnd();
+            else if (how == 3) { unsigned nb = 1 + pick(8); for (unsigned b = 0; b < nb; b++) { size_t at = sizeof DBK_GUID + 8 + pick(DBK_SERIALIZED_SIZE - sizeof DBK_GUID - 8); m[at] ^= (unsigned char)(1u << pick(8)); say("blob[%zu] ^= ...;\n", at); } }
+            else if (how == 4) { size_t at = sizeof DBK_GUID + 8 + 4 * pick((DBK_SERIALIZED_SIZE - sizeof DBK_GUID - 8) / 4); int32_t v = (int32_t)rnd(); memcpy(m + at, &v, 4); say("*(int32_t *)&blob[%zu] = %d;\n", at, (int)v); }
+            unsigned i = pick(3);
+            void *st = NULL;
+            say("fmi%sDeserializeFMUstate(c, blob /* mutated: %u */, %zu, &st);\n",
+#ifdef DBK_FMI3
+                "3", how, size);
+            s = fmi3DeserializeFMUState(c, (const fmi3Byte *)m, size, &st);
+#else
+                "2", how, size);
+            s = fmi2DeSerializeFMUstate(c, (const fmi2Byte *)m, size, &st);
+#endif
+            if (s == 0) {
+#ifdef DBK_FMI3
+                fmi3FreeFMUState(c, &states[i]);
+#else
+                fmi2FreeFMUstate(c, &states[i]);
+#endif
+                states[i] = st;
+            }
+        } else if (what == 14) {
+#ifdef DBK_FMI3
+            say("fmi3Reset(c);\n");
+            s = fmi3Reset(c);
+#else
+            say("fmi2Reset(c);\n");
+            s = fmi2Reset(c);
+#endif
+            t = 0.0;
+            (void)s;
+        } else if (what == 15) {
+            if (pick(4) == 0) {
+#ifdef DBK_FMI3
+                say("fmi3Terminate(c);\n");
+                s = fmi3Terminate(c);
+#else
+                say("fmi2Terminate(c);\n");
+                s = fmi2Terminate(c);
+#endif
+            } else {  /* the integer and boolean outputs and settings */
+                unsigned vr[2] = {hostile_vr(), hostile_vr()};
+#ifdef DBK_FMI3
+                fmi3Int32 iv[2]; fmi3Boolean bv[2] = {1, 0};
+                say("{ unsigned vr[] = {%u, %u}; fmi3Int32 iv[2]; fmi3GetInt32(c, vr, 2, iv, 2); fmi3SetBoolean(c, vr, 2, bv, 2); }\n", vr[0], vr[1]);
+                s = fmi3GetInt32(c, vr, 2, iv, 2);
+                s = fmi3SetBoolean(c, vr, 2, bv, 2);
+#else
+                fmi2Integer iv[2]; fmi2Boolean bv[2] = {1, 0};
+                say("{ unsigned vr[] = {%u, %u}; fmi2Integer iv[2]; fmi2GetInteger(c, vr, 2, iv); fmi2SetBoolean(c, vr, 2, bv); }\n", vr[0], vr[1]);
+                s = fmi2GetInteger(c, vr, 2, iv);
+                s = fmi2SetBoolean(c, vr, 2, bv);
+#endif
+                (void)s;
+            }
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+#ifdef DBK_FMI3
+        fmi3FreeFMUState(c, &states[i]);
+#else
+        fmi2FreeFMUstate(c, &states[i]);
+#endif
+    }
+#ifdef DBK_FMI3
+    fmi3FreeInstance(c);
+#else
+    fmi2FreeInstance(c);
+#endif
+}
+
+int main(int argc, char **argv) {
+    if (argc < 3) { fprintf(stderr, "usage: native_fuzz SEED SECONDS [MAX_SEQUENCES]\n"); return 2; }
+    rng_state = strtoull(argv[1], NULL, 10) * 0x9E3779B97F4A7C15ULL + 1;
+    double seconds = strtod(argv[2], NULL);
+    long max_seq = argc > 3 ? strtol(argv[3], NULL, 10) : -1;
+    long echo_at = argc > 4 ? strtol(argv[4], NULL, 10) : -1;
+    signal(SIGALRM, on_alarm);
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    long n = 0;
+    for (;; n++) {
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        if ((double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec) > seconds) break;
+        if (max_seq >= 0 && n >= max_seq) break;
+        fprintf(stderr, "sequence %ld\n", n);
+        echo = n == echo_at;
+        alarm(20);
+        one_sequence();
+        alarm(0);
+    }
+    printf("sequences %ld calls %ld ok %ld\n", n, calls, oks);
+    return 0;
+}
