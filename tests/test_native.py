@@ -420,12 +420,12 @@ def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(build, native_fmu,
     check_refusals(path, BAD_SETS, BAD_PARAMETERS, BAD_STEPS)
 
 
-def _run(f, vr, steps, refuse=None):
+def _run(f, vr, steps, refuse=None, t0=0.0):
     out = []
     for k in range(steps):
         if refuse is not None and k % 7 == 3:
             refuse(k)
-        f.doStep(k * 1e-4, 1e-4)
+        f.doStep(t0 + k * 1e-4, 1e-4)
         out.append(f.getReal([vr[n] for n in ACC + ["y1", "v_y1"]]) + f.getInteger([vr["stuck1"]]))
     return out
 
@@ -474,16 +474,16 @@ def test_twin_rollback_and_serialized_state_repeat_a_run_bit_for_bit(native_fmu)
     _run(f, vr, 10)  # saved while a lining sticks
     state = f.getFMUstate()
     blob = f.serializeFMUstate(state)
-    first = _run(f, vr, 1500)
+    first = _run(f, vr, 1500, t0=1e-3)  # the communication points go on from the state's time
     f.setFMUstate(state)
-    assert _run(f, vr, 1500) == first
+    assert _run(f, vr, 1500, t0=1e-3) == first
     f.freeFMUstate(state)
     other = _instance(native_fmu)
     g, _ = _started(other)
     restored = g.deSerializeFMUstate(blob)
     g.setFMUstate(restored)
     g.freeFMUstate(restored)
-    assert _run(g, other.vr, 1500) == first
+    assert _run(g, other.vr, 1500, t0=1e-3) == first
     assert any(row[-1] == 1 for row in first)  # a lining stuck in the repeated part
     bad = bytearray(blob)
     bad[3] ^= 0xFF  # another build's (another GUID's) state is refused
