@@ -4,6 +4,8 @@
  * with -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all).
  *
  * usage: native_fuzz SEED SECONDS [MAX_SEQUENCES [ECHO]]
+ *        native_fuzz --conversions   (the model's double -> integer conversions at hostile
+ *                                     doubles, called directly: UBSan reports any unchecked one)
  *
  * Random but type-correct FMI call sequences from a fixed seed (xorshift64*): phases out of
  * order, valid and invalid value references, NaN/inf/1e308/subnormal/negative values, huge and
@@ -16,6 +18,7 @@
  * only). At the end: "sequences N calls M ok K" on stdout, exit 0.
  */
 #define _POSIX_C_SOURCE 200809L
+#include <float.h>
 #include <signal.h>
 #include <time.h>
 #include <unistd.h>
@@ -307,7 +310,34 @@ static void one_sequence(void) {
 #endif
 }
 
+/* dbk_expm and dbk_plan at steps and matrices no host should pass: they must return (an error
+ * or NaN) without converting a double that does not fit to an integer */
+static int conversions(void) {
+    static dbk_model m;
+    double A[81], E[81];
+    const double odd[] = {INFINITY, -INFINITY, NAN, 1e308, DBL_MAX, 4.9e-324};
+    for (size_t i = 0; i < sizeof odd / sizeof odd[0]; i++) {
+        for (int j = 0; j < 81; j++) A[j] = j % 10 == 0 ? odd[i] : 1.0;
+        dbk_expm(9, A, E);
+        printf("expm(%g): E[0] = %g\n", odd[i], E[0]);
+    }
+    dbk_params p;
+    memset(&p, 0, sizeof p);
+    const double steps[] = {1e308, DBL_MAX, INFINITY, NAN, 1e12, -1e308};
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+        memset(&m, 0, sizeof m);
+        for (int j = 0; j < 81; j++) m.A9[j] = 1e3;
+        m.max_step = 1e-7;
+        dbk_plan(&m, steps[i]);  /* (an int in the fixed sources, void before) */
+        printf("plan(%g): %ld substeps\n", steps[i], (long)m.plan_n);
+        char msg[256];
+        printf("advance(%g) = %d\n", steps[i], dbk_advance(&m, steps[i], 0.0, 0.0, msg, sizeof msg));
+    }
+    return 0;
+}
+
 int main(int argc, char **argv) {
+    if (argc == 2 && strcmp(argv[1], "--conversions") == 0) return conversions();
     if (argc < 3) { fprintf(stderr, "usage: native_fuzz SEED SECONDS [MAX_SEQUENCES]\n"); return 2; }
     rng_state = strtoull(argv[1], NULL, 10) * 0x9E3779B97F4A7C15ULL + 1;
     double seconds = strtod(argv[2], NULL);

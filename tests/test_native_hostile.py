@@ -399,7 +399,9 @@ FUZZ_SECONDS = 10.0  # per build: about 20 s in all
 
 def _fuzz_driver(fmu, folder: Path) -> Path:
     """tests/native_fuzz.c compiled with the FMU's sources/ under ASan and UBSan (skip where the
-    compiler has no sanitizers)."""
+    compiler has no sanitizers); compiled once per build."""
+    if fmu.get("fuzz_exe"):
+        return fmu["fuzz_exe"]
     exe = folder / f"native_fuzz{fmu['version']}"
     cmd = [native_build.compiler(), "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
            "-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all",
@@ -410,7 +412,20 @@ def _fuzz_driver(fmu, folder: Path) -> Path:
     if proc.returncode != 0 and "sanitize" in proc.stderr and "native_fuzz.c" not in proc.stderr:
         pytest.skip(f"the C compiler has no AddressSanitizer/UBSan: {proc.stderr[-300:]}")
     assert proc.returncode == 0, proc.stderr
+    fmu["fuzz_exe"] = exe
     return exe
+
+
+def test_no_unchecked_double_becomes_an_integer_in_the_models_stepping(fmu2, tmp_path):
+    """dbk_expm at matrices with inf, NaN, 1e308 and DBL_MAX entries and dbk_plan / dbk_advance at
+    steps of 1e308, DBL_MAX, inf, NaN and 1e12 s (with max_step 1e-7 s), called directly in the
+    sources/ compiled with UBSan (-fsanitize=float-cast-overflow): they return, refusing or with
+    NaN, and convert no double that does not fit to an integer (before: inf to int in dbk_expm
+    and to long in dbk_plan)."""
+    exe = _fuzz_driver(fmu2, tmp_path)
+    proc = subprocess.run([str(exe), "--conversions"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "runtime error" not in proc.stderr, proc.stderr[-3000:]
+    assert "advance(inf) = -2" in proc.stdout and "advance(1e+308) = -2" in proc.stdout
 
 
 def test_random_call_sequences_from_a_fixed_seed_find_no_crash_no_ub_no_ok_with_non_finite(fmu, tmp_path):

@@ -200,7 +200,8 @@ static void dbk_expm(int n, const double *A, double *E) {
     }
     int s = 0;
     if (norm > 0.25) {
-        double sd = ceil(log2(norm / 0.25));  /* <= 1026 for a finite norm: an int */
+        double q = norm / 0.25;  /* inf only for a norm above DBL_MAX / 4: then log2 4 norm */
+        double sd = isfinite(q) ? ceil(log2(q)) : ceil(log2(norm) + 2.0);  /* <= 1026: an int */
         s = sd > 0.0 ? (int)sd : 0;
     }
     double scale = ldexp(1.0, -s), As[81], term[81];
