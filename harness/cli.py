@@ -197,6 +197,9 @@ def main(argv=None) -> int:
         staging.commit(getattr(args, "_stages", ()), args.verb, record=run_record(args, argv))
         return code
     except UsageError as exc:
+        # an earlier run's verdict must not outlive a run that gives none (validate's junit.xml
+        # and validation.json), also when the input is refused before the verb starts
+        _remove_stale_results(argv)
         print(f"{what}: error: {exc}", file=sys.stderr)
         if debug:
             traceback.print_exc()

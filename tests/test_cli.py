@@ -231,15 +231,16 @@ def test_a_csv_in_the_wrong_unit_is_refused_naming_the_fix(tmp_path):
 
 # --------------------------------------------------------------------------- runs that cannot fit
 
-def test_a_run_too_large_to_hold_is_refused_before_it_starts(fmu_path, capsys):
+def test_a_run_too_large_to_hold_is_refused_before_it_starts(fmu_path, capsys, tmp_path):
     argv = ["history", "--fmu", str(fmu_path), "--force", "500", "--rpm", "100",
             "--stop-time", "1e6", "--output-interval", "1e-6"]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "1e+12 time points" in err and "GiB" in err and "--max-rows" in err
     assert main(argv[:-4] + ["--stop-time", "0.01", "--output-interval", "1e-4", "--max-rows",
-                             "50", "--output-dir", "/nonexistent-parent/x"]) == 2
+                             "50", "--output-dir", str(tmp_path / "x")]) == 2
     assert "101 time points" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # refused before anything was created
 
 
 def test_the_python_api_refuses_it_too(fmu_path):

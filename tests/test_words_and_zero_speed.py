@@ -274,6 +274,8 @@ def test_drag_prints_no_nan_for_a_drag_without_vibration(tmp_path, capsys, monke
     from harness.analysis import braking
     from harness.cli import main
     from harness.commands import drag
+    from harness.presentation import stop_and_drag
+    from harness.simulation import fmu as fmu_module
 
     def sweep(runner, pressure, rpms, duration, output_interval, p, settings):
         pts = [_drag_point(r, float("nan")) for r in rpms]
@@ -283,9 +285,10 @@ def test_drag_prints_no_nan_for_a_drag_without_vibration(tmp_path, capsys, monke
                                  critical_rpm=braking.critical_speed(F, p=p), params=p)
 
     monkeypatch.setattr(braking, "run_drag_sweep", sweep)
-    monkeypatch.setattr(drag, "FMURunner", lambda fmu: contextlib.nullcontext())
+    # the verb imports its work when it runs (start-up stays light): patched where it lives
+    monkeypatch.setattr(fmu_module, "FMURunner", lambda fmu: contextlib.nullcontext())
     monkeypatch.setattr(drag.options, "fmu_path", lambda args: tmp_path / "x.fmu")
-    monkeypatch.setattr(drag.stop_and_drag, "write_drag_files", lambda s, out: [])
+    monkeypatch.setattr(stop_and_drag, "write_drag_files", lambda s, out: [])
     assert main(["drag", "--pressure", "0.5", "--speeds", "50,100",
                  "--output-dir", str(tmp_path / "d")]) == 0
     out = capsys.readouterr().out

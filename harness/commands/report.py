@@ -126,9 +126,13 @@ def sensitivity_lines(p, F: float = 1000.0, rpm: float = 150.0, n_top: int = 6) 
     lines = ["## What moves the boundary: sensitivities", "",
              f"At {F:g} N and {rpm:g} rpm (the paper's unstable case) the least stable eigenvalue "
              f"has real part {s.growth_rate:+.4g} 1/s at {s.frequency:.1f} Hz; "
-             f"{critical_force_words(s.critical_force)} at this speed, "
-             f"{critical_speed_words(s.critical_speed, F, p)} at this force. The largest "
-             "first-order effects of the parameters "
+             + (f"the critical force at this speed is {s.critical_force:.1f} N"
+                if math.isfinite(s.critical_force) and s.critical_force > 0 else
+                f"at this speed: {critical_force_words(s.critical_force)}")
+             + (f" and the critical speed at this force {s.critical_speed:.1f} rpm"
+                if math.isfinite(s.critical_speed) and s.critical_speed > 0 else
+                f"; at this force: {critical_speed_words(s.critical_speed, F, p)}")
+             + ". The largest first-order effects of the parameters "
              "(analytic, `discbrake sensitivity`), ranked by the critical force's elasticity "
              "(% per %; a positive one raises the force at which squeal begins):", ""]
     rows = [[f"`{n}`", _g(g, 4), _g(ef, 3), _g(ev, 3)] for _, n, _, _, g, ef, ev, _ in
