@@ -526,7 +526,9 @@ def test_harness_verbs_run_the_twin_as_they_run_the_pythonfmu_fmu(native_fmu, fm
                               capture_output=True, text=True, cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr[-2000:]
         lines[build] = proc.stdout.strip().splitlines()
-    assert len(lines["native"]) == 3 and lines["native"] == lines["pythonfmu"]
+    for build in lines:  # the first line names the brake (the paper's) and the build
+        assert lines[build][0].startswith("brake: the paper's"), lines[build][0]
+    assert len(lines["native"]) == 4 and lines["native"][1:] == lines["pythonfmu"][1:]
     for verb in (["stop"], ["vehicle", "--stop-time", "0.5"]):
         proc = subprocess.run([sys.executable, "-m", "harness", *verb, "--no-progress", "--fmu",
                                str(native_fmu), "--output-dir", str(tmp_path / verb[0])],
