@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from typing import Dict, List, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from discbrake7dof.physics import RPM, Parameters
 
@@ -131,6 +130,8 @@ def critical_force(rpm: float, level: int = 2, *, p: Parameters,
     from 1000 N (at most F_max). 0.0 if the count is reached at F = 0 already,
     math.inf if it is not reached by F_max (see the module docstring).
     """
+    from scipy.optimize import brentq
+
     f = lambda F: ordered_real_part(F, rpm, level, p=p)
     if f(0.0) >= 0.0:
         return 0.0
@@ -151,6 +152,8 @@ def critical_speed(F: float, level: int = 2, *, p: Parameters,
     vanishing speed (stable at every speed), math.inf if it is still reached at rpm_max
     (see the module docstring).
     """
+    from scipy.optimize import brentq
+
     f = lambda v: ordered_real_part(F, v, level, p=p)
     if f(0.0) <= 0.0:
         return 0.0
@@ -170,15 +173,229 @@ class BoundaryCurve:
 
 
 def force_boundary(speeds: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> BoundaryCurve:
-    """Critical clamp force [N] vs disc speed [rpm] for each count level."""
+    """Critical clamp force [N] vs disc speed [rpm] for each count level (critical_force's
+    values, through the friction-slope family where it holds: SlopeFamily)."""
     v = np.asarray(speeds, dtype=float)
-    return BoundaryCurve("rpm", v, {k: np.array([critical_force(x, k, p=p) for x in v]) for k in levels}, p)
+    fam = SlopeFamily.of(p)
+    if fam is None:
+        crit = {k: np.array([critical_force(x, k, p=p) for x in v]) for k in levels}
+    else:
+        crit = {k: np.array([fam.critical_force(x, k) for x in v]) for k in levels}
+    return BoundaryCurve("rpm", v, crit, p)
 
 
 def speed_boundary(forces: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> BoundaryCurve:
-    """Critical disc speed [rpm] vs clamp force [N] for each count level."""
+    """Critical disc speed [rpm] vs clamp force [N] for each count level (critical_speed's
+    values, through the friction-slope family where it holds: SlopeFamily)."""
     f = np.asarray(forces, dtype=float)
-    return BoundaryCurve("F", f, {k: np.array([critical_speed(x, k, p=p) for x in f]) for k in levels}, p)
+    fam = SlopeFamily.of(p)
+    if fam is None:
+        crit = {k: np.array([critical_speed(x, k, p=p) for x in f]) for k in levels}
+    else:
+        crit = {k: fam.critical_speeds(f, k) for k in levels}
+    return BoundaryCurve("F", f, crit, p)
+
+
+def critical_forces(speeds: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> Dict[int, List[float]]:
+    """{level: [critical_force(rpm, level) for rpm in speeds]} [N], through SlopeFamily where it
+    holds (many speeds of one brake: the boundary's cost is one family, not a brentq each)."""
+    return {k: list(map(float, force_boundary(speeds, (k,), p=p).critical[k])) for k in levels}
+
+
+# --------------------------------------------------------------------------- the fast path
+
+def bisect(f, a: float, b: float, *, xtol: float, rtol: float, size: int = 1) -> np.ndarray:
+    """Roots of `size` functions at once by bisection: f(x) maps an array x (one value per
+    function) to their values, each <= 0 at a and > 0 at b (a < b). Each root to within
+    xtol + rtol |x| (brentq's tolerance), at most 200 halvings."""
+    lo, hi = np.full(size, float(a)), np.full(size, float(b))
+    for _ in range(200):
+        if np.all(hi - lo <= xtol + rtol * np.maximum(np.abs(lo), np.abs(hi))):
+            break
+        mid = 0.5 * (lo + hi)
+        up = np.asarray(f(mid)) > 0.0
+        hi, lo = np.where(up, mid, hi), np.where(up, lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _effective_omega(rpm: float, p: Parameters) -> float:
+    """The disc speed [rad/s] the linearization is taken at for rpm (linear.eigenvalues: the
+    limit Omega -> 0+ at 0 for delta < 1)."""
+    Omega = float(rpm) * RPM
+    if Omega == 0.0 and p.delta < 1.0:
+        Omega = linear.ZERO_SPEED_LIMIT * p.omega_s
+    return Omega
+
+
+class SlopeFamily:
+    """The sliding linearization as a function of the friction slope alone.
+
+    Eqs. 10-12: the clamp force F [N] and the disc speed Omega [rad/s] enter the Jacobian
+    only through the friction slope n = physics.negative_damping(F, Omega) [N.s/m]
+    (F Delta mu mu'(s) / R_E, folded into the linings' tangential damping), so
+    A(F, Omega) = A0 + n E. This is not assumed: ``of`` builds A0 and E from
+    physics.jacobian and checks the identity at operating points across the range (else
+    None: the callers then take the direct path). The level-th largest real part is then
+    one function h_level(n), and the boundary of every speed and force is the one root n*
+    of it: critical_force(rpm) = n* / n(1 N, rpm), critical_speed(F) the speed where
+    n(F, rpm) = n*. That holds where h_level changes sign once, from <= 0 to > 0, over the
+    slopes a search reaches (h is scanned densely, PER_DECADE points a decade, on [0, n_top],
+    n_top the slope at F_MAX and the slope's largest speed), which is
+    where the direct path's brentq on each bracket finds that same root: a query whose
+    search reaches a second sign change (level 6 turns stable again at slopes of ~1e4 N.s/m,
+    clamp forces ~1e5 N) takes the direct path. The 0 / inf conventions are evaluated as
+    the direct path does, on h at the bracket ends.
+    """
+
+    #: points per decade of the slope scan
+    PER_DECADE = 24
+    #: relative tolerance of the identity check
+    IDENTITY_RTOL = 1e-12
+
+    def __init__(self, p: Parameters, A0: np.ndarray, E: np.ndarray, n_top: float):
+        self.p, self.A0, self.E, self.n_top = p, A0, E, n_top
+        self.roots: Dict[int, float] = {}
+
+    _cache: Dict[Parameters, "SlopeFamily | None"] = {}
+
+    @classmethod
+    def of(cls, p: Parameters) -> "SlopeFamily | None":
+        """The family of brake p (cached per parameter set), or None where the identity or
+        the single crossing does not hold."""
+        try:
+            return cls._cache[p]
+        except KeyError:
+            pass
+        except TypeError:  # an unhashable parameter set: build it each time
+            return cls._build(p)
+        fam = cls._cache[p] = cls._build(p)
+        if len(cls._cache) > 64:
+            cls._cache.pop(next(iter(cls._cache)))
+        return fam
+
+    @classmethod
+    def _build(cls, p: Parameters) -> "SlopeFamily | None":
+        from discbrake7dof import physics
+
+        def J(F, rpm):
+            return np.array(physics.jacobian(float(F), _effective_omega(rpm, p), p))
+
+        def slope(F, rpm):
+            return physics.negative_damping(float(F), _effective_omega(rpm, p), p)
+
+        n_ref = slope(1000.0, 150.0)
+        if not (math.isfinite(n_ref) and n_ref > 0.0):
+            return None
+        A0 = J(0.0, 150.0)
+        E = (J(1000.0, 150.0) - A0) / n_ref
+        # the speeds and forces the searches reach: the slope's largest value over them
+        rpms = np.concatenate([[0.0], np.geomspace(1e-6, RPM_MAX, 400)])
+        g = np.array([slope(1.0, v) for v in rpms])
+        if not np.all(np.isfinite(g)):
+            return None
+        n_top = F_MAX * float(g.max())
+        for F, rpm in ((0.0, 0.0), (1.0, 0.0), (F_MAX, 0.0), (500.0, 25.0), (1e4, 1e3),
+                       (1.0, RPM_MAX), (3e3, 7.5), (F_MAX, float(rpms[int(np.argmax(g))]))):
+            A = J(F, rpm)
+            if not np.allclose(A, A0 + slope(F, rpm) * E, rtol=cls.IDENTITY_RTOL,
+                               atol=cls.IDENTITY_RTOL * float(np.abs(A).max())):
+                return None
+        fam = cls(p, A0, E, n_top)
+        fam._scan()
+        return fam
+
+    def real_parts(self, n) -> np.ndarray:
+        """Real parts [1/s] of the eigenvalues at slopes n [N.s/m], each row sorted largest
+        first (one stacked eigvals call)."""
+        n = np.atleast_1d(np.asarray(n, dtype=float))
+        lam = np.linalg.eigvals(self.A0[None, :, :] + n[:, None, None] * self.E[None, :, :])
+        return -np.sort(-lam.real, axis=1)
+
+    def h(self, n: float, level: int) -> float:
+        """The level-th largest real part [1/s] at slope n (ordered_real_part's value)."""
+        return float(self.real_parts([n])[0, level - 1])
+
+    def _scan(self) -> None:
+        """Each level's crossings of h over [0, n_top]: roots[level] = (h(0) > 0, the first
+        root n* [N.s/m] (math.inf if none), the slope below which it is the only one: the
+        last scanned slope before the next sign change, math.inf if none)."""
+        decades = max(1, int(math.ceil(math.log10(self.n_top) + 12)))
+        n = np.concatenate([[0.0], np.geomspace(self.n_top * 1e-12, self.n_top,
+                                                decades * self.PER_DECADE)])
+        re = self.real_parts(n)
+        for level in (2, 4, 6):
+            h = re[:, level - 1]
+            zero = np.flatnonzero(h == 0.0)
+            pos = h > 0.0
+            flips = list(np.flatnonzero(pos[1:] != pos[:-1]))
+            limit = float(n[zero[0]]) if zero.size else math.inf
+            if pos[0]:
+                root = 0.0
+                if flips:
+                    limit = min(limit, float(n[flips[0]]))
+            elif flips:
+                a, b = float(n[flips[0]]), float(n[flips[0] + 1])
+                root = float(bisect(lambda x: self.real_parts(x)[:, level - 1], a, b,
+                                    xtol=1e-15 * b, rtol=1e-15)[0])
+                if len(flips) > 1:
+                    limit = min(limit, float(n[flips[1]]))
+            else:
+                root = math.inf
+            self.roots[level] = (bool(pos[0]), root, limit)
+
+    def critical_force(self, rpm: float, level: int = 2) -> float:
+        """critical_force(rpm, level) [N] (its conventions: 0.0, math.inf): the direct path's
+        answer where the slopes its search reaches hold the one root only, else the direct
+        path itself."""
+        pos0, r, limit = self.roots[level]
+        if pos0:           # h(0) > 0: reached at F = 0
+            return 0.0
+        g = float(self._slope(1.0, rpm))
+        if r == math.inf or g * F_MAX <= r:  # not reached by F_max: h(F_max g) <= 0
+            if g * F_MAX < limit:
+                return math.inf
+        elif max(1000.0 * g, 2.0 * r) < limit:   # the doubled bracket's top is below the next root
+            return r / g
+        return critical_force(rpm, level, p=self.p)
+
+    def critical_speed(self, F: float, level: int = 2) -> float:
+        """critical_speed(F, level) [rpm] (its conventions: 0.0, math.inf), as critical_force:
+        the direct path where the slopes reached hold more than the one root."""
+        return float(self.critical_speeds([F], level)[0])
+
+    def critical_speeds(self, forces, level: int = 2) -> np.ndarray:
+        """critical_speed(F, level) [rpm] for every clamp force F [N] of forces: the ends by
+        the direct path's rules, the roots n(F, rpm) = n* by one bisection of them all."""
+        forces = np.asarray(forces, dtype=float)
+        out = np.empty(forces.size)
+        pos0, r, limit = self.roots[level]
+        g0, g_end = self._slope(1.0, 0.0), self._slope(1.0, RPM_MAX)
+        inner = []
+        for i, F in enumerate(forces):
+            if not (0.0 <= F <= F_MAX and F * self.n_top / F_MAX < limit):
+                out[i] = critical_speed(float(F), level, p=self.p)
+            elif pos0:                # unstable at every slope reached: still so at rpm_max
+                out[i] = math.inf
+            elif not F * g0 > r:      # h(F g(0)) <= 0
+                out[i] = 0.0
+            elif F * g_end > r:       # h(F g(rpm_max)) > 0
+                out[i] = math.inf
+            else:
+                inner.append(i)
+        if inner:
+            Fi = forces[inner]
+            # the slope falls through n* from above: n* - n(F, rpm) rises through 0
+            out[inner] = bisect(lambda v: r - Fi[:len(v)] * self._slopes(v), 0.0, RPM_MAX,
+                                xtol=1e-9, rtol=1e-13, size=len(inner))
+        return out
+
+    def _slopes(self, rpms) -> np.ndarray:
+        return np.array([self._slope(1.0, float(v)) for v in rpms])
+
+    def _slope(self, F: float, rpm: float) -> float:
+        from discbrake7dof import physics
+
+        return physics.negative_damping(float(F), _effective_omega(rpm, self.p), self.p)
 
 
 def boundary_curves(forces: Sequence[float], speeds: Sequence[float], p: Parameters,
@@ -228,7 +445,8 @@ def compare_table3(p: Parameters) -> Table3Comparison:
             a, b = int(paper[i, j]), int(grid.n_unstable[i, j])
             if a != b:
                 level = max(a, b)
-                fc = critical_force(v, level, p=p)
+                fam = SlopeFamily.of(p)
+                fc = critical_force(v, level, p=p) if fam is None else fam.critical_force(v, level)
                 margin = (f - fc) / fc if 0.0 < fc < math.inf else float("nan")
                 diffs.append(CellDifference(v, f, a, b, float(grid.growth_rate[i, j]), level, fc,
                                             margin))

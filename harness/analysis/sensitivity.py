@@ -242,8 +242,12 @@ def at_point(F: float, rpm: float, p: Parameters, pressure_held: bool = False,
     deriv = {n: d[n] for n in NAMES}
     if pressure_held:
         deriv["A_piston"] += d[LOAD]
-    Fc = boundary.critical_force(rpm, level=level, p=p)
-    vc = critical_speed(F, p, level)
+    fam = boundary.SlopeFamily.of(p)   # the direct path's values without a brentq each
+    if fam is None:
+        Fc, vc = boundary.critical_force(rpm, level=level, p=p), critical_speed(F, p, level)
+    else:
+        Fc = fam.critical_force(rpm, level)
+        vc = math.nan if p.delta < 1.0 else fam.critical_speed(F, level)
     ef = critical_force_elasticities(rpm, p, level, Fc)
     ev = critical_speed_elasticities(F, p, level, vc, pressure_held)
     ep = {n: ef[n] - (1.0 if n == "A_piston" else 0.0) for n in NAMES}

@@ -84,9 +84,10 @@ def _main(args) -> int:
     files += [tables.write_boundary_csv(fb, out / "boundary_force_vs_speed.csv"),
               tables.write_boundary_csv(sb, out / "boundary_speed_vs_force.csv"),
               plots.plot_boundary(fb, grid, out / "boundary.png", sb)]
-    for v in speeds:
+    crit = boundary.critical_forces(speeds, (2, 4, 6), p=p)
+    for i, v in enumerate(speeds):
         print(f"  critical force at {v:7.2f} rpm: " + ", ".join(
-            _critical_force_text(k, boundary.critical_force(v, k, p=p)) for k in (2, 4, 6)))
+            _critical_force_text(k, crit[k][i]) for k in (2, 4, 6)))
 
     rc = 0
     if args.time_domain:

@@ -125,7 +125,14 @@ def plot_tornado(s: Sensitivity, path, n_top: int = 12) -> Path:
     # lower critical speed; stabilizing bars blue, destabilizing red
     panels = [("growth rate: d Re λ / d ln p [1/s]", s.derivatives, -1), load + (1,),
               ("critical speed: d ln v_crit / d ln p [-]", s.elasticities["critical_speed"], -1)]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 0.45 * len(names) + 1.8), sharey=True)
+    w, h = 12.0, 0.45 * len(names) + 1.8
+    fig, axes = plt.subplots(1, 3, figsize=(w, h), sharey=True)
+    # a fixed layout [in] (no tight_layout: it draws the figure once more to measure it):
+    # the parameter names (8 characters at most) left, the suptitle and panel titles above,
+    # the tick labels and the colour note below; 0.25 in between the panels
+    left, right, top, bottom, gap = 0.95, 0.15, 0.65, 0.5, 0.25
+    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
+                        wspace=gap / ((w - left - right - 2 * gap) / 3))
     y = np.arange(len(names))
     for ax, (title, vals, good) in zip(axes, panels):
         v = np.array([vals[n] for n in names], dtype=float)
@@ -145,8 +152,8 @@ def plot_tornado(s: Sensitivity, path, n_top: int = 12) -> Path:
     vc = (f"v_crit {s.critical_speed:.4g} rpm" if _critical(s.critical_speed) is not None
           else "no critical speed")
     fig.suptitle(f"Sensitivities at {s.F:g} N, {s.rpm:g} rpm (growth rate {s.growth_rate:+.3g} 1/s, "
-                 f"{fc}, {vc})", fontsize=10)
-    return figures.save(fig, path)
+                 f"{fc}, {vc})", fontsize=10, y=1 - 0.1 / h, va="top")
+    return figures.save(fig, path, layout=False)
 
 
 def summary_lines(s: Sensitivity, n_top: int = 8) -> list:

@@ -102,7 +102,12 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
     Critical values at the ends of their range (0 or inf: boundary.critical_force) are
     not drawn."""
     plt = figures.pyplot()
-    fig, ax = plt.subplots(figsize=(7, 5.2))
+    # a fixed layout [in] (no tight_layout: it draws the figure once more to measure it):
+    # room left for the force ticks and label, right for the pressure scale, above for the
+    # title and the speed scale, below for the speed label and the legend under the axes
+    w, h, left, right, top, bottom = 7.0, 5.2, 0.85, 0.55, 0.7, 1.1
+    fig = plt.figure(figsize=(w, h))
+    ax = fig.add_axes([left / w, bottom / h, (w - left - right) / w, (h - top - bottom) / h])
     styles = {2: "-", 4: "--", 6: ":"}
     for k in sorted(force_curve.critical):
         fc = force_curve.critical[k]
@@ -115,13 +120,14 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
                 label="critical speed vs force (n >= 2)")
     if grid is not None:
         paper = grid.paper()
-        for i, v in enumerate(grid.speeds):
-            for j, f in enumerate(grid.forces):
-                unstable = grid.n_unstable[i, j] > 0
-                ax.plot(v, f, "o" if unstable else "s", color="#b30000" if unstable else "#2166ac",
-                        ms=5)
-                if paper[i, j] >= 0 and paper[i, j] != grid.n_unstable[i, j]:
-                    ax.plot(v, f, "o", ms=11, mfc="none", mec="blue", mew=1.5)
+        V, F = np.meshgrid(grid.speeds, grid.forces, indexing="ij")
+        unstable = grid.n_unstable > 0
+        differs = (paper >= 0) & (paper != grid.n_unstable)
+        # one line of markers per kind (a line per cell costs a draw each)
+        ax.plot(V[~unstable], F[~unstable], "s", color="#2166ac", ms=5, ls="none")
+        ax.plot(V[unstable], F[unstable], "o", color="#b30000", ms=5, ls="none")
+        if np.any(differs):
+            ax.plot(V[differs], F[differs], "o", ms=11, mfc="none", mec="blue", mew=1.5, ls="none")
         ax.plot([], [], "o", color="#b30000", label="grid cell, model unstable")
         ax.plot([], [], "s", color="#2166ac", label="grid cell, model stable")
         if grid.has_paper_cells:
@@ -136,7 +142,7 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
     # below the axes: inside, it hid the grid cells at the lowest speeds
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
     ax.grid(alpha=0.3)
-    return figures.save(fig, path, dpi=120)
+    return figures.save(fig, path, dpi=120, layout=False)
 
 
 def plot_agreement_map(comp: TimeDomainComparison, path) -> Path:

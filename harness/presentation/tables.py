@@ -15,7 +15,8 @@ from typing import Sequence
 
 from typing import TYPE_CHECKING
 
-from harness.analysis.boundary import BoundaryCurve, StabilityGrid, Table3Comparison, critical_force
+from harness.analysis.boundary import (BoundaryCurve, StabilityGrid, Table3Comparison, critical_force,
+                                      critical_forces)
 
 if TYPE_CHECKING:  # only for the annotations: the uncertainty module brings scipy.stats
     from harness.analysis import uncertainty as unc
@@ -53,8 +54,9 @@ def user_units(F: float, rpm: float, p) -> list[float]:
 def write_grid_csv(grid: StabilityGrid, path) -> Path:
     paper = grid.paper()
     rows = []
+    crit = critical_forces(grid.speeds, (2,), p=grid.parameters)[2]
     for i, v in enumerate(grid.speeds):
-        fc = critical_force(float(v), 2, p=grid.parameters)
+        fc = crit[i]
         for j, f in enumerate(grid.forces):
             rows.append([float(v), float(f), *user_units(f, v, grid.parameters),
                          int(grid.n_unstable[i, j]),

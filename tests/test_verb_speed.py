@@ -1,0 +1,103 @@
+"""The verbs' fast paths give what their direct paths give (issue 25).
+
+* boundary.SlopeFamily (the Jacobian as A0 + n E in the friction slope n, one root n* per
+  count level) against critical_force / critical_speed (brentq on each speed's or force's
+  own bracket): the same values to brentq's tolerance, the same 0 / inf conventions, for
+  the paper's brake and others (delta < 1, delta > 1, other masses); a Jacobian that is not
+  of that form, or a query reaching a second sign change, takes the direct path;
+* boundary.bisect: brentq's roots to its tolerance;
+* the modes verb prints its points (its command module imports its analysis lazily).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from discbrake7dof import physics
+from discbrake7dof.physics import DEFAULT
+from harness.analysis import boundary as B
+from harness.cli import main
+
+BRAKES = {"paper": DEFAULT, "delta 0.6": dataclasses.replace(DEFAULT, delta=0.6),
+          "delta 1.8": dataclasses.replace(DEFAULT, delta=1.8),
+          "heavier m2": dataclasses.replace(DEFAULT, m2=1.5 * DEFAULT.m2),
+          "stiffer k1": dataclasses.replace(DEFAULT, k1=3.0 * DEFAULT.k1)}
+SPEEDS = [0.0, 1e-3, 5.0, 25.0, 100.0, 150.0, 250.0, 300.0, 2000.0, -40.0]
+FORCES = [0.0, 10.0, 200.0, 500.0, 1000.0, 1500.0, 5000.0, 3e4]
+
+
+def same(a: float, b: float, atol: float) -> bool:
+    """Equal conventions (0.0, inf) exactly, finite values to atol + 1e-9 relative."""
+    if a in (0.0, math.inf) or b in (0.0, math.inf):
+        return a == b
+    return abs(a - b) <= atol + 1e-9 * abs(a)
+
+
+@pytest.mark.parametrize("name", sorted(BRAKES))
+def test_the_slope_family_gives_the_direct_critical_forces_and_speeds(name):
+    p = BRAKES[name]
+    fam = B.SlopeFamily.of(p)
+    assert fam is not None
+    for k in (2, 4, 6):
+        for v in SPEEDS:
+            assert same(fam.critical_force(v, k), B.critical_force(v, k, p=p), 1e-8), (k, v)
+        fast = fam.critical_speeds(FORCES, k)
+        for F, vc in zip(FORCES, fast):
+            assert same(vc, B.critical_speed(F, k, p=p), 1e-8), (k, F)
+
+
+def test_the_boundary_curves_are_the_direct_ones():
+    fb = B.force_boundary(np.linspace(0.0, 300.0, 31), p=DEFAULT)
+    sb = B.speed_boundary(np.linspace(0.0, 2000.0, 21), p=DEFAULT)
+    for k in (2, 4, 6):
+        for v, fc in zip(fb.values, fb.critical[k]):
+            assert same(fc, B.critical_force(v, k, p=DEFAULT), 1e-8)
+        for F, vc in zip(sb.values, sb.critical[k]):
+            assert same(vc, B.critical_speed(F, k, p=DEFAULT), 1e-8)
+    # at least some of each convention and of finite values, so the comparison means something
+    allv = np.concatenate([fb.critical[k] for k in (2, 4, 6)] + [sb.critical[k] for k in (2, 4, 6)])
+    assert np.any(allv == 0.0) and np.any(np.isfinite(allv) & (allv > 0))
+
+
+def test_a_jacobian_not_affine_in_the_slope_has_no_family(monkeypatch):
+    jac = physics.jacobian
+
+    def bent(F, Omega, p):
+        A = jac(F, Omega, p)
+        A[7][0] -= 1e-6 * F * F          # a stiffness growing with F**2
+        return A
+
+    monkeypatch.setattr(physics, "jacobian", bent)
+    p = dataclasses.replace(DEFAULT, k2=1.01 * DEFAULT.k2)   # not in the family cache
+    assert B.SlopeFamily.of(p) is None
+    fb = B.force_boundary([25.0, 150.0], (2,), p=p)
+    assert list(fb.critical[2]) == [B.critical_force(v, 2, p=p) for v in (25.0, 150.0)]
+
+
+def test_a_search_reaching_a_second_sign_change_takes_the_direct_path():
+    fam = B.SlopeFamily.of(DEFAULT)
+    pos0, root, limit = fam.roots[6]
+    assert math.isfinite(limit)   # level 6 turns stable again at large slopes
+    for F in (2e5, 1e6):
+        assert same(fam.critical_speed(F, 6), B.critical_speed(F, 6, p=DEFAULT), 1e-8)
+
+
+def test_bisect_finds_brentqs_roots_at_once():
+    c = np.array([0.3, 2.0, 7.5, 9.999])
+    roots = B.bisect(lambda x: x * x - c[:len(x)] ** 2, 0.0, 10.0, xtol=1e-12, rtol=1e-14,
+                     size=c.size)
+    for r, ci in zip(roots, c):
+        assert abs(r - brentq(lambda x: x * x - ci ** 2, 0.0, 10.0, xtol=1e-12)) <= 2e-12
+
+
+def test_the_modes_verb_prints_its_points(tmp_path, capsys):
+    rc = main(["modes", "--no-animation", "--forces", "500,1000,1500", "--rpm", "25",
+               "--output-dir", str(tmp_path), "--no-progress"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "least stable point:" in out and "UNSTABLE" in out
+    assert "modes tracked by MAC along the force" in out
