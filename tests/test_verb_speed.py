@@ -101,3 +101,25 @@ def test_the_modes_verb_prints_its_points(tmp_path, capsys):
     assert rc == 0, out
     assert "least stable point:" in out and "UNSTABLE" in out
     assert "modes tracked by MAC along the force" in out
+
+
+def test_decimate_keeps_every_pixel_columns_extremes_and_the_ends():
+    from harness.presentation.figures import decimate
+
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 3.0, 30001)
+    y = np.sin(2 * np.pi * 77.4 * t) * np.exp(t) + rng.normal(0.0, 0.3, t.size)
+    y[12345] = 50.0                      # a single-sample spike
+    columns = 700
+    td, yd = decimate(t, y, columns)
+    assert td.size < t.size / 5 and td[0] == t[0] and td[-1] == t[-1]
+    assert np.all(np.diff(td) > 0) and 50.0 in yd
+    col = lambda x: np.minimum((x / 3.0 * columns).astype(int), columns - 1)  # noqa: E731
+    for c in range(columns):
+        full, kept = y[col(t) == c], yd[col(td) == c]
+        assert kept.min() == full.min() and kept.max() == full.max()
+    # kept samples are samples of the line, unchanged
+    idx = np.searchsorted(t, td)
+    assert np.array_equal(t[idx], td) and np.array_equal(y[idx], yd)
+    short = np.arange(100.0)
+    assert decimate(short, short, columns)[0] is not None and decimate(short, short, columns)[0].size == 100

@@ -256,24 +256,34 @@ def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
     return files
 
 
+#: the history figures' resolution [dots per inch] (figures.save's default)
+DPI = 110
+
+
 def plot_accelerations(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     """Acceleration time histories of y1, x1, y2, x2, yc (paper Figs. 4, 6, 8)."""
     plt = figures.pyplot()
     fig, axes = plt.subplots(len(PLOTTED), 1, figsize=(8, 10), sharex=True)
+    # a fixed layout [in]: the tick labels and the label left, the title above
+    left, right, top, bottom = 1.2, 0.15, 0.5, 0.6
+    figures.fixed_layout(fig, left, right, top, bottom, hgap=0.22)
+    columns = int(2 * (8 - left - right) * DPI)   # twice the axes' pixel columns
     t = res["time"]
     for ax, q in zip(axes, PLOTTED):
-        ax.plot(t, res[f"a_{q}"], lw=0.5, color="tab:blue")
+        ax.plot(*figures.decimate(t, res[f"a_{q}"], columns), lw=0.5, color="tab:blue")
         ax.set_ylabel(f"{q}'' [m/s$^2$]")
         ax.grid(True, lw=0.3)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"Accelerations: {case.title}")
-    figures.save(fig, path)
+    fig.suptitle(f"Accelerations: {case.title}", y=1 - 0.12 / 10, va="top")
+    figures.save(fig, path, dpi=DPI, layout=False)
 
 
 def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     """Phase plots, velocity over displacement, of y1, x1, y2, x2, yc (paper Figs. 5, 7, 9)."""
     plt = figures.pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(12, 7.5))
+    # a fixed layout [in]: each panel's tick labels and label left of it, the title above
+    figures.fixed_layout(fig, left=0.9, right=0.15, top=0.5, bottom=0.45, wgap=0.9, hgap=0.62)
     eq = case.equilibrium()
     for ax, q in zip(axes.flat, PLOTTED):
         ax.plot(res[q] * 1e3, res[f"v_{q}"], lw=0.4, color="tab:blue")
@@ -286,8 +296,8 @@ def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
         ax.grid(True, lw=0.3)
     axes.flat[0].legend(fontsize=7, loc="best")
     axes.flat[-1].axis("off")
-    fig.suptitle(f"Phase plots: {case.title}")
-    figures.save(fig, path)
+    fig.suptitle(f"Phase plots: {case.title}", y=1 - 0.12 / 7.5, va="top")
+    figures.save(fig, path, dpi=DPI, layout=False)
 
 
 def final_window_psd(t: np.ndarray, x: np.ndarray, late0: float):
@@ -309,6 +319,8 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     fs = 1.0 / float(np.median(np.diff(t)))
     fmax = min(0.5 * fs, 1000.0)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 8))
+    # a fixed layout [in]: the spectrogram's colour bar and its label right of both panels
+    figures.fixed_layout(fig, left=0.9, right=1.1, top=0.68, bottom=0.6, hgap=0.8)
     for q, color in (("y1", "tab:blue"), ("yc", "tab:orange")):
         f, P = final_window_psd(t, res[f"a_{q}"], late0)
         top.semilogy(f, np.maximum(P, 1e-30), lw=0.8, color=color, label=f"{q}''")
@@ -339,5 +351,5 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     bottom.set_xlabel("time [s]")
     bottom.set_ylabel("frequency [Hz]")
     bottom.set_title("spectrogram of y1''", fontsize=10)
-    fig.suptitle(f"Spectrum: {case.title}")
-    figures.save(fig, path)
+    fig.suptitle(f"Spectrum: {case.title}", y=1 - 0.12 / 8, va="top")
+    figures.save(fig, path, dpi=DPI, layout=False)

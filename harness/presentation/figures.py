@@ -28,6 +28,48 @@ def save(fig, path, dpi: int = 110, layout: bool = True) -> Path:
     return path
 
 
+def fixed_layout(fig, left: float, right: float, top: float, bottom: float, wgap: float = 0.0,
+                 hgap: float = 0.0) -> None:
+    """Place a figure's subplot grid by margins in inches (left, right, top, bottom; wgap,
+    hgap between the columns and rows): a fixed layout, so that save(layout=False) need not
+    draw the figure a second time to measure it as tight_layout does."""
+    w, h = fig.get_size_inches()
+    gs = fig.axes[0].get_subplotspec().get_gridspec() if fig.axes else None
+    nrows, ncols = gs.get_geometry() if gs is not None else (1, 1)
+    aw = (w - left - right - (ncols - 1) * wgap) / ncols
+    ah = (h - top - bottom - (nrows - 1) * hgap) / nrows
+    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
+                        wspace=wgap / aw if ncols > 1 else None,
+                        hspace=hgap / ah if nrows > 1 else None)
+
+
+def decimate(x, y, columns: int):
+    """(x, y) of a line over increasing x reduced to what `columns` pixel columns can show:
+    per column its first and last sample and its extremes (min and max) in their order, so
+    that the drawn line keeps every peak and every column's vertical extent. Lines of at
+    most 4 samples a column are returned as they are."""
+    import numpy as np
+
+    x, y = np.asarray(x), np.asarray(y)
+    if x.size <= 4 * columns or x.size < 2 or not x[-1] > x[0]:
+        return x, y
+    col = np.minimum(((x - x[0]) / (x[-1] - x[0]) * columns).astype(np.int64), columns - 1)
+    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
+    ends = np.r_[starts[1:], x.size] - 1
+    imin = np.minimum.reduceat(np.where(np.isnan(y), np.inf, y), starts)
+    imax = np.maximum.reduceat(np.where(np.isnan(y), -np.inf, y), starts)
+    keep = np.zeros(x.size, dtype=bool)
+    keep[starts] = keep[ends] = True
+    keep[np.isnan(y)] = True
+    # the first sample of each column at its minimum and at its maximum
+    seg = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, x.size]))
+    for ext in (imin, imax):
+        hit = np.flatnonzero(y == ext[seg])
+        first = hit[np.r_[True, seg[hit][1:] != seg[hit][:-1]]] if hit.size else hit
+        keep[first] = True
+    return x[keep], y[keep]
+
+
 def force_axis_in_mpa(ax, p, axis: str = "x"):
     """A second scale beside a clamp-force axis [N]: the line pressure [MPa] (F = p A_piston).
 
