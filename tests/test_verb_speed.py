@@ -6,12 +6,17 @@
   the paper's brake and others (delta < 1, delta > 1, other masses); a Jacobian that is not
   of that form, or a query reaching a second sign change, takes the direct path;
 * boundary.bisect: brentq's roots to its tolerance;
+* figures.decimate keeps every pixel column's extremes and the ends;
+* a time-domain worker keeps one FMURunner for all its chunks, with a fresh run's verdicts;
 * the modes verb prints its points (its command module imports its analysis lazily).
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +26,21 @@ from discbrake7dof import physics
 from discbrake7dof.physics import DEFAULT
 from harness.analysis import boundary as B
 from harness.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def native_fmu(tmp_path_factory) -> Path:
+    """The native twin built by the command line, in a fresh process (no compiler: skip)."""
+    out = tmp_path_factory.mktemp("native") / "DiscBrake7DOF-native.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output",
+                           str(out)], capture_output=True, text=True, cwd=REPO)
+    if proc.returncode == 2:
+        pytest.skip(proc.stderr.strip())
+    assert proc.returncode == 0, proc.stderr
+    return out
+
 
 BRAKES = {"paper": DEFAULT, "delta 0.6": dataclasses.replace(DEFAULT, delta=0.6),
           "delta 1.8": dataclasses.replace(DEFAULT, delta=1.8),
@@ -123,3 +143,31 @@ def test_decimate_keeps_every_pixel_columns_extremes_and_the_ends():
     assert np.array_equal(t[idx], td) and np.array_equal(y[idx], yd)
     short = np.arange(100.0)
     assert decimate(short, short, columns)[0] is not None and decimate(short, short, columns)[0].size == 100
+
+
+def test_a_worker_keeps_one_runner_for_all_its_chunks_and_its_verdicts_are_a_fresh_ones(
+        native_fmu, monkeypatch):
+    from harness.analysis import time_domain as TD
+    from harness.simulation import fmu as fmu_module
+
+    made = []
+
+    class Counting(fmu_module.FMURunner):
+        def __init__(self, path):
+            made.append(path)
+            super().__init__(path)
+
+    monkeypatch.setattr(fmu_module, "FMURunner", Counting)
+    tasks = [TD.TimeDomainTask(str(native_fmu), F, v, 1.0, 1e-3, parameters=DEFAULT)
+             for v in (25.0, 250.0) for F in (500.0, 1500.0)]
+    fresh = [r for t in tasks for r in TD.run_time_domain_chunk([t])]   # a runner each
+    assert len(made) == len(tasks)
+    made.clear()
+    monkeypatch.setattr(TD, "_in_worker", lambda: True)
+    monkeypatch.setattr(TD, "_WORKER_RUNNERS", {})
+    kept = TD.run_time_domain_chunk(tasks[:2]) + TD.run_time_domain_chunk(tasks[2:])
+    assert len(made) == 1                         # one runner for both chunks
+    assert kept == fresh                          # reset between runs: a fresh run's verdicts
+    assert len({r.verdict for r in kept}) >= 2      # cells of different kinds
+    for r in TD._WORKER_RUNNERS.values():
+        r.close()

@@ -69,14 +69,44 @@ class TimeDomainResult:
     error: str = ""
 
 
+#: in a worker process of harness.simulation.engine: its one FMURunner per FMU path, kept
+#: for every chunk the worker is given (one extraction and one instance per worker, reset
+#: between runs by FMURunner.run); the worker's scratch folder holds the extraction and
+#: goes with the pool
+_WORKER_RUNNERS: dict = {}
+
+
+def _in_worker() -> bool:
+    import multiprocessing
+
+    return multiprocessing.current_process().name == "discbrake-worker"
+
+
+def _runner(fmu_path: str):
+    """(runner, owned): the worker's kept FMURunner for fmu_path (owned False: not closed
+    after the chunk), or in any other process a new one the chunk closes."""
+    from harness.simulation.fmu import FMURunner
+
+    if not _in_worker():
+        return FMURunner(fmu_path), True
+    runner = _WORKER_RUNNERS.get(fmu_path)
+    if runner is None or runner._failed:
+        if runner is not None:
+            runner.close()
+        runner = _WORKER_RUNNERS[fmu_path] = FMURunner(fmu_path)
+    return runner, False
+
+
 def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]:
-    """Worker function for harness.simulation.engine.map_chunks: one FMU instance for the whole chunk."""
-    from harness.simulation.fmu import FMURunError, FMURunner, StartValuesRefused
+    """Worker function for harness.simulation.engine.map_chunks: one FMU instance for the
+    whole chunk, and in a worker process for every chunk the worker runs (_runner)."""
+    from harness.simulation.fmu import FMURunError, StartValuesRefused
 
     out = []
     if not tasks:
         return out
-    with FMURunner(tasks[0].fmu_path) as runner:
+    runner, owned = _runner(tasks[0].fmu_path)
+    try:
         for task in tasks:
             if task.fmu_path != str(runner.path):
                 raise UsageError("all tasks of a chunk must use the same FMU")
@@ -98,6 +128,9 @@ def run_time_domain_chunk(tasks: List[TimeDomainTask]) -> List[TimeDomainResult]
             late = t >= t[-1] - V.LATE_WINDOW
             out.append(TimeDomainResult(task.F, task.rpm, v.verdict, v.rate, v.late_rate,
                                         v.stick_fraction, float(np.sqrt(np.mean(a[late] ** 2)))))
+    finally:
+        if owned:
+            runner.close()
     return out
 
 
