@@ -21,7 +21,14 @@ the same run:
 * ``report`` (the main job), wall time and the sum of its steps.
 
 Each figure is the best of --repeat runs (the machine's speed drifts); the table prints the
-wall time, the floor, the ratio and whether the target is met.
+wall time, the floor, the ratio and whether the target is met, and the load average
+before and after (a shared machine: compare ratios measured in one run, not runs).
+
+The eigenvalue verbs' floor is the import of what they draw with (numpy and
+matplotlib.pyplot in a fresh process): the part of their wall time that is not their
+work. ``--baseline CMD`` also runs every verb with CMD instead of ``discbrake`` (e.g. a
+script running an older checkout) in the same run, interleaved, and prints before/after.
+benchmarks/compare_outputs.py compares the two runs' CSV and JSON files.
 """
 from __future__ import annotations
 
@@ -81,7 +88,10 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default="help,eigen,history,td,report")
     ap.add_argument("--fmu", default=None, help="the pythonfmu build (default: a fresh one)")
     ap.add_argument("--native-fmu", default=None, help="the native twin (default: a fresh one)")
+    ap.add_argument("--baseline", default=None,
+                    help="a command run like discbrake for before/after (e.g. an older checkout)")
     args = ap.parse_args(argv)
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     only = set(args.only.split(","))
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_verbs_") as tmp:
@@ -104,10 +114,21 @@ def main(argv=None) -> int:
             k[0] += 1
             return str(work / f"o{k[0]}")
 
+        def _cmd(exe, a):
+            return ([exe, *a, "--output-dir", out(), "--no-progress"]
+                    if a[0] != "--help" and "--help" not in a else [exe, *a])
+
+        before = {}
+
         def verb(*a):
-            return _best(lambda: _wall([str(BIN), *a, "--output-dir", out(), "--no-progress"]
-                                       if a[0] != "--help" and "--help" not in a else
-                                       [str(BIN), *a], work), args.repeat)
+            if args.baseline is None:
+                return _best(lambda: _wall(_cmd(str(BIN), a), work), args.repeat)
+            new, old = [], []
+            for _ in range(args.repeat):   # interleaved: both see the same load
+                old.append(_wall(_cmd(args.baseline, a), work))
+                new.append(_wall(_cmd(str(BIN), a), work))
+            before[" ".join(a)] = (min(old), min(new))
+            return min(new)
 
         if "help" in only:
             bare = _best(lambda: _wall([sys.executable, "-c", "pass"], work), args.repeat)
@@ -116,10 +137,12 @@ def main(argv=None) -> int:
                 rows.append((f"discbrake {' '.join(a)}", w, bare, "<= 0.3 s", w <= 0.3))
         if "eigen" in only:
             grid = ["--forces", "500,1000,1500", "--speeds", "25,100,250"]
+            imports = _best(lambda: _wall([sys.executable, "-c", "import numpy, matplotlib.pyplot"],
+                                          work), args.repeat)
             for a in (["stability", *grid], ["modes", "--no-animation", *grid],
                       ["sensitivity", *grid]):
                 w = verb(*a)
-                rows.append((f"discbrake {a[0]} (3 x 3)", w, None, "<= 1.0 s", w <= 1.0))
+                rows.append((f"discbrake {a[0]} (3 x 3)", w, imports, "<= 1.0 s", w <= 1.0))
         if "history" in only:
             from harness.analysis.history import CSV_OUTPUTS
 
@@ -140,15 +163,23 @@ def main(argv=None) -> int:
                 rows.append((f"stability --time-domain, 72 cells ({kind})", w, f,
                              "<= 0.5 sequential floor", w <= 0.5 * f))
         if "report" in only:
-            w = _best(lambda: _wall([str(BIN), "report", "--output-dir", out(), "--no-progress"],
-                                    work, {**os.environ, "DISCBRAKE_ARTIFACTS": str(work)}), 1)
+            env = {**os.environ, "DISCBRAKE_ARTIFACTS": str(work)}
+            w = _wall([str(BIN), "report", "--output-dir", out(), "--no-progress"], work, env)
+            if args.baseline:
+                before["report"] = (_wall([args.baseline, "report", "--output-dir", out(),
+                                           "--no-progress"], work, env), w)
             rows.append(("discbrake report", w, None, "2x faster than before", None))
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"{'what the user runs':48s} {'wall [s]':>9s} {'floor [s]':>9s} {'ratio':>6s}  target")
     for name, w, f, target, ok in rows:
         ratio = f"{w / f:6.2f}" if f else "     -"
         fl = f"{f:9.3f}" if f else "        -"
         verdict = "" if ok is None else ("met" if ok else "NOT met")
         print(f"{name:48s} {w:9.3f} {fl} {ratio}  {target} {verdict}")
+    if before:
+        print(f"\n{'before/after (--baseline, same run)':60s} {'before':>8s} {'after':>8s} {'x':>6s}")
+        for a, (o, n) in before.items():
+            print(f"{a[:60]:60s} {o:8.2f} {n:8.2f} {o / n:6.2f}")
     return 0
 
 

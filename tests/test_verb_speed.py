@@ -171,3 +171,18 @@ def test_a_worker_keeps_one_runner_for_all_its_chunks_and_its_verdicts_are_a_fre
     assert len({r.verdict for r in kept}) >= 2      # cells of different kinds
     for r in TD._WORKER_RUNNERS.values():
         r.close()
+
+
+@pytest.mark.parametrize("n, nperseg", [(5001, 2048), (5001, 1001), (777, 777), (4096, 256)])
+def test_the_history_spectrum_is_scipys_welch(n, nperseg):
+    from scipy import signal
+
+    from harness.analysis.history import welch
+
+    rng = np.random.default_rng(n)
+    t = np.arange(n) * 1e-4
+    x = np.sin(2 * np.pi * 77.4 * t) * 300.0 + rng.normal(0.0, 5.0, n) + 40.0
+    f, P = welch(x, 1e4, nperseg)
+    fr, Pr = signal.welch(x, fs=1e4, nperseg=nperseg)
+    assert np.array_equal(f, fr)
+    assert np.allclose(P, Pr, rtol=1e-10, atol=1e-12 * Pr.max())

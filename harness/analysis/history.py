@@ -302,12 +302,31 @@ def plot_phase(case: HistoryCase, res: np.ndarray, path: Path) -> None:
 
 def final_window_psd(t: np.ndarray, x: np.ndarray, late0: float):
     """(f [Hz], PSD [(unit)^2/Hz]) of x over t >= late0: Welch, Hann, ~5 Hz resolution."""
-    from scipy import signal
-
     xs = metrics.window(t, x, late0)
     fs = 1.0 / float(np.median(np.diff(t)))
     nperseg = int(min(xs.size, 2 ** math.ceil(math.log2(fs / 5.0))))
-    return signal.welch(xs - xs.mean(), fs=fs, nperseg=nperseg)
+    return welch(xs - xs.mean(), fs, nperseg)
+
+
+def welch(x: np.ndarray, fs: float, nperseg: int):
+    """scipy.signal.welch(x, fs=fs, nperseg=nperseg) with its defaults (periodic Hann window,
+    half-overlapping segments, each segment's mean removed, one-sided density, mean of the
+    segments) in numpy: (f [Hz], PSD [(unit)^2/Hz]). The figure's only use of scipy.signal,
+    whose import costs a history more than the spectrum itself (tests/test_verb_speed.py
+    checks it against scipy's)."""
+    x = np.asarray(x, dtype=float)
+    step = nperseg - nperseg // 2
+    n_seg = (x.size - nperseg) // step + 1
+    win = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)
+    idx = np.arange(nperseg)[None, :] + step * np.arange(n_seg)[:, None]
+    seg = x[idx]
+    seg = seg - seg.mean(axis=1, keepdims=True)
+    spec = np.abs(np.fft.rfft(seg * win, n=nperseg, axis=1)) ** 2 / (fs * np.sum(win * win))
+    if nperseg % 2:
+        spec[:, 1:] *= 2.0
+    else:
+        spec[:, 1:-1] *= 2.0
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), spec.mean(axis=0)
 
 
 def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
