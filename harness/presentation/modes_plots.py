@@ -67,6 +67,10 @@ def plot_stability_diagram(points: Sequence[ModePoint], path, p) -> Path:
     plt = figures.pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
     what, values = swept_variable(points)
+    # a fixed layout [in]: the colour bar (when there is one) takes its share of the axes'
+    # width, its tick labels and label go in the right margin
+    bar = what != "point" or len(points) > 1
+    figures.fixed_layout(fig, left=0.75, right=0.7 if bar else 0.15, top=0.4, bottom=0.6)
     re, fr, c = [], [], []
     for pt, val in zip(points, values):
         for m in pt.modes:
@@ -91,7 +95,7 @@ def plot_stability_diagram(points: Sequence[ModePoint], path, p) -> Path:
     ax.set_title(title)
     ax.legend(loc="lower left", fontsize=8)
     ax.grid(alpha=0.3)
-    return figures.save(fig, path)
+    return figures.save(fig, path, layout=False)
 
 
 def plot_mode_shape(pt: ModePoint, path, p) -> Path:
@@ -99,6 +103,8 @@ def plot_mode_shape(pt: ModePoint, path, p) -> Path:
     plt = figures.pyplot()
     m = pt.least_stable
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True)
+    # a fixed layout [in]: the two-line labels left, the title above
+    figures.fixed_layout(fig, left=1.05, right=0.15, top=0.38, bottom=0.4, hgap=0.25)
     x = np.arange(len(DOFS))
     a1.bar(x, m.magnitude, color=["tab:red" if m.unstable else "tab:blue"])
     a1.set_ylabel("magnitude [-]\n(relative to largest)")
@@ -116,7 +122,7 @@ def plot_mode_shape(pt: ModePoint, path, p) -> Path:
                  f"({units.mpa_from_pa(units.pressure_from_force(pt.F, p)):.3g} MPa), "
                  f"{pt.rpm:g} rpm: {m.frequency:.2f} Hz, Re {m.real:+.4g} 1/s ({state})",
                  fontsize=9)
-    return figures.save(fig, path)
+    return figures.save(fig, path, layout=False)
 
 
 # --------------------------------------------------------------------------- animation
