@@ -16,6 +16,10 @@ and the model beside the paper's Table 3.
     even at vanishing speed (stable everywhere), **math.inf** if they still are at
     rpm_max (default 1e4 rpm).
 
+* ``force_boundary`` / ``speed_boundary`` (the curves: hundreds of speeds and forces) take
+  these values through ``SlopeFamily``: the Jacobian depends on (F, Omega) only through the
+  friction slope, so every level's boundary is one root of one function (checked against
+  physics.jacobian; else, and for searches it does not cover, the direct path).
 * ``compare_table3``: the model beside the paper's Table 3 (harness.paper): the
   agreement count and, for every differing cell, the model's critical force at that
   speed for the count in question, all for the parameter set given.
