@@ -186,3 +186,19 @@ def test_the_history_spectrum_is_scipys_welch(n, nperseg):
     fr, Pr = signal.welch(x, fs=1e4, nperseg=nperseg)
     assert np.array_equal(f, fr)
     assert np.allclose(P, Pr, rtol=1e-10, atol=1e-12 * Pr.max())
+
+
+def test_table3_takes_the_paper_grid_it_is_given_and_evaluates_it_otherwise(monkeypatch):
+    from harness.paper import PAPER_FORCES, PAPER_SPEEDS
+
+    full = B.evaluate_grid(PAPER_FORCES, PAPER_SPEEDS, p=DEFAULT)
+    small = B.evaluate_grid([500.0, 1000.0], [25.0, 150.0], p=DEFAULT)
+    direct = B.compare_table3(DEFAULT)
+    calls = []
+    real = B.evaluate_grid
+    monkeypatch.setattr(B, "evaluate_grid", lambda *a, **k: calls.append(a) or real(*a, **k))
+    given = B.compare_table3(DEFAULT, full)
+    assert calls == [] and given.grid is full
+    assert (given.agree, given.total, given.differing) == (direct.agree, direct.total, direct.differing)
+    other = B.compare_table3(DEFAULT, small)    # not the paper's grid: the paper's is evaluated
+    assert len(calls) == 1 and (other.agree, other.differing) == (direct.agree, direct.differing)

@@ -436,12 +436,17 @@ class Table3Comparison:
     differing: List[CellDifference]
 
 
-def compare_table3(p: Parameters) -> Table3Comparison:
+def compare_table3(p: Parameters, grid: StabilityGrid | None = None) -> Table3Comparison:
     """The model's unstable counts for the paper's brake p on the paper's grid beside Table 3.
-    UsageError for another brake (harness.paper.comparable: Table 3 is the paper's brake)."""
+    UsageError for another brake (harness.paper.comparable: Table 3 is the paper's brake).
+    grid: a grid already evaluated for p; taken as it is when it is the paper's grid (the
+    default grid of stability), else the paper's grid is evaluated."""
     if not comparable(p):
         raise UsageError(NOT_COMPARED)
-    grid = evaluate_grid(PAPER_FORCES, PAPER_SPEEDS, p=p)
+    if not (grid is not None and grid.parameters == p
+            and list(grid.forces) == [float(f) for f in PAPER_FORCES]
+            and list(grid.speeds) == [float(v) for v in PAPER_SPEEDS]):
+        grid = evaluate_grid(PAPER_FORCES, PAPER_SPEEDS, p=p)
     paper = np.array(PAPER_TABLE3)
     diffs = []
     for i, v in enumerate(PAPER_SPEEDS):

@@ -72,7 +72,7 @@ def _main(args) -> int:
           f"{int(np.sum(grid.n_unstable > 0))} unstable cells")
 
     if grid.has_paper_cells:
-        comp = boundary.compare_table3(p)
+        comp = boundary.compare_table3(p, grid)
         files.append(tables.write_table3_csv(comp, out / "table3_differences.csv"))
         print(f"Table 3: model agrees with the paper in {comp.agree} of {comp.total} cells")
         for d in comp.differing:
