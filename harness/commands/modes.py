@@ -83,7 +83,6 @@ def _main(args) -> int:
 def _tracking(points):
     """The modes tracked along a sweep of one variable (force or speed), else None."""
     from harness.analysis import modes as M
-
     from harness.presentation.modes_plots import swept_variable
 
     what, values = swept_variable(points)
@@ -96,9 +95,8 @@ def _tracking(points):
 def _print_tracking(tr, p=None):
     """The tracking's onsets in words; with the brake p a force is also given as the line
     pressure (F = P A_piston)."""
-    from harness.analysis import modes as M
-
     from harness import units
+    from harness.analysis import modes as M
 
     unit = "N" if tr.variable == "force" else "rpm"
     print(f"modes tracked by MAC along the {tr.variable} ({len(tr.tracks)} modes, worst match "
