@@ -65,11 +65,15 @@ def parse_setting(name: str, value, where: str = "") -> object:
         if text in _FALSE:
             return False
         raise UsageError(f"{_at(where)}{name} is a Boolean: give 1 or 0 (true/false), got {value!r}")
+    return _finite(name, value, interface.SETTINGS[name][1], where)
+
+
+def _finite(name: str, value, unit: str, where: str) -> float:
+    """value as a finite float (UsageError naming name, its unit and where it came from)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise UsageError(f"{_at(where)}{name} must be a number in "
-                         f"{interface.SETTINGS[name][1]}, got {value!r}") from None
+        raise UsageError(f"{_at(where)}{name} must be a number in {unit}, got {value!r}") from None
     if not math.isfinite(v):
         raise UsageError(f"{_at(where)}{name} must be a finite number, got {value!r}")
     return v
@@ -80,14 +84,7 @@ def parse_parameter(name: str, value, where: str = "") -> float:
     if isinstance(value, bool):
         raise UsageError(f"{_at(where)}{name} is a number in {interface.PARAMETERS[name][0]}, "
                          f"got the Boolean {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise UsageError(f"{_at(where)}{name} must be a number in {interface.PARAMETERS[name][0]}, "
-                         f"got {value!r}") from None
-    if not math.isfinite(v):
-        raise UsageError(f"{_at(where)}{name} must be a finite number, got {value!r}")
-    return v
+    return _finite(name, value, interface.PARAMETERS[name][0], where)
 
 
 def split_layer(values: Mapping[str, object], where: str = "") -> tuple[dict, dict]:
