@@ -298,3 +298,48 @@ def test_closed_loop_title_fits_and_names_every_comparison(kept, tmp_path):
     _all_inside(fig)
     title = fig.axes[0].get_title()
     assert "container vs master" in title and "libcosim vs master" in title
+
+
+# --------------------------------------------------------------------------- modes figures
+
+def test_the_mode_shape_shows_the_phase_of_an_in_phase_mode(tmp_path, monkeypatch):
+    """The paper's unstable mode moves y1, y2 and yc nearly in phase: phase 0 drawn as bars
+    left the panel empty; each moving DOF now has a marker with its value."""
+    import matplotlib
+
+    from discbrake7dof.physics import DEFAULT
+    from harness.analysis import modes as M
+    from harness.presentation import figures, modes_plots
+
+    pt = M.analyse(1000.0, 150.0, DEFAULT)
+    seen = {}
+    real_save = figures.save
+
+    def keep(fig, path, **kw):
+        seen["fig"] = fig
+        return real_save(fig, path, **kw)
+
+    monkeypatch.setattr(figures, "save", keep)
+    modes_plots.plot_mode_shape(pt, tmp_path / "shape.png", DEFAULT)
+    phase_ax = seen["fig"].axes[1]
+    moving = int((pt.least_stable.magnitude > modes_plots.PHASE_FLOOR).sum())
+    markers = [ln for ln in phase_ax.get_lines() if ln.get_marker() == "o"]
+    assert moving >= 3 and len(markers) == 1 and len(markers[0].get_xdata()) == moving
+    assert max(abs(v) for v in markers[0].get_ydata()) < 5  # in phase, drawn at 0 deg
+    assert sum(isinstance(t, matplotlib.text.Annotation) for t in phase_ax.texts) == moving
+
+
+def test_the_stability_diagram_marks_the_unstable_eigenvalues(tmp_path, monkeypatch):
+    from discbrake7dof.physics import DEFAULT
+    from harness.analysis import modes as M
+    from harness.presentation import figures, modes_plots
+
+    points = M.sweep([500.0, 1000.0, 1500.0], [150.0], DEFAULT)
+    seen = {}
+    real_save = figures.save
+    monkeypatch.setattr(figures, "save",
+                        lambda fig, path, **kw: seen.setdefault("fig", fig) and real_save(fig, path, **kw))
+    modes_plots.plot_stability_diagram(points, tmp_path / "d.png", DEFAULT)
+    labels = [t.get_text() for t in seen["fig"].axes[0].get_legend().get_texts()]
+    n = sum(m.unstable and m.imag >= 0 for pt in points for m in pt.modes)
+    assert n > 0 and f"unstable eigenvalue ({n})" in labels

@@ -61,6 +61,11 @@ def swept_variable(points: Sequence[ModePoint]) -> tuple[str, np.ndarray]:
     return "point", np.arange(len(points), dtype=float)
 
 
+#: a DOF moving less than this share of the largest has no phase worth showing (the console's
+#: table of the modes lists the DOFs above it)
+PHASE_FLOOR = 0.05
+
+
 def plot_stability_diagram(points: Sequence[ModePoint], path, p) -> Path:
     """Frequency [Hz] against real part [1/s] of every eigenvalue with Im >= 0 along the
     sweep (the stability diagram of CEA tools), coloured by the swept variable."""
@@ -71,21 +76,34 @@ def plot_stability_diagram(points: Sequence[ModePoint], path, p) -> Path:
     # width, its tick labels and label go in the right margin
     bar = what != "point" or len(points) > 1
     figures.fixed_layout(fig, left=0.75, right=0.7 if bar else 0.15, top=0.4, bottom=0.6)
-    re, fr, c = [], [], []
+    re, fr, c, unstable = [], [], [], []
     for pt, val in zip(points, values):
         for m in pt.modes:
             if m.imag >= 0:
                 re.append(m.real)
                 fr.append(m.frequency)
                 c.append(val)
-    sc = ax.scatter(re, fr, c=c, s=14, cmap="viridis")
-    if what != "point" or len(points) > 1:
+                if m.unstable:
+                    unstable.append((m.real, m.frequency))
+    if bar:
+        sc = ax.scatter(re, fr, c=c, s=14, cmap="viridis")
         label = {"force": "clamp force F [N]", "rpm": "disc speed [rpm]",
                  "point": "operating point (order of the sweep)"}[what]
         fig.colorbar(sc, ax=ax, label=label)
+    else:
+        ax.scatter(re, fr, s=18, color="tab:blue", label="eigenvalue (Im >= 0)")
     ax.axvline(0.0, color="k", lw=0.8)
     ax.axvspan(0.0, max(max(re), 0.0) * 1.05 + 1e-9, color="tab:red", alpha=0.08,
                label="unstable (Re > 0)")
+    # the unstable eigenvalues marked, and named where there are few of them
+    if unstable:
+        ax.scatter([r for r, _ in unstable], [f for _, f in unstable], s=70, facecolors="none",
+                   edgecolors="tab:red", linewidths=1.6,
+                   label=f"unstable eigenvalue ({len(unstable)})")
+        if len(unstable) <= 4:
+            for r, f in unstable:
+                ax.annotate(f"{f:.1f} Hz, Re {r:+.3g} 1/s", (r, f), xytext=(-8, 8),
+                            textcoords="offset points", ha="right", fontsize=8, color="tab:red")
     ax.set_xlabel("real part [1/s]")
     ax.set_ylabel("frequency [Hz]")
     if len(points) == 1:
@@ -109,9 +127,19 @@ def plot_mode_shape(pt: ModePoint, path, p) -> Path:
     a1.bar(x, m.magnitude, color=["tab:red" if m.unstable else "tab:blue"])
     a1.set_ylabel("magnitude [-]\n(relative to largest)")
     a1.set_ylim(0, 1.1)
-    a2.bar(x, m.phase_deg, color="tab:gray")
+    # the phase as a marker per DOF that moves (a bar of height 0 would show nothing for an
+    # in-phase mode), each with its value; DOFs that hardly move have no meaningful phase
+    moving = m.magnitude > PHASE_FLOOR
+    a2.axhline(0.0, color="k", lw=0.8)
+    a2.plot(x[moving], m.phase_deg[moving], "o", ms=9, color="tab:red" if m.unstable else "tab:blue")
+    for k in np.flatnonzero(moving):
+        a2.annotate(f"{m.phase_deg[k]:+.0f}°", (x[k], m.phase_deg[k]), xytext=(0, 9),
+                    textcoords="offset points", ha="center", fontsize=8)
+    for k in np.flatnonzero(~moving):
+        a2.text(x[k], 0.0, "at rest", ha="center", va="center", fontsize=7, color="0.5",
+                rotation=90)
     a2.set_ylabel("phase [deg]\n(relative to largest)")
-    a2.set_ylim(-190, 190)
+    a2.set_ylim(-200, 215)
     a2.set_yticks([-180, -90, 0, 90, 180])
     a2.set_xticks(x)
     a2.set_xticklabels(DOFS)
