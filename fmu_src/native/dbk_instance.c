@@ -4,27 +4,23 @@
  * calls and types to these and return the status (0 OK, 1 warning, 2 discard, 3 error: the
  * same numbers in FMI 2.0 and 3.0). Behaviour follows the pythonfmu FMU (fmu_src/fmi_slave.py,
  * fmu_src/DiscBrake7DOF.py). */
-#include <stdarg.h>
-#include <stdint.h>
+#include "nat_fmi.h"  /* the FMI plumbing every native model shares: phases, checks, logging */
 #include "dbk_model.c"
 #include "dbk_interface_gen.h"
 
-#define DBK_OK 0
-#define DBK_WARNING 1
-#define DBK_DISCARD 2
-#define DBK_ERROR 3
+#define DBK_OK NAT_OK
+#define DBK_WARNING NAT_WARNING
+#define DBK_DISCARD NAT_DISCARD
+#define DBK_ERROR NAT_ERROR
 
-typedef unsigned int dbk_vr; /* fmi2ValueReference, fmi3ValueReference (uint32_t) */
-
-/* ST_ERROR: a step failed in the model (not a refused call, which changes nothing): only
- * reads, FMU state calls, reset and free are allowed, as the FMI standards' state machines say */
-typedef enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED, ST_ERROR } dbk_phase;
-#define DBK_N_PHASES 5
-static const char *const dbk_phase_name[DBK_N_PHASES] = {"instantiated", "initialization mode",
-                                                         "step mode", "terminated", "the error state"};
-/* a communication point may differ from the FMU's time by this, relative to the larger of
- * the time and the step (a host's sum of steps against its product n * h) */
-#define DBK_TIME_TOL 1e-9
+typedef nat_vr dbk_vr;
+typedef nat_phase dbk_phase;
+#define ST_INSTANTIATED NAT_INSTANTIATED
+#define ST_INIT NAT_INIT
+#define ST_STEP NAT_STEP
+#define ST_TERMINATED NAT_TERMINATED
+#define ST_ERROR NAT_ERROR_STATE
+#define dbk_phase_name nat_phase_name
 
 typedef struct {
     dbk_phase phase;
@@ -38,30 +34,15 @@ typedef struct {
 
 typedef struct dbk_instance dbk_instance;
 struct dbk_instance {
+    nat_host host;  /* first: a nat_host * is a dbk_instance * */
     dbk_core core;
-    char name[128];
-    int logging;
-    /* the API layer's: pass a message to the host's logger */
-    void (*emit)(dbk_instance *in, int status, const char *category, const char *msg);
 };
 
 #define DBK_STATE_MAGIC 0x444b4231u /* "DKB1" */
 
-static void dbk_log(dbk_instance *in, int status, const char *category, const char *fmt, ...) {
-    char msg[1024];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    if (in && in->emit && (in->logging || status >= DBK_WARNING)) {
-        /* the message is the format (hosts such as fmpy do not format it): no conversions */
-        for (char *c = msg; *c; c++)
-            if (*c == '%') *c = '#';
-        in->emit(in, status, category, msg);
-    }
-}
+#define dbk_log(in, ...) nat_log(&(in)->host, __VA_ARGS__)
 
-#define FAIL(...) do { dbk_log(in, DBK_ERROR, "logStatusError", __VA_ARGS__); return DBK_ERROR; } while (0)
+#define FAIL(...) NAT_FAIL(&in->host, __VA_ARGS__)
 
 static void dbk_load_starts(dbk_core *c) {
     for (int vr = 0; vr < DBK_N_VARS; vr++) {
@@ -171,17 +152,8 @@ static int dbk_is_stability(dbk_vr vr) {
 }
 
 static int dbk_check_vrs(dbk_instance *in, const dbk_vr vr[], size_t n, const void *values, char type,
-                                const char *what) {
-    if (n > 0 && !vr) FAIL("%s: no value references", what);
-    if (n > 0 && !values) FAIL("%s: no values array for %zu value references", what, n);
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= DBK_N_VARS) FAIL("%s: no variable with valueReference=%u", what, (unsigned)vr[i]);
-        char t = dbk_vars[vr[i]].type;
-        if (!(t == type || (type == 'I' && t == 'I') || (type == 'B' && t == 'B')))
-            FAIL("variable with valueReference=%u is not of type %s", (unsigned)vr[i],
-                 type == 'R' ? "Real" : type == 'I' ? "Integer" : "Boolean");
-    }
-    return DBK_OK;
+                         const char *what) {
+    return nat_check_vrs(&in->host, dbk_vars, DBK_N_VARS, vr, n, values, type, what);
 }
 
 static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, const void *values, char type,
@@ -203,32 +175,13 @@ static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, const void *va
     return DBK_OK;
 }
 
-/* may the host set variable vr now? NULL if so, else why not */
-static const char *dbk_settable(const dbk_instance *in, dbk_vr vr) {
-    char caus = dbk_vars[vr].causality;
-    if (caus == 'o') return "is an output";
-    if (in->core.phase == ST_ERROR) return "cannot be set in the error state (after a failed step: "
-                                           "reset the instance or set an FMU state first)";
-    if (in->core.phase == ST_TERMINATED) return "cannot be set after fmi2Terminate";
-    if (caus == 'p' && in->core.phase == ST_STEP)
-        return "is a fixed parameter: it can be set only before fmi2ExitInitializationMode";
-    return NULL;
-}
-
-
 /* ---------------------------------------------------------------- calls, whatever the API */
 
 /* set Reals (inputs and parameters): all checked first, a refused call changes nothing */
 static int dbk_set_reals(dbk_instance *in, const dbk_vr vr[], size_t n, const double value[],
                          const char *what) {
-    if (dbk_check_vrs(in, vr, n, value, 'R', what) != DBK_OK) return DBK_ERROR;
-    for (size_t i = 0; i < n; i++) {
-        const char *why = dbk_settable(in, vr[i]);
-        if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
-        if (!isfinite(value[i]))
-            FAIL("%s %s must be finite, got %s", dbk_vars[vr[i]].causality == 'i' ? "input" : "parameter",
-                 dbk_vars[vr[i]].name, dbk_repr(value[i]).s);
-    }
+    if (nat_check_set(&in->host, dbk_vars, DBK_N_VARS, in->core.phase, vr, n, value, 'R', what) != DBK_OK)
+        return DBK_ERROR;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == DBK_VR_BRAKE_PRESSURE && value[i] < 0.0 && !in->core.warned_negative_pressure) {
             in->core.warned_negative_pressure = 1;
@@ -244,22 +197,15 @@ static int dbk_set_reals(dbk_instance *in, const dbk_vr vr[], size_t n, const do
 /* may the host set these Integer/Boolean variables now (type: 'I' or 'B')? */
 static int dbk_check_set(dbk_instance *in, const dbk_vr vr[], size_t n, const void *values, char type,
                          const char *what) {
-    if (dbk_check_vrs(in, vr, n, values, type, what) != DBK_OK) return DBK_ERROR;
-    for (size_t i = 0; i < n; i++) {
-        const char *why = dbk_settable(in, vr[i]);
-        if (why) FAIL("%s %s", dbk_vars[vr[i]].name, why);
-    }
-    return DBK_OK;
+    return nat_check_set(&in->host, dbk_vars, DBK_N_VARS, in->core.phase, vr, n, values, type, what);
 }
 
 static int dbk_enter_init(dbk_instance *in, const char *what) {
-    if (in->core.phase != ST_INSTANTIATED) FAIL("%s called in %s", what, dbk_phase_name[in->core.phase]);
-    in->core.phase = ST_INIT;
-    return DBK_OK;
+    return nat_enter_init(&in->host, &in->core.phase, what);
 }
 
 static int dbk_exit_init(dbk_instance *in, const char *what) {
-    if (in->core.phase != ST_INIT) FAIL("%s called in %s", what, dbk_phase_name[in->core.phase]);
+    if (nat_may_exit_init(&in->host, in->core.phase, what) != DBK_OK) return DBK_ERROR;
     dbk_core saved = in->core;
     if (dbk_start(in) != DBK_OK) { in->core = saved; return DBK_ERROR; }
     in->core.phase = ST_STEP;
@@ -267,28 +213,16 @@ static int dbk_exit_init(dbk_instance *in, const char *what) {
 }
 
 static int dbk_terminate(dbk_instance *in, const char *what) {
-    if (in->core.phase != ST_STEP && in->core.phase != ST_INIT)
-        FAIL("%s called in %s", what, dbk_phase_name[in->core.phase]);
-    in->core.phase = ST_TERMINATED;
-    return DBK_OK;
+    return nat_terminate(&in->host, &in->core.phase, what);
 }
 
 /* one communication step: the model advanced with the stored inputs, then the outputs. A
  * refused step (wrong phase, bad arguments, beyond the work bound) changes nothing; a step
  * the model fails (or whose outputs are not finite) leaves the instance in ST_ERROR. */
 static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
-    if (in->core.phase != ST_STEP)
-        FAIL("%s called in %s (only after the end of initialization mode%s)", what,
-             dbk_phase_name[in->core.phase], in->core.phase == ST_ERROR
-             ? "; after a failed step reset the instance or set an FMU state first" : "");
-    if (!(0.0 < step && step < INFINITY))
-        FAIL("communication step size must be finite and > 0, got %s", dbk_repr(step).s);
-    if (!isfinite(t)) FAIL("communication point must be finite, got %s", dbk_repr(t).s);
     dbk_core *core = &in->core;
     const double now = core->model.t;
-    if (fabs(t - now) > DBK_TIME_TOL * fmax(fabs(now), step))
-        FAIL("%s: currentCommunicationPoint %s s is not the FMU's time %s s", what, dbk_repr(t).s,
-             dbk_repr(now).s);
+    if (nat_check_step(&in->host, core->phase, t, now, step, what) != DBK_OK) return DBK_ERROR;
     core->model.t = t;  /* the host's clock (within the tolerance) */
     char msg[512];
     double F = dbk_clamp(core), Omega = core->reals[DBK_VR_DISC_SPEED];
@@ -310,30 +244,19 @@ static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
 typedef struct { uint32_t magic, size; dbk_core core; } dbk_saved;
 #define DBK_SERIALIZED_SIZE (sizeof(dbk_saved) + sizeof DBK_GUID)
 
-static int dbk_is_saved(const void *state) {
-    const dbk_saved *s = (const dbk_saved *)state;
-    return s && s->magic == DBK_STATE_MAGIC && s->size == sizeof *s;
-}
+static int dbk_is_saved(const void *state) { return nat_is_state(state, DBK_STATE_MAGIC, sizeof(dbk_saved)); }
 
-static void dbk_serialize(const dbk_saved *s, unsigned char *bytes) {
-    memcpy(bytes, DBK_GUID, sizeof DBK_GUID);
-    memcpy(bytes + sizeof DBK_GUID, s, sizeof *s);
-}
+static void dbk_serialize(const dbk_saved *s, unsigned char *bytes) { nat_serialize(s, sizeof *s, DBK_GUID, bytes); }
 
-static int dbk_all_finite(const double *v, size_t n) {
-    for (size_t i = 0; i < n; i++)
-        if (!isfinite(v[i])) return 0;
-    return 1;
-}
-
-static int dbk_is_flag(int v) { return v == 0 || v == 1; }
+#define dbk_all_finite nat_all_finite
+#define dbk_is_flag nat_is_flag
 
 /* A deserialized core is input from outside (a file, a host's checkpoint): every field it
  * restores is checked (integers in range, doubles finite, the parameters as at set-up, the
  * store agreeing with the model in step mode), and what can be rebuilt is rebuilt instead of
  * trusted (the derived matrices, the caches). NULL if it is fine (and rebuilt), else why not. */
 static const char *dbk_validate_core(dbk_core *c, char *msg, size_t n) {
-    if (!(c->phase >= ST_INSTANTIATED && c->phase <= ST_ERROR)) return "the phase is not one of the FMU's";
+    if (!nat_is_phase((int)c->phase)) return "the phase is not one of the FMU's";
     if (!(dbk_is_flag(c->started) && dbk_is_flag(c->dirty) && dbk_is_flag(c->stab_pending)
           && dbk_is_flag(c->have_stab) && dbk_is_flag(c->warned_negative_pressure)))
         return "a flag of the instance is neither 0 nor 1";
@@ -404,10 +327,8 @@ static const char *dbk_validate_core(dbk_core *c, char *msg, size_t n) {
 /* bytes -> *out (checked: this build's GUID, header, then every field: dbk_validate_core) */
 static int dbk_deserialize(dbk_instance *in, const unsigned char *bytes, size_t size, dbk_saved *out,
                            const char *what) {
-    if (!bytes || size != DBK_SERIALIZED_SIZE || memcmp(bytes, DBK_GUID, sizeof DBK_GUID) != 0)
-        FAIL("%s: these %zu bytes are not a state of this FMU build", what, size);
-    memcpy(out, bytes + sizeof DBK_GUID, sizeof *out);
-    if (!dbk_is_saved(out)) FAIL("%s: not a state of this FMU", what);
+    if (nat_deserialize_header(&in->host, bytes, size, DBK_GUID, out, DBK_STATE_MAGIC, sizeof *out, what) != DBK_OK)
+        return DBK_ERROR;
     char msg[768];
     const char *why = dbk_validate_core(&out->core, msg, sizeof msg);
     if (why) FAIL("%s: the state is refused: %s", what, why);

@@ -21,7 +21,7 @@ typedef struct {
     fmi2CallbackFunctions cb;
 } fmi2_instance;
 
-static void fmi2_emit(dbk_instance *in, int status, const char *category, const char *msg) {
+static void fmi2_emit(nat_host *in, int status, const char *category, const char *msg) {
     const fmi2_instance *f = (const fmi2_instance *)in;
     if (f->cb.logger) f->cb.logger(f->cb.componentEnvironment, in->name, (fmi2Status)status, category, msg);
 }
@@ -41,8 +41,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2_instance probe;
     memset(&probe, 0, sizeof probe);
     probe.cb = *functions;
-    probe.base.emit = fmi2_emit;
-    snprintf(probe.base.name, sizeof probe.base.name, "%s", instanceName ? instanceName : "?");
+    probe.base.host.emit = fmi2_emit;
+    snprintf(probe.base.host.name, sizeof probe.base.host.name, "%s", instanceName ? instanceName : "?");
     dbk_instance *in = &probe.base;
     if (fmuType != fmi2CoSimulation) {
         dbk_log(in, DBK_ERROR, "logStatusError", "this FMU supports Co-Simulation only");
@@ -56,7 +56,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2_instance *f = (fmi2_instance *)functions->allocateMemory(1, sizeof(fmi2_instance));
     if (!f) return NULL;
     *f = probe;
-    f->base.logging = loggingOn ? 1 : 0;
+    f->base.host.logging = loggingOn ? 1 : 0;
     dbk_load_starts(&f->base.core);
     return f;
 }
@@ -70,7 +70,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
     (void)n; (void)cats;
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    in->logging = loggingOn ? 1 : 0;
+    in->host.logging = loggingOn ? 1 : 0;
     return fmi2OK;
 }
 
@@ -79,9 +79,8 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
     (void)tolDefined; (void)tol; (void)stopDefined; (void)stopTime;
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (in->core.phase != ST_INSTANTIATED)
-        FAIL("fmi2SetupExperiment called in %s (only after fmi2Instantiate)", dbk_phase_name[in->core.phase]);
-    if (!isfinite(startTime)) FAIL("start time must be finite, got %.17g", startTime);
+    if (nat_setup_experiment(&in->host, in->core.phase, startTime, "fmi2SetupExperiment") != DBK_OK)
+        return fmi2Error;
     in->core.t_start = startTime;
     return fmi2OK;
 }
@@ -139,9 +138,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     (void)value;
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (n == 0) return fmi2OK;
-    if (!vr) FAIL("fmi2GetString: no value references");
-    FAIL("variable with valueReference=%u is not of type String", (unsigned)vr[0]);
+    return nat_no_such_type(&in->host, vr, n, "String", "fmi2GetString");
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
@@ -171,9 +168,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     (void)value;
     dbk_instance *in = (dbk_instance *)c;
     if (!in) return fmi2Error;
-    if (n == 0) return fmi2OK;
-    if (!vr) FAIL("fmi2SetString: no value references");
-    FAIL("variable with valueReference=%u is not of type String", (unsigned)vr[0]);
+    return nat_no_such_type(&in->host, vr, n, "String", "fmi2SetString");
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real step,

@@ -19,7 +19,7 @@ typedef struct {
     fmi3LogMessageCallback log;
 } fmi3_instance;
 
-static void fmi3_emit(dbk_instance *in, int status, const char *category, const char *msg) {
+static void fmi3_emit(nat_host *in, int status, const char *category, const char *msg) {
     const fmi3_instance *f = (const fmi3_instance *)in;
     if (f->log) f->log(f->env, (fmi3Status)status, category, msg);
 }
@@ -48,7 +48,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     (void)nCategories; (void)categories;
     dbk_instance *in = (dbk_instance *)instance;
     if (!in) return fmi3Error;
-    in->logging = loggingOn ? 1 : 0;
+    in->host.logging = loggingOn ? 1 : 0;
     return fmi3OK;
 }
 
@@ -67,8 +67,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     memset(&probe, 0, sizeof probe);
     probe.env = instanceEnvironment;
     probe.log = logMessage;
-    probe.base.emit = fmi3_emit;
-    snprintf(probe.base.name, sizeof probe.base.name, "%s", instanceName ? instanceName : "?");
+    probe.base.host.emit = fmi3_emit;
+    snprintf(probe.base.host.name, sizeof probe.base.host.name, "%s", instanceName ? instanceName : "?");
     dbk_instance *in = &probe.base;
     if (!instantiationToken || strcmp(instantiationToken, DBK_GUID) != 0) {
         dbk_log(in, DBK_ERROR, "logStatusError", "instantiationToken %s does not match this FMU's %s",
@@ -86,7 +86,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     fmi3_instance *f = (fmi3_instance *)calloc(1, sizeof(fmi3_instance));
     if (!f) return NULL;
     *f = probe;
-    f->base.logging = loggingOn ? 1 : 0;
+    f->base.host.logging = loggingOn ? 1 : 0;
     dbk_load_starts(&f->base.core);
     return f;
 }
