@@ -1,5 +1,6 @@
 /* The FMI plumbing every native model shares (the brake twin's FMI 2.0 and 3.0 layers over
- * dbk_instance.c, the quarter vehicle's vehicle/fmi2_cs.c): the phases of the FMI state
+ * dbk_instance.c, the quarter vehicle's vehicle/fmi2_cs.c, and nat_fmi2.c, the FMI 2.0 API
+ * written once over a per-model interface): the phases of the FMI state
  * machine and the checks of each call's phase, the checks of value references and argument
  * arrays, of what the host may set in which phase, of a communication step, logging to the
  * host, the messages' number format and the header of a serialized FMU state. Written once so

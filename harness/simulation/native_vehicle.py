@@ -41,7 +41,7 @@ parameter checks, start, step, outputs and state validation, over the shared FMI
 
 SOURCE_FILES = ("fmi2_cs.c",)
 #: the FMI plumbing every native model shares, from fmu_src/native/ (the brake twin's too)
-SHARED_FILES = ("nat_fmi.h",)
+SHARED_FILES = ("nat_fmi2.c", "nat_fmi.h")
 GENERATED = "qv_interface_gen.h"
 #: the parameters in the order of the C model's fields (qv_model in fmi2_cs.c)
 C_PARAMETERS = ("mass", "wheel_inertia", "rolling_radius", "rolling_resistance", "mu_road", "v0",

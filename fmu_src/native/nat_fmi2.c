@@ -1,0 +1,286 @@
+/* The FMI 2.0 Co-Simulation API of every native model, written once (the brake twin's
+ * fmi2_cs.c and the quarter vehicle's vehicle/fmi2_cs.c include it after their model).
+ *
+ * The model file defines, before including this file, its instance and the calls of its
+ * per-model interface (see dbk_instance.c, vehicle/fmi2_cs.c):
+ *   NAT_INSTANCE       its instance type: { nat_host host; <core> core; ... } with core.phase,
+ *                      core.t_start, core.reals[], core.ints[] (the variable store)
+ *   NAT_SAVED          its FMU state type: { uint32_t magic, size; <core> core; }
+ *   NAT_GUID, NAT_STATE_MAGIC, NAT_SERIALIZED_SIZE, NAT_HOST_MEMORY (1: memory from the host's
+ *                      allocateMemory/freeMemory, 0: calloc/free)
+ *   nat_model_load_starts(core *)                          the start values, phase instantiated
+ *   nat_model_get(in, vr, n, values, type, what)           checks, then brings the store up to date
+ *   nat_model_set_reals(in, vr, n, values, what)           checks, then stores
+ *   nat_model_check_set(in, vr, n, values, type, what)     the checks of an Integer/Boolean set
+ *   nat_model_enter_init / exit_init / terminate (in, what)
+ *   nat_model_step(in, t, h, what)                          one communication step
+ *   nat_model_is_saved(state), nat_model_serialize(saved *, bytes),
+ *   nat_model_deserialize(in, bytes, size, saved *, what)  (validating every field)
+ * each returning the FMI status (0 OK ... 3 error) with its reason logged. */
+#include "fmi2Functions.h"
+
+typedef struct {
+    NAT_INSTANCE base;  /* first: a nat_host * and a NAT_INSTANCE * are an nat_fmi2_instance * */
+    fmi2CallbackFunctions cb;
+} nat_fmi2_instance;
+
+static void nat_fmi2_emit(nat_host *h, int status, const char *category, const char *msg) {
+    const nat_fmi2_instance *f = (const nat_fmi2_instance *)h;
+    if (f->cb.logger) f->cb.logger(f->cb.componentEnvironment, h->name, (fmi2Status)status, category, msg);
+}
+
+#if NAT_HOST_MEMORY
+#define NAT_CALLOC(in, size) (((nat_fmi2_instance *)(in))->cb.allocateMemory(1, (size)))
+#define NAT_FREE(in, p) (((nat_fmi2_instance *)(in))->cb.freeMemory(p))
+#else
+#define NAT_CALLOC(in, size) ((void)(in), calloc(1, (size)))
+#define NAT_FREE(in, p) ((void)(in), free(p))
+#endif
+
+#define NAT_IN(c) NAT_INSTANCE *in = (NAT_INSTANCE *)(c); if (!in) return fmi2Error
+
+/* ---------------------------------------------------------------- FMI functions */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    (void)fmuResourceLocation; (void)visible;
+    if (!functions || (NAT_HOST_MEMORY && (!functions->allocateMemory || !functions->freeMemory))) return NULL;
+    nat_fmi2_instance probe;
+    memset(&probe, 0, sizeof probe);
+    probe.cb = *functions;
+    probe.base.host.emit = nat_fmi2_emit;
+    snprintf(probe.base.host.name, sizeof probe.base.host.name, "%s", instanceName ? instanceName : "?");
+    nat_host *h = &probe.base.host;
+    if (fmuType != fmi2CoSimulation) {
+        nat_log(h, NAT_ERROR, "logStatusError", "this FMU supports Co-Simulation only");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, NAT_GUID) != 0) {
+        nat_log(h, NAT_ERROR, "logStatusError", "GUID %s does not match this FMU's %s",
+                fmuGUID ? fmuGUID : "(null)", NAT_GUID);
+        return NULL;
+    }
+    nat_fmi2_instance *f = (nat_fmi2_instance *)NAT_CALLOC(&probe, sizeof(nat_fmi2_instance));
+    if (!f) return NULL;
+    *f = probe;
+    f->base.host.logging = loggingOn ? 1 : 0;
+    nat_model_load_starts(&f->base.core);
+    return f;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    if (c) NAT_FREE(c, c);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String cats[]) {
+    (void)n; (void)cats;
+    NAT_IN(c);
+    in->host.logging = loggingOn ? 1 : 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol,
+                               fmi2Real startTime, fmi2Boolean stopDefined, fmi2Real stopTime) {
+    (void)tolDefined; (void)tol; (void)stopDefined; (void)stopTime;
+    NAT_IN(c);
+    if (nat_setup_experiment(&in->host, in->core.phase, startTime, "fmi2SetupExperiment") != NAT_OK)
+        return fmi2Error;
+    in->core.t_start = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    NAT_IN(c);
+    return (fmi2Status)nat_model_enter_init(in, "fmi2EnterInitializationMode");
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    NAT_IN(c);
+    return (fmi2Status)nat_model_exit_init(in, "fmi2ExitInitializationMode");
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    NAT_IN(c);
+    return (fmi2Status)nat_model_terminate(in, "fmi2Terminate");
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    NAT_IN(c);
+    nat_model_load_starts(&in->core);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
+    NAT_IN(c);
+    if (nat_model_get(in, vr, n, value, 'R', "fmi2GetReal") != NAT_OK) return fmi2Error;
+    for (size_t i = 0; i < n; i++) value[i] = in->core.reals[vr[i]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[]) {
+    NAT_IN(c);
+    if (nat_model_get(in, vr, n, value, 'I', "fmi2GetInteger") != NAT_OK) return fmi2Error;
+    for (size_t i = 0; i < n; i++) value[i] = in->core.ints[vr[i]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
+    NAT_IN(c);
+    if (nat_model_get(in, vr, n, value, 'B', "fmi2GetBoolean") != NAT_OK) return fmi2Error;
+    for (size_t i = 0; i < n; i++) value[i] = in->core.ints[vr[i]] ? fmi2True : fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]) {
+    (void)value;
+    NAT_IN(c);
+    return (fmi2Status)nat_no_such_type(&in->host, vr, n, "String", "fmi2GetString");
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
+    NAT_IN(c);
+    return (fmi2Status)nat_model_set_reals(in, vr, n, value, "fmi2SetReal");
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[]) {
+    NAT_IN(c);
+    if (nat_model_check_set(in, vr, n, value, 'I', "fmi2SetInteger") != NAT_OK) return fmi2Error;
+    for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = value[i];
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
+    NAT_IN(c);
+    if (nat_model_check_set(in, vr, n, value, 'B', "fmi2SetBoolean") != NAT_OK) return fmi2Error;
+    for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = value[i] ? 1 : 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[]) {
+    (void)value;
+    NAT_IN(c);
+    return (fmi2Status)nat_no_such_type(&in->host, vr, n, "String", "fmi2SetString");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real step,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    NAT_IN(c);
+    return (fmi2Status)nat_model_step(in, currentCommunicationPoint, step, "fmi2DoStep");
+}
+
+static fmi2Status nat_fmi2_refuse(fmi2Component c, const char *why) {
+    NAT_IN(c);
+    nat_log(&in->host, NAT_ERROR, "logStatusError", "%s", why);
+    return fmi2Error;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    return nat_fmi2_refuse(c, "fmi2CancelStep: steps are never asynchronous here");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr; (void)n; (void)order; (void)value;
+    return nat_fmi2_refuse(c, "fmi2SetRealInputDerivatives is not supported (canInterpolateInputs is false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr; (void)n; (void)order; (void)value;
+    return nat_fmi2_refuse(c, "fmi2GetRealOutputDerivatives is not supported (maxOutputDerivativeOrder is 0)");
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz, const fmi2Real du[],
+                                        fmi2Real dz[]) {
+    (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
+    return nat_fmi2_refuse(c, "fmi2GetDirectionalDerivative is not supported");
+}
+
+static fmi2Status nat_fmi2_status_query(fmi2Component c, const char *what) {
+    NAT_IN(c);
+    nat_log(&in->host, NAT_DISCARD, "logStatusDiscard", "%s: no asynchronous steps", what);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    (void)s; (void)value; return nat_fmi2_status_query(c, "fmi2GetStatus");
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    (void)s; (void)value; return nat_fmi2_status_query(c, "fmi2GetRealStatus");
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    (void)s; (void)value; return nat_fmi2_status_query(c, "fmi2GetIntegerStatus");
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    (void)s; (void)value; return nat_fmi2_status_query(c, "fmi2GetBooleanStatus");
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    (void)s; (void)value; return nat_fmi2_status_query(c, "fmi2GetStringStatus");
+}
+
+/* ---------------------------------------------------------------- FMU state */
+
+#define NAT_REFUSE(...) do { nat_log(&in->host, NAT_ERROR, "logStatusError", __VA_ARGS__); return fmi2Error; } while (0)
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    NAT_IN(c);
+    if (!state) NAT_REFUSE("fmi2GetFMUstate: no place for the state");
+    NAT_SAVED *s = (NAT_SAVED *)*state;
+    if (!s) {
+        s = (NAT_SAVED *)NAT_CALLOC(in, sizeof *s);
+        if (!s) NAT_REFUSE("fmi2GetFMUstate: out of memory");
+    } else if (s->magic != NAT_STATE_MAGIC) {
+        NAT_REFUSE("fmi2GetFMUstate: the state given was not made by this FMU");
+    }
+    s->magic = NAT_STATE_MAGIC; s->size = (uint32_t)sizeof *s; s->core = in->core;
+    *state = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
+    NAT_IN(c);
+    if (!nat_model_is_saved(state)) NAT_REFUSE("fmi2SetFMUstate: not a state of this FMU");
+    in->core = ((const NAT_SAVED *)state)->core;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    NAT_IN(c);
+    if (state && *state) { NAT_FREE(in, *state); *state = NULL; }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+    NAT_IN(c);
+    if (!nat_model_is_saved(state)) NAT_REFUSE("fmi2SerializedFMUstateSize: not a state of this FMU");
+    if (!size) NAT_REFUSE("fmi2SerializedFMUstateSize: no place for the size");
+    *size = NAT_SERIALIZED_SIZE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    NAT_IN(c);
+    if (!nat_model_is_saved(state)) NAT_REFUSE("fmi2SerializeFMUstate: not a state of this FMU");
+    if (!bytes || size < NAT_SERIALIZED_SIZE) NAT_REFUSE("fmi2SerializeFMUstate: %zu bytes is too small", size);
+    nat_model_serialize((const NAT_SAVED *)state, (unsigned char *)bytes);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
+    NAT_IN(c);
+    if (!state) NAT_REFUSE("fmi2DeSerializeFMUstate: no place for the state");
+    NAT_SAVED tmp;
+    if (nat_model_deserialize(in, (const unsigned char *)bytes, size, &tmp, "fmi2DeSerializeFMUstate") != NAT_OK)
+        return fmi2Error;
+    NAT_SAVED *s = (NAT_SAVED *)NAT_CALLOC(in, sizeof *s);
+    if (!s) NAT_REFUSE("fmi2DeSerializeFMUstate: out of memory");
+    *s = tmp;
+    *state = s;
+    return fmi2OK;
+}
