@@ -38,7 +38,7 @@ from discbrake7dof.physics import Parameters
 from harness import units
 from harness.analysis import linear, metrics
 from harness.analysis.boundary import F_MAX, RPM_MAX, critical_speed, ordered_real_part
-from harness.paper import DYNAMOMETER_STOP, ROLLING_RADIUS
+from harness.paper import ROLLING_RADIUS
 from harness.simulation.fmu import FMURunner
 from harness.errors import UsageError
 

@@ -8,8 +8,6 @@ speed. Writes drag.csv and drag.png into artifacts/drag/.
 from __future__ import annotations
 
 import math
-from pathlib import Path
-
 from harness import options
 from harness.presentation.staging import final_path
 from harness.analysis import braking_defaults as braking

@@ -8,8 +8,6 @@ spectrogram of a_y1) into artifacts/stop/.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 from harness import options
 from harness.presentation.staging import final_path
 from harness.analysis import braking_defaults as braking

@@ -14,7 +14,6 @@ from pathlib import Path
 from harness import options
 from harness.presentation.staging import final_path
 from harness.errors import UsageError
-from harness import units
 
 TOOL_LOG = "tools.log"
 """The co-simulation tools' own messages, in the result folder (harness.simulation.tool_log)."""
@@ -52,7 +51,6 @@ def register(sub):
 
 
 def _main(args) -> int:
-    from harness.analysis import braking
     from harness.simulation import closed_loop, importers, ssp
     from harness.errors import require
     from harness.simulation.fmu import check_size

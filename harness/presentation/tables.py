@@ -21,7 +21,6 @@ from harness.analysis.boundary import (BoundaryCurve, StabilityGrid, Table3Compa
 if TYPE_CHECKING:  # only for the annotations: the uncertainty module brings scipy.stats
     from harness.analysis import uncertainty as unc
     from harness.analysis.time_domain import TimeDomainComparison
-from harness.paper import paper_count
 from harness.paths import ensure_dir
 
 
