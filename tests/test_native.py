@@ -759,3 +759,81 @@ def test_the_report_shows_both_builds_side_by_side(native_fmu, fmu_path, tmp_pat
     assert "**FAILED**" in twin_row and "1 of 2" in twin_row
     assert float(twin_row.rstrip(" |").rsplit("|", 1)[1]) > 0
     assert "was not built: no C compiler" in "\n".join(builds_lines(fmu_path, None, "no C compiler", tmp_path))
+
+
+# --------------------------------------------------------------------------- every output, asymmetric
+
+#: an asymmetric brake (m1 != m2, delta != 1): a symmetric one hides a lining's value reported for
+#: the other, xc and xd swapped (both zero there), one lining's friction used for both (issue 24 s.5)
+ASYMMETRIC = {"m1": 0.30, "m2": 0.42, "mc": 5.0, "delta": 1.4, "c1": 7.0, "k1": 1.7e5}
+
+
+def _every_output(inst):
+    md = inst.model_description
+    reals = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    ints = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Integer"]
+    return reals, ints
+
+
+def _schedule(f, vr, sv, k0, k1, rows):
+    """Steps k0..k1-1 of 1e-4 s with the inputs changed between steps (pressure up at 150, the
+    disc slowed at 260, pressure down at 380); every output recorded after each step."""
+    reals, ints = rows["names"]
+    for k in range(k0, k1):
+        if k == 150:
+            f.setReal([vr["brake_pressure"]], [1.6 * sv["brake_pressure"]])
+        if k == 260:
+            f.setReal([vr["disc_speed"]], [0.25 * sv["disc_speed"]])
+        if k == 380:
+            f.setReal([vr["brake_pressure"]], [0.7 * sv["brake_pressure"]])
+        f.doStep(k * 1e-4, 1e-4)
+        rows.setdefault(k, []).append(
+            f.getReal([vr[n] for n in reals]) + [float(x) for x in f.getInteger([vr[n] for n in ints])])
+
+
+def _asymmetric_run(path):
+    inst = _instance(path)
+    f, vr = inst.fmu, inst.vr
+    p = physics.DEFAULT.with_values(**ASYMMETRIC)
+    sv = {**{fl.name: float(getattr(p, fl.name)) for fl in fields(p)},
+          **operating_point_start_values(1000.0, 150.0, p)}
+    f.setupExperiment(startTime=0.0)
+    f.setReal([vr[k] for k in sv], list(sv.values()))
+    f.setBoolean([vr["start_at_equilibrium"]], [True])  # sliding at once: the linings part
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    rows = {"names": _every_output(inst)}
+    _schedule(f, vr, sv, 0, 300, rows)
+    state = f.getFMUstate()            # restored after the inputs changed twice
+    _schedule(f, vr, sv, 300, 500, rows)
+    f.setFMUstate(state)
+    f.setReal([vr["brake_pressure"], vr["disc_speed"]],
+              [1.6 * sv["brake_pressure"], 0.25 * sv["disc_speed"]])  # the inputs at step 300
+    _schedule(f, vr, sv, 300, 500, rows)
+    f.freeFMUstate(state)
+    inst.close()
+    return rows
+
+
+def test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake(native_fmu, fmu_path):
+    """Every output (not only the accelerations) of both builds on an asymmetric brake, with the
+    inputs changed between steps and an FMU state restored: the twin equals the pythonfmu FMU
+    to 1e-9 of each output's scale, and a restored state repeats its own run bit for bit."""
+    a, b = _asymmetric_run(native_fmu), _asymmetric_run(fmu_path)
+    names = a["names"][0] + a["names"][1]
+    assert b["names"] == a["names"] and {"xc", "xd", "mu1", "mu2", "Ff1", "Ff2", "brake_torque",
+                                         "growth_rate", "n_unstable", "stuck1", "stuck2"} <= set(names)
+    for k in range(300, 500):
+        assert a[k][0] == a[k][1] and b[k][0] == b[k][1], k  # the restored state: bit for bit
+    A = np.array([a[k][0] for k in range(500)])
+    B = np.array([b[k][0] for k in range(500)])
+    scale = np.maximum(np.max(np.abs(B), axis=0), 1e-300)
+    err = np.max(np.abs(A - B), axis=0) / scale
+    worst = {n: float(e) for n, e in zip(names, err) if e > 1e-9}
+    assert worst == {}, worst
+    col = {n: i for i, n in enumerate(names)}
+    # the brake is asymmetric in every output that could hide a slip
+    assert np.max(np.abs(B[:, col["mu1"]] - B[:, col["mu2"]])) > 1e-6
+    assert np.max(np.abs(B[:, col["Ff1"]] - B[:, col["Ff2"]])) > 1e-3
+    assert np.max(np.abs(B[:, col["xc"]] - B[:, col["xd"]])) > 1e-9
+    assert len(np.unique(B[:, col["growth_rate"]])) > 2  # the live eigenvalues follow the inputs
