@@ -470,3 +470,147 @@ def test_the_partner_is_the_nearest_frequency_and_a_falling_sweep_looks_the_othe
     # the real parts (partner falling, unstable rising) measured away from the crossing
     a, b = _pair(fa, fb, ra, [-1.0, -1.2, -1.5, -2.2, -2.8])  # partner rises towards low x
     assert not M._onsets([a, b], x)[0].coalescence
+
+
+# --------------------------------------------------------------------------- against the survivors of the first mutmut run
+
+def test_analyse_gives_each_mode_its_shape_magnitude_and_phase():
+    """analyse's modes carry the shape of their own vector (magnitude and phase), not a stand-in."""
+    pt = M.analyse(900.0, 60.0, ASYM)
+    for m in pt.modes:
+        q = m.vector[:7]
+        k = int(np.argmax(np.abs(q)))
+        rebuilt = m.magnitude * np.exp(1j * np.radians(m.phase_deg))
+        assert np.allclose(rebuilt, q / q[k], atol=1e-9)
+    assert any(np.any(np.abs(m.phase_deg) > 1.0) for m in pt.modes)
+
+
+def test_a_real_eigenvalue_counts_once_in_the_tracks_and_the_unstable_rows():
+    """A real (divergence) eigenvalue, Im = 0, is its own conjugate: tracked, and listed when
+    unstable; a slowly oscillating one (Im = 0.5 rad/s) too."""
+    div = [_mode(complex(r, 0.0), [0, 0, 1, 0, 0, 0, 0]) for r in (-2.0, 3.0)]
+    slow = [_mode(complex(-1.0, 0.5), [0, 0, 0, 0, 0, 1, 0]) for _ in range(2)]
+    osc = [_mode(complex(-1.0, 2 * math.pi * 50), [1, 0, 0, 0, 0, 0, 0]) for _ in range(2)]
+    conj = [_mode(complex(-1.0, -2 * math.pi * 50), [1, 0, 0, 0, 0, 0, 0]) for _ in range(2)]
+    pts = [M.ModePoint(float(k), 1.0, [div[k], osc[k], slow[k], conj[k]]) for k in range(2)]
+    tr = M.track(pts, [0.0, 1.0], "x")
+    assert len(tr.tracks) == 3  # the divergence, the slow one and the 50 Hz pair (once)
+    t_div = [t for t in tr.tracks if np.all(t.eigenvalues.imag == 0)]
+    assert len(t_div) == 1 and list(t_div[0].real) == [-2.0, 3.0]
+    assert any(np.all(t.eigenvalues.imag == 0.5) for t in tr.tracks)
+    (on,) = tr.onsets
+    assert on.track == t_div[0].number and on.frequency == 0.0
+    rows = tr.unstable_rows()
+    assert [(k, n) for k, n, _ in rows] == [(1, t_div[0].number)]
+    assert rows[0][2] is div[1]
+
+
+def test_track_values_are_floats_and_the_refusal_is_whole():
+    pt = M.analyse(700.0, 50.0, DEFAULT)
+    tr = M.track([pt, pt], [1, 2], "force")
+    assert tr.values.dtype == np.float64 and list(tr.values) == [1.0, 2.0]
+    with pytest.raises(UsageError) as e:
+        M.track([pt], [1.0], "force")
+    assert str(e.value) == "mode tracking needs a sweep of at least 2 points along one variable"
+
+
+def test_shape_zero_is_the_largest_relative_magnitude_still_called_round_off():
+    """Relative magnitudes below SHAPE_ZERO (1e-12) are round-off; 1e-12 itself is kept."""
+    v = np.zeros(14, dtype=complex)
+    v[0], v[1] = 1.0, M.SHAPE_ZERO
+    mag, _ = M.shape_of(v)
+    assert mag[1] == M.SHAPE_ZERO
+    v[1] = M.SHAPE_ZERO * (1 - 1e-6)
+    assert M.shape_of(v)[0][1] == 0.0
+
+
+def test_gap_of_low_frequencies_is_relative_too():
+    assert M._gap(0.3, 0.5) == pytest.approx(0.5)
+    assert M._gap(0.0, 0.4) == pytest.approx(2.0)
+
+
+def test_an_onset_without_a_partner_keeps_its_track_number_and_is_no_coalescence():
+    t = _track([complex(-1, 1), complex(1, 1)], 4)
+    (on,) = M._onsets([t], np.array([0.0, 1.0]))
+    assert on.track == 4 and on.partner is None and on.coalescence is False
+
+
+def test_onsets_look_past_a_missing_point_and_not_at_the_last_one():
+    nan = complex(np.nan, np.nan)
+    x = np.array([0.0, 1.0, 2.0, 3.0])
+    # missing first point, crossing later: found
+    (o,) = M._onsets([_track([nan, complex(-1, 1), complex(1, 1), complex(1, 1)], 0)], x)
+    assert o.index == 2 and o.value == pytest.approx(1.5, abs=1e-6)
+    # crossing first, missing last point: found (the pair of points 0 and 1 is complete)
+    (o,) = M._onsets([_track([complex(-1, 1), complex(1, 1), complex(1, 1), nan], 0)], x)
+    assert o.index == 1 and o.value == pytest.approx(0.5, abs=1e-6)
+
+
+def test_the_gap_at_the_onset_is_the_smaller_of_the_two_points_around_it():
+    x = np.arange(4.0)
+    # closest (1 %) at the stable point just before the crossing, 5 % just after it
+    fa = [100.0, 100.0, 100.5, 102.5]
+    fb = [80.0, 90.0, 99.5, 97.5]
+    ra, rb = [-1.0, -0.8, -0.4, 0.5], [-1.0, -1.2, -1.4, -2.0]
+    a, b = _pair(fa, fb, ra, rb)
+    (on,) = M._onsets([a, b], x)
+    assert on.index == 3
+    assert on.gap == pytest.approx(M._gap(100.5, 99.5)) and on.gap == pytest.approx(0.01)
+    # the point before that (k - 2) is far: not the one compared
+    assert M._gap(100.0, 90.0) > 0.1
+
+
+def test_gap_before_is_taken_where_both_modes_are_there():
+    x = np.arange(5.0)
+    nan = math.nan
+    fa = [nan, 100.0, 98.0, 97.5, 97.5]
+    fb = [90.0, 94.0, 96.8, 97.5, 97.5]
+    ra, rb = [nan, -0.8, -0.2, 0.6, 1.2], [-1.0, -1.2, -1.5, -2.2, -2.8]
+    a, b = _pair(fa, fb, ra, rb)
+    (on,) = M._onsets([a, b], x)
+    assert on.gap_before == pytest.approx(M._gap(100.0, 94.0)) and on.coalescence
+
+
+def test_a_falling_sweep_judges_the_split_on_its_unstable_side_only():
+    """Unstable below the crossing: on the stable (high) side the two real parts are equal
+    (as before a merge), so only the unstable side can show the split."""
+    x = np.arange(5.0)
+    fa = [97.5, 97.5, 98.0, 99.0, 100.0]
+    fb = [97.5, 97.5, 96.8, 94.0, 90.0]
+    ra = [1.2, 0.6, -1.0, -1.0, -1.0]
+    rb = [-2.8, -2.2, -1.0, -1.0, -1.0]
+    a, b = _pair(fa, fb, ra, rb)
+    (on,) = M._onsets([a, b], x)
+    assert not on.above and on.index == 2 and on.coalescence
+    # the partner's real part after the crossing (point k + 1 = 3) plays no part
+    rb2 = [-2.8, -2.2, -1.0, -3.0, -3.0]
+    a, b = _pair(fa, fb, ra, rb2)
+    assert M._onsets([a, b], x)[0].coalescence
+
+
+def test_the_split_is_measured_between_the_ends_of_the_unstable_side():
+    x = np.arange(6.0)
+    fa = [100.0, 99.0, 98.0, 97.5, 97.5, 97.5]
+    fb = [90.0, 94.0, 96.8, 97.5, 97.5, 97.5]
+    ra = [-1.0, -0.8, -0.2, 0.6, 1.2, 1.8]
+    rb = [-1.0, -1.2, -1.5, -2.2, -2.8, -3.4]
+    # the unstable one dips in the middle of its side but ends higher: a split
+    a, b = _pair(fa, fb, [-1.0, -0.8, -0.2, 0.6, 0.5, 1.2], rb)
+    assert M._onsets([a, b], x)[0].coalescence
+    # the partner rises in the middle but ends lower: a split
+    a, b = _pair(fa, fb, ra, [-1.0, -1.2, -1.5, -2.2, -2.0, -2.8])
+    assert M._onsets([a, b], x)[0].coalescence
+    # the partner flat on the unstable side does not fall: no split
+    a, b = _pair(fa, fb, ra, [-1.0, -1.2, -1.5, -2.2, -2.2, -2.2])
+    assert not M._onsets([a, b], x)[0].coalescence
+
+
+def test_a_gap_of_exactly_the_coalescence_gap_is_not_merged():
+    x = np.arange(4.0)
+    fa = [330.0, 315.0, 303.0, 303.0]
+    fb = [240.0, 270.0, 297.0, 297.0]   # |303 - 297| / 300 = 0.02 = COALESCENCE_GAP (exact in floats)
+    a, b = _pair(fa, fb, [-1.0, -0.5, 0.5, 1.0], [-1.0, -1.5, -2.0, -2.5])
+    (on,) = M._onsets([a, b], x)
+    assert on.gap == M.COALESCENCE_GAP and not on.coalescence
+    a, b = _pair(fa, [240.0, 270.0, 297.1, 297.1], [-1.0, -0.5, 0.5, 1.0], [-1.0, -1.5, -2.0, -2.5])
+    assert M._onsets([a, b], x)[0].coalescence
