@@ -330,3 +330,76 @@ def test_ranked_by_decreasing_magnitude_with_nan_last():
     assert s.ranked("growth_rate") == ["b", "c", "a", "d"]
     assert s.ranked() == ["a", "b", "d", "c"]
     assert s.ranked("critical_force") == ["a", "b", "d", "c"]
+
+
+# --------------------------------------------------------------------------- against the survivors of the first mutmut run
+
+#: a lightly damped brake whose critical force at 25 rpm is below 1 N
+LIGHT = DEFAULT.with_values(c6=0.5, delta_mu=1.0, c4=0.5, c5=0.5, c1=0.1, c2=0.1, c3=0.1).validated()
+
+
+def test_the_stuck_refusal_counts_the_stuck_brake_s_unstable_eigenvalues():
+    """The whole message, for the paper's brake (its stuck brake is stable) and for a light
+    clamp force (0.5 N is a clamp force too)."""
+    for F in (800.0, 0.5):
+        n = linear.spectrum(F, 0.0, DEFAULT).n_unstable
+        assert n == 0
+        with pytest.raises(UsageError) as e:
+            S.at_point(F, 0.0, DEFAULT)
+        assert str(e.value) == (
+            f"at 0 rpm and {F:g} N the linings stick to the disc at rest (the one rule for 0 rpm, "
+            "as in stability and modes): the stuck brake, stable, has no sliding friction to "
+            "differentiate; give a disc speed > 0 rpm")
+    # no clamp force: nothing sticks, but there is no sliding speed either
+    with pytest.raises(UsageError) as e:
+        S.at_point(0.0, 0.0, DEFAULT)
+    assert str(e.value) == "the sensitivities need a disc speed > 0 rpm, got 0.0"
+
+
+def test_a_disc_speed_below_one_rpm_is_a_speed():
+    s = S.at_point(800.0, 0.5, BRAKE_ONE)
+    g = d_ln(lambda q: linear.growth_rate(800.0, 0.5, q), BRAKE_ONE, "k2")
+    assert s.derivatives["k2"] == pytest.approx(g, rel=1e-5, abs=1e-7)
+
+
+def test_at_point_level_4_uses_the_level_4_critical_speed_and_its_eigenvalue():
+    p, rpm = BRAKE_ONE, 40.0
+    F = 1.2 * boundary.critical_force(60.0, level=4, p=p)
+    s = S.at_point(F, rpm, p, level=4)
+    vc = boundary.critical_speed(F, level=4, p=p)
+    assert 0 < vc < boundary.RPM_MAX and s.critical_speed == vc
+    assert vc != pytest.approx(boundary.critical_speed(F, level=2, p=p))
+    for name in ("k2", "c6"):
+        fd = d_ln(lambda q: math.log(boundary.critical_speed(F, level=4, p=q)), p, name)
+        assert s.elasticities["critical_speed"][name] == pytest.approx(fd, rel=1e-5, abs=1e-7), name
+    e = S.critical_speed_elasticities(F, p, level=4)
+    assert e == pytest.approx(s.elasticities["critical_speed"], rel=1e-9)
+
+
+def test_elasticities_of_critical_values_below_one():
+    """F_crit below 1 N and v_crit below 1 rpm are critical values like any other."""
+    rpm = 25.0
+    fc = boundary.critical_force(rpm, level=2, p=LIGHT)
+    assert 0 < fc < 1.0
+    e = S.critical_force_elasticities(rpm, LIGHT)
+    fd = d_ln(lambda q: math.log(boundary.critical_force(rpm, level=2, p=q)), LIGHT, "delta_mu")
+    assert e["delta_mu"] == pytest.approx(fd, rel=1e-4)
+    p = BRAKE_ONE
+    F = boundary.critical_force(0.5, level=2, p=p)
+    vc = boundary.critical_speed(F, level=2, p=p)
+    assert 0 < vc < 1.0
+    e = S.critical_speed_elasticities(F, p)
+    fd = d_ln(lambda q: math.log(boundary.critical_speed(F, level=2, p=q)), p, "k2")
+    assert e["k2"] == pytest.approx(fd, rel=1e-4, abs=1e-7) and abs(fd) > 1e-3
+
+
+def test_over_envelope_holds_the_force_unless_told_otherwise():
+    worst, pts = S.over_envelope([900.0], [40.0], BRAKE_ONE)
+    assert worst.held == "force" and worst.derivatives["A_piston"] == 0.0
+
+
+def test_ranked_puts_a_nan_with_the_zero_effects():
+    """A nan is no known effect: ranked as 0, after every nonzero one, in the given order."""
+    s = S.Sensitivity(1.0, 1.0, "force", 0.0, 0.0, 1.0, 1.0,
+                      {"a": math.nan, "b": 0.0, "c": -1.0, "d": 0.0}, {})
+    assert s.ranked("growth_rate") == ["c", "a", "b", "d"]
