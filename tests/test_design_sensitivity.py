@@ -403,3 +403,10 @@ def test_ranked_puts_a_nan_with_the_zero_effects():
     s = S.Sensitivity(1.0, 1.0, "force", 0.0, 0.0, 1.0, 1.0,
                       {"a": math.nan, "b": 0.0, "c": -1.0, "d": 0.0}, {})
     assert s.ranked("growth_rate") == ["c", "a", "b", "d"]
+
+
+def test_the_zero_slip_refusal_is_whole():
+    with pytest.raises(UsageError) as e:
+        S.friction_slope_derivative(800.0, 0.0, BRAKE_HI, "omega_s")
+    assert str(e.value) == ("the sensitivities need a disc speed > 0 (at 0 the sliding "
+                            "linearization has no slope to differentiate)")
