@@ -504,3 +504,26 @@ def test_design_robust_refuses_a_probability_outside_0_1():
         with pytest.raises(UsageError) as e:
             C.design_robust(ENV, lim, 0.1, C.Robust(pr))
         assert str(e.value) == f"--probability must be between 0 and 1, got {pr:g}"
+
+
+# --------------------------------------------------------------------------- against the survivors of the first mutmut run
+
+def test_read_envelope_refuses_a_pressure_in_the_wrong_unit_naming_the_file_and_column(tmp_path):
+    g = tmp_path / "env.csv"
+    g.write_text("pressure[MPa],rpm\n1500000,25\n")
+    with pytest.raises(UsageError) as e:
+        C.read_envelope(g)
+    msg = str(e.value)
+    assert msg.startswith(f"{g}: column pressure[MPa]: 1500000 MPa is not plausible for a brake "
+                          "line pressure (0 to 25 MPa): did you mean Pa?")
+
+
+def test_worst_points_break_ties_in_envelope_order():
+    """Many points with the same margin (duplicated drags, or no unstable force): the first
+    ones in the envelope are named."""
+    before = np.full(300, np.inf)
+    before[::3] = 1.0
+    after = np.full(300, np.inf)
+    after[1::3] = 0.5
+    cm = C.Countermeasure([ENV[0]] * 300, None, 0.1, True, {}, DEFAULT, before, after, 0.0)
+    assert C.worst_points(cm, 3) == [0, 1, 3, 4, 6, 7]
