@@ -527,3 +527,60 @@ def test_worst_points_break_ties_in_envelope_order():
     after[1::3] = 0.5
     cm = C.Countermeasure([ENV[0]] * 300, None, 0.1, True, {}, DEFAULT, before, after, 0.0)
     assert C.worst_points(cm, 3) == [0, 1, 3, 4, 6, 7]
+
+
+class _Probability:
+    """A stub of instability_probability: P(unstable) = robust.probability exactly where the
+    margin reaches q (the P-quantile of the sampled F_crit lies a factor 1 + q below the
+    nominal one), else 0.5; its ratio asks for margin q, or with `step` only `step` more than
+    the point has (a slowly converging Monte Carlo). Records the brakes it was asked about."""
+
+    def __init__(self, q, robust, step=None):
+        self.q, self.robust, self.step, self.calls = q, robust, step, []
+
+    def __call__(self, points, p, robust):
+        assert robust is self.robust
+        self.calls.append(p)
+        m = C.margins(points, p)
+        prob = np.where(m >= self.q - 1e-9, robust.probability, 0.5)
+        need = np.full(len(points), self.q) if self.step is None else np.minimum(m + self.step, self.q)
+        return prob, 1.0 + need
+
+
+def test_design_robust_asks_the_quantile_s_margin_and_stops_when_the_probability_is_met(toy, monkeypatch):
+    rb = C.Robust(0.05, samples=10)
+    stub = _Probability(0.4, rb)
+    monkeypatch.setattr(C, "instability_probability", stub)
+    lim = C.make_limits(("k2", "c6"), DEFAULT, max_change=0.5)
+    cm = C.design_robust(ENV, lim, 0.05, rb)
+    # P(unstable) <= P is met with equality: feasible
+    assert cm.feasible is True and np.all(cm.probability_after == 0.05)
+    assert list(cm.probability_before) == [0.5, 0.5, 0.5]
+    # the margin the quantile asks for (with its 0.1 % to spare), and no more
+    assert cm.margin_after.min() == pytest.approx(1.4 * 1.001 - 1.0, abs=1e-5)
+    assert cm.margin == 0.05 and cm.robust is rb and not cm.hold_torque
+    # the base brake, then one design that missed P, then the one that met it
+    assert len(stub.calls) == 3 and stub.calls[0] is DEFAULT
+
+
+def test_design_robust_tries_at_most_iterations_designs(toy, monkeypatch):
+    rb = C.Robust(0.05)
+    stub = _Probability(0.4, rb, step=0.05)
+    monkeypatch.setattr(C, "instability_probability", stub)
+    lim = C.make_limits(("k2", "c6"), DEFAULT, max_change=0.5)
+    cm = C.design_robust(ENV, lim, 0.0, rb)  # default: at most 6 designs
+    assert len(stub.calls) == 1 + 6
+    assert cm.feasible is False
+    assert cm.blocking == [i for i in range(3) if cm.probability_after[i] > 0.05] == [0]
+    cm = C.design_robust(ENV, lim, 0.0, rb, iterations=10)
+    assert cm.feasible and cm.margin_after.min() >= 0.4 - 1e-6
+
+
+def test_design_robust_holds_the_torque_when_asked_and_only_then(toy, monkeypatch):
+    rb = C.Robust(0.05)
+    monkeypatch.setattr(C, "instability_probability", _Probability(0.2, rb))
+    lim = C.make_limits(("A_piston", "R_E"), DEFAULT, max_change=0.5)
+    free = C.design_robust(ENV[:1], lim, 0.0, rb)
+    assert free.feasible and not free.hold_torque and free.torque_change < -0.01
+    held = C.design_robust(ENV[:1], lim, 0.0, rb, hold_torque=True)
+    assert held.feasible and held.hold_torque and held.torque_change == pytest.approx(0.0, abs=1e-9)
