@@ -584,3 +584,20 @@ def test_design_robust_holds_the_torque_when_asked_and_only_then(toy, monkeypatc
     assert free.feasible and not free.hold_torque and free.torque_change < -0.01
     held = C.design_robust(ENV[:1], lim, 0.0, rb, hold_torque=True)
     assert held.feasible and held.hold_torque and held.torque_change == pytest.approx(0.0, abs=1e-9)
+
+
+def test_project_keeps_every_change_inside_its_limits():
+    lim = C.make_limits(("A_piston", "R_E", "mu_c"), DEFAULT, max_change=0.3,
+                        bounds={"R_E": (DEFAULT.R_E * 0.7, DEFAULT.R_E * 2.0),
+                                "mu_c": (DEFAULT.mu_c * 0.7, DEFAULT.mu_c * 2.0)})
+    # below the lower limit: clipped up, with or without the hold
+    assert C._project(lim, [-0.5, 0.0, 0.0], False)[0] == -0.3
+    # holding the torque would move A_piston below its limit (-0.3 with R_E and mu_c up), or
+    # above it (+0.3 with R_E and mu_c down): kept inside
+    for r in ([-0.3, 0.3, 0.5], [0.3, -0.3, -0.3]):
+        x = C._project(lim, r, True)
+        assert np.all(x >= lim.lower) and np.all(x <= lim.upper), r
+    x = C._project(lim, [-0.3, 0.3, 0.5], True)
+    assert x[0] == -0.3  # at its lower limit, not below
+    x = C._project(lim, [0.3, -0.3, -0.3], True)
+    assert x[0] == 0.3
