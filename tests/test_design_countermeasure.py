@@ -422,6 +422,12 @@ def test_design_holding_the_torque_moves_the_torque_parameters_only_together(toy
     # with R_E up by as much as A_piston is down the torque holds and the margin is reached
     assert held.feasible and held.change["A_piston"] < 0 < held.change["R_E"]
     assert math.log1p(held.change["A_piston"]) == pytest.approx(-math.log1p(held.change["R_E"]), abs=1e-9)
+    # on the manifold T = T0 the norm grows with |r_A|: the optimum is where the margin binds,
+    # 1 + r_A = F_crit / (P A_piston (1 + m)), and R_E makes up for it
+    a = 400.0 / (1.2e6 * DEFAULT.A_piston * 1.1) - 1.0
+    assert held.change["A_piston"] == pytest.approx(a, abs=1e-5)
+    assert held.change["R_E"] == pytest.approx(1.0 / (1.0 + a) - 1.0, abs=1e-5)
+    assert free.change["A_piston"] == pytest.approx(a, abs=1e-5) and free.change["R_E"] == pytest.approx(0.0, abs=1e-6)
     assert held.norm_value >= free.norm_value - 1e-9
     assert held.torque_before == pytest.approx(plausibility.torque_per_mpa(DEFAULT))
     assert held.torque_after == pytest.approx(plausibility.torque_per_mpa(held.parameters))
