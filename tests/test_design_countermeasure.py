@@ -607,3 +607,38 @@ def test_project_keeps_every_change_inside_its_limits():
     assert x[0] == -0.3  # at its lower limit, not below
     x = C._project(lim, [0.3, -0.3, -0.3], True)
     assert x[0] == 0.3
+
+
+def _toy_exact_optimum(env, m, lo_k=-0.3, hi_k=0.3):
+    """The smallest |r| of the toy with margin m at every point, solved independently: the
+    binding point's constraint A ln(1 + rk) + B ln(1 + rc) = L gives rc(rk), and |r(rk)| is
+    minimized over rk in [lo_k, hi_k] by a bounded scalar search."""
+    from scipy.optimize import minimize_scalar
+
+    A, B = EXPONENTS["k2"], EXPONENTS["c6"]
+    need = max(math.log(pt.pressure * DEFAULT.A_piston * (1 + m) / _toy_fc(pt.rpm, p=DEFAULT))
+               for pt in env)
+    rc = lambda rk: math.expm1((need - A * math.log1p(rk)) / B)  # noqa: E731
+    res = minimize_scalar(lambda rk: math.hypot(rk, rc(rk)), bounds=(lo_k, hi_k),
+                          method="bounded", options={"xatol": 1e-12})
+    return res.x, rc(res.x)
+
+
+def test_design_s_optimum_is_the_exact_minimum_norm_change(toy):
+    lim = C.make_limits(("k2", "c6"), DEFAULT, max_change=0.3)
+    cm = C.design(ENV, lim, 0.1, samples=4)
+    rk, rc = _toy_exact_optimum(ENV, 0.1 + C.SLACK)
+    assert cm.change["k2"] == pytest.approx(rk, abs=1e-6)
+    assert cm.change["c6"] == pytest.approx(rc, abs=1e-6)
+
+
+def test_design_s_optimum_on_the_edge_of_the_box(toy):
+    """k2 may change by 2 % only: the optimum uses all of it and c6 makes up the rest."""
+    lim = C.make_limits(("k2", "c6"), DEFAULT, max_change=0.3, bounds={"k2": (K2 * 0.98, K2 * 1.02)})
+    cm = C.design(ENV, lim, 0.1, samples=4)
+    assert cm.feasible
+    rk, rc = _toy_exact_optimum(ENV, 0.1 + C.SLACK, -0.02, 0.02)
+    assert rk == pytest.approx(-0.02, abs=1e-6)
+    assert cm.change["k2"] == pytest.approx(-0.02, abs=1e-7)
+    assert cm.change["c6"] == pytest.approx(rc, abs=1e-6)
+    assert cm.parameters.k2 >= K2 * 0.98 * (1 - 1e-12)
