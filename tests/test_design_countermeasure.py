@@ -642,3 +642,30 @@ def test_design_s_optimum_on_the_edge_of_the_box(toy):
     assert cm.change["k2"] == pytest.approx(-0.02, abs=1e-7)
     assert cm.change["c6"] == pytest.approx(rc, abs=1e-6)
     assert cm.parameters.k2 >= K2 * 0.98 * (1 - 1e-12)
+
+
+def test_when_nothing_works_the_best_worst_margin_balances_two_opposed_points(monkeypatch):
+    """Two points that want k2 changed in opposite directions (F_crit ~ k2^-1.5 at 25 rpm,
+    ~ k2^+1.5 at 80 rpm), a margin neither can have: the best reachable worst margin is where
+    their margins are equal, inside the box, not at a sampled start."""
+    def fc(rpm, level=2, *, p, F_max=boundary.F_MAX):
+        s = -1.5 if rpm < 50.0 else 1.5
+        return (400.0 if rpm < 50.0 else 600.0) * (p.k2 / K2) ** s
+
+    def el(rpm, p, level=2, F_crit=None):
+        return {n: ((-1.5 if rpm < 50.0 else 1.5) if n == "k2" else 0.0) for n in S.NAMES}
+
+    monkeypatch.setattr(boundary, "critical_force", fc)
+    monkeypatch.setattr(S, "critical_force_elasticities", el)
+    env = [C.EnvelopePoint(1.2e6, 25.0), C.EnvelopePoint(1.5e6, 80.0)]
+    lim = C.make_limits(("k2",), DEFAULT, max_change=0.3)
+    cm = C.design(env, lim, 1.0, samples=3)
+    assert not cm.feasible
+    F = [pt.pressure * DEFAULT.A_piston for pt in env]
+    # equal margins: 400 (1 + r)^-1.5 / F_a = 600 (1 + r)^1.5 / F_c
+    r = (400.0 * F[1] / (600.0 * F[0])) ** (1 / 3.0) - 1.0
+    assert -0.3 < r < 0.3 and abs(r) > 0.01
+    assert cm.change["k2"] == pytest.approx(r, abs=1e-6)
+    assert cm.best_margin == pytest.approx(400.0 * (1 + r) ** -1.5 / F[0] - 1.0, abs=1e-8)
+    assert cm.margin_after[0] == pytest.approx(cm.margin_after[1], abs=1e-8)
+    assert cm.blocking == [0, 1]
