@@ -191,6 +191,7 @@ def user_fmu(tmp_path_factory) -> Path:
     return build_fmu(d / "Mine.fmu", parameter_set=write_ssv(USER, d / "mine.ssv"))
 
 
+@pytest.mark.fmu
 @pytest.mark.parametrize("verb", [["modes", "--no-animation"], ["sensitivity"], ["brake"]])
 def test_every_verb_that_works_on_a_brake_reads_it_from_a_build(verb, user_fmu, tmp_path,
                                                                    capsys):
@@ -204,6 +205,7 @@ def test_every_verb_that_works_on_a_brake_reads_it_from_a_build(verb, user_fmu, 
     assert rec["brake"]["fmu"]["kind"] == "pythonfmu" and rec["brake"]["fmu"]["guid"]
 
 
+@pytest.mark.fmu
 def test_calibrate_takes_fmu(user_fmu, tmp_path, capsys):
     obs = tmp_path / "obs.csv"
     obs.write_text("brake_pressure[MPa],disc_speed[rpm],noise\n2.0,150,1\n0.5,150,0\n")
