@@ -250,8 +250,10 @@ def test_at_point_against_the_spectrum_and_central_differences():
     assert s.frequency == pytest.approx(sp.frequency, rel=1e-9)  # Hz
     top = S.eigensystem(F, rpm, p).eigenvalues[0]
     assert s.frequency == pytest.approx(abs(top.imag) / (2 * math.pi), rel=1e-12) and s.frequency > 10
-    assert s.critical_force == boundary.critical_force(rpm, level=2, p=p)
-    assert s.critical_speed == boundary.critical_speed(F, level=2, p=p)
+    # the sensitivity's critical values come from the boundary's fast path: equal to brentq's to
+    # its tolerance (harness.analysis.boundary.SlopeFamily)
+    assert s.critical_force == pytest.approx(boundary.critical_force(rpm, level=2, p=p), rel=1e-10)
+    assert s.critical_speed == pytest.approx(boundary.critical_speed(F, level=2, p=p), rel=1e-10)
     assert set(s.derivatives) == set(S.NAMES)
     for name in ("k2", "c6", "m1", "m2", "delta_mu", "omega_s", "R_E"):
         g = d_ln(lambda q: linear.growth_rate(F, rpm, q), p, name)
@@ -259,8 +261,8 @@ def test_at_point_against_the_spectrum_and_central_differences():
     assert s.derivatives["A_piston"] == 0.0
     ef = S.critical_force_elasticities(rpm, p)
     ev = S.critical_speed_elasticities(F, p)
-    assert s.elasticities["critical_force"] == pytest.approx(ef, rel=1e-12)
-    assert s.elasticities["critical_speed"] == pytest.approx(ev, rel=1e-12)
+    assert s.elasticities["critical_force"] == pytest.approx(ef, rel=1e-10)
+    assert s.elasticities["critical_speed"] == pytest.approx(ev, rel=1e-10)
     # the critical pressure P_crit = F_crit / A_piston
     P = lambda q: math.log(boundary.critical_force(rpm, level=2, p=q) / q.A_piston)  # noqa: E731
     assert s.elasticities["critical_pressure"]["A_piston"] == pytest.approx(d_ln(P, p, "A_piston"), abs=1e-6)
@@ -283,7 +285,7 @@ def test_at_point_with_a_pressure_moves_the_clamp_force_with_the_piston():
 def test_at_point_level_4_uses_the_level_4_boundary():
     p, F, rpm = BRAKE_ONE, 900.0, 40.0
     s = S.at_point(F, rpm, p, level=4)
-    assert s.critical_force == boundary.critical_force(rpm, level=4, p=p)
+    assert s.critical_force == pytest.approx(boundary.critical_force(rpm, level=4, p=p), rel=1e-10)
     fd = d_ln(lambda q: math.log(boundary.critical_force(rpm, level=4, p=q)), p, "k2")
     assert s.elasticities["critical_force"]["k2"] == pytest.approx(fd, rel=1e-5, abs=1e-7)
 
@@ -367,7 +369,7 @@ def test_at_point_level_4_uses_the_level_4_critical_speed_and_its_eigenvalue():
     F = 1.2 * boundary.critical_force(60.0, level=4, p=p)
     s = S.at_point(F, rpm, p, level=4)
     vc = boundary.critical_speed(F, level=4, p=p)
-    assert 0 < vc < boundary.RPM_MAX and s.critical_speed == vc
+    assert 0 < vc < boundary.RPM_MAX and s.critical_speed == pytest.approx(vc, rel=1e-10)
     assert vc != pytest.approx(boundary.critical_speed(F, level=2, p=p))
     for name in ("k2", "c6"):
         fd = d_ln(lambda q: math.log(boundary.critical_speed(F, level=4, p=q)), p, name)
