@@ -82,6 +82,8 @@ def _main(args) -> int:
 
 def _tracking(points):
     """The modes tracked along a sweep of one variable (force or speed), else None."""
+    from harness.analysis import modes as M
+
     from harness.presentation.modes_plots import swept_variable
 
     what, values = swept_variable(points)
@@ -94,6 +96,8 @@ def _tracking(points):
 def _print_tracking(tr, p=None):
     """The tracking's onsets in words; with the brake p a force is also given as the line
     pressure (F = P A_piston)."""
+    from harness.analysis import modes as M
+
     from harness import units
 
     unit = "N" if tr.variable == "force" else "rpm"
@@ -122,6 +126,8 @@ def _print_tracking(tr, p=None):
 
 
 def _print_point(pt):
+    from harness.analysis import modes as M
+
     stuck = (" (the linings stick to the disc at rest: the stuck brake's 10 modes, y1 and y2 "
              "held, as in stability and the FMU)" if pt.stuck else "")
     print(f"  {pt.F:g} N, {pt.rpm:g} rpm: {pt.n_unstable} unstable eigenvalue(s){stuck}")
