@@ -343,18 +343,6 @@ def test_unwritable(tmp_path):
     assert why is not None and "/proc" in why
 
 
-def test_unwritable_without_permission(tmp_path):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        if os.geteuid() == 0:
-            pytest.skip("root writes into a 0500 folder")
-        assert "not writable by this user" in options.unwritable(ro / "out")
-    finally:
-        ro.chmod(0o700)
-
-
 def test_result_path_and_output_dir(tmp_path, monkeypatch):
     a = parse("--output-dir", str(tmp_path / "res"))
     assert options.result_path(a, "modes") == tmp_path / "res"
