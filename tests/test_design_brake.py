@@ -62,6 +62,8 @@ def test_a_real_setting():
         B.parse_setting("max_step", None, "--set")
     with pytest.raises(UsageError, match=r"^max_step must be a finite number, got 'inf'$"):
         B.parse_setting("max_step", "inf")
+    with pytest.raises(UsageError, match=r"^MY\.ssv: max_step must be a finite number, got 'nan'$"):
+        B.parse_setting("max_step", "nan", "MY.ssv")
 
 
 def test_parse_parameter():
@@ -156,13 +158,14 @@ def test_an_origin_lists_only_sources_of_values_that_differ():
     assert b.origin() == "--set"
 
 
-def test_with_parameters_credits_the_changes():
+def test_with_parameters_credits_the_changes(tmp_path):
+    build = B.Build.read(fake_fmu(tmp_path / "X.fmu"))
     b = B.resolve_layers(DEFAULT, "paper", [("MY.ssv", {"k2": 9e5}),
-                                            ("--set", {"start_at_equilibrium": 1})])
+                                            ("--set", {"start_at_equilibrium": 1})], build)
     c = b.with_parameters(b.parameters.with_values(c6=61.0, k2=9e5), "proposal")
     assert c.sources["c6"] == "proposal" and c.sources["k2"] == "MY.ssv"
     assert c.parameters.c6 == 61.0 and c.settings == b.settings and c.given == b.given
-    assert c.setting_sources == b.setting_sources and c.build is b.build
+    assert c.setting_sources == b.setting_sources and c.build == build
     assert b.sources["c6"] == "paper"  # the original is not changed
 
 

@@ -409,3 +409,55 @@ def test_fmu_path(tmp_path):
     options.fmu_path(b, default=other, ensure=lambda p: p)
     assert b._fmus_used == [str(other)]
     options.fmu_path(object(), default=other, ensure=lambda p: p)  # not a Namespace: no record
+
+
+# --------------------------------------------------------------------------- against the first run's survivors
+
+def test_messages_name_the_quantity_and_its_unit_exactly():
+    """A bad number in a list, or a bad range end, names the quantity and the unit."""
+    for text in ("x", "1,x", "1:x:3", "x:1:3"):
+        with pytest.raises(argparse.ArgumentTypeError) as e:
+            options.parse_values(text, "force", "N")
+        assert str(e.value) == "'x' is not a number (force in N)"
+
+
+def test_a_range_after_a_value_keeps_the_value():
+    assert options.parse_values("1,0:2:3", "speed", "rpm") == [1.0, 0.0, 1.0, 2.0]
+    assert options.parse_values("5,7:7:1,0:1:2", "speed", "rpm") == [5.0, 7.0, 0.0, 1.0]
+
+
+def test_usage_messages_are_exact():
+    with pytest.raises(UsageError) as e:
+        options.operating_point(parse("--rpm", "60"))
+    assert str(e.value) == "give the load with --force N or --pressure MPa"
+    with pytest.raises(UsageError) as e:
+        options.operating_point(parse("--force", "60"))
+    assert str(e.value) == "give the disc speed with --rpm or --speed-kmh"
+    with pytest.raises(UsageError) as e:
+        options.sweep_points(parse("--force", "1", "--forces", "1,2"), DEFAULT, 1.0, 1.0)
+    assert str(e.value) == ("give the load as one value (--force/--pressure) or as a sweep "
+                            "(--forces/--pressures), not both")
+    with pytest.raises(UsageError) as e:
+        options.sweep_points(parse("--rpm", "1", "--speeds", "1,2"), DEFAULT, 1.0, 1.0)
+    assert str(e.value) == ("give the speed as one value (--rpm/--speed-kmh) or as a sweep "
+                            "(--speeds/--speeds-kmh), not both")
+
+
+def _bare(**kw):
+    """A verb's namespace without the km/h options or the radius (a verb with --rpm only)."""
+    base = dict(force=None, pressure=None, rpm=None, forces=None, pressures=None, speeds=None,
+                speeds_kmh=None, overrides=[], parameters=None, fmu=None, settings_apply={})
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+def test_a_verb_without_speed_kmh_or_a_radius():
+    op = options.operating_point(_bare(force=500.0, rpm=30.0))
+    assert (op.F, op.Omega) == (500.0, pytest.approx(30 * RAD_PER_RPM))
+    assert options.sweep_points(_bare(force=500.0, rpm=30.0), DEFAULT, 1.0, 2.0) == ([500.0], [30.0])
+    assert options.sweep_points(_bare(), DEFAULT, 1.0, 2.0) == ([1.0], [2.0])
+    # km/h without a radius option: the default radius
+    op = options.operating_point(_bare(force=500.0, speed_kmh=36.0))
+    assert op.Omega == pytest.approx(10.0 / options.ROLLING_RADIUS, rel=1e-12)
+    f, s = options.sweep_points(_bare(speed_kmh=36.0), DEFAULT, 1.0, 2.0)
+    assert s == pytest.approx([rpm_of_kmh(36.0, options.ROLLING_RADIUS)], rel=1e-12)
