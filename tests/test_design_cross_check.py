@@ -208,8 +208,47 @@ class FakeRunner:
         return _run(t_end=stop_time, dt=output_interval, signals=outputs, **FakeRunner.RUN)
 
 
+SIGNALS = ["a_y1", "a_y2", "y1"]
+
+
+def _write_case(root, name, start_values, inputs=None, step=1e-3, description="the paper's case"):
+    """A reference case folder of the test's own (the layout harness.validation.reference_set
+    reads: case.json, the .opt, a reference CSV, the inputs if any)."""
+    import json
+
+    folder = root / name
+    folder.mkdir(parents=True)
+    record = {"name": name, "description": description, "kind": "limit_cycle", "model": "DiscBrake7DOF",
+              "parameters": {}, "start_values": start_values, "start_time": 0.0, "stop_time": 3.0,
+              "step_size": step, "csv_interval": 1e-3, "signals": SIGNALS,
+              "inputs_file": "DiscBrake7DOF_in.csv" if inputs is not None else None}
+    (folder / "case.json").write_text(json.dumps(record))
+    (folder / "DiscBrake7DOF_ref.opt").write_text(f"StartTime, 0.0\nStopTime, 3.0\nStepSize, {step!r}\n"
+                                                  "RelTol, 1e-10\n")
+    (folder / "DiscBrake7DOF_ref.csv").write_text('"time","a_y1","a_y2","y1"\n0.0,0,0,0\n3.0,0,0,0\n')
+    if inputs is not None:
+        (folder / "DiscBrake7DOF_in.csv").write_text(
+            '"time","brake_pressure","disc_speed"\n' + "".join(f"{t!r},{p!r},{w!r}\n" for t, p, w in inputs))
+    return folder
+
+
 @pytest.fixture
-def stood_in(monkeypatch):
+def cases(tmp_path_factory, monkeypatch):
+    """The reference set the verb reads: a paper case from rest and a pressure ramp."""
+    from harness import paths
+
+    root = tmp_path_factory.mktemp("reference")
+    _write_case(root, "paper_150rpm_1000N", {"start_at_equilibrium": False,
+                                             "brake_pressure": 2777777.7777777775,
+                                             "disc_speed": 150 * RAD_PER_RPM})
+    _write_case(root, "ramp_83rpm_1to3MPa", {"start_at_equilibrium": False},
+                inputs=[(0.0, 1e6, 83 * RAD_PER_RPM), (3.0, 3e6, 83 * RAD_PER_RPM)])
+    monkeypatch.setattr(paths, "REFERENCE_DIR", root)
+    return root
+
+
+@pytest.fixture
+def stood_in(monkeypatch, cases):
     """cross-check with the FMU run and fmpy's validation replaced; returns the validation's
     answers to set (n_fmus, problems) and what it was asked."""
     import fmpy.cross_check.validate_vendor_repo as vvr
@@ -218,7 +257,7 @@ def stood_in(monkeypatch):
 
     FakeRunner.calls = []
     FakeRunner.RUN = {"rate": -2.0}
-    state = {"n": None, "problems": [], "asked": [], "own": [], "own_problems": []}
+    state = {"n": None, "problems": [], "asked": [], "own": [], "own_problems": [], "cases": cases}
 
     def validate_repo(path):
         state["asked"].append(path)
@@ -250,10 +289,10 @@ def test_no_problems_is_exit_0_with_the_layout(stood_in, tmp_path, capsys):
     assert (folder / "DiscBrake7DOF.fmu").read_bytes() == fmu.read_bytes()
     assert (folder / "DiscBrake7DOF_ref.opt").is_file() and not (folder / "DiscBrake7DOF_in.csv").exists()
     header = (folder / "DiscBrake7DOF_ref.csv").read_text().splitlines()[0]
-    from harness.paths import REFERENCE_DIR
+    from harness import paths
     from harness.validation import reference_set
 
-    case = reference_set.load_case(REFERENCE_DIR / cc.DEFAULT_CASE)
+    case = reference_set.load_case(paths.REFERENCE_DIR / cc.DEFAULT_CASE)
     assert header == ",".join(f'"{n}"' for n in ["time", *case.record["signals"]])
     rows = (folder / "DiscBrake7DOF_ref.csv").read_text().splitlines()[1:]
     assert len(rows) == round(case.record["stop_time"] / case.record["step_size"]) + 1
@@ -332,10 +371,10 @@ def test_a_baked_build_s_readme_names_its_brake_and_its_own_run(stood_in, tmp_pa
     readme = (_folder(out) / "ReadMe.md").read_text()
     assert "Brake: not the paper's: 2 parameter(s) differ, from the parameter set MY.ssv baked" in readme
     assert "run on this build's brake (the case's own description is of the paper's brake" in readme
-    from harness.paths import REFERENCE_DIR
+    from harness import paths
     from harness.validation import reference_set
 
-    sv = reference_set.load_case(REFERENCE_DIR / cc.DEFAULT_CASE).record["start_values"]
+    sv = reference_set.load_case(paths.REFERENCE_DIR / cc.DEFAULT_CASE).record["start_values"]
     assert f"clamp force F = {sv['brake_pressure'] * 4e-4:.4g} N" in readme
     assert "grows (near 95 Hz)" in readme
 
@@ -365,10 +404,8 @@ def test_a_case_with_inputs_copies_them(stood_in, tmp_path):
     assert main(["cross-check", "--no-progress", "--fmu", str(fmu), "--no-native", "--case",
                  "ramp_83rpm_1to3MPa", "--output-dir", str(out)]) == 0
     folder = _folder(out)
-    from harness.paths import REFERENCE_DIR
-
     assert (folder / "DiscBrake7DOF_in.csv").read_bytes() == \
-        (REFERENCE_DIR / "ramp_83rpm_1to3MPa" / "DiscBrake7DOF_in.csv").read_bytes()
+        (stood_in["cases"] / "ramp_83rpm_1to3MPa" / "DiscBrake7DOF_in.csv").read_bytes()
     assert "(DiscBrake7DOF_in.csv)" in (folder / "ReadMe.md").read_text()
 
 
