@@ -379,3 +379,39 @@ def test_read_friction_csv_checks_the_data_with_the_file_line(tmp_path):
     path = _csv(tmp_path / "bad.csv", ["rpm", "mu"], [(0, 0.5), (10, 0.4), (20, 0)])
     with pytest.raises(UsageError, match=r"bad\.csv, line 4: mu = 0: a friction"):
         ff.read_friction_csv(path, DEFAULT)
+
+
+# --------------------------------------------------------------------------- against the mutants' survivors
+
+def test_check_data_messages_are_exact():
+    d = _data([0.0, 1.0], [0.5, 0.0], source="f.csv")
+    with pytest.raises(UsageError) as e:
+        ff.check_data(d)
+    assert str(e.value) == "f.csv: row 2: mu = 0: a friction coefficient must be > 0"
+    d = _data([0.0, 1.0], [0.5, 0.4], [1.0, 0.0])
+    with pytest.raises(UsageError) as e:
+        ff.check_data(d)
+    assert str(e.value) == ("row 2: weight 0 must be > 0 (leave a point out rather than weighting "
+                            "it 0)")
+    d = _data([0.0, -2.0], [0.5, 0.4])
+    with pytest.raises(UsageError) as e:
+        ff.check_data(d)
+    assert str(e.value) == ("row 2: negative speed -2 rad/s: give the slip speed's magnitude (the "
+                            "law depends on |v|)")
+    d = _data([0.0, 1.0], [0.5, math.nan])
+    with pytest.raises(UsageError) as e:
+        ff.check_data(d)
+    assert str(e.value) == "row 2: mu is not finite (nan)"
+
+
+def test_band_with_one_degree_of_freedom():
+    """n = k + 1: Student's t with one degree of freedom (12.7 at 95 %)."""
+    v = np.array([0.0, 10.0, 40.0])
+    mu = np.array([0.45, 0.36, 0.3])
+    fit = ff.fit_stribeck(_data(v, mu + np.array([0.0, 0.004, 0.0])),
+                          {"omega_s": 15.0, "delta": 1.0})
+    assert fit.dof == 1
+    lo, hi = fit.band(v)
+    g = ff.gradient(v, fit.parameters, fit.free)
+    se = np.sqrt(np.einsum("ij,jk,ik->i", g, fit.covariance, g))
+    assert (hi - lo) / 2 == pytest.approx(student.ppf(0.975, 1) * se, rel=1e-9)

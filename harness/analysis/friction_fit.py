@@ -167,7 +167,7 @@ def check_data(data: FrictionData, table: Optional[Table] = None) -> FrictionDat
     for name, arr in (("mu", data.mu), ("speed", data.speed), ("weight", data.weight)):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise UsageError(f"{line(bad[0])}: {name} is not finite ({arr[bad[0]]!r})")
+            raise UsageError(f"{line(bad[0])}: {name} is not finite ({float(arr[bad[0]])!r})")
     bad = np.flatnonzero(data.mu <= 0)
     if bad.size:
         raise UsageError(f"{line(bad[0])}: mu = {data.mu[bad[0]]:g}: a friction coefficient "
