@@ -105,6 +105,8 @@ def test_brake_of_and_its_views():
     h = b.headline()
     assert h.startswith("brake: MY.ssv, 2 parameters differ from the paper's: ")
     assert f"k2 = 910000 N/m (paper {DEFAULT.k2:.6g} N/m)" in h and "c6 = 60 N.s/m" in h
+    mixed = B.Brake.of(DEFAULT.with_values(k2=9.1e5), "MY.ssv")
+    assert mixed.sources["k2"] == "MY.ssv" and mixed.sources["m1"] == "MY.ssv"  # one source: all
     one = B.Brake.of(DEFAULT.with_values(mu_c=0.38))
     assert one.sources["mu_c"] == "paper"  # no source given: the library's caller
     assert one.headline().startswith("brake: own, 1 parameter differs from the paper's: mu_c = 0.38 (paper ")
@@ -293,3 +295,11 @@ def test_resolve_with_a_covariance_fit(tmp_path):
     b = B.resolve(ns(covariance=str(path), overrides=[("delta_mu", 0.09)]))
     assert b.sources["mu_c"] == "fit friction_fit.json" and b.sources["delta_mu"] == "--set"
     assert b.parameters.mu_c == 0.36 and b.parameters.omega_s == 27.0 and b.parameters.delta_mu == 0.09
+
+
+def test_a_brake_made_by_hand_records_its_settings_without_a_source():
+    b = B.Brake(DEFAULT, settings={"max_step": 1e-5})
+    rec = b.record()
+    assert rec["settings"] == {"max_step": {"value": 1e-5, "unit": "s", "source": ""}}
+    assert rec["parameters"]["k2"]["source"] == "paper"
+    assert b.headline() == "brake: the paper's (Hu & Liu 2017, Table 1); max_step = 1e-05 s ()"

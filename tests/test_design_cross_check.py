@@ -441,3 +441,22 @@ def test_two_builds_of_one_brake_are_both_filed(stood_in, tmp_path, capsys):
     stood_in["n"] = 1  # one of the two not counted
     assert main(["cross-check", "--no-progress", "--fmu", str(fmu), "--native-fmu", str(twin),
                  "--output-dir", str(tmp_path / "cc2")]) == 1
+
+
+def test_differences_at_the_tolerance():
+    """Builds of one brake write the same decimal start values: a relative 1e-10 is another brake."""
+    assert cc._differences({"a": 1.0}, {"a": 1.0 + 1e-10}) == ["a"]
+    assert cc._differences({"a": 1.0}, {"a": 1.0 + 1e-13}) == []
+
+
+def test_readme_names_the_build_in_its_first_paragraph():
+    class Case:
+        name = "c"
+        record = {"description": "d", "stop_time": 3.0, "step_size": 1e-3, "start_values": {}}
+
+    r = cc._readme("discbrake", "2.0", Case, ["a_y1"], "every communication point", "b", "r", True)
+    assert r.startswith("# DiscBrake7DOF (discbrake)\n\n7-DOF fixed-caliper disc-brake vibration model "
+                        "with Stribeck friction and stick-slip (Hu & Liu 2017, doi "
+                        "10.1155/2017/6023809), the pythonfmu 0.7.0 build (needs a Python 3 in the "
+                        "host process; see docs/hosting.md).\n\n")
+    assert "from 0 s to 3 s" in r  # no start_time in the record: 0

@@ -301,3 +301,28 @@ def test_an_error_in_a_worker_is_raised_or_handed_to_on_error():
     # a result of the wrong length (set of two equal items) is refused in the parent
     with pytest.raises(RuntimeError, match="returned set of length 1 for 2 items"):
         E._process(set, [[1, 1]], 1, _Count())
+
+
+def test_default_workers_on_one_cpu_and_without_affinity(monkeypatch):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+    assert E.default_workers() == 1
+    monkeypatch.delattr(os, "sched_getaffinity")
+    monkeypatch.setattr(os, "cpu_count", lambda: 5)
+    assert E.default_workers() == 5
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert E.default_workers() == 1
+
+
+def test_check_scheduler_requires_the_dask_extra_for_dask_specs(monkeypatch):
+    from harness import errors
+
+    asked = []
+    monkeypatch.setattr(errors, "require", lambda *a: asked.append(a))
+    E.check_scheduler("dask-local:2")
+    E.check_scheduler("tcp://h:1")
+    E.check_scheduler(3)
+    E.check_scheduler("serial")
+    E.check_scheduler(None)
+    assert asked == [("distributed", "dask", "--scheduler dask-local:2"),
+                     ("distributed", "dask", "--scheduler tcp://h:1"),
+                     ("distributed", "dask", "--scheduler 3")]

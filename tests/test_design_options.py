@@ -461,3 +461,16 @@ def test_a_verb_without_speed_kmh_or_a_radius():
     assert op.Omega == pytest.approx(10.0 / options.ROLLING_RADIUS, rel=1e-12)
     f, s = options.sweep_points(_bare(speed_kmh=36.0), DEFAULT, 1.0, 2.0)
     assert s == pytest.approx([rpm_of_kmh(36.0, options.ROLLING_RADIUS)], rel=1e-12)
+
+
+def test_operating_point_is_required_by_default():
+    with pytest.raises(UsageError, match="give the load"):
+        options.operating_point(parse())
+    # no speed given, and the verb has no --speed-kmh: the disc speed is asked for
+    with pytest.raises(UsageError) as e:
+        options.operating_point(_bare(force=500.0))
+    assert str(e.value) == "give the disc speed with --rpm or --speed-kmh"
+    with pytest.raises(UsageError) as e:
+        options.operating_point(_bare(rpm=5.0))
+    assert str(e.value) == "give the load with --force N or --pressure MPa"
+    assert options.operating_point(_bare(), required=False) is None
