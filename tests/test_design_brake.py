@@ -303,3 +303,10 @@ def test_a_brake_made_by_hand_records_its_settings_without_a_source():
     assert rec["settings"] == {"max_step": {"value": 1e-5, "unit": "s", "source": ""}}
     assert rec["parameters"]["k2"]["source"] == "paper"
     assert b.headline() == "brake: the paper's (Hu & Liu 2017, Table 1); max_step = 1e-05 s ()"
+
+
+def test_the_headline_lists_every_setting_with_its_value_and_source():
+    b = B.resolve_layers(DEFAULT, "paper", [("MY.ssv", {"start_at_equilibrium": "false"}),
+                                            ("--set", {"max_step": 5e-5})])
+    assert b.headline() == ("brake: the paper's (Hu & Liu 2017, Table 1); start_at_equilibrium = "
+                            "false (MY.ssv); max_step = 5e-05 s (--set)")

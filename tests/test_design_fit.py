@@ -37,7 +37,7 @@ def _weighted_data(n=120, seed=11, noise=0.006):
     return ff.FrictionData(d.speed, d.mu, w, "rpm", DEFAULT.R_E, "")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # per test, not per module: mutmut maps each mutant to the tests that run it
 def weighted_fit():
     data = _weighted_data()
     return data, ff.fit_stribeck(data, {"delta": 1.0})
@@ -188,6 +188,10 @@ def test_stribeck_and_gradient_at_zero_and_negative_speeds():
     e = math.exp(-s ** 1.6)
     assert g[3, 2] == pytest.approx(0.1 * e * 1.6 * s ** 1.6 / 20.0, rel=1e-12)
     assert g[3, 3] == pytest.approx(-0.1 * e * s ** 1.6 * math.log(s), rel=1e-12)
+    # below the Stribeck speed (s < 1) the log is negative
+    s = 10.0 / 20.0
+    e = math.exp(-s ** 1.6)
+    assert g[2, 3] == pytest.approx(-0.1 * e * s ** 1.6 * math.log(s), rel=1e-12) and g[2, 3] > 0
 
 
 def test_linear_start_is_weighted_least_squares_clipped():
