@@ -310,3 +310,40 @@ def test_the_headline_lists_every_setting_with_its_value_and_source():
                                             ("--set", {"max_step": 5e-5})])
     assert b.headline() == ("brake: the paper's (Hu & Liu 2017, Table 1); start_at_equilibrium = "
                             "false (MY.ssv); max_step = 5e-05 s (--set)")
+
+
+def test_the_operating_speeds_reach_the_physics_check():
+    fading = DEFAULT.with_values(mu_c=0.03, delta_mu=0.4)  # mu(3000 rpm) = 0.03
+    B.check_physics(fading, "x", speeds_rpm=[15.0, 50.0])
+    with pytest.raises(UsageError, match="at 3000 rpm"):
+        B.check_physics(fading, "x")
+
+
+def test_a_layer_s_errors_name_the_layer():
+    with pytest.raises(UsageError, match=r"^MY\.ssv: unknown parameter 'k7'"):
+        B.resolve_layers(DEFAULT, "paper", [("MY.ssv", {"k7": 1.0})])
+    with pytest.raises(UsageError, match=r"^--set: start_at_equilibrium is a Boolean"):
+        B.resolve_layers(DEFAULT, "paper", [("--set", {"start_at_equilibrium": 2})])
+
+
+def test_the_verb_of_the_arguments_names_the_refusal():
+    with pytest.raises(UsageError, match="max_step does not apply to discbrake drag: "):
+        B.resolve(ns(overrides=[("max_step", "1e-5")], verb="drag"))
+
+
+def test_the_plausibility_check_s_message():
+    from harness.analysis import plausibility as P
+
+    with pytest.raises(UsageError) as e:
+        P.check(DEFAULT.with_values(omega_s=257.76))
+    text = str(e.value)
+    assert text.startswith("the brake is not plausible as a whole (1 finding):\n  omega_s = ")
+    assert text.endswith("\n(--allow-implausible runs it anyway)")
+    with pytest.raises(UsageError) as e:
+        P.check(DEFAULT.with_values(omega_s=257.76, m1=500.0), "L")
+    assert str(e.value).startswith("L: the brake is not plausible as a whole (2 findings):\n")
+    fading = DEFAULT.with_values(mu_c=0.03, delta_mu=0.4)
+    P.check(fading, speeds_rpm=[15.0, 50.0])
+    # a parameter at zero is never read in a slipped unit (log of zero)
+    found = P.findings(DEFAULT.with_values(mu_c=0.0, delta_mu=0.2))
+    assert found and all(isinstance(f.slip, str) for f in found)

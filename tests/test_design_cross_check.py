@@ -460,3 +460,14 @@ def test_readme_names_the_build_in_its_first_paragraph():
                         "10.1155/2017/6023809), the pythonfmu 0.7.0 build (needs a Python 3 in the "
                         "host process; see docs/hosting.md).\n\n")
     assert "from 0 s to 3 s" in r  # no start_time in the record: 0
+
+
+def test_run_words_marginal_and_the_inputs_run_s_ending():
+    w = cc.run_words(_run(rate=0.0, freq=70.0), DEFAULT, _rec(), None)
+    assert ": the vibration neither grows nor decays markedly; a_y1 envelope rate " in w
+    t = np.arange(0.0, 3.0005, 1e-3)
+    res = _run(rate=0.0, freq=90.0)
+    inputs = {"brake_pressure": np.array([2e6, 2e6]), "disc_speed": np.array([83.0, 100.0]) * RAD_PER_RPM}
+    w = cc.run_words(res, DEFAULT.with_values(A_piston=4e-4), _rec(), inputs)
+    assert w.startswith("clamp force 800 N (brake_pressure 2 MPa on A_piston = 0.0004 m2), 83 to 100 rpm")
+    assert w.endswith(", near 90 Hz there (measured from this FMU's run)")

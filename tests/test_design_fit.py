@@ -419,3 +419,26 @@ def test_band_with_one_degree_of_freedom():
     g = ff.gradient(v, fit.parameters, fit.free)
     se = np.sqrt(np.einsum("ij,jk,ik->i", g, fit.covariance, g))
     assert (hi - lo) / 2 == pytest.approx(student.ppf(0.975, 1) * se, rel=1e-9)
+
+
+def test_more_messages_are_exact():
+    with pytest.raises(UsageError) as e:
+        ff.check_drop(_data([0, 1, 2, 3], [0.5, 0.5, 0.6, 0.4]))
+    assert str(e.value).endswith("and the law mu_c + delta_mu exp(-(v/omega_s)^delta) can only "
+                                 "fall with speed")
+    assert str(e.value).startswith("the data show no Stribeck drop")
+    with pytest.raises(UsageError) as e:
+        ff.fit_stribeck(_data([5.0] * 6, [0.4] * 6), {"delta": 1.0})
+    assert str(e.value) == ("all 6 points are at the same speed (5 rad/s): the Stribeck law needs "
+                            "measurements over a range of speeds")
+    v = np.linspace(0.0, 60.0, 40)
+    with pytest.raises(UsageError) as e:
+        ff.fit_stribeck(_data(v, 0.5 * np.exp(-v / 20.0) + 1e-4), {"delta": 1.0, "delta_mu": 0.6,
+                                                                    "omega_s": 20.0})
+    assert str(e.value).endswith("): the data show no Stribeck drop of friction with speed that "
+                                 "these parameters could describe")
+
+
+def test_the_fit_keeps_its_data(weighted_fit):
+    data, fit = weighted_fit
+    assert fit.data is data

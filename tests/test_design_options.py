@@ -474,3 +474,13 @@ def test_operating_point_is_required_by_default():
         options.operating_point(_bare(rpm=5.0))
     assert str(e.value) == "give the load with --force N or --pressure MPa"
     assert options.operating_point(_bare(), required=False) is None
+
+
+def test_output_dir_of_a_verb_without_output_options(tmp_path, monkeypatch):
+    from harness.presentation import staging
+
+    monkeypatch.setattr(paths, "ARTIFACTS", tmp_path / "artifacts")
+    a = argparse.Namespace()
+    s = options.output_dir(a, "brake")
+    assert staging.final_path(s) == (tmp_path / "artifacts" / "brake").absolute()
+    staging.discard([s])
