@@ -97,6 +97,8 @@ def test_check_same_brake(tmp_path):
     no_setting = fake_fmu(tmp_path / "NoSet.fmu", settings={"max_step": 1e-4})
     with pytest.raises(UsageError, match=r"start_at_equilibrium = 0.0 in Paper.fmu but absent in NoSet.fmu"):
         cc.check_same_brake([("discbrake", c), ("discbrake", no_setting)])
+    with pytest.raises(UsageError, match=r"start_at_equilibrium = absent in NoSet.fmu but 0.0 in Paper.fmu"):
+        cc.check_same_brake([("discbrake", no_setting), ("discbrake", c)])
     # only the first build is compared with each of the others
     cc.check_same_brake([("discbrake", c), ("discbrake-native", c), ("x", c)])
     with pytest.raises(UsageError, match="Own.fmu"):
@@ -203,6 +205,9 @@ class FakeRunner:
         return False
 
     def run(self, start_values, *, stop_time, output_interval, input_signals, outputs, start_time):
+        unknown = set(outputs) - {"a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "y1", "yc", "v_y1",
+                                  "stuck1", "stuck2"}
+        assert not unknown, f"the FMU has no outputs {unknown}"
         FakeRunner.calls.append(dict(start_values=start_values, stop_time=stop_time,
                                      output_interval=output_interval, outputs=list(outputs)))
         return _run(t_end=stop_time, dt=output_interval, signals=outputs, **FakeRunner.RUN)
@@ -241,6 +246,9 @@ def cases(tmp_path_factory, monkeypatch):
     _write_case(root, "paper_150rpm_1000N", {"start_at_equilibrium": False,
                                              "brake_pressure": 2777777.7777777775,
                                              "disc_speed": 150 * RAD_PER_RPM})
+    _write_case(root, "k2_100rpm_800N", {"start_at_equilibrium": False, "k2": 9.1e5,
+                                         "brake_pressure": 2e6, "disc_speed": 100 * RAD_PER_RPM},
+                description="the case's own brake")
     _write_case(root, "ramp_83rpm_1to3MPa", {"start_at_equilibrium": False},
                 inputs=[(0.0, 1e6, 83 * RAD_PER_RPM), (3.0, 3e6, 83 * RAD_PER_RPM)])
     monkeypatch.setattr(paths, "REFERENCE_DIR", root)
@@ -297,6 +305,8 @@ def test_no_problems_is_exit_0_with_the_layout(stood_in, tmp_path, capsys):
     rows = (folder / "DiscBrake7DOF_ref.csv").read_text().splitlines()[1:]
     assert len(rows) == round(case.record["stop_time"] / case.record["step_size"]) + 1
     readme = (folder / "ReadMe.md").read_text()
+    assert readme.startswith("# DiscBrake7DOF (discbrake)\n\n")
+    assert "recorded at every communication point (the rules' 1 MB limit)" in readme
     assert "Brake: the paper's (Hu & Liu 2017, Table 1)." in readme
     assert "the vibrations decay" in readme and "on the brake the case is defined for" in readme
     (call,) = FakeRunner.calls
@@ -423,7 +433,7 @@ def test_refusals_before_anything_is_written(stood_in, tmp_path, capsys):
     assert "carry different brakes" in capsys.readouterr().err
     assert main(["cross-check", "--fmu", str(fmu), "--native-fmu", str(tmp_path / "none.fmu"),
                  "--output-dir", str(out)]) == 2
-    assert "--native-fmu" in capsys.readouterr().err
+    assert f"--native-fmu {tmp_path / 'none.fmu'}: does not exist" in capsys.readouterr().err
     assert not out.exists() and FakeRunner.calls == []
 
 
@@ -471,3 +481,16 @@ def test_run_words_marginal_and_the_inputs_run_s_ending():
     w = cc.run_words(res, DEFAULT.with_values(A_piston=4e-4), _rec(), inputs)
     assert w.startswith("clamp force 800 N (brake_pressure 2 MPa on A_piston = 0.0004 m2), 83 to 100 rpm")
     assert w.endswith(", near 90 Hz there (measured from this FMU's run)")
+
+
+def test_a_case_s_own_start_values_are_its_brake(stood_in, tmp_path):
+    fmu = fake_fmu(tmp_path / "B.fmu")
+    out = tmp_path / "cc"
+    stood_in["n"] = 1
+    assert main(["cross-check", "--no-progress", "--fmu", str(fmu), "--no-native", "--case",
+                 "k2_100rpm_800N", "--output-dir", str(out)]) == 0
+    readme = (_folder(out) / "ReadMe.md").read_text()
+    assert ("not the paper's: 1 parameter(s) differ, from the reference case's start values (k2): "
+            "k2 = 910000 N/m") in readme
+    # the case's brake is the brake it is defined for: its description applies
+    assert "on the brake the case is defined for: the case's own brake" in readme
