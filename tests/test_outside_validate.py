@@ -1083,6 +1083,11 @@ class TDRunner:
     def __exit__(self, *exc):
         return False
 
+    _failed = False  #: a worker's kept runner is replaced after a failed instance
+
+    def close(self):
+        self.closed = True
+
 
 def test_a_run_from_rest_gets_the_operating_point_s_start_values():
     """F = 1000 N at 150 rpm: brake_pressure F / A_piston, disc_speed 150 x 2 pi / 60 rad/s,
