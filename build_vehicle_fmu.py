@@ -4,10 +4,10 @@
     python build_vehicle_fmu.py [--output artifacts/QuarterVehicle.fmu]
     python build_vehicle_fmu.py --native [--output artifacts/QuarterVehicle-native.fmu]
 
-(--native: the native C build, harness.simulation.native_vehicle; no Python in the host.)
+(--native: the native C build, harness.building.native_vehicle; no Python in the host.)
 
-A thin command line over the build routine of the package, harness.simulation.build
-(also ``python -m harness.simulation.build vehicle``). The quarter-vehicle model
+A thin command line over the build routine of the package, harness.building
+(also ``python -m harness.building vehicle``). The quarter-vehicle model
 (fmu_src/vehicle/) drives the DiscBrake7DOF brake FMU: its disc_speed and
 brake_pressure outputs feed the brake FMU's inputs, the brake FMU's brake_torque feeds
 back. As for the brake FMU, the modelDescription.xml written by pythonfmu 0.7.0 is
@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import sys
 
-from harness.simulation.build import (  # noqa: F401  (the build routine, for scripts)
-    build_vehicle as build, patch_vehicle_description as patch_model_description)
-from harness.simulation import build as _build
+from harness.building import cli as _cli
+from harness.building.description import (  # noqa: F401  (the build routine, for scripts)
+    patch_vehicle_description as patch_model_description)
+from harness.building.pythonfmu import build_vehicle as build  # noqa: F401
 
 
 def main(argv=None) -> int:
-    return _build.main(argv, target="vehicle")
+    return _cli.main(argv, target="vehicle")
 
 
 if __name__ == "__main__":

@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     steps = sorted((float(x) for x in args.steps.split(",")), reverse=True)
     tmp = tempfile.mkdtemp(prefix="bench_exchange_")
-    from harness.simulation.build import build_brake, build_vehicle
+    from harness.building.pythonfmu import build_brake, build_vehicle
 
     brake = args.fmu or str(build_brake(os.path.join(tmp, "DiscBrake7DOF.fmu")))
     vehicle = args.vehicle_fmu or str(build_vehicle(os.path.join(tmp, "QuarterVehicle.fmu")))

@@ -114,7 +114,7 @@ def main(argv=None) -> int:
     ap.add_argument("--instructions", action="store_true", help="also cachegrind instruction counts")
     args = ap.parse_args(argv)
     from harness.simulation import importers, native_build
-    from harness.simulation.build import build_brake
+    from harness.building.pythonfmu import build_brake
 
     reason = native_build.unavailable_reason()
     if reason:

@@ -35,7 +35,7 @@ from harness.simulation import engine
 from harness.analysis import time_domain
 from harness.paper import PAPER_FORCES, PAPER_SPEEDS, PARAMETERS as PAPER
 from harness.analysis import uncertainty as unc
-from harness.simulation.build import ensure_fmu  # noqa: E402
+from harness.building.pythonfmu import ensure_fmu  # noqa: E402
 
 
 def tasks(n: int, fmu: str, stop_time: float):

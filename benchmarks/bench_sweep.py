@@ -30,7 +30,7 @@ def main(argv=None) -> int:
 
     from harness.analysis import boundary, time_domain
     from harness.paper import PARAMETERS as PAPER
-    from harness.simulation.build import build_fmu
+    from harness.building.pythonfmu import build_fmu
     from harness.simulation.engine import default_workers
 
     workers = args.workers or default_workers()

@@ -96,11 +96,11 @@ def main(argv=None) -> int:
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_verbs_") as tmp:
         tmp = Path(tmp)
-        from harness.simulation.build import build_fmu
+        from harness.building.pythonfmu import build_fmu
 
         builds = {"pythonfmu": Path(args.fmu) if args.fmu else build_fmu(tmp / "DiscBrake7DOF.fmu")}
         try:
-            from harness.simulation import native_build
+            from harness.building import native_build
 
             builds["native"] = (Path(args.native_fmu) if args.native_fmu else
                                 native_build.build_native(tmp / "DiscBrake7DOF-native.fmu"))

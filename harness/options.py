@@ -281,7 +281,7 @@ def _fmu_path(args, build, option, default, ensure) -> Path:
     if not build:
         return default
     if ensure is None:
-        from harness.simulation.build import ensure_fmu as ensure
+        from harness.building.pythonfmu import ensure_fmu as ensure
     return ensure(default)
 
 

@@ -53,7 +53,7 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory) -> Path:
     """A freshly built DiscBrake7DOF.fmu (built once per session)."""
-    from harness.simulation.build import run_builder
+    from harness.building.pythonfmu import run_builder
 
     return run_builder("build_fmu.py", tmp_path_factory.mktemp("fmu") / "DiscBrake7DOF.fmu")
 
@@ -61,7 +61,7 @@ def fmu_path(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def vehicle_fmu(tmp_path_factory) -> Path:
     """A freshly built QuarterVehicle.fmu (in a subprocess, like the brake FMU)."""
-    from harness.simulation.build import run_builder
+    from harness.building.pythonfmu import run_builder
 
     return run_builder("build_vehicle_fmu.py", tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu")
 

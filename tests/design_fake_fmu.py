@@ -47,7 +47,7 @@ def fake_fmu(path: Path, changes: dict | None = None, tool: str = "pythonfmu 0.7
         if pythonfmu:
             z.writestr("resources/DiscBrake7DOF.py", "# the slave")
         if baked is not None:
-            from harness.simulation.build import BAKED
+            from harness.building.description import BAKED
             import json
 
             z.writestr(BAKED, json.dumps({"source": baked}))

@@ -270,7 +270,7 @@ int main(void) {
 def state_layout(fmu: dict, folder: Path) -> dict:
     """Byte offsets (in the serialized FMU state) of the core's fields, and its size, from a
     program compiled from the FMU's sources/ (offsetof: the compiler's layout, not a guess)."""
-    from harness.simulation import native_build
+    from harness.building import native_build
 
     folder = Path(folder)
     api = "fmi2_cs.c" if fmu["version"] == 2 else "fmi3_cs.c"

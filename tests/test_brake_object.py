@@ -185,7 +185,7 @@ def test_a_max_step_the_fmu_refuses_is_exit_2_before_the_run(value, tmp_path, ca
 @pytest.fixture(scope="module")
 def user_fmu(tmp_path_factory) -> Path:
     """A build with the user's brake baked in."""
-    from harness.simulation.build import build_fmu
+    from harness.building.pythonfmu import build_fmu
 
     d = tmp_path_factory.mktemp("user_fmu")
     return build_fmu(d / "Mine.fmu", parameter_set=write_ssv(USER, d / "mine.ssv"))

@@ -41,7 +41,7 @@ def _verb_parsers():
 @pytest.fixture
 def no_build(monkeypatch):
     """Fail the test if anything tries to build an FMU."""
-    from harness.simulation import build
+    from harness.building import pythonfmu as build
 
     def refuse(*a, **k):
         raise AssertionError("an FMU was built although --fmu was given")

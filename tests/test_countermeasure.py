@@ -107,7 +107,7 @@ def test_countermeasure_through_the_fmu_and_its_parameter_set(fmu_path, tmp_path
     # baked into an FMU of its own (build_fmu.py --parameters), the squeal point decays in the
     # FMU's time domain with no start values given
     from harness.analysis.verdict import time_domain_verdict
-    from harness.simulation.build import run_builder
+    from harness.building.pythonfmu import run_builder
     from harness.simulation.fmu import FMURunner
 
     baked = run_builder("build_fmu.py", tmp_path / "Quiet.fmu", out / "countermeasure.ssv")

@@ -20,7 +20,7 @@ CASE = "paper_150rpm_1000N"
 
 
 def _native(*flags, output: Path) -> Path:
-    from harness.simulation import native_build
+    from harness.building import native_build
 
     if native_build.unavailable_reason():
         pytest.skip(native_build.unavailable_reason())
@@ -39,7 +39,7 @@ def own_ssv(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def own_fmu(own_ssv, tmp_path_factory) -> Path:
-    from harness.simulation.build import build_fmu
+    from harness.building.pythonfmu import build_fmu
 
     return build_fmu(tmp_path_factory.mktemp("own") / "Own.fmu", parameter_set=own_ssv)
 

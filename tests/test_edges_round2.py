@@ -31,7 +31,7 @@ def _cmd(*args, cwd, env=None):
 @pytest.fixture(scope="module")
 def twin(tmp_path_factory) -> Path:
     """The native twin, built by the command line."""
-    from harness.simulation import native_build
+    from harness.building import native_build
 
     if native_build.unavailable_reason():
         pytest.skip(native_build.unavailable_reason())
@@ -189,17 +189,17 @@ def test_a_baked_build_at_a_default_path_is_never_taken_for_the_default(ssv, fmu
     """A baked build left at a default path (by an older version, or copied there) is rebuilt
     as the default build, with a note naming the parameter set; the current default builds
     are not stale."""
-    from harness.simulation import build, native_build
+    from harness.building import description, native_build, pythonfmu as build
 
     baked = build.build_fmu(tmp_path / "baked.fmu", parameter_set=ssv)
-    assert build.baked_source(baked) == "own.ssv" and build.baked_source(fmu_path) is None
+    assert description.baked_source(baked) == "own.ssv" and description.baked_source(fmu_path) is None
     assert build.stale("brake", fmu_path) is None
     assert "own.ssv baked in, not the default build" in build.stale("brake", baked)
     default = tmp_path / "artifacts" / "DiscBrake7DOF.fmu"
     default.parent.mkdir()
     default.write_bytes(baked.read_bytes())
     build.ensure_fmu(default)
-    assert build.baked_source(default) is None and build.stale("brake", default) is None
+    assert description.baked_source(default) is None and build.stale("brake", default) is None
     if native_build.unavailable_reason():
         return
     twin = tmp_path / "twin.fmu"
@@ -207,7 +207,7 @@ def test_a_baked_build_at_a_default_path_is_never_taken_for_the_default(ssv, fmu
     assert proc.returncode == 0, proc.stderr
     assert "own.ssv baked in" in native_build.stale(twin)
     with zipfile.ZipFile(twin) as z:
-        assert build.BAKED in z.namelist()
+        assert description.BAKED in z.namelist()
 
 
 def test_a_refusal_crosses_a_worker_process_boundary_whole():

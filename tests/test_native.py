@@ -1,4 +1,4 @@
-"""The native C twin (build_fmu.py --native, harness.simulation.native_build): one model with
+"""The native C twin (build_fmu.py --native, harness.building.native_build): one model with
 the pythonfmu FMU, in C.
 
 * its modelDescription carries the reference build's variables, with its own GUID, no
@@ -722,7 +722,7 @@ def test_live_stability_rules_are_read_from_stability_py(tmp_path):
     only = "return n, top.real, abs(top.imag) / _TWO_PI if n > 0 else 0.0\n"
     assert (always in text) != (only in text)
     path.write_text(text.replace(always, only) if always in text else text.replace(only, always))
-    from harness.simulation.build import _load
+    from harness.building.description import load_sources as _load
     import importlib
 
     patched = importlib.import_module(_load(src / "discbrake7dof").__name__ + ".stability")

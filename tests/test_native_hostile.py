@@ -30,7 +30,7 @@ import pytest
 
 from discbrake7dof import physics
 from harness.paths import REPO
-from harness.simulation import native_build
+from harness.building import native_build
 from hostile import ERROR, OK, Fmi2, Fmi3, extract, isolated, state_layout
 
 REASON = native_build.unavailable_reason()

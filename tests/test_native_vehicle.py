@@ -1,4 +1,4 @@
-"""The native C quarter vehicle (build_vehicle_fmu.py --native, harness.simulation.native_vehicle).
+"""The native C quarter vehicle (build_vehicle_fmu.py --native, harness.building.native_vehicle).
 
 * its modelDescription carries the pythonfmu vehicle's variables (names, value references,
   causalities, variabilities, units, starts, bounds, descriptions), with its own GUID and no
@@ -31,7 +31,7 @@ import pytest
 
 from harness.paths import FMU_SRC, REPO
 from refusals import check_refusals, instance, refused as _refused
-from harness.simulation import native_build, native_vehicle
+from harness.building import native_build, native_vehicle
 
 REASON = native_build.unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"native vehicle not buildable: {REASON}")
@@ -41,7 +41,7 @@ REAL_OUTPUTS = ("disc_speed", "brake_pressure", "vehicle_speed", "distance", "de
 
 
 def _qv():
-    from harness.simulation.build import _load
+    from harness.building.description import load_sources as _load
 
     return _load(FMU_SRC / "vehicle" / "quarter_vehicle.py")
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.simulation import native_build, native_vehicle
+from harness.building import native_build, native_vehicle
 from hostile import ERROR, OK, Fmi2, extract, isolated
 
 REASON = native_build.unavailable_reason()

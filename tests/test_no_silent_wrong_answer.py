@@ -118,7 +118,7 @@ def test_stability_reports_the_user_s_brake(tmp_path, capsys, how):
 @pytest.fixture(scope="module")
 def baked_fmu(tmp_path_factory):
     """An FMU with the user's brake baked in (build_fmu.py --parameters)."""
-    from harness.simulation.build import build_fmu
+    from harness.building.pythonfmu import build_fmu
 
     d = tmp_path_factory.mktemp("baked")
     return build_fmu(d / "Own.fmu", parameter_set=write_ssv(OWN, d / "own.ssv"))

@@ -117,10 +117,10 @@ def test_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     lines = proc.stdout.strip().splitlines()
     assert lines[0].startswith("brake: the paper's"), proc.stdout  # whose brake, first
     assert len(lines) == 4 and all("RMS a_y1(late)" in line for line in lines[1:]), proc.stdout
-    from harness.simulation.native_build import unavailable_reason
+    from harness.building.native_build import unavailable_reason
 
     if unavailable_reason() is None:  # the native twin builds from the installed package too
-        proc = subprocess.run([sys.executable, "-m", "harness.simulation.build", "brake", "--native"],
+        proc = subprocess.run([sys.executable, "-m", "harness.building", "brake", "--native"],
                               capture_output=True, text=True, cwd=work, env=env, timeout=300)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         assert (work / "artifacts" / "DiscBrake7DOF-native.fmu").is_file()
@@ -145,7 +145,7 @@ def test_a_default_build_from_older_sources_is_rebuilt(fmu_path, tmp_path, capsy
     since it was built (an upgrade); a current one is used as it is."""
     from fmpy import read_model_description
 
-    from harness.simulation import build
+    from harness.building import pythonfmu as build
 
     default = tmp_path / "artifacts" / "DiscBrake7DOF.fmu"
     default.parent.mkdir()
@@ -167,7 +167,7 @@ def test_a_default_build_from_older_sources_is_rebuilt(fmu_path, tmp_path, capsy
 def test_a_default_build_missing_a_source_file_is_stale(fmu_path, tmp_path):
     import zipfile
 
-    from harness.simulation import build
+    from harness.building import pythonfmu as build
 
     old = tmp_path / "old.fmu"
     with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(old, "w") as zout:

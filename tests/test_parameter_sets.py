@@ -163,7 +163,7 @@ def test_baking_an_implausible_brake_exits_2_with_the_findings(tmp_path):
 
 
 def test_baking_an_implausible_brake_with_allow_implausible_is_checked_no_further():
-    from harness.simulation.build import check_baked
+    from harness.building.cli import check_baked
 
     check_baked({"delta_mu": 8.0}, "x.ssv", allow_implausible=True)  # no error
     check_baked(MY_BRAKE, "my_brake.ssv")  # the test's own brake is plausible

@@ -250,7 +250,7 @@ def _host_env_only() -> dict:
 
 
 def _native_twin(tmp_path) -> Path:
-    from harness.simulation import native_build
+    from harness.building import native_build
 
     reason = native_build.unavailable_reason()
     if reason is not None:
@@ -531,7 +531,7 @@ def test_fmucheck_runs_the_native_twin_in_a_clean_environment(tmp_path):
     its a_y1 (a squealing operating point, one output per 1e-4 s step, inputs from a CSV)
     matches the twin run through fmpy at the same step to 1e-9 of max|a_y1| (skipped without
     an fmuCheck or a C compiler)."""
-    from harness.simulation import native_build
+    from harness.building import native_build
     from harness.simulation.fmu import FMURunner
 
     exe = _fmucheck()

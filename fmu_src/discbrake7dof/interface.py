@@ -1,7 +1,7 @@
 """The FMU's variable interface: names, units and descriptions, in one table.
 
 The slave registers its variables from these tables and the build routine
-(harness.simulation.build, behind build_fmu.py) writes the units, display units and
+(harness.building, behind build_fmu.py) writes the units, display units and
 bounds into modelDescription.xml from them, so the two cannot drift apart. Names are an interface that users' scripts and CI depend on.
 """
 from __future__ import annotations

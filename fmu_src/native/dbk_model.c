@@ -4,7 +4,7 @@
  * substep plan, the lining modes, event location by Illinois regula falsi), written
  * line for line after stepper.py (StickSlipIntegrator: advance, _substep, _locate,
  * _switch, refresh_modes, outputs). Every equation comes from dbk_model_gen.c, which
- * harness/simulation/native_codegen.py generates from physics.py and stepper.py at
+ * harness/building/native_codegen.py generates from physics.py and stepper.py at
  * build time. Standard C99 and libm only; no allocation (the state is one struct, so
  * the FMU state is a copy of it).
  */

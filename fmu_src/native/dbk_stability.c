@@ -12,7 +12,7 @@
  * reports as unstable_frequency when no mode is unstable: 1, 0.0; 0, the least-stable mode's
  * frequency) come with dbk_model_gen.c, read from stability.py at build time. */
 #if !defined(DBK_ZERO_TOL) || !defined(DBK_FREQUENCY_ONLY_IF_UNSTABLE)
-#error "dbk_model_gen.c (harness/simulation/native_build.py) defines the stability rules"
+#error "dbk_model_gen.c (harness/building/native_build.py) defines the stability rules"
 #endif
 
 static void dbk_balance(int n, double *a) {

@@ -83,7 +83,7 @@ def _differences(a: dict, b: dict) -> list[str]:
 def check_same_brake(builds) -> None:
     """UsageError unless every build carries the same brake and settings (the start values of
     their modelDescriptions): builds of two brakes are not one model to cross-check."""
-    from harness.simulation.build import baked_source
+    from harness.building.description import baked_source
 
     (tool0, fmu0), rest = builds[0], builds[1:]
     s0 = _starts(fmu0)
@@ -212,8 +212,8 @@ def _main(args) -> int:
     from discbrake7dof.physics import DEFAULT as PAPER
     from harness.operating_point import split_overrides
     from harness.paths import REFERENCE_DIR
-    from harness.simulation import native_build
-    from harness.simulation.build import baked_source
+    from harness.building import native_build
+    from harness.building.description import baked_source
     from harness.simulation.fmu import FMURunner, fmu_brake
     from harness.validation import reference_set
 

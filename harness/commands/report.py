@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from harness.simulation.build import build_fmu
+from harness.building.pythonfmu import build_fmu
 from harness import options
 from harness.presentation.staging import final_path
 from harness.paths import ARTIFACTS, ensure_dir
@@ -398,7 +398,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
               ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")] + quiet, log)
     twin, twin_note = None, None
     if validate and not given:  # the twin of the default build, when a C compiler is there
-        from harness.simulation import native_build
+        from harness.building import native_build
 
         twin_note = native_build.unavailable_reason()
         if twin_note is None:

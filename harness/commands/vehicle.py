@@ -73,7 +73,7 @@ def _main(args) -> int:
         # every host (master, container, SSP, libcosim) must run the same brake: bake the
         # set into a brake FMU of its own rather than rely on each host's start values
         from harness.parameter_sets import write_ssv
-        from harness.simulation.build import build_fmu
+        from harness.building.pythonfmu import build_fmu
 
         ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
@@ -152,7 +152,7 @@ def _main(args) -> int:
 def _native_brake(overrides: dict, out: Path) -> Path:
     """--brake native: the default twin (built first if missing or stale), or one with the
     --set/--parameters values baked in."""
-    from harness.simulation import native_build
+    from harness.building import native_build
 
     try:
         if overrides:
@@ -183,7 +183,7 @@ def _vehicle_build(args, brake: Path) -> str:
 
 def _native_vehicle() -> Path:
     """--vehicle native: the default native quarter vehicle (built first if missing or stale)."""
-    from harness.simulation import native_build, native_vehicle
+    from harness.building import native_build, native_vehicle
 
     try:
         vehicle = native_vehicle.ensure_native_vehicle()

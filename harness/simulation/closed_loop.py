@@ -45,7 +45,7 @@ COLUMNS = {
 
 def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:
     """The vehicle FMU at path, built first if it is missing (or rebuild is set)."""
-    from harness.simulation.build import ensure_built
+    from harness.building.pythonfmu import ensure_built
 
     return ensure_built("build_vehicle_fmu.py", path, rebuild)
 

@@ -130,7 +130,7 @@ def compile_c_host(output: str | Path, source: Path = C_HOST_SOURCE, windows: bo
     import fmpy
 
     if windows:
-        from harness.simulation.native_build import MINGW, cross_compiler
+        from harness.building.native_build import MINGW, cross_compiler
 
         cc = cross_compiler()
         if cc is None:

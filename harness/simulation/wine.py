@@ -36,7 +36,7 @@ def wine64() -> str | None:
 
 def unavailable_reason() -> str | None:
     """Why the win64 twin cannot be built and run here (None: it can)."""
-    from harness.simulation import native_build
+    from harness.building import native_build
 
     why = native_build.unavailable_reason()
     if why:
