@@ -113,7 +113,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--instructions", action="store_true", help="also cachegrind instruction counts")
     args = ap.parse_args(argv)
-    from harness.simulation import importers, native_build
+    from harness.building import native_build
+    from harness.simulation import importers
     from harness.building.pythonfmu import build_brake
 
     reason = native_build.unavailable_reason()
