@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.building import native_build, tool_log
+from harness.building import native_build
+from harness.simulation import tool_log
 from harness.paths import REPO
 
 pytestmark = pytest.mark.skipif(REPO is None, reason="needs the checkout (C sources)")
