@@ -1,8 +1,9 @@
 /* The instance of the native twin, whatever the FMI version (included by fmi2_cs.c and
  * fmi3_cs.c): the variable store, the phases, the checks of what the host sets, starting the
- * model, the outputs and the live eigenvalues, the FMU state. The API layers translate their
- * calls and types to these and return the status (0 OK, 1 warning, 2 discard, 3 error: the
- * same numbers in FMI 2.0 and 3.0). Behaviour follows the pythonfmu FMU (fmu_src/fmi_slave.py,
+ * model, the outputs and the live eigenvalues, the FMU state; at the end, the per-model
+ * interface that the FMI layers written once for every native model (nat_fmi2.c, nat_fmi3.c)
+ * call. They translate their calls and types to these and return the status (0 OK, 1 warning,
+ * 2 discard, 3 error: the same numbers in FMI 2.0 and 3.0). Behaviour follows the pythonfmu FMU (fmu_src/fmi_slave.py,
  * fmu_src/DiscBrake7DOF.py). */
 #include "nat_fmi.h"  /* the FMI plumbing every native model shares: phases, checks, logging */
 #include "dbk_model.c"
@@ -334,3 +335,28 @@ static int dbk_deserialize(dbk_instance *in, const unsigned char *bytes, size_t 
     if (why) FAIL("%s: the state is refused: %s", what, why);
     return DBK_OK;
 }
+
+/* the FMU's time [s]: the model's once it started, the start time before (FMI 3.0: time) */
+NAT_MAYBE_UNUSED static double dbk_time(const dbk_instance *in) { return in->core.started ? in->core.model.t : in->core.t_start; }
+
+/* ---------------------------------------------------------------- the per-model interface */
+
+#define NAT_INSTANCE dbk_instance
+#define NAT_SAVED dbk_saved
+#define NAT_GUID DBK_GUID
+#define NAT_N_VARS DBK_N_VARS
+#define NAT_VARS dbk_vars
+#define NAT_STATE_MAGIC DBK_STATE_MAGIC
+#define NAT_SERIALIZED_SIZE DBK_SERIALIZED_SIZE
+#define nat_model_load_starts dbk_load_starts
+#define nat_model_get dbk_get
+#define nat_model_set_reals dbk_set_reals
+#define nat_model_check_set dbk_check_set
+#define nat_model_enter_init dbk_enter_init
+#define nat_model_exit_init dbk_exit_init
+#define nat_model_terminate dbk_terminate
+#define nat_model_step dbk_step
+#define nat_model_time dbk_time
+#define nat_model_is_saved dbk_is_saved
+#define nat_model_serialize dbk_serialize
+#define nat_model_deserialize dbk_deserialize

@@ -1,11 +1,11 @@
 /* FMI 2.0 Co-Simulation plumbing of the native twin (DiscBrake7DOF-native.fmu).
  *
  * The FMI 2.0 API itself is nat_fmi2.c, written once for every native model (the quarter
- * vehicle's too); this file maps its per-model interface to the brake's instance
- * (dbk_instance.c, shared with the FMI 3.0 layer). The variable table (dbk_interface_gen.h, generated from
- * discbrake7dof/interface.py and the reference build's modelDescription.xml) and the model
- * (dbk_model.c, whose equations are generated from physics.py) are included here, so the
- * FMU's sources are one translation unit: compile fmi2_cs.c with sources/ on the include
+ * vehicle's too), over the brake's per-model interface at the end of dbk_instance.c (shared
+ * with the FMI 3.0 build, fmi3_cs.c over nat_fmi3.c). The variable table (dbk_interface_gen.h,
+ * generated from discbrake7dof/interface.py and the reference build's modelDescription.xml) and
+ * the model (dbk_model.c, whose equations are generated from physics.py) are included there, so
+ * the FMU's sources are one translation unit: compile fmi2_cs.c with sources/ on the include
  * path (C99, libm).
  *
  * Behaviour follows the pythonfmu FMU (fmu_src/fmi_slave.py, fmu_src/DiscBrake7DOF.py):
@@ -17,21 +17,5 @@
  */
 #include "dbk_instance.c"
 
-#define NAT_INSTANCE dbk_instance
-#define NAT_SAVED dbk_saved
-#define NAT_GUID DBK_GUID
-#define NAT_STATE_MAGIC DBK_STATE_MAGIC
-#define NAT_SERIALIZED_SIZE DBK_SERIALIZED_SIZE
 #define NAT_HOST_MEMORY 1 /* the host's allocateMemory/freeMemory */
-#define nat_model_load_starts dbk_load_starts
-#define nat_model_get dbk_get
-#define nat_model_set_reals dbk_set_reals
-#define nat_model_check_set dbk_check_set
-#define nat_model_enter_init dbk_enter_init
-#define nat_model_exit_init dbk_exit_init
-#define nat_model_terminate dbk_terminate
-#define nat_model_step dbk_step
-#define nat_model_is_saved dbk_is_saved
-#define nat_model_serialize dbk_serialize
-#define nat_model_deserialize dbk_deserialize
 #include "nat_fmi2.c"

@@ -1,5 +1,5 @@
-/* The FMI plumbing every native model shares (the brake twin's FMI 2.0 and 3.0 layers over
- * dbk_instance.c, the quarter vehicle's vehicle/fmi2_cs.c, and nat_fmi2.c, the FMI 2.0 API
+/* The FMI plumbing every native model shares (the brake twin's dbk_instance.c, the quarter
+ * vehicle's vehicle/qv_instance.c, and nat_fmi2.c and nat_fmi3.c, the FMI 2.0 and 3.0 APIs
  * written once over a per-model interface): the phases of the FMI state
  * machine and the checks of each call's phase, the checks of value references and argument
  * arrays, of what the host may set in which phase, of a communication step, logging to the

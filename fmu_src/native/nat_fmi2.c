@@ -1,13 +1,16 @@
 /* The FMI 2.0 Co-Simulation API of every native model, written once (the brake twin's
- * fmi2_cs.c and the quarter vehicle's vehicle/fmi2_cs.c include it after their model).
+ * fmi2_cs.c and the quarter vehicle's vehicle/fmi2_cs.c include it after their model; the FMI
+ * 3.0 API over the same interface is nat_fmi3.c).
  *
  * The model file defines, before including this file, its instance and the calls of its
- * per-model interface (see dbk_instance.c, vehicle/fmi2_cs.c):
+ * per-model interface (see the end of dbk_instance.c and of vehicle/qv_instance.c):
  *   NAT_INSTANCE       its instance type: { nat_host host; <core> core; ... } with core.phase,
  *                      core.t_start, core.reals[], core.ints[] (the variable store)
  *   NAT_SAVED          its FMU state type: { uint32_t magic, size; <core> core; }
  *   NAT_GUID, NAT_STATE_MAGIC, NAT_SERIALIZED_SIZE, NAT_HOST_MEMORY (1: memory from the host's
- *                      allocateMemory/freeMemory, 0: calloc/free)
+ *                      allocateMemory/freeMemory, 0: calloc/free; set by fmi2_cs.c)
+ *   NAT_VARS, NAT_N_VARS its variable table (nat_var[NAT_N_VARS], value reference = index)
+ *   nat_model_time(in)                                     the FMU's time (FMI 3.0, tools)
  *   nat_model_load_starts(core *)                          the start values, phase instantiated
  *   nat_model_get(in, vr, n, values, type, what)           checks, then brings the store up to date
  *   nat_model_set_reals(in, vr, n, values, what)           checks, then stores

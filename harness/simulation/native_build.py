@@ -48,7 +48,7 @@ NATIVE_SRC = FMU_SRC / "native"
 dbk_stability.c (eigenvalues)."""
 
 SOURCE_FILES = ("fmi2_cs.c", "nat_fmi2.c", "nat_fmi.h", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
-SOURCE_FILES3 = ("fmi3_cs.c", "nat_fmi.h", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+SOURCE_FILES3 = ("fmi3_cs.c", "nat_fmi3.c", "nat_fmi.h", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
 COMPILED3 = "fmi3_cs.c"
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
 #: the one file a host compiles (it includes the others): <SourceFiles>
