@@ -92,8 +92,8 @@ def test_variables_are_the_pythonfmu_vehicles(native_vehicle_fmu, vehicle_fmu):
         names = set(z.namelist())
         header = z.read("sources/qv_interface_gen.h").decode()
     assert names == {"modelDescription.xml", "binaries/linux64/QuarterVehicle.so",
-                     "sources/fmi2_cs.c", "sources/nat_fmi2.c", "sources/nat_fmi.h",
-                     "sources/qv_interface_gen.h"}
+                     "sources/fmi2_cs.c", "sources/qv_instance.c", "sources/nat_fmi2.c",
+                     "sources/nat_fmi.h", "sources/qv_interface_gen.h"}
     assert native_root.get("guid") in header
     assert native_vehicle.stale(native_vehicle_fmu) is None
 

@@ -161,7 +161,7 @@ static int dbk_get(dbk_instance *in, const dbk_vr vr[], size_t n, const void *va
                           const char *what) {
     if (dbk_check_vrs(in, vr, n, values, type, what) != DBK_OK) return DBK_ERROR;
     if (in->core.phase == ST_TERMINATED && !in->core.started)
-        FAIL("%s called after fmi2Terminate of a model that never started", what);
+        FAIL("%s called after %sTerminate of a model that never started", what, NAT_API(what));
     int needs_outputs = 0, needs_stab = 0;
     for (size_t i = 0; i < n; i++) {
         if (dbk_vars[vr[i]].causality == 'o') needs_outputs = 1;

@@ -119,14 +119,20 @@ NAT_MAYBE_UNUSED static int nat_no_such_type(nat_host *h, const nat_vr vr[], siz
     NAT_FAIL(h, "variable with valueReference=%u is not of type %s", (unsigned)vr[0], type);
 }
 
-/* may the host set variable v in this phase? NULL if so, else why not */
-static const char *nat_settable(nat_phase phase, const nat_var *v) {
+/* the API of a call named what ("fmi2...", "fmi3..."), for the messages that name another call */
+static int nat_is_fmi3(const char *what) { return what && strncmp(what, "fmi3", 4) == 0; }
+#define NAT_API(what) (nat_is_fmi3(what) ? "fmi3" : "fmi2")
+
+/* may the host set variable v in this phase (in the call what)? NULL if so, else why not */
+static const char *nat_settable(nat_phase phase, const nat_var *v, const char *what) {
     if (v->causality == 'o') return "is an output";
     if (phase == NAT_ERROR_STATE) return "cannot be set in the error state (after a failed step: "
                                           "reset the instance or set an FMU state first)";
-    if (phase == NAT_TERMINATED) return "cannot be set after fmi2Terminate";
+    if (phase == NAT_TERMINATED)
+        return nat_is_fmi3(what) ? "cannot be set after fmi3Terminate" : "cannot be set after fmi2Terminate";
     if (v->causality == 'p' && phase == NAT_STEP)
-        return "is a fixed parameter: it can be set only before fmi2ExitInitializationMode";
+        return nat_is_fmi3(what) ? "is a fixed parameter: it can be set only before fmi3ExitInitializationMode"
+                                 : "is a fixed parameter: it can be set only before fmi2ExitInitializationMode";
     return NULL;
 }
 
@@ -136,7 +142,7 @@ static int nat_check_set(nat_host *h, const nat_var *vars, unsigned n_vars, nat_
     if (nat_check_vrs(h, vars, n_vars, vr, n, values, type, what) != NAT_OK) return NAT_ERROR;
     for (size_t i = 0; i < n; i++) {
         const nat_var *v = &vars[vr[i]];
-        const char *why = nat_settable(phase, v);
+        const char *why = nat_settable(phase, v, what);
         if (why) NAT_FAIL(h, "%s %s", v->name, why);
         if (type == 'R' && !isfinite(((const double *)values)[i]))
             NAT_FAIL(h, "%s %s must be finite, got %s", v->causality == 'i' ? "input" : "parameter",
@@ -180,6 +186,9 @@ static int nat_check_step(nat_host *h, nat_phase phase, double t, double now, do
     if (!(0.0 < step && step < INFINITY))
         NAT_FAIL(h, "communication step size must be finite and > 0, got %s", nat_repr(step).s);
     if (!isfinite(t)) NAT_FAIL(h, "communication point must be finite, got %s", nat_repr(t).s);
+    if (!isfinite(t + step))  /* the FMU's time after the step (FMI 3.0's time, lastSuccessfulTime) */
+        NAT_FAIL(h, "%s: a step of %s s from %s s ends at a time that is not finite", what, nat_repr(step).s,
+                 nat_repr(t).s);
     if (fabs(t - now) > NAT_TIME_TOL * fmax(fabs(now), step))
         NAT_FAIL(h, "%s: currentCommunicationPoint %s s is not the FMU's time %s s", what, nat_repr(t).s,
                  nat_repr(now).s);

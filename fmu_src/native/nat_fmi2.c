@@ -11,6 +11,7 @@
  *                      allocateMemory/freeMemory, 0: calloc/free; set by fmi2_cs.c)
  *   NAT_VARS, NAT_N_VARS its variable table (nat_var[NAT_N_VARS], value reference = index)
  *   nat_model_time(in)                                     the FMU's time (FMI 3.0, tools)
+ *   nat_model_infinite_ok(in, vr) (optional)               may output vr be +inf with OK (tools)
  *   nat_model_load_starts(core *)                          the start values, phase instantiated
  *   nat_model_get(in, vr, n, values, type, what)           checks, then brings the store up to date
  *   nat_model_set_reals(in, vr, n, values, what)           checks, then stores

@@ -329,6 +329,9 @@ def main(argv=None, target: str | None = None) -> int:
                                  "(artifacts/QuarterVehicle-native.fmu: FMI 2.0 CS compiled here "
                                  "with the system C compiler, no Python needed by the host; exit 2 "
                                  "if no compiler)")
+        parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                            help="with --native: 2 (default, QuarterVehicle-native.fmu) or 3 (FMI 3.0 "
+                                 "Co-Simulation, artifacts/QuarterVehicle-fmi3.fmu)")
     if target in (None, "brake"):
         parser.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                             help="with --native: 2 (default, DiscBrake7DOF-native.fmu) or 3 (FMI 3.0 "
@@ -346,10 +349,12 @@ def main(argv=None, target: str | None = None) -> int:
     if getattr(args, "native", False) and which == "vehicle":
         from harness.simulation import native_build, native_vehicle
 
-        if getattr(args, "fmi_version", 2) != 2 or getattr(args, "parameters", None) is not None:
-            parser.error("--fmi-version/--parameters are the brake FMU's: not with vehicle --native")
-        build = native_vehicle.build_native_vehicle
-        default_output = native_vehicle.DEFAULT_NATIVE_VEHICLE_FMU
+        if getattr(args, "parameters", None) is not None:
+            parser.error("--parameters is the brake FMU's: not with vehicle --native")
+        version = args.fmi_version
+        build = functools.partial(native_vehicle.build_native_vehicle, fmi_version=version)
+        default_output = (native_vehicle.DEFAULT_NATIVE_VEHICLE_FMU if version == 2
+                          else native_vehicle.DEFAULT_FMI3_VEHICLE_FMU)
         reason = native_build.unavailable_reason()
         if reason:
             print(f"{parser.prog}: error: cannot build the native vehicle: {reason}", file=sys.stderr)
@@ -365,7 +370,7 @@ def main(argv=None, target: str | None = None) -> int:
             print(f"{parser.prog}: error: cannot build the native twin: {reason}", file=sys.stderr)
             return 2
     if getattr(args, "fmi_version", 2) != 2 and not getattr(args, "native", False):
-        parser.error("--fmi-version 3 is the native twin's: give --native too")
+        parser.error("--fmi-version 3 is the native builds': give --native too")
     baked = getattr(args, "parameters", None)
     if baked is not None and which != "brake":
         parser.error("--parameters bakes a brake parameter set: build the brake FMU")

@@ -369,12 +369,12 @@ def fmi3_description(xml2: bytes, token: str) -> bytes:
     return _pretty(root)
 
 
-def build_description3() -> bytes:
-    """sources/buildDescription.xml of the FMI 3.0 build: one C99 file to compile."""
+def build_description3(model_identifier: str = "DiscBrake7DOF") -> bytes:
+    """sources/buildDescription.xml of an FMI 3.0 native build: one C99 file to compile."""
     from harness.simulation.build import _pretty
 
     root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
-    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier="DiscBrake7DOF")
+    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
     files = ET.SubElement(config, "SourceFileSet", language="C99")
     ET.SubElement(files, "SourceFile", name=COMPILED3)
     ET.SubElement(files, "IncludeDirectory", name=".")

@@ -1,6 +1,7 @@
-"""Build the native C quarter vehicle: QuarterVehicle-native.fmu (FMI 2.0 CS, C, no Python).
+"""Build the native C quarter vehicle: QuarterVehicle-native.fmu (FMI 2.0 CS, C, no Python),
+or QuarterVehicle-fmi3.fmu (FMI 3.0 CS).
 
-    python build_vehicle_fmu.py --native [--output X.fmu]
+    python build_vehicle_fmu.py --native [--fmi-version 3] [--output X.fmu]
     (python -m harness.simulation.build vehicle --native)
 
 The same FMU as the pythonfmu QuarterVehicle.fmu for a host, without Python:
@@ -12,14 +13,16 @@ The same FMU as the pythonfmu QuarterVehicle.fmu for a host, without Python:
   the C variable table ``qv_interface_gen.h`` is generated from it and from the tables of
   ``fmu_src/vehicle/quarter_vehicle.py`` (INPUTS, OUTPUTS, INTEGER_OUTPUTS, PARAMETERS; start
   values as exact doubles);
-* the step equations (``fmu_src/native/vehicle/fmi2_cs.c``) are HAND-WRITTEN from
+* the step equations (``fmu_src/native/vehicle/qv_instance.c``) are HAND-WRITTEN from
   QuarterVehicleModel (they cannot be generated): tests/test_native_vehicle.py checks them
   against quarter_vehicle.py (<= 1e-12 relative over a stop with a varying brake torque, the
   pressure lag and the vehicle at rest).
 
 Compiled with native_build's helpers (C99, ``-Wall -Wextra -Werror``, libc and libm only,
-fmpy's FMI 2 headers); no compiler: ``native_build.NativeBuildUnavailable``. Linux binary
-only.
+fmpy's FMI headers); no compiler: ``native_build.NativeBuildUnavailable``. Linux binary
+only. The FMI 3.0 build has the FMI 2.0 build's variables and value references (Real ->
+Float64, Integer -> Int32) plus the independent variable time (``native_build.fmi3_description``),
+the same model file and the FMI 3.0 API every native model shares (``nat_fmi3.c``).
 """
 from __future__ import annotations
 
@@ -32,18 +35,24 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from harness.paths import DEFAULT_NATIVE_VEHICLE_FMU, FMU_SRC
+from harness.paths import ARTIFACTS, DEFAULT_NATIVE_VEHICLE_FMU, FMU_SRC
 from harness.simulation import native_build
 
 VEHICLE_SRC = FMU_SRC / "native" / "vehicle"
-"""The hand-written C source of the native vehicle (fmi2_cs.c: the model, its variables,
-parameter checks, start, step, outputs and state validation, over the shared FMI plumbing)."""
+"""The hand-written C sources of the native vehicle (qv_instance.c: the model, its variables,
+parameter checks, start, step, outputs and state validation; fmi2_cs.c, fmi3_cs.c: the file a
+host compiles, which includes it and the shared FMI plumbing)."""
 
-SOURCE_FILES = ("fmi2_cs.c",)
+DEFAULT_FMI3_VEHICLE_FMU = ARTIFACTS / "QuarterVehicle-fmi3.fmu"
+"""Where the FMI 3.0 build goes by default (build_vehicle_fmu.py --native --fmi-version 3)."""
+
+SOURCE_FILES = ("fmi2_cs.c", "qv_instance.c")
+SOURCE_FILES3 = ("fmi3_cs.c", "qv_instance.c")
 #: the FMI plumbing every native model shares, from fmu_src/native/ (the brake twin's too)
 SHARED_FILES = ("nat_fmi2.c", "nat_fmi.h")
+SHARED_FILES3 = ("nat_fmi3.c", "nat_fmi.h")
 GENERATED = "qv_interface_gen.h"
-#: the parameters in the order of the C model's fields (qv_model in fmi2_cs.c)
+#: the parameters in the order of the C model's fields (qv_model in qv_instance.c)
 C_PARAMETERS = ("mass", "wheel_inertia", "rolling_radius", "rolling_resistance", "mu_road", "v0",
                 "tau_hydraulic", "p_start")
 #: the outputs the C code writes, by name (QV_VR_<NAME>)
@@ -73,7 +82,7 @@ def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC) -> str:
     if (tuple(qv.PARAMETERS) != C_PARAMETERS or tuple(qv.INPUTS) != C_INPUTS
             or tuple(qv.OUTPUTS) + tuple(qv.INTEGER_OUTPUTS) != C_OUTPUTS):
         raise RuntimeError("quarter_vehicle.py's tables changed: update fmu_src/native/vehicle/"
-                           "fmi2_cs.c (its model is hand-written) and C_* in native_vehicle.py")
+                           "qv_instance.c (its model is hand-written) and C_* in native_vehicle.py")
     exact = {n: float(s[2]) for n, s in qv.INPUTS.items()}
     exact.update({n: float(s[2]) for n, s in qv.PARAMETERS.items()})
     caus = {"input": "i", "output": "o", "parameter": "p"}
@@ -106,29 +115,37 @@ def interface_header(xml_text: bytes, guid: str, src: Path = FMU_SRC) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _source_files(src: Path = FMU_SRC) -> list:
+def _source_files(src: Path = FMU_SRC, fmi_version: int = 2) -> list:
     """(name in sources/, the file it is copied from) for every hand-written C file."""
-    return ([(n, Path(src) / "native" / "vehicle" / n) for n in SOURCE_FILES]
-            + [(n, Path(src) / "native" / n) for n in SHARED_FILES])
+    own, shared = (SOURCE_FILES, SHARED_FILES) if fmi_version == 2 else (SOURCE_FILES3, SHARED_FILES3)
+    return ([(n, Path(src) / "native" / "vehicle" / n) for n in own]
+            + [(n, Path(src) / "native" / n) for n in shared])
 
 
-def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC) -> Path:
+def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
+                  fmi_version: int = 2) -> Path:
+    """The C sources into folder; xml_text: the FMI 2.0 modelDescription (whose variables the
+    FMI 3.0 build keeps)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    for name, where in _source_files(src):
+    for name, where in _source_files(src, fmi_version):
         shutil.copy(where, folder / name)
     (folder / GENERATED).write_text(interface_header(xml_text, guid, src))
     return folder
 
 
-def build_native_vehicle(output: str | Path | None = None, src: Path = FMU_SRC) -> Path:
-    """Build the native quarter vehicle at output (default artifacts/QuarterVehicle-native.fmu);
-    return its path."""
+def build_native_vehicle(output: str | Path | None = None, src: Path = FMU_SRC,
+                         fmi_version: int = 2) -> Path:
+    """Build the native quarter vehicle at output (default artifacts/QuarterVehicle-native.fmu,
+    FMI 3.0: artifacts/QuarterVehicle-fmi3.fmu); return its path."""
     from harness.simulation.build import build_vehicle
 
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     native_build.compiler()
     native_build.fmi_headers()
-    output = Path(output or DEFAULT_NATIVE_VEHICLE_FMU).resolve()
+    platform = native_build.PLATFORMS[fmi_version]["linux"]
+    output = Path(output or (DEFAULT_NATIVE_VEHICLE_FMU if fmi_version == 2 else DEFAULT_FMI3_VEHICLE_FMU)).resolve()
     output.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="native_vehicle_") as tmp:
         tmp = Path(tmp)
@@ -136,17 +153,20 @@ def build_native_vehicle(output: str | Path | None = None, src: Path = FMU_SRC) 
         with zipfile.ZipFile(ref) as z:
             ref_xml = z.read("modelDescription.xml")
         guid = "{" + str(uuid.uuid4()) + "}"
-        xml = native_build.native_description(ref_xml, guid, ("linux64",))
+        xml = native_build.native_description(ref_xml, guid, (platform,))
         xml = xml.replace(b"discbrake native twin (harness/simulation/native_build.py)",
                           b"discbrake native vehicle (harness/simulation/native_vehicle.py)")
         xml = xml.replace(b"[native C twin: no Python needed", b"[native C build: no Python needed")
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
-        sources = write_sources(tmp / "sources", xml, guid, src)
-        lib = native_build.compile_shared(sources, tmp / f"{identifier}.so")
+        sources = write_sources(tmp / "sources", xml, guid, src, fmi_version)
+        lib = native_build.compile_shared(sources, tmp / f"{identifier}.so", fmi_version=fmi_version)
+        if fmi_version == 3:
+            xml = native_build.fmi3_description(xml, guid)
+            (sources / "buildDescription.xml").write_bytes(native_build.build_description3(identifier))
         part = Path(str(output) + ".part")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
-            z.write(lib, f"binaries/linux64/{identifier}.so")
+            z.write(lib, f"binaries/{platform}/{identifier}.so")
             for f in sorted(sources.iterdir()):
                 z.write(f, f"sources/{f.name}")
         part.replace(output)
@@ -155,14 +175,17 @@ def build_native_vehicle(output: str | Path | None = None, src: Path = FMU_SRC) 
 
 def stale(path: str | Path, src: Path = FMU_SRC) -> str | None:
     """Why the native vehicle at path was not built from the current sources (its C file
-    differs from fmu_src/native/vehicle/, or its variable table from what quarter_vehicle.py's
-    tables make of its modelDescription now), or None if it was."""
+    differs from fmu_src/native/vehicle/, or, FMI 2.0, its variable table from what
+    quarter_vehicle.py's tables make of its modelDescription now), or None if it was."""
     try:
         with zipfile.ZipFile(path) as z:
-            for name, where in _source_files(src):
+            xml = z.read("modelDescription.xml")
+            version = 3 if ET.fromstring(xml).get("fmiVersion", "").startswith("3") else 2
+            for name, where in _source_files(src, version):
                 if z.read(f"sources/{name}") != where.read_bytes():
                     return f"{name} changed since it was built"
-            xml = z.read("modelDescription.xml")
+            if version == 3:
+                return None
             guid = ET.fromstring(xml).get("guid")
             try:
                 header = interface_header(xml, guid, src)
