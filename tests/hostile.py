@@ -280,3 +280,58 @@ def state_layout(fmu: dict, folder: Path) -> dict:
     subprocess.run([native_build.compiler(), "-std=c99", "-I", fmu["sources"], "-I",
                     str(native_build.fmi_headers()), str(src), "-o", str(exe), "-lm"], check=True)
     return json.loads(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
+
+
+# --------------------------------------------------------------------------- the fuzz driver
+
+FUZZ_C = Path(__file__).resolve().parent / "native_fuzz.c"
+SANITIZERS = ("-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all",
+              "-fno-omit-frame-pointer")
+FUZZ_ENV = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
+
+
+class NoSanitizers(RuntimeError):
+    """The C compiler has no AddressSanitizer/UBSan (the fuzz tests skip)."""
+
+
+def fuzz_driver(fmu: dict, folder: Path) -> Path:
+    """tests/native_fuzz.c compiled with the FMU's own sources/ (any native build: brake or
+    vehicle, FMI 2.0 or 3.0) under ASan and UBSan; compiled once per extracted FMU."""
+    from harness.simulation import native_build
+
+    if fmu.get("fuzz_exe"):
+        return Path(fmu["fuzz_exe"])
+    exe = Path(folder) / f"native_fuzz{fmu['version']}"
+    # -g1: the line tables a sanitizer's stack trace needs, at half the compile time of -g
+    cmd = [native_build.compiler(), "-std=c99", "-O1", "-g1", "-Wall", "-Wextra", "-Werror", *SANITIZERS,
+           *(["-DNAT_FMI3"] if fmu["version"] == 3 else []), "-I", fmu["sources"], "-I",
+           str(native_build.fmi_headers()), str(FUZZ_C), "-o", str(exe), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 and "sanitize" in proc.stderr and "native_fuzz.c" not in proc.stderr:
+        raise NoSanitizers(proc.stderr[-300:])
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the fuzz driver failed:\n{' '.join(cmd)}\n{proc.stderr[-3000:]}")
+    fmu["fuzz_exe"] = str(exe)
+    return exe
+
+
+def fuzz(exe: Path, seed: int, seconds: float) -> tuple[dict | None, str | None]:
+    """Run the fuzz driver: ({"sequences", "calls", "ok"} counts, None), or (None, the failure:
+    the driver's report, after a sanitizer report also the C calls of the sequence that made it)."""
+    import os
+
+    env = {**os.environ, **FUZZ_ENV}
+    proc = subprocess.run([str(exe), str(seed), str(seconds)], capture_output=True, text=True, env=env,
+                          timeout=seconds + 120)
+    if proc.returncode == 0:
+        words = proc.stdout.split()
+        return dict(zip(words[0::2], map(int, words[1::2]))), None
+    tail = proc.stderr[-4000:]
+    seqs = [line for line in proc.stderr.splitlines() if line.startswith("sequence ")]
+    if seqs and "FUZZ FAILURE" not in tail:  # a sanitizer report: the sequence's calls again
+        n = int(seqs[-1].split()[1])
+        again = subprocess.run([str(exe), str(seed), "1e9", str(n + 1), str(n)], capture_output=True,
+                               text=True, env=env, timeout=120)
+        tail += "\n--- the calls of sequence %d ---\n" % n + "\n".join(
+            line for line in again.stderr.splitlines() if not line.startswith("sequence "))[-4000:]
+    return None, f"fuzzing found a defect (exit {proc.returncode}):\n{tail}"

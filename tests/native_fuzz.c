@@ -1,10 +1,16 @@
-/* A deterministic fuzz driver of the native twin (issue 24 section 6), compiled from the FMU's
- * own sources/ into one program (this file includes fmi2_cs.c, or fmi3_cs.c with -DDBK_FMI3),
- * for AddressSanitizer and UndefinedBehaviorSanitizer (tests/test_native_hostile.py builds it
- * with -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all).
+/* A deterministic fuzz driver of every native build (issue 24 section 6: the brake twin and the
+ * quarter vehicle, FMI 2.0 and 3.0), compiled from the FMU's own sources/ into one program
+ * (this file includes fmi2_cs.c, or fmi3_cs.c with -DNAT_FMI3; -DDBK_FMI3 is the same), for
+ * AddressSanitizer and UndefinedBehaviorSanitizer (tests/test_native_hostile.py and
+ * tests/test_native_vehicle_hostile.py build it with
+ * -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all). It knows a model
+ * only through the per-model interface the FMI layers use (nat_fmi2.c): its variable table
+ * NAT_VARS[NAT_N_VARS] (value references, types, start values), NAT_GUID, NAT_SERIALIZED_SIZE
+ * and nat_model_time, so every native model gets the same hostile sequences over its own
+ * variables.
  *
  * usage: native_fuzz SEED SECONDS [MAX_SEQUENCES [ECHO]]
- *        native_fuzz --conversions   (the model's double -> integer conversions at hostile
+ *        native_fuzz --conversions   (the brake model's double -> integer conversions at hostile
  *                                     doubles, called directly: UBSan reports any unchecked one)
  *
  * Random but type-correct FMI call sequences from a fixed seed (xorshift64*): phases out of
@@ -22,7 +28,10 @@
 #include <signal.h>
 #include <time.h>
 #include <unistd.h>
-#ifdef DBK_FMI3
+#if defined(DBK_FMI3) && !defined(NAT_FMI3)
+#define NAT_FMI3
+#endif
+#ifdef NAT_FMI3
 #include "fmi3_cs.c"
 #else
 #include "fmi2_cs.c"
@@ -75,17 +84,26 @@ static double hostile_double(double typical) {
 static unsigned hostile_vr(void) {
     unsigned r = pick(20);
     if (r == 0) return 0xFFFFFFFFu;
-    if (r == 1) return (unsigned)DBK_N_VARS + pick(3);
-    return pick(DBK_N_VARS);
+    if (r == 1) return (unsigned)NAT_N_VARS + pick(3);
+    return pick(NAT_N_VARS);
 }
 
+/* the one exception a model may declare (nat_model_infinite_ok: the quarter vehicle's adhesion
+ * utilization on a road without adhesion, +inf as in quarter_vehicle.py); never NaN */
+#ifdef nat_model_infinite_ok
+#define INFINITE_OK(c, vr, x) ((x) == INFINITY && nat_model_infinite_ok((const NAT_INSTANCE *)(c), (vr)))
+#else
+#define INFINITE_OK(c, vr, x) 0
+#endif
+
 static long calls, oks;
-static void check_finite(int status, const double *v, size_t n, const char *what) {
+static void check_finite(int status, const void *c, const unsigned *vr, const double *v, size_t n, const char *what) {
+    (void)c; (void)vr;
     calls++;
     if (status != 0) return;
     oks++;
     for (size_t i = 0; i < n; i++)
-        if (!isfinite(v[i])) {
+        if (!isfinite(v[i]) && !INFINITE_OK(c, vr[i], v[i])) {
             char m[128];
             snprintf(m, sizeof m, "%s returned OK with a non-finite value %g (index %zu)", what, v[i], i);
             dump(m);
@@ -93,13 +111,13 @@ static void check_finite(int status, const double *v, size_t n, const char *what
         }
 }
 
-#ifndef DBK_FMI3
+#ifndef NAT_FMI3
 static void logger2(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
     (void)env; (void)name; (void)status; (void)cat; (void)msg;
 }
 #endif
 
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
 typedef fmi3Instance inst_t;
 static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String cat, fmi3String msg) {
     (void)env; (void)status; (void)cat; (void)msg;
@@ -109,14 +127,14 @@ typedef fmi2Component inst_t;
 #endif
 
 static inst_t make(void) {
-#ifdef DBK_FMI3
-    say("c = fmi3InstantiateCoSimulation(\"f\", DBK_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger, NULL);\n");
-    return fmi3InstantiateCoSimulation("f", DBK_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger3, NULL);
+#ifdef NAT_FMI3
+    say("c = fmi3InstantiateCoSimulation(\"f\", NAT_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger, NULL);\n");
+    return fmi3InstantiateCoSimulation("f", NAT_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger3, NULL);
 #else
     static fmi2CallbackFunctions cb;
     cb.logger = (fmi2CallbackLogger)logger2; cb.allocateMemory = calloc; cb.freeMemory = free;
-    say("c = fmi2Instantiate(\"f\", fmi2CoSimulation, DBK_GUID, \"\", &cb, 0, 0);\n");
-    return fmi2Instantiate("f", fmi2CoSimulation, DBK_GUID, "", &cb, 0, 0);
+    say("c = fmi2Instantiate(\"f\", fmi2CoSimulation, NAT_GUID, \"\", &cb, 0, 0);\n");
+    return fmi2Instantiate("f", fmi2CoSimulation, NAT_GUID, "", &cb, 0, 0);
 #endif
 }
 
@@ -125,7 +143,7 @@ static void one_sequence(void) {
     inst_t c = make();
     if (!c) { dump("instantiate refused"); exit(1); }
     void *states[3] = {NULL, NULL, NULL};
-    unsigned char blob[DBK_SERIALIZED_SIZE + 64];
+    unsigned char blob[NAT_SERIALIZED_SIZE + 64];
     int have_blob = 0;
     double t = 0.0, start = 0.0;
     unsigned n_calls = 5 + pick(60);
@@ -135,7 +153,7 @@ static void one_sequence(void) {
         if (what == 0) {
             start = pick(4) ? (double)pick(3) : hostile_double(1.0);
             t = start;
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
             say("fmi3EnterInitializationMode(c, 0, 0, %a, 0, 0);\n", start);
             s = fmi3EnterInitializationMode(c, 0, 0.0, start, 0, 0.0);
 #else
@@ -146,7 +164,7 @@ static void one_sequence(void) {
 #endif
             (void)s;
         } else if (what == 1) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
             say("fmi3ExitInitializationMode(c);\n");
             s = fmi3ExitInitializationMode(c);
 #else
@@ -159,38 +177,38 @@ static void one_sequence(void) {
             double v[3];
             for (unsigned i = 0; i < n; i++) {
                 vr[i] = hostile_vr();
-                v[i] = hostile_double(vr[i] < DBK_N_VARS && dbk_vars[vr[i]].start != 0.0 ? dbk_vars[vr[i]].start : 1.0);
+                v[i] = hostile_double(vr[i] < NAT_N_VARS && NAT_VARS[vr[i]].start != 0.0 ? NAT_VARS[vr[i]].start : 1.0);
                 say("{ unsigned vr[] = {%u}; double v[] = {%a}; ", vr[i], v[i]);
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 say("fmi3SetFloat64(c, vr, 1, v, 1); }\n");
 #else
                 say("fmi2SetReal(c, vr, 1, v); }\n");
 #endif
             }
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
             s = fmi3SetFloat64(c, vr, n, v, n);
 #else
             s = fmi2SetReal(c, vr, n, v);
 #endif
             (void)s;
         } else if (what <= 7) {  /* get Reals: OK means finite */
-            unsigned n = 1 + pick(DBK_N_VARS), vr[DBK_N_VARS + 1];
-            double v[DBK_N_VARS + 1];
+            unsigned n = 1 + pick(NAT_N_VARS), vr[NAT_N_VARS + 1];
+            double v[NAT_N_VARS + 1];
             say("{ unsigned vr[] = {");
-            for (unsigned i = 0; i < n; i++) { vr[i] = pick(8) ? pick(DBK_N_VARS) : hostile_vr(); say("%u,", vr[i]); }
-#ifdef DBK_FMI3
+            for (unsigned i = 0; i < n; i++) { vr[i] = pick(8) ? pick(NAT_N_VARS) : hostile_vr(); say("%u,", vr[i]); }
+#ifdef NAT_FMI3
             say("}; double v[%u]; fmi3GetFloat64(c, vr, %u, v, %u); }\n", n, n, n);
             s = fmi3GetFloat64(c, vr, n, v, n);
 #else
             say("}; double v[%u]; fmi2GetReal(c, vr, %u, v); }\n", n, n);
             s = fmi2GetReal(c, vr, n, v);
 #endif
-            check_finite(s, v, n, "get");
+            check_finite(s, c, vr, v, n, "get");
         } else if (what <= 10) {  /* step */
             static const double steps[] = {1e-4, 1e-4, 1e-3, 2.5e-4, 1e-2, 1.0, 150.0, 1e308, -1e-4, 0.0, 4.9e-324, NAN, INFINITY};
             double h = steps[pick(sizeof steps / sizeof steps[0])];
             double at = pick(6) ? t : hostile_double(t == 0.0 ? 1.0 : t);
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
             fmi3Boolean e, term, early; fmi3Float64 last;
             say("{ fmi3Boolean e, term, early; fmi3Float64 last; fmi3DoStep(c, %a, %a, 1, &e, &term, &early, &last); }\n", at, h);
             s = fmi3DoStep(c, at, h, 1, &e, &term, &early, &last);
@@ -204,7 +222,7 @@ static void one_sequence(void) {
         } else if (what == 11) {  /* get / set a state */
             unsigned i = pick(3);
             if (pick(2)) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 say("fmi3GetFMUState(c, &st[%u]);\n", i);
                 s = fmi3GetFMUState(c, &states[i]);
 #else
@@ -212,40 +230,40 @@ static void one_sequence(void) {
                 s = fmi2GetFMUstate(c, &states[i]);
 #endif
             } else if (states[i]) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 say("fmi3SetFMUState(c, st[%u]);\n", i);
                 s = fmi3SetFMUState(c, states[i]);
 #else
                 say("fmi2SetFMUstate(c, st[%u]);\n", i);
                 s = fmi2SetFMUstate(c, states[i]);
 #endif
-                if (s == 0 && ((dbk_instance *)c)->core.started) t = ((dbk_instance *)c)->core.model.t;
+                if (s == 0) t = nat_model_time((const NAT_INSTANCE *)c);
             }
         } else if (what == 12) {  /* serialize a state */
             unsigned i = pick(3);
             if (states[i]) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 say("fmi3SerializeFMUState(c, st[%u], blob, sizeof blob);\n", i);
-                have_blob = fmi3SerializeFMUState(c, states[i], (fmi3Byte *)blob, DBK_SERIALIZED_SIZE) == 0;
+                have_blob = fmi3SerializeFMUState(c, states[i], (fmi3Byte *)blob, NAT_SERIALIZED_SIZE) == 0;
 #else
                 say("fmi2SerializeFMUstate(c, st[%u], blob, sizeof blob);\n", i);
-                have_blob = fmi2SerializeFMUstate(c, states[i], (fmi2Byte *)blob, DBK_SERIALIZED_SIZE) == 0;
+                have_blob = fmi2SerializeFMUstate(c, states[i], (fmi2Byte *)blob, NAT_SERIALIZED_SIZE) == 0;
 #endif
             }
         } else if (what == 13 && have_blob) {  /* deserialize a mutated copy */
             unsigned char m[sizeof blob];
             memcpy(m, blob, sizeof blob);
-            size_t size = DBK_SERIALIZED_SIZE;
+            size_t size = NAT_SERIALIZED_SIZE;
             unsigned how = pick(6);
-            if (how == 0) size = pick(DBK_SERIALIZED_SIZE);
-            else if (how == 1) size = DBK_SERIALIZED_SIZE + 1 + pick(63);
-            else if (how == 2) for (size_t b = sizeof DBK_GUID + 8; b < DBK_SERIALIZED_SIZE; b++) m[b] = (unsigned char)rnd();
-            else if (how == 3) { unsigned nb = 1 + pick(8); for (unsigned b = 0; b < nb; b++) { size_t at = sizeof DBK_GUID + 8 + pick(DBK_SERIALIZED_SIZE - sizeof DBK_GUID - 8); m[at] ^= (unsigned char)(1u << pick(8)); say("blob[%zu] ^= ...;\n", at); } }
-            else if (how == 4) { size_t at = sizeof DBK_GUID + 8 + 4 * pick((DBK_SERIALIZED_SIZE - sizeof DBK_GUID - 8) / 4); int32_t v = (int32_t)rnd(); memcpy(m + at, &v, 4); say("*(int32_t *)&blob[%zu] = %d;\n", at, (int)v); }
+            if (how == 0) size = pick(NAT_SERIALIZED_SIZE);
+            else if (how == 1) size = NAT_SERIALIZED_SIZE + 1 + pick(63);
+            else if (how == 2) for (size_t b = sizeof NAT_GUID + 8; b < NAT_SERIALIZED_SIZE; b++) m[b] = (unsigned char)rnd();
+            else if (how == 3) { unsigned nb = 1 + pick(8); for (unsigned b = 0; b < nb; b++) { size_t at = sizeof NAT_GUID + 8 + pick(NAT_SERIALIZED_SIZE - sizeof NAT_GUID - 8); m[at] ^= (unsigned char)(1u << pick(8)); say("blob[%zu] ^= ...;\n", at); } }
+            else if (how == 4) { size_t at = sizeof NAT_GUID + 8 + 4 * pick((NAT_SERIALIZED_SIZE - sizeof NAT_GUID - 8) / 4); int32_t v = (int32_t)rnd(); memcpy(m + at, &v, 4); say("*(int32_t *)&blob[%zu] = %d;\n", at, (int)v); }
             unsigned i = pick(3);
             void *st = NULL;
             say("fmi%sDeserializeFMUstate(c, blob /* mutated: %u */, %zu, &st);\n",
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 "3", how, size);
             s = fmi3DeserializeFMUState(c, (const fmi3Byte *)m, size, &st);
 #else
@@ -253,7 +271,7 @@ static void one_sequence(void) {
             s = fmi2DeSerializeFMUstate(c, (const fmi2Byte *)m, size, &st);
 #endif
             if (s == 0) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 fmi3FreeFMUState(c, &states[i]);
 #else
                 fmi2FreeFMUstate(c, &states[i]);
@@ -261,7 +279,7 @@ static void one_sequence(void) {
                 states[i] = st;
             }
         } else if (what == 14) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
             say("fmi3Reset(c);\n");
             s = fmi3Reset(c);
 #else
@@ -272,7 +290,7 @@ static void one_sequence(void) {
             (void)s;
         } else if (what == 15) {
             if (pick(4) == 0) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 say("fmi3Terminate(c);\n");
                 s = fmi3Terminate(c);
 #else
@@ -281,7 +299,7 @@ static void one_sequence(void) {
 #endif
             } else {  /* the integer and boolean outputs and settings */
                 unsigned vr[2] = {hostile_vr(), hostile_vr()};
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
                 fmi3Int32 iv[2]; fmi3Boolean bv[2] = {1, 0};
                 say("{ unsigned vr[] = {%u, %u}; fmi3Int32 iv[2]; fmi3GetInt32(c, vr, 2, iv, 2); fmi3SetBoolean(c, vr, 2, bv, 2); }\n", vr[0], vr[1]);
                 s = fmi3GetInt32(c, vr, 2, iv, 2);
@@ -297,13 +315,13 @@ static void one_sequence(void) {
         }
     }
     for (int i = 0; i < 3; i++) {
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
         fmi3FreeFMUState(c, &states[i]);
 #else
         fmi2FreeFMUstate(c, &states[i]);
 #endif
     }
-#ifdef DBK_FMI3
+#ifdef NAT_FMI3
     fmi3FreeInstance(c);
 #else
     fmi2FreeInstance(c);
@@ -311,7 +329,8 @@ static void one_sequence(void) {
 }
 
 /* dbk_expm and dbk_plan at steps and matrices no host should pass: they must return (an error
- * or NaN) without converting a double that does not fit to an integer */
+ * or NaN) without converting a double that does not fit to an integer (the brake's model) */
+#ifdef DBK_GUID
 static int conversions(void) {
     static dbk_model m;
     double A[81], E[81];
@@ -335,6 +354,12 @@ static int conversions(void) {
     }
     return 0;
 }
+#else
+static int conversions(void) {
+    fprintf(stderr, "--conversions: the brake twin's model only\n");
+    return 2;
+}
+#endif
 
 int main(int argc, char **argv) {
     if (argc == 2 && strcmp(argv[1], "--conversions") == 0) return conversions();

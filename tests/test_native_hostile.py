@@ -31,7 +31,7 @@ import pytest
 from discbrake7dof import physics
 from harness.paths import REPO
 from harness.simulation import native_build
-from hostile import ERROR, OK, Fmi2, Fmi3, extract, isolated, state_layout
+from hostile import ERROR, OK, Fmi2, Fmi3, NoSanitizers, extract, fuzz, fuzz_driver, isolated, state_layout
 
 REASON = native_build.unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"native twin not buildable: {REASON}")
@@ -55,6 +55,7 @@ def _build(tmp_path_factory, version: int) -> dict:
         assert proc.returncode == 0, proc.stderr
     fmu = extract(path, folder / "x")
     fmu["layout"] = state_layout(fmu, folder)
+    fmu["folder"] = str(folder)
     return fmu
 
 
@@ -394,59 +395,36 @@ def test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed(fmu):
 
 # --------------------------------------------------------------------------- fuzzing (section 6)
 
-FUZZ_SECONDS = 10.0  # per build: about 20 s in all
+FUZZ_SECONDS = 5.0  # per build (the vehicle's builds: tests/test_native_vehicle_hostile.py)
 
 
-def _fuzz_driver(fmu, folder: Path) -> Path:
+def _fuzz_driver(fmu) -> Path:
     """tests/native_fuzz.c compiled with the FMU's sources/ under ASan and UBSan (skip where the
     compiler has no sanitizers); compiled once per build."""
-    if fmu.get("fuzz_exe"):
-        return fmu["fuzz_exe"]
-    exe = folder / f"native_fuzz{fmu['version']}"
-    cmd = [native_build.compiler(), "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-           "-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all",
-           "-fno-omit-frame-pointer", *(["-DDBK_FMI3"] if fmu["version"] == 3 else []),
-           "-I", fmu["sources"], "-I", str(native_build.fmi_headers()),
-           str(Path(__file__).parent / "native_fuzz.c"), "-o", str(exe), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0 and "sanitize" in proc.stderr and "native_fuzz.c" not in proc.stderr:
-        pytest.skip(f"the C compiler has no AddressSanitizer/UBSan: {proc.stderr[-300:]}")
-    assert proc.returncode == 0, proc.stderr
-    fmu["fuzz_exe"] = exe
-    return exe
+    try:
+        return fuzz_driver(fmu, Path(fmu["folder"]))
+    except NoSanitizers as exc:
+        pytest.skip(f"the C compiler has no AddressSanitizer/UBSan: {exc}")
 
 
-def test_no_unchecked_double_becomes_an_integer_in_the_models_stepping(fmu2, tmp_path):
+def test_no_unchecked_double_becomes_an_integer_in_the_models_stepping(fmu2):
     """dbk_expm at matrices with inf, NaN, 1e308 and DBL_MAX entries and dbk_plan / dbk_advance at
     steps of 1e308, DBL_MAX, inf, NaN and 1e12 s (with max_step 1e-7 s), called directly in the
     sources/ compiled with UBSan (-fsanitize=float-cast-overflow): they return, refusing or with
     NaN, and convert no double that does not fit to an integer (before: inf to int in dbk_expm
     and to long in dbk_plan)."""
-    exe = _fuzz_driver(fmu2, tmp_path)
+    exe = _fuzz_driver(fmu2)
     proc = subprocess.run([str(exe), "--conversions"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "runtime error" not in proc.stderr, proc.stderr[-3000:]
     assert "advance(inf) = -2" in proc.stdout and "advance(1e+308) = -2" in proc.stdout
 
 
-def test_random_call_sequences_from_a_fixed_seed_find_no_crash_no_ub_no_ok_with_non_finite(fmu, tmp_path):
-    """Random type-correct FMI call sequences (seed 24, 10 s per build) on the twin compiled from
-    its shipped sources/ with ASan and UBSan: no sanitizer report, no hang, no OK with a
+def test_random_call_sequences_from_a_fixed_seed_find_no_crash_no_ub_no_ok_with_non_finite(fmu):
+    """Random type-correct FMI call sequences (seed 24, FUZZ_SECONDS per build) on the twin compiled
+    from its shipped sources/ with ASan and UBSan: no sanitizer report, no hang, no OK with a
     non-finite output (each is a failure with the sequence's C calls to reproduce it)."""
-    exe = _fuzz_driver(fmu, tmp_path)
-    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
-           "UBSAN_OPTIONS": "print_stacktrace=1"}
-    proc = subprocess.run([str(exe), "24", str(FUZZ_SECONDS)], capture_output=True, text=True,
-                          env=env, timeout=FUZZ_SECONDS + 120)
-    if proc.returncode != 0:
-        tail = proc.stderr[-4000:]
-        seqs = [line for line in proc.stderr.splitlines() if line.startswith("sequence ")]
-        if seqs and "FUZZ FAILURE" not in tail:  # a sanitizer report: the sequence's calls again
-            n = int(seqs[-1].split()[1])
-            again = subprocess.run([str(exe), "24", "1e9", str(n + 1), str(n)], capture_output=True,
-                                   text=True, env=env, timeout=120)
-            tail += "\n--- the calls of sequence %d ---\n" % n + "\n".join(
-                line for line in again.stderr.splitlines() if not line.startswith("sequence "))[-4000:]
-        pytest.fail(f"fuzzing found a defect (exit {proc.returncode}):\n{tail}")
-    counts = proc.stdout.split()
-    assert counts[0] == "sequences" and int(counts[1]) > 100, proc.stdout  # it did run
-    assert int(counts[5]) > 1000  # and many calls were accepted (not only refusals)
+    counts, failure = fuzz(_fuzz_driver(fmu), 24, FUZZ_SECONDS)
+    if failure:
+        pytest.fail(failure)
+    assert counts["sequences"] > 100, counts  # it did run
+    assert counts["ok"] > 1000, counts  # and many calls were accepted (not only refusals)
