@@ -206,6 +206,63 @@ def test_c_equations_agree_with_quarter_vehicle_py(case, native_vehicle_fmu, veh
             assert gap <= 1e-12, (case, name, col, gap)
 
 
+# --------------------------------------------------------------------------- FMI 3.0
+
+def _fmu3_run(path, parameters, steps, h):
+    """_fmu_run through FMI 3.0 (the same calls, Float64 and Int32), and the time variable."""
+    from harness.simulation.fmu import FMUInstance
+
+    inst = FMUInstance(path, "vehicle3")
+    vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
+    f = inst.fmu
+    f.setFloat64([vr[n] for n in parameters], list(parameters.values()))
+    f.setFloat64([vr["driver_pressure"]], [_demand(0.0)])
+    f.enterInitializationMode(startTime=0.0)
+    f.exitInitializationMode()
+    outs = [vr[n] for n in REAL_OUTPUTS]
+    rows = []
+
+    def record():
+        rows.append(list(f.getFloat64(outs)) + [float(f.getInt32([vr["stopped"]])[0])])
+    record()
+    for k in range(steps):
+        t = k * h
+        f.setFloat64([vr["brake_torque"], vr["driver_pressure"]], [_torque(t), _demand(t)])
+        f.doStep(t, h)
+        record()
+    time = f.getFloat64([vr["time"]])[0]
+    inst.close()
+    return np.array(rows), time
+
+
+def test_the_fmi3_build_validates_and_runs_the_fmi2_build_bit_for_bit(native_vehicle_fmu, tmp_path):
+    """build_vehicle_fmu.py --native --fmi-version 3: FMI 3.0 CS through the shared nat_fmi3.c,
+    the FMI 2.0 build's variables (same value references) plus time; fmpy's validate_fmu finds
+    nothing, and every output of every case equals the FMI 2.0 build's, bit for bit."""
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    out = tmp_path / "QuarterVehicle-fmi3.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_vehicle_fmu.py"), "--native", "--fmi-version", "3",
+                           "--output", str(out)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    assert validate_fmu(str(out)) == []
+    m3, m2 = read_model_description(str(out)), read_model_description(str(native_vehicle_fmu))
+    assert m3.fmiVersion == "3.0" and m3.coSimulation.modelIdentifier == "QuarterVehicle"
+    v3 = {v.name: (v.valueReference, v.causality) for v in m3.modelVariables}
+    assert v3.pop("time")[1] == "independent"
+    assert v3 == {v.name: (v.valueReference, v.causality) for v in m2.modelVariables}
+    with zipfile.ZipFile(out) as z:
+        names = set(z.namelist())
+    assert {"binaries/x86_64-linux/QuarterVehicle.so", "sources/fmi3_cs.c", "sources/qv_instance.c",
+            "sources/nat_fmi3.c", "sources/buildDescription.xml"} <= names
+    for case, (parameters, steps, h) in sorted(CASES.items()):
+        rows3, time = _fmu3_run(out, parameters, steps, h)
+        rows2 = _fmu_run(native_vehicle_fmu, parameters, steps, h)
+        assert np.array_equal(rows3, rows2), case
+        assert time == pytest.approx(steps * h, rel=1e-12)
+
+
 # --------------------------------------------------------------------------- refusals, state
 
 BAD_SETS = [("brake_torque", math.nan, "input brake_torque must be finite, got nan"),
