@@ -33,7 +33,7 @@ import pytest
 
 from discbrake7dof import physics, stability, stepper
 from refusals import check_refusals, instance as _instance, refused as _refused
-from harness.paths import REFERENCE_DIR, REPO
+from harness.paths import FMU_SRC, REFERENCE_DIR, REPO
 from harness.simulation import importers, native_build
 from harness.simulation.fmu import FMURunner
 from harness.validation import reference_set
@@ -633,7 +633,9 @@ def test_fmi3_build_has_the_same_variables_and_validates(fmi3_fmu, native_fmu):
             v.displayUnit, v.min, v.description), v.name
     with zipfile.ZipFile(fmi3_fmu) as z:
         names = z.namelist()
+        layer = z.read("sources/nat_fmi3.c")  # the FMI 3.0 API every native model shares
     assert "sources/buildDescription.xml" in names and "sources/fmi3_cs.c" in names
+    assert layer == (FMU_SRC / "native" / "nat_fmi3.c").read_bytes()
     assert "binaries/x86_64-linux/DiscBrake7DOF.so" in names
 
 

@@ -254,8 +254,10 @@ def test_the_fmi3_build_validates_and_runs_the_fmi2_build_bit_for_bit(native_veh
     assert v3 == {v.name: (v.valueReference, v.causality) for v in m2.modelVariables}
     with zipfile.ZipFile(out) as z:
         names = set(z.namelist())
+        layer = z.read("sources/nat_fmi3.c")
     assert {"binaries/x86_64-linux/QuarterVehicle.so", "sources/fmi3_cs.c", "sources/qv_instance.c",
             "sources/nat_fmi3.c", "sources/buildDescription.xml"} <= names
+    assert layer == (FMU_SRC / "native" / "nat_fmi3.c").read_bytes()  # the brake twin's FMI 3.0 layer
     for case, (parameters, steps, h) in sorted(CASES.items()):
         rows3, time = _fmu3_run(out, parameters, steps, h)
         rows2 = _fmu_run(native_vehicle_fmu, parameters, steps, h)
