@@ -155,6 +155,7 @@ def default_builds() -> tuple:
     with a baked parameter set)."""
     from harness.paths import DEFAULT_NATIVE_FMU, DEFAULT_NATIVE_VEHICLE_FMU
     from harness.building.native_build import DEFAULT_FMI3_FMU
+    from harness.building.native_vehicle import DEFAULT_FMI3_VEHICLE_FMU
 
     return (DEFAULT_FMU, DEFAULT_VEHICLE_FMU, DEFAULT_NATIVE_FMU, DEFAULT_FMI3_FMU,
-            DEFAULT_NATIVE_VEHICLE_FMU)
+            DEFAULT_NATIVE_VEHICLE_FMU, DEFAULT_FMI3_VEHICLE_FMU)
