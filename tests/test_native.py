@@ -129,10 +129,15 @@ def test_model_description_is_the_reference_builds_with_its_own_guid(native_fmu,
     with zipfile.ZipFile(native_fmu) as z, zipfile.ZipFile(fmu_path) as r:
         names = z.namelist()
         nat, ref = z.read("modelDescription.xml"), r.read("modelDescription.xml")
-    assert _variables(nat) == _variables(ref)  # names, vrs, causality, units, bounds, starts...
+    # names, vrs, causality, units, bounds, starts... (the twin's Model Exchange adds the
+    # derivative attributes of its states' rates and ModelStructure/Derivatives)
+    cs_only = [(a, k, {n: v for n, v in r.items() if n != "derivative"}) for a, k, r in _variables(nat)]
+    assert cs_only == _variables(ref)
     n_root, r_root = ET.fromstring(nat), ET.fromstring(ref)
     assert ET.tostring(n_root.find("UnitDefinitions")) == ET.tostring(r_root.find("UnitDefinitions"))
-    assert ET.tostring(n_root.find("ModelStructure")) == ET.tostring(r_root.find("ModelStructure"))
+    n_structure = n_root.find("ModelStructure")
+    n_structure.remove(n_structure.find("Derivatives"))
+    assert ET.tostring(n_structure) == ET.tostring(r_root.find("ModelStructure"))
     assert n_root.get("guid") != r_root.get("guid")
     cs = n_root.find("CoSimulation")
     assert cs.get("needsExecutionTool") == "false"

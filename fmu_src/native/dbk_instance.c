@@ -30,6 +30,7 @@ typedef struct {
     double reals[DBK_N_VARS];
     int ints[DBK_N_VARS];
     dbk_model model;
+    int me_mode, me_iterations, me_states_changed;  /* Model Exchange (dbk_me.c, nat_fmi2.c) */
 } dbk_core;  /* everything an FMU state holds */
 
 typedef struct dbk_instance dbk_instance;
@@ -52,6 +53,7 @@ static void dbk_load_starts(dbk_core *c) {
     c->started = 0; c->dirty = 1; c->stab_pending = 0; c->have_stab = 0;
     c->warned_negative_pressure = 0;
     c->t_start = 0.0;
+    c->me_mode = c->me_iterations = c->me_states_changed = 0;
     c->phase = ST_INSTANTIATED;
 }
 
@@ -68,9 +70,10 @@ static double dbk_clamp(const dbk_core *c) {
 
 /* write the outputs of the model at the stored inputs (stepper.outputs + the slave's _publish);
  * 0, or -1 if one is not finite (then nothing is written) */
-static int dbk_publish(dbk_core *c) {
+static int dbk_publish(dbk_core *c, int hold_modes) {
     double F = dbk_clamp(c), Omega = c->reals[DBK_VR_DISC_SPEED], row[DBK_N_ROW + 2], torque;
-    dbk_outputs(&c->model, F, Omega, row);
+    if (hold_modes) dbk_outputs_held(&c->model, F, Omega, row);  /* Model Exchange */
+    else dbk_outputs(&c->model, F, Omega, row);
     gen_brake_torque(&c->model.p, row[21], row[22], &torque);
     row[DBK_N_ROW] = F; row[DBK_N_ROW + 1] = torque;
     double z0 = 0.0, z1 = 0.0, z2 = 0.0;  /* x - x: 0 if x is finite, else NaN (three chains) */
@@ -116,14 +119,14 @@ static int dbk_start(dbk_instance *in) {
     c->model = m;
     c->started = 1;
     c->have_stab = 0;
-    if (dbk_publish(c) != 0)
+    if (dbk_publish(c, 0) != 0)
         FAIL(DBK_NONFINITE, dbk_repr(c->reals[DBK_VR_BRAKE_PRESSURE]).s, dbk_repr(c->reals[DBK_VR_DISC_SPEED]).s);
     return DBK_OK;
 }
 
 static int dbk_refresh(dbk_instance *in) {
     if (!in->core.started) return dbk_start(in);
-    if (in->core.dirty && dbk_publish(&in->core) != 0)
+    if (in->core.dirty && dbk_publish(&in->core, in->host.model_exchange) != 0)
         FAIL(DBK_NONFINITE, dbk_repr(in->core.reals[DBK_VR_BRAKE_PRESSURE]).s,
              dbk_repr(in->core.reals[DBK_VR_DISC_SPEED]).s);
     return DBK_OK;
@@ -232,7 +235,7 @@ static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
         if (failed == -1) core->phase = ST_ERROR;
         FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(t).s, dbk_repr(step).s, msg);
     }
-    if (dbk_publish(core) != 0) {
+    if (dbk_publish(core, 0) != 0) {
         core->phase = ST_ERROR;
         FAIL("do_step at t = %s s, step %s s: " DBK_NONFINITE, dbk_repr(t).s, dbk_repr(step).s,
              dbk_repr(core->reals[DBK_VR_BRAKE_PRESSURE]).s, dbk_repr(core->reals[DBK_VR_DISC_SPEED]).s);
@@ -260,6 +263,9 @@ static const char *dbk_validate_core(dbk_core *c, char *msg, size_t n) {
     if (!(dbk_is_flag(c->started) && dbk_is_flag(c->dirty) && dbk_is_flag(c->stab_pending)
           && dbk_is_flag(c->have_stab) && dbk_is_flag(c->warned_negative_pressure)))
         return "a flag of the instance is neither 0 nor 1";
+    if (!(dbk_is_flag(c->me_mode) && dbk_is_flag(c->me_states_changed) && c->me_iterations >= 0
+          && c->me_iterations <= 1000))
+        return "the Model Exchange mode or event iteration count is out of its range";
     if (c->phase == ST_STEP && !c->started) return "step mode with a model that never started";
     if (!(isfinite(c->stab_F) && isfinite(c->stab_Omega) && isfinite(c->t_start)))
         return "a time or an operating point of the instance is not finite";

@@ -440,6 +440,7 @@ static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
     (void)m; (void)F; (void)Omega;
     memset(row, 0, sizeof(double) * DBK_N_ROW);
 }
+#define dbk_outputs_held dbk_outputs
 #else
 /* advance: all states by dt with F and Omega held; 0 fine, else msg and the state unchanged:
  * -2 the step is refused (not a finite number > 0, or beyond the work bound), -1 the model
@@ -493,9 +494,9 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
     return 0;
 }
 
-/* outputs: the row of stepper.OUTPUT_NAMES at the current state and inputs */
-static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
-    if (!m->have_last || F != m->last_F || Omega != m->last_Omega) dbk_refresh_modes(m, F, Omega);
+/* the row of stepper.OUTPUT_NAMES at the current state, inputs and modes (Model Exchange:
+ * the modes change only in event mode) */
+static void dbk_outputs_held(dbk_model *m, double F, double Omega, double *row) {
     double xa[4], rep[5];
     dbk_x_acc(m, m->x, F, xa);
     const double *c = dbk_coef(m, F, Omega);
@@ -511,6 +512,12 @@ static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
                                    y[0], y[1], y[2], x[0], x[1], x[2], x[3],
                                    y[3], y[4], y[5], x[4], x[5], x[6], x[7], rep[3], rep[4], mu1, mu2};
     memcpy(row, out, sizeof out);
+}
+
+/* outputs: the row of stepper.OUTPUT_NAMES at the current state and inputs */
+static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
+    if (!m->have_last || F != m->last_F || Omega != m->last_Omega) dbk_refresh_modes(m, F, Omega);
+    dbk_outputs_held(m, F, Omega, row);
 }
 #endif
 

@@ -16,6 +16,7 @@
  * inputs changed. The FMU state is a copy of the instance's values and model.
  */
 #include "dbk_instance.c"
+#include "dbk_me.c" /* Model Exchange: the brake's side of nat_fmi2.c's ME functions */
 
 #define NAT_INSTANCE dbk_instance
 #define NAT_SAVED dbk_saved
@@ -34,4 +35,17 @@
 #define nat_model_is_saved dbk_is_saved
 #define nat_model_serialize dbk_serialize
 #define nat_model_deserialize dbk_deserialize
+#define NAT_MODEL_EXCHANGE 1
+#define NAT_ME_EVENT 0
+#define NAT_ME_CONTINUOUS 1
+#define NAT_NX DBK_NX
+#define NAT_NZ DBK_NZ
+#define nat_model_me_set_time dbk_me_set_time
+#define nat_model_me_set_states dbk_me_set_states
+#define nat_model_me_get_states dbk_me_get_states
+#define nat_model_me_derivatives dbk_me_derivatives
+#define nat_model_me_indicators dbk_me_indicators
+#define nat_model_me_nominals dbk_me_nominals
+#define nat_model_me_update dbk_me_update
+#define nat_model_me_enter_event dbk_me_enter_event
 #include "nat_fmi2.c"

@@ -55,6 +55,7 @@ typedef struct nat_host nat_host;
 struct nat_host {
     char name[128];
     int logging;
+    int model_exchange;  /* instantiated for Model Exchange (FMI 2.0: nat_fmi2.c) */
     void (*emit)(nat_host *h, int status, const char *category, const char *msg);
 };
 

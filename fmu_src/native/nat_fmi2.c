@@ -39,6 +39,10 @@ static void nat_fmi2_emit(nat_host *h, int status, const char *category, const c
 
 #define NAT_IN(c) NAT_INSTANCE *in = (NAT_INSTANCE *)(c); if (!in) return fmi2Error
 
+#ifndef NAT_MODEL_EXCHANGE
+#define NAT_MODEL_EXCHANGE 0 /* 1: the model also provides Model Exchange (the ME section below) */
+#endif
+
 /* ---------------------------------------------------------------- FMI functions */
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -55,8 +59,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     probe.base.host.emit = nat_fmi2_emit;
     snprintf(probe.base.host.name, sizeof probe.base.host.name, "%s", instanceName ? instanceName : "?");
     nat_host *h = &probe.base.host;
-    if (fmuType != fmi2CoSimulation) {
-        nat_log(h, NAT_ERROR, "logStatusError", "this FMU supports Co-Simulation only");
+    if (fmuType != fmi2CoSimulation && !(NAT_MODEL_EXCHANGE && fmuType == fmi2ModelExchange)) {
+        nat_log(h, NAT_ERROR, "logStatusError", NAT_MODEL_EXCHANGE
+                ? "fmuType must be fmi2ModelExchange or fmi2CoSimulation" : "this FMU supports Co-Simulation only");
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, NAT_GUID) != 0) {
@@ -68,6 +73,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!f) return NULL;
     *f = probe;
     f->base.host.logging = loggingOn ? 1 : 0;
+    f->base.host.model_exchange = fmuType == fmi2ModelExchange;
     nat_model_load_starts(&f->base.core);
     return f;
 }
@@ -100,7 +106,14 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     NAT_IN(c);
-    return (fmi2Status)nat_model_exit_init(in, "fmi2ExitInitializationMode");
+    fmi2Status status = (fmi2Status)nat_model_exit_init(in, "fmi2ExitInitializationMode");
+#if NAT_MODEL_EXCHANGE
+    if (status <= fmi2Warning && in->host.model_exchange) {  /* initialization mode -> event mode */
+        in->core.me_mode = NAT_ME_EVENT;
+        nat_model_me_enter_event(in);
+    }
+#endif
+    return status;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
@@ -170,6 +183,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
     NAT_IN(c);
+    if (in->host.model_exchange)
+        NAT_FAIL(&in->host, "fmi2DoStep: this instance was instantiated for Model Exchange (the host integrates it)");
     return (fmi2Status)nat_model_step(in, currentCommunicationPoint, step, "fmi2DoStep");
 }
 
@@ -284,3 +299,161 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     *state = s;
     return fmi2OK;
 }
+
+#if NAT_MODEL_EXCHANGE
+/* ---------------------------------------------------------------- Model Exchange
+ *
+ * The FMI 2.0 ME state machine over the model's phases: after initialization (phase NAT_STEP)
+ * an ME instance is in event mode or continuous-time mode (core.me_mode); every ME function is
+ * refused, with the reason logged and nothing changed, in a phase the standard does not allow it
+ * in, in a Co-Simulation instance, or with arrays of the wrong size or non-finite values. The
+ * model defines, besides the CS interface (see the top of this file):
+ *   NAT_NX, NAT_NZ                      number of continuous states and event indicators
+ *   core.me_mode                        NAT_ME_EVENT or NAT_ME_CONTINUOUS (saved in FMU states)
+ *   nat_model_me_set_time(in, t, what), nat_model_me_set_states(in, x, what) (x: NAT_NX finite),
+ *   nat_model_me_get_states / derivatives / indicators / nominals(in, out, what),
+ *   nat_model_me_update(in, int *needed, int *values_changed, what)   one event iteration
+ *   nat_model_me_enter_event(in)                                       a new event mode */
+
+/* where an ME instance is: its phase, event mode and continuous-time mode told apart */
+enum { NAT_ME_INSTANTIATED, NAT_ME_INIT, NAT_ME_IN_EVENT, NAT_ME_IN_CONTINUOUS, NAT_ME_TERMINATED,
+       NAT_ME_ERROR, NAT_ME_N_PLACES };
+static const char *const nat_me_place_name[NAT_ME_N_PLACES] = {
+    "instantiated", "initialization mode", "event mode", "continuous-time mode", "terminated",
+    "the error state"};
+#define NAT_ME_BIT(p) (1u << (p))
+#define NAT_ME_AFTER_START (NAT_ME_BIT(NAT_ME_INIT) | NAT_ME_BIT(NAT_ME_IN_EVENT) \
+                            | NAT_ME_BIT(NAT_ME_IN_CONTINUOUS) | NAT_ME_BIT(NAT_ME_TERMINATED))
+
+static int nat_me_place(const NAT_INSTANCE *in) {
+    switch (in->core.phase) {
+    case NAT_INSTANTIATED: return NAT_ME_INSTANTIATED;
+    case NAT_INIT: return NAT_ME_INIT;
+    case NAT_STEP: return in->core.me_mode == NAT_ME_CONTINUOUS ? NAT_ME_IN_CONTINUOUS : NAT_ME_IN_EVENT;
+    case NAT_TERMINATED: return NAT_ME_TERMINATED;
+    default: return NAT_ME_ERROR;
+    }
+}
+
+/* may the ME function what be called now (allowed: NAT_ME_BITs of the places)? */
+static int nat_me_check(NAT_INSTANCE *in, unsigned allowed, const char *what) {
+    if (!in->host.model_exchange)
+        NAT_FAIL(&in->host, "%s: this instance was instantiated for Co-Simulation, not Model Exchange", what);
+    int place = nat_me_place(in);
+    if (allowed & NAT_ME_BIT(place)) return NAT_OK;
+    char where[256] = "";
+    for (int p = 0; p < NAT_ME_N_PLACES; p++)
+        if (allowed & NAT_ME_BIT(p)) {
+            if (where[0]) strncat(where, ", ", sizeof where - strlen(where) - 1);
+            strncat(where, nat_me_place_name[p], sizeof where - strlen(where) - 1);
+        }
+    NAT_FAIL(&in->host, "%s called in %s (allowed only in %s)", what, nat_me_place_name[place], where);
+}
+
+/* an array argument of n values where the model has expected */
+static int nat_me_check_array(NAT_INSTANCE *in, const void *values, size_t n, size_t expected, const char *what,
+                              const char *name) {
+    if (n != expected)
+        NAT_FAIL(&in->host, "%s: %s has %zu values, this model has %zu", what, name, n, expected);
+    if (n > 0 && !values) NAT_FAIL(&in->host, "%s: no %s array", what, name);
+    return NAT_OK;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    NAT_IN(c);
+    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), "fmi2EnterEventMode") != NAT_OK) return fmi2Error;
+    in->core.me_mode = NAT_ME_EVENT;
+    nat_model_me_enter_event(in);
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    NAT_IN(c);
+    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_EVENT), "fmi2NewDiscreteStates") != NAT_OK) return fmi2Error;
+    if (!info) NAT_FAIL(&in->host, "fmi2NewDiscreteStates: no fmi2EventInfo to fill");
+    int needed = 0, values_changed = 0;
+    if (nat_model_me_update(in, &needed, &values_changed, "fmi2NewDiscreteStates") != NAT_OK) return fmi2Error;
+    info->newDiscreteStatesNeeded = needed ? fmi2True : fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = values_changed ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    NAT_IN(c);
+    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_EVENT), "fmi2EnterContinuousTimeMode") != NAT_OK) return fmi2Error;
+    in->core.me_mode = NAT_ME_CONTINUOUS;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    NAT_IN(c);
+    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), "fmi2CompletedIntegratorStep") != NAT_OK)
+        return fmi2Error;
+    if (!enterEventMode || !terminateSimulation)
+        NAT_FAIL(&in->host, "fmi2CompletedIntegratorStep: no place for enterEventMode or terminateSimulation");
+    *enterEventMode = fmi2False;  /* every event of the model is a state event (its indicators) */
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    NAT_IN(c);
+    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_EVENT) | NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), "fmi2SetTime") != NAT_OK)
+        return fmi2Error;
+    return (fmi2Status)nat_model_me_set_time(in, time, "fmi2SetTime");
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    NAT_IN(c);
+    const char *what = "fmi2SetContinuousStates";
+    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), what) != NAT_OK
+        || nat_me_check_array(in, x, nx, NAT_NX, what, "x") != NAT_OK)
+        return fmi2Error;
+    for (size_t i = 0; i < nx; i++)
+        if (!isfinite(x[i])) NAT_FAIL(&in->host, "%s: state %zu must be finite, got %s", what, i, nat_repr(x[i]).s);
+    return (fmi2Status)nat_model_me_set_states(in, x, what);
+}
+
+/* the gets of the ME interface: allowed from initialization mode to terminated; a refused or
+ * failed get changes nothing in the instance */
+static fmi2Status nat_me_get(fmi2Component c, double *out, size_t n, size_t expected, unsigned allowed,
+                             int (*get)(NAT_INSTANCE *, double *, const char *), const char *what, const char *name) {
+    NAT_IN(c);
+    if (nat_me_check(in, allowed, what) != NAT_OK || nat_me_check_array(in, out, n, expected, what, name) != NAT_OK)
+        return fmi2Error;
+    if (in->core.phase == NAT_TERMINATED && !in->core.started)
+        NAT_FAIL(&in->host, "%s called after fmi2Terminate of a model that never started", what);
+    double tmp[(NAT_NX > NAT_NZ ? NAT_NX : NAT_NZ) + 1];
+    if (n == 0) return fmi2OK;
+    if (get(in, tmp, what) != NAT_OK) return fmi2Error;
+    if (!nat_all_finite(tmp, n)) NAT_FAIL(&in->host, "%s: the %s are not all finite at this state", what, name);
+    memcpy(out, tmp, n * sizeof(double));
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    return nat_me_get(c, derivatives, nx, NAT_NX, NAT_ME_AFTER_START, nat_model_me_derivatives,
+                      "fmi2GetDerivatives", "derivatives");
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    return nat_me_get(c, eventIndicators, ni, NAT_NZ, NAT_ME_AFTER_START, nat_model_me_indicators,
+                      "fmi2GetEventIndicators", "event indicators");
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    return nat_me_get(c, x, nx, NAT_NX, NAT_ME_AFTER_START, nat_model_me_get_states,
+                      "fmi2GetContinuousStates", "states");
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    return nat_me_get(c, x_nominal, nx, NAT_NX, NAT_ME_BIT(NAT_ME_INSTANTIATED) | NAT_ME_AFTER_START,
+                      nat_model_me_nominals, "fmi2GetNominalsOfContinuousStates", "nominals");
+}
+#endif

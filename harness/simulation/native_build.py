@@ -47,7 +47,8 @@ NATIVE_SRC = FMU_SRC / "native"
 """The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
 dbk_stability.c (eigenvalues)."""
 
-SOURCE_FILES = ("fmi2_cs.c", "nat_fmi2.c", "nat_fmi.h", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+SOURCE_FILES = ("fmi2_cs.c", "nat_fmi2.c", "nat_fmi.h", "dbk_instance.c", "dbk_me.c", "dbk_model.c",
+                "dbk_stability.c")
 SOURCE_FILES3 = ("fmi3_cs.c", "nat_fmi.h", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
 COMPILED3 = "fmi3_cs.c"
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
@@ -321,6 +322,43 @@ def native_description(xml_text: bytes, guid: str, platforms: tuple = ("linux64"
     return _pretty(root)
 
 
+#: the continuous states of the Model Exchange interface (physics: z = (q, q')) and their
+#: derivatives, by output name: d/dt q = v_q, d/dt v_q = a_q
+def me_states(physics) -> list[tuple[str, str]]:
+    q = list(physics.COORDINATES)
+    return [(n, "v_" + n) for n in q] + [("v_" + n, "a_" + n) for n in q]
+
+
+def add_model_exchange(xml_text: bytes, src: Path = FMU_SRC, n_event_indicators: int = 2) -> bytes:
+    """The twin's FMI 2.0 modelDescription with a <ModelExchange> beside its <CoSimulation>
+    (the same shared library, dbk_me.c): numberOfEventIndicators (one per lining), the 14
+    states as the displacement and velocity outputs (derivative attributes on the velocity and
+    acceleration outputs) and <Derivatives> in ModelStructure."""
+    from harness.simulation.build import _pretty, parse_bare
+
+    physics, _, _ = _modules(src)
+    root = parse_bare(xml_text)
+    root.set("numberOfEventIndicators", str(n_event_indicators))
+    cs = root.find("CoSimulation")
+    me = ET.Element("ModelExchange", {k: cs.get(k) for k in (
+        "modelIdentifier", "needsExecutionTool", "canGetAndSetFMUstate", "canSerializeFMUstate",
+        "canNotUseMemoryManagementFunctions") if cs.get(k) is not None})
+    me.set("completedIntegratorStepNotNeeded", "true")
+    files = ET.SubElement(me, "SourceFiles")
+    ET.SubElement(files, "File", name=COMPILED)
+    root.insert(list(root).index(cs), me)
+    svs = root.find("ModelVariables").findall("ScalarVariable")
+    index = {sv.get("name"): k for k, sv in enumerate(svs, start=1)}
+    structure = root.find("ModelStructure")
+    derivatives = ET.Element("Derivatives")
+    for state, derivative in me_states(physics):
+        svs[index[derivative] - 1].find("Real").set("derivative", str(index[state]))
+        ET.SubElement(derivatives, "Unknown", index=str(index[derivative]))
+    outputs = structure.find("Outputs")
+    structure.insert(list(structure).index(outputs) + 1 if outputs is not None else 0, derivatives)
+    return _pretty(root)
+
+
 def fmi3_description(xml2: bytes, token: str) -> bytes:
     """The FMI 3.0 modelDescription of the twin from its FMI 2.0 one: the same variables, value
     references, causalities, variabilities, starts, units, display units, bounds and
@@ -416,6 +454,8 @@ def build_native(output: str | Path | None = None, parameters: dict | None = Non
             ref_xml = z.read("modelDescription.xml")
         guid = "{" + str(uuid.uuid4()) + "}"
         xml = native_description(ref_xml, guid, platforms)
+        if fmi_version == 2:
+            xml = add_model_exchange(xml, src)
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
         sources = write_sources(tmp / "sources", xml, guid, src, parameters, fmi_version)
         extra = ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else ()
