@@ -243,10 +243,23 @@ class FMUInstance:
         self._log3 = log3
         self._instantiate()
 
+    interface = "cs"
+    """"cs" (Co-Simulation) or "me" (Model Exchange: the native twin; fmpy's CVode integrates it)."""
+
     def _instantiate(self):
-        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
 
         md = self.model_description
+        if self.interface == "me":
+            if md.modelExchange is None or not md.fmiVersion.startswith("2"):
+                raise UsageError(f"{self.path} has no FMI 2.0 Model Exchange interface (--interface me "
+                                 "needs the native twin's FMI 2.0 build; the pythonfmu FMU is "
+                                 "Co-Simulation only)")
+            self.fmu = FMU2Model(guid=md.guid, unzipDirectory=self.unzipdir,
+                                 modelIdentifier=md.modelExchange.modelIdentifier,
+                                 instanceName=self.instance_name)
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            return
         if md.fmiVersion.startswith("3"):
             from fmpy.fmi3 import FMU3Slave
 
@@ -278,10 +291,24 @@ class FMUInstance:
         self.close()
 
 
+INTERFACES = ("cs", "me")
+"""The FMI interfaces a run can use: Co-Simulation (every build) or Model Exchange (the native twin)."""
+
+ME_RELATIVE_TOLERANCE = 1e-9
+"""CVode's relative tolerance for Model Exchange runs (its absolute tolerance is this times the
+twin's nominals of the states). At 1e-9 ME passes validate on the whole reference set with CS's
+tolerances (worst: nrmse 7.2e-5, rms_final 1.4e-3, frequency 2.4e-6, growth 4.1e-4 1/s); at 1e-8
+the decaying cases' final RMS misses by up to 7e-3 (tolerance 3e-3): the small vibration left
+rides on static displacements 1e5 times larger, which set the error. docs/hosting.md."""
+
+
 class FMURunner(FMUInstance):
     """One extracted FMU with one instance, reused across runs (reset between them)."""
 
-    def __init__(self, fmu_path: str | Path = DEFAULT_FMU):
+    def __init__(self, fmu_path: str | Path = DEFAULT_FMU, interface: str = "cs"):
+        if interface not in INTERFACES:
+            raise UsageError(f"interface must be one of {', '.join(INTERFACES)}, got {interface!r}")
+        self.interface = interface
         super().__init__(fmu_path, "discbrake",
                          missing_hint=" (build it with: python build_fmu.py --output PATH, or run a "
                                       "discbrake verb without --fmu)")
@@ -338,8 +365,8 @@ class FMURunner(FMUInstance):
                                       output_interval=output_interval / k, start_values=start_values,
                                       input=input_signals, output=list(outputs) if outputs else None,
                                       model_description=self.model_description, fmu_instance=self.fmu,
-                                      fmi_type="CoSimulation",
-                                      step_finished=bar.step if bar is not None else None)
+                                      step_finished=bar.step if bar is not None else None,
+                                      **self._interface_arguments())
             except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
                 self._failed = True
                 raise run_error(f"FMU run failed: {exc}", self.messages, self.path) from exc
@@ -356,6 +383,14 @@ class FMURunner(FMUInstance):
             raise FMURunError(f"FMU run ended at t = {end} s before stop_time = {stop_time} s",
                               self.messages)
         return result
+
+    def _interface_arguments(self) -> dict:
+        """simulate_fmu's arguments of the interface: Model Exchange with fmpy's CVode at
+        ME_RELATIVE_TOLERANCE, no extra rows at events (the result keeps the output grid)."""
+        if self.interface == "me":
+            return {"fmi_type": "ModelExchange", "solver": "CVode",
+                    "relative_tolerance": ME_RELATIVE_TOLERANCE, "record_events": False}
+        return {"fmi_type": "CoSimulation"}
 
     def close(self):
         super().close(terminate=not self._failed)  # after an error only fmi2FreeInstance is allowed

@@ -60,7 +60,7 @@ class UnusableInput(UsageError):
     """The FMU or the reference set cannot be used (exit code 2)."""
 
 
-def check_fmu(path: Path, needed: Sequence[str]) -> None:
+def check_fmu(path: Path, needed: Sequence[str], interface: str = "cs") -> None:
     """Raise FileNotFoundError/UnusableInput unless path is an FMU with the variables needed."""
     from fmpy import read_model_description
 
@@ -74,8 +74,11 @@ def check_fmu(path: Path, needed: Sequence[str]) -> None:
         md = read_model_description(str(path))
     except Exception as exc:
         raise UnusableInput(f"{path} is not a usable FMU: {exc}") from exc
-    if md.coSimulation is None:
+    if interface == "cs" and md.coSimulation is None:
         raise UnusableInput(f"{path} has no Co-Simulation interface")
+    if interface == "me" and (md.modelExchange is None or not md.fmiVersion.startswith("2")):
+        raise UnusableInput(f"{path} has no FMI 2.0 Model Exchange interface (--interface me needs "
+                            "the native twin's FMI 2.0 build, build_fmu.py --native)")
     names = {v.name for v in md.modelVariables}
     missing = [n for n in needed if n not in names]
     if missing:
@@ -110,6 +113,7 @@ class CaseRun:
     record: dict
     inputs: object
     overrides: dict
+    interface: str = "cs"
 
 
 def _run_one(runner, task: CaseRun) -> dict:
@@ -146,7 +150,7 @@ def run_case_chunk(tasks: Sequence[CaseRun]) -> list[dict]:
     if not tasks:
         return []
     try:
-        runner = FMURunner(tasks[0].fmu_path)
+        runner = FMURunner(tasks[0].fmu_path, interface=tasks[0].interface)
     except Exception as exc:
         return [{"error": f"cannot load the FMU: {type(exc).__name__}: {exc}"}] * len(tasks)
     with runner:
@@ -159,7 +163,7 @@ def _failed_chunk(tasks: Sequence[CaseRun], reason: str) -> list[dict]:
 
 
 def run_cases(fmu_path: Path, loaded: Sequence[reference_set.LoadedCase], overrides: Mapping[str, float],
-              workers: int = 2, chunk_size: int | None = None) -> list[dict]:
+              workers: int = 2, chunk_size: int | None = None, interface: str = "cs") -> list[dict]:
     """Run every case in fresh spawned processes; results in the order of loaded.
 
     Always in worker processes (engine.map_chunks isolated=True), even for one case: a
@@ -169,7 +173,7 @@ def run_cases(fmu_path: Path, loaded: Sequence[reference_set.LoadedCase], overri
     """
     from harness.simulation import engine
 
-    tasks = [CaseRun(str(fmu_path), c.record, c.inputs, dict(overrides)) for c in loaded]
+    tasks = [CaseRun(str(fmu_path), c.record, c.inputs, dict(overrides), interface) for c in loaded]
     return engine.map_chunks(run_case_chunk, tasks, workers=max(1, min(workers, len(tasks))),
                              chunk_size=chunk_size, progress=False, desc="cases",
                              scheduler="processes", on_error=_failed_chunk, isolated=True)
@@ -313,8 +317,9 @@ def required_variables(loaded: Sequence[reference_set.LoadedCase], overrides: Ma
 
 def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
              cases: Sequence[str] | None = None, overrides: Mapping[str, float] | None = None,
-             tolerances: dict | None = None, workers: int = 2) -> Report:
-    """Run the FMU against the reference set; return the Report (raises on unusable input)."""
+             tolerances: dict | None = None, workers: int = 2, interface: str = "cs") -> Report:
+    """Run the FMU against the reference set; return the Report (raises on unusable input).
+    interface: "cs" (Co-Simulation) or "me" (Model Exchange through fmpy's CVode: the twin)."""
     t0 = time.perf_counter()
     overrides = dict(overrides or {})
     tol = tolerances or load_tolerances()
@@ -322,8 +327,8 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     if not names:
         raise FileNotFoundError(f"no reference cases in {reference_dir}")
     loaded = [reference_set.load_case(Path(reference_dir) / n) for n in names]
-    check_fmu(Path(fmu_path), required_variables(loaded, overrides))
-    runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers)
+    check_fmu(Path(fmu_path), required_variables(loaded, overrides), interface)
+    runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers, interface=interface)
     report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol)
     for c, r in zip(loaded, runs):
         report.checks.extend(judge_case(c, r, tol))
