@@ -1,0 +1,245 @@
+"""The native twin's FMI 2.0 Model Exchange interface (issue 26), beside its Co-Simulation one
+in the same FMU: fmpy's CVode integrates the 14 states, the stick-slip is a hybrid system whose
+lining modes change in event mode by the CS stepper's rules.
+
+* ME agrees with CS on the paper's three cases (Figs. 4-9): RMS(ME - CS) / RMS(CS) of y1,
+  v_y1, a_y1 and a_x1 over the whole 3 s (the stick-slip limit cycles included) at the ME
+  tolerance the harness uses (fmu.ME_RELATIVE_TOLERANCE);
+* the host's events are the CS stepper's stick/slip transitions (no chattering, FMPy #399);
+* an event update that sticks a lining sets its speed to the disc surface's and says so
+  (valuesOfContinuousStatesChanged), its event indicators then start off zero (hysteresis);
+* calls out of the ME state machine's order, wrong array sizes, non-finite states, event
+  indicators before initialization are refused with the reason logged and change nothing;
+* fmpy's validation finds nothing in the description with both interfaces.
+"""
+from __future__ import annotations
+
+import ctypes
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from discbrake7dof import physics, stepper
+from refusals import refused
+from harness.paths import REPO
+from harness.simulation import native_build
+from harness.simulation.fmu import ME_RELATIVE_TOLERANCE, FMUInstance
+from harness.validation import reference_set
+
+REASON = native_build.unavailable_reason()
+pytestmark = pytest.mark.skipif(REASON is not None, reason=f"native twin not buildable: {REASON}")
+
+PAPER_CASES = ("paper_150rpm_500N", "paper_150rpm_1000N", "paper_15rpm_500N")
+SIGNALS = ("y1", "v_y1", "a_y1", "a_x1")
+NX, NZ = 14, 2
+
+
+@pytest.fixture(scope="module")
+def me_fmu(tmp_path_factory) -> Path:
+    """The twin (both interfaces) built by the command line, in a fresh process."""
+    out = tmp_path_factory.mktemp("native_me") / "DiscBrake7DOF-native.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output", str(out)],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+class _ME(FMUInstance):
+    interface = "me"
+
+
+def me_instance(path, name="me"):
+    inst = _ME(path, name)
+    inst.vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
+    return inst
+
+
+def _cs_events(case: reference_set.RefCase) -> np.ndarray:
+    """The stick/slip events of the CS stepper (stepper.py, which the twin's C is line for line)
+    per 1 ms communication step of the case."""
+    op = case.input_profile()
+    F = physics.clamp_force(float(op.brake_pressure[0]), case.params())
+    Omega = float(op.disc_speed[0])
+    it = stepper.StickSlipIntegrator(case.params(), max_step=1e-4)
+    it.set_initial([0.0] * 14)
+    events = []
+    for _ in range(int(round(case.stop_time / case.step_size))):
+        n0 = it.n_events
+        it.advance(case.step_size, F, Omega)
+        events.append(it.n_events - n0)
+    return np.asarray(events)
+
+
+@pytest.fixture(scope="module")
+def paper_runs(me_fmu):
+    """Per paper case: the ME result on the CS output grid, the ME event times and the CS
+    result (fmpy, the same FMU)."""
+    from fmpy import simulate_fmu
+
+    runs = {}
+    for name in PAPER_CASES:
+        case = reference_set.CASES_BY_NAME[name]
+        sv, T, h = case.start_values(), case.stop_time, case.step_size
+        me = simulate_fmu(str(me_fmu), fmi_type="ModelExchange", solver="CVode",
+                          relative_tolerance=ME_RELATIVE_TOLERANCE, stop_time=T, output_interval=h,
+                          start_values=sv, output=list(SIGNALS), record_events=True)
+        cs = simulate_fmu(str(me_fmu), fmi_type="CoSimulation", stop_time=T, output_interval=h,
+                          start_values=sv, output=list(SIGNALS))
+        t = me["time"]
+        event_times = t[1:][np.diff(t) == 0.0]  # fmpy records an event as a repeated time
+        on_grid = me[np.searchsorted(t, cs["time"], side="right") - 1]  # the last row at each time
+        runs[name] = (on_grid, event_times, cs, case)
+    return runs
+
+
+def nrmse(a, b) -> float:
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2)))
+
+
+def test_description_has_both_interfaces_and_validates(me_fmu):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    md = read_model_description(str(me_fmu))
+    assert md.coSimulation is not None and md.modelExchange is not None
+    assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier
+    assert md.numberOfContinuousStates == NX and md.numberOfEventIndicators == NZ
+    q = list(physics.COORDINATES)
+    assert [(d.variable.name, d.variable.derivative.name) for d in md.derivatives] == \
+        [("v_" + n, n) for n in q] + [("a_" + n, "v_" + n) for n in q]
+    assert validate_fmu(str(me_fmu)) == []
+
+
+def test_me_agrees_with_cs_on_the_papers_three_cases(paper_runs):
+    """Measured at rtol 1e-9: nrmse <= 1.1e-4 (y1, v_y1, a_y1, a_x1, the three cases)."""
+    worst = {}
+    for name, (me, _, cs, _) in paper_runs.items():
+        assert np.array_equal(me["time"], cs["time"])
+        for s in SIGNALS:
+            worst[name, s] = nrmse(me[s], cs[s])
+    assert max(worst.values()) < 1e-3, worst
+
+
+def test_me_events_are_the_cs_steppers_transitions(paper_runs):
+    """No chattering: the host stops for the stick/slip transitions the CS stepper makes (150 rpm
+    / 1000 N: 196 over 3 s, 154 in the limit cycle's last second, two per 78 Hz period), give
+    or take two, and for none in the stable case."""
+    for name, (_, event_times, _, case) in paper_runs.items():
+        cs = _cs_events(case)
+        last = event_times > case.stop_time - 1.0
+        assert abs(event_times.size - int(cs.sum())) <= 2, (name, event_times.size, int(cs.sum()))
+        assert abs(int(last.sum()) - int(cs[-1000:].sum())) <= 2, name
+        if case.kind == "limit_cycle":
+            assert cs[-1000:].sum() > 100  # the case does reach stick-slip
+        else:
+            assert event_times.size == 0
+
+
+def _to_continuous_time(inst, F=500.0, rpm=15.0):
+    f, vr = inst.fmu, inst.vr
+    f.setupExperiment(startTime=0.0)
+    f.setReal([vr["brake_pressure"], vr["disc_speed"]], [F / 3.6e-4, rpm * physics.RPM])
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    for _ in range(5):
+        if not f.newDiscreteStates()[0]:
+            break
+    f.enterContinuousTimeMode()
+    return f
+
+
+def _array(n, values=None):
+    a = (ctypes.c_double * n)()
+    for i, v in enumerate(values or ()):
+        a[i] = v
+    return a
+
+
+def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_zero(me_fmu):
+    inst = me_instance(me_fmu)
+    try:
+        f = _to_continuous_time(inst)
+        Omega, R_E = 15.0 * physics.RPM, physics.DEFAULT.R_E
+        x = _array(NX)
+        f.getContinuousStates(x, NX)
+        x[7] = Omega * R_E * (1.0 + 1e-6)  # lining 1 just faster than the disc: v_rel < 0
+        f.setContinuousStates(x, NX)
+        z = _array(NZ)
+        f.getEventIndicators(z, NZ)
+        assert z[0] < 0.0 < z[1]  # lining 1's forward sliding ended, lining 2 slides on
+        f.enterEventMode()
+        passes = [f.newDiscreteStates() for _ in range(3)]
+        assert passes[0][0] and passes[0][3]  # a mode changed; the states changed
+        assert not passes[1][0] and passes[1][3] and not passes[2][0]  # settled in one more pass
+        f.enterContinuousTimeMode()
+        f.getContinuousStates(x, NX)
+        assert x[7] == Omega * R_E  # stuck: moving with the disc surface
+        assert f.getInteger([inst.vr["stuck1"], inst.vr["stuck2"]]) == [1, 0]
+        dx = _array(NX)
+        f.getDerivatives(dx, NX)
+        assert dx[0] == x[7] and dx[7] == 0.0  # y1' = V, y1'' = 0 while stuck
+        f.getEventIndicators(z, NZ)
+        mu_s = physics.static_mu(physics.DEFAULT)
+        assert z[0] > 1e-9 * 500.0 * mu_s and z[1] > 0.0  # the hysteresis: no event at the restart
+    finally:
+        inst.close()
+
+
+def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing(me_fmu):
+    inst = me_instance(me_fmu)
+    try:
+        f = inst.fmu
+        z, x = _array(NZ), _array(NX)
+        assert "fmi2GetEventIndicators called in instantiated" in refused(inst, f.getEventIndicators, z, NZ)
+        assert "fmi2GetDerivatives called in instantiated" in refused(inst, f.getDerivatives, x, NX)
+        assert "fmi2EnterEventMode called in instantiated" in refused(inst, f.enterEventMode)
+        f = _to_continuous_time(inst)
+        f.getContinuousStates(x, NX)
+        before = list(x)
+        bad = _array(NX, before)
+        bad[3] = float("nan")
+        assert "state 3 must be finite, got nan" in refused(inst, f.setContinuousStates, bad, NX)
+        assert "x has 13 values, this model has 14" in refused(inst, f.setContinuousStates, x, 13)
+        assert "derivatives has 15 values" in refused(inst, f.getDerivatives, _array(15), 15)
+        assert "event indicators has 1 values" in refused(inst, f.getEventIndicators, z, 1)
+        assert "fmi2NewDiscreteStates called in continuous-time mode (allowed only in event mode)" \
+            in refused(inst, f.newDiscreteStates)
+        assert "fmi2EnterContinuousTimeMode called in continuous-time mode" in refused(inst, f.enterContinuousTimeMode)
+        inst.messages.clear()
+        assert f.dll.fmi2DoStep(ctypes.c_void_p(f.component), ctypes.c_double(0.0), ctypes.c_double(1e-3), 1) == 3
+        assert any("fmi2DoStep: this instance was instantiated for Model Exchange" in m for m in inst.messages)
+        f.getContinuousStates(x, NX)
+        assert list(x) == before  # nothing changed
+        f.enterEventMode()
+        assert "fmi2SetContinuousStates called in event mode (allowed only in continuous-time mode)" \
+            in refused(inst, f.setContinuousStates, x, NX)
+        assert "fmi2EnterEventMode called in event mode" in refused(inst, f.enterEventMode)
+        assert "fmi2SetTime: time must be finite" in refused(inst, f.setTime, float("inf"))
+        assert not f.newDiscreteStates()[0]  # still usable after the refusals
+        f.enterContinuousTimeMode()
+        f.getDerivatives(x, NX)
+        assert all(np.isfinite(list(x)))
+        f.terminate()
+        assert "fmi2SetContinuousStates called in terminated" in refused(inst, f.setContinuousStates, x, NX)
+    finally:
+        inst.close()
+
+
+def test_me_functions_refuse_a_co_simulation_instance(me_fmu):
+    cs = FMUInstance(me_fmu, "cs")
+    try:
+        f = cs.fmu
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        z = _array(NZ)
+        get = f.dll.fmi2GetEventIndicators
+        cs.messages.clear()
+        assert get(ctypes.c_void_p(f.component), z, ctypes.c_size_t(NZ)) == 3  # fmi2Error
+        assert any("instantiated for Co-Simulation, not Model Exchange" in m for m in cs.messages)
+        f.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)  # CS goes on
+    finally:
+        cs.close()
