@@ -158,6 +158,26 @@ FMU.add_argument("--fmu", metavar="PATH", default=None,
                  help="the FMU to run; it must exist. Without --fmu the default build "
                       "artifacts/DiscBrake7DOF.fmu is used, built first if it is missing")
 
+#: --interface of a verb that runs the brake FMU through fmpy (validate, history)
+INTERFACE = _parent()
+INTERFACE.add_argument("--interface", choices=("cs", "me"), default="cs",
+                       help="the FMI interface to run: cs, Co-Simulation (default; the FMU steps "
+                            "itself), or me, Model Exchange (fmpy's CVode integrates the native "
+                            "twin; without --fmu the default twin artifacts/DiscBrake7DOF-native.fmu, "
+                            "built first if missing). docs/hosting.md")
+
+
+def interface_fmu_path(args) -> Path:
+    """fmu_path for a verb with --interface: with --interface me and no --fmu, the default
+    native twin (the pythonfmu build has no Model Exchange)."""
+    if getattr(args, "interface", "cs") == "me" and not getattr(args, "fmu", None):
+        from harness import paths
+        from harness.simulation.native_build import ensure_native
+
+        return fmu_path(args, default=paths.DEFAULT_NATIVE_FMU, ensure=ensure_native)
+    return fmu_path(args)
+
+
 #: --fmu of a verb that only analyses a brake (modes, sensitivity, calibrate, fit-friction): the
 #: build's brake is read from its start values; nothing is run
 BRAKE_FMU = _parent()

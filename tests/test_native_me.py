@@ -243,3 +243,37 @@ def test_me_functions_refuse_a_co_simulation_instance(me_fmu):
         f.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)  # CS goes on
     finally:
         cs.close()
+
+
+def _without_model_exchange(fmu: Path, out: Path) -> Path:
+    """A copy of fmu whose description has no <ModelExchange> (a CS-only build)."""
+    import re
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z, zipfile.ZipFile(out, "w") as w:
+        for item in z.infolist():
+            data = z.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb"<ModelExchange.*?</ModelExchange>", b"", data, flags=re.S)
+            w.writestr(item, data)
+    return out
+
+
+def test_validate_and_history_run_the_model_exchange_interface(me_fmu, tmp_path):
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "harness", *args, "--no-progress"],
+                              capture_output=True, text=True, cwd=REPO)
+
+    proc = cli("validate", "--interface", "me", "--fmu", str(me_fmu), "--cases", "paper_150rpm_500N",
+               "--output-dir", str(tmp_path / "v"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "PASSED: 36 checks in 1 cases" in proc.stdout
+    cs_only = _without_model_exchange(me_fmu, tmp_path / "cs_only.fmu")
+    for verb in (["validate", "--cases", "paper_150rpm_500N"], ["history", "--force", "500", "--rpm", "150"]):
+        proc = cli(*verb, "--interface", "me", "--fmu", str(cs_only), "--output-dir", str(tmp_path / verb[0]))
+        assert proc.returncode == 2, proc.stdout + proc.stderr
+        assert "has no FMI 2.0 Model Exchange interface" in proc.stderr
+        assert "Traceback" not in proc.stderr
+    proc = cli("history", "--interface", "me", "--fmu", str(me_fmu), "--force", "1000", "--rpm", "150",
+               "--stop-time", "0.05", "--output-interval", "1e-3", "--output-dir", str(tmp_path / "h"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr

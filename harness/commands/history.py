@@ -24,7 +24,7 @@ def register(sub):
     p = sub.add_parser("history", help="time histories, phase plots and spectra through the FMU "
                                        "(default: the paper's three cases)",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS,
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.INTERFACE, options.PARAMETERS,
                                 options.POINT, options.RADIUS, options.span(stop_time=None)])
     p.add_argument("--inputs", metavar="CSV",
                    help="time-varying inputs: a CSV with columns time, brake_pressure, "
@@ -67,9 +67,9 @@ def _main(args) -> int:
         cases = H.paper_cases(p, args.output_interval, args.stop_time, settings)
     for case in cases:  # refuse a run too large to hold before any of them starts
         check_size(case.stop_time, case.output_interval, len(H.CSV_OUTPUTS), args.max_rows)
-    fmu = options.fmu_path(args)
+    fmu = options.interface_fmu_path(args)
     root = options.output_dir(args, "history")
-    with FMURunner(fmu) as runner:
+    with FMURunner(fmu, interface=args.interface) as runner:
         for case in cases:
             t0 = time.perf_counter()
             hold = {}

@@ -16,7 +16,8 @@ def register(sub):
     p = sub.add_parser("validate", help="run an FMU build against the committed reference traces "
                                         "(exit 0 pass, 1 fail, 2 unusable input)",
                        description=__doc__.split("\n\n")[0],
-                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.PARAMETERS])
+                       parents=[options.COMMON, options.OUTPUT, options.FMU, options.INTERFACE,
+                                options.PARAMETERS])
     p.add_argument("fmu_positional", nargs="?", default=None, metavar="PATH.fmu",
                    help="FMU to validate (same as --fmu; default: the default build)")
     p.add_argument("--reference-dir", default=None,
@@ -54,7 +55,7 @@ def _fmu(args) -> Path:
     if args.fmu_positional and args.fmu and args.fmu_positional != args.fmu:
         raise UsageError("give the FMU once: as PATH.fmu or as --fmu")
     args.fmu = args.fmu or args.fmu_positional
-    return options.fmu_path(args)
+    return options.interface_fmu_path(args)
 
 
 def _main(args) -> int:
@@ -74,7 +75,8 @@ def _main(args) -> int:
     args.reference_dir = args.reference_dir or str(REFERENCE_DIR)
     tol = V.load_tolerances(Path(args.tolerances)) if args.tolerances else None
     report = V.validate(Path(args.fmu), Path(args.reference_dir), cases=args.cases,
-                        overrides=overrides, tolerances=tol, workers=args.workers)
+                        overrides=overrides, tolerances=tol, workers=args.workers,
+                        interface=args.interface)
     ensure_dir(out)
     V.print_report(report)
     V.write_json(report, out / "validation.json")
