@@ -139,6 +139,11 @@ def _run_one(runner, task: CaseRun) -> dict:
     return out
 
 
+def _interface(interface: str) -> dict:
+    """The interface keyword of a call: none for Co-Simulation (the calls stay as they were)."""
+    return {} if interface == "cs" else {"interface": interface}
+
+
 def run_case_chunk(tasks: Sequence[CaseRun]) -> list[dict]:
     """Worker function for harness.simulation.engine.map_chunks: one FMU instance per chunk.
 
@@ -150,7 +155,7 @@ def run_case_chunk(tasks: Sequence[CaseRun]) -> list[dict]:
     if not tasks:
         return []
     try:
-        runner = FMURunner(tasks[0].fmu_path, interface=tasks[0].interface)
+        runner = FMURunner(tasks[0].fmu_path, **_interface(tasks[0].interface))
     except Exception as exc:
         return [{"error": f"cannot load the FMU: {type(exc).__name__}: {exc}"}] * len(tasks)
     with runner:
@@ -327,8 +332,8 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     if not names:
         raise FileNotFoundError(f"no reference cases in {reference_dir}")
     loaded = [reference_set.load_case(Path(reference_dir) / n) for n in names]
-    check_fmu(Path(fmu_path), required_variables(loaded, overrides), interface)
-    runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers, interface=interface)
+    check_fmu(Path(fmu_path), required_variables(loaded, overrides), **_interface(interface))
+    runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers, **_interface(interface))
     report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol)
     for c, r in zip(loaded, runs):
         report.checks.extend(judge_case(c, r, tol))
