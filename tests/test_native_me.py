@@ -277,3 +277,33 @@ def test_validate_and_history_run_the_model_exchange_interface(me_fmu, tmp_path)
     proc = cli("history", "--interface", "me", "--fmu", str(me_fmu), "--force", "1000", "--rpm", "150",
                "--stop-time", "0.05", "--output-interval", "1e-3", "--output-dir", str(tmp_path / "h"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(me_fmu):
+    inst = me_instance(me_fmu)
+    try:
+        f = _to_continuous_time(inst)
+        x, dx0, dx = _array(NX), _array(NX), _array(NX)
+        f.getContinuousStates(x, NX)
+        f.getDerivatives(dx0, NX)
+        before = list(x)
+        saved = f.getFMUstate()
+        copy = f.deSerializeFMUstate(f.serializeFMUstate(saved))
+        moved = _array(NX, before)
+        moved[7] = 15.0 * physics.RPM * physics.DEFAULT.R_E  # lining 1 at the disc speed: it sticks
+        f.setContinuousStates(moved, NX)
+        f.enterEventMode()
+        while f.newDiscreteStates()[0]:
+            pass
+        assert f.getInteger([inst.vr["stuck1"]]) == [1]
+        for state in (saved, copy):
+            f.setFMUstate(state)  # back in continuous-time mode, sliding, at the saved states
+            f.getContinuousStates(x, NX)
+            f.getDerivatives(dx, NX)
+            assert list(x) == before and list(dx) == list(dx0)
+            assert f.getInteger([inst.vr["stuck1"]]) == [0]
+            f.setContinuousStates(x, NX)  # allowed: continuous-time mode
+        f.freeFMUstate(saved)
+        f.freeFMUstate(copy)
+    finally:
+        inst.close()

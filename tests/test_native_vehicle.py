@@ -114,6 +114,10 @@ def test_fmpy_validates_the_native_vehicle(native_vehicle_fmu):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(native_vehicle_fmu)) == []
+    from fmpy import read_model_description
+
+    # the shared FMI 2.0 layer has Model Exchange (the brake twin's); the vehicle claims none
+    assert read_model_description(str(native_vehicle_fmu)).modelExchange is None
 
 
 # --------------------------------------------------------------------------- C vs Python
