@@ -307,3 +307,41 @@ def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(me_
         f.freeFMUstate(copy)
     finally:
         inst.close()
+
+
+def test_a_c_model_exchange_host_runs_the_twin_clean_under_valgrind(me_fmu, tmp_path):
+    """tests/me_host.c, an ME host of its own (dlopen, fixed-step RK4, events where an indicator
+    changes sign over a step, the standard's event iteration), in a bare environment under
+    valgrind: the refusals (indicators before initialization, a NaN state, nx 13) are fmi2Error,
+    the events are the CS stepper's stick/slip transitions, each settled in two passes, and the
+    states those of the stepper (to the RK4 step's event-time error); no memcheck error."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+
+    from memcheck import memcheck
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    host = tmp_path / "me_host"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-D_POSIX_C_SOURCE=200809L", "-I",
+                    str(native_build.fmi_headers()), str(REPO / "tests" / "me_host.c"), "-o", str(host),
+                    "-ldl", "-lm"], check=True, capture_output=True, text=True)
+    unzipped = Path(extract(str(me_fmu), unzipdir=str(tmp_path / "fmu")))
+    md = read_model_description(str(me_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    F, Omega, T = 1000.0, 15.0 * physics.RPM, 0.1
+    lib = unzipped / "binaries" / "linux64" / f"{md.modelExchange.modelIdentifier}.so"
+    args = [str(host), str(lib), md.guid, str(vr["brake_pressure"]), repr(F / physics.DEFAULT.A_piston),
+            str(vr["disc_speed"]), repr(Omega), repr(T), "1e-5"]
+    out = memcheck(args).stdout.split("\n")
+    words = out[0].split()
+    assert words[:2] == ["refused", "3"]
+    it = stepper.StickSlipIntegrator(physics.DEFAULT, max_step=1e-4)
+    it.set_initial([0.0] * 14)
+    for _ in range(100):
+        it.advance(1e-3, F, Omega)
+    events, iterations = int(words[3]), int(words[5])
+    assert events == it.n_events and events >= 10  # 12: the linings stick and slip from the start
+    assert iterations == 2 * events + 1  # each event (and the initial one) settles in two passes
+    x = [float(v) for v in out[1:15]]
+    assert np.allclose(x[:7], it.state()[:7], rtol=1e-4, atol=1e-12)  # xc, xd: 0 (symmetric brake)
