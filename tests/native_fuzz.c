@@ -108,6 +108,60 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
 typedef fmi2Component inst_t;
 #endif
 
+#ifndef DBK_FMI3
+/* a Model Exchange call (an ME instance's "step"): mode changes, event iterations, time, states
+ * (hostile values, wrong nx, NULL), derivatives and indicators (OK means finite) */
+static void me_call(fmi2Component c, double at, double h) {
+    double x[DBK_NX + 2], out[DBK_NX + 2];
+    size_t n = pick(6) ? DBK_NX : pick(DBK_NX + 2);
+    int s;
+    fmi2EventInfo info;
+    fmi2Boolean e, term;
+    switch (pick(9)) {
+    case 0: say("fmi2EnterEventMode(c);\n"); s = fmi2EnterEventMode(c); break;
+    case 1: say("fmi2EnterContinuousTimeMode(c);\n"); s = fmi2EnterContinuousTimeMode(c); break;
+    case 2:
+        say("{ fmi2EventInfo i; fmi2NewDiscreteStates(c, &i); }\n");
+        s = fmi2NewDiscreteStates(c, pick(10) ? &info : NULL);
+        break;
+    case 3: say("fmi2SetTime(c, %a);\n", at + h); s = fmi2SetTime(c, at + h); break;
+    case 4:  /* states near the current ones, some hostile */
+        s = fmi2GetContinuousStates(c, x, DBK_NX);
+        if (s != 0) for (int i = 0; i < DBK_NX; i++) x[i] = 0.0;
+        say("{ double x[] = {");
+        for (int i = 0; i < DBK_NX; i++) {
+            if (pick(8) == 0) x[i] = hostile_double(x[i] == 0.0 ? 1e-3 : x[i]);
+            else x[i] *= 1.0 + 1e-6 * ((double)pick(200) - 100.0);
+            say("%a,", x[i]);
+        }
+        say("}; fmi2SetContinuousStates(c, x, %zu); }\n", n);
+        s = fmi2SetContinuousStates(c, pick(20) ? x : NULL, n);
+        break;
+    case 5:
+        say("{ double dx[%zu]; fmi2GetDerivatives(c, dx, %zu); }\n", n, n);
+        s = fmi2GetDerivatives(c, out, n);
+        check_finite(s, out, n, "fmi2GetDerivatives");
+        break;
+    case 6:
+        n = pick(4);
+        say("{ double z[%zu]; fmi2GetEventIndicators(c, z, %zu); }\n", n, n);
+        s = fmi2GetEventIndicators(c, out, n);
+        check_finite(s, out, n, "fmi2GetEventIndicators");
+        break;
+    case 7:
+        say("{ double x[%zu]; fmi2GetNominalsOfContinuousStates(c, x, %zu); }\n", n, n);
+        s = fmi2GetNominalsOfContinuousStates(c, out, n);
+        check_finite(s, out, n, "fmi2GetNominalsOfContinuousStates");
+        break;
+    default:
+        say("{ fmi2Boolean e, t; fmi2CompletedIntegratorStep(c, 1, &e, &t); }\n");
+        s = fmi2CompletedIntegratorStep(c, 1, &e, &term);
+        break;
+    }
+    (void)s;
+}
+#endif
+
 static inst_t make(void) {
 #ifdef DBK_FMI3
     say("c = fmi3InstantiateCoSimulation(\"f\", DBK_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger, NULL);\n");
@@ -115,8 +169,10 @@ static inst_t make(void) {
 #else
     static fmi2CallbackFunctions cb;
     cb.logger = (fmi2CallbackLogger)logger2; cb.allocateMemory = calloc; cb.freeMemory = free;
-    say("c = fmi2Instantiate(\"f\", fmi2CoSimulation, DBK_GUID, \"\", &cb, 0, 0);\n");
-    return fmi2Instantiate("f", fmi2CoSimulation, DBK_GUID, "", &cb, 0, 0);
+    fmi2Type type = pick(2) ? fmi2CoSimulation : fmi2ModelExchange;  /* one FMU, both interfaces */
+    say("c = fmi2Instantiate(\"f\", %s, DBK_GUID, \"\", &cb, 0, 0);\n",
+        type == fmi2CoSimulation ? "fmi2CoSimulation" : "fmi2ModelExchange");
+    return fmi2Instantiate("f", type, DBK_GUID, "", &cb, 0, 0);
 #endif
 }
 
@@ -196,9 +252,13 @@ static void one_sequence(void) {
             s = fmi3DoStep(c, at, h, 1, &e, &term, &early, &last);
             if (s == 0) t = last;
 #else
-            say("fmi2DoStep(c, %a, %a, 1);\n", at, h);
-            s = fmi2DoStep(c, at, h, 1);
-            if (s == 0) t = at + h;
+            if (((dbk_instance *)c)->host.model_exchange && pick(4)) {
+                me_call(c, at, h);
+            } else {
+                say("fmi2DoStep(c, %a, %a, 1);\n", at, h);
+                s = fmi2DoStep(c, at, h, 1);
+                if (s == 0) t = at + h;
+            }
 #endif
             calls++;
         } else if (what == 11) {  /* get / set a state */
