@@ -1,4 +1,5 @@
-/* FMI 2.0 Co-Simulation plumbing of the native twin (DiscBrake7DOF-native.fmu).
+/* FMI 2.0 Co-Simulation and Model Exchange plumbing of the native twin (DiscBrake7DOF-native.fmu;
+ * ME: dbk_me.c).
  *
  * The FMI 2.0 API itself is nat_fmi2.c, written once for every native model (the quarter
  * vehicle's too); this file maps its per-model interface to the brake's instance

@@ -1,5 +1,7 @@
 /* The FMI 2.0 Co-Simulation API of every native model, written once (the brake twin's
- * fmi2_cs.c and the quarter vehicle's vehicle/fmi2_cs.c include it after their model).
+ * fmi2_cs.c and the quarter vehicle's vehicle/fmi2_cs.c include it after their model), and the
+ * Model Exchange API for a model that defines NAT_MODEL_EXCHANGE 1 (the brake twin: see the ME
+ * section at the end; the vehicle is CS only).
  *
  * The model file defines, before including this file, its instance and the calls of its
  * per-model interface (see dbk_instance.c, vehicle/fmi2_cs.c):

@@ -1,4 +1,4 @@
-"""Build the native twin of the brake FMU: DiscBrake7DOF-native.fmu (FMI 2.0 CS, C, no Python).
+"""Build the native twin of the brake FMU: DiscBrake7DOF-native.fmu (FMI 2.0 CS and ME, C, no Python).
 
     python build_fmu.py --native [--output X.fmu]
     python build_fmu.py --native --parameters FILE.ssv --output X.fmu
