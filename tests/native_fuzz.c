@@ -103,7 +103,7 @@ static void check_finite(int status, const void *c, const unsigned *vr, const do
     if (status != 0) return;
     oks++;
     for (size_t i = 0; i < n; i++)
-        if (!isfinite(v[i]) && !INFINITE_OK(c, vr[i], v[i])) {
+        if (!isfinite(v[i]) && !(vr && INFINITE_OK(c, vr[i], v[i]))) {
             char m[128];
             snprintf(m, sizeof m, "%s returned OK with a non-finite value %g (index %zu)", what, v[i], i);
             dump(m);
@@ -126,7 +126,7 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
 typedef fmi2Component inst_t;
 #endif
 
-#if !defined(NAT_FMI3) && defined(NAT_MODEL_EXCHANGE)
+#if !defined(NAT_FMI3) && defined(NAT_MODEL_EXCHANGE) && NAT_MODEL_EXCHANGE
 #define FUZZ_ME 1 /* a model with Model Exchange (the brake twin's FMI 2.0 build) */
 #else
 #define FUZZ_ME 0
@@ -164,18 +164,18 @@ static void me_call(fmi2Component c, double at, double h) {
     case 5:
         say("{ double dx[%zu]; fmi2GetDerivatives(c, dx, %zu); }\n", n, n);
         s = fmi2GetDerivatives(c, out, n);
-        check_finite(s, out, n, "fmi2GetDerivatives");
+        check_finite(s, NULL, NULL, out, n, "fmi2GetDerivatives");
         break;
     case 6:
         n = pick(4);
         say("{ double z[%zu]; fmi2GetEventIndicators(c, z, %zu); }\n", n, n);
         s = fmi2GetEventIndicators(c, out, n);
-        check_finite(s, out, n, "fmi2GetEventIndicators");
+        check_finite(s, NULL, NULL, out, n, "fmi2GetEventIndicators");
         break;
     case 7:
         say("{ double x[%zu]; fmi2GetNominalsOfContinuousStates(c, x, %zu); }\n", n, n);
         s = fmi2GetNominalsOfContinuousStates(c, out, n);
-        check_finite(s, out, n, "fmi2GetNominalsOfContinuousStates");
+        check_finite(s, NULL, NULL, out, n, "fmi2GetNominalsOfContinuousStates");
         break;
     default:
         say("{ fmi2Boolean e, t; fmi2CompletedIntegratorStep(c, 1, &e, &t); }\n");
@@ -193,8 +193,16 @@ static inst_t make(void) {
 #else
     static fmi2CallbackFunctions cb;
     cb.logger = (fmi2CallbackLogger)logger2; cb.allocateMemory = calloc; cb.freeMemory = free;
-    /* one FMU, both interfaces (a CS-only model: ME now and then, to be refused) */
-    fmi2Type type = pick(FUZZ_ME ? 2 : 16) ? fmi2CoSimulation : fmi2ModelExchange;
+#if FUZZ_ME
+    fmi2Type type = pick(2) ? fmi2CoSimulation : fmi2ModelExchange;  /* one FMU, both interfaces */
+#else
+    fmi2Type type = fmi2CoSimulation;
+    if (pick(16) == 0) {  /* a CS-only model must refuse Model Exchange */
+        say("c = fmi2Instantiate(\"f\", fmi2ModelExchange, NAT_GUID, \"\", &cb, 0, 0); /* NULL */\n");
+        fmi2Component me = fmi2Instantiate("f", fmi2ModelExchange, NAT_GUID, "", &cb, 0, 0);
+        if (me) { dump("a CS-only model instantiated Model Exchange"); exit(1); }
+    }
+#endif
     say("c = fmi2Instantiate(\"f\", %s, NAT_GUID, \"\", &cb, 0, 0);\n",
         type == fmi2CoSimulation ? "fmi2CoSimulation" : "fmi2ModelExchange");
     return fmi2Instantiate("f", type, NAT_GUID, "", &cb, 0, 0);
