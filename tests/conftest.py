@@ -67,6 +67,24 @@ def vehicle_fmu(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def native_fmu(tmp_path_factory) -> Path:
+    """The native twin (FMI 2.0 Co-Simulation and Model Exchange), built once per session by the
+    command line (build_fmu.py --native) in a fresh process; no C compiler: the test skips."""
+    import subprocess
+
+    from harness.building import native_build
+
+    reason = native_build.unavailable_reason()
+    if reason:
+        pytest.skip(f"native twin not buildable: {reason}")
+    out = tmp_path_factory.mktemp("native") / "DiscBrake7DOF-native.fmu"
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve().parents[1] / "build_fmu.py"),
+                           "--native", "--output", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
 def runner(fmu_path):
     """One FMURunner (extracted FMU + instance) shared by a session's tests."""
     from harness.simulation.fmu import FMURunner

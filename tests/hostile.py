@@ -213,6 +213,27 @@ class Fmi3:
 
 # --------------------------------------------------------------------------- isolation
 
+def instance(fmu: dict):
+    """An Fmi2 or Fmi3 instance of the extracted FMU, by its FMI version."""
+    return Fmi2(fmu) if fmu["version"] == 2 else Fmi3(fmu)
+
+
+def get(inst, names):
+    """(status, values) of the named Reals / Float64s, whichever API inst has."""
+    return inst.get_real(names) if isinstance(inst, Fmi2) else inst.get_float64(names)
+
+
+def put(inst, values):
+    """Set {name: value} as Reals / Float64s; the status."""
+    return inst.set_real(values) if isinstance(inst, Fmi2) else inst.set_float64(values)
+
+
+def step(inst, t, h):
+    """One step from t of h; the status (FMI 3.0's other results dropped)."""
+    s = inst.step(t, h)
+    return s if isinstance(inst, Fmi2) else s[0]
+
+
 def _child(queue, fn, args):
     try:
         queue.put(("ok", fn(*args)))

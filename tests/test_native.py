@@ -47,16 +47,6 @@ NPAR = len(fields(physics.Parameters))
 
 
 @pytest.fixture(scope="module")
-def native_fmu(tmp_path_factory) -> Path:
-    """The twin built by the command line, in a fresh process."""
-    out = tmp_path_factory.mktemp("native") / "DiscBrake7DOF-native.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output", str(out)],
-                          capture_output=True, text=True, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
-@pytest.fixture(scope="module")
 def native_runner(native_fmu):
     r = FMURunner(native_fmu)
     yield r

@@ -31,7 +31,8 @@ import pytest
 from discbrake7dof import physics
 from harness.paths import REPO
 from harness.building import native_build
-from hostile import ERROR, OK, Fmi2, Fmi3, NoSanitizers, extract, fuzz, fuzz_driver, isolated, state_layout
+from hostile import ERROR, OK, Fmi3, NoSanitizers, extract, fuzz, fuzz_driver, isolated, state_layout
+from hostile import get as _get, instance as _instance, put as _set, step as _step
 
 REASON = native_build.unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"native twin not buildable: {REASON}")
@@ -72,23 +73,6 @@ def fmu3(tmp_path_factory):
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
 def fmu(request):
     return request.getfixturevalue(f"fmu{request.param}")
-
-
-def _instance(fmu):
-    return Fmi2(fmu) if fmu["version"] == 2 else Fmi3(fmu)
-
-
-def _get(inst, names):
-    return inst.get_real(names) if isinstance(inst, Fmi2) else inst.get_float64(names)
-
-
-def _set(inst, values):
-    return inst.set_real(values) if isinstance(inst, Fmi2) else inst.set_float64(values)
-
-
-def _step(inst, t, h):
-    s = inst.step(t, h)
-    return s if isinstance(inst, Fmi2) else s[0]
 
 
 def _run(inst, n, t0):

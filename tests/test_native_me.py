@@ -37,16 +37,6 @@ SIGNALS = ("y1", "v_y1", "a_y1", "a_x1")
 NX, NZ = 14, 2
 
 
-@pytest.fixture(scope="module")
-def me_fmu(tmp_path_factory) -> Path:
-    """The twin (both interfaces) built by the command line, in a fresh process."""
-    out = tmp_path_factory.mktemp("native_me") / "DiscBrake7DOF-native.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output", str(out)],
-                          capture_output=True, text=True, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
 class _ME(FMUInstance):
     interface = "me"
 
@@ -74,7 +64,7 @@ def _cs_events(case: reference_set.RefCase) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def paper_runs(me_fmu):
+def paper_runs(native_fmu):
     """Per paper case: the ME result on the CS output grid, the ME event times and the CS
     result (fmpy, the same FMU)."""
     from fmpy import simulate_fmu
@@ -83,10 +73,10 @@ def paper_runs(me_fmu):
     for name in PAPER_CASES:
         case = reference_set.CASES_BY_NAME[name]
         sv, T, h = case.start_values(), case.stop_time, case.step_size
-        me = simulate_fmu(str(me_fmu), fmi_type="ModelExchange", solver="CVode",
+        me = simulate_fmu(str(native_fmu), fmi_type="ModelExchange", solver="CVode",
                           relative_tolerance=ME_RELATIVE_TOLERANCE, stop_time=T, output_interval=h,
                           start_values=sv, output=list(SIGNALS), record_events=True)
-        cs = simulate_fmu(str(me_fmu), fmi_type="CoSimulation", stop_time=T, output_interval=h,
+        cs = simulate_fmu(str(native_fmu), fmi_type="CoSimulation", stop_time=T, output_interval=h,
                           start_values=sv, output=list(SIGNALS))
         t = me["time"]
         event_times = t[1:][np.diff(t) == 0.0]  # fmpy records an event as a repeated time
@@ -99,18 +89,18 @@ def nrmse(a, b) -> float:
     return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2)))
 
 
-def test_description_has_both_interfaces_and_validates(me_fmu):
+def test_description_has_both_interfaces_and_validates(native_fmu):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
-    md = read_model_description(str(me_fmu))
+    md = read_model_description(str(native_fmu))
     assert md.coSimulation is not None and md.modelExchange is not None
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier
     assert md.numberOfContinuousStates == NX and md.numberOfEventIndicators == NZ
     q = list(physics.COORDINATES)
     assert [(d.variable.name, d.variable.derivative.name) for d in md.derivatives] == \
         [("v_" + n, n) for n in q] + [("a_" + n, "v_" + n) for n in q]
-    assert validate_fmu(str(me_fmu)) == []
+    assert validate_fmu(str(native_fmu)) == []
 
 
 def test_me_agrees_with_cs_on_the_papers_three_cases(paper_runs):
@@ -158,8 +148,8 @@ def _array(n, values=None):
     return a
 
 
-def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_zero(me_fmu):
-    inst = me_instance(me_fmu)
+def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_zero(native_fmu):
+    inst = me_instance(native_fmu)
     try:
         f = _to_continuous_time(inst)
         Omega, R_E = 15.0 * physics.RPM, physics.DEFAULT.R_E
@@ -188,8 +178,8 @@ def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_z
         inst.close()
 
 
-def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing(me_fmu):
-    inst = me_instance(me_fmu)
+def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing(native_fmu):
+    inst = me_instance(native_fmu)
     try:
         f = inst.fmu
         z, x = _array(NZ), _array(NX)
@@ -228,8 +218,8 @@ def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing
         inst.close()
 
 
-def test_me_functions_refuse_a_co_simulation_instance(me_fmu):
-    cs = FMUInstance(me_fmu, "cs")
+def test_me_functions_refuse_a_co_simulation_instance(native_fmu):
+    cs = FMUInstance(native_fmu, "cs")
     try:
         f = cs.fmu
         f.setupExperiment(startTime=0.0)
@@ -259,28 +249,28 @@ def _without_model_exchange(fmu: Path, out: Path) -> Path:
     return out
 
 
-def test_validate_and_history_run_the_model_exchange_interface(me_fmu, tmp_path):
+def test_validate_and_history_run_the_model_exchange_interface(native_fmu, tmp_path):
     def cli(*args):
         return subprocess.run([sys.executable, "-m", "harness", *args, "--no-progress"],
                               capture_output=True, text=True, cwd=REPO)
 
-    proc = cli("validate", "--interface", "me", "--fmu", str(me_fmu), "--cases", "paper_150rpm_500N",
+    proc = cli("validate", "--interface", "me", "--fmu", str(native_fmu), "--cases", "paper_150rpm_500N",
                "--output-dir", str(tmp_path / "v"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "PASSED: 36 checks in 1 cases" in proc.stdout
-    cs_only = _without_model_exchange(me_fmu, tmp_path / "cs_only.fmu")
+    cs_only = _without_model_exchange(native_fmu, tmp_path / "cs_only.fmu")
     for verb in (["validate", "--cases", "paper_150rpm_500N"], ["history", "--force", "500", "--rpm", "150"]):
         proc = cli(*verb, "--interface", "me", "--fmu", str(cs_only), "--output-dir", str(tmp_path / verb[0]))
         assert proc.returncode == 2, proc.stdout + proc.stderr
         assert "has no FMI 2.0 Model Exchange interface" in proc.stderr
         assert "Traceback" not in proc.stderr
-    proc = cli("history", "--interface", "me", "--fmu", str(me_fmu), "--force", "1000", "--rpm", "150",
+    proc = cli("history", "--interface", "me", "--fmu", str(native_fmu), "--force", "1000", "--rpm", "150",
                "--stop-time", "0.05", "--output-interval", "1e-3", "--output-dir", str(tmp_path / "h"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(me_fmu):
-    inst = me_instance(me_fmu)
+def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(native_fmu):
+    inst = me_instance(native_fmu)
     try:
         f = _to_continuous_time(inst)
         x, dx0, dx = _array(NX), _array(NX), _array(NX)
@@ -309,7 +299,7 @@ def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(me_
         inst.close()
 
 
-def test_a_c_model_exchange_host_runs_the_twin_clean_under_valgrind(me_fmu, tmp_path):
+def test_a_c_model_exchange_host_runs_the_twin_clean_under_valgrind(native_fmu, tmp_path):
     """tests/me_host.c, an ME host of its own (dlopen, fixed-step RK4, events where an indicator
     changes sign over a step, the standard's event iteration), in a bare environment under
     valgrind: the refusals (indicators before initialization, a NaN state, nx 13) are fmi2Error,
@@ -326,8 +316,8 @@ def test_a_c_model_exchange_host_runs_the_twin_clean_under_valgrind(me_fmu, tmp_
     subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-D_POSIX_C_SOURCE=200809L", "-I",
                     str(native_build.fmi_headers()), str(REPO / "tests" / "me_host.c"), "-o", str(host),
                     "-ldl", "-lm"], check=True, capture_output=True, text=True)
-    unzipped = Path(extract(str(me_fmu), unzipdir=str(tmp_path / "fmu")))
-    md = read_model_description(str(me_fmu))
+    unzipped = Path(extract(str(native_fmu), unzipdir=str(tmp_path / "fmu")))
+    md = read_model_description(str(native_fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     F, Omega, T = 1000.0, 15.0 * physics.RPM, 0.1
     lib = unzipped / "binaries" / "linux64" / f"{md.modelExchange.modelIdentifier}.so"

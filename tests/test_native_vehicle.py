@@ -57,9 +57,9 @@ def native_vehicle_fmu(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def native_brake(tmp_path_factory) -> Path:
-    return native_build.build_native(tmp_path_factory.mktemp("native_brake") / "DiscBrake7DOF-native.fmu",
-                                     windows=False)
+def native_brake(native_fmu) -> Path:
+    """The session's native twin (tests/conftest.py)."""
+    return native_fmu
 
 
 # --------------------------------------------------------------------------- the interface

@@ -30,7 +30,8 @@ from pathlib import Path
 import pytest
 
 from harness.building import native_build, native_vehicle
-from hostile import ERROR, OK, Fmi2, Fmi3, NoSanitizers, extract, fuzz, fuzz_driver, isolated
+from hostile import ERROR, OK, Fmi2, NoSanitizers, extract, fuzz, fuzz_driver, isolated
+from hostile import get as _get, instance as _inst, put as _set, step as _step
 
 REASON = native_build.unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"native vehicle not buildable: {REASON}")
@@ -69,23 +70,6 @@ def vehicle(request) -> dict:
 
 def _api(fmu) -> str:
     return f"fmi{fmu['version']}"
-
-
-def _inst(fmu):
-    return Fmi2(fmu) if fmu["version"] == 2 else Fmi3(fmu)
-
-
-def _get(inst, names):
-    return inst.get_real(names) if isinstance(inst, Fmi2) else inst.get_float64(names)
-
-
-def _set(inst, values):
-    return inst.set_real(values) if isinstance(inst, Fmi2) else inst.set_float64(values)
-
-
-def _step(inst, t, h):
-    s = inst.step(t, h)
-    return s if isinstance(inst, Fmi2) else s[0]
 
 
 def _enter(inst, t0=0.0):

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pytest
 
-from harness.building import native_build
 from harness.simulation import tool_log
 from harness.paths import REPO
 
@@ -52,9 +51,9 @@ def test_tool_output_restores_the_streams_after_an_error(tmp_path, capfd):
 
 
 @pytest.fixture(scope="module")
-def native_brake(tmp_path_factory) -> Path:
-    return native_build.build_native(tmp_path_factory.mktemp("native_brake") / "DiscBrake7DOF-native.fmu",
-                                     windows=False)
+def native_brake(native_fmu) -> Path:
+    """The session's native twin (tests/conftest.py)."""
+    return native_fmu
 
 
 def test_a_native_brake_picks_the_native_vehicle_unless_told_otherwise(native_brake, fmu_path):

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,18 +26,6 @@ from harness.analysis import boundary as B
 from harness.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def native_fmu(tmp_path_factory) -> Path:
-    """The native twin built by the command line, in a fresh process (no compiler: skip)."""
-    out = tmp_path_factory.mktemp("native") / "DiscBrake7DOF-native.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--output",
-                           str(out)], capture_output=True, text=True, cwd=REPO)
-    if proc.returncode == 2:
-        pytest.skip(proc.stderr.strip())
-    assert proc.returncode == 0, proc.stderr
-    return out
 
 
 BRAKES = {"paper": DEFAULT, "delta 0.6": dataclasses.replace(DEFAULT, delta=0.6),
