@@ -34,7 +34,8 @@ import pytest
 from discbrake7dof import physics, stability, stepper
 from refusals import check_refusals, instance as _instance, refused as _refused
 from harness.paths import REFERENCE_DIR, REPO
-from harness.simulation import importers, native_build
+from harness.building import native_build
+from harness.simulation import importers
 from harness.simulation.fmu import FMURunner
 from harness.validation import reference_set
 

@@ -29,7 +29,8 @@ import pytest
 
 from discbrake7dof import physics
 from harness.paths import REPO
-from harness.simulation import importers, native_build, wine
+from harness.building import native_build
+from harness.simulation import importers, wine
 
 NATIVE = native_build.unavailable_reason()
 MINGW = None if native_build.cross_compiler() else f"no {native_build.MINGW} on PATH"
