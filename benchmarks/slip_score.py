@@ -1,6 +1,6 @@
 """Slip score of the modules outside the mutated core: plant one-line slips, run their tests.
 
-    python benchmarks/slip_score.py [--only NAME ...] [--list]
+    python benchmarks/slip_score.py [--only NAME ...] [--native] [--list]
 
 The physics core is mutation-tested with mutmut (benchmarks/mutation_score.py, docs/mutation.md).
 The modules around it (the FMI adapter, validate, calibration, uncertainty, braking, the time-
@@ -129,6 +129,133 @@ SLIPS = [
 ]
 
 
+# --------------------------------------------------------------------------- the native C
+# issue 24 s.5: one-line slips in the native twin's C (fmu_src/native/: the model, the instance,
+# the live eigenvalues, the shared FMI plumbing nat_fmi.h and FMI 2.0 layer nat_fmi2.c, the
+# quarter vehicle) and in what the generator and the build write into it; each run builds the
+# twin from the slipped copy. No slip in the FMI 3.0 layer (fmi3_cs.c) yet.
+_N = "tests/test_native.py::"
+_ASYM = _N + "test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake"
+_RAND = _N + "test_twin_agrees_with_pythonfmu_at_random_operating_points"
+_REF = _N + "test_twin_agrees_with_pythonfmu_on_every_reference_case"
+_REFUSED = _N + "test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it[native]"
+_UNCHANGED = _N + "test_twins_refusals_change_nothing"
+_ROLLBACK = _N + "test_twin_rollback_and_serialized_state_repeat_a_run_bit_for_bit"
+_LIVE = _N + "test_live_stability_agrees_with_stability_py"
+_GEN = _N + "test_generated_equations_agree_with_physics_at_random_brakes"
+_EVENTS = _N + "test_stick_slip_event_times_agree_with_stepper"
+_HOST = "tests/test_native_hostile.py::"
+_H2 = "[fmi2]"
+_VEH = "tests/test_native_vehicle.py::"
+_VEHH = "tests/test_native_vehicle_hostile.py::"
+_INST, _MODEL, _STAB = "fmu_src/native/dbk_instance.c", "fmu_src/native/dbk_model.c", "fmu_src/native/dbk_stability.c"
+_FMI, _FMI2, _QV = "fmu_src/native/nat_fmi.h", "fmu_src/native/nat_fmi2.c", "fmu_src/native/vehicle/fmi2_cs.c"
+_CODEGEN, _BUILD = "harness/building/native_codegen.py", "harness/building/native_build.py"
+
+NATIVE_SLIPS = [
+    # the brake twin's instance: outputs, live eigenvalues, FMU state
+    ("C: brake_torque from lining 1's friction twice", _INST,
+     "gen_brake_torque(&c->model.p, row[21], row[22], &torque);",
+     "gen_brake_torque(&c->model.p, row[21], row[21], &torque);", [_ASYM]),
+    ("C: stuck2 from lining 1's mode", _INST,
+     "c->ints[DBK_VR_STUCK2] = c->model.modes[1] == DBK_STICK",
+     "c->ints[DBK_VR_STUCK2] = c->model.modes[0] == DBK_STICK", [_ASYM, _REF]),
+    ("C: live eigenvalues not recomputed when only the disc speed changes", _INST,
+     "if (!c->have_stab || c->stab_F != F || c->stab_Omega != Omega) {",
+     "if (!c->have_stab || c->stab_F != F) {", [_ASYM]),
+    ("C: a non-finite output published with OK", _INST,
+     "    if (z0 + z1 + z2 != 0.0) return -1;", "",
+     [_HOST + "test_a_read_or_a_step_that_would_give_a_non_finite_number_is_an_error" + _H2]),
+    ("C: an input set between steps leaves the outputs stale", _INST,
+     "        if (dbk_vars[vr[i]].causality == 'i') in->core.dirty = 1;", "", [_ASYM, _UNCHANGED]),
+    # the brake twin's model
+    ("C: mu2 reports lining 1's coefficient", _MODEL,
+     "mu2 = fabs(rep[4]) / F;", "mu2 = fabs(rep[3]) / F;", [_ASYM]),
+    ("C: xc and xd swapped in the output row", _MODEL,
+     "y[0], y[1], y[2], x[0], x[1], x[2], x[3],", "y[0], y[1], y[2], x[0], x[1], x[3], x[2],", [_ASYM]),
+    ("C: mu2 of a released brake from lining 1's speed", _MODEL,
+     "gen_stribeck_mu(&m->p, Omega - m->y[4] / m->p.R_E, &mu2);",
+     "gen_stribeck_mu(&m->p, Omega - m->y[3] / m->p.R_E, &mu2);", [_ASYM, _RAND]),
+    ("C: lining modes not refreshed for a read after an input change", _MODEL,
+     "if (!m->have_last || F != m->last_F || Omega != m->last_Omega) dbk_refresh_modes(m, F, Omega);",
+     "if (!m->have_last) dbk_refresh_modes(m, F, Omega);", [_ASYM, _REF]),
+    ("C: a sticking lining not put at the disc speed", _MODEL,
+     "            m->modes[i] = DBK_STICK;\n            y[3 + i] = V;",
+     "            m->modes[i] = DBK_STICK;", [_EVENTS, _REF]),
+    ("C: the step bound ten times too high", _MODEL,
+     "if (!(n_sub <= DBK_MAX_SUBSTEPS)) return -1;", "if (!(n_sub <= 10.0 * DBK_MAX_SUBSTEPS)) return -1;",
+     [_HOST + "test_one_dostep_has_a_bounded_work_and_a_longer_step_is_refused_changing_nothing" + _H2]),
+    ("C: a parameter that must be > 0 accepts 0", _MODEL,
+     "if (positive[i] ? !(v > 0.0) : !(v >= 0.0)) {", "if (!(v >= 0.0)) {", [_REFUSED]),
+    ("C: max_step up to twice the RK4 stability limit accepted", _MODEL,
+     "    if (max_step > limit) {", "    if (max_step > 2.0 * limit) {", [_REFUSED]),
+    ("C: a non-finite state after a step kept", _MODEL,
+     "    if (check - check != 0.0) {", "    if (0) {",
+     [_HOST + "test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed" + _H2]),
+    # the live eigenvalues
+    ("C: growth below ZERO_TOL counted unstable", _STAB,
+     "if (wr[i] > DBK_ZERO_TOL) count++;", "if (wr[i] > 0.0) count++;", [_LIVE, _ASYM]),
+    ("C: unstable_frequency in rad/s", _STAB,
+     "fabs(wi[top]) / (2.0 * 3.141592653589793)", "fabs(wi[top])", [_LIVE]),
+    ("C: a stuck brake's eigenvalues with the linings free", _STAB,
+     "int stuck = Omega == 0.0 && F > 0.0;", "int stuck = 0;", [_LIVE]),
+    # the shared FMI plumbing (nat_fmi.h) and FMI 2.0 layer (nat_fmi2.c)
+    ("C: value reference n_vars accepted", _FMI,
+     "if (vr[i] >= n_vars) NAT_FAIL(", "if (vr[i] > n_vars) NAT_FAIL(", [_UNCHANGED]),
+    ("C: a variable set after terminate", _FMI,
+     '    if (phase == NAT_TERMINATED) return "cannot be set after fmi2Terminate";\n', "", [_UNCHANGED]),
+    ("C: exit of initialization without its enter", _FMI,
+     "    if (phase != NAT_INIT) NAT_FAIL(h, \"%s called in %s\", what, nat_phase_name[phase]);",
+     "    if (phase != NAT_INIT && phase != NAT_INSTANTIATED) NAT_FAIL(h, \"%s called in %s\", what, nat_phase_name[phase]);",
+     [_VEHH + "test_exit_of_initialization_mode_needs_its_enter"]),
+    ("C: a communication point off by 1e-4 relative accepted", _FMI,
+     "#define NAT_TIME_TOL 1e-9", "#define NAT_TIME_TOL 1e-4",
+     [_HOST + "test_a_communication_point_that_is_not_the_fmus_time_is_refused_changing_nothing" + _H2]),
+    ("C: an FMU state restores the model, not the instance", _FMI2,
+     "    in->core = ((const NAT_SAVED *)state)->core;",
+     "    in->core.model = ((const NAT_SAVED *)state)->core.model;", [_ROLLBACK, _ASYM]),
+    ("C: reset keeps the instance", _FMI2,
+     "fmi2Status fmi2Reset(fmi2Component c) {\n    NAT_IN(c);\n    nat_model_load_starts(&in->core);",
+     "fmi2Status fmi2Reset(fmi2Component c) {\n    NAT_IN(c);",
+     [_HOST + "test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed" + _H2]),
+    ("C: the start time ignored", _FMI2,
+     "    in->core.t_start = startTime;\n", "",
+     [_HOST + "test_a_communication_point_that_is_not_the_fmus_time_is_refused_changing_nothing" + _H2]),
+    ("C: another build's GUID instantiated", _FMI2,
+     "if (!fmuGUID || strcmp(fmuGUID, NAT_GUID) != 0) {", "if (!fmuGUID) {", [_ROLLBACK]),
+    # the quarter vehicle
+    ("C vehicle: the stop's last distance counted twice", _QV,
+     "m->distance += 0.5 * omega0 * r * t_stop;", "m->distance += omega0 * r * t_stop;",
+     [_VEH + "test_c_equations_agree_with_quarter_vehicle_py"]),
+    ("C vehicle: the line pressure without lag stale until the next step", _QV,
+     "return m->tau_hydraulic == 0.0 ? fmax(driver_pressure, 0.0) : m->pressure;", "return m->pressure;",
+     [_VEH + "test_c_equations_agree_with_quarter_vehicle_py"]),
+    ("C vehicle: a non-finite output published with OK", _QV,
+     "    if (!nat_all_finite(row, 6)) return -1;\n", "",
+     [_VEHH + "test_a_step_to_a_non_finite_tyre_force_is_an_error_and_the_error_state_holds"]),
+    ("C vehicle: a zero step accepted", _FMI,
+     "if (!(0.0 < step && step < INFINITY))", "if (!(0.0 <= step && step < INFINITY))",
+     [_VEH + "test_bad_input_is_refused_as_the_pythonfmu_vehicle_refuses_it[native]"]),
+    # what the generator and the build write
+    ("gen: a constant minus a number emitted reversed", _CODEGEN,
+     'def __rsub__(self, o): return self._op(o, "-", self)', 'def __rsub__(self, o): return self._op(self, "-", o)',
+     [_GEN]),
+    ("gen: the RK4 table with the linings' modes swapped", _CODEGEN,
+     'rows = [f"gen_{kind}_{e}{a}{b}" for e in "ep"', 'rows = [f"gen_{kind}_{e}{b}{a}" for e in "ep"',
+     [_EVENTS, _REF]),
+    ("build: every parameter may be 0", _BUILD,
+     '", ".join(map(str, positive)) + "};")', '", ".join("0" for _ in positive) + "};")', [_REFUSED]),
+    ("build: unstable_frequency of a stable brake reported", _BUILD,
+     "only_unstable = 1 if stable[2] == 0.0 else 0", "only_unstable = 0",
+     [_LIVE, _N + "test_live_stability_rules_are_read_from_stability_py"]),
+    ("build: a baked setting ignored", _BUILD,
+     "values.update({n: baked.get(n, s[2]) for n, s in interface.SETTINGS.items()})",
+     "values.update({n: s[2] for n, s in interface.SETTINGS.items()})",
+     [_N + "test_baked_parameter_set_becomes_the_twins_start_values"]),
+]
+SLIPS += NATIVE_SLIPS
+
+
 def _copy(dest: Path) -> None:
     ignore = shutil.ignore_patterns(".venv", ".git", "__pycache__", "*.pyc", "build", "mutants",
                                     "artifacts")
@@ -140,8 +267,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="*", default=None, help="run the slips whose name contains one of these")
     ap.add_argument("--list", action="store_true", help="list the slips and exit")
+    ap.add_argument("--native", action="store_true", help="only the slips in the native C (issue 24 s.5)")
     args = ap.parse_args(argv)
-    slips = [s for s in SLIPS if not args.only or any(o in s[0] for o in args.only)]
+    slips = [s for s in (NATIVE_SLIPS if args.native else SLIPS)
+             if not args.only or any(o in s[0] for o in args.only)]
     if args.list:
         for name, f, *_ in slips:
             print(f"{name:50s} {f}")
