@@ -409,7 +409,11 @@ BAD_SETS = [("brake_pressure", math.nan, "input brake_pressure must be finite, g
 BAD_PARAMETERS = [("m1", -1.0, "invalid parameter: parameter m1 must be > 0, got -1.0"),
                   ("k2", -5.0, "invalid parameter: parameter k2 must be >= 0, got -5.0"),
                   ("max_step", 1e-9, "max_step = 1e-09 s is below 1e-07 s"),
-                  ("max_step", 1e-2, "is beyond the RK4 stability limit")]
+                  ("max_step", 1e-2, "is beyond the RK4 stability limit"),
+                  # at the edges of the rules: a > 0 parameter at 0, max_step just past the limit
+                  ("A_piston", 0.0, "invalid parameter: parameter A_piston must be > 0, got 0.0"),
+                  ("max_step", 1.05 * stepper.rk4_step_limit(physics.DEFAULT),
+                   "is beyond the RK4 stability limit")]
 BAD_STEPS = [0.0, -1e-4, math.inf, math.nan]
 
 
@@ -463,9 +467,12 @@ def test_twins_refusals_change_nothing(native_fmu):
         assert "fixed parameter" in _refused(inst, f.setReal, [vr["k2"]], [1e5])
         assert "not of type Real" in _refused(inst, f.getReal, [vr["stuck1"]])
         assert "called in step mode" in _refused(inst, f.enterInitializationMode)
+        n_vars = len(vr)  # one past the last value reference
+        assert f"no variable with valueReference={n_vars}" in _refused(inst, f.getReal, [n_vars])
     assert _run(f, vr, 400, refuse) == want
     f.terminate()
     assert "called in terminated" in _refused(inst, f.doStep, 0.04, 1e-4)
+    assert "cannot be set after fmi2Terminate" in _refused(inst, f.setReal, [vr["brake_pressure"]], [1.0])
     inst.close(terminate=False)
 
 
@@ -776,20 +783,28 @@ def _every_output(inst):
     return reals, ints
 
 
+def _outputs(f, vr, rows):
+    reals, ints = rows["names"]
+    return f.getReal([vr[n] for n in reals]) + [float(x) for x in f.getInteger([vr[n] for n in ints])]
+
+
+#: the input changes of _schedule: step -> (input, factor of its start value)
+_CHANGES = {150: ("brake_pressure", 1.6), 260: ("disc_speed", 0.25), 380: ("brake_pressure", 0.7),
+            450: ("brake_pressure", 0.0)}
+
+
 def _schedule(f, vr, sv, k0, k1, rows):
     """Steps k0..k1-1 of 1e-4 s with the inputs changed between steps (pressure up at 150, the
-    disc slowed at 260, pressure down at 380); every output recorded after each step."""
-    reals, ints = rows["names"]
+    disc slowed at 260, pressure down at 380, the brake released at 450); every output recorded
+    after each step, and at each change also read before the next step (the outputs at the new
+    inputs and the state of the step before)."""
     for k in range(k0, k1):
-        if k == 150:
-            f.setReal([vr["brake_pressure"]], [1.6 * sv["brake_pressure"]])
-        if k == 260:
-            f.setReal([vr["disc_speed"]], [0.25 * sv["disc_speed"]])
-        if k == 380:
-            f.setReal([vr["brake_pressure"]], [0.7 * sv["brake_pressure"]])
+        if k in _CHANGES:
+            name, factor = _CHANGES[k]
+            f.setReal([vr[name]], [factor * sv[name]])
+            rows.setdefault(("before", k), []).append(_outputs(f, vr, rows))
         f.doStep(k * 1e-4, 1e-4)
-        rows.setdefault(k, []).append(
-            f.getReal([vr[n] for n in reals]) + [float(x) for x in f.getInteger([vr[n] for n in ints])])
+        rows.setdefault(k, []).append(_outputs(f, vr, rows))
 
 
 def _asymmetric_run(path):
@@ -808,6 +823,7 @@ def _asymmetric_run(path):
     state = f.getFMUstate()            # restored after the inputs changed twice
     _schedule(f, vr, sv, 300, 500, rows)
     f.setFMUstate(state)
+    rows["restored"] = _outputs(f, vr, rows)  # the state's outputs, before any input is set
     f.setReal([vr["brake_pressure"], vr["disc_speed"]],
               [1.6 * sv["brake_pressure"], 0.25 * sv["disc_speed"]])  # the inputs at step 300
     _schedule(f, vr, sv, 300, 500, rows)
@@ -818,16 +834,22 @@ def _asymmetric_run(path):
 
 def test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake(native_fmu, fmu_path):
     """Every output (not only the accelerations) of both builds on an asymmetric brake, with the
-    inputs changed between steps and an FMU state restored: the twin equals the pythonfmu FMU
-    to 1e-9 of each output's scale, and a restored state repeats its own run bit for bit."""
+    inputs changed between steps (read before the next step too) and an FMU state restored: the
+    twin equals the pythonfmu FMU to 1e-9 of each output's scale, a restored state gives the
+    outputs it was saved with and repeats its own run bit for bit."""
     a, b = _asymmetric_run(native_fmu), _asymmetric_run(fmu_path)
     names = a["names"][0] + a["names"][1]
     assert b["names"] == a["names"] and {"xc", "xd", "mu1", "mu2", "Ff1", "Ff2", "brake_torque",
                                          "growth_rate", "n_unstable", "stuck1", "stuck2"} <= set(names)
     for k in range(300, 500):
         assert a[k][0] == a[k][1] and b[k][0] == b[k][1], k  # the restored state: bit for bit
-    A = np.array([a[k][0] for k in range(500)])
-    B = np.array([b[k][0] for k in range(500)])
+    assert a["restored"] == a[299][0] and b["restored"] == b[299][0]  # the whole instance restored
+    # after each input change, and before the next step, too (the outputs at the new inputs)
+    keys = list(range(500)) + [("before", k) for k in sorted(_CHANGES)]
+    assert [a[k][-1] for k in keys if isinstance(k, tuple) and k[1] >= 300] == \
+        [a[k][0] for k in keys if isinstance(k, tuple) and k[1] >= 300]
+    A = np.array([a[k][0] for k in keys])
+    B = np.array([b[k][0] for k in keys])
     scale = np.maximum(np.max(np.abs(B), axis=0), 1e-300)
     err = np.max(np.abs(A - B), axis=0) / scale
     worst = {n: float(e) for n, e in zip(names, err) if e > 1e-9}
@@ -835,6 +857,7 @@ def test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake(n
     col = {n: i for i, n in enumerate(names)}
     # the brake is asymmetric in every output that could hide a slip
     assert np.max(np.abs(B[:, col["mu1"]] - B[:, col["mu2"]])) > 1e-6
+    assert np.max(np.abs(B[450:500, col["mu1"]] - B[450:500, col["mu2"]])) > 1e-6  # released: F = 0
     assert np.max(np.abs(B[:, col["Ff1"]] - B[:, col["Ff2"]])) > 1e-3
     assert np.max(np.abs(B[:, col["xc"]] - B[:, col["xd"]])) > 1e-9
     assert len(np.unique(B[:, col["growth_rate"]])) > 2  # the live eigenvalues follow the inputs

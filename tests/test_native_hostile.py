@@ -366,6 +366,21 @@ def test_a_communication_point_that_is_not_the_fmus_time_is_refused_changing_not
     assert "currentCommunicationPoint 123.0 s is not the FMU's time 2.0 s" in errors
 
 
+def test_an_instance_for_another_builds_guid_is_refused(fmu2):
+    """fmi2Instantiate with the GUID of another build (another modelDescription) gives no
+    instance: its variables may not be this build's."""
+    def scenario():
+        token = fmu2["token"]
+        other = token[0] + ("1" if token[1] == "0" else "0") + token[2:]
+        try:
+            Fmi2({**fmu2, "token": other})
+        except AssertionError:  # Fmi2 asserts that an instance was made
+            return "refused"
+        return "instantiated"
+    assert isolated(scenario) == "refused"
+    assert isolated(lambda: _instance(fmu2).start(0.0, START)) == OK
+
+
 def test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed(fmu):
     """A line pressure of 1e308 Pa (finite, accepted) makes the state overflow in the first step:
     an error of the model. Then doStep and set are refused, even with the pressure put back

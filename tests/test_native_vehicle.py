@@ -206,6 +206,28 @@ def test_c_equations_agree_with_quarter_vehicle_py(case, native_vehicle_fmu, veh
             assert gap <= 1e-12, (case, name, col, gap)
 
 
+def test_outputs_read_after_an_input_change_are_the_pythonfmu_vehicles(native_vehicle_fmu, vehicle_fmu):
+    """Every output read after the inputs changed and before the next step, in both builds: the
+    line pressure of a vehicle without hydraulic lag is the driver's at once."""
+    def run(path):
+        inst = instance(path)
+        f, vr = inst.fmu, inst.vr
+        f.setupExperiment(startTime=0.0)
+        f.setReal([vr["tau_hydraulic"]], [0.0])
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        rows = []
+        for k in range(20):
+            f.setReal([vr["brake_torque"], vr["driver_pressure"]], [_torque(k * 1e-3), 1e5 * (k + 1)])
+            rows.append(list(f.getReal([vr[n] for n in REAL_OUTPUTS])))
+            f.doStep(k * 1e-3, 1e-3)
+        inst.close()
+        return np.array(rows)
+    c, ref = run(native_vehicle_fmu), run(vehicle_fmu)
+    assert list(c[:, REAL_OUTPUTS.index("brake_pressure")]) == [1e5 * (k + 1) for k in range(20)]
+    assert np.allclose(c, ref, rtol=1e-12, atol=0.0)
+
+
 # --------------------------------------------------------------------------- refusals, state
 
 BAD_SETS = [("brake_torque", math.nan, "input brake_torque must be finite, got nan"),
