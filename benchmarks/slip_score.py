@@ -164,7 +164,7 @@ NATIVE_SLIPS = [
      "if (!c->have_stab || c->stab_F != F || c->stab_Omega != Omega) {",
      "if (!c->have_stab || c->stab_F != F) {", [_ASYM]),
     ("C: a non-finite output published with OK", _INST,
-     "    if (z0 + z1 + z2 != 0.0) return -1;", "",
+     "    if (z0 + z1 + z2 != 0.0) return -1;", "    (void)(z0 + z1 + z2);",
      [_HOST + "test_a_read_or_a_step_that_would_give_a_non_finite_number_is_an_error" + _H2]),
     ("C: an input set between steps leaves the outputs stale", _INST,
      "        if (dbk_vars[vr[i]].causality == 'i') in->core.dirty = 1;", "", [_ASYM, _UNCHANGED]),
@@ -180,8 +180,7 @@ NATIVE_SLIPS = [
      "if (!m->have_last || F != m->last_F || Omega != m->last_Omega) dbk_refresh_modes(m, F, Omega);",
      "if (!m->have_last) dbk_refresh_modes(m, F, Omega);", [_ASYM, _REF]),
     ("C: a sticking lining not put at the disc speed", _MODEL,
-     "            m->modes[i] = DBK_STICK;\n            y[3 + i] = V;",
-     "            m->modes[i] = DBK_STICK;", [_EVENTS, _REF]),
+     "            y[3 + i] = V;", "            (void)V;", [_EVENTS, _REF]),
     ("C: the step bound ten times too high", _MODEL,
      "if (!(n_sub <= DBK_MAX_SUBSTEPS)) return -1;", "if (!(n_sub <= 10.0 * DBK_MAX_SUBSTEPS)) return -1;",
      [_HOST + "test_one_dostep_has_a_bounded_work_and_a_longer_step_is_refused_changing_nothing" + _H2]),
@@ -190,7 +189,7 @@ NATIVE_SLIPS = [
     ("C: max_step up to twice the RK4 stability limit accepted", _MODEL,
      "    if (max_step > limit) {", "    if (max_step > 2.0 * limit) {", [_REFUSED]),
     ("C: a non-finite state after a step kept", _MODEL,
-     "    if (check - check != 0.0) {", "    if (0) {",
+     "    if (check - check != 0.0) {", "    if (0 && check - check != 0.0) {",
      [_HOST + "test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed" + _H2]),
     # the live eigenvalues
     ("C: growth below ZERO_TOL counted unstable", _STAB,
@@ -216,19 +215,21 @@ NATIVE_SLIPS = [
      "    in->core.model = ((const NAT_SAVED *)state)->core.model;", [_ROLLBACK, _ASYM]),
     ("C: reset keeps the instance", _FMI2,
      "fmi2Status fmi2Reset(fmi2Component c) {\n    NAT_IN(c);\n    nat_model_load_starts(&in->core);",
-     "fmi2Status fmi2Reset(fmi2Component c) {\n    NAT_IN(c);",
+     "fmi2Status fmi2Reset(fmi2Component c) {\n    NAT_IN(c);\n    (void)in;",
      [_HOST + "test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed" + _H2]),
     ("C: the start time ignored", _FMI2,
      "    in->core.t_start = startTime;\n", "",
      [_HOST + "test_a_communication_point_that_is_not_the_fmus_time_is_refused_changing_nothing" + _H2]),
     ("C: another build's GUID instantiated", _FMI2,
-     "if (!fmuGUID || strcmp(fmuGUID, NAT_GUID) != 0) {", "if (!fmuGUID) {", [_ROLLBACK]),
+     "if (!fmuGUID || strcmp(fmuGUID, NAT_GUID) != 0) {", "if (!fmuGUID) {",
+     [_ROLLBACK, _HOST + "test_an_instance_for_another_builds_guid_is_refused"]),
     # the quarter vehicle
     ("C vehicle: the stop's last distance counted twice", _QV,
      "m->distance += 0.5 * omega0 * r * t_stop;", "m->distance += omega0 * r * t_stop;",
      [_VEH + "test_c_equations_agree_with_quarter_vehicle_py"]),
     ("C vehicle: the line pressure without lag stale until the next step", _QV,
-     "return m->tau_hydraulic == 0.0 ? fmax(driver_pressure, 0.0) : m->pressure;", "return m->pressure;",
+     "return m->tau_hydraulic == 0.0 ? fmax(driver_pressure, 0.0) : m->pressure;",
+     "(void)driver_pressure; return m->pressure;",
      [_VEH + "test_c_equations_agree_with_quarter_vehicle_py"]),
     ("C vehicle: a non-finite output published with OK", _QV,
      "    if (!nat_all_finite(row, 6)) return -1;\n", "",
@@ -275,7 +276,7 @@ def main(argv=None) -> int:
         for name, f, *_ in slips:
             print(f"{name:50s} {f}")
         return 0
-    killed = 0
+    killed = stillborn = 0
     with tempfile.TemporaryDirectory(prefix="slip_score_") as tmp:
         copy = Path(tmp) / "tree"
         _copy(copy)
@@ -294,15 +295,23 @@ def main(argv=None) -> int:
                                     *tests], cwd=copy, env=env, capture_output=True, text=True,
                                    timeout=900)
                 dead = r.returncode not in (0, 5)
+                # a C slip the compiler refuses (-Werror) was killed by no test: not counted
+                unborn = dead and "failed:\n" in r.stdout and "-Werror" in r.stdout and "error:" in r.stdout
             except subprocess.TimeoutExpired:
-                dead = True
+                dead, unborn = True, False
             finally:
                 path.write_text(original)
+            if unborn:
+                stillborn += 1
+                print(f"STILLBORN {name} ({rel}): does not compile, fix the slip", flush=True)
+                continue
             killed += dead
             print(f"{'killed  ' if dead else 'SURVIVED'} {name} ({rel}, {time.perf_counter() - t0:.0f} s)",
                   flush=True)
-    print(f"slip score: {killed} of {len(slips)} killed ({100.0 * killed / max(1, len(slips)):.0f} %)")
-    return 0 if killed == len(slips) else 1
+    n = len(slips) - stillborn
+    print(f"slip score: {killed} of {n} killed ({100.0 * killed / max(1, n):.0f} %)"
+          + (f", {stillborn} did not compile" if stillborn else ""))
+    return 0 if killed == n and not stillborn else 1
 
 
 if __name__ == "__main__":

@@ -162,7 +162,7 @@ def test_library_needs_only_libc_and_libm(native_fmu, tmp_path):
 def test_baked_parameter_set_becomes_the_twins_start_values(tmp_path):
     from harness.parameter_sets import write_ssv
 
-    ssv = write_ssv({"m1": 0.41, "k2": 8.1e5}, tmp_path / "mine.ssv")
+    ssv = write_ssv({"m1": 0.41, "k2": 8.1e5, "max_step": 5e-5}, tmp_path / "mine.ssv")
     out = tmp_path / "mine-native.fmu"
     proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--parameters",
                            str(ssv), "--output", str(out)], capture_output=True, text=True, cwd=REPO)
@@ -170,11 +170,11 @@ def test_baked_parameter_set_becomes_the_twins_start_values(tmp_path):
     from fmpy import read_model_description
 
     start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
-    assert float(start["m1"]) == 0.41 and float(start["k2"]) == 8.1e5
+    assert float(start["m1"]) == 0.41 and float(start["k2"]) == 8.1e5 and float(start["max_step"]) == 5e-5
     with FMURunner(out) as r:
         res = r.run(operating_point_start_values(800.0, 100.0, physics.DEFAULT), stop_time=0.05,
                     output_interval=1e-3, outputs=["a_y1"])
-    integ = stepper.StickSlipIntegrator(physics.DEFAULT.with_values(m1=0.41, k2=8.1e5), 1e-4)
+    integ = stepper.StickSlipIntegrator(physics.DEFAULT.with_values(m1=0.41, k2=8.1e5), 5e-5)
     F, W = 800.0, 100.0 * physics.RPM
     for _ in range(50):
         row = integ.advance_outputs(1e-3, F, W)
@@ -391,6 +391,15 @@ def test_live_stability_agrees_with_stability_py(lib):
         assert n.value == want[0], (F, W, p)
         assert abs(g.value - want[1]) <= 1e-7 * max(1.0, abs(want[1]))
         assert abs(f.value - want[2]) <= 1e-9 * max(1.0, want[2])
+    # an undamped brake, released: its eigenvalues lie on the imaginary axis, their real parts
+    # rounding noise within ZERO_TOL; none is unstable (issue 24 s.5: the threshold was not tested)
+    undamped = physics.DEFAULT.with_values(**{f"c{i}": 0.0 for i in range(1, 7)})
+    for W in (0.0, 10.0, -3.0):
+        n, g, f = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
+        assert lib.dbk_api_live(cpar(undamped), ctypes.c_double(0.0), ctypes.c_double(W), ctypes.byref(n),
+                                ctypes.byref(g), ctypes.byref(f)) == 0
+        assert abs(g.value) <= stability.ZERO_TOL
+        assert (n.value, f.value) == (0, 0.0) == stability.live_outputs(0.0, W, undamped)[::2]
 
 
 def test_discbrake_validate_passes_the_twin(native_fmu, tmp_path):

@@ -192,8 +192,8 @@ def test_a_parameter_set_after_initialization_is_refused_and_the_model_keeps_its
 
 # --------------------------------------------------------------------------- non-finite results
 
-def _huge_torque(fmu):
-    inst = _started(fmu)
+def _huge_torque(fmu, reals=None):
+    inst = _started(fmu, reals)
     before = _run(inst, 5)
     s_set = inst.set_real({"brake_torque": -1e308})
     s = inst.step(5 * H, H)
@@ -204,11 +204,16 @@ def _huge_torque(fmu):
     return s_set, s, inst.errors(), before[-1], s_get, after, s_again, s_set_again, inst.start()
 
 
-def test_a_step_to_a_non_finite_tyre_force_is_an_error_and_the_error_state_holds(vehicle):
-    s_set, s, errors, last, s_get, after, s_again, s_set_again, s_restart = isolated(_huge_torque, vehicle)
+@pytest.mark.parametrize("reals", [None, {"mu_road": 0.0}], ids=["road", "no adhesion"])
+def test_a_step_to_a_non_finite_tyre_force_is_an_error_and_the_error_state_holds(vehicle, reals):
+    """Also on a road without adhesion (mu_road = 0), where adhesion_utilization is inf by
+    definition and only the tyre force itself shows the overflow (issue 24 s.5)."""
+    s_set, s, errors, last, s_get, after, s_again, s_set_again, s_restart = isolated(_huge_torque, vehicle,
+                                                                                     reals)
     assert s_set == OK  # a finite input
     assert s == ERROR and "not all finite" in errors
-    assert s_get == OK and all(math.isfinite(x) for x in after) and after == last  # the values before
+    finite = [x for n, x in zip(OUTPUTS, after) if reals is None or n != "adhesion_utilization"]
+    assert s_get == OK and all(map(math.isfinite, finite)) and after == last  # the values before
     assert s_again == ERROR and s_set_again == ERROR  # the error state: reset or an FMU state first
     assert "fmi2DoStep called in the error state" in errors
     assert s_restart == OK  # usable after fmi2Reset
