@@ -870,3 +870,32 @@ def test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake(n
     assert np.max(np.abs(B[:, col["Ff1"]] - B[:, col["Ff2"]])) > 1e-3
     assert np.max(np.abs(B[:, col["xc"]] - B[:, col["xd"]])) > 1e-9
     assert len(np.unique(B[:, col["growth_rate"]])) > 2  # the live eigenvalues follow the inputs
+
+
+def _stuck_then_faster(path):
+    """Every output after each of 10 steps at 500 N, 15 rpm (a lining sticks), then read again
+    after the disc speed went up to 40 rpm, before the next step."""
+    inst = _instance(path)
+    f, vr = _started(inst, F=500.0, rpm=15.0)
+    rows = {"names": _every_output(inst)}
+    out = []
+    for k in range(10):
+        f.doStep(k * 1e-4, 1e-4)
+        out.append(_outputs(f, vr, rows))
+    f.setReal([vr["disc_speed"]], [40.0 * physics.RPM])
+    out.append(_outputs(f, vr, rows))
+    inst.close()
+    return rows["names"][0] + rows["names"][1], np.array(out)
+
+
+def test_a_stuck_lining_read_after_the_disc_sped_up_slides_in_both_builds(native_fmu, fmu_path):
+    """A read after an input change takes the lining modes to the new inputs (refresh_modes): a
+    lining stuck at 15 rpm slides once the disc turns at 40 rpm, before any step, in the twin as
+    in the pythonfmu FMU (issue 24 s.5: a twin reading the old modes passed every test)."""
+    names, a = _stuck_then_faster(native_fmu)
+    _, b = _stuck_then_faster(fmu_path)
+    col = {n: i for i, n in enumerate(names)}
+    assert b[9, col["stuck1"]] == 1.0 and b[10, col["stuck1"]] == 0.0 == a[10, col["stuck1"]]
+    scale = np.maximum(np.max(np.abs(b), axis=0), 1e-300)
+    worst = {n: float(e) for n, e in zip(names, np.max(np.abs(a - b), axis=0) / scale) if e > 1e-9}
+    assert worst == {}, worst
