@@ -391,15 +391,18 @@ def test_live_stability_agrees_with_stability_py(lib):
         assert n.value == want[0], (F, W, p)
         assert abs(g.value - want[1]) <= 1e-7 * max(1.0, abs(want[1]))
         assert abs(f.value - want[2]) <= 1e-9 * max(1.0, want[2])
-    # an undamped brake, released: its eigenvalues lie on the imaginary axis, their real parts
-    # rounding noise within ZERO_TOL; none is unstable (issue 24 s.5: the threshold was not tested)
-    undamped = physics.DEFAULT.with_values(**{f"c{i}": 0.0 for i in range(1, 7)})
-    for W in (0.0, 10.0, -3.0):
-        n, g, f = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
-        assert lib.dbk_api_live(cpar(undamped), ctypes.c_double(0.0), ctypes.c_double(W), ctypes.byref(n),
-                                ctypes.byref(g), ctypes.byref(f)) == 0
-        assert abs(g.value) <= stability.ZERO_TOL
-        assert (n.value, f.value) == (0, 0.0) == stability.live_outputs(0.0, W, undamped)[::2]
+    # just past the stability boundary, a growth rate of 5e-10 1/s: within ZERO_TOL, not unstable
+    # (issue 24 s.5: a twin counting every positive real part passed every test)
+    from scipy.optimize import brentq
+
+    W = 10.0
+    F = brentq(lambda F: stability.live_outputs(F, W, physics.DEFAULT)[1] - 5e-10, 600.0, 700.0,
+               xtol=1e-13, rtol=1e-15)
+    n, g, f = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
+    assert lib.dbk_api_live(cpar(physics.DEFAULT), ctypes.c_double(F), ctypes.c_double(W), ctypes.byref(n),
+                            ctypes.byref(g), ctypes.byref(f)) == 0
+    assert 0.0 < g.value < stability.ZERO_TOL
+    assert (n.value, f.value) == (0, 0.0) == stability.live_outputs(F, W, physics.DEFAULT)[::2]
 
 
 def test_discbrake_validate_passes_the_twin(native_fmu, tmp_path):
