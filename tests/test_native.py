@@ -157,7 +157,7 @@ def test_library_needs_only_libc_and_libm(native_fmu, tmp_path):
 def test_baked_parameter_set_becomes_the_twins_start_values(tmp_path):
     from harness.parameter_sets import write_ssv
 
-    ssv = write_ssv({"m1": 0.41, "k2": 8.1e5}, tmp_path / "mine.ssv")
+    ssv = write_ssv({"m1": 0.41, "k2": 8.1e5, "max_step": 5e-5}, tmp_path / "mine.ssv")
     out = tmp_path / "mine-native.fmu"
     proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--parameters",
                            str(ssv), "--output", str(out)], capture_output=True, text=True, cwd=REPO)
@@ -165,11 +165,11 @@ def test_baked_parameter_set_becomes_the_twins_start_values(tmp_path):
     from fmpy import read_model_description
 
     start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
-    assert float(start["m1"]) == 0.41 and float(start["k2"]) == 8.1e5
+    assert float(start["m1"]) == 0.41 and float(start["k2"]) == 8.1e5 and float(start["max_step"]) == 5e-5
     with FMURunner(out) as r:
         res = r.run(operating_point_start_values(800.0, 100.0, physics.DEFAULT), stop_time=0.05,
                     output_interval=1e-3, outputs=["a_y1"])
-    integ = stepper.StickSlipIntegrator(physics.DEFAULT.with_values(m1=0.41, k2=8.1e5), 1e-4)
+    integ = stepper.StickSlipIntegrator(physics.DEFAULT.with_values(m1=0.41, k2=8.1e5), 5e-5)
     F, W = 800.0, 100.0 * physics.RPM
     for _ in range(50):
         row = integ.advance_outputs(1e-3, F, W)
@@ -386,6 +386,18 @@ def test_live_stability_agrees_with_stability_py(lib):
         assert n.value == want[0], (F, W, p)
         assert abs(g.value - want[1]) <= 1e-7 * max(1.0, abs(want[1]))
         assert abs(f.value - want[2]) <= 1e-9 * max(1.0, want[2])
+    # just past the stability boundary, a growth rate of 5e-10 1/s: within ZERO_TOL, not unstable
+    # (issue 24 s.5: a twin counting every positive real part passed every test)
+    from scipy.optimize import brentq
+
+    W = 10.0
+    F = brentq(lambda F: stability.live_outputs(F, W, physics.DEFAULT)[1] - 5e-10, 600.0, 700.0,
+               xtol=1e-13, rtol=1e-15)
+    n, g, f = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
+    assert lib.dbk_api_live(cpar(physics.DEFAULT), ctypes.c_double(F), ctypes.c_double(W), ctypes.byref(n),
+                            ctypes.byref(g), ctypes.byref(f)) == 0
+    assert 0.0 < g.value < stability.ZERO_TOL
+    assert (n.value, f.value) == (0, 0.0) == stability.live_outputs(F, W, physics.DEFAULT)[::2]
 
 
 def test_discbrake_validate_passes_the_twin(native_fmu, tmp_path):
@@ -404,7 +416,11 @@ BAD_SETS = [("brake_pressure", math.nan, "input brake_pressure must be finite, g
 BAD_PARAMETERS = [("m1", -1.0, "invalid parameter: parameter m1 must be > 0, got -1.0"),
                   ("k2", -5.0, "invalid parameter: parameter k2 must be >= 0, got -5.0"),
                   ("max_step", 1e-9, "max_step = 1e-09 s is below 1e-07 s"),
-                  ("max_step", 1e-2, "is beyond the RK4 stability limit")]
+                  ("max_step", 1e-2, "is beyond the RK4 stability limit"),
+                  # at the edges of the rules: a > 0 parameter at 0, max_step just past the limit
+                  ("A_piston", 0.0, "invalid parameter: parameter A_piston must be > 0, got 0.0"),
+                  ("max_step", 1.05 * stepper.rk4_step_limit(physics.DEFAULT),
+                   "is beyond the RK4 stability limit")]
 BAD_STEPS = [0.0, -1e-4, math.inf, math.nan]
 
 
@@ -458,9 +474,12 @@ def test_twins_refusals_change_nothing(native_fmu):
         assert "fixed parameter" in _refused(inst, f.setReal, [vr["k2"]], [1e5])
         assert "not of type Real" in _refused(inst, f.getReal, [vr["stuck1"]])
         assert "called in step mode" in _refused(inst, f.enterInitializationMode)
+        n_vars = len(vr)  # one past the last value reference
+        assert f"no variable with valueReference={n_vars}" in _refused(inst, f.getReal, [n_vars])
     assert _run(f, vr, 400, refuse) == want
     f.terminate()
     assert "called in terminated" in _refused(inst, f.doStep, 0.04, 1e-4)
+    assert "cannot be set after fmi2Terminate" in _refused(inst, f.setReal, [vr["brake_pressure"]], [1.0])
     inst.close(terminate=False)
 
 
@@ -773,20 +792,28 @@ def _every_output(inst):
     return reals, ints
 
 
+def _outputs(f, vr, rows):
+    reals, ints = rows["names"]
+    return f.getReal([vr[n] for n in reals]) + [float(x) for x in f.getInteger([vr[n] for n in ints])]
+
+
+#: the input changes of _schedule: step -> (input, factor of its start value)
+_CHANGES = {150: ("brake_pressure", 1.6), 260: ("disc_speed", 0.25), 380: ("brake_pressure", 0.7),
+            450: ("brake_pressure", 0.0)}
+
+
 def _schedule(f, vr, sv, k0, k1, rows):
     """Steps k0..k1-1 of 1e-4 s with the inputs changed between steps (pressure up at 150, the
-    disc slowed at 260, pressure down at 380); every output recorded after each step."""
-    reals, ints = rows["names"]
+    disc slowed at 260, pressure down at 380, the brake released at 450); every output recorded
+    after each step, and at each change also read before the next step (the outputs at the new
+    inputs and the state of the step before)."""
     for k in range(k0, k1):
-        if k == 150:
-            f.setReal([vr["brake_pressure"]], [1.6 * sv["brake_pressure"]])
-        if k == 260:
-            f.setReal([vr["disc_speed"]], [0.25 * sv["disc_speed"]])
-        if k == 380:
-            f.setReal([vr["brake_pressure"]], [0.7 * sv["brake_pressure"]])
+        if k in _CHANGES:
+            name, factor = _CHANGES[k]
+            f.setReal([vr[name]], [factor * sv[name]])
+            rows.setdefault(("before", k), []).append(_outputs(f, vr, rows))
         f.doStep(k * 1e-4, 1e-4)
-        rows.setdefault(k, []).append(
-            f.getReal([vr[n] for n in reals]) + [float(x) for x in f.getInteger([vr[n] for n in ints])])
+        rows.setdefault(k, []).append(_outputs(f, vr, rows))
 
 
 def _asymmetric_run(path):
@@ -805,6 +832,7 @@ def _asymmetric_run(path):
     state = f.getFMUstate()            # restored after the inputs changed twice
     _schedule(f, vr, sv, 300, 500, rows)
     f.setFMUstate(state)
+    rows["restored"] = _outputs(f, vr, rows)  # the state's outputs, before any input is set
     f.setReal([vr["brake_pressure"], vr["disc_speed"]],
               [1.6 * sv["brake_pressure"], 0.25 * sv["disc_speed"]])  # the inputs at step 300
     _schedule(f, vr, sv, 300, 500, rows)
@@ -815,16 +843,22 @@ def _asymmetric_run(path):
 
 def test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake(native_fmu, fmu_path):
     """Every output (not only the accelerations) of both builds on an asymmetric brake, with the
-    inputs changed between steps and an FMU state restored: the twin equals the pythonfmu FMU
-    to 1e-9 of each output's scale, and a restored state repeats its own run bit for bit."""
+    inputs changed between steps (read before the next step too) and an FMU state restored: the
+    twin equals the pythonfmu FMU to 1e-9 of each output's scale, a restored state gives the
+    outputs it was saved with and repeats its own run bit for bit."""
     a, b = _asymmetric_run(native_fmu), _asymmetric_run(fmu_path)
     names = a["names"][0] + a["names"][1]
     assert b["names"] == a["names"] and {"xc", "xd", "mu1", "mu2", "Ff1", "Ff2", "brake_torque",
                                          "growth_rate", "n_unstable", "stuck1", "stuck2"} <= set(names)
     for k in range(300, 500):
         assert a[k][0] == a[k][1] and b[k][0] == b[k][1], k  # the restored state: bit for bit
-    A = np.array([a[k][0] for k in range(500)])
-    B = np.array([b[k][0] for k in range(500)])
+    assert a["restored"] == a[299][0] and b["restored"] == b[299][0]  # the whole instance restored
+    # after each input change, and before the next step, too (the outputs at the new inputs)
+    keys = list(range(500)) + [("before", k) for k in sorted(_CHANGES)]
+    assert [a[k][-1] for k in keys if isinstance(k, tuple) and k[1] >= 300] == \
+        [a[k][0] for k in keys if isinstance(k, tuple) and k[1] >= 300]
+    A = np.array([a[k][0] for k in keys])
+    B = np.array([b[k][0] for k in keys])
     scale = np.maximum(np.max(np.abs(B), axis=0), 1e-300)
     err = np.max(np.abs(A - B), axis=0) / scale
     worst = {n: float(e) for n, e in zip(names, err) if e > 1e-9}
@@ -832,6 +866,36 @@ def test_every_output_of_the_twin_is_the_pythonfmu_fmus_on_an_asymmetric_brake(n
     col = {n: i for i, n in enumerate(names)}
     # the brake is asymmetric in every output that could hide a slip
     assert np.max(np.abs(B[:, col["mu1"]] - B[:, col["mu2"]])) > 1e-6
+    assert np.max(np.abs(B[450:500, col["mu1"]] - B[450:500, col["mu2"]])) > 1e-6  # released: F = 0
     assert np.max(np.abs(B[:, col["Ff1"]] - B[:, col["Ff2"]])) > 1e-3
     assert np.max(np.abs(B[:, col["xc"]] - B[:, col["xd"]])) > 1e-9
     assert len(np.unique(B[:, col["growth_rate"]])) > 2  # the live eigenvalues follow the inputs
+
+
+def _stuck_then_faster(path):
+    """Every output after each of 10 steps at 500 N, 15 rpm (a lining sticks), then read again
+    after the disc speed went up to 40 rpm, before the next step."""
+    inst = _instance(path)
+    f, vr = _started(inst, F=500.0, rpm=15.0)
+    rows = {"names": _every_output(inst)}
+    out = []
+    for k in range(10):
+        f.doStep(k * 1e-4, 1e-4)
+        out.append(_outputs(f, vr, rows))
+    f.setReal([vr["disc_speed"]], [40.0 * physics.RPM])
+    out.append(_outputs(f, vr, rows))
+    inst.close()
+    return rows["names"][0] + rows["names"][1], np.array(out)
+
+
+def test_a_stuck_lining_read_after_the_disc_sped_up_slides_in_both_builds(native_fmu, fmu_path):
+    """A read after an input change takes the lining modes to the new inputs (refresh_modes): a
+    lining stuck at 15 rpm slides once the disc turns at 40 rpm, before any step, in the twin as
+    in the pythonfmu FMU (issue 24 s.5: a twin reading the old modes passed every test)."""
+    names, a = _stuck_then_faster(native_fmu)
+    _, b = _stuck_then_faster(fmu_path)
+    col = {n: i for i, n in enumerate(names)}
+    assert b[9, col["stuck1"]] == 1.0 and b[10, col["stuck1"]] == 0.0 == a[10, col["stuck1"]]
+    scale = np.maximum(np.max(np.abs(b), axis=0), 1e-300)
+    worst = {n: float(e) for n, e in zip(names, np.max(np.abs(a - b), axis=0) / scale) if e > 1e-9}
+    assert worst == {}, worst

@@ -327,12 +327,13 @@ def test_fmi3_time_starts_at_the_start_time_of_initialization(fmu3):
         assert inst.start(5.0, START) == OK
         before = inst.get_float64(["time"])
         status, last = inst.step(5.0, 0.1)
-        return before, status, last, inst.get_float64(["time"]), inst.step(0.2, 0.1)[0], inst.errors()
-    before, status, last, (ts, t), wrong, errors = isolated(scenario)
+        return before, status, last, inst.get_float64(["time"]), inst.step(0.2, 0.1), inst.errors()
+    before, status, last, (ts, t), (wrong, kept), errors = isolated(scenario)
     assert before == (OK, [5.0])
     assert status == OK and last == pytest.approx(5.1, abs=1e-12)
     assert ts == OK and t[0] == pytest.approx(5.1, abs=1e-12)
     assert wrong == ERROR and "is not the FMU's time" in errors
+    assert kept == pytest.approx(5.1, abs=1e-12)  # a refused step's lastSuccessfulTime: the FMU's
 
 
 # --------------------------------------------------------------------------- 6. the state machine
@@ -349,6 +350,21 @@ def test_a_communication_point_that_is_not_the_fmus_time_is_refused_changing_not
     refused, same, errors = isolated(scenario)
     assert refused == [ERROR] * 3 and same
     assert "currentCommunicationPoint 123.0 s is not the FMU's time 2.0 s" in errors
+
+
+def test_an_instance_for_another_builds_guid_is_refused(fmu2):
+    """fmi2Instantiate with the GUID of another build (another modelDescription) gives no
+    instance: its variables may not be this build's."""
+    def scenario():
+        token = fmu2["token"]
+        other = token[0] + ("1" if token[1] == "0" else "0") + token[2:]
+        try:
+            Fmi2({**fmu2, "token": other})
+        except AssertionError:  # Fmi2 asserts that an instance was made
+            return "refused"
+        return "instantiated"
+    assert isolated(scenario) == "refused"
+    assert isolated(lambda: _instance(fmu2).start(0.0, START)) == OK
 
 
 def test_after_a_failed_step_only_reads_reset_and_fmu_states_are_allowed(fmu):
