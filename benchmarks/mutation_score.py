@@ -4,6 +4,7 @@
                                         [--max-children 2] [--timeout 1500]
                                         [--resume [--recheck]] [--report-only]
                                         [--only discbrake7dof/stepper.py ...]
+                                        [--tests tests/test_foo.py ...]
 
 Suites: core (the physics core with the `core` test tier, pyproject.toml's [tool.mutmut]),
 edge (the result staging and the time-domain verdict with FMU-free tests), outside (the FMI
@@ -29,6 +30,11 @@ what docs/mutation.md records and explains. Exit status 0 if the run completed, 
 pyproject.toml's ``[tool.mutmut]``), e.g. to measure one module again after it changed; the
 tests run are the same. Give it again with ``--resume`` (the stage's configuration is
 rewritten then).
+
+``--tests`` replaces the suite's test files by these (its marker selection, e.g. ``-m "not
+fmu"``, stays), e.g. ``--suite design --only harness/simulation/engine.py --tests
+tests/test_design_engine.py`` for the engine with the tests written against its mutants: a
+narrower selection can only kill fewer mutants, so its score is a lower bound for the suite's.
 """
 from __future__ import annotations
 
@@ -108,7 +114,7 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {v!r} to TOML")
 
 
-def stage(dest: Path, only=None, suite: str = "core") -> None:
+def stage(dest: Path, only=None, suite: str = "core", tests=None) -> None:
     """A fresh stage: the core at the top level and the mutmut/pytest configuration."""
     if dest.exists():
         shutil.rmtree(dest)
@@ -119,7 +125,7 @@ def stage(dest: Path, only=None, suite: str = "core") -> None:
             shutil.copytree(ROOT / src, dest / name, ignore=ignore)
         else:
             shutil.copy2(ROOT / src, dest / name)
-    write_config(dest, only, suite)
+    write_config(dest, only, suite, tests)
 
 
 def only_mutate() -> list:
@@ -127,14 +133,17 @@ def only_mutate() -> list:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]
 
 
-def write_config(dest: Path, only=None, suite: str = "core") -> None:
+def write_config(dest: Path, only=None, suite: str = "core", tests=None) -> None:
     """The stage's pyproject.toml: the checkout's [tool.mutmut] and [tool.pytest.ini_options]
     (only: a subset of only_mutate to mutate instead of all of it; suite: SUITES' settings
-    instead of the core's)."""
+    instead of the core's; tests: test files to run instead of the suite's, its options kept)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]
     config["mutmut"].update(SUITES.get(suite, {}))
     selection = []
-    for arg in config["mutmut"]["pytest_add_cli_args_test_selection"]:
+    chosen = config["mutmut"]["pytest_add_cli_args_test_selection"]
+    if tests:
+        chosen = select_tests(chosen, tests)
+    for arg in chosen:
         if "*" in arg:  # a glob of test files, expanded in the checkout
             selection += sorted(str(f.relative_to(ROOT)) for f in ROOT.glob(arg))
         else:
@@ -151,6 +160,18 @@ def write_config(dest: Path, only=None, suite: str = "core") -> None:
         lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
         lines.append("")
     (dest / "pyproject.toml").write_text("\n".join(lines))
+
+
+def select_tests(selection: list, tests) -> list:
+    """selection's options (``-m EXPR``, ``-k EXPR``, any ``-x``) with tests as its files."""
+    kept, args = [], list(selection)
+    while args:
+        arg = args.pop(0)
+        if arg in ("-m", "-k"):
+            kept += [arg, args.pop(0)]
+        elif arg.startswith("-"):
+            kept.append(arg)
+    return kept + list(tests)
 
 
 def stale_sources(dest: Path) -> list:
@@ -311,11 +332,17 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="+", metavar="PATH",
                     help="mutate only these of pyproject.toml's only_mutate paths (stage paths, "
                          "e.g. discbrake7dof/stepper.py; default: all of them)")
+    ap.add_argument("--tests", nargs="+", metavar="FILE",
+                    help="run these test files instead of the suite's (its -m/-k selection kept; "
+                         "checkout paths, e.g. tests/test_design_engine.py)")
     args = ap.parse_args(argv)
     allowed = SUITES[args.suite]["only_mutate"] if args.suite in SUITES else only_mutate()
     unknown = [p for p in args.only or () if p not in allowed]
     if unknown:
         ap.error(f"--only: {', '.join(unknown)} not in the suite's only_mutate {allowed}")
+    missing = [f for f in args.tests or () if not (ROOT / f).is_file()]
+    if missing:
+        ap.error(f"--tests: no such test file {', '.join(missing)} (paths from the checkout's root)")
     ok = True
     if not args.report_only:
         names = ()
@@ -328,7 +355,7 @@ def main(argv=None) -> int:
                       "(without --resume)", file=sys.stderr)
                 return 2
             refresh_tests(args.stage)
-            write_config(args.stage, args.only, args.suite)
+            write_config(args.stage, args.only, args.suite, args.tests)
             if args.recheck:
                 status = results(args.stage)
                 names = sorted(n for n, st in status.items() if st in SURVIVED | {"not checked", "no tests"})
@@ -340,7 +367,7 @@ def main(argv=None) -> int:
                         names.append(module + ".*")
                 print(f"re-testing {len(names)} survivors / unchecked mutants (patterns)")
         else:
-            stage(args.stage, args.only, args.suite)
+            stage(args.stage, args.only, args.suite, args.tests)
         ok = run_mutmut(args.stage, args.max_children, args.timeout, names)
     report(args.stage, show_diffs=not args.no_diffs)
     return 0 if ok else 1
