@@ -1,0 +1,40 @@
+"""Chunk functions and work items for tests/test_design_engine.py's spawned workers.
+
+A module of its own with only the standard library, so a spawned worker imports it in a
+moment (not the test module with numpy and pytest). ``MARK`` is set by the parent before a
+pool starts: a worker started fresh ('spawn') sees the module's own value, a forked one the
+parent's.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import tempfile
+
+MARK = "fresh"
+
+
+def where(chunk):
+    """Per item: the worker's temporary folder, process name, MARK and pid."""
+    return [(tempfile.gettempdir(), multiprocessing.current_process().name, MARK, os.getpid())
+            for _ in chunk]
+
+
+class ExitOnArrival:
+    """An item whose unpickling ends the worker that receives it with exit code `code`
+    (the worker dies holding the chunk, before the chunk function runs)."""
+
+    def __init__(self, code: int):
+        self.code = code
+
+    def __reduce__(self):
+        return os._exit, (self.code,)
+
+
+class KilledOnArrival:
+    """An item whose unpickling kills the receiving worker with SIGKILL (a crash in native
+    code, as far as the parent can tell)."""
+
+    def __reduce__(self):
+        return signal.raise_signal, (signal.SIGKILL,)
