@@ -38,3 +38,26 @@ class KilledOnArrival:
 
     def __reduce__(self):
         return signal.raise_signal, (signal.SIGKILL,)
+
+
+def nap_or_fail(chunk):
+    """Item (folder, "nap"): note SIGTERM in folder/terminated, say ready, sleep 60 s.
+    Item (folder, "fail"): once the napping worker is ready, raise ValueError."""
+    import time
+    from pathlib import Path
+
+    folder, role = chunk[0]
+    folder = Path(folder)
+    if role == "nap":
+        def on_term(signum, frame):
+            (folder / "terminated").write_text(str(os.getpid()))
+            os._exit(0)
+
+        signal.signal(signal.SIGTERM, on_term)
+        (folder / "ready").write_text("")
+        time.sleep(60)
+        return [None]
+    deadline = time.monotonic() + 30
+    while not (folder / "ready").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    raise ValueError("failed while another worker is busy")

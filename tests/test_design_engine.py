@@ -910,3 +910,43 @@ def test_a_scheduler_that_does_not_answer_is_a_usage_error(monkeypatch, error):
         with E.session("tcp://h:1", connect_timeout=0.5):
             pass
     assert str(e.value) == f"cannot connect to the Dask scheduler at tcp://h:1 within 0.5 s ({error})"
+
+
+class _StubbornNanny:
+    """A nanny that refuses the status change (its restart cannot be switched off)."""
+
+    def __init__(self, pid):
+        self.pid = pid
+        self.process = None
+
+    @property
+    def status(self):
+        return "running"
+
+    @status.setter
+    def status(self, value):
+        raise RuntimeError("the nanny is closing")
+
+
+def test_an_interrupted_cluster_kills_every_worker_it_can(tmp_path, worker_process):
+    gone = subprocess.Popen(["true"])
+    gone.wait()  # a worker that has ended already: no such process
+    closed = []
+    cluster = types.SimpleNamespace(
+        workers={"gone": _Nanny(gone.pid, queues=False), "bare": types.SimpleNamespace(),
+                 "stubborn": _StubbornNanny(worker_process.pid)},
+        close=lambda: closed.append(True))
+    folder = tmp_path / "scratch"
+    folder.mkdir()
+    E._close_local_cluster(cluster, None, str(folder), interrupted=True)
+    assert worker_process.wait(5) == -signal.SIGKILL and closed == [True] and not folder.exists()
+
+
+def test_an_error_ends_the_call_and_terminates_the_busy_workers(tmp_path):
+    """Not waited for: the busy worker gets SIGTERM at once (it notes it), not a stop message
+    it would read after its 60 s chunk, nor a SIGKILL after the grace."""
+    t0 = time.monotonic()
+    with pytest.raises(ValueError, match="failed while another worker is busy"):
+        E._process(chunks.nap_or_fail, [[(str(tmp_path), "fail")], [(str(tmp_path), "nap")]], 2, _Count())
+    assert time.monotonic() - t0 < 40
+    assert (tmp_path / "terminated").exists()
