@@ -950,3 +950,30 @@ def test_an_error_ends_the_call_and_terminates_the_busy_workers(tmp_path):
         E._process(chunks.nap_or_fail, [[(str(tmp_path), "fail")], [(str(tmp_path), "nap")]], 2, _Count())
     assert time.monotonic() - t0 < 40
     assert (tmp_path / "terminated").exists()
+
+
+@pytest.mark.skipif(threading.current_thread() is not threading.main_thread(),
+                    reason="the main thread runs Python's signal handlers")
+def test_a_ctrl_c_another_thread_took_ends_the_call_within_a_poll(tmp_path):
+    """The main thread blocks SIGINT here, so the kernel hands the signal to the other thread:
+    Python's flag is set but the main thread's wait is not woken; the engine acts on it at its
+    next poll (WAIT_POLL s), not when the 60 s chunk ends, and the busy worker is terminated."""
+    def interrupt_when_napping():
+        deadline = time.monotonic() + 30
+        while not (tmp_path / "ready").exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        os.kill(os.getpid(), signal.SIGINT)
+        sent.append(time.monotonic())
+
+    sent = []
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        threading.Thread(target=interrupt_when_napping, daemon=True).start()
+        with pytest.raises(KeyboardInterrupt):
+            E._process(chunks.nap_or_fail, [[(str(tmp_path), "nap")]], 1, _Count())
+        ended = time.monotonic()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    assert sent and ended - sent[0] < 20
+    assert (tmp_path / "terminated").exists()
