@@ -61,3 +61,11 @@ def nap_or_fail(chunk):
     while not (folder / "ready").exists() and time.monotonic() < deadline:
         time.sleep(0.02)
     raise ValueError("failed while another worker is busy")
+
+
+def remove_tempdir(chunk):
+    """Remove this worker's temporary folder (the pool's scratch folder), return the chunk."""
+    import shutil
+
+    shutil.rmtree(tempfile.gettempdir())
+    return list(chunk)

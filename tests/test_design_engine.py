@@ -689,9 +689,11 @@ def test_map_chunks_with_a_dask_spec_runs_in_the_session_with_its_options(dask_t
 
 
 def test_map_chunks_shows_a_progress_bar_of_cells_by_default(capsys):
+    import re
+
     assert E.map_chunks(_double, range(3), workers=1) == [0, 2, 4]
     err = capsys.readouterr().err
-    assert "cells" in err and "3/3" in err
+    assert re.search(r"(?<![A-Za-z])cells: ", err) and "3/3" in err
 
 
 # --------------------------------------------------------------------------- Dask: the session's cluster, stood in
@@ -977,3 +979,32 @@ def test_a_ctrl_c_another_thread_took_ends_the_call_within_a_poll(tmp_path):
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
     assert sent and ended - sent[0] < 20
     assert (tmp_path / "terminated").exists()
+
+
+def test_a_scratch_folder_already_gone_is_no_error(fake_dask):
+    assert E._process(chunks.remove_tempdir, [[1, 2]], 1, _Count()) == [1, 2]
+    with E.session("dask-local:1"):
+        scratch = fake_dask.clusters[0].kw["local_directory"]
+        os.rmdir(scratch)
+    assert fake_dask.events[-1][0] == "cluster closed"
+
+
+def test_releasing_semaphores_copes_with_the_rest_of_the_registry(fake_dask, worker_process):
+    """The registry also holds finalizers without an object (exit-time ones) and a cleanup
+    may fail (a semaphore someone unlinked already): the other semaphores are released."""
+    import _multiprocessing
+    from multiprocessing import resource_tracker, util
+
+    nanny = _Nanny(worker_process.pid)
+    fake_dask.workers = [nanny]
+    exit_only = util.Finalize(None, lambda: None, exitpriority=1)
+    first = nanny.process.init_result_q._rlock
+    _multiprocessing.sem_unlink(first._semlock.name)  # its cleanup now fails
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with E.session("dask-local:1"):
+                raise KeyboardInterrupt
+        assert _registered(_locks(nanny)[1:]) == 0
+    finally:
+        exit_only.cancel()
+        resource_tracker.unregister(first._semlock.name, "semaphore")
