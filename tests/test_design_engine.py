@@ -658,6 +658,7 @@ def test_dask_raises_the_error_and_cancels_the_work_left(dask_threads):
 def test_map_chunks_on_a_client_sizes_chunks_by_its_threads_and_leaves_it_open(dask_threads, capsys,
                                                                                monkeypatch):
     monkeypatch.setattr(sys.modules[__name__], "_SEEN", [])
+    monkeypatch.setattr(E, "default_workers", lambda: 5)  # this machine's CPUs are not the cluster's
     items = [0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11, 12]
     assert [x for x, _ in E.map_chunks(_record, items, scheduler=dask_threads, desc="sweep")] == items
     assert sorted(_SEEN) == [[0, 1], [2, 4], [5, 6], [7, 8], [9, 10], [11, 12]]  # 2 threads: 12 / 6
@@ -686,6 +687,8 @@ def test_map_chunks_with_a_dask_spec_runs_in_the_session_with_its_options(dask_t
     assert sorted(_SEEN) == [[0, 1], [2, 3], [4]] and opened == [("tcp://h:1", 4)]
     err = capsys.readouterr().err
     assert "grid" in err and "5/5" in err
+    assert [r[0] for r in E.map_chunks(_record, [1, 2], scheduler="tcp://h:1", progress=False)] == [1, 2]
+    assert capsys.readouterr().err == ""  # no bar when none is asked for
 
 
 def test_map_chunks_shows_a_progress_bar_of_cells_by_default(capsys):
@@ -1008,3 +1011,18 @@ def test_releasing_semaphores_copes_with_the_rest_of_the_registry(fake_dask, wor
     finally:
         exit_only.cancel()
         resource_tracker.unregister(first._semlock.name, "semaphore")
+
+
+def test_map_chunks_uses_all_cpus_by_default_and_worker_processes_for_several(monkeypatch):
+    calls = []
+
+    def record(chunk):
+        calls.append(list(chunk))
+        return chunk
+
+    monkeypatch.setattr(E, "default_workers", lambda: 4)
+    assert E.map_chunks(record, range(24), progress=False, scheduler="serial") == list(range(24))
+    assert calls == [[2 * i, 2 * i + 1] for i in range(12)]  # 4 workers, 3 chunks each
+    out = E.map_chunks(chunks.where, range(3), workers=2, chunk_size=1, progress=False)
+    assert len(out) == 3 and os.getpid() not in {pid for *_, pid in out}
+    assert {mark for _, _, mark, _ in out} == {"fresh"}
