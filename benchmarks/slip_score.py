@@ -33,7 +33,7 @@ SLIPS = [
     ("clamp force not refreshed with the pressure", "fmu_src/DiscBrake7DOF.py",
      "if pressure != last[0] or p is not last[1]:", "if p is not last[1]:",
      ["tests/test_fmu.py::test_live_stability_is_formed_when_read",
-      "tests/test_reference.py", "tests/test_validate.py::test_every_reference_case_passes"]),
+      "tests/test_reference.py", "tests/test_validate.py::test_unperturbed_fmu_passes_full_set"]),
     ("a NaN accepted by a setter", "fmu_src/fmi_slave.py",
      "if not math.isfinite(value):", "if False:",
      ["tests/test_fmu.py::test_non_finite_input_is_an_fmi_error_naming_the_input"]),
@@ -289,17 +289,28 @@ def main(argv=None) -> int:
         for name, f, *_ in slips:
             print(f"{name:50s} {f}")
         return 0
-    killed = stillborn = 0
+    killed = stillborn = stale = 0
     with tempfile.TemporaryDirectory(prefix="slip_score_") as tmp:
         copy = Path(tmp) / "tree"
         _copy(copy)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(copy), str(copy / "fmu_src")]),
                "DISCBRAKE_ARTIFACTS": str(Path(tmp) / "artifacts")}
+        # the baseline: every named test passes in the copy with no slip planted (else a slip
+        # would count as killed by a test that fails anyway)
+        named = sorted({t for *_, tests in slips for t in tests})
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *named],
+                           cwd=copy, env=env, capture_output=True, text=True, timeout=3600)
+        if r.returncode != 0:
+            print(f"the named tests fail with no slip planted (exit {r.returncode}): fix them first\n"
+                  f"{r.stdout[-3000:]}{r.stderr[-1000:]}")
+            return 3
+        print(f"baseline: the {len(named)} named tests pass with no slip planted", flush=True)
         for name, rel, text, slip, tests in slips:
             path = copy / rel
             original = path.read_text()
             if original.count(text) != 1:
                 print(f"STALE    {name}: the line is no longer in {rel} (update the table)")
+                stale += 1
                 continue
             path.write_text(original.replace(text, slip))
             t0 = time.perf_counter()
@@ -307,6 +318,11 @@ def main(argv=None) -> int:
                 r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
                                     *tests], cwd=copy, env=env, capture_output=True, text=True,
                                    timeout=900)
+                if r.returncode == 4:  # pytest's usage error (a test id that no longer exists): no verdict
+                    print(f"UNUSABLE {name}: pytest could not run {tests} (update the table)\n"
+                          f"{r.stdout[-500:]}{r.stderr[-500:]}", flush=True)
+                    stale += 1
+                    continue
                 dead = r.returncode not in (0, 5)
                 # a C slip the compiler refuses (-Werror) was killed by no test: not counted
                 unborn = dead and "failed:\n" in r.stdout and "-Werror" in r.stdout and "error:" in r.stdout
@@ -321,10 +337,11 @@ def main(argv=None) -> int:
             killed += dead
             print(f"{'killed  ' if dead else 'SURVIVED'} {name} ({rel}, {time.perf_counter() - t0:.0f} s)",
                   flush=True)
-    n = len(slips) - stillborn
+    n = len(slips) - stillborn - stale
     print(f"slip score: {killed} of {n} killed ({100.0 * killed / max(1, n):.0f} %)"
-          + (f", {stillborn} did not compile" if stillborn else ""))
-    return 0 if killed == n and not stillborn else 1
+          + (f", {stillborn} did not compile" if stillborn else "")
+          + (f", {stale} stale or unusable (not counted)" if stale else ""))
+    return 0 if killed == n and not stillborn and not stale else 1
 
 
 if __name__ == "__main__":
