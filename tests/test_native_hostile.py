@@ -31,7 +31,7 @@ import pytest
 from discbrake7dof import physics
 from harness.paths import REPO
 from harness.building import native_build
-from hostile import ERROR, OK, Fmi3, NoSanitizers, extract, fuzz, fuzz_driver, isolated, state_layout
+from hostile import ERROR, OK, Fmi2, Fmi3, NoSanitizers, extract, fuzz, fuzz_driver, isolated, state_layout
 from hostile import get as _get, instance as _instance, put as _set, step as _step
 
 REASON = native_build.unavailable_reason()
