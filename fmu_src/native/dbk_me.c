@@ -164,3 +164,18 @@ static void dbk_me_enter_event(dbk_instance *in) {
     in->core.me_iterations = 0;
     in->core.me_states_changed = 0;
 }
+
+/* the brake's side of the ME functions of nat_fmi2.c and nat_fmi3.c (nat_me.c) */
+#define NAT_MODEL_EXCHANGE 1
+#define NAT_ME_EVENT 0
+#define NAT_ME_CONTINUOUS 1
+#define NAT_NX DBK_NX
+#define NAT_NZ DBK_NZ
+#define nat_model_me_set_time dbk_me_set_time
+#define nat_model_me_set_states dbk_me_set_states
+#define nat_model_me_get_states dbk_me_get_states
+#define nat_model_me_derivatives dbk_me_derivatives
+#define nat_model_me_indicators dbk_me_indicators
+#define nat_model_me_nominals dbk_me_nominals
+#define nat_model_me_update dbk_me_update
+#define nat_model_me_enter_event dbk_me_enter_event

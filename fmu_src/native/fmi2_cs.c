@@ -20,17 +20,4 @@
 #include "dbk_me.c" /* Model Exchange: the brake's side of nat_fmi2.c's ME functions */
 
 #define NAT_HOST_MEMORY 1 /* the host's allocateMemory/freeMemory */
-#define NAT_MODEL_EXCHANGE 1
-#define NAT_ME_EVENT 0
-#define NAT_ME_CONTINUOUS 1
-#define NAT_NX DBK_NX
-#define NAT_NZ DBK_NZ
-#define nat_model_me_set_time dbk_me_set_time
-#define nat_model_me_set_states dbk_me_set_states
-#define nat_model_me_get_states dbk_me_get_states
-#define nat_model_me_derivatives dbk_me_derivatives
-#define nat_model_me_indicators dbk_me_indicators
-#define nat_model_me_nominals dbk_me_nominals
-#define nat_model_me_update dbk_me_update
-#define nat_model_me_enter_event dbk_me_enter_event
 #include "nat_fmi2.c"

@@ -10,5 +10,6 @@
  * what the modelDescription does not offer is refused with fmi3Error and the reason.
  */
 #include "dbk_instance.c"
+#include "dbk_me.c" /* Model Exchange: the brake's side of nat_fmi3.c's ME functions */
 
 #include "nat_fmi3.c"

@@ -321,49 +321,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
  *   nat_model_me_update(in, int *needed, int *values_changed, what)   one event iteration
  *   nat_model_me_enter_event(in)                                       a new event mode */
 
-/* where an ME instance is: its phase, event mode and continuous-time mode told apart */
-enum { NAT_ME_INSTANTIATED, NAT_ME_INIT, NAT_ME_IN_EVENT, NAT_ME_IN_CONTINUOUS, NAT_ME_TERMINATED,
-       NAT_ME_ERROR, NAT_ME_N_PLACES };
-static const char *const nat_me_place_name[NAT_ME_N_PLACES] = {
-    "instantiated", "initialization mode", "event mode", "continuous-time mode", "terminated",
-    "the error state"};
-#define NAT_ME_BIT(p) (1u << (p))
-#define NAT_ME_AFTER_START (NAT_ME_BIT(NAT_ME_INIT) | NAT_ME_BIT(NAT_ME_IN_EVENT) \
-                            | NAT_ME_BIT(NAT_ME_IN_CONTINUOUS) | NAT_ME_BIT(NAT_ME_TERMINATED))
-
-static int nat_me_place(const NAT_INSTANCE *in) {
-    switch (in->core.phase) {
-    case NAT_INSTANTIATED: return NAT_ME_INSTANTIATED;
-    case NAT_INIT: return NAT_ME_INIT;
-    case NAT_STEP: return in->core.me_mode == NAT_ME_CONTINUOUS ? NAT_ME_IN_CONTINUOUS : NAT_ME_IN_EVENT;
-    case NAT_TERMINATED: return NAT_ME_TERMINATED;
-    default: return NAT_ME_ERROR;
-    }
-}
-
-/* may the ME function what be called now (allowed: NAT_ME_BITs of the places)? */
-static int nat_me_check(NAT_INSTANCE *in, unsigned allowed, const char *what) {
-    if (!in->host.model_exchange)
-        NAT_FAIL(&in->host, "%s: this instance was instantiated for Co-Simulation, not Model Exchange", what);
-    int place = nat_me_place(in);
-    if (allowed & NAT_ME_BIT(place)) return NAT_OK;
-    char where[256] = "";
-    for (int p = 0; p < NAT_ME_N_PLACES; p++)
-        if (allowed & NAT_ME_BIT(p)) {
-            if (where[0]) strncat(where, ", ", sizeof where - strlen(where) - 1);
-            strncat(where, nat_me_place_name[p], sizeof where - strlen(where) - 1);
-        }
-    NAT_FAIL(&in->host, "%s called in %s (allowed only in %s)", what, nat_me_place_name[place], where);
-}
-
-/* an array argument of n values where the model has expected */
-static int nat_me_check_array(NAT_INSTANCE *in, const void *values, size_t n, size_t expected, const char *what,
-                              const char *name) {
-    if (n != expected)
-        NAT_FAIL(&in->host, "%s: %s has %zu values, this model has %zu", what, name, n, expected);
-    if (n > 0 && !values) NAT_FAIL(&in->host, "%s: no %s array", what, name);
-    return NAT_OK;
-}
+#include "nat_me.c" /* the ME state machine and checks, shared with nat_fmi3.c */
 
 fmi2Status fmi2EnterEventMode(fmi2Component c) {
     NAT_IN(c);
@@ -417,30 +375,13 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     NAT_IN(c);
-    const char *what = "fmi2SetContinuousStates";
-    if (nat_me_check(in, NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), what) != NAT_OK
-        || nat_me_check_array(in, x, nx, NAT_NX, what, "x") != NAT_OK)
-        return fmi2Error;
-    for (size_t i = 0; i < nx; i++)
-        if (!isfinite(x[i])) NAT_FAIL(&in->host, "%s: state %zu must be finite, got %s", what, i, nat_repr(x[i]).s);
-    return (fmi2Status)nat_model_me_set_states(in, x, what);
+    return (fmi2Status)nat_me_set_states_checked(in, x, nx, "fmi2SetContinuousStates");
 }
 
-/* the gets of the ME interface: allowed from initialization mode to terminated; a refused or
- * failed get changes nothing in the instance */
 static fmi2Status nat_me_get(fmi2Component c, double *out, size_t n, size_t expected, unsigned allowed,
                              int (*get)(NAT_INSTANCE *, double *, const char *), const char *what, const char *name) {
     NAT_IN(c);
-    if (nat_me_check(in, allowed, what) != NAT_OK || nat_me_check_array(in, out, n, expected, what, name) != NAT_OK)
-        return fmi2Error;
-    if (in->core.phase == NAT_TERMINATED && !in->core.started)
-        NAT_FAIL(&in->host, "%s called after fmi2Terminate of a model that never started", what);
-    double tmp[(NAT_NX > NAT_NZ ? NAT_NX : NAT_NZ) + 1];
-    if (n == 0) return fmi2OK;
-    if (get(in, tmp, what) != NAT_OK) return fmi2Error;
-    if (!nat_all_finite(tmp, n)) NAT_FAIL(&in->host, "%s: the %s are not all finite at this state", what, name);
-    memcpy(out, tmp, n * sizeof(double));
-    return fmi2OK;
+    return (fmi2Status)nat_me_get_checked(in, out, n, expected, allowed, get, what, name);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {

@@ -15,6 +15,10 @@
  * call logs why and changes nothing. */
 #include "fmi3Functions.h"
 
+#ifndef NAT_MODEL_EXCHANGE
+#define NAT_MODEL_EXCHANGE 0 /* 1: the model also provides Model Exchange (the ME section below) */
+#endif
+
 typedef struct {
     NAT_INSTANCE base;  /* first: a nat_host * and a NAT_INSTANCE * are an nat_fmi3_instance * */
     fmi3InstanceEnvironment env;
@@ -22,11 +26,22 @@ typedef struct {
 } nat_fmi3_instance;
 
 #define NAT_VR_TIME ((fmi3ValueReference)NAT_N_VARS) /* the independent variable */
+#if NAT_MODEL_EXCHANGE /* the event indicators' variables (<EventIndicator>) after time */
+#define NAT_VR_INDICATOR0 ((fmi3ValueReference)NAT_N_VARS + 1)
+#define NAT3_IS_INDICATOR(vr) ((vr) >= NAT_VR_INDICATOR0 && (vr) < NAT_VR_INDICATOR0 + NAT_NZ)
+#else
+#define NAT3_IS_INDICATOR(vr) 0
+#endif
+#define NAT3_IS_EXTRA(vr) ((vr) == NAT_VR_TIME || NAT3_IS_INDICATOR(vr)) /* no variable of the store */
 
 static void nat_fmi3_emit(nat_host *h, int status, const char *category, const char *msg) {
     const nat_fmi3_instance *f = (const nat_fmi3_instance *)h;
     if (f->log) f->log(f->env, (fmi3Status)status, category, msg);
 }
+
+#if NAT_MODEL_EXCHANGE
+#include "nat_me.c" /* the ME state machine and checks, shared with nat_fmi2.c */
+#endif
 
 #define NAT3_IN(c) NAT_INSTANCE *in = (NAT_INSTANCE *)(c); if (!in) return fmi3Error
 #define NAT3_FAIL(...) NAT_FAIL(&in->host, __VA_ARGS__)
@@ -36,14 +51,15 @@ static fmi3Status nat3_unsupported(fmi3Instance instance, const char *what) {
     NAT3_FAIL("%s is not supported by this FMU (no such variables or capability in its modelDescription)", what);
 }
 
-/* the counts of a get or set (every variable a scalar), and whether vr holds the time */
+/* the counts of a get or set (every variable a scalar), and whether vr holds the time (or an
+ * event indicator) */
 static int nat3_counts(NAT_INSTANCE *in, const fmi3ValueReference vr[], size_t n, size_t nValues,
                        const char *what, int *has_time) {
     if (nValues != n) NAT3_FAIL("%s: %zu values for %zu value references (all scalars here)", what, nValues, n);
     if (n > 0 && !vr) NAT3_FAIL("%s: no value references", what);
     *has_time = 0;
     for (size_t i = 0; i < n; i++)
-        if (vr[i] == NAT_VR_TIME) *has_time = 1;
+        if (NAT3_IS_EXTRA(vr[i])) *has_time = 1;
     return NAT_OK;
 }
 
@@ -99,16 +115,27 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
 }
 
 static void nat3_co_simulation_only(fmi3InstanceEnvironment env, fmi3LogMessageCallback logMessage) {
-    if (logMessage) logMessage(env, fmi3Error, "logStatusError", "this FMU supports Co-Simulation only");
+    if (logMessage)
+        logMessage(env, fmi3Error, "logStatusError", NAT_MODEL_EXCHANGE
+                   ? "this FMU supports Co-Simulation and Model Exchange only"
+                   : "this FMU supports Co-Simulation only");
 }
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible,
                                           fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
+#if NAT_MODEL_EXCHANGE
+    nat_fmi3_instance *f = (nat_fmi3_instance *)fmi3InstantiateCoSimulation(
+        instanceName, instantiationToken, resourcePath, visible, loggingOn, fmi3False, fmi3False, NULL, 0,
+        instanceEnvironment, logMessage, NULL);
+    if (f) f->base.host.model_exchange = 1;
+    return f;
+#else
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     nat3_co_simulation_only(instanceEnvironment, logMessage);
     return NULL;
+#endif
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -142,11 +169,20 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     NAT3_IN(instance);
-    return (fmi3Status)nat_model_exit_init(in, "fmi3ExitInitializationMode");
+    fmi3Status status = (fmi3Status)nat_model_exit_init(in, "fmi3ExitInitializationMode");
+#if NAT_MODEL_EXCHANGE
+    if (status <= fmi3Warning && in->host.model_exchange) {  /* initialization mode -> event mode */
+        in->core.me_mode = NAT_ME_EVENT;
+        nat_model_me_enter_event(in);
+    }
+#endif
+    return status;
 }
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
     NAT3_IN(instance);
+    if (in->host.model_exchange)
+        NAT3_FAIL("fmi3EnterStepMode: this instance was instantiated for Model Exchange (no step mode)");
     if (in->core.phase != NAT_STEP) NAT3_FAIL("fmi3EnterStepMode called in %s", nat_phase_name[in->core.phase]);
     return fmi3OK;  /* step mode follows initialization directly (no event mode) */
 }
@@ -173,12 +209,26 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     if (!has_time) {
         if (nat_model_get(in, vr, n, values, 'R', "fmi3GetFloat64") != NAT_OK) return fmi3Error;
     } else {
-        for (size_t i = 0; i < n; i++)  /* one by one: the time is no variable of the store */
-            if (vr[i] != NAT_VR_TIME && nat_model_get(in, &vr[i], 1, values, 'R', "fmi3GetFloat64") != NAT_OK)
+        for (size_t i = 0; i < n; i++)  /* one by one: time and indicators are no variables of the store */
+            if (!NAT3_IS_EXTRA(vr[i]) && nat_model_get(in, &vr[i], 1, values, 'R', "fmi3GetFloat64") != NAT_OK)
                 return fmi3Error;
     }
+#if NAT_MODEL_EXCHANGE
+    double g[NAT_NZ + 1];
+    for (size_t i = 0; i < n; i++)
+        if (NAT3_IS_INDICATOR(vr[i])) {  /* the event indicators, where fmi3GetEventIndicators may be called */
+            if (nat_me_get_checked(in, g, NAT_NZ, NAT_NZ, NAT_ME_AFTER_START, nat_model_me_indicators,
+                                   "fmi3GetFloat64 of an event indicator", "event indicators") != NAT_OK)
+                return fmi3Error;
+            break;
+        }
+    for (size_t i = 0; i < n; i++)
+        values[i] = vr[i] == NAT_VR_TIME ? nat_model_time(in)
+                    : NAT3_IS_INDICATOR(vr[i]) ? g[vr[i] - NAT_VR_INDICATOR0] : in->core.reals[vr[i]];
+#else
     for (size_t i = 0; i < n; i++)
         values[i] = vr[i] == NAT_VR_TIME ? nat_model_time(in) : in->core.reals[vr[i]];
+#endif
     return fmi3OK;
 }
 
@@ -205,7 +255,10 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     NAT3_IN(instance);
     int has_time;
     if (nat3_counts(in, vr, n, nValues, "fmi3SetFloat64", &has_time) != NAT_OK) return fmi3Error;
-    if (has_time) NAT3_FAIL("time is the independent variable: it cannot be set");
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] == NAT_VR_TIME) NAT3_FAIL("time is the independent variable: it cannot be set");
+        if (NAT3_IS_INDICATOR(vr[i])) NAT3_FAIL("fmi3SetFloat64: an event indicator cannot be set");
+    }
     return (fmi3Status)nat_model_set_reals(in, vr, n, values, "fmi3SetFloat64");
 }
 
@@ -235,6 +288,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     (void)noSetFMUStatePriorToCurrentPoint;
     NAT3_IN(instance);
+    if (in->host.model_exchange)
+        NAT3_FAIL("fmi3DoStep: this instance was instantiated for Model Exchange (the host integrates it)");
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
@@ -331,11 +386,13 @@ NAT3_NO_TYPE(String)
 /* a call of a capability no native model has, with no argument but the instance */
 #define NAT3_NO_CALL(name) \
     fmi3Status name(fmi3Instance instance) { return nat3_unsupported(instance, #name); }
-NAT3_NO_CALL(fmi3EnterEventMode)
 NAT3_NO_CALL(fmi3EnterConfigurationMode)
 NAT3_NO_CALL(fmi3ExitConfigurationMode)
 NAT3_NO_CALL(fmi3EvaluateDiscreteStates)
+#if !NAT_MODEL_EXCHANGE
+NAT3_NO_CALL(fmi3EnterEventMode)
 NAT3_NO_CALL(fmi3EnterContinuousTimeMode)
+#endif
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {
@@ -444,6 +501,7 @@ fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference 
     return nat3_unsupported(instance, "fmi3SetShiftFraction");
 }
 
+#if !NAT_MODEL_EXCHANGE
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
@@ -502,6 +560,8 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nConti
     return nat3_unsupported(instance, "fmi3GetNumberOfContinuousStates");
 }
 
+#endif
+
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                     size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
                                     size_t nValues) {
@@ -514,3 +574,114 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference 
     (void)clockReference; (void)activationTime;
     return nat3_unsupported(instance, "fmi3ActivateModelPartition");
 }
+
+#if NAT_MODEL_EXCHANGE
+/* ---------------------------------------------------------------- Model Exchange
+ *
+ * The FMI 3.0 ME API over the same per-model interface as nat_fmi2.c's (see there) and the same
+ * state machine (nat_me.c): after initialization an ME instance is in event mode, then
+ * continuous-time mode after fmi3EnterContinuousTimeMode, and back by fmi3EnterEventMode. */
+
+#define NAT3_ME_IN(c, allowed, what) \
+    NAT3_IN(c); if (nat_me_check(in, (allowed), (what)) != NAT_OK) return fmi3Error
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    NAT3_ME_IN(instance, NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), "fmi3EnterEventMode");
+    in->core.me_mode = NAT_ME_EVENT;
+    nat_model_me_enter_event(in);
+    return fmi3OK;
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    NAT3_ME_IN(instance, NAT_ME_BIT(NAT_ME_IN_EVENT), "fmi3UpdateDiscreteStates");
+    if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged
+        || !valuesOfContinuousStatesChanged || !nextEventTimeDefined || !nextEventTime)
+        NAT3_FAIL("fmi3UpdateDiscreteStates: a NULL pointer for one of its six results");
+    int needed = 0, values_changed = 0;
+    if (nat_model_me_update(in, &needed, &values_changed, "fmi3UpdateDiscreteStates") != NAT_OK) return fmi3Error;
+    *discreteStatesNeedUpdate = needed ? fmi3True : fmi3False;
+    *terminateSimulation = fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = values_changed ? fmi3True : fmi3False;
+    *nextEventTimeDefined = fmi3False;  /* every event of the model is a state event */
+    *nextEventTime = 0.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    NAT3_ME_IN(instance, NAT_ME_BIT(NAT_ME_IN_EVENT), "fmi3EnterContinuousTimeMode");
+    in->core.me_mode = NAT_ME_CONTINUOUS;
+    return fmi3OK;
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    NAT3_ME_IN(instance, NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), "fmi3CompletedIntegratorStep");
+    if (!enterEventMode || !terminateSimulation)
+        NAT3_FAIL("fmi3CompletedIntegratorStep: no place for enterEventMode or terminateSimulation");
+    *enterEventMode = fmi3False;  /* every event of the model is a state event (its indicators) */
+    *terminateSimulation = fmi3False;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    NAT3_ME_IN(instance, NAT_ME_BIT(NAT_ME_IN_EVENT) | NAT_ME_BIT(NAT_ME_IN_CONTINUOUS), "fmi3SetTime");
+    return (fmi3Status)nat_model_me_set_time(in, time, "fmi3SetTime");
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates) {
+    NAT3_IN(instance);
+    return (fmi3Status)nat_me_set_states_checked(in, continuousStates, nContinuousStates, "fmi3SetContinuousStates");
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                             size_t nContinuousStates) {
+    NAT3_IN(instance);
+    return (fmi3Status)nat_me_get_checked(in, derivatives, nContinuousStates, NAT_NX, NAT_ME_AFTER_START,
+                                          nat_model_me_derivatives, "fmi3GetContinuousStateDerivatives",
+                                          "derivatives");
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
+    NAT3_IN(instance);
+    return (fmi3Status)nat_me_get_checked(in, eventIndicators, nEventIndicators, NAT_NZ, NAT_ME_AFTER_START,
+                                          nat_model_me_indicators, "fmi3GetEventIndicators", "event indicators");
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
+    NAT3_IN(instance);
+    return (fmi3Status)nat_me_get_checked(in, continuousStates, nContinuousStates, NAT_NX, NAT_ME_AFTER_START,
+                                          nat_model_me_get_states, "fmi3GetContinuousStates", "states");
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                             size_t nContinuousStates) {
+    NAT3_IN(instance);
+    return (fmi3Status)nat_me_get_checked(in, nominals, nContinuousStates, NAT_NX,
+                                          NAT_ME_BIT(NAT_ME_INSTANTIATED) | NAT_ME_AFTER_START,
+                                          nat_model_me_nominals, "fmi3GetNominalsOfContinuousStates", "nominals");
+}
+
+/* the sizes: allowed in every place of an ME instance */
+static fmi3Status nat3_me_count(fmi3Instance instance, size_t *out, size_t value, const char *what) {
+    NAT3_IN(instance);
+    if (!in->host.model_exchange)
+        NAT3_FAIL("%s: this instance was instantiated for Co-Simulation, not Model Exchange", what);
+    if (!out) NAT3_FAIL("%s: no place for the number", what);
+    *out = value;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    return nat3_me_count(instance, nEventIndicators, NAT_NZ, "fmi3GetNumberOfEventIndicators");
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
+    return nat3_me_count(instance, nContinuousStates, NAT_NX, "fmi3GetNumberOfContinuousStates");
+}
+#endif

@@ -47,9 +47,10 @@ NATIVE_SRC = FMU_SRC / "native"
 """The hand-written C sources of the twin: fmi2_cs.c (FMI plumbing), dbk_model.c (stepping),
 dbk_stability.c (eigenvalues)."""
 
-SOURCE_FILES = ("fmi2_cs.c", "nat_fmi2.c", "nat_fmi.h", "dbk_instance.c", "dbk_me.c", "dbk_model.c",
+SOURCE_FILES = ("fmi2_cs.c", "nat_fmi2.c", "nat_me.c", "nat_fmi.h", "dbk_instance.c", "dbk_me.c", "dbk_model.c",
                 "dbk_stability.c")
-SOURCE_FILES3 = ("fmi3_cs.c", "nat_fmi3.c", "nat_fmi.h", "dbk_instance.c", "dbk_model.c", "dbk_stability.c")
+SOURCE_FILES3 = ("fmi3_cs.c", "nat_fmi3.c", "nat_me.c", "nat_fmi.h", "dbk_instance.c", "dbk_me.c", "dbk_model.c",
+                 "dbk_stability.c")
 COMPILED3 = "fmi3_cs.c"
 GENERATED = ("dbk_model_gen.c", "dbk_interface_gen.h")
 #: the one file a host compiles (it includes the others): <SourceFiles>
@@ -363,7 +364,10 @@ def fmi3_description(xml2: bytes, token: str) -> bytes:
     """The FMI 3.0 modelDescription of the twin from its FMI 2.0 one: the same variables, value
     references, causalities, variabilities, starts, units, display units, bounds and
     descriptions (Real -> Float64, Integer -> Int32), the independent variable time after them,
-    outputs and initial unknowns by value reference."""
+    outputs and initial unknowns by value reference. If xml2 has a <ModelExchange>
+    (add_model_exchange): a <ModelExchange> too, the derivative attributes by value reference,
+    <ContinuousStateDerivative>s, and one local Float64 per event indicator after time
+    (nat_fmi3.c: NAT_VR_INDICATOR0) named by <EventIndicator>."""
     from harness.building.description import parse_bare, pretty as _pretty
 
     r2 = parse_bare(xml2)
@@ -373,6 +377,12 @@ def fmi3_description(xml2: bytes, token: str) -> bytes:
         if r2.get(key) is not None:
             root.set(key, r2.get(key))
     cs2 = r2.find("CoSimulation")
+    me2 = r2.find("ModelExchange")
+    if me2 is not None:
+        ET.SubElement(root, "ModelExchange", {
+            "modelIdentifier": me2.get("modelIdentifier"), "needsExecutionTool": "false",
+            "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
+            "needsCompletedIntegratorStep": "false"})
     ET.SubElement(root, "CoSimulation", {
         "modelIdentifier": cs2.get("modelIdentifier"), "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canGetAndSetFMUState": "true",
@@ -392,18 +402,32 @@ def fmi3_description(xml2: bytes, token: str) -> bytes:
         attrs.update(kind.attrib)
         ET.SubElement(variables, kinds[kind.tag], attrs)
         vr_of_index[str(k)] = sv.get("valueReference")
+    for var in variables:  # FMI 2.0's derivative index -> FMI 3.0's value reference
+        if var.get("derivative") is not None:
+            var.set("derivative", vr_of_index[var.get("derivative")])
     time_vr = str(len(svs))
     if time_vr in vr_of_index.values():
         raise RuntimeError("the FMI 3.0 time variable needs value reference n_variables")
     ET.SubElement(variables, "Float64", {"name": "time", "valueReference": time_vr,
                                          "causality": "independent", "variability": "continuous",
                                          "description": "Simulation time", "unit": "s"})
+    n_z = int(r2.get("numberOfEventIndicators", "0")) if me2 is not None else 0
+    indicators = [str(len(svs) + 1 + i) for i in range(n_z)]
+    for i, vr in enumerate(indicators, start=1):
+        ET.SubElement(variables, "Float64", {
+            "name": f"event_indicator_{i}", "valueReference": vr, "causality": "local",
+            "variability": "continuous",
+            "description": f"stick-slip event indicator of lining {i} (sliding: mode v_rel [rad/s], "
+                           "stuck: F mu_s - |Ff needed| [N]; with hysteresis)"})
     structure = ET.SubElement(root, "ModelStructure")
     s2 = r2.find("ModelStructure")
-    for group, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+    for group, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"),
+                       ("InitialUnknowns", "InitialUnknown")):
         node = s2.find(group)
         for unknown in (node.findall("Unknown") if node is not None else []):
             ET.SubElement(structure, tag, valueReference=vr_of_index[unknown.get("index")])
+    for vr in indicators:
+        ET.SubElement(structure, "EventIndicator", valueReference=vr)
     return _pretty(root)
 
 
@@ -454,8 +478,7 @@ def build_native(output: str | Path | None = None, parameters: dict | None = Non
             ref_xml = z.read("modelDescription.xml")
         guid = "{" + str(uuid.uuid4()) + "}"
         xml = native_description(ref_xml, guid, platforms)
-        if fmi_version == 2:
-            xml = add_model_exchange(xml, src)
+        xml = add_model_exchange(xml, src)  # FMI 3.0: carried over by fmi3_description
         identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
         sources = write_sources(tmp / "sources", xml, guid, src, parameters, fmi_version)
         extra = ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else ()
