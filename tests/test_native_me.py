@@ -1,5 +1,5 @@
-"""The native twin's FMI 2.0 Model Exchange interface (issue 26), beside its Co-Simulation one
-in the same FMU: fmpy's CVode integrates the 14 states, the stick-slip is a hybrid system whose
+"""The native twin's FMI 2.0 and FMI 3.0 Model Exchange interfaces (issue 26), each beside its
+Co-Simulation one in the same FMU (the FMI 3.0 build: nat_fmi3.c over the same dbk_me.c): fmpy's CVode integrates the 14 states, the stick-slip is a hybrid system whose
 lining modes change in event mode by the CS stepper's rules.
 
 * ME agrees with CS on the paper's three cases (Figs. 4-9): RMS(ME - CS) / RMS(CS) of y1,
@@ -10,7 +10,9 @@ lining modes change in event mode by the CS stepper's rules.
   (valuesOfContinuousStatesChanged), its event indicators then start off zero (hysteresis);
 * calls out of the ME state machine's order, wrong array sizes, non-finite states, event
   indicators before initialization are refused with the reason logged and change nothing;
-* fmpy's validation finds nothing in the description with both interfaces.
+* fmpy's validation finds nothing in the description with both interfaces;
+* the FMI 3.0 ME run equals the FMI 2.0 ME run (bit for bit) on the paper's three cases.
+The tests of the ME calls run on both builds (one FMI 3.0 build per module).
 """
 from __future__ import annotations
 
@@ -41,10 +43,73 @@ class _ME(FMUInstance):
     interface = "me"
 
 
+class _ME3(FMUInstance):
+    """An FMI 3.0 Model Exchange instance (fmpy's FMU3Model) of the FMI 3.0 build."""
+
+    def _instantiate(self):
+        from fmpy.fmi3 import FMU3Model
+
+        md = self.model_description
+        self.fmu = FMU3Model(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.modelExchange.modelIdentifier, instanceName=self.instance_name)
+        self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
+
+
+#: the calls of the tests by FMI version: fmpy's method names and the C function names logged
+API = {
+    2: dict(update="newDiscreteStates", derivatives="getDerivatives", get_int="getInteger", set_real="setReal",
+            get_state="getFMUstate", set_state="setFMUstate", free_state="freeFMUstate",
+            serialize="serializeFMUstate", deserialize="deSerializeFMUstate",
+            c_update="fmi2NewDiscreteStates", c_derivatives="fmi2GetDerivatives"),
+    3: dict(update="updateDiscreteStates", derivatives="getContinuousStateDerivatives", get_int="getInt32",
+            set_real="setFloat64", get_state="getFMUState", set_state="setFMUState", free_state="freeFMUState",
+            serialize="serializeFMUState", deserialize="deserializeFMUState",
+            c_update="fmi3UpdateDiscreteStates", c_derivatives="fmi3GetContinuousStateDerivatives"),
+}
+
+
+class _Calls:
+    """inst.fmu with the version's names under one set (API), e.g. f.update() for
+    fmi2NewDiscreteStates / fmi3UpdateDiscreteStates (both return needed, ..., valuesChanged, ...)."""
+
+    def __init__(self, fmu, version: int):
+        self.fmu, self.version, self.api = fmu, version, API[version]
+
+    def __getattr__(self, name):
+        return getattr(self.fmu, self.api.get(name, name))
+
+    def c(self, name: str) -> str:
+        return self.api.get("c_" + name) or f"fmi{self.version}{name[0].upper()}{name[1:]}"
+
+
 def me_instance(path, name="me"):
-    inst = _ME(path, name)
+    md_version = 3 if _fmi_version(path) == 3 else 2
+    inst = (_ME3 if md_version == 3 else _ME)(path, name)
     inst.vr = {v.name: v.valueReference for v in inst.model_description.modelVariables}
+    inst.calls = _Calls(inst.fmu, md_version)
     return inst
+
+
+def _fmi_version(path) -> int:
+    from fmpy import read_model_description
+
+    return int(read_model_description(str(path)).fmiVersion[0])
+
+
+@pytest.fixture(scope="module")
+def fmi3_fmu(tmp_path_factory) -> Path:
+    """The FMI 3.0 build (CS and ME), once per module, by the command line."""
+    out = tmp_path_factory.mktemp("fmi3_me") / "DiscBrake7DOF-fmi3.fmu"
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--fmi-version", "3",
+                           "--output", str(out)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def me_fmu(request) -> Path:
+    """The FMI 2.0 build, then the FMI 3.0 build: each with ME beside CS."""
+    return request.getfixturevalue("native_fmu" if request.param == 2 else "fmi3_fmu")
 
 
 def _cs_events(case: reference_set.RefCase) -> np.ndarray:
@@ -85,14 +150,30 @@ def paper_runs(native_fmu):
     return runs
 
 
+@pytest.fixture(scope="module")
+def paper_runs3(fmi3_fmu):
+    """Per paper case: the FMI 3.0 ME result (CVode, as paper_runs) with its event rows."""
+    from fmpy import simulate_fmu
+
+    runs = {}
+    for name in PAPER_CASES:
+        case = reference_set.CASES_BY_NAME[name]
+        runs[name] = simulate_fmu(str(fmi3_fmu), fmi_type="ModelExchange", solver="CVode",
+                                  relative_tolerance=ME_RELATIVE_TOLERANCE, stop_time=case.stop_time,
+                                  output_interval=case.step_size, start_values=case.start_values(),
+                                  output=list(SIGNALS), record_events=True)
+    return runs
+
+
 def nrmse(a, b) -> float:
     return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2)))
 
 
-def test_description_has_both_interfaces_and_validates(native_fmu):
+def test_description_has_both_interfaces_and_validates(me_fmu):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
+    native_fmu = me_fmu
     md = read_model_description(str(native_fmu))
     assert md.coSimulation is not None and md.modelExchange is not None
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier
@@ -101,6 +182,10 @@ def test_description_has_both_interfaces_and_validates(native_fmu):
     assert [(d.variable.name, d.variable.derivative.name) for d in md.derivatives] == \
         [("v_" + n, n) for n in q] + [("a_" + n, "v_" + n) for n in q]
     assert validate_fmu(str(native_fmu)) == []
+    if md.fmiVersion.startswith("3"):  # FMI 3.0: the indicators are variables after time
+        assert [u.variable.name for u in md.eventIndicators] == ["event_indicator_1", "event_indicator_2"]
+        n = len(md.modelVariables)
+        assert [u.variable.valueReference for u in md.eventIndicators] == [n - 2, n - 1]
 
 
 def test_me_agrees_with_cs_on_the_papers_three_cases(paper_runs):
@@ -113,11 +198,27 @@ def test_me_agrees_with_cs_on_the_papers_three_cases(paper_runs):
     assert max(worst.values()) < 1e-3, worst
 
 
-def test_me_events_are_the_cs_steppers_transitions(paper_runs):
+def test_fmi3_me_equals_fmi2_me_on_the_papers_three_cases(paper_runs, paper_runs3):
+    """Measured: the FMI 3.0 ME run's rows (event rows included) are the FMI 2.0 ME run's, bit for
+    bit: one dbk_me.c, one state machine (nat_me.c), the same CVode calls."""
+    for name, (on_grid, event_times, _, _) in paper_runs.items():
+        me3 = paper_runs3[name]
+        t = me3["time"]
+        assert np.array_equal(t[1:][np.diff(t) == 0.0], event_times), name
+        on_grid3 = me3[np.searchsorted(t, on_grid["time"], side="right") - 1]
+        for s in SIGNALS:
+            assert np.array_equal(on_grid3[s], on_grid[s]), (name, s)
+
+
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+def test_me_events_are_the_cs_steppers_transitions(paper_runs, paper_runs3, version):
     """No chattering: the host stops for the stick/slip transitions the CS stepper makes (150 rpm
     / 1000 N: 196 over 3 s, 154 in the limit cycle's last second, two per 78 Hz period), give
     or take two, and for none in the stable case."""
     for name, (_, event_times, _, case) in paper_runs.items():
+        if version == 3:
+            t = paper_runs3[name]["time"]
+            event_times = t[1:][np.diff(t) == 0.0]
         cs = _cs_events(case)
         last = event_times > case.stop_time - 1.0
         assert abs(event_times.size - int(cs.sum())) <= 2, (name, event_times.size, int(cs.sum()))
@@ -129,13 +230,17 @@ def test_me_events_are_the_cs_steppers_transitions(paper_runs):
 
 
 def _to_continuous_time(inst, F=500.0, rpm=15.0):
-    f, vr = inst.fmu, inst.vr
-    f.setupExperiment(startTime=0.0)
-    f.setReal([vr["brake_pressure"], vr["disc_speed"]], [F / 3.6e-4, rpm * physics.RPM])
-    f.enterInitializationMode()
+    f, vr = inst.calls, inst.vr
+    if f.version == 2:
+        f.setupExperiment(startTime=0.0)
+    f.set_real([vr["brake_pressure"], vr["disc_speed"]], [F / 3.6e-4, rpm * physics.RPM])
+    if f.version == 2:
+        f.enterInitializationMode()
+    else:
+        f.enterInitializationMode(startTime=0.0)
     f.exitInitializationMode()
     for _ in range(5):
-        if not f.newDiscreteStates()[0]:
+        if not f.update()[0]:
             break
     f.enterContinuousTimeMode()
     return f
@@ -148,8 +253,8 @@ def _array(n, values=None):
     return a
 
 
-def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_zero(native_fmu):
-    inst = me_instance(native_fmu)
+def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_zero(me_fmu):
+    inst = me_instance(me_fmu)
     try:
         f = _to_continuous_time(inst)
         Omega, R_E = 15.0 * physics.RPM, physics.DEFAULT.R_E
@@ -161,31 +266,39 @@ def test_a_lining_that_sticks_gets_the_disc_speed_and_its_indicator_starts_off_z
         f.getEventIndicators(z, NZ)
         assert z[0] < 0.0 < z[1]  # lining 1's forward sliding ended, lining 2 slides on
         f.enterEventMode()
-        passes = [f.newDiscreteStates() for _ in range(3)]
+        passes = [f.update() for _ in range(3)]
         assert passes[0][0] and passes[0][3]  # a mode changed; the states changed
         assert not passes[1][0] and passes[1][3] and not passes[2][0]  # settled in one more pass
         f.enterContinuousTimeMode()
         f.getContinuousStates(x, NX)
         assert x[7] == Omega * R_E  # stuck: moving with the disc surface
-        assert f.getInteger([inst.vr["stuck1"], inst.vr["stuck2"]]) == [1, 0]
+        assert list(f.get_int([inst.vr["stuck1"], inst.vr["stuck2"]])) == [1, 0]
         dx = _array(NX)
-        f.getDerivatives(dx, NX)
+        f.derivatives(dx, NX)
         assert dx[0] == x[7] and dx[7] == 0.0  # y1' = V, y1'' = 0 while stuck
         f.getEventIndicators(z, NZ)
         mu_s = physics.static_mu(physics.DEFAULT)
         assert z[0] > 1e-9 * 500.0 * mu_s and z[1] > 0.0  # the hysteresis: no event at the restart
+        if f.version == 3:  # the <EventIndicator> variables are the indicators
+            n = len(inst.model_description.modelVariables)
+            assert list(f.getFloat64([n - 2, n - 1])) == list(z)
     finally:
         inst.close()
 
 
-def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing(native_fmu):
-    inst = me_instance(native_fmu)
+def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing(me_fmu):
+    inst = me_instance(me_fmu)
     try:
-        f = inst.fmu
+        f = inst.calls
+        v = f.version
         z, x = _array(NZ), _array(NX)
-        assert "fmi2GetEventIndicators called in instantiated" in refused(inst, f.getEventIndicators, z, NZ)
-        assert "fmi2GetDerivatives called in instantiated" in refused(inst, f.getDerivatives, x, NX)
-        assert "fmi2EnterEventMode called in instantiated" in refused(inst, f.enterEventMode)
+        assert f"fmi{v}GetEventIndicators called in instantiated" in refused(inst, f.getEventIndicators, z, NZ)
+        assert f"{f.c('derivatives')} called in instantiated" in refused(inst, f.derivatives, x, NX)
+        assert f"fmi{v}EnterEventMode called in instantiated" in refused(inst, f.enterEventMode)
+        if v == 3:
+            assert f.getNumberOfContinuousStates() == NX and f.getNumberOfEventIndicators() == NZ
+            assert "no place for the number" in refused(
+                inst, f.fmi3GetNumberOfContinuousStates, f.component, None)
         f = _to_continuous_time(inst)
         f.getContinuousStates(x, NX)
         before = list(x)
@@ -193,40 +306,57 @@ def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing
         bad[3] = float("nan")
         assert "state 3 must be finite, got nan" in refused(inst, f.setContinuousStates, bad, NX)
         assert "x has 13 values, this model has 14" in refused(inst, f.setContinuousStates, x, 13)
-        assert "derivatives has 15 values" in refused(inst, f.getDerivatives, _array(15), 15)
+        assert "no x array" in refused(inst, f.setContinuousStates, None, NX)
+        assert "derivatives has 15 values" in refused(inst, f.derivatives, _array(15), 15)
         assert "event indicators has 1 values" in refused(inst, f.getEventIndicators, z, 1)
-        assert "fmi2NewDiscreteStates called in continuous-time mode (allowed only in event mode)" \
-            in refused(inst, f.newDiscreteStates)
-        assert "fmi2EnterContinuousTimeMode called in continuous-time mode" in refused(inst, f.enterContinuousTimeMode)
+        assert "no event indicators array" in refused(inst, f.getEventIndicators, None, NZ)
+        assert f"{f.c('update')} called in continuous-time mode (allowed only in event mode)" \
+            in refused(inst, f.update)
+        assert f"fmi{v}EnterContinuousTimeMode called in continuous-time mode" \
+            in refused(inst, f.enterContinuousTimeMode)
         inst.messages.clear()
-        assert f.dll.fmi2DoStep(ctypes.c_void_p(f.component), ctypes.c_double(0.0), ctypes.c_double(1e-3), 1) == 3
-        assert any("fmi2DoStep: this instance was instantiated for Model Exchange" in m for m in inst.messages)
+        comp = ctypes.c_void_p(f.component)
+        if v == 2:
+            assert f.dll.fmi2DoStep(comp, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1) == 3
+        else:
+            assert f.dll.fmi3DoStep(comp, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1, None, None, None,
+                                    None) == 3
+            assert f.dll.fmi3EnterStepMode(comp) == 3
+        assert any(f"fmi{v}DoStep: this instance was instantiated for Model Exchange" in m for m in inst.messages)
         f.getContinuousStates(x, NX)
         assert list(x) == before  # nothing changed
         f.enterEventMode()
-        assert "fmi2SetContinuousStates called in event mode (allowed only in continuous-time mode)" \
+        assert f"fmi{v}SetContinuousStates called in event mode (allowed only in continuous-time mode)" \
             in refused(inst, f.setContinuousStates, x, NX)
-        assert "fmi2EnterEventMode called in event mode" in refused(inst, f.enterEventMode)
-        assert "fmi2SetTime: time must be finite" in refused(inst, f.setTime, float("inf"))
-        assert not f.newDiscreteStates()[0]  # still usable after the refusals
+        assert f"fmi{v}EnterEventMode called in event mode" in refused(inst, f.enterEventMode)
+        assert f"fmi{v}SetTime: time must be finite" in refused(inst, f.setTime, float("inf"))
+        if v == 3:
+            inst.messages.clear()
+            assert f.dll.fmi3UpdateDiscreteStates(comp, None, None, None, None, None, None) == 3
+            assert any("NULL pointer for one of its six results" in m for m in inst.messages)
+        assert not f.update()[0]  # still usable after the refusals
         f.enterContinuousTimeMode()
-        f.getDerivatives(x, NX)
+        f.derivatives(x, NX)
         assert all(np.isfinite(list(x)))
         f.terminate()
-        assert "fmi2SetContinuousStates called in terminated" in refused(inst, f.setContinuousStates, x, NX)
+        assert f"fmi{v}SetContinuousStates called in terminated" in refused(inst, f.setContinuousStates, x, NX)
     finally:
         inst.close()
 
 
-def test_me_functions_refuse_a_co_simulation_instance(native_fmu):
-    cs = FMUInstance(native_fmu, "cs")
+def test_me_functions_refuse_a_co_simulation_instance(me_fmu):
+    cs = FMUInstance(me_fmu, "cs")
     try:
         f = cs.fmu
-        f.setupExperiment(startTime=0.0)
-        f.enterInitializationMode()
+        v = _fmi_version(me_fmu)
+        if v == 2:
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+        else:
+            f.enterInitializationMode(startTime=0.0)
         f.exitInitializationMode()
         z = _array(NZ)
-        get = f.dll.fmi2GetEventIndicators
+        get = getattr(f.dll, f"fmi{v}GetEventIndicators")
         cs.messages.clear()
         assert get(ctypes.c_void_p(f.component), z, ctypes.c_size_t(NZ)) == 3  # fmi2Error
         assert any("instantiated for Co-Simulation, not Model Exchange" in m for m in cs.messages)
@@ -269,32 +399,32 @@ def test_validate_and_history_run_the_model_exchange_interface(native_fmu, tmp_p
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(native_fmu):
-    inst = me_instance(native_fmu)
+def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(me_fmu):
+    inst = me_instance(me_fmu)
     try:
         f = _to_continuous_time(inst)
         x, dx0, dx = _array(NX), _array(NX), _array(NX)
         f.getContinuousStates(x, NX)
-        f.getDerivatives(dx0, NX)
+        f.derivatives(dx0, NX)
         before = list(x)
-        saved = f.getFMUstate()
-        copy = f.deSerializeFMUstate(f.serializeFMUstate(saved))
+        saved = f.get_state()
+        copy = f.deserialize(f.serialize(saved))
         moved = _array(NX, before)
         moved[7] = 15.0 * physics.RPM * physics.DEFAULT.R_E  # lining 1 at the disc speed: it sticks
         f.setContinuousStates(moved, NX)
         f.enterEventMode()
-        while f.newDiscreteStates()[0]:
+        while f.update()[0]:
             pass
-        assert f.getInteger([inst.vr["stuck1"]]) == [1]
+        assert list(f.get_int([inst.vr["stuck1"]])) == [1]
         for state in (saved, copy):
-            f.setFMUstate(state)  # back in continuous-time mode, sliding, at the saved states
+            f.set_state(state)  # back in continuous-time mode, sliding, at the saved states
             f.getContinuousStates(x, NX)
-            f.getDerivatives(dx, NX)
+            f.derivatives(dx, NX)
             assert list(x) == before and list(dx) == list(dx0)
-            assert f.getInteger([inst.vr["stuck1"]]) == [0]
+            assert list(f.get_int([inst.vr["stuck1"]])) == [0]
             f.setContinuousStates(x, NX)  # allowed: continuous-time mode
-        f.freeFMUstate(saved)
-        f.freeFMUstate(copy)
+        f.free_state(saved)
+        f.free_state(copy)
     finally:
         inst.close()
 

@@ -361,6 +361,31 @@ def test_fmi3_time_starts_at_the_start_time_and_cannot_be_set(vehicle3):
     assert others == [ERROR, ERROR] and "fmi3EnterEventMode is not supported" in errors
 
 
+def _no_model_exchange3(fmu):
+    inst = _inst(fmu)
+    f = inst.lib.fmi3InstantiateModelExchange
+    f.restype = ctypes.c_void_p
+    f.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_int,
+                  ctypes.c_void_p, type(inst._logger)]
+    me = f(b"me", fmu["token"].encode(), b"", 0, 0, None, inst._logger)
+    n = ctypes.c_size_t(99)
+    counts = [inst.call("fmi3GetNumberOfContinuousStates", ctypes.byref(n)),
+              inst.call("fmi3GetNumberOfEventIndicators", ctypes.byref(n))]
+    return me, counts, n.value, inst.errors()
+
+
+def test_fmi3_vehicle_claims_and_gives_no_model_exchange(vehicle3):
+    """The quarter vehicle's FMI 3.0 build shares nat_fmi3.c with the brake's, which has ME now:
+    the vehicle's description has no <ModelExchange> and its library refuses every ME call."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(Path(vehicle3["folder"]) / "x"))
+    assert md.modelExchange is None and md.coSimulation is not None
+    me, counts, n, errors = isolated(_no_model_exchange3, vehicle3)
+    assert me is None and "this FMU supports Co-Simulation only" in errors
+    assert counts == [ERROR, ERROR] and n == 99 and "fmi3GetNumberOfContinuousStates is not supported" in errors
+
+
 # --------------------------------------------------------------------------- fuzzing (section 6)
 
 FUZZ_SECONDS = 3.0  # per build (the brake's: tests/test_native_hostile.py)
