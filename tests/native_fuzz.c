@@ -126,13 +126,86 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
 typedef fmi2Component inst_t;
 #endif
 
-#if !defined(NAT_FMI3) && defined(NAT_MODEL_EXCHANGE) && NAT_MODEL_EXCHANGE
-#define FUZZ_ME 1 /* a model with Model Exchange (the brake twin's FMI 2.0 build) */
+#if defined(NAT_MODEL_EXCHANGE) && NAT_MODEL_EXCHANGE
+#define FUZZ_ME 1 /* a model with Model Exchange (the brake twin's FMI 2.0 and 3.0 builds) */
 #else
 #define FUZZ_ME 0
 #endif
 
-#if FUZZ_ME
+#if FUZZ_ME && defined(NAT_FMI3)
+/* an FMI 3.0 Model Exchange call (an ME instance's "step"), as me_call of FMI 2.0 below; also
+ * NULL results of fmi3UpdateDiscreteStates, the sizes, and the event indicators' variables */
+static void me_call(fmi3Instance c, double at, double h) {
+    double x[NAT_NX + 2], out[NAT_NX + 2];
+    size_t n = pick(6) ? NAT_NX : pick(NAT_NX + 2);
+    int s;
+    fmi3Boolean b[5];
+    fmi3Float64 next;
+    switch (pick(11)) {
+    case 0: say("fmi3EnterEventMode(c);\n"); s = fmi3EnterEventMode(c); break;
+    case 1: say("fmi3EnterContinuousTimeMode(c);\n"); s = fmi3EnterContinuousTimeMode(c); break;
+    case 2: {
+        int null = pick(10) == 0;
+        say("{ fmi3Boolean b[5]; fmi3Float64 t; fmi3UpdateDiscreteStates(c, &b[0], &b[1], &b[2], &b[3], %s, &t); }\n",
+            null ? "NULL" : "&b[4]");
+        s = fmi3UpdateDiscreteStates(c, &b[0], &b[1], &b[2], &b[3], null ? NULL : &b[4], &next);
+        break;
+    }
+    case 3: say("fmi3SetTime(c, %a);\n", at + h); s = fmi3SetTime(c, at + h); break;
+    case 4:  /* states near the current ones, some hostile */
+        s = fmi3GetContinuousStates(c, x, NAT_NX);
+        if (s != 0) for (int i = 0; i < NAT_NX; i++) x[i] = 0.0;
+        say("{ double x[] = {");
+        for (int i = 0; i < NAT_NX; i++) {
+            if (pick(8) == 0) x[i] = hostile_double(x[i] == 0.0 ? 1e-3 : x[i]);
+            else x[i] *= 1.0 + 1e-6 * ((double)pick(200) - 100.0);
+            say("%a,", x[i]);
+        }
+        say("}; fmi3SetContinuousStates(c, x, %zu); }\n", n);
+        s = fmi3SetContinuousStates(c, pick(20) ? x : NULL, n);
+        break;
+    case 5:
+        say("{ double dx[%zu]; fmi3GetContinuousStateDerivatives(c, dx, %zu); }\n", n, n);
+        s = fmi3GetContinuousStateDerivatives(c, out, n);
+        check_finite(s, NULL, NULL, out, n, "fmi3GetContinuousStateDerivatives");
+        break;
+    case 6:
+        n = pick(4);
+        say("{ double z[%zu]; fmi3GetEventIndicators(c, z, %zu); }\n", n, n);
+        s = fmi3GetEventIndicators(c, out, n);
+        check_finite(s, NULL, NULL, out, n, "fmi3GetEventIndicators");
+        break;
+    case 7:
+        say("{ double x[%zu]; fmi3GetNominalsOfContinuousStates(c, x, %zu); }\n", n, n);
+        s = fmi3GetNominalsOfContinuousStates(c, out, n);
+        check_finite(s, NULL, NULL, out, n, "fmi3GetNominalsOfContinuousStates");
+        break;
+    case 8: {  /* the sizes (NULL: refused) */
+        size_t k;
+        int null = pick(4) == 0;
+        say("{ size_t k; fmi3GetNumberOf%s(c, %s); }\n", pick(2) ? "ContinuousStates" : "EventIndicators",
+            null ? "NULL" : "&k");
+        s = fmi3GetNumberOfContinuousStates(c, null ? NULL : &k);
+        if (s == 0 && k != NAT_NX) { dump("fmi3GetNumberOfContinuousStates: a wrong number"); exit(1); }
+        s = fmi3GetNumberOfEventIndicators(c, null ? NULL : &k);
+        if (s == 0 && k != NAT_NZ) { dump("fmi3GetNumberOfEventIndicators: a wrong number"); exit(1); }
+        break;
+    }
+    case 9: {  /* the event indicators' variables (after time) */
+        fmi3ValueReference vr[2] = {NAT_VR_INDICATOR0, NAT_VR_INDICATOR0 + (fmi3ValueReference)pick(NAT_NZ + 1)};
+        say("{ fmi3ValueReference vr[] = {%u, %u}; double v[2]; fmi3GetFloat64(c, vr, 2, v, 2); }\n", vr[0], vr[1]);
+        s = fmi3GetFloat64(c, vr, 2, out, 2);
+        check_finite(s, NULL, NULL, out, 2, "fmi3GetFloat64 of the event indicators");
+        break;
+    }
+    default:
+        say("{ fmi3Boolean e, t; fmi3CompletedIntegratorStep(c, 1, &e, &t); }\n");
+        s = fmi3CompletedIntegratorStep(c, 1, &b[0], &b[1]);
+        break;
+    }
+    (void)s;
+}
+#elif FUZZ_ME
 /* a Model Exchange call (an ME instance's "step"): mode changes, event iterations, time, states
  * (hostile values, wrong nx, NULL), derivatives and indicators (OK means finite) */
 static void me_call(fmi2Component c, double at, double h) {
@@ -188,6 +261,18 @@ static void me_call(fmi2Component c, double at, double h) {
 
 static inst_t make(void) {
 #ifdef NAT_FMI3
+#if FUZZ_ME
+    if (pick(2)) {  /* one FMU, both interfaces */
+        say("c = fmi3InstantiateModelExchange(\"f\", NAT_GUID, NULL, 0, 0, NULL, logger);\n");
+        return fmi3InstantiateModelExchange("f", NAT_GUID, NULL, 0, 0, NULL, logger3);
+    }
+#else
+    if (pick(16) == 0) {  /* a CS-only model must refuse Model Exchange */
+        say("c = fmi3InstantiateModelExchange(\"f\", NAT_GUID, NULL, 0, 0, NULL, logger); /* NULL */\n");
+        fmi3Instance me = fmi3InstantiateModelExchange("f", NAT_GUID, NULL, 0, 0, NULL, logger3);
+        if (me) { dump("a CS-only model instantiated Model Exchange"); exit(1); }
+    }
+#endif
     say("c = fmi3InstantiateCoSimulation(\"f\", NAT_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger, NULL);\n");
     return fmi3InstantiateCoSimulation("f", NAT_GUID, NULL, 0, 0, 0, 0, NULL, 0, NULL, logger3, NULL);
 #else
@@ -280,6 +365,13 @@ static void one_sequence(void) {
             double h = steps[pick(sizeof steps / sizeof steps[0])];
             double at = pick(6) ? t : hostile_double(t == 0.0 ? 1.0 : t);
 #ifdef NAT_FMI3
+#if FUZZ_ME
+            if (((NAT_INSTANCE *)c)->host.model_exchange && pick(4)) {
+                me_call(c, at, h);
+                calls++;
+                continue;
+            }
+#endif
             fmi3Boolean e, term, early; fmi3Float64 last;
             say("{ fmi3Boolean e, term, early; fmi3Float64 last; fmi3DoStep(c, %a, %a, 1, &e, &term, &early, &last); }\n", at, h);
             s = fmi3DoStep(c, at, h, 1, &e, &term, &early, &last);

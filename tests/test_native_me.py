@@ -344,6 +344,42 @@ def test_me_calls_out_of_order_or_with_bad_arrays_are_refused_and_change_nothing
         inst.close()
 
 
+def _with_iteration_bound(fmu: Path, out: Path, bound: int) -> Path:
+    """A copy of fmu whose binary is its shipped sources/ compiled with DBK_ME_MAX_ITERATIONS bound."""
+    import tempfile
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z, tempfile.TemporaryDirectory() as tmp:
+        z.extractall(tmp)
+        so = next(n for n in z.namelist() if n.startswith("binaries/") and n.endswith(".so"))
+        lib = native_build.compile_shared(Path(tmp) / "sources", Path(tmp) / "lib.so",
+                                          (f"-DDBK_ME_MAX_ITERATIONS={bound}",), _fmi_version(fmu))
+        with zipfile.ZipFile(out, "w") as w:
+            for item in z.infolist():
+                if item.filename.startswith("binaries/") and item.filename != so:
+                    continue  # the linux binary only
+                w.writestr(item, lib.read_bytes() if item.filename == so else z.read(item.filename))
+    return out
+
+
+def test_an_event_iteration_that_does_not_settle_is_an_error_not_a_hang(me_fmu, tmp_path):
+    """The event iteration is bounded (DBK_ME_MAX_ITERATIONS passes of the stick-slip rules that
+    change a mode): built with a bound of 0, the first mode change in event mode is refused with
+    the reason, and the instance is then in the error state (only terminate / free / reset)."""
+    inst = me_instance(_with_iteration_bound(me_fmu, tmp_path / "bound0.fmu", 0))
+    try:
+        f = _to_continuous_time(inst)  # at rest: no mode changes on the way
+        x = _array(NX)
+        f.getContinuousStates(x, NX)
+        x[7] = 15.0 * physics.RPM * physics.DEFAULT.R_E * (1.0 + 1e-6)  # lining 1 sticks
+        f.setContinuousStates(x, NX)
+        f.enterEventMode()
+        assert "did not settle in 0 passes of the stick-slip rules" in refused(inst, f.update)
+        assert "called in the error state" in refused(inst, f.enterContinuousTimeMode)
+    finally:
+        inst.close()
+
+
 def test_me_functions_refuse_a_co_simulation_instance(me_fmu):
     cs = FMUInstance(me_fmu, "cs")
     try:

@@ -25,8 +25,11 @@
 #define DBK_NX 14
 #define DBK_NZ 2
 #define DBK_ME_HYSTERESIS 1e-8
-/* more passes of the mode rules than this in one event mode: the modes do not settle */
+/* more passes of the mode rules than this in one event mode: the modes do not settle (a -D
+ * may lower it: tests/test_native_me.py builds with 0 to see the bound refuse) */
+#ifndef DBK_ME_MAX_ITERATIONS
 #define DBK_ME_MAX_ITERATIONS 10
+#endif
 
 /* the 14 states in the paper's order (q, q') from the model's y and x blocks */
 static void dbk_me_states(const dbk_model *m, double *z) {
