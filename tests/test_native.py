@@ -639,6 +639,8 @@ def test_fmi3_build_has_the_same_variables_and_validates(fmi3_fmu, native_fmu):
     types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
     v3 = {v.name: v for v in m3.modelVariables}
     assert v3.pop("time").causality == "independent"
+    for i in (1, 2):  # the Model Exchange's event indicators (tests/test_native_me.py)
+        assert v3.pop(f"event_indicator_{i}").causality == "local"
     assert list(v3) == [v.name for v in m2.modelVariables]
     for v in m2.modelVariables:
         w = v3[v.name]
