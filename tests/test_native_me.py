@@ -397,6 +397,10 @@ def test_me_functions_refuse_a_co_simulation_instance(me_fmu):
         assert get(ctypes.c_void_p(f.component), z, ctypes.c_size_t(NZ)) == 3  # fmi2Error
         assert any("instantiated for Co-Simulation, not Model Exchange" in m for m in cs.messages)
         f.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)  # CS goes on
+        if v == 3:  # the indicator variables are readable in CS too (the stepper's modes' guards)
+            n = len(cs.model_description.modelVariables)
+            g = f.getFloat64([n - 2, n - 1])
+            assert all(np.isfinite(g)) and min(g) > 0.0  # at rest, 0 rpm start: sliding, no guard crossed
     finally:
         cs.close()
 

@@ -216,10 +216,17 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
 #if NAT_MODEL_EXCHANGE
     double g[NAT_NZ + 1];
     for (size_t i = 0; i < n; i++)
-        if (NAT3_IS_INDICATOR(vr[i])) {  /* the event indicators, where fmi3GetEventIndicators may be called */
-            if (nat_me_get_checked(in, g, NAT_NZ, NAT_NZ, NAT_ME_AFTER_START, nat_model_me_indicators,
-                                   "fmi3GetFloat64 of an event indicator", "event indicators") != NAT_OK)
-                return fmi3Error;
+        if (NAT3_IS_INDICATOR(vr[i])) {
+            const char *what = "fmi3GetFloat64 of an event indicator";
+            if (in->host.model_exchange) {  /* where fmi3GetEventIndicators may be called */
+                if (nat_me_get_checked(in, g, NAT_NZ, NAT_NZ, NAT_ME_AFTER_START, nat_model_me_indicators, what,
+                                       "event indicators") != NAT_OK)
+                    return fmi3Error;
+            } else {  /* CS: the guards of the stepper's lining modes, read like any variable */
+                if (nat_model_get(in, vr, 0, values, 'R', what) != NAT_OK) return fmi3Error; /* up to date */
+                if (nat_model_me_indicators(in, g, what) != NAT_OK) return fmi3Error;
+                if (!nat_all_finite(g, NAT_NZ)) NAT3_FAIL("%s: not finite at this state", what);
+            }
             break;
         }
     for (size_t i = 0; i < n; i++)
