@@ -38,7 +38,7 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN and \
 #: modules whose FMU-free tests belong to the fast `core` tier (pytest -m core; mutmut runs
 #: it, see docs/mutation.md); new core test files mark themselves with pytestmark instead
 _CORE_MODULES = {"test_physics.py", "test_live_stability.py"}
-_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner", "baked_fmu", "native_fmu", "native_runner"}
+_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner", "baked_fmu", "native_fmu", "native_runner", "fmi3_fmu"}
 
 
 def pytest_collection_modifyitems(config, items):
@@ -66,10 +66,9 @@ def vehicle_fmu(tmp_path_factory) -> Path:
     return run_builder("build_vehicle_fmu.py", tmp_path_factory.mktemp("vehicle") / "QuarterVehicle.fmu")
 
 
-@pytest.fixture(scope="session")
-def native_fmu(tmp_path_factory) -> Path:
-    """The native twin (FMI 2.0 Co-Simulation and Model Exchange), built once per session by the
-    command line (build_fmu.py --native) in a fresh process; no C compiler: the test skips."""
+def _build_twin(tmp_path_factory, name: str, *flags: str) -> Path:
+    """build_fmu.py --native [flags] in a fresh process, into a folder of the session's; no C
+    compiler: the test skips."""
     import subprocess
 
     from harness.building import native_build
@@ -77,11 +76,23 @@ def native_fmu(tmp_path_factory) -> Path:
     reason = native_build.unavailable_reason()
     if reason:
         pytest.skip(f"native twin not buildable: {reason}")
-    out = tmp_path_factory.mktemp("native") / "DiscBrake7DOF-native.fmu"
+    out = tmp_path_factory.mktemp("native") / name
     proc = subprocess.run([sys.executable, str(Path(__file__).resolve().parents[1] / "build_fmu.py"),
-                           "--native", "--output", str(out)], capture_output=True, text=True)
+                           "--native", *flags, "--output", str(out)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return out
+
+
+@pytest.fixture(scope="session")
+def native_fmu(tmp_path_factory) -> Path:
+    """The native twin (FMI 2.0 Co-Simulation and Model Exchange), built once per session."""
+    return _build_twin(tmp_path_factory, "DiscBrake7DOF-native.fmu")
+
+
+@pytest.fixture(scope="session")
+def fmi3_fmu(tmp_path_factory) -> Path:
+    """The twin's FMI 3.0 build (Co-Simulation and Model Exchange), built once per session."""
+    return _build_twin(tmp_path_factory, "DiscBrake7DOF-fmi3.fmu", "--fmi-version", "3")
 
 
 @pytest.fixture(scope="session")

@@ -25,7 +25,6 @@ import subprocess
 import sys
 import zipfile
 from dataclasses import fields
-from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -619,15 +618,6 @@ def test_a_stale_default_twin_is_named_and_rebuilt(native_fmu, tmp_path):
 
 
 # --------------------------------------------------------------------------- the FMI 3.0 build
-
-@pytest.fixture(scope="module")
-def fmi3_fmu(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("fmi3") / "DiscBrake7DOF-fmi3.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--fmi-version", "3",
-                           "--output", str(out)], capture_output=True, text=True, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr
-    return out
-
 
 def test_fmi3_build_has_the_same_variables_and_validates(fmi3_fmu, native_fmu):
     from fmpy import read_model_description

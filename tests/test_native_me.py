@@ -96,16 +96,6 @@ def _fmi_version(path) -> int:
     return int(read_model_description(str(path)).fmiVersion[0])
 
 
-@pytest.fixture(scope="module")
-def fmi3_fmu(tmp_path_factory) -> Path:
-    """The FMI 3.0 build (CS and ME), once per module, by the command line."""
-    out = tmp_path_factory.mktemp("fmi3_me") / "DiscBrake7DOF-fmi3.fmu"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--native", "--fmi-version", "3",
-                           "--output", str(out)], capture_output=True, text=True, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
 def me_fmu(request) -> Path:
     """The FMI 2.0 build, then the FMI 3.0 build: each with ME beside CS."""
