@@ -387,12 +387,9 @@ def output_dir(args, default_name: str) -> Path:
             raise UsageError(f"the default output folder {paths.ARTIFACTS}: {why} (give "
                              "--output-dir DIR, or run from a folder you can write)")
         paths.ensure_dir(paths.ARTIFACTS)
-    s = staging.stage(out)
-    try:
-        args._stages.append(s)
-    except AttributeError:
-        args._stages = [s]
-    return s
+    if not hasattr(args, "_stages"):
+        args._stages = []
+    return staging.stage_into(args._stages, out)
 
 
 def brake(args):

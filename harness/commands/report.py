@@ -38,6 +38,7 @@ class _Tee(io.TextIOBase):
 
 
 def _step(title: str, argv: list, log: list) -> int:
+    """Run one step in this process (its output shown as it comes and kept for the report)."""
     from harness.cli import main
 
     print(f"\n== {title}: discbrake {' '.join(argv)}", flush=True)
@@ -47,6 +48,122 @@ def _step(title: str, argv: list, log: list) -> int:
         code = main(argv)
     log.append((title, argv, code, time.perf_counter() - t0, tee.copy.getvalue()))
     return code
+
+
+class _Steps:
+    """The report's verb steps, each a ``discbrake`` in a process of its own, at most `jobs` at
+    a time (the machine's cores): the histories and the validations need one core or two each
+    and do not depend on each other, so they run side by side instead of one after another.
+
+    ``start`` begins a step when a slot is free (a step of `weight` 2, with two workers of its
+    own, waits for both); ``wait`` waits for every step. Each step's output is kept in a file and
+    shown whole when the step ends, in the order the steps were started, so the report's
+    "Output of the steps" reads as it did when they ran one by one (`shown` rewrites a step's
+    paths as they are once the report's folder is in place). A step's stderr (warnings,
+    errors, progress bars) goes to the terminal as it comes; progress bars of steps side by
+    side would interleave, so only a step that runs alone shows one (with progress=True), and
+    the argv recorded for the report is the one a user would type (without --no-progress). A
+    Ctrl-C or SIGTERM (Terminated) while waiting ends every running step (SIGTERM: each removes
+    what it staged) before it is raised on.
+    """
+
+    def __init__(self, log: list, jobs: int, progress: bool, shown=lambda text: text):
+        import tempfile
+
+        self.log, self.jobs, self.progress, self.shown = log, max(1, jobs), progress, shown
+        self.running: list = []     # [title, argv, weight, Popen, t0, output file]
+        self.done: dict = {}        # index -> (title, argv, code, wall, text)
+        self.order: list = []
+        self.tmp = tempfile.TemporaryDirectory(prefix="discbrake-report-")
+
+    def _used(self) -> int:
+        return sum(w for _, _, w, proc, _, _ in self.running if proc.poll() is None)
+
+    def _reap(self, block: bool) -> None:
+        import subprocess
+
+        while True:
+            for entry in list(self.running):
+                title, argv, w, proc, t0, out = entry
+                code = proc.poll()
+                if code is None:
+                    continue
+                wall = time.perf_counter() - t0
+                out.seek(0)
+                text = out.read()
+                out.close()
+                self.running.remove(entry)
+                # a step killed by a signal (negative code) is an internal error of the report
+                self.done[id(entry)] = (title, argv, code if code >= 0 else 3, wall, text)
+            self._flush()
+            if not block or not self.running:
+                return
+            try:
+                self.running[0][3].wait(timeout=0.05)
+            except subprocess.TimeoutExpired:
+                pass
+
+    def _flush(self) -> None:
+        """Show the finished steps at the head of the start order."""
+        while self.order and self.order[0] in self.done:
+            title, argv, code, wall, text = self.done.pop(self.order.pop(0))
+            text = self.shown(text)
+            print(f"\n== {title}: discbrake {' '.join(argv)} ({wall:.1f} s)", flush=True)
+            sys.stdout.write(text)
+            sys.stdout.flush()
+            self.log.append((title, argv, code, wall, text))
+
+    def start(self, title: str, argv: list, weight: int = 1) -> None:
+        import subprocess
+
+        from harness.simulation import interrupts
+
+        weight = min(weight, self.jobs)
+        while self._used() + weight > self.jobs:
+            self._reap(block=False)
+            if self._used() + weight > self.jobs:
+                time.sleep(0.05)
+        out = open(Path(self.tmp.name) / f"step{len(self.log) + len(self.order)}.txt", "w+",
+                   encoding="utf-8", errors="replace")
+        alone = weight >= self.jobs
+        cmd = [sys.executable, "-m", "harness", *argv,
+               *([] if self.progress and alone else ["--no-progress"])]
+        # started and recorded, or neither: a signal meanwhile is acted on after (not a mask:
+        # the child would inherit it and never see the SIGTERM that stop() sends)
+        with interrupts.deferred():
+            proc = subprocess.Popen(cmd, stdout=out, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            entry = [title, argv, weight, proc, time.perf_counter(), out]
+            self.running.append(entry)
+            self.order.append(id(entry))
+        print(f"== started: {title}", flush=True)
+
+    def wait(self) -> None:
+        self._reap(block=True)
+
+    def stop(self) -> None:
+        """End every running step (SIGTERM, then SIGKILL after 10 s) and wait for it."""
+        import subprocess
+
+        for _, _, _, proc, _, _ in self.running:
+            if proc.poll() is None:
+                proc.terminate()
+        for _, _, _, proc, _, out in self.running:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            out.close()
+        self.running.clear()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if kind is not None:
+            self.stop()
+        self.tmp.cleanup()
+        return False
 
 
 def _figures(folder: Path, report_dir: Path) -> list:
@@ -369,11 +486,20 @@ PREDICTS = [
     "far a measured frequency can be matched within a parameter's bounds.", ""]
 
 
+def _jobs() -> int:
+    """Steps run at once: the cores this process may use (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool = True,
                 progress: bool = True) -> int:
     """Run the main job into folder `out`; return the worst exit code of its steps.
 
-    progress=False passes --no-progress to the steps."""
+    The steps run in processes of their own, side by side where they can (_Steps);
+    progress=False passes --no-progress to every step (steps side by side never show one)."""
     out = ensure_dir(out)
     report_dir = ensure_dir(out / "report")
     # an interrupted or failed main job must not leave an earlier run's report behind
@@ -387,26 +513,31 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         fmu = out / "DiscBrake7DOF.fmu"
         print(f"== build: {build_fmu(fmu)}")
     log: list = []
-    quiet = [] if progress else ["--no-progress"]
-    _step("Stability map and time-domain confirmation",
-          ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir", str(out / "stability")]
-          + quiet, log)
-    _step("Time histories of the paper's cases", ["history", "--fmu", str(fmu), "--output-dir",
-                                                   str(out / "history")] + quiet, log)
-    if validate:
-        _step("Validation against the reference traces",
-              ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")] + quiet, log)
     twin, twin_note = None, None
-    if validate and not given:  # the twin of the default build, when a C compiler is there
-        from harness.building import native_build
+    shown = lambda text: text.replace(str(out), str(final_path(out)))  # noqa: E731
+    with _Steps(log, jobs=_jobs(), progress=progress, shown=shown) as steps:
+        # the stability step has two workers of its own: it runs alone; the twin is built
+        # (a C compile) meanwhile
+        steps.start("Stability map and time-domain confirmation",
+                    ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir",
+                     str(out / "stability")], weight=2)
+        if validate and not given:  # the twin of the default build, when a C compiler is there
+            from harness.building import native_build
 
-        twin_note = native_build.unavailable_reason()
-        if twin_note is None:
-            twin = native_build.build_native(out / native_build.DEFAULT_NATIVE_FMU.name)
-            print(f"== native twin: {final_path(twin)}")
-            _step("Validation of the native twin (C, FMI 2.0)",
-                  ["validate", "--fmu", str(twin), "--output-dir", str(out / "validation-native")]
-                  + quiet, log)
+            twin_note = native_build.unavailable_reason()
+            if twin_note is None:
+                twin = native_build.build_native(out / native_build.DEFAULT_NATIVE_FMU.name)
+                print(f"== native twin: {final_path(twin)}")
+        steps.start("Time histories of the paper's cases",
+                    ["history", "--fmu", str(fmu), "--output-dir", str(out / "history")])
+        if validate:
+            steps.start("Validation against the reference traces",
+                        ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")])
+        if twin is not None:
+            steps.start("Validation of the native twin (C, FMI 2.0)",
+                        ["validate", "--fmu", str(twin), "--output-dir",
+                         str(out / "validation-native")])
+        steps.wait()
 
     from importlib.metadata import PackageNotFoundError, version
 

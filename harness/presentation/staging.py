@@ -128,6 +128,20 @@ def _held_signals():
     return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
+def stage_into(stages: list, final: Path) -> Path:
+    """stage(final), appended to `stages` (a run's list of its staging folders) with
+    SIGINT/SIGTERM held back in between: a signal lands before the folder exists or after it
+    is on the list that the run's end discards, never in between (a folder left behind)."""
+    mask = _held_signals()
+    try:
+        s = stage(final)
+        stages.append(s)
+        return s
+    finally:
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
 def commit(stages, verb: str = "", record: dict | None = None) -> None:
     """Move each (staging, final) folder into place (see the module docstring); record: what
     the manifest records of the run besides its files (the command line, versions, the brake

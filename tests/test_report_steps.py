@@ -1,0 +1,73 @@
+"""discbrake report's steps in processes of their own (issue 25): side by side where the cores
+allow, their output kept whole and shown in the order they were started, and every step ended
+when the report is interrupted."""
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from harness.commands.report import _Steps
+
+FAST = ["stability", "--forces", "500", "--speeds", "100"]
+
+
+def test_steps_output_comes_in_start_order_with_each_steps_exit_code(tmp_path, capsys):
+    log: list = []
+    with _Steps(log, jobs=2, progress=False) as steps:
+        # the first step is the slower one (a 3 x 3 grid and a boundary), the second refused
+        # at once (exit 2): the second ends first, yet is shown second
+        steps.start("grid", ["stability", "--forces", "400,800,1200", "--speeds", "50,100,200",
+                             "--output-dir", str(tmp_path / "a")])
+        steps.start("bad", ["stability", "--forces", "-5", "--output-dir", str(tmp_path / "b")])
+        steps.wait()
+    assert [t for t, *_ in log] == ["grid", "bad"]
+    (_, _, code_a, _, text_a), (_, _, code_b, _, _) = log
+    assert code_a == 0 and code_b == 2
+    assert "grid: 3 forces x 3 speeds" in text_a           # the step's stdout, kept for the report
+    assert (tmp_path / "a" / "grid.csv").is_file() and not (tmp_path / "b").exists()
+    shown = capsys.readouterr().out
+    assert shown.index("== grid:") < shown.index("== bad:")
+
+
+def test_steps_run_side_by_side_up_to_the_jobs(tmp_path):
+    """Two steps with two jobs overlap in time; with one job the second starts after the first."""
+    def spans(jobs):
+        log: list = []
+        with _Steps(log, jobs=jobs, progress=False) as steps:
+            for k in range(2):
+                steps.start(f"s{k}", [*FAST, "--output-dir", str(tmp_path / f"j{jobs}-{k}")])
+            started = [e for e in steps.running if e[3].poll() is None]   # alive now
+            steps.wait()
+        return started, log
+
+    started, log = spans(2)
+    assert len(started) == 2 and all(c == 0 for _, _, c, _, _ in log)   # both running at once
+    started, log = spans(1)
+    assert len(started) == 1 and all(c == 0 for _, _, c, _, _ in log)   # the second waited
+
+
+def test_an_interrupt_ends_every_running_step_and_leaves_no_result(tmp_path):
+    log: list = []
+    with pytest.raises(KeyboardInterrupt):
+        with _Steps(log, jobs=2, progress=False) as steps:
+            steps.start("long", ["stability", "--forces", "100:3000:60", "--speeds", "1:300:60",
+                                 "--output-dir", str(tmp_path / "long")])
+            proc = steps.running[0][3]
+            time.sleep(1.0)
+            raise KeyboardInterrupt
+    assert proc.poll() is not None                      # ended, not left running
+    assert not (tmp_path / "long").exists()             # its staged result removed
+    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+    assert log == []                                    # nothing recorded as a finished step
+
+
+def test_a_step_killed_by_a_signal_counts_as_an_internal_error(tmp_path):
+    log: list = []
+    with _Steps(log, jobs=1, progress=False) as steps:
+        steps.start("killed", ["stability", "--forces", "100:3000:60", "--speeds", "1:300:60",
+                               "--output-dir", str(tmp_path / "k")])
+        time.sleep(0.5)
+        steps.running[0][3].kill()
+        steps.wait()
+    assert log[0][2] == 3
