@@ -24,6 +24,12 @@ _OUTER_TMP = (os.environ.get("TMPDIR"), tempfile.tempdir)  # put back at the end
 os.environ["TMPDIR"] = _SESSION_TMP                        # in a process that goes on: mutmut)
 tempfile.tempdir = _SESSION_TMP
 
+# Verbs draw their figures in renderer processes (harness/presentation/render.py) that import
+# matplotlib beside the verb's work: worth it for one run from the shell, not for the hundreds
+# of verb calls in this process, where matplotlib is imported once. The suite draws in-process
+# (and in the verbs it starts); tests/test_render.py runs the renderers themselves.
+os.environ.setdefault("DISCBRAKE_RENDERERS", "0")
+
 # The interrupt tests (test_engine.py, test_interrupts.py) press Ctrl-C as a terminal does. A
 # pytest started in the background by a non-interactive shell (`cmd &`, some CI runners,
 # nohup) inherits SIGINT ignored, Python then keeps it ignored, and so does every verb it

@@ -43,6 +43,14 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.presentation import render
+
+    # the renderers import matplotlib while the modes are computed (render.py)
+    with render.pool():
+        return _modes(args, render.draw, render.wait)
+
+
+def _modes(args, draw, drawn) -> int:
     from harness.analysis import modes as M
     from harness.presentation import modes_plots as out_files
     from harness.presentation.design_files import staged
@@ -55,17 +63,18 @@ def _main(args) -> int:
     with staged(out, owned=FILES) as stage:
         files = [out_files.write_modes_json(points, stage / "modes.json"),
                  out_files.write_modes_csv(points, p, args.rolling_radius, stage / "modes.csv"),
-                 out_files.plot_stability_diagram(points, stage / "stability_diagram.png", p),
-                 out_files.plot_mode_shape(worst, stage / "mode_shape.png", p)]
+                 draw(out_files.plot_stability_diagram, points, stage / "stability_diagram.png", p),
+                 draw(out_files.plot_mode_shape, worst, stage / "mode_shape.png", p)]
         if not args.no_animation:
-            files.append(out_files.animate_mode(worst, stage / "mode_animation.gif"))
+            files.append(draw(out_files.animate_mode, worst, stage / "mode_animation.gif"))
         tracking = _tracking(points)
         if tracking is not None:
-            files += [out_files.plot_tracking(tracking, stage / "mode_tracking.png", p),
+            files += [draw(out_files.plot_tracking, tracking, stage / "mode_tracking.png", p),
                       out_files.write_tracking_json(tracking, stage / "mode_tracking.json")]
         if len(points) > 1:
             files.append(out_files.write_unstable_csv(points, p, args.rolling_radius,
                                                       stage / "unstable_modes.csv", tracking))
+        drawn()   # the figures are in the folder before it moves into place
     print(f"{len(points)} operating point(s): {len(forces)} force(s) x {len(speeds)} speed(s); "
           f"{sum(pt.n_unstable > 0 for pt in points)} unstable")
     for pt in points[:1] if len(points) > 1 else points:

@@ -32,6 +32,14 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.presentation import render
+
+    # one renderer imports matplotlib while the sensitivities are computed (render.py)
+    with render.pool(at_most=1):
+        return _sensitivity(args, render.draw, render.wait)
+
+
+def _sensitivity(args, draw, drawn) -> int:
     from harness.analysis import sensitivity as S
     from harness.presentation import sensitivity_plots as out_files
     from harness.presentation.design_files import staged
@@ -44,7 +52,8 @@ def _main(args) -> int:
     with staged(out) as stage:
         files = [out_files.write_sensitivity_json(worst, pts, stage / "sensitivity.json"),
                  out_files.write_sensitivity_csv(worst, stage / "sensitivity.csv"),
-                 out_files.plot_tornado(worst, stage / "tornado.png")]
+                 draw(out_files.plot_tornado, worst, stage / "tornado.png")]
+        drawn()   # the figure is in the folder before it moves into place
     if len(pts) > 1:
         print(f"{len(pts)} operating points; the least stable one:")
     for line in out_files.summary_lines(worst):

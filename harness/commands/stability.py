@@ -44,6 +44,18 @@ def grid_from_args(args):
 
 
 def _main(args) -> int:
+    from harness.presentation import render
+
+    # the renderers import matplotlib while the grid is computed, and draw each figure while
+    # the verb goes on (render.py); every figure is drawn when the block ends
+    with render.pool():
+        rc, files = _stability(args, render.draw)
+    for f in files:   # every figure is drawn now
+        print(f"wrote {final_path(f)}")
+    return rc
+
+
+def _stability(args, draw) -> int:
     import numpy as np
 
     from harness.analysis import boundary, time_domain
@@ -66,8 +78,8 @@ def _main(args) -> int:
 
     grid = boundary.evaluate_grid(forces, speeds, p=p)
     files = [tables.write_grid_csv(grid, out / "grid.csv"),
-             plots.plot_count_map(grid, out / "unstable_counts.png"),
-             plots.plot_growth_map(grid, out / "growth_rate.png")]
+             draw(plots.plot_count_map, grid, out / "unstable_counts.png"),
+             draw(plots.plot_growth_map, grid, out / "growth_rate.png")]
     print(f"grid: {len(forces)} forces x {len(speeds)} speeds, "
           f"{int(np.sum(grid.n_unstable > 0))} unstable cells")
 
@@ -83,7 +95,7 @@ def _main(args) -> int:
     fb, sb = boundary.boundary_curves(forces, speeds, p, max_rpm=args.boundary_max_rpm)
     files += [tables.write_boundary_csv(fb, out / "boundary_force_vs_speed.csv"),
               tables.write_boundary_csv(sb, out / "boundary_speed_vs_force.csv"),
-              plots.plot_boundary(fb, grid, out / "boundary.png", sb)]
+              draw(plots.plot_boundary, fb, grid, out / "boundary.png", sb)]
     crit = boundary.critical_forces(speeds, (2, 4, 6), p=p)
     for i, v in enumerate(speeds):
         print(f"  critical force at {v:7.2f} rpm: " + ", ".join(
@@ -97,7 +109,7 @@ def _main(args) -> int:
                 workers=args.workers, progress=not args.no_progress, grid=grid, scheduler=sched,
                 settings=brake.settings)
         files += [tables.write_time_domain_csv(td, out / "time_domain.csv"),
-                  plots.plot_agreement_map(td, out / "time_domain_agreement.png")]
+                  draw(plots.plot_agreement_map, td, out / "time_domain_agreement.png")]
         decided = len(td.cells) - td.count("marginal")
         print(f"time domain ({args.stop_time:g} s from rest, output interval {args.output_interval:g} s): "
               f"{td.count('agree')} of {decided} decided cells agree with the eigenvalues; "
@@ -116,9 +128,7 @@ def _main(args) -> int:
                   f"{c.growth_rate:+.4g} 1/s), time domain {c.td.verdict} (envelope rate "
                   f"{c.td.td_rate:+.3g} 1/s){' ' + c.td.error if c.td.error else ''}")
         rc = 1 if td.disagreements else 0
-    for f in files:
-        print(f"wrote {final_path(f)}")
-    return rc
+    return rc, files
 
 
 def _critical_force_text(level: int, F_crit: float) -> str:
