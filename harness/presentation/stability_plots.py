@@ -137,8 +137,10 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
     figures.force_axis_in_mpa(ax, force_curve.parameters,
                               axis="y")
     figures.speed_axis_in_kmh(ax, axis="x")
-    ax.set_title("Stability boundary of the sliding equilibrium (unstable above the curves)",
-                 fontsize=9)
+    # the title at a fixed place above the speed scale (ax.set_title would measure the
+    # secondary axis on every draw to find room for it)
+    fig.text(0.5, 1 - 0.1 / h, "Stability boundary of the sliding equilibrium (unstable above "
+             "the curves)", ha="center", va="top", fontsize=9)
     # below the axes: inside, it hid the grid cells at the lowest speeds
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
     ax.grid(alpha=0.3)
