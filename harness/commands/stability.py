@@ -47,8 +47,9 @@ def _main(args) -> int:
     from harness.presentation import render
 
     # the renderers import matplotlib while the grid is computed, and draw each figure while
-    # the verb goes on (render.py); every figure is drawn when the block ends
-    with render.pool():
+    # the verb goes on (render.py); every figure is drawn when the block ends. With the time
+    # domain one renderer is enough: the figures are drawn while the FMU runs
+    with render.pool(at_most=1 if args.time_domain else None):
         rc, files = _stability(args, render.draw)
     for f in files:   # every figure is drawn now
         print(f"wrote {final_path(f)}")
