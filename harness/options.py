@@ -163,8 +163,8 @@ INTERFACE = _parent()
 INTERFACE.add_argument("--interface", choices=("cs", "me"), default="cs",
                        help="the FMI interface to run: cs, Co-Simulation (default; the FMU steps "
                             "itself), or me, Model Exchange (fmpy's CVode integrates the native "
-                            "twin; without --fmu the default twin artifacts/DiscBrake7DOF-native.fmu, "
-                            "built first if missing). docs/hosting.md")
+                            "twin, FMI 2.0 or 3.0 build; without --fmu the default twin "
+                            "artifacts/DiscBrake7DOF-native.fmu, built first if missing). docs/hosting.md")
 
 
 def interface_fmu_path(args) -> Path:

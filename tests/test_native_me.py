@@ -422,11 +422,51 @@ def test_validate_and_history_run_the_model_exchange_interface(native_fmu, tmp_p
     for verb in (["validate", "--cases", "paper_150rpm_500N"], ["history", "--force", "500", "--rpm", "150"]):
         proc = cli(*verb, "--interface", "me", "--fmu", str(cs_only), "--output-dir", str(tmp_path / verb[0]))
         assert proc.returncode == 2, proc.stdout + proc.stderr
-        assert "has no FMI 2.0 Model Exchange interface" in proc.stderr
+        assert "has no Model Exchange interface (Co-Simulation only)" in proc.stderr
         assert "Traceback" not in proc.stderr
     proc = cli("history", "--interface", "me", "--fmu", str(native_fmu), "--force", "1000", "--rpm", "150",
                "--stop-time", "0.05", "--output-interval", "1e-3", "--output-dir", str(tmp_path / "h"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "harness", *args, "--no-progress"],
+                          capture_output=True, text=True, cwd=REPO)
+
+
+def test_validate_and_history_run_fmi3_model_exchange(fmi3_fmu, native_fmu, tmp_path):
+    """--interface me with the FMI 3.0 build runs fmpy's FMI 3.0 ME (an FMU3Model under CVode):
+    validate passes a case with CS's tolerances, and history writes the FMI 2.0 ME run's numbers
+    (the two ME interfaces are one dbk_me.c: equal bit for bit, test_fmi3_me_equals_fmi2_me...)."""
+    from fmpy.fmi3 import FMU3Model
+
+    from harness.simulation.fmu import FMURunner
+
+    with FMURunner(fmi3_fmu, interface="me") as runner:
+        assert isinstance(runner.fmu, FMU3Model)
+    proc = _cli("validate", "--interface", "me", "--fmu", str(fmi3_fmu), "--cases", "paper_150rpm_1000N",
+                "--output-dir", str(tmp_path / "v"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "PASSED: 36 checks in 1 cases" in proc.stdout
+    csv = {}
+    for version, fmu in ((2, native_fmu), (3, fmi3_fmu)):
+        proc = _cli("history", "--interface", "me", "--fmu", str(fmu), "--force", "1000", "--rpm", "150",
+                    "--stop-time", "0.2", "--output-interval", "1e-3", "--name", "h",
+                    "--output-dir", str(tmp_path / f"h{version}"))
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        csv[version] = (tmp_path / f"h{version}" / "h" / "result.csv").read_text()
+    assert csv[3] == csv[2] and len(csv[3].splitlines()) > 200
+
+
+def test_interface_me_refuses_the_pythonfmu_build(fmu_path, tmp_path):
+    """The pythonfmu FMU is Co-Simulation only: --interface me is unusable input (exit 2, the
+    reason), for validate and for history, never a traceback or a CS run in ME's name."""
+    for verb in (["validate", "--cases", "paper_150rpm_500N"], ["history", "--force", "500", "--rpm", "150"]):
+        proc = _cli(*verb, "--interface", "me", "--fmu", str(fmu_path), "--output-dir", str(tmp_path / verb[0]))
+        assert proc.returncode == 2, proc.stdout + proc.stderr
+        assert "has no Model Exchange interface (Co-Simulation only): --interface me needs an FMI 2.0 " \
+               "or 3.0 Model Exchange interface" in proc.stderr
+        assert "Traceback" not in proc.stderr
 
 
 def test_an_fmu_state_holds_the_continuous_states_the_modes_and_the_me_phase(me_fmu):

@@ -198,6 +198,18 @@ def remove_extracted() -> None:
         _remove_extracted_folder(path)
 
 
+def check_model_exchange(path: str | Path, md) -> None:
+    """UsageError unless model description md (of the FMU at path) has a Model Exchange interface
+    fmpy's CVode can run: FMI 2.0 or FMI 3.0 (the native twin's builds; the pythonfmu FMU is
+    Co-Simulation only)."""
+    if md.modelExchange is None or not md.fmiVersion.startswith(("2", "3")):
+        what = (f"is an FMI {md.fmiVersion} FMU" if md.modelExchange is not None
+                else "has no Model Exchange interface (Co-Simulation only)")
+        raise UsageError(f"{path} {what}: --interface me needs an FMI 2.0 or 3.0 Model Exchange "
+                         "interface, the native twin's (build_fmu.py --native [--fmi-version 3]); "
+                         "the pythonfmu FMU is Co-Simulation only")
+
+
 class FMUInstance:
     """An FMU extracted to a temporary folder with one fmpy FMU2Slave instance on it (an
     FMU3Slave for an FMI 3.0 FMU: the native twin's FMI 3.0 build).
@@ -244,17 +256,23 @@ class FMUInstance:
         self._instantiate()
 
     interface = "cs"
-    """"cs" (Co-Simulation) or "me" (Model Exchange: the native twin; fmpy's CVode integrates it)."""
+    """"cs" (Co-Simulation) or "me" (Model Exchange: the native twin, FMI 2.0 or 3.0; fmpy's CVode
+    integrates it)."""
 
     def _instantiate(self):
         from fmpy.fmi2 import FMU2Model, FMU2Slave
 
         md = self.model_description
         if self.interface == "me":
-            if md.modelExchange is None or not md.fmiVersion.startswith("2"):
-                raise UsageError(f"{self.path} has no FMI 2.0 Model Exchange interface (--interface me "
-                                 "needs the native twin's FMI 2.0 build; the pythonfmu FMU is "
-                                 "Co-Simulation only)")
+            check_model_exchange(self.path, md)
+            if md.fmiVersion.startswith("3"):
+                from fmpy.fmi3 import FMU3Model
+
+                self.fmu = FMU3Model(guid=md.guid, unzipDirectory=self.unzipdir,
+                                     modelIdentifier=md.modelExchange.modelIdentifier,
+                                     instanceName=self.instance_name)
+                self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
+                return
             self.fmu = FMU2Model(guid=md.guid, unzipDirectory=self.unzipdir,
                                  modelIdentifier=md.modelExchange.modelIdentifier,
                                  instanceName=self.instance_name)
@@ -296,8 +314,8 @@ INTERFACES = ("cs", "me")
 
 ME_RELATIVE_TOLERANCE = 1e-9
 """CVode's relative tolerance for Model Exchange runs (its absolute tolerance is this times the
-twin's nominals of the states). At 1e-9 ME passes validate on the whole reference set with CS's
-tolerances (worst: nrmse 7.2e-5, rms_final 1.4e-3, frequency 2.4e-6, growth 4.1e-4 1/s); at 1e-8
+twin's nominals of the states). At 1e-9 ME (FMI 2.0 and FMI 3.0 alike: one dbk_me.c) passes validate
+on the whole reference set with CS's tolerances (worst: nrmse 7.2e-5, rms_final 1.4e-3, frequency 2.4e-6, growth 4.1e-4 1/s); at 1e-8
 the decaying cases' final RMS misses by up to 7e-3 (tolerance 3e-3): the small vibration left
 rides on static displacements 1e5 times larger, which set the error. docs/hosting.md."""
 

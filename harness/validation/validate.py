@@ -76,9 +76,13 @@ def check_fmu(path: Path, needed: Sequence[str], interface: str = "cs") -> None:
         raise UnusableInput(f"{path} is not a usable FMU: {exc}") from exc
     if interface == "cs" and md.coSimulation is None:
         raise UnusableInput(f"{path} has no Co-Simulation interface")
-    if interface == "me" and (md.modelExchange is None or not md.fmiVersion.startswith("2")):
-        raise UnusableInput(f"{path} has no FMI 2.0 Model Exchange interface (--interface me needs "
-                            "the native twin's FMI 2.0 build, build_fmu.py --native)")
+    if interface == "me":
+        from harness.simulation.fmu import check_model_exchange
+
+        try:
+            check_model_exchange(path, md)
+        except UsageError as exc:
+            raise UnusableInput(str(exc)) from None
     names = {v.name for v in md.modelVariables}
     missing = [n for n in needed if n not in names]
     if missing:
