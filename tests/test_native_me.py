@@ -458,6 +458,30 @@ def test_validate_and_history_run_fmi3_model_exchange(fmi3_fmu, native_fmu, tmp_
     assert csv[3] == csv[2] and len(csv[3].splitlines()) > 200
 
 
+def test_fmi3_model_exchange_follows_an_input_table_as_fmi2_does(fmi3_fmu, native_fmu):
+    """FMURunner(interface="me") on the FMI 3.0 build with time-varying inputs (a pressure ramp at
+    83 rpm, stick-slip from rest): fmpy applies them to the FMI 3.0 ME instance between the table's
+    points (linearly: ME sees the ramp, not a value held over a step), and the rows are the FMI
+    2.0 ME run's, bit for bit."""
+    from harness.simulation.fmu import FMURunner
+
+    inputs = np.array([(0.0, 1e6, 83 * physics.RPM), (0.05, 3e6, 83 * physics.RPM)],
+                      dtype=[("time", float), ("brake_pressure", float), ("disc_speed", float)])
+    runs = {}
+    for version, fmu in ((2, native_fmu), (3, fmi3_fmu)):
+        with FMURunner(fmu, interface="me") as runner:
+            # 0.1 ms, as validate's input cases: fmpy's CVode applies the inputs only where it
+            # checks the event indicators, so a fast ramp needs short output intervals (limits.md)
+            runs[version] = runner.run({}, stop_time=0.05, output_interval=1e-4, input_signals=inputs,
+                                       outputs=["brake_pressure", "y1", "v_y1", "a_y1", "brake_torque"])
+    for name in runs[3].dtype.names:
+        assert np.array_equal(runs[3][name], runs[2][name]), name
+    t = runs[3]["time"]
+    assert np.allclose(runs[3]["brake_pressure"], np.interp(t, inputs["time"], inputs["brake_pressure"]),
+                       rtol=1e-12)
+    assert np.ptp(runs[3]["v_y1"]) > 0.0 and np.all(np.isfinite(runs[3]["a_y1"]))
+
+
 def test_interface_me_refuses_the_pythonfmu_build(fmu_path, tmp_path):
     """The pythonfmu FMU is Co-Simulation only: --interface me is unusable input (exit 2, the
     reason), for validate and for history, never a traceback or a CS run in ME's name."""
