@@ -12,7 +12,11 @@ fmpy's sundials ctypes libraries):
   analytic  a callback with the exact Jacobian from physics.py (physics.jacobian's M, C, K with
             each lining's own slip slope negative_damping(F, v_rel_i); a stuck lining's
             acceleration row zero, y_i'' = 0: the state follows the disc): the best any
-            fmi2GetDirectionalDerivative of the twin could give CVode.
+            fmi2GetDirectionalDerivative of the twin could give CVode;
+  columns   analytic, plus one call into the FMU per Jacobian column (fmi2GetDerivatives at y as
+            the stand-in of a host's fmi2GetDirectionalDerivative per seed e_j: the same ctypes
+            round trip, the twin's work in either a few hundred flops): what a host asking the
+            FMU for its Jacobian column by column would pay.
 
 Per case and variant: CVode's steps, right-hand sides (those of the solver, those of its
 difference-quotient Jacobian, those of the fd callback), Jacobian evaluations, Newton iterations
@@ -41,7 +45,7 @@ from harness.simulation.fmu import ME_RELATIVE_TOLERANCE  # noqa: E402
 from harness.validation import reference_set  # noqa: E402
 
 PAPER_CASES = ("paper_150rpm_500N", "paper_150rpm_1000N", "paper_15rpm_500N")
-VARIANTS = ("dq", "fd", "analytic")
+VARIANTS = ("dq", "fd", "analytic", "columns")
 COUNTERS = ("Steps", "RhsEvals", "LinRhsEvals", "JacEvals", "NonlinSolvIters", "NonlinSolvConvFails",
             "ErrTestFails", "LinSolvSetups")
 
@@ -74,7 +78,7 @@ class Measured:
     def __init__(self):
         self.counts = dict.fromkeys(COUNTERS, 0)
         self.rhs_calls = 0  # every fmi2GetDerivatives of the solver (CVode's and its DQ Jacobian's)
-        self.fd_rhs = 0     # fmi2GetDerivatives in the fd callback
+        self.fd_rhs = 0     # fmi2GetDerivatives in the callback (fd, columns)
         self.jac_calls = 0
         self.reinits = 0
 
@@ -130,6 +134,13 @@ def make_solver_class(variant: str, fmu, vr: dict, p: physics.Parameters, m: Mea
             if stuck[i]:
                 A[7 + i, :] = 0.0  # y_i'' = 0: the lining moves with the disc surface
         np.ctypeslib.as_array(dense_data(J), (nx * nx,))[:] = A.T.ravel()  # column-major
+        if variant == "columns":
+            xs = (ctypes.c_double * nx)(*x)
+            d = (ctypes.c_double * nx)()
+            fmu.setContinuousStates(xs, nx)
+            for _ in range(nx):
+                fmu.getDerivatives(d, nx)
+            m.fd_rhs += nx
         return 0
 
     solver_ref = []
@@ -139,7 +150,7 @@ def make_solver_class(variant: str, fmu, vr: dict, p: physics.Parameters, m: Mea
             super().__init__(*a, **k)
             solver_ref.append(self)
             if variant != "dq":
-                self.jac_ = jac_type(jac_fd if variant == "fd" else jac_analytic)
+                self.jac_ = jac_type(jac_fd if variant == "fd" else jac_analytic)  # analytic, columns
                 assert lib.CVodeSetJacFn(self.cvode_mem, self.jac_) == 0
 
         def f(self, t, y, ydot, user_data):
@@ -224,7 +235,7 @@ def main(argv=None):
         for v in VARIANTS:
             s = stats[v]
             print(f"  {v:9s} steps {s['Steps']:6d}  rhs {s['rhs_calls']:7d} (CVode {s['RhsEvals']}, DQ-Jacobian "
-                  f"{s['LinRhsEvals']}, fd {s['fd_rhs']})  jac {s['JacEvals']:5d}  newton {s['NonlinSolvIters']:6d} "
+                  f"{s['LinRhsEvals']}, in the callback {s['fd_rhs']})  jac {s['JacEvals']:5d}  newton {s['NonlinSolvIters']:6d} "
                   f"conv-fails {s['NonlinSolvConvFails']:4d}  err-fails {s['ErrTestFails']:4d}  events "
                   f"{s['events']:4d}  wall {s['wall_s']:.2f} s  max dev {max(s['max_dev_from_dq'].values()):.1e}")
     out["load_average_end"] = os.getloadavg()
