@@ -314,10 +314,11 @@ INTERFACES = ("cs", "me")
 
 ME_RELATIVE_TOLERANCE = 1e-9
 """CVode's relative tolerance for Model Exchange runs (its absolute tolerance is this times the
-twin's nominals of the states). At 1e-9 ME (FMI 2.0 and FMI 3.0 alike: one dbk_me.c) passes validate
-on the whole reference set with CS's tolerances (worst: nrmse 7.2e-5, rms_final 1.4e-3, frequency 2.4e-6, growth 4.1e-4 1/s); at 1e-8
-the decaying cases' final RMS misses by up to 7e-3 (tolerance 3e-3): the small vibration left
-rides on static displacements 1e5 times larger, which set the error. docs/hosting.md."""
+twin's nominals of the states). At 1e-9 ME (FMI 2.0 and FMI 3.0 alike: one dbk_me.c) passes
+validate on the whole reference set with CS's tolerances (worst: nrmse 7.2e-5, rms_final 1.4e-3,
+frequency 2.4e-6, growth 4.1e-4 1/s); at 1e-8 the decaying cases' final RMS misses by up to 7e-3
+(tolerance 3e-3): the small vibration left rides on static displacements 1e5 times larger, which
+set the error. docs/hosting.md."""
 
 
 class FMURunner(FMUInstance):
