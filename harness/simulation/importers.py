@@ -231,3 +231,217 @@ def compare(a: np.ndarray, ref: np.ndarray) -> dict:
         d = float(np.max(np.abs(a[k][:n] - ref[k][:n])))
         out[k] = d / scale if scale > 0 else d
     return out
+
+
+# --------------------------------------------------------------------------- Model Exchange
+# The native twin's ME interface in importers that are not fmpy (issue 26): fmi4c (through
+# benchmarks/fmi4c_me_driver.c, a thin driver over fmi4c's API) and OMSimulator (a strongly
+# coupled system, oms_system_sc, with its own CVODE), each run in a bare environment (env -i),
+# and fmpy's ME run of the same case to compare them with. docs/hosting.md, "Model Exchange in
+# OMSimulator and fmi4c"; benchmarks/me_importers.py.
+
+#: the reference set's signals (harness.validation.reference_set.SIGNALS)
+ME_SIGNALS = ("a_y1", "a_y2", "a_yc", "a_x1", "a_x2", "y1", "yc", "v_y1")
+FMI4C_DRIVER_SOURCE = Path(__file__).resolve().parents[2] / "benchmarks" / "fmi4c_me_driver.c"
+
+
+def fmi_version(fmu_path) -> int:
+    """2 or 3: the FMI version of the FMU's modelDescription."""
+    from fmpy import read_model_description
+
+    return int(read_model_description(str(fmu_path)).fmiVersion[0])
+
+
+def on_grid(time: np.ndarray, columns: Mapping[str, np.ndarray], grid: np.ndarray) -> dict:
+    """Columns of a result with event rows (an event is two rows at the same time: the left
+    and the right limit) at the times of grid: at a grid time the last row at or before it and
+    the next row, linearly interpolated (exact at a row's own time; at an event time the right
+    limit, as fmpy's "last row at each time"). Raises UsageError if the result does not span the
+    grid."""
+    time = np.asarray(time, dtype=float)
+    if time[0] > grid[0] + 1e-12 or time[-1] < grid[-1] - 1e-9:
+        raise UsageError(f"the result spans {time[0]:g} .. {time[-1]:g} s, not the grid "
+                         f"{grid[0]:g} .. {grid[-1]:g} s")
+    i = np.clip(np.searchsorted(time, grid + 1e-12, side="right") - 1, 0, time.size - 1)
+    j = np.minimum(i + 1, time.size - 1)
+    span = time[j] - time[i]
+    w = np.where(span > 0, (grid - time[i]) / np.where(span > 0, span, 1.0), 0.0)
+    w = np.clip(w, 0.0, 1.0)
+    return {k: (1.0 - w) * np.asarray(v)[i] + w * np.asarray(v)[j] for k, v in columns.items()}
+
+
+def repeated_times(time: np.ndarray) -> int:
+    """The number of events in a result that records an event as a repeated time."""
+    return int(np.sum(np.diff(np.asarray(time, dtype=float)) == 0.0))
+
+
+def run_fmpy_me(fmu_path, start: Mapping[str, float], stop_time: float, output_interval: float,
+                outputs: Sequence[str] = ME_SIGNALS) -> tuple[np.ndarray, int]:
+    """fmpy's Model Exchange run (CVode at harness.simulation.fmu.ME_RELATIVE_TOLERANCE, as
+    FMURunner(interface="me"), FMI 2.0 or 3.0) on the output grid, and its number of events."""
+    from fmpy import simulate_fmu
+
+    from harness.simulation.fmu import ME_RELATIVE_TOLERANCE
+
+    res = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", solver="CVode",
+                       relative_tolerance=ME_RELATIVE_TOLERANCE, start_time=0.0,
+                       stop_time=stop_time, output_interval=output_interval,
+                       start_values=dict(start), output=list(outputs), record_events=True)
+    grid = output_interval * np.arange(int(round(stop_time / output_interval)) + 1)
+    cols = on_grid(res["time"], {k: res[k] for k in outputs}, grid)
+    return _table(grid, cols), repeated_times(res["time"])
+
+
+def compile_fmi4c_driver(fmi4c: str | Path, output: str | Path) -> Path:
+    """Compile benchmarks/fmi4c_me_driver.c against an fmi4c tree (robbr48/fmi4c: include/ and
+    3rdparty/fmi headers, the shared libfmi4c.so in build/ or beside the tree's root), with
+    an rpath to the library so that it runs in an empty environment."""
+    fmi4c = Path(fmi4c)
+    libs = [p for p in (fmi4c / "build" / "libfmi4c.so", fmi4c / "libfmi4c.so") if p.is_file()]
+    if not (fmi4c / "include" / "fmi4c.h").is_file() or not libs:
+        raise UsageError(f"{fmi4c}: not a built fmi4c tree (needs include/fmi4c.h and "
+                         "build/libfmi4c.so; cmake -DFMI4C_BUILD_TEST=ON ... , docs/hosting.md)")
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        raise FileNotFoundError("no C compiler (cc/gcc) on PATH")
+    lib = libs[0].parent
+    output = Path(output)
+    proc = subprocess.run([cc, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror",
+                           "-I", str(fmi4c / "include"), "-I", str(fmi4c / "3rdparty"),
+                           str(FMI4C_DRIVER_SOURCE), "-o", str(output), "-L", str(lib), "-lfmi4c",
+                           f"-Wl,-rpath,{lib}", "-lm"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling {FMI4C_DRIVER_SOURCE} failed:\n{proc.stderr}")
+    return output
+
+
+def _start_arguments(start: Mapping[str, float]) -> list[str]:
+    return [f"{k}={float(v)!r}" for k, v in start.items()]
+
+
+def run_fmi4c_me(fmu_path, start: Mapping[str, float], stop_time: float, output_interval: float,
+                 driver: str | Path, step: float = 1e-5, outputs: Sequence[str] = ME_SIGNALS,
+                 workdir: str | Path | None = None) -> tuple[np.ndarray, dict]:
+    """The FMU's ME interface (FMI 2.0 or 3.0) under fmi4c (the compiled fmi4c_me_driver: RK4
+    at `step`, located state events) in an empty environment; (table on the output grid,
+    {"events", "iterations", "derivatives"})."""
+    tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="fmi4c_me_"))
+    args = [str(driver), str(Path(fmu_path).resolve()), repr(float(stop_time)),
+            repr(float(output_interval)), repr(float(step)), *_start_arguments(start), "--",
+            *outputs]
+    proc = subprocess.run(args, capture_output=True, text=True, env={}, cwd=tmp)
+    if proc.returncode != 0:
+        raise RuntimeError(f"fmi4c_me_driver failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
+    words = proc.stderr.strip().splitlines()[-1].split()
+    stats = {words[k]: int(words[k + 1]) for k in range(0, len(words) - 1, 2)}
+    data = np.loadtxt(proc.stdout.splitlines()[1:], delimiter=",", ndmin=2)
+    return _table(data[:, 0], {k: data[:, i + 1] for i, k in enumerate(outputs)}), stats
+
+
+OMS_SCRIPT = """\
+oms_setCommandLineOption("--suppressPath=true")
+oms_setTempDirectory({tmp})
+oms_setWorkingDirectory({tmp})
+oms_newModel("model")
+oms_addSystem("model.root", oms_system_sc)
+oms_addSubModel("model.root.brake", {fmu})
+oms_setSolver("model.root", oms_solver_sc_cvode)
+oms_setTolerance("model.root", {atol!r}, {rtol!r})
+oms_setVariableStepSize("model.root", {h0!r}, 1e-12, {max_step!r})
+oms_setResultFile("model", {result})
+oms_setStopTime("model", {stop!r})
+{start}
+oms_instantiate("model")
+oms_initialize("model")
+oms_simulate("model")
+oms_terminate("model")
+oms_delete("model")
+"""
+
+
+def _lua_string(s) -> str:
+    return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def omsimulator_script(fmu_path, start: Mapping[str, float], stop_time: float, result: str | Path,
+                       tmp: str | Path, max_step: float = 1e-5, relative_tolerance: float | None = None,
+                       outputs: Sequence[str] = ME_SIGNALS) -> str:
+    """The Lua script that runs the FMU's FMI 2.0 ME interface in an OMSimulator strongly coupled
+    system with CVODE: start values set before instantiation (oms_setReal / oms_setBoolean),
+    CVODE's relative tolerance that of fmpy's ME runs (harness.simulation.fmu.ME_RELATIVE_
+    TOLERANCE) and its absolute tolerance, as fmpy's, rtol x the states' nominals (OMSimulator
+    takes 0.01 x absoluteTolerance x nominal), steps of at most max_step, every step and each
+    event (left and right limit) in the result file, only the output signals recorded."""
+    from harness.simulation.fmu import ME_RELATIVE_TOLERANCE
+
+    rtol = ME_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance
+    lines = []
+    for name, value in start.items():
+        cref = _lua_string(f"model.root.brake.{name}")
+        if isinstance(value, bool):
+            lines.append(f"oms_setBoolean({cref}, {'true' if value else 'false'})")
+        else:
+            lines.append(f"oms_setReal({cref}, {float(value)!r})")
+    lines.append('oms_removeSignalsFromResults("model", ".*")')
+    lines += [f'oms_addSignalsToResults("model", {_lua_string("model.root.brake." + k)})'
+              for k in outputs]
+    return OMS_SCRIPT.format(tmp=_lua_string(tmp), fmu=_lua_string(Path(fmu_path).resolve()),
+                             atol=100.0 * rtol, rtol=rtol, h0=min(1e-6, max_step), max_step=max_step,
+                             result=_lua_string(result), stop=float(stop_time), start="\n".join(lines))
+
+
+def run_omsimulator_me(fmu_path, start: Mapping[str, float], stop_time: float,
+                       output_interval: float, omsimulator: str | Path, max_step: float = 1e-5,
+                       outputs: Sequence[str] = ME_SIGNALS, workdir: str | Path | None = None,
+                       relative_tolerance: float | None = None) -> tuple[np.ndarray, dict]:
+    """The FMU's FMI 2.0 ME interface in OMSimulator (its own CVODE, see omsimulator_script), the
+    OMSimulator binary running the Lua script in an empty environment; (table on the output grid,
+    linearly interpolated between OMSimulator's steps of at most max_step; {"events": repeated
+    result times, "steps", "rhs": CVODE's NumSteps and NumRhsEvals})."""
+    import re
+
+    if fmi_version(fmu_path) != 2:
+        raise UsageError(f"{fmu_path}: OMSimulator imports Model Exchange FMUs of FMI 2.0 only")
+    tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="omsimulator_me_"))
+    tmp = tmp.resolve()
+    (tmp / "oms").mkdir(parents=True, exist_ok=True)
+    result = tmp / "result.csv"
+    script = tmp / "run.lua"
+    script.write_text(omsimulator_script(fmu_path, start, stop_time, result, tmp / "oms",
+                                         max_step, relative_tolerance, outputs))
+    proc = subprocess.run([str(omsimulator), str(script)], capture_output=True, text=True, env={},
+                          cwd=tmp)
+    log = proc.stdout + proc.stderr
+    if proc.returncode != 0 or "error:" in log or not result.is_file():
+        raise RuntimeError(f"OMSimulator failed (exit {proc.returncode}):\n{log[-2000:]}")
+    with open(result) as f:
+        header = [h.strip() for h in f.readline().split(",")]
+    data = np.loadtxt(result, delimiter=",", skiprows=1, ndmin=2)
+    t = data[:, 0]
+    cols = {}
+    for k in outputs:
+        cols[k] = data[:, header.index(f"model.root.brake.{k}")]
+    grid = output_interval * np.arange(int(round(stop_time / output_interval)) + 1)
+    events = repeated_times(t)
+    if t.size > 1 and t[-1] == t[-2]:
+        events -= 1  # OMSimulator emits the final row twice
+    stats = {"events": events}
+    hit = re.search(r"NumSteps = (\d+) NumRhsEvals\s*=\s*(\d+)", log)
+    if hit:
+        stats.update(steps=int(hit[1]), rhs=int(hit[2]))
+    return _table(grid, on_grid(t, cols, grid)), stats
+
+
+def me_nrmse(a: np.ndarray, ref: np.ndarray, window: tuple[float, float] | None = None) -> dict:
+    """Per output: RMS(a - ref) / RMS(ref) (harness.analysis.metrics.normalized_rms_error, the
+    measure of `discbrake validate`) over the samples of both in window [s] (None: all)."""
+    from harness.analysis import metrics
+
+    n = min(len(a), len(ref))
+    if not np.allclose(a["time"][:n], ref["time"][:n], rtol=0, atol=1e-9):
+        raise UsageError("the results are not sampled at the same times")
+    t = ref["time"][:n]
+    t0, t1 = (t[0], None) if window is None else window
+    return {k: float(metrics.normalized_rms_error(metrics.window(t, a[k][:n], t0, t1),
+                                                  metrics.window(t, ref[k][:n], t0, t1)))
+            for k in a.dtype.names if k != "time" and k in ref.dtype.names}
