@@ -14,7 +14,8 @@ OperatingPoint.of(F, rpm, parameters=<the FMU's brake>).start_values(from_equili
 Printed per run: nrmse = RMS(other - fmpy) / RMS(fmpy) per output (the measure of
 ``discbrake validate``) over the whole 3 s ("all") and over validate's window of the case
 ("val": the whole run for the decaying case, 0-0.5 s for the stick-slip ones), the events of
-both, the wall time of the other importer. Exit 1 if an nrmse over validate's window exceeds
+both, the wall time of the other importer; and the worst nrmse of each (the other importer and
+fmpy) against the reference set's trace of the case (scipy DOP853 at rtol 1e-10). Exit 1 if an nrmse over validate's window exceeds
 validate's tolerance (tolerances.json: nrmse.max) or the events differ by more than
 --max-event-difference.
 
@@ -39,6 +40,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from harness.errors import UsageError  # noqa: E402
 from harness.simulation import importers  # noqa: E402
 
 #: (reference case name, F [N], rpm): the paper's three cases
@@ -61,6 +63,22 @@ def validation_window(case_name: str) -> tuple[float, float]:
     return (0.0, case.stop_time) if case.kind == "decaying" else tuple(case.early_window)
 
 
+def reference_trace(case_name: str):
+    """The reference set's trace of the case (scipy DOP853, rtol 1e-10, located stick/slip
+    events: harness.validation.reference_set), as a result table, or None if it is not there."""
+    import numpy as np
+
+    from harness.paths import REFERENCE_DIR
+    from harness.validation import reference_set
+
+    path = Path(REFERENCE_DIR) / case_name / reference_set.REF_CSV
+    if not path.is_file():
+        return None
+    ref = np.genfromtxt(path, delimiter=",", names=True)
+    return importers._table(ref["time"], {k: ref[k] for k in importers.ME_SIGNALS
+                                          if k in ref.dtype.names})
+
+
 def compare_case(fmu, importer: str, case: tuple, run, stop_time: float, output_interval: float,
                  fmpy_runs: dict) -> dict:
     """Run one case in `importer` (run(fmu, start, stop_time, output_interval) -> (table, stats))
@@ -75,11 +93,20 @@ def compare_case(fmu, importer: str, case: tuple, run, stop_time: float, output_
     res, stats = run(fmu, sv, stop_time, output_interval)
     wall = time.perf_counter() - t0
     window = validation_window(name)
+    trace = reference_trace(name)
+    # each against the reference trace, on its samples (a multiple of the output grid)
+    vs_ref = {}
+    if trace is not None and len(trace) == len(res):
+        try:
+            vs_ref = {importer: max(importers.me_nrmse(res, trace).values()),
+                      "fmpy": max(importers.me_nrmse(ref, trace).values())}
+        except UsageError:  # another grid than the trace's
+            pass
     return {"fmu": str(fmu), "fmi": importers.fmi_version(fmu), "importer": importer, "case": name,
             "nrmse_all": importers.me_nrmse(res, ref),
             "nrmse_validate": importers.me_nrmse(res, ref, window), "window": list(window),
             "events": stats.get("events"), "fmpy_events": ref_events, "stats": stats,
-            "wall_s": wall}
+            "wall_s": wall, "worst_nrmse_vs_reference": vs_ref}
 
 
 def main(argv=None) -> int:
@@ -141,6 +168,9 @@ def main(argv=None) -> int:
                       f"(fmpy {row['fmpy_events']}) nrmse worst all {worst_all:.2e} val "
                       f"{worst_val:.2e} {'ok' if ok else 'FAIL'}  {row['wall_s']:.1f} s  {row['stats']}")
                 print("    all: " + "  ".join(f"{k} {v:.1e}" for k, v in row["nrmse_all"].items()))
+                if row["worst_nrmse_vs_reference"]:
+                    print("    vs the reference trace (worst, all): " + "  ".join(
+                        f"{k} {v:.1e}" for k, v in row["worst_nrmse_vs_reference"].items()))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     return 1 if failed else 0
