@@ -15,18 +15,17 @@ Printed per run: nrmse = RMS(other - fmpy) / RMS(fmpy) per output (the measure o
 ``discbrake validate``) over the whole 3 s ("all") and over validate's window of the case
 ("val": the whole run for the decaying case, 0-0.5 s for the stick-slip ones), the events of
 both, the wall time of the other importer; and the worst nrmse of each (the other importer and
-fmpy) against the reference set's trace of the case (scipy DOP853 at rtol 1e-10). Exit 1 if an nrmse over validate's window exceeds
-validate's tolerance (tolerances.json: nrmse.max) or the events differ by more than
---max-event-difference.
+fmpy) against the reference set's trace of the case (scipy DOP853 at rtol 1e-10). Exit 1 if
+an nrmse over validate's window exceeds validate's tolerance (tolerances.json: nrmse.max) or
+the events differ by more than --max-event-difference.
 
-    .venv/bin/python benchmarks/me_importers.py --fmi4c /work/tools/fmi4c-src \\
-        --omsimulator /work/tools/omsim-src/build/src/OMSimulator/OMSimulator \\
-        --fmu twin2.fmu twin3.fmu [--json out.json]
+    .venv/bin/python benchmarks/me_importers.py --fmi4c /path/to/fmi4c \\
+        --omsimulator /path/to/OMSimulator --fmu twin2.fmu twin3.fmu [--json out.json]
 
 --fmi4c: a built fmi4c tree (include/, 3rdparty/, build/libfmi4c.so); --omsimulator: the
-OMSimulator binary. Either may be left out (that importer is then not run). Build recipes:
-docs/hosting.md, "Model Exchange in OMSimulator and fmi4c". Cost: ~2 s per fmi4c run, ~5-20 s
-per OMSimulator run, ~3-8 s per fmpy run.
+OMSimulator binary. Either may be left out (that importer is then not run). The versions
+tested: docs/hosting.md, "Model Exchange in OMSimulator and fmi4c". Cost: ~1 s per fmi4c run,
+~0.5 s per OMSimulator run, ~3-8 s per fmpy run (once per FMU and case).
 """
 from __future__ import annotations
 
@@ -121,8 +120,9 @@ def main(argv=None) -> int:
     ap.add_argument("--stop-time", type=float, default=3.0)
     ap.add_argument("--output-interval", type=float, default=1e-3)
     ap.add_argument("--fmi4c-step", type=float, default=1e-5, help="the fmi4c driver's RK4 step [s]")
-    ap.add_argument("--oms-max-step", type=float, default=1e-5,
-                    help="OMSimulator's largest step [s] (its result rows; interpolated onto the grid)")
+    ap.add_argument("--oms-max-step", type=float, default=None,
+                    help="OMSimulator's SC step [s] (default the output interval: its result rows "
+                         "are then the grid; a smaller one is interpolated onto it)")
     ap.add_argument("--max-event-difference", type=int, default=2)
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args(argv)

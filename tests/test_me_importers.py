@@ -37,7 +37,7 @@ def _tool(variable: str, what: str) -> str:
     path = os.environ.get(variable)
     if not path:
         pytest.skip(f"{variable} is not set: it names {what} (not installed in CI; "
-                    "docs/hosting.md says how to build it)")
+                    "docs/hosting.md names the versions tested)")
     if not Path(path).exists():
         pytest.fail(f"{variable}={path}: no such file or folder")
     return path
@@ -102,7 +102,8 @@ def test_fmi4c_runs_the_twins_model_exchange_like_fmpy(version, fmi4c_driver, na
 
 def test_omsimulator_runs_the_twins_model_exchange_like_fmpy(omsimulator, native_fmu, fmpy_runs,
                                                             nrmse_limit):
-    """OMSimulator's own CVODE (rtol 1e-9, steps <= 1e-5 s)."""
+    """OMSimulator's own CVODE (rtol 1e-9, its SC steps the 1 ms output grid). Measured: nrmse
+    <= 1.4e-5 over 3 s, the events fmpy's (0, 196, 334)."""
     oms = omsimulator
 
     def run(fmu, sv, T, dt):

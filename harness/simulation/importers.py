@@ -300,7 +300,7 @@ def compile_fmi4c_driver(fmi4c: str | Path, output: str | Path) -> Path:
     libs = [p for p in (fmi4c / "build" / "libfmi4c.so", fmi4c / "libfmi4c.so") if p.is_file()]
     if not (fmi4c / "include" / "fmi4c.h").is_file() or not libs:
         raise UsageError(f"{fmi4c}: not a built fmi4c tree (needs include/fmi4c.h and "
-                         "build/libfmi4c.so; cmake -DFMI4C_BUILD_TEST=ON ... , docs/hosting.md)")
+                         "build/libfmi4c.so: docs/hosting.md, 'Model Exchange in OMSimulator and fmi4c')")
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise FileNotFoundError("no C compiler (cc/gcc) on PATH")
@@ -391,15 +391,19 @@ def omsimulator_script(fmu_path, start: Mapping[str, float], stop_time: float, r
 
 
 def run_omsimulator_me(fmu_path, start: Mapping[str, float], stop_time: float,
-                       output_interval: float, omsimulator: str | Path, max_step: float = 1e-5,
+                       output_interval: float, omsimulator: str | Path, max_step: float | None = None,
                        outputs: Sequence[str] = ME_SIGNALS, workdir: str | Path | None = None,
                        relative_tolerance: float | None = None) -> tuple[np.ndarray, dict]:
     """The FMU's FMI 2.0 ME interface in OMSimulator (its own CVODE, see omsimulator_script), the
     OMSimulator binary running the Lua script in an empty environment; (table on the output grid,
     linearly interpolated between OMSimulator's steps of at most max_step; {"events": repeated
-    result times, "steps", "rhs": CVODE's NumSteps and NumRhsEvals})."""
-    import re
+    result times, "rows": the result file's rows}).
 
+    max_step (default output_interval): OMSimulator's SC system steps from one multiple of it to
+    the next (CVODE, its step size controlled by the tolerances, at most max_step, stops there and
+    at each event), writing a result row at each, so with max_step = output_interval the rows are
+    the output grid and nothing is interpolated."""
+    max_step = output_interval if max_step is None else max_step
     if fmi_version(fmu_path) != 2:
         raise UsageError(f"{fmu_path}: OMSimulator imports Model Exchange FMUs of FMI 2.0 only")
     tmp = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="omsimulator_me_"))
@@ -422,13 +426,9 @@ def run_omsimulator_me(fmu_path, start: Mapping[str, float], stop_time: float,
     for k in outputs:
         cols[k] = data[:, header.index(f"model.root.brake.{k}")]
     grid = output_interval * np.arange(int(round(stop_time / output_interval)) + 1)
-    events = repeated_times(t)
-    if t.size > 1 and t[-1] == t[-2]:
-        events -= 1  # OMSimulator emits the final row twice
-    stats = {"events": events}
-    hit = re.search(r"NumSteps = (\d+) NumRhsEvals\s*=\s*(\d+)", log)
-    if hit:
-        stats.update(steps=int(hit[1]), rhs=int(hit[2]))
+    events = repeated_times(t[t < t[-1]])  # OMSimulator writes the stop time three times
+    # every step is a result row (CVODE's own statistics restart at each event's CVodeReInit)
+    stats = {"events": events, "rows": int(t.size)}
     return _table(grid, on_grid(t, cols, grid)), stats
 
 
