@@ -6,8 +6,10 @@ benchmarks/me_importers.py):
 * OMSimulator v2.1.3 (a strongly coupled system with its own CVODE): FMI 2.0 ME.
 
 They run when DISCBRAKE_FMI4C names a built fmi4c tree (include/, build/libfmi4c.so) and
-DISCBRAKE_OMSIMULATOR the OMSimulator binary; CI has neither, so they skip there, saying which
-variable is missing. Recipes: docs/hosting.md, "Model Exchange in OMSimulator and fmi4c".
+DISCBRAKE_OMSIMULATOR the OMSimulator binary, in its install layout (bin/OMSimulator beside
+share/OMSimulator/schema: then it validates the modelDescription against the FMI 2.0 schema);
+CI has neither, so they skip there, saying which variable is missing. The versions tested:
+docs/hosting.md, "Model Exchange in OMSimulator and fmi4c".
 
 On each of the paper's three cases the other importer's result must be fmpy's within validate's
 nrmse tolerance over validate's window and within the same tolerance over the whole 3 s, with
@@ -109,7 +111,10 @@ def test_omsimulator_runs_the_twins_model_exchange_like_fmpy(omsimulator, native
     def run(fmu, sv, T, dt):
         return importers.run_omsimulator_me(fmu, sv, T, dt, oms)
 
-    _check(native_fmu, "OMSimulator", run, fmpy_runs, nrmse_limit)
+    rows = _check(native_fmu, "OMSimulator", run, fmpy_runs, nrmse_limit)
+    # no warning: with the binary in its install layout OMSimulator also validates the
+    # modelDescription against the FMI 2.0 schema (XercesValidator)
+    assert all(row["stats"]["warnings"] == 0 for row in rows), [row["stats"] for row in rows]
 
 
 def test_results_with_event_rows_are_put_on_the_grid_by_their_limits():

@@ -397,7 +397,7 @@ def run_omsimulator_me(fmu_path, start: Mapping[str, float], stop_time: float,
     """The FMU's FMI 2.0 ME interface in OMSimulator (its own CVODE, see omsimulator_script), the
     OMSimulator binary running the Lua script in an empty environment; (table on the output grid,
     linearly interpolated between OMSimulator's steps of at most max_step; {"events": repeated
-    result times, "rows": the result file's rows}).
+    result times, "rows": the result file's rows, "warnings": OMSimulator's warning lines}).
 
     max_step (default output_interval): OMSimulator's SC system steps from one multiple of it to
     the next (CVODE, its step size controlled by the tolerances, at most max_step, stops there and
@@ -428,7 +428,11 @@ def run_omsimulator_me(fmu_path, start: Mapping[str, float], stop_time: float,
     grid = output_interval * np.arange(int(round(stop_time / output_interval)) + 1)
     events = repeated_times(t[t < t[-1]])  # OMSimulator writes the stop time three times
     # every step is a result row (CVODE's own statistics restart at each event's CVodeReInit)
-    stats = {"events": events, "rows": int(t.size)}
+    stats = {"events": events, "rows": int(t.size),
+             # e.g. "could not load the FMI schema file" of a binary run outside its install
+             # layout (bin/OMSimulator beside share/OMSimulator/schema): then the FMU's
+             # modelDescription is not validated against the FMI 2.0 schema
+             "warnings": sum(1 for line in log.splitlines() if line.startswith("warning:"))}
     return _table(grid, on_grid(t, cols, grid)), stats
 
 
