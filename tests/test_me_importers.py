@@ -127,3 +127,14 @@ def test_results_with_event_rows_are_put_on_the_grid_by_their_limits():
     assert importers.repeated_times(t) == 1
     with pytest.raises(Exception, match="spans"):
         importers.on_grid(t, {"y": y}, np.array([0.0, 2.5]))
+
+
+def test_the_importers_refuse_what_they_cannot_run(fmi3_fmu, tmp_path):
+    """OMSimulator imports FMI 2.0 ME only: an FMI 3.0 FMU is refused before it runs (UsageError,
+    no binary needed); a folder that is not a built fmi4c tree is refused by name."""
+    from harness.errors import UsageError
+
+    with pytest.raises(UsageError, match="FMI 2.0 only"):
+        importers.run_omsimulator_me(fmi3_fmu, {}, 0.1, 1e-3, tmp_path / "no-OMSimulator")
+    with pytest.raises(UsageError, match="not a built fmi4c tree"):
+        importers.compile_fmi4c_driver(tmp_path, tmp_path / "driver")
