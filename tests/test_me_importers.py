@@ -102,6 +102,21 @@ def test_fmi4c_runs_the_twins_model_exchange_like_fmpy(version, fmi4c_driver, na
     assert all(row["events"] == row["fmpy_events"] for row in rows)
 
 
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+def test_fmi4c_runs_the_twins_model_exchange_clean_under_valgrind(version, fmi4c_driver, native_fmu,
+                                                                 fmi3_fmu, tmp_path):
+    """fmi4c's import (unzip, modelDescription, library) and the twin's ME through 8 events
+    (15 rpm / 1000 N, 0.05 s) in env -i under valgrind memcheck: no error, no definite or indirect
+    leak."""
+    from memcheck import memcheck
+
+    fmu = native_fmu if version == 2 else fmi3_fmu
+    sv = me_importers.start_values(fmu, 1000.0, 15.0)
+    proc = memcheck([str(fmi4c_driver), str(fmu), "0.05", "1e-3", "1e-5",
+                     *importers._start_arguments(sv), "--", "y1", "a_y1"])
+    assert "events 8 " in proc.stderr
+
+
 def test_omsimulator_runs_the_twins_model_exchange_like_fmpy(omsimulator, native_fmu, fmpy_runs,
                                                             nrmse_limit):
     """OMSimulator's own CVODE (rtol 1e-9, its SC steps the 1 ms output grid). Measured: nrmse
