@@ -69,3 +69,19 @@ def remove_tempdir(chunk):
 
     shutil.rmtree(tempfile.gettempdir())
     return list(chunk)
+
+
+def touch(chunk):
+    """Create each item (a file path); return the items."""
+    for path in chunk:
+        open(path, "w").close()
+    return list(chunk)
+
+
+def sleepy(chunk):
+    """Sleep each item's seconds; return the items."""
+    import time
+
+    for s in chunk:
+        time.sleep(s)
+    return list(chunk)

@@ -17,7 +17,7 @@ import numpy as np
 from discbrake7dof.physics import RPM, Parameters
 
 from harness.analysis import verdict as V
-from harness.analysis.boundary import StabilityGrid, evaluate_grid
+from harness.analysis.boundary import StabilityGrid, check_grid, evaluate_grid
 from harness.errors import UsageError
 from harness.paper import PAPER_FORCES, PAPER_SPEEDS
 
@@ -30,7 +30,12 @@ def run_verdict(runner, F: float, rpm: float, p: Parameters, stop_time: float = 
                 rate_threshold: float = V.TD_RATE, settings: Mapping | None = None):
     """(Verdict, FMU result) of one run from rest at clamp force F [N], disc speed [rpm]
     with parameter set p, on an FMURunner; settings: FMU settings (max_step; a verdict is
-    from rest by definition, so start_at_equilibrium is refused)."""
+    from rest by definition, so start_at_equilibrium is refused).
+
+    The run goes through FMURunner.run_sampled where it applies (FMI 2.0 Co-Simulation: the
+    same numbers as run(), without fmpy's per-step overhead), which reads stuck1/stuck2 only
+    in the last LATE_WINDOW s, the only part the verdict looks at: the result's stuck columns
+    are nan before it. The FMU result maps "time", "a_y1", "stuck1", "stuck2" to arrays."""
     from harness.operating_point import OperatingPoint
 
     settings = dict(settings or {})
@@ -38,9 +43,19 @@ def run_verdict(runner, F: float, rpm: float, p: Parameters, stop_time: float = 
         raise UsageError("a time-domain verdict is judged on a run from rest: "
                          "start_at_equilibrium = true does not apply")
     op = OperatingPoint(F, rpm * RPM, p, settings)
-    res = runner.run(op.start_values(from_equilibrium=False), stop_time=stop_time,
-                     output_interval=output_interval, outputs=list(OUTPUTS))
+    start = op.start_values(from_equilibrium=False)
+    sampled = getattr(runner, "run_sampled", None)
+    # the stuck flags only where the verdict reads them (its last LATE_WINDOW s)
+    res = None if sampled is None else sampled(
+        start, stop_time=stop_time, output_interval=output_interval, outputs=list(OUTPUTS),
+        last={"stuck1": V.LATE_WINDOW, "stuck2": V.LATE_WINDOW})
+    if res is None:
+        res = runner.run(start, stop_time=stop_time, output_interval=output_interval,
+                         outputs=list(OUTPUTS))
     stuck = np.maximum(res["stuck1"], res["stuck2"])
+    t = np.asarray(res["time"], dtype=float)
+    if np.isnan(stuck[t >= t[-1] - V.LATE_WINDOW]).any():  # pragma: no cover - run_sampled's contract
+        raise RuntimeError("run_verdict: the stuck flags were not read where the verdict needs them")
     return V.time_domain_verdict(res["time"], res["a_y1"], stuck, fit_start, rate_threshold), res
 
 
@@ -170,6 +185,24 @@ class TimeDomainComparison:
         return arr
 
 
+def _tasks(fmu_path, forces, speeds, p, stop_time, output_interval, settings):
+    """The sweep's runs in cell order ([speed, force], forces fastest)."""
+    return [TimeDomainTask(str(fmu_path), float(f), float(v), stop_time, output_interval,
+                           parameters=p, settings=dict(settings or {}))
+            for v in speeds for f in forces]
+
+
+def _compare(grid: StabilityGrid, results, stop_time, output_interval) -> TimeDomainComparison:
+    cells = []
+    for k, r in enumerate(results):
+        i, j = divmod(k, len(grid.forces))
+        g = float(grid.growth_rate[i, j])
+        ev = V.eigen_verdict(g)
+        cells.append(TimeDomainCell(float(grid.speeds[i]), float(grid.forces[j]),
+                                    int(grid.n_unstable[i, j]), g, ev, r, V.agreement(ev, r.verdict)))
+    return TimeDomainComparison(grid, cells, output_interval, stop_time)
+
+
 def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
                       speeds: Sequence[float] = PAPER_SPEEDS, *, p: Parameters,
                       stop_time: float = 3.0, output_interval: float = 1e-3,
@@ -187,16 +220,60 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
     if grid is not None and grid.parameters != p:
         raise ValueError("time_domain_sweep: the grid was evaluated on another brake than p")
     grid = grid if grid is not None else evaluate_grid(forces, speeds, p=p)
-    tasks = [TimeDomainTask(str(fmu_path), float(f), float(v), stop_time, output_interval,
-                            parameters=grid.parameters, settings=dict(settings or {}))
-             for v in grid.speeds for f in grid.forces]
+    tasks = _tasks(fmu_path, grid.forces, grid.speeds, grid.parameters, stop_time,
+                   output_interval, settings)
     results = map_chunks(run_time_domain_chunk, tasks, workers=workers, chunk_size=chunk_size,
                          progress=progress, desc="time domain", scheduler=scheduler)
-    cells = []
-    for k, r in enumerate(results):
-        i, j = divmod(k, len(grid.forces))
-        g = float(grid.growth_rate[i, j])
-        ev = V.eigen_verdict(g)
-        cells.append(TimeDomainCell(float(grid.speeds[i]), float(grid.forces[j]),
-                                    int(grid.n_unstable[i, j]), g, ev, r, V.agreement(ev, r.verdict)))
-    return TimeDomainComparison(grid, cells, output_interval, stop_time)
+    return _compare(grid, results, stop_time, output_interval)
+
+
+class PendingSweep:
+    """A time-domain sweep under way (start_time_domain_sweep); comparison(grid) waits for it.
+
+    A context manager: however its block is left, the sweep's workers have ended."""
+
+    def __init__(self, submitted, forces, speeds, p, stop_time, output_interval):
+        self._submitted = submitted
+        self.forces, self.speeds, self.parameters = forces, speeds, p
+        self.stop_time, self.output_interval = stop_time, output_interval
+
+    def comparison(self, grid: StabilityGrid) -> TimeDomainComparison:
+        """The runs' verdicts beside grid's eigenvalue verdicts (grid: the eigenvalue map of
+        the sweep's own forces, speeds and brake)."""
+        if (grid.parameters != self.parameters or list(map(float, grid.forces)) != self.forces
+                or list(map(float, grid.speeds)) != self.speeds):
+            raise ValueError("PendingSweep.comparison: the grid is not the one of the sweep's "
+                             "forces, speeds and brake")
+        return _compare(grid, self._submitted.results(), self.stop_time, self.output_interval)
+
+    def close(self) -> None:
+        self._submitted.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def start_time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
+                            speeds: Sequence[float] = PAPER_SPEEDS, *, p: Parameters,
+                            stop_time: float = 3.0, output_interval: float = 1e-3,
+                            workers: Optional[int] = None, chunk_size: Optional[int] = None,
+                            progress: bool = True, scheduler=None,
+                            settings: Optional[Mapping] = None) -> PendingSweep:
+    """time_domain_sweep begun before its eigenvalue grid: the runs need only the cells and the
+    brake, so they start now (harness.simulation.engine.submit_chunks: local workers start
+    and take their first chunks at once) while the caller computes the grid of the same
+    forces, speeds and p and hands it to .comparison(grid). The same runs, the same results.
+    """
+    from harness.simulation.engine import submit_chunks
+
+    forces, speeds = [float(f) for f in forces], [float(v) for v in speeds]
+    check_grid(forces, speeds)
+    tasks = _tasks(fmu_path, forces, speeds, p, stop_time, output_interval, settings)
+    submitted = submit_chunks(run_time_domain_chunk, tasks, workers=workers,
+                              chunk_size=chunk_size, progress=progress, desc="time domain",
+                              scheduler=scheduler)
+    return PendingSweep(submitted, forces, speeds, p, stop_time, output_interval)

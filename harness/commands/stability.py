@@ -10,6 +10,8 @@ Writes CSV files and PNG figures to artifacts/stability/ (or --output-dir).
 """
 from __future__ import annotations
 
+import contextlib
+
 from harness import options
 from harness.presentation.staging import final_path
 from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS
@@ -44,10 +46,6 @@ def grid_from_args(args):
 
 
 def _main(args) -> int:
-    import numpy as np
-
-    from harness.analysis import boundary, time_domain
-    from harness.presentation import stability_plots as plots, tables
     from harness.errors import UsageError
 
     forces, speeds, p = grid_from_args(args)
@@ -58,11 +56,31 @@ def _main(args) -> int:
                          "discbrake stability runs the FMU only with --time-domain")
     fmu = None
     if args.time_domain:
+        from harness.analysis import time_domain
         from harness.simulation import engine
 
         engine.check_scheduler(args.scheduler)
         fmu = options.fmu_path(args)
     out = options.output_dir(args, "stability")
+    with contextlib.ExitStack() as stack:
+        pending = None
+        if args.time_domain:
+            # the FMU runs need only the cells and the brake: they start now, in the workers,
+            # and run while this process computes the eigenvalue map, Table 3 and the figures
+            sched = stack.enter_context(engine.session(args.scheduler, workers=args.workers))
+            pending = stack.enter_context(time_domain.start_time_domain_sweep(
+                fmu, forces, speeds, p=p, stop_time=args.stop_time,
+                output_interval=args.output_interval, workers=args.workers,
+                progress=not args.no_progress, scheduler=sched, settings=brake.settings))
+        return _report(args, forces, speeds, p, out, pending)
+
+
+def _report(args, forces, speeds, p, out, pending) -> int:
+    """The eigenvalue part, then (pending: the time-domain sweep under way) the comparison."""
+    import numpy as np
+
+    from harness.analysis import boundary
+    from harness.presentation import stability_plots as plots, tables
 
     grid = boundary.evaluate_grid(forces, speeds, p=p)
     files = [tables.write_grid_csv(grid, out / "grid.csv"),
@@ -90,12 +108,9 @@ def _main(args) -> int:
             _critical_force_text(k, crit[k][i]) for k in (2, 4, 6)))
 
     rc = 0
-    if args.time_domain:
-        with engine.session(args.scheduler, workers=args.workers) as sched:
-            td = time_domain.time_domain_sweep(
-                fmu, p=p, stop_time=args.stop_time, output_interval=args.output_interval,
-                workers=args.workers, progress=not args.no_progress, grid=grid, scheduler=sched,
-                settings=brake.settings)
+    if pending is not None:
+        td = pending.comparison(grid)
+        pending.close()  # the workers end now, before the files are written
         files += [tables.write_time_domain_csv(td, out / "time_domain.csv"),
                   plots.plot_agreement_map(td, out / "time_domain_agreement.png")]
         decided = len(td.cells) - td.count("marginal")

@@ -204,23 +204,38 @@ def _process(func, chunks, workers, progress, on_error=None):
     error, KeyboardInterrupt, harness.errors.Terminated), every worker has ended and
     the scratch folder holding the workers' temporary files is removed.
     """
-    import collections
-    from multiprocessing.connection import wait
-    from multiprocessing.pool import RemoteTraceback
+    pool = _Pool(func, chunks, workers, on_error)
+    try:
+        pool.start()
+        return pool.collect(progress)
+    finally:
+        pool.close()
 
-    ctx = multiprocessing.get_context("spawn")
-    n = min(workers, len(chunks))
-    results: list = [None] * len(chunks)
-    todo = collections.deque(range(len(chunks)))
-    idle, busy = [], {}   # busy: connection -> (process, chunk index)
-    procs = []
-    scratch = tempfile.mkdtemp(prefix="discbrake_pool_")
-    graceful = False
 
-    def start():
-        parent, child = ctx.Pipe()
-        proc = ctx.Process(target=_worker, args=(child, func, scratch, os.getpid()),
-                           daemon=True, name="discbrake-worker")
+class _Pool:
+    """The worker processes of _process: start() spawns them and hands each its first chunk
+    (then returns: the workers run while the caller does other work), collect() hands out
+    the rest and gathers every result, close() ends every worker and removes the scratch
+    folder (gracefully once collect() has finished, else terminated)."""
+
+    def __init__(self, func, chunks, workers, on_error=None):
+        import collections
+
+        self.func, self.chunks, self.on_error = func, chunks, on_error
+        self.ctx = multiprocessing.get_context("spawn")
+        self.n = min(workers, len(chunks))
+        self.results: list = [None] * len(chunks)
+        self.todo = collections.deque(range(len(chunks)))
+        self.idle, self.busy = [], {}   # busy: connection -> (process, chunk index)
+        self.procs = []
+        self.scratch = None
+        self.graceful = False
+        self.closed = False
+
+    def _start_one(self):
+        parent, child = self.ctx.Pipe()
+        proc = self.ctx.Process(target=_worker, args=(child, self.func, self.scratch, os.getpid()),
+                                daemon=True, name="discbrake-worker")
         # a signal now takes effect once the worker is recorded. Blocking it in this thread
         # is not enough: the kernel hands a process-directed signal to any thread that does
         # not block it (tqdm's monitor, a host's), and Python then runs the handler here,
@@ -231,25 +246,37 @@ def _process(func, chunks, workers, progress, on_error=None):
         # deferred() replaces the handlers by ones that only note the signal.
         with deferred(), signals_blocked():
             proc.start()
-            procs.append((proc, parent))
+            self.procs.append((proc, parent))
         child.close()
         return proc, parent
 
-    def failed(i, message):
-        if on_error is None:
-            raise RuntimeError(message)
-        results[i] = _check(chunks[i], on_error(chunks[i], message))
-        progress.update(len(chunks[i]))
+    def _hand_out(self):
+        while self.todo and self.idle:
+            proc, conn = self.idle.pop()
+            i = self.todo.popleft()
+            conn.send((i, self.chunks[i]))
+            self.busy[conn] = (proc, i)
 
-    try:
-        for _ in range(n):
-            idle.append(start())
-        while todo or busy:
-            while todo and idle:
-                proc, conn = idle.pop()
-                i = todo.popleft()
-                conn.send((i, chunks[i]))
-                busy[conn] = (proc, i)
+    def start(self):
+        self.scratch = tempfile.mkdtemp(prefix="discbrake_pool_")
+        for _ in range(self.n):
+            self.idle.append(self._start_one())
+        self._hand_out()
+
+    def collect(self, progress):
+        from multiprocessing.connection import wait
+        from multiprocessing.pool import RemoteTraceback
+
+        chunks, results, busy = self.chunks, self.results, self.busy
+
+        def failed(i, message):
+            if self.on_error is None:
+                raise RuntimeError(message)
+            results[i] = _check(chunks[i], self.on_error(chunks[i], message))
+            progress.update(len(chunks[i]))
+
+        while self.todo or busy:
+            self._hand_out()
             # with a timeout: a Ctrl-C the kernel hands to another thread of this process
             # (a host application's, a test's) sets Python's flag but does not wake a wait
             # without one; the main thread then acts on it within WAIT_POLL seconds
@@ -264,29 +291,34 @@ def _process(func, chunks, workers, progress, on_error=None):
                     proc.join(1.0)
                     failed(i, f"worker process died ({_exit_reason(proc.exitcode)}) while "
                               f"running chunk {i} of {len(chunks)}")
-                    if todo:
-                        idle.append(start())
+                    if self.todo:
+                        self.idle.append(self._start_one())
                     continue
-                idle.append((proc, conn))
+                self.idle.append((proc, conn))
                 if kind == "ok":
                     results[i] = _check(chunks[i], payload)
                     progress.update(len(chunks[i]))
                     continue
                 exc, tb = payload
-                if on_error is None:
+                if self.on_error is None:
                     exc.__cause__ = RemoteTraceback(tb)
                     raise exc
                 failed(i, f"{type(exc).__name__}: {exc}")
-        graceful = True
-    finally:
+        self.graceful = True
+        return [r for part in results for r in part]
+
+    def close(self):
+        if self.closed:
+            return
+        self.closed = True
         # a second Ctrl-C/SIGTERM must not cut the clean-up short (that left discbrake_pool_*
         # folders behind): it waits until every worker has ended and the scratch folder is gone
         with signals_blocked():
-            _stop_workers(procs, graceful)
-            shutil.rmtree(scratch, ignore_errors=True)
-            if os.path.exists(scratch):  # a worker still writing when it was killed
-                shutil.rmtree(scratch, ignore_errors=True)
-    return [r for part in results for r in part]
+            _stop_workers(self.procs, self.graceful)
+            if self.scratch is not None:
+                shutil.rmtree(self.scratch, ignore_errors=True)
+                if os.path.exists(self.scratch):  # a worker still writing when it was killed
+                    shutil.rmtree(self.scratch, ignore_errors=True)
 
 
 # --------------------------------------------------------------------------- Dask
@@ -500,9 +532,13 @@ def dask_workers(client) -> int:
 
 
 def _dask(func, chunks, client, progress, on_error=None):
+    return _dask_gather(client.map(func, chunks, pure=False), chunks, client, progress, on_error)
+
+
+def _dask_gather(futures, chunks, client, progress, on_error=None):
+    """The results of _dask's futures (one per chunk), in chunk order."""
     from distributed import as_completed
 
-    futures = client.map(func, chunks, pure=False)
     index = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(chunks)
     try:
@@ -574,3 +610,102 @@ def map_chunks(func: Callable[[list], list], items: Iterable, workers: int | Non
         return _process(func, chunks, workers, bar, on_error)
     finally:
         bar.close()
+
+
+class Submitted:
+    """Chunks handed to an engine by submit_chunks; results() waits for them (once).
+
+    A context manager: however its block is left, the local workers have ended when it
+    exits (terminated unless results() has returned) and a Dask client's futures that are
+    still running are cancelled.
+    """
+
+    def __init__(self, n_items, progress, desc, pool=None, futures=None, client=None,
+                 chunks=None, on_error=None, later=None):
+        self._n, self._progress, self._desc = n_items, progress, desc
+        self._pool, self._futures, self._client = pool, futures, client
+        self._chunks, self._on_error, self._later = chunks, on_error, later
+        self._done = False
+
+    def results(self) -> list:
+        """All results in item order (as map_chunks returns them); the progress bar runs here."""
+        if self._done:
+            raise RuntimeError("results() of submitted chunks can be taken once")
+        self._done = True
+        if self._later is not None:
+            return self._later()
+        bar = _Progress(self._n, self._progress, self._desc)
+        try:
+            if self._pool is not None:
+                try:
+                    return self._pool.collect(bar)
+                finally:
+                    self._pool.close()
+            if self._futures is None:
+                return []
+            return _dask_gather(self._futures, self._chunks, self._client, bar, self._on_error)
+        finally:
+            bar.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+        if self._futures is not None and not self._done:
+            with contextlib.suppress(Exception):
+                self._client.cancel(self._futures)
+        self._done = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def submit_chunks(func: Callable[[list], list], items: Iterable, workers: int | None = None,
+                  chunk_size: int | None = None, progress: bool = True, desc: str = "cells",
+                  scheduler=None, on_error: Callable[[list, str], list] | None = None,
+                  isolated: bool = False) -> Submitted:
+    """map_chunks begun now and finished by .results(), so the work runs while this process
+    does something else (the stability verb's FMU runs beside its eigenvalue map).
+
+    The arguments and the results are map_chunks'. Local worker processes are started and
+    each is handed its first chunk before this returns (the rest as they finish, inside
+    results()); a distributed.Client is given every chunk at once. What runs in this process
+    (serial; one worker or one chunk, unless isolated) and a "dask-local:N" or
+    "tcp://host:port" spec (a cluster of the call's own; start one with session() to share
+    it) run inside results(), as map_chunks would. Use the handle as a context manager:
+
+        with submit_chunks(func, items, workers=2) as pending:
+            ...                       # other work
+            results = pending.results()
+    """
+    kind, value = parse_scheduler(scheduler)
+    items = list(items)
+    lazy = dict(workers=workers, chunk_size=chunk_size, progress=progress, desc=desc,
+                scheduler=scheduler, on_error=on_error, isolated=isolated)
+    if kind in ("dask-local", "dask", "serial") or not items:
+        return Submitted(len(items), progress, desc,
+                         later=lambda: map_chunks(func, items, **lazy))
+    if kind == "client":
+        workers = dask_workers(value) if workers is None else int(workers)
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise UsageError(f"workers must be >= 1, got {workers!r}")
+    if chunk_size is None:
+        chunk_size = default_chunk_size(len(items), workers)
+    chunks = chunked(items, int(chunk_size))
+    if kind == "client":
+        return Submitted(len(items), progress, desc, chunks=chunks, client=value,
+                         futures=value.map(func, chunks, pure=False), on_error=on_error)
+    if not isolated and (workers <= 1 or len(chunks) <= 1):
+        return Submitted(len(items), progress, desc,
+                         later=lambda: map_chunks(func, items, **lazy))
+    pool = _Pool(func, chunks, workers, on_error)
+    try:
+        pool.start()
+    except BaseException:
+        pool.close()
+        raise
+    return Submitted(len(items), progress, desc, pool=pool)

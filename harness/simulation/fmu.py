@@ -395,6 +395,130 @@ class FMURunner(FMUInstance):
     def close(self):
         super().close(terminate=not self._failed)  # after an error only fmi2FreeInstance is allowed
 
+    def run_sampled(self, start_values: Mapping[str, float] | None = None, *, stop_time: float,
+                    output_interval: float, outputs: Sequence[str],
+                    last: Mapping[str, float] | None = None) -> dict | None:
+        """A run from 0 s to stop_time sampling `outputs` every output_interval, as run() does
+        it but without fmpy's per-step bookkeeping (a sweep's many short runs: the native twin
+        steps in microseconds, fmpy's loop around it took 4/5 of the time).
+
+        The same FMI calls with the same arguments as run() (fmpy's simulate_fmu: its start
+        values, its communication points start + k * output_interval, terminate at the end),
+        so the same numbers bit for bit; only the reading differs: one fmi2GetReal /
+        fmi2GetInteger / fmi2GetBoolean per type and step. last: {name: seconds}: that output
+        is read only in the last `seconds` of the run (the samples with t >= t_end - seconds;
+        nan before them), for an output a verdict looks at only late in the run.
+
+        Returns {"time": ..., name: float array, ...}, or None where this path does not
+        apply (an FMI 3.0 build, Model Exchange, an output that is not a scalar Real,
+        Integer or Boolean): use run(). A call the FMU refuses or a run that stops short is
+        run again by run(), which raises its errors (StartValuesRefused, FMURunError) word for
+        word, with the FMU's log.
+        """
+        import ctypes
+        from math import isclose  # fmpy's test for the communication points
+
+        from fmpy.simulation import (apply_start_values, settable_in_initialization_mode,
+                                     settable_in_instantiated)
+
+        from harness.simulation.interrupts import fmu_call
+
+        md = self.model_description
+        last = dict(last or {})
+        if (self.interface != "cs" or md.fmiVersion != "2.0"
+                or any(n not in outputs for n in last)):
+            return None
+        start_values = dict(start_values or {})
+        unknown = [n for n in sorted(set(start_values) | set(outputs)) if n not in self.variables]
+        if unknown:
+            raise UsageError(f"the FMU has no variable(s) {', '.join(unknown)}")
+        kinds = {}
+        for n in outputs:
+            v = self.variables[n]
+            if v.type not in ("Real", "Integer", "Boolean") or getattr(v, "dimensions", None):
+                return None
+            kinds.setdefault(v.type, []).append(n)
+        check_size(stop_time, output_interval, len(outputs), DEFAULT_MAX_ROWS)
+
+        # the communication points of fmpy's simulateCS (start 0, no input events)
+        variable_step = md.coSimulation.canHandleVariableCommunicationStepSize
+        times, t, k = [0.0], 0.0, 0
+        while not (t > stop_time or isclose(t, stop_time)):
+            nxt = (k + 1) * output_interval
+            if nxt > stop_time and not isclose(nxt, stop_time):
+                if not variable_step:
+                    break
+                nxt = stop_time
+            times.append(nxt)
+            t, k = nxt, k + 1
+        n_rows = len(times)
+        first = {n: next(i for i, ti in enumerate(times) if ti >= times[-1] - s)
+                 for n, s in last.items()}
+
+        ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+        readers = []  # [C getter, value references, count, buffer, rows read, first row]
+        for kind, names in kinds.items():
+            vrs = (ctypes.c_uint * len(names))(*(self.variables[n].valueReference for n in names))
+            readers.append((getattr(self.fmu.dll, f"fmi2Get{kind}"), vrs, len(names),
+                            (ctype[kind] * len(names))(), [], min(first.get(n, 0) for n in names)))
+
+        if self._failed:
+            self.fmu.freeInstance()
+            self._instantiate()
+        elif not self._fresh:
+            self.fmu.reset()
+        self._fresh = False
+        self.messages.clear()
+        fmu, c = self.fmu, self.fmu.component
+        do_step = fmu.dll.fmi2DoStep
+        tol = md.defaultExperiment.tolerance if md.defaultExperiment is not None else None
+        refused = False
+        with fmu_call():
+            try:
+                fmu.setupExperiment(tolerance=None if tol is None else float(tol), startTime=0.0,
+                                    stopTime=stop_time)
+                rest = apply_start_values(fmu, md, start_values, settable=settable_in_instantiated)
+                fmu.enterInitializationMode()
+                rest = apply_start_values(fmu, md, rest, settable=settable_in_initialization_mode)
+                fmu.exitInitializationMode()
+                refused = bool(rest)  # fmpy's validate: a start value it could not set
+                for i in range(0 if refused else n_rows):
+                    # a status above fmi2Warning (Discard, Error, Fatal): run() says what happened
+                    if i and do_step(c, times[i - 1], times[i] - times[i - 1], 1) > 1:
+                        refused = True
+                        break
+                    for get, vrs, nv, buf, read, i0 in readers:
+                        if i >= i0:
+                            if get(c, vrs, nv, buf) > 1:
+                                refused = True
+                            read.append(buf[0] if nv == 1 else tuple(buf))
+                    if refused:
+                        break
+                if not refused:
+                    fmu.terminate()
+            except Exception:  # a set-up call the FMU refused (fmpy raises): as above
+                refused = True
+            except BaseException:  # Ctrl-C / SIGTERM mid-run: the instance is mid-step
+                self._failed = True
+                raise
+        if refused:
+            self._failed = True  # after fmi2Error only fmi2FreeInstance is allowed: run() makes a new one
+            res = self.run(start_values, stop_time=stop_time, output_interval=output_interval,
+                           outputs=list(outputs))
+            out = {"time": np.asarray(res["time"], dtype=float)}
+            out.update({n: np.asarray(res[n], dtype=float) for n in outputs})
+        else:
+            out = {"time": np.array(times)}
+            for (get, vrs, nv, buf, read, i0), names in zip(readers, kinds.values()):
+                values = np.asarray(read, dtype=float).reshape(len(read), nv)
+                for j, n in enumerate(names):
+                    col = np.full(n_rows, np.nan)
+                    col[i0:] = values[:, j]
+                    out[n] = col
+        for n, i in first.items():
+            out[n][:i] = np.nan
+        return out
+
 
 def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
              pressure: float | None = None, rpm: float | None = None,
