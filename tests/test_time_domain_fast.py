@@ -4,8 +4,10 @@
   coarser and an uneven grid), reads an output only in the last seconds asked (nan before),
   leaves FMI 3.0 and Model Exchange to run(), and fails as run() fails, word for word;
 * run_verdict's verdicts on the sampled path are those of run();
-* engine.submit_chunks starts the workers and their work before results() is asked for,
-  returns map_chunks' results, and ends every worker when its block is left without them;
+* engine.submit_chunks starts the workers and keeps them busy before results() is asked
+  for, returns map_chunks' results, leaves a chunk's error or a dead worker to results()
+  (on_error, raising) as map_chunks does, and ends every worker when its block is left
+  without them;
 * start_time_domain_sweep + comparison(grid) is time_domain_sweep; the stability verb starts
   its FMU runs before its eigenvalue map; a Ctrl-C during that map ends every worker.
 """
@@ -129,7 +131,7 @@ def test_run_verdicts_on_the_sampled_path_are_runs(native_fmu):
 
 # --------------------------------------------------------------------------- submit_chunks
 
-def test_submitted_chunks_run_before_their_results_are_asked_for(tmp_path):
+def test_submitted_chunks_all_run_before_their_results_are_asked_for(tmp_path):
     import design_engine_chunks as chunks
 
     marks = tmp_path / "marks"
@@ -138,15 +140,38 @@ def test_submitted_chunks_run_before_their_results_are_asked_for(tmp_path):
     with engine.submit_chunks(chunks.touch, items, workers=2, chunk_size=1,
                               progress=False) as pending:
         deadline = time.monotonic() + 60
-        while len(os.listdir(marks)) < 2 and time.monotonic() < deadline:
+        while len(os.listdir(marks)) < len(items) and time.monotonic() < deadline:
             time.sleep(0.05)
-        time.sleep(0.5)
-        # two workers, each with its first chunk, ran while nobody asked for results
-        assert len(os.listdir(marks)) == 2
+        # every chunk ran while nobody asked for results: the workers took their first
+        # chunks at once and the feeder handed them the others as they finished
+        assert len(os.listdir(marks)) == len(items)
         assert pending.results() == items
         with pytest.raises(RuntimeError, match="once"):
             pending.results()
     assert sorted(os.listdir(marks)) == sorted(os.path.basename(i) for i in items)
+
+
+def test_what_goes_wrong_while_nobody_collects_is_dealt_with_by_results():
+    """A worker that dies and a chunk that raises while the caller is busy elsewhere: results()
+    hands them to on_error (the dead worker replaced, the other chunks run) or raises."""
+    import design_engine_chunks as chunks
+
+    reasons = []
+
+    def on_error(chunk, reason):
+        reasons.append(reason)
+        return [reason] * len(chunk)
+    items = [1, chunks.ExitOnArrival(7), 3, 4, 5]
+    with engine.submit_chunks(list, items, workers=2, chunk_size=1, progress=False,
+                              on_error=on_error) as pending:
+        time.sleep(2.0)
+        out = pending.results()
+    died = "worker process died (exit code 7) while running chunk 1 of 5"
+    assert out == [1, died, 3, 4, 5] and reasons == [died]
+    with engine.submit_chunks(dict, [1, 2], workers=2, chunk_size=1, progress=False) as pending:
+        time.sleep(1.0)
+        with pytest.raises(TypeError):
+            pending.results()
 
 
 def test_a_submission_left_without_its_results_ends_every_worker():

@@ -273,7 +273,10 @@ def start_time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
     forces, speeds = [float(f) for f in forces], [float(v) for v in speeds]
     check_grid(forces, speeds)
     tasks = _tasks(fmu_path, forces, speeds, p, stop_time, output_interval, settings)
+    # one cell per chunk by default: a worker keeps its FMU instance across chunks and the
+    # feeder hands out the next at once, so small chunks cost nothing and balance the load
+    # (a pythonfmu cell takes ~0.4 s: a 12-cell chunk left one worker idle for seconds at the end)
     submitted = submit_chunks(run_time_domain_chunk, tasks, workers=workers,
-                              chunk_size=chunk_size, progress=progress, desc="time domain",
+                              chunk_size=1 if chunk_size is None else chunk_size, progress=progress, desc="time domain",
                               scheduler=scheduler)
     return PendingSweep(submitted, forces, speeds, p, stop_time, output_interval)

@@ -213,10 +213,16 @@ def _process(func, chunks, workers, progress, on_error=None):
 
 
 class _Pool:
-    """The worker processes of _process: start() spawns them and hands each its first chunk
-    (then returns: the workers run while the caller does other work), collect() hands out
-    the rest and gathers every result, close() ends every worker and removes the scratch
-    folder (gracefully once collect() has finished, else terminated)."""
+    """The worker processes of _process: start() spawns them and hands each its first chunk,
+    collect() hands out the rest and gathers every result, close() ends every worker and
+    removes the scratch folder (gracefully once collect() has finished, else terminated).
+
+    start(feed=True) returns at once with the workers running (submit_chunks): a thread of
+    this process, the feeder, then hands each worker its next chunk as it finishes one, so
+    the workers stay busy while the caller does other work. The feeder only passes chunks
+    and keeps results; anything else (a chunk's error, a worker that died, a result of the
+    wrong length) stops it, and collect(), in the calling thread, deals with it as it always
+    did (on_error, replacing the worker, raising)."""
 
     def __init__(self, func, chunks, workers, on_error=None):
         import collections
@@ -231,6 +237,10 @@ class _Pool:
         self.scratch = None
         self.graceful = False
         self.closed = False
+        self.feeder = None
+        self.stop_feeding = None
+        self.events = []      # what the feeder left for collect(): (process, conn, index, kind, payload)
+        self.fed_items = 0    # items whose results the feeder kept
 
     def _start_one(self):
         parent, child = self.ctx.Pipe()
@@ -257,17 +267,68 @@ class _Pool:
             conn.send((i, self.chunks[i]))
             self.busy[conn] = (proc, i)
 
-    def start(self):
+    def _ready(self):
+        """The busy workers that replied or died (waits up to WAIT_POLL s for one)."""
+        from multiprocessing.connection import wait
+
+        busy = self.busy
+        # with a timeout: a Ctrl-C the kernel hands to another thread of this process
+        # (a host application's, a test's) sets Python's flag but does not wake a wait
+        # without one; the main thread then acts on it within WAIT_POLL seconds
+        ready = wait(list(busy) + [p.sentinel for p, _ in busy.values()], timeout=WAIT_POLL)
+        return [c for c in busy if c in ready or busy[c][0].sentinel in ready]
+
+    def _receive(self, conn):
+        proc, i = self.busy.pop(conn)
+        try:
+            index, kind, payload = conn.recv()
+        except (EOFError, OSError):  # the worker died holding chunk i
+            kind, payload = "died", None
+        return proc, conn, i, kind, payload
+
+    def start(self, feed: bool = False):
+        import threading
+
         self.scratch = tempfile.mkdtemp(prefix="discbrake_pool_")
         for _ in range(self.n):
             self.idle.append(self._start_one())
         self._hand_out()
+        if feed:
+            self.stop_feeding = threading.Event()
+            self.feeder = threading.Thread(target=self._feed, name="discbrake-feeder", daemon=True)
+            self.feeder.start()
+
+    def _feed(self):
+        """The feeder thread (see the class docstring)."""
+        try:
+            while not self.stop_feeding.is_set() and (self.todo or self.busy):
+                for conn in self._ready():
+                    event = self._receive(conn)
+                    proc, conn, i, kind, payload = event
+                    if kind != "ok":
+                        self.events.append(event)
+                        return
+                    self.idle.append((proc, conn))
+                    self.results[i] = _check(self.chunks[i], payload)
+                    self.fed_items += len(self.chunks[i])
+                self._hand_out()
+        except BaseException as exc:  # noqa: BLE001 - raised again by collect()
+            self.events.append((None, None, None, "raise", exc))
+
+    def _stop_feeder(self):
+        if self.feeder is not None:
+            self.stop_feeding.set()
+            self.feeder.join()
+            self.feeder = None
 
     def collect(self, progress):
-        from multiprocessing.connection import wait
         from multiprocessing.pool import RemoteTraceback
 
-        chunks, results, busy = self.chunks, self.results, self.busy
+        chunks, results = self.chunks, self.results
+        self._stop_feeder()
+        if self.fed_items:
+            progress.update(self.fed_items)
+            self.fed_items = 0
 
         def failed(i, message):
             if self.on_error is None:
@@ -275,35 +336,33 @@ class _Pool:
             results[i] = _check(chunks[i], self.on_error(chunks[i], message))
             progress.update(len(chunks[i]))
 
-        while self.todo or busy:
+        def handle(proc, conn, i, kind, payload):
+            if kind == "raise":
+                raise payload
+            if kind == "died":
+                proc.join(1.0)
+                failed(i, f"worker process died ({_exit_reason(proc.exitcode)}) while "
+                          f"running chunk {i} of {len(chunks)}")
+                if self.todo:
+                    self.idle.append(self._start_one())
+                return
+            self.idle.append((proc, conn))
+            if kind == "ok":
+                results[i] = _check(chunks[i], payload)
+                progress.update(len(chunks[i]))
+                return
+            exc, tb = payload
+            if self.on_error is None:
+                exc.__cause__ = RemoteTraceback(tb)
+                raise exc
+            failed(i, f"{type(exc).__name__}: {exc}")
+
+        while self.events:
+            handle(*self.events.pop(0))
+        while self.todo or self.busy:
             self._hand_out()
-            # with a timeout: a Ctrl-C the kernel hands to another thread of this process
-            # (a host application's, a test's) sets Python's flag but does not wake a wait
-            # without one; the main thread then acts on it within WAIT_POLL seconds
-            ready = wait(list(busy) + [p.sentinel for p, _ in busy.values()], timeout=WAIT_POLL)
-            for conn in [c for c in busy if c in ready or busy[c][0].sentinel in ready]:
-                proc, i = busy.pop(conn)
-                try:
-                    index, kind, payload = conn.recv()
-                except (EOFError, OSError):  # the worker died holding chunk i
-                    kind = "died"
-                if kind == "died":
-                    proc.join(1.0)
-                    failed(i, f"worker process died ({_exit_reason(proc.exitcode)}) while "
-                              f"running chunk {i} of {len(chunks)}")
-                    if self.todo:
-                        self.idle.append(self._start_one())
-                    continue
-                self.idle.append((proc, conn))
-                if kind == "ok":
-                    results[i] = _check(chunks[i], payload)
-                    progress.update(len(chunks[i]))
-                    continue
-                exc, tb = payload
-                if self.on_error is None:
-                    exc.__cause__ = RemoteTraceback(tb)
-                    raise exc
-                failed(i, f"{type(exc).__name__}: {exc}")
+            for conn in self._ready():
+                handle(*self._receive(conn))
         self.graceful = True
         return [r for part in results for r in part]
 
@@ -314,6 +373,7 @@ class _Pool:
         # a second Ctrl-C/SIGTERM must not cut the clean-up short (that left discbrake_pool_*
         # folders behind): it waits until every worker has ended and the scratch folder is gone
         with signals_blocked():
+            self._stop_feeder()
             _stop_workers(self.procs, self.graceful)
             if self.scratch is not None:
                 shutil.rmtree(self.scratch, ignore_errors=True)
@@ -704,7 +764,7 @@ def submit_chunks(func: Callable[[list], list], items: Iterable, workers: int | 
                          later=lambda: map_chunks(func, items, **lazy))
     pool = _Pool(func, chunks, workers, on_error)
     try:
-        pool.start()
+        pool.start(feed=True)
     except BaseException:
         pool.close()
         raise

@@ -12,6 +12,7 @@ rad/s, time in s.
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 import shutil
@@ -302,6 +303,25 @@ the decaying cases' final RMS misses by up to 7e-3 (tolerance 3e-3): the small v
 rides on static displacements 1e5 times larger, which set the error. docs/hosting.md."""
 
 
+@functools.lru_cache(maxsize=16)
+def _communication_points(stop_time: float, output_interval: float, variable_step: bool):
+    """(times, steps) of fmpy's simulateCS from 0 s without input events: the communication
+    points 0, dt, 2 dt, ... (k * dt, as fmpy computes them; the last one clipped to stop_time
+    if the FMU can take a shorter step, else left out) and per row i > 0 the arguments
+    (t_{i-1}, t_i - t_{i-1}, fmi2True) of its fmi2DoStep."""
+    times, t, k = [0.0], 0.0, 0
+    while not (t > stop_time or math.isclose(t, stop_time)):
+        nxt = (k + 1) * output_interval
+        if nxt > stop_time and not math.isclose(nxt, stop_time):
+            if not variable_step:
+                break
+            nxt = stop_time
+        times.append(nxt)
+        t, k = nxt, k + 1
+    steps = [None] + [(times[i - 1], times[i] - times[i - 1], 1) for i in range(1, len(times))]
+    return tuple(times), tuple(steps)
+
+
 class FMURunner(FMUInstance):
     """One extracted FMU with one instance, reused across runs (reset between them)."""
 
@@ -415,8 +435,8 @@ class FMURunner(FMUInstance):
         run again by run(), which raises its errors (StartValuesRefused, FMURunError) word for
         word, with the FMU's log.
         """
+        import bisect
         import ctypes
-        from math import isclose  # fmpy's test for the communication points
 
         from fmpy.simulation import (apply_start_values, settable_in_initialization_mode,
                                      settable_in_instantiated)
@@ -440,20 +460,10 @@ class FMURunner(FMUInstance):
             kinds.setdefault(v.type, []).append(n)
         check_size(stop_time, output_interval, len(outputs), DEFAULT_MAX_ROWS)
 
-        # the communication points of fmpy's simulateCS (start 0, no input events)
-        variable_step = md.coSimulation.canHandleVariableCommunicationStepSize
-        times, t, k = [0.0], 0.0, 0
-        while not (t > stop_time or isclose(t, stop_time)):
-            nxt = (k + 1) * output_interval
-            if nxt > stop_time and not isclose(nxt, stop_time):
-                if not variable_step:
-                    break
-                nxt = stop_time
-            times.append(nxt)
-            t, k = nxt, k + 1
+        times, steps = _communication_points(float(stop_time), float(output_interval),
+                                             bool(md.coSimulation.canHandleVariableCommunicationStepSize))
         n_rows = len(times)
-        first = {n: next(i for i, ti in enumerate(times) if ti >= times[-1] - s)
-                 for n, s in last.items()}
+        first = {n: bisect.bisect_left(times, times[-1] - s) for n, s in last.items()}
 
         ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
         readers = []  # [C getter, value references, count, buffer, rows read, first row]
@@ -484,7 +494,7 @@ class FMURunner(FMUInstance):
                 refused = bool(rest)  # fmpy's validate: a start value it could not set
                 for i in range(0 if refused else n_rows):
                     # a status above fmi2Warning (Discard, Error, Fatal): run() says what happened
-                    if i and do_step(c, times[i - 1], times[i] - times[i - 1], 1) > 1:
+                    if i and do_step(c, *steps[i]) > 1:
                         refused = True
                         break
                     for get, vrs, nv, buf, read, i0 in readers:
