@@ -5,7 +5,9 @@
   and the parameter set (every parameter that differs from the FMU's default, and the
   inputs brake_pressure = F / A_piston, disc_speed);
 * ``time_domain_sweep``: every cell of a stability grid run through the FMU for 3 s from
-  rest (in parallel, harness.simulation.engine) and compared with the eigenvalue verdict.
+  rest (in parallel, harness.simulation.engine) and compared with the eigenvalue verdict;
+  ``start_time_domain_sweep`` starts the same runs before the grid is computed (the
+  stability verb: the runs go on while it computes its eigenvalue map).
 """
 from __future__ import annotations
 

@@ -15,7 +15,9 @@ dask.distributed LocalCluster on 127.0.0.1 with N worker processes, one thread e
 started for the call and stopped after it), "tcp://host:port" (an existing Dask
 scheduler; the connection gives up after DASK_CONNECT_TIMEOUT s), or a
 distributed.Client. ``session(scheduler)`` starts a cluster (or connects) once for
-several sweeps and yields a Client to pass as ``scheduler``. Every engine gets the same
+several sweeps and yields a Client to pass as ``scheduler``. ``submit_chunks(...)`` is
+map_chunks begun now and finished by ``.results()``: local workers start at once and a
+feeder thread keeps them busy while this process does other work. Every engine gets the same
 chunks and returns results in item order, so the numbers do not depend on the engine;
 work that needs random numbers should take them from ``chunk_seeds(seed, n_chunks)``
 (by chunk index, never by worker) or draw them in the parent.

@@ -511,8 +511,10 @@ class FMURunner(FMUInstance):
             except BaseException:  # Ctrl-C / SIGTERM mid-run: the instance is mid-step
                 self._failed = True
                 raise
-        if refused:
-            self._failed = True  # after fmi2Error only fmi2FreeInstance is allowed: run() makes a new one
+            # inside the block: fmu_call raises a Ctrl-C that the FMU's Python code turned into
+            # fmi2Fatal as the block ends, and the instance is then one to free
+            self._failed = refused
+        if refused:  # after fmi2Error only fmi2FreeInstance is allowed: run() makes a new instance
             res = self.run(start_values, stop_time=stop_time, output_interval=output_interval,
                            outputs=list(outputs))
             out = {"time": np.asarray(res["time"], dtype=float)}
