@@ -359,14 +359,26 @@ class FMURunner(FMUInstance):
         bar = progress_bar(rows * k, progress, stop_time - start_time)
         # fmu_call: Ctrl-C/SIGTERM that land in the FMU's Python code come out as themselves,
         # not as the fmi2Fatal pythonfmu makes of them (harness.simulation.interrupts)
+        fast = self.interface == "cs" and self.model_description.fmiVersion == "2.0" \
+            and _fast_inputs_ok(self.model_description, input_signals)
         with fmu_call():
             try:
-                result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
-                                      output_interval=output_interval / k, start_values=start_values,
-                                      input=input_signals, output=list(outputs) if outputs else None,
-                                      model_description=self.model_description, fmu_instance=self.fmu,
-                                      step_finished=bar.step if bar is not None else None,
-                                      **self._interface_arguments())
+                if fast:
+                    result = run_cs2(self.fmu, self.model_description, start_values,
+                                     start_time=start_time, stop_time=stop_time,
+                                     output_interval=output_interval / k,
+                                     input_signals=input_signals,
+                                     outputs=list(outputs) if outputs else None,
+                                     step_finished=bar.step if bar is not None else None,
+                                     keep_every=k)
+                    k = 1  # run_cs2 kept every k-th sample already
+                else:
+                    result = simulate_fmu(self.unzipdir, start_time=start_time, stop_time=stop_time,
+                                          output_interval=output_interval / k, start_values=start_values,
+                                          input=input_signals, output=list(outputs) if outputs else None,
+                                          model_description=self.model_description, fmu_instance=self.fmu,
+                                          step_finished=bar.step if bar is not None else None,
+                                          **self._interface_arguments())
             except Exception as exc:  # fmpy raises FMICallException and plain Exceptions
                 self._failed = True
                 raise run_error(f"FMU run failed: {exc}", self.messages, self.path) from exc
@@ -429,3 +441,188 @@ def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
         return runner.run(start, stop_time=stop_time, output_interval=output_interval,
                           input_signals=input_signals, outputs=outputs, max_rows=max_rows,
                           progress=progress)
+
+
+# --------------------------------------------------------------------------- the CS loop
+
+def _fast_inputs_ok(md, signals) -> bool:
+    """Whether run_cs2 reproduces fmpy's handling of these input signals: none, or a table of
+    continuous Real inputs over strictly increasing, well separated times (no time events,
+    where fmpy's Input would switch between the values left and right of a jump)."""
+    if signals is None:
+        return True
+    from math import isclose
+
+    names = signals.dtype.names
+    kinds = {v.name: v for v in md.modelVariables}
+    for n in names[1:]:
+        v = kinds.get(n)
+        if v is None or v.causality != "input" or v.type != "Real" \
+                or v.variability in ("discrete", "tunable"):
+            return False
+    if any(v.causality == "input" and v.name not in names for v in md.modelVariables):
+        return False  # fmpy would warn of the missing input: leave that to fmpy
+    t = np.asarray(signals[names[0]], dtype=float)
+    if t.size < 2:
+        return False
+    return bool(np.all(np.diff(t) > 0)) and not any(
+        isclose(a, b) for a, b in zip(t[:-1].tolist(), t[1:].tolist()))
+
+
+def _input_values(t: np.ndarray, table: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """fmpy.simulation.Input.interpolate (continuous, no time events) at every time of
+    `times`, vectorized with the same floating-point operations: the same values to the bit.
+    table: one row per input signal over t; returns (len(times), rows)."""
+    i0 = np.searchsorted(t, times)                  # the left insert index, as fmpy
+    out = np.empty((times.size, table.shape[0]))
+    first, last = i0 == 0, i0 == t.size
+    mid = ~(first | last)
+    out[first] = table[:, 0]
+    out[last] = table[:, -1]
+    j = i0[mid] - 1
+    t0, t1, tm = t[j], t[j + 1], times[mid]
+    w0 = (t1 - tm) / (t1 - t0)
+    w1 = 1 - w0
+    out[mid] = (w0[:, None] * table[:, j].T) + (w1[:, None] * table[:, j + 1].T)
+    return out
+
+
+def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, stop_time: float,
+            output_interval: float, input_signals=None, outputs=None, step_finished=None,
+            keep_every: int = 1) -> np.ndarray:
+    """fmpy's simulate_fmu(..., fmu_instance=fmu, fmi_type="CoSimulation") of an FMI 2.0
+    Co-Simulation instance, the same calls in the same order and the same result array, in a
+    lean loop: the FMU's own C functions called directly (no per-call wrappers), the recorded
+    outputs read into one preallocated array, the inputs interpolated for every step at once
+    (_input_values). keep_every: record every k-th output point only (held inputs,
+    FMURunner.run's steps_per_output), as result[::k] of the full run would.
+
+    The same semantics as fmpy 0.3's simulateCS for what this tool runs: fixed output grid
+    start_time + n * output_interval, a shorter last step to stop_time when the FMU can handle
+    variable steps (else the run ends before it), inputs applied before every step, a Discard
+    with the FMU terminated ends the run at its last successful time, any other status above
+    Warning raises fmpy's FMICallException; terminate() at the end."""
+    from math import isclose
+
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Discard, fmi2LastSuccessfulTime, fmi2Terminated, fmi2True
+    from fmpy.simulation import (Recorder, apply_start_values, settable_in_initialization_mode,
+                                 settable_in_instantiated)
+    import ctypes
+
+    k = int(keep_every)
+    time = float(start_time)
+    stop_time = float(stop_time)
+    can_vary = md.coSimulation.canHandleVariableCommunicationStepSize
+    # the communication points, as simulateCS computes them (no input events: see
+    # _fast_inputs_ok): start_time + (n + 1) * output_interval, the last one clipped
+    points = [time]
+    n_steps = 0
+    t = time
+    while not (t > stop_time or isclose(t, stop_time)):
+        nxt = start_time + (n_steps + 1) * output_interval
+        if nxt > stop_time and not isclose(nxt, stop_time):
+            if can_vary:
+                nxt = stop_time
+            else:
+                break
+        t = nxt
+        points.append(t)
+        if isclose(t, start_time + (n_steps + 1) * output_interval):
+            n_steps += 1
+    n = len(points) - 1                             # doStep calls
+
+    inputs = None
+    if input_signals is not None:
+        names = input_signals.dtype.names
+        # fmpy's order: the model's variables in the order of the model description
+        used = [v for v in md.modelVariables if v.name in names[1:] and v.causality == "input"]
+        tt = np.asarray(input_signals[names[0]])
+        table = np.asarray(np.stack([input_signals[v.name] for v in used]), dtype=np.float64)
+        values = _input_values(tt, table, np.asarray(points[:-1] if n else points[:1]))
+        at_start = _input_values(tt, table, np.asarray([time]))[0]
+        in_vrs = (ctypes.c_uint32 * len(used))(*[v.valueReference for v in used])
+        in_buf = (ctypes.c_double * len(used))()
+        in_view = np.frombuffer(in_buf, dtype=np.float64)
+        set_real = fmu._functions["fmi2SetReal"]
+        inputs = (in_vrs, len(used), in_buf, in_view, values, set_real)
+
+    fmu.setupExperiment(tolerance=None if md.defaultExperiment is None or
+                        md.defaultExperiment.tolerance is None
+                        else float(md.defaultExperiment.tolerance),
+                        startTime=time, stopTime=stop_time)
+    rest = apply_start_values(fmu, md, dict(start_values), settable=settable_in_instantiated)
+    fmu.enterInitializationMode()
+    rest = apply_start_values(fmu, md, rest, settable=settable_in_initialization_mode)
+    if inputs is not None:
+        in_view[:] = at_start
+        fmu.fmi2SetReal(fmu.component, in_vrs, len(used), in_buf)
+    fmu.exitInitializationMode()
+    if len(rest) > 0:
+        raise Exception("The start values for the following variables could not be set: "
+                        + ", ".join(rest.keys()))
+
+    recorder = Recorder(fmu=fmu, modelDescription=md, variableNames=outputs,
+                        interval=output_interval)
+    readers = []   # (raw getter, vrs, count, buffer, numpy view, dtype, column offset)
+    col = 1
+    ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+    for typ in recorder.types:
+        names_, vrs, shapes, n_values, _ = recorder.info[typ]
+        if any(shapes):
+            raise ValueError("run_cs2: array variables are not supported")
+        buf = (ctype[typ] * len(vrs))()
+        readers.append((fmu._functions[f"fmi2Get{typ}"], (ctypes.c_uint32 * len(vrs))(*vrs),
+                        len(vrs), buf, np.frombuffer(buf, dtype=np.float64 if typ == "Real"
+                                                     else np.intc), col))
+        col += len(vrs)
+    rows = n // k + 1
+    data = np.empty((rows + 1, col))              # time and every recorded value as float
+    component = fmu.component
+
+    def sample(row):
+        for get, vrs, cnt, buf, view, c0 in readers:
+            status = get(component, vrs, cnt, buf)
+            if status > 1:
+                raise FMICallException(function=get.__name__, status=status)
+            data[row, c0:c0 + cnt] = view
+
+    data[0, 0] = time
+    sample(0)
+    do_step = fmu._functions["fmi2DoStep"]
+    for i in range(n):
+        h = points[i + 1] - points[i]
+        if inputs is not None:
+            in_view[:] = values[i]
+            status = set_real(component, in_vrs, len(used), in_buf)
+            if status > 1:
+                raise FMICallException(function="fmi2SetReal", status=status)
+        status = do_step(component, points[i], h, fmi2True)
+        if status > 1:
+            if status == fmi2Discard and fmu.getBooleanStatus(fmi2Terminated):
+                # the FMU ended the run: its last successful time, sampled (as fmpy does)
+                kept = i // k + 2
+                data[kept - 1, 0] = fmu.getRealStatus(fmi2LastSuccessfulTime)
+                sample(kept - 1)
+                break
+            raise FMICallException(function="fmi2DoStep", status=status)
+        # every step's outputs are read, as fmpy reads them (reading an FMU's outputs may
+        # move its state: the pythonfmu FMU's eigenvalue outputs start from the last ones);
+        # every k-th is kept (the spare last row takes the others)
+        r = (i + 1) // k if (i + 1) % k == 0 else rows
+        data[r, 0] = points[i + 1]
+        sample(r)
+        if step_finished is not None and not step_finished(points[i + 1], recorder):
+            kept = (i + 1) // k + 1
+            break
+    else:
+        kept = n // k + 1
+    fmu.terminate()
+    data = data[:kept]
+    out = np.empty(kept, dtype=np.dtype(recorder.cols))
+    out["time"] = data[:, 0]
+    for (names_, _, _, _, _), c0 in zip((recorder.info[t] for t in recorder.types),
+                                        [r[-1] for r in readers]):
+        for j, name in enumerate(names_):
+            out[name] = data[:, c0 + j]
+    return out
