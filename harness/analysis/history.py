@@ -219,12 +219,21 @@ def result_units() -> dict:
 
 def write_result_csv(res: np.ndarray, path: Path) -> Path:
     """fmpy's result as a CSV whose header carries each column's SI unit, ``a_y1[m/s2]``, as
-    the tool's other CSVs do (read_result_csv reads it back; any CSV reader sees the units)."""
+    the tool's other CSVs do (read_result_csv reads it back; any CSV reader sees the units).
+
+    The bytes np.savetxt(fmt="%.17g", delimiter=",") writes, formatted a block of rows at a
+    time (one %-format per block instead of one per row: a third less time for 30,000 rows)."""
     unit = result_units()
     header = ",".join(f"{n}[{unit[n]}]" if unit.get(n) not in (None, "", "1") else n
                       for n in res.dtype.names)
-    np.savetxt(path, np.column_stack([res[n] for n in res.dtype.names]), delimiter=",",
-               header=header, comments="", fmt="%.17g")
+    data = np.column_stack([res[n] for n in res.dtype.names]).astype(float, copy=False)
+    row = ",".join(["%.17g"] * data.shape[1]) + "\n"
+    block = 4096
+    with open(path, "w") as fh:
+        fh.write(header + "\n")
+        for i in range(0, len(data), block):
+            part = data[i:i + block]
+            fh.write((row * len(part)) % tuple(part.ravel().tolist()))
     return Path(path)
 
 
@@ -241,19 +250,36 @@ def read_result_csv(path: Path) -> np.ndarray:
     return out
 
 
-def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path) -> dict:
+#: the figures of a case: (file key, function)
+FIGURES = (("accelerations", "plot_accelerations"), ("phase", "plot_phase"),
+           ("spectrum", "plot_spectrum"))
+
+
+def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path, renderer=None) -> dict:
     """Write result.csv (units in the header), accelerations.png, phase.png, spectrum.png and
-    summary.json; return the paths."""
+    summary.json; return the paths. renderer: a harness.presentation.forked_renderer.Renderer
+    that draws the figures beside this process's CSV (they are written when its wait()
+    returns); None: drawn here, one after another."""
     out_dir = ensure_dir(out_dir)
     files = {"csv": out_dir / "result.csv", "accelerations": out_dir / "accelerations.png",
              "phase": out_dir / "phase.png", "spectrum": out_dir / "spectrum.png",
              "summary": out_dir / "summary.json"}
+    if renderer is not None:
+        for key, fn in FIGURES:
+            renderer.submit(draw, fn, case, res, files[key],
+                            label=f"{case.name}/{files[key].name}")
     write_result_csv(res, files["csv"])
-    plot_accelerations(case, res, files["accelerations"])
-    plot_phase(case, res, files["phase"])
-    plot_spectrum(case, res, files["spectrum"])
+    if renderer is None:
+        for key, fn in FIGURES:
+            globals()[fn](case, res, files[key])
     files["summary"].write_text(json.dumps(summarize(case, res), indent=1) + "\n")
     return files
+
+
+def draw(name: str, case: HistoryCase, res: np.ndarray, path: Path) -> None:
+    """Draw the figure `name` (one of FIGURES' functions) of a case: what a renderer process
+    runs (the function is looked up there, by name)."""
+    globals()[name](case, res, path)
 
 
 #: the history figures' resolution [dots per inch] (figures.save's default)
@@ -271,7 +297,7 @@ def plot_accelerations(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     t = res["time"]
     for ax, q in zip(axes, PLOTTED):
         ax.plot(*figures.decimate(t, res[f"a_{q}"], columns), lw=0.5, color="tab:blue")
-        ax.set_ylabel(f"{q}'' [m/s$^2$]")
+        ax.set_ylabel(f"{q}'' [m/s²]")
         ax.grid(True, lw=0.3)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"Accelerations: {case.title}", y=1 - 0.12 / 10, va="top")
@@ -354,7 +380,7 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
                           f"{mode.growth_rate:+.3g} 1/s")
     top.set_xlim(0, fmax)
     top.set_xlabel("frequency [Hz]")
-    top.set_ylabel("PSD [(m/s$^2$)$^2$/Hz]")
+    top.set_ylabel("PSD [(m/s²)²/Hz]")
     top.set_title(f"{t[-1] - late0:.2g} s final window", fontsize=10)
     top.grid(True, lw=0.3, which="both")
     top.legend(fontsize=8, loc="upper right")
@@ -365,7 +391,7 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
                                       cmap="viridis", scale="dB")
         # a colour bar beside the spectrogram, outside its axes: both panels keep one width
         cax = bottom.inset_axes([1.015, 0.0, 0.025, 1.0])
-        fig.colorbar(im, cax=cax, label="PSD of y1'' [dB re 1 (m/s$^2$)$^2$/Hz]")
+        fig.colorbar(im, cax=cax, label="PSD of y1'' [dB re 1 (m/s²)²/Hz]")
     bottom.set_ylim(0, fmax)
     bottom.set_xlabel("time [s]")
     bottom.set_ylabel("frequency [Hz]")

@@ -37,6 +37,14 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.presentation.forked_renderer import Renderer
+
+    # the renderer first: its matplotlib import runs while this process runs the FMU
+    with Renderer() as renderer:
+        return _history(args, renderer)
+
+
+def _history(args, renderer) -> int:
     from harness.analysis import history as H
     from harness.simulation.fmu import FMURunner, check_size
 
@@ -81,11 +89,12 @@ def _main(args) -> int:
                 hold = {"steps_per_output": held.steps}
             res = H.run_history(runner, case, max_rows=args.max_rows,
                                 progress=False if args.no_progress else None, **hold)
-            files = H.write_history(case, res, root / case.name)
+            files = H.write_history(case, res, root / case.name, renderer=renderer)
             s = H.summarize(case, res)["signals"]["y1"]
             f = s["dominant_frequency_Hz"]
             print(f"{case.name}: {case.title}; RMS y1'' over the final window "
                   f"{s['rms_accel_final']:.4g} m/s2"
                   + (f" at {f:.2f} Hz" if f is not None else "")
                   + f" (wall time {time.perf_counter() - t0:.1f} s) -> {final_path(files['csv'].parent)}")
+    renderer.wait()  # every figure written (or the reason why not: exit 3) before the commit
     return 0

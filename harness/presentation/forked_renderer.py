@@ -1,0 +1,271 @@
+"""Figures drawn beside the work: a renderer process forked when a verb starts (issue 25).
+
+``Renderer()`` forks one child at once, before the verb's FMU runs: the child imports
+matplotlib (about a second) while the parent runs the FMU. ``submit(fn, *args)`` hands it a
+figure to draw, ``fn(*args)`` (a module-level function and picklable arguments, e.g. the FMU
+result and a path in the staging folder); the child forks a process of its own for each
+figure (matplotlib already imported: nothing to import again), so that the figures of a case
+are drawn side by side while the parent writes the CSV and runs the next case. ``wait()``
+returns when every figure is written and raises ``FigureError`` with the reason when one
+failed (the command line: exit 3, internal error, with that reason), or when the renderer
+ended without saying so.
+
+Fail-safe: ``close()`` (also on Ctrl-C, SIGTERM and any error, through ``with``) ends the
+renderer and every figure process; the renderer and its figure processes ignore SIGINT (the
+parent ends them; a Ctrl-C reaches the whole process group) and, on Linux, are killed when
+their parent dies (PR_SET_PDEATHSIG), so none outlives the verb. A figure not finished is
+never committed: the verb's result folder is staged (harness.presentation.staging) and only
+moved into place after wait() returned.
+
+Where os.fork is missing (Windows) or DISCBRAKE_SERIAL_FIGURES=1, submit() draws the figure
+at once in the calling process (the serial fallback).
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import sys
+import traceback
+
+#: figure processes drawing at once (two cores: two or three keep both busy)
+MAX_RUNNING = 3
+
+
+class FigureError(RuntimeError):
+    """A figure could not be drawn (or the renderer ended without a word)."""
+
+
+def _die_with_parent() -> None:
+    """Linux: SIGKILL this process when its parent ends (no orphaned renderers)."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+
+def forking_available() -> bool:
+    return hasattr(os, "fork") and os.environ.get("DISCBRAKE_SERIAL_FIGURES", "") not in ("1", "true")
+
+
+def _figure_process(job: bytes, write_fd: int) -> None:
+    """In a figure process: draw one figure; write nothing (ok) or the reason; never return."""
+    code = 0
+    try:
+        fn, args, kwargs = pickle.loads(job)
+        fn(*args, **kwargs)
+    except BaseException as exc:  # noqa: BLE001 - the reason goes to the parent
+        code = 1
+        msg = f"{type(exc).__name__}: {exc}"
+        tb = traceback.format_exc(limit=4)
+        try:
+            os.write(write_fd, (msg + "\n" + tb).encode("utf-8", "replace")[:60000])
+        except OSError:
+            pass
+    finally:
+        try:
+            os.close(write_fd)
+        except OSError:
+            pass
+        os._exit(code)
+
+
+def _serve(conn) -> None:
+    """The renderer: import matplotlib, then fork a figure process per job until "finish"."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    running: dict[int, tuple[int, str]] = {}   # pid -> (read fd of its reason, label)
+    errors: list[str] = []
+
+    def on_term(signum, frame):
+        for pid in running:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        os._exit(1)
+
+    signal.signal(signal.SIGTERM, on_term)
+    _die_with_parent()
+    try:
+        from harness.presentation import figures
+
+        figures.pyplot()
+    except BaseException as exc:  # noqa: BLE001
+        errors.append(f"cannot import matplotlib: {type(exc).__name__}: {exc}")
+
+    def reap_one() -> None:
+        """Wait for one figure process; keep its reason if it failed."""
+        pid, status = os.waitpid(-1, 0)
+        fd, label = running.pop(pid, (None, ""))
+        if fd is None:
+            return
+        chunks = []
+        while True:
+            b = os.read(fd, 65536)
+            if not b:
+                break
+            chunks.append(b)
+        os.close(fd)
+        text = b"".join(chunks).decode("utf-8", "replace").strip()
+        if text or status != 0:
+            why = text or (f"killed by signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status)
+                           else f"exit status {os.WEXITSTATUS(status)}")
+            errors.append(f"{label}: {why}")
+
+    try:
+        while True:
+            try:
+                msg = conn.recv_bytes()
+            except (EOFError, OSError):
+                break                               # the parent went away: stop
+            if msg == b"finish":
+                while running:
+                    reap_one()
+                conn.send(errors)
+                break
+            label, _, job = msg.partition(b"\0")
+            while len(running) >= MAX_RUNNING:
+                reap_one()
+            if errors and errors[0].startswith("cannot import"):
+                continue
+            r, w = os.pipe()
+            sys.stdout.flush()
+            sys.stderr.flush()
+            pid = os.fork()
+            if pid == 0:
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                os.close(r)
+                conn.close()
+                _die_with_parent()
+                _figure_process(job, w)
+            os.close(w)
+            running[pid] = (r, label.decode("utf-8", "replace"))
+    finally:
+        for pid in running:  # the parent went away mid-run: the figures are not wanted
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        os._exit(0)
+
+
+class Renderer:
+    """See the module docstring. Use as a context manager: leaving it ends the renderer."""
+
+    def __init__(self, forked: bool | None = None):
+        self.pid = None
+        self.conn = None
+        self.forked = forking_available() if forked is None else forked
+        if self.forked:
+            import multiprocessing.connection as mpc
+
+            parent, child = mpc.Pipe(duplex=True)
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError):
+                    pass
+            pid = os.fork()
+            if pid == 0:  # the renderer; leaves with os._exit (no atexit, no finalizers)
+                try:
+                    parent.close()
+                    _serve(child)
+                finally:
+                    os._exit(0)
+            child.close()
+            self.pid, self.conn = pid, parent
+            # jobs go out through a thread: the renderer reads them only once its matplotlib
+            # import is done, and the caller must not wait for that (it runs the FMU meanwhile)
+            import queue
+            import threading
+
+            self._queue = queue.Queue()
+            self._send_error = None
+            self._sender = threading.Thread(target=self._send_jobs, name="figure-jobs",
+                                            daemon=True)
+            self._sender.start()
+
+    def _send_jobs(self) -> None:
+        while True:
+            msg = self._queue.get()
+            if msg is None:
+                return
+            try:
+                self.conn.send_bytes(msg)
+            except (BrokenPipeError, OSError, AttributeError) as exc:
+                self._send_error = exc
+                return
+
+    def submit(self, fn, *args, label: str = "", **kwargs) -> None:
+        """Draw fn(*args, **kwargs) (in a figure process; serial fallback: now, here)."""
+        if not self.forked:
+            fn(*args, **kwargs)
+            return
+        if self.conn is None:
+            raise FigureError("the renderer is closed")
+        if self._send_error is not None:
+            raise FigureError(f"the figure process ended before drawing {label or fn}: "
+                              f"{self._send_error}")
+        job = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+        self._queue.put((label or getattr(fn, "__name__", "figure")).encode() + b"\0" + job)
+
+    def wait(self) -> None:
+        """Every submitted figure written; FigureError naming the ones that failed."""
+        if not self.forked or self.conn is None:
+            return
+        try:
+            self._queue.put(b"finish")
+            self._queue.put(None)
+            self._sender.join()
+            errors = self.conn.recv()
+        except (EOFError, BrokenPipeError, OSError):
+            errors = ["the figure process ended without a result"]
+        finally:
+            self._reap()
+        if errors:
+            raise FigureError("figures not drawn: " + "; ".join(e.splitlines()[0] for e in errors))
+
+    def _reap(self) -> None:
+        if self.conn is not None:
+            if self._sender.is_alive():   # blocked on a renderer that is gone: let it go
+                self._queue.put(None)
+            self.conn.close()
+            self.conn = None
+        if self.pid is not None:
+            try:
+                os.waitpid(self.pid, 0)
+            except ChildProcessError:
+                pass
+            self.pid = None
+
+    def close(self) -> None:
+        """End the renderer and its figure processes now (no-op after wait())."""
+        if self.pid is not None:
+            try:
+                os.kill(self.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            import time
+
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline:
+                pid, _ = os.waitpid(self.pid, os.WNOHANG)
+                if pid:
+                    self.pid = None
+                    break
+                time.sleep(0.01)
+            if self.pid is not None:
+                try:
+                    os.kill(self.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+        self._reap()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
