@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Every verb beside the floor of its own work: what the user waits for is the tool or the model.
 
-    python benchmarks/bench_verbs.py [--repeat 3] [--only help,eigen,history,td,report]
+    python benchmarks/bench_verbs.py [--repeat 3]
+                                     [--only help,eigen,history,run,drag,stop,validate,td,report]
                                      [--fmu PATH] [--native-fmu PATH]
 
 Each verb runs as the user runs it, ``discbrake VERB ...`` in a fresh process (cold start,
@@ -16,6 +17,9 @@ the same run:
   ``simulate_fmu`` of the same case recording the same outputs, in a process of its own,
   timed around the call (target: wall <= 1.5 x floor + 0.5 s), for the pythonfmu FMU and the
   native twin;
+* ``run``, ``drag``, ``stop``, ``validate`` at their defaults against simulate_fmu of their
+  own runs one after another (start values, span, step, inputs and the outputs each records;
+  validate: the reference set's cases), same target;
 * ``stability --time-domain`` (72 cells, 2 workers) against the 72 ``simulate_fmu`` calls one
   after another (target: <= 0.5 x that sequential floor), for both builds;
 * ``report`` (the main job), wall time and the sum of its steps.
@@ -61,6 +65,83 @@ print(json.dumps(time.perf_counter() - t0))
 """
 
 
+#: the floor of the FMU verbs run, drag, stop, validate: simulate_fmu of their cases one after
+#: another, each with its own start values, span, step, inputs and recorded outputs (a JSON
+#: file of cases, written by _fmu_verb_cases)
+_FLOOR_CASES = r"""
+import json, sys, time
+import numpy as np
+from fmpy import simulate_fmu, read_model_description
+fmu, cases = sys.argv[1], json.load(open(sys.argv[2]))
+md = read_model_description(fmu)
+dtype = [("time", float), ("brake_pressure", float), ("disc_speed", float)]
+t0 = time.perf_counter()
+for c in cases:
+    inputs = None if c["inputs"] is None else np.array([tuple(r) for r in c["inputs"]], dtype=dtype)
+    simulate_fmu(fmu, model_description=md, start_values=c["start"], stop_time=c["stop"],
+                 start_time=c.get("start_time", 0.0), output_interval=c["dt"], input=inputs,
+                 output=c["outputs"], fmi_type="CoSimulation")
+print(json.dumps(time.perf_counter() - t0))
+"""
+
+
+def _fmu_verb_cases(verb: str, fmu) -> list[dict]:
+    """The FMU runs of a verb at its defaults, as the verb does them (start values, span,
+    step, inputs, the outputs it records) for _FLOOR_CASES."""
+    from harness.operating_point import OperatingPoint, parameter_start_values
+    from harness.simulation.fmu import fmu_brake
+
+    p = fmu_brake(fmu)
+
+    def run(sv, stop, dt, outputs, inputs=None, start_time=0.0):
+        return {"start": {k: (bool(v) if isinstance(v, bool) else float(v)) for k, v in sv.items()},
+                "stop": float(stop), "dt": float(dt), "outputs": list(outputs) if outputs else None,
+                "inputs": None if inputs is None else [list(map(float, r)) for r in inputs.tolist()],
+                "start_time": float(start_time)}
+
+    if verb == "run":
+        from harness.commands.run import RUN_OUTPUTS
+        from harness.paper import PAPER_CASES
+
+        return [run(OperatingPoint.of(F=c.F, rpm=c.rpm, parameters=p).start_values(),
+                    c.stop_time, 1e-4, RUN_OUTPUTS) for c in PAPER_CASES]
+    if verb == "drag":
+        from harness.analysis import braking
+
+        return [run(OperatingPoint.of(pressure=braking.STOP_PRESSURE, rpm=r,
+                                      parameters=p).start_values(), 1.5, 1e-4,
+                    braking.DRAG_OUTPUTS) for r in braking.DRAG_RPMS]
+    if verb == "stop":
+        from harness.analysis import braking
+
+        sig = braking.stop_signals(braking.STOP_PRESSURE, braking.STOP_SPEED_KMH,
+                                   braking.STOP_DURATION)
+        return [run(parameter_start_values(p), braking.STOP_DURATION, 1e-4,
+                    braking.STOP_OUTPUTS, sig)]
+    if verb == "validate":
+        from harness.paths import REFERENCE_DIR
+        from harness.validation import reference_set
+
+        out = []
+        for name in reference_set.list_cases(REFERENCE_DIR):
+            c = reference_set.load_case(REFERENCE_DIR / name)
+            rec = c.record
+            out.append(run(rec["start_values"], rec["stop_time"], rec["step_size"],
+                           rec["signals"], c.inputs, rec.get("start_time", 0.0)))
+        return out
+    raise ValueError(verb)
+
+
+def _floor_cases(fmu, cases, tmp: Path) -> float:
+    spec = tmp / "floor_cases.json"
+    spec.write_text(json.dumps(cases))
+    proc = subprocess.run([sys.executable, "-c", _FLOOR_CASES, str(fmu), str(spec)],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(proc.stderr[-2000:])
+    return float(proc.stdout.strip().splitlines()[-1])
+
+
 def _wall(cmd, cwd, env=None) -> float:
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
@@ -85,7 +166,7 @@ def _best(fn, repeat):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--only", default="help,eigen,history,td,report")
+    ap.add_argument("--only", default="help,eigen,history,run,drag,stop,validate,td,report")
     ap.add_argument("--fmu", default=None, help="the pythonfmu build (default: a fresh one)")
     ap.add_argument("--native-fmu", default=None, help="the native twin (default: a fresh one)")
     ap.add_argument("--baseline", default=None,
@@ -151,6 +232,27 @@ def main(argv=None) -> int:
                 f = _best(lambda: _floor(fmu, [[1000.0, 150.0]], 3.0, 1e-4, list(CSV_OUTPUTS)),
                           args.repeat)
                 rows.append((f"history 1000 N 150 rpm ({kind})", w, f, "<= 1.5 floor + 0.5 s",
+                             w <= 1.5 * f + 0.5))
+        for name in ("run", "drag", "stop", "validate"):   # the other FMU verbs, at their defaults
+            if name not in only:
+                continue
+            for kind, fmu in builds.items():
+                a = [name, "--fmu", str(fmu)]
+                if name == "run":  # no output folder: run prints its lines only
+                    w = _best(lambda: _wall([str(BIN), *a], work), args.repeat) \
+                        if args.baseline is None else None
+                    if args.baseline is not None:
+                        old, new = [], []
+                        for _ in range(args.repeat):
+                            old.append(_wall([args.baseline, *a], work))
+                            new.append(_wall([str(BIN), *a], work))
+                        before[" ".join(a)] = (min(old), min(new))
+                        w = min(new)
+                else:
+                    w = verb(*a)
+                cases = _fmu_verb_cases(name, fmu)
+                f = _best(lambda: _floor_cases(fmu, cases, tmp), args.repeat)
+                rows.append((f"{name} ({len(cases)} runs, {kind})", w, f, "<= 1.5 floor + 0.5 s",
                              w <= 1.5 * f + 0.5))
         if "td" in only:
             from harness.analysis.time_domain import OUTPUTS

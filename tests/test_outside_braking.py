@@ -348,7 +348,7 @@ def test_run_drag_runs_the_brake_at_its_point_and_reads_growth_frequency_and_rms
     (start, kw), = runner.calls
     assert start["brake_pressure"] == 2.0e6 and start["disc_speed"] == pytest.approx(5 * math.pi)
     assert start["A_piston"] == 4.5e-4 and start["k2"] == 8.0e5 and start["max_step"] == 5e-5
-    assert kw == {"stop_time": 1.5, "output_interval": 1e-4}
+    assert kw == {"stop_time": 1.5, "output_interval": 1e-4, "outputs": ["a_y1", "stuck1"]}
     assert res is not None and len(res["time"]) == 15001
     assert pt.rpm == 150.0 and isinstance(pt.rpm, float)
     assert pt.growth == pytest.approx(0.0, abs=0.02)

@@ -60,6 +60,12 @@ eigenvalue outputs as well would form them every step (harness.analysis.linear g
 growth rates the onset is compared with)."""
 
 
+DRAG_OUTPUTS = ("a_y1", "stuck1")
+"""What a drag records: its envelope growth, frequency and late RMS come from a_y1, its
+stick fraction from stuck1 (the eigenvalues come from harness.analysis.linear, not from the
+FMU's live eigenvalue outputs, which it would form every step if they were recorded)."""
+
+
 def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
                  duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
                  stop_time: float | None = None) -> np.ndarray:
@@ -289,7 +295,8 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
     if not (math.isfinite(pressure) and pressure >= 0):
         raise UsageError(f"pressure must be finite and >= 0, got {pressure!r}")
     op = OperatingPoint.of(pressure=pressure, rpm=rpm, overrides=settings, parameters=p)
-    res = runner.run(op.start_values(), stop_time=duration, output_interval=output_interval)
+    res = runner.run(op.start_values(), stop_time=duration, output_interval=output_interval,
+                     outputs=list(DRAG_OUTPUTS))
     t, a = res["time"], res["a_y1"]
     growth = metrics.envelope_rate(t, a, t0=skip, window=ENVELOPE_WINDOW, step=ENVELOPE_STEP)
     spec = op.spectrum()

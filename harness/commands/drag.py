@@ -34,6 +34,14 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.presentation.forked_renderer import Renderer
+
+    # the renderer first: its matplotlib import runs while this process runs the FMU
+    with Renderer(preload=("harness.presentation.stop_and_drag",)) as renderer:
+        return _run(args, renderer)
+
+
+def _run(args, renderer) -> int:
     from harness.analysis import braking
     from harness.presentation import stop_and_drag
     from harness.simulation.fmu import FMURunner
@@ -60,6 +68,8 @@ def _main(args) -> int:
               + (f", stick-slip limit cycle (stuck {100 * pt.stick_fraction:.0f} % of the time: "
                  "growth saturated)" if pt.stick_fraction > 0 else ""))
     print(sweep.summary())
-    for path in stop_and_drag.write_drag_files(sweep, out):
+    paths = stop_and_drag.write_drag_files(sweep, out, renderer=renderer)
+    renderer.wait()  # the figure written (or the reason why not: exit 3) before the commit
+    for path in paths:
         print(f"wrote {final_path(path)}")
     return 0

@@ -40,7 +40,7 @@ def _main(args) -> int:
     from harness.presentation.forked_renderer import Renderer
 
     # the renderer first: its matplotlib import runs while this process runs the FMU
-    with Renderer() as renderer:
+    with Renderer(preload=("harness.analysis.history",)) as renderer:
         return _history(args, renderer)
 
 

@@ -4,10 +4,13 @@ from __future__ import annotations
 from harness import options
 from harness.paper import PAPER_CASES
 
+#: what run records of each case: its line reads a_y1 and stuck1 (summary_line)
+RUN_OUTPUTS = ("a_y1", "stuck1")
+
 
 def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
     """Run the paper's operating points on brake p (physics.Parameters; settings: FMU
-    settings such as max_step); return a list of (case, result array)."""
+    settings such as max_step); return a list of (case, result array of RUN_OUTPUTS)."""
     from harness.operating_point import OperatingPoint
     from harness.simulation.fmu import FMURunner
 
@@ -16,7 +19,7 @@ def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
         for case in PAPER_CASES:
             op = OperatingPoint.of(F=case.F, rpm=case.rpm, overrides=settings, parameters=p)
             res = runner.run(op.start_values(), stop_time=case.stop_time,
-                             output_interval=output_interval)
+                             output_interval=output_interval, outputs=list(RUN_OUTPUTS))
             out.append((case, res))
     return out
 

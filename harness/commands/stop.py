@@ -32,6 +32,14 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.presentation.forked_renderer import Renderer
+
+    # the renderer first: its matplotlib import runs while this process runs the FMU
+    with Renderer(preload=("harness.presentation.stop_and_drag",)) as renderer:
+        return _run(args, renderer)
+
+
+def _run(args, renderer) -> int:
     from harness.analysis import braking
     from harness.presentation import stop_and_drag
     from harness.simulation.fmu import FMURunner
@@ -58,6 +66,8 @@ def _main(args) -> int:
                                 settings=options.fmu_settings(args),
                                 steps_per_output=held.steps)
     print(stop.summary())
-    for path in stop_and_drag.write_stop_files(stop, out):
+    paths = stop_and_drag.write_stop_files(stop, out, renderer=renderer)
+    renderer.wait()  # the figure written (or the reason why not: exit 3) before the commit
+    for path in paths:
         print(f"wrote {final_path(path)}")
     return 0

@@ -73,8 +73,9 @@ def _figure_process(job: bytes, write_fd: int) -> None:
         os._exit(code)
 
 
-def _serve(conn) -> None:
-    """The renderer: import matplotlib, then fork a figure process per job until "finish"."""
+def _serve(conn, preload=()) -> None:
+    """The renderer: import matplotlib and the modules of `preload` (the figures' own), then
+    fork a figure process per job until "finish"."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     running: dict[int, tuple[int, str]] = {}   # pid -> (read fd of its reason, label)
     errors: list[str] = []
@@ -93,8 +94,12 @@ def _serve(conn) -> None:
         from harness.presentation import figures
 
         figures.pyplot()
+        import importlib
+
+        for name in preload:
+            importlib.import_module(name)
     except BaseException as exc:  # noqa: BLE001
-        errors.append(f"cannot import matplotlib: {type(exc).__name__}: {exc}")
+        errors.append(f"cannot import the figures' modules: {type(exc).__name__}: {exc}")
 
     def reap_one() -> None:
         """Wait for one figure process; keep its reason if it failed."""
@@ -155,7 +160,9 @@ def _serve(conn) -> None:
 class Renderer:
     """See the module docstring. Use as a context manager: leaving it ends the renderer."""
 
-    def __init__(self, forked: bool | None = None):
+    def __init__(self, preload=(), forked: bool | None = None):
+        """preload: modules the figures are drawn by (imported in the renderer once, while
+        the caller runs the FMU, not in each figure process)."""
         self.pid = None
         self.conn = None
         self.forked = forking_available() if forked is None else forked
@@ -172,7 +179,7 @@ class Renderer:
             if pid == 0:  # the renderer; leaves with os._exit (no atexit, no finalizers)
                 try:
                     parent.close()
-                    _serve(child)
+                    _serve(child, tuple(preload))
                 finally:
                     os._exit(0)
             child.close()

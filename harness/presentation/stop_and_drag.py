@@ -17,15 +17,21 @@ from harness.analysis.braking import (ENVELOPE_STEP, ENVELOPE_WINDOW, STOP_OUTPU
 from harness.presentation import figures
 
 
-def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list[Path]:
+def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop",
+                     renderer=None) -> list[Path]:
     """CSV of the time history and of the envelope analysis, and a PNG (time history,
-    envelope growth vs eigenvalue growth, spectrogram of a_y1)."""
+    envelope growth vs eigenvalue growth, spectrogram of a_y1). renderer: a
+    harness.presentation.forked_renderer.Renderer that draws the PNG beside the CSVs (written
+    when its wait() returns); None: drawn here."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     res = stop.result
     t = res["time"]
     v0_rpm = units.rpm_from_kmh(stop.v0_kmh, stop.rolling_radius)
     rpm = np.array([speed_at(x, v0_rpm, stop.duration) for x in t])
+    png = outdir / f"{stem}.png"
+    if renderer is not None:
+        renderer.submit(_plot_stop, stop, rpm, png, label=png.name)
     cols = list(STOP_OUTPUTS)
     data = np.column_stack([t, rpm] + [res[c] for c in cols])
     hist = outdir / f"{stem}.csv"
@@ -36,8 +42,8 @@ def write_stop_files(stop: StopResult, outdir: Path, stem: str = "stop") -> list
     np.savetxt(env, np.column_stack([stop.env_t, env_rpm, stop.env_growth, stop.linear_growth]),
                delimiter=",", comments="", fmt="%.10g",
                header="time_s,disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s")
-    png = outdir / f"{stem}.png"
-    _plot_stop(stop, rpm, png)
+    if renderer is None:
+        _plot_stop(stop, rpm, png)
     return [hist, env, png]
 
 
@@ -116,7 +122,9 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
     figures.save(fig, png, layout=False)
 
 
-def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list[Path]:
+def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag",
+                     renderer=None) -> list[Path]:
+    """drag.csv (one row per drag) and drag.png; renderer: as write_stop_files'."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     csv = outdir / f"{stem}.csv"
@@ -126,6 +134,15 @@ def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list
     np.savetxt(csv, np.array(rows, dtype=float), delimiter=",", comments="", fmt="%.10g",
                header="disc_speed_rpm,envelope_growth_1_per_s,eigenvalue_growth_1_per_s,"
                       "n_unstable,frequency_Hz,rms_a_y1_late_m_per_s2,stick_fraction_late")
+    png = outdir / f"{stem}.png"
+    if renderer is not None:
+        renderer.submit(_plot_drag, sweep, png, label=png.name)
+    else:
+        _plot_drag(sweep, png)
+    return [csv, png]
+
+
+def _plot_drag(sweep: DragSweep, png: Path) -> Path:
     plt = figures.pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -145,4 +162,4 @@ def write_drag_files(sweep: DragSweep, outdir: Path, stem: str = "drag") -> list
     ax.set_ylabel("growth rate [1/s]")
     ax.set_title(f"Drags at {sweep.pressure / 1e6:g} MPa (F = {sweep.clamp_force:.0f} N)", fontsize=10)
     ax.legend(fontsize=8)
-    return [csv, figures.save(fig, outdir / f"{stem}.png")]
+    return figures.save(fig, png)
