@@ -58,6 +58,25 @@ def _fmu(args) -> Path:
     return options.interface_fmu_path(args)
 
 
+def _import_the_judge_meanwhile() -> None:
+    """Import what judging the cases takes (fmpy's validate_signal: scipy.ndimage and
+    scipy.interpolate, about half a second) in a thread while the worker processes run the
+    FMU: this process only waits for them then (issue 25). The workers are spawned, not
+    forked, so a thread here is safe; an import that fails here fails again, with its
+    reason, where the judge needs it."""
+    import threading
+
+    def load():
+        try:
+            import fmpy.util  # noqa: F401
+            import scipy.interpolate  # noqa: F401
+            import scipy.ndimage  # noqa: F401
+        except Exception:  # noqa: BLE001 - said again by the import that needs it
+            pass
+
+    threading.Thread(target=load, name="judge-imports", daemon=True).start()
+
+
 def _main(args) -> int:
     from harness.presentation.results import remove_stale
     from harness.validation import validate as V
@@ -74,6 +93,7 @@ def _main(args) -> int:
     out = options.output_dir(args, "validation")
     args.reference_dir = args.reference_dir or str(REFERENCE_DIR)
     tol = V.load_tolerances(Path(args.tolerances)) if args.tolerances else None
+    _import_the_judge_meanwhile()
     report = V.validate(Path(args.fmu), Path(args.reference_dir), cases=args.cases,
                         overrides=overrides, tolerances=tol, workers=args.workers,
                         interface=args.interface)
