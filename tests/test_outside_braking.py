@@ -496,7 +496,8 @@ def test_drag_sweep_interpolates_the_onset_where_growth_changes_sign():
                                 output_interval=2e-4, p=USER, settings={"max_step": 5e-5})
     assert [pt.rpm for pt in sw.points] == [50.0, 75.0, 150.0, 200.0, 250.0]
     assert len(sw.results) == 5 and sw.results[0]["time"][-1] == pytest.approx(1.0)
-    assert all(kw == {"stop_time": 1.0, "output_interval": 2e-4} for _, kw in runner.calls)
+    assert all(kw == {"stop_time": 1.0, "output_interval": 2e-4, "outputs": ["a_y1", "stuck1"]}
+               for _, kw in runner.calls)
     assert all(s["max_step"] == 5e-5 for s, _ in runner.calls)
     assert all(s["A_piston"] == 4.5e-4 and s["k2"] == 8e5 for s, _ in runner.calls)  # the user's
     assert sw.points[0].linear_growth == pytest.approx(
@@ -545,7 +546,8 @@ def test_drag_sweep_defaults_are_the_paper_pressure_and_speed_grid():
     assert [pt.rpm for pt in sw.points] == [25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 250.0]
     assert sw.pressure == 2.0e6
     assert all(s["brake_pressure"] == pytest.approx(2.0e6, rel=1e-12) for s, _ in runner.calls)
-    assert all(kw == {"stop_time": 1.5, "output_interval": 1e-4} for _, kw in runner.calls)
+    assert all(kw == {"stop_time": 1.5, "output_interval": 1e-4, "outputs": ["a_y1", "stuck1"]}
+               for _, kw in runner.calls)
 
 
 def test_drag_sweep_without_speeds_is_refused():
