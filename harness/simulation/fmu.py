@@ -564,37 +564,43 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
 
     recorder = Recorder(fmu=fmu, modelDescription=md, variableNames=outputs,
                         interval=output_interval)
-    readers = []   # (raw getter, vrs, count, buffer, numpy view, dtype, column offset)
-    col = 1
-    ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+    # the FMU's C functions with plain addresses as arguments: each output row is written by
+    # the FMU straight into its place in a preallocated array (no per-call conversions)
+    vp, size = ctypes.c_void_p, ctypes.c_size_t
+    getter = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, size, vp)
+    rows = n // k + 1
+    times = np.empty(rows + 1)                    # the spare last row takes the steps not kept
+    readers = []   # (C getter, address of the vrs, count, address of row 0, row stride, ...)
     for typ in recorder.types:
         names_, vrs, shapes, n_values, _ = recorder.info[typ]
         if any(shapes):
             raise ValueError("run_cs2: array variables are not supported")
-        buf = (ctype[typ] * len(vrs))()
-        readers.append((fmu._functions[f"fmi2Get{typ}"], (ctypes.c_uint32 * len(vrs))(*vrs),
-                        len(vrs), buf, np.frombuffer(buf, dtype=np.float64 if typ == "Real"
-                                                     else np.intc), col))
-        col += len(vrs)
-    rows = n // k + 1
-    data = np.empty((rows + 1, col))              # time and every recorded value as float
-    component = fmu.component
+        arr = np.empty((rows + 1, len(vrs)), dtype=np.float64 if typ == "Real" else np.intc)
+        vr_arr = (ctypes.c_uint32 * len(vrs))(*vrs)
+        raw = getter(ctypes.cast(fmu._functions[f"fmi2Get{typ}"], vp).value)
+        readers.append((raw, ctypes.addressof(vr_arr), len(vrs), arr.ctypes.data,
+                        arr.strides[0], arr, vr_arr, names_, typ))
+    component = fmu.component.value if isinstance(fmu.component, vp) else fmu.component
 
     def sample(row):
-        for get, vrs, cnt, buf, view, c0 in readers:
-            status = get(component, vrs, cnt, buf)
+        for raw, vra, cnt, base, stride, *_ in readers:
+            status = raw(component, vra, cnt, base + row * stride)
             if status > 1:
-                raise FMICallException(function=get.__name__, status=status)
-            data[row, c0:c0 + cnt] = view
+                raise FMICallException(function="fmi2Get" + _[-1], status=status)
 
-    data[0, 0] = time
+    times[0] = time
     sample(0)
-    do_step = fmu._functions["fmi2DoStep"]
+    do_step = ctypes.CFUNCTYPE(ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int)(
+        ctypes.cast(fmu._functions["fmi2DoStep"], vp).value)
+    if inputs is not None:
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        set_real = getter(ctypes.cast(set_real, vp).value)
+        in_vra, n_in, in_base, in_stride = (ctypes.addressof(in_vrs), len(used),
+                                            values.ctypes.data, values.strides[0])
     for i in range(n):
         h = points[i + 1] - points[i]
         if inputs is not None:
-            in_view[:] = values[i]
-            status = set_real(component, in_vrs, len(used), in_buf)
+            status = set_real(component, in_vra, n_in, in_base + i * in_stride)
             if status > 1:
                 raise FMICallException(function="fmi2SetReal", status=status)
         status = do_step(component, points[i], h, fmi2True)
@@ -602,7 +608,7 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
             if status == fmi2Discard and fmu.getBooleanStatus(fmi2Terminated):
                 # the FMU ended the run: its last successful time, sampled (as fmpy does)
                 kept = i // k + 2
-                data[kept - 1, 0] = fmu.getRealStatus(fmi2LastSuccessfulTime)
+                times[kept - 1] = fmu.getRealStatus(fmi2LastSuccessfulTime)
                 sample(kept - 1)
                 break
             raise FMICallException(function="fmi2DoStep", status=status)
@@ -610,7 +616,7 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
         # move its state: the pythonfmu FMU's eigenvalue outputs start from the last ones);
         # every k-th is kept (the spare last row takes the others)
         r = (i + 1) // k if (i + 1) % k == 0 else rows
-        data[r, 0] = points[i + 1]
+        times[r] = points[i + 1]
         sample(r)
         if step_finished is not None and not step_finished(points[i + 1], recorder):
             kept = (i + 1) // k + 1
@@ -618,11 +624,9 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
     else:
         kept = n // k + 1
     fmu.terminate()
-    data = data[:kept]
     out = np.empty(kept, dtype=np.dtype(recorder.cols))
-    out["time"] = data[:, 0]
-    for (names_, _, _, _, _), c0 in zip((recorder.info[t] for t in recorder.types),
-                                        [r[-1] for r in readers]):
+    out["time"] = times[:kept]
+    for _, _, _, _, _, arr, _, names_, _ in readers:
         for j, name in enumerate(names_):
-            out[name] = data[:, c0 + j]
+            out[name] = arr[:kept, j]
     return out
