@@ -101,6 +101,16 @@ def first_upward_crossing(x: np.ndarray, y: np.ndarray, after: float = -math.inf
     return math.nan
 
 
+def brake_critical_speed(F: float, p: Parameters) -> float:
+    """boundary.critical_speed(F, p=p) [rpm] through the friction-slope family where it holds
+    (boundary.SlopeFamily: the same root to brentq's tolerance, about 1e-10 rpm here, without
+    importing scipy.optimize, which cost a drag or a stop 0.7 s), the direct brentq otherwise."""
+    from harness.analysis.boundary import SlopeFamily
+
+    fam = SlopeFamily.of(p)
+    return fam.critical_speed(F) if fam is not None else critical_speed(F, p=p)
+
+
 # --------------------------------------------------------------------------- words
 
 #: speeds [rpm] scanned to say that a brake with no critical speed is stable at every speed
@@ -233,7 +243,7 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
     F = units.force_from_pressure(pressure, p)
     lin = np.array([linear.growth_rate(F, speed_at(tc, v0_rpm, duration), p) for tc in c])
-    crit = critical_speed(F, p=p)
+    crit = brake_critical_speed(F, p)
     return StopResult(pressure=pressure, clamp_force=F, v0_kmh=v0_kmh, duration=duration,
                       rolling_radius=rolling_radius, result=res, env_t=c, env_growth=g,
                       onset_time=onset_t, onset_rpm=onset_rpm,
@@ -332,4 +342,4 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
             onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
     F = units.force_from_pressure(pressure, p)
     return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
-                     critical_rpm=critical_speed(F, p=p), results=results, params=p)
+                     critical_rpm=brake_critical_speed(F, p), results=results, params=p)

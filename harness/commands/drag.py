@@ -34,6 +34,7 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.presentation import stop_and_drag  # noqa: F401  (before the fork: the renderer has it)
     from harness.presentation.forked_renderer import Renderer
 
     # the renderer first: its matplotlib import runs while this process runs the FMU

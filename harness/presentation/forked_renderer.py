@@ -73,6 +73,27 @@ def _figure_process(job: bytes, write_fd: int) -> None:
         os._exit(code)
 
 
+def _warm_up(plt) -> None:
+    """Draw a small figure once (fonts loaded, text layout and tick machinery cached, the PNG
+    writer imported): each figure process forked afterwards starts with it done (about a
+    quarter of a second less each)."""
+    import io
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(3, 2))
+    ax.semilogy([1, 2], [1, 10], lw=0.5, label="y1'' 1.0")
+    ax.plot([1, 2], [2, 3], "o", ms=3, label="start")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("PSD [(m/s²)²/Hz]")
+    ax.set_title("spectrum", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(True, lw=0.3, which="both")
+    fig.colorbar(bx.imshow([[0.0, 1.0]], cmap="viridis"), cax=bx.inset_axes([1.02, 0, 0.05, 1]),
+                 label="dB")
+    fig.suptitle("warm-up", y=0.98, va="top")
+    fig.savefig(io.BytesIO(), format="png", dpi=40)
+    plt.close(fig)
+
+
 def _serve(conn, preload=()) -> None:
     """The renderer: import matplotlib and the modules of `preload` (the figures' own), then
     fork a figure process per job until "finish"."""
@@ -98,6 +119,8 @@ def _serve(conn, preload=()) -> None:
 
         for name in preload:
             importlib.import_module(name)
+        if not conn.poll(0):  # nothing to draw yet: warm up what every figure process needs
+            _warm_up(figures.pyplot())
     except BaseException as exc:  # noqa: BLE001
         errors.append(f"cannot import the figures' modules: {type(exc).__name__}: {exc}")
 
