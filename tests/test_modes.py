@@ -187,10 +187,14 @@ def test_a_result_folder_is_whole_or_unchanged(tmp_path, monkeypatch):
     def broken(*a, **k):
         raise KeyboardInterrupt
 
-    with monkeypatch.context() as m:
-        m.setattr(modes_plots, "plot_mode_shape", broken)
-        assert main(base[:3] + ["--rpm", "100"] + base[5:]) == 130
-    assert {f.name: f.read_bytes() for f in out.iterdir()} == before
+    # a Ctrl-C while the verb writes its files, and (figures drawn in the verb's own
+    # process) while it draws one
+    for name, serial in (("write_modes_csv", "0"), ("plot_mode_shape", "1")):
+        with monkeypatch.context() as m:
+            m.setattr(modes_plots, name, broken)
+            m.setenv("DISCBRAKE_SERIAL_FIGURES", serial)
+            assert main(base[:3] + ["--rpm", "100"] + base[5:]) == 130
+        assert {f.name: f.read_bytes() for f in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
     assert main(base + ["--no-animation"]) == 0
     assert not (out / "mode_animation.gif").exists()

@@ -182,6 +182,9 @@ def test_a_run_that_does_not_finish_leaves_the_folder_as_it_was(tmp_path, monkey
         raise interrupt("stop here")
 
     monkeypatch.setattr(stability_plots, "plot_boundary", broken)
+    # drawn in this process, where the exception is raised as it is (a figure that fails in
+    # the renderer is exit 3: tests/test_render.py)
+    monkeypatch.setenv("DISCBRAKE_SERIAL_FIGURES", "1")
     rc = main(base + ["--set", "k2=900000"])
     assert rc == {KeyboardInterrupt: 130, RuntimeError: 3, UsageError: 2}[interrupt]
     assert _snapshot(d) == before

@@ -1,11 +1,14 @@
-"""Figures drawn in renderer processes beside a verb's work (harness/presentation/render.py,
-issue 25): the same bytes as drawn in-process, a figure's error surfacing as the verb's
-internal error, an interrupt ending every renderer, and DISCBRAKE_RENDERERS checked."""
+"""Figures drawn in the renderer process forked when a verb starts (harness/presentation/
+render.py, issue 25), for the eigenvalue verbs: the same bytes and lines as drawn in the
+verb's own process, a figure's error surfacing at wait() with its reason (the verb: exit 3),
+a figure function without a path refused, and close() ending the renderer and its figure
+processes. history, drag and stop: tests/test_history_renderer.py."""
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -15,27 +18,32 @@ from harness.presentation import render
 GRID = ["stability", "--forces", "500,1000", "--speeds", "50,150", "--no-progress"]
 
 
-def _verb(args, renderers, cwd):
-    env = {**os.environ, render.RENDERERS_ENV: str(renderers)}
+def _verb(args, cwd, serial):
+    env = {**os.environ, "DISCBRAKE_SERIAL_FIGURES": "1" if serial else "0"}
     return subprocess.run([sys.executable, "-m", "harness", *args], env=env, cwd=cwd,
                           capture_output=True, text=True, timeout=300)
 
 
-def test_a_verbs_figures_are_the_same_bytes_from_the_renderers(tmp_path):
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the renderer forks")
+@pytest.mark.parametrize("verb,names", [
+    (GRID, ["boundary.png", "growth_rate.png", "unstable_counts.png"]),
+    (["modes", "--force", "1000", "--rpm", "150", "--no-animation"],
+     ["mode_shape.png", "stability_diagram.png"]),
+    (["sensitivity", "--force", "1000", "--rpm", "150"], ["tornado.png"])])
+def test_a_verbs_figures_are_the_same_bytes_from_the_renderer(tmp_path, verb, names):
     runs = {}
-    for n in (2, 0):
-        proc = _verb([*GRID, "--output-dir", str(tmp_path / f"r{n}")], n, tmp_path)
+    for serial in (False, True):
+        out = tmp_path / ("serial" if serial else "forked")
+        proc = _verb([*verb, "--output-dir", str(out)], tmp_path, serial)
         assert proc.returncode == 0, proc.stderr
-        runs[n] = proc
-    pngs = sorted(p.name for p in (tmp_path / "r0").glob("*.png"))
-    assert pngs == ["boundary.png", "growth_rate.png", "unstable_counts.png"]
-    for name in sorted(p.name for p in (tmp_path / "r0").iterdir()):
-        if name.startswith("."):
-            continue
-        assert (tmp_path / "r2" / name).read_bytes() == (tmp_path / "r0" / name).read_bytes(), name
-    # "wrote" comes once every figure is drawn, with the same lines
-    assert runs[2].stdout.replace(str(tmp_path / 'r2'), 'R') == \
-        runs[0].stdout.replace(str(tmp_path / 'r0'), 'R')
+        runs[serial] = proc.stdout.replace(str(out), "OUT")
+    a, b = tmp_path / "forked", tmp_path / "serial"
+    assert sorted(p.name for p in b.glob("*.png")) == names
+    listed = sorted(p.name for p in b.iterdir() if not p.name.startswith("."))
+    assert listed == sorted(p.name for p in a.iterdir() if not p.name.startswith("."))
+    for name in listed:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    assert runs[False] == runs[True]   # "wrote ..." once every figure is drawn, the same lines
 
 
 def _fails(path):
@@ -47,38 +55,90 @@ def _writes(path):
     return Path(path)
 
 
-def test_a_figure_that_fails_raises_at_the_pools_end(tmp_path):
-    with pytest.raises(ValueError, match="no figure today"):
-        with render.pool(1):
-            assert render.draw(_writes, tmp_path / "a.png") == tmp_path / "a.png"
-            render.draw(_fails, tmp_path / "b.png")
+def _writes_pid_and_sleeps(path):
+    Path(path).write_text(str(os.getpid()))
+    time.sleep(60)
+
+
+@pytest.mark.parametrize("forked", [True, False] if hasattr(os, "fork") else [False])
+def test_a_figure_that_fails_is_a_figure_error_with_its_reason(tmp_path, forked):
+    with render.Renderer(forked=forked) as r:
+        assert r.draw(_writes, tmp_path / "a.png") == tmp_path / "a.png"
+        if forked:
+            r.draw(_fails, tmp_path / "b.png")
+            with pytest.raises(render.FigureError, match="b.png: ValueError: no figure today"):
+                r.wait()
+        else:   # drawn at once, here: the figure's own exception
+            with pytest.raises(ValueError, match="no figure today"):
+                r.draw(_fails, tmp_path / "b.png")
     assert (tmp_path / "a.png").read_bytes() == b"png"
-    assert render._current == []
+    assert not (tmp_path / "b.png").exists()
 
 
-def test_outside_a_pool_draw_draws_at_once(tmp_path):
-    assert render.draw(_writes, path=tmp_path / "c.png") == tmp_path / "c.png"
+def test_a_figure_without_a_path_is_refused_before_it_is_drawn(tmp_path):
+    with render.Renderer(forked=False) as r:
+        assert r.draw(_writes, path=tmp_path / "c.png") == tmp_path / "c.png"
+        with pytest.raises(TypeError, match="path"):
+            r.draw(_writes, 42)
     assert (tmp_path / "c.png").is_file()
-    with pytest.raises(TypeError, match="path"):
-        render.draw(_writes, 42)
 
 
-def test_an_interrupt_ends_every_renderer(tmp_path):
-    procs = []
-    with pytest.raises(KeyboardInterrupt):
-        with render.pool(2):
-            ex = render._current[-1][0]
-            render.wait()
-            procs = list(ex._processes.values())
-            assert len(procs) == 2 and all(p.is_alive() for p in procs)
-            raise KeyboardInterrupt
-    assert procs and not any(p.is_alive() for p in procs)
-    assert render._current == []
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
-@pytest.mark.parametrize("value", ["two", "-1"])
-def test_a_bad_renderer_count_is_refused_with_the_reason(tmp_path, value):
-    proc = _verb([*GRID, "--output-dir", str(tmp_path / "x")], value, tmp_path)
-    assert proc.returncode == 2
-    assert "DISCBRAKE_RENDERERS" in proc.stderr
-    assert not (tmp_path / "x").exists()
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_close_ends_the_renderer_and_its_figure_processes(tmp_path):
+    mark = tmp_path / "slow.png"
+    r = render.Renderer()
+    r.draw(_writes_pid_and_sleeps, mark)
+    deadline = time.monotonic() + 30
+    while not (mark.exists() and mark.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    figure_pid, renderer_pid = int(mark.read_text()), r.pid
+    assert _alive(figure_pid) and _alive(renderer_pid)
+    r.close()   # what Ctrl-C, SIGTERM or an error do through `with`
+    deadline = time.monotonic() + 5
+    while (_alive(figure_pid) or _alive(renderer_pid)) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not _alive(figure_pid) and not _alive(renderer_pid)
+    with pytest.raises(render.FigureError, match="closed"):
+        r.draw(_writes, tmp_path / "late.png")
+
+
+_RACE = r"""
+import os, signal, sys, time
+from harness.presentation.render import Renderer
+MAIN = os.getpid()
+class Stop(Exception):
+    pass
+def handler(signum, frame):
+    if os.getpid() != MAIN:
+        os.write(2, b"the verb's SIGTERM handler ran in a forked child\n")
+    raise Stop
+signal.signal(signal.SIGTERM, handler)
+end, n = time.monotonic() + float(sys.argv[1]), 0
+while time.monotonic() < end:
+    with Renderer():   # closed at once: SIGTERM to a renderer that has just been forked
+        n += 1
+print(f"done {os.getpid()} {n}", flush=True)
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the renderer forks")
+def test_a_renderer_ended_as_it_starts_never_runs_the_verbs_handler(tmp_path):
+    """SIGTERM to a renderer in the moment after fork(): its own handlers are set before it
+    sees a signal (signals held around the fork). Before, the verb's SIGTERM handler ran in
+    the child (raising Terminated in a copy of the verb, which could return into the verb's
+    code) a few times a second of this loop."""
+    proc = subprocess.run([sys.executable, "-c", _RACE, "1.5"], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "forked child" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stdout.split("\n")
+    assert len([ln for ln in lines if ln.startswith("done")]) == 1, proc.stdout
+    assert int(lines[0].split()[2]) > 20   # close() does not wait seconds for a new renderer

@@ -159,7 +159,10 @@ def test_the_stop_s_clamp_force_is_the_user_s_piston(runner):
     stop = braking.run_stop(runner, pressure=2e6, v0_kmh=20.0, duration=0.8, p=own)
     assert stop.clamp_force == pytest.approx(2e6 * 4.5e-4)
     assert stop.result["clamp_force"][-1] == pytest.approx(2e6 * 4.5e-4)
-    assert stop.critical_rpm == boundary.critical_speed(2e6 * 4.5e-4, p=own)
+    # through boundary.SlopeFamily: the root brentq finds, to its tolerance
+    assert stop.critical_rpm == pytest.approx(boundary.critical_speed(2e6 * 4.5e-4, p=own),
+                                              rel=1e-10, abs=1e-8)
+    assert abs(stop.critical_rpm - boundary.critical_speed(2e6 * 3e-4, p=own)) > 1.0
 
 
 # --------------------------------------------------------------------------- operating point

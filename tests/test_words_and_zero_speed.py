@@ -288,7 +288,7 @@ def test_drag_prints_no_nan_for_a_drag_without_vibration(tmp_path, capsys, monke
     # the verb imports its work when it runs (start-up stays light): patched where it lives
     monkeypatch.setattr(fmu_module, "FMURunner", lambda fmu: contextlib.nullcontext())
     monkeypatch.setattr(drag.options, "fmu_path", lambda args: tmp_path / "x.fmu")
-    monkeypatch.setattr(stop_and_drag, "write_drag_files", lambda s, out: [])
+    monkeypatch.setattr(stop_and_drag, "write_drag_files", lambda s, out, **kw: [])
     assert main(["drag", "--pressure", "0.5", "--speeds", "50,100",
                  "--output-dir", str(tmp_path / "d")]) == 0
     out = capsys.readouterr().out

@@ -60,6 +60,12 @@ eigenvalue outputs as well would form them every step (harness.analysis.linear g
 growth rates the onset is compared with)."""
 
 
+DRAG_OUTPUTS = ("a_y1", "stuck1")
+"""What a drag records: its envelope growth, frequency and late RMS come from a_y1, its
+stick fraction from stuck1 (the eigenvalues come from harness.analysis.linear, not from the
+FMU's live eigenvalue outputs, which it would form every step if they were recorded)."""
+
+
 def stop_signals(pressure: float = STOP_PRESSURE, v0_kmh: float = STOP_SPEED_KMH,
                  duration: float = STOP_DURATION, rolling_radius: float = ROLLING_RADIUS,
                  stop_time: float | None = None) -> np.ndarray:
@@ -93,6 +99,16 @@ def first_upward_crossing(x: np.ndarray, y: np.ndarray, after: float = -math.inf
         if y[k] < 0.0 <= y[k + 1]:
             return float(x[k] - y[k] * (x[k + 1] - x[k]) / (y[k + 1] - y[k]))
     return math.nan
+
+
+def brake_critical_speed(F: float, p: Parameters) -> float:
+    """boundary.critical_speed(F, p=p) [rpm] through the friction-slope family where it holds
+    (boundary.SlopeFamily: the same root to brentq's tolerance, about 1e-10 rpm here, without
+    importing scipy.optimize, which cost a drag or a stop 0.7 s), the direct brentq otherwise."""
+    from harness.analysis.boundary import SlopeFamily
+
+    fam = SlopeFamily.of(p)
+    return fam.critical_speed(F) if fam is not None else critical_speed(F, p=p)
 
 
 # --------------------------------------------------------------------------- words
@@ -227,7 +243,7 @@ def run_stop(runner: FMURunner, pressure: float = STOP_PRESSURE, v0_kmh: float =
     onset_rpm = speed_at(onset_t, v0_rpm, duration) if math.isfinite(onset_t) else math.nan
     F = units.force_from_pressure(pressure, p)
     lin = np.array([linear.growth_rate(F, speed_at(tc, v0_rpm, duration), p) for tc in c])
-    crit = critical_speed(F, p=p)
+    crit = brake_critical_speed(F, p)
     return StopResult(pressure=pressure, clamp_force=F, v0_kmh=v0_kmh, duration=duration,
                       rolling_radius=rolling_radius, result=res, env_t=c, env_growth=g,
                       onset_time=onset_t, onset_rpm=onset_rpm,
@@ -289,7 +305,8 @@ def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1
     if not (math.isfinite(pressure) and pressure >= 0):
         raise UsageError(f"pressure must be finite and >= 0, got {pressure!r}")
     op = OperatingPoint.of(pressure=pressure, rpm=rpm, overrides=settings, parameters=p)
-    res = runner.run(op.start_values(), stop_time=duration, output_interval=output_interval)
+    res = runner.run(op.start_values(), stop_time=duration, output_interval=output_interval,
+                     outputs=list(DRAG_OUTPUTS))
     t, a = res["time"], res["a_y1"]
     growth = metrics.envelope_rate(t, a, t0=skip, window=ENVELOPE_WINDOW, step=ENVELOPE_STEP)
     spec = op.spectrum()
@@ -325,4 +342,4 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
             onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
     F = units.force_from_pressure(pressure, p)
     return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
-                     critical_rpm=critical_speed(F, p=p), results=results, params=p)
+                     critical_rpm=brake_critical_speed(F, p), results=results, params=p)

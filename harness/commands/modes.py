@@ -43,11 +43,12 @@ def register(sub):
 
 
 def _main(args) -> int:
-    from harness.presentation import render
+    from harness.presentation import modes_plots  # noqa: F401  (the renderer has it)
+    from harness.presentation.render import Renderer
 
-    # the renderers import matplotlib while the modes are computed (render.py)
-    with render.pool():
-        return _modes(args, render.draw, render.wait)
+    # the renderer imports matplotlib while the modes are computed (render.py)
+    with Renderer(preload=("harness.presentation.modes_plots",)) as renderer:
+        return _modes(args, renderer.draw, renderer.wait)
 
 
 def _modes(args, draw, drawn) -> int:

@@ -32,11 +32,12 @@ def register(sub):
 
 
 def _main(args) -> int:
-    from harness.presentation import render
+    from harness.presentation import sensitivity_plots  # noqa: F401  (the renderer has it)
+    from harness.presentation.render import Renderer
 
-    # one renderer imports matplotlib while the sensitivities are computed (render.py)
-    with render.pool(at_most=1):
-        return _sensitivity(args, render.draw, render.wait)
+    # the renderer imports matplotlib while the sensitivities are computed (render.py)
+    with Renderer(preload=("harness.presentation.sensitivity_plots",)) as renderer:
+        return _sensitivity(args, renderer.draw, renderer.wait)
 
 
 def _sensitivity(args, draw, drawn) -> int:

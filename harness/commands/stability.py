@@ -46,13 +46,14 @@ def grid_from_args(args):
 
 
 def _main(args) -> int:
-    from harness.presentation import render
+    from harness.presentation import stability_plots  # noqa: F401  (the renderer has it)
+    from harness.presentation.render import Renderer
 
-    # the renderers import matplotlib while the grid is computed, and draw each figure while
-    # the verb goes on (render.py); every figure is drawn when the block ends. With the time
-    # domain one renderer is enough: the figures are drawn while the FMU runs
-    with render.pool(at_most=1 if args.time_domain else None):
-        rc, files = _stability(args, render.draw)
+    # the renderer first, before the time domain's workers and threads: it imports matplotlib
+    # while the grid is computed and draws each figure while the verb goes on (render.py)
+    with Renderer(preload=("harness.presentation.stability_plots",)) as renderer:
+        rc, files = _stability(args, renderer.draw)
+        renderer.wait()
     for f in files:   # every figure is drawn now
         print(f"wrote {final_path(f)}")
     return rc
