@@ -171,12 +171,22 @@ def main(argv=None) -> int:
     ap.add_argument("--native-fmu", default=None, help="the native twin (default: a fresh one)")
     ap.add_argument("--baseline", default=None,
                     help="a command run like discbrake for before/after (e.g. an older checkout)")
+    ap.add_argument("--keep", default=None, metavar="DIR",
+                    help="run in DIR (a new folder) and keep every verb's output folder there "
+                         "(o1, o2, ... in the order run) for benchmarks/compare_outputs.py")
     args = ap.parse_args(argv)
+    if args.keep and Path(args.keep).exists():
+        ap.error(f"--keep {args.keep}: exists (a new folder is made, none is overwritten)")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     only = set(args.only.split(","))
     rows = []
-    with tempfile.TemporaryDirectory(prefix="bench_verbs_") as tmp:
+    import contextlib
+
+    keep = contextlib.nullcontext(args.keep) if args.keep else \
+        tempfile.TemporaryDirectory(prefix="bench_verbs_")
+    with keep as tmp:
         tmp = Path(tmp)
+        tmp.mkdir(parents=True, exist_ok=True)
         from harness.building.pythonfmu import build_fmu
 
         builds = {"pythonfmu": Path(args.fmu) if args.fmu else build_fmu(tmp / "DiscBrake7DOF.fmu")}
@@ -196,8 +206,13 @@ def main(argv=None) -> int:
             return str(work / f"o{k[0]}")
 
         def _cmd(exe, a):
-            return ([exe, *a, "--output-dir", out(), "--no-progress"]
-                    if a[0] != "--help" and "--help" not in a else [exe, *a])
+            if a[0] == "--help" or "--help" in a:
+                return [exe, *a]
+            o = out()
+            with open(tmp / "runs.txt", "a") as log:   # which folder is whose (--keep)
+                log.write(f"{Path(o).name}\t{'before' if exe == args.baseline else 'after'}"
+                          f"\t{' '.join(a)}\n")
+            return [exe, *a, "--output-dir", o, "--no-progress"]
 
         before = {}
 
@@ -270,7 +285,9 @@ def main(argv=None) -> int:
             if args.baseline:
                 before["report"] = (_wall([args.baseline, "report", "--output-dir", out(),
                                            "--no-progress"], work, env), w)
-            rows.append(("discbrake report", w, None, "2x faster than before", None))
+            old = before.get("report", (None,))[0]
+            rows.append(("discbrake report", w, old, "2x faster than before (floor: before)",
+                         None if old is None else w <= 0.5 * old))
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"{'what the user runs':48s} {'wall [s]':>9s} {'floor [s]':>9s} {'ratio':>6s}  target")
     for name, w, f, target, ok in rows:
