@@ -71,3 +71,37 @@ def test_a_step_killed_by_a_signal_counts_as_an_internal_error(tmp_path):
         steps.running[0][3].kill()
         steps.wait()
     assert log[0][2] == 3
+
+
+def test_records_name_the_result_folder_not_its_staging_folder(tmp_path):
+    """The steps of a report run inside its staging folder and record its paths (validation's
+    FMU, each folder's command line); once in place, no record names the staging folder."""
+    import json
+
+    from harness.commands.report import final_paths_in_records
+    from harness.presentation import staging
+
+    final = tmp_path / "out"
+    s = staging.stage(final)
+    try:
+        (s / "validation").mkdir()
+        fmu = s / "DiscBrake7DOF.fmu"
+        (s / "validation" / "validation.json").write_text(json.dumps(
+            {"fmu": str(fmu), "passed": True, "checks": [], "reference_dir": "/elsewhere"}))
+        (s / "validation" / staging.MANIFEST).write_text(json.dumps(
+            {"command_line": ["discbrake", "validate", "--fmu", str(fmu)]}))
+        final_paths_in_records(s)
+        data = json.loads((s / "validation" / "validation.json").read_text())
+        assert data["fmu"] == str(final / "DiscBrake7DOF.fmu")
+        assert data["reference_dir"] == "/elsewhere"          # other paths untouched
+        manifest = json.loads((s / "validation" / staging.MANIFEST).read_text())
+        assert manifest["command_line"][-1] == str(final / "DiscBrake7DOF.fmu")
+        assert not list(s.rglob("*.part"))
+    finally:
+        staging.discard([s])
+    # a folder that is not staged is left as it is
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    (plain / "validation.json").write_text(json.dumps({"fmu": str(plain / "x.fmu")}))
+    final_paths_in_records(plain)
+    assert json.loads((plain / "validation.json").read_text())["fmu"] == str(plain / "x.fmu")

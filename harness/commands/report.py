@@ -9,6 +9,7 @@ called with its defaults, so the report shows exactly what a user would get.
 from __future__ import annotations
 
 import contextlib
+import json
 import io
 import math
 import os
@@ -320,8 +321,6 @@ def validation_lines(json_path: Path, full_table: Path | None = None) -> list:
     """The verdict of every case and its check closest to its tolerance; the full tables
     (every check, the FMU's figures beside the reference's) go to full_table, linked by name
     (it lies beside the report), or follow when full_table is None."""
-    import json
-
     lines = ["## Validation against the reference traces", ""]
     if not json_path.is_file():
         return lines + [f"No `{json_path.name}`: the validation did not run.", ""]
@@ -449,8 +448,6 @@ def _run_seconds(fmu: Path, repeat: int = 3) -> float:
 
 def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path) -> list:
     """The pythonfmu build beside its native twin: validation verdicts and speed."""
-    import json
-
     lines = ["## The two builds", ""]
     if twin is None:
         return lines + [f"The native twin was not built: {why_not or 'the report is on a given FMU'}.",
@@ -464,7 +461,7 @@ def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path) -
         worst = max((c.get("error") or 0.0 for c in checks if c.get("metric") == "nrmse"),
                     default=math.nan)
         verdict = ("PASSED" if data.get("passed") else "**FAILED**") if data else "not run"
-        rows.append([label, f"`{_shown_path(str(path))}`", verdict,
+        rows.append([label, f"`{_shown_path(str(final_path(path)))}`", verdict,
                      f"{sum(1 for c in checks if c.get('passed'))} of {len(checks)}",
                      _g(worst, 2), f"{_run_seconds(path):.3f}"])
     lines += ["The same model built twice: the pythonfmu FMU (the reference build, which needs a "
@@ -492,6 +489,22 @@ def _jobs() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def final_paths_in_records(out: Path) -> None:
+    """The steps ran inside this run's staging folder and recorded its paths (the FMU in
+    validation.json, their command lines in each folder's manifest); rewrite them to the
+    paths they have once the run is in place, so that no record names a folder that is gone."""
+    staged, final = Path(out).absolute(), final_path(out)
+    if staged == final:
+        return
+    old, new = json.dumps(str(staged))[1:-1], json.dumps(str(final))[1:-1]
+    for f in staged.rglob("*.json"):
+        text = f.read_text()
+        if old in text:
+            tmp = f.with_name(f.name + ".part")
+            tmp.write_text(text.replace(old, new))
+            tmp.replace(f)
 
 
 def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool = True,
@@ -538,6 +551,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                         ["validate", "--fmu", str(twin), "--output-dir",
                          str(out / "validation-native")])
         steps.wait()
+    final_paths_in_records(out)
 
     from importlib.metadata import PackageNotFoundError, version
 
