@@ -31,7 +31,6 @@ from dataclasses import dataclass, field, fields
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
-import scipy.linalg
 
 from discbrake7dof import physics
 from discbrake7dof.physics import RPM, Parameters
@@ -123,6 +122,8 @@ class EigenSystem:
 
 
 def eigensystem(F: float, rpm: float, p: Parameters) -> EigenSystem:
+    import scipy.linalg  # here, not at the top: the figure process imports this module too
+
     A = np.array(physics.jacobian(float(F), float(rpm) * RPM, p))
     lam, W, V = scipy.linalg.eig(A, left=True, right=True)
     order = np.lexsort((-lam.imag, -lam.real))
