@@ -627,6 +627,20 @@ def chunk_seeds(seed, n_chunks: int):
     return np.random.SeedSequence(seed).spawn(int(n_chunks))
 
 
+def _plan(kind: str, value, items: list, workers, chunk_size):
+    """(workers, chunks) of a call of map_chunks or submit_chunks: the workers asked for (a
+    distributed.Client's own count, else all CPUs available) and items cut into chunks
+    (about three a worker unless chunk_size is given)."""
+    if kind == "client":
+        workers = dask_workers(value) if workers is None else int(workers)
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise UsageError(f"workers must be >= 1, got {workers!r}")
+    if chunk_size is None:
+        chunk_size = default_chunk_size(len(items), workers)
+    return workers, chunked(items, int(chunk_size))
+
+
 def map_chunks(func: Callable[[list], list], items: Iterable, workers: int | None = None,
                chunk_size: int | None = None, progress: bool = True, desc: str = "cells",
                scheduler=None, on_error: Callable[[list, str], list] | None = None,
@@ -655,14 +669,7 @@ def map_chunks(func: Callable[[list], list], items: Iterable, workers: int | Non
                               on_error=on_error)
     if not items:
         return []
-    if kind == "client":
-        workers = dask_workers(value) if workers is None else int(workers)
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise UsageError(f"workers must be >= 1, got {workers!r}")
-    if chunk_size is None:
-        chunk_size = default_chunk_size(len(items), workers)
-    chunks = chunked(items, int(chunk_size))
+    workers, chunks = _plan(kind, value, items, workers, chunk_size)
     bar = _Progress(len(items), progress, desc)
     try:
         if kind == "client":
@@ -750,14 +757,7 @@ def submit_chunks(func: Callable[[list], list], items: Iterable, workers: int | 
     if kind in ("dask-local", "dask", "serial") or not items:
         return Submitted(len(items), progress, desc,
                          later=lambda: map_chunks(func, items, **lazy))
-    if kind == "client":
-        workers = dask_workers(value) if workers is None else int(workers)
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise UsageError(f"workers must be >= 1, got {workers!r}")
-    if chunk_size is None:
-        chunk_size = default_chunk_size(len(items), workers)
-    chunks = chunked(items, int(chunk_size))
+    workers, chunks = _plan(kind, value, items, workers, chunk_size)
     if kind == "client":
         return Submitted(len(items), progress, desc, chunks=chunks, client=value,
                          futures=value.map(func, chunks, pure=False), on_error=on_error)

@@ -18,7 +18,6 @@ import re
 import shutil
 import tempfile
 import weakref
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -26,7 +25,7 @@ import numpy as np
 
 from dataclasses import fields
 
-from discbrake7dof.physics import RPM, Parameters
+from discbrake7dof.physics import Parameters
 
 from harness.paths import DEFAULT_FMU
 from harness.errors import UsageError
@@ -261,36 +260,23 @@ class FMUInstance:
     integrates it)."""
 
     def _instantiate(self):
-        from fmpy.fmi2 import FMU2Model, FMU2Slave
-
         md = self.model_description
-        if self.interface == "me":
+        me = self.interface == "me"
+        if me:
             check_model_exchange(self.path, md)
-            if md.fmiVersion.startswith("3"):
-                from fmpy.fmi3 import FMU3Model
-
-                self.fmu = FMU3Model(guid=md.guid, unzipDirectory=self.unzipdir,
-                                     modelIdentifier=md.modelExchange.modelIdentifier,
-                                     instanceName=self.instance_name)
-                self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
-                return
-            self.fmu = FMU2Model(guid=md.guid, unzipDirectory=self.unzipdir,
-                                 modelIdentifier=md.modelExchange.modelIdentifier,
-                                 instanceName=self.instance_name)
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-            return
-        if md.fmiVersion.startswith("3"):
-            from fmpy.fmi3 import FMU3Slave
-
-            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                                 modelIdentifier=md.coSimulation.modelIdentifier,
-                                 instanceName=self.instance_name)
+        fmi3 = md.fmiVersion.startswith("3")
+        if fmi3:
+            from fmpy.fmi3 import FMU3Model as Model, FMU3Slave as Slave
+        else:
+            from fmpy.fmi2 import FMU2Model as Model, FMU2Slave as Slave
+        kind = md.modelExchange if me else md.coSimulation
+        self.fmu = (Model if me else Slave)(guid=md.guid, unzipDirectory=self.unzipdir,
+                                            modelIdentifier=kind.modelIdentifier,
+                                            instanceName=self.instance_name)
+        if fmi3:
             self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
-            return
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=self.instance_name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        else:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def close(self, terminate: bool = True):
         if terminate:
