@@ -10,12 +10,12 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from harness.analysis import history as H
 from harness.cli import main
+from sessions import left_alive, session_processes
 
 ARGS = ["--force", "1000", "--rpm", "150", "--stop-time", "0.6", "--no-progress"]
 
@@ -86,18 +86,6 @@ def test_the_csv_is_the_bytes_savetxt_writes(tmp_path):
     assert (tmp_path / "new.csv").read_bytes() == (tmp_path / "old.csv").read_bytes()
 
 
-def _session(sid: int) -> list[int]:
-    found = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit() and int(d.name) != sid:
-            try:
-                if os.getsid(int(d.name)) == sid:
-                    found.append(int(d.name))
-            except OSError:
-                pass
-    return found
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("sig,to_group,code", [(signal.SIGTERM, False, 143),
                                                (signal.SIGINT, True, 130)])
@@ -114,7 +102,7 @@ def test_a_signal_while_the_figures_are_drawn_ends_every_process(native_fmu, tmp
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:   # the renderer and at least one figure process
         assert proc.poll() is None, (tmp_path / "stderr").read_text()
-        if len(_session(proc.pid)) >= 2:
+        if len(session_processes(proc.pid)) >= 2:
             break
         time.sleep(0.02)
     else:
@@ -125,12 +113,7 @@ def test_a_signal_while_the_figures_are_drawn_ends_every_process(native_fmu, tmp
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         raise AssertionError("the verb did not end within 10 s of the signal")
-    deadline = time.monotonic() + 5
-    while _session(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    left = _session(proc.pid)
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
+    left = left_alive(proc.pid, within=5.0)
     err = (tmp_path / "stderr").read_text()
     assert proc.returncode == code, err
     assert not left, f"processes left alive after the verb ended: {left}"

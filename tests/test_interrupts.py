@@ -21,24 +21,10 @@ import pytest
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 
+from sessions import left_alive  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULT_FILES = ("junit.xml", "validation.json", "time_domain.csv")
-
-
-def _session(sid: int) -> list[int]:
-    """Live (not zombie) processes of session sid."""
-    out = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2:].split()  # after "pid (comm) "
-        if fields[0] != "Z" and int(fields[3]) == sid:
-            out.append(int(d.name))
-    return out
 
 
 def _workers(pid: int) -> list[int]:
@@ -108,12 +94,7 @@ def _interrupt_and_check(proc, out: Path, tmp: Path, sig: int, to_group: bool, v
         os.kill(proc.pid, sig)
     _wait(proc)
     took = time.monotonic() - t0
-    deadline = time.monotonic() + 5.0
-    while _session(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    left = _session(proc.pid)
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
+    left = left_alive(proc.pid, within=5.0)
     err = proc.stderr_path.read_text(errors="replace")  # with what the children wrote last
     code, word = {signal.SIGINT: (130, "interrupted (SIGINT)"),
                   signal.SIGTERM: (143, "terminated (SIGTERM)")}[sig]
@@ -171,12 +152,7 @@ def test_workers_die_with_a_killed_parent(fmu_path, tmp_path):
     workers = _wait_until_running(proc, tmp)
     os.kill(proc.pid, signal.SIGKILL)
     _wait(proc)
-    deadline = time.monotonic() + 1.5
-    while _session(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    left = _session(proc.pid)
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
+    left = left_alive(proc.pid, within=1.5)
     assert workers and not left, f"processes left alive 1.5 s after the parent was killed: {left}"
     assert not [f for f in RESULT_FILES if (out / f).exists()]
 
