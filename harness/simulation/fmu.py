@@ -278,6 +278,18 @@ class FMUInstance:
         else:
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
+    def _ready(self):
+        """The instance ready for a run from its start: a new one after fmi2Error/fmi2Fatal
+        (then only fmi2FreeInstance is allowed), else the last run's reset (a fresh instance
+        as it is); the last run's messages forgotten."""
+        if self._failed:
+            self.fmu.freeInstance()
+            self._instantiate()
+        elif not self._fresh:
+            self.fmu.reset()
+        self._fresh = False
+        self.messages.clear()
+
     def close(self, terminate: bool = True):
         if terminate:
             try:
@@ -374,13 +386,7 @@ class FMURunner(FMUInstance):
         k = int(steps_per_output)
         if k < 1 or k != steps_per_output:
             raise UsageError(f"steps_per_output must be a whole number >= 1, got {steps_per_output!r}")
-        if self._failed:  # after fmi2Error/fmi2Fatal only fmi2FreeInstance is allowed
-            self.fmu.freeInstance()
-            self._instantiate()
-        elif not self._fresh:
-            self.fmu.reset()
-        self._fresh = False
-        self.messages.clear()
+        self._ready()
         bar = progress_bar(rows * k, progress, stop_time - start_time)
         # fmu_call: Ctrl-C/SIGTERM that land in the FMU's Python code come out as themselves,
         # not as the fmi2Fatal pythonfmu makes of them (harness.simulation.interrupts)
@@ -489,13 +495,7 @@ class FMURunner(FMUInstance):
             readers.append((getattr(self.fmu.dll, f"fmi2Get{kind}"), vrs, len(names),
                             (ctype[kind] * len(names))(), [], min(first.get(n, 0) for n in names)))
 
-        if self._failed:
-            self.fmu.freeInstance()
-            self._instantiate()
-        elif not self._fresh:
-            self.fmu.reset()
-        self._fresh = False
-        self.messages.clear()
+        self._ready()
         fmu, c = self.fmu, self.fmu.component
         do_step = fmu.dll.fmi2DoStep
         tol = md.defaultExperiment.tolerance if md.defaultExperiment is not None else None
