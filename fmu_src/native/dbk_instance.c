@@ -121,15 +121,15 @@ static int dbk_start(dbk_instance *in) {
     c->started = 1;
     c->have_stab = 0;
     if (dbk_publish(c, 0) != 0)
-        FAIL(DBK_NONFINITE, dbk_repr(c->reals[DBK_VR_BRAKE_PRESSURE]).s, dbk_repr(c->reals[DBK_VR_DISC_SPEED]).s);
+        FAIL(DBK_NONFINITE, nat_repr(c->reals[DBK_VR_BRAKE_PRESSURE]).s, nat_repr(c->reals[DBK_VR_DISC_SPEED]).s);
     return DBK_OK;
 }
 
 static int dbk_refresh(dbk_instance *in) {
     if (!in->core.started) return dbk_start(in);
     if (in->core.dirty && dbk_publish(&in->core, in->host.model_exchange) != 0)
-        FAIL(DBK_NONFINITE, dbk_repr(in->core.reals[DBK_VR_BRAKE_PRESSURE]).s,
-             dbk_repr(in->core.reals[DBK_VR_DISC_SPEED]).s);
+        FAIL(DBK_NONFINITE, nat_repr(in->core.reals[DBK_VR_BRAKE_PRESSURE]).s,
+             nat_repr(in->core.reals[DBK_VR_DISC_SPEED]).s);
     return DBK_OK;
 }
 
@@ -143,7 +143,7 @@ static int dbk_form_stability(dbk_instance *in) {
              "could not be found", c->stab_F, c->stab_Omega);
     if (!(isfinite(g) && isfinite(f)))
         FAIL("the live eigenvalues at F = %.17g N, disc_speed = %.17g rad/s are not finite (growth_rate "
-             "%s 1/s, unstable_frequency %s Hz)", c->stab_F, c->stab_Omega, dbk_repr(g).s, dbk_repr(f).s);
+             "%s 1/s, unstable_frequency %s Hz)", c->stab_F, c->stab_Omega, nat_repr(g).s, nat_repr(f).s);
     c->ints[DBK_VR_N_UNSTABLE] = n;
     c->reals[DBK_VR_GROWTH_RATE] = g;
     c->reals[DBK_VR_UNSTABLE_FREQUENCY] = f;
@@ -190,7 +190,7 @@ static int dbk_set_reals(dbk_instance *in, const dbk_vr vr[], size_t n, const do
         if (vr[i] == DBK_VR_BRAKE_PRESSURE && value[i] < 0.0 && !in->core.warned_negative_pressure) {
             in->core.warned_negative_pressure = 1;
             dbk_log(in, DBK_WARNING, "logStatusWarning", "brake_pressure %s Pa < 0 is treated as 0 "
-                    "(brake released); this warning is given once", dbk_repr(value[i]).s);
+                    "(brake released); this warning is given once", nat_repr(value[i]).s);
         }
         in->core.reals[vr[i]] = value[i];
         if (dbk_vars[vr[i]].causality == 'i') in->core.dirty = 1;
@@ -234,12 +234,12 @@ static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
     if (failed) {
         core->model.t = now;
         if (failed == -1) core->phase = ST_ERROR;
-        FAIL("do_step at t = %s s, step %s s: %s", dbk_repr(t).s, dbk_repr(step).s, msg);
+        FAIL("do_step at t = %s s, step %s s: %s", nat_repr(t).s, nat_repr(step).s, msg);
     }
     if (dbk_publish(core, 0) != 0) {
         core->phase = ST_ERROR;
-        FAIL("do_step at t = %s s, step %s s: " DBK_NONFINITE, dbk_repr(t).s, dbk_repr(step).s,
-             dbk_repr(core->reals[DBK_VR_BRAKE_PRESSURE]).s, dbk_repr(core->reals[DBK_VR_DISC_SPEED]).s);
+        FAIL("do_step at t = %s s, step %s s: " DBK_NONFINITE, nat_repr(t).s, nat_repr(step).s,
+             nat_repr(core->reals[DBK_VR_BRAKE_PRESSURE]).s, nat_repr(core->reals[DBK_VR_DISC_SPEED]).s);
     }
     return DBK_OK;
 }
@@ -301,7 +301,7 @@ static const char *dbk_validate_core(dbk_core *c, char *msg, size_t n) {
         for (int i = 0; i < DBK_N_PARAMS; i++)
             if (c->reals[dbk_param_vr[i]] != values[i]) {
                 snprintf(msg, n, "parameter %s is %s in the store but %s in the model", dbk_param_names[i],
-                         dbk_repr(c->reals[dbk_param_vr[i]]).s, dbk_repr(values[i]).s);
+                         nat_repr(c->reals[dbk_param_vr[i]]).s, nat_repr(values[i]).s);
                 return msg;
             }
         if (c->reals[DBK_VR_MAX_STEP] != m->max_step) return "max_step differs between the store and the model";

@@ -39,7 +39,7 @@ static void dbk_me_states(const dbk_model *m, double *z) {
 }
 
 static int dbk_me_set_time(dbk_instance *in, double t, const char *what) {
-    if (!isfinite(t)) FAIL("%s: time must be finite, got %s", what, dbk_repr(t).s);
+    if (!isfinite(t)) FAIL("%s: time must be finite, got %s", what, nat_repr(t).s);
     in->core.model.t = t;
     return DBK_OK;
 }
@@ -153,7 +153,7 @@ static int dbk_me_update(dbk_instance *in, int *needed, int *values_changed, con
     if (changed && ++c->me_iterations > DBK_ME_MAX_ITERATIONS) {
         c->phase = ST_ERROR;
         FAIL("%s at t = %s s: the lining modes did not settle in %d passes of the stick-slip rules "
-             "(modes %d %d)", what, dbk_repr(c->model.t).s, DBK_ME_MAX_ITERATIONS,
+             "(modes %d %d)", what, nat_repr(c->model.t).s, DBK_ME_MAX_ITERATIONS,
              c->model.modes[0], c->model.modes[1]);
     }
     if (dbk_refresh(in) != DBK_OK) return DBK_ERROR;

@@ -13,6 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "nat_fmi.h" /* nat_repr: numbers in messages as the FMI layer and Python write them */
+
 #ifndef DBK_GEN /* the generated functions: static (tests compile them with DBK_GEN empty) */
 #if defined(__GNUC__)
 #define DBK_GEN static __attribute__((unused)) /* some are there for the term-by-term tests */
@@ -59,20 +61,6 @@ typedef struct {
 
 /* ---------------------------------------------------------------- set up */
 
-/* a double as Python's repr writes it (the shortest text that reads back), for messages */
-typedef struct { char s[40]; } dbk_text;
-static dbk_text dbk_repr(double v) {
-    dbk_text t;
-    if (isnan(v)) { snprintf(t.s, sizeof t.s, "nan"); return t; }
-    if (isinf(v)) { snprintf(t.s, sizeof t.s, v > 0 ? "inf" : "-inf"); return t; }
-    for (int prec = 1; prec <= 17; prec++) {
-        snprintf(t.s, sizeof t.s, "%.*g", prec, v);
-        if (strtod(t.s, NULL) == v) break;
-    }
-    if (!strpbrk(t.s, ".e")) strncat(t.s, ".0", sizeof t.s - strlen(t.s) - 1);
-    return t;
-}
-
 /* The reason a parameter set or max_step is refused (NULL: fine), as Parameters.validated
  * and StickSlipIntegrator.__init__ check them; msg gets the text. */
 static const char *dbk_check(const dbk_params *p, const double *values, const char *const *names,
@@ -81,12 +69,12 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
     for (int i = 0; i < DBK_N_PARAMS; i++) {
         double v = values[i];
         if (!isfinite(v)) {
-            snprintf(msg, n, "invalid parameter: parameter %s must be a finite number, got %s", names[i], dbk_repr(v).s);
+            snprintf(msg, n, "invalid parameter: parameter %s must be a finite number, got %s", names[i], nat_repr(v).s);
             return msg;
         }
         if (positive[i] ? !(v > 0.0) : !(v >= 0.0)) {
             snprintf(msg, n, "invalid parameter: parameter %s must be %s 0, got %s", names[i],
-                     positive[i] ? ">" : ">=", dbk_repr(v).s);
+                     positive[i] ? ">" : ">=", nat_repr(v).s);
             return msg;
         }
     }
@@ -104,7 +92,7 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
             snprintf(msg, n, "invalid parameter: no finite motion of %s: the stiffness and damping acting "
                      "on it over its mass %s = %s kg give the rates k/m = %s 1/s^2, c/m = %s 1/s (the "
                      "mass is too small or a stiffness or damping too large)", dbk_coordinates[i],
-                     dbk_mass_names[i], dbk_repr(mck[i]).s, dbk_repr(k_rate[i]).s, dbk_repr(c_rate[i]).s);
+                     dbk_mass_names[i], nat_repr(mck[i]).s, nat_repr(k_rate[i]).s, nat_repr(c_rate[i]).s);
             return msg;
         }
     }
@@ -121,12 +109,12 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
         return msg;
     }
     if (!(max_step > 0.0 && isfinite(max_step))) {
-        snprintf(msg, n, "invalid parameter: max_step must be a finite number > 0, got %s", dbk_repr(max_step).s);
+        snprintf(msg, n, "invalid parameter: max_step must be a finite number > 0, got %s", nat_repr(max_step).s);
         return msg;
     }
     if (max_step < min_max_step) {
         snprintf(msg, n, "invalid parameter: max_step = %s s is below %g s, where RK4 is already "
-                 "at rounding level; it would only stall the host", dbk_repr(max_step).s, min_max_step);
+                 "at rounding level; it would only stall the host", nat_repr(max_step).s, min_max_step);
         return msg;
     }
     /* one RK4 substep of the fastest tangential rate must stay finite: its growth factor
@@ -137,8 +125,8 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
         if (!isfinite(g)) {
             snprintf(msg, n, "invalid parameter: no finite motion of %s with max_step = %s s: one RK4 "
                      "substep at its rates c/m = %s 1/s, sqrt(k/m) = %s 1/s overflows (a damping or "
-                     "stiffness too large for its mass)", dbk_coordinates[i], dbk_repr(max_step).s,
-                     dbk_repr(c_rate[i]).s, dbk_repr(sqrt(k_rate[i])).s);
+                     "stiffness too large for its mass)", dbk_coordinates[i], nat_repr(max_step).s,
+                     nat_repr(c_rate[i]).s, nat_repr(sqrt(k_rate[i])).s);
             return msg;
         }
     }
@@ -146,7 +134,7 @@ static const char *dbk_check(const dbk_params *p, const double *values, const ch
     gen_rk4_step_limit(p, 0.0, &limit);
     if (max_step > limit) {
         snprintf(msg, n, "invalid parameter: max_step = %s s is beyond the RK4 stability limit "
-                 "%.3g s of the tangential motion (its fastest mode)", dbk_repr(max_step).s, limit);
+                 "%.3g s of the tangential motion (its fastest mode)", nat_repr(max_step).s, limit);
         return msg;
     }
     return NULL;
@@ -447,7 +435,7 @@ static void dbk_outputs(dbk_model *m, double F, double Omega, double *row) {
  * failed (switching did not settle, the state became non-finite) */
 static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *msg, size_t n) {
     if (!(0.0 < dt && dt < INFINITY)) {
-        snprintf(msg, n, "communication step must be a finite number > 0, got %s", dbk_repr(dt).s);
+        snprintf(msg, n, "communication step must be a finite number > 0, got %s", nat_repr(dt).s);
         return -2;
     }
     /* what a failed step must put back (the caches are functions of the arguments) */
@@ -465,7 +453,7 @@ static int dbk_advance(dbk_model *m, double dt, double F, double Omega, char *ms
     if (dbk_plan(m, dt) != 0) {
         snprintf(msg, n, "communication step %s s needs more than the %.0f substeps of max_step = %s s "
                  "one call may take (the bound on the work of one doStep): split it into shorter "
-                 "steps", dbk_repr(dt).s, DBK_MAX_SUBSTEPS, dbk_repr(m->max_step).s);
+                 "steps", nat_repr(dt).s, DBK_MAX_SUBSTEPS, nat_repr(m->max_step).s);
         return -2;
     }
     double X[8];

@@ -274,7 +274,7 @@ def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
     (ctypes): the same sources, with DBK_GEN empty so nothing is static."""
     with tempfile.TemporaryDirectory(prefix="dbk_model_") as tmp:
         tmp = Path(tmp)
-        for name in ("dbk_model.c", "dbk_stability.c"):
+        for name in ("dbk_model.c", "dbk_stability.c", "nat_fmi.h"):
             shutil.copy(Path(src) / "native" / name, tmp / name)
         (tmp / "dbk_model_gen.c").write_text(model_source(src))
         (tmp / "lib.c").write_text('#include "dbk_model.c"\n'
