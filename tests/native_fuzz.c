@@ -132,6 +132,21 @@ typedef fmi2Component inst_t;
 #define FUZZ_ME 0
 #endif
 
+#if FUZZ_ME
+/* states near the current ones x (read with status s; zeros where they could not be read),
+ * one in eight of them hostile, and the reproducer's line that sets them (setter, n) */
+static void near_states(double *x, int s, const char *setter, size_t n) {
+    if (s != 0) for (int i = 0; i < NAT_NX; i++) x[i] = 0.0;
+    say("{ double x[] = {");
+    for (int i = 0; i < NAT_NX; i++) {
+        if (pick(8) == 0) x[i] = hostile_double(x[i] == 0.0 ? 1e-3 : x[i]);
+        else x[i] *= 1.0 + 1e-6 * ((double)pick(200) - 100.0);
+        say("%a,", x[i]);
+    }
+    say("}; %s(c, x, %zu); }\n", setter, n);
+}
+#endif
+
 #if FUZZ_ME && defined(NAT_FMI3)
 /* an FMI 3.0 Model Exchange call (an ME instance's "step"), as me_call of FMI 2.0 below; also
  * NULL results of fmi3UpdateDiscreteStates, the sizes, and the event indicators' variables */
@@ -153,15 +168,7 @@ static void me_call(fmi3Instance c, double at, double h) {
     }
     case 3: say("fmi3SetTime(c, %a);\n", at + h); s = fmi3SetTime(c, at + h); break;
     case 4:  /* states near the current ones, some hostile */
-        s = fmi3GetContinuousStates(c, x, NAT_NX);
-        if (s != 0) for (int i = 0; i < NAT_NX; i++) x[i] = 0.0;
-        say("{ double x[] = {");
-        for (int i = 0; i < NAT_NX; i++) {
-            if (pick(8) == 0) x[i] = hostile_double(x[i] == 0.0 ? 1e-3 : x[i]);
-            else x[i] *= 1.0 + 1e-6 * ((double)pick(200) - 100.0);
-            say("%a,", x[i]);
-        }
-        say("}; fmi3SetContinuousStates(c, x, %zu); }\n", n);
+        near_states(x, fmi3GetContinuousStates(c, x, NAT_NX), "fmi3SetContinuousStates", n);
         s = fmi3SetContinuousStates(c, pick(20) ? x : NULL, n);
         break;
     case 5:
@@ -223,15 +230,7 @@ static void me_call(fmi2Component c, double at, double h) {
         break;
     case 3: say("fmi2SetTime(c, %a);\n", at + h); s = fmi2SetTime(c, at + h); break;
     case 4:  /* states near the current ones, some hostile */
-        s = fmi2GetContinuousStates(c, x, NAT_NX);
-        if (s != 0) for (int i = 0; i < NAT_NX; i++) x[i] = 0.0;
-        say("{ double x[] = {");
-        for (int i = 0; i < NAT_NX; i++) {
-            if (pick(8) == 0) x[i] = hostile_double(x[i] == 0.0 ? 1e-3 : x[i]);
-            else x[i] *= 1.0 + 1e-6 * ((double)pick(200) - 100.0);
-            say("%a,", x[i]);
-        }
-        say("}; fmi2SetContinuousStates(c, x, %zu); }\n", n);
+        near_states(x, fmi2GetContinuousStates(c, x, NAT_NX), "fmi2SetContinuousStates", n);
         s = fmi2SetContinuousStates(c, pick(20) ? x : NULL, n);
         break;
     case 5:
