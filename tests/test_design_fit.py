@@ -58,6 +58,25 @@ def test_weighted_r2_uses_the_weighted_mean(weighted_fit):
     assert fit.residuals == pytest.approx(res, abs=1e-12)
 
 
+@pytest.mark.parametrize("mu0", [0.35, 0.4123456789, 0.1, 0.6])
+def test_a_constant_mu_fit_of_constant_data_explains_all_of_it(mu0):
+    """Constant data, delta_mu fixed at 0: the fit is their mean and R² is 1, whatever the value
+    (it was 1, 0 or -3 by the rounding of the mean alone: 0.35 gave -3)."""
+    v = np.linspace(0.5, 40.0, 25)
+    w = np.r_[np.ones(12), 3.0 * np.ones(13)]
+    data = ff.FrictionData(v, np.full(v.size, mu0), w, "slip", DEFAULT.R_E, "")
+    fit = ff.fit_stribeck(data, {"delta_mu": 0.0, "omega_s": 1.0, "delta": 1.0})
+    assert fit.parameters["mu_c"] == pytest.approx(mu0, rel=1e-14)
+    assert fit.r2 == 1.0
+    # constant data the fit does not reproduce explain nothing; spread data keep the formula
+    assert ff.r_squared(data.mu, np.full(v.size, 0.01), w) == 0.0
+    spread = np.full(v.size, mu0) + 1e-6 * np.sin(v)
+    res = 0.5e-6 * np.sin(v)
+    mean = np.average(spread, weights=w)
+    assert ff.r_squared(spread, res, w) == pytest.approx(
+        1.0 - np.sum(w * res ** 2) / np.sum(w * (spread - mean) ** 2), rel=1e-9)
+
+
 def test_unweighted_fit_r2_and_rmse_are_the_textbook_ones():
     data = ff.sample_paper_curve(n=150, noise=0.005, seed=2, p=DEFAULT)
     fit = ff.fit_stribeck(data, {"delta": 1.0})

@@ -301,12 +301,27 @@ def fit_stribeck(data: FrictionData, fix: Mapping[str, float] | None = None) -> 
     se.update({nm: float(math.sqrt(max(cov[i, i], 0.0))) for i, nm in enumerate(free)})
     res = mu - stribeck(v, params)
     wsum = float(w.sum())
+    ss_res = float((w * res ** 2).sum())
+    return FrictionFit(params, se, free, {k_: float(v_) for k_, v_ in fix.items()}, cov, n,
+                       math.sqrt(ss_res / wsum), r_squared(mu, res, w), res, data, int(r.nfev))
+
+
+def r_squared(mu: np.ndarray, res: np.ndarray, w: np.ndarray) -> float:
+    """Weighted R² = 1 - sum w res² / sum w (mu - mean_w)² of a fit with residuals res.
+
+    Data without spread (every mu the same, to rounding) have no variance to explain: R² is
+    1 if the fit reproduces them to rounding, else 0. "To rounding" is a sum of squares at
+    most that of deviations of 64 ulp of the largest |mu|: the weighted mean of equal values is
+    itself off by an ulp or so, which made the same constant data give R² = 1, 0 or -3 by the
+    value of mu alone."""
+    wsum = float(w.sum())
     mean = float((w * mu).sum() / wsum)
     ss_tot = float((w * (mu - mean) ** 2).sum())
     ss_res = float((w * res ** 2).sum())
-    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else (1.0 if ss_res == 0 else 0.0)
-    return FrictionFit(params, se, free, {k_: float(v_) for k_, v_ in fix.items()}, cov, n,
-                       math.sqrt(ss_res / wsum), r2, res, data, int(r.nfev))
+    rounding = wsum * (64.0 * np.finfo(float).eps * float(np.abs(mu).max())) ** 2
+    if ss_tot > rounding:
+        return 1.0 - ss_res / ss_tot
+    return 1.0 if ss_res <= rounding else 0.0
 
 
 def parse_fix(items: Sequence[tuple]) -> dict:
