@@ -38,7 +38,10 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN and \
 #: modules whose FMU-free tests belong to the fast `core` tier (pytest -m core; mutmut runs
 #: it, see docs/mutation.md); new core test files mark themselves with pytestmark instead
 _CORE_MODULES = {"test_physics.py", "test_live_stability.py"}
-_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner", "baked_fmu", "native_fmu", "native_runner", "fmi3_fmu"}
+#: fixtures that build or run an FMU: their tests are marked "fmu" (the mutation suites run
+#: "-m 'not fmu'"); user_fmu is test_brake_object.py's, a file of the design suite
+_FMU_FIXTURES = {"fmu_path", "vehicle_fmu", "runner", "baked_fmu", "native_fmu", "native_runner", "fmi3_fmu",
+                 "user_fmu"}
 
 
 def pytest_collection_modifyitems(config, items):
