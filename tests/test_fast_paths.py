@@ -249,6 +249,34 @@ def test_generated_closures_of_every_mode_pattern(modes, delta):
     assert strict >= 10
 
 
+@pytest.mark.parametrize("F, rpm", [(1000.0, 150.0), (1500.0, 15.0), (800.0, -3.0)])
+def test_strides_are_strides_one_after_another_up_to_the_first_refused(F, rpm):
+    """step.strides(y, h, k, n) (advance's substeps without event in one call) makes exactly
+    the strides step.stride would make one after another, bit for bit, and stops before the
+    first stride refuses (an event); from rest into stick-slip, so that some calls stop early."""
+    integ = stepper.StickSlipIntegrator(DEFAULT, max_step=1e-4)
+    integ.set_initial([0.0] * 14)
+    Omega, h, early = rpm * RPM, 1e-4, 0
+    for _ in range(400):
+        integ.refresh_modes(F, Omega)
+        step = integ._rk4_fn(F, Omega)
+        y0, k0 = integ.y, step.report(integ.y)
+        done, y, k = step.strides(y0, h, k0, 10)
+        ref_y, ref_k, made = y0, k0, 0
+        while made < 10:
+            got = step.stride(ref_y, h, ref_k)
+            if got is None:
+                break
+            (ref_y, ref_k), made = got, made + 1
+        assert (done, y, k) == (made, ref_y, ref_k)
+        assert step.strides(y0, h, None, 10) == (done, y, k)  # k computed: the same
+        early += done < 10
+        integ.advance(10 * h, F, Omega)
+    assert step.strides(y0, h, k0, 0) == (0, y0, k0)
+    if F > 0 and abs(rpm) < 100:  # stick-slip from rest at low speed: some calls stop early
+        assert early > 0
+
+
 @pytest.mark.parametrize("modes", [(1, 1), (0, -1), (-1, 0)])
 def test_generated_rk4_is_fourth_order(modes):
     """Halving the step divides the error of one step by about 2^5 (local error of RK4)."""

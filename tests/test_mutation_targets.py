@@ -282,10 +282,11 @@ def counted_run(p, F, rpm, T=0.06, dt=1e-3):
             calls[0] += 1
             return step(y, h, k)
 
-        def stride(y, h, k):  # the step of a substep without event, in one call
-            calls[0] += 1
-            return step.stride(y, h, k)
-        counted.holds, counted.report, counted.stride = step.holds, step.report, stride
+        def strides(y, h, k, n):  # the substeps without event, in one call
+            done, y, k = step.strides(y, h, k, n)
+            calls[0] += done + (done < n)  # their RK4 steps, and the one that met an event
+            return done, y, k
+        counted.holds, counted.report, counted.strides = step.holds, step.report, strides
         return counted
 
     integ._make_rk4 = counting_make

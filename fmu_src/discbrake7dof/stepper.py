@@ -106,6 +106,12 @@ def _affine_map(A, b, name: str, then=None):
     return scope["affine"]
 
 
+_TRANSITIONS = {}
+"""(x-block matrix, step) -> its compiled transition (XBlock.stepper): a pure function of the two,
+shared by every integrator of this process (a sweep's runs of one brake: one matrix exponential
+instead of one per run)."""
+
+
 class XBlock:
     """Exact zero-order-hold discretization of the linear x-motion.
 
@@ -124,6 +130,7 @@ class XBlock:
         A[4][8] = -1.0 / p.m1  # the clamp force pushes the inner lining to -x
         A[5][8] = 1.0 / p.m2   # and the outer lining to +x
         self._A = A
+        self._key = tuple(tuple(row) for row in A)
         self._cache = {}
         self._acc = None
 
@@ -145,9 +152,15 @@ class XBlock:
         key = float(f"{h:.12g}")
         fn = self._cache.get(key)
         if fn is None:
-            E = _expm([[v * key for v in row] for row in self._A])
-            fn = _affine_map([row[:8] for row in E[:8]], [row[8] for row in E[:8]], "<xblock>",
-                             then=self._acceleration_rows())
+            shared = (self._key, key)  # the same x-block and step in another integrator
+            fn = _TRANSITIONS.get(shared)
+            if fn is None:
+                E = _expm([[v * key for v in row] for row in self._A])
+                fn = _affine_map([row[:8] for row in E[:8]], [row[8] for row in E[:8]],
+                                 "<xblock>", then=self._acceleration_rows())
+                if len(_TRANSITIONS) > 64:
+                    _TRANSITIONS.clear()
+                _TRANSITIONS[shared] = fn
             if len(self._cache) > 16:
                 self._cache.clear()
             self._cache[key] = fn
@@ -156,8 +169,12 @@ class XBlock:
 
 # --------------------------------------------------------------------------- generated RK4 steps
 
+CLOSURES = ("step", "holds", "report", "stride", "strides", "fuse")
+"""What a factory of _rk4_source returns, in this order; the step function carries the others
+as attributes (step.holds, ...)."""
+
 _RK4_FACTORIES = {}
-"""(mode1, mode2, delta == 1) -> compiled factory of the (step, holds, report, stride) closures."""
+"""(mode1, mode2, delta == 1) -> compiled factory of the CLOSURES."""
 
 
 def _lining_force(i: int, exponential: bool, U: str) -> str:
@@ -177,6 +194,8 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
       forces of stuck linings;
     * ``stride(y, h, k)``: the common case in one call: step, and if both modes hold
       strictly at the end, (end state, report there), else None.
+    * ``strides(y, h, k, n)``: up to n strides one after another in one call, stopping
+      before the first that stride would refuse: (strides made, state, report there).
 
     Eq. 1's tangential rows are written out for each of the four stages (no function call
     per stage; a stuck lining has no acceleration). The first stage can be passed in (``k``,
@@ -270,6 +289,26 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         + report
         + "        return (y1, y2, yc, u1, u2, uc), (a1, a2, ac, Ff1, Ff2)\n"
         "\n"
+        "    def strides(y, h, k, n):\n"
+        "        # up to n strides from y (k: the report of y, or None), one after another as\n"
+        "        # stride would make them; stops before the first that stride would refuse (an\n"
+        "        # event, a mode only just holding, F <= 0): (strides made, state, its report)\n"
+        "        if F <= 0.0:\n"
+        "            return 0, y, k\n"
+        "        y1, y2, yc, u1, u2, uc = y\n"
+        "        if k is None:\n"
+        + stage("a", ("y1", "y2", "yc"), ("u1", "u2", "uc"), pad="            ", force=True)
+        + "        else:\n"
+        "            a1, a2, ac, Ff1, Ff2 = k\n"
+        "        done = 0\n"
+        "        while done < n:\n"
+        + textwrap.indent(rk4 + f"        z = {new_state}\n"
+                          "        y1, y2, yc, u1, u2, uc = z\n" + guards
+                          + f"        if not ({strict}):\n"
+                          "            return done, y, (a1, a2, ac, Ff1, Ff2)\n" + report
+                          + "        y = z\n        done += 1\n", "    ")
+        + "        return done, y, (a1, a2, ac, Ff1, Ff2)\n"
+        "\n"
         "    def fuse(h, xstep):\n"
         "        def fused(y, x, k):  # k: the report of y\n"
         + textwrap.indent("        y1, y2, yc, u1, u2, uc = y\n        a1, a2, ac, _, _ = k\n"
@@ -286,7 +325,7 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         "            return (y1, y2, yc, u1, u2, uc), X, XA, (a1, a2, ac, Ff1, Ff2), row\n"
         "        return fused\n"
         "\n"
-        "    return step, holds, report, stride, fuse\n")
+        f"    return {', '.join(CLOSURES)}\n")
 
 
 def _with_speed(y: tuple, i: int, V: float) -> tuple:
@@ -431,18 +470,21 @@ class StickSlipIntegrator:
             self.refresh_modes(F, Omega)
         step = self._rk4_fn(F, Omega)
         settled = False
-        for _ in range(n):
+        left = n
+        while left:
             y, known = self.y, self._report  # known: (state, step function, report there)
-            got = step.stride(y, h, known[2] if known is not None and known[0] is y
-                              and known[1] is step else None)
-            if got is None:  # an event within the substep, a mode only just holding, or F <= 0
+            # the substeps without event in one call (step.stride's, one after another)
+            done, y, k = step.strides(y, h, known[2] if known is not None and known[0] is y
+                                      and known[1] is step else None, left)
+            if done:
+                self.y, self._report = y, (y, step, k)
+                self.n_substeps += done
+                settled = True
+                left -= done
+            if left:  # an event within the next substep, a mode only just holding, or F <= 0
                 settled = self._substep(h, F, Omega)
                 step = self._rk4_fn(F, Omega)
-            else:
-                self.y = got[0]
-                self._report = (got[0], step, got[1])
-                self.n_substeps += 1
-                settled = True
+                left -= 1
         # a step that ended with every mode strictly holding leaves nothing for
         # refresh_modes to change while the inputs stay the same
         self._settled = (F, Omega, self.y) if settled else None
@@ -516,14 +558,16 @@ class StickSlipIntegrator:
             factory = _RK4_FACTORIES[pattern] = scope["factory"]
         invR, iws = 1.0 / p.R_E, 1.0 / p.omega_s
         fs1, fs2 = s1 * F, s2 * F
-        step, holds, report, stride, fuse = factory(
+        closures = factory(
             F, Omega,
             fs1 * p.mu_c, fs1 * p.delta_mu, s1 * invR * iws, -s1 * Omega * iws,
             fs2 * p.mu_c, fs2 * p.delta_mu, s2 * invR * iws, -s2 * Omega * iws,
             fs1, fs2, s1 * iws, s2 * iws, p.mu_c, p.delta_mu, p.delta,
             invR, p.k2, p.c2, p.k6, p.c6, 1.0 / p.m1, 1.0 / p.m2, 1.0 / p.mc,
             F * self.mu_s, math.exp)
-        step.holds, step.report, step.stride, step.fuse = holds, report, stride, fuse
+        step = closures[0]
+        for name, fn in zip(CLOSURES[1:], closures[1:]):
+            setattr(step, name, fn)
         return step
 
     def _guards(self, y, F: float, Omega: float):

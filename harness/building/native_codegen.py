@@ -409,7 +409,7 @@ def _rk4_c(stepper, S, physics) -> str:
 
                 def factory(*args):
                     got.extend(args[:-1])
-                    return tuple(types.SimpleNamespace() for _ in range(5))
+                    return tuple(types.SimpleNamespace() for _ in stepper.CLOSURES)
                 g = dict(S.globals)
                 g["_RK4_FACTORIES"] = {(s1, s2, exponential): factory}
                 fake = types.SimpleNamespace(p=sym_parameters(physics, tr), modes=[s1, s2],
@@ -435,11 +435,11 @@ def _rk4_c(stepper, S, physics) -> str:
                 return scope["factory"](*sym_args(tr, [f"c[{i}]" for i in range(n_coef)]), SymMath.exp)
 
             def run_step(tr):
-                step = closures(tr)[0]
+                step = closures(tr)[stepper.CLOSURES.index("step")]
                 return step(tuple(sym_args(tr, [f"y[{i}]" for i in range(6)])), Sym("h", tr))
 
             def run_report(tr):
-                report = closures(tr)[2]
+                report = closures(tr)[stepper.CLOSURES.index("report")]
                 return report(tuple(sym_args(tr, [f"y[{i}]" for i in range(6)])))
             chunks.append(c_function(f"gen_rk4_{tag}", "const double *c, const double *y, double h",
                                      run_step, 6, f"RK4 step of stepper._rk4_source({s1}, {s2}, "
