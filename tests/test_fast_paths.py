@@ -12,7 +12,7 @@ inside its modes. Each of these is checked here against the plain path it replac
 * after a step that ended settled, refresh_modes with the same inputs changes nothing;
 * for every mode pattern (either sliding direction or stuck, each lining) and both friction
   laws (delta = 1 and delta != 1): the step reusing its first stage equals the step
-  computing it, stride and fused equal step + holds + report (+ the x-block and the row),
+  computing it, strides and fused equal step + holds + report (+ the x-block and the row),
   the report is eq. 1 (stuck: the stick force, no acceleration), and the generated RK4
   step is fourth order.
 """
@@ -232,10 +232,10 @@ def test_generated_closures_of_every_mode_pattern(modes, delta):
         new = step(y, h)
         assert step(y, h, report) == new  # the reused first stage is the computed one
         assert np.allclose(new, rk4_reference(y, modes, F, Omega, p, h, 1), rtol=1e-12, atol=1e-15)
-        got, fused = step.stride(y, h, report), step.fuse(h, x_step)(y, x, report)
+        got, fused = step.strides(y, h, report, 1), step.fuse(h, x_step)(y, x, report)
         if step.holds(new) == 2:
             strict += 1
-            assert got == (new, step.report(new))
+            assert got == (1, new, step.report(new))
             X, XA = x_step(x, F)
             ref = integ
             ref.set_initial([*new[:3], *X[:4], *new[3:], *X[4:]])
@@ -245,15 +245,16 @@ def test_generated_closures_of_every_mode_pattern(modes, delta):
             assert fused == (new, X, XA, step.report(new), ref.outputs(F, Omega))
             assert fused[4][3:7] == list(integ.xblock.accelerations()(X, F))
         else:
-            assert got is None and fused is None
+            assert got == (0, y, report) and fused is None
     assert strict >= 10
 
 
 @pytest.mark.parametrize("F, rpm", [(1000.0, 150.0), (1500.0, 15.0), (800.0, -3.0)])
-def test_strides_are_strides_one_after_another_up_to_the_first_refused(F, rpm):
+def test_strides_are_steps_one_after_another_up_to_the_first_event(F, rpm):
     """step.strides(y, h, k, n) (advance's substeps without event in one call) makes exactly
-    the strides step.stride would make one after another, bit for bit, and stops before the
-    first stride refuses (an event); from rest into stick-slip, so that some calls stop early."""
+    the steps step() makes one after another while holds() is 2 at their ends, bit for bit,
+    and stops before the first that ends otherwise (an event); from rest into stick-slip, so
+    that some calls stop early."""
     integ = stepper.StickSlipIntegrator(DEFAULT, max_step=1e-4)
     integ.set_initial([0.0] * 14)
     Omega, h, early = rpm * RPM, 1e-4, 0
@@ -262,13 +263,13 @@ def test_strides_are_strides_one_after_another_up_to_the_first_refused(F, rpm):
         step = integ._rk4_fn(F, Omega)
         y0, k0 = integ.y, step.report(integ.y)
         done, y, k = step.strides(y0, h, k0, 10)
-        ref_y, ref_k, made = y0, k0, 0
+        ref_y, made = y0, 0
         while made < 10:
-            got = step.stride(ref_y, h, ref_k)
-            if got is None:
+            new = step(ref_y, h)
+            if step.holds(new) != 2:
                 break
-            (ref_y, ref_k), made = got, made + 1
-        assert (done, y, k) == (made, ref_y, ref_k)
+            ref_y, made = new, made + 1
+        assert (done, y, k) == (made, ref_y, step.report(ref_y))
         assert step.strides(y0, h, None, 10) == (done, y, k)  # k computed: the same
         early += done < 10
         integ.advance(10 * h, F, Omega)

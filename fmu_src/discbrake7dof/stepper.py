@@ -169,7 +169,7 @@ class XBlock:
 
 # --------------------------------------------------------------------------- generated RK4 steps
 
-CLOSURES = ("step", "holds", "report", "stride", "strides", "fuse")
+CLOSURES = ("step", "holds", "report", "strides", "fuse")
 """What a factory of _rk4_source returns, in this order; the step function carries the others
 as attributes (step.holds, ...)."""
 
@@ -192,10 +192,12 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
     * ``holds(y)``: 2 if both modes hold strictly at y, True if they hold, False if not;
     * ``report(y)``: (y1'', y2'', yc'', Ff1, Ff2) at y, the friction forces being the stick
       forces of stuck linings;
-    * ``stride(y, h, k)``: the common case in one call: step, and if both modes hold
-      strictly at the end, (end state, report there), else None.
-    * ``strides(y, h, k, n)``: up to n strides one after another in one call, stopping
-      before the first that stride would refuse: (strides made, state, report there).
+    * ``strides(y, h, k, n)``: the common case, a communication step's substeps without
+      event, in one call: up to n steps, each from the last one's end, while both modes
+      hold strictly at its end (and F > 0); (steps made, end state, report there), the
+      state before the first step that would end otherwise;
+    * ``fuse(h, xstep)``: one substep, the x-block's transition and the output row in one
+      call (advance_outputs' repeated steps).
 
     Eq. 1's tangential rows are written out for each of the four stages (no function call
     per stage; a stuck lining has no acceleration). The first stage can be passed in (``k``,
@@ -278,21 +280,10 @@ def _rk4_source(s1: int, s2: int, exponential: bool) -> str:
         + report
         + "        return a1, a2, ac, Ff1, Ff2\n"
         "\n"
-        "    def stride(y, h, k):\n"
-        "        if F <= 0.0:\n"
-        "            return None\n"
-        + first + rk4
-        + f"        y1, y2, yc, u1, u2, uc = {new_state}\n"
-        + guards
-        + f"        if not ({strict}):\n"
-        "            return None\n"
-        + report
-        + "        return (y1, y2, yc, u1, u2, uc), (a1, a2, ac, Ff1, Ff2)\n"
-        "\n"
         "    def strides(y, h, k, n):\n"
-        "        # up to n strides from y (k: the report of y, or None), one after another as\n"
-        "        # stride would make them; stops before the first that stride would refuse (an\n"
-        "        # event, a mode only just holding, F <= 0): (strides made, state, its report)\n"
+        "        # up to n steps from y (k: the report of y, or None) while both modes hold\n"
+        "        # strictly at each step's end; stops before the first that ends otherwise (an\n"
+        "        # event, a mode only just holding) or at once if F <= 0: (steps, state, report)\n"
         "        if F <= 0.0:\n"
         "            return 0, y, k\n"
         "        y1, y2, yc, u1, u2, uc = y\n"
@@ -473,7 +464,7 @@ class StickSlipIntegrator:
         left = n
         while left:
             y, known = self.y, self._report  # known: (state, step function, report there)
-            # the substeps without event in one call (step.stride's, one after another)
+            # the substeps without event in one call
             done, y, k = step.strides(y, h, known[2] if known is not None and known[0] is y
                                       and known[1] is step else None, left)
             if done:
