@@ -321,14 +321,15 @@ set the error. docs/hosting.md."""
 
 
 @functools.lru_cache(maxsize=16)
-def _communication_points(stop_time: float, output_interval: float, variable_step: bool):
-    """(times, steps) of fmpy's simulateCS from 0 s without input events: the communication
-    points 0, dt, 2 dt, ... (k * dt, as fmpy computes them; the last one clipped to stop_time
-    if the FMU can take a shorter step, else left out) and per row i > 0 the arguments
-    (t_{i-1}, t_i - t_{i-1}, fmi2True) of its fmi2DoStep."""
-    times, t, k = [0.0], 0.0, 0
+def _communication_points(start_time: float, stop_time: float, output_interval: float,
+                          variable_step: bool):
+    """(times, steps) of fmpy's simulateCS without input events: the communication points
+    start, start + dt, start + 2 dt, ... (start + k * dt, as fmpy computes them; the last one
+    clipped to stop_time if the FMU can take a shorter step, else left out) and per row i > 0
+    the arguments (t_{i-1}, t_i - t_{i-1}, fmi2True) of its fmi2DoStep."""
+    times, t, k = [start_time], start_time, 0
     while not (t > stop_time or math.isclose(t, stop_time)):
-        nxt = (k + 1) * output_interval
+        nxt = start_time + (k + 1) * output_interval
         if nxt > stop_time and not math.isclose(nxt, stop_time):
             if not variable_step:
                 break
@@ -483,7 +484,7 @@ class FMURunner(FMUInstance):
             kinds.setdefault(v.type, []).append(n)
         check_size(stop_time, output_interval, len(outputs), DEFAULT_MAX_ROWS)
 
-        times, steps = _communication_points(float(stop_time), float(output_interval),
+        times, steps = _communication_points(0.0, float(stop_time), float(output_interval),
                                              bool(md.coSimulation.canHandleVariableCommunicationStepSize))
         n_rows = len(times)
         first = {n: bisect.bisect_left(times, times[-1] - s) for n, s in last.items()}
@@ -643,8 +644,6 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
     variable steps (else the run ends before it), inputs applied before every step, a Discard
     with the FMU terminated ends the run at its last successful time, any other status above
     Warning raises fmpy's FMICallException; terminate() at the end."""
-    from math import isclose
-
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard, fmi2LastSuccessfulTime, fmi2Terminated, fmi2True
     from fmpy.simulation import (Recorder, apply_start_values, settable_in_initialization_mode,
@@ -654,23 +653,10 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
     k = int(keep_every)
     time = float(start_time)
     stop_time = float(stop_time)
-    can_vary = md.coSimulation.canHandleVariableCommunicationStepSize
     # the communication points, as simulateCS computes them (no input events: see
-    # _fast_inputs_ok): start_time + (n + 1) * output_interval, the last one clipped
-    points = [time]
-    n_steps = 0
-    t = time
-    while not (t > stop_time or isclose(t, stop_time)):
-        nxt = start_time + (n_steps + 1) * output_interval
-        if nxt > stop_time and not isclose(nxt, stop_time):
-            if can_vary:
-                nxt = stop_time
-            else:
-                break
-        t = nxt
-        points.append(t)
-        if isclose(t, start_time + (n_steps + 1) * output_interval):
-            n_steps += 1
+    # _fast_inputs_ok)
+    points, _ = _communication_points(time, stop_time, float(output_interval),
+                                      bool(md.coSimulation.canHandleVariableCommunicationStepSize))
     n = len(points) - 1                             # doStep calls
 
     inputs = None
