@@ -8,9 +8,7 @@ called with its defaults, so the report shows exactly what a user would get.
 """
 from __future__ import annotations
 
-import contextlib
 import json
-import io
 import math
 import os
 import sys
@@ -21,34 +19,6 @@ from harness.building.pythonfmu import build_fmu
 from harness import options
 from harness.presentation.staging import final_path
 from harness.paths import ARTIFACTS, ensure_dir
-
-
-class _Tee(io.TextIOBase):
-    """Write to the terminal and keep a copy for the report."""
-
-    def __init__(self, stream):
-        self.stream, self.copy = stream, io.StringIO()
-
-    def write(self, s):
-        self.stream.write(s)
-        self.copy.write(s)
-        return len(s)
-
-    def flush(self):
-        self.stream.flush()
-
-
-def _step(title: str, argv: list, log: list) -> int:
-    """Run one step in this process (its output shown as it comes and kept for the report)."""
-    from harness.cli import main
-
-    print(f"\n== {title}: discbrake {' '.join(argv)}", flush=True)
-    tee = _Tee(sys.stdout)
-    t0 = time.perf_counter()
-    with contextlib.redirect_stdout(tee):
-        code = main(argv)
-    log.append((title, argv, code, time.perf_counter() - t0, tee.copy.getvalue()))
-    return code
 
 
 class _Steps:
@@ -527,8 +497,9 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         print(f"== build: {build_fmu(fmu)}")
     log: list = []
     twin, twin_note = None, None
-    shown = lambda text: text.replace(str(out), str(final_path(out)))  # noqa: E731
-    with _Steps(log, jobs=_jobs(), progress=progress, shown=shown) as steps:
+    # paths as they are once this run's folder is in place (not its staging folder)
+    in_place = lambda text: text.replace(str(out), str(final_path(out)))  # noqa: E731
+    with _Steps(log, jobs=_jobs(), progress=progress, shown=in_place) as steps:
         # the stability step has two workers of its own: it runs alone; the twin is built
         # (a C compile) meanwhile
         steps.start("Stability map and time-domain confirmation",
@@ -595,8 +566,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         lines += [f"![{Path(f).stem}]({f})" for f in _figures(folder, report_dir)] + [""]
     path = report_dir / "README.md"
     tmp = path.with_name(path.name + ".part")
-    # paths as they are once this run's folder is in place (not its staging folder)
-    tmp.write_text("\n".join(lines).replace(str(out), str(final_path(out))))
+    tmp.write_text(in_place("\n".join(lines)))
     tmp.replace(path)
     print(f"\nwrote {final_path(path)}")
     return max([code for _, _, code, _, _ in log] + [0])
