@@ -142,3 +142,47 @@ def test_a_renderer_ended_as_it_starts_never_runs_the_verbs_handler(tmp_path):
     lines = proc.stdout.split("\n")
     assert len([ln for ln in lines if ln.startswith("done")]) == 1, proc.stdout
     assert int(lines[0].split()[2]) > 20   # close() does not wait seconds for a new renderer
+
+
+STABILITY = ("harness.presentation.stability_plots",)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks, reads /proc")
+def test_a_renderer_started_ahead_is_taken_over_for_the_same_modules_only(tmp_path):
+    render.start_ahead(STABILITY)
+    ahead = render._ahead[0].pid
+    with render.Renderer(preload=STABILITY) as r:   # the verb's: the same process, no new fork
+        assert r.pid == ahead and render._ahead is None
+        r.draw(_writes, tmp_path / "a.png")
+        r.wait()
+    assert (tmp_path / "a.png").read_bytes() == b"png" and not _alive(ahead)
+    render.start_ahead(STABILITY)
+    other = render._ahead[0].pid
+    with render.Renderer(preload=("harness.analysis.history",)) as r:   # other figures: its own
+        assert r.pid != other and not _alive(other)
+        r.draw(_writes, tmp_path / "b.png")
+        r.wait()
+    assert (tmp_path / "b.png").read_bytes() == b"png"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks, reads /proc")
+@pytest.mark.parametrize("argv,code,ahead", [
+    (["sensitivity", "--forces", "abc"], 2, True),    # a usage error: the renderer ends
+    (["sensitivity", "--help"], 0, False),            # help: none is started
+    (["validate", "--fmu", "/nonexistent.fmu"], 2, False)])   # a verb that draws nothing
+def test_the_command_line_starts_a_renderer_ahead_only_for_a_verb_that_draws(
+        monkeypatch, capsys, argv, code, ahead):
+    from harness import cli
+
+    started = []
+    real = render.start_ahead
+
+    def spy(modules):
+        real(modules)
+        started.append(render._ahead[0].pid)
+
+    monkeypatch.setattr(render, "start_ahead", spy)
+    monkeypatch.setenv("DISCBRAKE_SERIAL_FIGURES", "0")
+    assert cli.main(argv) == code
+    assert bool(started) == ahead
+    assert render._ahead is None and not any(_alive(pid) for pid in started)
