@@ -163,6 +163,20 @@ def _best(fn, repeat):
     return min(fn() for _ in range(repeat))
 
 
+def _bytecode_state() -> str:
+    """How many of the tool's modules have current bytecode (the README's install compiles
+    them; without it, where PYTHONDONTWRITEBYTECODE is set, every process compiles them)."""
+    import importlib.util
+
+    sources = [p for d in ("harness", "fmu_src") for p in (ROOT / d).rglob("*.py")]
+    current = 0
+    for src in sources:
+        pyc = Path(importlib.util.cache_from_source(str(src)))
+        current += pyc.exists() and pyc.stat().st_mtime >= src.stat().st_mtime
+    return (f"the tool's bytecode: {current} of {len(sources)} modules compiled "
+            f"(PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -178,6 +192,7 @@ def main(argv=None) -> int:
     if args.keep and Path(args.keep).exists():
         ap.error(f"--keep {args.keep}: exists (a new folder is made, none is overwritten)")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(_bytecode_state())
     only = set(args.only.split(","))
     rows = []
     import contextlib

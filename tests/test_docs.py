@@ -134,7 +134,8 @@ def test_readme_is_a_front_page():
     ci = (ROOT / ".ci" / "run").read_text()
     assert 'python3 -m venv .venv && .venv/bin/pip install -e ".[test]"' in text
     assert '-e ".[test]"' in ci
-    for command in (".venv/bin/discbrake report", ".venv/bin/python -m pytest -q"):
+    for command in (".venv/bin/python -m compileall -q harness fmu_src",
+                    ".venv/bin/discbrake report", ".venv/bin/python -m pytest -q"):
         assert command in text and command in ci, command
     # one line per verb, and every verb of harness/commands/ has one
     listed = set(re.findall(r"^\| `([\w-]+)` \|", text, flags=re.M))
