@@ -162,39 +162,8 @@ def main(argv=None) -> int:
     unwinds the verb like Ctrl-C does: every ``with`` block closes its pool, cluster
     and temporary folder on the way out, and no result file is left half-written.
     """
-    argv = sys.argv[1:] if argv is None else list(argv)
-    _start_renderer_ahead(argv)
-    try:
-        return _main(argv)
-    finally:   # a renderer started ahead that the verb did not take (a usage error, ...)
-        render = sys.modules.get("harness.presentation.render")
-        if render is not None:
-            render.discard_ahead()
-
-
-def _start_renderer_ahead(argv: list[str]) -> None:
-    """A verb that draws (its module's FIGURE_MODULES): its renderer forked now, before the
-    other verbs' modules are imported for the parser, the arguments parsed and the brake
-    resolved, so that matplotlib's import runs beside them (render.start_ahead). Not for
-    --help, nor for a name that is not a verb (argparse says so)."""
-    if not argv or argv[0].startswith("-") or "-h" in argv or "--help" in argv:
-        return
-    name = argv[0].replace("-", "_")
-    if not name.isidentifier():
-        return
-    try:
-        module = importlib.import_module(f"{commands.__name__}.{name}")
-    except ImportError:
-        return
-    modules = getattr(module, "FIGURE_MODULES", None)
-    if modules:
-        from harness.presentation import render
-
-        render.start_ahead(modules)
-
-
-def _main(argv: list[str]) -> int:
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
     except SystemExit as exc:  # argparse's usage errors (2) and --help/--version (0)

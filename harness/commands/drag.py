@@ -13,10 +13,6 @@ from harness.presentation.staging import final_path
 from harness.analysis import braking_defaults as braking
 
 
-#: the modules this verb draws its figures with (the renderer imports them: render.py)
-FIGURE_MODULES = ("harness.presentation.stop_and_drag",)
-
-
 def register(sub):
     p = sub.add_parser("drag", help="constant-speed drags: envelope growth vs eigenvalues, "
                                     "onset speed vs critical speed",
@@ -42,7 +38,7 @@ def _main(args) -> int:
     from harness.presentation.render import Renderer
 
     # the renderer first: its matplotlib import runs while this process runs the FMU
-    with Renderer(preload=FIGURE_MODULES) as renderer:
+    with Renderer(preload=("harness.presentation.stop_and_drag",)) as renderer:
         return _run(args, renderer)
 
 

@@ -20,10 +20,6 @@ from harness.presentation.staging import final_path
 from harness.errors import UsageError
 
 
-#: the modules this verb draws its figures with (the renderer imports them: render.py)
-FIGURE_MODULES = ("harness.analysis.history",)
-
-
 def register(sub):
     p = sub.add_parser("history", help="time histories, phase plots and spectra through the FMU "
                                        "(default: the paper's three cases)",
@@ -45,7 +41,7 @@ def _main(args) -> int:
     from harness.presentation.render import Renderer
 
     # the renderer first: its matplotlib import runs while this process runs the FMU
-    with Renderer(preload=FIGURE_MODULES) as renderer:
+    with Renderer(preload=("harness.analysis.history",)) as renderer:
         return _history(args, renderer)
 
 

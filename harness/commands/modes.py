@@ -27,10 +27,6 @@ FILES = ("modes.json", "modes.csv", "stability_diagram.png", "mode_shape.png",
 TRACK_MIN_POINTS = 3
 
 
-#: the modules this verb draws its figures with (the renderer imports them: render.py)
-FIGURE_MODULES = ("harness.presentation.modes_plots",)
-
-
 def register(sub):
     p = sub.add_parser("modes", help="complex eigenvalue analysis: all 14 eigenvalues, mode "
                                      "shapes, stability diagram, animation of the least stable mode",
@@ -51,7 +47,7 @@ def _main(args) -> int:
     from harness.presentation.render import Renderer
 
     # the renderer imports matplotlib while the modes are computed (render.py)
-    with Renderer(preload=FIGURE_MODULES) as renderer:
+    with Renderer(preload=("harness.presentation.modes_plots",)) as renderer:
         return _modes(args, renderer.draw, renderer.wait)
 
 

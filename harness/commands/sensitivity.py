@@ -18,10 +18,6 @@ from harness.presentation.staging import final_path
 from harness.commands.modes import DEFAULT_CASE
 
 
-#: the modules this verb draws its figures with (the renderer imports them: render.py)
-FIGURE_MODULES = ("harness.presentation.sensitivity_plots",)
-
-
 def register(sub):
     p = sub.add_parser("sensitivity", help="analytic sensitivities of the growth rate, critical "
                                            "force and critical speed to every parameter; tornado",
@@ -40,7 +36,7 @@ def _main(args) -> int:
     from harness.presentation.render import Renderer
 
     # the renderer imports matplotlib while the sensitivities are computed (render.py)
-    with Renderer(preload=FIGURE_MODULES) as renderer:
+    with Renderer(preload=("harness.presentation.sensitivity_plots",)) as renderer:
         return _sensitivity(args, renderer.draw, renderer.wait)
 
 

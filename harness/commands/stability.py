@@ -17,10 +17,6 @@ from harness.presentation.staging import final_path
 from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS
 
 
-#: the modules this verb draws its figures with (the renderer imports them: render.py)
-FIGURE_MODULES = ("harness.presentation.stability_plots",)
-
-
 def register(sub):
     p = sub.add_parser("stability", help="eigenvalue stability maps, Table 3 comparison, boundary "
                                          "curve and (optionally) FMU time-domain confirmation",
@@ -55,7 +51,7 @@ def _main(args) -> int:
 
     # the renderer first, before the time domain's workers and threads: it imports matplotlib
     # while the grid is computed and draws each figure while the verb goes on (render.py)
-    with Renderer(preload=FIGURE_MODULES) as renderer:
+    with Renderer(preload=("harness.presentation.stability_plots",)) as renderer:
         rc, files = _stability(args, renderer.draw)
         renderer.wait()
     for f in files:   # every figure is drawn now

@@ -14,10 +14,6 @@ from harness.analysis import braking_defaults as braking
 from harness.errors import UsageError
 
 
-#: the modules this verb draws its figures with (the renderer imports them: render.py)
-FIGURE_MODULES = ("harness.presentation.stop_and_drag",)
-
-
 def register(sub):
     p = sub.add_parser("stop", help="deceleration stop: onset speed of growth vs eigenvalue "
                                     "critical speed, time history and spectrogram",
@@ -40,7 +36,7 @@ def _main(args) -> int:
     from harness.presentation.render import Renderer
 
     # the renderer first: its matplotlib import runs while this process runs the FMU
-    with Renderer(preload=FIGURE_MODULES) as renderer:
+    with Renderer(preload=("harness.presentation.stop_and_drag",)) as renderer:
         return _run(args, renderer)
 
 

@@ -2,11 +2,8 @@
 
 Every verb that draws (history, drag, stop, stability, modes, sensitivity) opens one
 ``Renderer()`` when it starts, before its own threads and workers: it forks one child at
-once, which imports matplotlib (half a second) and the figures' modules while the parent
-computes or runs the FMU. On the command line the child is forked earlier still: as soon
-as the verb is known (its module's ``FIGURE_MODULES``), before the parser is built, the
-arguments are parsed and the brake is resolved (``start_ahead``); the verb's ``Renderer()``
-takes that one over. ``draw(fn, *args)`` hands it a figure, ``fn(*args)`` (a
+once, which imports matplotlib (about a second) and the figures' modules while the parent
+computes or runs the FMU. ``draw(fn, *args)`` hands it a figure, ``fn(*args)`` (a
 module-level function writing one PNG or GIF whose path is among its arguments, with
 picklable arguments), and returns that path at once; ``submit(fn, *args, label=...)`` is the
 same without a path. The child forks a process of its own for each figure (matplotlib already
@@ -231,90 +228,65 @@ def _serve(conn, preload=()) -> None:
         os._exit(0)
 
 
-class _Jobs:
-    """The thread that hands the figure jobs to the renderer over conn, in order: the
-    renderer reads them only once its imports are done, and the caller must not wait."""
-
-    def __init__(self, conn):
-        import queue
-        import threading
-
-        self.conn = conn
-        self.queue = queue.Queue()
-        self.error = None   # why a job could not be sent (the renderer is gone)
-        self.thread = threading.Thread(target=self._run, name="figure-jobs", daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        while True:
-            msg = self.queue.get()
-            if msg is None:
-                return
-            try:
-                self.conn.send_bytes(msg)
-            except (BrokenPipeError, OSError) as exc:
-                self.error = exc
-                return
-
-
 class Renderer:
     """See the module docstring. Use as a context manager: leaving it ends the renderer."""
 
     def __init__(self, preload=(), forked: bool | None = None):
         """preload: modules the figures are drawn by (imported in the renderer once, while
-        the caller runs the FMU, not in each figure process). A renderer the command line
-        started ahead for the same modules (start_ahead) is taken over, not forked again."""
+        the caller runs the FMU, not in each figure process)."""
         self.pid = None
         self.conn = None
-        self._jobs = None
-        self.preload = tuple(preload)
         self.forked = forking_available() if forked is None else forked
-        if not self.forked:
-            return
-        ahead = _take_ahead(self.preload)
-        if ahead is not None:
-            self._take_over(ahead)
-        else:
-            self._start()
+        if self.forked:
+            import multiprocessing.connection as mpc
 
-    def _take_over(self, other: "Renderer") -> None:
-        """This renderer is other's process, pipe and job thread; other is left closed."""
-        self.pid, self.conn, self._jobs = other.pid, other.conn, other._jobs
-        other.pid = other.conn = other._jobs = None
-
-    def _start(self) -> None:
-        """Fork the renderer process and start the thread that hands it the jobs."""
-        import multiprocessing.connection as mpc
-
-        parent, child = mpc.Pipe(duplex=True)
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except (OSError, ValueError):
-                pass
-        mask = _hold_signals()
-        try:
-            pid = os.fork()
-            if pid == 0:  # the renderer; leaves with os._exit (no atexit, no finalizers)
+            parent, child = mpc.Pipe(duplex=True)
+            for stream in (sys.stdout, sys.stderr):
                 try:
-                    _child_signals(mask)
-                    parent.close()
-                    _serve(child, self.preload)
-                finally:
-                    os._exit(0)
-            child.close()
-            self.pid, self.conn = pid, parent
-            # jobs go out through a thread: the renderer reads them only once its
-            # matplotlib import is done, and the caller must not wait for that (it runs
-            # the FMU meanwhile); started with the signals held, so that close() finds
-            # everything it ends
-            self._jobs = _Jobs(parent)
-        finally:
-            try:   # a signal held meanwhile is handled here (pthread_sigmask runs the
-                _release_signals(mask)   # handlers before it returns): end the renderer
-            except BaseException:
-                self.close()
-                raise
+                    stream.flush()
+                except (OSError, ValueError):
+                    pass
+            mask = _hold_signals()
+            try:
+                pid = os.fork()
+                if pid == 0:  # the renderer; leaves with os._exit (no atexit, no finalizers)
+                    try:
+                        _child_signals(mask)
+                        parent.close()
+                        _serve(child, tuple(preload))
+                    finally:
+                        os._exit(0)
+                child.close()
+                self.pid, self.conn = pid, parent
+                # jobs go out through a thread: the renderer reads them only once its
+                # matplotlib import is done, and the caller must not wait for that (it runs
+                # the FMU meanwhile); started with the signals held, so that close() finds
+                # everything it ends
+                import queue
+                import threading
+
+                self._queue = queue.Queue()
+                self._send_error = None
+                self._sender = threading.Thread(target=self._send_jobs, name="figure-jobs",
+                                                daemon=True)
+                self._sender.start()
+            finally:
+                try:   # a signal held meanwhile is handled here (pthread_sigmask runs the
+                    _release_signals(mask)   # handlers before it returns): end the renderer
+                except BaseException:
+                    self.close()
+                    raise
+
+    def _send_jobs(self) -> None:
+        while True:
+            msg = self._queue.get()
+            if msg is None:
+                return
+            try:
+                self.conn.send_bytes(msg)
+            except (BrokenPipeError, OSError, AttributeError) as exc:
+                self._send_error = exc
+                return
 
     def submit(self, fn, *args, label: str = "", **kwargs) -> None:
         """Draw fn(*args, **kwargs) (in a figure process; serial fallback: now, here)."""
@@ -323,11 +295,11 @@ class Renderer:
             return
         if self.conn is None:
             raise FigureError("the renderer is closed")
-        if self._jobs.error is not None:
+        if self._send_error is not None:
             raise FigureError(f"the figure process ended before drawing {label or fn}: "
-                              f"{self._jobs.error}")
+                              f"{self._send_error}")
         job = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
-        self._jobs.queue.put((label or getattr(fn, "__name__", "figure")).encode() + b"\0" + job)
+        self._queue.put((label or getattr(fn, "__name__", "figure")).encode() + b"\0" + job)
 
     def draw(self, fn, *args, **kwargs) -> Path:
         """Draw the figure fn(*args, **kwargs) (see submit) and return the path it writes."""
@@ -340,9 +312,9 @@ class Renderer:
         if not self.forked or self.conn is None:
             return
         try:
-            self._jobs.queue.put(b"finish")
-            self._jobs.queue.put(None)
-            self._jobs.thread.join()
+            self._queue.put(b"finish")
+            self._queue.put(None)
+            self._sender.join()
             errors = self.conn.recv()
         except (EOFError, BrokenPipeError, OSError):
             errors = ["the figure process ended without a result"]
@@ -353,8 +325,9 @@ class Renderer:
 
     def _reap(self) -> None:
         if self.conn is not None:
-            if self._jobs is not None and self._jobs.thread.is_alive():
-                self._jobs.queue.put(None)   # blocked on a renderer that is gone: let it go
+            sender = getattr(self, "_sender", None)
+            if sender is not None and sender.is_alive():   # blocked on a renderer that is gone: let it go
+                self._queue.put(None)
             self.conn.close()
             self.conn = None
         if self.pid is not None:
@@ -392,44 +365,3 @@ class Renderer:
 
     def __exit__(self, *exc):
         self.close()
-
-
-#: (Renderer, pid of the process that started it) of start_ahead, until a Renderer takes it
-_ahead: tuple | None = None
-
-
-def start_ahead(preload) -> None:
-    """Fork the renderer of a verb that draws now, for the figures of the modules `preload`.
-
-    The command line calls it as soon as it knows the verb, before it imports the other
-    verbs, parses the arguments and resolves the brake: matplotlib's import (half a second)
-    then runs beside all of that, and the verb's ``Renderer(preload=...)`` takes this one
-    over instead of forking its own. One started ahead and never taken (a usage error, a
-    verb that ends before it draws) is ended by discard_ahead(). Nothing happens where
-    figures are drawn in the calling process (forking_available())."""
-    global _ahead
-    discard_ahead()
-    if forking_available():
-        _ahead = (Renderer(preload, forked=True), os.getpid())
-
-
-def _take_ahead(preload: tuple):
-    """The renderer started ahead, if this process started it for the same modules."""
-    global _ahead
-    if _ahead is None:
-        return None
-    renderer, owner = _ahead
-    _ahead = None
-    if owner == os.getpid() and renderer.preload == preload and renderer.pid is not None:
-        return renderer
-    if owner == os.getpid():
-        renderer.close()
-    return None
-
-
-def discard_ahead() -> None:
-    """End the renderer start_ahead forked if no Renderer took it (no-op otherwise)."""
-    global _ahead
-    ahead, _ahead = _ahead, None
-    if ahead is not None and ahead[1] == os.getpid():
-        ahead[0].close()
