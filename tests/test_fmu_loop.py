@@ -84,3 +84,40 @@ def test_input_values_are_fmpys_interpolation():
     for i, x in enumerate(times):
         v, _ = Input.interpolate(time=x, t=t, table=table, after_event=True)
         assert got[i].tobytes() == np.asarray(v, dtype=float).tobytes()
+
+
+def test_the_row_readers_fill_each_groups_rows_from_its_first_and_name_a_refused_call():
+    """_RowReaders (run_cs2's and run_sampled's one way of reading outputs), against C
+    callbacks standing in for an FMU's fmi2GetReal / fmi2GetInteger: each row lands in its
+    place, a late group is not read before its first row, and the first call with a status
+    above fmi2Warning is named with its status."""
+    import ctypes
+    from types import SimpleNamespace
+
+    vp = ctypes.c_void_p
+    proto = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, ctypes.c_size_t, vp)
+    calls = []
+
+    def get_real(component, vrs, n, out):
+        assert component == 1234
+        refs = (ctypes.c_uint32 * n).from_address(vrs)
+        values = (ctypes.c_double * n).from_address(out)
+        for j in range(n):
+            values[j] = 10.0 * len(calls) + refs[j]
+        calls.append("Real")
+        return 0
+
+    def get_integer(component, vrs, n, out):
+        (ctypes.c_int * n).from_address(out)[0] = -len(calls)
+        calls.append("Integer")
+        return 3 if len(calls) > 4 else 0   # fmi2Error from the second row it reads
+
+    functions = {"fmi2GetReal": proto(get_real), "fmi2GetInteger": proto(get_integer)}
+    fake = SimpleNamespace(component=vp(1234), _functions=functions)
+    r = F._RowReaders(fake, [("Real", [1, 2], 0), ("Integer", [7], 2)], 4)
+    assert r.component == 1234
+    assert r.read(0) is None and r.read(1) is None and calls == ["Real", "Real"]
+    assert r.read(2) is None and calls[2:] == ["Real", "Integer"]
+    assert r.read(3) == ("fmi2GetInteger", 3)
+    assert r.arrays[0].tolist() == [[1.0, 2.0], [11.0, 12.0], [21.0, 22.0], [41.0, 42.0]]
+    assert r.arrays[1].shape == (2, 1) and r.arrays[1][0, 0] == -3

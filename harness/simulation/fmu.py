@@ -460,7 +460,6 @@ class FMURunner(FMUInstance):
         word, with the FMU's log.
         """
         import bisect
-        import ctypes
 
         from fmpy.simulation import (apply_start_values, settable_in_initialization_mode,
                                      settable_in_instantiated)
@@ -489,16 +488,12 @@ class FMURunner(FMUInstance):
         n_rows = len(times)
         first = {n: bisect.bisect_left(times, times[-1] - s) for n, s in last.items()}
 
-        ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
-        readers = []  # [C getter, value references, count, buffer, rows read, first row]
-        for kind, names in kinds.items():
-            vrs = (ctypes.c_uint * len(names))(*(self.variables[n].valueReference for n in names))
-            readers.append((getattr(self.fmu.dll, f"fmi2Get{kind}"), vrs, len(names),
-                            (ctype[kind] * len(names))(), [], min(first.get(n, 0) for n in names)))
-
         self._ready()
-        fmu, c = self.fmu, self.fmu.component
-        do_step = fmu.dll.fmi2DoStep
+        fmu = self.fmu
+        groups = [(kind, [self.variables[n].valueReference for n in names],
+                   min(first.get(n, 0) for n in names)) for kind, names in kinds.items()]
+        reader = _RowReaders(fmu, groups, n_rows)
+        c, do_step = reader.component, _raw_do_step(fmu)
         tol = md.defaultExperiment.tolerance if md.defaultExperiment is not None else None
         refused = False
         with fmu_call():
@@ -515,12 +510,8 @@ class FMURunner(FMUInstance):
                     if i and do_step(c, *steps[i]) > 1:
                         refused = True
                         break
-                    for get, vrs, nv, buf, read, i0 in readers:
-                        if i >= i0:
-                            if get(c, vrs, nv, buf) > 1:
-                                refused = True
-                            read.append(buf[0] if nv == 1 else tuple(buf))
-                    if refused:
+                    if reader.read(i) is not None:
+                        refused = True
                         break
                 if not refused:
                     fmu.terminate()
@@ -539,8 +530,7 @@ class FMURunner(FMUInstance):
             out.update({n: np.asarray(res[n], dtype=float) for n in outputs})
         else:
             out = {"time": np.array(times)}
-            for (get, vrs, nv, buf, read, i0), names in zip(readers, kinds.values()):
-                values = np.asarray(read, dtype=float).reshape(len(read), nv)
+            for (_, _, i0), values, names in zip(groups, reader.arrays, kinds.values()):
                 for j, n in enumerate(names):
                     col = np.full(n_rows, np.nan)
                     col[i0:] = values[:, j]
@@ -586,6 +576,54 @@ def simulate(fmu_path: str | Path = DEFAULT_FMU, *, F: float | None = None,
 
 
 # --------------------------------------------------------------------------- the CS loop
+
+class _RowReaders:
+    """Outputs read straight into preallocated arrays, one row per communication point: per
+    FMI type, the FMU's own fmi2Get<Type> called by address with the address of the row it
+    fills (no per-call argument conversion, no Python object per value). The one way
+    run_cs2 and FMURunner.run_sampled read a run's outputs.
+
+    groups: [(type, value references, first row)], type "Real", "Integer" or "Boolean";
+    a group is read from row `first` on (an output a verdict needs only late in the run);
+    rows: the rows of the run. ``arrays[g][r - first]`` holds group g's row r."""
+
+    def __init__(self, fmu, groups, rows: int):
+        import ctypes
+
+        vp, size = ctypes.c_void_p, ctypes.c_size_t
+        getter = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, size, vp)
+        self.component = fmu.component.value if isinstance(fmu.component, vp) else fmu.component
+        self.arrays, self._vrs, self._calls = [], [], []
+        for typ, vrs, first in groups:
+            arr = np.empty((max(rows - first, 0), len(vrs)),
+                           dtype=np.float64 if typ == "Real" else np.intc)
+            vr_arr = (ctypes.c_uint32 * len(vrs))(*vrs)
+            raw = getter(ctypes.cast(fmu._functions[f"fmi2Get{typ}"], vp).value)
+            self.arrays.append(arr)
+            self._vrs.append(vr_arr)   # kept alive: the calls pass its address
+            self._calls.append((raw, ctypes.addressof(vr_arr), len(vrs), arr.ctypes.data,
+                                arr.strides[0], first, typ))
+
+    def read(self, row: int):
+        """Read each group due at `row` into its array: None, or (fmi2Get<Type>, status) of
+        the first call with a status above fmi2Warning."""
+        c = self.component
+        for raw, vra, cnt, base, stride, first, typ in self._calls:
+            if row >= first:
+                status = raw(c, vra, cnt, base + (row - first) * stride)
+                if status > 1:
+                    return f"fmi2Get{typ}", status
+        return None
+
+
+def _raw_do_step(fmu):
+    """The FMU's fmi2DoStep called by address: (component as an int, t, h, no set prior)."""
+    import ctypes
+
+    vp = ctypes.c_void_p
+    return ctypes.CFUNCTYPE(ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int)(
+        ctypes.cast(fmu._functions["fmi2DoStep"], vp).value)
+
 
 def _fast_inputs_ok(md, signals) -> bool:
     """Whether run_cs2 reproduces fmpy's handling of these input signals: none, or a table of
@@ -691,37 +729,29 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
 
     recorder = Recorder(fmu=fmu, modelDescription=md, variableNames=outputs,
                         interval=output_interval)
-    # the FMU's C functions with plain addresses as arguments: each output row is written by
-    # the FMU straight into its place in a preallocated array (no per-call conversions)
-    vp, size = ctypes.c_void_p, ctypes.c_size_t
-    getter = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, size, vp)
+    # each output row is written by the FMU straight into its place in a preallocated array
     rows = n // k + 1
     times = np.empty(rows + 1)                    # the spare last row takes the steps not kept
-    readers = []   # (C getter, address of the vrs, count, address of row 0, row stride, ...)
     for typ in recorder.types:
-        names_, vrs, shapes, n_values, _ = recorder.info[typ]
-        if any(shapes):
+        if any(recorder.info[typ][2]):
             raise ValueError("run_cs2: array variables are not supported")
-        arr = np.empty((rows + 1, len(vrs)), dtype=np.float64 if typ == "Real" else np.intc)
-        vr_arr = (ctypes.c_uint32 * len(vrs))(*vrs)
-        raw = getter(ctypes.cast(fmu._functions[f"fmi2Get{typ}"], vp).value)
-        readers.append((raw, ctypes.addressof(vr_arr), len(vrs), arr.ctypes.data,
-                        arr.strides[0], arr, vr_arr, names_, typ))
-    component = fmu.component.value if isinstance(fmu.component, vp) else fmu.component
+    reader = _RowReaders(fmu, [(typ, recorder.info[typ][1], 0) for typ in recorder.types],
+                         rows + 1)
+    component = reader.component
 
     def sample(row):
-        for raw, vra, cnt, base, stride, *_ in readers:
-            status = raw(component, vra, cnt, base + row * stride)
-            if status > 1:
-                raise FMICallException(function="fmi2Get" + _[-1], status=status)
+        failed = reader.read(row)
+        if failed is not None:
+            raise FMICallException(function=failed[0], status=failed[1])
 
     times[0] = time
     sample(0)
-    do_step = ctypes.CFUNCTYPE(ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int)(
-        ctypes.cast(fmu._functions["fmi2DoStep"], vp).value)
-    if inputs is not None:
+    do_step = _raw_do_step(fmu)
+    if inputs is not None:   # fmi2SetReal by address, each step's row of `values` by address
+        vp = ctypes.c_void_p
         values = np.ascontiguousarray(values, dtype=np.float64)
-        set_real = getter(ctypes.cast(set_real, vp).value)
+        set_real = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, ctypes.c_size_t, vp)(
+            ctypes.cast(set_real, vp).value)
         in_vra, n_in, in_base, in_stride = (ctypes.addressof(in_vrs), len(used),
                                             values.ctypes.data, values.strides[0])
     for i in range(n):
@@ -753,7 +783,7 @@ def run_cs2(fmu, md, start_values: Mapping[str, float], *, start_time: float, st
     fmu.terminate()
     out = np.empty(kept, dtype=np.dtype(recorder.cols))
     out["time"] = times[:kept]
-    for _, _, _, _, _, arr, _, names_, _ in readers:
-        for j, name in enumerate(names_):
+    for typ, arr in zip(recorder.types, reader.arrays):
+        for j, name in enumerate(recorder.info[typ][0]):
             out[name] = arr[:kept, j]
     return out
