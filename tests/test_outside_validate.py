@@ -1321,17 +1321,19 @@ def test_the_sweep_s_refusal_of_another_brake_names_the_function():
     assert str(e.value) == "time_domain_sweep: the grid was evaluated on another brake than p"
 
 
-def test_the_sweep_hands_its_engine_options_to_map_chunks(monkeypatch):
-    """workers, chunk_size, progress and scheduler reach the engine; the bar says 'time domain';
-    every task runs the given FMU (as a string path); progress is on by default."""
+def test_the_sweep_hands_its_engine_options_to_submit_chunks(monkeypatch):
+    """workers, chunk_size, progress and scheduler reach the engine (time_domain_sweep is
+    start_time_domain_sweep and its comparison: submit_chunks, one cell a chunk by default);
+    the bar says 'time domain'; every task runs the given FMU (as a string path); progress
+    is on by default."""
     made = _patch_td(monkeypatch, rate=_rate_by_cell)
     seen = []
-    real = engine.map_chunks
+    real = engine.submit_chunks
 
     def spy(func, items, **kw):
         seen.append(dict(kw, func=func, items=list(items)))
         return real(func, items, **dict(kw, scheduler="serial", progress=False))
-    monkeypatch.setattr(engine, "map_chunks", spy)
+    monkeypatch.setattr(engine, "submit_chunks", spy)
     TD.time_domain_sweep(Path("/x/td.fmu"), p=DEFAULT, grid=_grid(), workers=3, chunk_size=2,
                          scheduler="dask-local:2", progress=False)
     TD.time_domain_sweep("/x/td.fmu", p=DEFAULT, grid=_grid())
@@ -1339,7 +1341,7 @@ def test_the_sweep_hands_its_engine_options_to_map_chunks(monkeypatch):
     assert a["func"] is TD.run_time_domain_chunk
     assert (a["workers"], a["chunk_size"], a["progress"], a["desc"], a["scheduler"]) == (
         3, 2, False, "time domain", "dask-local:2")
-    assert (b["workers"], b["chunk_size"], b["progress"], b["scheduler"]) == (None, None, True, None)
+    assert (b["workers"], b["chunk_size"], b["progress"], b["scheduler"]) == (None, 1, True, None)
     assert {t.fmu_path for t in a["items"]} == {"/x/td.fmu"}
     assert {str(r.path) for r in made} == {"/x/td.fmu"}
 

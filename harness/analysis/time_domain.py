@@ -4,10 +4,11 @@
   is given what harness.operating_point.OperatingPoint.start_values gives for the point
   and the parameter set (every parameter that differs from the FMU's default, and the
   inputs brake_pressure = F / A_piston, disc_speed);
-* ``time_domain_sweep``: every cell of a stability grid run through the FMU for 3 s from
-  rest (in parallel, harness.simulation.engine) and compared with the eigenvalue verdict;
-  ``start_time_domain_sweep`` starts the same runs before the grid is computed (the
-  stability verb: the runs go on while it computes its eigenvalue map).
+* ``start_time_domain_sweep``: every cell of a stability grid run through the FMU for 3 s
+  from rest (in parallel, harness.simulation.engine), started before the grid is computed
+  (the stability verb: the runs go on while it computes its eigenvalue map), and
+  ``comparison(grid)``: each cell's verdict beside its eigenvalue verdict;
+  ``time_domain_sweep``: the two in one call.
 """
 from __future__ import annotations
 
@@ -213,20 +214,23 @@ def time_domain_sweep(fmu_path, forces: Sequence[float] = PAPER_FORCES,
                       scheduler=None, settings: Optional[Mapping] = None) -> TimeDomainComparison:
     """Run every cell through the FMU from rest in parallel and compare with the eigenvalues.
 
-    The runs use the grid's parameter set (grid.parameters; p if no grid is given).
-    scheduler: execution engine of harness.simulation.engine.map_chunks (None: local processes;
-    "serial", "dask-local:N", "tcp://host:port" or a distributed.Client).
+    The runs use the grid's parameter set (grid.parameters; p if no grid is given). Without
+    a grid, the eigenvalue map of forces, speeds and p is computed while the runs go on: this
+    is start_time_domain_sweep and its comparison(grid), in one call.
+    scheduler: execution engine of harness.simulation.engine.submit_chunks (None: local
+    processes; "serial", "dask-local:N", "tcp://host:port" or a distributed.Client).
     """
-    from harness.simulation.engine import map_chunks
-
-    if grid is not None and grid.parameters != p:
-        raise ValueError("time_domain_sweep: the grid was evaluated on another brake than p")
-    grid = grid if grid is not None else evaluate_grid(forces, speeds, p=p)
-    tasks = _tasks(fmu_path, grid.forces, grid.speeds, grid.parameters, stop_time,
-                   output_interval, settings)
-    results = map_chunks(run_time_domain_chunk, tasks, workers=workers, chunk_size=chunk_size,
-                         progress=progress, desc="time domain", scheduler=scheduler)
-    return _compare(grid, results, stop_time, output_interval)
+    if grid is not None:
+        if grid.parameters != p:
+            raise ValueError("time_domain_sweep: the grid was evaluated on another brake than p")
+        forces, speeds = grid.forces, grid.speeds
+    with start_time_domain_sweep(fmu_path, forces, speeds, p=p, stop_time=stop_time,
+                                 output_interval=output_interval, workers=workers,
+                                 chunk_size=chunk_size, progress=progress, scheduler=scheduler,
+                                 settings=settings) as pending:
+        if grid is None:
+            grid = evaluate_grid(forces, speeds, p=p)
+        return pending.comparison(grid)
 
 
 class PendingSweep:
