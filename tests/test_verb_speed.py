@@ -7,6 +7,9 @@
   of that form, or a query reaching a second sign change, takes the direct path;
 * boundary.bisect: brentq's roots to its tolerance;
 * figures.decimate keeps every pixel column's extremes and the ends;
+* figures.fixed_title draws the title where matplotlib's automatic one is on axes with
+  nothing above them (the spectrum figures), and figures.savefig's faster PNG level keeps
+  the pixels;
 * a time-domain worker keeps one FMURunner for all its chunks, with a fresh run's verdicts;
 * the modes verb prints its points (its command module imports its analysis lazily).
 """
@@ -129,6 +132,45 @@ def test_decimate_keeps_every_pixel_columns_extremes_and_the_ends():
     assert np.array_equal(t[idx], td) and np.array_equal(y[idx], yd)
     short = np.arange(100.0)
     assert decimate(short, short, columns)[0] is not None and decimate(short, short, columns)[0].size == 100
+
+
+def _spectrum_like(title):
+    """A figure of the history spectrum's make (a log PSD above, a spectrogram with an inset
+    colour bar below, a title on each), its titles drawn by title(ax, text, **kw)."""
+    from harness.presentation import figures
+
+    plt = figures.pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(4, 4))
+    figures.fixed_layout(fig, left=0.9, right=1.1, top=0.68, bottom=0.6, hgap=0.8)
+    f = np.linspace(0.0, 500.0, 200)
+    top.semilogy(f, 1e-3 + np.exp(-((f - 78.0) / 5.0) ** 2) * 1e4, lw=0.8)
+    title(top, "0.5 s final window", fontsize=10)
+    im = bottom.imshow(np.outer(np.arange(20.0), np.ones(30)), aspect="auto", origin="lower")
+    fig.colorbar(im, cax=bottom.inset_axes([1.015, 0.0, 0.025, 1.0]), label="dB")
+    title(bottom, "spectrogram of y1''", fontsize=10)
+    return fig
+
+
+def test_a_fixed_title_is_where_the_automatic_one_is_and_the_png_level_keeps_the_pixels(tmp_path):
+    from PIL import Image
+
+    from harness.presentation import figures
+
+    plt = figures.pyplot()
+    auto, fixed = _spectrum_like(lambda ax, t, **kw: ax.set_title(t, **kw)), \
+        _spectrum_like(figures.fixed_title)
+    auto.savefig(tmp_path / "auto.png", dpi=80)            # Pillow's own PNG level
+    figures.save(fixed, tmp_path / "fixed.png", dpi=80, layout=False)
+    plt.close(auto)
+    a, b = (np.asarray(Image.open(tmp_path / n)) for n in ("auto.png", "fixed.png"))
+    assert a.shape == b.shape and np.array_equal(a, b)
+    # on axes with a scale above them the automatic title moves up: no fixed title there
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.secondary_xaxis("top").set_xlabel("line pressure [MPa]")
+    ax.set_title("moves")
+    fig.canvas.draw()
+    assert ax.title.get_position()[1] > 1.0
+    plt.close(fig)
 
 
 def test_a_worker_keeps_one_runner_for_all_its_chunks_and_its_verdicts_are_a_fresh_ones(

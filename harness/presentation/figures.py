@@ -14,16 +14,29 @@ def pyplot():
     return plt
 
 
-def save(fig, path, dpi: int = 110, layout: bool = True) -> Path:
-    """Lay out `fig` (tight_layout; layout=False: the figure has a fixed layout of its own, e.g.
-    heatmap_axes), write it as PNG at `path` (creating the folder), close it; return the path."""
+#: zlib level of the PNG files (Pillow's own default is 6). The pixels are the same at any
+#: level; at 3 the encoding takes 35-55 % less time (a 1320 x 825 phase plot: 120 -> 70 ms,
+#: a 1110 x 744 heat map: 39 -> 22 ms) and a file is 10-15 % larger, or smaller where
+#: lines are dense (the phase plot: 546 -> 473 kB). Measured in docs/benchmarks.md.
+PNG_COMPRESS_LEVEL = 3
+
+
+def savefig(fig, path, dpi: int = 110) -> Path:
+    """Write `fig` as PNG at `path` at `dpi` (PNG_COMPRESS_LEVEL), creating the folder."""
     from harness.paths import ensure_dir
 
     path = Path(path)
+    ensure_dir(path.parent)
+    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    return path
+
+
+def save(fig, path, dpi: int = 110, layout: bool = True) -> Path:
+    """Lay out `fig` (tight_layout; layout=False: the figure has a fixed layout of its own, e.g.
+    heatmap_axes), write it as PNG at `path` (creating the folder), close it; return the path."""
     if layout:
         fig.tight_layout()
-    ensure_dir(path.parent)
-    fig.savefig(path, dpi=dpi)
+    path = savefig(fig, path, dpi)
     pyplot().close(fig)
     return path
 
@@ -41,6 +54,15 @@ def fixed_layout(fig, left: float, right: float, top: float, bottom: float, wgap
     fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
                         wspace=wgap / aw if ncols > 1 else None,
                         hspace=hgap / ah if nrows > 1 else None)
+
+
+def fixed_title(ax, text: str, **kwargs):
+    """ax.set_title(text, **kwargs) at the title's default height (y = 1, above the axes):
+    for axes with nothing above them (no top ticks, labels or secondary scale, no y offset
+    text). An automatic title is placed anew on every draw by measuring every tick label of
+    the axes and of its child axes (a third of a spectrum figure's time) to find whether it
+    must move up; on such axes it never does, so the figure is the same."""
+    return ax.set_title(text, y=1.0, **kwargs)
 
 
 def decimate(x, y, columns: int):

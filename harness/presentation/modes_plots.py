@@ -352,11 +352,7 @@ def plot_tracking(tr, path, p) -> Path:
                      "thick: unstable, x: onset", fontsize=9)
     rows = -(-len(labels) // 4)
     fig.subplots_adjust(left=0.1, right=0.98, top=0.95, bottom=0.085 + 0.028 * rows)
-    path = Path(path)
-    from harness.paths import ensure_dir
-
-    ensure_dir(path.parent)
-    fig.savefig(path, dpi=110)
+    path = figures.savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
 

@@ -114,7 +114,7 @@ def _plot_stop(stop: StopResult, rpm: np.ndarray, png: Path):
     ax[3].set_ylim(0, 400)
     ax[3].set_ylabel("frequency [Hz]")
     ax[3].set_xlabel("time [s]")
-    ax[3].set_title("spectrogram of a_y1", fontsize=10)
+    figures.fixed_title(ax[3], "spectrogram of a_y1", fontsize=10)
     W, H = fig.get_size_inches()
     pos = ax[3].get_position()
     cax = fig.add_axes([pos.x1 + 0.12 / W, pos.y0, 0.15 / W, pos.height])
