@@ -55,7 +55,11 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser: every verb's sub-parser, or with `verb` (the first word of
+    a command line) that verb's only, without importing the other verbs' modules (a fifth of
+    the parser's time at each start, issue 25). A `verb` that names no verb module gets every
+    verb's parser, so that its error lists them all."""
     parser = argparse.ArgumentParser(
         prog="discbrake",
         description="DiscBrake7DOF: build, run and check the 7-DOF disc-brake squeal FMU.")
@@ -63,12 +67,16 @@ def build_parser() -> argparse.ArgumentParser:
                         help="show the versions of discbrake, fmpy and pythonfmu and exit")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+    names = sorted(info.name for info in pkgutil.iter_modules(commands.__path__))
+    own = verb.replace("-", "_") if verb else None
+    for name in ([own] if own in names else names):
+        module = importlib.import_module(f"{commands.__name__}.{name}")
         module.register(sub)
-    for verb in sub.choices.values():  # the modules' docstrings begin with ``discbrake VERB``:
-        text = re.sub(r"^``discbrake [^`]*``:\s*", "", verb.description or "")
-        verb.description = text[:1].upper() + text[1:]
+    if verb is not None and own in names and verb not in sub.choices:
+        return build_parser()  # the module registers another name: the whole parser
+    for verb_parser in sub.choices.values():  # the modules' docstrings: ``discbrake VERB``: ...
+        text = re.sub(r"^``discbrake [^`]*``:\s*", "", verb_parser.description or "")
+        verb_parser.description = text[:1].upper() + text[1:]
     return parser
 
 
@@ -162,8 +170,8 @@ def main(argv=None) -> int:
     unwinds the verb like Ctrl-C does: every ``with`` block closes its pool, cluster
     and temporary folder on the way out, and no result file is left half-written.
     """
-    parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None)
     try:
         args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
     except SystemExit as exc:  # argparse's usage errors (2) and --help/--version (0)

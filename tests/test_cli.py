@@ -62,6 +62,44 @@ def test_missing_verb_is_a_usage_error(capsys):
     assert "VERB" in capsys.readouterr().err
 
 
+def test_the_parser_of_one_verb_is_that_verb_of_the_whole_parser():
+    """main() builds only the named verb's parser (issue 25): each verb's, built alone, has
+    the same options, defaults, usage and help as in the parser of every verb, and nothing
+    else; a word that names no verb gets the whole parser, whose error lists every verb."""
+    whole = _verb_parsers()
+    assert len(whole) > 10
+    for verb, full in whole.items():
+        alone = next(a for a in build_parser(verb)._actions
+                     if isinstance(a, argparse._SubParsersAction)).choices
+        assert list(alone) == [verb]
+        assert alone[verb].format_help() == full.format_help()
+        assert ([(a.option_strings, a.dest, a.default, a.nargs, a.required, a.choices)
+                 for a in alone[verb]._actions]
+                == [(a.option_strings, a.dest, a.default, a.nargs, a.required, a.choices)
+                    for a in full._actions])
+    for word in ("histry", "cross_check", "--help", None):
+        sub = next(a for a in build_parser(word)._actions
+                   if isinstance(a, argparse._SubParsersAction))
+        assert set(sub.choices) == set(whole)
+
+
+def test_a_mistyped_verb_lists_every_verb(capsys):
+    assert main(["histry", "--force", "500"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'histry'" in err and "'vehicle'" in err and "'brake'" in err
+
+
+def test_a_verb_imports_no_other_verb():
+    import subprocess
+    import sys
+
+    code = ("import sys; from harness import cli; cli.build_parser('fit-friction'); "
+            "print(sorted(m for m in sys.modules if m.startswith('harness.commands.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "['harness.commands.fit_friction']"
+
+
 @pytest.mark.parametrize("verb", sorted(FMU_VERBS))
 def test_a_mistyped_fmu_path_exits_2_and_builds_or_creates_nothing(verb, tmp_path, capsys,
                                                                    no_build):
