@@ -4,7 +4,8 @@ A verb's brake is built from layers, each later one winning over the earlier:
 
 1. the base: the paper's brake (``discbrake7dof.physics.DEFAULT``, Table 1), or, with an
    explicit ``--fmu``, the start values of that build's modelDescription (a build with a baked
-   parameter set carries its own brake);
+   parameter set carries its own brake, and the FMU settings baked into it: a setting whose
+   start value is not the FMU's default is a setting of the brake, from "FMU X.fmu");
 2. a fit file's values (``--covariance friction_fit.json`` of ``uncertainty`` and
    ``countermeasure``: the Stribeck fit the spread is centred on);
 3. ``--parameters FILE.ssv``;
@@ -64,7 +65,8 @@ def parse_setting(name: str, value, where: str = "") -> object:
             return True
         if text in _FALSE:
             return False
-        raise UsageError(f"{_at(where)}{name} is a Boolean: give 1 or 0 (true/false), got {value!r}")
+        raise UsageError(f"{_at(where)}{name} is a Boolean: give 1 or 0 (true/false, yes/no, "
+                         f"on/off), got {value!r}")
     return _finite(name, value, interface.SETTINGS[name][1], where)
 
 
@@ -157,6 +159,9 @@ class Brake:
     build: the --fmu build the base was read from (None: the paper's brake as base)
     given: {name: value} the layers above the base gave (physics and settings, typed): what
         a host applies on top of a build's own start values
+    build_settings: the FMU settings baked into the build that are not the FMU's defaults
+        (all of them, also those the verb does not use: shown and recorded; those the verb
+        uses and no layer overrides are in settings too, from "FMU X.fmu")
     """
 
     parameters: Parameters
@@ -165,6 +170,7 @@ class Brake:
     setting_sources: Mapping[str, str] = field(default_factory=dict)
     build: Build | None = None
     given: Mapping[str, object] = field(default_factory=dict)
+    build_settings: Mapping[str, object] = field(default_factory=dict)
 
     @classmethod
     def of(cls, parameters: Parameters, source: str = "") -> "Brake":
@@ -200,6 +206,8 @@ class Brake:
         diff = self.differences()
         settings = "".join(f"; {n} = {_value_text(n, v)} ({self.setting_sources.get(n, '')})"
                            for n, v in self.settings.items())
+        settings += "".join(f"; the build's {n} = {_value_text(n, v)} (not used here)"
+                            for n, v in self.build_settings.items() if n not in self.settings)
         if not diff:
             base = "the paper's (Hu & Liu 2017, Table 1)"
             if self.build is not None:
@@ -228,6 +236,8 @@ class Brake:
                                "paper": float(getattr(PAPER, n))} for n in PARAMETER_NAMES},
             "settings": {n: {"value": v, "unit": _unit(n), "source": self.setting_sources.get(n, "")}
                          for n, v in self.settings.items()},
+            "build_settings": {n: {"value": v, "unit": _unit(n)}
+                               for n, v in self.build_settings.items()},
             "fmu": self.build.record() if self.build is not None else None,
         }
 
@@ -240,7 +250,7 @@ class Brake:
             if getattr(parameters, n) != getattr(self.parameters, n):
                 sources[n] = source
         return Brake(parameters, sources, dict(self.settings), dict(self.setting_sources),
-                     self.build, dict(self.given))
+                     self.build, dict(self.given), dict(self.build_settings))
 
 
 # --------------------------------------------------------------------------- checks
@@ -249,9 +259,8 @@ def check_settings(settings: Mapping[str, object], p: Parameters, applies: Mappi
                    sources: Mapping[str, str], verb: str) -> None:
     """UsageError for a setting the verb cannot honour (applies: {setting: where it applies}
     of the verb; a setting not in it is refused with the reason) or a max_step the FMU would
-    refuse (below stepper.MIN_MAX_STEP or beyond the RK4 stability limit of this brake)."""
-    from discbrake7dof import stepper
-
+    refuse (check_max_step: also a build's own, which a stiffer brake can put beyond its
+    limit)."""
     for name, value in settings.items():
         where = sources.get(name, "--set")
         if name not in applies:
@@ -260,12 +269,20 @@ def check_settings(settings: Mapping[str, object], p: Parameters, applies: Mappi
                 + _NOT_APPLICABLE.get(name, "this verb runs no FMU from a start state")
                 + " (leave it out, or use a verb that runs the FMU: history, run, drag, stop)")
         if name == "max_step":
-            limit = stepper.rk4_step_limit(p)
-            if not (stepper.MIN_MAX_STEP <= value <= limit):
-                raise UsageError(
-                    f"{where}: max_step = {value:g} s is outside what the FMU accepts for this "
-                    f"brake: {stepper.MIN_MAX_STEP:g} s (below it RK4 is at rounding level) to "
-                    f"{limit:.3g} s (the RK4 stability limit of the tangential motion)")
+            check_max_step(value, p, where)
+
+
+def check_max_step(value: float, p: Parameters, where: str) -> None:
+    """UsageError for a max_step [s] the FMU of brake p would refuse: below
+    stepper.MIN_MAX_STEP or beyond the RK4 stability limit of this brake."""
+    from discbrake7dof import stepper
+
+    limit = stepper.rk4_step_limit(p)
+    if not (stepper.MIN_MAX_STEP <= value <= limit):
+        raise UsageError(
+            f"{where}: max_step = {value:g} s is outside what the FMU accepts for this "
+            f"brake: {stepper.MIN_MAX_STEP:g} s (below it RK4 is at rounding level) to "
+            f"{limit:.3g} s (the RK4 stability limit of the tangential motion)")
 
 
 _NOT_APPLICABLE = {
@@ -327,11 +344,17 @@ def _layer(base: Parameters, sources: dict, values: Mapping[str, float], source:
 
 
 def resolve_layers(base: Parameters, base_source: str, layers, build: Build | None = None,
-                   base_sources: Mapping[str, str] | None = None) -> Brake:
-    """A Brake from a base and [(source label, {name: value})] layers, later ones winning."""
+                   base_sources: Mapping[str, str] | None = None,
+                   build_settings: Mapping[str, object] | None = None,
+                   applies: Mapping[str, str] | None = None) -> Brake:
+    """A Brake from a base and [(source label, {name: value})] layers, later ones winning;
+    build_settings: the base build's own settings that are not the FMU's defaults (those in
+    applies, the settings the verb uses, start as settings of the brake; None: all)."""
     sources = dict(base_sources or {n: (PAPER_SOURCE if getattr(base, n) == getattr(PAPER, n)
                                         else base_source) for n in PARAMETER_NAMES})
-    settings, setting_sources, all_given = {}, {}, {}
+    built = dict(build_settings or {})
+    settings = {n: v for n, v in built.items() if applies is None or n in applies}
+    setting_sources, all_given = {n: base_source for n in settings}, {}
     p = base
     for source, values in layers:
         physics, given = split_layer(values, source)
@@ -340,14 +363,17 @@ def resolve_layers(base: Parameters, base_source: str, layers, build: Build | No
         setting_sources.update({n: source for n in given})
         all_given.update(physics)
         all_given.update(given)
-    return Brake(p, sources, settings, setting_sources, build, all_given)
+    return Brake(p, sources, settings, setting_sources, build, all_given, built)
 
 
-def fmu_base(path: str | Path) -> tuple[Parameters, Build]:
-    """The brake a build carries in its start values, and the build."""
-    from harness.simulation.fmu import fmu_brake
+def fmu_base(path: str | Path) -> tuple[Parameters, dict, Build]:
+    """The brake a build carries in its start values, its settings that are not the FMU's
+    defaults (discbrake7dof.interface.SETTINGS), and the build."""
+    from harness.simulation.fmu import fmu_start_values
 
-    return fmu_brake(path), Build.read(path)
+    p, settings = fmu_start_values(path)
+    own = {n: v for n, v in settings.items() if v != interface.SETTINGS[n][2]}
+    return p, own, Build.read(path)
 
 
 def resolve(args, verb: str | None = None) -> Brake:
@@ -360,11 +386,11 @@ def resolve(args, verb: str | None = None) -> Brake:
     from harness import options
 
     verb = verb or getattr(args, "verb", "") or ""
-    build = None
+    build, built = None, {}
     base, base_label = PAPER, PAPER_SOURCE
     if getattr(args, "fmu", None):
         path = options.fmu_path(args, build=False)
-        base, build = fmu_base(path)
+        base, built, build = fmu_base(path)
         base_label = f"FMU {Path(path).name}"
     layers = []
     if getattr(args, "covariance", None):
@@ -378,12 +404,14 @@ def resolve(args, verb: str | None = None) -> Brake:
         layers.append((str(args.parameters), read_ssv(Path(args.parameters))))
     given = {}
     for name, value in getattr(args, "overrides", None) or ():
+        if name in given:  # as in an .ssv: which of the two was meant is not for us to guess
+            raise UsageError(f"--set {name} is given twice ({given[name]} and {value}): give it once")
         given[name] = value
     if given:
         layers.append(("--set", given))
-    brake = resolve_layers(base, base_label, layers, build)
-    check_settings(brake.settings, brake.parameters, getattr(args, "settings_apply", {}) or {},
-                   brake.setting_sources, verb)
+    applies = options.settings_apply(args)
+    brake = resolve_layers(base, base_label, layers, build, build_settings=built, applies=applies)
+    check_settings(brake.settings, brake.parameters, applies, brake.setting_sources, verb)
     label = brake.origin() or (base_label if build is not None else "brake")
     forces, speeds = operating_points(args, brake.parameters)
     check_physics(brake.parameters, label, forces, speeds)

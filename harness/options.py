@@ -133,6 +133,25 @@ ALL_SETTINGS = {"max_step": "the FMU's longest internal substep",
 MAX_STEP_ONLY = {"max_step": ALL_SETTINGS["max_step"]}
 
 
+class SettingsWhen:
+    """A verb's ``settings_apply`` that depends on its arguments: `applies` when the option
+    `flag` is `runs` (the verb runs the FMU: stability --time-domain, countermeasure without
+    --no-fmu), else none (a setting given then is refused, not dropped). Picklable."""
+
+    def __init__(self, flag: str, runs: bool, applies: dict = MAX_STEP_ONLY):
+        self.flag, self.runs, self.applies = flag, runs, dict(applies)
+
+    def __call__(self, args) -> dict:
+        return dict(self.applies) if bool(getattr(args, self.flag, False)) == self.runs else {}
+
+
+def settings_apply(args) -> dict:
+    """{setting: how it applies} for the verb and arguments of args (set_defaults'
+    settings_apply, a dict or a SettingsWhen)."""
+    applies = getattr(args, "settings_apply", None) or {}
+    return applies(args) if callable(applies) else dict(applies)
+
+
 # --------------------------------------------------------------------------- parent parsers
 
 def _parent() -> argparse.ArgumentParser:
@@ -148,13 +167,23 @@ _g.add_argument("--allow-implausible", action="store_true",
                      "PLAUSIBLE: pressures to 25 MPa, forces to 50 kN, speeds to 3000 rpm, mu to "
                      "1.5, each parameter) instead of refusing them as a likely unit slip")
 
+def given_path(option: str):
+    """argparse type of a path option: the text as given, refused when empty (an empty
+    --output-dir or --fmu would otherwise read as not given: the default folder or build)."""
+    def parse(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"{option} needs a path, got an empty one")
+        return text
+    return parse
+
+
 OUTPUT = _parent()
-OUTPUT.add_argument("--output-dir", metavar="DIR", default=None,
+OUTPUT.add_argument("--output-dir", metavar="DIR", default=None, type=given_path("--output-dir"),
                     help="folder for this verb's files (default: artifacts/<verb>/ in the current "
                          "folder); created if its parent exists")
 
 FMU = _parent()
-FMU.add_argument("--fmu", metavar="PATH", default=None,
+FMU.add_argument("--fmu", metavar="PATH", default=None, type=given_path("--fmu"),
                  help="the FMU to run; it must exist. Without --fmu the default build "
                       "artifacts/DiscBrake7DOF.fmu is used, built first if it is missing")
 
@@ -181,7 +210,7 @@ def interface_fmu_path(args) -> Path:
 #: --fmu of a verb that only analyses a brake (modes, sensitivity, calibrate, fit-friction): the
 #: build's brake is read from its start values; nothing is run
 BRAKE_FMU = _parent()
-BRAKE_FMU.add_argument("--fmu", metavar="PATH", default=None,
+BRAKE_FMU.add_argument("--fmu", metavar="PATH", default=None, type=given_path("--fmu"),
                        help="a build whose brake this verb analyses (the start values of its "
                             "modelDescription: a build with a baked parameter set is that brake); "
                             "it must exist; --parameters and --set apply on top. Default: the "
@@ -192,7 +221,7 @@ _g = PARAMETERS.add_argument_group("brake parameters")
 _g.add_argument("--set", dest="overrides", action="append", type=_setting, default=[],
                 metavar="NAME=VALUE", help="FMU parameter value in SI (repeatable), e.g. "
                                            "--set k2=787500; wins over --parameters")
-_g.add_argument("--parameters", metavar="FILE.ssv", default=None,
+_g.add_argument("--parameters", metavar="FILE.ssv", default=None, type=given_path("--parameters"),
                 help="an SSP 1.0 parameter set (.ssv) with the brake's parameter values")
 
 WORKERS = _parent()

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Mapping
 from xml.etree import ElementTree as ET
 
-from discbrake7dof import interface
+from discbrake7dof import interface, stepper
 from discbrake7dof.physics import DEFAULT as PAPER
 
 from harness.errors import UsageError
@@ -107,8 +107,10 @@ def read_ssv(path: str | Path) -> dict:
         parameters_from(physics, PAPER)  # each value checked (the base fills the rest)
     except UsageError as exc:
         raise UsageError(f"{path}: {exc} (no value of this set was applied)") from None
-    if "max_step" in settings and not (1e-7 <= settings["max_step"] <= 9.7e-4):
-        raise UsageError(f"{path}: parameter max_step must be in [1e-7, 9.7e-4] s")
+    if "max_step" in settings and not settings["max_step"] >= stepper.MIN_MAX_STEP:
+        # its upper bound, the RK4 stability limit, is the whole brake's: checked where the
+        # brake is resolved (harness.brake.check_max_step), not against the paper's here
+        raise UsageError(f"{path}: parameter max_step must be at least {stepper.MIN_MAX_STEP:g} s")
     return values
 
 

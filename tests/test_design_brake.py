@@ -49,8 +49,8 @@ def test_a_boolean_setting_takes_the_documented_spellings(value, expect):
 def test_a_boolean_setting_refuses_other_values(value):
     with pytest.raises(UsageError) as e:
         B.parse_setting("start_at_equilibrium", value, "MY.ssv")
-    assert str(e.value) == (f"MY.ssv: start_at_equilibrium is a Boolean: give 1 or 0 (true/false), "
-                            f"got {value!r}")
+    assert str(e.value) == (f"MY.ssv: start_at_equilibrium is a Boolean: give 1 or 0 (true/false, "
+                            f"yes/no, on/off), got {value!r}")
 
 
 def test_a_real_setting():

@@ -558,7 +558,7 @@ class ConfirmSettings:
 
     fmu_path: str
     stop_time: float = 2.0
-    output_interval: float = 1e-3
+    output_interval: float = V.CONFIRM_OUTPUT_INTERVAL
     fit_start: float = V.FIT_START  #: envelope growth fitted on [fit_start, stop_time] [s]
 
 

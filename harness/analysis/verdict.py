@@ -53,6 +53,29 @@ MARGINAL_RATE = math.log(ENVELOPE_FACTOR) / (RUN_LENGTH - FIT_START)
 TD_RATE = 0.5 * MARGINAL_RATE
 #: last part of the run [s] examined for stick phases (a stick-slip limit cycle)
 LATE_WINDOW = 0.5
+#: the shortest run [s] a verdict can judge: the envelope fit from FIT_START over at least four
+#: envelope windows (shorter runs fit a rate to noise or to nothing: nan)
+MIN_RUN = FIT_START + 4 * ENVELOPE_WINDOW
+#: the longest output interval [s] a verdict reads the envelope from: 25 samples per envelope
+#: window (six per period of the 78 Hz in-phase mode; coarser samples miss its peaks)
+MAX_OUTPUT_INTERVAL = ENVELOPE_WINDOW / 25
+#: output interval [s] of uncertainty's confirmation runs
+CONFIRM_OUTPUT_INTERVAL = 1e-3
+
+
+def check_span(stop_time: float, output_interval: float, options: str = "--stop-time") -> None:
+    """UsageError for a run a time-domain verdict cannot judge: shorter than MIN_RUN [s] or
+    sampled coarser than MAX_OUTPUT_INTERVAL [s] (options: how the user gave the run length)."""
+    from harness.errors import UsageError
+
+    if not stop_time > MIN_RUN:
+        raise UsageError(f"{options} {stop_time:g} s is too short for a time-domain verdict: "
+                         f"the envelope is fitted from {FIT_START:g} s over at least "
+                         f"{4 * ENVELOPE_WINDOW:g} s, so the run must end after {MIN_RUN:g} s")
+    if not output_interval <= MAX_OUTPUT_INTERVAL:
+        raise UsageError(f"--output-interval {output_interval:g} s is too coarse for a time-domain "
+                         f"verdict: at most {MAX_OUTPUT_INTERVAL:g} s (25 samples per "
+                         f"{ENVELOPE_WINDOW:g} s envelope window)")
 
 #: time-domain verdicts that mean "unstable"
 UNSTABLE = ("growing", "limit cycle")

@@ -29,19 +29,20 @@ TARGETS = {
 def check_baked(values: dict, label: str, allow_implausible: bool = False) -> None:
     """UsageError when the brake of a parameter set to bake (on the paper's other values) fails
     the checks of the brake as a whole (harness.analysis.plausibility) or a parameter's range
-    (harness.units.check_parameter), unless allow_implausible."""
-    from dataclasses import fields
-
+    (harness.units.check_parameter), unless allow_implausible; or when its max_step is one the
+    FMU of this brake would refuse (beyond its RK4 stability limit: harness.brake.check_max_step,
+    never overridden)."""
     from harness import units
-    from harness.analysis import plausibility
+    from harness.brake import check_max_step, check_physics
     from harness.operating_point import parameters_from, split_overrides
     from harness.paper import PARAMETERS
 
-    p = parameters_from(split_overrides(values)[0], PARAMETERS)
+    physics, settings = split_overrides(values)
+    p = parameters_from(physics, PARAMETERS)
     with units.implausible_allowed(allow_implausible):
-        plausibility.check(p, label)
-        for f in fields(p):
-            units.check_parameter(f.name, getattr(p, f.name), label)
+        check_physics(p, label)
+    if "max_step" in settings:
+        check_max_step(settings["max_step"], p, f"{label}: parameter")
 
 
 def main(argv=None, target: str | None = None) -> int:

@@ -100,6 +100,7 @@ def register(sub):
                         "as it is (a constraint on the free ones of A_piston, R_E, mu_c): the "
                         "pedal feel and the brake balance stay")
     p.add_argument("--envelope", metavar="FILE.csv", default=None,
+                   type=options.given_path("--envelope"),
                    help="envelope points: pressure[MPa] and speed[km/h] or rpm per row")
     p.add_argument("--fmu-points", type=options.positive_int("--fmu-points"), default=3,
                    metavar="N", help="run the FMU at the N worst points before and the N worst "
@@ -110,6 +111,7 @@ def register(sub):
                    help="also require P(unstable) <= PCT at every point under the Stribeck "
                         "fit's uncertainty (Monte Carlo as discbrake uncertainty does), e.g. 5%%")
     g.add_argument("--covariance", metavar="friction_fit.json", default=None,
+                   type=options.given_path("--covariance"),
                    help="sample mu_c, delta_mu, omega_s from this fit's covariance (what "
                         "discbrake fit-friction writes), centred on its fitted values "
                         "(--set/--parameters win), as discbrake uncertainty does; default: "
@@ -117,7 +119,7 @@ def register(sub):
     g.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples of the robust option (default 2000)")
     g.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
-    p.set_defaults(func=_main, settings_apply=options.MAX_STEP_ONLY)
+    p.set_defaults(func=_main, settings_apply=options.SettingsWhen("no_fmu", False))
 
 
 def envelope_from_args(args, p):
@@ -184,6 +186,10 @@ def _main(args) -> int:
     if args.probability is not None:
         robust = C.Robust(args.probability, args.samples, args.seed, cov)
     fmu = None if args.no_fmu else options.fmu_path(args)
+    if fmu is not None:
+        from harness.analysis import verdict
+
+        verdict.check_span(args.stop_time, args.output_interval)
     cm = (C.design(points, limits, args.margin, hold_torque=args.hold_torque) if robust is None
           else C.design_robust(points, limits, args.margin, robust, hold_torque=args.hold_torque))
     out = options.output_dir(args, "countermeasure")

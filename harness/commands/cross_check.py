@@ -156,7 +156,7 @@ def run_words(res, p, rec, inputs) -> str:
     t = np.asarray(res["time"], dtype=float)
     a = np.asarray(res["a_y1"], dtype=float)
     t0 = float(rec.get("start_time", 0.0))
-    if t[-1] - t0 <= V.FIT_START + V.ENVELOPE_WINDOW * 4:
+    if t[-1] - t0 <= V.MIN_RUN:
         return point + ": too short a run to say whether the vibration grows"
     if inputs is not None:  # varying inputs: how the envelope went, not a from-rest verdict
         centres, env = metrics.envelope(t, a, V.ENVELOPE_WINDOW)

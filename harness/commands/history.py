@@ -26,7 +26,7 @@ def register(sub):
                        description=__doc__.split("\n\n")[0],
                        parents=[options.COMMON, options.OUTPUT, options.FMU, options.INTERFACE, options.PARAMETERS,
                                 options.POINT, options.RADIUS, options.span(stop_time=None)])
-    p.add_argument("--inputs", metavar="CSV",
+    p.add_argument("--inputs", metavar="CSV", type=options.given_path("--inputs"),
                    help="time-varying inputs: a CSV with columns time, brake_pressure, "
                         "disc_speed; SI (Pa, rad/s) unless the header gives the unit, e.g. "
                         "brake_pressure[MPa], disc_speed[rpm]")

@@ -15,7 +15,7 @@ def register(sub):
                                          "FMU) in the FMI cross-check layout",
                        parents=[options.COMMON])
     p.add_argument("--cases", nargs="+", metavar="CASE", help="only these cases (default: all)")
-    p.add_argument("--output-dir", default=None, metavar="DIR",
+    p.add_argument("--output-dir", default=None, metavar="DIR", type=options.given_path("--output-dir"),
                    help="root folder, one sub-folder per case (default: artifacts/reference of "
                         "the checkout; an installed package's set is read-only)")
     p.add_argument("--rtol", type=float, default=None,

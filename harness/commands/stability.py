@@ -35,7 +35,7 @@ def register(sub):
                    help="also run every cell through the FMU (--stop-time s from rest; "
                         "communication step --output-interval, default 1e-3 s: the FMU substeps "
                         "at its max_step 1e-4 s inside) and compare verdicts")
-    p.set_defaults(func=_main, settings_apply=options.MAX_STEP_ONLY)
+    p.set_defaults(func=_main, settings_apply=options.SettingsWhen("time_domain", True))
 
 
 def grid_from_args(args):
@@ -60,19 +60,17 @@ def _main(args) -> int:
 
 
 def _stability(args, draw):
-    from harness.errors import UsageError
 
     forces, speeds, p = grid_from_args(args)
     brake = options.brake(args)
-    if brake.settings and not args.time_domain:
-        name = next(iter(brake.settings))
-        raise UsageError(f"{brake.setting_sources[name]}: {name} is an FMU setting and "
-                         "discbrake stability runs the FMU only with --time-domain")
     fmu = None
     if args.time_domain:
         from harness.analysis import time_domain
         from harness.simulation import engine
 
+        from harness.analysis import verdict
+
+        verdict.check_span(args.stop_time, args.output_interval)
         engine.check_scheduler(args.scheduler)
         fmu = options.fmu_path(args)
     out = options.output_dir(args, "stability")

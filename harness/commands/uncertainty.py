@@ -36,6 +36,7 @@ def register(sub):
                         "unit se), an absolute SI value (abs) or rpm for omega_s; repeatable, "
                         "e.g. --spread 2 --spread omega_s=15rpm")
     p.add_argument("--covariance", metavar="friction_fit.json", default=None,
+                   type=options.given_path("--covariance"),
                    help="sample mu_c, delta_mu, omega_s from this fit's full covariance "
                         "(correlated; what discbrake fit-friction writes), centred on its "
                         "fitted values (--set/--parameters win); default: Table 1's "
@@ -45,7 +46,7 @@ def register(sub):
     p.add_argument("--confirm", type=int, default=0, metavar="N",
                    help="run N sampled (parameter set, cell) pairs through the FMU in the time "
                         "domain and compare with the linear verdict (default 0)")
-    p.add_argument("--stop-time", type=options.quantity("--stop-time", "s", 0.5, True), default=2.0,
+    p.add_argument("--stop-time", type=options.quantity("--stop-time", "s", 0.0, True), default=2.0,
                    metavar="S", help="length of each confirmation run [s] (default 2)")
     p.add_argument("--chunk-size", type=options.positive_int("--chunk-size"), default=2000,
                    help="samples per work chunk (default 2000: a few seconds of eigenvalues, "
@@ -84,6 +85,10 @@ def _main(args) -> int:
 
     engine.check_scheduler(args.scheduler)
     fmu = options.fmu_path(args) if args.confirm else None
+    if args.confirm:  # before the Monte Carlo: a run too short to judge is refused first
+        from harness.analysis import verdict
+
+        verdict.check_span(args.stop_time, verdict.CONFIRM_OUTPUT_INTERVAL)
     out = options.output_dir(args, "uncertainty")
     t0 = time.perf_counter()
     with engine.session(args.scheduler, workers=args.workers) as sched:

@@ -163,23 +163,40 @@ def check_is_fmu(path: str | Path, option: str = "--fmu") -> Path:
 
 def fmu_brake(fmu_path: str | Path) -> Parameters:
     """The brake an FMU was built with: physics.Parameters from the start values of its
-    modelDescription (a build with a baked parameter set carries its own brake; a parameter
-    the FMU does not list keeps the paper's value). UsageError for a file that is not one of
-    this project's brake FMUs."""
+    modelDescription (a build with a baked parameter set carries its own brake). UsageError
+    for a file that is not one of this project's brake FMUs, or one without a start value for
+    every physics parameter (whose brake would be part guesswork: never the paper's values
+    filled in)."""
+    return fmu_start_values(fmu_path)[0]
+
+
+def fmu_start_values(fmu_path: str | Path) -> tuple[Parameters, dict]:
+    """(fmu_brake's Parameters, {FMU setting: typed start value}) of the FMU at fmu_path: the
+    brake and the settings (max_step [s], start_at_equilibrium) the build carries."""
     from fmpy import read_model_description
 
+    from discbrake7dof import interface
     from discbrake7dof.physics import DEFAULT as PAPER
+    from harness.brake import parse_setting
     from harness.operating_point import parameters_from
 
     path = check_is_fmu(fmu_path)
     md = read_model_description(str(path))
-    names = {f.name for f in fields(Parameters)}
-    values = {v.name: float(v.start) for v in md.modelVariables
-              if v.name in names and v.causality == "parameter" and v.start is not None}
+    names = [f.name for f in fields(Parameters)]
+    starts = {v.name: v.start for v in md.modelVariables
+              if v.causality == "parameter" and v.start is not None}
+    values = {n: float(starts[n]) for n in names if n in starts}
     if "disc_speed" not in {v.name for v in md.modelVariables} or not values:
         raise UsageError(f"--fmu {path}: not a DiscBrake7DOF brake FMU (model "
                          f"{md.modelName!r} has no disc_speed input and no brake parameters)")
-    return parameters_from(values, PAPER)
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise UsageError(f"--fmu {path}: the FMU has no parameter start value for "
+                         f"{', '.join(missing)}: its brake is not known (rebuild it with "
+                         "build_fmu.py)")
+    settings = {n: parse_setting(n, starts[n], f"--fmu {path}: start value of")
+                for n in interface.SETTINGS if n in starts}
+    return parameters_from(values, PAPER), settings
 
 
 #: folders of extracted FMUs not removed yet (this process)
