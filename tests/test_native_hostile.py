@@ -17,6 +17,7 @@ tests fail on it) instead of building one.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import struct
@@ -210,6 +211,151 @@ def test_a_state_of_the_right_size_but_random_bytes_is_refused(fmu):
         return out, inst.errors()
     statuses, errors = isolated(scenario)
     assert statuses == [ERROR] * 50 and "the state is refused" in errors
+
+
+# --------------------------------------------------------------------------- 1b. a state in memory
+
+def _in_memory(st, blob, edits):
+    """Apply edits (offsets in the serialized state) to the FMU state at st in memory."""
+    guid = blob.index(b"\0") + 1  # the serialized state: the GUID, then the struct as in memory
+    buf = (ctypes.c_char * (len(blob) - guid)).from_address(st.value)
+    for offset, fmt, value in edits:
+        struct.pack_into("<" + fmt, buf, offset - guid, value)
+
+
+def _set_scenario(fmu, edits):
+    """A state got from the instance, changed in memory (as a host's bug or a hostile host
+    would), set again: the status, the reason, and the run after it; then the clean state."""
+    a = _instance(fmu)
+    assert a.start(0.0, START) == OK
+    _run(a, 10, 0.0)
+    s, st = a.get_state()
+    assert s == OK
+    blob = a.serialize(st)
+    want = _run(a, 200, 10 * H)
+    _in_memory(st, blob, edits)
+    status = a.set_state(st)
+    got = {"status": status, "errors": a.errors(), "run": _run(a, 200, 10 * H) if status == OK else None}
+    a.messages.clear()
+    s3, st3 = a.deserialize(blob)
+    got["clean"] = (s3, a.set_state(st3), _run(a, 200, 10 * H) == want)
+    return got, want
+
+
+@pytest.mark.parametrize("case", list(REFUSED))
+def test_a_state_changed_in_memory_is_refused_as_a_changed_file_is(fmu, case):
+    """fmi2SetFMUstate / fmi3SetFMUState check every field, as deserialization does (a state
+    with a lining mode 7 used to index a table of functions out of its bounds)."""
+    got, _ = isolated(_set_scenario, fmu, _edits(fmu, *REFUSED[case]))
+    assert got["status"] == ERROR, case
+    assert "SetFMU" in got["errors"] and "the state is refused" in got["errors"], got["errors"]
+    assert got["clean"] == (OK, OK, True)
+
+
+@pytest.mark.parametrize("case", list(CACHES))
+def test_a_states_caches_changed_in_memory_are_rebuilt(fmu, case):
+    got, want = isolated(_set_scenario, fmu, _edits(fmu, *CACHES[case]))
+    if got["status"] != OK:
+        assert "the state is refused" in got["errors"], got["errors"]
+    else:
+        assert got["run"] == want  # bit for bit: a plan count of 2**62 used to hang the step
+    assert got["clean"] == (OK, OK, True)
+
+
+def _stored_outputs(fmu, how):
+    a = _instance(fmu)
+    assert a.start(0.0, START) == OK
+    _run(a, 10, 0.0)
+    want = _get(a, ["y1", "growth_rate"])
+    s, st = a.get_state()
+    blob = bytearray(a.serialize(st))
+    lay = fmu["layout"]
+    edits = [(lay["core.reals"] + 8 * _vr(fmu, "y1"), "d", 123.0),
+             (lay["core.reals"] + 8 * _vr(fmu, "growth_rate"), "d", 1e300),
+             (lay["core.dirty"], "i", 0), (lay["core.stab_pending"], "i", 0)]
+    if how == "memory":
+        _in_memory(st, bytes(blob), edits)
+        status = a.set_state(st)
+    else:
+        for offset, fmt, value in edits:
+            struct.pack_into("<" + fmt, blob, offset, value)
+        status, st2 = a.deserialize(bytes(blob))
+        status = max(status, a.set_state(st2))
+    return status, _get(a, ["y1", "growth_rate"]), want
+
+
+@pytest.mark.parametrize("how", ["memory", "deserialized"])
+def test_a_states_stored_outputs_are_computed_again_not_trusted(fmu, how):
+    status, got, want = isolated(_stored_outputs, fmu, how)
+    assert status == OK
+    assert got == want  # y1 = 123 and growth_rate = 1e300 of the state never come out
+
+
+def _other_builds_state(fmu2, fmu3):
+    a, b = _instance(fmu3), _instance(fmu2)  # two builds: their GUIDs differ, their layouts not
+    assert a.start(0.0, START) == OK and b.start(0.0, START) == OK
+    s, st = a.get_state()
+    assert s == OK
+    return b.set_state(st), b.errors(), b.call("fmi2GetFMUstate", ctypes.byref(st)), b.errors()
+
+
+def test_a_state_of_another_build_is_refused_in_memory_too(fmu2, fmu3):
+    set_status, why, reuse_status, why_reuse = isolated(_other_builds_state, fmu2, fmu3)
+    assert set_status == ERROR and "not a state of this FMU" in why
+    assert reuse_status == ERROR and "not made by this FMU" in why_reuse
+
+
+def _foreign_memory(fmu):
+    a = _instance(fmu)
+    assert a.start(0.0, START) == OK
+    s, st = a.get_state()
+    head = (ctypes.c_uint32 * 4).from_buffer_copy(ctypes.string_at(st.value, 16))
+    small = (ctypes.c_uint32 * 4)(head[0], 16, head[2], 0)  # claims to be a state, of 16 bytes
+    p = ctypes.c_void_p(ctypes.addressof(small))
+    get = "fmi2GetFMUstate" if fmu["version"] == 2 else "fmi3GetFMUState"
+    free = "fmi2FreeFMUstate" if fmu["version"] == 2 else "fmi3FreeFMUState"
+    zeros = ctypes.create_string_buffer(64)
+    q = ctypes.c_void_p(ctypes.addressof(zeros))
+    return a.call(get, ctypes.byref(p)), a.call(free, ctypes.byref(q)), q.value, a.errors()
+
+
+def test_memory_that_is_not_a_state_is_neither_written_nor_freed(fmu):
+    get_status, free_status, left, why = isolated(_foreign_memory, fmu)
+    assert get_status == ERROR and "not made by this FMU" in why   # not 4 kB into 16 bytes
+    assert free_status == ERROR and left is not None and "not freed" in why
+
+
+def _boolean_byte(fmu3):
+    a = _instance(fmu3)
+    assert a.call("fmi3EnterInitializationMode", 0, 0.0, 0.0, 0, 0.0) == OK
+    vr = (ctypes.c_uint * 1)(_vr(fmu3, "start_at_equilibrium"))
+    two = (ctypes.c_uint8 * 1)(2)
+    n = ctypes.c_size_t(1)
+    return a.call("fmi3SetBoolean", vr, n, two, n), a.errors()
+
+
+def test_fmi3_refuses_a_boolean_byte_that_is_not_0_or_1(fmu3):
+    status, why = isolated(_boolean_byte, fmu3)
+    assert status == ERROR and "value 2 (value 0) is not a Boolean" in why
+
+
+def _instantiate_without_memory(fmu2):
+    from hostile import _ALLOC, _FREE, _LOGGER2, _Callbacks2
+
+    lib = ctypes.CDLL(fmu2["so"])
+    seen = []
+    logger = _LOGGER2(lambda env, n, status, cat, msg: seen.append(msg.decode()))
+    cb = _Callbacks2(logger, _ALLOC(), _FREE(), None, None)  # NULL allocateMemory and freeMemory
+    f = lib.fmi2Instantiate
+    f.restype = ctypes.c_void_p
+    f.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                  ctypes.POINTER(_Callbacks2), ctypes.c_int, ctypes.c_int]
+    return f(b"x", 1, fmu2["token"].encode(), b"", ctypes.byref(cb), 0, 0), seen
+
+
+def test_an_instantiation_refused_says_why(fmu2):
+    c, seen = isolated(_instantiate_without_memory, fmu2)
+    assert c is None and any("allocateMemory" in m for m in seen)
 
 
 # --------------------------------------------------------------------------- 2. non-finite numbers

@@ -245,10 +245,12 @@ static int dbk_step(dbk_instance *in, double t, double step, const char *what) {
 }
 
 /* the FMU state: a copy of the core, with a header; serialized after the build's GUID */
-typedef struct { uint32_t magic, size; dbk_core core; } dbk_saved;
+typedef struct { nat_state_header head; dbk_core core; } dbk_saved;
 #define DBK_SERIALIZED_SIZE (sizeof(dbk_saved) + sizeof DBK_GUID)
 
-static int dbk_is_saved(const void *state) { return nat_is_state(state, DBK_STATE_MAGIC, sizeof(dbk_saved)); }
+static int dbk_is_saved(const void *state) {
+    return nat_is_state(state, DBK_STATE_MAGIC, sizeof(dbk_saved), DBK_GUID);
+}
 
 static void dbk_serialize(const dbk_saved *s, unsigned char *bytes) { nat_serialize(s, sizeof *s, DBK_GUID, bytes); }
 
@@ -328,18 +330,26 @@ static const char *dbk_validate_core(dbk_core *c, char *msg, size_t n) {
     m->n_event_log = 0; memset(m->event_t, 0, sizeof m->event_t);
     m->have_coef = 0; m->coef_mode[0] = m->coef_mode[1] = 0; m->coef_F = m->coef_Omega = 0.0;
     memset(m->coef, 0, sizeof m->coef);
+    /* the outputs too: computed again from the model at the next read, never the stored ones */
+    c->dirty = 1; c->have_stab = 0; c->stab_pending = 0;
     return NULL;
 }
 
-/* bytes -> *out (checked: this build's GUID, header, then every field: dbk_validate_core) */
+/* a state from outside (deserialized, or set from the host's memory) checked field by field and
+ * its caches rebuilt (dbk_validate_core), with the reason logged if it is refused */
+static int dbk_validate(dbk_instance *in, dbk_saved *s, const char *what) {
+    char msg[768];
+    const char *why = dbk_validate_core(&s->core, msg, sizeof msg);
+    if (why) FAIL("%s: the state is refused: %s", what, why);
+    return DBK_OK;
+}
+
+/* bytes -> *out (checked: this build's GUID, header, then every field: dbk_validate) */
 static int dbk_deserialize(dbk_instance *in, const unsigned char *bytes, size_t size, dbk_saved *out,
                            const char *what) {
     if (nat_deserialize_header(&in->host, bytes, size, DBK_GUID, out, DBK_STATE_MAGIC, sizeof *out, what) != DBK_OK)
         return DBK_ERROR;
-    char msg[768];
-    const char *why = dbk_validate_core(&out->core, msg, sizeof msg);
-    if (why) FAIL("%s: the state is refused: %s", what, why);
-    return DBK_OK;
+    return dbk_validate(in, out, what);
 }
 
 /* the FMU's time [s]: the model's once it started, the start time before (FMI 3.0: time) */
@@ -366,3 +376,4 @@ NAT_MAYBE_UNUSED static double dbk_time(const dbk_instance *in) { return in->cor
 #define nat_model_is_saved dbk_is_saved
 #define nat_model_serialize dbk_serialize
 #define nat_model_deserialize dbk_deserialize
+#define nat_model_validate dbk_validate

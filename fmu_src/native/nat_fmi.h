@@ -198,12 +198,25 @@ static int nat_check_step(nat_host *h, nat_phase phase, double t, double now, do
 
 /* ---------------------------------------------------------------- FMU states */
 
-/* a saved state starts with this header; serialized, it follows the build's GUID */
-typedef struct { uint32_t magic, size; } nat_state_header;
+/* a saved state starts with this header (the model, its size, the build: a hash of the GUID);
+ * serialized, it follows the build's GUID. A state in memory is the host's too: its header says
+ * only whose it claims to be, and every field behind it is checked again when it is set */
+typedef struct { uint32_t magic, size, build, unused; } nat_state_header;
 
-static int nat_is_state(const void *state, uint32_t magic, size_t size) {
+static uint32_t nat_build_id(const char *guid) {  /* FNV-1a of the GUID */
+    uint32_t x = 2166136261u;
+    for (const unsigned char *p = (const unsigned char *)guid; *p; p++) x = (x ^ *p) * 16777619u;
+    return x;
+}
+
+static int nat_is_state(const void *state, uint32_t magic, size_t size, const char *guid) {
     const nat_state_header *s = (const nat_state_header *)state;
-    return s && s->magic == magic && s->size == size;
+    return s && s->magic == magic && s->size == size && s->build == nat_build_id(guid);
+}
+
+static void nat_stamp_state(void *state, uint32_t magic, size_t size, const char *guid) {
+    nat_state_header *s = (nat_state_header *)state;
+    s->magic = magic; s->size = (uint32_t)size; s->build = nat_build_id(guid); s->unused = 0;
 }
 
 /* bytes of a serialized state (guid, then the saved struct of size bytes) into out; NAT_OK if
@@ -214,7 +227,7 @@ static int nat_deserialize_header(nat_host *h, const unsigned char *bytes, size_
     if (!bytes || n_bytes != g + size || memcmp(bytes, guid, g) != 0)
         NAT_FAIL(h, "%s: these %zu bytes are not a state of this FMU build", what, n_bytes);
     memcpy(out, bytes + g, size);
-    if (!nat_is_state(out, magic, size)) NAT_FAIL(h, "%s: not a state of this FMU", what);
+    if (!nat_is_state(out, magic, size, guid)) NAT_FAIL(h, "%s: not a state of this FMU", what);
     return NAT_OK;
 }
 

@@ -8,7 +8,7 @@
  * per-model interface (see the end of dbk_instance.c and of vehicle/qv_instance.c):
  *   NAT_INSTANCE       its instance type: { nat_host host; <core> core; ... } with core.phase,
  *                      core.t_start, core.reals[], core.ints[] (the variable store)
- *   NAT_SAVED          its FMU state type: { uint32_t magic, size; <core> core; }
+ *   NAT_SAVED          its FMU state type: { nat_state_header head; <core> core; }
  *   NAT_GUID, NAT_STATE_MAGIC, NAT_SERIALIZED_SIZE, NAT_HOST_MEMORY (1: memory from the host's
  *                      allocateMemory/freeMemory, 0: calloc/free; set by fmi2_cs.c)
  *   NAT_VARS, NAT_N_VARS its variable table (nat_var[NAT_N_VARS], value reference = index)
@@ -22,6 +22,8 @@
  *   nat_model_step(in, t, h, what)                          one communication step
  *   nat_model_is_saved(state), nat_model_serialize(saved *, bytes),
  *   nat_model_deserialize(in, bytes, size, saved *, what)  (validating every field)
+ *   nat_model_validate(in, saved *, what)                   every field of a state from outside
+ *                      checked, its caches and outputs rebuilt (deserialize, fmi2SetFMUstate)
  * each returning the FMI status (0 OK ... 3 error) with its reason logged. */
 #include "fmi2Functions.h"
 
@@ -58,7 +60,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)fmuResourceLocation; (void)visible;
-    if (!functions || (NAT_HOST_MEMORY && (!functions->allocateMemory || !functions->freeMemory))) return NULL;
+    if (!functions) return NULL;  /* no logger to say why either */
+    if (NAT_HOST_MEMORY && (!functions->allocateMemory || !functions->freeMemory)) {
+        if (functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName ? instanceName : "?", fmi2Error,
+                              "logStatusError", "fmi2Instantiate: the callback functions have no "
+                              "allocateMemory or no freeMemory (FMI 2.0 requires both)");
+        return NULL;
+    }
     nat_fmi2_instance probe;
     memset(&probe, 0, sizeof probe);
     probe.cb = *functions;
@@ -76,7 +85,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     nat_fmi2_instance *f = (nat_fmi2_instance *)NAT_CALLOC(&probe, sizeof(nat_fmi2_instance));
-    if (!f) return NULL;
+    if (!f) {
+        nat_log(h, NAT_ERROR, "logStatusError", "fmi2Instantiate: out of memory (%zu bytes)",
+                sizeof(nat_fmi2_instance));
+        return NULL;
+    }
     *f = probe;
     f->base.host.logging = loggingOn ? 1 : 0;
     f->base.host.model_exchange = fmuType == fmi2ModelExchange;
@@ -256,10 +269,11 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     if (!s) {
         s = (NAT_SAVED *)NAT_CALLOC(in, sizeof *s);
         if (!s) NAT_REFUSE("fmi2GetFMUstate: out of memory");
-    } else if (s->magic != NAT_STATE_MAGIC) {
+    } else if (!nat_model_is_saved(s)) {  /* its header: this model, its size, this build */
         NAT_REFUSE("fmi2GetFMUstate: the state given was not made by this FMU");
     }
-    s->magic = NAT_STATE_MAGIC; s->size = (uint32_t)sizeof *s; s->core = in->core;
+    nat_stamp_state(s, NAT_STATE_MAGIC, sizeof *s, NAT_GUID);
+    s->core = in->core;
     *state = s;
     return fmi2OK;
 }
@@ -267,13 +281,20 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     NAT_IN(c);
     if (!nat_model_is_saved(state)) NAT_REFUSE("fmi2SetFMUstate: not a state of this FMU");
-    in->core = ((const NAT_SAVED *)state)->core;
+    NAT_SAVED tmp = *(const NAT_SAVED *)state;  /* the host's memory: checked as bytes from a file are */
+    if (nat_model_validate(in, &tmp, "fmi2SetFMUstate") != NAT_OK) return fmi2Error;
+    in->core = tmp.core;
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
     NAT_IN(c);
-    if (state && *state) { NAT_FREE(in, *state); *state = NULL; }
+    if (state && *state) {
+        if (!nat_model_is_saved(*state)) NAT_REFUSE("fmi2FreeFMUstate: not a state of this FMU (not freed)");
+        ((nat_state_header *)*state)->magic = 0;  /* a dangling copy of it no longer looks like a state */
+        NAT_FREE(in, *state);
+        *state = NULL;
+    }
     return fmi2OK;
 }
 

@@ -107,7 +107,10 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         return NULL;
     }
     nat_fmi3_instance *f = (nat_fmi3_instance *)calloc(1, sizeof *f);
-    if (!f) return NULL;
+    if (!f) {
+        nat_log(h, NAT_ERROR, "logStatusError", "fmi3Instantiate: out of memory (%zu bytes)", sizeof *f);
+        return NULL;
+    }
     *f = probe;
     f->base.host.logging = loggingOn ? 1 : 0;
     nat_model_load_starts(&f->base.core);
@@ -282,8 +285,14 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
                           const fmi3Boolean values[], size_t nValues) {
     NAT3_IN(instance);
     if (nValues != n) NAT3_FAIL("fmi3SetBoolean: %zu values for %zu value references", nValues, n);
+    if (n > 0 && values) {  /* read as bytes: a host's byte other than 0 or 1 is no C bool */
+        const unsigned char *raw = (const unsigned char *)values;
+        for (size_t i = 0; i < n; i++)
+            if (raw[i] > 1) NAT3_FAIL("fmi3SetBoolean: value %u (value %zu) is not a Boolean: 0 or 1",
+                                     (unsigned)raw[i], i);
+    }
     if (nat_model_check_set(in, vr, n, values, 'B', "fmi3SetBoolean") != NAT_OK) return fmi3Error;
-    for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = values[i] ? 1 : 0;
+    for (size_t i = 0; i < n; i++) in->core.ints[vr[i]] = ((const unsigned char *)values)[i] ? 1 : 0;
     return fmi3OK;
 }
 
@@ -318,7 +327,8 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state) {
     } else if (!nat_model_is_saved(s)) {
         NAT3_FAIL("fmi3GetFMUState: the state given was not made by this FMU");
     }
-    s->magic = NAT_STATE_MAGIC; s->size = (uint32_t)sizeof *s; s->core = in->core;
+    nat_stamp_state(s, NAT_STATE_MAGIC, sizeof *s, NAT_GUID);
+    s->core = in->core;
     *state = s;
     return fmi3OK;
 }
@@ -326,13 +336,20 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state) {
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState state) {
     NAT3_IN(instance);
     if (!nat_model_is_saved(state)) NAT3_FAIL("fmi3SetFMUState: not a state of this FMU");
-    in->core = ((const NAT_SAVED *)state)->core;
+    NAT_SAVED tmp = *(const NAT_SAVED *)state;  /* the host's memory: checked as bytes from a file are */
+    if (nat_model_validate(in, &tmp, "fmi3SetFMUState") != NAT_OK) return fmi3Error;
+    in->core = tmp.core;
     return fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *state) {
-    (void)instance;
-    if (state && *state) { free(*state); *state = NULL; }
+    NAT3_IN(instance);
+    if (state && *state) {
+        if (!nat_model_is_saved(*state)) NAT3_FAIL("fmi3FreeFMUState: not a state of this FMU (not freed)");
+        ((nat_state_header *)*state)->magic = 0;  /* a dangling copy of it no longer looks like a state */
+        free(*state);
+        *state = NULL;
+    }
     return fmi3OK;
 }
 

@@ -105,7 +105,7 @@ typedef struct {
 } qv_instance;
 
 #define QV_STATE_MAGIC 0x51564e32u /* "QVN2" */
-typedef struct { uint32_t magic, size; qv_core core; } qv_saved;
+typedef struct { nat_state_header head; qv_core core; } qv_saved;
 #define QV_SERIALIZED_SIZE (sizeof(qv_saved) + sizeof QV_GUID)
 
 #define FAIL(...) NAT_FAIL(&in->host, __VA_ARGS__)
@@ -249,8 +249,10 @@ static const char *qv_validate_core(qv_core *c, char *msg, size_t n) {
     double state[5] = {m->omega, m->distance, m->pressure, m->deceleration, m->tyre_force};
     if (!nat_all_finite(state, 5) || m->omega < 0.0 || m->pressure < 0.0 || !nat_is_flag(m->stopped))
         return "the model's state is not finite or out of its range";
-    if (!isfinite(c->reals[QV_VR_ADHESION_UTILIZATION]) && !qv_no_adhesion(m))
+    double adhesion = c->reals[QV_VR_ADHESION_UTILIZATION];  /* +inf only on a road without adhesion */
+    if (!isfinite(adhesion) && !(adhesion == INFINITY && qv_no_adhesion(m)))
         return "the value of adhesion_utilization is out of its range";
+    c->dirty = 1;  /* the outputs: computed again from the model at the next read, never the stored ones */
     return NULL;
 }
 
@@ -306,17 +308,23 @@ static int qv_do_step(qv_instance *in, double t, double step, const char *what) 
     return NAT_OK;
 }
 
-static int qv_is_saved(const void *state) { return nat_is_state(state, QV_STATE_MAGIC, sizeof(qv_saved)); }
+static int qv_is_saved(const void *state) { return nat_is_state(state, QV_STATE_MAGIC, sizeof(qv_saved), QV_GUID); }
 
 static void qv_serialize(const qv_saved *s, unsigned char *bytes) { nat_serialize(s, sizeof *s, QV_GUID, bytes); }
+
+/* a state from outside (deserialized, or set from the host's memory) checked field by field,
+ * with the reason logged if it is refused */
+static int qv_validate(qv_instance *in, qv_saved *s, const char *what) {
+    char msg[512];
+    const char *why = qv_validate_core(&s->core, msg, sizeof msg);
+    if (why) FAIL("%s: the state is refused: %s", what, why);
+    return NAT_OK;
+}
 
 static int qv_deserialize(qv_instance *in, const unsigned char *bytes, size_t size, qv_saved *out, const char *what) {
     if (nat_deserialize_header(&in->host, bytes, size, QV_GUID, out, QV_STATE_MAGIC, sizeof *out, what) != NAT_OK)
         return NAT_ERROR;
-    char msg[512];
-    const char *why = qv_validate_core(&out->core, msg, sizeof msg);
-    if (why) FAIL("%s: the state is refused: %s", what, why);
-    return NAT_OK;
+    return qv_validate(in, out, what);
 }
 
 /* the FMU's time [s]: the model's once it started, the start time before (FMI 3.0: time) */
@@ -351,3 +359,4 @@ NAT_MAYBE_UNUSED static int qv_infinite_ok(const qv_instance *in, nat_vr vr) {
 #define nat_model_is_saved qv_is_saved
 #define nat_model_serialize qv_serialize
 #define nat_model_deserialize qv_deserialize
+#define nat_model_validate qv_validate
