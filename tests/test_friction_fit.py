@@ -225,3 +225,49 @@ def test_a_fit_that_does_not_converge_is_a_usage_error(monkeypatch):
     monkeypatch.setattr(scipy.optimize, "least_squares", stalls)
     with pytest.raises(UsageError, match="did not converge"):
         ff.fit_stribeck(ff.sample_paper_curve(n=100, noise=0.006, seed=1, p=DEFAULT))
+
+
+# --------------------------------------------------------------------------- the user's brake
+
+@pytest.mark.parametrize("setting, said", [
+    ("m1=0.5", ["--set m1: fit-friction does not use m1", "reads only R_E"]),
+    ("mu_c=0.2", ["--set mu_c: fit-friction estimates mu_c", "--fix mu_c=VALUE"])])
+def test_a_set_the_fit_would_drop_or_replace_is_refused(tmp_path, capsys, setting, said):
+    """A --set value fit-friction does not use (m1) would be dropped, one it estimates (mu_c)
+    replaced by the fitted value: both exit 2 naming it, before anything is written."""
+    data = _csv_of(ff.sample_paper_curve(n=100, noise=0.006, seed=5, p=DEFAULT), tmp_path / "mu.csv")
+    out = tmp_path / "o"
+    assert main(["fit-friction", str(data), "--set", setting, "--fix", "delta=1",
+                 "--output-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert all(s in err for s in said), err
+    assert not out.exists()
+
+
+def test_slip_data_write_the_R_E_they_were_converted_with(tmp_path, capsys):
+    """omega_s fitted from slip[m/s] holds at the R_E used to convert them: friction.ssv
+    carries that R_E (else --parameters friction.ssv runs the paper's 0.118 m and the
+    Stribeck slip speed changes), and the console says so; from rpm with the paper's R_E,
+    friction.ssv carries only the friction law."""
+    d = ff.sample_paper_curve(n=200, noise=0.006, seed=9, p=DEFAULT)
+    out = tmp_path / "slip"
+    assert main(["fit-friction", str(_csv_of(d, tmp_path / "s.csv", slip=True, R_E=0.15)), "--set",
+                 "R_E=0.15", "--fix", "delta=1", "--output-dir", str(out)]) == 0
+    assert "and R_E = 0.15 m (the slip speeds" in capsys.readouterr().out
+    back = read_ssv(out / "friction.ssv")
+    assert back["R_E"] == 0.15 and set(back) == set(ff.NAMES) | {"R_E"}
+    assert json.loads((out / "friction_fit.json").read_text())["parameter_set"] == back
+    assert main(["fit-friction", str(_csv_of(d, tmp_path / "r.csv")), "--fix", "delta=1",
+                 "--output-dir", str(tmp_path / "rpm")]) == 0
+    assert set(read_ssv(tmp_path / "rpm" / "friction.ssv")) == set(ff.NAMES)
+
+
+def test_the_brake_s_own_friction_values_replaced_by_the_fit_are_said(tmp_path, capsys):
+    from harness.parameter_sets import write_ssv
+
+    ssv = write_ssv({"mu_c": 0.3, "k2": 8e5}, tmp_path / "mine.ssv")
+    data = _csv_of(ff.sample_paper_curve(n=100, noise=0.006, seed=5, p=DEFAULT), tmp_path / "mu.csv")
+    assert main(["fit-friction", str(data), "--parameters", str(ssv), "--fix", "delta=1",
+                 "--output-dir", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert f"note: mu_c = 0.3 of {ssv} is replaced by the fitted" in out

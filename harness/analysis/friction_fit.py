@@ -22,7 +22,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from discbrake7dof.physics import Parameters
+from discbrake7dof.physics import DEFAULT as PAPER, Parameters
 
 from harness import units
 from harness.units import Table, read_columns
@@ -31,6 +31,9 @@ from harness.errors import UsageError
 #: the Stribeck parameters in fit order (the FMU's names, SI: -, -, rad/s, -)
 NAMES = ("mu_c", "delta_mu", "omega_s", "delta")
 UNITS = {"mu_c": "1", "delta_mu": "1", "omega_s": "rad/s", "delta": "1"}
+#: the brake parameter the fit reads besides those it estimates: the friction radius [m] that
+#: turns a slip[m/s] column into disc speeds (and the fitted omega_s into a sliding speed)
+READS = ("R_E",)
 #: bounds of the search: mu_c, delta_mu >= 0 (physics.Parameters.validated), omega_s, delta > 0
 _LOWER = {"mu_c": 0.0, "delta_mu": 0.0, "omega_s": 1e-9, "delta": 0.05}
 _UPPER = {"mu_c": math.inf, "delta_mu": math.inf, "omega_s": math.inf, "delta": 20.0}
@@ -65,6 +68,15 @@ class FrictionFit:
 
     def __post_init__(self):
         self.dof = self.n_points - len(self.free)
+
+    def parameter_set(self) -> Dict[str, float]:
+        """{name: SI value} friction.ssv carries: the four Stribeck values, and R_E [m] when
+        the fitted omega_s depends on it (slip speeds in m/s turned into disc speeds with it)
+        or it is not the paper's (the user's radius, which the fit was checked at)."""
+        out = {nm: float(self.parameters[nm]) for nm in NAMES}
+        if self.data.speed_column == "slip" or self.data.R_E != PAPER.R_E:
+            out["R_E"] = float(self.data.R_E)
+        return out
 
     def predict(self, speed) -> np.ndarray:
         return stribeck(np.asarray(speed, dtype=float), self.parameters)
@@ -322,6 +334,22 @@ def r_squared(mu: np.ndarray, res: np.ndarray, w: np.ndarray) -> float:
     if ss_tot > rounding:
         return 1.0 - ss_res / ss_tot
     return 1.0 if ss_res <= rounding else 0.0
+
+
+def check_set(overrides: Sequence[tuple]) -> None:
+    """UsageError for a --set NAME=VALUE the fit would drop or replace: a Stribeck parameter
+    (the fit estimates it: --fix NAME=VALUE holds it) or a parameter the fit does not read
+    (all but READS)."""
+    for name, _ in overrides or ():
+        if name in NAMES:
+            raise UsageError(f"--set {name}: fit-friction estimates {name} from the data, so the "
+                             f"value would be replaced by the fitted one; to hold {name} at a "
+                             f"value, give --fix {name}=VALUE")
+        if name not in READS:
+            raise UsageError(f"--set {name}: fit-friction does not use {name}; it estimates "
+                             f"{', '.join(NAMES)} and reads only {', '.join(READS)} (to turn "
+                             f"slip[m/s] into a disc speed). Give {name} to the verb that uses "
+                             f"the fit: --parameters friction.ssv --set {name}=VALUE")
 
 
 def parse_fix(items: Sequence[tuple]) -> dict:

@@ -23,7 +23,10 @@ def register(sub):
                        epilog="The CSV has a header; columns mu and one speed column: rpm (disc "
                               "speed, as the paper's Figure 3) or slip[m/s] (sliding speed, turned "
                               "into a disc speed with R_E of --parameters/--set); optional weight "
-                              "(relative, > 0). Exit codes: 0 done; 2 unusable data (missing "
+                              "(relative, > 0). Of the brake the fit reads only R_E: --set of "
+                              "another parameter is refused (a Stribeck one: hold it with --fix). "
+                              "friction.ssv carries R_E too when the slip speeds were converted "
+                              "with it. Exit codes: 0 done; 2 unusable data (missing "
                               "column, non-finite values, mu <= 0, too few points or speeds, a fit "
                               "that does not converge); 1 a fitted friction law that fails the "
                               "checks of the brake as a whole (unless --allow-implausible); 3 "
@@ -44,12 +47,16 @@ def _main(args) -> int:
     from harness.analysis import friction_fit as ff
     from harness.presentation import calibration_plots as out_files
 
-    p = options.brake_parameters(args)
+    brake = options.brake(args)
+    p = brake.parameters
+    ff.check_set(args.overrides)
     fix = ff.parse_fix(args.fix)
     data = ff.read_friction_csv(args.data, p)
     fit = ff.fit_stribeck(data, fix)
     out = options.output_dir(args, "friction")
     files = out_files.write_friction_files(fit, out)
+    for line in _replaced(brake, fit):
+        print(f"note: {line}")
     print(f"Stribeck fit of {fit.n_points} points ({len(fit.free)} free parameters): "
           f"R^2 = {fit.r2:.5f}, RMSE = {fit.rmse:.5g}")
     for name in ff.NAMES:
@@ -75,6 +82,7 @@ def _main(args) -> int:
     findings = plausibility.findings(fitted)
     for f in findings:
         print(f"warning: the fitted brake is not plausible: {f.message()}")
+    print(_written(fit))
     for f in files:
         print(f"wrote {final_path(f)}")
     if findings and not units.implausible_is_allowed():
@@ -83,3 +91,26 @@ def _main(args) -> int:
               "in rpm given as rad/s, mu in percent); --allow-implausible accepts it")
         return 1
     return 0
+
+
+def _replaced(brake, fit) -> list:
+    """The brake's own Stribeck values (from --fmu or --parameters; a --set of one is refused)
+    that the fitted or fixed ones replace, one line each: said, never dropped silently."""
+    from harness.analysis.friction_fit import NAMES
+    from harness.brake import PAPER_SOURCE
+
+    return [f"{n} = {getattr(brake.parameters, n):.6g} of {brake.sources[n]} is replaced by the "
+            f"{'fixed' if n in fit.fixed else 'fitted'} {fit.parameters[n]:.6g}"
+            for n in NAMES if brake.sources.get(n, PAPER_SOURCE) != PAPER_SOURCE]
+
+
+def _written(fit) -> str:
+    """What friction.ssv carries, and why R_E is (or is not) among it."""
+    values = fit.parameter_set()
+    text = f"friction.ssv carries {', '.join(n for n in values if n != 'R_E')}"
+    if "R_E" not in values:
+        return text + " (omega_s from disc speeds does not depend on R_E)"
+    why = ("the slip speeds [m/s] were turned into disc speeds with it: omega_s holds at this "
+           "radius" if fit.data.speed_column == "slip" else "the brake's own radius, which the "
+           "fit was checked at")
+    return text + f" and R_E = {values['R_E']:g} m ({why})"

@@ -63,6 +63,7 @@ def friction_record(fit) -> dict:
         "r2": fit.r2,
         "speed_column": d.speed_column,
         "R_E": d.R_E,
+        "parameter_set": fit.parameter_set(),
         "display": {"v_s[rpm]": units.rpm_from_rad_s(fit.parameters["omega_s"]),
                     "v_s[m/s]": fit.parameters["omega_s"] * d.R_E},
         "source": d.source,
@@ -77,7 +78,7 @@ def write_friction_files(fit, out: Path) -> list:
     files = [write_json(friction_record(fit), out / "friction_fit.json")]
     desc = (f"Stribeck fit of {fit.n_points} points ({fit.data.source or 'data'}); omega_s in rad/s "
             f"of disc slip speed (R_E = {fit.data.R_E:g} m)")
-    files.append(write_ssv(fit.parameters, out / "friction.ssv", name="StribeckFit",
+    files.append(write_ssv(fit.parameter_set(), out / "friction.ssv", name="StribeckFit",
                            description=desc))
     files.append(plot_friction_fit(fit, out / "friction_fit.png"))
     return files
