@@ -271,3 +271,27 @@ def test_the_brake_s_own_friction_values_replaced_by_the_fit_are_said(tmp_path, 
                  "--output-dir", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert f"note: mu_c = 0.3 of {ssv} is replaced by the fitted" in out
+
+
+@pytest.mark.parametrize("fix, said", [
+    ("mu_c=27", ["--fix mu_c", "did you mean percent"]),
+    ("omega_s=257.76", ["omega_s = 257.76 rad/s", "rpm given as rad/s?"]),
+    ("delta=0.1", ["delta = 0.1", "Stribeck exponent"])])
+def test_fix_values_are_checked_before_the_fit(tmp_path, capsys, monkeypatch, fix, said):
+    """A --fix value in the wrong unit (percent, rpm) is exit 2 naming the parameter and the
+    likely slip, before any fit and with nothing written."""
+    data = _csv_of(ff.sample_paper_curve(n=100, noise=0.006, seed=5, p=DEFAULT), tmp_path / "mu.csv")
+    monkeypatch.setattr(ff, "fit_stribeck", lambda *a, **k: pytest.fail("fitted"))
+    out = tmp_path / "o"
+    assert main(["fit-friction", str(data), "--fix", fix, "--output-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert all(s in err for s in said), err
+    assert not out.exists()
+
+
+def test_the_fix_check_leaves_out_what_depends_on_the_free_parameters():
+    """mu_c = 1.1 is plausible with the fit's delta_mu still to come; with delta_mu fixed at
+    the paper's 0.145 the static friction 1.245 is not."""
+    ff.check_fix({"mu_c": 1.1}, DEFAULT)
+    with pytest.raises(UsageError, match="mu_c \\+ delta_mu"):
+        ff.check_fix({"mu_c": 1.1, "delta_mu": DEFAULT.delta_mu}, DEFAULT)

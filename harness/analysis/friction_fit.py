@@ -352,6 +352,23 @@ def check_set(overrides: Sequence[tuple]) -> None:
                              f"the fit: --parameters friction.ssv --set {name}=VALUE")
 
 
+def check_fix(fix: Mapping[str, float], p: Parameters) -> None:
+    """UsageError for a --fix value outside what a disc brake can have, before any fit: each
+    value by its plausible range (harness.units.check_parameter: mu in percent, ...), then
+    the brake p with the fixed values by the physics checks that do not involve the free
+    parameters (harness.analysis.plausibility: omega_s in rpm given as rad/s, ...). Nothing
+    unless the name is a Stribeck parameter; --allow-implausible lets the values through."""
+    from harness.analysis import plausibility
+
+    for name, value in fix.items():
+        if name not in NAMES:
+            raise UsageError(f"--fix {name}: not a Stribeck parameter (one of {', '.join(NAMES)})")
+        units.check_parameter(name, value, f"--fix {name}")
+    label = "--fix " + " ".join(f"{n}={v:g}" for n, v in fix.items())
+    free = [n for n in NAMES if n not in fix]
+    plausibility.check(p.with_values(**fix), label, unknown=free)
+
+
 def parse_fix(items: Sequence[tuple]) -> dict:
     """{name: value} of --fix NAME=VALUE (SI values, omega_s in rad/s)."""
     out = {}

@@ -295,10 +295,13 @@ def _fault(check: _Check, p: Parameters) -> Tuple[str, str]:
 
 
 def findings(p: Parameters, forces: Optional[Sequence[float]] = None,
-             speeds_rpm: Optional[Sequence[float]] = None) -> List[Finding]:
+             speeds_rpm: Optional[Sequence[float]] = None,
+             unknown: Sequence[str] = ()) -> List[Finding]:
     """Every quantity of the brake p outside its band, as Findings (one per parameter at
     fault, in the order of the checks). forces [N], speeds_rpm [rpm]: the run's operating
-    points if known, else TYPICAL_FORCES and TYPICAL_SPEEDS_RPM."""
+    points if known, else TYPICAL_FORCES and TYPICAL_SPEEDS_RPM. unknown: parameters whose
+    values in p are placeholders (the free ones of a fit not made yet): the checks that
+    involve one of them are left out."""
     forces = [abs(float(f)) for f in (TYPICAL_FORCES if forces is None else forces)]
     speeds = [abs(float(v)) for v in (TYPICAL_SPEEDS_RPM if speeds_rpm is None else speeds_rpm)]
     F_max = max(forces, default=0.0)
@@ -310,6 +313,8 @@ def findings(p: Parameters, forces: Optional[Sequence[float]] = None,
     out: List[Finding] = []
     named = set()
     for check in sorted(_checks(F_max, rpm_max), key=lambda c: c.rank):
+        if set(check.names) & set(unknown):
+            continue
         try:
             q = check.q(p)
         except (ValueError, ZeroDivisionError, OverflowError):
@@ -329,12 +334,14 @@ def messages(p: Parameters, forces=None, speeds_rpm=None) -> List[str]:
     return [f.message() for f in findings(p, forces, speeds_rpm)]
 
 
-def check(p: Parameters, label: str = "", forces=None, speeds_rpm=None) -> None:
+def check(p: Parameters, label: str = "", forces=None, speeds_rpm=None,
+          unknown: Sequence[str] = ()) -> None:
     """UsageError listing every finding of the brake p (label: where it came from), unless
-    harness.units.implausible_allowed() is in force (--allow-implausible)."""
+    harness.units.implausible_allowed() is in force (--allow-implausible); unknown as in
+    findings."""
     if units.implausible_is_allowed():
         return
-    found = findings(p, forces, speeds_rpm)
+    found = findings(p, forces, speeds_rpm, unknown)
     if not found:
         return
     where = f"{label}: " if label else ""

@@ -28,7 +28,7 @@ def register(sub):
                               "friction.ssv carries R_E too when the slip speeds were converted "
                               "with it. Exit codes: 0 done; 2 unusable data (missing "
                               "column, non-finite values, mu <= 0, too few points or speeds, a fit "
-                              "that does not converge); 1 a fitted friction law that fails the "
+                              "that does not converge, a --fix value in a likely wrong unit); 1 a fitted friction law that fails the "
                               "checks of the brake as a whole (unless --allow-implausible); 3 "
                               "internal error.")
     p.add_argument("data", metavar="DATA.csv",
@@ -51,6 +51,7 @@ def _main(args) -> int:
     p = brake.parameters
     ff.check_set(args.overrides)
     fix = ff.parse_fix(args.fix)
+    ff.check_fix(fix, p)
     data = ff.read_friction_csv(args.data, p)
     fit = ff.fit_stribeck(data, fix)
     out = options.output_dir(args, "friction")
