@@ -285,3 +285,36 @@ def test_unusable_input_exits_2(fmu_path, tmp_path, capsys):
         err = capsys.readouterr().err
         assert rc == 2, (args, err)
         assert message in err, (args, err)
+
+
+def test_a_build_of_another_brake_fails_and_says_its_brake_differs(fmu_path, tmp_path, capsys):
+    """A build with a non-paper brake baked in fails against the paper-brake traces (exit 1,
+    the checks kept), and the console, validation.json and junit.xml name the parameters in
+    which its brake differs from the references' (a case's own parameters are the
+    reference's: asym_delta1.4 sets m1 and mu_c itself, so only k1 differs there)."""
+    mine = _perturbed_build(fmu_path, tmp_path / "mine.fmu", "k1", 2.0e5)
+    mine = _perturbed_build(mine, tmp_path / "DiscBrake7DOF.fmu", "m1", 0.5)
+    cases = ["paper_150rpm_1000N", "asym_delta1.4_100rpm_300N"]
+    rc, summary = _validate(tmp_path, mine, "--cases", *cases)
+    assert rc == 1 and summary["n_failed"] > 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "the FMU's brake differs from the brake the reference traces were made for" in out
+    assert "m1 = 0.5 kg (reference 0.35 kg)" in out and "k1 = 200000 N/m (reference 150000 N/m)" in out
+    assert summary["brake_differences"] == {
+        "paper_150rpm_1000N": {"m1": {"value": 0.5, "reference": 0.35},
+                               "k1": {"value": 2.0e5, "reference": 1.5e5}},
+        "asym_delta1.4_100rpm_300N": {"k1": {"value": 2.0e5, "reference": 1.5e5}}}
+    assert "m1 = 0.5 kg" in summary["brake_note"]
+    root = ET.parse(tmp_path / "val" / "junit.xml").getroot()
+    props = {s.get("name"): [p.get("value") for p in s.iter("property")]
+             for s in root.findall("testsuite")}
+    assert "m1 = 0.5 kg (reference 0.35 kg)" in props["paper_150rpm_1000N"][0]
+    assert "m1" not in props["asym_delta1.4_100rpm_300N"][0]
+
+
+def test_the_paper_s_build_says_nothing_of_another_brake(fmu_path, tmp_path, capsys):
+    rc, summary = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_1000N",
+                            "asym_delta1.4_100rpm_300N")
+    assert rc == 0 and summary["brake_differences"] == {} and summary["brake_note"] == ""
+    assert "differs from the brake the reference" not in capsys.readouterr().out
+    assert not list(ET.parse(tmp_path / "val" / "junit.xml").getroot().iter("property"))

@@ -94,9 +94,12 @@ def _main(args) -> int:
     args.reference_dir = args.reference_dir or str(REFERENCE_DIR)
     tol = V.load_tolerances(Path(args.tolerances)) if args.tolerances else None
     _import_the_judge_meanwhile()
+    from harness.simulation.fmu import fmu_brake
+
+    # the brake the build carries: the report names where it differs from the references'
     report = V.validate(Path(args.fmu), Path(args.reference_dir), cases=args.cases,
                         overrides=overrides, tolerances=tol, workers=args.workers,
-                        interface=args.interface)
+                        interface=args.interface, brake=fmu_brake(args.fmu))
     ensure_dir(out)
     V.print_report(report)
     V.write_json(report, out / "validation.json")

@@ -28,6 +28,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from discbrake7dof.physics import Parameters
+
 from harness.analysis import metrics
 from harness.validation import reference_set
 from harness.paths import ARTIFACTS, REFERENCE_DIR
@@ -308,6 +310,10 @@ class Report:
     run_seconds: dict = field(default_factory=dict)
     seconds: float = 0.0
     tolerances: dict = field(default_factory=dict)
+    #: {case: {name: (value run, value of the reference)}} of the physics parameters in which
+    #: the brake that ran (the FMU's start values, the case's, --set) differs from the brake
+    #: the case's reference trace was made for (brake_differences)
+    brake_differences: dict = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -324,11 +330,64 @@ def required_variables(loaded: Sequence[reference_set.LoadedCase], overrides: Ma
     return sorted(names)
 
 
+def brake_differences(built: Parameters, loaded: Sequence[reference_set.LoadedCase],
+                      overrides: Mapping[str, float]) -> dict:
+    """{case: {name: (value run, reference value)}} [SI] of each case whose brake as run differs
+    from the one its reference trace was made for (the paper's with the case's parameters):
+    the FMU's own brake `built` (its start values: harness.simulation.fmu.fmu_brake) with the
+    case's parameters and the overrides on top, compared by harness.brake.Brake.differences."""
+    from discbrake7dof.physics import DEFAULT as PAPER
+
+    from harness.brake import PARAMETER_NAMES, Brake
+
+    given = {n: float(v) for n, v in overrides.items() if n in PARAMETER_NAMES}
+    out = {}
+    for case in loaded:
+        own = {n: float(v) for n, v in case.record.get("parameters", {}).items()}
+        reference = PAPER.with_values(**own)
+        ran = Brake.of(built.with_values(**{**own, **given}))
+        diff = ran.differences(reference)
+        if diff:
+            out[case.name] = {n: (v, float(getattr(reference, n))) for n, v in diff.items()}
+    return out
+
+
+def brake_note(report: "Report") -> str:
+    """The plain words for a run on a brake other than the references': which parameters
+    differ, in which cases, and what a failure then means; "" when every case ran the
+    references' brake."""
+    from harness.brake import _value_text
+
+    if not report.brake_differences:
+        return ""
+    groups: dict = {}
+    for case, diff in report.brake_differences.items():
+        text = ", ".join(f"{n} = {_value_text(n, v)} (reference {_value_text(n, r)})"
+                         for n, (v, r) in diff.items())
+        groups.setdefault(text, []).append(case)
+    parts = []
+    for text, cases in groups.items():
+        where = ("every case" if len(cases) == len(report.cases) else
+                 "case" + ("s " if len(cases) > 1 else " ") + ", ".join(cases))
+        parts.append(f"{text} in {where}")
+    subject = ("the FMU's brake" if not report.overrides else "the brake run (the FMU's start "
+               "values with --set/--parameters on top)")
+    return (f"{subject} differs from the brake the reference traces were made for (the "
+            "paper's, with each case's own parameters): " + "; ".join(parts)
+            + ". The checks compare this brake with traces of another one: a failure says the "
+            "brakes differ, not by itself that the build is broken (validate a build of the "
+            "paper's brake to judge the build)")
+
+
 def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
              cases: Sequence[str] | None = None, overrides: Mapping[str, float] | None = None,
-             tolerances: dict | None = None, workers: int = 2, interface: str = "cs") -> Report:
+             tolerances: dict | None = None, workers: int = 2, interface: str = "cs",
+             brake: Parameters | None = None) -> Report:
     """Run the FMU against the reference set; return the Report (raises on unusable input).
-    interface: "cs" (Co-Simulation) or "me" (Model Exchange through fmpy's CVode: the twin)."""
+    interface: "cs" (Co-Simulation) or "me" (Model Exchange through fmpy's CVode: the twin).
+    brake: the brake the FMU carries (harness.simulation.fmu.fmu_brake, read at the edge):
+    the Report then names where each case's brake differs from its reference's
+    (brake_differences); None: not compared."""
     t0 = time.perf_counter()
     overrides = dict(overrides or {})
     tol = tolerances or load_tolerances()
@@ -338,7 +397,9 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     loaded = [reference_set.load_case(Path(reference_dir) / n) for n in names]
     check_fmu(Path(fmu_path), required_variables(loaded, overrides), **_interface(interface))
     runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers, **_interface(interface))
-    report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol)
+    report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol,
+                    brake_differences=(brake_differences(brake, loaded, overrides)
+                                       if brake is not None else {}))
     for c, r in zip(loaded, runs):
         report.checks.extend(judge_case(c, r, tol))
         report.run_seconds[c.name] = round(float(r.get("seconds", float("nan"))), 2)
@@ -406,6 +467,9 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
     verdict = "[green]PASSED[/green]" if report.passed else f"[bold red]FAILED[/bold red] ({n_fail} checks)"
     console.print(f"{verdict}: {len(report.checks)} checks in {len(report.cases)} cases, "
                   f"{report.seconds:.1f} s")
+    note = brake_note(report)
+    if note:
+        console.print(f"[bold yellow]note:[/bold yellow] {note}", highlight=False)
     for c in report.failed()[:20]:
         if c.metric == "run":
             from rich.markup import escape as rich_escape
@@ -430,6 +494,10 @@ def write_json(report: Report, path: Path) -> None:
             "seconds": round(report.seconds, 2), "run_seconds": report.run_seconds,
             "n_checks": len(report.checks), "n_failed": len(report.failed()),
             "tolerances": report.tolerances,
+            "brake_differences": {case: {n: {"value": v, "reference": r}
+                                         for n, (v, r) in diff.items()}
+                                  for case, diff in report.brake_differences.items()},
+            "brake_note": brake_note(report),
             "checks": [{k: clean(v) for k, v in asdict(c).items()} for c in report.checks]}
     write_text_atomic(path, json.dumps(data, indent=1) + "\n")
 
@@ -443,6 +511,16 @@ def write_junit(report: Report, path: Path) -> None:
         nf = sum(not c.passed for c in cs)
         lines.append(f'  <testsuite name={quoteattr(case)} tests="{len(cs)}" failures="{nf}" '
                      f'time="{report.run_seconds.get(case, 0.0)}">')
+        diff = report.brake_differences.get(case)
+        if diff:
+            from harness.brake import _value_text
+
+            text = ("the brake run differs from the reference's: " + ", ".join(
+                f"{n} = {_value_text(n, v)} (reference {_value_text(n, r)})"
+                for n, (v, r) in diff.items()))
+            lines += ["    <properties>",
+                      f'      <property name="brake_differs" value={quoteattr(text)}/>',
+                      "    </properties>"]
         for c in cs:
             lines.append(f'    <testcase classname={quoteattr("validate." + case)} '
                          f'name={quoteattr(c.signal + "." + c.metric)}>')
