@@ -539,6 +539,40 @@ def test_drag_sweep_without_a_sign_change_has_no_onset():
     assert math.isnan(sw.onset_rpm)
 
 
+def test_drag_sweep_summary_names_the_limit_cycle_drags_it_left_out():
+    """Guards against a summary that contradicts its table: a limit-cycle drag growing at
+    50 rpm and a decaying one at 150 rpm were summed up as "does not change sign from growing
+    to decaying between 50 and 150 rpm". The limit cycle is left out of the onset search, and
+    the summary says so, and where the two drags put the onset."""
+    sw = braking.run_drag_sweep(_drag_runner(lambda r: {50: 0.8, 150: -0.18}[round(r)],
+                                             lambda r: round(r) == 50),
+                                1e6, rpms=[50, 150], duration=0.6, p=PAPER)
+    assert math.isnan(sw.onset_rpm)
+    text = sw.summary()
+    assert "between 50 and 150 rpm: no onset" not in text
+    assert "1 drag without a limit cycle: no sign change" in text
+    assert "left out of the onset search: the drag at 50 rpm, a stick-slip limit cycle" in text
+    assert "the limit cycle at 50 rpm and the decay at 150 rpm put the onset between them" in text
+
+
+def test_drag_sweep_summary_gives_the_range_of_the_drags_it_searched():
+    """Guards against a range in the summary over drags the onset search did not read."""
+    growth = {25: 0.5, 50: 0.4, 100: -1.0, 150: -2.0}
+    sw = braking.run_drag_sweep(_drag_runner(lambda r: growth[round(r)],
+                                             lambda r: round(r) in (25, 50)),
+                                1e6, rpms=list(growth), duration=0.6, p=PAPER)
+    assert [pt.rpm for pt in braking.onset_drags(sw.points)] == [100.0, 150.0]
+    text = sw.summary()
+    assert ("envelope growth of the drags without a limit cycle does not change sign from "
+            "growing to decaying between 100 and 150 rpm") in text
+    assert "left out of the onset search: the drags at 25, 50 rpm" in text
+    assert "the limit cycle at 50 rpm and the decay at 100 rpm" in text
+    # a sweep without limit cycles reads as before
+    sw = braking.run_drag_sweep(_drag_runner(lambda r: -1.0), 1e6, rpms=[50, 100],
+                                duration=0.6, p=PAPER)
+    assert "left out" not in sw.summary() and "between 50 and 100 rpm: no onset" in sw.summary()
+
+
 def test_drag_sweep_defaults_are_the_paper_pressure_and_speed_grid():
     """Guards against changed defaults: 2 MPa, drags at 25 ... 250 rpm of 1.5 s each."""
     runner = _drag_runner(lambda r: 0.0)

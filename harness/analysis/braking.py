@@ -277,20 +277,71 @@ class DragSweep:
     params: Parameters = field(kw_only=True)
 
     def summary(self) -> str:
+        """One line: the onset of the drags the search read (onset_drags), the drags it left
+        out and why, and the eigenvalue critical speed beside it."""
         head = f"drag sweep {self.pressure / 1e6:g} MPa (F = {self.clamp_force:.0f} N): "
+        searched = onset_drags(self.points)
+        left = [pt for pt in self.points if pt not in searched]
         if math.isfinite(self.onset_rpm):
             onset = f"envelope growth changes sign at {self.onset_rpm:.1f} rpm"
+        elif len(searched) >= 2:
+            r = [pt.rpm for pt in searched]
+            which = "of the drags without a limit cycle " if left else ""
+            onset = (f"envelope growth {which}does not change sign from growing to decaying "
+                     f"between {min(r):g} and {max(r):g} rpm: no onset within the drags")
         elif self.points:
-            r = [pt.rpm for pt in self.points]
-            onset = (f"envelope growth does not change sign from growing to decaying between "
-                     f"{min(r):g} and {max(r):g} rpm: no onset within the drags")
+            onset = (f"{len(searched)} drag{'' if len(searched) == 1 else 's'} without a limit "
+                     "cycle: no sign change of the envelope growth to search, no onset within "
+                     "the drags")
         else:
             onset = "no drags: no onset"
+        if left:
+            onset += (f"; left out of the onset search: {_rpm_list(left)}, a stick-slip limit "
+                      "cycle (unstable, its envelope growth saturated: no rate to interpolate)")
+            bracket = _limit_cycle_bracket(self.points) if not math.isfinite(self.onset_rpm) \
+                else None
+            if bracket:
+                onset += (f"; the limit cycle at {bracket[0]:g} rpm and the decay at "
+                          f"{bracket[1]:g} rpm put the onset between them")
         crit = critical_speed_words(self.critical_rpm, self.clamp_force, self.params,
                                     label="eigenvalue critical speed")
         rel = relative_difference(self.onset_rpm, self.critical_rpm)
         return (head + onset + f"; {crit}"
                 + (f"; difference {100 * rel:+.1f} %" if rel is not None else ""))
+
+
+def _rpm_list(points) -> str:
+    """'the drag at 50 rpm' / 'the drags at 25, 50 rpm'."""
+    s = "s" if len(points) > 1 else ""
+    return f"the drag{s} at {', '.join(f'{pt.rpm:g}' for pt in points)} rpm"
+
+
+def onset_drags(points: Sequence[DragPoint]) -> list:
+    """The drags the onset search reads, in speed order: those that did not reach the
+    stick-slip limit cycle. A limit cycle's envelope is saturated (its growth ~ 0 or what is
+    left of the run-up): it is unstable but carries no growth rate to interpolate."""
+    return [pt for pt in points if pt.stick_fraction == 0.0]
+
+
+def drag_onset(points: Sequence[DragPoint]) -> float:
+    """Speed [rpm] where the envelope growth of onset_drags(points) (in speed order) changes
+    sign from growing to decaying, by linear interpolation; the last such change; nan if none."""
+    onset = math.nan
+    searched = onset_drags(points)
+    for a, b in zip(searched[:-1], searched[1:]):  # growing below, decaying above
+        if a.growth > 0.0 >= b.growth:
+            onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
+    return onset
+
+
+def _limit_cycle_bracket(points: Sequence[DragPoint]) -> tuple | None:
+    """(rpm of a limit-cycle drag, rpm of the decaying drag next above it) [rpm], the last
+    such pair in speed order, or None: where the onset lies when no rate is interpolated."""
+    out = None
+    for a, b in zip(points[:-1], points[1:]):
+        if a.stick_fraction > 0.0 and b.stick_fraction == 0.0 and b.growth <= 0.0:
+            out = (a.rpm, b.rpm)
+    return out
 
 
 def run_drag(runner: FMURunner, pressure: float, rpm: float, duration: float = 1.5,
@@ -333,13 +384,7 @@ def run_drag_sweep(runner: FMURunner, pressure: float = STOP_PRESSURE,
                            settings=settings)
         points.append(pt)
         results.append(res)
-    onset = math.nan
-    # drags that reached the stick-slip limit cycle have a saturated envelope (growth ~ 0):
-    # they are unstable but carry no growth rate to interpolate, so they are left out
-    linear_pts = [pt for pt in points if pt.stick_fraction == 0.0]
-    for a, b in zip(linear_pts[:-1], linear_pts[1:]):  # growing below, decaying above
-        if a.growth > 0.0 >= b.growth:
-            onset = a.rpm + a.growth * (b.rpm - a.rpm) / (a.growth - b.growth)
     F = units.force_from_pressure(pressure, p)
-    return DragSweep(pressure=pressure, clamp_force=F, points=points, onset_rpm=onset,
+    return DragSweep(pressure=pressure, clamp_force=F, points=points,
+                     onset_rpm=drag_onset(points),
                      critical_rpm=brake_critical_speed(F, p), results=results, params=p)
