@@ -15,8 +15,8 @@
  *
  * Random but type-correct FMI call sequences from a fixed seed (xorshift64*): phases out of
  * order, valid and invalid value references, NaN/inf/1e308/subnormal/negative values, huge and
- * negative steps and communication points, FMU states got, set, serialized, then truncated,
- * oversized, random and bit-flipped before deserializing. A call that returns OK with a
+ * negative steps and communication points, FMU states got, set (some changed in memory first),
+ * serialized, then truncated, oversized, random and bit-flipped before deserializing. A call that returns OK with a
  * non-finite output, or a call that hangs (SIGALRM), prints the sequence as the C calls that
  * reproduce it and exits 1. Each sequence starts with "sequence N" on stderr: after a sanitizer
  * report (which ends the program), run again with MAX_SEQUENCES N+1 and ECHO N to have
@@ -399,6 +399,20 @@ static void one_sequence(void) {
                 s = fmi2GetFMUstate(c, &states[i]);
 #endif
             } else if (states[i]) {
+                if (pick(3) == 0) {  /* the host changes the state in its own memory first */
+                    unsigned char *mem = (unsigned char *)states[i];
+                    size_t head = sizeof(nat_state_header), body = sizeof(NAT_SAVED) - head;
+                    if (pick(2)) {
+                        size_t at = head + pick((unsigned)body);
+                        mem[at] ^= (unsigned char)(1u << pick(8));
+                        say("((unsigned char *)st[%u])[%zu] ^= ...;\n", i, at);
+                    } else {
+                        size_t at = head + 4 * pick((unsigned)(body / 4));
+                        int32_t v = (int32_t)rnd();
+                        memcpy(mem + at, &v, 4);
+                        say("*(int32_t *)((char *)st[%u] + %zu) = %d;\n", i, at, (int)v);
+                    }
+                }
 #ifdef NAT_FMI3
                 say("fmi3SetFMUState(c, st[%u]);\n", i);
                 s = fmi3SetFMUState(c, states[i]);
@@ -426,9 +440,9 @@ static void one_sequence(void) {
             unsigned how = pick(6);
             if (how == 0) size = pick(NAT_SERIALIZED_SIZE);
             else if (how == 1) size = NAT_SERIALIZED_SIZE + 1 + pick(63);
-            else if (how == 2) for (size_t b = sizeof NAT_GUID + 8; b < NAT_SERIALIZED_SIZE; b++) m[b] = (unsigned char)rnd();
-            else if (how == 3) { unsigned nb = 1 + pick(8); for (unsigned b = 0; b < nb; b++) { size_t at = sizeof NAT_GUID + 8 + pick(NAT_SERIALIZED_SIZE - sizeof NAT_GUID - 8); m[at] ^= (unsigned char)(1u << pick(8)); say("blob[%zu] ^= ...;\n", at); } }
-            else if (how == 4) { size_t at = sizeof NAT_GUID + 8 + 4 * pick((NAT_SERIALIZED_SIZE - sizeof NAT_GUID - 8) / 4); int32_t v = (int32_t)rnd(); memcpy(m + at, &v, 4); say("*(int32_t *)&blob[%zu] = %d;\n", at, (int)v); }
+            else if (how == 2) for (size_t b = sizeof NAT_GUID + sizeof(nat_state_header); b < NAT_SERIALIZED_SIZE; b++) m[b] = (unsigned char)rnd();
+            else if (how == 3) { unsigned nb = 1 + pick(8); for (unsigned b = 0; b < nb; b++) { size_t at = sizeof NAT_GUID + sizeof(nat_state_header) + pick(NAT_SERIALIZED_SIZE - sizeof NAT_GUID - sizeof(nat_state_header)); m[at] ^= (unsigned char)(1u << pick(8)); say("blob[%zu] ^= ...;\n", at); } }
+            else if (how == 4) { size_t at = sizeof NAT_GUID + sizeof(nat_state_header) + 4 * pick((NAT_SERIALIZED_SIZE - sizeof NAT_GUID - sizeof(nat_state_header)) / 4); int32_t v = (int32_t)rnd(); memcpy(m + at, &v, 4); say("*(int32_t *)&blob[%zu] = %d;\n", at, (int)v); }
             unsigned i = pick(3);
             void *st = NULL;
             say("fmi%sDeserializeFMUstate(c, blob /* mutated: %u */, %zu, &st);\n",

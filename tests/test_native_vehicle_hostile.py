@@ -89,7 +89,7 @@ _OFFSETS_C = r"""
 #define O(f) printf("\"%%s\": %%zu,\n", #f, sizeof QV_GUID + offsetof(qv_saved, f))
 int main(void) {
     printf("{\n");
-    O(core.phase); O(core.started); O(core.t); O(core.reals); O(core.ints);
+    O(core.phase); O(core.started); O(core.dirty); O(core.t); O(core.reals); O(core.ints);
     O(core.model.mass); O(core.model.omega); O(core.model.pressure); O(core.model.stopped);
     printf("\"size\": %%zu\n}\n", (size_t)QV_SERIALIZED_SIZE);
     return 0;
@@ -318,6 +318,54 @@ def test_a_deserialized_state_with_a_bad_field_is_refused(vehicle, layout, case)
     offset = layout[field] + index * struct.calcsize(fmt)
     s, errors, _, _ = isolated(_state_roundtrip, vehicle, [(offset, fmt, value)])
     assert s == ERROR and "the state is refused" in errors, (case, errors)
+
+
+def _set_in_memory(fmu, edits):
+    """A state got, changed in the host's memory, set again: the status and the reason."""
+    inst = _started(fmu)
+    _run(inst, 50)
+    s, st = inst.get_state()
+    blob = inst.serialize(st)
+    guid = blob.index(b"\0") + 1
+    buf = (ctypes.c_char * (len(blob) - guid)).from_address(st.value)
+    for offset, fmt, value in edits:
+        struct.pack_into(fmt, buf, offset - guid, value)
+    return inst.set_state(st), inst.errors()
+
+
+@pytest.mark.parametrize("case", sorted(REFUSED))
+def test_a_state_changed_in_memory_is_refused_as_a_changed_file_is(vehicle, layout, case):
+    """fmi2SetFMUstate / fmi3SetFMUState check every field (a phase of 100000 used to read a
+    table of names out of its bounds)."""
+    field, index, fmt, value = REFUSED[case]
+    s, errors = isolated(_set_in_memory, vehicle, [(layout[field] + index * struct.calcsize(fmt), fmt,
+                                                    value)])
+    assert s == ERROR and "SetFMU" in errors and "the state is refused" in errors, (case, errors)
+
+
+@pytest.mark.parametrize("value", [math.nan, -math.inf], ids=["nan", "-inf"])
+def test_a_states_adhesion_utilization_may_be_inf_on_a_road_without_adhesion_only(vehicle, layout,
+                                                                                  value):
+    offset = layout["core.reals"] + 8 * vehicle["vr"]["adhesion_utilization"]
+    s, errors, _, _ = isolated(_state_roundtrip, vehicle, [(offset, "d", value)])
+    assert s == ERROR and "adhesion_utilization" in errors, errors
+
+
+def _stored_output(fmu, layout):
+    inst = _started(fmu)
+    _run(inst, 50)
+    want = _get(inst, ["distance"])
+    s, st = inst.get_state()
+    blob = bytearray(inst.serialize(st))
+    struct.pack_into("d", blob, layout["core.reals"] + 8 * fmu["vr"]["distance"], 1e300)
+    struct.pack_into("i", blob, layout["core.dirty"], 0)
+    s_de, st2 = inst.deserialize(bytes(blob))
+    return s_de, inst.set_state(st2), _get(inst, ["distance"]), want
+
+
+def test_a_states_stored_outputs_are_computed_again_not_trusted(vehicle, layout):
+    s_de, s_set, got, want = isolated(_stored_output, vehicle, layout)
+    assert (s_de, s_set) == (OK, OK) and got == want  # never the 1e300 of the state
 
 
 # --------------------------------------------------------------------------- time (FMI 3.0 too)
