@@ -168,3 +168,13 @@ def test_an_empty_path_is_refused_not_read_as_the_default(option, tmp_path, caps
     assert main(["modes", "--force", "1000", "--rpm", "150", option, ""]) == 2
     assert f"{option} needs a path" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_validate_of_a_build_given_by_position_names_that_builds_brake(settings_fmu, tmp_path,
+                                                                      capsys):
+    """discbrake validate PATH.fmu is --fmu PATH.fmu: the brake printed first is that build's
+    (it was the paper's: the path was read after the brake was resolved)."""
+    main(["validate", str(settings_fmu), "--cases", "paper_150rpm_1000N", "--output-dir",
+          str(tmp_path / "v")])
+    head = capsys.readouterr().out.splitlines()[0]
+    assert head.startswith("brake: FMU Settings.fmu") and "m1 = 0.5 kg" in head

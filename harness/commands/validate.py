@@ -4,12 +4,23 @@ Exit 0 when every check passes, 1 when any fails, 2 on unusable input.
 """
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from harness import options
 from harness.presentation.staging import final_path
 from harness.paths import REFERENCE_DIR, ensure_dir
 from harness.errors import UsageError
+
+
+class _FmuPositional(argparse.Action):
+    """PATH.fmu: kept, and stored as --fmu too when that is not given (so that the brake the
+    command line resolves, and prints first, is that build's; a different --fmu is refused)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        if values is not None and getattr(namespace, "fmu", None) is None:
+            namespace.fmu = values
 
 
 def register(sub):
@@ -19,6 +30,7 @@ def register(sub):
                        parents=[options.COMMON, options.OUTPUT, options.FMU, options.INTERFACE,
                                 options.PARAMETERS])
     p.add_argument("fmu_positional", nargs="?", default=None, metavar="PATH.fmu",
+                   action=_FmuPositional,
                    help="FMU to validate (same as --fmu; default: the default build)")
     p.add_argument("--reference-dir", default=None,
                    help="reference set, one folder per case (default: the committed set, "
