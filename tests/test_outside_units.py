@@ -781,8 +781,8 @@ def test_read_ssv_refusals_name_the_file_and_the_parameter(tmp_path):
         (_real("m2", "nan"), "parameter m2: value must be finite"),
         ("", "the parameter set is empty"),
         (_real("m2", "-1"), "parameter m2 must be > 0, got -1.0 (no value of this set was applied)"),
-        (_real("max_step", "1e-3"), "parameter max_step must be in [1e-7, 9.7e-4] s"),
-        (_real("max_step", "9e-8"), "parameter max_step must be in [1e-7, 9.7e-4] s"),
+        # its upper bound is the whole brake's RK4 limit: judged where the brake is resolved
+        (_real("max_step", "9e-8"), "parameter max_step must be at least 1e-07 s"),
     ]
     for k, (body, message) in enumerate(cases):
         path = _ssv(tmp_path / f"bad{k}.ssv", body)

@@ -32,15 +32,20 @@ def check_baked(values: dict, label: str, allow_implausible: bool = False) -> No
     (harness.units.check_parameter), unless allow_implausible; or when its max_step is one the
     FMU of this brake would refuse (beyond its RK4 stability limit: harness.brake.check_max_step,
     never overridden)."""
+    from dataclasses import fields
+
     from harness import units
-    from harness.brake import check_max_step, check_physics
+    from harness.analysis import plausibility
+    from harness.brake import check_max_step
     from harness.operating_point import parameters_from, split_overrides
     from harness.paper import PARAMETERS
 
     physics, settings = split_overrides(values)
     p = parameters_from(physics, PARAMETERS)
-    with units.implausible_allowed(allow_implausible):
-        check_physics(p, label)
+    with units.implausible_allowed(allow_implausible):  # the whole first: it names every finding
+        plausibility.check(p, label)
+        for f in fields(p):
+            units.check_parameter(f.name, getattr(p, f.name), label)
     if "max_step" in settings:
         check_max_step(settings["max_step"], p, f"{label}: parameter")
 
