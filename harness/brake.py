@@ -376,6 +376,14 @@ def fmu_base(path: str | Path) -> tuple[Parameters, dict, Build]:
     return p, own, Build.read(path)
 
 
+def of_build(path: str | Path, applies: Mapping[str, str] | None = None) -> Brake:
+    """The brake a build carries, as resolve gives it for --fmu PATH and nothing else (its
+    settings all settings of the brake unless applies names those a use of it honours)."""
+    base, built, build = fmu_base(path)
+    return resolve_layers(base, f"FMU {Path(path).name}", [], build, build_settings=built,
+                          applies=applies)
+
+
 def resolve(args, verb: str | None = None) -> Brake:
     """The brake of a verb's arguments, resolved once (cached on args): the --fmu build's
     start values (else the paper's), a --covariance fit's values, --parameters, --set;

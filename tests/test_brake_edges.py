@@ -178,3 +178,25 @@ def test_validate_of_a_build_given_by_position_names_that_builds_brake(settings_
           str(tmp_path / "v")])
     head = capsys.readouterr().out.splitlines()[0]
     assert head.startswith("brake: FMU Settings.fmu") and "m1 = 0.5 kg" in head
+
+
+def test_the_reports_manifest_records_the_brake_it_reports_on(settings_fmu, tmp_path,
+                                                               monkeypatch):
+    """The main job's folder records the brake of its FMU (it recorded none), with the build's
+    settings and the build at its final path (not the staging folder)."""
+    from harness.commands import report
+
+    monkeypatch.setattr(report, "make_report", lambda out, **kw: 0)  # the steps: not the point
+    out = tmp_path / "rep"
+    assert main(["report", "--fmu", str(settings_fmu), "--output-dir", str(out)]) == 0
+    rec = _manifest(out)["brake"]
+    assert rec["parameters"]["m1"]["value"] == 0.5 and not rec["is_paper"]
+    assert rec["build_settings"]["start_at_equilibrium"]["value"] is True
+    assert rec["fmu"]["path"] == str(settings_fmu.absolute())
+
+
+def test_run_names_another_brakes_cases_by_their_point_not_paper(fmu_path, capsys):
+    assert main(["run", "--fmu", str(fmu_path), "--set", "m1=0.5", "--output-interval",
+                 "1e-3"]) == 0
+    lines = capsys.readouterr().out.splitlines()[1:]
+    assert [line.split()[0] for line in lines] == ["F500N_150rpm", "F1000N_150rpm", "F500N_15rpm"]

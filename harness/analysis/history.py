@@ -133,12 +133,17 @@ def paper_cases(p: Parameters, output_interval: float = 1e-4, stop_time: float |
     point (F1000N_150rpm), not paper_..., so that a folder named paper_ holds the paper's brake."""
     from harness.operating_point import OperatingPoint
 
-    own = p != PAPER
-    eq = "_eq" if dict(settings or {}).get("start_at_equilibrium") else ""
     return [point_case(OperatingPoint.of(F=c.F, rpm=c.rpm, overrides=settings, parameters=p),
-                       stop_time or c.stop_time, output_interval,
-                       name=(f"F{c.F:g}N_{c.rpm:g}rpm" if own else c.name) + eq)
+                       stop_time or c.stop_time, output_interval, name=paper_case_name(c, p, settings))
             for c in PAPER_CASES]
+
+
+def paper_case_name(case, p: Parameters, settings: Mapping | None = None) -> str:
+    """The name of one of the paper's cases (harness.paper.PAPER_CASES) run on brake p:
+    its own (paper_150rpm_1000N) on the paper's brake, else the operating point's
+    (F1000N_150rpm); "_eq" when it starts at the sliding equilibrium."""
+    eq = "_eq" if dict(settings or {}).get("start_at_equilibrium") else ""
+    return (case.name if p == PAPER else f"F{case.F:g}N_{case.rpm:g}rpm") + eq
 
 
 def _check_span(stop_time, output_interval):

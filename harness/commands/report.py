@@ -542,10 +542,12 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                        [[title, f"`discbrake {' '.join(argv)}`", f"{wall:.1f} s",
                          "ok" if code == 0 else f"**exit code {code}**"]
                         for title, argv, code, wall, _ in log]) + [""]
-    lines += PREDICTS
-    from harness.simulation.fmu import fmu_brake
+    from harness.brake import of_build
 
-    brake = fmu_brake(fmu)  # the brake the FMU was built with
+    carried = of_build(fmu)  # the brake the FMU was built with
+    lines[2:2] = [f"The {carried.headline()}.", ""]
+    lines += PREDICTS
+    brake = carried.parameters
     lines += table3_lines(brake)
     lines += sensitivity_lines(brake)
     lines += time_domain_lines(out / "stability" / "time_domain.csv")
@@ -588,4 +590,14 @@ def _main(args) -> int:
     out = Path(args.output_dir) if args.output_dir else ARTIFACTS
     if args.output_dir:
         out = options.output_dir(args, "report").resolve()
-    return make_report(out, fmu=fmu, validate=not args.no_validate, progress=not args.no_progress)
+    code = make_report(out, fmu=fmu, validate=not args.no_validate, progress=not args.no_progress)
+    used = Path(fmu) if fmu else out / "DiscBrake7DOF.fmu"
+    if used.is_file():  # the manifest records the brake the report is on, at the build's final path
+        import dataclasses
+
+        from harness.brake import of_build
+
+        brake = of_build(used)
+        args._brake_object = dataclasses.replace(
+            brake, build=dataclasses.replace(brake.build, path=str(final_path(used).absolute())))
+    return code

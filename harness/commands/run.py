@@ -24,7 +24,8 @@ def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
     return out
 
 
-def summary_line(case, res) -> str:
+def summary_line(case, res, name: str | None = None) -> str:
+    """One line of a case's run; name: the case's name as shown (default: its own)."""
     from harness.analysis import metrics
 
     t = res["time"]
@@ -32,7 +33,7 @@ def summary_line(case, res) -> str:
     r = metrics.rms(res["a_y1"][late])
     f = metrics.dominant_frequency(t[late], res["a_y1"][late])
     g = metrics.growth_rate(t[t >= 0.5], res["a_y1"][t >= 0.5])
-    return (f"{case.name:22s} F={case.F:6.0f} N  v0={case.rpm:5.0f} rpm  RMS a_y1(late)={r:10.4g} m/s2"
+    return (f"{name or case.name:22s} F={case.F:6.0f} N  v0={case.rpm:5.0f} rpm  RMS a_y1(late)={r:10.4g} m/s2"
             f"  f={f:6.2f} Hz  growth={g:+8.3f} 1/s  stuck at end={int(res['stuck1'][-1])}")
 
 
@@ -46,8 +47,12 @@ def register(sub):
 
 
 def _main(args) -> int:
+    from harness.analysis.history import paper_case_name
+
     fmu = options.fmu_path(args)
     p = options.brake_parameters(args)
-    for case, res in run_paper_cases(fmu, p, args.output_interval, options.fmu_settings(args)):
-        print(summary_line(case, res))
+    settings = options.fmu_settings(args)
+    for case, res in run_paper_cases(fmu, p, args.output_interval, settings):
+        # another brake's run is not named paper_... (as history names it)
+        print(summary_line(case, res, paper_case_name(case, p, settings)))
     return 0
