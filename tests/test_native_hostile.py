@@ -146,7 +146,18 @@ def _store_edits(fmu):
     }
 
 
-def _restore_scenario(fmu, edits):
+def _in_memory(st, blob, edits):
+    """Apply edits (offsets in the serialized state) to the FMU state at st in memory."""
+    guid = blob.index(b"\0") + 1  # the serialized state: the GUID, then the struct as in memory
+    buf = (ctypes.c_char * (len(blob) - guid)).from_address(st.value)
+    for offset, fmt, value in edits:
+        struct.pack_into("<" + fmt, buf, offset - guid, value)
+
+
+def _restore_scenario(fmu, edits, how="file"):
+    """A state changed as a file (serialized bytes, then deserialized) or in the host's memory
+    (then set: fmi2SetFMUstate / fmi3SetFMUState check it as deserialization does), restored in
+    a second instance: the status, the reason, what it keeps and the run after it."""
     a = _instance(fmu)
     assert a.start(0.0, START) == OK
     _run(a, 10, 0.0)
@@ -160,7 +171,11 @@ def _restore_scenario(fmu, edits):
         struct.pack_into("<" + fmt, bad, offset, value)
     b = _instance(fmu, )
     assert b.start(0.0, START) == OK
-    status, st2 = b.deserialize(bytes(bad))
+    if how == "memory":
+        _in_memory(st, blob, edits)
+        status, st2 = b.set_state(st), st
+    else:
+        status, st2 = b.deserialize(bytes(bad))
     got = {"status": status, "errors": b.errors(), "run": None}
     if status == OK:
         got["set"] = b.set_state(st2)
@@ -177,17 +192,22 @@ def _restore_scenario(fmu, edits):
 @pytest.mark.parametrize("case", list(REFUSED) + ["store: " + k for k in
                                                    ("brake_pressure nan", "stuck1 = 7", "n_unstable = -5",
                                                     "k2 in the store is not the model's")])
-def test_a_state_with_a_field_out_of_range_is_refused_and_the_instance_stays_usable(fmu, case):
+@pytest.mark.parametrize("how", ["file", "memory"])
+def test_a_state_with_a_field_out_of_range_is_refused_and_the_instance_stays_usable(fmu, case, how):
+    """As bytes from a file or in the host's memory (a lining mode 7 set from memory used to
+    index a table of functions out of its bounds)."""
     changes = REFUSED[case] if case in REFUSED else _store_edits(fmu)[case.removeprefix("store: ")]
-    got, _ = isolated(_restore_scenario, fmu, _edits(fmu, *changes))
+    got, _ = isolated(_restore_scenario, fmu, _edits(fmu, *changes), how)
     assert got["status"] == ERROR, (case, got["run"] and got["run"][:3])
     assert "the state is refused" in got["errors"], got["errors"]
     assert got["clean"] == (OK, OK, True)
 
 
 @pytest.mark.parametrize("case", list(CACHES))
-def test_a_state_with_changed_caches_is_rebuilt_never_trusted(fmu, case):
-    got, want = isolated(_restore_scenario, fmu, _edits(fmu, *CACHES[case]))
+@pytest.mark.parametrize("how", ["file", "memory"])
+def test_a_state_with_changed_caches_is_rebuilt_never_trusted(fmu, case, how):
+    """(in memory, a plan count of 2**62 used to hang the step)"""
+    got, want = isolated(_restore_scenario, fmu, _edits(fmu, *CACHES[case]), how)
     if got["status"] != OK:
         assert "the state is refused" in got["errors"], got["errors"]
     else:
@@ -214,53 +234,6 @@ def test_a_state_of_the_right_size_but_random_bytes_is_refused(fmu):
 
 
 # --------------------------------------------------------------------------- 1b. a state in memory
-
-def _in_memory(st, blob, edits):
-    """Apply edits (offsets in the serialized state) to the FMU state at st in memory."""
-    guid = blob.index(b"\0") + 1  # the serialized state: the GUID, then the struct as in memory
-    buf = (ctypes.c_char * (len(blob) - guid)).from_address(st.value)
-    for offset, fmt, value in edits:
-        struct.pack_into("<" + fmt, buf, offset - guid, value)
-
-
-def _set_scenario(fmu, edits):
-    """A state got from the instance, changed in memory (as a host's bug or a hostile host
-    would), set again: the status, the reason, and the run after it; then the clean state."""
-    a = _instance(fmu)
-    assert a.start(0.0, START) == OK
-    _run(a, 10, 0.0)
-    s, st = a.get_state()
-    assert s == OK
-    blob = a.serialize(st)
-    want = _run(a, 200, 10 * H)
-    _in_memory(st, blob, edits)
-    status = a.set_state(st)
-    got = {"status": status, "errors": a.errors(), "run": _run(a, 200, 10 * H) if status == OK else None}
-    a.messages.clear()
-    s3, st3 = a.deserialize(blob)
-    got["clean"] = (s3, a.set_state(st3), _run(a, 200, 10 * H) == want)
-    return got, want
-
-
-@pytest.mark.parametrize("case", list(REFUSED))
-def test_a_state_changed_in_memory_is_refused_as_a_changed_file_is(fmu, case):
-    """fmi2SetFMUstate / fmi3SetFMUState check every field, as deserialization does (a state
-    with a lining mode 7 used to index a table of functions out of its bounds)."""
-    got, _ = isolated(_set_scenario, fmu, _edits(fmu, *REFUSED[case]))
-    assert got["status"] == ERROR, case
-    assert "SetFMU" in got["errors"] and "the state is refused" in got["errors"], got["errors"]
-    assert got["clean"] == (OK, OK, True)
-
-
-@pytest.mark.parametrize("case", list(CACHES))
-def test_a_states_caches_changed_in_memory_are_rebuilt(fmu, case):
-    got, want = isolated(_set_scenario, fmu, _edits(fmu, *CACHES[case]))
-    if got["status"] != OK:
-        assert "the state is refused" in got["errors"], got["errors"]
-    else:
-        assert got["run"] == want  # bit for bit: a plan count of 2**62 used to hang the step
-    assert got["clean"] == (OK, OK, True)
-
 
 def _stored_outputs(fmu, how):
     a = _instance(fmu)
