@@ -162,6 +162,7 @@ class Brake:
     build_settings: the FMU settings baked into the build that are not the FMU's defaults
         (all of them, also those the verb does not use: shown and recorded; those the verb
         uses and no layer overrides are in settings too, from "FMU X.fmu")
+    base: the build's own physics parameters (None: no build), which the layers above change
     """
 
     parameters: Parameters
@@ -171,6 +172,7 @@ class Brake:
     build: Build | None = None
     given: Mapping[str, object] = field(default_factory=dict)
     build_settings: Mapping[str, object] = field(default_factory=dict)
+    base: Parameters | None = None
 
     @classmethod
     def of(cls, parameters: Parameters, source: str = "") -> "Brake":
@@ -201,19 +203,34 @@ class Brake:
                 seen.append(s)
         return " + ".join(seen)
 
+    def over_build(self) -> dict:
+        """{name: value} of the physics parameters the layers above the build changed."""
+        if self.base is None:
+            return {}
+        return {n: getattr(self.parameters, n) for n in PARAMETER_NAMES
+                if getattr(self.parameters, n) != getattr(self.base, n)}
+
     def headline(self) -> str:
-        """One line: whose brake this is and how it differs from the paper's."""
+        """One line: whose brake this is and how it differs from the paper's (and from the
+        build's own values, where --parameters or --set changed them)."""
         diff = self.differences()
         settings = "".join(f"; {n} = {_value_text(n, v)} ({self.setting_sources.get(n, '')})"
                            for n, v in self.settings.items())
         settings += "".join(f"; the build's {n} = {_value_text(n, v)} (not used here)"
                             for n, v in self.build_settings.items() if n not in self.settings)
+        over = self.over_build()
+        settings = "".join(f"; {n} = {_value_text(n, v)} from {self.sources.get(n, '')} over "
+                           f"the build's {_value_text(n, getattr(self.base, n))}"
+                           for n, v in over.items() if n not in diff) + settings
         if not diff:
             base = "the paper's (Hu & Liu 2017, Table 1)"
             if self.build is not None:
-                base += f", as built in {Path(self.build.path).name}"
+                base += (f", as built in {Path(self.build.path).name}" if not over else
+                         f", from {Path(self.build.path).name}")
             return f"brake: {base}{settings}"
-        listed = ", ".join(f"{n} = {_value_text(n, v)} (paper {_value_text(n, getattr(PAPER, n))})"
+        listed = ", ".join(f"{n} = {_value_text(n, v)} (paper {_value_text(n, getattr(PAPER, n))}"
+                           + (f"; {self.sources.get(n, '')} over the build's "
+                              f"{_value_text(n, getattr(self.base, n))})" if n in over else ")")
                            for n, v in diff.items())
         count = f"{len(diff)} parameter{'s' if len(diff) != 1 else ''} differ{'s' if len(diff) == 1 else ''}"
         return f"brake: {self.origin() or 'own'}, {count} from the paper's: {listed}{settings}"
@@ -250,7 +267,7 @@ class Brake:
             if getattr(parameters, n) != getattr(self.parameters, n):
                 sources[n] = source
         return Brake(parameters, sources, dict(self.settings), dict(self.setting_sources),
-                     self.build, dict(self.given), dict(self.build_settings))
+                     self.build, dict(self.given), dict(self.build_settings), self.base)
 
 
 # --------------------------------------------------------------------------- checks
@@ -363,7 +380,8 @@ def resolve_layers(base: Parameters, base_source: str, layers, build: Build | No
         setting_sources.update({n: source for n in given})
         all_given.update(physics)
         all_given.update(given)
-    return Brake(p, sources, settings, setting_sources, build, all_given, built)
+    return Brake(p, sources, settings, setting_sources, build, all_given, built,
+                 base if build is not None else None)
 
 
 def fmu_base(path: str | Path) -> tuple[Parameters, dict, Build]:

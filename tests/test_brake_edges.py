@@ -200,3 +200,23 @@ def test_run_names_another_brakes_cases_by_their_point_not_paper(fmu_path, capsy
                  "1e-3"]) == 0
     lines = capsys.readouterr().out.splitlines()[1:]
     assert [line.split()[0] for line in lines] == ["F500N_150rpm", "F1000N_150rpm", "F500N_15rpm"]
+
+
+def test_the_headline_names_what_set_changed_over_a_build(tmp_path, capsys):
+    """--set over a build's own values is said, also where it restores the paper's value (the
+    headline said "the paper's ..., as built in Own.fmu" of a build that is not the paper's)."""
+    from harness.building.pythonfmu import build_fmu
+
+    own = build_fmu(tmp_path / "Own.fmu", parameter_set=write_ssv({"m1": 0.5, "k1": 2e5},
+                                                                   tmp_path / "own.ssv"))
+    grid = ["--forces", "800", "--speeds", "150"]
+    assert main(["stability", "--fmu", str(own), "--set", "m1=0.35", "--set", "k1=150000", *grid,
+                 "--output-dir", str(tmp_path / "a")]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert head.startswith("brake: the paper's (Hu & Liu 2017, Table 1), from Own.fmu;")
+    assert "m1 = 0.35 kg from --set over the build's 0.5 kg" in head and "as built in" not in head
+    assert main(["stability", "--fmu", str(own), "--set", "m1=0.6", *grid,
+                 "--output-dir", str(tmp_path / "b")]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "m1 = 0.6 kg (paper 0.35 kg; --set over the build's 0.5 kg)" in head
+    assert "k1 = 200000 N/m (paper 150000 N/m)," in head or head.endswith("(paper 150000 N/m)")
