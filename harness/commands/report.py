@@ -545,7 +545,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     from harness.brake import of_build
 
     carried = of_build(fmu)  # the brake the FMU was built with
-    lines[2:2] = [f"The {carried.headline()}.", ""]
+    lines[4:4] = [f"The {carried.headline()}.", ""]  # after the first paragraph
     lines += PREDICTS
     brake = carried.parameters
     lines += table3_lines(brake)
