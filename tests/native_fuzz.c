@@ -17,7 +17,8 @@
  * order, valid and invalid value references, NaN/inf/1e308/subnormal/negative values, huge and
  * negative steps and communication points, FMU states got, set (some changed in memory first),
  * serialized, then truncated, oversized, random and bit-flipped before deserializing. A call that returns OK with a
- * non-finite output, or a call that hangs (SIGALRM), prints the sequence as the C calls that
+ * non-finite output, a call that answers Discard or worse without logging why (at that
+ * status), or a call that hangs (SIGALRM), prints the sequence as the C calls that
  * reproduce it and exits 1. Each sequence starts with "sequence N" on stderr: after a sanitizer
  * report (which ends the program), run again with MAX_SEQUENCES N+1 and ECHO N to have
  * sequence N's calls printed on stderr as they are made (the sequences depend on the seed
@@ -111,16 +112,36 @@ static void check_finite(int status, const void *c, const unsigned *vr, const do
         }
 }
 
+/* every call that answers Discard, Error or Fatal has logged why, at that status at least
+ * (CHK(call): the count and the worst status of the messages logged during the call) */
+static long n_logs, logs_before;
+static int worst_log;
+static void log_begin(void) { logs_before = n_logs; worst_log = -1; }
+static int log_check(int status, const char *call) {
+    if (status >= 2 && (n_logs == logs_before || worst_log < status)) {
+        char m[256];
+        snprintf(m, sizeof m, "status %d without a logged reason of that status: %.180s", status, call);
+        dump(m);
+        exit(1);
+    }
+    return status;
+}
+#define CHK(call) (log_begin(), log_check((int)(call), #call))
+
 #ifndef NAT_FMI3
 static void logger2(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
-    (void)env; (void)name; (void)status; (void)cat; (void)msg;
+    (void)env; (void)name; (void)cat; (void)msg;
+    n_logs++;
+    if (status > worst_log) worst_log = status;
 }
 #endif
 
 #ifdef NAT_FMI3
 typedef fmi3Instance inst_t;
 static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String cat, fmi3String msg) {
-    (void)env; (void)status; (void)cat; (void)msg;
+    (void)env; (void)cat; (void)msg;
+    n_logs++;
+    if ((int)status > worst_log) worst_log = (int)status;
 }
 #else
 typedef fmi2Component inst_t;
@@ -157,34 +178,34 @@ static void me_call(fmi3Instance c, double at, double h) {
     fmi3Boolean b[5];
     fmi3Float64 next;
     switch (pick(11)) {
-    case 0: say("fmi3EnterEventMode(c);\n"); s = fmi3EnterEventMode(c); break;
-    case 1: say("fmi3EnterContinuousTimeMode(c);\n"); s = fmi3EnterContinuousTimeMode(c); break;
+    case 0: say("fmi3EnterEventMode(c);\n"); s = CHK(fmi3EnterEventMode(c)); break;
+    case 1: say("fmi3EnterContinuousTimeMode(c);\n"); s = CHK(fmi3EnterContinuousTimeMode(c)); break;
     case 2: {
         int null = pick(10) == 0;
         say("{ fmi3Boolean b[5]; fmi3Float64 t; fmi3UpdateDiscreteStates(c, &b[0], &b[1], &b[2], &b[3], %s, &t); }\n",
             null ? "NULL" : "&b[4]");
-        s = fmi3UpdateDiscreteStates(c, &b[0], &b[1], &b[2], &b[3], null ? NULL : &b[4], &next);
+        s = CHK(fmi3UpdateDiscreteStates(c, &b[0], &b[1], &b[2], &b[3], null ? NULL : &b[4], &next));
         break;
     }
-    case 3: say("fmi3SetTime(c, %a);\n", at + h); s = fmi3SetTime(c, at + h); break;
+    case 3: say("fmi3SetTime(c, %a);\n", at + h); s = CHK(fmi3SetTime(c, at + h)); break;
     case 4:  /* states near the current ones, some hostile */
         near_states(x, fmi3GetContinuousStates(c, x, NAT_NX), "fmi3SetContinuousStates", n);
-        s = fmi3SetContinuousStates(c, pick(20) ? x : NULL, n);
+        s = CHK(fmi3SetContinuousStates(c, pick(20) ? x : NULL, n));
         break;
     case 5:
         say("{ double dx[%zu]; fmi3GetContinuousStateDerivatives(c, dx, %zu); }\n", n, n);
-        s = fmi3GetContinuousStateDerivatives(c, out, n);
+        s = CHK(fmi3GetContinuousStateDerivatives(c, out, n));
         check_finite(s, NULL, NULL, out, n, "fmi3GetContinuousStateDerivatives");
         break;
     case 6:
         n = pick(4);
         say("{ double z[%zu]; fmi3GetEventIndicators(c, z, %zu); }\n", n, n);
-        s = fmi3GetEventIndicators(c, out, n);
+        s = CHK(fmi3GetEventIndicators(c, out, n));
         check_finite(s, NULL, NULL, out, n, "fmi3GetEventIndicators");
         break;
     case 7:
         say("{ double x[%zu]; fmi3GetNominalsOfContinuousStates(c, x, %zu); }\n", n, n);
-        s = fmi3GetNominalsOfContinuousStates(c, out, n);
+        s = CHK(fmi3GetNominalsOfContinuousStates(c, out, n));
         check_finite(s, NULL, NULL, out, n, "fmi3GetNominalsOfContinuousStates");
         break;
     case 8: {  /* the sizes (NULL: refused) */
@@ -192,9 +213,9 @@ static void me_call(fmi3Instance c, double at, double h) {
         int null = pick(4) == 0;
         say("{ size_t k; fmi3GetNumberOf%s(c, %s); }\n", pick(2) ? "ContinuousStates" : "EventIndicators",
             null ? "NULL" : "&k");
-        s = fmi3GetNumberOfContinuousStates(c, null ? NULL : &k);
+        s = CHK(fmi3GetNumberOfContinuousStates(c, null ? NULL : &k));
         if (s == 0 && k != NAT_NX) { dump("fmi3GetNumberOfContinuousStates: a wrong number"); exit(1); }
-        s = fmi3GetNumberOfEventIndicators(c, null ? NULL : &k);
+        s = CHK(fmi3GetNumberOfEventIndicators(c, null ? NULL : &k));
         if (s == 0 && k != NAT_NZ) { dump("fmi3GetNumberOfEventIndicators: a wrong number"); exit(1); }
         break;
     }
@@ -207,7 +228,7 @@ static void me_call(fmi3Instance c, double at, double h) {
     }
     default:
         say("{ fmi3Boolean e, t; fmi3CompletedIntegratorStep(c, 1, &e, &t); }\n");
-        s = fmi3CompletedIntegratorStep(c, 1, &b[0], &b[1]);
+        s = CHK(fmi3CompletedIntegratorStep(c, 1, &b[0], &b[1]));
         break;
     }
     (void)s;
@@ -222,36 +243,36 @@ static void me_call(fmi2Component c, double at, double h) {
     fmi2EventInfo info;
     fmi2Boolean e, term;
     switch (pick(9)) {
-    case 0: say("fmi2EnterEventMode(c);\n"); s = fmi2EnterEventMode(c); break;
-    case 1: say("fmi2EnterContinuousTimeMode(c);\n"); s = fmi2EnterContinuousTimeMode(c); break;
+    case 0: say("fmi2EnterEventMode(c);\n"); s = CHK(fmi2EnterEventMode(c)); break;
+    case 1: say("fmi2EnterContinuousTimeMode(c);\n"); s = CHK(fmi2EnterContinuousTimeMode(c)); break;
     case 2:
         say("{ fmi2EventInfo i; fmi2NewDiscreteStates(c, &i); }\n");
-        s = fmi2NewDiscreteStates(c, pick(10) ? &info : NULL);
+        s = CHK(fmi2NewDiscreteStates(c, pick(10) ? &info : NULL));
         break;
-    case 3: say("fmi2SetTime(c, %a);\n", at + h); s = fmi2SetTime(c, at + h); break;
+    case 3: say("fmi2SetTime(c, %a);\n", at + h); s = CHK(fmi2SetTime(c, at + h)); break;
     case 4:  /* states near the current ones, some hostile */
         near_states(x, fmi2GetContinuousStates(c, x, NAT_NX), "fmi2SetContinuousStates", n);
-        s = fmi2SetContinuousStates(c, pick(20) ? x : NULL, n);
+        s = CHK(fmi2SetContinuousStates(c, pick(20) ? x : NULL, n));
         break;
     case 5:
         say("{ double dx[%zu]; fmi2GetDerivatives(c, dx, %zu); }\n", n, n);
-        s = fmi2GetDerivatives(c, out, n);
+        s = CHK(fmi2GetDerivatives(c, out, n));
         check_finite(s, NULL, NULL, out, n, "fmi2GetDerivatives");
         break;
     case 6:
         n = pick(4);
         say("{ double z[%zu]; fmi2GetEventIndicators(c, z, %zu); }\n", n, n);
-        s = fmi2GetEventIndicators(c, out, n);
+        s = CHK(fmi2GetEventIndicators(c, out, n));
         check_finite(s, NULL, NULL, out, n, "fmi2GetEventIndicators");
         break;
     case 7:
         say("{ double x[%zu]; fmi2GetNominalsOfContinuousStates(c, x, %zu); }\n", n, n);
-        s = fmi2GetNominalsOfContinuousStates(c, out, n);
+        s = CHK(fmi2GetNominalsOfContinuousStates(c, out, n));
         check_finite(s, NULL, NULL, out, n, "fmi2GetNominalsOfContinuousStates");
         break;
     default:
         say("{ fmi2Boolean e, t; fmi2CompletedIntegratorStep(c, 1, &e, &t); }\n");
-        s = fmi2CompletedIntegratorStep(c, 1, &e, &term);
+        s = CHK(fmi2CompletedIntegratorStep(c, 1, &e, &term));
         break;
     }
     (void)s;
@@ -310,21 +331,21 @@ static void one_sequence(void) {
             t = start;
 #ifdef NAT_FMI3
             say("fmi3EnterInitializationMode(c, 0, 0, %a, 0, 0);\n", start);
-            s = fmi3EnterInitializationMode(c, 0, 0.0, start, 0, 0.0);
+            s = CHK(fmi3EnterInitializationMode(c, 0, 0.0, start, 0, 0.0));
 #else
             say("fmi2SetupExperiment(c, 0, 0, %a, 0, 0);\n", start);
-            s = fmi2SetupExperiment(c, 0, 0.0, start, 0, 0.0);
+            s = CHK(fmi2SetupExperiment(c, 0, 0.0, start, 0, 0.0));
             say("fmi2EnterInitializationMode(c);\n");
-            s = fmi2EnterInitializationMode(c);
+            s = CHK(fmi2EnterInitializationMode(c));
 #endif
             (void)s;
         } else if (what == 1) {
 #ifdef NAT_FMI3
             say("fmi3ExitInitializationMode(c);\n");
-            s = fmi3ExitInitializationMode(c);
+            s = CHK(fmi3ExitInitializationMode(c));
 #else
             say("fmi2ExitInitializationMode(c);\n");
-            s = fmi2ExitInitializationMode(c);
+            s = CHK(fmi2ExitInitializationMode(c));
 #endif
             (void)s;
         } else if (what <= 4) {  /* set Reals */
@@ -343,7 +364,7 @@ static void one_sequence(void) {
 #ifdef NAT_FMI3
             s = fmi3SetFloat64(c, vr, n, v, n);
 #else
-            s = fmi2SetReal(c, vr, n, v);
+            s = CHK(fmi2SetReal(c, vr, n, v));
 #endif
             (void)s;
         } else if (what <= 7) {  /* get Reals: OK means finite */
@@ -356,7 +377,7 @@ static void one_sequence(void) {
             s = fmi3GetFloat64(c, vr, n, v, n);
 #else
             say("}; double v[%u]; fmi2GetReal(c, vr, %u, v); }\n", n, n);
-            s = fmi2GetReal(c, vr, n, v);
+            s = CHK(fmi2GetReal(c, vr, n, v));
 #endif
             check_finite(s, c, vr, v, n, "get");
         } else if (what <= 10) {  /* step */
@@ -373,7 +394,7 @@ static void one_sequence(void) {
 #endif
             fmi3Boolean e, term, early; fmi3Float64 last;
             say("{ fmi3Boolean e, term, early; fmi3Float64 last; fmi3DoStep(c, %a, %a, 1, &e, &term, &early, &last); }\n", at, h);
-            s = fmi3DoStep(c, at, h, 1, &e, &term, &early, &last);
+            s = CHK(fmi3DoStep(c, at, h, 1, &e, &term, &early, &last));
             if (s == 0) t = last;
 #else
 #if FUZZ_ME
@@ -383,7 +404,7 @@ static void one_sequence(void) {
 #endif
             {
                 say("fmi2DoStep(c, %a, %a, 1);\n", at, h);
-                s = fmi2DoStep(c, at, h, 1);
+                s = CHK(fmi2DoStep(c, at, h, 1));
                 if (s == 0) t = at + h;
             }
 #endif
@@ -393,10 +414,10 @@ static void one_sequence(void) {
             if (pick(2)) {
 #ifdef NAT_FMI3
                 say("fmi3GetFMUState(c, &st[%u]);\n", i);
-                s = fmi3GetFMUState(c, &states[i]);
+                s = CHK(fmi3GetFMUState(c, &states[i]));
 #else
                 say("fmi2GetFMUstate(c, &st[%u]);\n", i);
-                s = fmi2GetFMUstate(c, &states[i]);
+                s = CHK(fmi2GetFMUstate(c, &states[i]));
 #endif
             } else if (states[i]) {
                 if (pick(3) == 0) {  /* the host changes the state in its own memory first */
@@ -415,10 +436,10 @@ static void one_sequence(void) {
                 }
 #ifdef NAT_FMI3
                 say("fmi3SetFMUState(c, st[%u]);\n", i);
-                s = fmi3SetFMUState(c, states[i]);
+                s = CHK(fmi3SetFMUState(c, states[i]));
 #else
                 say("fmi2SetFMUstate(c, st[%u]);\n", i);
-                s = fmi2SetFMUstate(c, states[i]);
+                s = CHK(fmi2SetFMUstate(c, states[i]));
 #endif
                 if (s == 0) t = nat_model_time((const NAT_INSTANCE *)c);
             }
@@ -427,10 +448,10 @@ static void one_sequence(void) {
             if (states[i]) {
 #ifdef NAT_FMI3
                 say("fmi3SerializeFMUState(c, st[%u], blob, sizeof blob);\n", i);
-                have_blob = fmi3SerializeFMUState(c, states[i], (fmi3Byte *)blob, NAT_SERIALIZED_SIZE) == 0;
+                have_blob = CHK(fmi3SerializeFMUState(c, states[i], (fmi3Byte *)blob, NAT_SERIALIZED_SIZE)) == 0;
 #else
                 say("fmi2SerializeFMUstate(c, st[%u], blob, sizeof blob);\n", i);
-                have_blob = fmi2SerializeFMUstate(c, states[i], (fmi2Byte *)blob, NAT_SERIALIZED_SIZE) == 0;
+                have_blob = CHK(fmi2SerializeFMUstate(c, states[i], (fmi2Byte *)blob, NAT_SERIALIZED_SIZE)) == 0;
 #endif
             }
         } else if (what == 13 && have_blob) {  /* deserialize a mutated copy */
@@ -448,10 +469,10 @@ static void one_sequence(void) {
             say("fmi%sDeserializeFMUstate(c, blob /* mutated: %u */, %zu, &st);\n",
 #ifdef NAT_FMI3
                 "3", how, size);
-            s = fmi3DeserializeFMUState(c, (const fmi3Byte *)m, size, &st);
+            s = CHK(fmi3DeserializeFMUState(c, (const fmi3Byte *)m, size, &st));
 #else
                 "2", how, size);
-            s = fmi2DeSerializeFMUstate(c, (const fmi2Byte *)m, size, &st);
+            s = CHK(fmi2DeSerializeFMUstate(c, (const fmi2Byte *)m, size, &st));
 #endif
             if (s == 0) {
 #ifdef NAT_FMI3
@@ -464,10 +485,10 @@ static void one_sequence(void) {
         } else if (what == 14) {
 #ifdef NAT_FMI3
             say("fmi3Reset(c);\n");
-            s = fmi3Reset(c);
+            s = CHK(fmi3Reset(c));
 #else
             say("fmi2Reset(c);\n");
-            s = fmi2Reset(c);
+            s = CHK(fmi2Reset(c));
 #endif
             t = 0.0;
             (void)s;
@@ -475,10 +496,10 @@ static void one_sequence(void) {
             if (pick(4) == 0) {
 #ifdef NAT_FMI3
                 say("fmi3Terminate(c);\n");
-                s = fmi3Terminate(c);
+                s = CHK(fmi3Terminate(c));
 #else
                 say("fmi2Terminate(c);\n");
-                s = fmi2Terminate(c);
+                s = CHK(fmi2Terminate(c));
 #endif
             } else {  /* the integer and boolean outputs and settings */
                 unsigned vr[2] = {hostile_vr(), hostile_vr()};
@@ -486,12 +507,12 @@ static void one_sequence(void) {
                 fmi3Int32 iv[2]; fmi3Boolean bv[2] = {1, 0};
                 say("{ unsigned vr[] = {%u, %u}; fmi3Int32 iv[2]; fmi3GetInt32(c, vr, 2, iv, 2); fmi3SetBoolean(c, vr, 2, bv, 2); }\n", vr[0], vr[1]);
                 s = fmi3GetInt32(c, vr, 2, iv, 2);
-                s = fmi3SetBoolean(c, vr, 2, bv, 2);
+                s = CHK(fmi3SetBoolean(c, vr, 2, bv, 2));
 #else
                 fmi2Integer iv[2]; fmi2Boolean bv[2] = {1, 0};
                 say("{ unsigned vr[] = {%u, %u}; fmi2Integer iv[2]; fmi2GetInteger(c, vr, 2, iv); fmi2SetBoolean(c, vr, 2, bv); }\n", vr[0], vr[1]);
-                s = fmi2GetInteger(c, vr, 2, iv);
-                s = fmi2SetBoolean(c, vr, 2, bv);
+                s = CHK(fmi2GetInteger(c, vr, 2, iv));
+                s = CHK(fmi2SetBoolean(c, vr, 2, bv));
 #endif
                 (void)s;
             }
