@@ -130,16 +130,20 @@ def test_a_parameter_set_is_judged_by_its_own_brakes_step_limit(tmp_path, capsys
     assert not (tmp_path / "S.fmu").exists()
 
 
-@pytest.mark.parametrize("verb", [
-    ["stability", "--forces", "800", "--speeds", "150", "--time-domain"],
-    ["countermeasure", "--free", "c6", "--pressures", "1.5", "--speeds-kmh", "3"],
-    ["uncertainty", "--samples", "10", "--confirm", "1", "--forces", "500", "--speeds", "150"]])
-@pytest.mark.parametrize("span, what", [(["--stop-time", "0.6"], "too short"),
-                                        (["--output-interval", "0.01"], "too coarse")])
-def test_a_run_too_short_or_coarse_to_judge_is_refused(verb, span, what, fmu_path, tmp_path,
+_VERDICT_VERBS = {
+    "stability": ["stability", "--forces", "800", "--speeds", "150", "--time-domain"],
+    "countermeasure": ["countermeasure", "--free", "c6", "--pressures", "1.5", "--speeds-kmh", "3"],
+    "uncertainty": ["uncertainty", "--samples", "10", "--confirm", "1", "--forces", "500",
+                    "--speeds", "150"]}
+_SHORT, _COARSE = (["--stop-time", "0.6"], "too short"), (["--output-interval", "0.01"], "too coarse")
+
+
+@pytest.mark.parametrize("name, span, what", [
+    (v, *case) for v in _VERDICT_VERBS for case in (_SHORT, _COARSE)
+    if not (v == "uncertainty" and case is _COARSE)])  # its confirmation runs sample at 1 ms
+def test_a_run_too_short_or_coarse_to_judge_is_refused(name, span, what, fmu_path, tmp_path,
                                                        capsys):
-    if verb[0] == "uncertainty" and span[0] == "--output-interval":
-        pytest.skip("uncertainty's confirmation runs have no --output-interval")
+    verb = _VERDICT_VERBS[name]
     out = tmp_path / "x"
     assert main([*verb, "--fmu", str(fmu_path), *span, "--output-dir", str(out)]) == 2
     assert what in capsys.readouterr().err
