@@ -118,9 +118,9 @@ class Build:
 
     @classmethod
     def read(cls, path: str | Path) -> "Build":
-        from fmpy import read_model_description
+        from harness.simulation.fmu import description
 
-        md = read_model_description(str(path))
+        md = description(path)
         tool = (md.generationTool or "")
         kind = "native" if "native" in tool.lower() else "pythonfmu"
         guid = getattr(md, "guid", None) or getattr(md, "instantiationToken", None) or ""
@@ -273,7 +273,7 @@ class Brake:
 # --------------------------------------------------------------------------- checks
 
 def check_settings(settings: Mapping[str, object], p: Parameters, applies: Mapping[str, str],
-                   sources: Mapping[str, str], verb: str) -> None:
+                   sources: Mapping[str, str], verb: str, why: str = "") -> None:
     """UsageError for a setting the verb cannot honour (applies: {setting: where it applies}
     of the verb; a setting not in it is refused with the reason) or a max_step the FMU would
     refuse (check_max_step: also a build's own, which a stiffer brake can put beyond its
@@ -283,8 +283,9 @@ def check_settings(settings: Mapping[str, object], p: Parameters, applies: Mappi
         if name not in applies:
             raise UsageError(
                 f"{where}: {name} does not apply to discbrake {verb}: "
-                + _NOT_APPLICABLE.get(name, "this verb runs no FMU from a start state")
-                + " (leave it out, or use a verb that runs the FMU: history, run, drag, stop)")
+                + (f"{why} (leave it out)" if why else
+                   _NOT_APPLICABLE.get(name, "this verb runs no FMU from a start state")
+                   + " (leave it out, or use a verb that runs the FMU: history, run, drag, stop)"))
         if name == "max_step":
             check_max_step(value, p, where)
 
@@ -437,7 +438,8 @@ def resolve(args, verb: str | None = None) -> Brake:
         layers.append(("--set", given))
     applies = options.settings_apply(args)
     brake = resolve_layers(base, base_label, layers, build, build_settings=built, applies=applies)
-    check_settings(brake.settings, brake.parameters, applies, brake.setting_sources, verb)
+    check_settings(brake.settings, brake.parameters, applies, brake.setting_sources, verb,
+                   options.settings_refused_why(args))
     label = brake.origin() or (base_label if build is not None else "brake")
     forces, speeds = operating_points(args, brake.parameters)
     check_physics(brake.parameters, label, forces, speeds)

@@ -135,14 +135,29 @@ MAX_STEP_ONLY = {"max_step": ALL_SETTINGS["max_step"]}
 
 class SettingsWhen:
     """A verb's ``settings_apply`` that depends on its arguments: `applies` when the option
-    `flag` is `runs` (the verb runs the FMU: stability --time-domain, countermeasure without
-    --no-fmu), else none (a setting given then is refused, not dropped). Picklable."""
+    `flag` has `value` (the verb runs the FMU: stability --time-domain, countermeasure without
+    --no-fmu), else `otherwise` (default none); a setting given that does not apply is refused,
+    not dropped, with `why` as the reason where given. Picklable."""
 
-    def __init__(self, flag: str, runs: bool, applies: dict = MAX_STEP_ONLY):
-        self.flag, self.runs, self.applies = flag, runs, dict(applies)
+    def __init__(self, flag: str, value, applies: dict = MAX_STEP_ONLY, otherwise: dict | None = None,
+                 why: str = ""):
+        self.flag, self.value, self.applies = flag, value, dict(applies)
+        self.otherwise, self.why = dict(otherwise or {}), why
+
+    def holds(self, args) -> bool:
+        return getattr(args, self.flag, None) == self.value
 
     def __call__(self, args) -> dict:
-        return dict(self.applies) if bool(getattr(args, self.flag, False)) == self.runs else {}
+        return dict(self.applies if self.holds(args) else self.otherwise)
+
+
+#: the settings of a verb that runs the FMU's Co-Simulation or (--interface me) its Model
+#: Exchange, where the host's integrator takes the steps and max_step has no part
+def settings_by_interface(cs: dict) -> SettingsWhen:
+    me = {n: v for n, v in cs.items() if n != "max_step"}
+    return SettingsWhen("interface", "me", me, otherwise=cs,
+                        why="with --interface me the host's integrator (fmpy's CVode) takes the "
+                            "steps: the FMU's internal substep max_step has no part in them")
 
 
 def settings_apply(args) -> dict:
@@ -150,6 +165,11 @@ def settings_apply(args) -> dict:
     settings_apply, a dict or a SettingsWhen)."""
     applies = getattr(args, "settings_apply", None) or {}
     return applies(args) if callable(applies) else dict(applies)
+
+
+def settings_refused_why(args) -> str:
+    """The reason a SettingsWhen gives for the settings it does not let apply ("": none)."""
+    return getattr(getattr(args, "settings_apply", None), "why", "") or ""
 
 
 # --------------------------------------------------------------------------- parent parsers

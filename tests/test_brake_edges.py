@@ -224,3 +224,35 @@ def test_the_headline_names_what_set_changed_over_a_build(tmp_path, capsys):
     head = capsys.readouterr().out.splitlines()[0]
     assert "m1 = 0.6 kg (paper 0.35 kg; --set over the build's 0.5 kg)" in head
     assert "k1 = 200000 N/m (paper 150000 N/m)," in head or head.endswith("(paper 150000 N/m)")
+
+
+@pytest.mark.parametrize("verb", [["history", "--force", "1000", "--rpm", "150", "--stop-time",
+                                   "0.2", "--output-interval", "1e-3"], ["validate"]])
+def test_max_step_is_refused_where_model_exchange_takes_the_steps(verb, native_fmu, tmp_path,
+                                                                  capsys):
+    """Under --interface me fmpy's CVode steps the twin: a max_step was accepted, shown as in
+    force and had no effect (the run byte for byte the one without it)."""
+    out = tmp_path / "x"
+    assert main([*verb, "--interface", "me", "--fmu", str(native_fmu), "--set", "max_step=1e-5",
+                 "--output-dir", str(out)]) == 2
+    assert "with --interface me the host's integrator" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("how", ["no start value", "broken xml"])
+def test_an_fmu_whose_description_fmpy_refuses_is_unusable_input(how, native_fmu, tmp_path,
+                                                                 capsys):
+    """exit 2 naming --fmu (it was an internal error, exit 3)."""
+    broken = tmp_path / "Broken.fmu"
+    with zipfile.ZipFile(native_fmu) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = (re.sub(rb'(<ScalarVariable name="m1"[^>]*>\s*<Real) start="[^"]*"', rb"\1",
+                               data) if how == "no start value" else data[:200])
+            dst.writestr(item, data)
+    for verb in (["modes", "--force", "1000", "--rpm", "150"],
+                 ["history", "--interface", "me", "--stop-time", "0.1"]):
+        assert main([*verb, "--fmu", str(broken), "--output-dir", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert f"--fmu {broken}: not a usable FMU" in err and "internal error" not in err

@@ -68,6 +68,21 @@ def test_report_validation_section_names_a_run_that_failed(tmp_path):
     assert "**FAILED (1)**" in row and "FMU error" in row and "| – |" in row
 
 
+def test_report_validation_section_says_when_the_brake_is_not_the_references(tmp_path):
+    """validate's note that the build carries another brake than the references' reaches the
+    report (the report's excerpt of the step's output cut it off)."""
+    from harness.commands.report import validation_lines
+    from harness.validation import validate as V
+
+    checks = [V.Check("paper_150rpm_1000N", "y1", "nrmse", 0.5, 3e-3, None, 0.0, False, "")]
+    rep = V.Report("X.fmu", "ref", {}, ["paper_150rpm_1000N"], checks, tolerances=V.load_tolerances(),
+                   brake_differences={"paper_150rpm_1000N": {"m1": (0.5, 0.35)}})
+    V.write_json(rep, tmp_path / "v.json")
+    note = V.brake_note(rep)
+    assert "m1" in note
+    assert f"**{note}**" in validation_lines(tmp_path / "v.json", tmp_path / "full.md")
+
+
 # --------------------------------------------------------------------------- figure layout
 
 @pytest.fixture

@@ -33,7 +33,7 @@ def register(sub):
     p.add_argument("--from-equilibrium", action="store_true",
                    help="start at the sliding equilibrium of eq. 9 instead of at rest")
     p.add_argument("--name", help="case folder name (default from the operating point)")
-    p.set_defaults(func=_main, settings_apply=ALL_SETTINGS)
+    p.set_defaults(func=_main, settings_apply=options.settings_by_interface(ALL_SETTINGS))
 
 
 def _main(args) -> int:

@@ -308,6 +308,8 @@ def validation_lines(json_path: Path, full_table: Path | None = None) -> list:
               "(docs/numerics.md)."
               + (f" Every check of every signal, and the FMU beside the scipy reference: "
                  f"[{full_table.name}]({full_table.name})." if full_table is not None else ""), ""]
+    if data.get("brake_note"):  # another brake than the references': its failure says so
+        lines += [f"**{data['brake_note']}**", ""]
     rows = []
     for case in cases:
         own = [c for c in checks if c.get("case") == case]

@@ -42,7 +42,7 @@ def register(sub):
                                                       "harness/validation/tolerances.json)")
     p.epilog = ("--set NAME=VALUE overrides an FMU parameter in every case: a perturbed model "
                 "must be rejected (exit 1).")
-    p.set_defaults(func=_main, settings_apply=options.MAX_STEP_ONLY)
+    p.set_defaults(func=_main, settings_apply=options.settings_by_interface(options.MAX_STEP_ONLY))
 
 
 def stale_results(argv: list[str]) -> list[Path]:

@@ -142,8 +142,9 @@ def operating_point_start_values(p: Parameters, F: float | None = None,
 
 
 def check_is_fmu(path: str | Path, option: str = "--fmu") -> Path:
-    """path, if it is an FMU file (a zip archive with a modelDescription.xml); UsageError
-    naming what it is otherwise (a CSV given as --fmu must not end in a zip error)."""
+    """path, if it is an FMU file (a zip archive with a modelDescription.xml that fmpy reads
+    and validates); UsageError naming what it is otherwise (a CSV given as --fmu must not end
+    in a zip error, a description without a start value not in an internal error)."""
     import zipfile
 
     path = Path(path)
@@ -158,7 +159,27 @@ def check_is_fmu(path: str | Path, option: str = "--fmu") -> Path:
                          f"modelDescription.xml; this file is not a zip archive: {exc})") from None
     if "modelDescription.xml" not in names:
         raise UsageError(f"{option} {path}: not a usable FMU (the archive has no modelDescription.xml)")
+    description(path, option)
     return path
+
+
+def description(path: str | Path, option: str = "--fmu"):
+    """fmpy's ModelDescription of the FMU at path, read and validated once per file version
+    (path, size, modification time); UsageError naming option when fmpy refuses it."""
+    p = Path(path).absolute()
+    st = p.stat()
+    return _description(str(p), st.st_size, st.st_mtime_ns, option)
+
+
+@functools.lru_cache(maxsize=16)
+def _description(path: str, size: int, mtime_ns: int, option: str):
+    from fmpy import read_model_description
+
+    try:
+        return read_model_description(path)
+    except Exception as exc:  # noqa: BLE001 - fmpy's ValidationError, lxml's XMLSyntaxError, ...
+        raise UsageError(f"{option} {path}: not a usable FMU: its modelDescription.xml is "
+                         f"refused ({type(exc).__name__}: {exc})") from None
 
 
 def fmu_brake(fmu_path: str | Path) -> Parameters:
@@ -173,15 +194,13 @@ def fmu_brake(fmu_path: str | Path) -> Parameters:
 def fmu_start_values(fmu_path: str | Path) -> tuple[Parameters, dict]:
     """(fmu_brake's Parameters, {FMU setting: typed start value}) of the FMU at fmu_path: the
     brake and the settings (max_step [s], start_at_equilibrium) the build carries."""
-    from fmpy import read_model_description
-
     from discbrake7dof import interface
     from discbrake7dof.physics import DEFAULT as PAPER
     from harness.brake import parse_setting
     from harness.operating_point import parameters_from
 
     path = check_is_fmu(fmu_path)
-    md = read_model_description(str(path))
+    md = description(path)
     names = [f.name for f in fields(Parameters)]
     starts = {v.name: v.start for v in md.modelVariables
               if v.causality == "parameter" and v.start is not None}
