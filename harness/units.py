@@ -62,6 +62,7 @@ PLAUSIBLE = {
     "speed": dict(lo=0.0, hi=3000 * RPM, what="a disc speed", magnitude=True),
     "vehicle_speed": dict(lo=0.0, hi=400 * KMH, what="a vehicle speed", magnitude=True),
     "friction": dict(lo=0.0, hi=1.5, what="a friction coefficient"),
+    "rolling_radius": dict(lo=0.1, hi=1.5, what="a tyre's rolling radius"),
 }
 #: smallest plausible non-zero brake pressure read from a CSV in Pa (a column of MPa values
 #: written without a unit reads as a few Pa)
@@ -85,6 +86,7 @@ _SLIPS = {
     "speed": {"rpm": RPM, "rad/s": 1.0},
     "vehicle_speed": {"km/h": KMH, "m/s": 1.0},
     "friction": {"1": 1.0, "percent": 0.01},
+    "rolling_radius": {"m": 1.0, "mm": 1e-3, "cm": 1e-2},
 }
 _ALLOW = contextvars.ContextVar("allow_implausible", default=False)
 
@@ -120,7 +122,7 @@ def implausible(quantity: str, value: float, unit: str, label: str, hint: str = 
         return None
     rng = PLAUSIBLE[quantity]
     factors = _SLIPS[quantity]
-    f = factors.get(unit, to_si(1.0, unit, quantity) if unit else 1.0)  # unit -> SI
+    f = factors[unit] if unit in factors else (to_si(1.0, unit, quantity) if unit else 1.0)  # -> SI
     si = float(value) * f
     if _in(rng, si):
         return None

@@ -256,3 +256,27 @@ def test_an_fmu_whose_description_fmpy_refuses_is_unusable_input(how, native_fmu
         assert main([*verb, "--fmu", str(broken), "--output-dir", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert f"--fmu {broken}: not a usable FMU" in err and "internal error" not in err
+
+
+def test_a_rolling_radius_in_the_wrong_unit_is_refused(tmp_path, capsys):
+    """--rolling-radius 318 (mm typed as m) turned the observations into 0.025 rpm and gave a
+    'feasible' answer with exit 0."""
+    grid = ["--pressures", "1.5", "--speeds-kmh", "3", "--no-fmu", "--free", "c6"]
+    assert main(["countermeasure", *grid, "--rolling-radius", "318",
+                 "--output-dir", str(tmp_path / "a")]) == 2
+    assert "did you mean mm?" in capsys.readouterr().err
+    assert main(["stop", "--speed-kmh", "300", "--rolling-radius", "0.15",
+                 "--output-dir", str(tmp_path / "b")]) == 2
+    assert "300 km/h at --rolling-radius 0.15 m" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_search_bounds_in_the_wrong_unit_are_refused(tmp_path, capsys):
+    """--bounds A_piston=3.6:4.0 (cm2 typed as m2) was searched and proposed a 4 m2 piston."""
+    obs = tmp_path / "obs.csv"
+    obs.write_text("pressure[MPa],speed[km/h],noise\n1.5,3,1\n1.0,3,0\n")
+    out = tmp_path / "c"
+    assert main(["calibrate", str(obs), "--free", "A_piston", "--bounds", "A_piston=3.6:4.0",
+                 "--output-dir", str(out)]) == 2
+    assert "--bounds A_piston: parameter A_piston = 3.6 is not plausible" in capsys.readouterr().err
+    assert not out.exists()

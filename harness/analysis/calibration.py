@@ -253,6 +253,8 @@ def parse_bounds(items: Sequence[str]) -> Dict[str, Tuple[float, float]]:
             raise UsageError(f"--bounds {name}: need finite LO < HI, got {lo:g}:{hi:g}")
         if name in out:
             raise UsageError(f"--bounds {name} is given twice")
+        for end in (lo, hi):  # A_piston=3.6:4.0 is cm2 typed as m2: refused, not searched
+            units.check_parameter(name, end, f"--bounds {name}")
         out[name] = (lo, hi)
     return out
 
