@@ -280,3 +280,19 @@ def test_search_bounds_in_the_wrong_unit_are_refused(tmp_path, capsys):
                  "--output-dir", str(out)]) == 2
     assert "--bounds A_piston: parameter A_piston = 3.6 is not plausible" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_outputs_say_which_fmi_interface_ran(native_fmu, tmp_path):
+    """summary.json, validation.json and junit.xml name Co-Simulation or Model Exchange (only
+    the manifest's command line did)."""
+    for interface, name in (("cs", "Co-Simulation"), ("me", "Model Exchange")):
+        h, v = tmp_path / f"h{interface}", tmp_path / f"v{interface}"
+        assert main(["history", "--interface", interface, "--fmu", str(native_fmu), "--force", "1000",
+                     "--rpm", "150", "--stop-time", "0.05", "--output-interval", "1e-3",
+                     "--output-dir", str(h)]) == 0
+        summary = json.loads(next(h.glob("*/summary.json")).read_text())
+        assert summary["interface"] == name
+        assert main(["validate", "--interface", interface, "--fmu", str(native_fmu), "--cases",
+                     "paper_150rpm_500N", "--output-dir", str(v)]) == 0
+        assert json.loads((v / "validation.json").read_text())["interface"] == name
+        assert f'name="interface" value="{name}"' in (v / "junit.xml").read_text()

@@ -306,10 +306,10 @@ def test_a_build_of_another_brake_fails_and_says_its_brake_differs(fmu_path, tmp
         "asym_delta1.4_100rpm_300N": {"k1": {"value": 2.0e5, "reference": 1.5e5}}}
     assert "m1 = 0.5 kg" in summary["brake_note"]
     root = ET.parse(tmp_path / "val" / "junit.xml").getroot()
-    props = {s.get("name"): [p.get("value") for p in s.iter("property")]
+    props = {s.get("name"): {p.get("name"): p.get("value") for p in s.iter("property")}
              for s in root.findall("testsuite")}
-    assert "m1 = 0.5 kg (reference 0.35 kg)" in props["paper_150rpm_1000N"][0]
-    assert "m1" not in props["asym_delta1.4_100rpm_300N"][0]
+    assert "m1 = 0.5 kg (reference 0.35 kg)" in props["paper_150rpm_1000N"]["brake_differs"]
+    assert "m1" not in props["asym_delta1.4_100rpm_300N"]["brake_differs"]
 
 
 def test_the_paper_s_build_says_nothing_of_another_brake(fmu_path, tmp_path, capsys):
@@ -317,4 +317,5 @@ def test_the_paper_s_build_says_nothing_of_another_brake(fmu_path, tmp_path, cap
                             "asym_delta1.4_100rpm_300N")
     assert rc == 0 and summary["brake_differences"] == {} and summary["brake_note"] == ""
     assert "differs from the brake the reference" not in capsys.readouterr().out
-    assert not list(ET.parse(tmp_path / "val" / "junit.xml").getroot().iter("property"))
+    assert not [p for p in ET.parse(tmp_path / "val" / "junit.xml").getroot().iter("property")
+                if p.get("name") == "brake_differs"]

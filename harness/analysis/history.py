@@ -260,7 +260,8 @@ FIGURES = (("accelerations", "plot_accelerations"), ("phase", "plot_phase"),
            ("spectrum", "plot_spectrum"))
 
 
-def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path, renderer=None) -> dict:
+def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path, renderer=None,
+                  interface: str = "cs") -> dict:
     """Write result.csv (units in the header), accelerations.png, phase.png, spectrum.png and
     summary.json; return the paths. renderer: a harness.presentation.render.Renderer
     that draws the figures beside this process's CSV (they are written when its wait()
@@ -277,7 +278,10 @@ def write_history(case: HistoryCase, res: np.ndarray, out_dir: Path, renderer=No
     if renderer is None:
         for key, fn in FIGURES:
             globals()[fn](case, res, files[key])
-    files["summary"].write_text(json.dumps(summarize(case, res), indent=1) + "\n")
+    from harness.simulation.fmu import INTERFACE_NAMES
+
+    summary = {**summarize(case, res), "interface": INTERFACE_NAMES[interface]}
+    files["summary"].write_text(json.dumps(summary, indent=1) + "\n")
     return files
 
 

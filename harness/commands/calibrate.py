@@ -30,7 +30,7 @@ def register(sub):
                               "--allow-implausible); 2 unusable input; 3 "
                               "internal error. The model predicts where instability begins, not "
                               "the squeal's kHz frequency (its unstable mode is near 78 Hz).")
-    p.add_argument("observations", metavar="OBS.csv",
+    p.add_argument("observations", metavar="OBS.csv", type=options.given_path("OBS.csv"),
                    help="the observations, one row each: pressure[MPa] (or bar, kPa, Pa) or "
                         "force[N]; speed[km/h] or rpm; noise (1/0, yes/no, true/false); optional "
                         "frequency[Hz] (blank where none was measured). ',' or ';' separated, "

@@ -31,7 +31,7 @@ def register(sub):
                               "that does not converge, a --fix value in a likely wrong unit); 1 a fitted friction law that fails the "
                               "checks of the brake as a whole (unless --allow-implausible); 3 "
                               "internal error.")
-    p.add_argument("data", metavar="DATA.csv",
+    p.add_argument("data", metavar="DATA.csv", type=options.given_path("DATA.csv"),
                    help="the measurements, one row each: mu (a fraction, 0.35 not 35 %%) and the "
                         "speed as rpm (or disc_speed[rpm], disc_speed[rad/s]) or slip[m/s] "
                         "(sliding speed at R_E); optional weight. ',' or ';' separated, a UTF-8 "

@@ -90,7 +90,8 @@ def _history(args, renderer) -> int:
                 hold = {"steps_per_output": held.steps}
             res = H.run_history(runner, case, max_rows=args.max_rows,
                                 progress=False if args.no_progress else None, **hold)
-            files = H.write_history(case, res, root / case.name, renderer=renderer)
+            files = H.write_history(case, res, root / case.name, renderer=renderer,
+                                    interface=args.interface)
             s = H.summarize(case, res)["signals"]["y1"]
             f = s["dominant_frequency_Hz"]
             print(f"{case.name}: {case.title}; RMS y1'' over the final window "

@@ -141,6 +141,10 @@ def operating_point_start_values(p: Parameters, F: float | None = None,
     return {"brake_pressure": op.pressure, "disc_speed": op.Omega}
 
 
+#: the FMI interfaces by their --interface name (FMURunner's interface), as outputs name them
+INTERFACE_NAMES = {"cs": "Co-Simulation", "me": "Model Exchange"}
+
+
 def check_is_fmu(path: str | Path, option: str = "--fmu") -> Path:
     """path, if it is an FMU file (a zip archive with a modelDescription.xml that fmpy reads
     and validates); UsageError naming what it is otherwise (a CSV given as --fmu must not end

@@ -35,6 +35,7 @@ from harness.validation import reference_set
 from harness.paths import ARTIFACTS, REFERENCE_DIR
 from harness.errors import UsageError
 from harness.presentation.results import write_text_atomic
+from harness.simulation.fmu import INTERFACE_NAMES
 
 TOLERANCES_FILE = Path(__file__).with_name("tolerances.json")
 METRICS = ("tube", "nrmse", "rms_final", "frequency", "growth_rate")
@@ -314,6 +315,8 @@ class Report:
     #: the brake that ran (the FMU's start values, the case's, --set) differs from the brake
     #: the case's reference trace was made for (brake_differences)
     brake_differences: dict = field(default_factory=dict)
+    #: the FMI interface the cases ran through: "cs" (Co-Simulation) or "me" (Model Exchange)
+    interface: str = "cs"
 
     @property
     def passed(self) -> bool:
@@ -399,7 +402,7 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers, **_interface(interface))
     report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol,
                     brake_differences=(brake_differences(brake, loaded, overrides)
-                                       if brake is not None else {}))
+                                       if brake is not None else {}), interface=interface)
     for c, r in zip(loaded, runs):
         report.checks.extend(judge_case(c, r, tol))
         report.run_seconds[c.name] = round(float(r.get("seconds", float("nan"))), 2)
@@ -424,7 +427,7 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
 
     tol = tolerances or report.tolerances or load_tolerances()
     console = console or Console(width=None if Console().is_terminal else 140)
-    table = Table(title=f"validate {report.fmu}"
+    table = Table(title=f"validate {report.fmu} ({INTERFACE_NAMES[report.interface]})"
                   + (f"  (overrides: {report.overrides})" if report.overrides else ""))
     heads = {"tube": f"tube\n<= {tol['tube']['max_outlier_fraction']:g}",
              "nrmse": f"nrmse\n<= {tol['nrmse']['max']:g}",
@@ -489,7 +492,8 @@ def write_json(report: Report, path: Path) -> None:
             return None
         return x
 
-    data = {"fmu": report.fmu, "reference_dir": report.reference_dir,
+    data = {"fmu": report.fmu, "interface": INTERFACE_NAMES[report.interface],
+            "reference_dir": report.reference_dir,
             "overrides": report.overrides, "passed": report.passed, "cases": report.cases,
             "seconds": round(report.seconds, 2), "run_seconds": report.run_seconds,
             "n_checks": len(report.checks), "n_failed": len(report.failed()),
@@ -512,15 +516,16 @@ def write_junit(report: Report, path: Path) -> None:
         lines.append(f'  <testsuite name={quoteattr(case)} tests="{len(cs)}" failures="{nf}" '
                      f'time="{report.run_seconds.get(case, 0.0)}">')
         diff = report.brake_differences.get(case)
+        lines += ["    <properties>",
+                  f'      <property name="interface" value={quoteattr(INTERFACE_NAMES[report.interface])}/>']
         if diff:
             from harness.brake import _value_text
 
             text = ("the brake run differs from the reference's: " + ", ".join(
                 f"{n} = {_value_text(n, v)} (reference {_value_text(n, r)})"
                 for n, (v, r) in diff.items()))
-            lines += ["    <properties>",
-                      f'      <property name="brake_differs" value={quoteattr(text)}/>',
-                      "    </properties>"]
+            lines += [f'      <property name="brake_differs" value={quoteattr(text)}/>']
+        lines += ["    </properties>"]
         for c in cs:
             lines.append(f'    <testcase classname={quoteattr("validate." + case)} '
                          f'name={quoteattr(c.signal + "." + c.metric)}>')
