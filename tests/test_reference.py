@@ -119,3 +119,87 @@ def test_reference_cli_rejects_bad_input(tmp_path, capsys):
     assert "unknown case" in capsys.readouterr().err
     assert main(["reference", "--rtol", "0.5", "--output-dir", str(tmp_path)]) == 2
     assert main(["reference", "--list"]) == 0
+
+
+def _fake_solve(case, rtol=refset.REF_RTOL, output_interval=None):
+    """A stand-in for the scipy solve (milliseconds): a trace of zeros on the case's grid."""
+    t = np.arange(0.0, 0.011, 1e-3)
+    return {"time": t, **{s: np.zeros_like(t) for s in refset.SIGNALS}}
+
+
+def _snapshot(root):
+    return {p.relative_to(root): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture
+def set_copy(tmp_path, monkeypatch):
+    """A copy of the committed set as the folder `discbrake reference` writes by default."""
+    import shutil
+
+    from harness.commands import reference
+
+    root = tmp_path / "checkout" / "reference"
+    shutil.copytree(REFERENCE_DIR, root)
+    monkeypatch.setattr(reference, "reference_output_dir", lambda: root)
+    monkeypatch.setattr(refset, "solve_case", _fake_solve)
+    return root
+
+
+def test_interrupted_reference_leaves_the_set_untouched(set_copy, monkeypatch, capsys):
+    """Ctrl-C after one case was computed: the set is all old (the computed case was staged
+    beside it, not written into it), and nothing of the run is left beside it."""
+    before = _snapshot(set_copy)
+    real = refset.write_case
+    done = []
+
+    def write_then_interrupt(case, root=None, rtol=refset.REF_RTOL):
+        if done:
+            raise KeyboardInterrupt
+        done.append(case.name)
+        return real(case, root, rtol)
+
+    monkeypatch.setattr(refset, "write_case", write_then_interrupt)
+    assert main(["reference", "--cases", "paper_150rpm_500N", "paper_15rpm_500N"]) == 130
+    assert done == ["paper_150rpm_500N"]
+    assert _snapshot(set_copy) == before
+    assert sorted(p.name for p in set_copy.parent.iterdir()) == ["reference"]
+
+
+def test_reference_replaces_the_named_cases_only_when_all_are_computed(set_copy, capsys):
+    before = _snapshot(set_copy)
+    names = ["paper_150rpm_500N", "decel_stop_2MPa"]
+    assert main(["reference", "--cases", *names]) == 0
+    after = _snapshot(set_copy)
+    changed = {p.parts[0] for p in set(before) | set(after) if before.get(p) != after.get(p)}
+    assert changed == set(names)  # the other cases as they were
+    for n in names:  # the new traces (the stand-in's zeros), whole folders
+        assert read_csv(set_copy / n / refset.REF_CSV)["a_y1"].max() == 0.0
+        assert {p.name for p in (set_copy / n).iterdir()} == {p.name for p in (REFERENCE_DIR / n).iterdir()}
+    assert sorted(p.name for p in set_copy.parent.iterdir()) == ["reference"]  # no stage left
+    assert not (set_copy / ".discbrake-result.json").exists()
+    out = capsys.readouterr().out
+    assert f"-> {set_copy / names[0]} " in out and ".partial-" not in out
+
+
+def test_reference_output_dir_names_the_final_folder_and_the_real_module(tmp_path, monkeypatch,
+                                                                          capsys):
+    monkeypatch.setattr(refset, "solve_case", _fake_solve)
+    out = tmp_path / "ref1"
+    assert main(["reference", "--cases", "paper_150rpm_500N", "--output-dir", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"-> {out.absolute() / 'paper_150rpm_500N'} " in printed and ".partial-" not in printed
+    readme = (out / "paper_150rpm_500N" / "README.md").read_text()
+    import re
+
+    module = re.search(r"computed by `([^`]+)`", readme).group(1)
+    from harness.paths import PACKAGE
+
+    assert (PACKAGE.parent / module).is_file(), module
+
+
+def test_reference_refuses_a_case_given_twice(tmp_path, capsys):
+    out = tmp_path / "ref"
+    assert main(["reference", "--cases", "paper_150rpm_500N", "paper_150rpm_500N",
+                 "--output-dir", str(out)]) == 2
+    assert "--cases paper_150rpm_500N given twice" in capsys.readouterr().err
+    assert not out.exists()

@@ -266,7 +266,7 @@ def _readme(case: RefCase, rtol: float) -> str:
                    else 'at the sliding equilibrium of eq. 9'}. 0 to {case.stop_time:g} s.
 
 `{REF_CSV}` holds time and {', '.join(SIGNALS)} every {case.csv_interval:g} s (SI units, the
-FMU's output names). It was computed by `harness/reference.py` (scipy `solve_ivp`, DOP853,
+FMU's output names). It was computed by `harness/analysis/scipy_reference.py` (scipy `solve_ivp`, DOP853,
 rtol = {rtol:g}, every stick/slip switch located as a terminal event), not by the FMU.
 `{OPT}` gives the FMU run: StepSize is its communication step.
 Class: `{case.kind}` ({'compared pointwise over the whole run' if case.kind == 'decaying' else
