@@ -175,6 +175,22 @@ def _shell_env(python_cmd: str) -> dict:
     return env
 
 
+@pytest.mark.parametrize("python, said", [
+    ("/bin/true", "--python /bin/true: not a Python interpreter"),
+    ("/bin/echo", "--python /bin/echo: not a Python interpreter"),
+    ("", "--python needs a path, got an empty one")])
+def test_host_env_refuses_a_python_that_is_none(python, said, capsys):
+    """A program that runs but is no Python (or no path at all) is the user's input: exit 2
+    naming --python, not an internal error or a permission error on ''."""
+    from harness.cli import main
+
+    if python and not Path(python).is_file():
+        pytest.skip(f"no {python} here")
+    assert main(["host-env", "--python", python]) == 2
+    err = capsys.readouterr().err
+    assert said in err and "internal error" not in err
+
+
 def test_host_env_lets_a_plain_c_host_run_the_fmu(fmu_path, tmp_path):
     from harness.simulation import importers
 

@@ -32,7 +32,7 @@ def register(sub):
     p = sub.add_parser("host-env", help="print the export lines (LD_PRELOAD, PYTHONHOME) a C host "
                                         "needs to load the FMU: eval \"$(discbrake host-env)\"",
                        description=__doc__.split("\n\n")[0], parents=[options.COMMON])
-    p.add_argument("--python", metavar="EXE", default=None,
+    p.add_argument("--python", metavar="EXE", default=None, type=options.given_path("--python"),
                    help="the Python the FMU was built with, if not the one running this command")
     p.set_defaults(func=_main)
 
@@ -52,7 +52,11 @@ def lines(python: str | None = None) -> list[str]:
             raise UsageError(f"--python {python}: cannot run it ({exc})") from exc
         if proc.returncode != 0:
             raise UsageError(f"--python {python}: exit {proc.returncode}: {proc.stderr.strip()}")
-        lib, home = proc.stdout.splitlines()[:2]
+        answer = proc.stdout.splitlines()
+        if len(answer) < 2 or not answer[1].strip():  # /bin/true, /bin/echo: ran, but no Python
+            raise UsageError(f"--python {python}: not a Python interpreter (asked for its "
+                             f"libpython and prefix, it printed {len(answer)} line(s), not those two)")
+        lib, home = answer[:2]
         if not Path(lib).is_file():
             raise UsageError(f"--python {python}: no shared libpython ({lib}); a Python built with "
                              "--enable-shared is needed for C hosts")
