@@ -161,3 +161,36 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_twin_is_built(fm
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "--output-dir env.csv/out: env.csv is a file, not a folder" in proc.stderr
     assert not artifacts.exists()  # the default twin was not built first
+
+
+def test_the_manifest_records_both_builds_and_their_brake_said_first(fmu_path, twin, tmp_path,
+                                                                      capsys):
+    """Both builds the run ran are in the manifest (path, GUID, kind, FMI version), with the
+    one brake they carry; the console opens with it, as every verb on a brake does."""
+    import json
+
+    out = tmp_path / "cc1"
+    assert main(["cross-check", "--fmu", str(fmu_path), "--native-fmu", str(twin),
+                 "--output-dir", str(out), "--no-progress"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("brake: the paper's"), first
+    record = json.loads((out / ".discbrake-result.json").read_text())
+    fmus = {Path(f["path"]).name: f for f in record["fmus"]}
+    assert set(fmus) == {fmu_path.name, twin.name}
+    assert fmus[twin.name]["kind"] == "native" and fmus[fmu_path.name]["kind"] == "pythonfmu"
+    assert all(f["guid"] and f["fmi_version"] == "2.0" for f in fmus.values())
+    assert record["brake"]["is_paper"] and record["brake"]["headline"] == first
+    assert record["brake"]["fmu"]["path"] == str(fmu_path.absolute())
+
+
+def test_an_empty_native_fmu_is_refused_and_builds_nothing(fmu_path, tmp_path):
+    import os
+
+    artifacts = tmp_path / "artifacts"
+    proc = subprocess.run([sys.executable, "-m", "harness", "cross-check", "--no-progress", "--fmu",
+                           str(fmu_path), "--native-fmu", "", "--output-dir", "cc"],
+                          capture_output=True, text=True, cwd=tmp_path,
+                          env=dict(os.environ, DISCBRAKE_ARTIFACTS=str(artifacts)))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "--native-fmu needs a path, got an empty one" in proc.stderr
+    assert not artifacts.exists() and not (tmp_path / "cc").exists()

@@ -37,7 +37,7 @@ def register(sub):
                        parents=[options.COMMON, options.OUTPUT, options.FMU])
     p.add_argument("--case", default=DEFAULT_CASE,
                    help=f"the committed reference case each build runs (default {DEFAULT_CASE})")
-    p.add_argument("--native-fmu", metavar="PATH", default=None,
+    p.add_argument("--native-fmu", metavar="PATH", default=None, type=options.given_path("--native-fmu"),
                    help="the native twin (default: artifacts/DiscBrake7DOF-native.fmu, built first if "
                         "missing or stale; left out, with the reason, where there is no C compiler)")
     p.add_argument("--no-native", action="store_true", help="the pythonfmu build only")
@@ -205,6 +205,14 @@ def _readme(tool: str, version: str, case, signals, sampled: str, brake: str, ra
             + ", ".join(f"{k} = {v!r}" for k, v in rec["start_values"].items()) + ".\n")
 
 
+def _ran(args, fmu: Path) -> None:
+    """Record a build this run ran for its result's manifest (harness.cli.run_record), as
+    harness.options.fmu_path records the --fmu build."""
+    used = args.__dict__.setdefault("_fmus_used", [])
+    if str(fmu) not in used:
+        used.append(str(fmu))
+
+
 def _main(args) -> int:
     import discbrake7dof
     from fmpy.cross_check.validate_vendor_repo import validate_repo, validate_test_fmu
@@ -223,6 +231,11 @@ def _main(args) -> int:
     case = reference_set.load_case(REFERENCE_DIR / args.case)
     options.result_path(args, "cross-check")  # an output that cannot be written: before any build
     builds = [options.fmu_path(args)]
+    # the brake the builds carry (check_same_brake: one for all), recorded and said first
+    from harness.brake import of_build
+
+    args._brake_object = of_build(builds[0])
+    print(args._brake_object.headline(), flush=True)
     if not args.no_native:
         if args.native_fmu:
             from harness.simulation.fmu import check_is_fmu
@@ -232,6 +245,8 @@ def _main(args) -> int:
             print(f"native twin left out: {native_build.unavailable_reason()}")
         else:
             builds.append(native_build.ensure_native())
+        if len(builds) > 1:
+            _ran(args, builds[1])
     builds = [(*_build_of(fmu), fmu) for fmu in builds]
     seen = {}
     for tool, version, fmu in builds:
