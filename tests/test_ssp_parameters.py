@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,6 +72,11 @@ def test_vehicle_runs_a_brake_of_one_s_own_the_same_in_every_host(vehicle_fmu, t
     assert "baked into" in proc.stdout
     assert "container vs master: worst relative difference 0" in proc.stdout
     assert (out / "DiscBrake7DOF_parameters.fmu").is_file()
+    import json  # the manifest lists the baked brake (at its final path) beside the vehicle
+
+    fmus = json.loads((out / ".discbrake-result.json").read_text())["fmus"]
+    assert sorted(f["path"] for f in fmus) == sorted([str(out / "DiscBrake7DOF_parameters.fmu"),
+                                                      str(Path(vehicle_fmu).absolute())]), fmus
 
 
 def test_vehicle_refuses_a_set_for_a_given_build(fmu_path, vehicle_fmu, tmp_path, capsys):

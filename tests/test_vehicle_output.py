@@ -95,3 +95,45 @@ def test_vehicle_prints_results_with_units_and_keeps_tool_chatter_in_its_log(tmp
     assert f"{log}" in proc.stdout
     held = log.read_text()
     assert "driver_pressure' is not connected" in held and "Solver configure" in held
+    # the manifest lists both FMUs that ran: the twin baked into the result folder (at its
+    # final path) and the default native vehicle (with GUID, kind, FMI version)
+    import json
+
+    fmus = json.loads((out / ".discbrake-result.json").read_text())["fmus"]
+    by_name = {Path(f["path"]).name: f for f in fmus}
+    assert set(by_name) == {"DiscBrake7DOF-native_parameters.fmu", "QuarterVehicle-native.fmu"}, fmus
+    assert by_name["DiscBrake7DOF-native_parameters.fmu"]["path"] == \
+        str(out / "DiscBrake7DOF-native_parameters.fmu")
+    vehicle = by_name["QuarterVehicle-native.fmu"]
+    assert Path(vehicle["path"]).parent == tmp_path / "artifacts"
+    assert vehicle["kind"] == "native" and vehicle["guid"] and vehicle["fmi_version"] == "2.0"
+
+
+def test_vehicle_records_an_fmu_brake_and_the_native_vehicle(native_brake, tmp_path):
+    """--fmu X --vehicle native: both in the manifest (the native vehicle was left out)."""
+    import json
+
+    out = tmp_path / "veh"
+    env = dict(os.environ, DISCBRAKE_ARTIFACTS=str(tmp_path / "artifacts"))
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(native_brake),
+                           "--vehicle", "native", "--stop-time", "0.05", "--output-interval", "1e-3",
+                           "--no-progress", "--output-dir", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    fmus = json.loads((out / ".discbrake-result.json").read_text())["fmus"]
+    assert [Path(f["path"]).name for f in fmus] == [native_brake.name, "QuarterVehicle-native.fmu"]
+    assert all(f["guid"] and f["kind"] == "native" for f in fmus), fmus
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["--vehicle-fmu", ""], "--vehicle-fmu needs a path, got an empty one"),
+    (["--stop-time", "0.2", "--output-interval", "0.5"],
+     "--stop-time 0.2 s is not a whole number of --output-interval 0.5 s steps")])
+def test_vehicle_refuses_naming_the_option_before_building(argv, said, fmu_path, tmp_path):
+    env = dict(os.environ, DISCBRAKE_ARTIFACTS=str(tmp_path / "artifacts"))
+    proc = subprocess.run([sys.executable, "-m", "harness", "vehicle", "--fmu", str(fmu_path), *argv,
+                           "--no-progress", "--output-dir", "v"],
+                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert said in proc.stderr
+    assert not (tmp_path / "artifacts").exists() and not (tmp_path / "v").exists()

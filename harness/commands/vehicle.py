@@ -29,7 +29,7 @@ def register(sub):
                    help="which build brakes the vehicle when --fmu is not given: the pythonfmu FMU "
                         "(default) or its native C twin, artifacts/DiscBrake7DOF-native.fmu "
                         "(built first if missing or stale; exit 2 without a C compiler)")
-    p.add_argument("--vehicle-fmu", metavar="PATH", default=None,
+    p.add_argument("--vehicle-fmu", metavar="PATH", default=None, type=options.given_path("--vehicle-fmu"),
                    help="QuarterVehicle FMU; it must exist (default: the default build "
                         "artifacts/QuarterVehicle.fmu, built first if missing)")
     p.add_argument("--vehicle", choices=("pythonfmu", "native"), default=None,
@@ -58,12 +58,14 @@ def _main(args) -> int:
     for module in ("fmu_manipulation_toolbox.assembly", "xmlschema", "lxml.etree", "pyssp_standard"):
         require(module, "system", "discbrake vehicle")
 
+    _check_steps(args.stop_time, args.output_interval)
     check_size(args.stop_time, args.output_interval, len(closed_loop.COLUMNS), args.max_rows)
     overrides = options.overrides(args)
     native = args.brake == "native"
     if native and args.fmu:
         raise UsageError("--brake native with --fmu: give one (--fmu names the brake FMU itself)")
-    brake = options.fmu_path(args, build=not overrides and not native)
+    # the default pythonfmu build only when it is the brake that runs (fmu_path records it)
+    brake = options.fmu_path(args) if args.fmu or not (overrides or native) else None
     out = options.output_dir(args, "system")
     if overrides and args.fmu:
         raise UsageError("--set/--parameters with --fmu: bake the set into that build instead "
@@ -77,6 +79,7 @@ def _main(args) -> int:
 
         ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
+        _ran(args, brake)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
               f"baked into {final_path(brake)}")
     if args.vehicle is not None and args.vehicle_fmu:
@@ -84,9 +87,11 @@ def _main(args) -> int:
                          "the vehicle FMU itself)")
     if native:
         brake = _native_brake(overrides, out)
+        _ran(args, brake)
     _require_fmi2(brake)
     if _vehicle_build(args, brake) == "native":
         vehicle = _native_vehicle()
+        _ran(args, vehicle)
     else:
         vehicle = options.fmu_path(args, option="vehicle_fmu",
                                    default=closed_loop.DEFAULT_VEHICLE_FMU,
@@ -147,6 +152,28 @@ def _main(args) -> int:
           f"{final_path(out / TOOL_LOG)}")
     ok = all(a.worst_rel <= args.tolerance for a in loop.agreement.values())
     return 0 if ok and not problems else 1
+
+
+def _check_steps(stop_time: float, step: float) -> None:
+    """UsageError naming the options unless --stop-time is a whole number of --output-interval
+    steps (the closed loop exchanges every step: harness.simulation.cosim.n_steps)."""
+    from harness.simulation.cosim import n_steps
+
+    try:
+        n_steps(stop_time, step)
+    except UsageError:
+        raise UsageError(f"--stop-time {stop_time:g} s is not a whole number of --output-interval "
+                         f"{step:g} s steps (the closed loop exchanges its values every step): give "
+                         "a --stop-time that is a multiple of --output-interval") from None
+
+
+def _ran(args, fmu: Path) -> None:
+    """Record an FMU this run ran for its result's manifest (harness.cli.run_record), at its
+    final path when it was written inside the result folder (staging.final_path), as
+    harness.options.fmu_path records the --fmu and --vehicle-fmu builds."""
+    used = args.__dict__.setdefault("_fmus_used", [])
+    if str(final_path(fmu)) not in used:
+        used.append(str(final_path(fmu)))
 
 
 def _native_brake(overrides: dict, out: Path) -> Path:
