@@ -61,6 +61,9 @@ def _main(args) -> int:
             print(f"{n:28s} -> {shown} ({size / 1e3:.0f} kB, {time.perf_counter() - t0:.1f} s)")
         if stages is not None:
             _replace_cases(root, target, names)
+            rest = len(reference_set.CASES) - len(names)
+            print(f"reference set {target}: {len(names)} case(s) replaced"
+                  + (f", the other {rest} as they were" if rest else ""))
     finally:
         if stages is not None:
             discard(stages)
