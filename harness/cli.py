@@ -19,6 +19,7 @@ import signal
 import sys
 import threading
 import traceback
+from pathlib import Path
 
 from harness import commands
 from harness.options import join_negative_values
@@ -138,11 +139,13 @@ def run_record(args, argv) -> dict:
     if brake is not None:
         rec["brake"] = brake.record()
     fmus = []
+    from harness.presentation.staging import staged_path
+
     for path in getattr(args, "_fmus_used", ()):
         from harness.brake import Build
 
-        try:
-            rec_fmu = Build.read(path).record()
+        try:  # a build the verb wrote into its result folder is still in the staging folder
+            rec_fmu = {**Build.read(staged_path(path)).record(), "path": str(Path(path).absolute())}
         except Exception:  # noqa: BLE001 - a build that went away: its path is still worth keeping
             fmus.append({"path": str(path)})
             continue
@@ -150,7 +153,7 @@ def run_record(args, argv) -> dict:
             from harness.brake import Brake
             from harness.simulation.fmu import fmu_brake
 
-            carried = Brake.of(fmu_brake(path))
+            carried = Brake.of(fmu_brake(staged_path(path)))
             rec_fmu["brake"] = {"is_paper": carried.is_paper, "differs": carried.differences()}
         except Exception:  # noqa: BLE001 - not a brake FMU
             pass

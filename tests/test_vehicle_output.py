@@ -102,8 +102,10 @@ def test_vehicle_prints_results_with_units_and_keeps_tool_chatter_in_its_log(tmp
     fmus = json.loads((out / ".discbrake-result.json").read_text())["fmus"]
     by_name = {Path(f["path"]).name: f for f in fmus}
     assert set(by_name) == {"DiscBrake7DOF-native_parameters.fmu", "QuarterVehicle-native.fmu"}, fmus
-    assert by_name["DiscBrake7DOF-native_parameters.fmu"]["path"] == \
-        str(out / "DiscBrake7DOF-native_parameters.fmu")
+    baked = by_name["DiscBrake7DOF-native_parameters.fmu"]
+    assert baked["path"] == str(out / "DiscBrake7DOF-native_parameters.fmu")
+    # read from the staging folder it was in when the manifest was made: all of its record
+    assert baked["kind"] == "native" and baked["guid"] and not baked["brake"]["is_paper"], baked
     vehicle = by_name["QuarterVehicle-native.fmu"]
     assert Path(vehicle["path"]).parent == tmp_path / "artifacts"
     assert vehicle["kind"] == "native" and vehicle["guid"] and vehicle["fmi_version"] == "2.0"

@@ -62,6 +62,19 @@ def final_path(path) -> Path:
     return path
 
 
+def staged_path(path) -> Path:
+    """The reverse of final_path: where a file named at its final place (inside a result
+    folder not committed yet) is now, in its staging folder; any other path unchanged."""
+    path = Path(path)
+    ap = path.absolute()
+    for s, d in _ACTIVE.items():
+        try:
+            return s / ap.relative_to(d)
+        except ValueError:
+            continue
+    return path
+
+
 def _read_manifest(folder: Path) -> list[str] | None:
     """The entries of folder's manifest (plain names only), or None without a usable one."""
     try:
