@@ -207,11 +207,14 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters,
     covariance: a full 3x3 covariance in FIT_PARAMETERS order (read_covariance) instead of
     independent sds: correlated draws z L^T with L its Cholesky factor (rows and columns of
     parameters not varied, i.e. not in sd, are set to 0).
-    Raises ValueError for n < 1 or a draw outside the parameter's physical range.
+    Raises UsageError for n < 1, a seed that is not a whole number >= 0 or a draw outside
+    the parameter's physical range.
     """
     if isinstance(n, bool) or int(n) != n or n < 1:
         raise UsageError(f"the number of samples must be a whole number >= 1, got {n!r}")
     n = int(n)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise UsageError(f"the seed must be a whole number >= 0, got {seed!r}")
     for name, s in sd.items():
         if name not in FIT_PARAMETERS:
             raise UsageError(f"cannot vary {name!r}: choose from {', '.join(FIT_PARAMETERS)}")

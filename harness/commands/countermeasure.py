@@ -19,6 +19,7 @@ import argparse
 
 from harness import options, units
 from harness.presentation.staging import final_path
+from harness.commands.uncertainty import seed_type
 from harness.errors import UsageError
 
 
@@ -118,7 +119,8 @@ def register(sub):
                         "Table 1's standard errors")
     g.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples of the robust option (default 2000)")
-    g.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
+    g.add_argument("--seed", type=seed_type("--seed"), default=0,
+                   help="random seed of the samples, a whole number >= 0 (default 0)")
     p.set_defaults(func=_main, settings_apply=options.SettingsWhen("no_fmu", False))
 
 

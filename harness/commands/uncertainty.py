@@ -10,6 +10,7 @@ Writes to the output folder (default artifacts/uncertainty/):
 """
 from __future__ import annotations
 
+import argparse
 import time
 
 from discbrake7dof.physics import FIT_STANDARD_ERROR
@@ -28,7 +29,8 @@ def register(sub):
                                 options.GRID, options.RADIUS, options.WORKERS])
     p.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples (default 2000)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed_type("--seed"), default=0,
+                   help="random seed, a whole number >= 0 (default 0)")
     p.add_argument("--vary", default=",".join(FIT_STANDARD_ERROR),
                    help="comma list of fit parameters to vary (default mu_c,delta_mu,omega_s)")
     p.add_argument("--spread", action="append", default=None, metavar="[NAME=]VALUE[se|abs|rpm]",
@@ -53,6 +55,21 @@ def register(sub):
                         "enough to pay for starting a spawn process pool)")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     p.set_defaults(func=_main)
+
+
+def seed_type(what: str):
+    """argparse type of a random seed: a whole number >= 0 (numpy's Generator takes no
+    negative seed: '--seed -1' is refused here, exit 2, not a ValueError deep inside)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}") from None
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{what} must be >= 0, got {v}")
+        return v
+    parse.__name__ = what
+    return parse
 
 
 def _vary(text: str):
