@@ -31,3 +31,69 @@ def test_a_negative_seed_is_refused_at_the_edge(verb, tmp_path, capsys):
 def test_draw_samples_refuses_a_seed_that_is_not_a_whole_number_from_0(seed):
     with pytest.raises(UsageError, match="the seed must be a whole number >= 0"):
         unc.draw_samples(3, seed, unc.parse_spread(None), DEFAULT)
+
+
+# --------------------------------------------------------------------------- --covariance
+
+@pytest.fixture(scope="module")
+def fit_with_delta(tmp_path_factory):
+    """fit-friction's friction_fit.json of a mu-over-rpm CSV whose delta (1.3) is fitted."""
+    import csv
+
+    from harness.analysis import friction_fit as ff
+    from discbrake7dof.physics import RPM
+
+    d = tmp_path_factory.mktemp("fit")
+    data = ff.sample_paper_curve(n=400, noise=0.004, seed=1, p=DEFAULT.with_values(delta=1.3))
+    with open(d / "fric.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["rpm", "mu"])
+        w.writerows((repr(float(v / RPM)), repr(float(m))) for v, m in zip(data.speed, data.mu))
+    assert main(["fit-friction", str(d / "fric.csv"), "--output-dir", str(d / "ff")]) == 0
+    import json
+
+    record = json.loads((d / "ff" / "friction_fit.json").read_text())
+    assert "delta" in record["free"] and abs(record["parameters"]["delta"] - 1.0) > 0.05
+    return d / "ff" / "friction_fit.json", record["parameters"]
+
+
+def test_uncertainty_is_centred_on_the_fitted_delta_too(fit_with_delta, tmp_path, capsys):
+    """--covariance takes all four fitted values: the run is the one with --set delta=<fit>,
+    not the one with the build's delta = 1 (which it silently was)."""
+    path, fitted = fit_with_delta
+    argv = ["uncertainty", "--forces", "800", "--speeds", "25,150", "--samples", "40",
+            "--scheduler", "serial", "--no-plot", "--no-progress", "--covariance", str(path)]
+
+    def crit(name, *extra):
+        assert main(argv + list(extra) + ["--output-dir", str(tmp_path / name)]) == 0
+        return (tmp_path / name / "critical_force.csv").read_text()
+
+    plain = crit("plain")
+    assert plain == crit("explicit", "--set", f"delta={fitted['delta']!r}")
+    assert plain != crit("one", "--set", "delta=1")
+    capsys.readouterr()
+
+
+def test_countermeasure_ssv_carries_the_fitted_delta(fit_with_delta, tmp_path, capsys):
+    from harness.parameter_sets import read_ssv
+
+    path, fitted = fit_with_delta
+    out = tmp_path / "cm"
+    rc = main(["countermeasure", "--free", "c6", "--probability", "5%", "--samples", "40",
+               "--no-fmu", "--no-progress", "--covariance", str(path), "--output-dir", str(out)])
+    capsys.readouterr()
+    assert rc in (0, 1)
+    ssv = read_ssv(out / "countermeasure.ssv")
+    for name in ("mu_c", "delta_mu", "omega_s", "delta"):
+        assert ssv[name] == pytest.approx(fitted[name], rel=1e-12), name
+
+
+def test_a_fit_file_with_a_parameter_that_is_not_stribeck_is_refused(tmp_path):
+    """A value the Monte Carlo would drop is named, not dropped."""
+    import json
+
+    path = tmp_path / "fit.json"
+    path.write_text(json.dumps({"parameters": {"mu_c": 0.3, "k2": 7e5},
+                                "covariance": {"names": ["mu_c"], "matrix": [[1e-6]]}}))
+    with pytest.raises(UsageError, match="parameters k2 are not Stribeck parameters"):
+        unc.read_covariance(path)

@@ -162,7 +162,8 @@ def test_covariance_with_names_in_another_order_lands_in_the_right_cells(tmp_pat
                                            "delta": 1.1})
     values, cov, kept = unc.read_covariance(path)
     assert kept == FIT
-    assert values == {"mu_c": 0.3, "delta_mu": 0.1, "omega_s": 20.0}
+    # the fitted delta is a value of the fit too (it was dropped: the brake kept its own)
+    assert values == {"mu_c": 0.3, "delta_mu": 0.1, "omega_s": 20.0, "delta": 1.1}
     expected = np.array([[10.0, 0.03, 0.05], [0.03, 20.0, 0.06], [0.05, 0.06, 40.0]])
     np.testing.assert_array_equal(cov, expected)
 

@@ -139,11 +139,17 @@ def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
     """(fitted values, covariance of FIT_PARAMETERS [SI], names) from a friction_fit.json.
 
     The file is what ``discbrake fit-friction`` writes: ``parameters`` and ``covariance``
-    (``{"names": [...], "matrix": [[...]]}``). Only the fit parameters the Monte Carlo
-    varies (mu_c, delta_mu, omega_s) are kept: the marginal of a normal distribution is
-    its sub-matrix, so a fitted delta stays at its value. UsageError for a file that is
-    not such a fit or a matrix that is not a covariance (symmetric, positive semi-definite).
+    (``{"names": [...], "matrix": [[...]]}``). The fitted values are every Stribeck value
+    the file's ``parameters`` records (mu_c, delta_mu, omega_s and the exponent delta [-],
+    fitted or fixed: the brake is centred on the whole law the fit describes, a fitted
+    delta = 1.04 included, never the build's delta beside the fit's other three). The
+    covariance keeps only the parameters the Monte Carlo varies (mu_c, delta_mu, omega_s):
+    the marginal of a normal distribution is its sub-matrix, so delta stays at its fitted
+    value. UsageError for a file that is not such a fit, a ``parameters`` entry that is not a
+    Stribeck parameter (it would be dropped) or a matrix that is not a covariance
+    (symmetric, positive semi-definite).
     """
+    from harness.analysis.friction_fit import NAMES as STRIBECK
     import json
     from pathlib import Path
 
@@ -158,6 +164,10 @@ def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise UsageError(f"{path}: not a friction fit (need parameters and covariance.names/"
                          f"matrix as written by discbrake fit-friction): {exc}") from None
+    other = [k for k in values if k not in STRIBECK]
+    if other:
+        raise UsageError(f"{path}: parameters {', '.join(other)} are not Stribeck parameters "
+                         f"(a friction fit records {', '.join(STRIBECK)}): not a friction fit")
     if matrix.shape != (len(names), len(names)) or not np.all(np.isfinite(matrix)):
         raise UsageError(f"{path}: the covariance must be a finite {len(names)}x{len(names)} matrix")
     keep = [n for n in FIT_PARAMETERS if n in names]
@@ -173,7 +183,7 @@ def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
     for i, a in enumerate(keep):
         for j, b in enumerate(keep):
             cov[FIT_PARAMETERS.index(a), FIT_PARAMETERS.index(b)] = sub[i, j]
-    return {n: values[n] for n in keep if n in values}, cov, tuple(keep)
+    return {n: values[n] for n in STRIBECK if n in values}, cov, tuple(keep)
 
 
 # --------------------------------------------------------------------------- sampling

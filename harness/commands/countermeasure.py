@@ -114,8 +114,9 @@ def register(sub):
     g.add_argument("--covariance", metavar="friction_fit.json", default=None,
                    type=options.given_path("--covariance"),
                    help="sample mu_c, delta_mu, omega_s from this fit's covariance (what "
-                        "discbrake fit-friction writes), centred on its fitted values "
-                        "(--set/--parameters win), as discbrake uncertainty does; default: "
+                        "discbrake fit-friction writes), centred on every value the fit records, "
+                        "delta included (--set/--parameters win), as discbrake uncertainty does; "
+                        "default: "
                         "Table 1's standard errors")
     g.add_argument("--samples", type=options.positive_int("--samples"), default=2000,
                    help="Monte Carlo samples of the robust option (default 2000)")

@@ -40,8 +40,9 @@ def register(sub):
     p.add_argument("--covariance", metavar="friction_fit.json", default=None,
                    type=options.given_path("--covariance"),
                    help="sample mu_c, delta_mu, omega_s from this fit's full covariance "
-                        "(correlated; what discbrake fit-friction writes), centred on its "
-                        "fitted values (--set/--parameters win); default: Table 1's "
+                        "(correlated; what discbrake fit-friction writes), centred on every "
+                        "value the fit records, its exponent delta included (--set/--parameters "
+                        "win); default: Table 1's "
                         "independent standard errors")
     p.add_argument("--confidence", type=float, default=0.95,
                    help="confidence level of the Wilson intervals (default 0.95)")
