@@ -97,3 +97,43 @@ def test_a_fit_file_with_a_parameter_that_is_not_stribeck_is_refused(tmp_path):
                                 "covariance": {"names": ["mu_c"], "matrix": [[1e-6]]}}))
     with pytest.raises(UsageError, match="parameters k2 are not Stribeck parameters"):
         unc.read_covariance(path)
+
+
+# --------------------------------------------------------------------------- CSV headers
+
+def _header(path):
+    return path.read_text().splitlines()[0].split(",")
+
+
+def test_uncertainty_csv_headers_carry_their_units(tmp_path):
+    """name[unit] in every column with a unit, as history's CSVs: no bare F, F_N, rpm,
+    dFcrit_domega_s or linear_growth (an outside audit); each header reads back with
+    harness.units.split_header."""
+    from harness import units
+    from harness.presentation import tables
+
+    base = DEFAULT.with_values(k2=7.0e5)
+    res = unc.monte_carlo(20, 1, forces=[800.0], speeds=[25.0, 150.0], base=base,
+                          scheduler="serial")
+    sens = unc.sensitivities(res.speeds, base)
+    prob = _header(tables.write_probability_csv(res, tmp_path / "probability.csv"))
+    crit = _header(tables.write_critical_csv(res, sens, tmp_path / "critical_force.csv"))
+    row = {"sample": 3, "F": 800.0, "rpm": 150.0, "mu_c": 0.27, "delta_mu": 0.14,
+           "omega_s": 27.0, "k2": 7.0e5, "linear_growth": 0.5, "linear_unstable": True,
+           "td_verdict": "growing", "td_growth": 0.4, "td_sticks_late": False,
+           "td_unstable": True, "agree": True}
+    conf = _header(tables.write_confirmation_csv([row], tmp_path / "confirmation.csv"))
+    assert prob[:4] == ["disc_speed[rpm]", "force[N]", "brake_pressure[MPa]",
+                        "vehicle_speed[km/h]"]
+    assert crit[:8] == ["disc_speed[rpm]", "F_crit_nominal[N]", "F_crit_mc_mean[N]",
+                        "F_crit_mc_std[N]", "F_crit_q05[N]", "F_crit_q50[N]", "F_crit_q95[N]",
+                        "F_crit_linearized_std[N]"]
+    assert "dFcrit_domega_s[N/(rad/s)]" in crit and "dFcrit_dmu_c[N]" in crit
+    assert "dFcrit_per_se_omega_s[N]" in crit
+    assert conf == ["sample", "force[N]", "disc_speed[rpm]", "mu_c", "delta_mu",
+                    "omega_s[rad/s]", "k2[N/m]", "linear_growth[1/s]", "linear_unstable",
+                    "td_verdict", "td_growth[1/s]", "td_sticks_late", "td_unstable", "agree"]
+    for h in prob + crit + conf:
+        units.split_header(h)
+        assert h not in ("F", "F_N", "rpm", "linear_growth", "td_growth", "omega_s") \
+            and not h.endswith("_N") and not h.endswith("omega_s"), h

@@ -1,6 +1,6 @@
 """``discbrake uncertainty``: probability of instability under the Stribeck fit's standard errors.
 
-Writes to the output folder (default artifacts/uncertainty/):
+Writes to the output folder (default artifacts/uncertainty/; CSV headers name[unit]):
   probability.csv       per (speed, force) cell: unstable samples, P, Wilson interval,
                         nominal and paper Table 3 counts, histogram of unstable-eigenvalue counts
   critical_force.csv    per speed: deterministic F_crit, Monte Carlo spread, sensitivities

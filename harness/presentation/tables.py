@@ -112,7 +112,8 @@ def write_probability_csv(res: unc.MonteCarloResult, path) -> Path:
                          f"{res.upper[i, j]:.6g}", int(res.nominal_count[i, j]),
                          "" if paper is None else paper, "" if share is None else f"{share:.6g}"]
                         + [int(res.count_hist[c, i, j]) for c in range(7)])
-    return write_csv(path, ["rpm", "F_N", *USER_UNIT_COLUMNS, "samples", "unstable", "P_unstable",
+    return write_csv(path, ["disc_speed[rpm]", "force[N]", *USER_UNIT_COLUMNS, "samples",
+                            "unstable", "P_unstable",
                             f"P_lower_{res.confidence:g}", f"P_upper_{res.confidence:g}",
                             "nominal_n_unstable", "paper_n_unstable", "P_matches_paper"]
                      + [f"samples_with_{c}_unstable" for c in range(7)], rows)
@@ -131,14 +132,41 @@ def write_critical_csv(res: unc.MonteCarloResult, sens, path) -> Path:
             + [f"{s.derivative[i]:.6g}" for s in sens]
             + [f"{s.per_standard_error[i]:.6g}" for s in sens]
             for i, v in enumerate(res.speeds)]
-    return write_csv(path, ["rpm", "F_crit_nominal_N", "F_crit_mc_mean_N", "F_crit_mc_std_N",
-                            "F_crit_q05_N", "F_crit_q50_N", "F_crit_q95_N",
-                            "F_crit_linearized_std_N"]
-                     + [f"dFcrit_d{s.name}" for s in sens]
-                     + [f"dFcrit_per_se_{s.name}_N" for s in sens], rows)
+    return write_csv(path, ["disc_speed[rpm]", "F_crit_nominal[N]", "F_crit_mc_mean[N]",
+                            "F_crit_mc_std[N]", "F_crit_q05[N]", "F_crit_q50[N]", "F_crit_q95[N]",
+                            "F_crit_linearized_std[N]"]
+                     + [f"dFcrit_d{s.name}[{_per(s.name)}]" for s in sens]
+                     + [f"dFcrit_per_se_{s.name}[N]" for s in sens], rows)
+
+
+def _per(name: str) -> str:
+    """Unit of dF_crit/d(name): N per the parameter's SI unit (N for a pure number)."""
+    from harness.parameter_sets import unit_of
+
+    unit = unit_of(name) or "1"
+    return "N" if unit == "1" else f"N/({unit})"
+
+
+#: confirmation.csv's header of each key of a confirmation row (harness.analysis.uncertainty
+#: .confirm_chunk) that has a unit; the sample's parameters get theirs from the FMU's
+_CONFIRMATION_HEADERS = {"F": "force[N]", "rpm": "disc_speed[rpm]",
+                         "linear_growth": "linear_growth[1/s]", "td_growth": "td_growth[1/s]"}
+
+
+def _confirmation_header(key: str) -> str:
+    from harness.parameter_sets import unit_of
+    from harness.units import header_with_unit
+
+    if key in _CONFIRMATION_HEADERS:
+        return _CONFIRMATION_HEADERS[key]
+    unit = unit_of(key)
+    return header_with_unit(key, None if unit in (None, "1") else unit)
 
 
 def write_confirmation_csv(rows, path) -> Path:
-    """The time-domain confirmation runs (harness.analysis.uncertainty.confirm), one per row."""
+    """The time-domain confirmation runs (harness.analysis.uncertainty.confirm), one per row:
+    force[N], disc_speed[rpm], the sample's parameters (SI, unit in the header),
+    linear_growth[1/s] and td_growth[1/s] (the envelope's), the verdicts and agree."""
     keys = list(rows[0].keys())
-    return write_csv(path, keys, [[r[k] for k in keys] for r in rows])
+    return write_csv(path, [_confirmation_header(k) for k in keys],
+                     [[r[k] for k in keys] for r in rows])
