@@ -137,3 +137,43 @@ def test_uncertainty_csv_headers_carry_their_units(tmp_path):
         units.split_header(h)
         assert h not in ("F", "F_N", "rpm", "linear_growth", "td_growth", "omega_s") \
             and not h.endswith("_N") and not h.endswith("omega_s"), h
+
+
+# --------------------------------------------------------------------------- --confirm
+
+def test_confirmation_pairs_are_distinct_and_prefer_uncertain_cells_before_the_rest():
+    """More runs than the uncertain cells hold: all their pairs, then pairs of the decided
+    cells; never a pair twice (confirmation.csv repeated pairs: '96 of 100 runs' of 50)."""
+    res = unc.monte_carlo(8, 5, spread="3", base=DEFAULT.with_values(A_piston=5e-4),
+                          scheduler="serial", speeds=[25.0, 150.0],
+                          forces=[300.0, 500.0, 800.0, 1500.0])
+    P = res.probability
+    uncertain = {(res.speeds[iv], res.forces[iF]) for iv, iF in np.argwhere((P > 0) & (P < 1))}
+    assert 0 < len(uncertain) < P.size
+    n_uncertain = 8 * len(uncertain)
+    items = unc.confirmation_items(res, n_uncertain + 3)
+    pairs = [(it.rpm, it.F, it.sample) for it in items]
+    assert len(set(pairs)) == len(pairs) == n_uncertain + 3
+    assert sum((r, F) in uncertain for r, F, _ in pairs) == n_uncertain
+    every = unc.confirmation_items(res, 8 * P.size)
+    assert len({(it.rpm, it.F, it.sample) for it in every}) == 8 * P.size
+    with pytest.raises(UsageError, match=r"8 samples x 8 cells = 64"):
+        unc.confirmation_items(res, 8 * P.size + 1)
+
+
+def test_more_confirmations_than_pairs_are_refused_before_the_monte_carlo(tmp_path, capsys,
+                                                                          monkeypatch):
+    """--confirm 100 with 50 samples on one cell: exit 2 naming the 50 pairs, before the
+    Monte Carlo or any FMU run starts, and nothing written."""
+    def no_run(*a, **k):
+        raise AssertionError("the Monte Carlo ran")
+
+    monkeypatch.setattr(unc, "monte_carlo", no_run)
+    out = tmp_path / "u"
+    rc = main(["uncertainty", "--forces", "800", "--speeds", "150", "--samples", "50",
+               "--confirm", "100", "--scheduler", "serial", "--output-dir", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert ("--confirm 100 asks for more runs than there are (sample, cell) pairs: 50 samples "
+            "x 1 cell = 50") in err
+    assert not out.exists()

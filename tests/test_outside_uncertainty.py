@@ -792,22 +792,19 @@ def straddling():
 
 
 def test_confirmation_items_prefer_uncertain_cells_and_are_reproducible(straddling):
-    """Items come from cells with 0 < P < 1, drawn with SeedSequence([seed, 1]) (a second
-    computation with the same stream); each carries the sample's parameters and its
-    full-model linearization; the base's extra change (A_piston) is shown."""
+    """Items come from cells with 0 < P < 1, distinct (sample, cell) pairs drawn with
+    SeedSequence([seed, 1]) (reproducible, another seed another draw); each carries the
+    sample's parameters and its full-model linearization; the base's extra change
+    (A_piston) is shown."""
     res = straddling
     P = res.probability
-    cells = np.argwhere((P > 0) & (P < 1))
+    cells = {(res.speeds[iv], res.forces[iF]) for iv, iF in np.argwhere((P > 0) & (P < 1))}
     assert 0 < len(cells) < P.size
     items = unc.confirmation_items(res, 5)
-    rng = np.random.default_rng(np.random.SeedSequence([5, 1]))
-    picks = rng.integers(0, len(cells), size=5)
-    idx = rng.integers(0, 30, size=5)
-    assert [it.sample for it in items] == idx.tolist()
-    for it, c, i in zip(items, picks, idx):
-        iv, iF = cells[c]
-        assert (it.rpm, it.F) == (res.speeds[iv], res.forces[iF])
-        p = res.samples.parameters(int(i))
+    assert len({(it.rpm, it.F, it.sample) for it in items}) == 5
+    for it in items:
+        assert (it.rpm, it.F) in cells and 0 <= it.sample < 30
+        p = res.samples.parameters(it.sample)
         assert it.p == p
         assert it.params == (("mu_c", p.mu_c), ("delta_mu", p.delta_mu),
                              ("omega_s", p.omega_s), ("A_piston", 5e-4))
@@ -815,20 +812,17 @@ def test_confirmation_items_prefer_uncertain_cells_and_are_reproducible(straddli
         assert it.linear_growth == s.growth_rate and it.linear_unstable is (s.n_unstable > 0)
     # an explicit seed is another stream; the same seed gives the same items
     assert unc.confirmation_items(res, 5, seed=5) == items
-    other = unc.confirmation_items(res, 5, seed=6)
-    rng6 = np.random.default_rng(np.random.SeedSequence([6, 1]))
-    rng6.integers(0, len(cells), size=5)
-    assert [it.sample for it in other] == rng6.integers(0, 30, size=5).tolist()
+    assert unc.confirmation_items(res, 5, seed=6) != items
 
 
 def test_confirmation_items_fall_back_to_all_cells_when_every_cell_is_decided():
-    """With P only 0 or 1 every cell is a candidate (not an empty list or an error)."""
+    """With P only 0 or 1 every cell is a candidate (not an empty list or an error): 6 runs
+    of 3 samples x 2 cells are each pair exactly once."""
     res = _mc(n=3, spread="0", forces=[300.0, 1500.0], speeds=[25.0])
     assert set(res.probability.ravel().tolist()) == {0.0, 1.0}
     items = unc.confirmation_items(res, 6, seed=0)
-    rng = np.random.default_rng(np.random.SeedSequence([0, 1]))
-    picks = rng.integers(0, 2, size=6)
-    assert [it.F for it in items] == [(300.0, 1500.0)[c] for c in picks]
+    assert sorted((it.F, it.sample) for it in items) == [(F, i) for F in (300.0, 1500.0)
+                                                         for i in range(3)]
     for it in items:
         assert it.linear_unstable is (it.F == 1500.0)
         assert it.params == (("mu_c", DEFAULT.mu_c), ("delta_mu", DEFAULT.delta_mu),

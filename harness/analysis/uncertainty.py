@@ -600,42 +600,70 @@ def confirm_chunk(items: Sequence[ConfirmItem], settings: ConfirmSettings) -> li
     return out
 
 
+def confirmation_pairs(n_samples: int, n_cells: int) -> int:
+    """The number of distinct (sample, cell) pairs a confirmation can run: n_samples x n_cells."""
+    return int(n_samples) * int(n_cells)
+
+
+def check_confirmation_count(n: int, n_samples: int, n_forces: int, n_speeds: int) -> None:
+    """UsageError (before any work) when n confirmation runs are more than the distinct
+    (sample, cell) pairs of a run of n_samples on n_speeds x n_forces cells: every pair is
+    run at most once, so more runs could only repeat pairs."""
+    cells = n_forces * n_speeds
+    pairs = confirmation_pairs(n_samples, cells)
+    if n > pairs:
+        raise UsageError(f"--confirm {n} asks for more runs than there are (sample, cell) pairs: "
+                         f"{n_samples} sample{'s' * (n_samples != 1)} x {cells} "
+                         f"cell{'s' * (cells != 1)} = {pairs}; give "
+                         f"--confirm {pairs} or fewer (each pair is run once), or more --samples")
+
+
 def confirmation_items(result: MonteCarloResult, n: int, seed: int | None = None) -> list[ConfirmItem]:
-    """n (sample, cell) pairs for a time-domain check, drawn reproducibly.
+    """n distinct (sample, cell) pairs for a time-domain check, drawn reproducibly.
 
     Each item carries the sample's whole parameter set for the FMU: the three fit
     parameters and every other parameter of the base that differs from the FMU default.
 
-    Cells whose probability is strictly between 0 and 1 are preferred (that is where a
-    time-domain check says something); if there are none, all cells are used. The draw
-    uses its own stream, numpy SeedSequence([seed, 1]), so it does not disturb the
-    parameter samples.
+    Pairs in cells whose probability is strictly between 0 and 1 are preferred (that is
+    where a time-domain check says something): n of them without replacement, or all of them
+    and the rest drawn, again without replacement, from the other cells. No pair is run
+    twice; UsageError (check_confirmation_count) when n exceeds samples x cells. The items
+    come in (speed, force, sample) order. The draw uses its own stream, numpy
+    SeedSequence([seed, 1]), so it does not disturb the parameter samples.
     """
     if isinstance(n, bool) or int(n) != n or n < 0:
         raise UsageError(f"the confirmation count must be a whole number >= 0, got {n!r}")
+    n = int(n)
     if n == 0:
         return []
+    check_confirmation_count(n, result.samples.n, len(result.forces), len(result.speeds))
     from harness.operating_point import parameter_changes
 
     rng = np.random.default_rng(np.random.SeedSequence([result.samples.seed if seed is None
                                                         else seed, 1]))
     P = result.probability
-    cells = np.argwhere((P > 0) & (P < 1))
-    if cells.size == 0:
-        cells = np.argwhere(np.ones_like(P, dtype=bool))
-    picks = rng.integers(0, len(cells), size=int(n))
+    n_s = result.samples.n
+    preferred = (P > 0) & (P < 1)
+    chosen = []  # (cell index into P's flat order, sample)
+    for cells, want in ((np.flatnonzero(preferred.ravel()), n),
+                        (np.flatnonzero(~preferred.ravel()), n - min(n, n_s * preferred.sum()))):
+        k = min(int(want), len(cells) * n_s)
+        if k <= 0:
+            continue
+        # Generator.choice without replacement: Floyd's algorithm for a few of many pairs
+        picks = rng.choice(len(cells) * n_s, size=k, replace=False)
+        chosen.extend((int(cells[q // n_s]), int(q % n_s)) for q in picks)
     # shown: the fit's three, then every other parameter of the base that differs from the
     # paper's brake; the FMU runs the sample's whole brake (ConfirmItem.p)
     names = FIT_PARAMETERS + tuple(k for k in parameter_changes(result.samples.base, PAPER)
                                    if k not in FIT_PARAMETERS)
-    idx = rng.integers(0, result.samples.n, size=int(n))
     items = []
-    for c, i in zip(picks, idx):
-        iv, iF = cells[c]
-        p = result.samples.parameters(int(i))
+    for flat, i in sorted(chosen):
+        iv, iF = np.unravel_index(flat, P.shape)
+        p = result.samples.parameters(i)
         F, rpm = float(result.forces[iF]), float(result.speeds[iv])
         s = linear.spectrum(F, rpm, p)
-        items.append(ConfirmItem(sample=int(i), F=F, rpm=rpm,
+        items.append(ConfirmItem(sample=i, F=F, rpm=rpm,
                                  params=tuple((k, float(getattr(p, k))) for k in names),
                                  linear_growth=s.growth_rate, linear_unstable=s.n_unstable > 0,
                                  p=p))

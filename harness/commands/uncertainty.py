@@ -47,8 +47,9 @@ def register(sub):
     p.add_argument("--confidence", type=float, default=0.95,
                    help="confidence level of the Wilson intervals (default 0.95)")
     p.add_argument("--confirm", type=int, default=0, metavar="N",
-                   help="run N sampled (parameter set, cell) pairs through the FMU in the time "
-                        "domain and compare with the linear verdict (default 0)")
+                   help="run N distinct sampled (parameter set, cell) pairs through the FMU "
+                        "in the time domain and compare with the linear verdict (default 0; "
+                        "at most --samples x cells, else exit 2)")
     p.add_argument("--stop-time", type=options.quantity("--stop-time", "s", 0.0, True), default=2.0,
                    metavar="S", help="length of each confirmation run [s] (default 2)")
     p.add_argument("--chunk-size", type=options.positive_int("--chunk-size"), default=2000,
@@ -98,6 +99,8 @@ def _main(args) -> int:
     forces, speeds = options.grid(args, PAPER_FORCES, PAPER_SPEEDS, base)
     forces, speeds = np.asarray(forces, dtype=float), np.asarray(speeds, dtype=float)
     vary = _vary(args.vary)
+    if args.confirm:  # every (sample, cell) pair is run at most once: refused before any work
+        unc.check_confirmation_count(args.confirm, args.samples, len(forces), len(speeds))
     sd = unc.parse_spread(args.spread, vary)
     from harness.simulation import engine
 
@@ -188,8 +191,8 @@ def print_summary(res, sens, confirmation, t_mc):
               f"{lin_sd[i]:6.2f} | {per}")
     if confirmation:
         agree = sum(r["agree"] for r in confirmation)
-        print(f"time-domain confirmation: {agree} of {len(confirmation)} runs agree with the "
-              "linear verdict")
+        print(f"time-domain confirmation: {agree} of {len(confirmation)} runs (distinct "
+              "(sample, cell) pairs) agree with the linear verdict")
         for r in confirmation:
             if not r["agree"]:
                 print(f"  differs: sample {r['sample']} at {r['rpm']:g} rpm {r['F']:g} N: "
