@@ -7,3 +7,8 @@ without importing fmpy or numpy; harness.simulation.fmu applies them)."""
 DEFAULT_MAX_ROWS = 2_000_000
 #: runs of more steps than this show a progress bar (about 2-5 s of FMU time here)
 PROGRESS_STEPS = 50_000
+#: largest memory [GiB] a Monte Carlo (uncertainty, countermeasure --probability) may hold
+#: unless max_memory raises it (harness.analysis.uncertainty.memory_needed: ~100 B per sample
+#: and 24 B per sample and speed; 2 GiB is ~8e6 samples on the paper's 8 speeds, the default
+#: run is 2000): a typo like --samples 1000000000 must not eat the machine
+DEFAULT_MAX_MEMORY_GIB = 2.0

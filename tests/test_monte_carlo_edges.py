@@ -177,3 +177,110 @@ def test_more_confirmations_than_pairs_are_refused_before_the_monte_carlo(tmp_pa
     assert ("--confirm 100 asks for more runs than there are (sample, cell) pairs: 50 samples "
             "x 1 cell = 50") in err
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------- size and signals
+
+def _cli(argv, timeout=120, memory_gib=3):
+    """The CLI in a child process held to memory_gib of address space (a run the size check
+    misses dies of MemoryError, exit 3, instead of eating the machine)."""
+    import resource
+    import subprocess
+    import sys
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (memory_gib * 2**30, memory_gib * 2**30))
+
+    return subprocess.run([sys.executable, "-m", "harness", *argv], capture_output=True,
+                          text=True, timeout=timeout, preexec_fn=limit)
+
+
+@pytest.mark.parametrize("verb, numbers", [
+    (["uncertainty", "--samples", "200000000", "--workers", "1"],
+     "2e+08 samples x 72 cells (8 speeds x 9 forces) = 53.7 GiB in memory (limit: 2 GiB)"),
+    (["countermeasure", "--free", "c6", "--probability", "5%", "--samples", "1000000000",
+      "--no-fmu"], "1e+09 samples x 4 cells (2 speeds x 2 forces) = 134 GiB in memory"),
+])
+def test_a_monte_carlo_too_large_to_hold_is_refused_before_it_starts(verb, numbers, tmp_path):
+    """Exit 2 at once with samples x cells and the GiB (it grew to 14.8 GB in 30 s and was
+    deaf to SIGTERM); nothing written, no staging folder left."""
+    import time
+
+    t = time.perf_counter()
+    r = _cli(verb + ["--output-dir", str(tmp_path / "big")])
+    assert r.returncode == 2, r.stderr
+    assert numbers in r.stderr and "raise the limit (--max-memory GIB" in r.stderr
+    assert time.perf_counter() - t < 30
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_max_memory_raises_the_limit_and_the_estimate_counts_samples_speeds_and_chunks():
+    need = unc.check_memory(2000, 8, 9)               # the default run: far below the limit
+    assert need == unc.memory_needed(2000, 8, 9) < 2**30
+    assert unc.memory_needed(10, 8, 9) - unc.memory_needed(9, 8, 9) \
+        == unc.BYTES_PER_SAMPLE + 8 * unc.BYTES_PER_SAMPLE_SPEED + 72 * unc.BYTES_PER_CHUNK_CELL
+    assert unc.memory_needed(10**6, 8, 9, chunk_size=100, workers=2) - \
+        unc.memory_needed(10**6, 8, 9, chunk_size=100, workers=1) \
+        == 100 * 72 * unc.BYTES_PER_CHUNK_CELL
+    with pytest.raises(UsageError, match=r"1e\+08 samples x 72 cells .* \(limit: 2 GiB\)"):
+        unc.check_memory(10**8, 8, 9)
+    assert unc.check_memory(10**8, 8, 9, max_memory=100) > 2 * 2**30
+    # a huge --chunk-size is held as a chunk per worker: refused too
+    with pytest.raises(UsageError, match="GiB in memory"):
+        unc.check_memory(10**7, 8, 9, chunk_size=10**7)
+    with pytest.raises(UsageError, match=r"\(limit: 0.01 GiB\)"):  # from Python too
+        unc.monte_carlo(10**6, 0, base=DEFAULT, scheduler="serial", max_memory=0.01)
+
+
+def test_the_draw_in_blocks_gives_the_numbers_of_one_draw(monkeypatch):
+    """Blocks of rows (so that a signal is acted on between them) are the same numbers."""
+    sd = unc.parse_spread(None)
+    whole = unc.draw_samples(1000, 4, sd, DEFAULT)
+    monkeypatch.setattr(unc, "_DRAW_BLOCK", 7)
+    blocks = unc.draw_samples(1000, 4, sd, DEFAULT)
+    z = np.random.default_rng(4).standard_normal((1000, 3))
+    for j, name in enumerate(unc.FIT_PARAMETERS):
+        assert np.array_equal(blocks.values[name], whole.values[name])
+        assert np.array_equal(whole.values[name], getattr(DEFAULT, name) + sd[name] * z[:, j])
+
+
+def _rss_mib(pid: int) -> float:
+    """Resident memory of process pid [MiB] (Linux /proc)."""
+    with open(f"/proc/{pid}/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return 0.0
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/proc/self/status"), reason="Linux /proc")
+def test_sigterm_ends_a_long_draw_promptly(tmp_path):
+    """A legitimately large run (the limit raised) ends within a second of SIGTERM, exit 143,
+    nothing left: one (n, 3) draw of 1e8 samples held the signal ~5 s inside numpy."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "u"
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "uncertainty", "--samples",
+                             "100000000", "--max-memory", "50", "--workers", "1", "--forces",
+                             "800", "--speeds", "150", "--no-progress", "--output-dir", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().startswith("brake:")  # the verb starts: then the draw
+        deadline = time.perf_counter() + 60
+        while _rss_mib(proc.pid) < 600:  # the draw is filling its 2.4 GB of normals
+            assert proc.poll() is None and time.perf_counter() < deadline
+            time.sleep(0.02)
+        t = time.perf_counter()
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(timeout=30)
+        waited = time.perf_counter() - t
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert rc == 143 and "terminated (SIGTERM)" in proc.stderr.read()
+    assert waited < 1.5, waited
+    assert list(tmp_path.iterdir()) == []

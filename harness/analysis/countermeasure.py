@@ -413,12 +413,15 @@ class Robust:
     """The probability requirement: P(unstable) <= probability at every envelope point under
     the Stribeck fit's uncertainty (harness.analysis.uncertainty.monte_carlo: `samples` seeded
     draws of mu_c, delta_mu, omega_s from `covariance` (a friction fit's, read_covariance) or
-    Table 1's independent standard errors)."""
+    Table 1's independent standard errors). max_memory [GiB]: the largest Monte Carlo it may
+    run (harness.analysis.uncertainty.check_memory; None: harness.limits'
+    DEFAULT_MAX_MEMORY_GIB), refused before the first sample is drawn."""
 
     probability: float
     samples: int = 2000
     seed: int = 0
     covariance: Optional[np.ndarray] = None
+    max_memory: Optional[float] = None
 
 
 def instability_probability(points: Sequence[EnvelopePoint], p: Parameters, robust: Robust
@@ -430,7 +433,8 @@ def instability_probability(points: Sequence[EnvelopePoint], p: Parameters, robu
     forces = sorted({pt.force(p) for pt in points})
     speeds = sorted({pt.rpm for pt in points})
     res = unc.monte_carlo(robust.samples, robust.seed, forces=forces, speeds=speeds, base=p,
-                          scheduler="serial", workers=1, covariance=robust.covariance)
+                          scheduler="serial", workers=1, covariance=robust.covariance,
+                          max_memory=robust.max_memory)
     prob, ratio = [], []
     for pt in points:
         i, j = speeds.index(pt.rpm), forces.index(pt.force(p))

@@ -63,6 +63,20 @@ X_INDEX = (3, 4, 5, 6, 10, 11, 12, 13)
 
 #: largest number of stacked 6x6 matrices per np.linalg.eigvals call (memory bound)
 _BATCH = 150_000
+#: rows of standard normals drawn per call (a signal is acted on between two calls: one
+#: call for 2e8 samples ran 10 s in C, past a SIGTERM)
+_DRAW_BLOCK = 1_000_000
+
+#: bytes a Monte Carlo holds per sample [B]: the three draws, the standard normals they came
+#: from and the chunks' copies of them, with one more array of temporaries (4 x 3 x 8 B)
+BYTES_PER_SAMPLE = 96
+#: ... and per sample and speed [B]: the critical force in the chunks' results, in the joined
+#: array and in one temporary of its statistics (3 x 8 B). Measured: ~220 B per sample on the
+#: paper's 8 speeds (maxrss of 5e4 and 2.5e5 samples), against 96 + 8 x 24 = 288 B here
+BYTES_PER_SAMPLE_SPEED = 24
+#: bytes per (sample, cell) of a chunk being worked on [B]: negative damping, growth rate,
+#: counts and masks (5 x 8 B and bytes of masks), one chunk per worker at a time
+BYTES_PER_CHUNK_CELL = 48
 
 
 # --------------------------------------------------------------------------- options
@@ -186,6 +200,41 @@ def read_covariance(path) -> tuple[dict, np.ndarray, tuple]:
     return {n: values[n] for n in STRIBECK if n in values}, cov, tuple(keep)
 
 
+# --------------------------------------------------------------------------- size
+
+def memory_needed(n_samples: int, n_speeds: int, n_forces: int, chunk_size: int = 2000,
+                  workers: int = 1) -> int:
+    """Bytes a Monte Carlo of n_samples on n_speeds x n_forces cells holds at its peak [B]:
+    BYTES_PER_SAMPLE and BYTES_PER_SAMPLE_SPEED for every sample, BYTES_PER_CHUNK_CELL for
+    every (sample, cell) of the chunk each of `workers` works on."""
+    n, cells = int(n_samples), int(n_speeds) * int(n_forces)
+    per_sample = BYTES_PER_SAMPLE + BYTES_PER_SAMPLE_SPEED * int(n_speeds)
+    chunk = min(int(chunk_size), n) * cells * BYTES_PER_CHUNK_CELL * max(1, int(workers))
+    return n * per_sample + chunk
+
+
+def check_memory(n_samples: int, n_speeds: int, n_forces: int, chunk_size: int = 2000,
+                 workers: int = 1, max_memory: float | None = None) -> int:
+    """memory_needed [B]; UsageError with samples x cells, the GiB and what to change when it
+    is above max_memory [GiB] (default harness.limits.DEFAULT_MAX_MEMORY_GIB), before
+    anything is drawn: the run would otherwise grow until the machine runs out of memory."""
+    from harness.limits import DEFAULT_MAX_MEMORY_GIB
+
+    limit = DEFAULT_MAX_MEMORY_GIB if max_memory is None else float(max_memory)
+    if not (math.isfinite(limit) and limit > 0):
+        raise UsageError(f"max_memory must be a finite number of GiB > 0, got {max_memory!r}")
+    need = memory_needed(n_samples, n_speeds, n_forces, chunk_size, workers)
+    if need > limit * 2**30:
+        cells = int(n_speeds) * int(n_forces)
+        raise UsageError(
+            f"the Monte Carlo would hold {int(n_samples):.3g} samples x {cells} cells "
+            f"({int(n_speeds)} speeds x {int(n_forces)} forces) = {need / 2**30:.3g} GiB in "
+            f"memory (limit: {limit:g} GiB); give fewer --samples or fewer speeds, or raise "
+            "the limit (--max-memory GIB, or max_memory= from Python) if this machine can "
+            "hold it")
+    return need
+
+
 # --------------------------------------------------------------------------- sampling
 
 @dataclass(frozen=True)
@@ -231,7 +280,11 @@ def draw_samples(n: int, seed: int, sd: Mapping[str, float], base: Parameters,
         if not (math.isfinite(s) and s >= 0):
             raise UsageError(f"spread of {name} must be finite and >= 0, got {s!r}")
     rng = np.random.default_rng(seed)
-    z = rng.standard_normal((n, len(FIT_PARAMETERS)))
+    # in blocks of rows: the same numbers as one (n, 3) draw (the Generator fills row after
+    # row), but a Ctrl-C or SIGTERM is acted on between two blocks, not after the whole draw
+    z = np.empty((n, len(FIT_PARAMETERS)))
+    for a in range(0, n, _DRAW_BLOCK):
+        z[a:a + _DRAW_BLOCK] = rng.standard_normal((min(_DRAW_BLOCK, n - a), len(FIT_PARAMETERS)))
     values = {}
     if covariance is not None:
         cov = np.array(covariance, dtype=float)
@@ -509,11 +562,22 @@ def linearized_sd(res: MonteCarloResult, sens: Sequence[Sensitivity]) -> np.ndar
     return np.sqrt(var)
 
 
+def concurrent_workers(scheduler=None, workers: int | None = None) -> int:
+    """How many chunks of a Monte Carlo are worked on at once (for check_memory): 1 in this
+    process ('serial' or one worker), else the workers asked for (all CPUs by default)."""
+    from harness.simulation import engine
+
+    if scheduler == "serial":
+        return 1
+    return max(1, int(workers)) if workers else engine.default_workers()
+
+
 def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_PARAMETERS,
                 spread=None, forces=PAPER_FORCES, speeds=PAPER_SPEEDS,
                 confidence: float = 0.95, *, base: Parameters, scheduler=None,
                 workers: int | None = None, chunk_size: int = 2000,
-                progress: bool = False, covariance: np.ndarray | None = None) -> MonteCarloResult:
+                progress: bool = False, covariance: np.ndarray | None = None,
+                max_memory: float | None = None) -> MonteCarloResult:
     """Probability of linear instability per (force, speed) cell under the fit's uncertainty.
 
     spread: spread specs for parse_spread (or a name -> sd [SI] mapping).
@@ -521,6 +585,8 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
     fit) for correlated draws; spread is then ignored.
     scheduler/workers: passed to harness.simulation.engine.map_chunks (None: local processes;
     workers=1 or scheduler='serial' runs in this process).
+    max_memory: refuse (UsageError, before anything is drawn) a run that would hold more than
+    this many GiB (check_memory; default harness.limits.DEFAULT_MAX_MEMORY_GIB).
     """
     from harness.simulation import engine
 
@@ -534,13 +600,24 @@ def monte_carlo(n_samples: int = 2000, seed: int = 0, vary: Sequence[str] = FIT_
         raise UsageError(f"confidence must be between 0 and 1, got {confidence!r}")
     if int(chunk_size) < 1:
         raise UsageError(f"chunk_size must be >= 1, got {chunk_size!r}")
+    if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 1:
+        raise UsageError(f"the number of samples must be a whole number >= 1, got {n_samples!r}")
+    check_memory(n_samples, len(speeds), len(forces), int(chunk_size),
+                 concurrent_workers(scheduler, workers), max_memory)
     samples = draw_samples(n_samples, seed, sd, base, covariance=covariance)
     tasks = _chunk_tasks(samples, forces, speeds, int(chunk_size))
     parts = engine.map_chunks(chunk_kernels, tasks, scheduler=scheduler, workers=workers,
                               chunk_size=1, progress=progress, desc="sample chunks")
     k = sum(np.asarray(r["k_unstable"], dtype=np.int64) for r in parts)
     hist = sum(np.asarray(r["count_hist"], dtype=np.int64) for r in parts)
-    f_crit = np.concatenate([r["f_crit"] for r in parts], axis=0)
+    # filled chunk by chunk (each chunk's array let go once copied): no second whole copy
+    f_crit = np.empty((samples.n, len(speeds)))
+    a = 0
+    for r in parts:
+        b = a + len(r["f_crit"])
+        f_crit[a:b] = r["f_crit"]
+        r["f_crit"] = None
+        a = b
     lo, hi = wilson_interval(k, samples.n, confidence)
     det = np.array([critical_force(v, 2, p=base) for v in speeds])
     nominal = np.array([[linear.spectrum(F, v, base).n_unstable for F in forces] for v in speeds])

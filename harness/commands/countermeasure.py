@@ -21,6 +21,7 @@ from harness import options, units
 from harness.presentation.staging import final_path
 from harness.commands.uncertainty import seed_type
 from harness.errors import UsageError
+from harness.limits import DEFAULT_MAX_MEMORY_GIB
 
 
 def fraction(what: str, lo: float | None = None, hi: float | None = None,
@@ -122,6 +123,10 @@ def register(sub):
                    help="Monte Carlo samples of the robust option (default 2000)")
     g.add_argument("--seed", type=seed_type("--seed"), default=0,
                    help="random seed of the samples, a whole number >= 0 (default 0)")
+    g.add_argument("--max-memory", type=options.quantity("--max-memory", "GiB", 0.0, True),
+                   default=DEFAULT_MAX_MEMORY_GIB, metavar="GIB",
+                   help="refuse a Monte Carlo that would hold more memory than this "
+                        f"(default {DEFAULT_MAX_MEMORY_GIB:g} GiB), as discbrake uncertainty does")
     p.set_defaults(func=_main, settings_apply=options.SettingsWhen("no_fmu", False))
 
 
@@ -187,7 +192,13 @@ def _main(args) -> int:
     C.check_envelope(points)
     robust = None
     if args.probability is not None:
-        robust = C.Robust(args.probability, args.samples, args.seed, cov)
+        robust = C.Robust(args.probability, args.samples, args.seed, cov, args.max_memory)
+        # a Monte Carlo too large to hold is refused before any work (at most one force per
+        # point: the design moves A_piston, not the number of distinct clamp forces)
+        from harness.analysis import uncertainty as unc
+
+        unc.check_memory(args.samples, len({pt.rpm for pt in points}),
+                         len({pt.force(base) for pt in points}), 2000, 1, args.max_memory)
     fmu = None if args.no_fmu else options.fmu_path(args)
     if fmu is not None:
         from harness.analysis import verdict

@@ -19,6 +19,7 @@ from harness import options
 from harness.presentation.staging import final_path
 from harness.paper import NOT_COMPARED, PAPER_FORCES, PAPER_SPEEDS, paper_count
 from harness.errors import UsageError
+from harness.limits import DEFAULT_MAX_MEMORY_GIB
 
 
 def register(sub):
@@ -55,6 +56,11 @@ def register(sub):
     p.add_argument("--chunk-size", type=options.positive_int("--chunk-size"), default=2000,
                    help="samples per work chunk (default 2000: a few seconds of eigenvalues, "
                         "enough to pay for starting a spawn process pool)")
+    p.add_argument("--max-memory", type=options.quantity("--max-memory", "GiB", 0.0, True),
+                   default=DEFAULT_MAX_MEMORY_GIB, metavar="GIB",
+                   help="refuse a Monte Carlo that would hold more memory than this "
+                        f"(default {DEFAULT_MAX_MEMORY_GIB:g} GiB: about 8e6 samples on the "
+                        "paper's 8 speeds)")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     p.set_defaults(func=_main)
 
@@ -105,6 +111,10 @@ def _main(args) -> int:
     from harness.simulation import engine
 
     engine.check_scheduler(args.scheduler)
+    # a run too large to hold is refused before it starts (not grown until the machine
+    # runs out of memory, deaf to signals inside one long numpy call)
+    unc.check_memory(args.samples, len(speeds), len(forces), args.chunk_size,
+                     unc.concurrent_workers(args.scheduler, args.workers), args.max_memory)
     fmu = options.fmu_path(args) if args.confirm else None
     if args.confirm:  # before the Monte Carlo: a run too short to judge is refused first
         from harness.analysis import verdict
@@ -117,7 +127,8 @@ def _main(args) -> int:
                               speeds=speeds, confidence=args.confidence, base=base,
                               scheduler=sched,
                               workers=args.workers, chunk_size=args.chunk_size,
-                              progress=not args.no_progress, covariance=covariance)
+                              progress=not args.no_progress, covariance=covariance,
+                              max_memory=args.max_memory)
         t_mc = time.perf_counter() - t0
         sens = unc.sensitivities(speeds, base)
         confirmation = []
