@@ -478,16 +478,6 @@ def check_plausible(args) -> None:
             continue
         for v in (value if isinstance(value, list) else [value]):
             units.check_value(quantity, v, unit, option, f"give {option} in {unit}")
-    radius = getattr(args, "rolling_radius", None)
-    for dest in ("speed_kmh", "speeds_kmh"):  # a road speed is a disc speed too, at this radius
-        value = getattr(args, dest, None)
-        if value is None or radius is None:
-            continue
-        option = "--" + dest.replace("_", "-")
-        for v in (value if isinstance(value, list) else [value]):
-            units.check_value("speed", units.rpm_from_kmh(v, radius), "rpm",
-                              f"{option} {v:g} km/h at --rolling-radius {radius:g} m",
-                              f"give {option} in km/h and --rolling-radius in m")
     from harness.brake import SETTING_TYPES
 
     for name, value in getattr(args, "overrides", None) or ():

@@ -265,9 +265,9 @@ def test_a_rolling_radius_in_the_wrong_unit_is_refused(tmp_path, capsys):
     assert main(["countermeasure", *grid, "--rolling-radius", "318",
                  "--output-dir", str(tmp_path / "a")]) == 2
     assert "did you mean mm?" in capsys.readouterr().err
-    assert main(["stop", "--speed-kmh", "300", "--rolling-radius", "0.15",
+    assert main(["stop", "--speed-kmh", "30", "--rolling-radius", "0.0001",
                  "--output-dir", str(tmp_path / "b")]) == 2
-    assert "300 km/h at --rolling-radius 0.15 m" in capsys.readouterr().err
+    assert "--rolling-radius: 0.0001 m must be >= 0.1 m" in capsys.readouterr().err
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 

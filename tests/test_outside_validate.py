@@ -1021,7 +1021,10 @@ def test_the_junit_file_has_a_suite_per_case_and_a_testcase_per_check(tmp_path):
     assert s1.attrib == {"name": "c1", "tests": "4", "failures": "1", "time": "1.5"}
     assert s2.attrib == {"name": "c2", "tests": "1", "failures": "1", "time": "0.0"}
     assert s3.attrib == {"name": "c3 \"q\"", "tests": "0", "failures": "0", "time": "0.0"}
-    cases = list(s1)
+    # each suite's <properties> first (the interface that ran), then a testcase per check
+    assert [(p.get("name"), p.get("value")) for p in s1.find("properties")] == [
+        ("interface", "Co-Simulation")]
+    cases = s1.findall("testcase")
     assert [(c.get("classname"), c.get("name")) for c in cases] == [
         ("validate.c1", "a_y1.tube"), ("validate.c1", "a_y1.nrmse"),
         ("validate.c1", "a_y1.rms_final"), ("validate.c1", "y1.nrmse")]
@@ -1032,7 +1035,7 @@ def test_the_junit_file_has_a_suite_per_case_and_a_testcase_per_check(tmp_path):
     assert fail.get("message") == msg and fail.text == msg
     assert cases[2][0].text == ("rms_final of a_y1: result 0, reference 0, error -, tolerance 0.1 "
                                 "(died out)")
-    run_fail = s2[0][0]
+    run_fail = s2.find("testcase")[0]
     assert run_fail.tag == "failure" and run_fail.text == (
         "run of *: result -, reference -, error -, tolerance 0 (solver [bold]diverged[/bold])")
 
@@ -1044,7 +1047,7 @@ def test_the_junit_file_escapes_markup_characters(tmp_path):
     text = (tmp_path / "j.xml").read_text()
     assert "a&lt;b &amp; c" in text
     root = ET.fromstring(text.split("\n", 1)[1])
-    assert root[0][0][0].text.endswith("(a<b & c)")
+    assert root[0].find("testcase")[0].text.endswith("(a<b & c)")
 
 
 def test_the_verdict_files_and_their_folder():

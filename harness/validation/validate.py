@@ -427,7 +427,8 @@ def print_report(report: Report, console=None, tolerances: dict | None = None) -
 
     tol = tolerances or report.tolerances or load_tolerances()
     console = console or Console(width=None if Console().is_terminal else 140)
-    table = Table(title=f"validate {report.fmu} ({INTERFACE_NAMES[report.interface]})"
+    table = Table(caption=f"through its {INTERFACE_NAMES[report.interface]} interface",
+                  title=f"validate {report.fmu}"
                   + (f"  (overrides: {report.overrides})" if report.overrides else ""))
     heads = {"tube": f"tube\n<= {tol['tube']['max_outlier_fraction']:g}",
              "nrmse": f"nrmse\n<= {tol['nrmse']['max']:g}",
