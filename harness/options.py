@@ -55,17 +55,23 @@ def quantity(what: str, unit: str, minimum: float | None = None, strict: bool = 
     return parse
 
 
-def positive_int(what: str):
+def whole_number(what: str, minimum: int = 1):
+    """argparse type: a whole number >= minimum."""
     def parse(text):
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{what} must be >= 1, got {v}")
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"{what} must be >= {minimum}, got {v}")
         return v
     parse.__name__ = what
     return parse
+
+
+def positive_int(what: str):
+    """argparse type: a whole number >= 1."""
+    return whole_number(what, 1)
 
 
 _RANGE = re.compile(r"^\s*([^:]+):([^:]+):([^:]+)\s*$")

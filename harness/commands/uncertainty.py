@@ -10,7 +10,6 @@ Writes to the output folder (default artifacts/uncertainty/; CSV headers name[un
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 from discbrake7dof.physics import FIT_STANDARD_ERROR
@@ -68,16 +67,7 @@ def register(sub):
 def seed_type(what: str):
     """argparse type of a random seed: a whole number >= 0 (numpy's Generator takes no
     negative seed: '--seed -1' is refused here, exit 2, not a ValueError deep inside)."""
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}") from None
-        if v < 0:
-            raise argparse.ArgumentTypeError(f"{what} must be >= 0, got {v}")
-        return v
-    parse.__name__ = what
-    return parse
+    return options.whole_number(what, 0)
 
 
 def _vary(text: str):

@@ -52,24 +52,22 @@ def stage(final: Path) -> Path:
 def final_path(path) -> Path:
     """The path a file written at `path` (inside a staging folder) has after the commit; any
     other path unchanged. For messages: 'wrote D/grid.csv', not the staging folder."""
-    path = Path(path)
-    ap = path.absolute()
-    for s, d in _ACTIVE.items():
-        try:
-            return d / ap.relative_to(s)
-        except ValueError:
-            continue
-    return path
+    return _moved(path, to_final=True)
 
 
 def staged_path(path) -> Path:
     """The reverse of final_path: where a file named at its final place (inside a result
     folder not committed yet) is now, in its staging folder; any other path unchanged."""
+    return _moved(path, to_final=False)
+
+
+def _moved(path, to_final: bool) -> Path:
     path = Path(path)
     ap = path.absolute()
     for s, d in _ACTIVE.items():
+        here, there = (s, d) if to_final else (d, s)
         try:
-            return s / ap.relative_to(d)
+            return there / ap.relative_to(here)
         except ValueError:
             continue
     return path
