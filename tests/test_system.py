@@ -353,3 +353,7 @@ def test_cli_vehicle_runs_all_ways(fmu_path, vehicle_fmu, tmp_path):
     for name in ("BrakingQuarterVehicle.ssp", "BrakingQuarterVehicle_container.fmu",
                  "closed_loop_master.csv", "closed_loop.png"):
         assert (tmp_path / name).is_file(), name
+    # every column with its unit, as history's result.csv (vehicle_speed is m/s, the figure km/h)
+    header = (tmp_path / "closed_loop_master.csv").read_text().split("\n", 1)[0]
+    assert header == ("time[s],vehicle_speed[m/s],disc_speed[rad/s],distance[m],brake_torque[N.m],"
+                      "a_y1[m/s2],y1[m],v_y1[m/s]")

@@ -133,7 +133,7 @@ def _main(args) -> int:
               f"(the exchange order's O(h) difference, not checked against --tolerance)")
         path = out / "closed_loop_master_gauss_seidel.csv"
         np.savetxt(path, np.column_stack([gs[c] for c in gs.dtype.names]), delimiter=",",
-                   header=",".join(gs.dtype.names), comments="", fmt="%.17g")
+                   header=closed_loop.csv_header(gs.dtype.names), comments="", fmt="%.17g")
         print(f"wrote {final_path(path)}")
     print(closed_loop.onset_words(loop.results["master"], options.brake_parameters(args)))
     problems = ssp.validate_ssp(loop.files["ssp"])

@@ -43,6 +43,24 @@ COLUMNS = {
 }
 
 
+def csv_header(names) -> str:
+    """The header of a closed-loop result CSV: each column with its SI unit, name[unit], from
+    the two models' own variable tables (the vehicle's quarter_vehicle.py, the brake's
+    interface), as history's result.csv writes them; a dimensionless column bare."""
+    from harness.analysis.history import result_units
+    from harness.building.description import load_sources
+    from harness.paths import FMU_SRC
+
+    vehicle = load_sources(FMU_SRC / "vehicle" / "quarter_vehicle.py").OUTPUTS
+    brake = result_units()
+    out = []
+    for name in names:
+        model, _, var = COLUMNS.get(name, f"brake.{name}").partition(".")
+        unit = vehicle[var][0] if model == "vehicle" else brake.get(var, "1")
+        out.append(name if unit in ("1", "", None) else f"{name}[{unit}]")
+    return ",".join(out)
+
+
 def ensure_vehicle_fmu(path: str | Path = DEFAULT_VEHICLE_FMU, rebuild: bool = False) -> Path:
     """The vehicle FMU at path, built first if it is missing (or rebuild is set)."""
     from harness.building.pythonfmu import ensure_built
@@ -230,7 +248,7 @@ def write_files(loop: ClosedLoop, outdir: Path, stem: str = "closed_loop") -> li
     for way, res in loop.results.items():
         path = outdir / f"{stem}_{way}.csv"
         np.savetxt(path, np.column_stack([res[c] for c in res.dtype.names]), delimiter=",",
-                   header=",".join(res.dtype.names), comments="", fmt="%.17g")
+                   header=csv_header(res.dtype.names), comments="", fmt="%.17g")
         written.append(path)
     plt = figures.pyplot()
 
