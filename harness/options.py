@@ -326,17 +326,22 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
     from harness import paths
 
     path = _fmu_path(args, build, option, default, ensure)
-    if not Path(path).is_file():
-        return path
-    try:  # the builds a verb ran go into its result's manifest (harness.cli.run_record)
-        if str(path) not in args._fmus_used:
-            args._fmus_used.append(str(path))
-    except AttributeError:
-        try:
-            args._fmus_used = [str(path)]
-        except AttributeError:  # not an argparse.Namespace
-            pass
+    if Path(path).is_file():
+        record_fmu(args, path)
     return path
+
+
+def record_fmu(args, path) -> None:
+    """Record a build this run ran for its result's manifest (harness.cli.run_record), at its
+    final path when it was written inside the result folder (staging.final_path); once each."""
+    from harness.presentation.staging import final_path
+
+    try:
+        used = args.__dict__.setdefault("_fmus_used", [])
+    except AttributeError:  # not an argparse.Namespace
+        return
+    if str(final_path(path)) not in used:
+        used.append(str(final_path(path)))
 
 
 def _fmu_path(args, build, option, default, ensure) -> Path:

@@ -205,14 +205,6 @@ def _readme(tool: str, version: str, case, signals, sampled: str, brake: str, ra
             + ", ".join(f"{k} = {v!r}" for k, v in rec["start_values"].items()) + ".\n")
 
 
-def _ran(args, fmu: Path) -> None:
-    """Record a build this run ran for its result's manifest (harness.cli.run_record), as
-    harness.options.fmu_path records the --fmu build."""
-    used = args.__dict__.setdefault("_fmus_used", [])
-    if str(fmu) not in used:
-        used.append(str(fmu))
-
-
 def _main(args) -> int:
     import discbrake7dof
     from fmpy.cross_check.validate_vendor_repo import validate_repo, validate_test_fmu
@@ -246,7 +238,7 @@ def _main(args) -> int:
         else:
             builds.append(native_build.ensure_native())
         if len(builds) > 1:
-            _ran(args, builds[1])
+            options.record_fmu(args, builds[1])
     builds = [(*_build_of(fmu), fmu) for fmu in builds]
     seen = {}
     for tool, version, fmu in builds:

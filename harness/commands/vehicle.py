@@ -79,7 +79,7 @@ def _main(args) -> int:
 
         ssv = write_ssv(overrides, out / "brake_parameters.ssv", name="brake")
         brake = build_fmu(out / "DiscBrake7DOF_parameters.fmu", parameter_set=ssv)
-        _ran(args, brake)
+        options.record_fmu(args, brake)
         print(f"brake parameters {', '.join(f'{k}={v:g}' for k, v in overrides.items())}: "
               f"baked into {final_path(brake)}")
     if args.vehicle is not None and args.vehicle_fmu:
@@ -87,11 +87,11 @@ def _main(args) -> int:
                          "the vehicle FMU itself)")
     if native:
         brake = _native_brake(overrides, out)
-        _ran(args, brake)
+        options.record_fmu(args, brake)
     _require_fmi2(brake)
     if _vehicle_build(args, brake) == "native":
         vehicle = _native_vehicle()
-        _ran(args, vehicle)
+        options.record_fmu(args, vehicle)
     else:
         vehicle = options.fmu_path(args, option="vehicle_fmu",
                                    default=closed_loop.DEFAULT_VEHICLE_FMU,
@@ -165,15 +165,6 @@ def _check_steps(stop_time: float, step: float) -> None:
         raise UsageError(f"--stop-time {stop_time:g} s is not a whole number of --output-interval "
                          f"{step:g} s steps (the closed loop exchanges its values every step): give "
                          "a --stop-time that is a multiple of --output-interval") from None
-
-
-def _ran(args, fmu: Path) -> None:
-    """Record an FMU this run ran for its result's manifest (harness.cli.run_record), at its
-    final path when it was written inside the result folder (staging.final_path), as
-    harness.options.fmu_path records the --fmu and --vehicle-fmu builds."""
-    used = args.__dict__.setdefault("_fmus_used", [])
-    if str(final_path(fmu)) not in used:
-        used.append(str(final_path(fmu)))
 
 
 def _native_brake(overrides: dict, out: Path) -> Path:

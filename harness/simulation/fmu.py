@@ -172,18 +172,19 @@ def description(path: str | Path, option: str = "--fmu"):
     (path, size, modification time); UsageError naming option when fmpy refuses it."""
     p = Path(path).absolute()
     st = p.stat()
-    return _description(str(p), st.st_size, st.st_mtime_ns, option)
+    try:
+        return _description(str(p), st.st_size, st.st_mtime_ns)
+    except Exception as exc:  # noqa: BLE001 - fmpy's ValidationError, lxml's XMLSyntaxError, ...
+        raise UsageError(f"{option} {p}: not a usable FMU: its modelDescription.xml is "
+                         f"refused ({type(exc).__name__}: {exc})") from None
 
 
 @functools.lru_cache(maxsize=16)
-def _description(path: str, size: int, mtime_ns: int, option: str):
+def _description(path: str, size: int, mtime_ns: int):
+    """read_model_description, once per file version (a refusal is not kept: it raises)."""
     from fmpy import read_model_description
 
-    try:
-        return read_model_description(path)
-    except Exception as exc:  # noqa: BLE001 - fmpy's ValidationError, lxml's XMLSyntaxError, ...
-        raise UsageError(f"{option} {path}: not a usable FMU: its modelDescription.xml is "
-                         f"refused ({type(exc).__name__}: {exc})") from None
+    return read_model_description(path)
 
 
 def fmu_brake(fmu_path: str | Path) -> Parameters:
