@@ -263,8 +263,29 @@ def exit_process(code: int):
     os._exit(code)
 
 
+#: the variables OpenBLAS reads for its number of threads, in its order of precedence
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def one_blas_thread(environ=os.environ) -> None:
+    """OpenBLAS (numpy's and scipy's BLAS from PyPI) on one thread in the tool's processes,
+    unless the user set its thread count: set before numpy is first imported, and inherited
+    by the workers, the report's steps and the figure processes.
+
+    The tool's linear algebra is small: 14 x 14 eigenproblems, least-squares fits over a few
+    thousand samples, which OpenBLAS computes on one thread whatever it has. Its other threads
+    spin after each call, waiting for work, and at start-up: on two cores every process that
+    imported numpy spent a tenth of a second of CPU on them (the import 0.23 -> 0.11 s of CPU,
+    a time-domain worker's start 0.35 -> 0.22 s; docs/benchmarks.md, issue 25's fifth round)
+    taken from the verb's own work running beside it. The parallelism is the tool's own (one
+    process per worker). The results are the same numbers."""
+    if not any(environ.get(name) for name in BLAS_THREAD_VARIABLES):
+        environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
 def run():
     """Console-script entry point: main() and a clean exit code (see exit_process)."""
+    one_blas_thread()
     exit_process(main())
 
 

@@ -230,3 +230,88 @@ def test_table3_takes_the_paper_grid_it_is_given_and_evaluates_it_otherwise(monk
     assert (given.agree, given.total, given.differing) == (direct.agree, direct.total, direct.differing)
     other = B.compare_table3(DEFAULT, small)    # not the paper's grid: the paper's is evaluated
     assert len(calls) == 1 and (other.agree, other.differing) == (direct.agree, direct.differing)
+
+
+_FIGURES_IN_A_FRESH_PROCESS = r"""
+import sys
+from pathlib import Path
+import numpy as np
+from harness.presentation import figures
+plt = figures.pyplot_without_docstrings() if sys.argv[2] == "without" else figures.pyplot()
+import matplotlib.lines
+print("table" if "Properties:" in (matplotlib.lines.Line2D.set.__doc__ or "") else "none")
+from discbrake7dof.physics import DEFAULT
+from harness.analysis import boundary as B
+from harness.presentation import stability_plots as S
+t = np.linspace(0.0, 0.3, 3001)
+fig, (ax, bx) = plt.subplots(2, 1, figsize=(5, 4))
+ax.plot(t, np.sin(2 * np.pi * 78.0 * t) * np.exp(3 * t), lw=0.5, label="y1''")
+ax.legend(fontsize=7)
+bx.specgram(np.sin(2 * np.pi * 40 * t), NFFT=64, Fs=1e4, noverlap=48)
+figures.fixed_title(ax, "a title", fontsize=9)
+figures.save(fig, Path(sys.argv[1]) / "lines.png", dpi=60, layout=False)
+S.plot_count_map(B.evaluate_grid([500.0, 1000.0], [25.0, 150.0], p=DEFAULT),
+                 Path(sys.argv[1]) / "counts.png")
+"""
+
+
+def test_the_renderers_matplotlib_without_docstrings_draws_the_same_bytes(tmp_path):
+    """The renderer's import of matplotlib skips the artists' property tables in their
+    docstrings (figures.pyplot_without_docstrings): the figures are byte for byte those of a
+    process with the docstrings."""
+    import subprocess
+    import sys
+
+    seen = {}
+    for how in ("with", "without"):
+        (tmp_path / how).mkdir()
+        proc = subprocess.run([sys.executable, "-c", _FIGURES_IN_A_FRESH_PROCESS,
+                               str(tmp_path / how), how],
+                              capture_output=True, text=True, cwd=REPO, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        seen[how] = proc.stdout.split()[0]
+    assert seen == {"with": "table", "without": "none"}
+    for name in ("lines.png", "counts.png"):
+        assert (tmp_path / "with" / name).read_bytes() == (tmp_path / "without" / name).read_bytes()
+
+
+def test_the_command_line_runs_openblas_on_one_thread_unless_the_user_chose():
+    """cli.run sets OPENBLAS_NUM_THREADS=1 before numpy is imported (the workers, report steps
+    and figure processes inherit it); a thread count the user set, under any of the names
+    OpenBLAS reads, is kept."""
+    import subprocess
+    import sys
+
+    from harness.cli import BLAS_THREAD_VARIABLES, one_blas_thread
+
+    env = {}
+    one_blas_thread(env)
+    assert env == {"OPENBLAS_NUM_THREADS": "1"}
+    for name in BLAS_THREAD_VARIABLES:
+        env = {name: "3"}
+        one_blas_thread(env)
+        assert env == {name: "3"}
+    probe = ("import os, sys; import harness.cli as c; "
+             "c.main = lambda: print(os.environ.get('OPENBLAS_NUM_THREADS'), 'numpy' in sys.modules) or 0; "
+             "c.run()")
+    clean = {k: v for k, v in __import__("os").environ.items() if k not in BLAS_THREAD_VARIABLES}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         cwd=REPO, env=clean, timeout=60).stdout.split()
+    assert out == ["1", "False"]
+
+
+def test_the_eigenvalues_are_the_same_numbers_on_one_blas_thread_or_more():
+    import subprocess
+    import sys
+
+    from harness.cli import BLAS_THREAD_VARIABLES
+
+    code = ("import numpy as np; from discbrake7dof.physics import DEFAULT; "
+            "from harness.analysis import linear; "
+            "print(np.array([linear.eigenvalues(f, v * 2 * np.pi / 60, DEFAULT) "
+            "for f in (500.0, 1000.0, 1500.0) for v in (15.0, 150.0, 250.0)]).tobytes().hex())")
+    clean = {k: v for k, v in __import__("os").environ.items() if k not in BLAS_THREAD_VARIABLES}
+    out = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO,
+                          env={**clean, "OPENBLAS_NUM_THREADS": n}, timeout=60).stdout
+           for n in ("1", "2")]
+    assert out[0] and out[0] == out[1]

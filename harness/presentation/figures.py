@@ -14,6 +14,26 @@ def pyplot():
     return plt
 
 
+def pyplot_without_docstrings():
+    """pyplot() for a process that only draws (the renderer, whose figure processes it forks):
+    matplotlib imported without writing its artists' property tables into their docstrings.
+
+    When its modules load, matplotlib writes into the docstring of every Artist class's set()
+    and of the plotting functions a table of the class's properties (matplotlib.artist.kwdoc,
+    which inspects every setter): a quarter of the import's CPU (0.45 -> 0.33 s, measured in
+    docs/benchmarks.md). Nothing drawn reads a docstring, so the figures are the same bytes
+    (tests/test_verb_speed.py). Where pyplot is already imported this is pyplot(); never call
+    it in a process whose user may ask for help()."""
+    import sys
+
+    if "matplotlib.pyplot" not in sys.modules:
+        import matplotlib.artist
+
+        if callable(getattr(matplotlib.artist, "kwdoc", None)):
+            matplotlib.artist.kwdoc = lambda artist: ""
+    return pyplot()
+
+
 #: zlib level of the PNG files (Pillow's own default is 6). The pixels are the same at any
 #: level; at 3 the encoding takes 35-55 % less time (a 1320 x 825 phase plot: 120 -> 70 ms,
 #: a 1110 x 744 heat map: 39 -> 22 ms) and a file is 10-15 % larger, or smaller where

@@ -160,7 +160,7 @@ def _serve(conn, preload=()) -> None:
     try:
         from harness.presentation import figures
 
-        figures.pyplot()
+        figures.pyplot_without_docstrings()  # this process and its children only draw
         import importlib
 
         for name in preload:
