@@ -225,3 +225,38 @@ def test_an_fmu_runner_never_closed_leaves_no_temporary_folder(fmu_path, tmp_pat
                           env=dict(os.environ, TMPDIR=str(tmp)), timeout=120)
     assert "discbrake_discbrake_" in proc.stdout, (proc.stdout, proc.stderr[-2000:])  # it was there
     assert sorted(os.listdir(tmp)) == []
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_inside_the_fmus_instantiation_comes_out_as_itself(fmu_path, monkeypatch, sig):
+    """A pythonfmu FMU runs its slave's Python code in fmi2Instantiate: a signal landing there
+    is turned by pythonfmu into a failed instantiation, and fmpy raises "Failed to instantiate
+    model", which the command line reported as an internal error (exit 3; found: SIGTERM to
+    `discbrake report` while it timed the FMU). FMURunner raises the interruption itself."""
+    from fmpy.fmi2 import FMU2Slave
+
+    from harness.cli import _on_sigterm
+    from harness.errors import Terminated
+    from harness.simulation.fmu import FMURunner
+
+    signum = getattr(signal, sig)
+    real = FMU2Slave.instantiate
+
+    def interrupted(self, *args, **kwargs):  # the signal arrives while the slave is made
+        try:
+            os.kill(os.getpid(), signum)
+            time.sleep(0.5)                  # the handler runs here, inside the "FMU"
+        except BaseException:
+            pass                             # what pythonfmu does with any exception
+        raise Exception("Failed to instantiate model")
+
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        monkeypatch.setattr(FMU2Slave, "instantiate", interrupted)
+        with pytest.raises(KeyboardInterrupt if sig == "SIGINT" else Terminated):
+            FMURunner(fmu_path)
+        monkeypatch.setattr(FMU2Slave, "instantiate", real)
+        with FMURunner(fmu_path) as runner:  # no signal: an ordinary instantiation
+            assert runner.run(stop_time=0.01, output_interval=1e-3).size == 11
+    finally:
+        signal.signal(signal.SIGTERM, previous)

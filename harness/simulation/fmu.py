@@ -310,24 +310,33 @@ class FMUInstance:
             from fmpy.fmi3 import FMU3Model as Model, FMU3Slave as Slave
         else:
             from fmpy.fmi2 import FMU2Model as Model, FMU2Slave as Slave
+        from harness.simulation.interrupts import fmu_call
+
         kind = md.modelExchange if me else md.coSimulation
         self.fmu = (Model if me else Slave)(guid=md.guid, unzipDirectory=self.unzipdir,
                                             modelIdentifier=kind.modelIdentifier,
                                             instanceName=self.instance_name)
-        if fmi3:
-            self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
-        else:
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        # a pythonfmu FMU runs its slave's Python code here: a Ctrl-C or SIGTERM that lands in
+        # it comes out as itself, not as fmpy's "Failed to instantiate model" (an exit 3)
+        with fmu_call():
+            if fmi3:
+                self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
+            else:
+                self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def _ready(self):
         """The instance ready for a run from its start: a new one after fmi2Error/fmi2Fatal
         (then only fmi2FreeInstance is allowed), else the last run's reset (a fresh instance
         as it is); the last run's messages forgotten."""
+        from harness.simulation.interrupts import fmu_call
+
         if self._failed:
-            self.fmu.freeInstance()
+            with fmu_call():
+                self.fmu.freeInstance()
             self._instantiate()
         elif not self._fresh:
-            self.fmu.reset()
+            with fmu_call():
+                self.fmu.reset()
         self._fresh = False
         self.messages.clear()
 
