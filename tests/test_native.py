@@ -23,6 +23,7 @@ import random
 import shutil
 import subprocess
 import sys
+import time
 import zipfile
 from dataclasses import fields
 from xml.etree import ElementTree as ET
@@ -768,6 +769,79 @@ def test_the_report_shows_both_builds_side_by_side(native_fmu, fmu_path, tmp_pat
     assert "**FAILED**" in twin_row and "1 of 2" in twin_row
     assert float(twin_row.rstrip(" |").rsplit("|", 1)[1]) > 0
     assert "was not built: no C compiler" in "\n".join(builds_lines(fmu_path, None, "no C compiler", tmp_path))
+
+
+def test_the_report_takes_a_builds_timing_it_measured_before(native_fmu, fmu_path, tmp_path,
+                                                              monkeypatch):
+    """make_report times the pythonfmu FMU while the twin's first compile runs and the twin
+    alone at the end: builds_lines measures only a build whose timing it was not given."""
+    from harness.commands import report
+
+    timed = []
+    monkeypatch.setattr(report, "_run_seconds", lambda path: timed.append(path) or 0.25)
+    text = "\n".join(report.builds_lines(fmu_path, native_fmu, None, tmp_path, {fmu_path: 1.5}))
+    assert timed == [native_fmu]
+    rows = [line for line in text.splitlines() if line.startswith("| pythonfmu") or
+            line.startswith("| native")]
+    assert rows[0].rstrip(" |").endswith("1.500") and rows[1].rstrip(" |").endswith("0.250")
+
+
+def _group_of(pid: int):
+    try:
+        return os.getpgid(pid)
+    except OSError:
+        return None
+
+
+def _running(pid: int) -> bool:
+    """Not ended (a zombie, dead but not yet reaped, has ended)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _needs_a_compiler():
+    reason = native_build.unavailable_reason()
+    if reason:
+        pytest.skip(f"native twin not buildable: {reason}")
+
+
+def test_a_native_build_under_way_ends_its_compiles_and_leaves_nothing_when_closed(tmp_path):
+    """start_native: the compiles run in processes of their own (one_at_a_time: the win64 one
+    only once result() is called); close() before result() ends them and leaves no FMU, no
+    .part file and no temporary folder."""
+    _needs_a_compiler()
+    out = tmp_path / "X-native.fmu"
+    build = native_build.start_native(out, one_at_a_time=True)
+    first, *rest = build.compiles
+    assert first.proc is not None and first.proc.poll() is None   # compiling now
+    assert all(c.proc is None for c in rest)                        # not started yet
+    tmp = build.tmp
+    time.sleep(0.3)                                                 # the driver starts cc1
+    group = [pid for pid in map(int, filter(str.isdigit, os.listdir("/proc")))
+             if _group_of(pid) == first.proc.pid]
+    assert len(group) >= 2                                          # gcc and its cc1
+    build.close()
+    assert first.proc.poll() is not None
+    deadline = time.monotonic() + 1.0                               # SIGKILL takes a moment
+    while [pid for pid in group if _running(pid)] and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not [pid for pid in group if _running(pid)]              # cc1 ended with its driver
+    assert not tmp.exists() and not out.exists() and not out.with_name(out.name + ".part").exists()
+
+
+def test_a_failed_compile_is_an_error_with_the_compilers_words_and_writes_no_fmu(tmp_path,
+                                                                                 monkeypatch):
+    _needs_a_compiler()
+    missing = tmp_path / "no_such_header.h"
+    monkeypatch.setattr(native_build, "CFLAGS", native_build.CFLAGS + ("-include", str(missing)))
+    out = tmp_path / "X-native.fmu"
+    with pytest.raises(RuntimeError, match="compiling the native twin failed") as info:
+        native_build.build_native(out, windows=False)
+    assert "no_such_header.h" in str(info.value)
+    assert not out.exists() and not out.with_name(out.name + ".part").exists()
 
 
 # --------------------------------------------------------------------------- every output, asymmetric

@@ -105,3 +105,86 @@ def test_records_name_the_result_folder_not_its_staging_folder(tmp_path):
     (plain / "validation.json").write_text(json.dumps({"fmu": str(plain / "x.fmu")}))
     final_paths_in_records(plain)
     assert json.loads((plain / "validation.json").read_text())["fmu"] == str(plain / "x.fmu")
+
+
+def test_a_step_of_weight_zero_starts_beside_a_full_set_of_slots(tmp_path):
+    """The report's twin validation (weight 0) runs beside the steps that fill the cores."""
+    log: list = []
+    with _Steps(log, jobs=1, progress=False) as steps:
+        steps.start("full", [*FAST, "--output-dir", str(tmp_path / "a")])
+        steps.start("light", [*FAST, "--output-dir", str(tmp_path / "b")], weight=0)
+        started = [e for e in steps.running if e[3].poll() is None]
+        steps.wait()
+    assert len(started) == 2 and [c for _, _, c, _, _ in log] == [0, 0]
+
+
+def test_sigterm_while_the_twin_compiles_ends_the_compilers_and_leaves_no_report(tmp_path):
+    """SIGTERM to `discbrake report` while its twin's first compile runs beside the timing of
+    the pythonfmu FMU: exit 143, no result folder, no process of the report's session left
+    (the compilers included)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from harness.building import native_build
+
+    if native_build.unavailable_reason():
+        pytest.skip(native_build.unavailable_reason())
+    out = tmp_path / "rep"
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "report", "--no-progress",
+                             "--output-dir", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    # wait for the compiler to run under the report, then stop the report alone
+    deadline = time.monotonic() + 60
+    compiling = False
+    while time.monotonic() < deadline and proc.poll() is None and not compiling:
+        time.sleep(0.05)
+        compiling = any(_in_session(pid, proc.pid) and "cc1" in _name(pid) for pid in _pids())
+    assert compiling, "the report never compiled its twin"
+    proc.send_signal(signal.SIGTERM)
+    text = proc.communicate(timeout=60)[0]
+    assert proc.returncode == 143, text
+    deadline = time.monotonic() + 1.0                               # SIGKILL takes a moment
+    while time.monotonic() < deadline:
+        left = [(pid, _name(pid)) for pid in _pids()
+                if _in_session(pid, proc.pid) and _running(pid)]
+        if not left:
+            break
+        time.sleep(0.05)
+    assert not left, f"left running: {left}"
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+    assert not os.path.exists(str(out) + ".part")
+
+
+def _pids():
+    import os
+
+    return [int(d) for d in os.listdir("/proc") if d.isdigit()]
+
+
+def _name(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/comm") as fh:
+            return fh.read().strip()
+    except OSError:
+        return ""
+
+
+def _running(pid: int) -> bool:
+    """Not ended: a killed compiler's cc1 whose driver died with it stays a zombie until the
+    system reaps it."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _in_session(pid: int, sid: int) -> bool:
+    import os
+
+    try:
+        return os.getsid(pid) == sid
+    except OSError:
+        return False

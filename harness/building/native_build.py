@@ -255,18 +255,64 @@ def write_sources(folder: Path, xml_text: bytes, guid: str, src: Path = FMU_SRC,
     return folder
 
 
+def compile_command(sources: Path, output: Path, extra: tuple = (), fmi_version: int = 2,
+                    cc: str | None = None) -> list:
+    """The compiler's command line for sources/fmi2_cs.c (fmi3_cs.c) into the shared library
+    output. cc: the compiler (default: the system one; cross_compiler() for the win64 DLL,
+    whose FMI functions fmpy's headers mark __declspec(dllexport))."""
+    cc = cc or compiler()
+    return [cc, *CFLAGS, *extra, "-shared", "-I", str(sources), "-I", str(fmi_headers()),
+            str(Path(sources) / (COMPILED if fmi_version == 2 else COMPILED3)), "-o", str(output),
+            "-lm"]
+
+
 def compile_shared(sources: Path, output: Path, extra: tuple = (), fmi_version: int = 2,
                    cc: str | None = None) -> Path:
     """Compile sources/fmi2_cs.c (fmi3_cs.c) into the shared library output (or raise with gcc's
-    output). cc: the compiler (default: the system one; cross_compiler() for the win64 DLL,
-    whose FMI functions fmpy's headers mark __declspec(dllexport))."""
-    cc = cc or compiler()
-    cmd = [cc, *CFLAGS, *extra, "-shared", "-I", str(sources), "-I", str(fmi_headers()),
-           str(Path(sources) / (COMPILED if fmi_version == 2 else COMPILED3)), "-o", str(output), "-lm"]
+    output); cc as for compile_command."""
+    cmd = compile_command(sources, output, extra, fmi_version, cc)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"compiling the native twin failed:\n{' '.join(cmd)}\n{proc.stderr}")
     return Path(output)
+
+
+class _Compile:
+    """One compile of a build, running in a process group of its own (the compiler driver and
+    the cc1 / as / ld it starts: kill() ends them all; its messages in a file)."""
+
+    def __init__(self, cmd: list, log: Path):
+        self.cmd, self.log = cmd, log
+        self.proc = None
+
+    def start(self) -> None:
+        import os
+
+        group = ({"process_group": 0} if sys.version_info >= (3, 11) else
+                 {"preexec_fn": os.setpgrp} if hasattr(os, "setpgrp") else {})
+        with open(self.log, "wb") as fh:
+            self.proc = subprocess.Popen(self.cmd, stdout=fh, stderr=subprocess.STDOUT,
+                                         stdin=subprocess.DEVNULL, **group)
+
+    def wait(self) -> None:
+        """Until the compile has ended; RuntimeError with the compiler's output if it failed."""
+        if self.proc is None:
+            self.start()
+        if self.proc.wait() != 0:
+            text = self.log.read_text(errors="replace")
+            raise RuntimeError(f"compiling the native twin failed:\n{' '.join(self.cmd)}\n{text}")
+
+    def kill(self) -> None:
+        import os
+        import signal
+
+        if self.proc is None or self.proc.returncode is not None:
+            return
+        try:  # the group: killing the driver alone would leave its cc1 compiling on
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (AttributeError, OSError):
+            self.proc.kill()
+        self.proc.wait()
 
 
 def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
@@ -451,8 +497,20 @@ def build_native(output: str | Path | None = None, parameters: dict | None = Non
     benchmark floor instead, the same FMU whose steps and outputs do no model work. fmi_version:
     2 (DiscBrake7DOF-native.fmu) or 3 (DiscBrake7DOF-fmi3.fmu, FMI 3.0 CS). windows: also the
     win64 DLL (None: when the mingw-w64 cross compiler is there, else NO_MINGW on stderr;
-    True: NativeBuildUnavailable without it; False: the linux binary only)."""
+    True: NativeBuildUnavailable without it; False: the linux binary only). The linux and the
+    win64 compiles run side by side (each is one single-threaded compiler process)."""
+    with start_native(output, parameters, source, src, do_nothing, fmi_version, windows) as build:
+        return build.result()
 
+
+def start_native(output: str | Path | None = None, parameters: dict | None = None,
+                 source: str | None = None, src: Path = FMU_SRC, do_nothing: bool = False,
+                 fmi_version: int = 2, windows: bool | None = None,
+                 one_at_a_time: bool = False) -> "PendingNative":
+    """build_native begun: the sources written and the compiles started, in processes of their
+    own, before it returns; ``result()`` waits for them and writes the FMU. Arguments as for
+    build_native; one_at_a_time: the win64 compile starts only in result(), so that until then
+    one core is busy with the build (the report times an FMU on the other meanwhile)."""
     from harness.building.pythonfmu import build_brake
 
     if fmi_version not in (2, 3):
@@ -469,40 +527,87 @@ def build_native(output: str | Path | None = None, parameters: dict | None = Non
     platforms = (folders["linux"],) + ((folders["windows"],) if mingw else ())
     if output is None:
         output = DEFAULT_NATIVE_FMU if fmi_version == 2 else DEFAULT_FMI3_FMU
-    output = Path(output).resolve()
-    output.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="native_build_") as tmp:
-        tmp = Path(tmp)
+    build = PendingNative(Path(output).resolve(), folders, parameters, source, fmi_version)
+    try:
+        tmp = build.tmp
         ref = build_brake(tmp / "DiscBrake7DOF.fmu", parameters, source)
         with zipfile.ZipFile(ref) as z:
             ref_xml = z.read("modelDescription.xml")
         guid = "{" + str(uuid.uuid4()) + "}"
         xml = native_description(ref_xml, guid, platforms)
-        xml = add_model_exchange(xml, src)  # FMI 3.0: carried over by fmi3_description
-        identifier = ET.fromstring(xml).find("CoSimulation").get("modelIdentifier")
-        sources = write_sources(tmp / "sources", xml, guid, src, parameters, fmi_version)
+        build.xml = add_model_exchange(xml, src)  # FMI 3.0: carried over by fmi3_description
+        build.guid = guid
+        build.identifier = ET.fromstring(build.xml).find("CoSimulation").get("modelIdentifier")
+        build.sources = write_sources(tmp / "sources", build.xml, guid, src, parameters, fmi_version)
         extra = ("-DDBK_DO_NOTHING", "-Wno-unused-function") if do_nothing else ()
-        lib = compile_shared(sources, tmp / f"{identifier}.so", extra, fmi_version)
-        dll = None
+        build.lib = tmp / f"{build.identifier}.so"
+        build.compiles.append(_Compile(compile_command(build.sources, build.lib, extra, fmi_version),
+                                       tmp / "linux.log"))
         if mingw:
-            dll = compile_shared(sources, tmp / f"{identifier}.dll", extra, fmi_version, cc=mingw)
-        if fmi_version == 3:
-            xml = fmi3_description(xml, guid)
-            (sources / "buildDescription.xml").write_bytes(build_description3())
-        part = Path(str(output) + ".part")
-        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", xml)
-            z.write(lib, f"binaries/{folders['linux']}/{identifier}.so")
-            if dll is not None:
-                z.write(dll, f"binaries/{folders['windows']}/{identifier}.dll")
-            for f in sorted(sources.iterdir()):
-                z.write(f, f"sources/{f.name}")
-            if parameters:
-                z.writestr("resources/parameter_set.json", json.dumps(
-                    {"source": source or "parameters given to the build", "values": dict(parameters)},
-                    indent=1))
-        part.replace(output)
-    return output
+            build.dll = tmp / f"{build.identifier}.dll"
+            build.compiles.append(_Compile(compile_command(build.sources, build.dll, extra,
+                                                           fmi_version, cc=mingw),
+                                           tmp / "windows.log"))
+        for c in build.compiles[:1 if one_at_a_time else None]:
+            c.start()
+    except BaseException:
+        build.close()
+        raise
+    return build
+
+
+class PendingNative:
+    """A native build under way (start_native): ``result()`` waits for its compiles and writes
+    the FMU at its output (whole, through a .part file: a build that failed or was stopped
+    leaves none); ``close()``, also on any error or interrupt through ``with``, ends the
+    compiles still running and removes the build's temporary folder."""
+
+    def __init__(self, output: Path, folders: dict, parameters, source, fmi_version: int):
+        self.output, self.folders = output, folders
+        self.parameters, self.source, self.fmi_version = parameters, source, fmi_version
+        self._tmp = tempfile.TemporaryDirectory(prefix="native_build_")
+        self.tmp = Path(self._tmp.name)
+        self.compiles: list = []
+        self.lib = self.dll = self.sources = None
+        self.xml = self.guid = self.identifier = None
+
+    def result(self) -> Path:
+        for c in self.compiles:
+            c.wait()
+        xml, folders = self.xml, self.folders
+        if self.fmi_version == 3:
+            xml = fmi3_description(xml, self.guid)
+            (self.sources / "buildDescription.xml").write_bytes(build_description3())
+        self.output.parent.mkdir(parents=True, exist_ok=True)
+        part = Path(str(self.output) + ".part")
+        try:
+            with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+                z.writestr("modelDescription.xml", xml)
+                z.write(self.lib, f"binaries/{folders['linux']}/{self.identifier}.so")
+                if self.dll is not None:
+                    z.write(self.dll, f"binaries/{folders['windows']}/{self.identifier}.dll")
+                for f in sorted(self.sources.iterdir()):
+                    z.write(f, f"sources/{f.name}")
+                if self.parameters:
+                    z.writestr("resources/parameter_set.json", json.dumps(
+                        {"source": self.source or "parameters given to the build",
+                         "values": dict(self.parameters)}, indent=1))
+            part.replace(self.output)
+        finally:
+            part.unlink(missing_ok=True)
+        return self.output
+
+    def close(self) -> None:
+        for c in self.compiles:
+            c.kill()
+        self._tmp.cleanup()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        self.close()
+        return False
 
 
 def is_native(path: str | Path) -> bool:

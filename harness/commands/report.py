@@ -27,7 +27,8 @@ class _Steps:
     and do not depend on each other, so they run side by side instead of one after another.
 
     ``start`` begins a step when a slot is free (a step of `weight` 2, with two workers of its
-    own, waits for both); ``wait`` waits for every step. Each step's output is kept in a file and
+    own, waits for both; one of weight 0, a small fraction of a core, starts at once beside
+    the others); ``wait`` waits for every step. Each step's output is kept in a file and
     shown whole when the step ends, in the order the steps were started, so the report's
     "Output of the steps" reads as it did when they ran one by one (`shown` rewrites a step's
     paths as they are once the report's folder is in place). A step's stderr (warnings,
@@ -418,12 +419,15 @@ def _run_seconds(fmu: Path, repeat: int = 3) -> float:
     return best
 
 
-def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path) -> list:
-    """The pythonfmu build beside its native twin: validation verdicts and speed."""
+def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path,
+                 seconds: dict | None = None) -> list:
+    """The pythonfmu build beside its native twin: validation verdicts and speed (seconds:
+    each build's _run_seconds where already measured, by path; the others are measured now)."""
     lines = ["## The two builds", ""]
     if twin is None:
         return lines + [f"The native twin was not built: {why_not or 'the report is on a given FMU'}.",
                         ""] if why_not else []
+    seconds = dict(seconds or {})
     rows = []
     for label, path, folder in (("pythonfmu (reference build)", fmu, "validation"),
                                 ("native twin (C)", twin, "validation-native")):
@@ -435,7 +439,7 @@ def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path) -
         verdict = ("PASSED" if data.get("passed") else "**FAILED**") if data else "not run"
         rows.append([label, f"`{_shown_path(str(final_path(path)))}`", verdict,
                      f"{sum(1 for c in checks if c.get('passed'))} of {len(checks)}",
-                     _g(worst, 2), f"{_run_seconds(path):.3f}"])
+                     _g(worst, 2), f"{seconds.get(path) or _run_seconds(path):.3f}"])
     lines += ["The same model built twice: the pythonfmu FMU (the reference build, which needs a "
               "Python in every host) and its native twin, C generated from the same physics "
               "(docs/hosting.md says when to use which).", ""]
@@ -498,32 +502,41 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         fmu = out / "DiscBrake7DOF.fmu"
         print(f"== build: {build_fmu(fmu)}")
     log: list = []
-    twin, twin_note = None, None
+    twin, twin_note, pending, seconds = None, None, None, {}
     # paths as they are once this run's folder is in place (not its staging folder)
     in_place = lambda text: text.replace(str(out), str(final_path(out)))  # noqa: E731
-    with _Steps(log, jobs=_jobs(), progress=progress, shown=in_place) as steps:
-        # the stability step has two workers of its own: it runs alone; the twin is built
-        # (a C compile) meanwhile
-        steps.start("Stability map and time-domain confirmation",
-                    ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir",
-                     str(out / "stability")], weight=2)
+    try:
         if validate and not given:  # the twin of the default build, when a C compiler is there
             from harness.building import native_build
 
             twin_note = native_build.unavailable_reason()
-            if twin_note is None:
-                twin = native_build.build_native(out / native_build.DEFAULT_NATIVE_FMU.name)
+            if twin_note is None:  # its first compile runs while the pythonfmu FMU is timed
+                pending = native_build.start_native(out / native_build.DEFAULT_NATIVE_FMU.name,
+                                                    one_at_a_time=True)
+                seconds[fmu] = _run_seconds(fmu)
+        with _Steps(log, jobs=_jobs(), progress=progress, shown=in_place) as steps:
+            # the stability step has two workers of its own: it runs alone; the twin's build
+            # goes on meanwhile
+            steps.start("Stability map and time-domain confirmation",
+                        ["stability", "--time-domain", "--fmu", str(fmu), "--output-dir",
+                         str(out / "stability")], weight=2)
+            if pending is not None:
+                twin = pending.result()
                 print(f"== native twin: {final_path(twin)}")
-        steps.start("Time histories of the paper's cases",
-                    ["history", "--fmu", str(fmu), "--output-dir", str(out / "history")])
-        if validate:
-            steps.start("Validation against the reference traces",
-                        ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")])
-        if twin is not None:
-            steps.start("Validation of the native twin (C, FMI 2.0)",
-                        ["validate", "--fmu", str(twin), "--output-dir",
-                         str(out / "validation-native")])
-        steps.wait()
+            steps.start("Time histories of the paper's cases",
+                        ["history", "--fmu", str(fmu), "--output-dir", str(out / "history")])
+            if validate:
+                steps.start("Validation against the reference traces",
+                            ["validate", "--fmu", str(fmu), "--output-dir", str(out / "validation")])
+            if twin is not None:  # weight 0: the twin's runs are C, a few seconds of CPU in all;
+                # beside the two steps above (not after them) both cores stay busy to the end
+                steps.start("Validation of the native twin (C, FMI 2.0)",
+                            ["validate", "--fmu", str(twin), "--output-dir",
+                             str(out / "validation-native")], weight=0)
+            steps.wait()
+    finally:
+        if pending is not None:
+            pending.close()
     final_paths_in_records(out)
 
     from importlib.metadata import PackageNotFoundError, version
@@ -556,7 +569,7 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     if validate:
         lines += validation_lines(out / "validation" / "validation.json",
                                   report_dir / VALIDATION_TABLE)
-        lines += builds_lines(fmu, twin, twin_note, out)
+        lines += builds_lines(fmu, twin, twin_note, out, seconds)
     lines += ["## Output of the steps", ""]
     for title, argv, code, wall, text in log:
         verdict = "ok" if code == 0 else f"exit code {code}"
