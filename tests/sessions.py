@@ -9,6 +9,15 @@ import time
 from pathlib import Path
 
 
+def alive(pid: int) -> bool:
+    """pid is a process that has not ended (a zombie, dead but not yet reaped, has)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2:].split()[0] != "Z"
+
+
 def session_processes(sid: int) -> list[int]:
     """Live (not zombie) processes of session sid but its leader (the verb, pid sid): its
     workers, renderers and figure processes."""

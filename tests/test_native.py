@@ -33,6 +33,7 @@ import pytest
 
 from discbrake7dof import physics, stability, stepper
 from refusals import check_refusals, instance as _instance, refused as _refused
+from sessions import alive
 from harness.paths import FMU_SRC, REFERENCE_DIR, REPO
 from harness.building import native_build
 from harness.simulation import importers
@@ -793,15 +794,6 @@ def _group_of(pid: int):
         return None
 
 
-def _running(pid: int) -> bool:
-    """Not ended (a zombie, dead but not yet reaped, has ended)."""
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def _needs_a_compiler():
     reason = native_build.unavailable_reason()
     if reason:
@@ -826,9 +818,9 @@ def test_a_native_build_under_way_ends_its_compiles_and_leaves_nothing_when_clos
     build.close()
     assert first.proc.poll() is not None
     deadline = time.monotonic() + 1.0                               # SIGKILL takes a moment
-    while [pid for pid in group if _running(pid)] and time.monotonic() < deadline:
+    while [pid for pid in group if alive(pid)] and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert not [pid for pid in group if _running(pid)]              # cc1 ended with its driver
+    assert not [pid for pid in group if alive(pid)]              # cc1 ended with its driver
     assert not tmp.exists() and not out.exists() and not out.with_name(out.name + ".part").exists()
 
 

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from sessions import alive
 
 from harness.presentation import render
 
@@ -83,12 +84,6 @@ def test_a_figure_without_a_path_is_refused_before_it_is_drawn(tmp_path):
     assert (tmp_path / "c.png").is_file()
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -100,12 +95,12 @@ def test_close_ends_the_renderer_and_its_figure_processes(tmp_path):
     while not (mark.exists() and mark.read_text()) and time.monotonic() < deadline:
         time.sleep(0.02)
     figure_pid, renderer_pid = int(mark.read_text()), r.pid
-    assert _alive(figure_pid) and _alive(renderer_pid)
+    assert alive(figure_pid) and alive(renderer_pid)
     r.close()   # what Ctrl-C, SIGTERM or an error do through `with`
     deadline = time.monotonic() + 5
-    while (_alive(figure_pid) or _alive(renderer_pid)) and time.monotonic() < deadline:
+    while (alive(figure_pid) or alive(renderer_pid)) and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert not _alive(figure_pid) and not _alive(renderer_pid)
+    assert not alive(figure_pid) and not alive(renderer_pid)
     with pytest.raises(render.FigureError, match="closed"):
         r.draw(_writes, tmp_path / "late.png")
 

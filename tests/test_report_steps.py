@@ -126,6 +126,9 @@ def test_sigterm_while_the_twin_compiles_ends_the_compilers_and_leaves_no_report
     import signal
     import subprocess
     import sys
+    from pathlib import Path
+
+    from sessions import left_alive, session_processes
 
     from harness.building import native_build
 
@@ -135,56 +138,24 @@ def test_sigterm_while_the_twin_compiles_ends_the_compilers_and_leaves_no_report
     proc = subprocess.Popen([sys.executable, "-m", "harness", "report", "--no-progress",
                              "--output-dir", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    # wait for the compiler to run under the report, then stop the report alone
-    deadline = time.monotonic() + 60
-    compiling = False
-    while time.monotonic() < deadline and proc.poll() is None and not compiling:
+
+    def compiling() -> bool:
+        for pid in session_processes(proc.pid):
+            try:
+                if Path(f"/proc/{pid}/comm").read_text().strip() == "cc1":
+                    return True
+            except OSError:
+                pass
+        return False
+
+    deadline = time.monotonic() + 60   # the compiler runs under the report: stop the report alone
+    while time.monotonic() < deadline and proc.poll() is None and not compiling():
         time.sleep(0.05)
-        compiling = any(_in_session(pid, proc.pid) and "cc1" in _name(pid) for pid in _pids())
-    assert compiling, "the report never compiled its twin"
+    assert compiling(), "the report never compiled its twin"
     proc.send_signal(signal.SIGTERM)
     text = proc.communicate(timeout=60)[0]
     assert proc.returncode == 143, text
-    deadline = time.monotonic() + 1.0                               # SIGKILL takes a moment
-    while time.monotonic() < deadline:
-        left = [(pid, _name(pid)) for pid in _pids()
-                if _in_session(pid, proc.pid) and _running(pid)]
-        if not left:
-            break
-        time.sleep(0.05)
+    left = left_alive(proc.pid, within=1.0)
     assert not left, f"left running: {left}"
     assert not out.exists() and not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
     assert not os.path.exists(str(out) + ".part")
-
-
-def _pids():
-    import os
-
-    return [int(d) for d in os.listdir("/proc") if d.isdigit()]
-
-
-def _name(pid: int) -> str:
-    try:
-        with open(f"/proc/{pid}/comm") as fh:
-            return fh.read().strip()
-    except OSError:
-        return ""
-
-
-def _running(pid: int) -> bool:
-    """Not ended: a killed compiler's cc1 whose driver died with it stays a zombie until the
-    system reaps it."""
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-def _in_session(pid: int, sid: int) -> bool:
-    import os
-
-    try:
-        return os.getsid(pid) == sid
-    except OSError:
-        return False
