@@ -289,13 +289,15 @@ def _task(overrides=None, **rec):
 
 
 def test_a_case_run_passes_the_record_and_overrides_to_the_runner():
-    """Overrides win over the case's start values; step_size is the output interval; the
-    record is not modified; start_time defaults to 0."""
+    """The user's physics values go under the case's own start values (a case defines its
+    parameters, on every route: a baked brake is under them too), the user's FMU settings
+    over them; step_size is the output interval; the record is not modified; start_time
+    defaults to 0."""
     r = StubRunner()
-    task = _task({"k2": 8e5, "c2": 20.0})
+    task = _task({"k2": 8e5, "c2": 20.0, "max_step": 5e-5})
     out = validate._run_one(r, task)
     (sv, kw), = r.calls
-    assert sv == {"k2": 8e5, "disc_speed": 10.0, "c2": 20.0}
+    assert sv == {"k2": 7e5, "disc_speed": 10.0, "c2": 20.0, "max_step": 5e-5}
     assert kw == {"stop_time": 0.01, "output_interval": 1e-3, "input_signals": "INPUTS",
                   "outputs": ["a_y1", "y1"], "start_time": 0.0}
     assert task.record["start_values"] == {"k2": 7e5, "disc_speed": 10.0}

@@ -312,6 +312,35 @@ def test_a_build_of_another_brake_fails_and_says_its_brake_differs(fmu_path, tmp
     assert "m1" not in props["asym_delta1.4_100rpm_300N"]["brake_differs"]
 
 
+def test_one_brake_runs_the_same_numbers_baked_as_an_ssv_or_as_set(fmu_path, tmp_path, capsys):
+    """The brake of a case is one rule on every route: the user's brake with the case's own
+    parameters over it. A brake baked into the build, the same values in an .ssv and as --set
+    run the same numbers (found: 471, 504 and 203 m/s2 final-window RMS for one brake on the
+    three routes: the case's k2 replaced the baked one, the .ssv's replaced the case's); the
+    case's k2 that replaced the brake's is named."""
+    baked = _perturbed_build(fmu_path, tmp_path / "k2.fmu", "k2", 1.0e6)
+    baked = _perturbed_build(baked, tmp_path / "mine.fmu", "m1", 0.5)
+    ssv = tmp_path / "mine.ssv"
+    assert main(["brake", "--set", "k2=1e6", "--set", "m1=0.5", "--output-dir",
+                 str(tmp_path / "b")]) == 0
+    (tmp_path / "b" / "brake.ssv").replace(ssv)
+    case = ["--cases", "params_k2_mu_c_100rpm_800N"]
+    routes = {"baked": [baked], "ssv": [fmu_path, "--parameters", ssv],
+              "set": [fmu_path, "--set", "k2=1e6", "--set", "m1=0.5"]}
+    seen = {}
+    for name, args in routes.items():
+        rc, summary = _validate(tmp_path / name, *args, *case)
+        assert rc == 1, name                  # m1 = 0.5 kg is not the references' brake
+        seen[name] = [(c["signal"], c["metric"], c["result"]) for c in summary["checks"]]
+        assert summary["case_parameters_over_the_brake"] == {
+            "params_k2_mu_c_100rpm_800N": {"k2": {"case": 6.0e5, "brake": 1.0e6}}}, name
+        assert summary["brake_differences"] == {
+            "params_k2_mu_c_100rpm_800N": {"m1": {"value": 0.5, "reference": 0.35}}}, name
+        assert "params_k2_mu_c_100rpm_800N sets k2 = 600000 N/m (the brake's 1e+06 N/m)" \
+            in " ".join(capsys.readouterr().out.split()), name
+    assert seen["baked"] == seen["ssv"] == seen["set"]
+
+
 def test_the_paper_s_build_says_nothing_of_another_brake(fmu_path, tmp_path, capsys):
     rc, summary = _validate(tmp_path, fmu_path, "--cases", "paper_150rpm_1000N",
                             "asym_delta1.4_100rpm_300N")

@@ -40,8 +40,11 @@ def register(sub):
                    help="FMU worker processes (default 2)")
     p.add_argument("--tolerances", default=None, help="tolerance file (default "
                                                       "harness/validation/tolerances.json)")
-    p.epilog = ("--set NAME=VALUE overrides an FMU parameter in every case: a perturbed model "
-                "must be rejected (exit 1).")
+    p.epilog = ("--set NAME=VALUE (and --parameters) change the brake every case runs: a "
+                "perturbed model must be rejected (exit 1). A case's own parameters (its "
+                "case.json) run as the case defines them, over the brake, on every route (a "
+                "baked build, --parameters, --set): the console and validation.json name any "
+                "of the brake's values a case replaced.")
     p.set_defaults(func=_main, settings_apply=options.settings_by_interface(options.MAX_STEP_ONLY))
 
 

@@ -1,8 +1,7 @@
 """Validate a build of the FMU against the committed reference set.
 
 For every case folder of the reference set (see harness.validation.reference_set) the FMU is run
-through fmpy with the case's start values (plus optional overrides) and inputs,
-and each reference signal is judged by
+through fmpy with the case's start values and inputs, and each reference signal is judged by
 
 - tube: fmpy's cross-check band verdict (fmpy.util.validate_signal),
 - nrmse: normalized RMS error (whole run for decaying cases, early window otherwise),
@@ -14,6 +13,13 @@ each against a tolerance from validation/tolerances.json. The FMU runs in fresh
 processes (multiprocessing 'spawn'): a process that already loaded an FMU with
 the same module name would keep running the old code, and validate must judge
 the given build. Verdict files (validation.json, junit.xml) are written atomically.
+
+The brake a case runs is one rule on every route: the user's brake (the build's start values,
+then --parameters and --set: the physics values of `overrides`) with the case's own start
+values over it (its parameters, e.g. k2, mu_c, c6, and its operating point), then the user's
+FMU settings (max_step). A brake baked into the build, the same brake in an .ssv and the same
+values as --set therefore run the same numbers; where a case's parameter replaces a value of
+the user's brake that is not the paper's, the report says so (case_parameters_over_the_brake).
 """
 from __future__ import annotations
 
@@ -123,14 +129,23 @@ class CaseRun:
     interface: str = "cs"
 
 
+def case_start_values(record: dict, overrides: Mapping) -> dict:
+    """The start values of a case's run (the module docstring's rule): the physics values of
+    the user's layers, the case's own start values over them, the user's FMU settings last."""
+    from harness.brake import PARAMETER_NAMES
+
+    physics = {n: v for n, v in overrides.items() if n in PARAMETER_NAMES}
+    settings = {n: v for n, v in overrides.items() if n not in PARAMETER_NAMES}
+    return {**physics, **record["start_values"], **settings}
+
+
 def _run_one(runner, task: CaseRun) -> dict:
     from harness.simulation.fmu import FMURunError, StartValuesRefused
 
     t0 = time.perf_counter()
     rec = task.record
     try:
-        sv = dict(rec["start_values"])
-        sv.update(task.overrides)
+        sv = case_start_values(rec, task.overrides)
         res = runner.run(sv, stop_time=rec["stop_time"], output_interval=rec["step_size"],
                          input_signals=task.inputs, outputs=list(rec["signals"]),
                          start_time=rec.get("start_time", 0.0))
@@ -317,6 +332,9 @@ class Report:
     brake_differences: dict = field(default_factory=dict)
     #: the FMI interface the cases ran through: "cs" (Co-Simulation) or "me" (Model Exchange)
     interface: str = "cs"
+    #: {case: {name: (the case's value, the user's value)}}: the user's values (other than the
+    #: paper's) that a case's own parameters replaced (case_parameters_over_the_brake)
+    case_parameters: dict = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -333,25 +351,50 @@ def required_variables(loaded: Sequence[reference_set.LoadedCase], overrides: Ma
     return sorted(names)
 
 
+def _user_brake(built: Parameters, overrides: Mapping[str, float]) -> Parameters:
+    """The user's brake: the build's (its start values) with the physics values of the layers."""
+    from harness.brake import PARAMETER_NAMES
+
+    return built.with_values(**{n: float(v) for n, v in overrides.items() if n in PARAMETER_NAMES})
+
+
 def brake_differences(built: Parameters, loaded: Sequence[reference_set.LoadedCase],
                       overrides: Mapping[str, float]) -> dict:
     """{case: {name: (value run, reference value)}} [SI] of each case whose brake as run differs
     from the one its reference trace was made for (the paper's with the case's parameters):
-    the FMU's own brake `built` (its start values: harness.simulation.fmu.fmu_brake) with the
-    case's parameters and the overrides on top, compared by harness.brake.Brake.differences."""
+    the user's brake (the FMU's own, `built`: harness.simulation.fmu.fmu_brake, with the
+    physics values of the overrides) with the case's parameters over it, as it runs
+    (case_start_values), compared by harness.brake.Brake.differences."""
     from discbrake7dof.physics import DEFAULT as PAPER
 
-    from harness.brake import PARAMETER_NAMES, Brake
+    from harness.brake import Brake
 
-    given = {n: float(v) for n, v in overrides.items() if n in PARAMETER_NAMES}
+    brake = _user_brake(built, overrides)
     out = {}
     for case in loaded:
         own = {n: float(v) for n, v in case.record.get("parameters", {}).items()}
         reference = PAPER.with_values(**own)
-        ran = Brake.of(built.with_values(**{**own, **given}))
-        diff = ran.differences(reference)
+        diff = Brake.of(brake.with_values(**own)).differences(reference)
         if diff:
             out[case.name] = {n: (v, float(getattr(reference, n))) for n, v in diff.items()}
+    return out
+
+
+def case_parameters_over_the_brake(built: Parameters, loaded: Sequence[reference_set.LoadedCase],
+                                   overrides: Mapping[str, float]) -> dict:
+    """{case: {name: (the case's value, the user's value)}} [SI]: where a case's own parameter
+    replaces a value of the user's brake that differs from the paper's (a case defines its
+    parameters; the report says which of the user's values did not run in it)."""
+    from discbrake7dof.physics import DEFAULT as PAPER
+
+    brake = _user_brake(built, overrides)
+    out = {}
+    for case in loaded:
+        own = {n: float(v) for n, v in case.record.get("parameters", {}).items()}
+        replaced = {n: (v, float(getattr(brake, n))) for n, v in own.items()
+                    if getattr(brake, n) != getattr(PAPER, n) and getattr(brake, n) != v}
+        if replaced:
+            out[case.name] = replaced
     return out
 
 
@@ -361,8 +404,16 @@ def brake_note(report: "Report") -> str:
     references' brake."""
     from harness.brake import _value_text
 
+    replaced = ""
+    if report.case_parameters:
+        replaced = ("Each case runs with its own parameters over the brake, so these of the "
+                    "brake's values did not run: " + "; ".join(
+                        f"{case} sets " + ", ".join(
+                            f"{n} = {_value_text(n, v)} (the brake's {_value_text(n, b)})"
+                            for n, (v, b) in diff.items())
+                        for case, diff in report.case_parameters.items()) + ".")
     if not report.brake_differences:
-        return ""
+        return replaced
     groups: dict = {}
     for case, diff in report.brake_differences.items():
         text = ", ".join(f"{n} = {_value_text(n, v)} (reference {_value_text(n, r)})"
@@ -374,12 +425,12 @@ def brake_note(report: "Report") -> str:
                  "case" + ("s " if len(cases) > 1 else " ") + ", ".join(cases))
         parts.append(f"{text} in {where}")
     subject = ("the FMU's brake" if not report.overrides else "the brake run (the FMU's start "
-               "values with --set/--parameters on top)")
+               "values with --set/--parameters on top, each case's own parameters over them)")
     return (f"{subject} differs from the brake the reference traces were made for (the "
             "paper's, with each case's own parameters): " + "; ".join(parts)
             + ". The checks compare this brake with traces of another one: a failure says the "
             "brakes differ, not by itself that the build is broken (validate a build of the "
-            "paper's brake to judge the build)")
+            "paper's brake to judge the build)." + (" " + replaced if replaced else ""))
 
 
 def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
@@ -402,7 +453,9 @@ def validate(fmu_path: Path, reference_dir: Path = REFERENCE_DIR,
     runs = run_cases(Path(fmu_path), loaded, overrides, workers=workers, **_interface(interface))
     report = Report(str(fmu_path), str(reference_dir), overrides, names, tolerances=tol,
                     brake_differences=(brake_differences(brake, loaded, overrides)
-                                       if brake is not None else {}), interface=interface)
+                                       if brake is not None else {}), interface=interface,
+                    case_parameters=(case_parameters_over_the_brake(brake, loaded, overrides)
+                                     if brake is not None else {}))
     for c, r in zip(loaded, runs):
         report.checks.extend(judge_case(c, r, tol))
         report.run_seconds[c.name] = round(float(r.get("seconds", float("nan"))), 2)
@@ -502,6 +555,9 @@ def write_json(report: Report, path: Path) -> None:
             "brake_differences": {case: {n: {"value": v, "reference": r}
                                          for n, (v, r) in diff.items()}
                                   for case, diff in report.brake_differences.items()},
+            "case_parameters_over_the_brake": {
+                case: {n: {"case": v, "brake": b} for n, (v, b) in diff.items()}
+                for case, diff in report.case_parameters.items()},
             "brake_note": brake_note(report),
             "checks": [{k: clean(v) for k, v in asdict(c).items()} for c in report.checks]}
     write_text_atomic(path, json.dumps(data, indent=1) + "\n")
