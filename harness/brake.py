@@ -41,8 +41,6 @@ SETTING_TYPES = {name: spec[0] for name, spec in interface.SETTINGS.items()}
 #: the source of a value nobody changed
 PAPER_SOURCE = "paper"
 
-_TRUE = {"1", "true", "yes", "on"}
-_FALSE = {"0", "false", "no", "off"}
 
 
 def _at(where: str) -> str:
@@ -56,17 +54,13 @@ def parse_setting(name: str, value, where: str = "") -> object:
     a Boolean); Reals a finite number."""
     kind = SETTING_TYPES[name]
     if kind == "Boolean":
-        if isinstance(value, bool):
-            return value
-        text = str(value).strip().lower()
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and value in (0, 1):
-            return bool(value)
-        if text in _TRUE:
-            return True
-        if text in _FALSE:
-            return False
-        raise UsageError(f"{_at(where)}{name} is a Boolean: give 1 or 0 (true/false, yes/no, "
-                         f"on/off), got {value!r}")
+        from harness.units import BOOLEAN_FORMS, parse_boolean
+
+        verdict = parse_boolean(value)
+        if verdict is None:
+            raise UsageError(f"{_at(where)}{name} is a Boolean: give {BOOLEAN_FORMS}, "
+                             f"got {value!r}")
+        return verdict
     return _finite(name, value, interface.SETTINGS[name][1], where)
 
 

@@ -95,6 +95,9 @@ def read_ssv(path: str | Path) -> dict:
             if name in interface.SETTINGS and interface.SETTINGS[name][0] == "Boolean":
                 from harness.brake import parse_setting
 
+                if real.get("unit") not in (None, "", "1"):  # a Boolean has no unit to convert
+                    raise UsageError(f"{path}: parameter {name} is a Boolean: it has no unit "
+                                     f"(unit={real.get('unit')!r}); give it as ssv:Boolean")
                 values[name] = parse_setting(name, v, f"{path}: parameter")
             else:
                 values[name] = v * _factor(name, real.get("unit"))

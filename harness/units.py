@@ -333,9 +333,28 @@ class Table:
         return name in self.columns
 
 
-#: cell values of a yes/no column (read_columns' `boolean`), case-insensitive
-_YES = {"1", "yes", "y", "true", "t", "1.0"}
-_NO = {"0", "no", "n", "false", "f", "0.0"}
+#: the words of a Boolean, case-insensitive: a yes/no CSV column (read_columns' `boolean`) and
+#: an FMU setting (harness.brake.parse_setting) take these and the numbers 1 and 0, nothing else
+BOOLEAN_TRUE = ("1", "true", "yes", "on")
+BOOLEAN_FALSE = ("0", "false", "no", "off")
+BOOLEAN_FORMS = "1 or 0 (true/false, yes/no, on/off)"
+
+
+def parse_boolean(value) -> bool | None:
+    """value as a Boolean: one of BOOLEAN_TRUE / BOOLEAN_FALSE (any case, spaces stripped) or a
+    number equal to 1 or 0 (1.0 from a spreadsheet); None for anything else (2, 0.5, 'y')."""
+    if isinstance(value, bool):
+        return value
+    text = str(value).strip().lower()
+    if text in BOOLEAN_TRUE:
+        return True
+    if text in BOOLEAN_FALSE:
+        return False
+    try:
+        number = float(text)
+    except ValueError:
+        return None
+    return bool(number) if number in (0.0, 1.0) else None
 
 
 def _dialect(text: str):
@@ -420,16 +439,19 @@ def read_columns(path, required: Sequence[Tuple[str, ...]], optional: Sequence[s
             if cell == "" and name in blank_ok:
                 values.append(math.nan)
                 continue
-            if name in boolean and cell.lower() in _YES | _NO:
-                values.append(1.0 if cell.lower() in _YES else 0.0)
+            if name in boolean:
+                verdict = parse_boolean(cell)
+                if verdict is None:
+                    raise UsageError(f"{path}, line {line}: column {header[k]} is a yes/no "
+                                     f"column: give {BOOLEAN_FORMS}, got {cell!r}")
+                values.append(1.0 if verdict else 0.0)
                 continue
             if decimal_comma and "," in cell and "." not in cell:
                 cell = cell.replace(",", ".")
             try:
                 v = float(cell)
             except ValueError:
-                what = "yes/no (or 1/0)" if name in boolean else "a number"
-                raise UsageError(f"{path}, line {line}: column {header[k]} is not {what} "
+                raise UsageError(f"{path}, line {line}: column {header[k]} is not a number "
                                  f"({cell!r})") from None
             if not math.isfinite(v):
                 raise UsageError(f"{path}, line {line}: column {header[k]} is not finite ({cell})")

@@ -71,6 +71,31 @@ def test_an_ssv_boolean_is_checked(tmp_path):
         read_ssv(path)
 
 
+def test_an_ssv_boolean_given_as_a_real_with_a_unit_is_refused(tmp_path):
+    """A Boolean has no unit to convert: <ssv:Real value="1" unit="s"/> is not read as true."""
+    path = tmp_path / "b.ssv"
+    path.write_text('<?xml version="1.0"?><ssv:ParameterSet version="1.0" name="x" '
+                    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">'
+                    '<ssv:Parameters><ssv:Parameter name="start_at_equilibrium">'
+                    '<ssv:Real value="1" unit="s"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>')
+    with pytest.raises(UsageError, match="start_at_equilibrium is a Boolean: it has no unit"):
+        read_ssv(path)
+
+
+def test_the_yes_no_columns_and_the_boolean_settings_take_one_vocabulary():
+    """calibrate's noise column and --set start_at_equilibrium read the same words (an outside
+    audit: y/n were taken by one and refused by the other, on/off the other way round)."""
+    from harness import units
+
+    for text in ("1", "0", "1.0", "0.0", "true", "False", "yes", "NO", "on", "off",
+                 "y", "n", "t", "f", "2", "0.5", "maybe", ""):
+        try:
+            setting = parse_setting("start_at_equilibrium", text, "--set")
+        except UsageError:
+            setting = None
+        assert units.parse_boolean(text) is setting, text
+
+
 def test_an_ssv_round_trips_a_boolean(tmp_path):
     path = write_ssv({"k2": 8e5, "start_at_equilibrium": True}, tmp_path / "b.ssv")
     assert read_ssv(path) == {"k2": 8e5, "start_at_equilibrium": True}

@@ -180,7 +180,7 @@ def test_the_paper_s_kHz_squeal_cannot_be_matched_and_the_note_says_why(tmp_path
     (["pressure[MPa]", "speed[km/h]"], [(1.5, 3)], ["--free", "A_piston"], "missing column noise"),
     (["pressure[MPa]", "force[N]", "rpm", "noise"], [(1.5, 500, 25, 1)], ["--free", "A_piston"],
      "not both"),
-    (["pressure[MPa]", "rpm", "noise"], [(1.5, 25, 2)], ["--free", "A_piston"], "noise must be 1"),
+    (["pressure[MPa]", "rpm", "noise"], [(1.5, 25, 2)], ["--free", "A_piston"], "column noise is a yes/no column: give 1 or 0"),
     (["pressure[MPa]", "rpm", "noise"], [(-1.5, 25, 1)], ["--free", "A_piston"], "must be >= 0"),
     (["pressure[MPa]", "rpm", "noise"], [("x", 25, 1)], ["--free", "A_piston"], "not a number"),
     (["pressure[MPa]", "rpm", "noise", "frequency[Hz]"], [(1.0, 25, 0, 80)], ["--free", "A_piston"],

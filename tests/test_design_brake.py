@@ -40,12 +40,12 @@ def ns(**kw):
 @pytest.mark.parametrize("value, expect", [
     (True, True), (False, False), (1, True), (0, False), (1.0, True), (0.0, False),
     ("1", True), ("0", False), ("true", True), ("FALSE", False), (" Yes ", True), ("no", False),
-    ("on", True), ("Off", False)])
+    ("on", True), ("Off", False), ("1.0", True), ("0.0", False)])
 def test_a_boolean_setting_takes_the_documented_spellings(value, expect):
     assert B.parse_setting("start_at_equilibrium", value) is expect
 
 
-@pytest.mark.parametrize("value", [2, 0.5, "2", "0.5", "maybe", "", -1, "1.0"])
+@pytest.mark.parametrize("value", [2, 0.5, "2", "0.5", "maybe", "", -1, "y", "n", "t", "f"])
 def test_a_boolean_setting_refuses_other_values(value):
     with pytest.raises(UsageError) as e:
         B.parse_setting("start_at_equilibrium", value, "MY.ssv")

@@ -152,8 +152,9 @@ def test_read_observations_accepts_the_aliased_column_names(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ("pressure[MPa],rpm,noise\n1.5,25,1\n1.5,25,2\n", "o.csv, line 3: noise must be 1 (squeal) or 0 (quiet), got 2"),
-    ("pressure[MPa],rpm,noise\n1.5,25,0.5\n", "line 2: noise must be 1 (squeal) or 0 (quiet), got 0.5"),
+    ("pressure[MPa],rpm,noise\n1.5,25,1\n1.5,25,2\n",
+     "o.csv, line 3: column noise is a yes/no column: give 1 or 0 (true/false, yes/no, on/off), got '2'"),
+    ("pressure[MPa],rpm,noise\n1.5,25,0.5\n", "line 2: column noise is a yes/no column: give 1 or 0"),
     ("pressure[MPa],rpm,noise,frequency[Hz]\n1.5,25,1,0\n", "line 2: frequency must be > 0 Hz, got 0"),
     ("pressure[MPa],rpm,noise,frequency[Hz]\n1.5,25,1,-80\n", "line 2: frequency must be > 0 Hz, got -80"),
     ("pressure[MPa],rpm,noise,frequency[Hz]\n1.0,25,0,80\n",

@@ -548,8 +548,8 @@ def test_alternative_required_columns(tmp_path):
 
 
 def test_blank_and_boolean_cells(tmp_path):
-    """Blank cells of blank_ok columns are NaN; yes/no/true/false/1/0 of boolean ones 1/0."""
-    path = _csv(tmp_path, "time,frequency,stick\n0,,yes\n1,2,No\n2,3,TRUE\n3,4,0\n4,5,f\n5,6,1.0\n")
+    """Blank cells of blank_ok columns are NaN; yes/no/true/false/on/off/1/0 of boolean ones 1/0."""
+    path = _csv(tmp_path, "time,frequency,stick\n0,,yes\n1,2,No\n2,3,TRUE\n3,4,0\n4,5,off\n5,6,1.0\n")
     t = units.read_columns(path, [("time",), ("frequency",), ("stick",)], blank_ok=["frequency"],
                            boolean=["stick"])
     f = t.columns["frequency"]
@@ -567,11 +567,14 @@ def test_a_blank_cell_is_refused_where_it_is_not_allowed(tmp_path):
     assert math.isnan(t.columns["frequency"][1])
 
 
-def test_a_bad_boolean_cell_names_yes_no(tmp_path):
-    """A boolean column with 'maybe' is refused as not yes/no (or 1/0)."""
+@pytest.mark.parametrize("cell", ["maybe", "y", "n", "t", "f", "2", "0.5"])
+def test_a_bad_boolean_cell_names_the_forms_a_boolean_takes(tmp_path, cell):
+    """A yes/no column takes what a Boolean setting takes and nothing else: 'maybe', the
+    abbreviations y/n/t/f and numbers other than 1 and 0 are refused, with the forms."""
     with pytest.raises(UsageError) as exc:
-        units.read_columns(_csv(tmp_path, "stick\nyes\nmaybe\n"), [("stick",)], boolean=["stick"])
-    assert str(exc.value) == f"{tmp_path / 's.csv'}, line 3: column stick is not yes/no (or 1/0) ('maybe')"
+        units.read_columns(_csv(tmp_path, f"stick\nyes\n{cell}\n"), [("stick",)], boolean=["stick"])
+    assert str(exc.value) == (f"{tmp_path / 's.csv'}, line 3: column stick is a yes/no column: "
+                              f"give 1 or 0 (true/false, yes/no, on/off), got {cell!r}")
 
 
 @pytest.mark.parametrize("cell", ["inf", "nan", "-inf"])
