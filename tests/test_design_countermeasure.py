@@ -91,7 +91,8 @@ def test_default_envelope_is_the_dyno_drags_at_the_rolling_radius():
     for pt, d in zip(env, DYNAMOMETER_DRAGS):
         assert pt.pressure == d.pressure
         assert pt.rpm == pytest.approx(d.speed_kmh / 3.6 / ROLLING_RADIUS * 60 / (2 * math.pi), rel=1e-12)
-        assert pt.label == f"dyno drag {d.speed_kmh:g} km/h, {'squeal' if d.squeal else 'quiet'}"
+        assert pt.label == (f"paper's dyno drag {d.speed_kmh:g} km/h, "
+                            f"{'squeal' if d.squeal else 'quiet'} on the paper's brake")
     env2 = C.default_envelope(0.25)
     assert [pt.rpm for pt in env2] == pytest.approx([pt.rpm * ROLLING_RADIUS / 0.25 for pt in env])
     # a rolling radius that puts the drags beyond the model's speed range leaves them out

@@ -80,9 +80,12 @@ def in_model_range(pt: EnvelopePoint) -> bool:
 
 def default_envelope(rolling_radius: float = ROLLING_RADIUS) -> List[EnvelopePoint]:
     """The drag points of the paper's dynamometer matrix (harness.paper.DYNAMOMETER_DRAGS)
-    that lie in the model's range (in_model_range)."""
+    that lie in the model's range (in_model_range), each labelled with what the paper's
+    dynamometer heard there (on the paper's brake: beside another brake's verdict it is
+    that brake's test point, not its finding)."""
     pts = [EnvelopePoint(d.pressure, units.rpm_from_kmh(d.speed_kmh, rolling_radius),
-                         f"dyno drag {d.speed_kmh:g} km/h, {'squeal' if d.squeal else 'quiet'}")
+                         f"paper's dyno drag {d.speed_kmh:g} km/h, "
+                         f"{'squeal' if d.squeal else 'quiet'} on the paper's brake")
            for d in DYNAMOMETER_DRAGS]
     return [pt for pt in pts if in_model_range(pt)]
 

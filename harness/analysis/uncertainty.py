@@ -82,14 +82,17 @@ BYTES_PER_CHUNK_CELL = 48
 # --------------------------------------------------------------------------- options
 
 def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PARAMETERS,
-                 standard_error: Mapping[str, float] = FIT_STANDARD_ERROR) -> dict[str, float]:
+                 standard_error: Mapping[str, float] = FIT_STANDARD_ERROR,
+                 units_out: dict | None = None) -> dict[str, float]:
     """Standard deviations [SI units] of the varied parameters from spread specs.
 
     Each spec is ``[NAME=]VALUE[UNIT]``; without NAME it applies to every varied
     parameter. UNIT: ``se`` (default, a multiple of the fit's standard error), ``abs``
     (an absolute standard deviation in the parameter's SI unit; omega_s in rad/s) or,
     for omega_s only, ``rpm``. Later specs override earlier ones. Default: 1 se each.
-    Raises ValueError for unknown names, negative or non-finite values.
+    Raises ValueError for unknown names, negative or non-finite values. units_out, if given,
+    receives each varied parameter's unit ("se", "abs" or "rpm"): "se" is a spread of the
+    paper's fit, whatever brake is sampled.
     """
     vary = tuple(vary)
     if not vary:
@@ -100,6 +103,7 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
     if len(set(vary)) != len(vary):
         raise UsageError(f"a parameter is listed twice in vary={','.join(vary)}")
     sd = {name: float(standard_error[name]) for name in vary}
+    unit_of = {name: "se" for name in vary}
     if isinstance(specs, str):
         specs = [specs]
     pattern = re.compile(r"^\s*(?:(\w+)\s*=)?\s*([-+0-9.eE]+|inf|nan)\s*(se|abs|rpm)?\s*$")
@@ -126,6 +130,7 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
                 if n_ not in vary:
                     raise UsageError(f"spread given for {n_!r}, which is not varied "
                                      f"(vary={','.join(vary)})")
+                unit_of[n_] = unit
                 if unit == "se":
                     sd[n_] = value * float(standard_error[n_])
                 elif unit == "abs":
@@ -134,7 +139,24 @@ def parse_spread(specs: Sequence[str] | str | None, vary: Sequence[str] = FIT_PA
                     if n_ != "omega_s":
                         raise UsageError(f"unit rpm only applies to omega_s, not {n_!r}")
                     sd[n_] = value * RPM
+    if units_out is not None:
+        units_out.update(unit_of)
     return sd
+
+
+def paper_spread_note(base: Parameters, spread_units: Mapping[str, str]) -> str:
+    """The words for a spread taken from the paper's fit while the brake's friction law is not
+    the paper's ("" otherwise): its standard errors say how well the paper's friction law
+    was determined, not this brake's."""
+    from_paper = [n for n, u in spread_units.items() if u == "se"]
+    differs = [n for n in FIT_PARAMETERS if getattr(base, n) != getattr(PAPER, n)]
+    if not from_paper or not differs:
+        return ""
+    return (f"the spread of {', '.join(from_paper)} is in units of the paper's Table 1 fit "
+            "standard errors (se), which describe how well the paper's friction law was fitted, "
+            f"while this brake's friction law differs ({', '.join(differs)}): give --covariance "
+            "FIT.json (what discbrake fit-friction writes for your data) or --spread "
+            "NAME=VALUEabs for a spread of your own")
 
 
 def grid_values(values: Sequence[float] | None, default: Sequence[float], what: str) -> np.ndarray:

@@ -448,15 +448,24 @@ def builds_lines(fmu: Path, twin: Path | None, why_not: str | None, out: Path,
     return lines
 
 
-#: what every reader of the results needs first (docs/limits.md has the reasons)
-PREDICTS = [
-    "## What the model predicts", "",
-    "The lumped 7-DOF model predicts *where* in pressure and speed the sliding equilibrium turns "
-    "unstable (the tables below) and how the vibration then grows into stick-slip. It does not "
-    "predict the squeal's frequency: its unstable mode is the in-phase tangential mode near "
-    "78 Hz, while the paper's dynamometer squeal was at 11.1 kHz, a structural mode of disc and "
-    "pads that four rigid bodies do not have (docs/limits.md). `discbrake calibrate` shows how "
-    "far a measured frequency can be matched within a parameter's bounds.", ""]
+def predicts_lines(p) -> list:
+    """What every reader of the results needs first (docs/limits.md has the reasons), with the
+    frequency of brake p's own least-stable mode (at 1000 N, 150 rpm: the sensitivity
+    section's point); the paper's brake: near 78 Hz."""
+    from harness.analysis import linear
+    from harness.paper import comparable
+
+    mode = ("its unstable mode is the in-phase tangential mode near 78 Hz" if comparable(p) else
+            f"for this brake its least-stable mode is at "
+            f"{linear.spectrum(1000.0, 150.0, p).frequency:.1f} Hz (1000 N, 150 rpm)")
+    return [
+        "## What the model predicts", "",
+        "The lumped 7-DOF model predicts *where* in pressure and speed the sliding equilibrium "
+        "turns unstable (the tables below) and how the vibration then grows into stick-slip. It "
+        f"does not predict the squeal's frequency: {mode}, while the "
+        "paper's dynamometer squeal was at 11.1 kHz, a structural mode of disc and pads that "
+        "four rigid bodies do not have (docs/limits.md). `discbrake calibrate` shows how far a "
+        "measured frequency can be matched within a parameter's bounds.", ""]
 
 
 def _jobs() -> int:
@@ -501,6 +510,9 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
     else:
         fmu = out / "DiscBrake7DOF.fmu"
         print(f"== build: {build_fmu(fmu)}")
+    from harness.brake import of_build
+
+    print(f"== {of_build(fmu).headline()}", flush=True)  # the brake every step runs
     log: list = []
     twin, twin_note, pending, seconds = None, None, None, {}
     # paths as they are once this run's folder is in place (not its staging folder)
@@ -557,12 +569,10 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                        [[title, f"`discbrake {' '.join(argv)}`", f"{wall:.1f} s",
                          "ok" if code == 0 else f"**exit code {code}**"]
                         for title, argv, code, wall, _ in log]) + [""]
-    from harness.brake import of_build
-
     carried = of_build(fmu)  # the brake the FMU was built with
     lines[4:4] = [f"The {carried.headline()}.", ""]  # after the first paragraph
-    lines += PREDICTS
     brake = carried.parameters
+    lines += predicts_lines(brake)
     lines += table3_lines(brake)
     lines += sensitivity_lines(brake)
     lines += time_domain_lines(out / "stability" / "time_domain.csv")

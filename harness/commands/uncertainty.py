@@ -97,7 +97,9 @@ def _main(args) -> int:
     vary = _vary(args.vary)
     if args.confirm:  # every (sample, cell) pair is run at most once: refused before any work
         unc.check_confirmation_count(args.confirm, args.samples, len(forces), len(speeds))
-    sd = unc.parse_spread(args.spread, vary)
+    spread_units: dict = {}
+    sd = unc.parse_spread(args.spread, vary, units_out=spread_units)
+    spread_note = "" if covariance is not None else unc.paper_spread_note(base, spread_units)
     from harness.simulation import engine
 
     engine.check_scheduler(args.scheduler)
@@ -135,6 +137,8 @@ def _main(args) -> int:
     if not args.no_plot:
         uncertainty_plots.plot_probability_map(res, out / "probability_map.png")
     print_summary(res, sens, confirmation, t_mc)
+    if spread_note:
+        print(f"note: {spread_note}")
     print(f"wrote {final_path(out)}")
     return 0
 
