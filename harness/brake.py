@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from discbrake7dof import interface
 from discbrake7dof.physics import DEFAULT as PAPER, Parameters
@@ -304,17 +304,19 @@ _NOT_APPLICABLE = {
 }
 
 
-def check_physics(p: Parameters, label: str, forces=None, speeds_rpm=None) -> None:
+def check_physics(p: Parameters, label: str, forces=None, speeds_rpm=None,
+                  chosen: Sequence[str] = ()) -> None:
     """The brake as a whole checked by its physics (harness.analysis.plausibility), after the
     wide per-value ranges (harness.units.PLAUSIBLE_PARAMETERS); UsageError naming every
-    implausible value and its likely slip, unless --allow-implausible."""
+    implausible value and its likely slip, unless --allow-implausible. chosen: the parameters
+    the user gave (a finding blames one of them before a paper's default)."""
     from harness import units
 
     from harness.analysis import plausibility
 
     for n in PARAMETER_NAMES:
         units.check_parameter(n, getattr(p, n), label)
-    plausibility.check(p, label, forces=forces, speeds_rpm=speeds_rpm)
+    plausibility.check(p, label, forces=forces, speeds_rpm=speeds_rpm, chosen=chosen)
 
 
 def operating_points(args, p: Parameters) -> tuple[list | None, list | None]:
@@ -436,7 +438,8 @@ def resolve(args, verb: str | None = None) -> Brake:
                    options.settings_refused_why(args))
     label = brake.origin() or (base_label if build is not None else "brake")
     forces, speeds = operating_points(args, brake.parameters)
-    check_physics(brake.parameters, label, forces, speeds)
+    check_physics(brake.parameters, label, forces, speeds,
+                  chosen=[n for n, s in brake.sources.items() if s != PAPER_SOURCE])
     try:
         args._brake_object = brake
     except AttributeError:  # not an argparse.Namespace

@@ -172,3 +172,27 @@ def test_a_brake_of_parts_that_do_not_fit_together_is_refused_without_a_slip(cha
     assert found[0].quantity.startswith(quantity)
     assert found[0].slip == ""
     assert found[0].message().endswith(found[0].band)
+
+
+def test_a_finding_blames_the_value_the_user_gave_not_a_papers_default():
+    """--set A_piston=0.036 (100 times the paper's) makes the torque per MPa 100 times too:
+    halving R_E (the diameter given as the radius) would also bring it in band, but R_E is the
+    paper's value nobody typed (an outside audit: the finding blamed R_E)."""
+    import dataclasses
+
+    from discbrake7dof.physics import DEFAULT
+    from harness.analysis import plausibility as P
+
+    p = dataclasses.replace(DEFAULT, A_piston=0.036)
+    assert [f.name for f in P.findings(p)][0] == "R_E"                     # no one named: the slip rule
+    assert [f.name for f in P.findings(p, chosen=["A_piston"])] == ["A_piston"]
+    q = dataclasses.replace(DEFAULT, R_E=11.8)                              # cm typed as m
+    assert [f.name for f in P.findings(q, chosen=["R_E"])][0] == "R_E"
+
+
+def test_the_command_line_blames_the_set_value(capsys):
+    from harness.cli import main
+
+    assert main(["brake", "--set", "A_piston=0.036"]) == 2
+    err = capsys.readouterr().err
+    assert "A_piston = 0.036 m2 is a brake torque" in err and "R_E = 0.118 m is" not in err

@@ -269,10 +269,13 @@ def _inside(q: float, lo: float, hi: float) -> bool:
     return math.isnan(q) or lo <= q <= hi
 
 
-def _fault(check: _Check, p: Parameters) -> Tuple[str, str]:
-    """(the parameter most likely at fault, its likely slip or "") for a check p fails."""
+def _fault(check: _Check, p: Parameters, chosen: Sequence[str] = ()) -> Tuple[str, str]:
+    """(the parameter most likely at fault, its likely slip or "") for a check p fails.
+    chosen: the parameters the user gave (not the paper's defaults): where the check involves
+    one, only those are suspects (a value nobody typed is not the slip)."""
+    suspects = [n for n in check.names if n in set(chosen)] or list(check.names)
     best = None
-    for name in check.names:
+    for name in suspects:
         v = float(getattr(p, name))
         for factor, what in SLIPS.get(name, ()):
             try:
@@ -291,17 +294,17 @@ def _fault(check: _Check, p: Parameters) -> Tuple[str, str]:
     def distance(name):
         v, ref = float(getattr(p, name)), float(getattr(DEFAULT, name))
         return abs(math.log(v / ref)) if v > 0 and ref > 0 else 0.0
-    return max(check.names, key=distance), ""
+    return max(suspects, key=distance), ""
 
 
 def findings(p: Parameters, forces: Optional[Sequence[float]] = None,
              speeds_rpm: Optional[Sequence[float]] = None,
-             unknown: Sequence[str] = ()) -> List[Finding]:
+             unknown: Sequence[str] = (), chosen: Sequence[str] = ()) -> List[Finding]:
     """Every quantity of the brake p outside its band, as Findings (one per parameter at
     fault, in the order of the checks). forces [N], speeds_rpm [rpm]: the run's operating
     points if known, else TYPICAL_FORCES and TYPICAL_SPEEDS_RPM. unknown: parameters whose
     values in p are placeholders (the free ones of a fit not made yet): the checks that
-    involve one of them are left out."""
+    involve one of them are left out. chosen: the parameters the user gave (_fault)."""
     forces = [abs(float(f)) for f in (TYPICAL_FORCES if forces is None else forces)]
     speeds = [abs(float(v)) for v in (TYPICAL_SPEEDS_RPM if speeds_rpm is None else speeds_rpm)]
     F_max = max(forces, default=0.0)
@@ -321,7 +324,7 @@ def findings(p: Parameters, forces: Optional[Sequence[float]] = None,
             continue
         if _inside(q, check.lo, check.hi):
             continue
-        name, slip = _fault(check, p)
+        name, slip = _fault(check, p, chosen)
         if name in named:
             continue
         named.add(name)
@@ -335,13 +338,13 @@ def messages(p: Parameters, forces=None, speeds_rpm=None) -> List[str]:
 
 
 def check(p: Parameters, label: str = "", forces=None, speeds_rpm=None,
-          unknown: Sequence[str] = ()) -> None:
+          unknown: Sequence[str] = (), chosen: Sequence[str] = ()) -> None:
     """UsageError listing every finding of the brake p (label: where it came from), unless
-    harness.units.implausible_allowed() is in force (--allow-implausible); unknown as in
-    findings."""
+    harness.units.implausible_allowed() is in force (--allow-implausible); unknown and chosen
+    as in findings."""
     if units.implausible_is_allowed():
         return
-    found = findings(p, forces, speeds_rpm, unknown)
+    found = findings(p, forces, speeds_rpm, unknown, chosen)
     if not found:
         return
     where = f"{label}: " if label else ""
