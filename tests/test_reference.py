@@ -179,6 +179,7 @@ def test_reference_replaces_the_named_cases_only_when_all_are_computed(set_copy,
     assert not (set_copy / ".discbrake-result.json").exists()
     out = capsys.readouterr().out
     assert f"-> {set_copy / names[0]} " in out and ".partial-" not in out
+    assert out.startswith("brake: each case's own, the paper's with the case's parameters")
 
 
 def test_reference_output_dir_names_the_final_folder_and_the_real_module(tmp_path, monkeypatch,

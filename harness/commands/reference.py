@@ -52,6 +52,8 @@ def _main(args) -> int:
         target.parent.mkdir(parents=True, exist_ok=True)
         stages = []
         root = stage_into(stages, target)
+    print("brake: each case's own, the paper's with the case's parameters (its case.json: "
+          "'parameters'); the traces are scipy's, not an FMU's", flush=True)
     try:
         for n in names:
             t0 = time.perf_counter()
