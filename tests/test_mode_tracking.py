@@ -3,10 +3,10 @@ Hungarian assignment), the coalescence of two modes marked, every unstable mode 
 
 The paper's brake turns unstable by the Stribeck law's negative damping: the 77 Hz mode's
 real part crosses zero at the critical force (793.3 N at 150 rpm) while its frequency stays
-put, 12 % from its nearest neighbour, i.e. no coalescence (checked against the eigenvalues:
+put, far from its nearest neighbour, i.e. no coalescence (checked against the eigenvalues:
 the frequencies of the paper's brake move by < 0.01 Hz over 400-1600 N). A coalescence is
 checked on a two-mass follower-force model (Hoffmann's), whose two modes merge where theory
-says."""
+says; a mode of the other (decoupled) block of eq. 1 is never a partner, however close."""
 from __future__ import annotations
 
 import csv
@@ -35,7 +35,8 @@ def test_the_paper_s_mode_turns_unstable_at_the_critical_force_by_negative_dampi
     first = tr.onsets[0]
     assert first.value == pytest.approx(boundary.critical_force(150.0, p=DEFAULT), rel=1e-4)
     assert first.above and first.frequency == pytest.approx(77.38, abs=0.01)
-    # its nearest neighbour is 12 % away and stays there: no merging, so no coalescence
+    # its nearest neighbour on its coordinates (y1, y2, yc) is far and stays there: no
+    # merging, so no coalescence
     assert first.gap > 0.1 and first.gap == pytest.approx(first.gap_before, rel=1e-2)
     assert not first.coalescence and tr.coalescences == []
     # the other onsets are those of the 4- and 6-eigenvalue boundaries
@@ -175,3 +176,77 @@ def test_a_coarse_sweep_through_a_coalescence_is_reported_doubtful(capsys):
     fine = np.linspace(0.0, 1.6 * mu_c, 161)
     _print_tracking(M.track([_hoffmann_point(m, kappa) for m in fine], fine, "force"))
     assert "doubtful" not in capsys.readouterr().out
+
+
+#: a symmetric brake heavier than the paper's: its y1/y2 anti-phase lining mode (205 Hz, the
+#: tangential block) turns unstable 1.3 % from the x1/x2 normal mode (208 Hz, the normal
+#: block, which friction does not reach: its eigenvalue is the same at every force)
+HEAVY = dict(m1=0.6, m2=0.6, mc=7.5, k2=1e6, k5=2e6, k6=2.5e6, c2=45.0, A_piston=4.5e-4)
+Y_BLOCK, X_BLOCK = slice(0, 3), slice(3, 7)
+
+
+def test_a_mode_of_the_other_block_is_no_coalescence_partner_however_close():
+    """The tangential (y1, y2, yc) and normal (x1, x2, xc, xd) blocks of eq. 1 are decoupled:
+    a y mode and an x mode cannot couple. The heavy brake's anti-phase lining mode turns
+    unstable at 1.3 % from the 208 Hz x mode, whose real part changes only by round-off:
+    negative damping, its partner (if any) a mode of its own block."""
+    p = DEFAULT.with_values(**HEAVY).validated()
+    forces = np.linspace(225.0, 1350.0, 6)
+    tr = M.track([M.analyse(f, 25.0244, p) for f in forces], forces, "force")
+    by_number = {t.number: t for t in tr.tracks}
+    x_modes = [t for t in tr.tracks
+               if np.all(np.abs(t.shapes[:, Y_BLOCK]) < 1e-9 * np.abs(t.shapes).max())]
+    assert len(x_modes) == 4  # the 4 normal-block modes: no y motion
+    for t in x_modes:  # friction does not reach them: their eigenvalues do not move
+        assert np.ptp(t.real) < 1e-9 * np.abs(t.eigenvalues).max()
+    x_numbers = {t.number for t in x_modes}
+    assert len(tr.onsets) == 2
+    for o in tr.onsets:
+        assert o.track not in x_numbers  # the unstable modes are tangential
+        assert not o.coalescence
+        assert o.partner is None or o.partner not in x_numbers
+        if o.partner is not None:
+            t, q = by_number[o.track], by_number[o.partner]
+            assert M.overlap(t.shapes[o.index], q.shapes[o.index]) >= M.SHARED_DOF_MIN
+    # the nearest mode in frequency was the x mode 208 Hz, 1.3 % away: it is still there
+    anti = by_number[tr.onsets[-1].track]
+    nearest = min(x_modes, key=lambda t: abs(t.frequency[-1] - anti.frequency[-1]))
+    assert abs(nearest.frequency[-1] - anti.frequency[-1]) < 0.02 * anti.frequency[-1]
+    assert M.overlap(anti.shapes[-1], nearest.shapes[-1]) < M.SHARED_DOF_MIN
+    assert tr.coalescences == []
+
+
+def test_modes_verb_on_the_heavy_brake_reports_negative_damping_not_coalescence(tmp_path, capsys):
+    args = ["modes", "--pressures", "0.5:3:6", "--speed-kmh", "3", "--no-animation",
+            "--output-dir", str(tmp_path / "h")]
+    for k, v in HEAVY.items():
+        args += ["--set", f"{k}={v:g}"]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "coalescence with mode" not in text
+    assert text.count("negative damping") == 2
+    data = json.loads((tmp_path / "h" / "mode_tracking.json").read_text())
+    assert [o["coalescence"] for o in data["onsets"]] == [False, False]
+
+
+def test_a_split_or_an_approach_of_round_off_size_is_none():
+    """A partner whose real part moves by round-off (1e-13 of its |lambda|), or whose gap
+    closes by round-off, does not make a coalescence; a real split does."""
+    x = np.arange(5.0)
+    fa = [100.0, 99.0, 98.0, 97.5, 97.5]
+    fb = [90.0, 94.0, 96.8, 97.5, 97.5]
+    ra = [-1.0, -0.8, -0.2, 0.6, 1.2]
+
+    def pair(rb, fa=fa, fb=fb):
+        return (M.Track(0, np.asarray(ra) + 2j * math.pi * np.asarray(fa), np.full(5, np.nan)),
+                M.Track(1, np.asarray(rb) + 2j * math.pi * np.asarray(fb), np.full(5, np.nan)))
+
+    flat = -18.6910758429115
+    noisy = [flat, flat, flat, flat, flat - 2.8e-13]
+    assert not M._onsets(list(pair(noisy)), x)[0].coalescence
+    assert M._onsets(list(pair([-1.0, -1.2, -1.5, -2.2, -2.8])), x)[0].coalescence
+    # already as close at the stable end but for round-off: no approach
+    same_a = [97.5] * 5
+    same_b = [97.4 + 1e-12, 97.4, 97.4, 97.4, 97.4]
+    o = M._onsets(list(pair([-1.0, -1.2, -1.5, -2.2, -2.8], same_a, same_b)), x)[0]
+    assert o.gap < M.COALESCENCE_GAP and not o.coalescence

@@ -193,9 +193,24 @@ def animation_frames(mode: Mode, n_frames: int = 24, cycles: float = 1.0) -> np.
 # merge where one of them turns unstable, their real parts then splitting; the paper's
 # brake turns unstable by the Stribeck law's negative damping instead (one mode, its
 # frequency unchanged), which the tracking tells apart.
+#
+# Two modes can couple only through coordinates they both move: the partner of a
+# coalescence is sought among the modes whose shapes overlap the mode's (overlap below, at
+# both points around the crossing). In this model the tangential block (y1, y2, yc) and the
+# normal block (x1, x2, xc, xd) are decoupled, so a y mode and an x mode never partner, however
+# close their frequencies. And a split or an approach is a change larger than EIG_TOL times
+# the eigenvalues' magnitude, never a difference of round-off.
 
 #: relative frequency gap |f_i - f_j| / mean below which two modes count as merged [-]
 COALESCENCE_GAP = 0.02
+#: shape overlap (see overlap) below which two modes share no degree of freedom [-]: the
+#: decoupled x and y blocks of the model give 1e-14 (round-off), a shared DOF moved by 0.1 %
+#: of the largest gives 1e-3
+SHARED_DOF_MIN = 1e-6
+#: a change of a real part (split) [1/s] or of a relative frequency gap (approach) [-]
+#: smaller than this times |lambda| [1/s] (resp. 1) is round-off: eigenvalues of a 14 x 14
+#: Jacobian carry about 1e-13 |lambda| of it, 1.5e-8 near a defective (merged) pair
+EIG_TOL = 1e-6
 #: MAC below which a match between consecutive points is called doubtful (refine the sweep)
 MAC_DOUBTFUL = 0.9
 
@@ -208,6 +223,16 @@ def mac(u: np.ndarray, v: np.ndarray) -> float:
     return float(abs(np.vdot(u, v)) ** 2 / den) if den > 0 else 0.0
 
 
+def overlap(u: np.ndarray, v: np.ndarray) -> float:
+    """How far two shapes move the same degrees of freedom [-]: sum_j |u_j| |v_j| / (|u| |v|),
+    1 for equal magnitudes on the same DOFs, 0 when no DOF moved by one is moved by the other
+    (unlike the MAC, blind to phase: an in-phase and an anti-phase lining mode share y1, y2)."""
+    a = np.abs(np.asarray(u, dtype=complex))
+    b = np.abs(np.asarray(v, dtype=complex))
+    den = float(np.linalg.norm(a) * np.linalg.norm(b))
+    return float(a @ b / den) if den > 0 else 0.0
+
+
 def mac_matrix(U: Sequence[np.ndarray], V: Sequence[np.ndarray]) -> np.ndarray:
     """MAC of every shape of U (rows) with every shape of V (columns)."""
     return np.array([[mac(u, v) for v in V] for u in U]).reshape(len(U), len(V))
@@ -217,11 +242,14 @@ def mac_matrix(U: Sequence[np.ndarray], V: Sequence[np.ndarray]) -> np.ndarray:
 class Track:
     """One mode followed along the sweep: its eigenvalue at every point (nan where it is not
     there: a stuck point, or before it appears / after it ends) and the MAC of its match
-    with the previous point (nan at its first point)."""
+    with the previous point (nan at its first point); shapes: its displacement shape over
+    DOFS at every point ((n, 7), nan where it is not there), or None for a track built from
+    eigenvalues alone, whose partners are then judged by frequency only."""
 
     number: int
     eigenvalues: np.ndarray
     mac: np.ndarray
+    shapes: Optional[np.ndarray] = None
 
     @property
     def real(self) -> np.ndarray:
@@ -246,11 +274,13 @@ class Track:
 class Onset:
     """A tracked mode turning unstable between points k - 1 and k of the sweep, at `value`
     of the swept variable (linear interpolation of its real part), `frequency` [Hz] there,
-    unstable above `value` or below it; partner: the track whose frequency is closest there,
-    `gap` their relative frequency gap [-] at the onset and `gap_before` at the far end of
-    the stable side of the sweep; coalescence: the two
-    frequencies have merged there (gap < COALESCENCE_GAP, and closer than before) and the
-    real parts split after it (the unstable one rising, the partner falling)."""
+    unstable above `value` or below it; partner: of the tracks that share its degrees of
+    freedom (overlap >= SHARED_DOF_MIN at both points around the crossing), the one whose
+    frequency is closest there, `gap` their relative frequency gap [-] at the onset and
+    `gap_before` at the far end of the stable side of the sweep; coalescence: the two
+    frequencies have merged there (gap < COALESCENCE_GAP, and closer than before by more
+    than EIG_TOL) and the real parts split after it (the unstable one rising, the partner
+    falling, each by more than EIG_TOL |lambda|)."""
 
     track: int
     index: int
@@ -332,9 +362,11 @@ def track(points: Sequence[ModePoint], values: Sequence[float], variable: str) -
                 t, q = assigned[c]
                 t.mac[k] = q
             else:
-                t = Track(len(tracks), np.full(n, np.nan, dtype=complex), np.full(n, np.nan))
+                t = Track(len(tracks), np.full(n, np.nan, dtype=complex), np.full(n, np.nan),
+                          np.full((n, len(DOFS)), np.nan, dtype=complex))
                 tracks.append(t)
             t.eigenvalues[k] = m.eigenvalue
+            t.shapes[k] = shapes[c]
             new_last.append((t, shapes[c]))
         last = new_last
     # number the tracks by frequency at their first point (mode 0 the lowest)
@@ -373,7 +405,7 @@ def _classify(t: Track, tracks: List[Track], k: int, value: float, f_on: float,
     """The onset of t between points k - 1 and k, with its partner and whether it is a
     coalescence (see Onset); the stable side is below the crossing when `above`."""
     others = [o for o in tracks if o is not t and np.isfinite(o.frequency[k])
-              and np.isfinite(o.frequency[k - 1])]
+              and np.isfinite(o.frequency[k - 1]) and _shares_dofs(t, o, (k - 1, k))]
     if not others:
         return Onset(t.number, k, value, f_on, None, math.inf, math.inf, False, above)
     partner = min(others, key=lambda o: _gap(t.frequency[k], o.frequency[k]))
@@ -386,9 +418,21 @@ def _classify(t: Track, tracks: List[Track], k: int, value: float, f_on: float,
     side = [j for j in both if (j >= k if above else j <= k - 1)]
     if not above:
         side = side[::-1]
-    split = (len(side) >= 2
-             and t.real[side[-1]] - t.real[side[0]] > 0.0
-             and partner.real[side[-1]] - partner.real[side[0]] < 0.0)
-    merged = gap < COALESCENCE_GAP and gap < gap_before
+    split = False
+    if len(side) >= 2:
+        ends = [side[0], side[-1]]
+        tol = EIG_TOL * float(np.max(np.abs(np.concatenate(
+            [t.eigenvalues[ends], partner.eigenvalues[ends]]))))
+        split = (t.real[side[-1]] - t.real[side[0]] > tol
+                 and partner.real[side[-1]] - partner.real[side[0]] < -tol)
+    merged = gap < COALESCENCE_GAP and gap < gap_before - EIG_TOL
     return Onset(t.number, k, value, f_on, partner.number, float(gap), float(gap_before),
                  bool(merged and split), above)
+
+
+def _shares_dofs(t: Track, o: Track, at: Sequence[int]) -> bool:
+    """Whether tracks t and o move common degrees of freedom (overlap >= SHARED_DOF_MIN) at
+    every point of `at`; True when either track carries no shapes (frequency only)."""
+    if t.shapes is None or o.shapes is None:
+        return True
+    return all(overlap(t.shapes[j], o.shapes[j]) >= SHARED_DOF_MIN for j in at)

@@ -14,6 +14,8 @@ writes unstable_modes.csv (every unstable mode at every point).
 """
 from __future__ import annotations
 
+import math
+
 from harness import options
 from harness.presentation.staging import final_path
 from harness.paper import PAPER_CASES
@@ -122,15 +124,21 @@ def _print_tracking(tr, p=None):
         head = (f"  mode {o.track} ({o.frequency:.2f} Hz) is unstable {side} {o.value:.6g} "
                 f"{unit}{mpa}: ")
         if o.partner is None:
-            print(head + "negative damping (no other mode)")
+            print(head + "negative damping (no other mode moves its coordinates)")
         elif o.coalescence:
             print(head + f"coalescence with mode {o.partner} (frequencies within "
-                         f"{100 * o.gap:.2g} %, {100 * o.gap_before:.2g} % at the stable end; "
+                         f"{_percent(o.gap)} %, {_percent(o.gap_before)} % at the stable end; "
                          "the real parts split after it)")
         else:
-            print(head + f"negative damping, no coalescence (the nearest mode, {o.partner}, is "
-                         f"{100 * o.gap:.2g} % away in frequency, {100 * o.gap_before:.2g} % "
-                         "at the stable end)")
+            print(head + f"negative damping, no coalescence (the nearest mode on its "
+                         f"coordinates, {o.partner}, is {_percent(o.gap)} % away in frequency, "
+                         f"{_percent(o.gap_before)} % at the stable end)")
+
+
+def _percent(gap: float) -> str:
+    """A relative gap [-] in percent, two significant digits (100 % and more whole)."""
+    v = 100.0 * gap
+    return f"{v:.0f}" if math.isfinite(v) and v >= 99.5 else f"{v:.2g}"
 
 
 def _print_point(pt):

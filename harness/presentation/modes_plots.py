@@ -259,7 +259,7 @@ def tracking_json(tr) -> dict:
                                   "stuck brake has other modes)" if stuck else
                                   "it appears or ends inside the sweep"),
             "mac": "the mode's first point (no previous point to match)",
-            "partner, gap": "no other mode at the onset"},
+            "partner, gap": "no other mode at the onset moves the mode's coordinates"},
         "stuck_points": stuck,
     }
 
