@@ -287,3 +287,100 @@ def test_cli_time_domain_small_grid(tmp_path, capsys, fmu_path):
     rows = (tmp_path / "time_domain.csv").read_text().splitlines()
     assert len(rows) == 3 and all(",decaying," in r and r.endswith(",agree,") for r in rows[1:])
     assert (tmp_path / "time_domain_agreement.png").is_file()
+
+
+# --------------------------------------------------------------------------- delta > 1: a band
+
+#: a brake whose Stribeck exponent delta = 1.6 > 1: the friction slope vanishes at zero slip
+#: and peaks at 0.57 omega_s, so at 800 N it is stable at vanishing speed but unstable from
+#: about 20 to 126 rpm (drag, stop and sensitivity say so in words)
+BAND_SET = dict(mu_c=0.38, delta_mu=0.1, omega_s=12.0, delta=1.6, k4=1.6e6, md=9.0, c6=80.0)
+BAND = DEFAULT.with_values(**BAND_SET).validated()
+
+
+def _band_args(out, *extra):
+    args = ["stability", "--forces", "800", "--speeds", "0,25", "--output-dir", str(out)]
+    for k, v in BAND_SET.items():
+        args += ["--set", f"{k}={v:g}"]
+    return args + list(extra)
+
+
+def _unstable_speeds(F, level, p, speeds=np.linspace(0.5, 400.0, 160)):
+    return [v for v in speeds if st.ordered_real_part(F, float(v), level, p=p) > 0.0]
+
+
+def test_a_band_of_unstable_speeds_is_not_written_as_stable_at_every_speed(tmp_path, capsys):
+    """boundary_speed_vs_force.csv's 0 means "stable at every speed": for the delta > 1 brake
+    every force at which some speed is unstable (by the eigenvalues) has no such 0, but an
+    empty critical speed and the band's edges, which are roots of the level's real part and
+    hold every unstable speed of a scan between them."""
+    import csv
+
+    assert cli.main(_band_args(tmp_path)) == 0
+    capsys.readouterr()
+    with open(tmp_path / "boundary_speed_vs_force.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    found = [(r, k, _unstable_speeds(float(r["F_N"]), k, BAND)) for r in rows[::10]
+             for k in (2, 4, 6)]
+    banded = [(r, k, bad) for r, k, bad in found if bad]
+    assert len(banded) > 10
+    for r, k, bad in banded:  # "0" is "stable at every speed": not where a speed is unstable
+        assert r[f"critical_speed_rpm_n{k}"] != "0", (k, r)
+    for r, k, bad in found:
+        F = float(r["F_N"])
+        lo, hi = r[f"unstable_from_rpm_n{k}"], r[f"unstable_to_rpm_n{k}"]
+        if not bad:  # stable at every scanned speed: no band, or one between two scanned speeds
+            if r[f"critical_speed_rpm_n{k}"] == "0":
+                assert lo == hi == "", (F, k, r)
+            else:
+                assert float(hi) - float(lo) < 2.6, (F, k, r)  # the scan's step: 2.5 rpm
+        else:
+            assert st.ordered_real_part(F, 0.0, k, p=BAND) <= 0.0  # stable at vanishing speed
+            assert r[f"critical_speed_rpm_n{k}"] == ""           # so no single critical speed
+            lo, hi = float(lo), float(hi)
+            assert lo <= min(bad) and max(bad) <= hi
+            for edge in (lo, hi):
+                assert st.ordered_real_part(F, edge * (1 - 1e-6), k, p=BAND) * \
+                    st.ordered_real_part(F, edge * (1 + 1e-6), k, p=BAND) < 0.0
+
+
+def test_the_band_at_800_n_holds_the_unstable_cells_and_the_console_says_so(tmp_path, capsys):
+    """At 800 N the brake is unstable at 25 and 100 rpm (the grid and the eigenvalues) but
+    not at vanishing speed: the console says the band, not a critical speed, and gives for
+    each level the edges unstable_band finds; grid.csv's critical forces are the console's
+    (inf at 0 rpm, where the slope vanishes: "none up to 1e+07 N")."""
+    import csv
+
+    assert cli.main(_band_args(tmp_path)) == 0
+    out = capsys.readouterr().out
+    for v in (25.0, 100.0):
+        assert st.ordered_real_part(800.0, v, 2, p=BAND) > 0.0
+    assert st.critical_speed(800.0, p=BAND) == 0.0          # "not at vanishing speed"
+    line = next(s for s in out.splitlines() if "critical speed at" in s)
+    assert "no critical speed below which it is unstable" in line
+    for k in (2, 4, 6):
+        lo, hi = st.unstable_band(800.0, k, p=BAND)
+        assert lo < 25.0 < 100.0 < hi if k == 2 else lo < hi
+        assert f"n>={k}: unstable from {lo:.1f} to {hi:.1f} rpm" in line
+        # the friction-slope family's band is the direct path's
+        flo, fhi = st.SlopeFamily.of(BAND).unstable_bands([800.0], k)
+        assert flo[0] == pytest.approx(lo, abs=1e-7) and fhi[0] == pytest.approx(hi, abs=1e-7)
+    with open(tmp_path / "grid.csv", newline="") as fh:
+        grid = {float(r["rpm"]): float(r["critical_force_N"]) for r in csv.DictReader(fh)}
+    assert grid[0.0] == math.inf and "critical force at    0.00 rpm: n>=2: none up to 1e+07 N" in out
+    assert f"critical force at   25.00 rpm: n>=2: {grid[25.0]:8.1f} N" in out
+    assert grid[25.0] == pytest.approx(st.critical_force(25.0, p=BAND), rel=1e-9) and grid[25.0] < 800.0
+
+
+def test_delta_at_most_1_has_no_band_and_its_speed_boundary_is_unchanged(tmp_path):
+    """The slope is largest at zero slip for delta <= 1: a critical speed says it all (no
+    band columns); with delta > 1 the peak is at omega_s ((delta - 1)/delta)^(1/delta)."""
+    for p in (DEFAULT, DEFAULT.with_values(delta=0.7).validated()):
+        assert st.slope_peak_rpm(p) == 0.0
+        sb = st.speed_boundary([600.0, 1000.0], p=p)
+        assert sb.bands is None
+        header = tables.write_boundary_csv(sb, tmp_path / "sb.csv").read_text().splitlines()[0]
+        assert header == "F_N,critical_speed_rpm_n2,critical_speed_rpm_n4,critical_speed_rpm_n6"
+    peak = st.slope_peak_rpm(BAND) * RPM  # rad/s
+    slopes = [physics.negative_damping(1.0, peak * x, BAND) for x in (0.99, 1.0, 1.01)]
+    assert slopes[1] > max(slopes[0], slopes[2])

@@ -13,8 +13,14 @@ and the model beside the paper's Table 3.
     they are not by F_max (default 1e7 N);
   - ``critical_speed(F, level)``: the disc speed below which ``level`` eigenvalues are
     unstable (the negative damping falls as the speed rises); **0.0** if they are not
-    even at vanishing speed (stable everywhere), **math.inf** if they still are at
-    rpm_max (default 1e4 rpm).
+    even at vanishing speed (stable everywhere for delta <= 1), **math.inf** if they still
+    are at rpm_max (default 1e4 rpm);
+  - ``unstable_band(F, level)``: for delta > 1 the friction slope vanishes at zero slip and
+    peaks at a speed > 0 (slope_peak_rpm), so a brake stable at vanishing speed (critical
+    speed 0.0) can be unstable in a band of speeds: its (lowest, highest) speed [rpm]
+    (highest **math.inf** if still unstable at rpm_max), None if there is no band.
+    ``speed_boundary`` gives such a force NaN as its critical speed (there is no single
+    one) and the band beside it (``BoundaryCurve.bands``).
 
 * ``force_boundary`` / ``speed_boundary`` (the curves: hundreds of speeds and forces) take
   these values through ``SlopeFamily``: the Jacobian depends on (F, Omega) only through the
@@ -30,7 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -153,8 +159,9 @@ def critical_speed(F: float, level: int = 2, *, p: Parameters,
 
     Root in rpm of the level-th largest real part by brentq on [0, rpm_max] (at 0 the
     limit of the sliding linearization). 0.0 if the count is not reached even at
-    vanishing speed (stable at every speed), math.inf if it is still reached at rpm_max
-    (see the module docstring).
+    vanishing speed (stable at every speed for delta <= 1; for delta > 1 it may still be
+    reached in a band of speeds: unstable_band), math.inf if it is still reached at
+    rpm_max (see the module docstring).
     """
     from scipy.optimize import brentq
 
@@ -166,14 +173,48 @@ def critical_speed(F: float, level: int = 2, *, p: Parameters,
     return float(brentq(f, 0.0, rpm_max, xtol=1e-9, rtol=1e-13, maxiter=200))
 
 
+def slope_peak_rpm(p: Parameters) -> float:
+    """Disc speed [rpm] at which the friction slope |dmu/dv| (so the negative damping) is
+    largest: 0 for delta <= 1 (it falls from zero slip on), omega_s ((delta - 1) / delta)^(1 /
+    delta) for delta > 1 (it vanishes at zero slip: d/ds [s^(delta-1) exp(-s^delta)] = 0)."""
+    if not p.delta > 1.0:
+        return 0.0
+    return p.omega_s * ((p.delta - 1.0) / p.delta) ** (1.0 / p.delta) / RPM
+
+
+def unstable_band(F: float, level: int = 2, *, p: Parameters,
+                  rpm_max: float = RPM_MAX) -> Optional[Tuple[float, float]]:
+    """(lowest, highest) disc speed [rpm] between which n_unstable >= level at clamp force F
+    [N] while it is not so at vanishing speed: a band around the friction slope's peak
+    (slope_peak_rpm, delta > 1), by brentq on each side of it; highest math.inf if still
+    unstable at rpm_max. None if there is no band: the count is reached at vanishing speed
+    already (critical_speed's case) or nowhere (delta <= 1: the slope is largest at zero
+    slip, so critical_speed says it all)."""
+    from scipy.optimize import brentq
+
+    f = lambda v: ordered_real_part(F, v, level, p=p)
+    peak = min(slope_peak_rpm(p), rpm_max)
+    if not peak > 0.0 or f(0.0) > 0.0 or f(peak) <= 0.0:
+        return None
+    lo = float(brentq(f, 0.0, peak, xtol=1e-9, rtol=1e-13, maxiter=200))
+    if f(rpm_max) > 0.0:
+        return lo, math.inf
+    return lo, float(brentq(f, peak, rpm_max, xtol=1e-9, rtol=1e-13, maxiter=200))
+
+
 @dataclass
 class BoundaryCurve:
-    """Critical values along a swept variable, one column per unstable count level."""
+    """Critical values along a swept variable, one column per unstable count level.
+
+    bands (a speed boundary of a brake with delta > 1 only, else None): per level the
+    (lowest, highest) speeds [rpm] of the band in which the count is reached (unstable_band;
+    nan where there is none); `critical` is nan where there is a band (no single speed)."""
 
     variable: str            # "rpm" (critical force vs speed) or "F" (critical speed vs force)
     values: np.ndarray
     critical: Dict[int, np.ndarray]
     parameters: Parameters   # the brake the curve belongs to
+    bands: Optional[Dict[int, Tuple[np.ndarray, np.ndarray]]] = None
 
 
 def force_boundary(speeds: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> BoundaryCurve:
@@ -190,14 +231,28 @@ def force_boundary(speeds: Sequence[float], levels=(2, 4, 6), *, p: Parameters) 
 
 def speed_boundary(forces: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> BoundaryCurve:
     """Critical disc speed [rpm] vs clamp force [N] for each count level (critical_speed's
-    values, through the friction-slope family where it holds: SlopeFamily)."""
+    values, through the friction-slope family where it holds: SlopeFamily); for delta > 1
+    also the bands of speeds [rpm] where the count is reached though not at vanishing speed
+    (unstable_band), the critical speed nan there (BoundaryCurve.bands)."""
     f = np.asarray(forces, dtype=float)
     fam = SlopeFamily.of(p)
     if fam is None:
         crit = {k: np.array([critical_speed(x, k, p=p) for x in f]) for k in levels}
     else:
         crit = {k: fam.critical_speeds(f, k) for k in levels}
-    return BoundaryCurve("F", f, crit, p)
+    if not slope_peak_rpm(p) > 0.0:
+        return BoundaryCurve("F", f, crit, p)
+    bands = {}
+    for k in levels:
+        if fam is None:
+            found = [unstable_band(x, k, p=p) for x in f]
+            lo = np.array([math.nan if b is None else b[0] for b in found])
+            hi = np.array([math.nan if b is None else b[1] for b in found])
+        else:
+            lo, hi = fam.unstable_bands(f, k)
+        bands[k] = (lo, hi)
+        crit[k] = np.where(np.isnan(lo), crit[k], math.nan)
+    return BoundaryCurve("F", f, crit, p, bands)
 
 
 def critical_forces(speeds: Sequence[float], levels=(2, 4, 6), *, p: Parameters) -> Dict[int, List[float]]:
@@ -392,6 +447,39 @@ class SlopeFamily:
             out[inner] = bisect(lambda v: r - Fi[:len(v)] * self._slopes(v), 0.0, RPM_MAX,
                                 xtol=1e-9, rtol=1e-13, size=len(inner))
         return out
+
+    def unstable_bands(self, forces, level: int = 2) -> Tuple[np.ndarray, np.ndarray]:
+        """unstable_band(F, level) [rpm] for every clamp force F [N] of forces, as (lowest,
+        highest) arrays, nan where there is no band: the slope n(F, rpm) rises through n*
+        below the slope's peak and falls through it above (one bisection of them all for
+        each side), the direct path where the slopes reached hold more than the one root."""
+        forces = np.asarray(forces, dtype=float)
+        lo, hi = np.full(forces.size, math.nan), np.full(forces.size, math.nan)
+        pos0, r, limit = self.roots[level]
+        peak = min(slope_peak_rpm(self.p), RPM_MAX)
+        if not peak > 0.0:
+            return lo, hi
+        g_peak, g_end = self._slope(1.0, peak), self._slope(1.0, RPM_MAX)
+        inner = []
+        for i, F in enumerate(forces):
+            if not (0.0 <= F <= F_MAX and F * self.n_top / F_MAX < limit):
+                band = unstable_band(float(F), level, p=self.p)
+                if band is not None:
+                    lo[i], hi[i] = band
+            elif not pos0 and F * g_peak > r:   # h(F g(peak)) > 0, h(F g(0)) = h(0) <= 0
+                inner.append(i)
+        if inner:
+            Fi = forces[inner]
+            lo[inner] = bisect(lambda v: Fi[:len(v)] * self._slopes(v) - r, 0.0, peak,
+                               xtol=1e-9, rtol=1e-13, size=len(inner))
+            beyond = Fi * g_end > r             # still unstable at rpm_max
+            falls = [j for j, b in zip(inner, beyond) if not b]
+            hi[[j for j, b in zip(inner, beyond) if b]] = math.inf
+            if falls:
+                Ff = forces[falls]
+                hi[falls] = bisect(lambda v: r - Ff[:len(v)] * self._slopes(v), peak, RPM_MAX,
+                                   xtol=1e-9, rtol=1e-13, size=len(falls))
+        return lo, hi
 
     def _slopes(self, rpms) -> np.ndarray:
         return np.array([self._slope(1.0, float(v)) for v in rpms])

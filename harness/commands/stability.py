@@ -118,6 +118,17 @@ def _report(args, forces, speeds, p, out, pending, draw):
     for i, v in enumerate(speeds):
         print(f"  critical force at {v:7.2f} rpm: " + ", ".join(
             _critical_force_text(k, crit[k][i]) for k in (2, 4, 6)))
+    if sb.bands is not None:
+        # delta > 1: stable at vanishing speed, possibly unstable in a band of speeds (the
+        # boundary_speed_vs_force.csv's bands), said for each force of the grid
+        at = boundary.speed_boundary(forces, (2, 4, 6), p=p)
+        for i, F in enumerate(forces):
+            texts = [_critical_speed_text(k, at.critical[k][i], at.bands[k][0][i],
+                                          at.bands[k][1][i]) for k in (2, 4, 6)]
+            band = any(np.isfinite(at.bands[k][0][i]) for k in (2, 4, 6))
+            print(f"  critical speed at {F:7.1f} N: " + ", ".join(texts)
+                  + ("; stable at vanishing speed (delta > 1): no critical speed below which "
+                     "it is unstable" if band else ""))
 
     rc = 0
     if pending is not None:
@@ -144,6 +155,24 @@ def _report(args, forces, speeds, p, out, pending, draw):
                   f"{c.td.td_rate:+.3g} 1/s){' ' + c.td.error if c.td.error else ''}")
         rc = 1 if td.disagreements else 0
     return rc, files
+
+
+def _critical_speed_text(level: int, rpm_crit: float, lo: float, hi: float) -> str:
+    """"n>=2: unstable from 20.2 to 125.6 rpm" (a band: lo, hi [rpm], hi inf when still
+    unstable at boundary.RPM_MAX), else the critical speed [rpm] or what boundary's
+    convention says in words (0: stable at every speed, inf: unstable at every speed)."""
+    import math
+
+    from harness.analysis import boundary
+
+    if not math.isnan(lo):
+        to = f"to {hi:.1f} rpm" if math.isfinite(hi) else f"rpm up to {boundary.RPM_MAX:g} rpm"
+        return f"n>={level}: unstable from {lo:.1f} {to}"
+    if 0.0 < rpm_crit < math.inf:
+        return f"n>={level}: below {rpm_crit:.1f} rpm"
+    if rpm_crit == 0.0:
+        return f"n>={level}: stable at every speed up to {boundary.RPM_MAX:g} rpm"
+    return f"n>={level}: unstable at every speed up to {boundary.RPM_MAX:g} rpm"
 
 
 def _critical_force_text(level: int, F_crit: float) -> str:

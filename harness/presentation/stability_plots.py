@@ -100,7 +100,7 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
     """Critical clamp force vs disc speed (n >= 2, 4, 6), with the grid cells marked.
 
     Critical values at the ends of their range (0 or inf: boundary.critical_force) are
-    not drawn."""
+    not drawn; a speed curve's bands (delta > 1) are drawn as their edges."""
     plt = figures.pyplot()
     # a fixed layout [in] (no tight_layout: it draws the figure once more to measure it):
     # room left for the force ticks and label, right for the pressure scale, above for the
@@ -118,6 +118,12 @@ def plot_boundary(force_curve: BoundaryCurve, grid: Optional[StabilityGrid], pat
         inside = (vc > 0) & np.isfinite(vc)
         ax.plot(vc[inside], speed_curve.values[inside], "o", ms=3, mfc="none", color="gray",
                 label="critical speed vs force (n >= 2)")
+        if speed_curve.bands is not None:   # delta > 1: unstable between two speeds
+            edges = np.concatenate(speed_curve.bands[2])
+            forces = np.concatenate([speed_curve.values, speed_curve.values])
+            inside = np.isfinite(edges)
+            ax.plot(edges[inside], forces[inside], "^", ms=3, mfc="none", color="gray",
+                    label="edges of the unstable speeds (n >= 2)")
     if grid is not None:
         paper = grid.paper()
         V, F = np.meshgrid(grid.speeds, grid.forces, indexing="ij")

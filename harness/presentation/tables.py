@@ -5,11 +5,16 @@ boundary_*.csv, time_domain.csv. Uncertainty (harness.analysis.uncertainty):
 probability.csv, critical_force.csv, confirmation.csv.
 
 Critical forces and speeds follow harness.analysis.boundary's convention: 0 where the
-count is reached at the lower end of the range, inf where it is not reached at all.
+count is reached at the lower end of the range, inf where it is not reached at all. A brake
+with delta > 1 can be unstable in a band of speeds only (stable at vanishing speed): its
+boundary_speed_vs_force.csv leaves the critical speed empty there (there is no single one)
+and gives the band's edges in unstable_from_rpm_n*, unstable_to_rpm_n* (empty: no band; inf:
+still unstable at boundary.RPM_MAX).
 """
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 from typing import Sequence
 
@@ -75,14 +80,27 @@ def write_table3_csv(comp: Table3Comparison, path) -> Path:
 
 
 def write_boundary_csv(curve: BoundaryCurve, path) -> Path:
+    """boundary_force_vs_speed.csv or boundary_speed_vs_force.csv [N, rpm]; with the curve's
+    bands (delta > 1) also each level's band of unstable speeds, and an empty cell for what
+    does not exist (no single critical speed, no band)."""
     levels = sorted(curve.critical)
     if curve.variable == "rpm":
         header = ["rpm"] + [f"critical_force_N_n{k}" for k in levels]
     else:
         header = ["F_N"] + [f"critical_speed_rpm_n{k}" for k in levels]
-    rows = [[float(x)] + [float(curve.critical[k][i]) for k in levels]
+    columns = [curve.critical[k] for k in levels]
+    if curve.bands is not None:
+        for k in levels:
+            header += [f"unstable_from_rpm_n{k}", f"unstable_to_rpm_n{k}"]
+            columns += list(curve.bands[k])
+    rows = [[float(x)] + [_or_empty(float(c[i])) for c in columns]
             for i, x in enumerate(curve.values)]
     return write_csv(path, header, rows)
+
+
+def _or_empty(x: float):
+    """x, or "" where it is nan (a value that does not exist)."""
+    return "" if math.isnan(x) else x
 
 
 def write_time_domain_csv(comp: TimeDomainComparison, path) -> Path:
