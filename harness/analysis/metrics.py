@@ -50,6 +50,33 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray) -> float:
     return float(k / (n * dt))
 
 
+def harmonic_ratio(t: np.ndarray, x: np.ndarray, n: int = 3) -> float:
+    """Spectral peak of x at n times its dominant frequency over the dominant peak [-].
+
+    The spectrum of dominant_frequency (mean removed, Hann window, 8x zero padding); the
+    harmonic's peak is the largest magnitude within the Hann main lobe (+-2 bins of the
+    unpadded transform) around n x the dominant bin. A linear oscillation has none (its
+    ratio is the window's leakage, ~1e-7 a few hundred hertz off); a nonlinear force
+    (friction far from its operating slip) makes them. nan if x has fewer than 8 samples,
+    no oscillation (an all-constant x) or the harmonic's lobe lies above the Nyquist
+    frequency of the sampling.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if x.size < 8 or n < 2:
+        return float("nan")
+    sig = (x - x.mean()) * np.hanning(x.size)
+    pad = 8
+    spec = np.abs(np.fft.rfft(sig, pad * x.size))
+    spec[0] = 0.0
+    k = int(np.argmax(spec))
+    lobe = 2 * pad
+    c = n * k
+    if spec[k] == 0.0 or c + lobe >= spec.size:
+        return float("nan")
+    return float(spec[c - lobe:c + lobe + 1].max() / spec[k])
+
+
 def envelope(t: np.ndarray, x: np.ndarray, window: float, step: float | None = None):
     """The envelope of x: RMS about the window mean in windows of ``window`` s.
 

@@ -6,7 +6,13 @@ of a_y1 (harness.analysis.metrics.envelope_rate: least-squares slope of log RMS 
 ENVELOPE_WINDOW windows) and whether a lining still sticks late in the run.
 
     limit cycle: a lining sticks in the last LATE_WINDOW s and the envelope over the last
-                 second no longer decays faster than TD_RATE (stick-slip saturation)
+                 second no longer decays faster than TD_RATE (stick-slip saturation), or
+                 no lining sticks there but the envelope over the last second neither grows
+                 nor decays faster than TD_RATE at an amplitude that is far from died out
+                 (SUSTAINED_LEVEL of the first envelope window) and carries the odd harmonic
+                 of a nonlinear friction force (third harmonic >= HARMONIC_LEVEL of the
+                 fundamental): a saturated self-excited oscillation in pure slip, as a
+                 friction law with delta > 1 makes it (its slope vanishes at zero slip)
     growing:     envelope rate over [fit_start, end] > rate_threshold
     decaying:    envelope rate over [fit_start, end] < -rate_threshold
     marginal:    otherwise
@@ -21,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -53,6 +60,21 @@ MARGINAL_RATE = math.log(ENVELOPE_FACTOR) / (RUN_LENGTH - FIT_START)
 TD_RATE = 0.5 * MARGINAL_RATE
 #: last part of the run [s] examined for stick phases (a stick-slip limit cycle)
 LATE_WINDOW = 0.5
+#: third harmonic of a_y1 over its fundamental [-] (metrics.harmonic_ratio, last second of
+#: the run) from which a steady envelope without sticking is a saturated, nonlinear
+#: oscillation rather than a neutral linear mode. A linear oscillation has none: the paper's
+#: decaying cells show the window's leakage (1e-7 to 2e-5), its marginal and slowly growing
+#: cells in pure slip the weak curvature of its delta = 1 friction law (at most 5.4e-4, at
+#: 100 rpm / 700 N; 4.8e-4 at 250 rpm / 1200 N, the highest with a steady envelope). The
+#: pure-slip limit cycle of a delta = 1.6 brake (tests/test_verdict_pure_slip.py: 25 rpm,
+#: 800 N) shows 1.4e-2, its stick-slip cycles 0.2 to 1: the threshold lies a factor 4 above
+#: the paper's cells and 7 below that limit cycle
+HARMONIC_LEVEL = 2e-3
+#: a steady envelope is a sustained oscillation, not a died-out one, while its RMS over the
+#: last LATE_WINDOW s is at least this fraction of the first envelope window's (the step
+#: response of the start from rest): the pure-slip limit cycle above keeps 0.42 of it; a
+#: signal 100 times below its start has no harmonics to read above round-off
+SUSTAINED_LEVEL = 1e-2
 #: the shortest run [s] a verdict can judge: the envelope fit from FIT_START over at least four
 #: envelope windows (shorter runs fit a rate to noise or to nothing: nan)
 MIN_RUN = FIT_START + 4 * ENVELOPE_WINDOW
@@ -83,12 +105,16 @@ UNSTABLE = ("growing", "limit cycle")
 
 @dataclass(frozen=True)
 class Verdict:
-    """What a run from rest shows: verdict, envelope rates [1/s], late stick fraction [-]."""
+    """What a run from rest shows: verdict, envelope rates [1/s], late stick fraction [-],
+    third harmonic of a_y1 over its fundamental in the last second [-] (None: not read: a
+    lining sticks late, the envelope is not steady or has died out, or 3 f lies above the
+    Nyquist frequency)."""
 
     verdict: str
     rate: float
     late_rate: float
     stick_fraction: float
+    harmonic: Optional[float] = None
 
     @property
     def unstable(self) -> bool:
@@ -110,7 +136,12 @@ def time_domain_verdict(t: np.ndarray, a: np.ndarray, stuck: np.ndarray,
                                       window=ENVELOPE_WINDOW)
     late = t >= t_end - LATE_WINDOW
     stick_fraction = float(np.mean(np.asarray(stuck)[late] > 0)) if np.any(late) else 0.0
+    harmonic = None
+    if stick_fraction == 0 and abs(late_rate) <= TD_RATE:
+        harmonic = _sustained_harmonic(t, a, late, fit_start)
     if stick_fraction > 0 and late_rate > -TD_RATE:
+        verdict = "limit cycle"
+    elif harmonic is not None and harmonic >= HARMONIC_LEVEL:
         verdict = "limit cycle"
     elif rate > rate_threshold:
         verdict = "growing"
@@ -118,7 +149,23 @@ def time_domain_verdict(t: np.ndarray, a: np.ndarray, stuck: np.ndarray,
         verdict = "decaying"
     else:
         verdict = "marginal"
-    return Verdict(verdict, rate, late_rate, stick_fraction)
+    return Verdict(verdict, rate, late_rate, stick_fraction, harmonic)
+
+
+def _sustained_harmonic(t: np.ndarray, a: np.ndarray, late: np.ndarray,
+                        fit_start: float) -> Optional[float]:
+    """Third harmonic of a over its fundamental over the late envelope fit's span (the last
+    second, from fit_start at the earliest) [-], or None where the RMS about the mean over the
+    last LATE_WINDOW s (late) is below SUSTAINED_LEVEL of the first ENVELOPE_WINDOW's: a
+    died-out signal's harmonics are round-off, not friction."""
+    first = metrics.window(t, a, float(t[0]), float(t[0]) + ENVELOPE_WINDOW)
+    level = metrics.rms(first - first.mean())
+    a_late = a[late]
+    if not (level > 0 and metrics.rms(a_late - a_late.mean()) >= SUSTAINED_LEVEL * level):
+        return None
+    span = t >= max(float(t[-1]) - 1.0, fit_start)
+    h = metrics.harmonic_ratio(t[span], a[span])
+    return h if math.isfinite(h) else None
 
 
 def eigen_verdict(growth_rate: float, marginal_rate: float = MARGINAL_RATE) -> str:
