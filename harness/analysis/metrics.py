@@ -25,6 +25,37 @@ def rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
 
 
+#: RMS about the mean, as a fraction of friction_acceleration, at or below which samples of an
+#: acceleration hold no vibration to measure: a run started at its equilibrium holds round-off
+#: of 1e-15 to 4e-15 of it (the paper's three cases, 5 s), the smallest vibration the paper's
+#: runs from rest leave after 3 s is 1.2e-5 of it (250 rpm, 300 N): the level is a factor
+#: 1e5 above the one and 1e4 below the other
+NEGLIGIBLE = 1e-9
+
+
+def friction_acceleration(F: float, p) -> float:
+    """mu_s F / min(m1, m2) [m/s2]: the largest tangential acceleration friction gives a
+    lining at clamp force F [N] on brake p (physics.Parameters), the scale of a_y1 in a run."""
+    from discbrake7dof.physics import static_mu
+
+    return static_mu(p) * max(float(F), 0.0) / min(p.m1, p.m2)
+
+
+def no_vibration(x: np.ndarray, scale: float) -> bool:
+    """True where samples x of an acceleration [m/s2] hold no vibration to measure: their
+    RMS about their mean is at most NEGLIGIBLE x scale [m/s2] (the run's own scale,
+    friction_acceleration), or there are no samples. Its frequency and growth would be read
+    from round-off: the one test of the verbs that print them (run, drag)."""
+    x = np.asarray(x, dtype=float)
+    return True if x.size == 0 else negligible(rms(x - x.mean()), scale)
+
+
+def negligible(rms_value: float, scale: float) -> bool:
+    """True where an RMS about the mean [m/s2] is no vibration to measure: at most NEGLIGIBLE
+    x scale [m/s2] (no_vibration on an RMS already taken)."""
+    return bool(rms_value <= NEGLIGIBLE * scale)
+
+
 def dominant_frequency(t: np.ndarray, x: np.ndarray) -> float:
     """Frequency of the largest spectral peak [Hz], refined below the FFT bin width.
 

@@ -42,6 +42,36 @@ def _main(args) -> int:
         return _run(args, renderer)
 
 
+def measured(sweep):
+    """The sweep with no number where there is no vibration: a drag whose a_y1 holds no
+    vibration to measure (metrics.no_vibration against the sweep's friction_acceleration;
+    a drag started at its equilibrium holds only round-off) has growth [1/s] and frequency
+    [Hz] nan (drag.csv writes "nan", its word for a missing value), over its growth window
+    (after the start-up transient) and its late window respectively; the onset is searched
+    again on what is left."""
+    import dataclasses
+    import inspect
+
+    import numpy as np
+
+    from harness.analysis import braking, metrics
+
+    skip = inspect.signature(braking.run_drag).parameters["skip"].default  # the growth fit's start [s]
+    scale = metrics.friction_acceleration(sweep.clamp_force, sweep.params)
+    points = []
+    for pt, res in zip(sweep.points, sweep.results):
+        t, a = np.asarray(res["time"], dtype=float), np.asarray(res["a_y1"], dtype=float)
+        changes = {}
+        if metrics.negligible(pt.rms_late, scale):
+            changes["frequency"] = math.nan
+        if metrics.no_vibration(a[t >= t[0] + skip], scale):
+            changes["growth"] = math.nan
+        points.append(dataclasses.replace(pt, **changes) if changes else pt)
+    if all(a is b for a, b in zip(points, sweep.points)):
+        return sweep
+    return dataclasses.replace(sweep, points=points, onset_rpm=braking.drag_onset(points))
+
+
 def _run(args, renderer) -> int:
     from harness.analysis import braking
     from harness.presentation import stop_and_drag
@@ -60,11 +90,13 @@ def _run(args, renderer) -> int:
         sweep = braking.run_drag_sweep(runner, pressure=units.pa_from_mpa(args.pressure), rpms=rpms,
                                        duration=args.duration, output_interval=args.output_interval,
                                        p=p, settings=options.fmu_settings(args))
+    sweep = measured(sweep)
     for pt in sweep.points:
         growth = (f"{pt.growth:+7.3f} 1/s" if math.isfinite(pt.growth)
                   else "n/a (no vibration to measure)")
+        f = f"{pt.frequency:6.2f} Hz" if math.isfinite(pt.frequency) else "n/a"
         print(f"  {pt.rpm:7.1f} rpm: envelope growth {growth}, eigenvalue "
-              f"{pt.linear_growth:+7.3f} 1/s ({pt.n_unstable} unstable), f = {pt.frequency:6.2f} Hz, "
+              f"{pt.linear_growth:+7.3f} 1/s ({pt.n_unstable} unstable), f = {f}, "
               f"late RMS a_y1 = {pt.rms_late:.4g} m/s2"
               + (f", stick-slip limit cycle (stuck {100 * pt.stick_fraction:.0f} % of the time: "
                  "growth saturated)" if pt.stick_fraction > 0 else ""))

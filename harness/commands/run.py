@@ -24,17 +24,37 @@ def run_paper_cases(fmu_path, p, output_interval: float = 1e-4, settings=None):
     return out
 
 
-def summary_line(case, res, name: str | None = None) -> str:
-    """One line of a case's run; name: the case's name as shown (default: its own)."""
+#: growth of a case is fitted from this time on [s] (after the start-up transient)
+GROWTH_START = 0.5
+#: the late window of a case's RMS and frequency [s]
+LATE = 0.5
+
+
+def summary_line(case, res, name: str | None = None, *, p) -> str:
+    """One line of a case's run on brake p (physics.Parameters); name: the case's name as
+    shown (default: its own). RMS [m/s2] over the last LATE s, dominant frequency [Hz]
+    there, envelope growth [1/s] from GROWTH_START s; where the signal holds no vibration to
+    measure (metrics.no_vibration against the case's friction_acceleration: a run started at
+    its equilibrium holds only round-off) the frequency and growth are "n/a", not numbers
+    read from it."""
     from harness.analysis import metrics
 
     t = res["time"]
-    late = t >= t[-1] - 0.5
-    r = metrics.rms(res["a_y1"][late])
-    f = metrics.dominant_frequency(t[late], res["a_y1"][late])
-    g = metrics.growth_rate(t[t >= 0.5], res["a_y1"][t >= 0.5])
+    a = res["a_y1"]
+    late = t >= t[-1] - LATE
+    fit = t >= GROWTH_START
+    scale = metrics.friction_acceleration(case.F, p)
+    r = metrics.rms(a[late])
+    if metrics.no_vibration(a[late], scale):
+        f_text = "f=   n/a"
+    else:
+        f_text = f"f={metrics.dominant_frequency(t[late], a[late]):6.2f} Hz"
+    if metrics.no_vibration(a[fit], scale):
+        g_text = "growth=     n/a    (no vibration to measure)"
+    else:
+        g_text = f"growth={metrics.growth_rate(t[fit], a[fit]):+8.3f} 1/s"
     return (f"{name or case.name:22s} F={case.F:6.0f} N  v0={case.rpm:5.0f} rpm  RMS a_y1(late)={r:10.4g} m/s2"
-            f"  f={f:6.2f} Hz  growth={g:+8.3f} 1/s  stuck at end={int(res['stuck1'][-1])}")
+            f"  {f_text}  {g_text}  stuck at end={int(res['stuck1'][-1])}")
 
 
 def register(sub):
@@ -54,5 +74,5 @@ def _main(args) -> int:
     settings = options.fmu_settings(args)
     for case, res in run_paper_cases(fmu, p, args.output_interval, settings):
         # another brake's run is not named paper_... (as history names it)
-        print(summary_line(case, res, paper_case_name(case, p, settings)))
+        print(summary_line(case, res, paper_case_name(case, p, settings), p=p))
     return 0
