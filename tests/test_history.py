@@ -166,3 +166,25 @@ def test_summary_reports_no_frequency_for_a_signal_at_rest():
     assert signals["yc"]["dominant_frequency_Hz"] is None
     assert signals["x2"]["dominant_frequency_Hz"] is None      # all zeros
     assert signals["x1"]["rms_accel_final"] == pytest.approx(1e-12 / np.sqrt(2), rel=0.01)
+
+
+def test_spectrum_of_a_signal_at_rest_warns_nothing_and_says_why(tmp_path):
+    """A run from its equilibrium that stays there (25 rpm, 1000 N: a_y1 exactly 0): the
+    spectrogram of a zero signal was log10(0) and a RuntimeWarning on stderr; now the figure
+    says there is nothing to show, without a warning. A vibration still gets its spectrogram."""
+    import warnings
+
+    case = H.operating_point_case(F=1000.0, rpm=25.0, stop_time=1.0, output_interval=1e-4,
+                                  p=DEFAULT)
+    t = np.arange(0.0, 1.0 + 5e-5, 1e-4)
+    names = ["time", "stuck1"] + [f"a_{q}" for q in H.PLOTTED] + list(H.PLOTTED) \
+        + [f"v_{q}" for q in H.PLOTTED]
+    res = np.zeros(t.size, dtype=[(n, float) for n in names])
+    res["time"] = t
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        H.plot_spectrum(case, res, tmp_path / "rest.png")
+        res["a_y1"] = np.where(t < 0.5, 0.0, np.sin(2 * np.pi * 77.0 * t))  # silent, then not
+        H.plot_spectrum(case, res, tmp_path / "vibration.png")
+    for name in ("rest.png", "vibration.png"):
+        assert (tmp_path / name).read_bytes()[:8] == PNG

@@ -398,9 +398,18 @@ def plot_spectrum(case: HistoryCase, res: np.ndarray, path: Path) -> None:
     top.legend(fontsize=8, loc="upper right")
     a = res["a_y1"] - float(np.mean(res["a_y1"]))
     nfft = int(min(a.size // 4, 2 ** math.ceil(math.log2(fs / 10.0))))
-    if nfft >= 16:
-        _, _, _, im = bottom.specgram(a + 1e-30, NFFT=nfft, Fs=fs, noverlap=nfft * 3 // 4,
-                                      cmap="viridis", scale="dB")
+    if not np.any(a):
+        # y1'' constant throughout (a run from its equilibrium that stays there): a spectrogram
+        # of nothing is log10(0) = -inf dB everywhere; say so instead of drawing it
+        bottom.text(0.5, 0.5, "y1'' is constant throughout: no vibration, no spectrogram",
+                    transform=bottom.transAxes, ha="center", va="center", fontsize=9)
+        bottom.set_xlim(float(t[0]), float(t[-1]))
+    elif nfft >= 16:
+        # a segment with no power at some frequency is -inf dB (the lowest colour), not a
+        # warning on stderr
+        with np.errstate(divide="ignore"):
+            _, _, _, im = bottom.specgram(a + 1e-30, NFFT=nfft, Fs=fs, noverlap=nfft * 3 // 4,
+                                          cmap="viridis", scale="dB")
         # a colour bar beside the spectrogram, outside its axes: both panels keep one width
         cax = bottom.inset_axes([1.015, 0.0, 0.025, 1.0])
         fig.colorbar(im, cax=cax, label="PSD of y1'' [dB re 1 (m/s²)²/Hz]")
