@@ -61,24 +61,17 @@ def test_a_boolean_setting_refuses_anything_else(text):
         parse_setting("start_at_equilibrium", text, "--set")
 
 
-def test_an_ssv_boolean_is_checked(tmp_path):
+@pytest.mark.parametrize("real, refused", [
+    ('<ssv:Real value="2"/>', "start_at_equilibrium is a Boolean"),
+    # a Boolean has no unit to convert: value="1" unit="s" is not read as true
+    ('<ssv:Real value="1" unit="s"/>', "start_at_equilibrium is a Boolean: it has no unit")])
+def test_an_ssv_boolean_is_checked(tmp_path, real, refused):
     path = tmp_path / "b.ssv"
     path.write_text('<?xml version="1.0"?><ssv:ParameterSet version="1.0" name="x" '
                     'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">'
                     '<ssv:Parameters><ssv:Parameter name="start_at_equilibrium">'
-                    '<ssv:Real value="2"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>')
-    with pytest.raises(UsageError, match="Boolean"):
-        read_ssv(path)
-
-
-def test_an_ssv_boolean_given_as_a_real_with_a_unit_is_refused(tmp_path):
-    """A Boolean has no unit to convert: <ssv:Real value="1" unit="s"/> is not read as true."""
-    path = tmp_path / "b.ssv"
-    path.write_text('<?xml version="1.0"?><ssv:ParameterSet version="1.0" name="x" '
-                    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">'
-                    '<ssv:Parameters><ssv:Parameter name="start_at_equilibrium">'
-                    '<ssv:Real value="1" unit="s"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>')
-    with pytest.raises(UsageError, match="start_at_equilibrium is a Boolean: it has no unit"):
+                    f'{real}</ssv:Parameter></ssv:Parameters></ssv:ParameterSet>')
+    with pytest.raises(UsageError, match=refused):
         read_ssv(path)
 
 
