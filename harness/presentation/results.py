@@ -34,10 +34,20 @@ def write_text_atomic(path: Path, text: str, encoding: str = "utf-8") -> Path:
     return path
 
 
-def remove_stale(paths: Iterable[Path]) -> None:
-    """Delete these files if they exist (an earlier run's verdict must not outlive this run)."""
+def remove_stale(paths: Iterable[Path]) -> list[Path]:
+    """Delete these files if they exist (an earlier run's verdict must not outlive this run);
+    returns those that exist but could not be removed.
+
+    A file whose folder does not exist or is no folder (``--output-dir`` names a file, or a
+    path below one) is no earlier result: nothing to remove. One that cannot be removed (no
+    permission, a folder of that name) stays and is returned: this is called while a refusal
+    is being reported (exit 2), which must stay one line, not become a traceback."""
+    left = []
     for p in paths:
         try:
             Path(p).unlink()
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):
             pass
+        except OSError:
+            left.append(Path(p))
+    return left
