@@ -62,3 +62,75 @@ def test_remove_stale_reports_what_it_could_not_remove(tmp_path, monkeypatch):
                                  tmp_path / "missing.txt", tmp_path / "afile" / "x.json"])
     assert left == [tmp_path / "locked.txt"]
     assert not (tmp_path / "gone.txt").exists() and (tmp_path / "locked.txt").exists()
+
+
+# ---- D5: only validate's own verdict, in the folder argparse reads -------------------------
+
+def _verdict(folder: Path, verb: str = "validate") -> Path:
+    """A folder as a run of `verb` leaves it: validate's verdict files and its manifest."""
+    folder.mkdir(parents=True, exist_ok=True)
+    names = ["junit.xml", "validation.json"] if verb == "validate" else ["history.csv"]
+    for name in names:
+        (folder / name).write_text("earlier\n")
+    (folder / MANIFEST).write_text(json.dumps({"written_by": f"discbrake {verb}",
+                                               "entries": names}))
+    return folder
+
+
+def _names(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+@pytest.mark.parametrize("spelling", [["--output-d", "{x}"], ["--output-d={x}"],
+                                      ["--output-dir", "{x}"], ["--output-dir={x}"]])
+def test_a_refused_run_removes_the_verdict_where_it_was_pointed(here, spelling):
+    """argparse takes the abbreviation --output-d: so must the removal of the old verdict."""
+    default = _verdict(here / "artifacts" / "validation")
+    x = _verdict(here / "x")
+    argv = [a.format(x=x) for a in spelling]
+    assert main(["validate", *argv, "--cases", CASE, "--bogus"]) == 2
+    assert _names(default) == [MANIFEST, "junit.xml", "validation.json"]
+    assert _names(x) == []
+
+
+@pytest.mark.parametrize("bad", [["--output-d", "{x}", "--workers", "0"],
+                                 ["--out={x}", "--set", "k2"], ["--output-dir", ""],
+                                 ["--output-dir="], ["--cases", CASE, "--output-dir"]])
+def test_a_folder_argparse_does_not_read_for_certain_loses_nothing(here, bad):
+    """An abbreviation beside another refused value, or an empty --output-dir: which folder
+    is meant is not certain, so no folder's files are removed (not the default's, not ./'s)."""
+    default = _verdict(here / "artifacts" / "validation")
+    x = _verdict(here / "x")
+    cwd = _verdict(here)
+    assert main(["validate", *[a.format(x=x) for a in bad]]) == 2
+    assert _names(default) == [MANIFEST, "junit.xml", "validation.json"]
+    assert "junit.xml" in _names(x) and "junit.xml" in _names(cwd)
+
+
+def test_a_refused_argv_with_a_certain_folder_still_removes_its_verdict(here):
+    x = _verdict(here / "x")
+    assert main(["validate", "--workers", "0", "--output-dir", str(x)]) == 2
+    assert _names(x) == []
+
+
+def test_a_refused_run_leaves_another_verbs_manifest(here, fmu_path):
+    """validate into a history's folder, refused (exit 2): the history is still whole."""
+    hv = here / "out" / "hv"
+    hv.parent.mkdir()
+    assert main(["history", "--fmu", str(fmu_path), "--force", "1000", "--rpm", "150",
+                 "--stop-time", "0.8", "--output-dir", str(hv)]) == 0
+    before = _names(hv)
+    assert MANIFEST in before
+    assert main(["validate", "--fmu", str(fmu_path), "--output-dir", str(hv),
+                 "--cases", "nosuch"]) == 2
+    assert _names(hv) == before
+    assert main(["validate", "--fmu", str(fmu_path), "--output-dir", str(hv), "--bogus"]) == 2
+    assert _names(hv) == before
+
+
+@pytest.mark.parametrize("bad", [["--cases", "nosuch"], ["--bogus"]])
+def test_a_refused_run_still_removes_its_own_manifest(here, fmu_path, bad):
+    """validate's own folder: verdict and manifest go (documented, docs/cli.md)."""
+    v = _verdict(here / "artifacts" / "validation")
+    assert main(["validate", "--fmu", str(fmu_path), *bad]) == 2
+    assert _names(v) == []

@@ -5,6 +5,7 @@ Exit 0 when every check passes, 1 when any fails, 2 on unusable input.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from harness import options
@@ -49,20 +50,83 @@ def register(sub):
 
 
 def stale_results(argv: list[str]) -> list[Path]:
-    """The verdict files a run with these (unparseable) arguments would have replaced."""
-    from harness.paths import ARTIFACTS
-    from harness.validation.validate import VERDICT_FILES
+    """The verdict files a run with these (unparseable) arguments would have replaced: in the
+    folder argparse reads from them (abbreviations such as --output-d included), none when
+    that folder is not certain; the folder's manifest too when validate wrote it."""
+    out = _output_folder(argv)
+    return [] if out is None else own_results(out)
 
-    out = ARTIFACTS / "validation"
-    for i, tok in enumerate(argv):
-        if tok.startswith("--output-dir="):
-            out = Path(tok.split("=", 1)[1])
-        elif tok == "--output-dir" and i + 1 < len(argv):
-            out = Path(argv[i + 1])
+
+def own_results(folder: Path) -> list[Path]:
+    """What a validate run that gives no verdict removes from its result folder: the verdict
+    files (CI must never read an earlier run's pass), and the manifest when it is validate's
+    (without its verdict that folder is no whole result any more). Another verb's manifest
+    stays: its folder is still whole."""
+    from harness.validation.validate import VERDICT_FILES
     from harness.presentation.staging import MANIFEST
 
-    # the folder's manifest too: without its verdict the folder is no whole result any more
-    return [out / name for name in (*VERDICT_FILES, MANIFEST)]
+    folder = Path(folder)
+    return [folder / name for name in VERDICT_FILES] + \
+        ([folder / MANIFEST] if _written_by_validate(folder) else [])
+
+
+def _written_by_validate(folder: Path) -> bool:
+    """Whether folder's manifest (harness.presentation.staging) says validate wrote it."""
+    from harness.presentation.staging import MANIFEST
+
+    try:
+        data = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get("written_by") == "discbrake validate"
+
+
+def _output_folder(argv: list[str]) -> Path | None:
+    """The result folder argparse reads from validate's arguments argv (the default
+    artifacts/validation without --output-dir); None when it is not certain."""
+    import contextlib
+    import io
+
+    from harness import paths
+
+    parser = _parser()
+    values = {s for a in parser._actions if a.option_strings and a.nargs is None
+              for s in a.option_strings if s.startswith("--")}
+    try:  # its own parser: abbreviations, '=' and unknown options read as the command line does
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            args, _ = parser.parse_known_args(options.join_negative_values(list(argv), values))
+    except SystemExit:  # another of its arguments is unusable: read --output-dir alone
+        return _certain_output_folder(argv)
+    return Path(args.output_dir) if args.output_dir else paths.ARTIFACTS / "validation"
+
+
+def _parser() -> argparse.ArgumentParser:
+    """validate's own sub-parser, on its own."""
+    sub = argparse.ArgumentParser(prog="discbrake", add_help=False).add_subparsers()
+    register(sub)
+    return sub.choices["validate"]
+
+
+def _certain_output_folder(argv: list[str]) -> Path | None:
+    """The folder an argv that argparse refuses names for certain: the last --output-dir DIR
+    (or --output-dir=DIR), the default without any; None when an abbreviation of
+    --output-dir (--output-d, --out=...) or an empty or missing value leaves it open."""
+    from harness import paths
+
+    out = paths.ARTIFACTS / "validation"
+    for i, tok in enumerate(argv):
+        if tok == "--":
+            break
+        name, eq, value = tok.partition("=")
+        if name == "--output-dir":
+            if not eq:
+                value = argv[i + 1] if i + 1 < len(argv) else ""
+            if not value.strip():
+                return None
+            out = Path(value)
+        elif len(name) > 2 and "--output-dir".startswith(name):
+            return None
+    return out
 
 
 def _fmu(args) -> Path:
@@ -98,11 +162,9 @@ def _main(args) -> int:
 
     # first of all: an earlier run's verdict must not outlive a run that gives none
     # (unusable input, a crash, an interrupt); nothing is created before the FMU is known
-    from harness.presentation.staging import MANIFEST
-
     final = options.result_path(args, "validation")
     if final.is_dir():
-        remove_stale(final / name for name in (*V.VERDICT_FILES, MANIFEST))
+        remove_stale(own_results(final))
     overrides = options.overrides(args)
     args.fmu = str(_fmu(args))
     out = options.output_dir(args, "validation")
