@@ -5,7 +5,6 @@ its table goes away (``| head -1``), not exit 1 (a failed check)."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -134,3 +133,34 @@ def test_a_refused_run_still_removes_its_own_manifest(here, fmu_path, bad):
     v = _verdict(here / "artifacts" / "validation")
     assert main(["validate", "--fmu", str(fmu_path), *bad]) == 2
     assert _names(v) == []
+
+
+# ---- D6: a closed pipe is 141, not a failed check ------------------------------------------
+
+def test_the_report_console_turns_a_closed_pipe_into_broken_pipe_error(monkeypatch):
+    """rich's Console raises SystemExit(1) on a closed pipe: exit 1, a failed check to CI."""
+    from harness.validation import validate as V
+
+    class Gone:
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    console = V._console()
+    console.file = Gone()
+    with pytest.raises(BrokenPipeError):
+        V.print_report(V.Report("f.fmu", "ref", {}, ["c"]), console=console)
+
+
+def test_validate_into_head_ends_with_141_and_writes_nothing(tmp_path, fmu_path):
+    out = tmp_path / "bp"
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "validate", "--fmu", str(fmu_path),
+                             "--cases", CASE, "--output-dir", str(out)], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline().startswith(b"brake:")
+    proc.stdout.close()  # | head -1: the table (after the run, a second on) finds no reader
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 141, err
+    assert err == "" and not out.exists()

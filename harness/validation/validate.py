@@ -473,13 +473,30 @@ def _num(x) -> str:
     return f"{x:.3g}"
 
 
+def _console():
+    """A rich Console for the report whose closed pipe (``discbrake validate | head -1``) is a
+    BrokenPipeError, as for every other verb, so the command line ends with 141 and writes no
+    verdict. rich's own Console.on_broken_pipe raises SystemExit(1): exit 1, a failed check
+    to CI, which bypasses the command line's handling of a closed pipe."""
+    import errno
+    import os
+
+    from rich.console import Console
+
+    class PipeConsole(Console):
+        def on_broken_pipe(self) -> None:
+            self.quiet = True  # nothing more to a reader that has gone
+            raise BrokenPipeError(errno.EPIPE, os.strerror(errno.EPIPE))
+
+    return PipeConsole(width=None if Console().is_terminal else 140)
+
+
 def print_report(report: Report, console=None, tolerances: dict | None = None) -> None:
     """One row per case and signal; each cell is the error, green within tolerance, red not."""
-    from rich.console import Console
     from rich.table import Table
 
     tol = tolerances or report.tolerances or load_tolerances()
-    console = console or Console(width=None if Console().is_terminal else 140)
+    console = console or _console()
     table = Table(caption=f"through its {INTERFACE_NAMES[report.interface]} interface",
                   title=f"validate {report.fmu}"
                   + (f"  (overrides: {report.overrides})" if report.overrides else ""))
