@@ -159,3 +159,55 @@ def test_sigterm_while_the_twin_compiles_ends_the_compilers_and_leaves_no_report
     assert not left, f"left running: {left}"
     assert not out.exists() and not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
     assert not os.path.exists(str(out) + ".part")
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_while_a_verb_builds_its_default_twin_ends_every_compiler(tmp_path, sig):
+    """validate --interface me builds the default twin in a new interpreter (ensure_native):
+    Ctrl-C to the group or SIGTERM to the verb while the compilers run ends them all (they run
+    in process groups of their own) and leaves nothing in TMPDIR (an outside audit: the
+    build was SIGKILLed before it could end its compilers; a second signal cut its ending
+    short)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from sessions import left_alive, session_processes
+
+    from harness.building import native_build
+
+    if native_build.unavailable_reason():
+        pytest.skip(native_build.unavailable_reason())
+    tmpd = tmp_path / "tmpd"
+    tmpd.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "validate", "--interface", "me",
+                             "--cases", "paper_150rpm_500N", "--output-dir", str(tmp_path / "me")],
+                            cwd=tmp_path, env={**os.environ, "TMPDIR": str(tmpd)},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+    def compiling() -> bool:
+        for pid in session_processes(proc.pid):
+            try:
+                if Path(f"/proc/{pid}/comm").read_text().strip() == "cc1":
+                    return True
+            except OSError:
+                pass
+        return False
+
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None and not compiling():
+        time.sleep(0.05)
+    assert compiling(), "the verb never compiled the twin"
+    if sig == "SIGINT":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (130 if sig == "SIGINT" else 143), err
+    left = left_alive(proc.pid, within=1.5)
+    assert not left, f"left running: {left}"
+    assert not list(tmpd.iterdir())
+    assert not (tmp_path / "me").exists()

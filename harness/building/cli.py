@@ -51,7 +51,28 @@ def check_baked(values: dict, label: str, allow_implausible: bool = False) -> No
 
 
 def main(argv=None, target: str | None = None) -> int:
-    """The build command line: [TARGET] --output PATH.fmu (TARGET fixed by the scripts)."""
+    """The build command line: [TARGET] --output PATH.fmu (TARGET fixed by the scripts).
+
+    SIGTERM ends a build as Ctrl-C does, by an exception (exit 143): the native build's
+    compilers are ended and its temporary folder removed on the way out, and no FMU is
+    written (a verb that builds a default FMU in a new interpreter asks it to stop so)."""
+    import signal
+    import threading
+
+    def terminated(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        return _main(argv, target)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv=None, target: str | None = None) -> int:
     description = TARGETS[target][2] if target else __doc__.splitlines()[0]
     parser = argparse.ArgumentParser(
         description=description, prog=None if target else "python -m harness.building")

@@ -279,7 +279,8 @@ def compile_shared(sources: Path, output: Path, extra: tuple = (), fmi_version: 
 
 class _Compile:
     """One compile of a build, running in a process group of its own (the compiler driver and
-    the cc1 / as / ld it starts: kill() ends them all; its messages in a file)."""
+    the cc1 / as / ld it starts: kill() ends them all; its messages in a file, its temporary
+    files in the build's folder, removed with it)."""
 
     def __init__(self, cmd: list, log: Path):
         self.cmd, self.log = cmd, log
@@ -290,9 +291,10 @@ class _Compile:
 
         group = ({"process_group": 0} if sys.version_info >= (3, 11) else
                  {"preexec_fn": os.setpgrp} if hasattr(os, "setpgrp") else {})
+        env = {**os.environ, "TMPDIR": str(self.log.parent)}  # gcc's own cc*.s go there too
         with open(self.log, "wb") as fh:
             self.proc = subprocess.Popen(self.cmd, stdout=fh, stderr=subprocess.STDOUT,
-                                         stdin=subprocess.DEVNULL, **group)
+                                         stdin=subprocess.DEVNULL, env=env, **group)
 
     def wait(self) -> None:
         """Until the compile has ended; RuntimeError with the compiler's output if it failed."""
@@ -303,16 +305,27 @@ class _Compile:
             raise RuntimeError(f"compiling the native twin failed:\n{' '.join(self.cmd)}\n{text}")
 
     def kill(self) -> None:
+        """End the compile's whole group (killing the driver alone would leave its cc1
+        compiling on): SIGTERM (the driver removes its temporary files), then SIGKILL to
+        whatever is left after at most a second. The driver is reaped last, so that its group
+        id is not free for another process to take while it is signalled."""
         import os
         import signal
+        import time
 
-        if self.proc is None or self.proc.returncode is not None:
+        proc = self.proc
+        if proc is None or proc.returncode is not None:
             return
-        try:  # the group: killing the driver alone would leave its cc1 compiling on
-            os.killpg(self.proc.pid, signal.SIGKILL)
-        except (AttributeError, OSError):
-            self.proc.kill()
-        self.proc.wait()
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline and os.waitid(
+                    os.P_PID, proc.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None:
+                time.sleep(0.02)
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (AttributeError, OSError):  # no process groups here (not POSIX), or all gone
+            proc.kill()
+        proc.wait()
 
 
 def compile_model_library(output: Path, src: Path = FMU_SRC) -> Path:
@@ -598,9 +611,20 @@ class PendingNative:
         return self.output
 
     def close(self) -> None:
-        for c in self.compiles:
-            c.kill()
-        self._tmp.cleanup()
+        """End every compile still running and remove the temporary folder, SIGINT and SIGTERM
+        held back meanwhile: a second signal (Ctrl-C reaches the group, then the verb asks the
+        build to stop) must not cut the ending short and leave the other compile running."""
+        import signal
+
+        held = {signal.SIGINT, signal.SIGTERM}
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, held) if hasattr(signal, "pthread_sigmask") else None
+        try:
+            for c in self.compiles:
+                c.kill()
+            self._tmp.cleanup()
+        finally:
+            if mask is not None:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
     def __enter__(self):
         return self
@@ -658,9 +682,11 @@ def ensure_native(path: str | Path = DEFAULT_NATIVE_FMU, rebuild: bool = False,
         why = unavailable_reason()
         if why:
             raise NativeBuildUnavailable(why)
+        from harness.building.pythonfmu import run_build
+
         extra = ["--parameters", str(parameter_set)] if parameter_set is not None else []
-        proc = subprocess.run([sys.executable, "-m", "harness.building", "brake", "--native",
-                               "--output", str(path), *extra], capture_output=True, text=True)
+        proc = run_build([sys.executable, "-m", "harness.building", "brake", "--native",
+                          "--output", str(path), *extra])
         if proc.returncode != 0:
             raise RuntimeError(f"building the native twin failed:\n{proc.stdout}{proc.stderr}")
     return path

@@ -121,6 +121,27 @@ SCRIPTS = {"build_fmu.py": "brake", "build_vehicle_fmu.py": "vehicle"}
 
 # ---------------------------------------------------------------------------- fresh process
 
+def run_build(cmd: list) -> subprocess.CompletedProcess:
+    """cmd (a build, ``python -m harness.building ...``) in a new interpreter, its output
+    captured. If this process is interrupted meanwhile (Ctrl-C, or SIGTERM raised as an
+    exception), the build is asked to stop (SIGTERM: it ends its compilers and removes what
+    it made), killed if it has not within 5 s, and the interruption raised on (subprocess.run
+    would SIGKILL it at once, leaving its compilers running and their files behind)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL)
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        proc.terminate()
+        try:
+            proc.communicate(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+        raise
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
 def run_builder(script: str, output: str | Path, parameter_set: str | Path | None = None) -> Path:
     """Build an FMU in a new interpreter (``python -m harness.building``); return
     output. script: "brake" or "vehicle", or the name of the build script of a checkout
@@ -131,8 +152,8 @@ def run_builder(script: str, output: str | Path, parameter_set: str | Path | Non
         raise ValueError(f"unknown FMU {script!r}: one of {sorted(PACKED)} or {sorted(SCRIPTS)}")
     output = Path(output)
     extra = ["--parameters", str(parameter_set)] if parameter_set is not None else []
-    proc = subprocess.run([sys.executable, "-m", "harness.building", target,
-                           "--output", str(output), *extra], capture_output=True, text=True)
+    proc = run_build([sys.executable, "-m", "harness.building", target,
+                      "--output", str(output), *extra])
     if proc.returncode != 0:
         raise RuntimeError(f"building {target} FMU failed:\n{proc.stdout}{proc.stderr}")
     return output
