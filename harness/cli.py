@@ -162,8 +162,33 @@ def run_record(args, argv) -> dict:
     return rec
 
 
+#: the signals this process's handlers saw during a run: one whose exception Python dropped
+#: (raised inside a callback it ignores, an import that turned it into an ImportError) still
+#: ends the run as interrupted, before its results are committed
+_SEEN: list = []
+
+
 def _on_sigterm(signum, frame):
+    _SEEN.append(signum)
     raise Terminated()
+
+
+def _on_sigint(signum, frame):
+    _SEEN.append(signum)
+    raise KeyboardInterrupt
+
+
+def _interrupted_code(what: str, signum: int, after_commit: bool, code: int) -> int:
+    """The exit code and the one line for an interruption; after_commit: the signal came when
+    the result folders were already in place (whole): the run is done, and says so."""
+    name = "SIGINT" if signum == signal.SIGINT else "SIGTERM"
+    if after_commit:
+        print(f"{what}: {name} arrived after the result was written; the run is complete",
+              file=sys.stderr)
+        return code
+    verb = "interrupted" if signum == signal.SIGINT else "terminated"
+    print(f"{what}: {verb} ({name}); workers stopped, no result written", file=sys.stderr)
+    return EXIT_SIGINT if signum == signal.SIGINT else EXIT_SIGTERM
 
 
 def main(argv=None) -> int:
@@ -183,10 +208,15 @@ def main(argv=None) -> int:
             _remove_stale_results(argv)
         return code
     debug = getattr(args, "debug", False)
-    previous = None
+    previous = {}
+    _SEEN.clear()
     if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _on_sigterm)}
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, _on_sigint)
     what = f"discbrake {args.verb}"
+    moved: list = []   # staging.commit: the result folders are in place
+    code = 0
     from harness.presentation import staging
 
     from harness import units
@@ -204,8 +234,11 @@ def main(argv=None) -> int:
 
                 print(resolve(args, args.verb).headline(), flush=True)
             code = int(args.func(args) or 0)
+        if _SEEN:  # a signal whose exception was dropped on the way: the run was interrupted
+            raise KeyboardInterrupt if _SEEN[0] == signal.SIGINT else Terminated()
         # the run is whole (done, or a check failed): its result folders move into place
-        staging.commit(getattr(args, "_stages", ()), args.verb, record=run_record(args, argv))
+        staging.commit(getattr(args, "_stages", ()), args.verb, record=run_record(args, argv),
+                       moved=moved)
         return code
     except UsageError as exc:
         # an earlier run's verdict must not outlive a run that gives none (validate's junit.xml
@@ -220,17 +253,17 @@ def main(argv=None) -> int:
               f"{what}: error: {exc}", file=sys.stderr)
         return UNUSABLE_INPUT
     except KeyboardInterrupt:
-        print(f"{what}: interrupted (SIGINT); workers stopped, no result written", file=sys.stderr)
-        return EXIT_SIGINT
+        return _interrupted_code(what, signal.SIGINT, bool(moved), code)
     except BrokenPipeError:
         # the reader of our output went away (discbrake ... | head -1): end quietly, as a
         # command killed by SIGPIPE does; what the run staged is discarded (it did not finish)
         _silence_stdout()
         return EXIT_SIGPIPE
     except Terminated:
-        print(f"{what}: terminated (SIGTERM); workers stopped, no result written", file=sys.stderr)
-        return EXIT_SIGTERM
+        return _interrupted_code(what, signal.SIGTERM, bool(moved), code)
     except Exception as exc:  # a bug of this tool, not the user's input
+        if _SEEN:  # what an interruption turned into (numpy's import: an ImportError)
+            return _interrupted_code(what, _SEEN[0], False, 0)
         print(f"{what}: internal error: {type(exc).__name__}: {exc} (a bug: please report it; "
               "--debug shows the traceback)", file=sys.stderr)
         if debug:
@@ -239,8 +272,8 @@ def main(argv=None) -> int:
     finally:
         # an error or an interrupt: what this run staged goes, earlier results stay as they were
         staging.discard(getattr(args, "_stages", ()))
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def exit_process(code: int):
@@ -284,9 +317,21 @@ def one_blas_thread(environ=os.environ) -> None:
 
 
 def run():
-    """Console-script entry point: main() and a clean exit code (see exit_process)."""
+    """Console-script entry point: main() and a clean exit code (see exit_process). A signal
+    before main's own handlers are in place (while the arguments are parsed) is one line too,
+    not a traceback."""
     one_blas_thread()
-    exit_process(main())
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    what = f"discbrake {sys.argv[1]}" if len(sys.argv) > 1 and not sys.argv[1].startswith("-") \
+        else "discbrake"
+    try:
+        code = main()
+    except KeyboardInterrupt:
+        code = _interrupted_code(what, signal.SIGINT, False, 0)
+    except Terminated:
+        code = _interrupted_code(what, signal.SIGTERM, False, 0)
+    exit_process(code)
 
 
 if __name__ == "__main__":

@@ -260,3 +260,89 @@ def test_a_signal_inside_the_fmus_instantiation_comes_out_as_itself(fmu_path, mo
             assert runner.run(stop_time=0.01, output_interval=1e-3).size == 11
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _verb_that(monkeypatch, then):
+    """stability's verb function wrapped: it runs, then `then()` (inside the verb)."""
+    from harness.commands import stability
+
+    real = stability._main
+
+    def wrapped(args):
+        code = real(args)
+        then()
+        return code
+    monkeypatch.setattr(stability, "_main", wrapped)
+
+
+def _stability(tmp_path):
+    from harness.cli import main
+
+    return main(["stability", "--forces", "500", "--speeds", "100", "--output-dir",
+                 str(tmp_path / "out"), "--no-progress"])
+
+
+def test_a_signal_whose_exception_was_dropped_still_ends_the_run_as_interrupted(
+        tmp_path, monkeypatch, capsys):
+    """A Ctrl-C whose KeyboardInterrupt something swallowed (Python drops an exception raised
+    in some callbacks; an import turns it into ImportError) is still an interruption: exit
+    130, no result folder (an outside audit: SIGTERM during an import ended in exit 0)."""
+    def swallowed():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+    _verb_that(monkeypatch, swallowed)
+    assert _stability(tmp_path) == 130
+    assert "interrupted (SIGINT); workers stopped, no result written" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_import_an_interruption_broke_is_an_interruption_not_an_internal_error(
+        tmp_path, monkeypatch, capsys):
+    def broken_import():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)
+        except KeyboardInterrupt:
+            raise ImportError("PyCapsule_Import could not import module \"datetime\"") from None
+    _verb_that(monkeypatch, broken_import)
+    assert _stability(tmp_path) == 130
+    err = capsys.readouterr().err
+    assert "internal error" not in err and "interrupted (SIGINT)" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_signal_while_the_result_moves_into_place_leaves_a_whole_result_and_says_so(
+        tmp_path, monkeypatch, capsys):
+    """The signal is held back while the folders move; once they are in place the run is done:
+    its own exit code and a line saying the signal came after (it said 'no result written'
+    beside a whole, committed result)."""
+    from harness.presentation import staging
+
+    real = staging._commit
+
+    def commit_interrupted(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)   # held back until every folder is in place
+        return real(*args, **kwargs)
+    monkeypatch.setattr(staging, "_commit", commit_interrupted)
+    assert _stability(tmp_path) == 0
+    err = capsys.readouterr().err
+    assert "SIGINT arrived after the result was written; the run is complete" in err
+    assert (tmp_path / "out" / "grid.csv").is_file()
+    assert (tmp_path / "out" / staging.MANIFEST).is_file()
+
+
+def test_ctrl_c_while_the_arguments_are_parsed_is_one_line(tmp_path):
+    """run() catches an interruption before main's own handlers are in place: one line, 130."""
+    code = ("import os, signal, harness.cli as c\n"
+            "def parse(*a, **k):\n"
+            "    os.kill(os.getpid(), signal.SIGINT)\n"
+            "c.build_parser = parse\n"
+            "c.run()\n")
+    proc = subprocess.run([sys.executable, "-c", code, "stability"], capture_output=True,
+                          text=True, timeout=60, cwd=tmp_path)
+    assert proc.returncode == 130
+    assert proc.stderr.strip() == ("discbrake stability: interrupted (SIGINT); workers stopped, "
+                                   "no result written")

@@ -153,15 +153,19 @@ def stage_into(stages: list, final: Path) -> Path:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
-def commit(stages, verb: str = "", record: dict | None = None) -> None:
+def commit(stages, verb: str = "", record: dict | None = None, moved: list | None = None) -> None:
     """Move each (staging, final) folder into place (see the module docstring); record: what
     the manifest records of the run besides its files (the command line, versions, the brake
-    and the builds: harness.cli.run_record)."""
+    and the builds: harness.cli.run_record); moved: a list that gets True once every folder is
+    in place, before a signal held back meanwhile is acted on (the caller then knows the
+    result is whole)."""
     mask = _held_signals()
     try:
         for s in stages:
             d = _ACTIVE.pop(s)
             _commit(s, d, verb, record)
+        if moved is not None:
+            moved.append(True)
     finally:
         if mask is not None:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)
