@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import re
 import shutil
 import tempfile
@@ -251,6 +252,73 @@ def check_model_exchange(path: str | Path, md) -> None:
                          "the pythonfmu FMU is Co-Simulation only")
 
 
+def _binary_name(md, interface: str) -> str | None:
+    """The path inside the FMU of the binary fmpy loads for `interface` on this platform
+    (binaries/<platform>/<model identifier><extension>: fmpy's linux64, win64, ... for FMI 1.0
+    and 2.0, its platform tuple x86_64-linux, ... for FMI 3.0), or None if md has no such
+    interface."""
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+    kind = md.modelExchange if interface == "me" else md.coSimulation
+    if kind is None:
+        return None
+    folder = platform_tuple if md.fmiVersion.startswith("3") else platform
+    return f"binaries/{folder}/{kind.modelIdentifier}{sharedLibraryExtension}"
+
+
+def check_loadable(path: str | Path, md, interface: str = "cs") -> None:
+    """UsageError naming the FMU at path and why, unless it has what loading and instantiating
+    it on this platform needs: the interface `interface` ("cs" or "me") and the binary fmpy
+    loads for it on this platform. The user's FMU that lacks them is unusable input (exit 2),
+    not an internal error (fmpy's plain Exception)."""
+    import zipfile
+
+    from fmpy import supported_platforms
+
+    if interface == "me":
+        check_model_exchange(path, md)
+    elif md.coSimulation is None:
+        raise UsageError(f"the FMU {path} cannot be run here: it has no Co-Simulation interface "
+                         "(Model Exchange only: --interface me, where the verb has it)")
+    binary = _binary_name(md, interface)
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise UsageError(f"the FMU {path} cannot be run here: it is not a readable zip archive "
+                         f"({exc})") from None
+    if binary not in names:
+        carried = [p for p in supported_platforms(str(path)) if p != "c-code"]
+        raise UsageError(f"the FMU {path} cannot be run here: it has no binary for this "
+                         f"platform ({binary} is not in it; binaries it carries: "
+                         f"{', '.join(carried) or 'none'})")
+
+
+def _load_failure(exc: BaseException, unzipdir: str) -> str | None:
+    """Why fmpy could not load the FMU's binary, from the exception its FMU2Slave/FMU3Slave/...
+    constructor raised (the binary's path in the extracted folder given as the FMU's own), or
+    None for any other exception (not a load failure: a bug stays an internal error).
+
+    fmpy raises a plain Exception "Cannot find shared library PATH." or "Failed to load shared
+    library PATH. REASON", and ctypes an AttributeError naming an FMI function the library
+    does not export."""
+    text = str(exc)
+    inside = text.replace(str(Path(unzipdir).absolute()) + os.sep, "").replace(
+        str(unzipdir) + os.sep, "")
+    if type(exc) is Exception and text.startswith("Cannot find shared library"):
+        return "its binary for this platform is missing (" + inside[len("Cannot find shared "
+                                                                       "library "):].rstrip(".") + ")"
+    if type(exc) is Exception and text.startswith("Failed to load shared library"):
+        binary, _, reason = inside[len("Failed to load shared library "):].partition(". ")
+        reason = reason.strip() or "no reason given"
+        return ("its binary for this platform will not load ("
+                + (reason if reason.startswith(binary) else f"{binary}: {reason}") + ")")
+    if isinstance(exc, AttributeError) and re.search(r"undefined symbol|symbol not found|"
+                                                     r"function '\w+' not found", text):
+        return f"its binary for this platform is not an FMI library of this FMU ({inside})"
+    return None
+
+
 class FMUInstance:
     """An FMU extracted to a temporary folder with one fmpy FMU2Slave instance on it (an
     FMU3Slave for an FMI 3.0 FMU: the native twin's FMI 3.0 build).
@@ -272,6 +340,9 @@ class FMUInstance:
         self.path = fmu_path
         self.instance_name = instance_name
         self.model_description = read_model_description(str(fmu_path))
+        # what only a load would reveal otherwise: a binary missing for this platform (fmpy's
+        # plain Exception, an exit 3): refused before anything is extracted or loaded
+        check_loadable(fmu_path, self.model_description, self.interface)
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self._tmp = tempfile.mkdtemp(prefix=f"discbrake_{instance_name}_")
         # the extracted FMU goes at close(), or at exit for an instance never closed (also
@@ -294,7 +365,11 @@ class FMUInstance:
         def log3(env, status, category, message):
             log(None, None, status, category, message)
         self._log3 = log3
-        self._instantiate()
+        try:
+            self._instantiate()
+        except BaseException:  # no instance: the extracted FMU goes now, not at exit
+            self._remove_tmp()
+            raise
 
     interface = "cs"
     """"cs" (Co-Simulation) or "me" (Model Exchange: the native twin, FMI 2.0 or 3.0; fmpy's CVode
@@ -313,9 +388,17 @@ class FMUInstance:
         from harness.simulation.interrupts import fmu_call
 
         kind = md.modelExchange if me else md.coSimulation
-        self.fmu = (Model if me else Slave)(guid=md.guid, unzipDirectory=self.unzipdir,
-                                            modelIdentifier=kind.modelIdentifier,
-                                            instanceName=self.instance_name)
+        cwd = os.getcwd()
+        try:
+            self.fmu = (Model if me else Slave)(guid=md.guid, unzipDirectory=self.unzipdir,
+                                                modelIdentifier=kind.modelIdentifier,
+                                                instanceName=self.instance_name)
+        except Exception as exc:
+            why = _load_failure(exc, self.unzipdir)
+            if why is None:  # not the FMU's binary: a failure of the tool stays one
+                raise
+            os.chdir(cwd)  # fmpy leaves the process in the binary's folder when a load fails
+            raise UsageError(f"the FMU {self.path} cannot be run here: {why}") from None
         # a pythonfmu FMU runs its slave's Python code here: a Ctrl-C or SIGTERM that lands in
         # it comes out as itself, not as fmpy's "Failed to instantiate model" (an exit 3)
         with fmu_call():
