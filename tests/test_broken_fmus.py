@@ -116,3 +116,39 @@ def test_any_other_failure_of_the_fmus_set_up_stays_an_internal_error(broken, na
     monkeypatch.setattr(fmpy.fmi2.FMU2Slave, "__init__", boom)
     assert main(["run", "--fmu", str(native_fmu)]) == 3
     assert "internal error: Exception: something else went wrong" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("which, missing", [
+    ("nores", "without resources/slavemodule.txt (the archive has no resources/ folder)"),
+    ("noslave", "without resources/DiscBrake7DOF.py, the slave module its "
+                "resources/slavemodule.txt names"),
+    ("emptyname", "whose resources/slavemodule.txt is empty"),
+    ("wrongname", "without resources/Nope.py"),
+])
+def test_a_pythonfmu_build_without_its_slave_module_is_refused_not_a_crash(which, missing,
+                                                                           broken, tmp_path):
+    """It was rc -11 (SIGSEGV in pythonfmu's wrapper at fmi2Instantiate), no message, and the
+    staging folder and the extracted FMU left behind."""
+    fmu = broken[which]
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    (tmp_path / "out").mkdir()
+    proc = _cli([*HISTORY, "--fmu", str(fmu), "--output-dir", str(tmp_path / "out" / "odd")],
+                tmpdir, tmp_path)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert f"the FMU {fmu} cannot be run: it is a pythonfmu build {missing}" in proc.stderr
+    assert "pythonfmu cannot instantiate it" in proc.stderr
+    assert not list((tmp_path / "out").iterdir())  # no out/.odd.partial-* staging folder
+    assert not list(tmpdir.iterdir())
+
+
+@pytest.mark.parametrize("verb", [["run"], ["stability", "--time-domain", "--forces", "1000",
+                                            "--speeds", "150", "--stop-time", "0.8"]])
+def test_other_verbs_refuse_the_pythonfmu_build_without_resources(verb, broken, tmp_path):
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    extra = [] if verb == ["run"] else ["--output-dir", str(tmp_path / "out")]
+    proc = _cli([*verb, "--fmu", str(broken["nores"]), *extra], tmpdir, tmp_path)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "is a pythonfmu build without resources/slavemodule.txt" in proc.stderr
+    assert not list(tmpdir.iterdir())

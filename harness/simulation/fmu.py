@@ -266,11 +266,42 @@ def _binary_name(md, interface: str) -> str | None:
     return f"binaries/{folder}/{kind.modelIdentifier}{sharedLibraryExtension}"
 
 
+def is_pythonfmu(md, names) -> bool:
+    """Whether the FMU with model description md and archive members `names` is a pythonfmu
+    build: pythonfmu writes generationTool="PythonFMU <version>" and resources/slavemodule.txt
+    (the native twin: harness.building.native_build.is_native, generationTool "discbrake
+    native twin ...")."""
+    return (md.generationTool or "").startswith("PythonFMU") or \
+        "resources/slavemodule.txt" in names
+
+
+def pythonfmu_missing(z) -> str | None:
+    """What the pythonfmu build in zip archive z lacks that pythonfmu's wrapper needs to
+    instantiate it ("without resources/slavemodule.txt", ...), or None. The wrapper (its binaries/<platform>/ library, in this process)
+    reads the first line of resources/slavemodule.txt as the slave's module name, reads
+    resources/<name>.py and imports it from resources/; without them it crashes the process
+    (SIGSEGV) instead of failing fmi2Instantiate."""
+    names = set(z.namelist())
+    if "resources/slavemodule.txt" not in names:
+        return "without resources/slavemodule.txt" + (
+            " (the archive has no resources/ folder)"
+            if not any(n.startswith("resources/") for n in names) else "")
+    # the wrapper's std::getline: the text up to the first newline, as it is
+    module = z.read("resources/slavemodule.txt").decode("utf-8", "replace").split("\n", 1)[0]
+    if not module:
+        return "whose resources/slavemodule.txt is empty (it names no slave module)"
+    if f"resources/{module}.py" not in names:
+        return (f"without resources/{module}.py, the slave module its "
+                "resources/slavemodule.txt names")
+    return None
+
+
 def check_loadable(path: str | Path, md, interface: str = "cs") -> None:
     """UsageError naming the FMU at path and why, unless it has what loading and instantiating
-    it on this platform needs: the interface `interface` ("cs" or "me") and the binary fmpy
-    loads for it on this platform. The user's FMU that lacks them is unusable input (exit 2),
-    not an internal error (fmpy's plain Exception)."""
+    it on this platform needs: the interface `interface` ("cs" or "me"), the binary fmpy loads
+    for it on this platform, and for a pythonfmu build what pythonfmu's wrapper reads
+    (pythonfmu_missing). The user's FMU that lacks them is unusable input (exit 2), not an
+    internal error (fmpy's plain Exception) nor a crash (pythonfmu's wrapper)."""
     import zipfile
 
     from fmpy import supported_platforms
@@ -284,6 +315,7 @@ def check_loadable(path: str | Path, md, interface: str = "cs") -> None:
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
+            missing = pythonfmu_missing(z) if is_pythonfmu(md, names) else None
     except (zipfile.BadZipFile, OSError) as exc:
         raise UsageError(f"the FMU {path} cannot be run here: it is not a readable zip archive "
                          f"({exc})") from None
@@ -292,6 +324,9 @@ def check_loadable(path: str | Path, md, interface: str = "cs") -> None:
         raise UsageError(f"the FMU {path} cannot be run here: it has no binary for this "
                          f"platform ({binary} is not in it; binaries it carries: "
                          f"{', '.join(carried) or 'none'})")
+    if missing:
+        raise UsageError(f"the FMU {path} cannot be run: it is a pythonfmu build {missing}: "
+                         "pythonfmu cannot instantiate it (rebuild the FMU)")
 
 
 def _load_failure(exc: BaseException, unzipdir: str) -> str | None:
@@ -341,7 +376,9 @@ class FMUInstance:
         self.instance_name = instance_name
         self.model_description = read_model_description(str(fmu_path))
         # what only a load would reveal otherwise: a binary missing for this platform (fmpy's
-        # plain Exception, an exit 3): refused before anything is extracted or loaded
+        # plain Exception, an exit 3) or a pythonfmu build without the slave module its
+        # wrapper imports (a segfault of the whole process): refused before anything is
+        # extracted or loaded
         check_loadable(fmu_path, self.model_description, self.interface)
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self._tmp = tempfile.mkdtemp(prefix=f"discbrake_{instance_name}_")
