@@ -114,7 +114,14 @@ class _Check:
 
 
 def _hz(k: float, m: float) -> float:
-    return math.sqrt(k / m) / (2 * math.pi) if k > 0 and m > 0 else math.nan
+    """sqrt(k / m) / 2 pi [Hz]: 0 Hz for no stiffness at all (k = 0: the body held by no
+    spring, below the band like a very soft spring), NaN (not judged) for k < 0 or m <= 0,
+    which physics.Parameters.validated refuses."""
+    return math.sqrt(k / m) / (2 * math.pi) if k >= 0 and m > 0 else math.nan
+
+
+def _hz_text(q: float) -> str:
+    return f"{q:.3g} Hz" if q > 0 else "0 Hz (no stiffness at all)"
 
 
 def _zeta(c: float, k: float, m: float) -> float:
@@ -174,14 +181,14 @@ def _checks(F_max: float, rpm_max: float) -> List[_Check]:
         out.append(_Check(
             (m,) + ks, lambda p, m=m, s=springs: _hz(_sum(p, s), getattr(p, m)), f_lo, f_hi,
             lambda p, q, body=body, axis=axis, m=m, s=springs:
-                f"a natural frequency of {q:.3g} Hz of the {body} along {axis} ({m} = "
+                f"a natural frequency of {_hz_text(q)} of the {body} along {axis} ({m} = "
                 f"{getattr(p, m):.4g} kg on {_springs_text(s)} = {_sum(p, s):.4g} N/m)", f_band))
     for k, masses in _SPRINGS.items():
         out.append(_Check(
             (k,) + masses, lambda p, k=k, ms=masses: _hz(getattr(p, k), _lightest(p, ms)[1]),
             f_lo, f_hi,
             lambda p, q, k=k, ms=masses:
-                f"a natural frequency of {q:.3g} Hz of {k} alone on the "
+                f"a natural frequency of {_hz_text(q)} of {k} alone on the "
                 f"{BODY[_lightest(p, ms)[0]]} ({_lightest(p, ms)[0]} = "
                 f"{_lightest(p, ms)[1]:.4g} kg)", f_band))
     z_lo, z_hi = DAMPING_BAND
@@ -291,8 +298,12 @@ def _fault(check: _Check, p: Parameters, chosen: Sequence[str] = ()) -> Tuple[st
     if best is not None:
         return best[1], best[2]
 
+    low = check.q(p) < check.lo
+
     def distance(name):
         v, ref = float(getattr(p, name)), float(getattr(DEFAULT, name))
+        if v == 0 and ref > 0:  # a quantity too low with a spring left out (k = 0): that one
+            return math.inf if low else 0.0
         return abs(math.log(v / ref)) if v > 0 and ref > 0 else 0.0
     return max(suspects, key=distance), ""
 
