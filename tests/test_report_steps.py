@@ -126,9 +126,8 @@ def test_sigterm_while_the_twin_compiles_ends_the_compilers_and_leaves_no_report
     import signal
     import subprocess
     import sys
-    from pathlib import Path
 
-    from sessions import left_alive, session_processes
+    from sessions import left_alive
 
     from harness.building import native_build
 
@@ -140,13 +139,7 @@ def test_sigterm_while_the_twin_compiles_ends_the_compilers_and_leaves_no_report
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
     def compiling() -> bool:
-        for pid in session_processes(proc.pid):
-            try:
-                if Path(f"/proc/{pid}/comm").read_text().strip() == "cc1":
-                    return True
-            except OSError:
-                pass
-        return False
+        return _compiling(proc.pid)
 
     deadline = time.monotonic() + 60   # the compiler runs under the report: stop the report alone
     while time.monotonic() < deadline and proc.poll() is None and not compiling():
@@ -172,9 +165,8 @@ def test_a_signal_while_a_verb_builds_its_default_twin_ends_every_compiler(tmp_p
     import signal
     import subprocess
     import sys
-    from pathlib import Path
 
-    from sessions import left_alive, session_processes
+    from sessions import left_alive
 
     from harness.building import native_build
 
@@ -189,13 +181,7 @@ def test_a_signal_while_a_verb_builds_its_default_twin_ends_every_compiler(tmp_p
                             start_new_session=True)
 
     def compiling() -> bool:
-        for pid in session_processes(proc.pid):
-            try:
-                if Path(f"/proc/{pid}/comm").read_text().strip() == "cc1":
-                    return True
-            except OSError:
-                pass
-        return False
+        return _compiling(proc.pid)
 
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None and not compiling():
@@ -211,3 +197,18 @@ def test_a_signal_while_a_verb_builds_its_default_twin_ends_every_compiler(tmp_p
     assert not left, f"left running: {left}"
     assert not list(tmpd.iterdir())
     assert not (tmp_path / "me").exists()
+
+
+def _compiling(sid: int) -> bool:
+    """A C compiler (cc1) runs in session sid."""
+    from pathlib import Path
+
+    from sessions import session_processes
+
+    for pid in session_processes(sid):
+        try:
+            if Path(f"/proc/{pid}/comm").read_text().strip() == "cc1":
+                return True
+        except OSError:
+            pass
+    return False

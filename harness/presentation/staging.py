@@ -139,18 +139,37 @@ def _held_signals():
     return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
+class _Held:
+    """SIGINT/SIGTERM held back for a block, acted on after it: blocked in this thread, and the
+    Python handlers replaced by ones that only note (interrupts.deferred), since the kernel
+    hands a process-directed signal to any thread that does not block it (a progress bar's
+    monitor, a host's) and Python then runs the handler in the main thread at once."""
+
+    def __enter__(self):
+        from harness.simulation.interrupts import deferred
+
+        self.mask = _held_signals()
+        self.deferred = deferred()
+        self.deferred.__enter__()
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        try:
+            self.deferred.__exit__(kind, exc, tb)   # a noted signal is acted on here
+        finally:
+            if self.mask is not None:
+                signal.pthread_sigmask(signal.SIG_SETMASK, self.mask)
+        return False
+
+
 def stage_into(stages: list, final: Path) -> Path:
     """stage(final), appended to `stages` (a run's list of its staging folders) with
     SIGINT/SIGTERM held back in between: a signal lands before the folder exists or after it
     is on the list that the run's end discards, never in between (a folder left behind)."""
-    mask = _held_signals()
-    try:
+    with _Held():
         s = stage(final)
         stages.append(s)
         return s
-    finally:
-        if mask is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def commit(stages, verb: str = "", record: dict | None = None, moved: list | None = None) -> None:
@@ -159,16 +178,12 @@ def commit(stages, verb: str = "", record: dict | None = None, moved: list | Non
     and the builds: harness.cli.run_record); moved: a list that gets True once every folder is
     in place, before a signal held back meanwhile is acted on (the caller then knows the
     result is whole)."""
-    mask = _held_signals()
-    try:
+    with _Held():
         for s in stages:
             d = _ACTIVE.pop(s)
             _commit(s, d, verb, record)
         if moved is not None:
             moved.append(True)
-    finally:
-        if mask is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def discard(stages) -> None:

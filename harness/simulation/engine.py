@@ -290,7 +290,13 @@ class _Pool:
 
     def start(self, feed: bool = False):
         import threading
+        from multiprocessing import resource_tracker
 
+        # multiprocessing's resource tracker, started with the first worker, unblocks SIGINT
+        # and SIGTERM when it has spawned its process (it does not restore the mask): started
+        # here, before any worker, it leaves the block of _start_one whole, so that no worker
+        # starts with the signals unblocked (a Ctrl-C then broke its imports: a traceback)
+        resource_tracker.ensure_running()
         self.scratch = tempfile.mkdtemp(prefix="discbrake_pool_")
         for _ in range(self.n):
             self.idle.append(self._start_one())
