@@ -87,10 +87,12 @@ def test_a_load_failure_restores_the_folder_and_removes_the_extracted_fmu(broken
     from harness.simulation import fmu as fmu_mod
 
     cwd = os.getcwd()
+    before = set(fmu_mod._EXTRACTED)   # other tests' runners of this process stay open
     with pytest.raises(UsageError, match="will not load"):
         fmu_mod.FMURunner(broken["badso"])
     assert os.getcwd() == cwd
-    assert not fmu_mod._EXTRACTED
+    assert set(fmu_mod._EXTRACTED) == before          # the failed load's folder is gone
+    assert all(os.path.isdir(p) for p in before)
 
 
 def test_a_verb_that_only_reads_the_brake_still_takes_an_fmu_without_binaries(broken, tmp_path):
