@@ -512,7 +512,8 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
         print(f"== build: {build_fmu(fmu)}")
     from harness.brake import of_build
 
-    print(f"== {of_build(fmu).headline()}", flush=True)  # the brake every step runs
+    carried = of_build(fmu)  # the brake the FMU was built with: every step runs it
+    print(f"== {carried.headline()}", flush=True)
     log: list = []
     twin, twin_note, pending, seconds = None, None, None, {}
     # paths as they are once this run's folder is in place (not its staging folder)
@@ -569,7 +570,6 @@ def make_report(out: Path = ARTIFACTS, fmu: Path | None = None, validate: bool =
                        [[title, f"`discbrake {' '.join(argv)}`", f"{wall:.1f} s",
                          "ok" if code == 0 else f"**exit code {code}**"]
                         for title, argv, code, wall, _ in log]) + [""]
-    carried = of_build(fmu)  # the brake the FMU was built with
     lines[4:4] = [f"The {carried.headline()}.", ""]  # after the first paragraph
     brake = carried.parameters
     lines += predicts_lines(brake)

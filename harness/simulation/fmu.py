@@ -364,7 +364,7 @@ class FMUInstance:
 
     def __init__(self, fmu_path: str | Path, instance_name: str, messages: list | None = None,
                  log_prefix: str = "", missing_hint: str = ""):
-        from fmpy import extract, read_model_description
+        from fmpy import extract
         from fmpy.fmi1 import calloc, free
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
@@ -374,7 +374,7 @@ class FMUInstance:
             raise FileNotFoundError(f"no FMU at {fmu_path}{missing_hint}")
         self.path = fmu_path
         self.instance_name = instance_name
-        self.model_description = read_model_description(str(fmu_path))
+        self.model_description = description(fmu_path)  # read once per file version
         # what only a load would reveal otherwise: a binary missing for this platform (fmpy's
         # plain Exception, an exit 3) or a pythonfmu build without the slave module its
         # wrapper imports (a segfault of the whole process): refused before anything is
