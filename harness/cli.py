@@ -22,7 +22,7 @@ import traceback
 from pathlib import Path
 
 from harness import commands
-from harness.options import join_negative_values
+from harness.options import join_negative_values, value_options
 
 
 from harness.errors import (EXIT_SIGINT, EXIT_SIGPIPE, EXIT_SIGTERM, INTERNAL_ERROR,
@@ -80,17 +80,6 @@ def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
         verb_parser.description = text[:1].upper() + text[1:]
     return parser
 
-
-def _value_options(parser: argparse.ArgumentParser) -> set:
-    """Option strings of every verb that take one value (for join_negative_values)."""
-    out = set()
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for sub in action.choices.values():
-                out |= _value_options(sub)
-        elif action.option_strings and action.nargs is None:
-            out |= {s for s in action.option_strings if s.startswith("--")}
-    return out
 
 
 def _remove_stale_results(argv: list[str]) -> None:
@@ -201,7 +190,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None)
     try:
-        args = parser.parse_args(join_negative_values(argv, _value_options(parser)))
+        args = parser.parse_args(join_negative_values(argv, value_options(parser)))
     except SystemExit as exc:  # argparse's usage errors (2) and --help/--version (0)
         code = int(exc.code or 0) if not isinstance(exc.code, str) else UNUSABLE_INPUT
         if code != 0:

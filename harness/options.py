@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import math
 import re
-from dataclasses import fields
 from pathlib import Path
 
 from harness import units
@@ -323,8 +322,6 @@ def fmu_path(args, build: bool = True, option: str = "fmu", default: Path | None
 
     option/default/ensure name another FMU option (the vehicle FMU: --vehicle-fmu, its
     default path and its ensure-built function)."""
-    from harness import paths
-
     path = _fmu_path(args, build, option, default, ensure)
     if Path(path).is_file():
         record_fmu(args, path)
@@ -542,6 +539,19 @@ def grid(args, default_forces, default_speeds, p) -> tuple[list, list]:
     else:
         speeds = [float(v) for v in default_speeds]
     return forces, speeds
+
+
+def value_options(parser: argparse.ArgumentParser) -> set:
+    """Option strings of a parser (and of every verb's sub-parser in it) that take one value
+    (for join_negative_values)."""
+    out = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                out |= value_options(sub)
+        elif action.option_strings and action.nargs is None:
+            out |= {s for s in action.option_strings if s.startswith("--")}
+    return out
 
 
 def join_negative_values(argv: list[str], value_options: set[str]) -> list[str]:

@@ -90,11 +90,10 @@ def _output_folder(argv: list[str]) -> Path | None:
     from harness import paths
 
     parser = _parser()
-    values = {s for a in parser._actions if a.option_strings and a.nargs is None
-              for s in a.option_strings if s.startswith("--")}
     try:  # its own parser: abbreviations, '=' and unknown options read as the command line does
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
-            args, _ = parser.parse_known_args(options.join_negative_values(list(argv), values))
+            args, _ = parser.parse_known_args(
+                options.join_negative_values(list(argv), options.value_options(parser)))
     except SystemExit:  # another of its arguments is unusable: read --output-dir alone
         return _certain_output_folder(argv)
     return Path(args.output_dir) if args.output_dir else paths.ARTIFACTS / "validation"
